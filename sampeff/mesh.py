@@ -1,0 +1,285 @@
+"""The validated UV-mapped triangle mesh that every stage of sampeff consumes.
+
+:class:`UVMesh` keeps 3D corners and texture corners indexed separately
+(libigl's ``V, F, TC, FTC``), so UV seams stay visible and no corner is ever
+moved.  Loaders in :mod:`sampeff.io` build it; so can other tools, from plain
+arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import InvalidMeshError, MissingUVError
+
+__all__ = [
+    "Texture",
+    "UVMesh",
+    "check_points",
+    "check_index_array",
+    "make_uvmesh",
+]
+
+
+@dataclass(frozen=True)
+class Texture:
+    """One texture domain: the W×H texel rectangle a group of faces samples.
+
+    Parameters
+    ----------
+    name : str
+        Material name, or the image's name when several materials share it.
+    image : str or None
+        Path of the image as the file references it (resolved when possible).
+    size : (int, int) or None
+        ``(width, height)`` in texels where the image could be read.
+    materials : tuple of str
+        Every material whose faces sample this texture.
+    """
+
+    name: str
+    image: str | None = None
+    size: tuple[int, int] | None = None
+    materials: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class UVMesh:
+    """A triangle mesh with a UV layout, corners indexed separately.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float64 array
+    faces : (n_faces, 3) int64 array
+    uv : (n_uv, 2) float64 array
+        Texture coordinates, v up (OpenGL / OBJ convention).
+    uv_faces : (n_faces, 3) int64 array
+        Row ``i`` indexes the UV corners of face ``i``.
+    face_texture : (n_faces,) int32 array
+        Index into ``textures`` of the texture each face samples.
+    textures : tuple of Texture
+        At least one.
+    source : str
+        File the mesh was read from, or ``"<arrays>"``.
+    n_polygons : int
+        Polygons of more than three corners that the loader fan-triangulated.
+    n_faces_without_uv : int
+        Faces of the file that carry no texture coordinates and were left out.
+    notes : tuple of str
+        What the loader did that a user should know (triangulation, v flip, ...).
+
+    Use :func:`make_uvmesh` to build one from array-likes with validation.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    uv_faces: np.ndarray
+    face_texture: np.ndarray
+    textures: tuple[Texture, ...] = (Texture("default"),)
+    source: str = "<arrays>"
+    n_polygons: int = 0
+    n_faces_without_uv: int = 0
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    def replace(self, **changes) -> UVMesh:
+        """A copy with some fields replaced (and the result validated)."""
+        fields = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        fields.update(changes)
+        return make_uvmesh(**fields)
+
+    def subset(self, face_mask) -> UVMesh:
+        """The mesh restricted to some faces (vertices and UVs are kept whole)."""
+        face_mask = np.asarray(face_mask)
+        return replace(
+            self,
+            faces=self.faces[face_mask],
+            uv_faces=self.uv_faces[face_mask],
+            face_texture=self.face_texture[face_mask],
+        )
+
+
+def check_points(name, points, dim, *, source="<arrays>"):
+    """Validate a point array: shape ``(n, dim)``, finite values; return float64.
+
+    Raises
+    ------
+    InvalidMeshError
+        Wrong shape, or a NaN / Inf value (the message gives the first bad row).
+
+    Examples
+    --------
+    >>> check_points("uv", [[0, 0], [1, 0.5]], 2).dtype
+    dtype('float64')
+    >>> check_points("uv", [[0, float("nan")]], 2)
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidMeshError: <arrays>: uv[0] = [0.0, nan] is not finite; bad rows: 1
+    """
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[1] != dim or not np.issubdtype(arr.dtype, np.number):
+        raise InvalidMeshError(
+            f"{source}: {name}: expected a numeric array of shape (n, {dim}), "
+            f"got {arr.dtype} array of shape {arr.shape}"
+        )
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    finite = np.isfinite(arr).all(axis=1)
+    if not finite.all():
+        bad = np.flatnonzero(~finite)
+        raise InvalidMeshError(
+            f"{source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is not finite; "
+            f"bad rows: {bad.size}"
+        )
+    return arr
+
+
+def check_index_array(name, index, n_targets, target_name, *, source="<arrays>"):
+    """Validate an ``(n_faces, 3)`` index array against ``n_targets`` rows; return int64.
+
+    Raises
+    ------
+    InvalidMeshError
+        Wrong shape or dtype, or an index out of ``[0, n_targets)``.
+
+    Examples
+    --------
+    >>> check_index_array("faces", [[0, 1, 2]], 3, "vertices").dtype
+    dtype('int64')
+    >>> check_index_array("faces", [[0, 1, 3]], 3, "vertices")
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidMeshError: <arrays>: faces[0] = [0, 1, 3] is out of range for vertices (3 rows); bad rows: 1
+    """
+    arr = np.asarray(index)
+    if arr.size == 0 and arr.ndim <= 2:
+        arr = arr.reshape(0, 3)
+    if arr.ndim != 2 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidMeshError(
+            f"{source}: {name}: expected an integer array of shape (n_faces, 3), "
+            f"got {arr.dtype} array of shape {arr.shape}"
+        )
+    bad_mask = (arr < 0).any(axis=1) | (arr >= n_targets).any(axis=1)
+    if bad_mask.any():
+        bad = np.flatnonzero(bad_mask)
+        raise InvalidMeshError(
+            f"{source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range "
+            f"for {target_name} ({n_targets} rows); bad rows: {bad.size}"
+        )
+    return np.ascontiguousarray(arr, dtype=np.int64)
+
+
+def make_uvmesh(
+    vertices,
+    faces,
+    uv,
+    uv_faces=None,
+    face_texture=None,
+    textures=None,
+    *,
+    source="<arrays>",
+    n_polygons=0,
+    n_faces_without_uv=0,
+    notes=(),
+) -> UVMesh:
+    """Build a validated :class:`UVMesh` from array-likes.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float array
+    faces : (n_faces, 3) int array
+    uv : (n_uv, 2) float array
+    uv_faces : (n_faces, 3) int array, optional
+        Defaults to ``faces`` (one UV per vertex).
+    face_texture : (n_faces,) int array, optional
+        Defaults to every face on texture 0.
+    textures : sequence of Texture, optional
+        Defaults to one texture of unknown size.
+    source : str
+        Name used in error messages.
+    n_polygons, n_faces_without_uv : int
+        Loader counts carried into the report.
+    notes : sequence of str
+        Loader notes carried into the report.
+
+    Returns
+    -------
+    mesh : UVMesh
+
+    Raises
+    ------
+    MissingUVError
+        No texture coordinates at all.
+    InvalidMeshError
+        Wrong shapes, indices out of range, NaN or Inf values.
+
+    Examples
+    --------
+    >>> m = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    >>> m.n_faces, m.uv_faces.tolist(), m.textures[0].name
+    (1, [[0, 1, 2]], 'default')
+    """
+    if uv is None or np.size(uv) == 0:
+        raise MissingUVError(
+            f"{source}: no texture coordinates; sampeff needs a UV layout to score "
+            "(try `sampeff unwrap`)"
+        )
+    vertices = check_points("vertices", vertices, 3, source=source)
+    uv = check_points("uv", uv, 2, source=source)
+    faces = check_index_array("faces", faces, len(vertices), "vertices", source=source)
+    if uv_faces is None:
+        if len(uv) != len(vertices):
+            raise InvalidMeshError(
+                f"{source}: uv_faces omitted, so uv must have one row per vertex: "
+                f"expected {len(vertices)} rows, got {len(uv)}"
+            )
+        uv_faces = faces
+    uv_faces = check_index_array("uv_faces", uv_faces, len(uv), "uv", source=source)
+    if uv_faces.shape[0] != faces.shape[0]:
+        raise InvalidMeshError(
+            f"{source}: uv_faces: expected {faces.shape[0]} rows (one per face), "
+            f"got {uv_faces.shape[0]}"
+        )
+    textures = tuple(textures) if textures else (Texture("default"),)
+    for t in textures:
+        if not isinstance(t, Texture):
+            raise InvalidMeshError(f"{source}: textures: expected Texture objects, got {t!r}")
+        if t.size is not None and (len(t.size) != 2 or min(t.size) <= 0):
+            raise InvalidMeshError(
+                f"{source}: texture {t.name!r}: size must be two positive integers, got {t.size}"
+            )
+    if face_texture is None:
+        face_texture = np.zeros(len(faces), dtype=np.int32)
+    face_texture = np.asarray(face_texture)
+    if face_texture.shape != (len(faces),) or not np.issubdtype(face_texture.dtype, np.integer):
+        raise InvalidMeshError(
+            f"{source}: face_texture: expected an integer array of shape ({len(faces)},), "
+            f"got {face_texture.dtype} array of shape {face_texture.shape}"
+        )
+    bad = np.flatnonzero((face_texture < 0) | (face_texture >= len(textures)))
+    if bad.size:
+        raise InvalidMeshError(
+            f"{source}: face_texture[{bad[0]}] = {face_texture[bad[0]]} is out of range "
+            f"for textures ({len(textures)} entries); bad rows: {bad.size}"
+        )
+    return UVMesh(
+        vertices=vertices,
+        faces=faces,
+        uv=uv,
+        uv_faces=uv_faces,
+        face_texture=np.ascontiguousarray(face_texture, dtype=np.int32),
+        textures=textures,
+        source=str(source),
+        n_polygons=int(n_polygons),
+        n_faces_without_uv=int(n_faces_without_uv),
+        notes=tuple(notes),
+    )

@@ -1,0 +1,277 @@
+"""Per-face stretch: Tissot axes, isotropy and the exact lattice spectral stretch Γ.
+
+All functions are pure and vectorized over faces.  The definitions follow
+Snyder & Mitchell, Sec. 2.2–2.3:
+
+- metric tensor ``G = JᵀJ = [[a, b], [b, c]]``,
+- singular values ``λ1 ≥ λ2``, area element ``τ = λ1 λ2``, isotropy ``α = λ2/λ1``,
+- spectral stretch ``Γ = τ / min_{(n,m)≠0} ‖n S_s + m S_t‖``, with ``Γ ≤ λ1``.
+
+With a sampling lattice ``L`` (see :mod:`sampeff.lattice`) Γ is taken on
+``J L`` instead of ``J`` and is then in world units per *sample*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .jacobian import face_jacobians
+from .lattice import lattice_bound_factor, sampling_lattice, shortest_vector_length
+
+__all__ = [
+    "FaceMetrics",
+    "metric_tensor",
+    "singular_values",
+    "spectral_stretch",
+    "face_metrics",
+]
+
+
+def metric_tensor(jacobian):
+    """Entries ``a = S_s·S_s``, ``b = S_s·S_t``, ``c = S_t·S_t`` of ``JᵀJ``.
+
+    Parameters
+    ----------
+    jacobian : (n_faces, 3, 2) float array
+
+    Returns
+    -------
+    a, b, c : (n_faces,) float64 arrays
+
+    Examples
+    --------
+    >>> metric_tensor([[[2.0, 1.0], [0.0, 1.0], [0.0, 0.0]]])
+    (array([4.]), array([2.]), array([2.]))
+    """
+    jac = np.asarray(jacobian, dtype=np.float64)
+    ss, st = jac[:, :, 0], jac[:, :, 1]
+    return (
+        np.einsum("ij,ij->i", ss, ss),
+        np.einsum("ij,ij->i", ss, st),
+        np.einsum("ij,ij->i", st, st),
+    )
+
+
+def _cross_norm(u, v):
+    cx = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    cy = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    cz = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    return np.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+def singular_values(jacobian):
+    """Singular values ``λ1 ≥ λ2`` of each 3×2 Jacobian (the Tissot axes).
+
+    Parameters
+    ----------
+    jacobian : (n_faces, 3, 2) float array
+
+    Returns
+    -------
+    sigma : (n_faces, 2) float64 array
+        ``sigma[:, 0] >= sigma[:, 1]``.
+
+    Notes
+    -----
+    ``λ1² = ((a+c) + √((a−c)² + 4b²)) / 2`` and ``λ2 = τ / λ1`` with
+    ``τ = ‖S_s × S_t‖``, which avoids the cancellation of the closed form for
+    ``λ2`` on anisotropic faces.
+
+    Examples
+    --------
+    >>> singular_values([[[3.0, 0.0], [0.0, 1.0], [0.0, 0.0]]])
+    array([[3., 1.]])
+    """
+    jac = np.asarray(jacobian, dtype=np.float64)
+    a, b, c = metric_tensor(jac)
+    lam1 = np.sqrt(0.5 * ((a + c) + np.hypot(a - c, 2.0 * b)))
+    tau = _cross_norm(jac[:, :, 0], jac[:, :, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam2 = np.where(lam1 > 0, tau / np.where(lam1 > 0, lam1, 1.0), 0.0)
+    return np.stack([lam1, lam2], axis=1)
+
+
+def spectral_stretch(jacobian, lattice=None):
+    """Exact sampling spectral stretch Γ of each face on a sampling lattice.
+
+    Parameters
+    ----------
+    jacobian : (n_faces, 3, 2) float array
+        Texel space → surface.
+    lattice : {"rect", "hex"}, (2, 2) array-like or None
+        Sampling basis in texel units; ``None`` is the texel grid.
+
+    Returns
+    -------
+    gamma : (n_faces,) float64 array
+        World units per sample; ``Γ ≤ λ1 · |det L| / μ(L)`` (``= λ1`` on the
+        texel grid).
+
+    Notes
+    -----
+    ``Γ = τ_L / μ(J L)`` where ``τ_L = ‖(J L)_0 × (J L)_1‖`` and ``μ`` is the
+    shortest nonzero lattice vector, found by Gauss reduction of the two 3D
+    columns of ``J L`` (Snyder & Mitchell, Sec. 2.2 and Appendix).
+
+    Examples
+    --------
+    A shear keeps λ1 large but the texel lattice it maps is still the unit
+    square lattice, so Γ is 1:
+
+    >>> J = [[[1.0, 1.0], [0.0, 1.0], [0.0, 0.0]]]
+    >>> spectral_stretch(J), singular_values(J)[:, 0].round(6)
+    (array([1.]), array([1.618034]))
+    """
+    jac = np.asarray(jacobian, dtype=np.float64)
+    basis = sampling_lattice(lattice)
+    jl = jac @ basis
+    u, v = jl[:, :, 0], jl[:, :, 1]
+    tau = _cross_norm(u, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return tau / shortest_vector_length(u, v)
+
+
+@dataclass(frozen=True, eq=False)
+class FaceMetrics:
+    """Per-face quantities of a UV map (axis 0 = faces).
+
+    Degenerate faces follow DESIGN §3: a face with zero UV area and positive
+    3D area has ``gamma = lambda1 = tau = inf`` (undersampled) and NaN
+    ``a, b, c, lambda2, isotropy``; a face of zero 3D area has
+    ``gamma = lambda1 = lambda2 = tau = 0`` and NaN isotropy.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    #: area element λ1·λ2 = 3D area / texel area
+    tau: np.ndarray
+    lambda1: np.ndarray
+    lambda2: np.ndarray
+    #: λ2 / λ1 in [0, 1]
+    isotropy: np.ndarray
+    #: exact lattice spectral stretch, world units per sample
+    gamma: np.ndarray
+    area_3d: np.ndarray
+    #: signed texel-space area, negative where mirrored
+    uv_area: np.ndarray
+    degenerate_uv_mask: np.ndarray
+    degenerate_3d_mask: np.ndarray
+    #: |det L|: texel area of one sample (1 on the texel grid)
+    sample_area: float = 1.0
+    #: λ1 · bound_factor bounds Γ (1 on the texel grid)
+    bound_factor: float = 1.0
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.gamma.shape[0])
+
+    @property
+    def gamma_bound(self) -> np.ndarray:
+        """Conservative bound on Γ: ``λ1 · |det L| / μ(L)`` (λ1 itself on texels)."""
+        return self.lambda1 * self.bound_factor if self.bound_factor != 1.0 else self.lambda1
+
+    @property
+    def orientation(self) -> np.ndarray:
+        """+1 / -1 / 0: sign of the UV area (mirrored faces are -1)."""
+        return np.sign(self.uv_area).astype(np.int8)
+
+    @property
+    def density(self) -> np.ndarray:
+        """Guaranteed texel density 1/Γ, samples per world unit."""
+        with np.errstate(divide="ignore"):
+            return 1.0 / self.gamma
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """Every per-face array by name (for ``.npz`` / ``.csv`` export)."""
+        out = {
+            name: getattr(self, name)
+            for name in (
+                "a", "b", "c", "tau", "lambda1", "lambda2", "isotropy", "gamma",
+                "area_3d", "uv_area", "degenerate_uv_mask", "degenerate_3d_mask",
+            )
+        }  # fmt: skip
+        out["gamma_bound"] = self.gamma_bound
+        out["density"] = self.density
+        out["orientation"] = self.orientation
+        return out
+
+
+def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None):
+    """Every per-face quantity of the paper for a UV-mapped triangle mesh.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float array
+    faces, uv_faces : (n_faces, 3) int arrays
+    uv : (n_uv, 2) float array
+    texture_size : (2,) or (n_faces, 2) array-like
+        ``(W, H)`` in texels (per face when textures differ).
+    lattice : {"rect", "hex"}, (2, 2) array-like or None
+        Sampling lattice in texel units.
+
+    Returns
+    -------
+    FaceMetrics
+
+    Examples
+    --------
+    A right triangle stretched 3× along x with a 1×1 texture:
+
+    >>> m = face_metrics([[0.0, 0, 0], [3, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                  [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]])
+    >>> m.lambda1, m.lambda2, m.gamma, m.isotropy.round(4)
+    (array([3.]), array([1.]), array([3.]), array([0.3333]))
+    """
+    fj = face_jacobians(vertices, faces, uv, uv_faces, texture_size)
+    basis = sampling_lattice(lattice)
+    return _metrics_from_jacobians(fj, basis)
+
+
+def _metrics_from_jacobians(fj, basis):
+    jac = fj.jacobian
+    deg_3d = fj.degenerate_3d_mask
+    deg_uv = fj.degenerate_uv_mask & ~deg_3d
+    ok = ~(deg_3d | fj.degenerate_uv_mask)
+
+    n = len(jac)
+    a = np.full(n, np.nan)
+    b = np.full(n, np.nan)
+    c = np.full(n, np.nan)
+    tau = np.zeros(n)
+    lam1 = np.zeros(n)
+    lam2 = np.zeros(n)
+    gamma = np.zeros(n)
+    iso = np.full(n, np.nan)
+
+    # zero-3D-area faces with a valid UV triangle have a (near) zero Jacobian
+    uv_ok = ~fj.degenerate_uv_mask
+    a[uv_ok], b[uv_ok], c[uv_ok] = metric_tensor(jac[uv_ok])
+
+    jo = jac[ok]
+    sig = singular_values(jo)
+    lam1[ok], lam2[ok] = sig[:, 0], sig[:, 1]
+    tau[ok] = sig[:, 0] * sig[:, 1]
+    iso[ok] = sig[:, 1] / sig[:, 0]
+    gamma[ok] = spectral_stretch(jo, basis)
+
+    for arr in (tau, lam1, gamma):
+        arr[deg_uv] = np.inf
+    return FaceMetrics(
+        a=a,
+        b=b,
+        c=c,
+        tau=tau,
+        lambda1=lam1,
+        lambda2=np.where(deg_uv, np.nan, lam2),
+        isotropy=iso,
+        gamma=gamma,
+        area_3d=fj.area_3d,
+        uv_area=fj.uv_area,
+        degenerate_uv_mask=deg_uv,
+        degenerate_3d_mask=deg_3d,
+        sample_area=float(abs(np.linalg.det(basis))),
+        bound_factor=lattice_bound_factor(basis),
+    )
