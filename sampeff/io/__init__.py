@@ -1,0 +1,144 @@
+"""Mesh files in and out: the only part of sampeff that opens files.
+
+Loaders return a :class:`~sampeff.mesh.UVMesh` with 3D corners and texture
+corners indexed exactly as the file stores them (nothing welded, nothing
+split), texture domains grouped by the image they sample, and notes on
+whatever the loader did (triangulation, v flip, skipped primitives, faces
+without UVs left out).  Writers and :func:`write_atomic` never leave a partial
+file behind.
+
+=====================  ===========================================================
+:func:`load_mesh`      dispatch on the suffix (``SUPPORTED_SUFFIXES``)
+:func:`load_obj`       Wavefront OBJ + MTL (vectorized parser)
+:func:`load_gltf`      glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
+:func:`load_ply`       PLY ascii / binary, per-vertex or per-face UVs
+:func:`save_mesh`      ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
+:func:`write_atomic`   any output file (reports, images, exports), atomically
+=====================  ===========================================================
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import MeshFormatError
+from ..mesh import UVMesh
+from ._common import write_atomic
+from ._gltf import load_gltf, save_glb
+from ._obj import load_obj, save_obj
+from ._ply import load_ply, save_ply
+
+__all__ = [
+    "SUPPORTED_SUFFIXES",
+    "WRITABLE_SUFFIXES",
+    "load_mesh",
+    "load_obj",
+    "load_gltf",
+    "load_ply",
+    "save_mesh",
+    "write_atomic",
+]
+
+_LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
+_WRITERS = {".obj": save_obj, ".glb": save_glb, ".ply": save_ply}
+
+#: file suffixes :func:`load_mesh` reads (case-insensitive)
+SUPPORTED_SUFFIXES = tuple(_LOADERS)
+#: file suffixes :func:`save_mesh` writes
+WRITABLE_SUFFIXES = tuple(_WRITERS)
+
+
+def _suffix(path, table, what) -> str:
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix not in table:
+        raise MeshFormatError(
+            f"{os.fspath(path)}: unsupported {what} {suffix or '(no suffix)'!r}; "
+            f"expected one of {', '.join(table)}"
+        )
+    return suffix
+
+
+def load_mesh(path, *, uv_set=0) -> UVMesh:
+    """Load a UV-mapped triangle mesh from an OBJ, glTF/GLB or PLY file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The suffix (``.obj``, ``.gltf``, ``.glb``, ``.ply``) picks the reader.
+    uv_set : int
+        Texture coordinate set: ``TEXCOORD_<uv_set>`` in glTF; OBJ and PLY
+        have only set 0.
+
+    Returns
+    -------
+    mesh : UVMesh
+        ``source`` is ``path``; ``notes`` says what the loader did.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    MeshFormatError
+        Unknown suffix, a directory, or a file that cannot be parsed (the
+        message names the file and the line, element or accessor at fault).
+    InvalidMeshError
+        Indices out of range, NaN or Inf coordinates, nothing triangular.
+    MissingUVError
+        No texture coordinates (try ``sampeff unwrap``).
+
+    See Also
+    --------
+    load_obj, load_gltf, load_ply : the readers, with what each handles.
+
+    Examples
+    --------
+    >>> load_mesh("model.stl")
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.MeshFormatError: model.stl: unsupported mesh format '.stl'; expected one of .obj, .gltf, .glb, .ply
+    """
+    suffix = _suffix(path, _LOADERS, "mesh format")
+    if not os.path.exists(path):
+        raise FileNotFoundError(2, "No such file or directory", os.fspath(path))
+    return _LOADERS[suffix](path, uv_set=uv_set)
+
+
+def save_mesh(mesh: UVMesh, path) -> str:
+    """Write a mesh as ``.obj`` (+ ``.mtl``), ``.glb`` or ``.ply``, atomically.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    path : str or os.PathLike
+        The suffix picks the format; the folder must exist.
+
+    Returns
+    -------
+    path : str
+        The absolute path written.
+
+    Raises
+    ------
+    MeshFormatError
+        Unsupported suffix.
+    OSError
+        The folder is missing or not writable (nothing is left behind).
+
+    Notes
+    -----
+    Loading what was saved gives the same corner positions and UVs: exactly for
+    OBJ (shortest round-trip decimals) and PLY (doubles); GLB stores float32,
+    so it is exact only for values float32 holds (its faces come back grouped
+    by texture).  Each output goes to a temporary file in the target folder
+    that is renamed into place; OBJ and its MTL appear together or not at all.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from sampeff.mesh import make_uvmesh
+    >>> m = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    >>> out = save_mesh(m, pathlib.Path(tempfile.mkdtemp()) / "tri.obj")
+    >>> load_mesh(out).uv_faces.tolist()
+    [[0, 1, 2]]
+    """
+    return _WRITERS[_suffix(path, _WRITERS, "output format")](mesh, path)

@@ -1,0 +1,289 @@
+"""Pieces every loader and writer shares: file reading, texture domains, fan
+triangulation and atomic writes."""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+import threading
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import BinaryIO
+
+import numpy as np
+
+from ..errors import MeshFormatError
+from ..mesh import Texture
+
+__all__ = ["write_atomic"]
+
+
+def read_bytes(path) -> bytes:
+    """The whole file, or a clear error: missing file, directory, unreadable."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise MeshFormatError(f"{path}: is a directory, expected a mesh file")
+    with open(path, "rb") as fh:  # FileNotFoundError / PermissionError name the path
+        return fh.read()
+
+
+# --------------------------------------------------------------------------- textures
+
+_PIL_LOCK = threading.Lock()
+
+
+def image_size(image, label) -> tuple[tuple[int, int] | None, str | None]:
+    """``((W, H), None)`` from an image file path or its bytes; ``(None, note)`` if unreadable.
+
+    Only the header is read.  Pillow's decompression-bomb limit is lifted for
+    the call: a 16k texture is legitimate and its pixels are never decoded.
+    """
+    if image is None:
+        return None, None
+    if isinstance(image, str) and not os.path.isfile(image):
+        where = repr(label) if os.path.basename(image) == label else f"{label!r} ({image})"
+        return None, f"texture image {where} not found: texture size unknown"
+    from PIL import Image, UnidentifiedImageError
+
+    src = io.BytesIO(image) if isinstance(image, bytes | bytearray | memoryview) else image
+    with _PIL_LOCK:
+        limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                with Image.open(src) as im:
+                    width, height = im.size
+        except (OSError, UnidentifiedImageError, ValueError, SyntaxError) as err:
+            return None, f"texture image {label!r} unreadable ({err}): texture size unknown"
+        finally:
+            Image.MAX_IMAGE_PIXELS = limit
+    if width <= 0 or height <= 0:
+        return None, f"texture image {label!r} has size {width}x{height}: texture size unknown"
+    return (int(width), int(height)), None
+
+
+@dataclass(frozen=True)
+class MaterialRef:
+    """What a loader knows about one material: the image it samples, if any.
+
+    ``image_key`` identifies the image (materials with equal keys share one
+    texture domain); ``image_source`` is a path or the image's bytes, for its size.
+    """
+
+    name: str
+    image_key: object = None
+    image_label: str | None = None
+    image_path: str | None = None
+    image_source: object = None
+
+
+def group_textures(materials: Sequence[MaterialRef | None], *, name_by_image: bool):
+    """Texture domains for the materials faces use, in order of first use.
+
+    Parameters
+    ----------
+    materials : sequence of MaterialRef or None
+        One entry per distinct material the faces use; ``None`` stands for faces
+        without a material (they go to a texture named ``"default"``).
+    name_by_image : bool
+        Name image-backed domains after the image even when one material uses it
+        (glTF, whose materials are often unnamed); otherwise after the material,
+        and after the image only when several materials share it (OBJ).
+
+    Returns
+    -------
+    textures : tuple of Texture
+    index : (len(materials),) int32 array
+        Texture of each material.
+    notes : list of str
+
+    Examples
+    --------
+    >>> a, b = MaterialRef("a", "img", "img.png"), MaterialRef("b", "img", "img.png")
+    >>> tex, index, notes = group_textures([a, b, MaterialRef("plain"), None], name_by_image=False)
+    >>> [(t.name, t.materials) for t in tex], index.tolist()
+    ([('img.png', ('a', 'b')), ('plain', ('plain',)), ('default', ())], [0, 0, 1, 2])
+    """
+    groups: dict[object, list[int]] = {}
+    for i, mat in enumerate(materials):
+        if mat is None:
+            key = ("default",)
+        elif mat.image_key is None:
+            key = ("material", i)
+        else:
+            key = ("image", mat.image_key)
+        groups.setdefault(key, []).append(i)
+    textures, notes = [], []
+    index = np.empty(len(materials), dtype=np.int32)
+    for t, (key, members) in enumerate(groups.items()):
+        index[members] = t
+        if key[0] == "default":
+            textures.append(Texture("default"))
+            continue
+        mats = [materials[i] for i in members]
+        names = tuple(dict.fromkeys(m.name for m in mats))
+        first = mats[0]
+        if key[0] == "material":
+            textures.append(Texture(first.name, None, None, names))
+            continue
+        size, note = image_size(first.image_source, first.image_label)
+        if note:
+            notes.append(note)
+        shared = name_by_image or len(names) > 1
+        name = first.image_label if shared else first.name
+        textures.append(Texture(name, first.image_path, size, names))
+    return tuple(textures), index, notes
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+def fan_triangles(corners_per_face):
+    """Fan triangulation of polygons stored as consecutive corners.
+
+    Parameters
+    ----------
+    corners_per_face : (n_faces,) int array
+        At least 3 each; face ``i`` owns corners ``off[i] : off[i] + n[i]``.
+
+    Returns
+    -------
+    tri_corners : (n_triangles, 3) int64 array
+        Corner indices ``(c0, ck, ck+1)`` of each triangle.
+    tri_face : (n_triangles,) int64 array
+        The polygon each triangle comes from.
+
+    Examples
+    --------
+    >>> tri, face = fan_triangles([3, 5])
+    >>> tri.tolist(), face.tolist()
+    ([[0, 1, 2], [3, 4, 5], [3, 5, 6], [3, 6, 7]], [0, 1, 1, 1])
+    """
+    n = np.asarray(corners_per_face, dtype=np.int64)
+    if n.size and (n == 3).all():
+        return np.arange(3 * n.size, dtype=np.int64).reshape(-1, 3), np.arange(n.size)
+    offset = np.cumsum(n) - n
+    n_tri = n - 2
+    tri_face = np.repeat(np.arange(n.size), n_tri)
+    k = np.arange(tri_face.size) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
+    first = offset[tri_face]
+    return np.stack([first, first + k, first + k + 1], axis=1), tri_face
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+class _Staged:
+    """Temporary files in their targets' folders, renamed into place together."""
+
+    def __init__(self):
+        self._items: list[tuple[str, str]] = []
+
+    def open(self, path) -> BinaryIO:
+        path = os.path.abspath(os.fspath(path))
+        folder, name = os.path.split(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+        self._items.append((tmp, path))
+        return os.fdopen(fd, "wb")
+
+    def commit(self):
+        umask = os.umask(0)
+        os.umask(umask)
+        for tmp, _ in self._items:
+            os.chmod(tmp, 0o666 & ~umask)
+        for tmp, path in self._items:
+            os.replace(tmp, path)
+        self._items.clear()
+
+    def discard(self):
+        for tmp, _ in self._items:
+            try:
+                os.remove(tmp)
+            except FileNotFoundError:
+                pass
+        self._items.clear()
+
+
+def write_staged(writers: Sequence[tuple[object, Callable[[BinaryIO], None]]]):
+    """Write several files atomically: all of them appear, or none (and no temp files).
+
+    ``writers`` holds ``(path, callback)`` pairs; each callback writes one file
+    to the binary file object it is given.  Files are renamed in the given order
+    once every callback has succeeded.
+    """
+    staged = _Staged()
+    try:
+        for path, callback in writers:
+            with staged.open(path) as fh:
+                callback(fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+        staged.commit()
+    except BaseException:
+        staged.discard()
+        raise
+
+
+def write_atomic(path, data_or_callback) -> str:
+    """Write a file atomically: readers see the old file or the whole new one, never a part.
+
+    The data go to a temporary file in the target's folder, which is flushed,
+    synced and then renamed over ``path`` (``os.replace``).  If anything fails
+    the temporary file is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Target file; its folder must exist.
+    data_or_callback : bytes, str or callable
+        The content (``str`` is written as UTF-8), or ``callback(fh)`` that
+        writes it to a binary file object.
+
+    Returns
+    -------
+    path : str
+        The absolute path written.
+
+    Raises
+    ------
+    OSError
+        The folder does not exist or is not writable; any error the callback
+        raises propagates after clean-up.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "report.txt"
+    >>> _ = write_atomic(out, "M_inf = 24\\n")
+    >>> out.read_text()
+    'M_inf = 24\\n'
+    >>> def broken(fh):
+    ...     fh.write(b"half a rep")
+    ...     raise RuntimeError("disk on fire")
+    >>> write_atomic(out, broken)
+    Traceback (most recent call last):
+    ...
+    RuntimeError: disk on fire
+    >>> out.read_text(), sorted(p.name for p in out.parent.iterdir())
+    ('M_inf = 24\\n', ['report.txt'])
+    """
+    if isinstance(data_or_callback, str):
+        data_or_callback = data_or_callback.encode("utf-8")
+    if isinstance(data_or_callback, bytes | bytearray | memoryview):
+        data = data_or_callback
+
+        def callback(fh):
+            fh.write(data)
+
+    elif callable(data_or_callback):
+        callback = data_or_callback
+    else:
+        raise TypeError(
+            "data_or_callback: expected bytes, str or a callable, "
+            f"got {type(data_or_callback).__name__}"
+        )
+    path = os.path.abspath(os.fspath(path))
+    write_staged([(path, callback)])
+    return path

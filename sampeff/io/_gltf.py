@@ -1,0 +1,590 @@
+"""glTF 2.0 (``.gltf`` + ``.bin`` or data URIs, and ``.glb``): a reader and a GLB writer.
+
+Read with ``json`` and numpy, not trimesh: trimesh drops texture coordinates
+when the material has no image and flips v in float32 (DESIGN §3, §6).  Here
+every accessor is decoded exactly (component types, ``normalized``, byte
+offsets and strides, sparse substitution), promoted to float64, and only then
+is v flipped to the project's v-up convention (``v' = 1 - v``).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import os
+import struct
+import urllib.parse
+
+import numpy as np
+
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..mesh import UVMesh, make_uvmesh
+from ._common import MaterialRef, group_textures, read_bytes, write_staged
+
+__all__ = ["load_gltf", "save_glb"]
+
+_GLB_MAGIC = b"glTF"
+_CHUNK_JSON = 0x4E4F534A
+_CHUNK_BIN = 0x004E4942
+_COMPONENT = {5120: "i1", 5121: "u1", 5122: "i2", 5123: "u2", 5125: "u4", 5126: "f4"}
+_NORMALIZE = {"i1": 127.0, "u1": 255.0, "i2": 32767.0, "u2": 65535.0, "u4": 4294967295.0}
+_N_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+_MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
+          5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}  # fmt: skip
+_DRACO = "KHR_draco_mesh_compression"
+#: extensions that change how geometry is stored: without them the file cannot be read
+_GEOMETRY_EXTENSIONS = {"EXT_meshopt_compression", "KHR_meshopt_compression"}
+
+
+def load_gltf(path, *, uv_set=0) -> UVMesh:
+    """Load a glTF 2.0 file (``.gltf`` or ``.glb``): every triangle the scene shows.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    uv_set : int
+        Which ``TEXCOORD_n`` to read.
+
+    Returns
+    -------
+    mesh : UVMesh
+        One block of vertices per primitive instance, positions in world space
+        (node transforms composed down the hierarchy), v flipped to v-up.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    MeshFormatError
+        A broken container, JSON, buffer, accessor or index (the message names
+        the file, mesh, primitive and accessor); a Draco primitive without DracoPy.
+    MissingUVError
+        No triangle primitive has ``TEXCOORD_<uv_set>`` (the message lists the
+        sets that exist).
+    InvalidMeshError
+        Nothing triangular to read, or non-finite values.
+
+    Notes
+    -----
+    The scene is the default ``scene``, else scene 0, else every root node; a
+    file without nodes contributes each mesh once.  Skinned meshes keep their
+    bind pose (the node transform is ignored, as the spec says).  A mirroring
+    node transform (negative determinant) reverses the winding, so UV
+    orientation relative to the surface is kept.  Modes 5 and 6 (strip, fan)
+    become triangles; points and lines are skipped with a note.  Texture
+    domains are the base-colour images: materials sampling one image share it,
+    named by the image's ``name`` or URI.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "tri.glb"
+    >>> from sampeff.mesh import make_uvmesh
+    >>> _ = save_glb(make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                          [[0, 0], [1, 0], [0, 0.25]]), p)
+    >>> m = load_gltf(p)
+    >>> m.uv[m.uv_faces[0]].tolist(), m.notes
+    ([[0.0, 0.0], [1.0, 0.0], [0.0, 0.25]], ('glTF v flipped to v-up (v = 1 - v)',))
+    """
+    src = os.fspath(path)
+    if not isinstance(uv_set, int) or uv_set < 0:
+        raise ValueError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
+    return _GltfReader(read_bytes(src), src, uv_set).mesh()
+
+
+def _parse_glb(data: bytes, src: str):
+    """``(json document, BIN chunk or None)`` of a GLB container."""
+    if len(data) < 12:
+        raise MeshFormatError(f"{src}: truncated GLB header ({len(data)} bytes)")
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    if magic != _GLB_MAGIC:
+        raise MeshFormatError(f"{src}: not a GLB file (magic {magic!r}, expected b'glTF')")
+    if version != 2:
+        raise MeshFormatError(f"{src}: GLB version {version}; sampeff reads glTF 2.0")
+    if length > len(data):
+        raise MeshFormatError(f"{src}: truncated GLB: header says {length} bytes, file has {len(data)}")
+    pos, doc, binary = 12, None, None
+    while pos + 8 <= length:
+        size, kind = struct.unpack_from("<II", data, pos)
+        body = data[pos + 8 : pos + 8 + size]
+        if len(body) < size or pos + 8 + size > length:
+            raise MeshFormatError(f"{src}: truncated GLB chunk at byte {pos} ({size} bytes declared)")
+        if doc is None:
+            if kind != _CHUNK_JSON:
+                raise MeshFormatError(f"{src}: the first GLB chunk is not JSON (type {kind:#x})")
+            doc = _parse_json(body, src)
+        elif kind == _CHUNK_BIN and binary is None:
+            binary = body
+        pos += 8 + size
+    if doc is None:
+        raise MeshFormatError(f"{src}: GLB without a JSON chunk")
+    return doc, binary
+
+
+def _parse_json(text: bytes, src: str):
+    try:
+        doc = json.loads(text.decode("utf-8-sig"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise MeshFormatError(f"{src}: invalid glTF JSON ({err})") from None
+    if not isinstance(doc, dict):
+        raise MeshFormatError(f"{src}: invalid glTF JSON (expected an object)")
+    return doc
+
+
+def _data_uri(uri: str):
+    """The bytes of a ``data:`` URI, or None if ``uri`` is not one."""
+    if not uri.startswith("data:"):
+        return None
+    head, _, payload = uri.partition(",")
+    if head.endswith(";base64"):
+        return base64.b64decode(payload, validate=False)
+    return urllib.parse.unquote_to_bytes(payload)
+
+
+def _node_matrix(node) -> np.ndarray:
+    """The node's local 4×4 transform (``matrix``, or T·R·S)."""
+    if "matrix" in node:
+        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
+    m = np.eye(4)
+    x, y, z, w = (float(c) for c in node.get("rotation", (0, 0, 0, 1)))
+    m[:3, :3] = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
+    m[:3, :3] *= np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64)
+    m[:3, 3] = node.get("translation", (0, 0, 0))
+    return m
+
+
+def _triangles(index: np.ndarray, mode: int) -> np.ndarray:
+    """Triangle list of a TRIANGLES, TRIANGLE_STRIP or TRIANGLE_FAN index sequence."""
+    if mode == 4:
+        return index.reshape(-1, 3)
+    n = max(index.size - 2, 0)
+    i = np.arange(n)
+    if mode == 5:  # spec: {v_i, v_(i+1+i%2), v_(i+2-i%2)}
+        return np.stack([index[i], index[i + 1 + i % 2], index[i + 2 - i % 2]], axis=1)
+    return np.stack([index[i + 1], index[i + 2], np.full(n, index[0] if n else 0)], axis=1)
+
+
+class _GltfReader:
+    def __init__(self, data: bytes, src: str, uv_set: int):
+        self.src, self.uv_set = src, uv_set
+        self.folder = os.path.dirname(os.path.abspath(src))
+        if data[:4] == _GLB_MAGIC:
+            self.doc, self.glb_bin = _parse_glb(data, src)
+        else:
+            self.doc, self.glb_bin = _parse_json(data, src), None
+        self._buffers: dict[int, bytes] = {}
+        self.notes: list[str] = []
+
+    # ----------------------------------------------------------------- json access
+
+    def _get(self, kind, i, where):
+        items = self.doc.get(kind, [])
+        if not isinstance(i, int) or not 0 <= i < len(items):
+            raise MeshFormatError(
+                f"{self.src}: {where}: {kind} index {i!r} out of range ({len(items)} {kind})"
+            )
+        return items[i]
+
+    def _buffer(self, i, where) -> bytes:
+        if i in self._buffers:
+            return self._buffers[i]
+        buf = self._get("buffers", i, where)
+        uri = buf.get("uri")
+        label = f"buffer {i}"
+        if uri is None:
+            if self.glb_bin is None or i != 0:
+                raise MeshFormatError(f"{self.src}: {where}: {label} has no uri and no GLB BIN chunk")
+            data = self.glb_bin
+        else:
+            try:
+                data = _data_uri(uri)
+            except (binascii.Error, ValueError) as err:
+                raise MeshFormatError(f"{self.src}: {label}: bad data URI ({err})") from None
+            if data is None:
+                file = os.path.join(self.folder, urllib.parse.unquote(uri))
+                if not os.path.isfile(file):
+                    raise MeshFormatError(f"{self.src}: {label}: file {uri!r} not found ({file})")
+                data = read_bytes(file)
+        need = buf.get("byteLength", len(data))
+        if len(data) < need:
+            raise MeshFormatError(
+                f"{self.src}: {label}: expected {need} bytes (byteLength), got {len(data)}"
+            )
+        self._buffers[i] = data
+        return data
+
+    def _view(self, i, where):
+        """``(buffer bytes, offset, length, stride)`` of a bufferView, range-checked."""
+        view = self._get("bufferViews", i, where)
+        data = self._buffer(view.get("buffer"), f"{where}: bufferView {i}")
+        offset, length = view.get("byteOffset", 0), view.get("byteLength", 0)
+        if offset < 0 or offset + length > len(data):
+            raise MeshFormatError(
+                f"{self.src}: {where}: bufferView {i} spans bytes [{offset}, {offset + length}) "
+                f"of buffer {view.get('buffer')}, which has {len(data)}"
+            )
+        return data, offset, length, view.get("byteStride")
+
+    def _strided(self, view_index, offset, count, code, n_comp, where):
+        """``count`` rows of ``n_comp`` components from a bufferView, range-checked."""
+        data, view_offset, view_length, stride = self._view(view_index, where)
+        dtype = np.dtype(code).newbyteorder("<")
+        row = dtype.itemsize * n_comp
+        stride = stride or row
+        end = offset + stride * (count - 1) + row if count else offset
+        if offset < 0 or end > view_length or stride < row:
+            raise MeshFormatError(
+                f"{self.src}: {where}: needs bytes [{offset}, {end}) of bufferView "
+                f"{view_index}, which has {view_length} (stride {stride}, element {row} bytes)"
+            )
+        arr = np.ndarray(
+            (count, n_comp), dtype=dtype, buffer=data, offset=view_offset + offset,
+            strides=(stride, dtype.itemsize),
+        )  # fmt: skip
+        return np.array(arr)
+
+    def _accessor(self, i, where, *, integer=False) -> np.ndarray:
+        """Accessor ``i`` as ``(count, n)`` float64 (normalized applied) or int64 array."""
+        acc = self._get("accessors", i, where)
+        where = f"{where}: accessor {i}"
+        code = _COMPONENT.get(acc.get("componentType"))
+        n_comp = _N_COMPONENTS.get(acc.get("type"))
+        count = acc.get("count")
+        if code is None or n_comp is None or not isinstance(count, int) or count < 0:
+            raise MeshFormatError(
+                f"{self.src}: {where}: unsupported componentType {acc.get('componentType')!r}, "
+                f"type {acc.get('type')!r} or count {count!r}"
+            )
+        if "bufferView" in acc:
+            arr = self._strided(acc["bufferView"], acc.get("byteOffset", 0), count, code, n_comp, where)
+        else:
+            arr = np.zeros((count, n_comp), dtype=code)
+        sparse = acc.get("sparse")
+        if sparse:
+            self._apply_sparse(arr, sparse, code, n_comp, where)
+        if integer:
+            if code == "f4":
+                raise MeshFormatError(f"{self.src}: {where}: indices must be integers, got float")
+            return arr.astype(np.int64)
+        out = arr.astype(np.float64)
+        if acc.get("normalized") and code != "f4":
+            out /= _NORMALIZE[code]
+            if code.startswith("i"):
+                np.maximum(out, -1.0, out=out)
+        return out
+
+    def _apply_sparse(self, arr, sparse, code, n_comp, where):
+        n = sparse.get("count", 0)
+        ind, val = sparse.get("indices", {}), sparse.get("values", {})
+        ind_code = _COMPONENT.get(ind.get("componentType"))
+        if ind_code not in ("u1", "u2", "u4"):
+            raise MeshFormatError(f"{self.src}: {where}: sparse indices must be unsigned integers")
+        idx = self._strided(ind.get("bufferView"), ind.get("byteOffset", 0), n, ind_code, 1,
+                            f"{where} sparse indices")[:, 0].astype(np.int64)  # fmt: skip
+        if idx.size and (idx.max() >= len(arr)):
+            raise MeshFormatError(
+                f"{self.src}: {where}: sparse index {idx.max()} out of range ({len(arr)} elements)"
+            )
+        arr[idx] = self._strided(val.get("bufferView"), val.get("byteOffset", 0), n, code, n_comp,
+                                 f"{where} sparse values")  # fmt: skip
+
+    # ----------------------------------------------------------------- scene
+
+    def _instances(self):
+        """``(mesh index, 4×4 world matrix, skinned)`` for every mesh the scene shows."""
+        doc = self.doc
+        nodes = doc.get("nodes", [])
+        scenes = doc.get("scenes", [])
+        if scenes:
+            scene = doc.get("scene", 0)
+            roots = self._get("scenes", scene, "scene").get("nodes", [])
+        elif nodes:
+            children = {c for n in nodes for c in n.get("children", [])}
+            roots = [i for i in range(len(nodes)) if i not in children]
+        else:
+            if doc.get("meshes"):
+                self.notes.append("no nodes: every mesh read once, untransformed")
+            return [(m, np.eye(4), False) for m in range(len(doc.get("meshes", [])))]
+        out, stack, visits = [], [(r, np.eye(4)) for r in reversed(roots)], 0
+        while stack:
+            i, parent = stack.pop()
+            visits += 1
+            if visits > len(nodes) * 4 + 16:
+                raise MeshFormatError(f"{self.src}: the node hierarchy has a cycle")
+            node = self._get("nodes", i, "scene")
+            world = parent @ _node_matrix(node)
+            if "mesh" in node:
+                out.append((node["mesh"], world, "skin" in node))
+            stack.extend((c, world) for c in reversed(node.get("children", [])))
+        return out
+
+    # ----------------------------------------------------------------- primitives
+
+    def mesh(self) -> UVMesh:
+        unsupported = _GEOMETRY_EXTENSIONS & set(self.doc.get("extensionsRequired", []))
+        if unsupported:
+            raise MeshFormatError(
+                f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
+            )
+        key = f"TEXCOORD_{self.uv_set}"
+        vertices, uv, faces, face_material = [], [], [], []
+        n_v = n_without = n_tri = 0
+        sets, skipped, skinned = set(), [], set()
+        materials: dict[object, int] = {}
+        for mesh_index, world, is_skinned in self._instances():
+            mesh = self._get("meshes", mesh_index, "node")
+            if is_skinned:
+                skinned.add(mesh_index)
+                world = np.eye(4)
+            for p, prim in enumerate(mesh.get("primitives", [])):
+                name = f" ({mesh['name']!r})" if mesh.get("name") else ""
+                where = f"mesh {mesh_index}{name} primitive {p}"
+                mode = prim.get("mode", 4)
+                if mode not in _MODES:
+                    raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
+                if mode < 4:
+                    skipped.append(f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})")
+                    continue
+                pos, tri, tex = self._primitive(prim, mode, key, where)
+                sets.update(a for a in prim.get("attributes", {}) if a.startswith("TEXCOORD_"))
+                n_tri += len(tri)
+                if tex is None:
+                    n_without += len(tri)
+                    continue
+                pos = pos @ world[:3, :3].T + world[:3, 3]
+                if np.linalg.det(world[:3, :3]) < 0:
+                    tri = tri[:, ::-1]
+                vertices.append(pos)
+                uv.append(tex)
+                faces.append(tri + n_v)
+                n_v += len(pos)
+                material = prim.get("material")
+                face_material.append(np.full(len(tri), materials.setdefault(material, len(materials))))
+        notes = self.notes
+        if skipped:
+            notes.append(f"{', '.join(skipped)} skipped: not triangles")
+        if not n_tri:
+            raise InvalidMeshError(f"{self.src}: no triangles (no triangle primitive in the scene)")
+        if not faces:
+            have = ", ".join(sorted(sets)) if sets else "none"
+            raise MissingUVError(
+                f"{self.src}: no primitive has {key} (texture coordinate sets present: {have}); "
+                "sampeff needs a UV layout to score (try `sampeff unwrap`)"
+            )
+        if skinned:
+            notes.append(f"skinned mesh {', '.join(map(str, sorted(skinned)))}: bind pose, node transform ignored")
+        if n_without:
+            notes.append(f"{n_without} of {n_tri} triangles have no {key}: left out")
+        notes.append("glTF v flipped to v-up (v = 1 - v)")
+        refs = [None if m is None else self._material_ref(m) for m in materials]
+        textures, index, tex_notes = group_textures(refs, name_by_image=True)
+        notes.extend(tex_notes)
+        faces = np.concatenate(faces)
+        return make_uvmesh(
+            np.concatenate(vertices), faces, np.concatenate(uv), faces,
+            index[np.concatenate(face_material)], textures,
+            source=self.src, n_faces_without_uv=n_without, notes=notes,
+        )  # fmt: skip
+
+    def _primitive(self, prim, mode, key, where):
+        """``(positions, triangles, uv or None)`` of one primitive, in its own index space."""
+        attrs = prim.get("attributes", {})
+        if "POSITION" not in attrs:
+            raise MeshFormatError(f"{self.src}: {where}: no POSITION attribute")
+        draco = prim.get("extensions", {}).get(_DRACO)
+        if draco is not None:
+            pos, index, tex = self._draco(prim, draco, key, where)
+        else:
+            pos = self._accessor(attrs["POSITION"], f"{where}: POSITION")
+            if "indices" in prim:
+                index = self._accessor(prim["indices"], f"{where}: indices", integer=True)[:, 0]
+            else:
+                index = np.arange(len(pos))
+            tex = self._accessor(attrs[key], f"{where}: {key}") if key in attrs else None
+        if pos.shape[1] != 3:
+            raise MeshFormatError(f"{self.src}: {where}: POSITION must be VEC3")
+        if mode == 4 and index.size % 3:
+            raise MeshFormatError(
+                f"{self.src}: {where}: {index.size} indices, not a multiple of 3 (mode TRIANGLES)"
+            )
+        for values, what in ((pos, "POSITION"), (tex, key)):
+            if values is not None and not np.isfinite(values).all():
+                row = int(np.flatnonzero(~np.isfinite(values).all(axis=1))[0])
+                raise InvalidMeshError(
+                    f"{self.src}: {where}: {what}[{row}] = {values[row].tolist()} is not finite"
+                )
+        if index.size and (index.min() < 0 or index.max() >= len(pos)):
+            bad = int(np.flatnonzero((index < 0) | (index >= len(pos)))[0])
+            raise MeshFormatError(
+                f"{self.src}: {where}: indices[{bad}] = {index[bad]} out of range "
+                f"({len(pos)} vertices)"
+            )
+        if tex is not None:
+            if tex.shape != (len(pos), 2):
+                raise MeshFormatError(
+                    f"{self.src}: {where}: {key} has shape {tex.shape}, expected ({len(pos)}, 2)"
+                )
+            tex[:, 1] = 1.0 - tex[:, 1]  # float64 first, then the flip (DESIGN §3)
+        return pos, _triangles(index, mode), tex
+
+    def _draco(self, prim, ext, key, where):
+        try:
+            import DracoPy
+        except ImportError:
+            raise MeshFormatError(
+                f"{self.src}: {where}: uses {_DRACO}; install the DracoPy package to read it"
+            ) from None
+        data, offset, length, _ = self._view(ext.get("bufferView"), f"{where}: {_DRACO}")
+        try:
+            decoded = DracoPy.decode(data[offset : offset + length])
+        except Exception as err:  # DracoPy raises its own ValueError/RuntimeError types
+            raise MeshFormatError(f"{self.src}: {where}: Draco decoding failed ({err})") from None
+        ids = ext.get("attributes", {})
+
+        def attribute(name):
+            att = decoded.get_attribute_by_unique_id(ids[name]) if name in ids else None
+            if att is None:
+                return None
+            values = np.asarray(att["data"])
+            values = values.reshape(len(values), -1)
+            acc = self._get("accessors", prim["attributes"][name], where)
+            out = values.astype(np.float64)
+            code = values.dtype.str[1:]
+            if acc.get("normalized") and code in _NORMALIZE:
+                out /= _NORMALIZE[code]
+            return out
+
+        pos = attribute("POSITION")
+        if pos is None:
+            raise MeshFormatError(f"{self.src}: {where}: {_DRACO} has no POSITION attribute")
+        tex = attribute(key) if key in prim.get("attributes", {}) else None
+        index = np.asarray(decoded.faces, dtype=np.int64).reshape(-1)
+        return pos, index, tex
+
+    # ----------------------------------------------------------------- textures
+
+    def _material_ref(self, m) -> MaterialRef:
+        mat = self._get("materials", m, "primitive")
+        name = mat.get("name") or f"material {m}"
+        info = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        if info is None:
+            info = mat.get("extensions", {}).get("KHR_materials_pbrSpecularGlossiness", {}).get(
+                "diffuseTexture"
+            )
+        if info is None:
+            return MaterialRef(name)
+        if info.get("texCoord", 0) != self.uv_set:
+            self.notes.append(
+                f"material {name!r} samples TEXCOORD_{info.get('texCoord', 0)}, "
+                f"but TEXCOORD_{self.uv_set} was read"
+            )
+        if "KHR_texture_transform" in info.get("extensions", {}):
+            self.notes.append(f"material {name!r}: KHR_texture_transform not applied")
+        tex = self._get("textures", info.get("index"), f"material {m}")
+        j = tex.get("source")
+        for ext in tex.get("extensions", {}).values():
+            if j is None and isinstance(ext, dict):
+                j = ext.get("source")
+        if j is None:
+            return MaterialRef(name)
+        image = self._get("images", j, f"material {m}")
+        uri = image.get("uri")
+        path = source = None
+        if uri is not None and not uri.startswith("data:"):
+            path = source = os.path.join(self.folder, urllib.parse.unquote(uri))
+            label = image.get("name") or os.path.basename(urllib.parse.unquote(uri))
+        elif uri is not None:
+            source = _data_uri(uri)
+            label = image.get("name") or f"image {j}"
+        else:
+            data, offset, length, _ = self._view(image.get("bufferView"), f"image {j}")
+            source = data[offset : offset + length]
+            label = image.get("name") or f"image {j}"
+        return MaterialRef(name, ("image", j), label, path, source)
+
+
+# --------------------------------------------------------------------------- writer
+
+
+def _pad4(b: bytes, fill: bytes) -> bytes:
+    return b + fill * (-len(b) % 4)
+
+
+def save_glb(mesh: UVMesh, path) -> str:
+    """Write ``mesh`` as a binary glTF, atomically.
+
+    Corners are welded on their (vertex, uv) pair into glTF vertices; one
+    primitive per texture (faces ordered by texture, stably), v flipped back
+    to v-down.  Positions and UVs are stored as float32, as glTF requires: values
+    that float32 cannot hold exactly are rounded.  Texture images are
+    referenced by URI relative to the GLB's folder.
+    """
+    path = os.path.abspath(os.fspath(path))
+    folder = os.path.dirname(path)
+    chunks, views, accessors, prims = [], [], [], []
+    materials, images, textures = [], [], []
+    offset = 0
+
+    def add(arr, target, acc):
+        nonlocal offset
+        raw = _pad4(np.ascontiguousarray(arr).tobytes(), b"\0")
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": arr.nbytes, "target": target})
+        accessors.append({"bufferView": len(views) - 1, "count": len(arr), **acc})
+        chunks.append(raw)
+        offset += len(raw)
+        return len(accessors) - 1
+
+    n_uv = len(mesh.uv)
+    for t, tex in enumerate(mesh.textures):
+        sel = mesh.face_texture == t
+        if not sel.any():
+            continue
+        key = mesh.faces[sel].astype(np.int64) * n_uv + mesh.uv_faces[sel]
+        pairs, index = np.unique(key.ravel(), return_inverse=True)
+        pos = mesh.vertices[pairs // n_uv].astype(np.float32)
+        tex_uv = mesh.uv[pairs % n_uv].copy()
+        tex_uv[:, 1] = 1.0 - tex_uv[:, 1]
+        attrs = {
+            "POSITION": add(pos, 34962, {"componentType": 5126, "type": "VEC3",
+                                         "min": pos.min(0).tolist(), "max": pos.max(0).tolist()}),
+            "TEXCOORD_0": add(tex_uv.astype(np.float32), 34962, {"componentType": 5126, "type": "VEC2"}),
+        }  # fmt: skip
+        prim = {"attributes": attrs, "mode": 4,
+                "indices": add(index.astype(np.uint32), 34963, {"componentType": 5125, "type": "SCALAR"})}  # fmt: skip
+        if tex.image or tex.name != "default" or tex.materials:
+            mat = {"name": tex.name}
+            if tex.image:
+                try:
+                    uri = os.path.relpath(os.path.abspath(tex.image), folder).replace(os.sep, "/")
+                except ValueError:
+                    uri = os.path.abspath(tex.image).replace(os.sep, "/")
+                images.append({"uri": urllib.parse.quote(uri), "name": tex.name})
+                textures.append({"source": len(images) - 1})
+                mat["pbrMetallicRoughness"] = {"baseColorTexture": {"index": len(textures) - 1}}
+            materials.append(mat)
+            prim["material"] = len(materials) - 1
+        prims.append(prim)
+    binary = b"".join(chunks)
+    doc = {
+        "asset": {"version": "2.0", "generator": "sampeff"},
+        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": prims}],
+        "buffers": [{"byteLength": len(binary)}], "bufferViews": views, "accessors": accessors,
+    }  # fmt: skip
+    for name, items in (("materials", materials), ("images", images), ("textures", textures)):
+        if items:
+            doc[name] = items
+    text = _pad4(json.dumps(doc, separators=(",", ":")).encode(), b" ")
+
+    def write(fh):
+        fh.write(struct.pack("<4sII", _GLB_MAGIC, 2, 12 + 8 + len(text) + 8 + len(binary)))
+        fh.write(struct.pack("<II", len(text), _CHUNK_JSON) + text)
+        fh.write(struct.pack("<II", len(binary), _CHUNK_BIN) + binary)
+
+    write_staged([(path, write)])
+    return path

@@ -1,0 +1,657 @@
+"""Wavefront OBJ (+ MTL): a vectorized reader and a writer.
+
+The reader takes the file in slices of about 4 MB cut at line ends.  In each
+slice numpy classifies the lines by their first bytes, joins the lines of one
+kind (``v``, ``vt``, ``f``) into one byte string and parses all their numbers
+with one ``np.fromstring`` call; token positions (from byte masks) tie every
+number to its line and every index to its face corner.  A slice whose lines
+do not fit the fast path (comments after data, odd tokens, errors) is parsed
+again line by line, which also produces the error messages, so both paths give
+the same arrays and the same errors.  Small slices keep the temporaries in
+reused memory: on these machines first-touch page faults cost more than the
+arithmetic.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+
+import numpy as np
+
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..mesh import UVMesh, make_uvmesh
+from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, write_staged
+
+__all__ = ["load_obj", "save_obj"]
+
+_CHUNK = 1 << 22
+_BOM = b"\xef\xbb\xbf"
+_BLANK_V = bytes.maketrans(b"v", b" ")
+_BLANK_VT = bytes.maketrans(b"vt", b"  ")
+_BLANK_F = bytes.maketrans(b"f", b" ")
+_BLANK_FS = bytes.maketrans(b"f/", b"  ")
+_FACE_CHARS = b"0123456789-/f \t\r\n\x0b\x0c"
+_FLOAT_RE = re.compile(
+    rb"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf|infinity)", re.IGNORECASE
+)
+_CORNER_RE = re.compile(rb"(-?\d+)(?:/(-?\d+)?(?:/(-?\d+))?)?")
+_MAP_OPTIONS = {
+    b"-blendu": 1, b"-blendv": 1, b"-bm": 1, b"-boost": 1, b"-cc": 1, b"-clamp": 1,
+    b"-imfchan": 1, b"-mm": 2, b"-o": -3, b"-s": -3, b"-t": -3, b"-texres": 1, b"-type": 1,
+}  # fmt: skip  (negative: up to that many numbers)
+
+
+def load_obj(path, *, uv_set=0) -> UVMesh:
+    """Load a Wavefront OBJ file, with its MTL materials and texture sizes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    uv_set : int
+        Must be 0: OBJ has one set of texture coordinates.
+
+    Returns
+    -------
+    mesh : UVMesh
+        ``v`` and ``vt`` rows exactly as stored (nothing welded or split);
+        polygons fan-triangulated; faces without ``vt`` left out and counted.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    MeshFormatError
+        A line that cannot be parsed, a face with fewer than 3 corners or with
+        corners both with and without ``vt`` (the message gives file, line and face).
+    InvalidMeshError
+        An index out of range or zero, a NaN or Inf coordinate (file, line, face).
+    MissingUVError
+        No ``vt`` lines, or no face uses them.
+
+    Notes
+    -----
+    Handles ``v`` (extra w or colour values ignored), ``vt`` (w ignored), faces
+    with ``v``, ``v/vt``, ``v/vt/vn`` and ``v//vn`` corners and negative
+    (relative) indices, ``usemtl`` and ``mtllib`` (several files, relative to
+    the OBJ), ``map_Kd`` with options and spaces in file names, comments, CRLF,
+    tabs, a UTF-8 BOM, leading blanks and ``\\`` line continuations.  ``vn``,
+    ``o``, ``g``, ``s``, ``l``, ``p`` and unknown statements are ignored.  The
+    ``face`` numbers in messages count ``f`` statements from 0; line numbers
+    count from 1.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "quad.obj"
+    >>> _ = p.write_text("v 0 0 0\\nv 1 0 0\\nv 1 1 0\\nv 0 1 0\\n"
+    ...                  "vt 0 0\\nvt 1 0\\nvt 1 1\\nvt 0 1\\nf 1/1 2/2 3/3 4/4\\n")
+    >>> m = load_obj(p)
+    >>> m.faces.tolist(), m.n_polygons, m.notes
+    ([[0, 1, 2], [0, 2, 3]], 1, ('1 polygon fan-triangulated into 2 triangles',))
+    """
+    src = os.fspath(path)
+    if uv_set != 0:
+        raise MissingUVError(
+            f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
+        )
+    return _ObjReader(read_bytes(src), src).mesh()
+
+
+class _LineNumbers:
+    """Maps a line index of the joined text to its 1-based line in the file."""
+
+    def __init__(self, continued=None):
+        self._continued = continued  # sorted logical indices of lines that end in '\'
+
+    def __call__(self, index) -> int:
+        index = int(index)
+        if self._continued is None:
+            return index + 1
+        return index + 1 + int(np.searchsorted(self._continued, index, side="left"))
+
+
+def _newlines(data: bytes) -> np.ndarray:
+    """Positions of every ``\\n``, computed in cache-sized slices."""
+    out = [
+        np.flatnonzero(np.frombuffer(data, np.uint8, min(_CHUNK, len(data) - a), a) == 10) + a
+        for a in range(0, len(data), _CHUNK)
+    ]
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+
+
+def _normalize(data: bytes):
+    """Strip a BOM and join ``\\`` continuations, keeping track of line numbers."""
+    if data.startswith(_BOM):
+        data = data[3:]
+    numbers = _LineNumbers()
+    if b"\\" in data and (b"\\\n" in data or b"\\\r\n" in data):
+        pattern = re.compile(rb"\\\r?\n")
+        pos = np.fromiter((m.start() for m in pattern.finditer(data)), dtype=np.int64)
+        physical = np.searchsorted(_newlines(data), pos)
+        numbers = _LineNumbers(physical - np.arange(len(pos)))
+        data = pattern.sub(b" ", data)
+    return data, numbers
+
+
+def _fromstring(text: bytes, dtype):
+    """All whitespace-separated numbers of ``text``, or None if one does not parse."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        try:
+            return np.fromstring(text, dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+
+
+def _token_starts(ws: np.ndarray) -> np.ndarray:
+    """Positions where a token starts (``ws[0]`` must be True)."""
+    return np.flatnonzero(ws[:-1] & ~ws[1:]) + 1
+
+
+def _parse_coords(block: bytes, off: np.ndarray, table: bytes, letters: bytes, width: int):
+    """The first ``width`` numbers of each ``v``/``vt`` line, or None (use the slow path)."""
+    if any(block.count(c) != len(off) for c in (letters[i : i + 1] for i in range(len(letters)))):
+        return None
+    text = block.translate(table)
+    tok = _token_starts(np.frombuffer(text, np.uint8) <= 32)
+    if not tok.size:
+        return None
+    vals = _fromstring(text, np.float64)
+    if vals is None or vals.size != tok.size:
+        return None
+    first = np.searchsorted(tok, off)
+    count = np.diff(first, append=tok.size)
+    if (count == width).all():
+        return vals.reshape(-1, width)
+    if (count < width).any():
+        return None
+    return vals[first[:, None] + np.arange(width)]
+
+
+def _parse_faces(block: bytes, off: np.ndarray):
+    """Corners of each ``f`` line: ``(n_corners, v, vt, has_vt)``, or None (slow path)."""
+    if block.count(b"f") != len(off) or block.translate(None, _FACE_CHARS):
+        return None
+    text = block.translate(_BLANK_F)
+    arr = np.frombuffer(text, np.uint8)
+    ws = arr <= 32
+    slash = arr == 47
+    corner = _token_starts(ws)
+    number = _token_starts(ws | slash)
+    if not corner.size or slash[corner].any() or (slash[:-1] & ws[1:]).any() or slash[-1]:
+        return None
+    vals = _fromstring(block.translate(_BLANK_FS), np.int64)
+    if vals is None or vals.size != number.size or not vals.all():
+        return None
+    first = np.searchsorted(number, corner)
+    k = np.diff(first, append=number.size)
+    if k.max() > 3:
+        return None
+    second = np.minimum(first + 1, number.size - 1)
+    double = (k >= 2) & (arr[number[second] - 2] == 47)
+    if (double & (arr[number[second] - 3] == 47)).any():  # '///'
+        return None
+    if k.max() == 3:
+        third = np.minimum(first + 2, number.size - 1)
+        if ((k == 3) & (double | (arr[number[third] - 2] == 47))).any():
+            return None
+    has_vt = (k == 3) | ((k == 2) & ~double)
+    n_corners = np.diff(np.searchsorted(corner, off), append=corner.size)
+    if n_corners.min() < 3:
+        return None
+    face_start = np.cumsum(n_corners) - n_corners
+    n_vt = np.add.reduceat(has_vt.astype(np.int64), face_start)
+    if ((n_vt != 0) & (n_vt != n_corners)).any():
+        return None
+    return n_corners, vals[first], np.where(has_vt, vals[second], 0), has_vt
+
+
+def _gather(chunk: bytes, lines, idx):
+    """The lines ``idx`` of a slice joined into bytes, and each line's offset there."""
+    starts, nexts = lines
+    brk = np.flatnonzero(np.diff(idx) != 1) + 1
+    first = np.r_[0, brk]
+    last = np.r_[brk, idx.size] - 1
+    run_start, run_end = starts[idx[first]], nexts[idx[last]]
+    if first.size == 1:
+        return chunk[run_start[0] : run_end[0]], starts[idx] - run_start[0]
+    mv = memoryview(chunk)
+    block = b"".join([mv[s:e] for s, e in zip(run_start.tolist(), run_end.tolist())])
+    run_len = run_end - run_start
+    shift = run_start - (np.cumsum(run_len) - run_len)
+    return block, starts[idx] - np.repeat(shift, last - first + 1)
+
+
+def _line_starts(chunk: bytes):
+    """Start of each line of a slice, and the start of the line after it."""
+    nl = np.flatnonzero(np.frombuffer(chunk, np.uint8) == 10)
+    starts = np.r_[0, nl + 1]
+    if starts[-1] == len(chunk):
+        starts = starts[:-1]
+    return starts, np.r_[starts[1:], len(chunk)]
+
+
+class _Slice:
+    """One slice of the file: its bytes, line boundaries and first line index."""
+
+    def __init__(self, chunk: bytes, line0: int):
+        self.line0 = line0
+        self.lines = _line_starts(chunk)
+        self.c0 = self._byte(chunk, 0)
+        if ((self.c0 == 32) | (self.c0 == 9)).any():  # indented lines: drop the blanks
+            chunk = re.sub(rb"\n[ \t]+", b"\n", chunk.lstrip(b" \t"))
+            self.lines = _line_starts(chunk)
+            self.c0 = self._byte(chunk, 0)
+        self.chunk = chunk
+
+    def _byte(self, chunk, k):
+        starts, nexts = self.lines
+        arr = np.frombuffer(chunk, np.uint8)
+        pos = starts + k
+        return np.where(pos < nexts, arr[np.minimum(pos, len(chunk) - 1)], 10)
+
+    def byte(self, k):
+        return self._byte(self.chunk, k)
+
+    def text(self, i) -> bytes:
+        starts, nexts = self.lines
+        return self.chunk[starts[i] : nexts[i]]
+
+    def gather(self, idx):
+        return _gather(self.chunk, self.lines, idx)
+
+
+class _ObjReader:
+    def __init__(self, data: bytes, src: str):
+        self.src = src
+        self.data, self.line_no = _normalize(data)
+        self.coords = {"v": [], "vt": []}
+        self.n_v = self.n_vt = self.n_f = 0
+        self.n_corners, self.v_idx, self.vt_idx, self.has_uv = [], [], [], []
+        self.face_material, self.face_line = [], []
+        self.material_ids: dict[str, int] = {}
+        self.material = -1
+        self.mtllibs: list[bytes] = []
+
+    def _where(self, line_index, what):
+        return f"{self.src}:{self.line_no(line_index)}: {what}"
+
+    # ----------------------------------------------------------------- slices
+
+    def mesh(self) -> UVMesh:
+        data = self.data
+        a, line0 = 0, 0
+        while a < len(data):
+            b = min(a + _CHUNK, len(data))
+            if b < len(data):
+                cut = data.rfind(b"\n", a, b)
+                if cut < 0:
+                    cut = data.find(b"\n", b)
+                b = len(data) if cut < 0 else cut + 1
+            piece = _Slice(data[a:b], line0)
+            self._slice(piece)
+            line0 += piece.lines[0].size
+            a = b
+        return self._finish()
+
+    def _slice(self, piece: _Slice):
+        c0, c1 = piece.c0, piece.byte(1)
+        is_v = c0 == 118
+        i_v = np.flatnonzero(is_v & (c1 <= 32))
+        i_vt = np.flatnonzero(is_v & (c1 == 116) & (piece.byte(2) <= 32))
+        i_f = np.flatnonzero((c0 == 102) & (c1 <= 32))
+        before = (i_v, self.n_v, i_vt, self.n_vt)
+        if i_v.size:
+            self.n_v += self._coords(piece, i_v, "v", _BLANK_V, b"v", 3, "vertex")
+        if i_vt.size:
+            self.n_vt += self._coords(piece, i_vt, "vt", _BLANK_VT, b"vt", 2, "texture coordinate")
+        use_lines, use_ids = [], []
+        for i in np.flatnonzero((c0 == 117) | (c0 == 109)).tolist():
+            words = piece.text(i).split(None, 1)
+            rest = words[1].strip() if len(words) > 1 else b""
+            if words[0] == b"usemtl":
+                use_lines.append(i)
+                use_ids.append(self._material_id(rest))
+            elif words[0] == b"mtllib" and rest:
+                self.mtllibs.append(rest)
+        if i_f.size:
+            self._faces(piece, i_f, before, np.array(use_lines, np.int64), use_ids)
+        if use_ids:
+            self.material = use_ids[-1]
+
+    def _material_id(self, name: bytes) -> int:
+        if not name:
+            return -1
+        return self.material_ids.setdefault(name.decode("utf-8", "replace"), len(self.material_ids))
+
+    def _coords(self, piece, idx, kind, table, letters, width, what) -> int:
+        first = self.n_v if kind == "v" else self.n_vt
+        vals = _parse_coords(*piece.gather(idx), table, letters, width)
+        if vals is None:
+            vals = self._coords_slow(piece, idx, width, what, first)
+        bad = ~np.isfinite(vals).all(axis=1)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise InvalidMeshError(
+                f"{self._where(piece.line0 + idx[j], f'{what} {first + j}')}: "
+                f"coordinates {vals[j].tolist()} are not finite"
+            )
+        self.coords[kind].append(vals)
+        return len(vals)
+
+    def _coords_slow(self, piece, idx, width, what, first):
+        out = np.empty((idx.size, width))
+        for j, i in enumerate(idx.tolist()):
+            words = piece.text(i).split(b"#", 1)[0].split()[1:]
+            where = self._where(piece.line0 + i, f"{what} {first + j}")
+            if len(words) < width:
+                raise MeshFormatError(f"{where}: expected {width} numbers, got {len(words)}")
+            for w in words[:width]:
+                if not _FLOAT_RE.fullmatch(w):
+                    raise MeshFormatError(f"{where}: cannot parse {w.decode(errors='replace')!r}")
+            out[j] = [float(w) for w in words[:width]]
+        return out
+
+    def _faces(self, piece, idx, before, use_lines, use_ids):
+        parsed = _parse_faces(*piece.gather(idx))
+        if parsed is None:
+            parsed = self._faces_slow(piece, idx)
+        n_corners, v_raw, vt_raw, has_vt = parsed
+        i_v, n_v_before, i_vt, n_vt_before = before
+        v_idx = self._resolve(v_raw, piece, idx, n_corners, None, i_v, n_v_before, "vertex")
+        vt_idx = np.full(v_idx.size, -1, dtype=np.int64)
+        if has_vt.any():
+            vt_idx[has_vt] = self._resolve(
+                vt_raw, piece, idx, n_corners, has_vt, i_vt, n_vt_before, "texture coordinate"
+            )
+        k = np.searchsorted(use_lines, idx) - 1
+        ids = np.asarray(use_ids + [self.material], dtype=np.int32)
+        self.n_corners.append(n_corners)
+        self.v_idx.append(v_idx)
+        self.vt_idx.append(vt_idx)
+        self.has_uv.append(has_vt[np.cumsum(n_corners) - n_corners])
+        self.face_material.append(ids[k])  # k = -1 picks the material carried in
+        self.face_line.append(piece.line0 + idx)
+        self.n_f += idx.size
+
+    def _resolve(self, raw, piece, idx, n_corners, mask, i_kind, n_before_slice, what):
+        """0-based indices: negative ones resolved (and checked) here, positive ones later."""
+        if mask is not None:
+            raw = raw[mask]
+        out = raw - 1
+        neg = raw < 0
+        if neg.any():
+            face = np.repeat(np.arange(idx.size), n_corners)
+            if mask is not None:
+                face = face[mask]
+            before = n_before_slice + np.searchsorted(i_kind, idx)  # count so far, per face
+            out[neg] = raw[neg] + before[face[neg]]
+            bad = np.flatnonzero(neg & (out < 0))
+            if bad.size:
+                j = face[bad[0]]
+                raise InvalidMeshError(
+                    f"{self._where(piece.line0 + idx[j], f'face {self.n_f + j}')}: {what} "
+                    f"index {raw[bad[0]]} out of range ({before[j]} {_plural(what)} so far)"
+                )
+        return out
+
+    def _faces_slow(self, piece, idx):
+        n_corners, v_raw, vt_raw, has_vt = [], [], [], []
+        for j, i in enumerate(idx.tolist()):
+            words = piece.text(i).split(b"#", 1)[0].split()[1:]
+            where = self._where(piece.line0 + i, f"face {self.n_f + j}")
+            if len(words) < 3:
+                raise MeshFormatError(f"{where}: expected at least 3 corners, got {len(words)}")
+            vts = []
+            for w in words:
+                m = _CORNER_RE.fullmatch(w)
+                if m is None or (m.group(2) is None and m.group(3) is None and b"/" in w):
+                    raise MeshFormatError(
+                        f"{where}: cannot parse corner {w.decode(errors='replace')!r} "
+                        "(expected v, v/vt, v/vt/vn or v//vn with integer indices)"
+                    )
+                v, vt = int(m.group(1)), m.group(2)
+                if v == 0:
+                    raise InvalidMeshError(f"{where}: vertex index 0 (OBJ indices start at 1)")
+                if vt is not None and int(vt) == 0:
+                    raise InvalidMeshError(
+                        f"{where}: texture coordinate index 0 (OBJ indices start at 1)"
+                    )
+                v_raw.append(v)
+                vts.append(vt)
+            with_vt = [vt is not None for vt in vts]
+            if any(with_vt) and not all(with_vt):
+                raise MeshFormatError(
+                    f"{where}: mixes corners with and without texture coordinates"
+                )
+            vt_raw.extend(int(vt) if vt is not None else 0 for vt in vts)
+            has_vt.extend(with_vt)
+            n_corners.append(len(words))
+        return (
+            np.array(n_corners, np.int64),
+            np.array(v_raw, np.int64),
+            np.array(vt_raw, np.int64),
+            np.array(has_vt, bool),
+        )
+
+    # ----------------------------------------------------------------- assembly
+
+    def _finish(self) -> UVMesh:
+        src = self.src
+        vertices = np.concatenate(self.coords["v"]) if self.coords["v"] else np.zeros((0, 3))
+        if not self.n_f:
+            raise InvalidMeshError(f"{src}: no faces (f lines)")
+        if not self.n_vt:
+            raise MissingUVError(
+                f"{src}: no texture coordinates (vt lines); sampeff needs a UV layout to "
+                "score (try `sampeff unwrap`)"
+            )
+        uv = np.concatenate(self.coords["vt"])
+        n_corners = np.concatenate(self.n_corners)
+        v_idx = np.concatenate(self.v_idx)
+        vt_idx = np.concatenate(self.vt_idx)
+        for index, n, what in ((v_idx, self.n_v, "vertex"), (vt_idx, self.n_vt, "texture coordinate")):
+            if index.max() >= n:
+                bad = int(np.flatnonzero(index >= n)[0])
+                f = int(np.searchsorted(np.cumsum(n_corners), bad, side="right"))
+                line = np.concatenate(self.face_line)[f]
+                raise InvalidMeshError(
+                    f"{self._where(line, f'face {f}')}: {what} index {index[bad] + 1} "
+                    f"out of range ({n} {_plural(what)})"
+                )
+        has_uv = np.concatenate(self.has_uv)
+        face_material = np.concatenate(self.face_material)
+        notes = []
+        n_without = int(has_uv.size - np.count_nonzero(has_uv))
+        if n_without == has_uv.size:
+            raise MissingUVError(
+                f"{src}: none of the {has_uv.size} faces has texture coordinates (f v/vt ...); "
+                "sampeff needs a UV layout to score (try `sampeff unwrap`)"
+            )
+        if n_without:
+            notes.append(
+                f"{n_without} of {has_uv.size} faces have no texture coordinates: left out"
+            )
+            keep = np.repeat(has_uv, n_corners)
+            v_idx, vt_idx = v_idx[keep], vt_idx[keep]
+            n_corners, face_material = n_corners[has_uv], face_material[has_uv]
+        n_polygons = int(np.count_nonzero(n_corners > 3))
+        if n_polygons:
+            tri, tri_face = fan_triangles(n_corners)
+            faces, uv_faces, face_material = v_idx[tri], vt_idx[tri], face_material[tri_face]
+            notes.append(
+                f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated "
+                f"into {int((n_corners[n_corners > 3] - 2).sum())} triangles"
+            )
+        else:
+            faces, uv_faces = v_idx.reshape(-1, 3), vt_idx.reshape(-1, 3)
+        textures, face_texture, tex_notes = self._textures(face_material)
+        notes.extend(tex_notes)
+        return make_uvmesh(
+            vertices, faces, uv, uv_faces, face_texture, textures,
+            source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
+        )  # fmt: skip
+
+    def _textures(self, face_material):
+        if face_material.min() == face_material.max():
+            used = face_material[:1]
+        else:
+            used, first = np.unique(face_material, return_index=True)
+            used = used[np.argsort(first)]
+        names = {i: n for n, i in self.material_ids.items()}
+        library, notes = self._libraries()
+        refs, undefined = [], []
+        for m in used.tolist():
+            if m < 0:
+                refs.append(None)
+            elif names[m] in library:
+                refs.append(_image_ref(names[m], *library[names[m]]))
+            else:
+                undefined.append(names[m])
+                refs.append(MaterialRef(names[m]))
+        if undefined:
+            where = "the material libraries" if self.mtllibs else "any material library (no mtllib)"
+            notes.append(
+                f"material{'s' if len(undefined) > 1 else ''} "
+                f"{', '.join(map(repr, undefined))} not defined in {where}: texture size unknown"
+            )
+        textures, index, tex_notes = group_textures(refs, name_by_image=False)
+        if used.size == 1:
+            return textures, np.zeros(face_material.size, dtype=np.int32), notes + tex_notes
+        lookup = np.zeros(int(used.max()) + 2, dtype=np.int32)
+        lookup[used + 1] = index
+        return textures, lookup[face_material + 1], notes + tex_notes
+
+    def _libraries(self):
+        """``{material: (map_Kd or None, mtl folder)}`` from every mtllib, and notes."""
+        folder = os.path.dirname(os.path.abspath(self.src))
+        library, notes, seen = {}, [], set()
+        for rest in self.mtllibs:
+            whole = os.fsdecode(rest)
+            names = [whole] if _find(folder, whole) else whole.split()
+            for name in names:
+                path = _find(folder, name)
+                if path is None:
+                    notes.append(f"material library {name!r} not found: texture sizes unknown")
+                    continue
+                if path in seen:
+                    continue
+                seen.add(path)
+                for mat, image in _parse_mtl(path).items():
+                    library.setdefault(mat, (image, os.path.dirname(path)))
+        return library, notes
+
+
+def _plural(what):
+    return "vertices" if what == "vertex" else f"{what}s"
+
+
+def _find(folder, name):
+    """An existing file for a name an OBJ/MTL references, or None."""
+    for cand in (name, name.replace("\\", "/")):
+        path = os.path.join(folder, cand)
+        if os.path.isfile(path):
+            return path
+    base = os.path.join(folder, os.path.basename(name.replace("\\", "/")))
+    return base if os.path.isfile(base) else None
+
+
+def _image_ref(material, image, folder):
+    if image is None:
+        return MaterialRef(material)
+    found = _find(folder, image)
+    path = found or os.path.join(folder, image)
+    key = os.path.realpath(found) if found else os.path.normpath(path)
+    return MaterialRef(material, key, os.path.basename(image.replace("\\", "/")), path, path)
+
+
+def _parse_mtl(path) -> dict[str, str | None]:
+    """``{material: map_Kd file name or None}`` of one MTL file."""
+    data = read_bytes(path)
+    if data.startswith(_BOM):
+        data = data[3:]
+    data = re.sub(rb"\\\r?\n", b" ", data)
+    out: dict[str, str | None] = {}
+    current = None
+    for line in data.splitlines():
+        words = line.strip().split(None, 1)
+        if not words or words[0].startswith(b"#"):
+            continue
+        key, rest = words[0].lower(), (words[1] if len(words) > 1 else b"")
+        if key == b"newmtl":
+            current = rest.strip().decode("utf-8", "replace")
+            out.setdefault(current, None)
+        elif key == b"map_kd" and current is not None:
+            out[current] = _map_file_name(rest)
+    return out
+
+
+def _map_file_name(rest: bytes) -> str | None:
+    """The file name of a ``map_Kd`` statement, after its options.
+
+    Examples
+    --------
+    >>> _map_file_name(b"-s 1 1 1 -o 0 0 -bm 0.5 my texture.png")
+    'my texture.png'
+    """
+    tokens = list(re.finditer(rb"\S+", rest))
+    i = 0
+    while i < len(tokens) and tokens[i].group().lower() in _MAP_OPTIONS:
+        n = _MAP_OPTIONS[tokens[i].group().lower()]
+        i += 1
+        if n > 0:
+            i += n
+        else:
+            for _ in range(-n):
+                if i < len(tokens) - 1 and _FLOAT_RE.fullmatch(tokens[i].group()):
+                    i += 1
+    if i >= len(tokens):
+        return None
+    return os.fsdecode(rest[tokens[i].start() :].strip())
+
+
+# --------------------------------------------------------------------------- writer
+
+
+def _write_lines(fh, fmt, rows, batch=1 << 16):
+    for i in range(0, len(rows), batch):
+        fh.write("".join([fmt % tuple(r) for r in rows[i : i + batch]]).encode())
+
+
+def save_obj(mesh: UVMesh, path) -> str:
+    """Write ``mesh`` as OBJ plus an MTL next to it, atomically (both files or neither).
+
+    ``v`` and ``vt`` are written separately indexed and exactly (shortest
+    round-trip decimal), faces keep their order, one ``usemtl`` per run of faces
+    on the same texture; the MTL names each texture and its image (relative
+    to the OBJ's folder) where known.
+    """
+    path = os.path.abspath(os.fspath(path))
+    folder = os.path.dirname(path)
+    mtl_path = os.path.splitext(path)[0] + ".mtl"
+
+    def write_mtl(fh):
+        fh.write(b"# written by sampeff\n")
+        for tex in mesh.textures:
+            fh.write(f"\nnewmtl {tex.name}\n".encode())
+            if tex.image:
+                try:
+                    image = os.path.relpath(os.path.abspath(tex.image), folder)
+                except ValueError:  # another drive
+                    image = os.path.abspath(tex.image)
+                fh.write(f"map_Kd {image}\n".encode())
+
+    def write_obj(fh):
+        fh.write(f"# written by sampeff\nmtllib {os.path.basename(mtl_path)}\n".encode())
+        _write_lines(fh, "v %r %r %r\n", mesh.vertices.tolist())
+        _write_lines(fh, "vt %r %r\n", mesh.uv.tolist())
+        corners = np.stack([mesh.faces + 1, mesh.uv_faces + 1], axis=2).reshape(-1, 6)
+        change = np.flatnonzero(np.diff(mesh.face_texture)) + 1
+        for lo, hi in zip(np.r_[0, change].tolist(), np.r_[change, mesh.n_faces].tolist()):
+            fh.write(f"usemtl {mesh.textures[mesh.face_texture[lo]].name}\n".encode())
+            _write_lines(fh, "f %d/%d %d/%d %d/%d\n", corners[lo:hi].tolist())
+
+    write_staged([(mtl_path, write_mtl), (path, write_obj)])
+    return path

@@ -1,0 +1,510 @@
+"""Stanford PLY (ascii, binary little and big endian): a reader and a writer.
+
+Binary elements are read with one structured dtype when their records have a
+fixed size (no lists, or lists whose lengths are all the same, e.g. only
+triangles); otherwise one pass over the records finds where each starts and
+the values are gathered with vectorized indexing.  ASCII bodies are parsed as
+one float64 array, which is exact for every integer index a mesh can have.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..mesh import UVMesh, make_uvmesh
+from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, write_staged
+
+__all__ = ["load_ply", "save_ply"]
+
+_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}  # fmt: skip
+_FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
+_UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
+_FACE_LISTS = ("vertex_indices", "vertex_index")
+
+
+@dataclass
+class _Property:
+    name: str
+    code: str  # numpy type code of the value (list items for lists)
+    count_code: str | None = None  # numpy type code of the list length; None = scalar
+
+
+@dataclass
+class _Element:
+    name: str
+    count: int
+    props: list[_Property] = field(default_factory=list)
+
+
+def load_ply(path, *, uv_set=0) -> UVMesh:
+    """Load a PLY file with per-vertex or per-face (wedge) texture coordinates.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    uv_set : int
+        Must be 0: PLY has one set of texture coordinates.
+
+    Returns
+    -------
+    mesh : UVMesh
+        Per-vertex UVs (``s,t``, ``u,v``, ``texture_u,texture_v`` or
+        ``texture_s,texture_t``) share the vertex indices; a per-face
+        ``texcoord`` list (2 floats per corner) gives one UV per corner and
+        wins over per-vertex UVs.  Polygons are fan-triangulated.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    MeshFormatError
+        A bad header, truncated data (the message names element and row), a
+        ``texcoord`` list of the wrong length.
+    InvalidMeshError
+        A face with fewer than 3 corners or an index out of range.
+    MissingUVError
+        No texture coordinates.
+
+    Notes
+    -----
+    ``comment TextureFile <name>`` lines name the texture images (relative to
+    the PLY); a per-face ``texnumber`` picks one of them, as MeshLab writes it.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "tri.ply"
+    >>> _ = p.write_text("ply\\nformat ascii 1.0\\nelement vertex 3\\nproperty float x\\n"
+    ...   "property float y\\nproperty float z\\nproperty float s\\nproperty float t\\n"
+    ...   "element face 1\\nproperty list uchar int vertex_indices\\nend_header\\n"
+    ...   "0 0 0 0 0\\n1 0 0 1 0\\n0 1 0 0 1\\n3 0 1 2\\n")
+    >>> m = load_ply(p)
+    >>> m.faces.tolist(), m.uv[m.uv_faces[0]].tolist()
+    ([[0, 1, 2]], [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    """
+    src = os.fspath(path)
+    if uv_set != 0:
+        raise MissingUVError(
+            f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
+        )
+    data = read_bytes(src)
+    fmt, elements, comments, body = _header(data, src)
+    values = _read_body(data, body, fmt, elements, src)
+    return _assemble(values, elements, comments, src)
+
+
+def _header(data: bytes, src: str):
+    if not data.startswith(b"ply"):
+        raise MeshFormatError(f"{src}: not a PLY file (it does not start with 'ply')")
+    end = re.search(rb"(?:^|\n)end_header[ \t]*\r?\n", data)
+    if end is None:
+        raise MeshFormatError(f"{src}: PLY header has no end_header line")
+    fmt, elements, comments = None, [], []
+    for n, raw in enumerate(data[: end.start()].decode("latin-1").splitlines()[1:], start=2):
+        words = raw.split()
+        if not words:
+            continue
+        key = words[0]
+        if key == "format":
+            if len(words) < 2 or words[1] not in _FORMATS:
+                raise MeshFormatError(f"{src}:{n}: unknown PLY format {raw.strip()!r}")
+            fmt = _FORMATS[words[1]] or "ascii"
+        elif key == "element":
+            if len(words) != 3 or not words[2].isdigit():
+                raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
+            elements.append(_Element(words[1], int(words[2])))
+        elif key == "property":
+            if not elements:
+                raise MeshFormatError(f"{src}:{n}: property before any element")
+            if len(words) == 5 and words[1] == "list" and words[2] in _TYPES and words[3] in _TYPES:
+                prop = _Property(words[4], _TYPES[words[3]], _TYPES[words[2]])
+            elif len(words) == 3 and words[1] in _TYPES:
+                prop = _Property(words[2], _TYPES[words[1]])
+            else:
+                raise MeshFormatError(f"{src}:{n}: bad property line {raw.strip()!r}")
+            elements[-1].props.append(prop)
+        elif key in ("comment", "obj_info"):
+            comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
+        else:
+            raise MeshFormatError(f"{src}:{n}: unknown PLY header line {raw.strip()!r}")
+    if fmt is None:
+        raise MeshFormatError(f"{src}: PLY header has no format line")
+    return fmt, elements, comments, end.end()
+
+
+def _read_body(data, pos, fmt, elements, src):
+    """``{element: {property: array}}``; lists give ``(lengths, flat values)``."""
+    if fmt == "ascii":
+        return _read_ascii(data, pos, elements, src)
+    out = {}
+    for el in elements:
+        out[el.name], pos = _read_binary_element(data, pos, el, fmt, src)
+    return out
+
+
+def _truncated(el, row, src):
+    return MeshFormatError(
+        f"{src}: element {el.name!r} row {row}: data end early ({el.count} rows declared)"
+    )
+
+
+def _read_binary_element(data, pos, el, endian, src):
+    lists = [p for p in el.props if p.count_code]
+    lengths = {}
+    if lists and el.count:
+        # guess every list is as long as in the first row, then check that guess
+        cur = pos
+        for p in el.props:
+            if p.count_code is None:
+                cur += np.dtype(p.code).itemsize
+                continue
+            count_dt = np.dtype(p.count_code).newbyteorder(endian)
+            if cur + count_dt.itemsize > len(data):
+                raise _truncated(el, 0, src)
+            lengths[p.name] = int(np.frombuffer(data, count_dt, 1, cur)[0])
+            cur += count_dt.itemsize + lengths[p.name] * np.dtype(p.code).itemsize
+    fields = []
+    for p in el.props:
+        if p.count_code is None:
+            fields.append((p.name, np.dtype(p.code).newbyteorder(endian)))
+        else:
+            fields.append((f"{p.name}#n", np.dtype(p.count_code).newbyteorder(endian)))
+            item = np.dtype(p.code).newbyteorder(endian)
+            fields.append((p.name, item, (lengths.get(p.name, 0),)))
+    dtype = np.dtype(fields)
+    if pos + dtype.itemsize * el.count <= len(data):
+        rec = np.frombuffer(data, dtype, el.count, pos)
+        if all((rec[f"{p.name}#n"] == lengths.get(p.name, 0)).all() for p in lists):
+            values = {}
+            for p in el.props:
+                if p.count_code is None:
+                    values[p.name] = rec[p.name].astype(p.code)
+                else:
+                    flat = rec[p.name].astype(p.code).reshape(-1)
+                    values[p.name] = (np.full(el.count, lengths.get(p.name, 0), np.int64), flat)
+            return values, pos + dtype.itemsize * el.count
+    if not lists:
+        raise _truncated(el, (len(data) - pos) // dtype.itemsize, src)
+    return _walk_binary(data, pos, el, endian, src)
+
+
+def _walk_binary(data, pos, el, endian, src):
+    """Records of varying size: find each field's offset in one pass, then gather."""
+    plan = []  # (name, item dtype, count struct or None)
+    for p in el.props:
+        item = np.dtype(p.code).newbyteorder(endian)
+        count = struct.Struct(endian + np.dtype(p.count_code).char) if p.count_code else None
+        plan.append((p.name, item, count))
+    offsets = {name: [] for name, _, _ in plan}
+    counts = {name: [] for name, _, count in plan if count}
+    n = len(data)
+    for row in range(el.count):
+        for name, item, count in plan:
+            if count is None:
+                offsets[name].append(pos)
+                pos += item.itemsize
+            else:
+                if pos + count.size > n:
+                    raise _truncated(el, row, src)
+                k = count.unpack_from(data, pos)[0]
+                pos += count.size
+                offsets[name].append(pos)
+                counts[name].append(k)
+                pos += k * item.itemsize
+        if pos > n:
+            raise _truncated(el, row, src)
+    raw = np.frombuffer(data, np.uint8)
+    values = {}
+    for name, item, count in plan:
+        start = np.asarray(offsets[name], dtype=np.int64)
+        if count is None:
+            values[name] = _gather_items(raw, start, item)
+        else:
+            k = np.asarray(counts[name], dtype=np.int64)
+            first = np.repeat(start, k)
+            rank = np.arange(first.size) - np.repeat(np.cumsum(k) - k, k)
+            values[name] = (k, _gather_items(raw, first + rank * item.itemsize, item))
+    return values, pos
+
+
+def _gather_items(raw, offsets, item):
+    grabbed = raw[offsets[:, None] + np.arange(item.itemsize)]
+    return grabbed.reshape(-1).view(item).astype(item.newbyteorder("="))
+
+
+def _read_ascii(data, pos, elements, src):
+    body = data[pos:]
+    tokens = np.zeros(0) if not body.strip() else None
+    if tokens is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DeprecationWarning)
+            try:
+                tokens = np.fromstring(body, sep=" ")
+            except (ValueError, DeprecationWarning):
+                tokens = None
+    if tokens is None:
+        header_lines = data[:pos].count(b"\n")
+        for n, line in enumerate(body.splitlines(), start=header_lines + 1):
+            for word in line.split():
+                try:
+                    float(word)
+                except ValueError:
+                    raise MeshFormatError(
+                        f"{src}:{n}: cannot parse {word.decode(errors='replace')!r} as a number"
+                    ) from None
+        raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")  # pragma: no cover
+    out, cur = {}, 0
+    for el in elements:
+        out[el.name], cur = _ascii_element(tokens, cur, el, src)
+    return out
+
+
+def _ascii_element(tokens, cur, el, src):
+    if el.count == 0:
+        return {p.name: (np.zeros(0, np.int64), np.zeros(0)) if p.count_code else np.zeros(0)
+                for p in el.props}, cur  # fmt: skip
+    n_tok = tokens.size
+    lengths, probe = [], cur
+    for p in el.props:  # lengths of the first row's lists
+        if p.count_code is None:
+            probe += 1
+            continue
+        if probe >= n_tok:
+            raise _truncated(el, 0, src)
+        lengths.append(int(tokens[probe]))
+        probe += 1 + lengths[-1]
+    width = sum(1 + k if p.count_code else 1 for p, k in _zip_lengths(el, lengths))
+    if cur + width * el.count <= n_tok:
+        table = tokens[cur : cur + width * el.count].reshape(el.count, width)
+        col, values, uniform = 0, {}, True
+        for p, k in _zip_lengths(el, lengths):
+            if p.count_code is None:
+                values[p.name] = table[:, col]
+                col += 1
+            else:
+                uniform &= bool((table[:, col] == k).all())
+                values[p.name] = (np.full(el.count, k, np.int64), table[:, col + 1 : col + 1 + k].reshape(-1))
+                col += 1 + k
+        if uniform:
+            return values, cur + width * el.count
+    elif all(p.count_code is None for p in el.props):
+        raise _truncated(el, (n_tok - cur) // width, src)
+    return _walk_ascii(tokens, cur, el, src)
+
+
+def _zip_lengths(el, lengths):
+    it = iter(lengths)
+    return [(p, next(it) if p.count_code else None) for p in el.props]
+
+
+def _walk_ascii(tokens, cur, el, src):
+    n_tok = tokens.size
+    starts = {p.name: [] for p in el.props}
+    counts = {p.name: [] for p in el.props if p.count_code}
+    for row in range(el.count):
+        for p in el.props:
+            if cur >= n_tok:
+                raise _truncated(el, row, src)
+            if p.count_code is None:
+                starts[p.name].append(cur)
+                cur += 1
+            else:
+                k = int(tokens[cur])
+                starts[p.name].append(cur + 1)
+                counts[p.name].append(k)
+                cur += 1 + k
+        if cur > n_tok:
+            raise _truncated(el, row, src)
+    values = {}
+    for p in el.props:
+        start = np.asarray(starts[p.name], dtype=np.int64)
+        if p.count_code is None:
+            values[p.name] = tokens[start]
+        else:
+            k = np.asarray(counts[p.name], dtype=np.int64)
+            rank = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
+            values[p.name] = (k, tokens[np.repeat(start, k) + rank])
+    return values, cur
+
+
+def _assemble(values, elements, comments, src):
+    names = {el.name: el for el in elements}
+    if "vertex" not in values or "face" not in values:
+        raise InvalidMeshError(f"{src}: PLY needs 'vertex' and 'face' elements")
+    vert, face = values["vertex"], values["face"]
+    missing = [c for c in "xyz" if c not in vert]
+    if missing:
+        raise MeshFormatError(f"{src}: vertex element has no {', '.join(missing)} property")
+    vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
+    bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
+    if bad.size:
+        raise InvalidMeshError(f"{src}: vertex {bad[0]} = {vertices[bad[0]].tolist()} is not finite")
+    list_name = next((n for n in _FACE_LISTS if isinstance(face.get(n), tuple)), None)
+    if list_name is None:
+        raise MeshFormatError(f"{src}: face element has no vertex_indices list")
+    n_corners, corner_v = face[list_name]
+    corner_v = corner_v.astype(np.int64)
+    n_faces = names["face"].count
+    short = np.flatnonzero(n_corners < 3)
+    if short.size:
+        raise InvalidMeshError(
+            f"{src}: face {short[0]}: expected at least 3 corners, got {n_corners[short[0]]}"
+        )
+    out = np.flatnonzero((corner_v < 0) | (corner_v >= len(vertices)))
+    if out.size:
+        f = int(np.searchsorted(np.cumsum(n_corners), out[0], side="right"))
+        raise InvalidMeshError(
+            f"{src}: face {f}: vertex index {corner_v[out[0]]} out of range "
+            f"({len(vertices)} vertices)"
+        )
+    notes = []
+    vertex_uv = next((pair for pair in _UV_NAMES if all(n in vert for n in pair)), None)
+    texcoord = face.get("texcoord") if isinstance(face.get("texcoord"), tuple) else None
+    if texcoord is not None and not texcoord[0].any():
+        texcoord = None
+    keep = np.ones(n_faces, dtype=bool)
+    if texcoord is not None:
+        n_tc, flat = texcoord
+        keep = n_tc > 0
+        wrong = np.flatnonzero(keep & (n_tc != 2 * n_corners))
+        if wrong.size:
+            f = wrong[0]
+            raise MeshFormatError(
+                f"{src}: face {f}: texcoord has {n_tc[f]} values, expected {2 * n_corners[f]} "
+                "(2 per corner)"
+            )
+        uv = flat.astype(np.float64).reshape(-1, 2)
+        corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
+        corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
+        if vertex_uv:
+            notes.append(f"per-face texcoord used; per-vertex {','.join(vertex_uv)} ignored")
+    elif vertex_uv:
+        uv = np.stack([np.asarray(vert[n], dtype=np.float64) for n in vertex_uv], axis=1)
+        corner_uv = corner_v
+    else:
+        raise MissingUVError(
+            f"{src}: no texture coordinates (vertex s,t / u,v or face texcoord properties); "
+            "sampeff needs a UV layout to score (try `sampeff unwrap`)"
+        )
+    n_without = int(n_faces - np.count_nonzero(keep))
+    if n_without == n_faces:
+        raise MissingUVError(f"{src}: none of the {n_faces} faces has texture coordinates")
+    if n_without:
+        notes.append(f"{n_without} of {n_faces} faces have no texcoord: left out")
+    corner_keep = np.repeat(keep, n_corners)
+    n_kept = n_corners[keep]
+    tri, tri_face = fan_triangles(n_kept)
+    n_polygons = int(np.count_nonzero(n_kept > 3))
+    if n_polygons:
+        notes.append(
+            f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated into "
+            f"{int((n_kept[n_kept > 3] - 2).sum())} triangles"
+        )
+    faces = corner_v[corner_keep][tri]
+    uv_faces = corner_uv[corner_keep][tri]
+    textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src)
+    notes.extend(tex_notes)
+    return make_uvmesh(
+        vertices, faces, uv, uv_faces, face_texture, textures,
+        source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
+    )  # fmt: skip
+
+
+def _textures(face, keep, tri_face, comments, src):
+    folder = os.path.dirname(os.path.abspath(src))
+    files = [c.split(None, 1)[1].strip() for c in comments
+             if c.split(None, 1)[0] == "TextureFile" and len(c.split(None, 1)) > 1]  # fmt: skip
+    n_tri = tri_face.size
+    if not files:
+        return (), np.zeros(n_tri, dtype=np.int32), []
+    number = face.get("texnumber")
+    notes = []
+    if isinstance(number, np.ndarray):
+        number = number.astype(np.int64)
+        bad = np.flatnonzero(keep & ((number < 0) | (number >= len(files))))
+        if bad.size:
+            raise InvalidMeshError(
+                f"{src}: face {bad[0]}: texnumber {number[bad[0]]} out of range "
+                f"({len(files)} TextureFile comments)"
+            )
+        per_tri = number[keep][tri_face]
+    else:
+        if len(files) > 1:
+            notes.append(f"{len(files)} TextureFile comments and no texnumber: all faces use the first")
+        per_tri = np.zeros(n_tri, dtype=np.int64)
+    used, first = np.unique(per_tri, return_index=True)
+    used = used[np.argsort(first)]
+    refs = []
+    for k in used.tolist():
+        path = os.path.join(folder, files[k])
+        key = os.path.realpath(path) if os.path.isfile(path) else os.path.normpath(path)
+        label = os.path.basename(files[k])
+        refs.append(MaterialRef(label, key, label, path, path))
+    textures, index, tex_notes = group_textures(refs, name_by_image=True)
+    lookup = np.zeros(len(files), dtype=np.int32)
+    lookup[used] = index
+    return textures, lookup[per_tri], notes + tex_notes
+
+
+# --------------------------------------------------------------------------- writer
+
+
+def save_ply(mesh: UVMesh, path) -> str:
+    """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
+
+    Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
+    texcoord doubles each.  Textures with images become ``comment TextureFile``
+    lines; with several textures a per-face ``texnumber`` (MeshLab's
+    convention) says which one a face uses.
+    """
+    path = os.path.abspath(os.fspath(path))
+    folder = os.path.dirname(path)
+    textures = mesh.textures
+    several = len(textures) > 1
+    header = ["ply", "format binary_little_endian 1.0", "comment written by sampeff"]
+    if several or textures[0].image:
+        for tex in textures:
+            image = tex.image or tex.name
+            try:
+                image = os.path.relpath(os.path.abspath(image), folder) if tex.image else image
+            except ValueError:
+                image = os.path.abspath(image)
+            header.append(f"comment TextureFile {image}")
+    header += [
+        f"element vertex {mesh.n_vertices}",
+        "property double x", "property double y", "property double z",
+        f"element face {mesh.n_faces}",
+        "property list uchar int vertex_indices",
+        "property list uchar double texcoord",
+    ]  # fmt: skip
+    fields = [("n", "u1"), ("v", "<i4", (3,)), ("m", "u1"), ("t", "<f8", (6,))]
+    if several:
+        header.append("property int texnumber")
+        fields.append(("tex", "<i4"))
+    header.append("end_header\n")
+    rec = np.zeros(mesh.n_faces, dtype=np.dtype(fields))
+    rec["n"], rec["m"] = 3, 6
+    rec["v"] = mesh.faces
+    rec["t"] = mesh.uv[mesh.uv_faces].reshape(-1, 6)
+    if several:
+        rec["tex"] = mesh.face_texture
+
+    def write(fh):
+        fh.write("\n".join(header).encode())
+        fh.write(mesh.vertices.astype("<f8").tobytes())
+        fh.write(rec.tobytes())
+
+    write_staged([(path, write)])
+    return path
