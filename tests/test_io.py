@@ -395,3 +395,738 @@ def test_load_mesh_unreadable_file(tmp_path, monkeypatch):
     monkeypatch.setattr(_common, "open", denied, raising=False)  # also denied to root
     with pytest.raises(PermissionError, match=r"Permission denied: '.*locked\.obj'"):
         load_mesh(path)
+
+
+# --------------------------------------------------------------------------- glTF
+
+_PACK = {5126: "f", 5121: "B", 5123: "H", 5125: "I", 5120: "b", 5122: "h"}
+_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3}
+
+
+class GltfBuilder:
+    """Writes glTF buffers with struct, independently of the loader's numpy decoding."""
+
+    def __init__(self):
+        self.bin = bytearray()
+        self.doc = {"asset": {"version": "2.0"}, "buffers": [{}], "bufferViews": [],
+                    "accessors": [], "meshes": [], "nodes": [], "scenes": [], "scene": 0}  # fmt: skip
+
+    def view(self, raw, stride=None):
+        self.bin += b"\0" * (-len(self.bin) % 4)
+        view = {"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(raw)}
+        if stride:
+            view["byteStride"] = stride
+        self.bin += raw
+        self.doc["bufferViews"].append(view)
+        return len(self.doc["bufferViews"]) - 1
+
+    def accessor(self, rows, ctype, atype, *, normalized=False, stride=None, view=True, **extra):
+        n = _NCOMP[atype]
+        acc = {"componentType": ctype, "type": atype, "count": len(rows), **extra}
+        if normalized:
+            acc["normalized"] = True
+        if view:
+            size = struct.calcsize("<" + _PACK[ctype] * n)
+            raw = b"".join(struct.pack("<" + _PACK[ctype] * n, *(r if n > 1 else [r]))
+                           + b"\0" * ((stride or size) - size) for r in rows)  # fmt: skip
+            acc["bufferView"] = self.view(raw, stride)
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def image(self, name, *, uri=None, png=None):
+        images = self.doc.setdefault("images", [])
+        image = {"name": name}
+        if uri is not None:
+            image["uri"] = uri
+        else:
+            image["bufferView"], image["mimeType"] = self.view(png), "image/png"
+        images.append(image)
+        self.doc.setdefault("textures", []).append({"source": len(images) - 1})
+        return len(self.doc["textures"]) - 1
+
+    def material(self, name, texture=None):
+        mat = {"name": name}
+        if texture is not None:
+            mat["pbrMetallicRoughness"] = {"baseColorTexture": {"index": texture}}
+        self.doc.setdefault("materials", []).append(mat)
+        return len(self.doc["materials"]) - 1
+
+    def save_gltf(self, path, bin_name="mesh.bin", *, data_uri=False):
+        doc = json.loads(json.dumps(self.doc))
+        doc["buffers"][0]["byteLength"] = len(self.bin)
+        if data_uri:
+            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(self.bin).decode()
+        else:
+            (path.parent / bin_name).write_bytes(self.bin)
+            doc["buffers"][0]["uri"] = bin_name.replace(" ", "%20")
+        path.write_text(json.dumps(doc))
+        return path
+
+    def save_glb(self, path, byte_length=None):
+        doc = json.loads(json.dumps(self.doc))
+        doc["buffers"][0]["byteLength"] = len(self.bin) if byte_length is None else byte_length
+        path.write_bytes(pack_glb(doc, bytes(self.bin)))
+        return path
+
+
+def pack_glb(doc, binary):
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    binary += b"\0" * (-len(binary) % 4)
+    body = struct.pack("<II", len(text), 0x4E4F534A) + text
+    body += struct.pack("<II", len(binary), 0x004E4942) + binary
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
+
+
+def f32(x):
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+def png_bytes(size):
+    import io
+
+    buf = io.BytesIO()
+    Image.new("RGB", size).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def scene_fixture(tmp_path, rng):
+    """Two primitives (indexed + interleaved, normalized UVs), three instances of
+    mesh 0 (matrix parent × TRS child, plain) and a mirrored instance of mesh 1."""
+    g = GltfBuilder()
+    p0 = rng.normal(size=(5, 3)).tolist()
+    uv0 = rng.random((5, 2)).tolist()
+    idx0 = [0, 1, 2, 2, 3, 4, 4, 1, 0]
+    p1 = rng.normal(size=(3, 3)).tolist()
+    uv1 = [(0, 65535), (32768, 1), (65535, 12345)]
+    make_png(tmp_path / "albedo.png", (32, 16))
+    tex_file = g.image("albedo", uri="albedo.png")
+    tex_again = len(g.doc["textures"])
+    g.doc["textures"].append({"source": 0})
+    tex_embedded = g.image("decal", png=png_bytes((8, 4)))
+    mat_a, mat_b = g.material("A", tex_file), g.material("B", tex_again)
+    mat_c = g.material("C", tex_embedded)
+    prim0 = {"attributes": {"POSITION": g.accessor(p0, 5126, "VEC3"),
+                            "TEXCOORD_0": g.accessor(uv0, 5126, "VEC2")},
+             "indices": g.accessor(idx0, 5123, "SCALAR"), "material": mat_a}  # fmt: skip
+    # interleaved: positions and uvs in one bufferView with byteStride 16
+    raw = b"".join(struct.pack("<3f", *p) + struct.pack("<2H", *t) for p, t in zip(p1, uv1))
+    view = g.view(raw, stride=16)
+    g.doc["accessors"] += [
+        {"bufferView": view, "componentType": 5126, "type": "VEC3", "count": 3},
+        {"bufferView": view, "byteOffset": 12, "componentType": 5123, "type": "VEC2",
+         "count": 3, "normalized": True},
+    ]  # fmt: skip
+    n = len(g.doc["accessors"])
+    prim1 = {"attributes": {"POSITION": n - 2, "TEXCOORD_0": n - 1}, "material": mat_b}
+    prim2 = {"attributes": {"POSITION": g.accessor(p1, 5126, "VEC3"),
+                            "TEXCOORD_0": g.accessor(uv0[:3], 5126, "VEC2")}, "material": mat_c}  # fmt: skip
+    g.doc["meshes"] = [{"name": "body", "primitives": [prim0, prim1]}, {"primitives": [prim2]}]
+    parent = np.array([[0, -2, 0, 1], [2, 0, 0, 2], [0, 0, 2, 3], [0, 0, 0, 1.0]])
+    q = Rotation.random(random_state=7).as_quat()  # x, y, z, w
+    g.doc["nodes"] = [
+        {"matrix": parent.T.reshape(-1).tolist(), "children": [1]},
+        {"mesh": 0, "rotation": q.tolist(), "translation": [0.5, -1, 2], "scale": [1, 3, 0.5]},
+        {"mesh": 0},
+        {"mesh": 1, "scale": [-1, 1, 1]},
+    ]
+    g.doc["scenes"] = [{"nodes": [0, 2, 3]}]
+    child = np.eye(4)
+    child[:3, :3] = Rotation.from_quat(q).as_matrix() @ np.diag([1, 3, 0.5])
+    child[:3, 3] = [0.5, -1, 2]
+    world = [parent @ child, np.eye(4)]
+    # expected per-corner arrays, computed from the values written
+    tri0 = np.array(idx0).reshape(-1, 3)
+    uv0e = f32(uv0) * [1, -1] + [0, 1]
+    uv1e = np.array(uv1) / 65535.0 * [1, -1] + [0, 1]
+    exp_p, exp_uv, exp_tex = [], [], []
+    for w in world:
+        for pts, tri, uv, tex in ((p0, tri0, uv0e, "albedo"), (p1, np.array([[0, 1, 2]]), uv1e, "albedo")):
+            xyz = f32(pts) @ w[:3, :3].T + w[:3, 3]
+            exp_p.append(xyz[tri])
+            exp_uv.append(uv[tri])
+            exp_tex += [tex] * len(tri)
+    mirrored = np.array([[0, 2, 1]])  # winding reversed under the mirror
+    exp_p.append((f32(p1) * [-1, 1, 1])[mirrored])
+    exp_uv.append((f32(uv0[:3]) * [1, -1] + [0, 1])[mirrored])
+    exp_tex.append("decal")
+    return g, np.concatenate(exp_p), np.concatenate(exp_uv), exp_tex
+
+
+def check_scene(m, exp_p, exp_uv, exp_tex):
+    got_p, got_uv = corners(m)
+    assert np.allclose(got_p, exp_p, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(got_p[-1], exp_p[-1])  # untransformed... except the mirror
+    assert np.array_equal(got_uv, exp_uv)  # float64 first, then 1 - v: exact
+    assert [m.textures[t].name for t in m.face_texture] == exp_tex
+    albedo, decal = m.textures
+    assert (albedo.name, albedo.size, albedo.materials) == ("albedo", (32, 16), ("A", "B"))
+    assert (decal.name, decal.size, decal.materials, decal.image) == ("decal", (8, 4), ("C",), None)
+    assert "glTF v flipped to v-up (v = 1 - v)" in m.notes
+
+
+def test_gltf_nodes_primitives_and_v_flip(tmp_path, rng):
+    g, exp_p, exp_uv, exp_tex = scene_fixture(tmp_path, rng)
+    m = load_mesh(g.save_gltf(tmp_path / "scene.gltf", "my mesh.bin"))
+    check_scene(m, exp_p, exp_uv, exp_tex)
+    assert m.n_faces == 2 * (3 + 1) + 1 and m.n_faces_without_uv == 0
+    glb = load_mesh(g.save_glb(tmp_path / "scene.glb"))
+    check_scene(glb, exp_p, exp_uv, exp_tex)
+    for name in ("vertices", "faces", "uv", "uv_faces", "face_texture"):
+        assert np.array_equal(getattr(m, name), getattr(glb, name))
+    embedded = load_gltf(g.save_gltf(tmp_path / "inline.gltf", data_uri=True))
+    assert np.array_equal(embedded.uv, m.uv) and np.array_equal(embedded.vertices, m.vertices)
+
+
+def test_gltf_untransformed_corners_match_struct_decode(tmp_path, rng):
+    """The loader's numpy decode against a struct decode of the same bytes."""
+    g, *_ = scene_fixture(tmp_path, rng)
+    g.doc["nodes"] = [{"mesh": 0}]
+    g.doc["scenes"] = [{"nodes": [0]}]
+    path = g.save_glb(tmp_path / "plain.glb")
+    m = load_gltf(path)
+    data = path.read_bytes()
+    doc = json.loads(data[20 : 20 + struct.unpack_from("<I", data, 12)[0]])
+    binary = data[20 + struct.unpack_from("<I", data, 12)[0] + 8 :]
+
+    def decode(a):
+        acc = doc["accessors"][a]
+        view = doc["bufferViews"][acc["bufferView"]]
+        n, code = _NCOMP[acc["type"]], _PACK[acc["componentType"]]
+        size = struct.calcsize("<" + code * n)
+        base = view["byteOffset"] + acc.get("byteOffset", 0)
+        rows = [struct.unpack_from("<" + code * n, binary, base + i * view.get("byteStride", size))
+                for i in range(acc["count"])]  # fmt: skip
+        if acc.get("normalized"):
+            rows = [[c / 65535.0 for c in r] for r in rows]
+        return [list(map(float, r)) for r in rows]
+
+    exp_p, exp_uv = [], []
+    for prim in doc["meshes"][0]["primitives"]:
+        pos, uv = decode(prim["attributes"]["POSITION"]), decode(prim["attributes"]["TEXCOORD_0"])
+        idx = [int(r[0]) for r in decode(prim["indices"])] if "indices" in prim else range(len(pos))
+        for k in range(0, len(idx), 3):
+            exp_p.append([pos[i] for i in idx[k : k + 3]])
+            exp_uv.append([[uv[i][0], 1.0 - uv[i][1]] for i in idx[k : k + 3]])
+    assert_same_corners(m, np.array(exp_p), np.array(exp_uv))
+
+
+def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
+    g = GltfBuilder()
+    pts = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (2, 0.5, 0)]
+    pos = g.accessor(pts, 5126, "VEC3")
+    t0 = g.accessor([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)], 5120, "VEC2", normalized=True)
+    t1 = g.accessor([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)], 5121, "VEC2", normalized=True)
+    t0_sparse = g.accessor([(0.0, 0.0)] * 5, 5126, "VEC2")
+    g.doc["accessors"][t0_sparse]["sparse"] = {
+        "count": 2,
+        "indices": {"bufferView": g.view(struct.pack("<2B", 1, 4)), "componentType": 5121},
+        "values": {"bufferView": g.view(struct.pack("<4f", 0.5, 0.25, 1, 1))},
+    }
+    zeros = g.accessor([(0, 0, 0)] * 3, 5126, "VEC3", view=False)
+    g.doc["accessors"][zeros]["sparse"] = {
+        "count": 2,
+        "indices": {"bufferView": g.view(struct.pack("<2H", 1, 2)), "componentType": 5123},
+        "values": {"bufferView": g.view(struct.pack("<6f", 1, 0, 0, 0, 1, 0))},
+    }
+    strip = {"attributes": {"POSITION": pos, "TEXCOORD_0": t0, "TEXCOORD_1": t1}, "mode": 5}
+    fan = {"attributes": {"POSITION": pos, "TEXCOORD_0": t0_sparse}, "mode": 6}
+    lines = {"attributes": {"POSITION": pos, "TEXCOORD_0": t0}, "mode": 1}
+    t3 = g.accessor([(0, 0), (0.5, 0.25), (1, 1)], 5126, "VEC2")
+    sparse_pos = {"attributes": {"POSITION": zeros, "TEXCOORD_0": t3},
+                  "indices": g.accessor([0, 1, 2], 5121, "SCALAR")}  # fmt: skip
+    g.doc["meshes"] = [{"primitives": [strip, fan, lines, sparse_pos]}]
+    g.doc["nodes"] = [{"mesh": 0}]
+    g.doc["scenes"] = [{"nodes": [0]}]
+    path = g.save_glb(tmp_path / "modes.glb")
+    m = load_mesh(path)
+    strip_tris = [[0, 1, 2], [1, 3, 2], [2, 3, 4]]  # {i, i+1+i%2, i+2-i%2}
+    fan_tris = [[1, 2, 0], [2, 3, 0], [3, 4, 0]]  # {i+1, i+2, 0}
+    p = np.array(pts, dtype=np.float64)
+    uv0 = np.maximum(np.array([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)]) / 127.0, -1)
+    uvs = np.array([(0, 0), (0.5, 0.25), (0, 0), (0, 0), (1, 1)])
+    exp_p = np.concatenate([p[strip_tris], p[fan_tris], np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]])])
+    exp_uv = np.concatenate([uv0[strip_tris], uvs[fan_tris], uvs[[[0, 1, 4]]]]) * [1, -1] + [0, 1]
+    assert_same_corners(m, exp_p, exp_uv)
+    assert "mesh 0 primitive 2 (mode LINES) skipped: not triangles" in m.notes
+    m1 = load_mesh(path, uv_set=1)
+    assert m1.n_faces == 3 and m1.n_faces_without_uv == 4
+    assert "4 of 7 triangles have no TEXCOORD_1: left out" in m1.notes
+    uv1 = np.array([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)]) / 255.0 * [1, -1] + [0, 1]
+    assert np.array_equal(m1.uv[m1.uv_faces[:3]], uv1[strip_tris])
+    with pytest.raises(MissingUVError, match=r"no primitive has TEXCOORD_2 \(texture coordinate sets present: TEXCOORD_0, TEXCOORD_1\)"):
+        load_mesh(path, uv_set=2)
+    with pytest.raises(ValueError, match="uv_set: expected a non-negative integer"):
+        load_gltf(path, uv_set=-1)
+
+
+def test_gltf_without_scene_or_nodes(tmp_path):
+    g = GltfBuilder()
+    prim = {"attributes": {"POSITION": g.accessor([(0, 0, 0), (1, 0, 0), (0, 1, 0)], 5126, "VEC3"),
+                           "TEXCOORD_0": g.accessor([(0, 0), (1, 0), (0, 1)], 5126, "VEC2")}}  # fmt: skip
+    g.doc["meshes"] = [{"primitives": [prim]}]
+    del g.doc["scene"]
+    g.doc["scenes"] = []
+    g.doc["nodes"] = [{"children": [1], "translation": [1, 0, 0]}, {"mesh": 0}]
+    m = load_gltf(g.save_glb(tmp_path / "roots.glb"))  # root nodes: node 0 only
+    assert m.vertices[:, 0].tolist() == [1, 2, 1]
+    g.doc["nodes"] = []
+    m = load_gltf(g.save_glb(tmp_path / "bare.glb"))
+    assert m.vertices.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    assert "no nodes: every mesh read once, untransformed" in m.notes
+    g.doc["meshes"][0]["primitives"][0]["mode"] = 0
+    with pytest.raises(InvalidMeshError, match=r"no triangles"):
+        load_gltf(g.save_glb(tmp_path / "points.glb"))
+
+
+def draco_glb(tmp_path, rng, name="draco.glb"):
+    import DracoPy
+
+    v, vt, quads, quad_vt = seamed_grid(4, rng)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    tex = rng.random((len(v), 2))
+    blob = DracoPy.encode(v, faces, tex_coord=tex, quantization_bits=16, preserve_order=True)
+    decoded = DracoPy.decode(blob)
+    ids = {a["attribute_type"]: a["unique_id"] for a in decoded.attributes}  # 0 position, 3 texcoord
+    g = GltfBuilder()
+    view = g.view(blob)
+    pos = g.accessor([(0, 0, 0)] * len(v), 5126, "VEC3", view=False)
+    uv = g.accessor([(0, 0)] * len(v), 5126, "VEC2", view=False)
+    idx = g.accessor([0] * faces.size, 5125, "SCALAR", view=False)
+    ext = {"bufferView": view, "attributes": {"POSITION": ids[0], "TEXCOORD_0": ids[3]}}
+    g.doc["meshes"] = [{"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx,
+                                        "extensions": {"KHR_draco_mesh_compression": ext}}]}]  # fmt: skip
+    g.doc["extensionsUsed"] = g.doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    g.doc["nodes"] = [{"mesh": 0}]
+    g.doc["scenes"] = [{"nodes": [0]}]
+    return g.save_glb(tmp_path / name), decoded, v, tex, faces
+
+
+def test_gltf_draco(tmp_path, rng):
+    path, decoded, v, tex, faces = draco_glb(tmp_path, rng)
+    m = load_mesh(path)
+    dpos = np.asarray(decoded.points, dtype=np.float64)
+    duv = np.asarray(decoded.tex_coord, dtype=np.float64) * [1, -1] + [0, 1]
+    dfaces = np.asarray(decoded.faces)
+    assert_same_corners(m, dpos[dfaces], duv[dfaces])
+    assert np.allclose(m.vertices[m.faces], v[faces], atol=1e-4)  # 16-bit quantization
+    assert np.allclose(m.uv[m.uv_faces], (tex * [1, -1] + [0, 1])[faces], atol=1e-6)
+
+
+def test_gltf_draco_without_dracopy(tmp_path, rng, monkeypatch):
+    path, *_ = draco_glb(tmp_path, rng)
+    monkeypatch.setitem(sys.modules, "DracoPy", None)  # import fails
+    with pytest.raises(MeshFormatError, match=r"mesh 0 primitive 0: uses KHR_draco_mesh_compression; install the DracoPy package"):
+        load_gltf(path)
+
+
+def _broken(g, tmp_path, edit, name="bad.gltf"):
+    edit(g.doc)
+    return g.save_gltf(tmp_path / name)
+
+
+def small_gltf():
+    g = GltfBuilder()
+    prim = {"attributes": {"POSITION": g.accessor([(0, 0, 0), (1, 0, 0), (0, 1, 0)], 5126, "VEC3"),
+                           "TEXCOORD_0": g.accessor([(0, 0), (1, 0), (0, 1)], 5126, "VEC2")},
+            "indices": g.accessor([0, 1, 2], 5123, "SCALAR")}  # fmt: skip
+    g.doc["meshes"] = [{"name": "m", "primitives": [prim]}]
+    g.doc["nodes"] = [{"mesh": 0}]
+    g.doc["scenes"] = [{"nodes": [0]}]
+    return g
+
+
+@pytest.mark.parametrize(
+    "edit, error, message",
+    [
+        (lambda d: d["accessors"][0].update(count=4), MeshFormatError,
+         "mesh 0 ('m') primitive 0: POSITION: accessor 0: needs bytes [0, 48) of bufferView 0, which has 36"),
+        (lambda d: d["bufferViews"][0].update(byteLength=400), MeshFormatError,
+         "bufferView 0 spans bytes [0, 400) of buffer 0, which has"),
+        (lambda d: d["accessors"][2].update(byteOffset=2, count=3), MeshFormatError, "accessor 2: needs bytes [2, 8)"),
+        (lambda d: d["meshes"][0]["primitives"][0].update(indices=9), MeshFormatError,
+         "indices: accessors index 9 out of range (3 accessors)"),
+        (lambda d: d["meshes"][0]["primitives"][0].update(mode=9), MeshFormatError, "primitive 0: unknown mode 9"),
+        (lambda d: d["meshes"][0]["primitives"][0]["attributes"].pop("POSITION"), MeshFormatError,
+         "no POSITION attribute"),
+        (lambda d: d["accessors"][0].update(componentType=5130), MeshFormatError,
+         "accessor 0: unsupported componentType 5130"),
+        (lambda d: d["accessors"][2].update(componentType=5126, count=1), MeshFormatError,
+         "indices: accessor 2: indices must be integers, got float"),
+        (lambda d: d["accessors"][2].update(count=2), MeshFormatError, "2 indices, not a multiple of 3"),
+        (lambda d: d["accessors"][1].update(type="VEC3", count=2), MeshFormatError,
+         "TEXCOORD_0 has shape (2, 3), expected (3, 2)"),
+        (lambda d: d.update(extensionsRequired=["EXT_meshopt_compression"]), MeshFormatError,
+         "requires EXT_meshopt_compression, which sampeff cannot decode"),
+        (lambda d: d["buffers"][0].update(uri="gone.bin"), MeshFormatError, "buffer 0: file 'gone.bin' not found"),
+        (lambda d: d["nodes"][0].update(children=[0]), MeshFormatError, "node hierarchy has a cycle"),
+    ],
+)  # fmt: skip
+def test_gltf_errors_name_mesh_primitive_accessor(tmp_path, edit, error, message):
+    g = small_gltf()
+    uri_edit = "gone.bin" in message
+    path = g.save_gltf(tmp_path / "bad.gltf")
+    doc = json.loads(path.read_text())
+    edit(doc)
+    if not uri_edit:
+        doc["buffers"][0]["uri"] = "mesh.bin"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(error, match=re.escape(message)):
+        load_gltf(path)
+
+
+def test_gltf_index_out_of_range_and_nan(tmp_path):
+    g = small_gltf()
+    g.bin[36 + 24 + 4 : 36 + 24 + 6] = struct.pack("<H", 7)
+    with pytest.raises(MeshFormatError, match=re.escape("mesh 0 ('m') primitive 0: indices[2] = 7 out of range (3 vertices)")):
+        load_gltf(g.save_glb(tmp_path / "idx.glb"))
+    g = small_gltf()
+    g.bin[12:16] = struct.pack("<f", float("nan"))
+    with pytest.raises(InvalidMeshError, match=re.escape("primitive 0: POSITION[1] = [nan, 0.0, 0.0] is not finite")):
+        load_gltf(g.save_glb(tmp_path / "nan.glb"))
+
+
+def test_gltf_container_errors(tmp_path):
+    g = small_gltf()
+    good = g.save_glb(tmp_path / "good.glb").read_bytes()
+    cases = {
+        "magic.glb": (b"glTX" + good[4:], "not a GLB file (magic b'glTX', expected b'glTF')"),
+        "short.glb": (good[:8], "truncated GLB header (8 bytes)"),
+        "cut.glb": (good[:-10], f"truncated GLB: header says {len(good)} bytes, file has {len(good) - 10}"),
+        "version.glb": (good[:4] + struct.pack("<I", 1) + good[8:], "GLB version 1"),
+    }
+    for name, (data, message) in cases.items():
+        with pytest.raises(MeshFormatError, match=re.escape(message)):
+            load_gltf(write(tmp_path / name, data))
+    write(tmp_path / "bad.gltf", "{not json")
+    with pytest.raises(MeshFormatError, match=r"bad\.gltf: invalid glTF JSON"):
+        load_mesh(tmp_path / "bad.gltf")
+    with pytest.raises(MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"):
+        load_gltf(g.save_glb(tmp_path / "len.glb", byte_length=10_000))
+
+
+def test_gltf_missing_texture_image_is_a_note(tmp_path):
+    g = small_gltf()
+    tex = g.image("skin", uri="textures/skin%20tone.png")
+    g.doc["meshes"][0]["primitives"][0]["material"] = g.material("M", tex)
+    m = load_gltf(g.save_gltf(tmp_path / "s.gltf"))
+    assert m.textures[0].name == "skin" and m.textures[0].size is None
+    assert m.textures[0].image == str(tmp_path / "textures" / "skin tone.png")
+    assert any("'skin'" in n and "not found" in n for n in m.notes)
+    (tmp_path / "textures").mkdir()
+    make_png(tmp_path / "textures" / "skin tone.png", (4, 2))
+    assert load_gltf(tmp_path / "s.gltf").textures[0].size == (4, 2)
+
+
+# --------------------------------------------------------------------------- PLY
+
+_PLY_TYPES = {"float": "f", "double": "d", "uchar": "B", "char": "b", "ushort": "H", "short": "h",
+              "int": "i", "uint": "I"}  # fmt: skip
+
+
+def num(x):
+    return str(x) if isinstance(x, int | np.integer) else repr(float(x))
+
+
+def write_ply(path, fmt, elements, comments=()):
+    """PLY writer for tests: ``elements`` = [(name, [(prop, type or (count_t, item_t))], rows)]."""
+    head = ["ply", f"format {fmt} 1.0", *[f"comment {c}" for c in comments]]
+    for name, props, rows in elements:
+        head.append(f"element {name} {len(rows)}")
+        for prop, kind in props:
+            head.append(f"property list {kind[0]} {kind[1]} {prop}" if isinstance(kind, tuple)
+                        else f"property {kind} {prop}")  # fmt: skip
+    head.append("end_header")
+    out = ("\n".join(head) + "\n").encode()
+    end = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt)
+    for _, props, rows in elements:
+        for row in rows:
+            if end is None:
+                words = []
+                for (prop, kind), value in zip(props, row):
+                    words += [str(len(value)), *map(num, value)] if isinstance(kind, tuple) else [num(value)]
+                out += (" ".join(words) + "\n").encode()
+                continue
+            for (prop, kind), value in zip(props, row):
+                if isinstance(kind, tuple):
+                    out += struct.pack(end + _PLY_TYPES[kind[0]], len(value))
+                    out += struct.pack(end + _PLY_TYPES[kind[1]] * len(value), *value)
+                else:
+                    out += struct.pack(end + _PLY_TYPES[kind], value)
+    path.write_bytes(out)
+    return path
+
+
+def ply_fixture(rng, *, per_face, polygons=False):
+    """Vertices with normals and colours around the UVs, faces (some quads) and an
+    extra element; returns (elements, expected corner positions, expected corner UVs)."""
+    n = 9
+    pos = f32(rng.normal(size=(n, 3)))
+    st = f32(rng.random((n, 2)))
+    faces = [[0, 1, 2], [2, 1, 3], [3, 4, 5], [5, 6, 7], [7, 8, 0]]
+    if polygons:
+        faces[1], faces[3] = [2, 1, 3, 4], [5, 6, 7, 8, 0]
+    vprops = [("x", "float"), ("nx", "float"), ("y", "float"), ("z", "double"), ("red", "uchar")]
+    vrows = [(p[0], 0.0, p[1], p[2], 7) for p in pos]
+    if not per_face:
+        vprops += [("s", "float"), ("t", "float")]
+        vrows = [r + tuple(uv) for r, uv in zip(vrows, st)]
+    fprops = [("flags", "uchar"), ("vertex_indices", ("uchar", "int"))]
+    corner_uv = [[tuple(f32(rng.random(2))) for _ in f] for f in faces]
+    frows = [(1, tuple(f)) for f in faces]
+    if per_face:
+        fprops.append(("texcoord", ("uchar", "float")))
+        frows = [r + (tuple(x for uv in cu for x in uv),) for r, cu in zip(frows, corner_uv)]
+    fprops.append(("quality", "double"))
+    frows = [r + (0.5,) for r in frows]
+    elements = [("vertex", vprops, vrows), ("face", fprops, frows),
+                ("edge", [("vertex1", "int"), ("vertex2", "int")], [(0, 1), (1, 2)])]  # fmt: skip
+    exp_p, exp_uv = [], []
+    for f, cu in zip(faces, corner_uv):
+        for k in range(1, len(f) - 1):
+            tri = [0, k, k + 1]
+            exp_p.append(pos[[f[i] for i in tri]])
+            exp_uv.append(np.array([cu[i] for i in tri]) if per_face else st[[f[i] for i in tri]])
+    return elements, np.array(exp_p), np.array(exp_uv)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
+@pytest.mark.parametrize("per_face", [False, True], ids=["vertex_st", "face_texcoord"])
+@pytest.mark.parametrize("polygons", [False, True], ids=["triangles", "polygons"])
+def test_ply_formats_match_struct_written_values(tmp_path, rng, fmt, per_face, polygons):
+    elements, exp_p, exp_uv = ply_fixture(rng, per_face=per_face, polygons=polygons)
+    path = write_ply(tmp_path / "m.ply", fmt, elements)
+    m = load_mesh(path)
+    assert_same_corners(m, exp_p, exp_uv)
+    assert m.n_polygons == (2 if polygons else 0)
+    n_corners = sum(len(row[1]) for row in elements[1][2])
+    assert m.n_vertices == 9 and len(m.uv) == (n_corners if per_face else 9)
+
+
+def test_ply_cross_checked_with_pymeshlab(tmp_path, rng):
+    elements, exp_p, exp_uv = ply_fixture(rng, per_face=True)
+    elements = elements[:2]
+    elements[0] = ("vertex", elements[0][1][:1] + elements[0][1][2:4], [(r[0], r[2], r[3]) for r in elements[0][2]])
+    elements[1] = ("face", [elements[1][1][1], elements[1][1][2]], [(r[1], r[2]) for r in elements[1][2]])
+    path = write_ply(tmp_path / "wedge.ply", "binary_little_endian", elements)
+    m = load_ply(path)
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    ref = ms.current_mesh()
+    assert np.array_equal(ref.vertex_matrix()[ref.face_matrix()], m.vertices[m.faces])
+    assert np.array_equal(ref.wedge_tex_coord_matrix(), m.uv[m.uv_faces].reshape(-1, 2))
+
+
+def test_ply_texture_files_and_texnumber(tmp_path, rng):
+    make_png(tmp_path / "a.png", (20, 10))
+    make_png(tmp_path / "b.png", (5, 50))
+    pos = rng.random((4, 3)).tolist()
+    elements = [
+        ("vertex", [("x", "double"), ("y", "double"), ("z", "double"), ("texture_u", "float"),
+                    ("texture_v", "float")], [tuple(p) + (0.25, 0.5) for p in pos]),
+        ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")],
+         [((0, 1, 2), 1), ((0, 2, 3), 0), ((1, 2, 3), 1)]),
+    ]  # fmt: skip
+    path = write_ply(tmp_path / "tex.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"])
+    m = load_ply(path)
+    assert [(t.name, t.size) for t in m.textures] == [("b.png", (5, 50)), ("a.png", (20, 10))]
+    assert m.face_texture.tolist() == [0, 1, 0]
+    assert m.textures[0].image == str(tmp_path / "b.png")
+    elements[1] = ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")], [((0, 1, 2), 2)])
+    with pytest.raises(InvalidMeshError, match=r"face 0: texnumber 2 out of range \(2 TextureFile comments\)"):
+        load_ply(write_ply(tmp_path / "bad.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]))
+
+
+def test_ply_faces_without_texcoord_left_out(tmp_path):
+    elements = [
+        ("vertex", [("x", "float"), ("y", "float"), ("z", "float")], [(0, 0, 0), (1, 0, 0), (0, 1, 0)]),
+        ("face", [("vertex_indices", ("uchar", "int")), ("texcoord", ("uchar", "float"))],
+         [((0, 1, 2), (0, 0, 1, 0, 0, 1)), ((0, 2, 1), ())]),
+    ]  # fmt: skip
+    m = load_ply(write_ply(tmp_path / "some.ply", "binary_little_endian", elements))
+    assert m.n_faces == 1 and m.n_faces_without_uv == 1
+    assert "1 of 2 faces have no texcoord: left out" in m.notes
+
+
+PLY_V = [("x", "float"), ("y", "float"), ("z", "float"), ("s", "float"), ("t", "float")]
+PLY_ROWS = [(0, 0, 0, 0, 0), (1, 0, 0, 1, 0), (0, 1, 0, 0, 1)]
+PLY_F = [("vertex_indices", ("uchar", "int"))]
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_ply_errors(tmp_path, fmt):
+    def load(faces, vprops=PLY_V, vrows=PLY_ROWS, fprops=PLY_F):
+        return load_ply(write_ply(tmp_path / "e.ply", fmt, [("vertex", vprops, vrows), ("face", fprops, faces)]))
+
+    with pytest.raises(InvalidMeshError, match=r"e\.ply: face 1: vertex index 3 out of range \(3 vertices\)"):
+        load([((0, 1, 2),), ((0, 1, 3),)])
+    with pytest.raises(InvalidMeshError, match=r"face 0: expected at least 3 corners, got 2"):
+        load([((0, 1),)])
+    with pytest.raises(MissingUVError, match=r"e\.ply: no texture coordinates .*sampeff unwrap"):
+        load([((0, 1, 2),)], PLY_V[:3], [r[:3] for r in PLY_ROWS])
+    with pytest.raises(MeshFormatError, match=r"face 0: texcoord has 4 values, expected 6"):
+        load([((0, 1, 2), (0, 0, 1, 1))], fprops=PLY_F + [("texcoord", ("uchar", "float"))])
+    with pytest.raises(MeshFormatError, match=r"vertex element has no z property"):
+        load([((0, 1, 2),)], PLY_V[:2] + PLY_V[3:], [r[:2] + r[3:] for r in PLY_ROWS])
+    nan_rows = [(0, float("nan"), 0, 0, 0)] + PLY_ROWS[1:]
+    with pytest.raises(InvalidMeshError, match=r"vertex 0 = \[0.0, nan, 0.0\] is not finite"):
+        load([((0, 1, 2),)], vrows=nan_rows)
+    with pytest.raises(MissingUVError, match=r"uv_set=1"):
+        load_ply(tmp_path / "e.ply", uv_set=1)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
+@pytest.mark.parametrize("polygons", [False, True])
+def test_ply_truncated_names_element_and_row(tmp_path, fmt, polygons):
+    faces = [((0, 1, 2),)] * 4 + ([((0, 1, 2, 0),)] if polygons else [((0, 2, 1),)])
+    path = write_ply(tmp_path / "t.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", PLY_F, faces)])
+    data = path.read_bytes()
+    cut = data[: -4 if fmt == "ascii" else -9]  # inside the last face
+    with pytest.raises(MeshFormatError, match=r"t\.ply: element 'face' row 4: data end early \(5 rows declared\)"):
+        load_ply(write(tmp_path / "t.ply", cut))
+    head = data[: data.index(b"end_header")]
+    with pytest.raises(MeshFormatError, match=r"element 'vertex' row 1: data end early"):
+        load_ply(write(tmp_path / "t.ply", data[: len(head) + 11 + (12 if fmt == "ascii" else 20)]))
+
+
+def test_ply_header_errors(tmp_path):
+    cases = {
+        b"PLY\n": "not a PLY file",
+        b"ply\nformat ascii 1.0\nelement vertex 1\n": "PLY header has no end_header line",
+        b"ply\nformat binary 1.0\nend_header\n": "h.ply:2: unknown PLY format 'format binary 1.0'",
+        b"ply\nelement vertex 1\nend_header\n": "PLY header has no format line",
+        b"ply\nformat ascii 1.0\nproperty float x\nend_header\n": "h.ply:3: property before any element",
+        b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\nend_header\n": "h.ply:4: bad property line",
+        b"ply\nformat ascii 1.0\nelement vertex x\nend_header\n": "h.ply:3: bad element line",
+        b"ply\nformat ascii 1.0\nbogus\nend_header\n": "h.ply:3: unknown PLY header line 'bogus'",
+        b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n": "needs 'vertex' and 'face' elements",
+        b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement face 0\n"
+        b"property list uchar int vertex_indices\nend_header\n0 x\n": "h.ply:8: cannot parse 'x' as a number",
+    }
+    for data, message in cases.items():
+        with pytest.raises(MeshFormatError if "needs" not in message else InvalidMeshError, match=re.escape(message)):
+            load_ply(write(tmp_path / "h.ply", data))
+
+
+# --------------------------------------------------------------------------- writers
+
+
+def textured_mesh(tmp_path, rng, *, exact32=False):
+    """A seamed grid on three textures: an image with a space in its name, none, default."""
+    v, vt, quads, quad_vt = seamed_grid(5, rng)
+    if exact32:  # values float32 holds exactly, and so does 1 - v
+        v, vt = np.round(v * 1024) / 1024, np.round(vt * 1024) / 1024
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    uv_faces = np.concatenate([quad_vt[:, [0, 1, 2]], quad_vt[:, [0, 2, 3]]])
+    texture = (np.arange(len(faces)) * 7 // len(faces)) % 3
+    (tmp_path / "img").mkdir(exist_ok=True)
+    image = make_png(tmp_path / "img" / "paint coat.png", (8, 16))
+    textures = (Texture("painted", str(image), (8, 16), ("painted",)),
+                Texture("plain", None, None, ("plain",)), Texture("default"))  # fmt: skip
+    return make_uvmesh(v, faces, vt, uv_faces, texture, textures)
+
+
+def only_files(folder):
+    return sorted(p.name for p in folder.iterdir() if p.is_file())
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply", ".glb"])
+def test_writers_round_trip(tmp_path, rng, suffix):
+    mesh = textured_mesh(tmp_path, rng, exact32=suffix == ".glb")
+    out = tmp_path / "out"
+    out.mkdir()
+    path = save_mesh(mesh, out / f"round trip{suffix}")
+    assert path == str(out / f"round trip{suffix}")
+    back = load_mesh(path)
+    order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
+    want_p, want_uv = corners(mesh)
+    assert_same_corners(back, want_p[order], want_uv[order])
+    names = [t.name for t in back.textures]
+    if suffix == ".ply":
+        assert names == ["paint coat.png", "plain", "default"]
+    else:
+        assert names == ["painted", "plain", "default"]
+        assert back.textures[0].size == (8, 16)
+    assert [names[t] for t in back.face_texture] == [names[t] for t in mesh.face_texture[order]]
+    expected = {".obj": ["round trip.mtl", "round trip.obj"]}.get(suffix, [f"round trip{suffix}"])
+    assert only_files(out) == expected  # and no temporary files
+    if suffix == ".obj":
+        assert np.array_equal(back.vertices, mesh.vertices) and np.array_equal(back.uv, mesh.uv)
+        assert np.array_equal(back.faces, mesh.faces) and np.array_equal(back.uv_faces, mesh.uv_faces)
+        assert "map_Kd ../img/paint coat.png" in (out / "round trip.mtl").read_text()
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".ply", ".glb"])
+def test_writers_leave_nothing_on_failure(tmp_path, rng, suffix, monkeypatch):
+    mesh = textured_mesh(tmp_path, rng)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / f"keep{suffix}").write_text("old")
+
+    def fail(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", fail)  # every writer syncs before renaming
+    with pytest.raises(OSError, match="No space left"):
+        save_mesh(mesh, out / f"keep{suffix}")
+    assert only_files(out) == [f"keep{suffix}"] and (out / f"keep{suffix}").read_text() == "old"
+
+
+def test_obj_writer_failure_midway_leaves_no_mtl(tmp_path, rng, monkeypatch):
+    mesh = textured_mesh(tmp_path, rng)
+    calls = []
+
+    def broken(fh, fmt, rows, batch=1 << 16):
+        calls.append(fmt)
+        if fmt.startswith("f "):
+            fh.write(b"f 1/1 2/2")
+            raise RuntimeError("formatting failed")
+        _write_lines(fh, fmt, rows, batch)
+
+    _write_lines = _obj._write_lines
+    monkeypatch.setattr(_obj, "_write_lines", broken)
+    with pytest.raises(RuntimeError, match="formatting failed"):
+        save_mesh(mesh, tmp_path / "half.obj")
+    assert calls and not list(tmp_path.glob("half*")) and not list(tmp_path.glob(".half*"))
+
+
+def test_save_mesh_errors(tmp_path, rng):
+    mesh = textured_mesh(tmp_path, rng)
+    with pytest.raises(MeshFormatError, match=r"unsupported output format '\.gltf'; expected one of \.obj, \.glb, \.ply"):
+        save_mesh(mesh, tmp_path / "x.gltf")
+    with pytest.raises(FileNotFoundError):
+        save_mesh(mesh, tmp_path / "no such folder" / "x.obj")
+
+
+def test_write_atomic(tmp_path, monkeypatch):
+    target = tmp_path / "report.json"
+    assert write_atomic(target, b"\x00\x01") == str(target)
+    assert target.read_bytes() == b"\x00\x01"
+    write_atomic(target, "é\n")
+    assert target.read_text(encoding="utf-8") == "é\n"
+    write_atomic(target, lambda fh: fh.write(b"from a callback"))
+    assert target.read_bytes() == b"from a callback"
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~umask  # not mkstemp's 0600
+
+    def broken(fh):
+        fh.write(b"partial")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_atomic(target, broken)
+    assert target.read_bytes() == b"from a callback" and only_files(tmp_path) == ["report.json"]
+
+    def no_rename(src, dst):
+        raise PermissionError(13, "Permission denied", dst)
+
+    monkeypatch.setattr(os, "replace", no_rename)
+    with pytest.raises(PermissionError):
+        write_atomic(tmp_path / "new.txt", b"x")
+    monkeypatch.undo()
+    assert only_files(tmp_path) == ["report.json"]
+    with pytest.raises(TypeError, match="data_or_callback: expected bytes, str or a callable, got int"):
+        write_atomic(target, 42)
+    with pytest.raises(FileNotFoundError):
+        write_atomic(tmp_path / "missing" / "x.txt", b"x")

@@ -173,7 +173,7 @@ class _GltfReader:
     def __init__(self, data: bytes, src: str, uv_set: int):
         self.src, self.uv_set = src, uv_set
         self.folder = os.path.dirname(os.path.abspath(src))
-        if data[:4] == _GLB_MAGIC:
+        if data[:4] == _GLB_MAGIC or src.lower().endswith(".glb"):
             self.doc, self.glb_bin = _parse_glb(data, src)
         else:
             self.doc, self.glb_bin = _parse_json(data, src), None
@@ -358,7 +358,7 @@ class _GltfReader:
                     continue
                 pos = pos @ world[:3, :3].T + world[:3, 3]
                 if np.linalg.det(world[:3, :3]) < 0:
-                    tri = tri[:, ::-1]
+                    tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
                 faces.append(tri + n_v)
