@@ -30,7 +30,7 @@ from sampeff.io import (
     save_mesh,
     write_atomic,
 )
-from sampeff.io import _obj
+from sampeff.io import _obj, _objnb
 from sampeff.mesh import Texture, make_uvmesh
 
 # --------------------------------------------------------------------------- helpers
@@ -39,6 +39,13 @@ from sampeff.mesh import Texture, make_uvmesh
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def obj_engine(request, monkeypatch):
+    """Run an OBJ test with the vectorized numpy parser and with the compiled one."""
+    monkeypatch.setattr(_obj, "_NUMBA_MIN_BYTES", 1 << 62 if request.param == "numpy" else 0)
+    return request.param
 
 
 def corners(mesh):
@@ -168,6 +175,7 @@ def face_material_names(mesh):
 # --------------------------------------------------------------------------- OBJ
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     v, vt, quads, quad_vt = seamed_grid(12, rng)
     tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
@@ -187,6 +195,7 @@ def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     assert np.array_equal(m.faces, F) and np.array_equal(m.uv_faces, FTC)
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_polygons_fan_triangulated_and_counted(tmp_path, rng):
     v, vt, quads, quad_vt = seamed_grid(6, rng)
     faces = [list(q) for q in quads[:10]] + [list(quads[10]) + [len(v) - 1]]
@@ -199,6 +208,7 @@ def test_obj_polygons_fan_triangulated_and_counted(tmp_path, rng):
     assert m.notes == ("11 polygons fan-triangulated into 23 triangles",)
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_small_slices_match_one_slice(tmp_path, rng, monkeypatch):
     """Slice boundaries cut v/vt/f runs, usemtl groups and relative indices."""
     v, vt, quads, quad_vt = seamed_grid(10, rng)
@@ -215,16 +225,43 @@ def test_obj_small_slices_match_one_slice(tmp_path, rng, monkeypatch):
     assert np.array_equal(whole.face_texture, sliced.face_texture)
 
 
-def test_obj_line_by_line_path_gives_the_same_mesh(tmp_path, rng, monkeypatch):
+def test_obj_line_by_line_path_gives_the_same_mesh(tmp_path, rng, monkeypatch, obj_engine):
     v, vt, quads, quad_vt = seamed_grid(8, rng)
     path = write(tmp_path / "m.obj", streamed_obj(v, vt, quads, quad_vt, rng))
     fast = load_obj(path)
     monkeypatch.setattr(_obj, "_parse_faces", lambda block, off: None)
     monkeypatch.setattr(_obj, "_parse_coords", lambda *args: None)
+    monkeypatch.setattr(_objnb, "face_block", lambda buf, n: (False, None, None, None, None))
+    monkeypatch.setattr(_objnb, "coord_block", lambda *args: (False, None, None))
     slow = load_obj(path)
     for name in ("vertices", "faces", "uv", "uv_faces", "face_texture"):
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
     assert fast.notes == slow.notes and fast.n_polygons == slow.n_polygons
+
+
+@pytest.mark.parametrize("style", ["mixed", "repr"])
+def test_obj_decimals_parse_exactly(tmp_path, rng, obj_engine, style):
+    """Every way of writing a decimal, against Python's correctly rounded float().
+
+    "mixed" has a few decimals beyond the compiled parser's fast path (reparsed
+    one by one), "repr" mostly such (the slice goes to np.fromstring)."""
+    x = rng.normal(size=600) * 10.0 ** rng.integers(-30 if style == "repr" else -3, 30 if style == "repr" else 7, 600)
+    words = []
+    for k, value in enumerate(x):
+        if style == "repr":
+            words.append(repr(float(value)))
+            continue
+        form = ["%.6f", "%.3e", "%g", "%+.9E", "%.0f", "%.1f"][k % 6]
+        words.append(form % value)
+    words += ["-0.0", ".5", "5.", "+1", "1e-300", "4.9e-324", "1.7976931348623157e308",
+              "0.1234567890123456789012345", "123456789012345678901234567890", "1e0000005",
+              "9007199254740993", "2.2250738585072011e-308", "0.000000000000000000000001"]  # fmt: skip
+    words += ["0"] * (-len(words) % 3)
+    lines = ["v " + " ".join(words[i : i + 3]) for i in range(0, len(words), 3)]
+    text = "\n".join(lines) + "\nvt 0 0\nf 1/1 2/1 3/1\n"
+    m = load_obj(write(tmp_path / "num.obj", text))
+    assert np.array_equal(m.vertices.ravel(), [float(w) for w in words])
+    assert np.array_equal(np.signbit(m.vertices.ravel()), [w.startswith("-") for w in words])
 
 
 MESSY_OBJ = (
@@ -259,6 +296,7 @@ MESSY_OBJ = (
 )
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_quirks_match_oracle(tmp_path):
     path = write(tmp_path / "messy.obj", MESSY_OBJ)
     m = load_obj(path)
@@ -276,6 +314,7 @@ def make_png(path, size, color=(255, 0, 0)):
     return path
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_materials_and_texture_sizes(tmp_path, rng):
     (tmp_path / "tex").mkdir()
     make_png(tmp_path / "tex" / "wood grain.png", (64, 32))
@@ -315,6 +354,7 @@ def test_obj_materials_and_texture_sizes(tmp_path, rng):
     assert "'nowhere' not defined" in notes
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_missing_uv(tmp_path):
     write(tmp_path / "novt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     with pytest.raises(MissingUVError, match=r"novt\.obj: no texture coordinates \(vt lines\).*sampeff unwrap"):
@@ -355,12 +395,14 @@ HEAD = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
         ("\n\\\n\nf 1/1 2/2 9/3\n", InvalidMeshError, "bad.obj:11: face 1: vertex index 9 out of range"),
     ],
 )  # fmt: skip
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_errors_name_file_line_and_face(tmp_path, body, error, message):
     path = write(tmp_path / "bad.obj", HEAD + body)
     with pytest.raises(error, match=re.escape(message)):
         load_obj(path)
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_no_faces(tmp_path):
     write(tmp_path / "pts.obj", "v 0 0 0\nvt 0 0\n")
     with pytest.raises(InvalidMeshError, match=r"pts\.obj: no faces \(f lines\)"):

@@ -27,6 +27,9 @@ from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, wri
 __all__ = ["load_obj", "save_obj"]
 
 _CHUNK = 1 << 22
+#: files from this size on are parsed by the compiled kernels of ``_objnb`` (importing
+#: numba and loading its cache costs about 0.3 s, more than a small file takes in numpy)
+_NUMBA_MIN_BYTES = 24 << 20
 _BOM = b"\xef\xbb\xbf"
 _BLANK_V = bytes.maketrans(b"v", b" ")
 _BLANK_VT = bytes.maketrans(b"vt", b"  ")
@@ -263,6 +266,11 @@ class _Slice:
         return _gather(self.chunk, self.lines, idx)
 
 
+def _terminated(block: bytes) -> np.ndarray:
+    """The block as bytes ending in a newline, the sentinel the compiled kernels need."""
+    return np.frombuffer(block if block.endswith(b"\n") else block + b"\n", np.uint8)
+
+
 class _ObjReader:
     def __init__(self, data: bytes, src: str):
         self.src = src
@@ -282,6 +290,12 @@ class _ObjReader:
 
     def mesh(self) -> UVMesh:
         data = self.data
+        if len(data) >= _NUMBA_MIN_BYTES:
+            from . import _objnb
+
+            self.kernels = _objnb
+        else:
+            self.kernels = None
         a, line0 = 0, 0
         while a < len(data):
             b = min(a + _CHUNK, len(data))
@@ -328,7 +342,17 @@ class _ObjReader:
 
     def _coords(self, piece, idx, kind, table, letters, width, what) -> int:
         first = self.n_v if kind == "v" else self.n_vt
-        vals = _parse_coords(*piece.gather(idx), table, letters, width)
+        block, off = piece.gather(idx)
+        vals = None
+        if self.kernels is not None:
+            ok, vals, hard = self.kernels.coord_block(_terminated(block), idx.size, len(letters), width)
+            if not ok or len(hard) > vals.size // 16:
+                vals = None  # odd lines, or many 17-digit decimals: np.fromstring is faster
+            else:
+                for line, col, start, end in hard.tolist():
+                    vals[line, col] = float(block[start:end])
+        if vals is None:
+            vals = _parse_coords(block, off, table, letters, width)
         if vals is None:
             vals = self._coords_slow(piece, idx, width, what, first)
         bad = ~np.isfinite(vals).all(axis=1)
@@ -355,7 +379,12 @@ class _ObjReader:
         return out
 
     def _faces(self, piece, idx, before, use_lines, use_ids):
-        parsed = _parse_faces(*piece.gather(idx))
+        block, off = piece.gather(idx)
+        if self.kernels is not None:
+            ok, *parsed = self.kernels.face_block(_terminated(block), idx.size)
+            parsed = parsed if ok else None
+        else:
+            parsed = _parse_faces(block, off)
         if parsed is None:
             parsed = self._faces_slow(piece, idx)
         n_corners, v_raw, vt_raw, has_vt = parsed
