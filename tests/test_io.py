@@ -23,6 +23,8 @@ from scipy.spatial.transform import Rotation
 from sampeff.errors import InvalidMeshError, MeshFormatError, MissingUVError
 from sampeff.io import (
     SUPPORTED_SUFFIXES,
+    _obj,
+    _objnb,
     load_gltf,
     load_mesh,
     load_obj,
@@ -30,7 +32,6 @@ from sampeff.io import (
     save_mesh,
     write_atomic,
 )
-from sampeff.io import _obj, _objnb
 from sampeff.mesh import Texture, make_uvmesh
 
 # --------------------------------------------------------------------------- helpers
@@ -76,7 +77,11 @@ def seamed_grid(n, rng):
         s = np.arange(0, half + 1) if c % 2 == 0 else np.arange(half, n + 1)
         ii, jj = np.meshgrid(r, s, indexing="ij")
         vt_id[c, ii, jj] = base + np.arange(ii.size).reshape(ii.shape)
-        vt.append(np.stack([ii.ravel() / n + 0.01 * c, jj.ravel() / n * 0.9 + rng.random(ii.size) * 1e-3], 1))
+        vt.append(
+            np.stack(
+                [ii.ravel() / n + 0.01 * c, jj.ravel() / n * 0.9 + rng.random(ii.size) * 1e-3], 1
+            )
+        )
         base += ii.size
     quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
     f = np.stack([vid[a, b] for a, b in quad], -1).reshape(-1, 4)
@@ -184,7 +189,7 @@ def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     m = load_obj(path)
     pos, uvs, _, n_poly, n_without = oracle_obj(path)
     assert_same_corners(m, pos, uvs)
-    assert (m.n_polygons, m.n_faces_without_uv, m.notes) == (0, 0, ())
+    assert (m.n_polygons, m.n_faces_without_uv, m.notes) == (n_poly, n_without, ()) == (0, 0, ())
     assert len(m.uv) == len(vt) > len(v) == m.n_vertices  # nothing welded or split
     assert m.source == str(path)
     # libigl resolves relative indices too, but needs one corner format in the file
@@ -206,6 +211,25 @@ def test_obj_polygons_fan_triangulated_and_counted(tmp_path, rng):
     assert_same_corners(m, pos, uvs)
     assert m.n_polygons == n_poly == 11 and m.n_faces == 10 * 2 + 3
     assert m.notes == ("11 polygons fan-triangulated into 23 triangles",)
+
+
+@pytest.mark.usefixtures("obj_engine")
+def test_obj_faces_without_uv_left_out(tmp_path, rng, monkeypatch):
+    v, vt, quads, quad_vt = seamed_grid(6, rng)
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    tris_vt = [None if k % 5 == 0 else list(t) for k, t in
+               enumerate(np.concatenate([quad_vt[:, [0, 1, 2]], quad_vt[:, [0, 2, 3]]]))]  # fmt: skip
+    path = write(
+        tmp_path / "partial.obj",
+        streamed_obj(v, vt, tris, tris_vt, rng, materials=["m"] * len(tris)),
+    )
+    monkeypatch.setattr(_obj, "_CHUNK", 300)  # slices with and without such faces
+    m = load_obj(path)
+    pos, uvs, _, _, n_without = oracle_obj(path)
+    assert_same_corners(m, pos, uvs)
+    assert m.n_faces_without_uv == n_without == len(tris) // 5 + 1
+    assert m.notes[0] == f"{n_without} of {len(tris)} faces have no texture coordinates: left out"
+    assert m.textures[0].name == "m" and not m.face_texture.any()
 
 
 @pytest.mark.usefixtures("obj_engine")
@@ -245,7 +269,9 @@ def test_obj_decimals_parse_exactly(tmp_path, rng, obj_engine, style):
 
     "mixed" has a few decimals beyond the compiled parser's fast path (reparsed
     one by one), "repr" mostly such (the slice goes to np.fromstring)."""
-    x = rng.normal(size=600) * 10.0 ** rng.integers(-30 if style == "repr" else -3, 30 if style == "repr" else 7, 600)
+    x = rng.normal(size=600) * 10.0 ** rng.integers(
+        -30 if style == "repr" else -3, 30 if style == "repr" else 7, 600
+    )
     words = []
     for k, value in enumerate(x):
         if style == "repr":
@@ -336,7 +362,15 @@ def test_obj_materials_and_texture_sizes(tmp_path, rng):
     pos, uvs, omats, _, _ = oracle_obj(path)
     assert_same_corners(m, pos, uvs)
     by_name = {t.name: t for t in m.textures}
-    assert set(by_name) == {"default", "wood grain.png", "plain", "metal", "gone", "bad", "nowhere"}
+    assert set(by_name) == {
+        "default",
+        "wood grain.png",
+        "plain",
+        "metal",
+        "gone",
+        "bad",
+        "nowhere",
+    }
     wood = by_name["wood grain.png"]
     assert wood.materials == ("wood", "wood_again") and wood.size == (64, 32)
     assert wood.image == str(tmp_path / "tex" / "wood grain.png")
@@ -357,9 +391,13 @@ def test_obj_materials_and_texture_sizes(tmp_path, rng):
 @pytest.mark.usefixtures("obj_engine")
 def test_obj_missing_uv(tmp_path):
     write(tmp_path / "novt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    with pytest.raises(MissingUVError, match=r"novt\.obj: no texture coordinates \(vt lines\).*sampeff unwrap"):
+    with pytest.raises(
+        MissingUVError, match=r"novt\.obj: no texture coordinates \(vt lines\).*sampeff unwrap"
+    ):
         load_mesh(tmp_path / "novt.obj")
-    write(tmp_path / "unused.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1//1 2//1 3//1\n")
+    write(
+        tmp_path / "unused.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1//1 2//1 3//1\n"
+    )
     with pytest.raises(MissingUVError, match=r"none of the 2 faces has texture coordinates"):
         load_obj(tmp_path / "unused.obj")
     with pytest.raises(MissingUVError, match=r"uv_set=1: OBJ files have a single set"):
@@ -416,7 +454,10 @@ def test_load_mesh_dispatch_and_path_errors(tmp_path):
     assert SUPPORTED_SUFFIXES == (".obj", ".gltf", ".glb", ".ply")
     write(tmp_path / "UPPER.OBJ", HEAD)
     assert load_mesh(tmp_path / "UPPER.OBJ").n_faces == 1
-    with pytest.raises(MeshFormatError, match=r"x\.stl: unsupported mesh format '\.stl'; expected one of \.obj, \.gltf, \.glb, \.ply"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"x\.stl: unsupported mesh format '\.stl'; expected one of \.obj, \.gltf, \.glb, \.ply",
+    ):
         load_mesh(tmp_path / "x.stl")
     with pytest.raises(MeshFormatError, match=r"unsupported mesh format '\(no suffix\)'"):
         load_mesh(tmp_path / "noext")
@@ -497,7 +538,9 @@ class GltfBuilder:
         doc = json.loads(json.dumps(self.doc))
         doc["buffers"][0]["byteLength"] = len(self.bin)
         if data_uri:
-            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(self.bin).decode()
+            doc["buffers"][0]["uri"] = (
+                "data:application/octet-stream;base64," + base64.b64encode(self.bin).decode()
+            )
         else:
             (path.parent / bin_name).write_bytes(self.bin)
             doc["buffers"][0]["uri"] = bin_name.replace(" ", "%20")
@@ -583,7 +626,10 @@ def scene_fixture(tmp_path, rng):
     uv1e = np.array(uv1) / 65535.0 * [1, -1] + [0, 1]
     exp_p, exp_uv, exp_tex = [], [], []
     for w in world:
-        for pts, tri, uv, tex in ((p0, tri0, uv0e, "albedo"), (p1, np.array([[0, 1, 2]]), uv1e, "albedo")):
+        for pts, tri, uv, tex in (
+            (p0, tri0, uv0e, "albedo"),
+            (p1, np.array([[0, 1, 2]]), uv1e, "albedo"),
+        ):
             xyz = f32(pts) @ w[:3, :3].T + w[:3, 3]
             exp_p.append(xyz[tri])
             exp_uv.append(uv[tri])
@@ -603,7 +649,12 @@ def check_scene(m, exp_p, exp_uv, exp_tex):
     assert [m.textures[t].name for t in m.face_texture] == exp_tex
     albedo, decal = m.textures
     assert (albedo.name, albedo.size, albedo.materials) == ("albedo", (32, 16), ("A", "B"))
-    assert (decal.name, decal.size, decal.materials, decal.image) == ("decal", (8, 4), ("C",), None)
+    assert (decal.name, decal.size, decal.materials, decal.image) == (
+        "decal",
+        (8, 4),
+        ("C",),
+        None,
+    )
     assert "glTF v flipped to v-up (v = 1 - v)" in m.notes
 
 
@@ -646,7 +697,9 @@ def test_gltf_untransformed_corners_match_struct_decode(tmp_path, rng):
     exp_p, exp_uv = [], []
     for prim in doc["meshes"][0]["primitives"]:
         pos, uv = decode(prim["attributes"]["POSITION"]), decode(prim["attributes"]["TEXCOORD_0"])
-        idx = [int(r[0]) for r in decode(prim["indices"])] if "indices" in prim else range(len(pos))
+        idx = (
+            [int(r[0]) for r in decode(prim["indices"])] if "indices" in prim else range(len(pos))
+        )
         for k in range(0, len(idx), 3):
             exp_p.append([pos[i] for i in idx[k : k + 3]])
             exp_uv.append([[uv[i][0], 1.0 - uv[i][1]] for i in idx[k : k + 3]])
@@ -657,8 +710,12 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     g = GltfBuilder()
     pts = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (2, 0.5, 0)]
     pos = g.accessor(pts, 5126, "VEC3")
-    t0 = g.accessor([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)], 5120, "VEC2", normalized=True)
-    t1 = g.accessor([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)], 5121, "VEC2", normalized=True)
+    t0 = g.accessor(
+        [(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)], 5120, "VEC2", normalized=True
+    )
+    t1 = g.accessor(
+        [(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)], 5121, "VEC2", normalized=True
+    )
     t0_sparse = g.accessor([(0.0, 0.0)] * 5, 5126, "VEC2")
     g.doc["accessors"][t0_sparse]["sparse"] = {
         "count": 2,
@@ -687,7 +744,9 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     p = np.array(pts, dtype=np.float64)
     uv0 = np.maximum(np.array([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)]) / 127.0, -1)
     uvs = np.array([(0, 0), (0.5, 0.25), (0, 0), (0, 0), (1, 1)])
-    exp_p = np.concatenate([p[strip_tris], p[fan_tris], np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]])])
+    exp_p = np.concatenate(
+        [p[strip_tris], p[fan_tris], np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]])]
+    )
     exp_uv = np.concatenate([uv0[strip_tris], uvs[fan_tris], uvs[[[0, 1, 4]]]]) * [1, -1] + [0, 1]
     assert_same_corners(m, exp_p, exp_uv)
     assert "mesh 0 primitive 2 (mode LINES) skipped: not triangles" in m.notes
@@ -696,7 +755,10 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     assert "4 of 7 triangles have no TEXCOORD_1: left out" in m1.notes
     uv1 = np.array([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)]) / 255.0 * [1, -1] + [0, 1]
     assert np.array_equal(m1.uv[m1.uv_faces[:3]], uv1[strip_tris])
-    with pytest.raises(MissingUVError, match=r"no primitive has TEXCOORD_2 \(texture coordinate sets present: TEXCOORD_0, TEXCOORD_1\)"):
+    with pytest.raises(
+        MissingUVError,
+        match=r"no primitive has TEXCOORD_2 \(texture coordinate sets present: TEXCOORD_0, TEXCOORD_1\)",
+    ):
         load_mesh(path, uv_set=2)
     with pytest.raises(ValueError, match="uv_set: expected a non-negative integer"):
         load_gltf(path, uv_set=-1)
@@ -724,12 +786,14 @@ def test_gltf_without_scene_or_nodes(tmp_path):
 def draco_glb(tmp_path, rng, name="draco.glb"):
     import DracoPy
 
-    v, vt, quads, quad_vt = seamed_grid(4, rng)
+    v, _, quads, _ = seamed_grid(4, rng)
     faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     tex = rng.random((len(v), 2))
     blob = DracoPy.encode(v, faces, tex_coord=tex, quantization_bits=16, preserve_order=True)
     decoded = DracoPy.decode(blob)
-    ids = {a["attribute_type"]: a["unique_id"] for a in decoded.attributes}  # 0 position, 3 texcoord
+    ids = {
+        a["attribute_type"]: a["unique_id"] for a in decoded.attributes
+    }  # 0 position, 3 texcoord
     g = GltfBuilder()
     view = g.view(blob)
     pos = g.accessor([(0, 0, 0)] * len(v), 5126, "VEC3", view=False)
@@ -755,10 +819,25 @@ def test_gltf_draco(tmp_path, rng):
     assert np.allclose(m.uv[m.uv_faces], (tex * [1, -1] + [0, 1])[faces], atol=1e-6)
 
 
+def test_gltf_draco_corrupt(tmp_path, rng):
+    path, *_ = draco_glb(tmp_path, rng)
+    data = bytearray(path.read_bytes())
+    start = data.index(b"DRACO")
+    data[start : start + 5] = b"XXXXX"
+    with pytest.raises(
+        MeshFormatError,
+        match=r"primitive 0: Draco decoding failed \(Input mesh is not draco encoded\)",
+    ):
+        load_gltf(write(tmp_path / "corrupt.glb", bytes(data)))
+
+
 def test_gltf_draco_without_dracopy(tmp_path, rng, monkeypatch):
     path, *_ = draco_glb(tmp_path, rng)
     monkeypatch.setitem(sys.modules, "DracoPy", None)  # import fails
-    with pytest.raises(MeshFormatError, match=r"mesh 0 primitive 0: uses KHR_draco_mesh_compression; install the DracoPy package"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"mesh 0 primitive 0: uses KHR_draco_mesh_compression; install the DracoPy package",
+    ):
         load_gltf(path)
 
 
@@ -820,11 +899,17 @@ def test_gltf_errors_name_mesh_primitive_accessor(tmp_path, edit, error, message
 def test_gltf_index_out_of_range_and_nan(tmp_path):
     g = small_gltf()
     g.bin[36 + 24 + 4 : 36 + 24 + 6] = struct.pack("<H", 7)
-    with pytest.raises(MeshFormatError, match=re.escape("mesh 0 ('m') primitive 0: indices[2] = 7 out of range (3 vertices)")):
+    with pytest.raises(
+        MeshFormatError,
+        match=re.escape("mesh 0 ('m') primitive 0: indices[2] = 7 out of range (3 vertices)"),
+    ):
         load_gltf(g.save_glb(tmp_path / "idx.glb"))
     g = small_gltf()
     g.bin[12:16] = struct.pack("<f", float("nan"))
-    with pytest.raises(InvalidMeshError, match=re.escape("primitive 0: POSITION[1] = [nan, 0.0, 0.0] is not finite")):
+    with pytest.raises(
+        InvalidMeshError,
+        match=re.escape("primitive 0: POSITION[1] = [nan, 0.0, 0.0] is not finite"),
+    ):
         load_gltf(g.save_glb(tmp_path / "nan.glb"))
 
 
@@ -834,7 +919,10 @@ def test_gltf_container_errors(tmp_path):
     cases = {
         "magic.glb": (b"glTX" + good[4:], "not a GLB file (magic b'glTX', expected b'glTF')"),
         "short.glb": (good[:8], "truncated GLB header (8 bytes)"),
-        "cut.glb": (good[:-10], f"truncated GLB: header says {len(good)} bytes, file has {len(good) - 10}"),
+        "cut.glb": (
+            good[:-10],
+            f"truncated GLB: header says {len(good)} bytes, file has {len(good) - 10}",
+        ),
         "version.glb": (good[:4] + struct.pack("<I", 1) + good[8:], "GLB version 1"),
     }
     for name, (data, message) in cases.items():
@@ -843,7 +931,9 @@ def test_gltf_container_errors(tmp_path):
     write(tmp_path / "bad.gltf", "{not json")
     with pytest.raises(MeshFormatError, match=r"bad\.gltf: invalid glTF JSON"):
         load_mesh(tmp_path / "bad.gltf")
-    with pytest.raises(MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"):
+    with pytest.raises(
+        MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"
+    ):
         load_gltf(g.save_glb(tmp_path / "len.glb", byte_length=10_000))
 
 
@@ -886,7 +976,11 @@ def write_ply(path, fmt, elements, comments=()):
             if end is None:
                 words = []
                 for (prop, kind), value in zip(props, row):
-                    words += [str(len(value)), *map(num, value)] if isinstance(kind, tuple) else [num(value)]
+                    words += (
+                        [str(len(value)), *map(num, value)]
+                        if isinstance(kind, tuple)
+                        else [num(value)]
+                    )
                 out += (" ".join(words) + "\n").encode()
                 continue
             for (prop, kind), value in zip(props, row):
@@ -946,10 +1040,18 @@ def test_ply_formats_match_struct_written_values(tmp_path, rng, fmt, per_face, p
 
 
 def test_ply_cross_checked_with_pymeshlab(tmp_path, rng):
-    elements, exp_p, exp_uv = ply_fixture(rng, per_face=True)
+    elements, _, _ = ply_fixture(rng, per_face=True)
     elements = elements[:2]
-    elements[0] = ("vertex", elements[0][1][:1] + elements[0][1][2:4], [(r[0], r[2], r[3]) for r in elements[0][2]])
-    elements[1] = ("face", [elements[1][1][1], elements[1][1][2]], [(r[1], r[2]) for r in elements[1][2]])
+    elements[0] = (
+        "vertex",
+        elements[0][1][:1] + elements[0][1][2:4],
+        [(r[0], r[2], r[3]) for r in elements[0][2]],
+    )
+    elements[1] = (
+        "face",
+        [elements[1][1][1], elements[1][1][2]],
+        [(r[1], r[2]) for r in elements[1][2]],
+    )
     path = write_ply(tmp_path / "wedge.ply", "binary_little_endian", elements)
     m = load_ply(path)
     ms = pymeshlab.MeshSet()
@@ -969,14 +1071,26 @@ def test_ply_texture_files_and_texnumber(tmp_path, rng):
         ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")],
          [((0, 1, 2), 1), ((0, 2, 3), 0), ((1, 2, 3), 1)]),
     ]  # fmt: skip
-    path = write_ply(tmp_path / "tex.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"])
+    path = write_ply(
+        tmp_path / "tex.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]
+    )
     m = load_ply(path)
     assert [(t.name, t.size) for t in m.textures] == [("b.png", (5, 50)), ("a.png", (20, 10))]
     assert m.face_texture.tolist() == [0, 1, 0]
     assert m.textures[0].image == str(tmp_path / "b.png")
-    elements[1] = ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")], [((0, 1, 2), 2)])
-    with pytest.raises(InvalidMeshError, match=r"face 0: texnumber 2 out of range \(2 TextureFile comments\)"):
-        load_ply(write_ply(tmp_path / "bad.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]))
+    elements[1] = (
+        "face",
+        [("vertex_index", ("uchar", "uint")), ("texnumber", "int")],
+        [((0, 1, 2), 2)],
+    )
+    with pytest.raises(
+        InvalidMeshError, match=r"face 0: texnumber 2 out of range \(2 TextureFile comments\)"
+    ):
+        load_ply(
+            write_ply(
+                tmp_path / "bad.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]
+            )
+        )
 
 
 def test_ply_faces_without_texcoord_left_out(tmp_path):
@@ -998,9 +1112,15 @@ PLY_F = [("vertex_indices", ("uchar", "int"))]
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
 def test_ply_errors(tmp_path, fmt):
     def load(faces, vprops=PLY_V, vrows=PLY_ROWS, fprops=PLY_F):
-        return load_ply(write_ply(tmp_path / "e.ply", fmt, [("vertex", vprops, vrows), ("face", fprops, faces)]))
+        return load_ply(
+            write_ply(
+                tmp_path / "e.ply", fmt, [("vertex", vprops, vrows), ("face", fprops, faces)]
+            )
+        )
 
-    with pytest.raises(InvalidMeshError, match=r"e\.ply: face 1: vertex index 3 out of range \(3 vertices\)"):
+    with pytest.raises(
+        InvalidMeshError, match=r"e\.ply: face 1: vertex index 3 out of range \(3 vertices\)"
+    ):
         load([((0, 1, 2),), ((0, 1, 3),)])
     with pytest.raises(InvalidMeshError, match=r"face 0: expected at least 3 corners, got 2"):
         load([((0, 1),)])
@@ -1021,14 +1141,20 @@ def test_ply_errors(tmp_path, fmt):
 @pytest.mark.parametrize("polygons", [False, True])
 def test_ply_truncated_names_element_and_row(tmp_path, fmt, polygons):
     faces = [((0, 1, 2),)] * 4 + ([((0, 1, 2, 0),)] if polygons else [((0, 2, 1),)])
-    path = write_ply(tmp_path / "t.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", PLY_F, faces)])
+    path = write_ply(
+        tmp_path / "t.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", PLY_F, faces)]
+    )
     data = path.read_bytes()
     cut = data[: -4 if fmt == "ascii" else -9]  # inside the last face
-    with pytest.raises(MeshFormatError, match=r"t\.ply: element 'face' row 4: data end early \(5 rows declared\)"):
+    with pytest.raises(
+        MeshFormatError, match=r"t\.ply: element 'face' row 4: data end early \(5 rows declared\)"
+    ):
         load_ply(write(tmp_path / "t.ply", cut))
     head = data[: data.index(b"end_header")]
     with pytest.raises(MeshFormatError, match=r"element 'vertex' row 1: data end early"):
-        load_ply(write(tmp_path / "t.ply", data[: len(head) + 11 + (12 if fmt == "ascii" else 20)]))
+        load_ply(
+            write(tmp_path / "t.ply", data[: len(head) + 11 + (12 if fmt == "ascii" else 20)])
+        )
 
 
 def test_ply_header_errors(tmp_path):
@@ -1046,7 +1172,10 @@ def test_ply_header_errors(tmp_path):
         b"property list uchar int vertex_indices\nend_header\n0 x\n": "h.ply:8: cannot parse 'x' as a number",
     }
     for data, message in cases.items():
-        with pytest.raises(MeshFormatError if "needs" not in message else InvalidMeshError, match=re.escape(message)):
+        with pytest.raises(
+            MeshFormatError if "needs" not in message else InvalidMeshError,
+            match=re.escape(message),
+        ):
             load_ply(write(tmp_path / "h.ply", data))
 
 
@@ -1094,7 +1223,9 @@ def test_writers_round_trip(tmp_path, rng, suffix):
     assert only_files(out) == expected  # and no temporary files
     if suffix == ".obj":
         assert np.array_equal(back.vertices, mesh.vertices) and np.array_equal(back.uv, mesh.uv)
-        assert np.array_equal(back.faces, mesh.faces) and np.array_equal(back.uv_faces, mesh.uv_faces)
+        assert np.array_equal(back.faces, mesh.faces) and np.array_equal(
+            back.uv_faces, mesh.uv_faces
+        )
         assert "map_Kd ../img/paint coat.png" in (out / "round trip.mtl").read_text()
 
 
@@ -1134,7 +1265,10 @@ def test_obj_writer_failure_midway_leaves_no_mtl(tmp_path, rng, monkeypatch):
 
 def test_save_mesh_errors(tmp_path, rng):
     mesh = textured_mesh(tmp_path, rng)
-    with pytest.raises(MeshFormatError, match=r"unsupported output format '\.gltf'; expected one of \.obj, \.glb, \.ply"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"unsupported output format '\.gltf'; expected one of \.obj, \.glb, \.ply",
+    ):
         save_mesh(mesh, tmp_path / "x.gltf")
     with pytest.raises(FileNotFoundError):
         save_mesh(mesh, tmp_path / "no such folder" / "x.obj")
@@ -1168,7 +1302,9 @@ def test_write_atomic(tmp_path, monkeypatch):
         write_atomic(tmp_path / "new.txt", b"x")
     monkeypatch.undo()
     assert only_files(tmp_path) == ["report.json"]
-    with pytest.raises(TypeError, match="data_or_callback: expected bytes, str or a callable, got int"):
+    with pytest.raises(
+        TypeError, match="data_or_callback: expected bytes, str or a callable, got int"
+    ):
         write_atomic(target, 42)
     with pytest.raises(FileNotFoundError):
         write_atomic(tmp_path / "missing" / "x.txt", b"x")

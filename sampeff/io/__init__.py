@@ -31,9 +31,9 @@ from ._ply import load_ply, save_ply
 __all__ = [
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
+    "load_gltf",
     "load_mesh",
     "load_obj",
-    "load_gltf",
     "load_ply",
     "save_mesh",
     "write_atomic",

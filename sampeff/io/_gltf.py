@@ -103,13 +103,17 @@ def _parse_glb(data: bytes, src: str):
     if version != 2:
         raise MeshFormatError(f"{src}: GLB version {version}; sampeff reads glTF 2.0")
     if length > len(data):
-        raise MeshFormatError(f"{src}: truncated GLB: header says {length} bytes, file has {len(data)}")
+        raise MeshFormatError(
+            f"{src}: truncated GLB: header says {length} bytes, file has {len(data)}"
+        )
     pos, doc, binary = 12, None, None
     while pos + 8 <= length:
         size, kind = struct.unpack_from("<II", data, pos)
         body = data[pos + 8 : pos + 8 + size]
         if len(body) < size or pos + 8 + size > length:
-            raise MeshFormatError(f"{src}: truncated GLB chunk at byte {pos} ({size} bytes declared)")
+            raise MeshFormatError(
+                f"{src}: truncated GLB chunk at byte {pos} ({size} bytes declared)"
+            )
         if doc is None:
             if kind != _CHUNK_JSON:
                 raise MeshFormatError(f"{src}: the first GLB chunk is not JSON (type {kind:#x})")
@@ -198,7 +202,9 @@ class _GltfReader:
         label = f"buffer {i}"
         if uri is None:
             if self.glb_bin is None or i != 0:
-                raise MeshFormatError(f"{self.src}: {where}: {label} has no uri and no GLB BIN chunk")
+                raise MeshFormatError(
+                    f"{self.src}: {where}: {label} has no uri and no GLB BIN chunk"
+                )
             data = self.glb_bin
         else:
             try:
@@ -261,7 +267,9 @@ class _GltfReader:
                 f"type {acc.get('type')!r} or count {count!r}"
             )
         if "bufferView" in acc:
-            arr = self._strided(acc["bufferView"], acc.get("byteOffset", 0), count, code, n_comp, where)
+            arr = self._strided(
+                acc["bufferView"], acc.get("byteOffset", 0), count, code, n_comp, where
+            )
         else:
             arr = np.zeros((count, n_comp), dtype=code)
         sparse = acc.get("sparse")
@@ -364,12 +372,16 @@ class _GltfReader:
                 faces.append(tri + n_v)
                 n_v += len(pos)
                 material = prim.get("material")
-                face_material.append(np.full(len(tri), materials.setdefault(material, len(materials))))
+                face_material.append(
+                    np.full(len(tri), materials.setdefault(material, len(materials)))
+                )
         notes = self.notes
         if skipped:
             notes.append(f"{', '.join(skipped)} skipped: not triangles")
         if not n_tri:
-            raise InvalidMeshError(f"{self.src}: no triangles (no triangle primitive in the scene)")
+            raise InvalidMeshError(
+                f"{self.src}: no triangles (no triangle primitive in the scene)"
+            )
         if not faces:
             have = ", ".join(sorted(sets)) if sets else "none"
             raise MissingUVError(
@@ -377,7 +389,9 @@ class _GltfReader:
                 "sampeff needs a UV layout to score (try `sampeff unwrap`)"
             )
         if skinned:
-            notes.append(f"skinned mesh {', '.join(map(str, sorted(skinned)))}: bind pose, node transform ignored")
+            notes.append(
+                f"skinned mesh {', '.join(map(str, sorted(skinned)))}: bind pose, node transform ignored"
+            )
         if n_without:
             notes.append(f"{n_without} of {n_tri} triangles have no {key}: left out")
         notes.append("glTF v flipped to v-up (v = 1 - v)")
@@ -442,7 +456,7 @@ class _GltfReader:
         data, offset, length, _ = self._view(ext.get("bufferView"), f"{where}: {_DRACO}")
         try:
             decoded = DracoPy.decode(data[offset : offset + length])
-        except Exception as err:  # DracoPy raises its own ValueError/RuntimeError types
+        except (DracoPy.FileTypeException, ValueError, RuntimeError, OSError) as err:
             raise MeshFormatError(f"{self.src}: {where}: Draco decoding failed ({err})") from None
         ids = ext.get("attributes", {})
 
@@ -473,8 +487,10 @@ class _GltfReader:
         name = mat.get("name") or f"material {m}"
         info = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
         if info is None:
-            info = mat.get("extensions", {}).get("KHR_materials_pbrSpecularGlossiness", {}).get(
-                "diffuseTexture"
+            info = (
+                mat.get("extensions", {})
+                .get("KHR_materials_pbrSpecularGlossiness", {})
+                .get("diffuseTexture")
             )
         if info is None:
             return MaterialRef(name)
@@ -533,7 +549,9 @@ def save_glb(mesh: UVMesh, path) -> str:
     def add(arr, target, acc):
         nonlocal offset
         raw = _pad4(np.ascontiguousarray(arr).tobytes(), b"\0")
-        views.append({"buffer": 0, "byteOffset": offset, "byteLength": arr.nbytes, "target": target})
+        views.append(
+            {"buffer": 0, "byteOffset": offset, "byteLength": arr.nbytes, "target": target}
+        )
         accessors.append({"bufferView": len(views) - 1, "count": len(arr), **acc})
         chunks.append(raw)
         offset += len(raw)

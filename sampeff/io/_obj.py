@@ -41,8 +41,19 @@ _FLOAT_RE = re.compile(
 )
 _CORNER_RE = re.compile(rb"(-?\d+)(?:/(-?\d+)?(?:/(-?\d+))?)?")
 _MAP_OPTIONS = {
-    b"-blendu": 1, b"-blendv": 1, b"-bm": 1, b"-boost": 1, b"-cc": 1, b"-clamp": 1,
-    b"-imfchan": 1, b"-mm": 2, b"-o": -3, b"-s": -3, b"-t": -3, b"-texres": 1, b"-type": 1,
+    b"-blendu": 1,
+    b"-blendv": 1,
+    b"-bm": 1,
+    b"-boost": 1,
+    b"-cc": 1,
+    b"-clamp": 1,
+    b"-imfchan": 1,
+    b"-mm": 2,
+    b"-o": -3,
+    b"-s": -3,
+    b"-t": -3,
+    b"-texres": 1,
+    b"-type": 1,
 }  # fmt: skip  (negative: up to that many numbers)
 
 
@@ -271,14 +282,41 @@ def _terminated(block: bytes) -> np.ndarray:
     return np.frombuffer(block if block.endswith(b"\n") else block + b"\n", np.uint8)
 
 
+class _PerFace:
+    """Per-face values gathered slice by slice; a slice of equal values stays a scalar
+    (all triangles, all with UVs, one material: the common case costs no array)."""
+
+    def __init__(self, dtype):
+        self.dtype = dtype
+        self.parts: list = []
+
+    def append(self, values: np.ndarray):
+        if values.size and values.min() == values.max():
+            self.parts.append((values[0].item(), values.size))
+        else:
+            self.parts.append(values)
+
+    def constant(self):
+        """The value every face has, or None."""
+        values = {p[0] if isinstance(p, tuple) else None for p in self.parts}
+        return values.pop() if len(values) == 1 else None
+
+    def array(self) -> np.ndarray:
+        return np.concatenate(
+            [np.full(p[1], p[0], self.dtype) if isinstance(p, tuple) else p for p in self.parts]
+        )
+
+
 class _ObjReader:
     def __init__(self, data: bytes, src: str):
         self.src = src
         self.data, self.line_no = _normalize(data)
         self.coords = {"v": [], "vt": []}
         self.n_v = self.n_vt = self.n_f = 0
-        self.n_corners, self.v_idx, self.vt_idx, self.has_uv = [], [], [], []
-        self.face_material, self.face_line = [], []
+        self.v_idx, self.vt_idx, self.face_line = [], [], []
+        self.n_corners = _PerFace(np.int64)
+        self.has_uv = _PerFace(bool)
+        self.face_material = _PerFace(np.int32)
         self.material_ids: dict[str, int] = {}
         self.material = -1
         self.mtllibs: list[bytes] = []
@@ -338,14 +376,18 @@ class _ObjReader:
     def _material_id(self, name: bytes) -> int:
         if not name:
             return -1
-        return self.material_ids.setdefault(name.decode("utf-8", "replace"), len(self.material_ids))
+        return self.material_ids.setdefault(
+            name.decode("utf-8", "replace"), len(self.material_ids)
+        )
 
     def _coords(self, piece, idx, kind, table, letters, width, what) -> int:
         first = self.n_v if kind == "v" else self.n_vt
         block, off = piece.gather(idx)
         vals = None
         if self.kernels is not None:
-            ok, vals, hard = self.kernels.coord_block(_terminated(block), idx.size, len(letters), width)
+            ok, vals, hard = self.kernels.coord_block(
+                _terminated(block), idx.size, len(letters), width
+            )
             if not ok or len(hard) > vals.size // 16:
                 vals = None  # odd lines, or many 17-digit decimals: np.fromstring is faster
             else:
@@ -478,53 +520,67 @@ class _ObjReader:
                 "score (try `sampeff unwrap`)"
             )
         uv = np.concatenate(self.coords["vt"])
-        n_corners = np.concatenate(self.n_corners)
         v_idx = np.concatenate(self.v_idx)
         vt_idx = np.concatenate(self.vt_idx)
-        for index, n, what in ((v_idx, self.n_v, "vertex"), (vt_idx, self.n_vt, "texture coordinate")):
+        for index, n, what in (
+            (v_idx, self.n_v, "vertex"),
+            (vt_idx, self.n_vt, "texture coordinate"),
+        ):
             if index.max() >= n:
                 bad = int(np.flatnonzero(index >= n)[0])
-                f = int(np.searchsorted(np.cumsum(n_corners), bad, side="right"))
+                f = int(np.searchsorted(np.cumsum(self.n_corners.array()), bad, side="right"))
                 line = np.concatenate(self.face_line)[f]
                 raise InvalidMeshError(
                     f"{self._where(line, f'face {f}')}: {what} index {index[bad] + 1} "
                     f"out of range ({n} {_plural(what)})"
                 )
-        has_uv = np.concatenate(self.has_uv)
-        face_material = np.concatenate(self.face_material)
-        notes = []
-        n_without = int(has_uv.size - np.count_nonzero(has_uv))
-        if n_without == has_uv.size:
+        if self.has_uv.constant() is False:
             raise MissingUVError(
-                f"{src}: none of the {has_uv.size} faces has texture coordinates (f v/vt ...); "
+                f"{src}: none of the {self.n_f} faces has texture coordinates (f v/vt ...); "
                 "sampeff needs a UV layout to score (try `sampeff unwrap`)"
             )
-        if n_without:
+        notes = []
+        n_without = 0
+        triangles = self.n_corners.constant() == 3
+        material = self.face_material.constant()
+        face_material = self.face_material.array() if material is None else material
+        n_corners = None if triangles else self.n_corners.array()
+        if self.has_uv.constant() is None:
+            has_uv = self.has_uv.array()
+            n_without = int(has_uv.size - np.count_nonzero(has_uv))
             notes.append(
                 f"{n_without} of {has_uv.size} faces have no texture coordinates: left out"
             )
+            if n_corners is None:
+                n_corners = np.full(has_uv.size, 3, dtype=np.int64)
             keep = np.repeat(has_uv, n_corners)
-            v_idx, vt_idx = v_idx[keep], vt_idx[keep]
-            n_corners, face_material = n_corners[has_uv], face_material[has_uv]
-        n_polygons = int(np.count_nonzero(n_corners > 3))
+            v_idx, vt_idx, n_corners = v_idx[keep], vt_idx[keep], n_corners[has_uv]
+            if material is None:
+                face_material = face_material[has_uv]
+        n_polygons = 0 if n_corners is None else int(np.count_nonzero(n_corners > 3))
         if n_polygons:
             tri, tri_face = fan_triangles(n_corners)
-            faces, uv_faces, face_material = v_idx[tri], vt_idx[tri], face_material[tri_face]
+            faces, uv_faces = v_idx[tri], vt_idx[tri]
+            if material is None:
+                face_material = face_material[tri_face]
             notes.append(
                 f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated "
                 f"into {int((n_corners[n_corners > 3] - 2).sum())} triangles"
             )
         else:
             faces, uv_faces = v_idx.reshape(-1, 3), vt_idx.reshape(-1, 3)
-        textures, face_texture, tex_notes = self._textures(face_material)
+        textures, face_texture, tex_notes = self._textures(face_material, len(faces))
         notes.extend(tex_notes)
         return make_uvmesh(
             vertices, faces, uv, uv_faces, face_texture, textures,
             source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
         )  # fmt: skip
 
-    def _textures(self, face_material):
-        if face_material.min() == face_material.max():
+    def _textures(self, face_material, n_faces):
+        """Texture domains and each face's texture; ``face_material`` may be one int."""
+        if np.ndim(face_material) == 0:
+            used = np.array([face_material])
+        elif face_material.min() == face_material.max():
             used = face_material[:1]
         else:
             used, first = np.unique(face_material, return_index=True)
@@ -541,14 +597,16 @@ class _ObjReader:
                 undefined.append(names[m])
                 refs.append(MaterialRef(names[m]))
         if undefined:
-            where = "the material libraries" if self.mtllibs else "any material library (no mtllib)"
+            where = (
+                "the material libraries" if self.mtllibs else "any material library (no mtllib)"
+            )
             notes.append(
                 f"material{'s' if len(undefined) > 1 else ''} "
                 f"{', '.join(map(repr, undefined))} not defined in {where}: texture size unknown"
             )
         textures, index, tex_notes = group_textures(refs, name_by_image=False)
         if used.size == 1:
-            return textures, np.zeros(face_material.size, dtype=np.int32), notes + tex_notes
+            return textures, np.zeros(n_faces, dtype=np.int32), notes + tex_notes
         lookup = np.zeros(int(used.max()) + 2, dtype=np.int32)
         lookup[used + 1] = index
         return textures, lookup[face_material + 1], notes + tex_notes

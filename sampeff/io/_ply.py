@@ -128,7 +128,12 @@ def _header(data: bytes, src: str):
         elif key == "property":
             if not elements:
                 raise MeshFormatError(f"{src}:{n}: property before any element")
-            if len(words) == 5 and words[1] == "list" and words[2] in _TYPES and words[3] in _TYPES:
+            if (
+                len(words) == 5
+                and words[1] == "list"
+                and words[2] in _TYPES
+                and words[3] in _TYPES
+            ):
                 prop = _Property(words[4], _TYPES[words[3]], _TYPES[words[2]])
             elif len(words) == 3 and words[1] in _TYPES:
                 prop = _Property(words[2], _TYPES[words[1]])
@@ -295,7 +300,10 @@ def _ascii_element(tokens, cur, el, src):
                 col += 1
             else:
                 uniform &= bool((table[:, col] == k).all())
-                values[p.name] = (np.full(el.count, k, np.int64), table[:, col + 1 : col + 1 + k].reshape(-1))
+                values[p.name] = (
+                    np.full(el.count, k, np.int64),
+                    table[:, col + 1 : col + 1 + k].reshape(-1),
+                )
                 col += 1 + k
         if uniform:
             return values, cur + width * el.count
@@ -350,7 +358,9 @@ def _assemble(values, elements, comments, src):
     vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
     bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
     if bad.size:
-        raise InvalidMeshError(f"{src}: vertex {bad[0]} = {vertices[bad[0]].tolist()} is not finite")
+        raise InvalidMeshError(
+            f"{src}: vertex {bad[0]} = {vertices[bad[0]].tolist()} is not finite"
+        )
     list_name = next((n for n in _FACE_LISTS if isinstance(face.get(n), tuple)), None)
     if list_name is None:
         raise MeshFormatError(f"{src}: face element has no vertex_indices list")
@@ -442,7 +452,9 @@ def _textures(face, keep, tri_face, comments, src):
         per_tri = number[keep][tri_face]
     else:
         if len(files) > 1:
-            notes.append(f"{len(files)} TextureFile comments and no texnumber: all faces use the first")
+            notes.append(
+                f"{len(files)} TextureFile comments and no texnumber: all faces use the first"
+            )
         per_tri = np.zeros(n_tri, dtype=np.int64)
     used, first = np.unique(per_tri, return_index=True)
     used = used[np.argsort(first)]
