@@ -1308,3 +1308,32 @@ def test_write_atomic(tmp_path, monkeypatch):
         write_atomic(target, 42)
     with pytest.raises(FileNotFoundError):
         write_atomic(tmp_path / "missing" / "x.txt", b"x")
+
+
+@pytest.mark.parametrize(
+    "names", [("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t")]
+)
+def test_ply_vertex_uv_names(tmp_path, names):
+    vprops = PLY_V[:3] + [(names[0], "float"), (names[1], "float")]
+    rows = [(0, 0, 0, 0.25, 0.5), (1, 0, 0, 0.75, 0.5), (0, 1, 0, 0.25, 1.0)]
+    m = load_ply(
+        write_ply(
+            tmp_path / "n.ply",
+            "binary_big_endian",
+            [("vertex", vprops, rows), ("face", PLY_F, [((0, 1, 2),)])],
+        )
+    )
+    assert m.uv[m.uv_faces[0]].tolist() == [[0.25, 0.5], [0.75, 0.5], [0.25, 1.0]]
+
+
+def test_gltf_data_uri_image_size(tmp_path):
+    g = small_gltf()
+    uri = "data:image/png;base64," + base64.b64encode(png_bytes((6, 3))).decode()
+    tex = g.image("inline", uri=uri)
+    g.doc["meshes"][0]["primitives"][0]["material"] = g.material("M", tex)
+    m = load_gltf(g.save_glb(tmp_path / "d.glb"))
+    assert (m.textures[0].name, m.textures[0].size, m.textures[0].image) == (
+        "inline",
+        (6, 3),
+        None,
+    )

@@ -162,6 +162,22 @@ def _node_matrix(node) -> np.ndarray:
     return m
 
 
+def _concatenate(arrays):
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+
+
+def _transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``points`` under an affine 4×4 ``matrix``; untouched (bit for bit) by the identity.
+
+    Written out per column rather than with ``@``: a (n, 3) × (3, 3) product
+    through BLAS costs more in thread start-up than in arithmetic.
+    """
+    if np.array_equal(matrix, np.eye(4)):
+        return points
+    m = matrix[:3]
+    return points[:, :1] * m[:, 0] + points[:, 1:2] * m[:, 1] + points[:, 2:3] * m[:, 2] + m[:, 3]
+
+
 def _triangles(index: np.ndarray, mode: int) -> np.ndarray:
     """Triangle list of a TRIANGLES, TRIANGLE_STRIP or TRIANGLE_FAN index sequence."""
     if mode == 4:
@@ -340,10 +356,11 @@ class _GltfReader:
                 f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
             )
         key = f"TEXCOORD_{self.uv_set}"
-        vertices, uv, faces, face_material = [], [], [], []
+        vertices, uv, faces, face_material, n_tris = [], [], [], [], []
         n_v = n_without = n_tri = 0
         sets, skipped, skinned = set(), [], set()
         materials: dict[object, int] = {}
+        decoded = {}  # a mesh instanced twice is decoded once
         for mesh_index, world, is_skinned in self._instances():
             mesh = self._get("meshes", mesh_index, "node")
             if is_skinned:
@@ -358,23 +375,23 @@ class _GltfReader:
                 if mode < 4:
                     skipped.append(f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})")
                     continue
-                pos, tri, tex = self._primitive(prim, mode, key, where)
+                if (mesh_index, p) not in decoded:
+                    decoded[mesh_index, p] = self._primitive(prim, mode, key, where)
+                pos, tri, tex = decoded[mesh_index, p]
                 sets.update(a for a in prim.get("attributes", {}) if a.startswith("TEXCOORD_"))
                 n_tri += len(tri)
                 if tex is None:
                     n_without += len(tri)
                     continue
-                pos = pos @ world[:3, :3].T + world[:3, 3]
+                pos = _transform(pos, world)
                 if np.linalg.det(world[:3, :3]) < 0:
                     tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
-                faces.append(tri + n_v)
+                faces.append(tri + n_v if n_v else tri)
                 n_v += len(pos)
-                material = prim.get("material")
-                face_material.append(
-                    np.full(len(tri), materials.setdefault(material, len(materials)))
-                )
+                face_material.append(materials.setdefault(prim.get("material"), len(materials)))
+                n_tris.append(len(tri))
         notes = self.notes
         if skipped:
             notes.append(f"{', '.join(skipped)} skipped: not triangles")
@@ -398,10 +415,10 @@ class _GltfReader:
         refs = [None if m is None else self._material_ref(m) for m in materials]
         textures, index, tex_notes = group_textures(refs, name_by_image=True)
         notes.extend(tex_notes)
-        faces = np.concatenate(faces)
+        faces = _concatenate(faces)
         return make_uvmesh(
-            np.concatenate(vertices), faces, np.concatenate(uv), faces,
-            index[np.concatenate(face_material)], textures,
+            _concatenate(vertices), faces, _concatenate(uv), faces,
+            np.repeat(index[face_material], n_tris), textures,
             source=self.src, n_faces_without_uv=n_without, notes=notes,
         )  # fmt: skip
 

@@ -1,0 +1,132 @@
+"""Load-time benchmark of sampeff.io against trimesh and libigl (not a test).
+
+Run from the repository root::
+
+    python tests/bench_io.py [--triangles 1000000] [--repeat 3] [--shared DIR]
+
+It writes a seamed grid (4 UV charts, so vt is indexed apart from v) of about
+``--triangles`` triangles as OBJ ("%.6f", like most exporters) and as GLB into
+a temporary folder, and times, best of ``--repeat`` in one process:
+``sampeff.io`` (both OBJ engines: numpy and compiled), ``igl.readOBJ``,
+``trimesh.load(path, process=False)``; plus one cold start of the sampeff
+loader in a fresh interpreter (imports included).  With ``--shared DIR`` (the
+folder of real meshes, when present) it also times every mesh there and
+prints its face counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def seamed_grid(n_triangles, seed=0):
+    """Vertices, UVs and faces of an n×n grid cut into 4 charts along its midlines."""
+    n = max(2, int(round((n_triangles / 2) ** 0.5)))
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(0.0, 1.0, n + 1)
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    vertices = np.stack([gx.ravel(), gy.ravel(), 0.01 * rng.random(gx.size)], axis=1)
+    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    half = n // 2
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    chart = (i >= half) * 2 + (j >= half)
+    vt_id = np.zeros((4, n + 1, n + 1), dtype=np.int64)
+    uv, base = [], 0
+    for c in range(4):
+        r = np.arange(0, half + 1) if c < 2 else np.arange(half, n + 1)
+        s = np.arange(0, half + 1) if c % 2 == 0 else np.arange(half, n + 1)
+        ii, jj = np.meshgrid(r, s, indexing="ij")
+        vt_id[c, ii, jj] = base + np.arange(ii.size).reshape(ii.shape)
+        uv.append(np.stack([ii.ravel() / n * 0.49 + 0.5 * (c // 2), jj.ravel() / n * 0.49 + 0.5 * (c % 2)], 1))
+        base += ii.size
+    quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
+    q = np.stack([vid[a, b] for a, b in quad], -1).reshape(-1, 4)
+    qt = np.stack([vt_id[chart, a, b] for a, b in quad], -1).reshape(-1, 4)
+    faces = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    uv_faces = np.concatenate([qt[:, [0, 1, 2]], qt[:, [0, 2, 3]]])
+    return vertices, np.concatenate(uv), faces, uv_faces
+
+
+def write_obj(path, vertices, uv, faces, uv_faces):
+    with open(path, "w") as fh:
+        fh.write("# seamed grid\n")
+        fh.writelines("v %.6f %.6f %.6f\n" % tuple(r) for r in vertices.tolist())
+        fh.writelines("vt %.6f %.6f\n" % tuple(r) for r in uv.tolist())
+        corners = np.stack([faces + 1, uv_faces + 1], axis=2).reshape(-1, 6)
+        fh.writelines("f %d/%d %d/%d %d/%d\n" % tuple(r) for r in corners.tolist())
+
+
+def best(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def cold(path):
+    code = f"from sampeff.io import load_mesh; load_mesh({path!r})"
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": "."})
+    return time.perf_counter() - t
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--triangles", type=int, default=1_000_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--shared", default=None, help="folder of real meshes to time too")
+    args = parser.parse_args(argv)
+
+    import igl
+    import trimesh
+
+    from sampeff.io import _obj, load_mesh, save_mesh
+    from sampeff.mesh import make_uvmesh
+
+    folder = tempfile.mkdtemp(prefix="sampeff-bench-")
+    v, uv, f, ft = seamed_grid(args.triangles)
+    obj, glb = os.path.join(folder, "grid.obj"), os.path.join(folder, "grid.glb")
+    write_obj(obj, v, uv, f, ft)
+    save_mesh(make_uvmesh(v, f, uv, ft), glb)
+    mb = os.path.getsize(obj) / 1e6
+    print(f"{len(f)} triangles, {len(v)} v, {len(uv)} vt; OBJ {mb:.1f} MB, GLB {os.path.getsize(glb) / 1e6:.1f} MB")
+
+    limit = _obj._NUMBA_MIN_BYTES
+    rows = []
+    for engine, threshold in (("numpy", 1 << 62), ("compiled", 0)):
+        _obj._NUMBA_MIN_BYTES = threshold
+        load_mesh(obj)  # warm: numba import and cache load happen once per process
+        rows.append((f"sampeff load_mesh OBJ ({engine})", best(lambda: load_mesh(obj), args.repeat)))
+    _obj._NUMBA_MIN_BYTES = limit
+    rows.append(("igl.readOBJ", best(lambda: igl.readOBJ(obj), args.repeat)))
+    rows.append(("trimesh.load(process=False) OBJ", best(lambda: trimesh.load(obj, process=False), args.repeat)))
+    rows.append(("sampeff load_mesh GLB", best(lambda: load_mesh(glb), args.repeat)))
+    rows.append(("trimesh.load(process=False) GLB", best(lambda: trimesh.load(glb, process=False), args.repeat)))
+    rows.append(("sampeff OBJ, fresh interpreter (imports included)", cold(obj)))
+    for name, seconds in rows:
+        print(f"{name:52s} {seconds:7.3f} s")
+
+    if args.shared and os.path.isdir(args.shared):
+        print(f"\nmeshes in {args.shared}:")
+        for root, _, files in sorted(os.walk(args.shared)):
+            for name in sorted(files):
+                if os.path.splitext(name)[1].lower() not in (".obj", ".gltf", ".glb", ".ply"):
+                    continue
+                path = os.path.join(root, name)
+                t = best(lambda: load_mesh(path), args.repeat)
+                m = load_mesh(path)
+                print(f"{os.path.relpath(path, args.shared):50s} {t * 1e3:8.1f} ms  F={m.n_faces} "
+                      f"without UV={m.n_faces_without_uv} polygons={m.n_polygons}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
