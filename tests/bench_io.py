@@ -44,7 +44,11 @@ def seamed_grid(n_triangles, seed=0):
         s = np.arange(0, half + 1) if c % 2 == 0 else np.arange(half, n + 1)
         ii, jj = np.meshgrid(r, s, indexing="ij")
         vt_id[c, ii, jj] = base + np.arange(ii.size).reshape(ii.shape)
-        uv.append(np.stack([ii.ravel() / n * 0.49 + 0.5 * (c // 2), jj.ravel() / n * 0.49 + 0.5 * (c % 2)], 1))
+        uv.append(
+            np.stack(
+                [ii.ravel() / n * 0.49 + 0.5 * (c // 2), jj.ravel() / n * 0.49 + 0.5 * (c % 2)], 1
+            )
+        )
         base += ii.size
     quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
     q = np.stack([vid[a, b] for a, b in quad], -1).reshape(-1, 4)
@@ -98,19 +102,33 @@ def main(argv=None):
     write_obj(obj, v, uv, f, ft)
     save_mesh(make_uvmesh(v, f, uv, ft), glb)
     mb = os.path.getsize(obj) / 1e6
-    print(f"{len(f)} triangles, {len(v)} v, {len(uv)} vt; OBJ {mb:.1f} MB, GLB {os.path.getsize(glb) / 1e6:.1f} MB")
+    print(
+        f"{len(f)} triangles, {len(v)} v, {len(uv)} vt; OBJ {mb:.1f} MB, GLB {os.path.getsize(glb) / 1e6:.1f} MB"
+    )
 
     limit = _obj._NUMBA_MIN_BYTES
     rows = []
     for engine, threshold in (("numpy", 1 << 62), ("compiled", 0)):
         _obj._NUMBA_MIN_BYTES = threshold
         load_mesh(obj)  # warm: numba import and cache load happen once per process
-        rows.append((f"sampeff load_mesh OBJ ({engine})", best(lambda: load_mesh(obj), args.repeat)))
+        rows.append(
+            (f"sampeff load_mesh OBJ ({engine})", best(lambda: load_mesh(obj), args.repeat))
+        )
     _obj._NUMBA_MIN_BYTES = limit
     rows.append(("igl.readOBJ", best(lambda: igl.readOBJ(obj), args.repeat)))
-    rows.append(("trimesh.load(process=False) OBJ", best(lambda: trimesh.load(obj, process=False), args.repeat)))
+    rows.append(
+        (
+            "trimesh.load(process=False) OBJ",
+            best(lambda: trimesh.load(obj, process=False), args.repeat),
+        )
+    )
     rows.append(("sampeff load_mesh GLB", best(lambda: load_mesh(glb), args.repeat)))
-    rows.append(("trimesh.load(process=False) GLB", best(lambda: trimesh.load(glb, process=False), args.repeat)))
+    rows.append(
+        (
+            "trimesh.load(process=False) GLB",
+            best(lambda: trimesh.load(glb, process=False), args.repeat),
+        )
+    )
     rows.append(("sampeff OBJ, fresh interpreter (imports included)", cold(obj)))
     for name, seconds in rows:
         print(f"{name:52s} {seconds:7.3f} s")

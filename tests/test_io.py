@@ -873,7 +873,7 @@ def small_gltf():
         (lambda d: d["accessors"][0].update(componentType=5130), MeshFormatError,
          "accessor 0: unsupported componentType 5130"),
         (lambda d: d["accessors"][2].update(componentType=5126, count=1), MeshFormatError,
-         "indices: accessor 2: indices must be integers, got float"),
+         "indices: accessor 2: indices must be SCALAR integers, got SCALAR of componentType 5126"),
         (lambda d: d["accessors"][2].update(count=2), MeshFormatError, "2 indices, not a multiple of 3"),
         (lambda d: d["accessors"][1].update(type="VEC3", count=2), MeshFormatError,
          "TEXCOORD_0 has shape (2, 3), expected (3, 2)"),

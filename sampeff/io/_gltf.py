@@ -292,8 +292,11 @@ class _GltfReader:
         if sparse:
             self._apply_sparse(arr, sparse, code, n_comp, where)
         if integer:
-            if code == "f4":
-                raise MeshFormatError(f"{self.src}: {where}: indices must be integers, got float")
+            if code == "f4" or n_comp != 1:
+                raise MeshFormatError(
+                    f"{self.src}: {where}: indices must be SCALAR integers, "
+                    f"got {acc.get('type')} of componentType {acc.get('componentType')}"
+                )
             return arr.astype(np.int64)
         out = arr.astype(np.float64)
         if acc.get("normalized") and code != "f4":

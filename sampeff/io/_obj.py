@@ -166,7 +166,7 @@ def _token_starts(ws: np.ndarray) -> np.ndarray:
 
 def _parse_coords(block: bytes, off: np.ndarray, table: bytes, letters: bytes, width: int):
     """The first ``width`` numbers of each ``v``/``vt`` line, or None (use the slow path)."""
-    if any(block.count(c) != len(off) for c in (letters[i : i + 1] for i in range(len(letters)))):
+    if any(block.count(bytes([c])) != len(off) for c in letters):  # letters only in keywords
         return None
     text = block.translate(table)
     tok = _token_starts(np.frombuffer(text, np.uint8) <= 32)
@@ -432,11 +432,15 @@ class _ObjReader:
         n_corners, v_raw, vt_raw, has_vt = parsed
         i_v, n_v_before, i_vt, n_vt_before = before
         v_idx = self._resolve(v_raw, piece, idx, n_corners, None, i_v, n_v_before, "vertex")
-        vt_idx = np.full(v_idx.size, -1, dtype=np.int64)
-        if has_vt.any():
-            vt_idx[has_vt] = self._resolve(
-                vt_raw, piece, idx, n_corners, has_vt, i_vt, n_vt_before, "texture coordinate"
-            )
+        what = "texture coordinate"
+        if has_vt.all():
+            vt_idx = self._resolve(vt_raw, piece, idx, n_corners, None, i_vt, n_vt_before, what)
+        else:
+            vt_idx = np.full(v_idx.size, -1, dtype=np.int64)
+            if has_vt.any():
+                vt_idx[has_vt] = self._resolve(
+                    vt_raw, piece, idx, n_corners, has_vt, i_vt, n_vt_before, what
+                )
         k = np.searchsorted(use_lines, idx) - 1
         ids = np.asarray(use_ids + [self.material], dtype=np.int32)
         self.n_corners.append(n_corners)
