@@ -28,7 +28,7 @@ import numpy as np
 
 def seamed_grid(n_triangles, seed=0):
     """Vertices, UVs and faces of an n×n grid cut into 4 charts along its midlines."""
-    n = max(2, int(round((n_triangles / 2) ** 0.5)))
+    n = max(2, round((n_triangles / 2) ** 0.5))
     rng = np.random.default_rng(seed)
     xs = np.linspace(0.0, 1.0, n + 1)
     gx, gy = np.meshgrid(xs, xs, indexing="ij")
@@ -61,10 +61,10 @@ def seamed_grid(n_triangles, seed=0):
 def write_obj(path, vertices, uv, faces, uv_faces):
     with open(path, "w") as fh:
         fh.write("# seamed grid\n")
-        fh.writelines("v %.6f %.6f %.6f\n" % tuple(r) for r in vertices.tolist())
-        fh.writelines("vt %.6f %.6f\n" % tuple(r) for r in uv.tolist())
+        fh.writelines(f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in vertices.tolist())
+        fh.writelines(f"vt {u:.6f} {v:.6f}\n" for u, v in uv.tolist())
         corners = np.stack([faces + 1, uv_faces + 1], axis=2).reshape(-1, 6)
-        fh.writelines("f %d/%d %d/%d %d/%d\n" % tuple(r) for r in corners.tolist())
+        fh.writelines("f {}/{} {}/{} {}/{}\n".format(*r) for r in corners.tolist())
 
 
 def best(fn, repeat):
@@ -74,6 +74,14 @@ def best(fn, repeat):
         fn()
         times.append(time.perf_counter() - t)
     return min(times)
+
+
+def best_or_nan(fn, repeat):
+    """Like best(), NaN when the reader fails on the file (libigl on mixed polygons)."""
+    try:
+        return best(fn, repeat)
+    except (RuntimeError, ValueError):
+        return float("nan")
 
 
 def cold(path):
@@ -140,10 +148,18 @@ def main(argv=None):
                 if os.path.splitext(name)[1].lower() not in (".obj", ".gltf", ".glb", ".ply"):
                     continue
                 path = os.path.join(root, name)
-                t = best(lambda: load_mesh(path), args.repeat)
+                t = best(lambda path=path: load_mesh(path), args.repeat)
+                t_tri = best_or_nan(
+                    lambda path=path: trimesh.load(path, process=False), args.repeat
+                )
+                t_igl = (best_or_nan(lambda path=path: igl.readOBJ(path), args.repeat)
+                         if name.lower().endswith(".obj") else float("nan"))  # fmt: skip
                 m = load_mesh(path)
-                print(f"{os.path.relpath(path, args.shared):50s} {t * 1e3:8.1f} ms  F={m.n_faces} "
-                      f"without UV={m.n_faces_without_uv} polygons={m.n_polygons}")  # fmt: skip
+                print(
+                    f"{os.path.relpath(path, args.shared):50s} sampeff {t * 1e3:7.1f} ms  "
+                    f"trimesh {t_tri * 1e3:7.1f} ms  igl {t_igl * 1e3:7.1f} ms  F={m.n_faces} "
+                    f"without UV={m.n_faces_without_uv} polygons={m.n_polygons}"
+                )
 
 
 if __name__ == "__main__":
