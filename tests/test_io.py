@@ -881,6 +881,19 @@ def small_gltf():
          "requires EXT_meshopt_compression, which sampeff cannot decode"),
         (lambda d: d["buffers"][0].update(uri="gone.bin"), MeshFormatError, "buffer 0: file 'gone.bin' not found"),
         (lambda d: d["nodes"][0].update(children=[0]), MeshFormatError, "node hierarchy has a cycle"),
+        (lambda d: d["nodes"][0].update(rotation=[0, 0, 0, 0]), MeshFormatError,
+         "node 0: rotation: the quaternion is zero"),
+        (lambda d: d["nodes"][0].update(matrix=[1, 2]), MeshFormatError,
+         "node 0: matrix: expected 16 finite numbers, got [1, 2]"),
+        (lambda d: d["nodes"].extend([{"children": [0], "scale": [1e200] * 3}, {"children": [1], "scale": [1e200] * 3}])
+         or d["scenes"][0].update(nodes=[2]), MeshFormatError, "node 1: transform overflows"),
+        (lambda d: d["accessors"][0].update(count="3"), MeshFormatError,
+         "POSITION: accessor 0: count must be a non-negative integer, got '3'"),
+        (lambda d: d["meshes"][0].update(primitives={}), MeshFormatError,
+         "mesh 0 ('m'): primitives must be an array, got {}"),
+        (lambda d: d["meshes"][0]["primitives"][0].update(material=-1), MeshFormatError,
+         "primitive 0: material must be a non-negative integer, got -1"),
+        (lambda d: d.update(accessors={}), MeshFormatError, "document: accessors must be an array"),
     ],
 )  # fmt: skip
 def test_gltf_errors_name_mesh_primitive_accessor(tmp_path, edit, error, message):
@@ -935,6 +948,14 @@ def test_gltf_container_errors(tmp_path):
         MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"
     ):
         load_gltf(g.save_glb(tmp_path / "len.glb", byte_length=10_000))
+
+
+def test_gltf_quaternion_normalized_with_a_note(tmp_path):
+    g = small_gltf()
+    g.doc["nodes"][0]["rotation"] = [0, 0, 2, 0]  # 180° about z, length 2
+    m = load_gltf(g.save_glb(tmp_path / "q.glb"))
+    assert np.allclose(m.vertices, [[0, 0, 0], [-1, 0, 0], [0, -1, 0]], atol=1e-15)
+    assert "rotation quaternion of length 2 normalized" in m.notes
 
 
 def test_gltf_missing_texture_image_is_a_note(tmp_path):
@@ -1135,6 +1156,9 @@ def test_ply_errors(tmp_path, fmt):
         load([((0, 1, 2),)], vrows=nan_rows)
     with pytest.raises(MissingUVError, match=r"uv_set=1"):
         load_ply(tmp_path / "e.ply", uv_set=1)
+    float_faces = [("vertex_indices", ("uchar", "float"))]
+    with pytest.raises(MeshFormatError, match=r"face vertex_indices: value 1.5 is not an integer"):
+        load([((0, 1.5, 2),)], fprops=float_faces)
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
@@ -1337,3 +1361,128 @@ def test_gltf_data_uri_image_size(tmp_path):
         (6, 3),
         None,
     )
+
+
+# --------------------------------------------------------------------------- fuzz
+# `pytest -m fuzz`: random byte edits of valid files and random JSON values anywhere in
+# a glTF document must give a mesh or a SampeffError/OSError, never another exception
+# (or a numpy warning, which the test configuration turns into an error).
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from sampeff.errors import SampeffError  # noqa: E402
+
+FUZZ = settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+def mutate(data, edits):
+    data = bytearray(data)
+    for kind, pos, value in edits:
+        if not data:
+            break
+        pos %= len(data)
+        if kind == 0:
+            data[pos] = value
+        elif kind == 1:
+            del data[pos : pos + 1 + value % 8]
+        else:
+            data[pos:pos] = bytes([value]) * (1 + value % 3)
+    return bytes(data)
+
+
+EDITS = st.lists(
+    st.tuples(st.integers(0, 2), st.integers(0, 1 << 30), st.integers(0, 255)), max_size=6
+)
+
+
+def must_load_or_refuse(path, data):
+    path.write_bytes(data)
+    try:
+        load_mesh(path)
+    except (SampeffError, OSError):
+        pass
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, engine=st.sampled_from([1 << 62, 0]))
+@FUZZ
+def test_fuzz_obj(tmp_path_factory, edits, engine):
+    _obj._NUMBA_MIN_BYTES = engine
+    try:
+        folder = tmp_path_factory.mktemp("fz")
+        must_load_or_refuse(folder / "f.obj", mutate(MESSY_OBJ.encode() + HEAD.encode(), edits))
+    finally:
+        _obj._NUMBA_MIN_BYTES = 24 << 20
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, fmt=st.sampled_from(["ascii", "binary_little_endian", "binary_big_endian"]))
+@FUZZ
+def test_fuzz_ply(tmp_path_factory, edits, fmt):
+    folder = tmp_path_factory.mktemp("fz")
+    elements, _, _ = ply_fixture(np.random.default_rng(1), per_face=True, polygons=True)
+    good = write_ply(folder / "g.ply", fmt, elements).read_bytes()
+    must_load_or_refuse(folder / "f.ply", mutate(good, edits))
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, json_only=st.booleans())
+@FUZZ
+def test_fuzz_glb(tmp_path_factory, edits, json_only):
+    folder = tmp_path_factory.mktemp("fz")
+    g, *_ = scene_fixture(folder, np.random.default_rng(2))
+    good = g.save_glb(folder / "g.glb").read_bytes()
+    if json_only:  # edit inside the JSON chunk, keeping the container valid
+        n = struct.unpack_from("<I", good, 12)[0]
+        text = mutate(good[20 : 20 + n], edits)
+        doc_bytes = text + b" " * (-len(text) % 4)
+        data = (
+            good[:12] + struct.pack("<II", len(doc_bytes), 0x4E4F534A) + doc_bytes + good[20 + n :]
+        )
+        data = data[:8] + struct.pack("<I", len(data)) + data[12:]
+    else:
+        data = mutate(good, edits)
+    must_load_or_refuse(folder / "f.glb", data)
+
+
+def json_slots(node, out):
+    """Every (container, key) pair of a JSON document."""
+    items = (
+        node.items()
+        if isinstance(node, dict)
+        else enumerate(node)
+        if isinstance(node, list)
+        else ()
+    )
+    for key, value in items:
+        out.append((node, key))
+        json_slots(value, out)
+    return out
+
+
+JSON_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 70), st.sampled_from([2**31, 2**64, -(2**40)]),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=4),
+    st.lists(st.integers(-2, 5), max_size=17), st.dictionaries(st.sampled_from(["index", "source", "uri"]), st.integers(-1, 3)),
+)  # fmt: skip
+
+
+@pytest.mark.fuzz
+@given(changes=st.lists(st.tuples(st.integers(0, 1 << 20), JSON_VALUES), min_size=1, max_size=3))
+@FUZZ
+def test_fuzz_gltf_document(tmp_path_factory, changes):
+    """Wrong types, ranges and shapes anywhere in the JSON: a clear error or a mesh."""
+    folder = tmp_path_factory.mktemp("fz")
+    g, *_ = scene_fixture(folder, np.random.default_rng(3))
+    doc = json.loads(json.dumps(g.doc))
+    doc["buffers"][0]["byteLength"] = len(g.bin)
+    for pick, value in changes:
+        slots = json_slots(doc, [])
+        container, key = slots[pick % len(slots)]
+        container[key] = value
+    try:
+        data = pack_glb(doc, bytes(g.bin))
+    except ValueError:  # NaN is not JSON
+        return
+    must_load_or_refuse(folder / "f.glb", data)

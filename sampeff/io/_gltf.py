@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import math
 import os
 import struct
 import urllib.parse
@@ -146,20 +147,46 @@ def _data_uri(uri: str):
     return urllib.parse.unquote_to_bytes(payload)
 
 
-def _node_matrix(node) -> np.ndarray:
-    """The node's local 4×4 transform (``matrix``, or T·R·S)."""
+def _numbers(value, n, what) -> np.ndarray:
+    """``n`` finite numbers from JSON, or a ValueError saying what was wrong."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.shape != (n,) or not np.isfinite(arr).all():
+        raise ValueError(f"{what}: expected {n} finite numbers, got {value!r}")
+    return arr
+
+
+def _node_matrix(node, notes) -> np.ndarray:
+    """The node's local 4×4 transform (``matrix``, or T·R·S); ValueError if malformed.
+
+    A rotation quaternion that is not of unit length is normalized, with a note.
+    """
     if "matrix" in node:
-        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
+        return _numbers(node["matrix"], 16, "matrix").reshape(4, 4).T
     m = np.eye(4)
-    x, y, z, w = (float(c) for c in node.get("rotation", (0, 0, 0, 1)))
+    q = _numbers(node.get("rotation", (0, 0, 0, 1)), 4, "rotation")
+    norm = math.hypot(*q)
+    if not norm:
+        raise ValueError("rotation: the quaternion is zero")
+    if abs(norm - 1.0) > 1e-6:
+        notes.append(f"rotation quaternion of length {norm:.6g} normalized")
+        q = q / norm
+    x, y, z, w = q
     m[:3, :3] = [
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ]
-    m[:3, :3] *= np.asarray(node.get("scale", (1, 1, 1)), dtype=np.float64)
-    m[:3, 3] = node.get("translation", (0, 0, 0))
+    m[:3, :3] *= _numbers(node.get("scale", (1, 1, 1)), 3, "scale")
+    m[:3, 3] = _numbers(node.get("translation", (0, 0, 0)), 3, "translation")
     return m
+
+
+def _lookup(table, key):
+    """``table[key]``, None for a missing or unhashable (malformed JSON) key."""
+    return table.get(key) if isinstance(key, int | str) else None
 
 
 def _concatenate(arrays):
@@ -189,6 +216,9 @@ def _triangles(index: np.ndarray, mode: int) -> np.ndarray:
     return np.stack([index[i + 1], index[i + 2], np.full(n, index[0] if n else 0)], axis=1)
 
 
+_KINDS = {"int": int, "list": list, "dict": dict, "str": str, "bool": bool}
+
+
 class _GltfReader:
     def __init__(self, data: bytes, src: str, uv_set: int):
         self.src, self.uv_set = src, uv_set
@@ -202,20 +232,34 @@ class _GltfReader:
 
     # ----------------------------------------------------------------- json access
 
+    def _field(self, obj, key, kind, where, default=None):
+        """``obj[key]`` checked against its JSON type (integers are >= 0), or ``default``."""
+        value = obj.get(key, default)
+        if value is default:
+            return value
+        wrong = not isinstance(value, _KINDS[kind]) or (kind == "int" and isinstance(value, bool))
+        if wrong or (kind == "int" and value < 0):
+            expected = {"int": "a non-negative integer", "list": "an array", "dict": "an object",
+                        "str": "a string", "bool": "true or false"}[kind]  # fmt: skip
+            raise MeshFormatError(f"{self.src}: {where}: {key} must be {expected}, got {value!r}")
+        return value
+
     def _get(self, kind, i, where):
-        items = self.doc.get(kind, [])
-        if not isinstance(i, int) or not 0 <= i < len(items):
+        items = self._field(self.doc, kind, "list", "document", [])
+        if not isinstance(i, int) or isinstance(i, bool) or not 0 <= i < len(items):
             raise MeshFormatError(
                 f"{self.src}: {where}: {kind} index {i!r} out of range ({len(items)} {kind})"
             )
+        if not isinstance(items[i], dict):
+            raise MeshFormatError(f"{self.src}: {where}: {kind}[{i}] is not a JSON object")
         return items[i]
 
     def _buffer(self, i, where) -> bytes:
+        buf = self._get("buffers", i, where)
         if i in self._buffers:
             return self._buffers[i]
-        buf = self._get("buffers", i, where)
-        uri = buf.get("uri")
         label = f"buffer {i}"
+        uri = self._field(buf, "uri", "str", label)
         if uri is None:
             if self.glb_bin is None or i != 0:
                 raise MeshFormatError(
@@ -232,7 +276,7 @@ class _GltfReader:
                 if not os.path.isfile(file):
                     raise MeshFormatError(f"{self.src}: {label}: file {uri!r} not found ({file})")
                 data = read_bytes(file)
-        need = buf.get("byteLength", len(data))
+        need = self._field(buf, "byteLength", "int", label, len(data))
         if len(data) < need:
             raise MeshFormatError(
                 f"{self.src}: {label}: expected {need} bytes (byteLength), got {len(data)}"
@@ -243,14 +287,16 @@ class _GltfReader:
     def _view(self, i, where):
         """``(buffer bytes, offset, length, stride)`` of a bufferView, range-checked."""
         view = self._get("bufferViews", i, where)
-        data = self._buffer(view.get("buffer"), f"{where}: bufferView {i}")
-        offset, length = view.get("byteOffset", 0), view.get("byteLength", 0)
-        if offset < 0 or offset + length > len(data):
+        label = f"{where}: bufferView {i}"
+        data = self._buffer(view.get("buffer"), label)
+        offset = self._field(view, "byteOffset", "int", label, 0)
+        length = self._field(view, "byteLength", "int", label, 0)
+        if offset + length > len(data):
             raise MeshFormatError(
                 f"{self.src}: {where}: bufferView {i} spans bytes [{offset}, {offset + length}) "
                 f"of buffer {view.get('buffer')}, which has {len(data)}"
             )
-        return data, offset, length, view.get("byteStride")
+        return data, offset, length, self._field(view, "byteStride", "int", label)
 
     def _strided(self, view_index, offset, count, code, n_comp, where):
         """``count`` rows of ``n_comp`` components from a bufferView, range-checked."""
@@ -259,7 +305,7 @@ class _GltfReader:
         row = dtype.itemsize * n_comp
         stride = stride or row
         end = offset + stride * (count - 1) + row if count else offset
-        if offset < 0 or end > view_length or stride < row:
+        if end > view_length or stride < row:
             raise MeshFormatError(
                 f"{self.src}: {where}: needs bytes [{offset}, {end}) of bufferView "
                 f"{view_index}, which has {view_length} (stride {stride}, element {row} bytes)"
@@ -274,21 +320,20 @@ class _GltfReader:
         """Accessor ``i`` as ``(count, n)`` float64 (normalized applied) or int64 array."""
         acc = self._get("accessors", i, where)
         where = f"{where}: accessor {i}"
-        code = _COMPONENT.get(acc.get("componentType"))
-        n_comp = _N_COMPONENTS.get(acc.get("type"))
-        count = acc.get("count")
-        if code is None or n_comp is None or not isinstance(count, int) or count < 0:
+        code = _lookup(_COMPONENT, acc.get("componentType"))
+        n_comp = _lookup(_N_COMPONENTS, acc.get("type"))
+        if code is None or n_comp is None:
             raise MeshFormatError(
-                f"{self.src}: {where}: unsupported componentType {acc.get('componentType')!r}, "
-                f"type {acc.get('type')!r} or count {count!r}"
+                f"{self.src}: {where}: unsupported componentType {acc.get('componentType')!r} "
+                f"or type {acc.get('type')!r}"
             )
+        count = self._field(acc, "count", "int", where, 0)
+        offset = self._field(acc, "byteOffset", "int", where, 0)
         if "bufferView" in acc:
-            arr = self._strided(
-                acc["bufferView"], acc.get("byteOffset", 0), count, code, n_comp, where
-            )
+            arr = self._strided(acc["bufferView"], offset, count, code, n_comp, where)
         else:
             arr = np.zeros((count, n_comp), dtype=code)
-        sparse = acc.get("sparse")
+        sparse = self._field(acc, "sparse", "dict", where)
         if sparse:
             self._apply_sparse(arr, sparse, code, n_comp, where)
         if integer:
@@ -298,45 +343,53 @@ class _GltfReader:
                     f"got {acc.get('type')} of componentType {acc.get('componentType')}"
                 )
             return arr.astype(np.int64)
-        out = arr.astype(np.float64)
-        if acc.get("normalized") and code != "f4":
+        with np.errstate(invalid="ignore"):  # a signalling NaN: reported as not finite later
+            out = arr.astype(np.float64)
+        if self._field(acc, "normalized", "bool", where, False) and code != "f4":
             out /= _NORMALIZE[code]
             if code.startswith("i"):
                 np.maximum(out, -1.0, out=out)
         return out
 
     def _apply_sparse(self, arr, sparse, code, n_comp, where):
-        n = sparse.get("count", 0)
-        ind, val = sparse.get("indices", {}), sparse.get("values", {})
-        ind_code = _COMPONENT.get(ind.get("componentType"))
+        where = f"{where} sparse"
+        n = self._field(sparse, "count", "int", where, 0)
+        ind = self._field(sparse, "indices", "dict", where, {})
+        val = self._field(sparse, "values", "dict", where, {})
+        ind_code = _lookup(_COMPONENT, ind.get("componentType"))
         if ind_code not in ("u1", "u2", "u4"):
-            raise MeshFormatError(f"{self.src}: {where}: sparse indices must be unsigned integers")
-        idx = self._strided(ind.get("bufferView"), ind.get("byteOffset", 0), n, ind_code, 1,
-                            f"{where} sparse indices")[:, 0].astype(np.int64)  # fmt: skip
+            raise MeshFormatError(f"{self.src}: {where}: indices must be unsigned integers")
+        offset = self._field(ind, "byteOffset", "int", where, 0)
+        idx = self._strided(ind.get("bufferView"), offset, n, ind_code, 1, f"{where} indices")
+        idx = idx[:, 0].astype(np.int64)
         if idx.size and (idx.max() >= len(arr)):
             raise MeshFormatError(
-                f"{self.src}: {where}: sparse index {idx.max()} out of range ({len(arr)} elements)"
+                f"{self.src}: {where}: index {idx.max()} out of range ({len(arr)} elements)"
             )
-        arr[idx] = self._strided(val.get("bufferView"), val.get("byteOffset", 0), n, code, n_comp,
-                                 f"{where} sparse values")  # fmt: skip
+        offset = self._field(val, "byteOffset", "int", where, 0)
+        arr[idx] = self._strided(val.get("bufferView"), offset, n, code, n_comp, f"{where} values")
 
     # ----------------------------------------------------------------- scene
 
     def _instances(self):
         """``(mesh index, 4×4 world matrix, skinned)`` for every mesh the scene shows."""
         doc = self.doc
-        nodes = doc.get("nodes", [])
-        scenes = doc.get("scenes", [])
+        nodes = self._field(doc, "nodes", "list", "document", [])
+        scenes = self._field(doc, "scenes", "list", "document", [])
         if scenes:
-            scene = doc.get("scene", 0)
-            roots = self._get("scenes", scene, "scene").get("nodes", [])
+            scene = self._get("scenes", doc.get("scene", 0), "scene")
+            roots = self._field(scene, "nodes", "list", "scene", [])
         elif nodes:
-            children = {c for n in nodes for c in n.get("children", [])}
+            children = set()
+            for i in range(len(nodes)):
+                children.update(self._field(self._get("nodes", i, "nodes"), "children", "list",
+                                            f"node {i}", []))  # fmt: skip
             roots = [i for i in range(len(nodes)) if i not in children]
         else:
-            if doc.get("meshes"):
+            meshes = self._field(doc, "meshes", "list", "document", [])
+            if meshes:
                 self.notes.append("no nodes: every mesh read once, untransformed")
-            return [(m, np.eye(4), False) for m in range(len(doc.get("meshes", [])))]
+            return [(m, np.eye(4), False) for m in range(len(meshes))]
         out, stack, visits = [], [(r, np.eye(4)) for r in reversed(roots)], 0
         while stack:
             i, parent = stack.pop()
@@ -344,16 +397,24 @@ class _GltfReader:
             if visits > len(nodes) * 4 + 16:
                 raise MeshFormatError(f"{self.src}: the node hierarchy has a cycle")
             node = self._get("nodes", i, "scene")
-            world = parent @ _node_matrix(node)
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    world = parent @ _node_matrix(node, self.notes)
+            except ValueError as err:
+                raise MeshFormatError(f"{self.src}: node {i}: {err}") from None
+            if not np.isfinite(world).all():
+                raise MeshFormatError(f"{self.src}: node {i}: transform overflows")
             if "mesh" in node:
                 out.append((node["mesh"], world, "skin" in node))
-            stack.extend((c, world) for c in reversed(node.get("children", [])))
+            children = self._field(node, "children", "list", f"node {i}", [])
+            stack.extend((c, world) for c in reversed(children))
         return out
 
     # ----------------------------------------------------------------- primitives
 
     def mesh(self) -> UVMesh:
-        unsupported = _GEOMETRY_EXTENSIONS & set(self.doc.get("extensionsRequired", []))
+        required = self._field(self.doc, "extensionsRequired", "list", "document", [])
+        unsupported = _GEOMETRY_EXTENSIONS & {e for e in required if isinstance(e, str)}
         if unsupported:
             raise MeshFormatError(
                 f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
@@ -369,31 +430,41 @@ class _GltfReader:
             if is_skinned:
                 skinned.add(mesh_index)
                 world = np.eye(4)
-            for p, prim in enumerate(mesh.get("primitives", [])):
-                name = f" ({mesh['name']!r})" if mesh.get("name") else ""
-                where = f"mesh {mesh_index}{name} primitive {p}"
+            name = mesh.get("name")
+            label = f"mesh {mesh_index}" + (f" ({name!r})" if name else "")
+            for p, prim in enumerate(self._field(mesh, "primitives", "list", label, [])):
+                where = f"{label} primitive {p}"
+                if not isinstance(prim, dict):
+                    raise MeshFormatError(f"{self.src}: {where} is not a JSON object")
                 mode = prim.get("mode", 4)
-                if mode not in _MODES:
+                if not isinstance(mode, int) or mode not in _MODES:
                     raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
                 if mode < 4:
                     skipped.append(f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})")
                     continue
                 if (mesh_index, p) not in decoded:
                     decoded[mesh_index, p] = self._primitive(prim, mode, key, where)
-                pos, tri, tex = decoded[mesh_index, p]
-                sets.update(a for a in prim.get("attributes", {}) if a.startswith("TEXCOORD_"))
+                pos, tri, tex, attrs = decoded[mesh_index, p]
+                sets.update(a for a in attrs if a.startswith("TEXCOORD_"))
                 n_tri += len(tri)
                 if tex is None:
                     n_without += len(tri)
                     continue
-                pos = _transform(pos, world)
-                if np.linalg.det(world[:3, :3]) < 0:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    pos = _transform(pos, world)
+                    mirrored = np.linalg.det(world[:3, :3]) < 0
+                if not np.isfinite(pos).all():
+                    raise InvalidMeshError(
+                        f"{self.src}: {where}: positions overflow under the node transform"
+                    )
+                if mirrored:
                     tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
                 faces.append(tri + n_v if n_v else tri)
                 n_v += len(pos)
-                face_material.append(materials.setdefault(prim.get("material"), len(materials)))
+                material = self._field(prim, "material", "int", where)
+                face_material.append(materials.setdefault(material, len(materials)))
                 n_tris.append(len(tri))
         notes = self.notes
         if skipped:
@@ -426,13 +497,15 @@ class _GltfReader:
         )  # fmt: skip
 
     def _primitive(self, prim, mode, key, where):
-        """``(positions, triangles, uv or None)`` of one primitive, in its own index space."""
-        attrs = prim.get("attributes", {})
+        """``(positions, triangles, uv or None, attributes)`` of one primitive, in its own
+        index space."""
+        attrs = self._field(prim, "attributes", "dict", where, {})
         if "POSITION" not in attrs:
             raise MeshFormatError(f"{self.src}: {where}: no POSITION attribute")
-        draco = prim.get("extensions", {}).get(_DRACO)
+        extensions = self._field(prim, "extensions", "dict", where, {})
+        draco = self._field(extensions, _DRACO, "dict", where)
         if draco is not None:
-            pos, index, tex = self._draco(prim, draco, key, where)
+            pos, index, tex = self._draco(attrs, draco, key, where)
         else:
             pos = self._accessor(attrs["POSITION"], f"{where}: POSITION")
             if "indices" in prim:
@@ -464,9 +537,9 @@ class _GltfReader:
                     f"{self.src}: {where}: {key} has shape {tex.shape}, expected ({len(pos)}, 2)"
                 )
             tex[:, 1] = 1.0 - tex[:, 1]  # float64 first, then the flip (DESIGN §3)
-        return pos, _triangles(index, mode), tex
+        return pos, _triangles(index, mode), tex, attrs
 
-    def _draco(self, prim, ext, key, where):
+    def _draco(self, attrs, ext, key, where):
         try:
             import DracoPy
         except ImportError:
@@ -478,25 +551,27 @@ class _GltfReader:
             decoded = DracoPy.decode(data[offset : offset + length])
         except (DracoPy.FileTypeException, ValueError, RuntimeError, OSError) as err:
             raise MeshFormatError(f"{self.src}: {where}: Draco decoding failed ({err})") from None
-        ids = ext.get("attributes", {})
+        ids = self._field(ext, "attributes", "dict", f"{where}: {_DRACO}", {})
 
         def attribute(name):
-            att = decoded.get_attribute_by_unique_id(ids[name]) if name in ids else None
+            uid = self._field(ids, name, "int", f"{where}: {_DRACO} attributes")
+            att = None if uid is None else decoded.get_attribute_by_unique_id(uid)
             if att is None:
                 return None
             values = np.asarray(att["data"])
             values = values.reshape(len(values), -1)
-            acc = self._get("accessors", prim["attributes"][name], where)
-            out = values.astype(np.float64)
+            acc = self._get("accessors", attrs[name], where)
+            with np.errstate(invalid="ignore"):
+                out = values.astype(np.float64)
             code = values.dtype.str[1:]
-            if acc.get("normalized") and code in _NORMALIZE:
+            if acc.get("normalized") is True and code in _NORMALIZE:
                 out /= _NORMALIZE[code]
             return out
 
         pos = attribute("POSITION")
         if pos is None:
             raise MeshFormatError(f"{self.src}: {where}: {_DRACO} has no POSITION attribute")
-        tex = attribute(key) if key in prim.get("attributes", {}) else None
+        tex = attribute(key) if key in attrs else None
         index = np.asarray(decoded.faces, dtype=np.int64).reshape(-1)
         return pos, index, tex
 
@@ -504,44 +579,46 @@ class _GltfReader:
 
     def _material_ref(self, m) -> MaterialRef:
         mat = self._get("materials", m, "primitive")
-        name = mat.get("name") or f"material {m}"
-        info = mat.get("pbrMetallicRoughness", {}).get("baseColorTexture")
+        where = f"material {m}"
+        name = mat.get("name") if isinstance(mat.get("name"), str) and mat["name"] else where
+        pbr = self._field(mat, "pbrMetallicRoughness", "dict", where, {})
+        info = self._field(pbr, "baseColorTexture", "dict", where)
         if info is None:
-            info = (
-                mat.get("extensions", {})
-                .get("KHR_materials_pbrSpecularGlossiness", {})
-                .get("diffuseTexture")
-            )
+            ext = self._field(mat, "extensions", "dict", where, {})
+            gloss = self._field(ext, "KHR_materials_pbrSpecularGlossiness", "dict", where, {})
+            info = self._field(gloss, "diffuseTexture", "dict", where)
         if info is None:
             return MaterialRef(name)
-        if info.get("texCoord", 0) != self.uv_set:
+        coord = self._field(info, "texCoord", "int", where, 0)
+        if coord != self.uv_set:
             self.notes.append(
-                f"material {name!r} samples TEXCOORD_{info.get('texCoord', 0)}, "
-                f"but TEXCOORD_{self.uv_set} was read"
+                f"material {name!r} samples TEXCOORD_{coord}, but TEXCOORD_{self.uv_set} was read"
             )
-        if "KHR_texture_transform" in info.get("extensions", {}):
+        if "KHR_texture_transform" in self._field(info, "extensions", "dict", where, {}):
             self.notes.append(f"material {name!r}: KHR_texture_transform not applied")
-        tex = self._get("textures", info.get("index"), f"material {m}")
-        j = tex.get("source")
-        for ext in tex.get("extensions", {}).values():
+        tex = self._get("textures", info.get("index"), where)
+        j = self._field(tex, "source", "int", where)
+        for ext in self._field(tex, "extensions", "dict", where, {}).values():
             if j is None and isinstance(ext, dict):
-                j = ext.get("source")
+                j = self._field(ext, "source", "int", where)
         if j is None:
             return MaterialRef(name)
-        image = self._get("images", j, f"material {m}")
-        uri = image.get("uri")
+        image = self._get("images", j, where)
+        uri = self._field(image, "uri", "str", f"image {j}")
+        label = image.get("name") if isinstance(image.get("name"), str) and image["name"] else None
         path = source = None
         if uri is not None and not uri.startswith("data:"):
             path = source = os.path.join(self.folder, urllib.parse.unquote(uri))
-            label = image.get("name") or os.path.basename(urllib.parse.unquote(uri))
+            label = label or os.path.basename(urllib.parse.unquote(uri))
         elif uri is not None:
-            source = _data_uri(uri)
-            label = image.get("name") or f"image {j}"
+            try:
+                source = _data_uri(uri)
+            except (binascii.Error, ValueError):
+                source = b""  # unreadable: the texture keeps an unknown size, with a note
         else:
             data, offset, length, _ = self._view(image.get("bufferView"), f"image {j}")
             source = data[offset : offset + length]
-            label = image.get("name") or f"image {j}"
-        return MaterialRef(name, ("image", j), label, path, source)
+        return MaterialRef(name, ("image", j), label or f"image {j}", path, source)
 
 
 # --------------------------------------------------------------------------- writer

@@ -347,6 +347,16 @@ def _walk_ascii(tokens, cur, el, src):
     return values, cur
 
 
+def _as_index(values, what, src) -> np.ndarray:
+    """Integer indices from a PLY list or property of any type (ascii gives floats)."""
+    if values.dtype.kind == "f":
+        bad = np.flatnonzero(~np.isfinite(values) | (values != np.round(values)))
+        if bad.size:
+            raise MeshFormatError(f"{src}: {what}: value {values[bad[0]]} is not an integer")
+    with np.errstate(invalid="ignore"):
+        return values.astype(np.int64)
+
+
 def _assemble(values, elements, comments, src):
     names = {el.name: el for el in elements}
     if "vertex" not in values or "face" not in values:
@@ -355,7 +365,8 @@ def _assemble(values, elements, comments, src):
     missing = [c for c in "xyz" if c not in vert]
     if missing:
         raise MeshFormatError(f"{src}: vertex element has no {', '.join(missing)} property")
-    vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
+    with np.errstate(invalid="ignore"):  # a signalling NaN: reported as not finite below
+        vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
     bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
     if bad.size:
         raise InvalidMeshError(
@@ -365,7 +376,7 @@ def _assemble(values, elements, comments, src):
     if list_name is None:
         raise MeshFormatError(f"{src}: face element has no vertex_indices list")
     n_corners, corner_v = face[list_name]
-    corner_v = corner_v.astype(np.int64)
+    corner_v = _as_index(corner_v, "face vertex_indices", src)
     n_faces = names["face"].count
     short = np.flatnonzero(n_corners < 3)
     if short.size:
@@ -395,13 +406,15 @@ def _assemble(values, elements, comments, src):
                 f"{src}: face {f}: texcoord has {n_tc[f]} values, expected {2 * n_corners[f]} "
                 "(2 per corner)"
             )
-        uv = flat.astype(np.float64).reshape(-1, 2)
+        with np.errstate(invalid="ignore"):
+            uv = flat.astype(np.float64).reshape(-1, 2)
         corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
         corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
         if vertex_uv:
             notes.append(f"per-face texcoord used; per-vertex {','.join(vertex_uv)} ignored")
     elif vertex_uv:
-        uv = np.stack([np.asarray(vert[n], dtype=np.float64) for n in vertex_uv], axis=1)
+        with np.errstate(invalid="ignore"):
+            uv = np.stack([np.asarray(vert[n], dtype=np.float64) for n in vertex_uv], axis=1)
         corner_uv = corner_v
     else:
         raise MissingUVError(
@@ -442,7 +455,7 @@ def _textures(face, keep, tri_face, comments, src):
     number = face.get("texnumber")
     notes = []
     if isinstance(number, np.ndarray):
-        number = number.astype(np.int64)
+        number = _as_index(number, "face texnumber", src)
         bad = np.flatnonzero(keep & ((number < 0) | (number >= len(files))))
         if bad.size:
             raise InvalidMeshError(
