@@ -1486,3 +1486,71 @@ def test_fuzz_gltf_document(tmp_path_factory, changes):
     except ValueError:  # NaN is not JSON
         return
     must_load_or_refuse(folder / "f.glb", data)
+
+
+@st.composite
+def obj_texts(draw):
+    """Valid OBJ text: random number formats, blanks, comments, statements, corner
+    formats, relative indices, materials and polygons."""
+    blank = st.sampled_from([" ", "  ", "\t", " \t "])
+    number = st.one_of(
+        st.integers(-99, 99).map(str),
+        st.floats(-1e6, 1e6, allow_nan=False).map(repr),
+        st.floats(-10, 10, allow_nan=False).map(lambda x: f"{x:.6f}"),
+        st.floats(-1e-3, 1e-3, allow_nan=False).map(lambda x: f"{x:.3e}"),
+    )
+    lines, n_v, n_vt, n_f = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "vt 0 0"], 3, 1, 0
+    for _ in range(draw(st.integers(1, 40))):
+        kind = draw(st.sampled_from(["v", "vt", "f", "f", "other"]))
+        b = draw(blank)
+        if kind == "v":
+            extra = draw(st.sampled_from([[], ["1"], ["0.5", "0.5", "0.5"]]))
+            lines.append("v" + b + b.join([draw(number) for _ in range(3)] + extra))
+            n_v += 1
+        elif kind == "vt":
+            lines.append("vt" + b + b.join([draw(number) for _ in range(draw(st.integers(2, 3)))]))
+            n_vt += 1
+        elif kind == "f":
+            k = draw(st.integers(3, 6))
+            with_vt = draw(st.booleans())
+            corners = []
+            for _ in range(k):
+                v = draw(st.integers(1, n_v))
+                v = v if draw(st.booleans()) else v - n_v - 1
+                t = draw(st.integers(1, n_vt))
+                t = t if draw(st.booleans()) else t - n_vt - 1
+                style = draw(st.integers(0, 1))
+                if with_vt:
+                    corners.append(f"{v}/{t}" if style == 0 else f"{v}/{t}/1")
+                else:
+                    corners.append(f"{v}" if style == 0 else f"{v}//1")
+            lines.append("f" + b + b.join(corners))
+            n_f += with_vt
+        else:
+            lines.append(draw(st.sampled_from(["# comment", "", "o thing", "g a b", "s 1", "vn 0 0 1",
+                                               "usemtl red", "usemtl blue", "l 1 2", "p 1"])))  # fmt: skip
+        if draw(st.integers(0, 9)) == 0:
+            lines[-1] += " # trailing comment"
+    if n_f == 0:
+        lines.append("f 1/1 2/1 3/1")
+    ending = draw(st.sampled_from(["\n", "\r\n"]))
+    return ending.join(lines) + draw(st.sampled_from(["", ending]))
+
+
+@given(text=obj_texts())
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+def test_obj_engines_agree_with_the_oracle(tmp_path_factory, text):
+    """numpy and compiled engines, in one slice or in many, against the slow oracle."""
+    path = tmp_path_factory.mktemp("prop") / "p.obj"
+    path.write_text(text)
+    pos, uvs, mats, n_poly, n_without = oracle_obj(path)
+    saved = _obj._NUMBA_MIN_BYTES, _obj._CHUNK
+    try:
+        for engine, chunk in ((1 << 62, 1 << 22), (0, 1 << 22), (1 << 62, 61), (0, 61)):
+            _obj._NUMBA_MIN_BYTES, _obj._CHUNK = engine, chunk
+            m = load_obj(path)
+            assert_same_corners(m, pos, uvs)
+            assert face_material_names(m) == mats
+            assert (m.n_polygons, m.n_faces_without_uv) == (n_poly, n_without)
+    finally:
+        _obj._NUMBA_MIN_BYTES, _obj._CHUNK = saved

@@ -39,6 +39,7 @@ _FACE_CHARS = b"0123456789-/f \t\r\n\x0b\x0c"
 _FLOAT_RE = re.compile(
     rb"[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf|infinity)", re.IGNORECASE
 )
+_COMMENT_RE = re.compile(rb"(?:^|\s)#.*")  # a comment after a statement
 _CORNER_RE = re.compile(rb"(-?\d+)(?:/(-?\d+)?(?:/(-?\d+))?)?")
 _MAP_OPTIONS = {
     b"-blendu": 1,
@@ -361,7 +362,7 @@ class _ObjReader:
             self.n_vt += self._coords(piece, i_vt, "vt", _BLANK_VT, b"vt", 2, "texture coordinate")
         use_lines, use_ids = [], []
         for i in np.flatnonzero((c0 == 117) | (c0 == 109)).tolist():
-            words = piece.text(i).split(None, 1)
+            words = _COMMENT_RE.sub(b"", piece.text(i)).split(None, 1)
             rest = words[1].strip() if len(words) > 1 else b""
             if words[0] == b"usemtl":
                 use_lines.append(i)
@@ -667,8 +668,8 @@ def _parse_mtl(path) -> dict[str, str | None]:
     out: dict[str, str | None] = {}
     current = None
     for line in data.splitlines():
-        words = line.strip().split(None, 1)
-        if not words or words[0].startswith(b"#"):
+        words = _COMMENT_RE.sub(b"", line).strip().split(None, 1)
+        if not words:
             continue
         key, rest = words[0].lower(), (words[1] if len(words) > 1 else b"")
         if key == b"newmtl":
