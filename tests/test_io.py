@@ -17,10 +17,12 @@ import igl
 import numpy as np
 import pymeshlab
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
-from sampeff.errors import InvalidMeshError, MeshFormatError, MissingUVError
+from sampeff.errors import InvalidMeshError, MeshFormatError, MissingUVError, SampeffError
 from sampeff.io import (
     SUPPORTED_SUFFIXES,
     _obj,
@@ -1367,11 +1369,6 @@ def test_gltf_data_uri_image_size(tmp_path):
 # `pytest -m fuzz`: random byte edits of valid files and random JSON values anywhere in
 # a glTF document must give a mesh or a SampeffError/OSError, never another exception
 # (or a numpy warning, which the test configuration turns into an error).
-
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from sampeff.errors import SampeffError  # noqa: E402
 
 FUZZ = settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
 
