@@ -588,8 +588,7 @@ def scene_fixture(tmp_path, rng):
     uv1 = [(0, 65535), (32768, 1), (65535, 12345)]
     make_png(tmp_path / "albedo.png", (32, 16))
     tex_file = g.image("albedo", uri="albedo.png")
-    tex_again = len(g.doc["textures"])
-    g.doc["textures"].append({"source": 0})
+    tex_again = g.image("albedo again", uri="albedo.png")  # another image entry, same file
     tex_embedded = g.image("decal", png=png_bytes((8, 4)))
     mat_a, mat_b = g.material("A", tex_file), g.material("B", tex_again)
     mat_c = g.material("C", tex_embedded)
@@ -1158,6 +1157,8 @@ def test_ply_errors(tmp_path, fmt):
         load([((0, 1, 2),)], vrows=nan_rows)
     with pytest.raises(MissingUVError, match=r"uv_set=1"):
         load_ply(tmp_path / "e.ply", uv_set=1)
+    with pytest.raises(InvalidMeshError, match=r"e\.ply: no faces \(the face element is empty\)"):
+        load([])
     float_faces = [("vertex_indices", ("uchar", "float"))]
     with pytest.raises(MeshFormatError, match=r"face vertex_indices: value 1.5 is not an integer"):
         load([((0, 1.5, 2),)], fprops=float_faces)

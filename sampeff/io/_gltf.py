@@ -607,9 +607,11 @@ class _GltfReader:
         uri = self._field(image, "uri", "str", f"image {j}")
         label = image.get("name") if isinstance(image.get("name"), str) and image["name"] else None
         path = source = None
+        key = ("image", j)
         if uri is not None and not uri.startswith("data:"):
             path = source = os.path.join(self.folder, urllib.parse.unquote(uri))
             label = label or os.path.basename(urllib.parse.unquote(uri))
+            key = os.path.realpath(path)  # two image entries, one file: one texture
         elif uri is not None:
             try:
                 source = _data_uri(uri)
@@ -618,7 +620,7 @@ class _GltfReader:
         else:
             data, offset, length, _ = self._view(image.get("bufferView"), f"image {j}")
             source = data[offset : offset + length]
-        return MaterialRef(name, ("image", j), label or f"image {j}", path, source)
+        return MaterialRef(name, key, label or f"image {j}", path, source)
 
 
 # --------------------------------------------------------------------------- writer

@@ -378,6 +378,8 @@ def _assemble(values, elements, comments, src):
     n_corners, corner_v = face[list_name]
     corner_v = _as_index(corner_v, "face vertex_indices", src)
     n_faces = names["face"].count
+    if not n_faces:
+        raise InvalidMeshError(f"{src}: no faces (the face element is empty)")
     short = np.flatnonzero(n_corners < 3)
     if short.size:
         raise InvalidMeshError(
