@@ -27,8 +27,11 @@ from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, wri
 __all__ = ["load_obj", "save_obj"]
 
 _CHUNK = 1 << 22
-#: files from this size on are parsed by the compiled kernels of ``_objnb`` (importing
-#: numba and loading its cache costs about 0.3 s, more than a small file takes in numpy)
+#: files from this size on are parsed by the compiled kernels of ``_objnb``.  Measured on
+#: the project's 2-core machines: numpy parses about 55 MB/s, the kernels 120 MB/s, and
+#: importing numba and loading the cached kernels costs 0.3-0.5 s, so a bare load breaks
+#: even near 45 MB; but scoring a mesh of 50k faces or more imports numba anyway
+#: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
 _NUMBA_MIN_BYTES = 24 << 20
 _BOM = b"\xef\xbb\xbf"
 _BLANK_V = bytes.maketrans(b"v", b" ")
