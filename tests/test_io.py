@@ -1159,9 +1159,31 @@ def test_ply_errors(tmp_path, fmt):
         load_ply(tmp_path / "e.ply", uv_set=1)
     with pytest.raises(InvalidMeshError, match=r"e\.ply: no faces \(the face element is empty\)"):
         load([])
+
     float_faces = [("vertex_indices", ("uchar", "float"))]
     with pytest.raises(MeshFormatError, match=r"face vertex_indices: value 1.5 is not an integer"):
         load([((0, 1.5, 2),)], fprops=float_faces)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+@pytest.mark.parametrize("row", [0, 1])
+def test_ply_bad_list_length(tmp_path, fmt, row):
+    faces = [((0, 1, 2),), ((0, 2, 1),), ((1, 2, 0),)]
+    fprops = [("vertex_indices", ("char", "int"))]
+    path = write_ply(
+        tmp_path / "l.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", fprops, faces)]
+    )
+    data = path.read_bytes()
+    body = data.index(b"end_header\n") + 11
+    if fmt == "ascii":
+        lines = data[body:].split(b"\n")
+        lines[3 + row] = b"-3" + lines[3 + row][1:]
+        data = data[:body] + b"\n".join(lines)
+    else:
+        at = body + 3 * 20 + row * 13
+        data = data[:at] + struct.pack("b", -3) + data[at + 1 :]
+    with pytest.raises(MeshFormatError, match=rf"element 'face' row {row}: bad list length -3"):
+        load_ply(write(path, data))
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])

@@ -159,6 +159,13 @@ def _read_body(data, pos, fmt, elements, src):
     return out
 
 
+def _list_length(value, el, row, src) -> int:
+    """A list length read from the data: a non-negative integer, or a clear error."""
+    if not (np.isfinite(value) and value >= 0 and value == int(value)):
+        raise MeshFormatError(f"{src}: element {el.name!r} row {row}: bad list length {value}")
+    return int(value)
+
+
 def _truncated(el, row, src):
     return MeshFormatError(
         f"{src}: element {el.name!r} row {row}: data end early ({el.count} rows declared)"
@@ -178,7 +185,7 @@ def _read_binary_element(data, pos, el, endian, src):
             count_dt = np.dtype(p.count_code).newbyteorder(endian)
             if cur + count_dt.itemsize > len(data):
                 raise _truncated(el, 0, src)
-            lengths[p.name] = int(np.frombuffer(data, count_dt, 1, cur)[0])
+            lengths[p.name] = _list_length(np.frombuffer(data, count_dt, 1, cur)[0], el, 0, src)
             cur += count_dt.itemsize + lengths[p.name] * np.dtype(p.code).itemsize
     fields = []
     for p in el.props:
@@ -223,7 +230,7 @@ def _walk_binary(data, pos, el, endian, src):
             else:
                 if pos + count.size > n:
                     raise _truncated(el, row, src)
-                k = count.unpack_from(data, pos)[0]
+                k = _list_length(count.unpack_from(data, pos)[0], el, row, src)
                 pos += count.size
                 offsets[name].append(pos)
                 counts[name].append(k)
@@ -269,7 +276,7 @@ def _read_ascii(data, pos, elements, src):
                     raise MeshFormatError(
                         f"{src}:{n}: cannot parse {word.decode(errors='replace')!r} as a number"
                     ) from None
-        raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")  # pragma: no cover
+        raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")
     out, cur = {}, 0
     for el in elements:
         out[el.name], cur = _ascii_element(tokens, cur, el, src)
@@ -288,7 +295,7 @@ def _ascii_element(tokens, cur, el, src):
             continue
         if probe >= n_tok:
             raise _truncated(el, 0, src)
-        lengths.append(int(tokens[probe]))
+        lengths.append(_list_length(tokens[probe], el, 0, src))
         probe += 1 + lengths[-1]
     width = sum(1 + k if p.count_code else 1 for p, k in _zip_lengths(el, lengths))
     if cur + width * el.count <= n_tok:
@@ -329,7 +336,7 @@ def _walk_ascii(tokens, cur, el, src):
                 starts[p.name].append(cur)
                 cur += 1
             else:
-                k = int(tokens[cur])
+                k = _list_length(tokens[cur], el, row, src)
                 starts[p.name].append(cur + 1)
                 counts[p.name].append(k)
                 cur += 1 + k
