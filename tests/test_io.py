@@ -1217,6 +1217,7 @@ def test_ply_header_errors(tmp_path):
         b"ply\nformat ascii 1.0\nelement vertex x\nend_header\n": "h.ply:3: bad element line",
         b"ply\nformat ascii 1.0\nbogus\nend_header\n": "h.ply:3: unknown PLY header line 'bogus'",
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n": "needs 'vertex' and 'face' elements",
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nelement face 0\nend_header\n": "needs 'vertex' and 'face' elements",
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement face 0\n"
         b"property list uchar int vertex_indices\nend_header\n0 x\n": "h.ply:8: cannot parse 'x' as a number",
     }

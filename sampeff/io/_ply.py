@@ -155,7 +155,8 @@ def _read_body(data, pos, fmt, elements, src):
         return _read_ascii(data, pos, elements, src)
     out = {}
     for el in elements:
-        out[el.name], pos = _read_binary_element(data, pos, el, fmt, src)
+        if el.props:  # an element without properties takes no bytes
+            out[el.name], pos = _read_binary_element(data, pos, el, fmt, src)
     return out
 
 
@@ -279,7 +280,8 @@ def _read_ascii(data, pos, elements, src):
         raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")
     out, cur = {}, 0
     for el in elements:
-        out[el.name], cur = _ascii_element(tokens, cur, el, src)
+        if el.props:
+            out[el.name], cur = _ascii_element(tokens, cur, el, src)
     return out
 
 
