@@ -271,8 +271,9 @@ def test_obj_decimals_parse_exactly(tmp_path, rng, obj_engine, style):
 
     "mixed" has a few decimals beyond the compiled parser's fast path (reparsed
     one by one), "repr" mostly such (the slice goes to np.fromstring)."""
-    x = rng.normal(size=600) * 10.0 ** rng.integers(
-        -30 if style == "repr" else -3, 30 if style == "repr" else 7, 600
+    n = 900 if style == "repr" else 600  # repr: more than 256 lines, the kernel gives up early
+    x = rng.normal(size=n) * 10.0 ** rng.integers(
+        -30 if style == "repr" else -3, 30 if style == "repr" else 7, n
     )
     words = []
     for k, value in enumerate(x):

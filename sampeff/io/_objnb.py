@@ -206,4 +206,6 @@ def coord_block(buf, n_lines, skip, width):
             col += 1
         if col < width:
             return False, out, hard[:0]
+        if line == 255 and n_hard * 16 > 256 * width:  # mostly 17-digit decimals: give up early
+            return False, out, hard[:0]
     return True, out, hard[:n_hard]

@@ -419,8 +419,11 @@ def _assemble(values, elements, comments, src):
             )
         with np.errstate(invalid="ignore"):
             uv = flat.astype(np.float64).reshape(-1, 2)
-        corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
-        corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
+        if keep.all():
+            corner_uv = np.arange(len(uv))
+        else:
+            corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
+            corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
         if vertex_uv:
             notes.append(f"per-face texcoord used; per-vertex {','.join(vertex_uv)} ignored")
     elif vertex_uv:
@@ -437,17 +440,22 @@ def _assemble(values, elements, comments, src):
         raise MissingUVError(f"{src}: none of the {n_faces} faces has texture coordinates")
     if n_without:
         notes.append(f"{n_without} of {n_faces} faces have no texcoord: left out")
-    corner_keep = np.repeat(keep, n_corners)
-    n_kept = n_corners[keep]
-    tri, tri_face = fan_triangles(n_kept)
+    if n_without:
+        corner_keep = np.repeat(keep, n_corners)
+        corner_v, corner_uv, n_kept = corner_v[corner_keep], corner_uv[corner_keep], n_corners[keep]
+    else:
+        n_kept = n_corners
     n_polygons = int(np.count_nonzero(n_kept > 3))
     if n_polygons:
+        tri, tri_face = fan_triangles(n_kept)
+        faces, uv_faces = corner_v[tri], corner_uv[tri]
         notes.append(
             f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated into "
             f"{int((n_kept[n_kept > 3] - 2).sum())} triangles"
         )
-    faces = corner_v[corner_keep][tri]
-    uv_faces = corner_uv[corner_keep][tri]
+    else:
+        faces, uv_faces = corner_v.reshape(-1, 3), corner_uv.reshape(-1, 3)
+        tri_face = None
     textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src)
     notes.extend(tex_notes)
     return make_uvmesh(
@@ -457,10 +465,11 @@ def _assemble(values, elements, comments, src):
 
 
 def _textures(face, keep, tri_face, comments, src):
+    """Texture domains from the TextureFile comments; ``tri_face`` is None for identity."""
     folder = os.path.dirname(os.path.abspath(src))
     files = [c.split(None, 1)[1].strip() for c in comments
              if c.split(None, 1)[0] == "TextureFile" and len(c.split(None, 1)) > 1]  # fmt: skip
-    n_tri = tri_face.size
+    n_tri = int(np.count_nonzero(keep)) if tri_face is None else tri_face.size
     if not files:
         return (), np.zeros(n_tri, dtype=np.int32), []
     number = face.get("texnumber")
@@ -473,7 +482,7 @@ def _textures(face, keep, tri_face, comments, src):
                 f"{src}: face {bad[0]}: texnumber {number[bad[0]]} out of range "
                 f"({len(files)} TextureFile comments)"
             )
-        per_tri = number[keep][tri_face]
+        per_tri = number[keep] if tri_face is None else number[keep][tri_face]
     else:
         if len(files) > 1:
             notes.append(
