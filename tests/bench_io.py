@@ -4,7 +4,7 @@ Run from the repository root::
 
     python tests/bench_io.py [--triangles 1000000] [--repeat 3] [--shared DIR]
 
-It writes a seamed grid (4 UV charts, so vt is indexed apart from v) of about
+It writes the tests' seamed grid (4 UV charts, so vt is indexed apart from v) of about
 ``--triangles`` triangles as OBJ ("%.6f", like most exporters) and as GLB into
 a temporary folder, and times, best of ``--repeat`` in one process:
 ``sampeff.io`` (both OBJ engines: numpy and compiled), ``igl.readOBJ``,
@@ -27,35 +27,14 @@ import numpy as np
 
 
 def seamed_grid(n_triangles, seed=0):
-    """Vertices, UVs and faces of an n×n grid cut into 4 charts along its midlines."""
+    """Vertices, UVs and triangles of the tests' seamed grid (4 charts), about ``n_triangles``."""
+    from test_io import seamed_grid as quads_grid  # tests/ is on sys.path in both uses
+
     n = max(2, round((n_triangles / 2) ** 0.5))
-    rng = np.random.default_rng(seed)
-    xs = np.linspace(0.0, 1.0, n + 1)
-    gx, gy = np.meshgrid(xs, xs, indexing="ij")
-    vertices = np.stack([gx.ravel(), gy.ravel(), 0.01 * rng.random(gx.size)], axis=1)
-    vid = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    half = n // 2
-    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    chart = (i >= half) * 2 + (j >= half)
-    vt_id = np.zeros((4, n + 1, n + 1), dtype=np.int64)
-    uv, base = [], 0
-    for c in range(4):
-        r = np.arange(0, half + 1) if c < 2 else np.arange(half, n + 1)
-        s = np.arange(0, half + 1) if c % 2 == 0 else np.arange(half, n + 1)
-        ii, jj = np.meshgrid(r, s, indexing="ij")
-        vt_id[c, ii, jj] = base + np.arange(ii.size).reshape(ii.shape)
-        uv.append(
-            np.stack(
-                [ii.ravel() / n * 0.49 + 0.5 * (c // 2), jj.ravel() / n * 0.49 + 0.5 * (c % 2)], 1
-            )
-        )
-        base += ii.size
-    quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
-    q = np.stack([vid[a, b] for a, b in quad], -1).reshape(-1, 4)
-    qt = np.stack([vt_id[chart, a, b] for a, b in quad], -1).reshape(-1, 4)
+    vertices, uv, q, qt = quads_grid(n, np.random.default_rng(seed))
     faces = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
     uv_faces = np.concatenate([qt[:, [0, 1, 2]], qt[:, [0, 2, 3]]])
-    return vertices, np.concatenate(uv), faces, uv_faces
+    return vertices, uv, faces, uv_faces
 
 
 def write_obj(path, vertices, uv, faces, uv_faces):
