@@ -95,6 +95,27 @@ def lattice_bound_factor(basis) -> float:
     return float(abs(np.linalg.det(basis)) / shortest)
 
 
+_SPLITTER = 134217729.0  # 2**27 + 1, Dekker's splitting constant for float64
+
+
+def _two_product(a, b):
+    """``a * b`` as an unevaluated sum ``p + e`` that is exact (Dekker 1971)."""
+    p = a * b
+    ca, cb = _SPLITTER * a, _SPLITTER * b
+    ah = ca - (ca - a)
+    al = a - ah
+    bh = cb - (cb - b)
+    bl = b - bh
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+def _sub_multiple(v, mu, u):
+    """``v - mu * u`` with the product taken exactly: no cancellation loss under shear."""
+    p, e = _two_product(mu[:, None], u)
+    return (v - p) - e
+
+
 def reduce_basis(u, v):
     """Lagrange–Gauss reduction of many 2D lattices given by two vectors each.
 
@@ -115,7 +136,9 @@ def reduce_basis(u, v):
     -----
     Each step replaces ``v`` by ``v - round(u·v / u·u) u`` and swaps the two
     when ``v`` became shorter; the number of steps grows with the logarithm of
-    the shear.  Rows with a zero vector are left as they are.
+    the shear.  The product ``round(·) u`` is formed exactly (Dekker's
+    two-product), so a basis sheared by 1e12 still reduces to full relative
+    accuracy.  Rows with a zero vector are left as they are.
 
     Examples
     --------
@@ -139,7 +162,7 @@ def reduce_basis(u, v):
         mu = np.rint(np.einsum("ij,ij->i", ua, va) / uu[active])
         moving = mu != 0
         active, ua, va, mu = active[moving], ua[moving], va[moving], mu[moving]
-        va = va - mu[:, None] * ua
+        va = _sub_multiple(va, mu, ua)
         n_steps[active] += 1
         vva = np.einsum("ij,ij->i", va, va)
         uua = uu[active]

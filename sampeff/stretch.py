@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .jacobian import face_jacobians
-from .lattice import lattice_bound_factor, sampling_lattice, shortest_vector_length
+from .lattice import lattice_bound_factor, reduce_basis, sampling_lattice
 
 __all__ = [
     "FaceMetrics",
@@ -61,12 +61,15 @@ def _cross_norm(u, v):
     return np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
-def singular_values(jacobian):
+def singular_values(jacobian, tau=None):
     """Singular values ``λ1 ≥ λ2`` of each 3×2 Jacobian (the Tissot axes).
 
     Parameters
     ----------
     jacobian : (n_faces, 3, 2) float array
+    tau : (n_faces,) float array, optional
+        Area element ``‖S_s × S_t‖`` when already known more accurately
+        (from a reduced basis); computed from the columns otherwise.
 
     Returns
     -------
@@ -87,9 +90,11 @@ def singular_values(jacobian):
     jac = np.asarray(jacobian, dtype=np.float64)
     a, b, c = metric_tensor(jac)
     lam1 = np.sqrt(0.5 * ((a + c) + np.hypot(a - c, 2.0 * b)))
-    tau = _cross_norm(jac[:, :, 0], jac[:, :, 1])
+    if tau is None:
+        tau = _cross_norm(jac[:, :, 0], jac[:, :, 1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        lam2 = np.where(lam1 > 0, tau / np.where(lam1 > 0, lam1, 1.0), 0.0)
+        # min(): rounding must not push λ2 above λ1 on conformal faces
+        lam2 = np.where(lam1 > 0, np.minimum(tau / np.where(lam1 > 0, lam1, 1.0), lam1), 0.0)
     return np.stack([lam1, lam2], axis=1)
 
 
@@ -125,12 +130,24 @@ def spectral_stretch(jacobian, lattice=None):
     (array([1.]), array([1.618034]))
     """
     jac = np.asarray(jacobian, dtype=np.float64)
-    basis = sampling_lattice(lattice)
-    jl = jac @ basis
-    u, v = jl[:, :, 0], jl[:, :, 1]
-    tau = _cross_norm(u, v)
+    gamma, _ = _stretch_and_area(jac, sampling_lattice(lattice))
+    return gamma
+
+
+def _stretch_and_area(jac, basis):
+    """Γ and the area element τ of J, both from the Gauss-reduced basis of J L.
+
+    A unimodular change of basis keeps the lattice and its covolume, so the
+    cross product of the reduced (short, nearly orthogonal) basis gives
+    ``τ |det L|`` without the cancellation of ``‖S_s × S_t‖`` on sheared maps.
+    """
+    jl = jac if basis is None else jac @ basis
+    ru, rv, _ = reduce_basis(jl[:, :, 0], jl[:, :, 1])
+    tau_l = _cross_norm(ru, rv)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return tau / shortest_vector_length(u, v)
+        gamma = tau_l / np.sqrt(np.einsum("ij,ij->i", ru, ru))
+    det = 1.0 if basis is None else abs(float(np.linalg.det(basis)))
+    return gamma, tau_l / det
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,11 +268,15 @@ def _metrics_from_jacobians(fj, basis):
     a[uv_ok], b[uv_ok], c[uv_ok] = metric_tensor(jac[uv_ok])
 
     jo = jac[ok]
-    sig = singular_values(jo)
+    is_rect = np.array_equal(basis, np.eye(2))
+    if is_rect:
+        gamma[ok], tau[ok] = _stretch_and_area(jo, None)
+    else:
+        _, tau[ok] = _stretch_and_area(jo, None)
+        gamma[ok], _ = _stretch_and_area(jo, basis)
+    sig = singular_values(jo, tau[ok])
     lam1[ok], lam2[ok] = sig[:, 0], sig[:, 1]
-    tau[ok] = sig[:, 0] * sig[:, 1]
     iso[ok] = sig[:, 1] / sig[:, 0]
-    gamma[ok] = spectral_stretch(jo, basis)
 
     for arr in (tau, lam1, gamma):
         arr[deg_uv] = np.inf

@@ -1,0 +1,355 @@
+"""The scoring pipeline other tools and the CLI call.
+
+``load → face metrics → charts → texture domains → scores → Report``
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from . import charts as _charts
+from . import score as _score
+from .errors import InvalidMeshError
+from .mesh import UVMesh
+from .report import Report, TextureReport
+from .stretch import face_metrics as _face_metrics
+
+__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "score", "score_mesh", "score_file"]
+
+#: texture size assumed when neither the file nor the caller gives one
+DEFAULT_TEXTURE_SIZE = (1024, 1024)
+
+#: image-name tokens that mark a UDIM texture set
+_UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
+
+
+def load(path, *, uv_set=0) -> UVMesh:
+    """Load a UV-mapped mesh (OBJ, glTF/GLB, PLY) as a :class:`UVMesh`.
+
+    See :func:`sampeff.io.load_mesh`.
+    """
+    from .io import load_mesh
+
+    return load_mesh(path, uv_set=uv_set)
+
+
+def score(mesh_or_path, **options) -> Report:
+    """Score a mesh or a file: the sampling requirements of its UV layout.
+
+    Parameters
+    ----------
+    mesh_or_path : UVMesh, str or os.PathLike
+    **options
+        ``uv_set`` (files only) and the keyword options of :func:`score_mesh`.
+
+    Returns
+    -------
+    Report
+
+    Examples
+    --------
+    An isometric unit square, fully packed, on a 256² texture:
+
+    >>> from sampeff.mesh import make_uvmesh
+    >>> sq = make_uvmesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]],
+    ...                  [[0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> r = score(sq, texture_size=(256, 256))
+    >>> r.scores.efficiency_inf, r.scores.efficiency_2, r.scores.density_min
+    (1.0, 1.0, 256.0)
+    """
+    if isinstance(mesh_or_path, UVMesh):
+        options.pop("uv_set", None)
+        return score_mesh(mesh_or_path, **options)
+    return score_file(mesh_or_path, **options)
+
+
+def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
+    """Load ``path`` and score it; the report's timings include loading."""
+    t0 = time.perf_counter()
+    mesh = load(os.fspath(path), uv_set=uv_set)
+    t_load = time.perf_counter() - t0
+    report = score_mesh(mesh, progress=progress, **options)
+    report.timings["load"] = t_load
+    report.options["uv_set"] = uv_set
+    return report
+
+
+def _texture_sizes(mesh, texture_size):
+    sizes, sources = [], []
+    for tex in mesh.textures:
+        if texture_size is not None:
+            sizes.append(tuple(int(x) for x in texture_size))
+            sources.append("option")
+        elif tex.size is not None:
+            sizes.append(tuple(int(x) for x in tex.size))
+            sources.append("image")
+        else:
+            sizes.append(DEFAULT_TEXTURE_SIZE)
+            sources.append("assumed")
+    return sizes, sources
+
+
+def _is_udim_name(tex):
+    text = " ".join(x for x in (tex.name, tex.image or "") if x).lower()
+    return any(tok in text for tok in _UDIM_TOKENS)
+
+
+def _resolve_domain(mesh, domain, chart_labels):
+    """Domain mode, a reason, and the UDIM tile per face (or None)."""
+    if domain not in _charts.DOMAINS:
+        raise InvalidMeshError(f"domain: expected one of {', '.join(_charts.DOMAINS)}, got {domain!r}")
+    outside = _charts.uv_outside_unit_mask(mesh.uv, mesh.uv_faces)
+    if domain in ("unit", "bbox"):
+        return domain, "requested", None, outside
+    tiles, valid, bad_chart = _charts.udim_tiles(mesh.uv, mesh.uv_faces, chart_labels)
+    if domain == "udim":
+        if not valid:
+            raise InvalidMeshError(
+                f"{mesh.source}: --domain udim: chart {bad_chart} straddles a UDIM tile border "
+                "or lies outside u in [0, 10], v >= 0"
+            )
+        return "udim", "requested", tiles, outside
+    # auto
+    if not outside.any():
+        return "unit", "all UVs inside [0, 1]", None, outside
+    if valid and any(_is_udim_name(t) for t in mesh.textures):
+        return "udim", "texture name carries a UDIM token", tiles, outside
+    reason = "stored texture, UVs wrap (repeat)"
+    if valid and len(np.unique(tiles)) > 1:
+        reason += f"; the layout fits {len(np.unique(tiles))} UDIM tiles (use --domain udim)"
+    return "unit", reason, None, outside
+
+
+def score_mesh(
+    mesh: UVMesh,
+    *,
+    texture_size=None,
+    domain="auto",
+    lattice=None,
+    strict=False,
+    density=None,
+    pow2=False,
+    per_face=False,
+    coverage_resolution=512,
+    worst=5,
+    progress: Callable[[int, int], None] | None = None,
+) -> Report:
+    """Score a :class:`UVMesh`.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    texture_size : (int, int), optional
+        ``(W, H)`` for every texture, overriding the image sizes; textures of
+        unknown size default to :data:`DEFAULT_TEXTURE_SIZE`.  Requirements
+        ``M`` do not depend on it (only the aspect ratio matters); densities do.
+    domain : {"auto", "unit", "udim", "bbox"}
+        Texture domain: the stored texture with wrapping UVs (``unit``), one
+        domain per UDIM tile, or the UVs' bounding box.  ``auto`` picks UDIM
+        only when a texture name carries a UDIM token.
+    lattice : {"rect", "hex"} or (2, 2) array-like, optional
+        Sampling lattice in texel units (default: the texel grid).
+    strict : bool
+        Count zero-UV-area faces as infinitely stretched (``M_inf = inf``).
+    density : float, optional
+        Target texel density (texels per world unit): adds the required
+        texture size per domain.
+    pow2 : bool
+        Round required sizes up to powers of two.
+    per_face : bool
+        Keep per-face arrays in the report (``report.face_metrics`` and
+        ``report.face_arrays``).
+    coverage_resolution : int
+        Pixels per side of the grid that measures overlaps for utilization
+        (0 disables: utilization is then the UV area sum).
+    worst : int
+        Number of worst faces to list.
+    progress : callable(done, total), optional
+        Called after each stage.
+
+    Returns
+    -------
+    Report
+    """
+    from .lattice import sampling_lattice
+
+    timings = {}
+    stages = 5
+    tick = progress or (lambda done, total: None)
+    basis = sampling_lattice(lattice)
+    lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
+    if density is not None and not (float(density) > 0 and math.isfinite(float(density))):
+        raise InvalidMeshError(f"density: expected a positive number, got {density!r}")
+
+    sizes, size_sources = _texture_sizes(mesh, texture_size)
+    per_face_size = np.asarray(sizes, dtype=np.float64)[mesh.face_texture]
+
+    t = time.perf_counter()
+    metrics = _face_metrics(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size, basis)
+    timings["face_metrics"] = time.perf_counter() - t
+    tick(1, stages)
+
+    t = time.perf_counter()
+    ch = _charts.uv_charts(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
+        face_group=mesh.face_texture, uv_area=metrics.uv_area,
+    )  # fmt: skip
+    mode, reason, tiles, outside = _resolve_domain(mesh, domain, ch.labels)
+    timings["charts"] = time.perf_counter() - t
+    tick(2, stages)
+
+    # texture domains: (texture, tile) pairs
+    if tiles is None:
+        dom_key = mesh.face_texture.astype(np.int64)
+    else:
+        dom_key = mesh.face_texture.astype(np.int64) * 100000 + tiles
+    keys, face_domain = np.unique(dom_key, return_inverse=True)
+    face_domain = face_domain.ravel()
+    table = _score.chart_table(
+        metrics, ch.labels, ch.n_charts,
+        foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
+        face_texture=mesh.face_texture, strict=strict,
+    )  # fmt: skip
+    chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
+    chart_domain[ch.labels] = face_domain
+
+    t = time.perf_counter()
+    corners_all = mesh.uv[mesh.uv_faces]  # (n, 3, 2)
+    domain_info = []
+    for d, key in enumerate(keys):
+        mask = face_domain == d
+        tex_i = int(key // 100000) if tiles is not None else int(key)
+        tile = int(key % 100000) if tiles is not None else None
+        w, h = sizes[tex_i]
+        corners = corners_all[mask]
+        if mode == "udim":
+            t_uv = tile - 1001
+            corners = corners - np.array([t_uv % 10, t_uv // 10], dtype=np.float64)
+            dom_w, dom_h = float(w), float(h)
+        elif mode == "bbox":
+            lo = corners.reshape(-1, 2).min(axis=0)
+            ext = corners.reshape(-1, 2).max(axis=0) - lo
+            ext = np.where(ext > 0, ext, 1.0)
+            corners = (corners - lo) / ext
+            dom_w, dom_h = float(w * ext[0]), float(h * ext[1])
+        else:
+            dom_w, dom_h = float(w), float(h)
+        domain_texels = dom_w * dom_h
+        uv_sum = float(np.abs(metrics.uv_area[mask & ~metrics.degenerate_uv_mask]).sum())
+        if coverage_resolution:
+            cov = _charts.uv_coverage(corners, coverage_resolution)
+            overlap = cov.overlap
+            util = uv_sum / domain_texels / cov.multiplicity
+        else:
+            overlap = math.nan
+            util = uv_sum / domain_texels
+        domain_info.append((mask, tex_i, tile, (dom_w, dom_h), domain_texels, util, overlap))
+    timings["coverage"] = time.perf_counter() - t
+    tick(3, stages)
+
+    t = time.perf_counter()
+    texture_reports = []
+    dom_scores = []
+    for d, (mask, tex_i, tile, dom_size, domain_texels, util, overlap) in enumerate(domain_info):
+        s = _score.domain_scores(metrics, mask, domain_texels, util, strict=strict)
+        dom_scores.append(s)
+        chart_mask = chart_domain == d
+        m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
+            table, chart_mask, util, metrics.sample_area
+        )
+        tex = mesh.textures[tex_i]
+        w, h = sizes[tex_i]
+        required = None
+        if density is not None:
+            required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+        texture_reports.append(
+            TextureReport(
+                name=tex.name if tile is None else f"{tex.name} [{tile}]",
+                image=tex.image,
+                size=(w, h),
+                size_source=size_sources[tex_i],
+                domain_size=dom_size,
+                tile=tile,
+                scores=s,
+                n_charts=int(chart_mask.sum()),
+                n_foldovers=int(ch.foldover_mask[mask].sum()),
+                overlap=overlap,
+                M_inf_chart_optimal=m_inf_opt,
+                M_2_chart_optimal=m_2_opt,
+                required_size=required,
+            )
+        )
+    all_faces = np.ones(mesh.n_faces, dtype=bool)
+    scene = _score.scene_scores(
+        dom_scores, metrics, all_faces, [d[4] for d in domain_info], strict=strict
+    )
+    scored = all_faces if strict else ~metrics.degenerate_uv_mask
+    worst_ids = _score.worst_faces(metrics, scored, k=worst)
+    worst_list = [
+        {
+            "face": int(i),
+            "gamma": float(metrics.gamma[i]),
+            "lambda1": float(metrics.lambda1[i]),
+            "uv_area": float(abs(metrics.uv_area[i])),
+            "area_3d": float(metrics.area_3d[i]),
+            "chart": int(ch.labels[i]),
+            "texture": int(mesh.face_texture[i]),
+        }
+        for i in worst_ids
+    ]
+    defects = {
+        "n_charts": ch.n_charts,
+        "n_mirrored_charts": int(ch.mirrored.sum()),
+        "n_foldovers": int(ch.foldover_mask.sum()),
+        "n_degenerate_uv": int(metrics.degenerate_uv_mask.sum()),
+        "n_degenerate_3d": int(metrics.degenerate_3d_mask.sum()),
+        "n_uv_outside_unit": int(outside.sum()),
+    }
+    timings["aggregate"] = time.perf_counter() - t
+    tick(4, stages)
+
+    face_arrays = None
+    if per_face:
+        face_arrays = metrics.as_dict()
+        face_arrays["chart"] = ch.labels
+        face_arrays["foldover"] = ch.foldover_mask
+        face_arrays["texture"] = mesh.face_texture.astype(np.int64)
+        face_arrays["domain"] = face_domain.astype(np.int64)
+    required_texels = None
+    if density is not None:
+        required_texels = float(sum(tr.required_size[0] for tr in texture_reports))
+    report = Report(
+        source=mesh.source,
+        n_faces=mesh.n_faces,
+        n_vertices=mesh.n_vertices,
+        n_uv=int(len(mesh.uv)),
+        n_polygons=mesh.n_polygons,
+        n_faces_without_uv=mesh.n_faces_without_uv,
+        notes=mesh.notes,
+        options={
+            "lattice": lattice_name,
+            "domain": mode,
+            "domain_reason": reason,
+            "strict": bool(strict),
+            "texture_size": list(texture_size) if texture_size is not None else None,
+            "density": density,
+            "pow2": bool(pow2),
+            "coverage_resolution": int(coverage_resolution),
+        },
+        scores=scene,
+        textures=texture_reports,
+        charts=table,
+        defects=defects,
+        worst_faces=worst_list,
+        timings=timings,
+        face_metrics=metrics if per_face else None,
+        face_arrays=face_arrays,
+        required_texels=required_texels,
+    )
+    tick(5, stages)
+    return report

@@ -1,0 +1,355 @@
+"""UV charts, mirrored charts, fold-overs and the texture domains faces sample.
+
+A *chart* is a set of faces connected through UV edges: two faces are
+neighbours when they share an edge whose two corners have the same 3D
+position and the same UV on both faces.  Corners are welded by value first,
+so files that split vertices for normals (glTF, PLY) give the same charts as
+files that index UVs separately (OBJ).  A chart whose faces are mostly
+mirrored (negative UV orientation) is a *mirrored chart*, which is normal; a
+face whose orientation differs from its chart's majority is a *fold-over*.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .errors import InvalidMeshError
+
+__all__ = [
+    "ChartLabels",
+    "weld_by_value",
+    "uv_charts",
+    "chart_orientation",
+    "uv_outside_unit_mask",
+    "udim_tiles",
+    "DOMAINS",
+    "Coverage",
+    "uv_coverage",
+]
+
+#: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
+DOMAINS = ("auto", "unit", "udim", "bbox")
+
+
+class ChartLabels(NamedTuple):
+    """Chart of every face and what each chart's orientation says."""
+
+    #: (n_faces,) int64 chart id, 0..n_charts-1, charts numbered by their first face
+    labels: np.ndarray
+    n_charts: int
+    #: (n_charts,) True where the chart's majority orientation is mirrored
+    mirrored: np.ndarray
+    #: (n_faces,) True where a face's orientation differs from its chart's majority
+    foldover_mask: np.ndarray
+
+
+def weld_by_value(points):
+    """Index of each row among the distinct rows of ``points`` (exact equality).
+
+    Parameters
+    ----------
+    points : (n, d) float array
+
+    Returns
+    -------
+    ids : (n,) int64 array
+        Equal rows get equal ids; ``-0.0`` and ``0.0`` are equal.
+    n_distinct : int
+
+    Examples
+    --------
+    >>> weld_by_value(np.array([[0.0, 1.0], [2.0, 3.0], [-0.0, 1.0]]))
+    (array([0, 1, 0]), 2)
+    """
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64) + 0.0)  # -0.0 -> 0.0
+    if len(pts) == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    rows = pts.view(np.dtype((np.void, pts.dtype.itemsize * pts.shape[1]))).ravel()
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    # renumber by first occurrence so ids are stable under np.unique's byte order
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse.ravel()].astype(np.int64), int(len(first))
+
+
+def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None):
+    """Label UV charts and find mirrored charts and fold-overs.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float array
+    faces, uv_faces : (n_faces, 3) int arrays
+    uv : (n_uv, 2) float array
+    face_group : (n_faces,) int array, optional
+        Faces of different groups (textures, UDIM tiles) never share a chart.
+    uv_area : (n_faces,) float array, optional
+        Signed UV area; computed when omitted.  Zero-area faces do not vote on
+        their chart's orientation and are never fold-overs.
+
+    Returns
+    -------
+    ChartLabels
+
+    Examples
+    --------
+    Two triangles of a square sharing the diagonal, the second one flipped in UV:
+
+    >>> v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    >>> t = [[0.0, 0], [1, 0], [1, 1], [0, 1], [0.5, 2]]
+    >>> ch = uv_charts(v, [[0, 1, 2], [0, 2, 3]], t, [[0, 1, 2], [0, 2, 4]])
+    >>> ch.n_charts, ch.foldover_mask.tolist()
+    (1, [False, False])
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    uv = np.asarray(uv, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    uv_faces = np.asarray(uv_faces, dtype=np.int64)
+    n_faces = len(faces)
+    if uv_area is None:
+        from .jacobian import uv_signed_area
+
+        uv_area = uv_signed_area(uv, uv_faces)
+    if n_faces == 0:
+        empty = np.zeros(0, dtype=bool)
+        return ChartLabels(np.zeros(0, dtype=np.int64), 0, empty, empty)
+
+    vid, _ = weld_by_value(vertices)
+    tid, n_t = weld_by_value(uv)
+    corner = vid[faces] * np.int64(max(n_t, 1)) + tid[uv_faces]  # (n_faces, 3)
+    if face_group is not None:
+        group = np.asarray(face_group, dtype=np.int64)
+        if group.shape != (n_faces,):
+            raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
+    else:
+        group = None
+
+    # half-edges (k, k+1) of every face, as a pair of dense corner ids
+    _, corner_id = np.unique(corner.ravel(), return_inverse=True)
+    corner_id = corner_id.reshape(n_faces, 3).astype(np.int64)
+    a = corner_id.ravel()
+    b = corner_id[:, [1, 2, 0]].ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    n_c = np.int64(corner_id.max() + 1)
+    key = lo * n_c + hi
+    if group is not None:
+        # keep edges of different groups apart
+        _, g = np.unique(group, return_inverse=True)
+        key = key * np.int64(g.max() + 1) + np.repeat(g, 3)
+    face_of = np.repeat(np.arange(n_faces, dtype=np.int64), 3)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    same = ks[1:] == ks[:-1]
+    f1, f2 = face_of[order[:-1]][same], face_of[order[1:]][same]
+    adj = sp.coo_matrix(
+        (np.ones(len(f1), dtype=np.int8), (f1, f2)), shape=(n_faces, n_faces)
+    ).tocsr()
+    n_charts, raw = connected_components(adj, directed=False)
+    # number charts by their first face, for stable ids
+    first = np.full(n_charts, n_faces, dtype=np.int64)
+    np.minimum.at(first, raw, np.arange(n_faces))
+    rank = np.empty(n_charts, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(n_charts)
+    labels = rank[raw]
+
+    mirrored, foldover = chart_orientation(labels, n_charts, uv_area)
+    return ChartLabels(labels, int(n_charts), mirrored, foldover)
+
+
+def chart_orientation(labels, n_charts, uv_area):
+    """Majority orientation of each chart and the faces that disagree with it.
+
+    The majority is by face count; a tie goes to the orientation with the
+    larger total UV area.
+
+    Returns
+    -------
+    mirrored : (n_charts,) bool array
+    foldover_mask : (n_faces,) bool array
+
+    Examples
+    --------
+    >>> chart_orientation(np.array([0, 0, 0, 1]), 2, np.array([1.0, 1.0, -0.5, -2.0]))
+    (array([False,  True]), array([False, False,  True, False]))
+    """
+    sign = np.sign(uv_area)
+    pos = np.bincount(labels, weights=(sign > 0).astype(float), minlength=n_charts)
+    neg = np.bincount(labels, weights=(sign < 0).astype(float), minlength=n_charts)
+    area_pos = np.bincount(labels, weights=np.where(sign > 0, uv_area, 0.0), minlength=n_charts)
+    area_neg = np.bincount(labels, weights=np.where(sign < 0, -uv_area, 0.0), minlength=n_charts)
+    mirrored = (neg > pos) | ((neg == pos) & (area_neg > area_pos))
+    majority = np.where(mirrored, -1.0, 1.0)
+    foldover = (sign != 0) & (sign != majority[labels])
+    return mirrored, foldover
+
+
+def uv_outside_unit_mask(uv, uv_faces):
+    """Faces with a UV corner outside the unit square ``[0, 1]²``.
+
+    Examples
+    --------
+    >>> uv_outside_unit_mask([[0.0, 0], [1, 0], [0, 1.5]], [[0, 1, 2], [0, 1, 0]]).tolist()
+    [True, False]
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    out = ((uv < 0.0) | (uv > 1.0)).any(axis=1)
+    return out[np.asarray(uv_faces)].any(axis=1)
+
+
+def udim_tiles(uv, uv_faces, labels, *, tol=1e-6):
+    """UDIM tile of each face, and whether every chart sits inside one tile.
+
+    Tiles follow the UDIM convention ``1001 + u_tile + 10 · v_tile`` with
+    ``u_tile`` in 0..9 and ``v_tile >= 0``.
+
+    Parameters
+    ----------
+    uv : (n_uv, 2) float array
+    uv_faces : (n_faces, 3) int array
+    labels : (n_faces,) int array
+        Chart of each face.
+    tol : float
+        Corners within ``tol`` of a tile border count as inside the tile.
+
+    Returns
+    -------
+    tile : (n_faces,) int64 array
+        UDIM number of each face (from its centroid).
+    valid : bool
+        True when every corner lies in ``u ∈ [0, 10]``, ``v ≥ 0`` and no chart
+        or face straddles a tile border.
+    straddling_chart : int or None
+        First chart found that straddles a border (None when ``valid``).
+
+    Examples
+    --------
+    >>> uv = [[0.1, 0.1], [0.9, 0.1], [0.1, 0.9], [1.1, 0.1], [1.9, 0.1], [1.1, 0.9]]
+    >>> udim_tiles(uv, [[0, 1, 2], [3, 4, 5]], np.array([0, 1]))[:2]
+    (array([1001, 1002]), True)
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    uv_faces = np.asarray(uv_faces, dtype=np.int64)
+    labels = np.asarray(labels, dtype=np.int64)
+    corners = uv[uv_faces]  # (n, 3, 2)
+    centroid = corners.mean(axis=1)
+    tile_uv = np.floor(centroid).astype(np.int64)
+    tile = 1001 + tile_uv[:, 0] + 10 * tile_uv[:, 1]
+    lo = tile_uv[:, None, :] - tol
+    hi = tile_uv[:, None, :] + 1 + tol
+    face_inside = ((corners >= lo) & (corners <= hi)).all(axis=(1, 2))
+    in_range = (tile_uv[:, 0] >= 0) & (tile_uv[:, 0] <= 9) & (tile_uv[:, 1] >= 0)
+    ok_face = face_inside & in_range
+    n_charts = int(labels.max()) + 1 if len(labels) else 0
+    tmin = np.full(n_charts, np.iinfo(np.int64).max)
+    tmax = np.full(n_charts, np.iinfo(np.int64).min)
+    np.minimum.at(tmin, labels, tile)
+    np.maximum.at(tmax, labels, tile)
+    bad_chart = tmin != tmax
+    bad_chart[np.unique(labels[~ok_face])] = True
+    if bad_chart.any():
+        return tile, False, int(np.flatnonzero(bad_chart)[0])
+    return tile, True, None
+
+
+class Coverage(NamedTuple):
+    """How a set of UV triangles covers its texture domain, on a pixel grid."""
+
+    #: share of pixel centres covered at least once
+    covered: float
+    #: share of the covered pixel centres covered twice or more
+    overlap: float
+    #: pixel centres counted with multiplicity / pixel centres covered once or more (>= 1)
+    multiplicity: float
+    #: grid resolution used (pixels per side)
+    resolution: int
+
+
+#: candidate pixel tests per chunk of the numpy rasterizer (memory bound)
+_RASTER_CHUNK = 2_000_000
+
+
+def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
+    """Rasterize UV triangles over the unit domain (wrapping) and measure overlap.
+
+    Parameters
+    ----------
+    corners : (n_faces, 3, 2) float array
+        Triangle corners in domain units: the domain is ``[0, 1)²`` and
+        coordinates outside it wrap, as a repeating texture does.
+    resolution : int
+        Pixels per side of the test grid.  Pixel centres on a shared edge are
+        counted once (top-left fill rule), so a watertight layout has no false
+        overlap.
+    max_candidates : int
+        Upper bound on pixel tests; the grid is coarsened until it fits.
+
+    Returns
+    -------
+    Coverage
+
+    Examples
+    --------
+    Two triangles tiling the unit square, then the same square twice:
+
+    >>> sq = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]], float)
+    >>> uv_coverage(sq, 64)
+    Coverage(covered=1.0, overlap=0.0, multiplicity=1.0, resolution=64)
+    >>> uv_coverage(np.concatenate([sq, sq]), 64).overlap
+    1.0
+    """
+    corners = np.asarray(corners, dtype=np.float64)
+    res = int(resolution)
+    while True:
+        p = corners * res
+        lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
+        hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
+        span = np.maximum(hi - lo + 1, 0)
+        count = span[:, 0] * span[:, 1]
+        if count.sum() <= max_candidates or res <= 16:
+            break
+        res //= 2
+    hits = np.zeros(res * res, dtype=np.int64)
+    # CCW orientation for the edge functions
+    area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
+        p[:, 1, 1] - p[:, 0, 1]
+    ) * (p[:, 2, 0] - p[:, 0, 0])
+    flip = area < 0
+    p[flip] = p[flip][:, [0, 2, 1]]
+    keep = np.flatnonzero((area != 0) & (count > 0))
+    cum = np.cumsum(count[keep])
+    start = 0
+    while start < len(keep):
+        stop = int(np.searchsorted(cum, (cum[start - 1] if start else 0) + _RASTER_CHUNK))
+        stop = max(stop, start + 1)
+        idx = keep[start:stop]
+        start = stop
+        c = count[idx]
+        tri = np.repeat(np.arange(len(idx)), c)
+        offs = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+        w = span[idx, 0][tri]
+        px = lo[idx, 0][tri] + offs % w
+        py = lo[idx, 1][tri] + offs // w
+        cx, cy = px + 0.5, py + 0.5
+        inside = np.ones(len(tri), dtype=bool)
+        pt = p[idx]
+        for k in range(3):
+            a, b = pt[:, k][tri], pt[:, (k + 1) % 3][tri]
+            dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+            e = dx * (cy - a[:, 1]) - dy * (cx - a[:, 0])
+            top_left = (dy < 0) | ((dy == 0) & (dx < 0))
+            inside &= (e > 0) | ((e == 0) & top_left)
+        lin = (py[inside] % res) * res + (px[inside] % res)
+        hits += np.bincount(lin, minlength=res * res)
+    covered = int((hits > 0).sum())
+    total = int(hits.sum())
+    n_pix = res * res
+    return Coverage(
+        covered=covered / n_pix,
+        overlap=float((hits > 1).sum() / covered) if covered else 0.0,
+        multiplicity=total / covered if covered else 1.0,
+        resolution=res,
+    )

@@ -1,0 +1,324 @@
+"""What a scoring run found, as data: the :class:`Report`, its JSON form and its table.
+
+The JSON document is versioned by :data:`SCHEMA_VERSION`; its per-file and
+per-texture objects use the score names of DESIGN §2 (:data:`SCORE_NAMES`)
+as keys.  NaN and infinities become ``null`` / strings so that the document
+is strict JSON.  Images live in :mod:`sampeff.render`.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .score import SCORE_NAMES, Scores
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "TextureReport",
+    "Report",
+    "json_safe",
+    "per_face_bytes",
+    "format_number",
+    "report_table",
+    "report_lines",
+    "print_reports",
+]
+
+#: version of the JSON document layout; bumped on incompatible changes
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TextureReport:
+    """Scores of one texture domain (a texture, or one UDIM tile of it)."""
+
+    name: str
+    image: str | None
+    #: (W, H) texels of the texture
+    size: tuple[int, int]
+    #: where the size came from: "image", "option" or "assumed"
+    size_source: str
+    #: (width, height) of the domain in texels (W·H for a texture, a tile, or the UV bbox)
+    domain_size: tuple[float, float]
+    #: UDIM tile number, or None
+    tile: int | None
+    scores: Scores
+    n_charts: int
+    n_foldovers: int
+    #: share of covered domain pixels covered twice or more
+    overlap: float
+    #: requirements if every chart were rescaled to equal stretch (DESIGN §2)
+    M_inf_chart_optimal: float
+    M_2_chart_optimal: float
+    #: (texels, width, height) for the requested density, or None
+    required_size: tuple[float, int, int] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {
+            "name": self.name,
+            "image": self.image,
+            "size": list(self.size),
+            "size_source": self.size_source,
+            "domain_size": list(self.domain_size),
+            "tile": self.tile,
+        }
+        out.update(self.scores.as_dict())
+        out.update(
+            n_charts=self.n_charts,
+            n_foldovers=self.n_foldovers,
+            overlap=self.overlap,
+            M_inf_chart_optimal=self.M_inf_chart_optimal,
+            M_2_chart_optimal=self.M_2_chart_optimal,
+        )
+        if self.required_size is not None:
+            n, w, h = self.required_size
+            out["required_size"] = {"texels": n, "width": w, "height": h}
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Report:
+    """Everything :func:`sampeff.score` found about one mesh.
+
+    Attributes
+    ----------
+    scores : Scores
+        Scene figures (requirements summed over texture domains).
+    textures : list of TextureReport
+        One per texture domain.
+    charts : dict of (n_charts,) arrays
+        Per-chart figures (see :func:`sampeff.score.chart_table`).
+    defects : dict
+        Counts: charts, mirrored charts, fold-overs, degenerate faces, UVs
+        outside the unit square.
+    face_metrics : FaceMetrics or None
+        Per-face arrays, kept only when asked for (``per_face=True``).
+    """
+
+    source: str
+    n_faces: int
+    n_vertices: int
+    n_uv: int
+    n_polygons: int
+    n_faces_without_uv: int
+    notes: tuple[str, ...]
+    options: dict[str, Any]
+    scores: Scores
+    textures: list[TextureReport]
+    charts: dict[str, np.ndarray]
+    defects: dict[str, int]
+    worst_faces: list[dict[str, Any]]
+    timings: dict[str, float] = field(default_factory=dict)
+    face_metrics: Any = None
+    face_arrays: dict[str, np.ndarray] | None = None
+    required_texels: float | None = None
+
+    def to_dict(self, *, charts=True) -> dict[str, Any]:
+        """The report as plain JSON-ready data (NaN and inf kept as floats)."""
+        out: dict[str, Any] = {
+            "source": self.source,
+            "n_faces": self.n_faces,
+            "n_vertices": self.n_vertices,
+            "n_uv": self.n_uv,
+            "n_polygons": self.n_polygons,
+            "n_faces_without_uv": self.n_faces_without_uv,
+            "notes": list(self.notes),
+            "options": dict(self.options),
+        }
+        out.update(self.scores.as_dict())
+        out.update(self.defects)
+        out["worst_faces"] = self.worst_faces
+        if self.required_texels is not None:
+            out["required_texels"] = self.required_texels
+        out["textures"] = [t.to_dict() for t in self.textures]
+        if charts:
+            keys = list(self.charts)
+            n = len(self.charts[keys[0]]) if keys else 0
+            out["charts"] = [
+                {"id": i, **{k: _scalar(self.charts[k][i]) for k in keys}} for i in range(n)
+            ]
+        out["timings"] = dict(self.timings)
+        return out
+
+
+def _scalar(x):
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    return float(x)
+
+
+def json_safe(obj):
+    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively.
+
+    Examples
+    --------
+    >>> json_safe({"a": [1.0, float("nan"), float("inf")]})
+    {'a': [1.0, None, 'inf']}
+    """
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            return None
+        if math.isinf(obj):
+            return "inf" if obj > 0 else "-inf"
+    return obj
+
+
+def format_number(x, digits=4):
+    """Compact human formatting: 4 significant digits, ``inf``, ``-`` for NaN.
+
+    Examples
+    --------
+    >>> format_number(19.7392088), format_number(1234567.0), format_number(float("nan"))
+    ('19.74', '1.235e+06', '-')
+    """
+    if x is None:
+        return "-"
+    x = float(x)
+    if math.isnan(x):
+        return "-"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if x != 0 and (abs(x) >= 10**6 or abs(x) < 10**-3):
+        return f"{x:.{digits - 1}e}"
+    return f"{x:.{digits}g}"
+
+
+def per_face_bytes(arrays, suffix):
+    """Serialize per-face arrays as ``.npz`` or ``.csv`` bytes.
+
+    Parameters
+    ----------
+    arrays : dict of (n_faces,) arrays
+    suffix : {".npz", ".csv"}
+
+    Examples
+    --------
+    >>> per_face_bytes({"gamma": np.array([1.5, np.inf])}, ".csv").decode()
+    'face,gamma\\n0,1.5\\n1,inf\\n'
+    """
+    if suffix == ".npz":
+        buf = _io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        return buf.getvalue()
+    if suffix == ".csv":
+        names = list(arrays)
+        n = len(arrays[names[0]]) if names else 0
+        cols = [np.arange(n).astype(str)]
+        for k in names:
+            a = np.asarray(arrays[k])
+            cols.append(a.astype(np.int64).astype(str) if a.dtype == bool else a.astype(str))
+        rows = np.stack(cols, axis=1) if n else np.zeros((0, len(cols)), dtype=str)
+        lines = [",".join(["face", *names])] + [",".join(r) for r in rows]
+        return ("\n".join(lines) + "\n").encode()
+    raise ValueError(f"per-face export: expected a .npz or .csv path, got suffix {suffix!r}")
+
+
+#: columns of the human table: (score name, header)
+TABLE_COLUMNS = (
+    ("M_inf", "M_inf"),
+    ("M_2", "M_2"),
+    ("M_p99", "M_p99"),
+    ("efficiency_inf", "eff_inf"),
+    ("efficiency_2", "eff_2"),
+    ("min_isotropy", "min_iso"),
+    ("density_min", "dens_min"),
+    ("density_p01", "dens_p01"),
+    ("density_mean", "dens_mean"),
+    ("utilization", "util"),
+    ("sander_L2", "L2"),
+)
+assert all(name in SCORE_NAMES for name, _ in TABLE_COLUMNS)
+
+
+def _texture_row(name, size, scores, n_charts, n_folds):
+    cells = [name, size]
+    cells += [format_number(getattr(scores, key)) for key, _ in TABLE_COLUMNS]
+    cells += [str(n_charts), str(n_folds)]
+    return cells
+
+
+def report_table(report):
+    """A rich Table of one report: a row per texture domain and a total row."""
+    from rich.table import Table
+
+    opts = report.options
+    title = (
+        f"{report.source}: {report.n_faces} triangles, {len(report.textures)} texture domain(s); "
+        f"domain {opts['domain']} ({opts['domain_reason']}); lattice {opts['lattice']}"
+    )
+    table = Table(title=title, title_justify="left", show_lines=False, pad_edge=False)
+    table.add_column("texture", overflow="fold", max_width=32)
+    table.add_column("size")
+    for _, header in TABLE_COLUMNS:
+        table.add_column(header, justify="right")
+    table.add_column("charts", justify="right")
+    table.add_column("folds", justify="right")
+    for tex in report.textures:
+        size = f"{tex.size[0]}x{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
+        table.add_row(*_texture_row(tex.name, size, tex.scores, tex.n_charts, tex.n_foldovers))
+    if len(report.textures) > 1:
+        table.add_row(
+            *_texture_row(
+                "total", "", report.scores, report.defects["n_charts"],
+                report.defects["n_foldovers"],
+            ),
+            style="bold",
+        )  # fmt: skip
+    return table
+
+
+def report_lines(report):
+    """Plain-text lines under the table: defects, bounds, worst faces, sizes."""
+    d, s = report.defects, report.scores
+    lines = [
+        f"charts {d['n_charts']} ({d['n_mirrored_charts']} mirrored), fold-overs "
+        f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
+        f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}",
+        f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
+        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}",
+    ]
+    if report.worst_faces:
+        w = report.worst_faces[0]
+        lines.append(
+            f"worst face {w['face']}: Gamma {format_number(w['gamma'])} world units/texel "
+            f"(UV area {format_number(w['uv_area'])} texels, 3D area {format_number(w['area_3d'])}); "
+            f"worst 0.1% of the surface carries {format_number(100 * s.M_2_top_share, 3)}% of M_2"
+        )
+    if any(t.size_source == "assumed" for t in report.textures):
+        lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
+    for tex in report.textures:
+        if tex.required_size is not None:
+            n, w, h = tex.required_size
+            lines.append(
+                f"{tex.name}: {format_number(report.options['density'])} texels/unit everywhere "
+                f"needs {w}x{h} ({format_number(n)} texels)"
+            )
+    return lines
+
+
+def print_reports(reports, console, notes_console=None):
+    """Print each report's table and summary lines; loader notes go to ``notes_console``."""
+    for i, report in enumerate(reports):
+        if i:
+            console.print()
+        console.print(report_table(report))
+        for line in report_lines(report):
+            console.print(line, markup=False)
+        if notes_console is not None:
+            for note in report.notes:
+                notes_console.print(f"note: {report.source}: {note}", markup=False)

@@ -1,0 +1,133 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import grid_mesh, random_rotation
+import sampeff
+from sampeff.mesh import make_uvmesh
+from sampeff.score import area_weighted_quantile, required_texture_size, top_share
+
+
+@pytest.mark.parametrize("size", [(1, 1), (256, 256), (1024, 512)])
+def test_isometric_square_is_fully_efficient(size):
+    # a 2:1 texture needs a 2:1 surface to be isometric
+    mesh = grid_mesh(3, 3, size=(size[0] / size[1], 1.0))
+    s = sampeff.score(mesh, texture_size=size).scores
+    assert s.efficiency_inf == pytest.approx(1.0, rel=1e-12)
+    assert s.efficiency_2 == pytest.approx(1.0, rel=1e-12)
+    assert s.min_isotropy == pytest.approx(1.0)
+    assert s.utilization == pytest.approx(1.0)
+    assert s.sander_L2 == pytest.approx(1.0) and s.sander_Linf == pytest.approx(1.0)
+    assert s.density_min == pytest.approx(size[1])
+
+
+def test_uniform_scale_keeps_efficiency_and_scales_m():
+    for k in (1e-3, 1.0, 250.0):
+        mesh = grid_mesh(2, 2, size=(k, k))
+        s = sampeff.score(mesh, texture_size=(64, 64)).scores
+        assert s.efficiency_inf == pytest.approx(1.0)
+        assert s.M_inf == pytest.approx(k * k)
+        assert s.density_mean == pytest.approx(64 / k)
+
+
+def test_pure_stretch_requirement():
+    mesh = grid_mesh(2, 2, size=(3.0, 1.0))
+    s = sampeff.score(mesh, texture_size=(10, 10)).scores
+    # Γ = λ1 = 3 / 10 everywhere, domain 100 texels
+    assert s.M_inf == pytest.approx(100 * 0.09) and s.M_2 == pytest.approx(9.0)
+    assert s.M_inf_bound == pytest.approx(s.M_inf)
+    assert s.efficiency_inf == pytest.approx(1 / 3)
+
+
+def test_hexagonal_lattice_reaches_two_over_root_three():
+    s = sampeff.score(grid_mesh(2, 2), texture_size=(32, 32), lattice="hex").scores
+    assert s.efficiency_inf == pytest.approx(2 / math.sqrt(3), rel=1e-12)
+    assert s.efficiency_2 == pytest.approx(2 / math.sqrt(3), rel=1e-12)
+    assert s.M_inf_bound == pytest.approx(s.M_inf, rel=1e-12)  # bound is tight here
+
+
+def _sheared_mesh(rng):
+    """A curved, non-uniformly stretched chart: Γ varies and differs from λ1."""
+    return grid_mesh(
+        6, 5, xyz_fn=lambda u, v: np.c_[u + 0.7 * v, np.sin(2 * v) + 0.2 * u, 0.3 * u * v]
+    )
+
+
+def test_invariances_of_the_requirement(rng):
+    mesh = _sheared_mesh(rng)
+    base = sampeff.score(mesh, texture_size=(64, 32)).scores
+    assert base.M_inf > base.M_2 > 0 and base.M_inf_bound >= base.M_inf
+    rot = random_rotation(rng)
+    moved = mesh.replace(vertices=mesh.vertices @ rot.T + [10.0, -4.0, 2.0])
+    s = sampeff.score(moved, texture_size=(64, 32)).scores
+    for name in sampeff.SCORE_NAMES:
+        assert getattr(s, name) == pytest.approx(getattr(base, name), rel=1e-9), name
+    # UV translation by whole texels
+    shifted = mesh.replace(uv=mesh.uv + [7 / 64, 3 / 32])
+    s = sampeff.score(shifted, texture_size=(64, 32)).scores
+    assert s.M_inf == pytest.approx(base.M_inf, rel=1e-7)
+    assert s.M_2 == pytest.approx(base.M_2, rel=1e-7)
+    # face order
+    perm = rng.permutation(mesh.n_faces)
+    shuffled = mesh.replace(faces=mesh.faces[perm], uv_faces=mesh.uv_faces[perm])
+    s = sampeff.score(shuffled, texture_size=(64, 32)).scores
+    assert s.M_inf == pytest.approx(base.M_inf, rel=1e-12)
+    assert s.M_2 == pytest.approx(base.M_2, rel=1e-12)
+    assert s.M_p99 == pytest.approx(base.M_p99, rel=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(1, 4096), st.integers(1, 4096), st.integers(2, 16))
+def test_requirement_invariant_under_uniform_texture_resize(w, h, c):
+    mesh = grid_mesh(3, 2, xyz_fn=lambda u, v: np.c_[u, v * v, u * v])
+    a = sampeff.score(mesh, texture_size=(w, h), coverage_resolution=0).scores
+    b = sampeff.score(mesh, texture_size=(c * w, c * h), coverage_resolution=0).scores
+    assert b.M_inf == pytest.approx(a.M_inf, rel=1e-9)
+    assert b.M_2 == pytest.approx(a.M_2, rel=1e-9)
+    assert b.density_min == pytest.approx(c * a.density_min, rel=1e-9)
+
+
+def test_degenerate_uv_faces_are_flagged_and_strict_makes_m_infinite():
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 2, 0]]
+    uv = [[0.0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]]
+    f = [[0, 1, 2], [0, 2, 3], [3, 2, 4]]
+    ft = [[0, 1, 2], [0, 2, 3], [3, 2, 4]]
+    # face 2: UV corners 3, 2, 4 are collinear? make them so
+    uv[4] = [0.5, 1.0]
+    mesh = make_uvmesh(v, f, uv, ft)
+    r = sampeff.score(mesh, texture_size=(8, 8))
+    assert r.defects["n_degenerate_uv"] == 1
+    assert math.isfinite(r.scores.M_inf) and r.scores.n_faces == 2
+    r = sampeff.score(mesh, texture_size=(8, 8), strict=True)
+    assert math.isinf(r.scores.M_inf) and r.scores.density_min == 0.0
+
+
+def test_area_weighted_quantile_and_top_share():
+    vals = np.array([5.0, 1.0, 3.0])
+    w = np.array([1.0, 1.0, 2.0])
+    assert area_weighted_quantile(vals, w, 0.25) == 1.0
+    assert area_weighted_quantile(vals, w, 0.5) == 3.0
+    assert area_weighted_quantile(vals, w, 0.76) == 5.0
+    assert math.isnan(area_weighted_quantile(vals, np.zeros(3), 0.5))
+    # uniform Γ: the worst 0.1% of the area carries 0.1% of the sum
+    assert top_share(np.ones(1000), np.ones(1000)) == pytest.approx(0.001)
+
+
+def test_required_texture_size_matches_paper_formula():
+    # N = (Δ*/π)² M_S: the unit cube map at 1024 texels per unit
+    n, w, h = required_texture_size(24.0, 1024.0, aspect=1.5)
+    assert n == pytest.approx(24 * 1024**2)
+    assert w * h >= n and (w - 1) * (h - 1) < n and w / h == pytest.approx(1.5, rel=1e-3)
+    assert required_texture_size(24.0, 1000.0, pow2=True)[1:] == (8192, 8192)
+
+
+def test_density_option_reports_required_size():
+    mesh = grid_mesh(2, 2, size=(2.0, 2.0))
+    r = sampeff.score(mesh, texture_size=(64, 64), density=100.0, pow2=True)
+    tex = r.textures[0]
+    assert tex.required_size[0] == pytest.approx(100.0**2 * 4.0)
+    assert tex.required_size[1:] == (256, 256)
+    assert r.required_texels == pytest.approx(40000.0)
