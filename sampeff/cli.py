@@ -253,6 +253,215 @@ def score_command(
         sys.exit(EXIT_QUALITY)
 
 
+# --------------------------------------------------------------------------- pictures
+
+#: metrics of ``show`` and ``report`` (the same as sampeff.render.METRICS, which
+#: imports matplotlib: kept here so that the CLI starts fast)
+_PICTURE_METRICS = ("gamma", "density", "isotropy", "fold", "chart")
+
+
+def _write_atomic(path, data):
+    """Write ``data`` to ``path`` through a temporary file in its folder and a rename."""
+    import tempfile
+
+    path = os.path.abspath(os.fspath(path))
+    folder, name = os.path.split(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data.encode() if isinstance(data, str) else data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return path
+
+
+def _picture_scoring_options(func):
+    """The scoring options that ``show`` and ``report`` pass on to ``score``."""
+    options = [
+        click.option(
+            "--texture-size", callback=_parse_size, metavar="WxH",
+            help="Texture size for every texture (default: the image's size, else 1024x1024).",
+        ),
+        click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set."),
+        click.option(
+            "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
+            show_default=True, help="Texture domain (see `sampeff score --help`).",
+        ),
+        click.option(
+            "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
+            help="Sampling lattice: the texel grid, or hexagonal samples.",
+        ),
+        click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite."),
+        click.option(
+            "--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
+            help="Up axis of the mesh, for the 3D views.",
+        ),
+        click.option(
+            "--dpi", type=click.FloatRange(min=10, max=1200), default=100.0, show_default=True,
+            help="Pixels per inch: scales text and lines against the picture size.",
+        ),
+        click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _load_and_score(path, uv_set, **options):
+    """``(mesh, report)`` with per-face arrays, the load time in the report's timings."""
+    import time
+
+    from . import api
+
+    t0 = time.perf_counter()
+    mesh = api.load(path, uv_set=uv_set)
+    t_load = time.perf_counter() - t0
+    report = api.score_mesh(mesh, per_face=True, **options)
+    report.timings["load"] = t_load
+    report.options["uv_set"] = uv_set
+    return mesh, report
+
+
+def _fail(path, err, debug, err_console):
+    """Report an error on ``path``; return the exit code it stands for."""
+    from .errors import SampeffError
+
+    if isinstance(err, SampeffError | OSError):
+        err_console.print(f"sampeff: {_error_message(path, err)}", markup=False)
+        return EXIT_INPUT
+    if debug:
+        raise err
+    err_console.print(
+        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
+        "(re-run with --debug for the traceback)",
+        markup=False,
+    )
+    return EXIT_INTERNAL
+
+
+def _check_suffix(option, path, suffixes):
+    if path is not None and os.path.splitext(path)[1].lower() not in suffixes:
+        raise click.UsageError(
+            f"{option}: expected a {' or '.join(suffixes)} path, got {path!r}"
+        )
+
+
+@cli.command("show", epilog=EXIT_CODES_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.png",
+    help="Picture to write (default: MESH's name + the metric, .png, in the current folder).",
+)  # fmt: skip
+@click.option(
+    "--metric", type=click.Choice(_PICTURE_METRICS), default="gamma", show_default=True,
+    help="Face colours: stretch relative to the median, texel density, isotropy, "
+    "fold-overs, or charts.",
+)  # fmt: skip
+@click.option(
+    "--view", type=click.Choice(["uv", "3d", "both"]), default="both", show_default=True,
+    help="UV layout (one square per texture or UDIM tile), 3D views, or both.",
+)  # fmt: skip
+@click.option(
+    "--size", callback=_parse_size, metavar="WxH",
+    help="Picture size in pixels (default: 1200 wide, as tall as the panels need).",
+)  # fmt: skip
+@click.option("--no-histogram", is_flag=True, help="Leave out the density histogram.")
+@_picture_scoring_options
+def show_command(
+    mesh, output, metric, view, size, no_histogram, texture_size, uv_set, domain, lattice,
+    strict, up, dpi, debug,
+):  # fmt: skip
+    """Draw the UV layout and 3D views of MESH coloured by a metric.
+
+    Faces are filled on a perceptual colour map (log scale where the values
+    span a decade); fold-overs are magenta, degenerate faces red (crosses in
+    UV where they have no area), the worst faces ringed in cyan.  The
+    picture also has a histogram of texel density over surface area.  Prints
+    the path of each file written.
+    """
+    _check_suffix("--output", output, (".png",))
+    if output is None:
+        output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
+    err_console = _stderr_console()
+    try:
+        from . import render
+
+        uv_mesh, report = _load_and_score(
+            mesh, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+            strict=strict,
+        )  # fmt: skip
+        fig = render.show_figure(
+            uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
+            histogram=not no_histogram,
+        )  # fmt: skip
+        click.echo(_write_atomic(output, render.png_bytes(fig)))
+    except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+        sys.exit(_fail(mesh, err, debug, err_console))
+
+
+@cli.command("report", epilog=EXIT_CODES_HELP)
+@click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.html", required=True,
+    help="HTML page to write (self-contained: pictures are embedded).",
+)  # fmt: skip
+@click.option(
+    "--metric", "metrics", type=click.Choice(_PICTURE_METRICS), multiple=True,
+    help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
+)  # fmt: skip
+@click.option("--title", default="sampeff report", show_default=True, help="Page title.")
+@_picture_scoring_options
+def report_command(
+    meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
+    debug,
+):  # fmt: skip
+    """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
+
+    The score table lists every score per texture domain; each mesh gets its
+    pictures (UV layout, 3D views, density histogram), its defects, its worst
+    faces and its charts sorted worst first.  A mesh that cannot be read is
+    listed under Errors and the others are still reported (exit code 3).
+    """
+    import dataclasses
+
+    from . import __version__ as version
+    from . import html, render
+
+    _check_suffix("--output", output, (".html", ".htm"))
+    metrics = metrics or ("gamma", "density")
+    err_console = _stderr_console()
+    entries, errors, code = [], [], EXIT_OK
+    for path in meshes:
+        try:
+            uv_mesh, report = _load_and_score(
+                path, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+                strict=strict,
+            )  # fmt: skip
+            pictures = []
+            for k, metric in enumerate(metrics):
+                fig = render.show_figure(
+                    uv_mesh, report, metric=metric, up=up, dpi=dpi, histogram=k == 0
+                )
+                label = render.metric_field(report, metric).label
+                pictures.append(html.Picture(render.png_bytes(fig), f"{metric}: {label}"))
+            # the page needs the tables only: let the per-face arrays go
+            report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
+            entries.append(html.PageEntry(report, pictures))
+        except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+            code = max(code, _fail(path, err, debug, err_console))
+            errors.append(_error_entry(path, err))
+    page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
+    click.echo(_write_atomic(output, page))
+    if code:
+        sys.exit(code)
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
     try:

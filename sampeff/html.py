@@ -1,0 +1,303 @@
+"""The self-contained HTML page of ``sampeff report``.
+
+One page, no external resources: styles inline, pictures embedded as
+base64 PNG data URIs.  The page holds the score table (every name of
+:data:`sampeff.SCORE_NAMES`, per texture domain and per mesh), then per
+mesh its pictures, defects, worst faces and the per-chart table sorted
+worst first.  Everything here formats data it is given; the pictures come
+from :mod:`sampeff.render` and the caller writes the page.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as _html
+import os
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from .report import format_number
+from .score import SCORE_NAMES
+
+__all__ = [
+    "CHART_COLUMNS",
+    "MAX_CHART_ROWS",
+    "Picture",
+    "PageEntry",
+    "data_uri",
+    "score_table",
+    "chart_table",
+    "report_page",
+]
+
+#: per-chart columns of the page: (key of Report.charts, header, tooltip)
+CHART_COLUMNS = (
+    ("gamma_max", "Γ max", "largest spectral stretch, world units per texel"),
+    ("gamma_rms", "Γ rms", "area-weighted RMS stretch"),
+    ("density_min", "density min", "1 / Γ max, texels per world unit"),
+    ("efficiency_inf", "eff_inf", "the chart's own L∞ efficiency"),
+    ("efficiency_2", "eff_2", "the chart's own L² efficiency"),
+    ("min_isotropy", "min isotropy", "smallest λ2/λ1"),
+    ("n_faces", "faces", ""),
+    ("area_3d", "3D area", "world units²"),
+    ("uv_area", "UV area", "texels²"),
+    ("texture", "texture", "texture index"),
+    ("mirrored", "mirrored", ""),
+    ("n_foldovers", "fold-overs", ""),
+    ("n_degenerate_uv", "zero UV area", "faces of zero UV area"),
+)
+#: charts listed per mesh (the worst ones); the rest are counted
+MAX_CHART_ROWS = 50
+
+_STYLE = """
+body { font: 14px/1.4 system-ui, sans-serif; margin: 1.5em auto; max-width: 1400px;
+       padding: 0 1em; color: #1a1a1a; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #ccc; }
+h3 { font-size: 1.05em; }
+.scroll { overflow-x: auto; }
+table { border-collapse: collapse; font-variant-numeric: tabular-nums; margin: 0.5em 0; }
+th, td { padding: 2px 8px; border-bottom: 1px solid #e4e4e4; text-align: right;
+         white-space: nowrap; }
+th { background: #f3f3f3; position: sticky; top: 0; }
+td.name, th.name { text-align: left; }
+tr.total td { font-weight: 600; }
+figure { margin: 1em 0; } figure img { max-width: 100%; height: auto; }
+figcaption { color: #555; font-size: 0.9em; }
+.side { display: flex; flex-wrap: wrap; gap: 1em; }
+.side figure { flex: 1 1 320px; }
+.error { color: #a00000; }
+.note { color: #555; }
+"""
+
+
+class Picture(NamedTuple):
+    """A PNG image and its caption."""
+
+    png: bytes
+    caption: str
+
+
+class PageEntry(NamedTuple):
+    """One mesh of the page: its report and its pictures."""
+
+    report: object
+    pictures: Sequence[Picture] = ()
+
+
+def data_uri(png):
+    """A ``data:image/png;base64,...`` URI of PNG bytes.
+
+    Raises
+    ------
+    ValueError
+        The bytes are not a PNG.
+
+    Examples
+    --------
+    >>> data_uri(b"\\x89PNG\\r\\n\\x1a\\n")
+    'data:image/png;base64,iVBORw0KGgo='
+    """
+    png = bytes(png)
+    if not png.startswith(b"\x89PNG\r\n\x1a\n"):
+        raise ValueError(f"data_uri: expected PNG bytes, got {png[:8]!r}")
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def _esc(text):
+    return _html.escape(str(text), quote=True)
+
+
+def _num(x, digits=4):
+    if isinstance(x, bool | np.bool_):
+        return "yes" if x else ""
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    return format_number(x, digits)
+
+
+def _table(headers, rows, *, name_columns=1, row_classes=None):
+    """An HTML table; ``headers`` are (text, tooltip) pairs, cells are already text."""
+    out = ['<div class="scroll"><table>', "<thead><tr>"]
+    for i, (text, tip) in enumerate(headers):
+        cls = ' class="name"' if i < name_columns else ""
+        title = f' title="{_esc(tip)}"' if tip else ""
+        out.append(f"<th{cls}{title}>{_esc(text)}</th>")
+    out.append("</tr></thead><tbody>")
+    for r, row in enumerate(rows):
+        cls = f' class="{row_classes[r]}"' if row_classes and row_classes[r] else ""
+        out.append(f"<tr{cls}>")
+        for i, cell in enumerate(row):
+            td = '<td class="name">' if i < name_columns else "<td>"
+            out.append(f"{td}{_esc(cell)}</td>")
+        out.append("</tr>")
+    out.append("</tbody></table></div>")
+    return "".join(out)
+
+
+def score_table(reports):
+    """HTML table of every score of :data:`SCORE_NAMES`: a row per texture domain.
+
+    Meshes of several domains get a total row (requirements summed, DESIGN §2).
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> sq = sampeff.make_uvmesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
+    ...                          [[0, 1, 2], [0, 2, 3]], [[0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> page = score_table([sampeff.score(sq)])
+    >>> all(f">{name}<" in page for name in sampeff.SCORE_NAMES)
+    True
+    """
+    headers = [("mesh", ""), ("texture", ""), ("size", "texels")]
+    headers += [(name, "") for name in SCORE_NAMES]
+    headers += [("charts", ""), ("fold-overs", "")]
+    rows, classes = [], []
+    for rep in reports:
+        mesh = os.path.basename(rep.source)
+        for tex in rep.textures:
+            size = f"{tex.size[0]}×{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
+            cells = [mesh, tex.name, size]
+            cells += [_num(getattr(tex.scores, k)) for k in SCORE_NAMES]
+            rows.append(cells + [str(tex.n_charts), str(tex.n_foldovers)])
+            classes.append("")
+        if len(rep.textures) != 1:
+            d = rep.defects
+            cells = [mesh, "total", ""] + [_num(getattr(rep.scores, k)) for k in SCORE_NAMES]
+            rows.append(cells + [str(d["n_charts"]), str(d["n_foldovers"])])
+            classes.append("total")
+    return _table(headers, rows, name_columns=2, row_classes=classes)
+
+
+def chart_table(report, *, max_rows=MAX_CHART_ROWS):
+    """HTML table of the charts of one report, worst (largest Γ max) first.
+
+    Returns
+    -------
+    str
+        The table, followed by a line counting the charts left out.
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> tri = sampeff.make_uvmesh([[0, 0, 0], [2, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                           [[0, 0], [1, 0], [0, 1]])
+    >>> "<td>1</td>" in chart_table(sampeff.score(tri))
+    True
+    """
+    charts = report.charts
+    n = len(charts["gamma_max"]) if charts else 0
+    gmax = np.asarray(charts["gamma_max"], dtype=np.float64) if n else np.zeros(0)
+    order = np.argsort(-np.nan_to_num(gmax, nan=-np.inf), kind="stable")[:max_rows]
+    headers = [("chart", "chart id")] + [(h, tip) for _, h, tip in CHART_COLUMNS]
+    rows = [
+        [str(int(i))] + [_num(charts[key][i]) for key, _, _ in CHART_COLUMNS] for i in order
+    ]
+    out = _table(headers, rows)
+    if n > len(order):
+        out += f'<p class="note">{n - len(order)} more charts not listed.</p>'
+    return out
+
+
+def _worst_table(report):
+    headers = [("rank", ""), ("face", ""), ("Γ", "world units per texel"), ("λ1", ""),
+               ("UV area", "texels²"), ("3D area", ""), ("chart", ""), ("texture", "")]  # fmt: skip
+    rows = [
+        [str(k), str(w["face"]), _num(w["gamma"]), _num(w["lambda1"]), _num(w["uv_area"]),
+         _num(w["area_3d"]), str(w["chart"]), str(w["texture"])]  # fmt: skip
+        for k, w in enumerate(report.worst_faces, start=1)
+    ]
+    return _table(headers, rows)
+
+
+def _figure(picture):
+    return (
+        f'<figure><img src="{data_uri(picture.png)}" alt="{_esc(picture.caption)}">'
+        f"<figcaption>{_esc(picture.caption)}</figcaption></figure>"
+    )
+
+
+def _mesh_section(index, entry):
+    rep = entry.report
+    d, s, o = rep.defects, rep.scores, rep.options
+    parts = [f'<section id="mesh-{index}"><h2>{_esc(os.path.basename(rep.source))}</h2>']
+    parts.append(
+        f"<p>{_esc(rep.source)}: {rep.n_faces} triangles, {rep.n_vertices} vertices, "
+        f"{len(rep.textures)} texture domain(s); domain {_esc(o.get('domain'))} "
+        f"({_esc(o.get('domain_reason'))}); lattice {_esc(o.get('lattice'))}.</p>"
+    )
+    parts.append(
+        f"<p>charts {d['n_charts']} ({d['n_mirrored_charts']} mirrored), fold-overs "
+        f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
+        f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}. "
+        f"The worst 0.1% of the surface carries {_esc(format_number(100 * s.M_2_top_share, 3))}"
+        "% of M_2.</p>"
+    )
+    for note in rep.notes:
+        parts.append(f'<p class="note">note: {_esc(note)}</p>')
+    parts += [_figure(p) for p in entry.pictures]
+    if rep.worst_faces:
+        parts.append("<h3>Worst faces</h3>" + _worst_table(rep))
+    parts.append("<h3>Charts, worst first</h3>" + chart_table(rep))
+    parts.append("</section>")
+    return "".join(parts)
+
+
+def report_page(entries, *, title="sampeff report", errors=(), generator="sampeff"):
+    """The whole HTML page.
+
+    Parameters
+    ----------
+    entries : sequence of PageEntry
+    title : str
+    errors : sequence of dict
+        ``{"path", "message"}`` of the inputs that could not be scored.
+    generator : str
+        Name and version for the page's footer and ``<meta name="generator">``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> tri = sampeff.make_uvmesh([[0, 0, 0], [2, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                           [[0, 0], [1, 0], [0, 1]])
+    >>> page = report_page([PageEntry(sampeff.score(tri))])
+    >>> page.startswith("<!DOCTYPE html>"), "Charts, worst first" in page
+    (True, True)
+    """
+    entries = list(entries)
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f'<meta name="generator" content="{_esc(generator)}">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{_esc(title)}</title><style>{_STYLE}</style></head><body>",
+        f"<h1>{_esc(title)}</h1>",
+    ]
+    if entries:
+        parts.append("<h2>Scores</h2>")
+        parts.append(
+            '<p class="note">M in world units² (the texels a texture needs, per unit² of '
+            "density); efficiencies: 1 = isometric and fully packed; densities in texels "
+            "per world unit.</p>"
+        )
+        parts.append(score_table([e.report for e in entries]))
+        parts.append(
+            "<ul>"
+            + "".join(
+                f'<li><a href="#mesh-{i}">{_esc(os.path.basename(e.report.source))}</a></li>'
+                for i, e in enumerate(entries)
+            )
+            + "</ul>"
+        )
+    if errors:
+        parts.append('<h2>Errors</h2><ul class="error">')
+        parts += [f"<li>{_esc(e['path'])}: {_esc(e['message'])}</li>" for e in errors]
+        parts.append("</ul>")
+    parts += [_mesh_section(i, e) for i, e in enumerate(entries)]
+    parts.append(f'<p class="note">Made by {_esc(generator)}.</p></body></html>')
+    return "\n".join(parts) + "\n"

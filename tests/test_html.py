@@ -1,0 +1,135 @@
+import base64
+import html.parser
+import io
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import sampeff
+from render_meshes import obj_scene, two_texture_scene
+from sampeff import html as page_html
+from sampeff import render
+
+
+class PageParser(html.parser.HTMLParser):
+    """Collects what the tests look at; fails on tags closed out of order."""
+
+    VOID = {"meta", "img", "br", "hr", "link", "input"}
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.stack, self.images, self.headers, self.tags = [], [], [], []
+        self.tables, self._cell = [], None
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        if tag == "img":
+            self.images.append(dict(attrs))
+        if tag == "table":
+            self.tables.append([])
+        if tag == "tr" and self.tables:
+            self.tables[-1].append([])
+        if tag in ("th", "td"):
+            self._cell = []
+        if tag not in self.VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        assert self.stack and self.stack[-1] == tag, (tag, self.stack[-4:])
+        self.stack.pop()
+        if tag in ("th", "td"):
+            text = "".join(self._cell)
+            if tag == "th":
+                self.headers.append(text)
+            self.tables[-1][-1].append(text)
+            self._cell = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def parse(text):
+    p = PageParser()
+    p.feed(text)
+    p.close()
+    assert p.stack == [], p.stack
+    return p
+
+
+@pytest.fixture(scope="module")
+def page():
+    mesh, _ = obj_scene()
+    rep = sampeff.score(mesh, per_face=True)
+    glb = two_texture_scene()
+    rep2 = sampeff.score(glb, per_face=True)
+    entries = []
+    for m, r in ((mesh, rep), (glb, rep2)):
+        fig = render.show_figure(m, r, size=(480, 360))
+        entries.append(page_html.PageEntry(r, [page_html.Picture(render.png_bytes(fig), "gamma")]))
+    errors = [{"path": "broken<1>.obj", "message": "broken<1>.obj: no texture coordinates"}]
+    text = page_html.report_page(entries, errors=errors, generator="sampeff test")
+    return text, [rep, rep2]
+
+
+def test_page_parses_and_embeds_its_pictures_as_png(page):
+    text, _ = page
+    p = parse(text)
+    assert p.tags[0] == "html" and "script" not in p.tags
+    assert len(p.images) == 2
+    for img in p.images:
+        prefix = "data:image/png;base64,"
+        assert img["src"].startswith(prefix)
+        png = base64.b64decode(img["src"][len(prefix):], validate=True)
+        with Image.open(io.BytesIO(png)) as im:
+            assert im.format == "PNG" and im.size == (480, 360)
+    assert "http:" not in text and "https:" not in text  # self-contained
+
+
+def test_page_lists_every_score(page):
+    text, reports = page
+    p = parse(text)
+    for name in sampeff.SCORE_NAMES:
+        assert name in p.headers
+    scores = p.tables[0]
+    header = scores[0]
+    rows = {(r[0], r[1]): r for r in scores[1:]}
+    # one row per texture domain, plus a total for the two-texture mesh
+    assert set(rows) == {("scene.obj", "checker"), ("truck.glb", "body"),
+                         ("truck.glb", "wheels"), ("truck.glb", "total")}  # fmt: skip
+    col = header.index("M_inf")
+    assert rows[("scene.obj", "checker")][col] == sampeff.report.format_number(
+        reports[0].scores.M_inf
+    )
+
+
+def test_chart_table_is_sorted_worst_first(page):
+    text, reports = page
+    p = parse(text)
+    chart_tables = [t for t in p.tables if t[0][0] == "chart"]
+    assert len(chart_tables) == len(reports)
+    for table, rep in zip(chart_tables, reports):
+        ids = [int(row[0]) for row in table[1:]]
+        gmax = rep.charts["gamma_max"]
+        assert sorted(ids) == list(range(len(gmax)))
+        assert np.all(np.diff(gmax[ids]) <= 0)
+
+
+def test_chart_table_is_cut_after_max_rows():
+    mesh = two_texture_scene()
+    rep = sampeff.score(mesh)
+    text = page_html.chart_table(rep, max_rows=1)
+    rows = [t for t in parse(text).tables[0][1:]]
+    assert len(rows) == 1 and int(rows[0][0]) == int(np.argmax(rep.charts["gamma_max"]))
+    assert f"{rep.defects['n_charts'] - 1} more charts" in text
+
+
+def test_text_is_escaped(page):
+    text, _ = page
+    assert "broken&lt;1&gt;.obj" in text and "broken<1>" not in text
+
+
+def test_data_uri_refuses_what_is_not_png():
+    with pytest.raises(ValueError, match="data_uri: expected PNG bytes"):
+        page_html.data_uri(b"GIF89a")

@@ -1,0 +1,233 @@
+import io
+
+import matplotlib
+import numpy as np
+import pytest
+from matplotlib.colors import to_rgba
+from matplotlib.figure import Figure
+from PIL import Image
+
+import sampeff
+from render_meshes import (
+    OBJ_TEXTURE, SQUARE_SIDE, SQUARE_UV, grid, obj_scene, two_texture_scene, udim_scene,
+)  # fmt: skip
+from sampeff import render
+from sampeff.mesh import make_uvmesh
+from sampeff.score import area_weighted_quantile
+
+#: tolerance of a sampled pixel against the expected colour, 0..255 per channel
+TOL = 3
+
+
+def decode(png):
+    image = Image.open(io.BytesIO(png))
+    assert image.format == "PNG"
+    return np.asarray(image.convert("RGBA"))
+
+
+def axes(fig, label):
+    (ax,) = [a for a in fig.axes if a.get_label() == label]
+    return ax
+
+
+def pixel(img, ax, xy):
+    """RGBA of the image pixel under data point ``xy`` of ``ax``."""
+    x, y = ax.transData.transform(xy)
+    return img[int(img.shape[0] - y), int(x)].astype(int)
+
+
+def rgba255(color):
+    return (np.asarray(to_rgba(color)) * 255).round().astype(int)
+
+
+@pytest.fixture(scope="module")
+def obj():
+    mesh, ids = obj_scene()
+    return mesh, ids, sampeff.score(mesh, per_face=True)
+
+
+def test_scene_has_what_the_tests_rely_on(obj):
+    mesh, ids, rep = obj
+    fa, fm = rep.face_arrays, rep.face_metrics
+    assert np.flatnonzero(fa["foldover"]).tolist() == [ids["fold"]]
+    assert fm.degenerate_3d_mask[ids["flat"]] and fm.degenerate_uv_mask[ids["zero_uv"]]
+    assert {w["face"] for w in rep.worst_faces} <= set(ids["stretched"])
+
+
+@pytest.mark.parametrize("metric", render.METRICS)
+def test_obj_picture_has_the_requested_size(obj, metric):
+    mesh, _, rep = obj
+    fig = render.show_figure(mesh, rep, metric=metric, size=(640, 480), dpi=80)
+    assert decode(render.png_bytes(fig)).shape == (480, 640, 4)
+
+
+def test_default_picture_is_readme_wide(obj):
+    mesh, _, rep = obj
+    img = decode(render.png_bytes(render.show_figure(mesh, rep)))
+    assert img.shape[1] == render.DEFAULT_WIDTH and 400 < img.shape[0] < img.shape[1]
+
+
+def test_face_of_known_density_has_the_colormap_colour(obj):
+    mesh, ids, rep = obj
+    (u0, v0), side = SQUARE_UV
+    density = side * OBJ_TEXTURE[0] / SQUARE_SIDE  # isometric: texels per world unit
+    field = render.metric_field(rep, "density")
+    np.testing.assert_allclose(field.values[ids["square"]], density, rtol=1e-12)
+    expected = (np.asarray(matplotlib.colormaps[field.cmap](field.normalize(density))) * 255)
+    fig = render.show_figure(mesh, rep, metric="density", view="uv", size=(700, 600))
+    img = decode(render.png_bytes(fig))
+    centre = (u0 + 0.7 * side, v0 + 0.3 * side)  # inside face 0 of the square, away from edges
+    np.testing.assert_allclose(pixel(img, axes(fig, "uv:0"), centre), expected, atol=TOL)
+
+
+def test_gamma_is_relative_to_the_area_median(obj):
+    _, _, rep = obj
+    field = render.metric_field(rep, "gamma")
+    fm = rep.face_metrics
+    ok = np.isfinite(field.values)
+    assert area_weighted_quantile(field.values[ok], fm.area_3d[ok], 0.5) == pytest.approx(1.0)
+    np.testing.assert_allclose(field.values[ok] / field.values[ok][0],
+                               fm.gamma[ok] / fm.gamma[ok][0])  # fmt: skip
+    assert "median" in field.label and field.vmin <= 1.0 <= field.vmax
+
+
+def test_fold_over_and_degenerate_faces_carry_the_marker_colours(obj):
+    mesh, ids, rep = obj
+    fig = render.show_figure(mesh, rep, metric="gamma", view="uv", size=(700, 600))
+    img = decode(render.png_bytes(fig))
+    ax = axes(fig, "uv:0")
+    uv = lambda f: mesh.uv[mesh.uv_faces[f]].mean(axis=0)  # noqa: E731
+    np.testing.assert_allclose(pixel(img, ax, uv(ids["fold"])), rgba255(render.FOLD_COLOR),
+                               atol=TOL)  # fmt: skip
+    np.testing.assert_allclose(pixel(img, ax, uv(ids["flat"])),
+                               rgba255(render.DEGENERATE_COLOR), atol=TOL)  # fmt: skip
+    field = render.metric_field(rep, "gamma")
+    assert field.fold_mask.sum() == 1 and field.degenerate_mask.sum() == 2
+    np.testing.assert_array_equal(field.colors[ids["fold"]], to_rgba(render.FOLD_COLOR))
+    np.testing.assert_array_equal(field.colors[ids["zero_uv"]], to_rgba(render.DEGENERATE_COLOR))
+
+
+def test_fold_over_is_marked_in_3d(obj):
+    mesh, ids, rep = obj
+    fig = render.show_figure(mesh, rep, metric="fold", view="3d", views=("front",),
+                             size=(600, 400), histogram=False)  # fmt: skip
+    img = decode(render.png_bytes(fig))
+    ax = axes(fig, "3d:front")
+    centre = mesh.vertices[mesh.faces[ids["fold"]]].mean(axis=0)[:2]  # front view: x right, y up
+    got = pixel(img, ax, centre)
+    fold = rgba255(render.FOLD_COLOR)
+    # facing the viewer, the face is not darkened by the shading
+    np.testing.assert_allclose(got, fold, atol=TOL)
+
+
+def test_two_textures_give_one_panel_each():
+    mesh = two_texture_scene()
+    rep = sampeff.score(mesh, per_face=True)
+    fig = render.show_figure(mesh, rep, metric="isotropy", size=(900, 700))
+    img = decode(render.png_bytes(fig))
+    assert img.shape == (700, 900, 4)
+    labels = sorted(a.get_label() for a in fig.axes)
+    assert {"uv:0", "uv:1", "histogram"} <= set(labels)
+    assert sum(label.startswith("3d:") for label in labels) == len(render.DEFAULT_VIEWS)
+    # the second panel has the 2:1 texture's aspect
+    assert axes(fig, "uv:1").get_aspect() == pytest.approx(128 / 256)
+
+
+def test_udim_tiles_are_drawn_in_their_own_square():
+    mesh, tile2 = udim_scene()
+    rep = sampeff.score(mesh, per_face=True)
+    assert rep.options["domain"] == "udim" and [t.tile for t in rep.textures] == [1001, 1002]
+    fig = render.show_figure(mesh, rep, metric="density", view="uv", size=(800, 500))
+    img = decode(render.png_bytes(fig))
+    assert img.shape == (500, 800, 4)
+    field = render.metric_field(rep, "density")
+    f = tile2[0]
+    centre = mesh.uv[mesh.uv_faces[f]].mean(axis=0) - [1.0, 0.0]  # tile 1002 -> its square
+    expected = np.asarray(matplotlib.colormaps[field.cmap](field.normalize(field.values[f])))
+    np.testing.assert_allclose(pixel(img, axes(fig, "uv:1"), centre), expected * 255, atol=TOL)
+
+
+def test_uvs_wrap_across_the_texture_square():
+    # one face from u = 0.6 to 1.4: on a repeating texture it also covers u in [0, 0.4)
+    mesh = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+                       [[0.6, 0.1], [1.4, 0.1], [0.6, 0.9]])  # fmt: skip
+    rep = sampeff.score(mesh, per_face=True)
+    assert rep.options["domain"] == "unit"
+    fig = render.show_figure(mesh, rep, metric="chart", view="uv", size=(500, 500),
+                             histogram=False)  # fmt: skip
+    img = decode(render.png_bytes(fig))
+    ax = axes(fig, "uv:0")
+    colour = np.asarray(render.metric_field(rep, "chart").colors[0]) * 255
+    np.testing.assert_allclose(pixel(img, ax, (0.05, 0.2)), colour, atol=TOL)  # wrapped part
+    np.testing.assert_allclose(pixel(img, ax, (0.7, 0.2)), colour, atol=TOL)
+    np.testing.assert_allclose(pixel(img, ax, (0.3, 0.8)), [255, 255, 255, 255], atol=TOL)
+
+
+def test_colour_scale_is_logarithmic_only_where_values_span_decades():
+    even = grid(4, 4, (0.1, 0.1), (0.9, 0.9), lambda u, v: np.c_[u, v, 0 * u])
+    steep = grid(8, 2, (0.1, 0.1), (0.9, 0.9), lambda u, v: np.c_[np.exp(8 * u), v, 0 * u])
+    for (xyz, uv, faces), log in ((even, False), (steep, True)):
+        rep = sampeff.score(make_uvmesh(xyz, faces, uv), per_face=True)
+        field = render.metric_field(rep, "density")
+        assert field.log is log
+        assert (field.vmax / field.vmin >= 10) is log
+        assert field.norm().__class__.__name__ == ("LogNorm" if log else "Normalize")
+
+
+def test_histogram_marks_min_p01_and_mean(obj):
+    mesh, _, rep = obj
+    fig = Figure()
+    ax = fig.add_subplot()
+    render.draw_density_histogram(ax, rep)
+    labels = [line.get_label() for line in ax.get_lines()]
+    s = rep.scores
+    for name, value in (("min", s.density_min), ("p01", s.density_p01), ("mean", s.density_mean)):
+        assert any(lab.startswith(f"{name} {sampeff.report.format_number(value)}")
+                   for lab in labels), labels  # fmt: skip
+    heights = ax.patches[0].get_data()[0]
+    assert heights.sum() == pytest.approx(100.0)  # shares of the scored surface area
+
+
+def test_worst_faces_are_ringed(obj):
+    mesh, _, rep = obj
+    fig = render.show_figure(mesh, rep, view="uv", size=(600, 500), histogram=False)
+    ax = axes(fig, "uv:0")
+    ringed = [t.get_text() for t in ax.texts]
+    assert ringed == [str(k) for k in range(1, len(rep.worst_faces) + 1)]
+
+
+def test_chart_outline_ignores_how_uvs_are_indexed():
+    xyz, uv, faces = grid(3, 2, (0, 0), (1, 1), lambda u, v: np.c_[u, v, 0 * u])
+    shared = render.chart_outline(uv, faces)
+    split_uv = uv[faces].reshape(-1, 2)
+    split = render.chart_outline(split_uv, np.arange(3 * len(faces)).reshape(-1, 3))
+    assert len(shared[0]) == 2 * (3 + 2)  # the grid's perimeter edges
+    np.testing.assert_array_equal(shared[0], split[0])
+    np.testing.assert_array_equal(shared[1], split[1])
+
+
+def test_view_basis_is_a_rotation():
+    mesh, ids = obj_scene()
+    for view in (*render.VIEW_DIRECTIONS, "worst", (1.0, 2.0, 3.0)):
+        for up in ("y", "z"):
+            b = render.view_basis(view, up, mesh=mesh, face=ids["fold"])
+            np.testing.assert_allclose(b @ b.T, np.eye(3), atol=1e-12)
+            assert np.linalg.det(b) == pytest.approx(1.0)
+
+
+def test_bad_arguments_raise(obj):
+    mesh, _, rep = obj
+    with pytest.raises(ValueError, match="metric: expected one of gamma"):
+        render.metric_field(rep, "stretch")
+    with pytest.raises(ValueError, match="view: expected one of uv"):
+        render.show_figure(mesh, rep, view="side")
+    with pytest.raises(ValueError, match="size: expected positive"):
+        render.show_figure(mesh, rep, size=(0, 100))
+    with pytest.raises(ValueError, match="dpi: expected a positive number"):
+        render.show_figure(mesh, rep, dpi=0)
+    with pytest.raises(ValueError, match="view: expected one of front"):
+        render.view_basis("sideways")
+    with pytest.raises(ValueError, match="up: expected 'y' or 'z'"):
+        render.view_basis("front", up="x")
+    with pytest.raises(ValueError, match="no per-face arrays; score with per_face=True"):
+        render.metric_field(sampeff.score(mesh), "gamma")
