@@ -17,7 +17,7 @@ from . import score as _score
 from .errors import InvalidMeshError
 from .mesh import UVMesh
 from .report import Report, TextureReport
-from .stretch import face_metrics as _face_metrics
+from .stretch import face_metrics_by_texture
 
 __all__ = ["DEFAULT_TEXTURE_SIZE", "load", "score", "score_mesh", "score_file"]
 
@@ -187,10 +187,11 @@ def score_mesh(
         raise InvalidMeshError(f"density: expected a positive number, got {density!r}")
 
     sizes, size_sources = _texture_sizes(mesh, texture_size)
-    per_face_size = np.asarray(sizes, dtype=np.float64)[mesh.face_texture]
 
     t = time.perf_counter()
-    metrics = _face_metrics(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size, basis)
+    metrics = face_metrics_by_texture(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis
+    )
     timings["face_metrics"] = time.perf_counter() - t
     tick(1, stages)
 

@@ -26,6 +26,8 @@ __all__ = [
     "singular_values",
     "spectral_stretch",
     "face_metrics",
+    "face_metrics_by_texture",
+    "COMPILED_MIN_FACES",
 ]
 
 
@@ -216,7 +218,14 @@ class FaceMetrics:
         return out
 
 
-def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None):
+#: meshes with at least this many faces use the compiled kernel (numba's import
+#: and cache load cost more than the numpy path saves below it)
+COMPILED_MIN_FACES = 50_000
+
+
+def face_metrics(
+    vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None, *, backend="auto"
+):
     """Every per-face quantity of the paper for a UV-mapped triangle mesh.
 
     Parameters
@@ -228,6 +237,10 @@ def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice
         ``(W, H)`` in texels (per face when textures differ).
     lattice : {"rect", "hex"}, (2, 2) array-like or None
         Sampling lattice in texel units.
+    backend : {"auto", "numpy", "compiled"}
+        ``compiled`` runs the fused numba kernel of :mod:`sampeff.kernels`;
+        ``auto`` uses it from :data:`COMPILED_MIN_FACES` faces on.  Both give
+        the same numbers to rounding.
 
     Returns
     -------
@@ -242,8 +255,67 @@ def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice
     >>> m.lambda1, m.lambda2, m.gamma, m.isotropy.round(4)
     (array([3.]), array([1.]), array([3.]), array([0.3333]))
     """
+    n = len(faces)
+    size = np.asarray(texture_size, dtype=np.float64)
+    if size.shape == (2,):
+        return face_metrics_by_texture(
+            vertices, faces, uv, uv_faces, size[None], np.zeros(n, dtype=np.int32),
+            lattice, backend=backend,
+        )  # fmt: skip
+    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
+        return face_metrics_by_texture(
+            vertices, faces, uv, uv_faces, size, np.arange(n), lattice, backend="compiled"
+        )
     fj = face_jacobians(vertices, faces, uv, uv_faces, texture_size)
+    return _metrics_from_jacobians(fj, sampling_lattice(lattice))
+
+
+_ROWS = (
+    "a", "b", "c", "tau", "lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area",
+)  # fmt: skip
+
+
+def face_metrics_by_texture(
+    vertices, faces, uv, uv_faces, tex_size, face_texture, lattice=None, *, backend="auto"
+):
+    """:func:`face_metrics` with the texture size given per texture, not per face.
+
+    Parameters
+    ----------
+    tex_size : (n_textures, 2) float array
+        ``(W, H)`` of each texture.
+    face_texture : (n_faces,) int array
+        Texture of each face.
+
+    Other parameters are those of :func:`face_metrics`.
+
+    Examples
+    --------
+    >>> m = face_metrics_by_texture([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]] * 2,
+    ...                             [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]] * 2,
+    ...                             [[1, 1], [4, 4]], [0, 1])
+    >>> m.gamma
+    array([1.  , 0.25])
+    """
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
     basis = sampling_lattice(lattice)
+    tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
+    face_texture = np.asarray(face_texture)
+    n = len(face_texture)
+    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
+        from .kernels import fused_face_metrics
+
+        out = fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, basis)
+        rows = dict(zip(_ROWS, out[:10]))
+        return FaceMetrics(
+            **rows,
+            degenerate_uv_mask=out[10] != 0,
+            degenerate_3d_mask=out[11] != 0,
+            sample_area=float(abs(np.linalg.det(basis))),
+            bound_factor=lattice_bound_factor(basis),
+        )
+    fj = face_jacobians(vertices, faces, uv, uv_faces, tex_size[face_texture])
     return _metrics_from_jacobians(fj, basis)
 
 

@@ -1,0 +1,192 @@
+"""Compiled per-face kernel: Jacobian, metric tensor, Tissot axes and exact Γ in one pass.
+
+The same arithmetic as :mod:`sampeff.jacobian`, :mod:`sampeff.stretch` and
+:mod:`sampeff.lattice` (which stay the reference implementation), fused into
+one numba loop over faces: no ``(n_faces, 3, 2)`` temporaries, one read of
+each corner.  numba is imported only when this module is, and compiled
+functions are cached on disk (``cache=True``), so only the first run after
+installation pays for compilation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .jacobian import DEGENERATE_RTOL
+from .lattice import MAX_REDUCTION_STEPS
+
+__all__ = ["fused_face_metrics"]
+
+_SPLIT = 134217729.0  # 2**27 + 1
+
+
+@njit(cache=True, inline="always")
+def _two_product(a, b):
+    p = a * b
+    ca = _SPLIT * a
+    ah = ca - (ca - a)
+    al = a - ah
+    cb = _SPLIT * b
+    bh = cb - (cb - b)
+    bl = b - bh
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+@njit(cache=True)
+def _reduce(ux, uy, uz, vx, vy, vz):
+    """Gauss reduction of the 3D lattice {n u + m v}; returns (|u_red|², |u_red × v_red|)."""
+    uu = ux * ux + uy * uy + uz * uz
+    vv = vx * vx + vy * vy + vz * vz
+    if vv < uu:
+        ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+        uu, vv = vv, uu
+    if uu > 0.0 and math.isfinite(uu) and math.isfinite(vv):
+        for _ in range(MAX_REDUCTION_STEPS):
+            mu = np.rint((ux * vx + uy * vy + uz * vz) / uu)
+            if mu == 0.0:
+                break
+            p, e = _two_product(mu, ux)
+            vx = (vx - p) - e
+            p, e = _two_product(mu, uy)
+            vy = (vy - p) - e
+            p, e = _two_product(mu, uz)
+            vz = (vz - p) - e
+            vv = vx * vx + vy * vy + vz * vz
+            if vv < uu:
+                ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+                uu, vv = vv, uu
+            else:
+                break
+    cx = uy * vz - uz * vy
+    cy = uz * vx - ux * vz
+    cz = ux * vy - uy * vx
+    return uu, math.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+@njit(cache=True)
+def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, out):
+    n = faces.shape[0]
+    rtol = DEGENERATE_RTOL
+    l00, l01, l10, l11 = basis[0, 0], basis[0, 1], basis[1, 0], basis[1, 1]
+    inf = np.inf
+    nan = np.nan
+    for i in range(n):
+        f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
+        x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
+        e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
+        e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
+        t = face_texture[i]
+        w, h = tex_size[t, 0], tex_size[t, 1]
+        g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
+        s0, t0 = uv[g0, 0], uv[g0, 1]
+        d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
+        d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
+        det = d1s * d2t - d1t * d2s
+        uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
+        deg_uv = not (abs(det) > rtol * uvn)
+        cx = e1y * e2z - e1z * e2y
+        cy = e1z * e2x - e1x * e2z
+        cz = e1x * e2y - e1y * e2x
+        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+        n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
+            e2x * e2x + e2y * e2y + e2z * e2z
+        )
+        deg_3d = not (cn > rtol * n3)
+        out[8, i] = 0.5 * cn
+        out[9, i] = 0.5 * det
+        out[10, i] = 1.0 if (deg_uv and not deg_3d) else 0.0
+        out[11, i] = 1.0 if deg_3d else 0.0
+        if deg_uv:
+            out[0, i] = nan
+            out[1, i] = nan
+            out[2, i] = nan
+            if deg_3d:
+                out[3, i] = 0.0
+                out[4, i] = 0.0
+                out[5, i] = 0.0
+                out[7, i] = 0.0
+            else:
+                out[3, i] = inf
+                out[4, i] = inf
+                out[5, i] = nan
+                out[7, i] = inf
+            out[6, i] = nan
+            continue
+        inv = 1.0 / det
+        sx = (e1x * d2t - e2x * d1t) * inv
+        sy = (e1y * d2t - e2y * d1t) * inv
+        sz = (e1z * d2t - e2z * d1t) * inv
+        tx = (e2x * d1s - e1x * d2s) * inv
+        ty = (e2y * d1s - e1y * d2s) * inv
+        tz = (e2z * d1s - e1z * d2s) * inv
+        a = sx * sx + sy * sy + sz * sz
+        b = sx * tx + sy * ty + sz * tz
+        c = tx * tx + ty * ty + tz * tz
+        out[0, i] = a
+        out[1, i] = b
+        out[2, i] = c
+        if deg_3d:
+            out[3, i] = 0.0
+            out[4, i] = 0.0
+            out[5, i] = 0.0
+            out[6, i] = nan
+            out[7, i] = 0.0
+            continue
+        uu, tau = _reduce(sx, sy, sz, tx, ty, tz)
+        if rect:
+            gamma = tau / math.sqrt(uu)
+        else:
+            px, py, pz = sx * l00 + tx * l10, sy * l00 + ty * l10, sz * l00 + tz * l10
+            qx, qy, qz = sx * l01 + tx * l11, sy * l01 + ty * l11, sz * l01 + tz * l11
+            uu_l, tau_l = _reduce(px, py, pz, qx, qy, qz)
+            gamma = tau_l / math.sqrt(uu_l)
+        lam1 = math.sqrt(0.5 * ((a + c) + math.hypot(a - c, 2.0 * b)))
+        lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0
+        out[3, i] = tau
+        out[4, i] = lam1
+        out[5, i] = lam2
+        out[6, i] = lam2 / lam1 if lam1 > 0.0 else nan
+        out[7, i] = gamma
+
+
+def fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, basis):
+    """Per-face quantities in one compiled pass.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float64 array
+    faces, uv_faces : (n_faces, 3) integer arrays
+    uv : (n_uv, 2) float64 array
+    tex_size : (n_textures, 2) float64 array
+        ``(W, H)`` of each texture.
+    face_texture : (n_faces,) integer array
+    basis : (2, 2) float64 array
+        Sampling lattice.
+
+    Returns
+    -------
+    out : (12, n_faces) float64 array
+        Rows ``a, b, c, tau, lambda1, lambda2, isotropy, gamma, area_3d,
+        uv_area, degenerate_uv, degenerate_3d`` with the degenerate-face
+        policy of :class:`sampeff.stretch.FaceMetrics`.
+    """
+    n = len(faces)
+    out = np.empty((12, n))
+    basis = np.ascontiguousarray(basis, dtype=np.float64)
+    rect = bool(np.array_equal(basis, np.eye(2)))
+    _kernel(
+        np.ascontiguousarray(vertices, dtype=np.float64),
+        np.ascontiguousarray(faces),
+        np.ascontiguousarray(uv, dtype=np.float64),
+        np.ascontiguousarray(uv_faces),
+        np.ascontiguousarray(tex_size, dtype=np.float64),
+        np.ascontiguousarray(face_texture),
+        basis,
+        rect,
+        out,
+    )
+    return out
