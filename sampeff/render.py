@@ -61,6 +61,7 @@ __all__ = [
     "chart_outline",
     "view_basis",
     "draw_uv",
+    "face_normals",
     "draw_3d",
     "draw_density_histogram",
     "show_figure",
@@ -366,8 +367,12 @@ def chart_outline(uv, uv_faces, face_group=None):
     if face_group is not None:
         _, g = np.unique(np.asarray(face_group), return_inverse=True)
         key = key * np.int64(g.max() + 1 if len(g) else 1) + np.repeat(g.ravel(), 3)
-    _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
-    edge = np.flatnonzero(counts[inverse.ravel()] == 1)
+    # an edge is on the outline when its key occurs once: compare sorted neighbours
+    order = np.argsort(key)
+    ks = key[order]
+    differs = np.ones(len(ks) + 1, dtype=bool)
+    differs[1:-1] = ks[1:] != ks[:-1]
+    edge = np.sort(order[differs[:-1] & differs[1:]])
     k = edge % 3
     return edge // 3, np.stack([k, (k + 1) % 3], axis=1)
 
@@ -379,9 +384,7 @@ class _FlatTriangles(Artist):
         super().__init__()
         self.set_zorder(zorder)
         self._corners = np.ascontiguousarray(corners, dtype=np.float64)
-        self._colors = np.ascontiguousarray(
-            np.repeat(np.asarray(colors, dtype=np.float64)[:, None, :], 3, axis=1)
-        )
+        self._colors = np.asarray(colors, dtype=np.float64)
 
     def draw(self, renderer):
         if not self.get_visible() or not len(self._corners):
@@ -389,8 +392,10 @@ class _FlatTriangles(Artist):
         renderer.open_group("flat_triangles", gid=self.get_gid())
         gc = renderer.new_gc()
         self._set_gc_clip(gc)
+        corner_colors = np.empty((len(self._colors), 3, 4))  # built per draw: 96 bytes a face
+        corner_colors[:] = self._colors[:, None, :]
         renderer.draw_gouraud_triangles(
-            gc, self._corners, self._colors, self.axes.transData.frozen()
+            gc, self._corners, corner_colors, self.axes.transData.frozen()
         )
         gc.restore()
         renderer.close_group("flat_triangles")
@@ -463,11 +468,10 @@ def draw_uv(ax, mesh, report, field, domain=0, *, outlines=True, worst=True):
         ax.scatter(c[:, 0], c[:, 1], s=18, marker="x", color=DEGENERATE_COLOR, linewidths=1.0,
                    zorder=3)  # fmt: skip
     if worst:
-        where = {int(f): i for i, f in enumerate(ids)}
         for rank, f in enumerate(_worst_ids(report), start=1):
-            if f in where:
-                c = corners[where[f]].mean(axis=0)
-                _ring(ax, c, rank, inward=(0.0, 1.0, 0.0, 1.0))
+            i = np.searchsorted(ids, f)  # ids are sorted
+            if i < len(ids) and ids[i] == f:
+                _ring(ax, corners[i].mean(axis=0), rank, inward=(0.0, 1.0, 0.0, 1.0))
     w, h = tex.domain_size
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.02, 1.02)
@@ -503,12 +507,15 @@ def _wrapped(shapes):
     shapes = np.asarray(shapes, dtype=np.float64)
     src = [np.arange(len(shapes))]
     out = [shapes]
-    if len(shapes):
-        lo, hi = shapes.min(axis=1), shapes.max(axis=1)  # (k, 2)
+    out_of = np.flatnonzero(((shapes < 0.0) | (shapes > 1.0)).any(axis=(1, 2)))
+    if out_of.size:
+        kmin = np.zeros((len(shapes), 2), dtype=np.int64)
+        kmax = np.zeros((len(shapes), 2), dtype=np.int64)
+        lo, hi = shapes[out_of].min(axis=1), shapes[out_of].max(axis=1)  # (k, 2)
         # shift k on an axis keeps the shape on the square when lo + k < 1 and hi + k > 0
-        kmin = np.maximum(np.floor(-hi) + 1, -_MAX_WRAPS).astype(np.int64)
-        kmax = np.minimum(np.ceil(1 - lo) - 1, _MAX_WRAPS).astype(np.int64)
-        out_of = np.flatnonzero(((kmin != 0) | (kmax != 0)).any(axis=1))
+        kmin[out_of] = np.maximum(np.floor(-hi) + 1, -_MAX_WRAPS)
+        kmax[out_of] = np.minimum(np.ceil(1 - lo) - 1, _MAX_WRAPS)
+        out_of = out_of[((kmin[out_of] != 0) | (kmax[out_of] != 0)).any(axis=1)]
         if out_of.size:
             for dx in range(int(kmin[out_of, 0].min()), int(kmax[out_of, 0].max()) + 1):
                 for dy in range(int(kmin[out_of, 1].min()), int(kmax[out_of, 1].max()) + 1):
@@ -623,7 +630,28 @@ def _outward_normal(mesh, face):
     return _unit(n + 0.5 * _unit(radial))
 
 
-def draw_3d(ax, mesh, field, view="front", *, up="y", highlight=None, title=None, zoom=None):
+def face_normals(mesh):
+    """Unit normal of each face (NaN where the face has no area).
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> m = sampeff.make_uvmesh([[0, 0, 0], [2, 0, 0], [0, 2, 0]], [[0, 1, 2]],
+    ...                         [[0, 0], [1, 0], [0, 1]])
+    >>> face_normals(m)
+    array([[0., 0., 1.]])
+    """
+    v, f = mesh.vertices, mesh.faces
+    v0 = v[f[:, 0]]
+    normal = np.cross(v[f[:, 1]] - v0, v[f[:, 2]] - v0)
+    norm = np.linalg.norm(normal, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(norm > 0, normal / norm, np.nan)
+
+
+def draw_3d(
+    ax, mesh, field, view="front", *, up="y", highlight=None, title=None, zoom=None, normals=None
+):
     """Draw the mesh from one direction, faces coloured by ``field`` and shaded.
 
     Parameters
@@ -644,6 +672,8 @@ def draw_3d(ax, mesh, field, view="front", *, up="y", highlight=None, title=None
         share of the mesh's bounding-box diagonal, cutting away the faces
         that lie more than that in front of it.  Default: :data:`WORST_ZOOM`
         in the ``"worst"`` view, the whole mesh otherwise.
+    normals : (n_faces, 3) float array, optional
+        :func:`face_normals` of the mesh, when drawing several views.
 
     Notes
     -----
@@ -656,40 +686,42 @@ def draw_3d(ax, mesh, field, view="front", *, up="y", highlight=None, title=None
     if zoom is None and is_worst:
         zoom = WORST_ZOOM
     basis = view_basis(view, up, mesh=mesh, face=highlight[0] if highlight else None)
-    tri = mesh.vertices[mesh.faces] @ basis.T  # (n, 3, 3): screen x, y, depth
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    norm = np.linalg.norm(n, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        facing = np.abs(n[:, 2]) / norm
-    keep = norm > 0
-    lo = tri[:, :, :2].min(axis=(0, 1), initial=np.inf)
-    hi = tri[:, :, :2].max(axis=(0, 1), initial=-np.inf)
-    if not np.isfinite(lo).all():
+    faces = mesh.faces
+    # einsum, not BLAS: threaded OpenBLAS on a (n, 3) x (3, 3) product stalls on busy cores
+    p = np.einsum("ij,kj->ik", mesh.vertices, basis)  # screen x, y, depth per vertex
+    normal = face_normals(mesh) if normals is None else normals
+    keep = np.isfinite(normal[:, 0])
+    facing = np.nan_to_num(np.abs(np.einsum("ij,j->i", normal, basis[2])))
+    used = np.zeros(len(p), dtype=bool)
+    used[faces.ravel()] = True
+    if used.any():
+        lo, hi = p[used, :2].min(axis=0), p[used, :2].max(axis=0)
+    else:
         lo, hi = np.zeros(2), np.ones(2)
     if zoom and highlight:
-        centre = tri[highlight[0]].mean(axis=0)
-        diag = float(np.linalg.norm(np.ptp(mesh.vertices[mesh.faces.ravel()], axis=0)))
-        edge = float(np.ptp(tri[highlight[0]], axis=0).max())
+        centre = p[faces[highlight[0]]].mean(axis=0)
+        diag = float(np.linalg.norm(np.ptp(mesh.vertices[used], axis=0)))
+        edge = float(np.ptp(p[faces[highlight[0]]], axis=0).max())
         r = max(zoom * diag, 3.0 * edge, 1e-12)
-        near = tri[:, :, 2].min(axis=1) > centre[2] + r  # wholly in front of the cut
-        inside = (tri[:, :, :2].max(axis=1) >= centre[:2] - r).all(axis=1) & (
-            tri[:, :, :2].min(axis=1) <= centre[:2] + r
-        ).all(axis=1)
-        keep &= inside & ~near
+        px, py, pz = (p[:, k][faces] for k in range(3))  # (n, 3) each
+        keep &= pz.min(axis=1) <= centre[2] + r  # cut away what lies in front
+        keep &= (px.max(axis=1) >= centre[0] - r) & (px.min(axis=1) <= centre[0] + r)
+        keep &= (py.max(axis=1) >= centre[1] - r) & (py.min(axis=1) <= centre[1] + r)
         lo, hi = centre[:2] - r, centre[:2] + r
-    shade = SHADE_MIN + (1.0 - SHADE_MIN) * np.nan_to_num(facing)
     order = np.flatnonzero(keep)
-    order = order[np.argsort(tri[order, :, 2].sum(axis=1), kind="stable")]
-    colors = field.colors[order].copy()
-    colors[:, :3] *= shade[order, None]
-    ax.add_artist(_FlatTriangles(tri[order, :, :2], colors, zorder=1))
+    kept = faces[order]
+    back_to_front = np.argsort(p[:, 2][kept].sum(axis=1))
+    order, kept = order[back_to_front], kept[back_to_front]
+    colors = field.colors[order]
+    colors[:, :3] *= (SHADE_MIN + (1.0 - SHADE_MIN) * facing[order])[:, None]
+    ax.add_artist(_FlatTriangles(np.ascontiguousarray(p[:, :2])[kept], colors, zorder=1))
     pad = 0.04 * max(float((hi - lo).max()), 1e-12)
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal")
     ax.set_axis_off()
     if is_worst:
-        _ring(ax, tri[highlight[0], :, :2].mean(axis=0), 1)
+        _ring(ax, p[faces[highlight[0]], :2].mean(axis=0), 1)
     if title:
         ax.set_title(title, fontsize=8)
 
@@ -875,10 +907,11 @@ def show_figure(
         ax = fig.add_subplot(slot, label=f"uv:{d}")
         draw_uv(ax, mesh, report, field, d)
         panels.append(ax)
+    normals = face_normals(mesh) if slots_3d else None
     for v, slot in zip(views, slots_3d):
         ax = fig.add_subplot(slot, label=f"3d:{v}")
         title = v if v != "worst" or not worst else f"worst face {worst[0]} (cut-away)"
-        draw_3d(ax, mesh, field, v, up=up, highlight=worst, title=title)
+        draw_3d(ax, mesh, field, v, up=up, highlight=worst, title=title, normals=normals)
         panels.append(ax)
     if histogram:
         ax = fig.add_subplot(gs[-1, :], label="histogram")

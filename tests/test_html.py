@@ -133,3 +133,29 @@ def test_text_is_escaped(page):
 def test_data_uri_refuses_what_is_not_png():
     with pytest.raises(ValueError, match="data_uri: expected PNG bytes"):
         page_html.data_uri(b"GIF89a")
+
+
+# ---------------------------------------------------------------- sampeff report
+
+
+def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(
+    tmp_path, capsys, monkeypatch
+):
+    from sampeff import api
+    from sampeff.cli import EXIT_INPUT, main
+
+    def load(path, *, uv_set=0):  # sampeff.io is not on this branch yet
+        if path == "scene.obj":
+            return obj_scene()[0]
+        raise sampeff.MissingUVError(f"{path}: no texture coordinates (vt lines)")
+
+    monkeypatch.setattr(api, "load", load)
+    out = tmp_path / "report.html"
+    code = main(["report", "scene.obj", "nouv.obj", "-o", str(out), "--metric", "fold",
+                 "--dpi", "40"])  # fmt: skip
+    assert code == EXIT_INPUT
+    assert capsys.readouterr().out.strip() == str(out)
+    p = parse(out.read_text(encoding="utf-8"))
+    assert len(p.images) == 1
+    assert "nouv.obj: no texture coordinates (vt lines)" in out.read_text(encoding="utf-8")
+    assert [f.name for f in tmp_path.iterdir()] == ["report.html"]

@@ -231,3 +231,59 @@ def test_bad_arguments_raise(obj):
         render.view_basis("front", up="x")
     with pytest.raises(ValueError, match="no per-face arrays; score with per_face=True"):
         render.metric_field(sampeff.score(mesh), "gamma")
+
+
+# ---------------------------------------------------------------- sampeff show
+
+
+@pytest.fixture
+def fake_load(monkeypatch):
+    """``api.load`` returning the scenes by file name (sampeff.io is not on this branch yet)."""
+    from sampeff import api
+
+    def load(path, *, uv_set=0):
+        name = str(path).rsplit("/", 1)[-1]
+        if name == "scene.obj":
+            return obj_scene()[0]
+        if name == "truck.glb":
+            return two_texture_scene()
+        if name == "head_udim.obj":
+            return udim_scene()[0]
+        if name == "nouv.obj":
+            raise sampeff.MissingUVError(f"{path}: no texture coordinates (vt lines)")
+        raise FileNotFoundError(2, "No such file or directory", str(path))
+
+    monkeypatch.setattr(api, "load", load)
+
+
+@pytest.mark.parametrize("name", ["scene.obj", "truck.glb", "head_udim.obj"])
+def test_show_writes_a_png_of_the_requested_size(fake_load, tmp_path, capsys, name):
+    from sampeff.cli import main
+
+    out = tmp_path / "out.png"
+    code = main(["show", name, "-o", str(out), "--size", "500x400", "--metric", "density"])
+    assert code == 0
+    assert capsys.readouterr().out.strip() == str(out)
+    assert decode(out.read_bytes()).shape == (400, 500, 4)
+    assert [p.name for p in tmp_path.iterdir()] == ["out.png"]  # no temporary file left
+
+
+def test_show_names_its_output_after_the_mesh_and_metric(fake_load, tmp_path, monkeypatch):
+    from sampeff.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["show", "scene.obj", "--metric", "fold", "--view", "uv", "--dpi", "50"]) == 0
+    assert decode((tmp_path / "scene-fold.png").read_bytes()).shape[1] == 600  # 12 in at 50 dpi
+
+
+def test_show_reports_bad_input_and_bad_usage(fake_load, tmp_path, capsys):
+    from sampeff.cli import EXIT_INPUT, EXIT_USAGE, main
+
+    out = tmp_path / "x.png"
+    assert main(["show", "nouv.obj", "-o", str(out)]) == EXIT_INPUT
+    assert "nouv.obj: no texture coordinates" in capsys.readouterr().err
+    assert main(["show", "missing.obj", "-o", str(out)]) == EXIT_INPUT
+    assert "missing.obj" in capsys.readouterr().err
+    assert not out.exists()
+    assert main(["show", "scene.obj", "-o", str(tmp_path / "x.jpg")]) == EXIT_USAGE
+    assert "--output: expected a .png path" in capsys.readouterr().err
