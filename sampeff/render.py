@@ -81,9 +81,11 @@ VIEW_DIRECTIONS = {
     "left": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
     "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
     "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+    # three-quarter view from front-right, above
+    "iso": ((0.6, 0.5, 0.6245), (0.0, 1.0, 0.0)),
 }
 #: default 3D views of ``show_figure``
-DEFAULT_VIEWS = ("front", "right", "back", "worst")
+DEFAULT_VIEWS = ("front", "right", "iso", "worst")
 #: colour map of each continuous metric (perceptual, readable in grey and by
 #: colour-blind readers); dark = bad for density and isotropy, bright = bad for Γ.
 #: Each ends in a saturated colour, never in near-white (which reads as a hole)
@@ -594,25 +596,26 @@ def view_basis(view, up="y", *, mesh=None, face=None):
     array([ 0., -1.,  0.])
     """
     frame = _up_frame(up)
-    world_up = frame @ np.array([0.0, 1.0, 0.0])
     if isinstance(view, str) and view in VIEW_DIRECTIONS:
         d, u = (frame @ np.array(x) for x in VIEW_DIRECTIONS[view])
+    elif isinstance(view, str) and view != "worst":
+        raise ValueError(
+            f"view: expected one of {', '.join([*VIEW_DIRECTIONS, 'worst'])}, got {view!r}"
+        )
     else:
-        if isinstance(view, str):
-            if view != "worst":
-                raise ValueError(
-                    f"view: expected one of {', '.join([*VIEW_DIRECTIONS, 'worst'])}, "
-                    f"got {view!r}"
-                )
+        d = None
+        if isinstance(view, str):  # worst
             d = _outward_normal(mesh, face) if mesh is not None and face is not None else None
             d = frame @ np.array([0.0, 0.0, 1.0]) if d is None else d
         else:
-            d = _unit(view)
-        u = world_up - np.dot(world_up, d) * d
-        if np.linalg.norm(u) < 1e-6:
-            u = frame @ np.array([0.0, 0.0, -1.0])
-            u = u - np.dot(u, d) * d
-        u = _unit(u)
+            d = view
+        u = frame @ np.array([0.0, 1.0, 0.0])
+    d = _unit(d)
+    u = u - np.dot(u, d) * d  # screen up: the world's up, square to the view direction
+    if np.linalg.norm(u) < 1e-6:  # looking straight up or down
+        u = frame @ np.array([0.0, 0.0, -1.0])
+        u = u - np.dot(u, d) * d
+    u = _unit(u)
     right = np.cross(u, d)
     return np.array([right, u, d]) + 0.0
 
@@ -857,7 +860,7 @@ def show_figure(
     ...                         [[0, 0], [1, 0], [0, 1]])
     >>> fig = show_figure(m, sampeff.score(m, per_face=True), size=(400, 300))
     >>> fig.canvas.get_width_height(), sorted(a.get_label() for a in fig.axes)[:2]
-    ((400, 300), ['3d:back', '3d:front'])
+    ((400, 300), ['3d:front', '3d:iso'])
     """
     if view not in VIEWS:
         raise ValueError(f"view: expected one of {', '.join(VIEWS)}, got {view!r}")
