@@ -470,10 +470,20 @@ def draw_uv(ax, mesh, report, field, domain=0, *, outlines=True, worst=True):
         ax.scatter(c[:, 0], c[:, 1], s=18, marker="x", color=DEGENERATE_COLOR, linewidths=1.0,
                    zorder=3)  # fmt: skip
     if worst:
+        rings = []  # [centre, ranks]: worst faces closer than _RING_MERGE share a ring
         for rank, f in enumerate(_worst_ids(report), start=1):
             i = np.searchsorted(ids, f)  # ids are sorted
             if i < len(ids) and ids[i] == f:
-                _ring(ax, corners[i].mean(axis=0), rank, inward=(0.0, 1.0, 0.0, 1.0))
+                c = corners[i].mean(axis=0)
+                near = [r for r in rings if np.hypot(*(r[0] - c)) < _RING_MERGE]
+                if near:
+                    near[0][1].append(rank)
+                else:
+                    rings.append([c, [rank]])
+        for c, ranks in rings:
+            run = len(ranks) > 2 and ranks == list(range(ranks[0], ranks[-1] + 1))
+            label = f"{ranks[0]}–{ranks[-1]}" if run else ",".join(map(str, ranks))
+            _ring(ax, c, label, inward=(0.0, 1.0, 0.0, 1.0))
     w, h = tex.domain_size
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.02, 1.02)
@@ -532,8 +542,12 @@ def _wrapped(shapes):
     return np.concatenate(src), np.concatenate(out)
 
 
+#: worst faces closer than this in UV (texture widths) are ringed once
+_RING_MERGE = 0.03
+
+
 def _ring(ax, xy, rank, *, inward=None):
-    """Ring ``xy`` and number it; ``inward`` (x0, x1, y0, y1) keeps the number inside."""
+    """Ring ``xy`` and label it; ``inward`` (x0, x1, y0, y1) keeps the label inside."""
     ax.scatter([xy[0]], [xy[1]], s=260, facecolors="none", edgecolors="black", linewidths=2.6,
                zorder=4)  # fmt: skip
     ax.scatter([xy[0]], [xy[1]], s=260, facecolors="none", edgecolors=WORST_COLOR,

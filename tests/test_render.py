@@ -193,7 +193,12 @@ def test_worst_faces_are_ringed(obj):
     fig = render.show_figure(mesh, rep, view="uv", size=(600, 500), histogram=False)
     ax = axes(fig, "uv:0")
     ringed = [t.get_text() for t in ax.texts]
-    assert ringed == [str(k) for k in range(1, len(rep.worst_faces) + 1)]
+    ranks = []
+    for label in ringed:  # "1", "2,4" or "1–3"
+        for part in label.split(","):
+            lo, _, hi = part.partition("–")
+            ranks += list(range(int(lo), int(hi or lo) + 1))
+    assert ranks == list(range(1, len(rep.worst_faces) + 1))  # each once, worst first
 
 
 def test_chart_outline_ignores_how_uvs_are_indexed():
