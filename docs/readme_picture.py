@@ -17,7 +17,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from sampeff.mesh import Texture, make_uvmesh  # noqa: E402
+from sampeff.mesh import Texture, make_uvmesh
 
 #: (right, up, out) of each cube face
 _FACES = [

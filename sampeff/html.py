@@ -24,12 +24,12 @@ from .score import SCORE_NAMES
 __all__ = [
     "CHART_COLUMNS",
     "MAX_CHART_ROWS",
-    "Picture",
     "PageEntry",
-    "data_uri",
-    "score_table",
+    "Picture",
     "chart_table",
+    "data_uri",
     "report_page",
+    "score_table",
 ]
 
 #: per-chart columns of the page: (key of Report.charts, header, tooltip)
@@ -191,9 +191,7 @@ def chart_table(report, *, max_rows=MAX_CHART_ROWS):
     gmax = np.asarray(charts["gamma_max"], dtype=np.float64) if n else np.zeros(0)
     order = np.argsort(-np.nan_to_num(gmax, nan=-np.inf), kind="stable")[:max_rows]
     headers = [("chart", "chart id")] + [(h, tip) for _, h, tip in CHART_COLUMNS]
-    rows = [
-        [str(int(i))] + [_num(charts[key][i]) for key, _, _ in CHART_COLUMNS] for i in order
-    ]
+    rows = [[str(int(i))] + [_num(charts[key][i]) for key, _, _ in CHART_COLUMNS] for i in order]
     out = _table(headers, rows)
     if n > len(order):
         out += f'<p class="note">{n - len(order)} more charts not listed.</p>'
@@ -204,8 +202,9 @@ def _worst_table(report):
     headers = [("rank", ""), ("face", ""), ("Γ", "world units per texel"), ("λ1", ""),
                ("UV area", "texels²"), ("3D area", ""), ("chart", ""), ("texture", "")]  # fmt: skip
     rows = [
-        [str(k), str(w["face"]), _num(w["gamma"]), _num(w["lambda1"]), _num(w["uv_area"]),
-         _num(w["area_3d"]), str(w["chart"]), str(w["texture"])]  # fmt: skip
+        [str(k), str(w["face"])]
+        + [_num(w[key]) for key in ("gamma", "lambda1", "uv_area", "area_3d")]
+        + [str(w["chart"]), str(w["texture"])]
         for k, w in enumerate(report.worst_faces, start=1)
     ]
     return _table(headers, rows)

@@ -46,26 +46,26 @@ from .report import format_number
 from .score import area_weighted_quantile
 
 __all__ = [
+    "COLORMAPS",
+    "DEGENERATE_COLOR",
+    "FOLD_COLOR",
     "METRICS",
+    "SHADE_MIN",
     "VIEWS",
     "VIEW_DIRECTIONS",
-    "COLORMAPS",
-    "FOLD_COLOR",
-    "DEGENERATE_COLOR",
     "WORST_COLOR",
-    "SHADE_MIN",
     "WORST_ZOOM",
     "MetricField",
-    "metric_field",
-    "domain_uv",
     "chart_outline",
-    "view_basis",
-    "draw_uv",
-    "face_normals",
+    "domain_uv",
     "draw_3d",
     "draw_density_histogram",
-    "show_figure",
+    "draw_uv",
+    "face_normals",
+    "metric_field",
     "png_bytes",
+    "show_figure",
+    "view_basis",
 ]
 
 #: metrics a picture can show
@@ -361,7 +361,6 @@ def chart_outline(uv, uv_faces, face_group=None):
     ([0, 0, 1, 1], [[0, 1], [1, 2], [1, 2], [2, 0]])
     """
     uv_faces = np.asarray(uv_faces, dtype=np.int64)
-    n = len(uv_faces)
     tid, n_t = weld_by_value(uv)
     c = tid[uv_faces]  # (n, 3)
     a, b = c.ravel(), c[:, [1, 2, 0]].ravel()

@@ -5,9 +5,9 @@ import io
 import numpy as np
 import pytest
 from PIL import Image
+from render_meshes import obj_scene, two_texture_scene
 
 import sampeff
-from render_meshes import obj_scene, two_texture_scene
 from sampeff import html as page_html
 from sampeff import render
 
@@ -15,7 +15,7 @@ from sampeff import render
 class PageParser(html.parser.HTMLParser):
     """Collects what the tests look at; fails on tags closed out of order."""
 
-    VOID = {"meta", "img", "br", "hr", "link", "input"}
+    VOID = frozenset({"meta", "img", "br", "hr", "link", "input"})
 
     def __init__(self):
         super().__init__(convert_charrefs=True)
@@ -81,7 +81,7 @@ def test_page_parses_and_embeds_its_pictures_as_png(page):
     for img in p.images:
         prefix = "data:image/png;base64,"
         assert img["src"].startswith(prefix)
-        png = base64.b64decode(img["src"][len(prefix):], validate=True)
+        png = base64.b64decode(img["src"][len(prefix) :], validate=True)
         with Image.open(io.BytesIO(png)) as im:
             assert im.format == "PNG" and im.size == (480, 360)
     assert "http:" not in text and "https:" not in text  # self-contained

@@ -6,11 +6,17 @@ import pytest
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from PIL import Image
+from render_meshes import (
+    OBJ_TEXTURE,
+    SQUARE_SIDE,
+    SQUARE_UV,
+    grid,
+    obj_scene,
+    two_texture_scene,
+    udim_scene,
+)  # fmt: skip
 
 import sampeff
-from render_meshes import (
-    OBJ_TEXTURE, SQUARE_SIDE, SQUARE_UV, grid, obj_scene, two_texture_scene, udim_scene,
-)  # fmt: skip
 from sampeff import render
 from sampeff.mesh import make_uvmesh
 from sampeff.score import area_weighted_quantile
@@ -47,7 +53,7 @@ def obj():
 
 
 def test_scene_has_what_the_tests_rely_on(obj):
-    mesh, ids, rep = obj
+    _, ids, rep = obj
     fa, fm = rep.face_arrays, rep.face_metrics
     assert np.flatnonzero(fa["foldover"]).tolist() == [ids["fold"]]
     assert fm.degenerate_3d_mask[ids["flat"]] and fm.degenerate_uv_mask[ids["zero_uv"]]
@@ -73,7 +79,7 @@ def test_face_of_known_density_has_the_colormap_colour(obj):
     density = side * OBJ_TEXTURE[0] / SQUARE_SIDE  # isometric: texels per world unit
     field = render.metric_field(rep, "density")
     np.testing.assert_allclose(field.values[ids["square"]], density, rtol=1e-12)
-    expected = (np.asarray(matplotlib.colormaps[field.cmap](field.normalize(density))) * 255)
+    expected = np.asarray(matplotlib.colormaps[field.cmap](field.normalize(density))) * 255
     fig = render.show_figure(mesh, rep, metric="density", view="uv", size=(700, 600))
     img = decode(render.png_bytes(fig))
     centre = (u0 + 0.7 * side, v0 + 0.3 * side)  # inside face 0 of the square, away from edges
@@ -96,7 +102,10 @@ def test_fold_over_and_degenerate_faces_carry_the_marker_colours(obj):
     fig = render.show_figure(mesh, rep, metric="gamma", view="uv", size=(700, 600))
     img = decode(render.png_bytes(fig))
     ax = axes(fig, "uv:0")
-    uv = lambda f: mesh.uv[mesh.uv_faces[f]].mean(axis=0)  # noqa: E731
+
+    def uv(f):
+        return mesh.uv[mesh.uv_faces[f]].mean(axis=0)
+
     np.testing.assert_allclose(pixel(img, ax, uv(ids["fold"])), rgba255(render.FOLD_COLOR),
                                atol=TOL)  # fmt: skip
     np.testing.assert_allclose(pixel(img, ax, uv(ids["flat"])),
@@ -175,7 +184,7 @@ def test_colour_scale_is_logarithmic_only_where_values_span_decades():
 
 
 def test_histogram_marks_min_p01_and_mean(obj):
-    mesh, _, rep = obj
+    _, _, rep = obj
     fig = Figure()
     ax = fig.add_subplot()
     render.draw_density_histogram(ax, rep)
@@ -202,7 +211,7 @@ def test_worst_faces_are_ringed(obj):
 
 
 def test_chart_outline_ignores_how_uvs_are_indexed():
-    xyz, uv, faces = grid(3, 2, (0, 0), (1, 1), lambda u, v: np.c_[u, v, 0 * u])
+    _, uv, faces = grid(3, 2, (0, 0), (1, 1), lambda u, v: np.c_[u, v, 0 * u])
     shared = render.chart_outline(uv, faces)
     split_uv = uv[faces].reshape(-1, 2)
     split = render.chart_outline(split_uv, np.arange(3 * len(faces)).reshape(-1, 3))
