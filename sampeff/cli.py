@@ -260,27 +260,6 @@ def score_command(
 _PICTURE_METRICS = ("gamma", "density", "isotropy", "fold", "chart")
 
 
-def _write_atomic(path, data):
-    """Write ``data`` to ``path`` through a temporary file in its folder and a rename."""
-    import tempfile
-
-    path = os.path.abspath(os.fspath(path))
-    folder, name = os.path.split(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-    return path
-
-
 def _picture_scoring_options(func):
     """The scoring options that ``show`` and ``report`` pass on to ``score``."""
     options = [
@@ -372,10 +351,15 @@ def _check_suffix(option, path, suffixes):
     help="Picture size in pixels (default: 1200 wide, as tall as the panels need).",
 )  # fmt: skip
 @click.option("--no-histogram", is_flag=True, help="Leave out the density histogram.")
+@click.option(
+    "--export-colored", type=click.Path(dir_okay=False), metavar="OUT.ply|OUT.glb",
+    help="Also write the mesh with the metric's colours as face colours (PLY) or vertex "
+    "colours split per face (GLB), for viewing in other tools.",
+)  # fmt: skip
 @_picture_scoring_options
 def show_command(
-    mesh, output, metric, view, size, no_histogram, texture_size, uv_set, domain, lattice,
-    strict, up, dpi, debug,
+    mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
+    domain, lattice, strict, up, dpi, debug,
 ):  # fmt: skip
     """Draw the UV layout and 3D views of MESH coloured by a metric.
 
@@ -383,14 +367,18 @@ def show_command(
     span a decade); fold-overs are magenta, degenerate faces red (crosses in
     UV where they have no area), the worst faces ringed in cyan.  The
     picture also has a histogram of texel density over surface area.  Prints
-    the path of each file written.
+    the path of each file written (the picture, then the coloured mesh).
     """
     _check_suffix("--output", output, (".png",))
+    _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
     err_console = _stderr_console()
     try:
+        import dataclasses
+
         from . import render
+        from .io import save_mesh, write_atomic
 
         uv_mesh, report = _load_and_score(
             mesh, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
@@ -400,7 +388,13 @@ def show_command(
             uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
             histogram=not no_histogram,
         )  # fmt: skip
-        click.echo(_write_atomic(output, render.png_bytes(fig)))
+        click.echo(write_atomic(output, render.png_bytes(fig)))
+        if export_colored:
+            # no texture images: viewers would multiply them with the colours
+            plain = tuple(dataclasses.replace(t, image=None) for t in uv_mesh.textures)
+            colors = render.metric_field(report, metric).colors
+            click.echo(save_mesh(uv_mesh.replace(textures=plain), export_colored,
+                                 face_colors=colors))  # fmt: skip
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
         sys.exit(_fail(mesh, err, debug, err_console))
 
@@ -432,6 +426,7 @@ def report_command(
 
     from . import __version__ as version
     from . import html, render
+    from .io import write_atomic
 
     _check_suffix("--output", output, (".html", ".htm"))
     metrics = metrics or ("gamma", "density")
@@ -457,7 +452,7 @@ def report_command(
             code = max(code, _fail(path, err, debug, err_console))
             errors.append(_error_entry(path, err))
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
-    click.echo(_write_atomic(output, page))
+    click.echo(write_atomic(output, page))
     if code:
         sys.exit(code)
 

@@ -138,24 +138,22 @@ def test_data_uri_refuses_what_is_not_png():
 # ---------------------------------------------------------------- sampeff report
 
 
-def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(
-    tmp_path, capsys, monkeypatch
-):
-    from sampeff import api
+def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(tmp_path, capsys):
     from sampeff.cli import EXIT_INPUT, main
+    from test_render import write_scenes
 
-    def load(path, *, uv_set=0):  # sampeff.io is not on this branch yet
-        if path == "scene.obj":
-            return obj_scene()[0]
-        raise sampeff.MissingUVError(f"{path}: no texture coordinates (vt lines)")
-
-    monkeypatch.setattr(api, "load", load)
+    files = write_scenes(tmp_path)
+    no_uv = tmp_path / "nouv.obj"
+    no_uv.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     out = tmp_path / "report.html"
-    code = main(["report", "scene.obj", "nouv.obj", "-o", str(out), "--metric", "fold",
-                 "--dpi", "40"])  # fmt: skip
+    before = set(tmp_path.iterdir())
+    code = main(["report", files["obj"], str(no_uv), files["udim"], "-o", str(out),
+                 "--metric", "fold", "--dpi", "40"])  # fmt: skip
     assert code == EXIT_INPUT
     assert capsys.readouterr().out.strip() == str(out)
-    p = parse(out.read_text(encoding="utf-8"))
-    assert len(p.images) == 1
-    assert "nouv.obj: no texture coordinates (vt lines)" in out.read_text(encoding="utf-8")
-    assert [f.name for f in tmp_path.iterdir()] == ["report.html"]
+    assert set(tmp_path.iterdir()) - before == {out}  # nothing else written or left behind
+    text = out.read_text(encoding="utf-8")
+    p = parse(text)
+    assert len(p.images) == 2  # one picture per readable mesh
+    assert "nouv.obj" in text and '<h2>Errors</h2>' in text
+    assert [t[0][0] for t in p.tables].count("chart") == 2

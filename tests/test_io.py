@@ -1130,3 +1130,28 @@ def test_write_atomic(tmp_path, monkeypatch):
         write_atomic(target, 42)
     with pytest.raises(FileNotFoundError):
         write_atomic(tmp_path / "missing" / "x.txt", b"x")
+
+
+# ---------------------------------------------------------------- face colours (coloured exports)
+
+
+def test_face_colors_are_checked_and_refused_by_obj(tmp_path):
+    from sampeff.io import check_face_colors, save_mesh
+    from sampeff.mesh import make_uvmesh
+
+    tri = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(check_face_colors([[2.0, -1.0, 0.5, 0.0]], 1),
+                                  [[255, 0, 128, 0]])  # fmt: skip
+    with pytest.raises(ValueError, match=r"face_colors: expected an array of shape \(1, 3\)"):
+        check_face_colors([[0.0, 0.0]], 1)
+    with pytest.raises(ValueError, match=r"face_colors: expected .* got shape \(2, 3\)"):
+        check_face_colors(np.zeros((2, 3)), 1)
+    with pytest.raises(ValueError, match=r"face_colors\[0\] = \[nan, 0.0, 0.0\] is not finite"):
+        check_face_colors([[np.nan, 0.0, 0.0]], 1)
+    with pytest.raises(MeshFormatError, match=r"tri.obj: .obj has no face colours; expected one of .glb, .ply"):
+        save_mesh(tri, tmp_path / "tri.obj", face_colors=[[1.0, 0.0, 0.0]])
+    assert list(tmp_path.iterdir()) == []
+    for suffix in (".ply", ".glb"):  # the colour-less files are unchanged by the option's existence
+        with open(save_mesh(tri, tmp_path / f"plain{suffix}"), "rb") as fh:
+            data = fh.read()
+        assert b"COLOR_0" not in data and b"property uchar red" not in data

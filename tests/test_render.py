@@ -247,57 +247,177 @@ def test_bad_arguments_raise(obj):
         render.metric_field(sampeff.score(mesh), "gamma")
 
 
-# ---------------------------------------------------------------- sampeff show
+# ---------------------------------------------------------------- files and sampeff show
 
 
-@pytest.fixture
-def fake_load(monkeypatch):
-    """``api.load`` returning the scenes by file name (sampeff.io is not on this branch yet)."""
-    from sampeff import api
+def write_scenes(folder):
+    """The three scenes as files: OBJ + MTL + PNG, GLB with two textures, UDIM OBJ."""
+    from sampeff.io import save_mesh
+    from sampeff.mesh import Texture
 
-    def load(path, *, uv_set=0):
-        name = str(path).rsplit("/", 1)[-1]
-        if name == "scene.obj":
-            return obj_scene()[0]
-        if name == "truck.glb":
-            return two_texture_scene()
-        if name == "head_udim.obj":
-            return udim_scene()[0]
-        if name == "nouv.obj":
-            raise sampeff.MissingUVError(f"{path}: no texture coordinates (vt lines)")
-        raise FileNotFoundError(2, "No such file or directory", str(path))
+    for name, size in (("checker.png", OBJ_TEXTURE), ("body.png", (512, 512)),
+                       ("wheels.png", (256, 128))):  # fmt: skip
+        Image.new("RGB", size, (128, 128, 128)).save(folder / name)
+    obj = obj_scene()[0]
+    obj = obj.replace(textures=(Texture("checker", str(folder / "checker.png")),))
+    glb = two_texture_scene()
+    glb = glb.replace(
+        textures=tuple(Texture(t.name, str(folder / f"{t.name}.png")) for t in glb.textures)
+    )
+    udim = udim_scene()[0]
+    return {
+        "obj": save_mesh(obj, folder / "scene.obj"),
+        "glb": save_mesh(glb, folder / "truck.glb"),
+        "udim": save_mesh(udim, folder / "head_udim.obj"),
+    }
 
-    monkeypatch.setattr(api, "load", load)
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    return write_scenes(tmp_path_factory.mktemp("scenes"))
 
 
-@pytest.mark.parametrize("name", ["scene.obj", "truck.glb", "head_udim.obj"])
-def test_show_writes_a_png_of_the_requested_size(fake_load, tmp_path, capsys, name):
+def test_loaded_obj_shows_density_and_fold_colours(files):
+    from sampeff.io import load_mesh
+
+    mesh = load_mesh(files["obj"])
+    _, ids = obj_scene()  # the OBJ keeps the face order
+    rep = sampeff.score(mesh, per_face=True)
+    assert rep.textures[0].size == OBJ_TEXTURE and rep.textures[0].size_source == "image"
+    field = render.metric_field(rep, "density")
+    fig = render.show_figure(mesh, rep, metric="density", view="uv", size=(700, 600))
+    img = decode(render.png_bytes(fig))
+    ax = axes(fig, "uv:0")
+    (u0, v0), side = SQUARE_UV
+    density = side * OBJ_TEXTURE[0] / SQUARE_SIDE
+    expected = np.asarray(matplotlib.colormaps[field.cmap](field.normalize(density))) * 255
+    got = pixel(img, ax, (u0 + 0.7 * side, v0 + 0.3 * side))
+    np.testing.assert_allclose(got, expected, atol=TOL)
+    fold = mesh.uv[mesh.uv_faces[ids["fold"]]].mean(axis=0)
+    np.testing.assert_allclose(pixel(img, ax, fold), rgba255(render.FOLD_COLOR), atol=TOL)
+
+
+def test_loaded_glb_and_udim_keep_their_domains(files):
+    from sampeff.io import load_mesh
+
+    glb = sampeff.score(load_mesh(files["glb"]), per_face=True)
+    assert [t.size for t in glb.textures] == [(512, 512), (256, 128)]
+    udim = sampeff.score(load_mesh(files["udim"]), per_face=True)
+    assert udim.options["domain"] == "udim" and [t.tile for t in udim.textures] == [1001, 1002]
+
+
+@pytest.mark.parametrize("kind", ["obj", "glb", "udim"])
+def test_show_writes_a_png_of_the_requested_size(files, tmp_path, capsys, kind):
     from sampeff.cli import main
 
     out = tmp_path / "out.png"
-    code = main(["show", name, "-o", str(out), "--size", "500x400", "--metric", "density"])
+    code = main(["show", files[kind], "-o", str(out), "--size", "500x400", "--metric", "density"])
     assert code == 0
     assert capsys.readouterr().out.strip() == str(out)
     assert decode(out.read_bytes()).shape == (400, 500, 4)
     assert [p.name for p in tmp_path.iterdir()] == ["out.png"]  # no temporary file left
 
 
-def test_show_names_its_output_after_the_mesh_and_metric(fake_load, tmp_path, monkeypatch):
+def test_show_draws_what_the_library_draws(files, tmp_path):
+    from sampeff.cli import main
+    from sampeff.io import load_mesh
+
+    out = tmp_path / "cli.png"
+    assert main(["show", files["glb"], "-o", str(out), "--metric", "chart", "--up", "z"]) == 0
+    mesh = load_mesh(files["glb"])
+    fig = render.show_figure(mesh, sampeff.score(mesh, per_face=True), metric="chart", up="z")
+    np.testing.assert_array_equal(decode(out.read_bytes()), decode(render.png_bytes(fig)))
+
+
+def test_show_names_its_output_after_the_mesh_and_metric(files, tmp_path, monkeypatch):
     from sampeff.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["show", "scene.obj", "--metric", "fold", "--view", "uv", "--dpi", "50"]) == 0
+    assert main(["show", files["obj"], "--metric", "fold", "--view", "uv", "--dpi", "50"]) == 0
     assert decode((tmp_path / "scene-fold.png").read_bytes()).shape[1] == 600  # 12 in at 50 dpi
 
 
-def test_show_reports_bad_input_and_bad_usage(fake_load, tmp_path, capsys):
+def _ply_face_colors(data):
+    """Face colours of a binary PLY written by sampeff, decoded from its header alone."""
+    head, body = data.split(b"end_header\n", 1)
+    lines = head.decode().splitlines()
+    n_vertex = int(next(x for x in lines if x.startswith("element vertex")).split()[-1])
+    n_face = int(next(x for x in lines if x.startswith("element face")).split()[-1])
+    face_props = lines[next(i for i, x in enumerate(lines) if x.startswith("element face")) + 1:]
+    types = {"uchar": "u1", "int": "<i4", "double": "<f8"}
+    fields = []
+    for line in face_props:
+        parts = line.split()
+        if parts[1] == "list":  # fixed-size lists: 3 indices, 6 texcoords
+            k = 3 if parts[4] == "vertex_indices" else 6
+            fields += [(parts[4] + "_n", types[parts[2]]), (parts[4], types[parts[3]], (k,))]
+        else:
+            fields.append((parts[2], types[parts[1]]))
+    faces = np.frombuffer(body[n_vertex * 24 :], dtype=np.dtype(fields), count=n_face)
+    return np.stack([faces[c] for c in ("red", "green", "blue", "alpha")], axis=1)
+
+
+def _glb_corner_colors(data):
+    """COLOR_0 of each triangle corner of a GLB (one primitive), decoded with struct/numpy."""
+    import json
+    import struct
+
+    n_json = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + n_json])
+    binary = data[20 + n_json + 8 :]
+    prim = doc["meshes"][0]["primitives"][0]
+
+    def accessor(i, dtype, width):
+        acc = doc["accessors"][i]
+        view = doc["bufferViews"][acc["bufferView"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        return np.frombuffer(binary, dtype, acc["count"] * width, start).reshape(-1, width)
+
+    assert doc["accessors"][prim["attributes"]["COLOR_0"]]["type"] == "VEC4"
+    color = accessor(prim["attributes"]["COLOR_0"], "<f4", 4)
+    index = accessor(prim["indices"], "<u4", 1).reshape(-1, 3)
+    return color[index]  # (n_faces, 3, 4)
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".glb"])
+def test_show_exports_the_metric_as_face_colours(files, tmp_path, capsys, suffix):
+    from sampeff.cli import main
+    from sampeff.io import load_mesh
+
+    out, mesh_out = tmp_path / "p.png", tmp_path / f"coloured{suffix}"
+    args = ["show", files["obj"], "-o", str(out), "--metric", "isotropy", "--view", "uv"]
+    assert main([*args, "--export-colored", str(mesh_out)]) == 0
+    assert capsys.readouterr().out.split() == [str(out), str(mesh_out)]
+    mesh = load_mesh(files["obj"])
+    expected = render.metric_field(sampeff.score(mesh, per_face=True), "isotropy").colors
+    expected8 = np.round(expected * 255).astype(np.uint8)
+    data = mesh_out.read_bytes()
+    if suffix == ".ply":
+        np.testing.assert_array_equal(_ply_face_colors(data), expected8)
+    else:
+        corners = _glb_corner_colors(data)
+        c = expected8[:, :3] / 255.0
+        linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+        for k in range(3):  # every corner of a face carries the face's colour
+            np.testing.assert_allclose(corners[:, k, :3], linear, atol=1e-6)
+    back = load_mesh(mesh_out)  # still a mesh our own loader reads, with the same geometry
+    assert back.n_faces == mesh.n_faces
+    np.testing.assert_allclose(back.vertices[back.faces], mesh.vertices[mesh.faces], atol=1e-6)
+
+
+def test_show_reports_bad_input_and_bad_usage(files, tmp_path, capsys):
     from sampeff.cli import EXIT_INPUT, EXIT_USAGE, main
 
+    no_uv = tmp_path / "nouv.obj"
+    no_uv.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     out = tmp_path / "x.png"
-    assert main(["show", "nouv.obj", "-o", str(out)]) == EXIT_INPUT
-    assert "nouv.obj: no texture coordinates" in capsys.readouterr().err
-    assert main(["show", "missing.obj", "-o", str(out)]) == EXIT_INPUT
+    assert main(["show", str(no_uv), "-o", str(out)]) == EXIT_INPUT
+    assert "nouv.obj" in capsys.readouterr().err
+    assert main(["show", str(tmp_path / "missing.obj"), "-o", str(out)]) == EXIT_INPUT
     assert "missing.obj" in capsys.readouterr().err
     assert not out.exists()
-    assert main(["show", "scene.obj", "-o", str(tmp_path / "x.jpg")]) == EXIT_USAGE
+    assert main(["show", files["obj"], "-o", str(tmp_path / "x.jpg")]) == EXIT_USAGE
     assert "--output: expected a .png path" in capsys.readouterr().err
+    assert main(["show", files["obj"], "--export-colored", "x.obj"]) == EXIT_USAGE
+    assert "--export-colored: expected a .ply or .glb path" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["nouv.obj"]

@@ -23,7 +23,7 @@ import os
 
 from ..errors import MeshFormatError
 from ..mesh import UVMesh
-from ._common import write_atomic
+from ._common import check_face_colors, write_atomic
 from ._gltf import load_gltf, save_glb
 from ._obj import load_obj, save_obj
 from ._ply import load_ply, save_ply
@@ -37,10 +37,13 @@ __all__ = [
     "load_ply",
     "save_mesh",
     "write_atomic",
+    "check_face_colors",
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
 _WRITERS = {".obj": save_obj, ".glb": save_glb, ".ply": save_ply}
+#: writers that take ``face_colors``
+_COLOR_WRITERS = (".glb", ".ply")
 
 #: file suffixes :func:`load_mesh` reads (case-insensitive)
 SUPPORTED_SUFFIXES = tuple(_LOADERS)
@@ -103,7 +106,7 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     return _LOADERS[suffix](path, uv_set=uv_set)
 
 
-def save_mesh(mesh: UVMesh, path) -> str:
+def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
     """Write a mesh as ``.obj`` (+ ``.mtl``), ``.glb`` or ``.ply``, atomically.
 
     Parameters
@@ -111,6 +114,10 @@ def save_mesh(mesh: UVMesh, path) -> str:
     mesh : UVMesh
     path : str or os.PathLike
         The suffix picks the format; the folder must exist.
+    face_colors : (n_faces, 3) or (n_faces, 4) float array, optional
+        sRGB(A) colour of each face in [0, 1], for ``.ply`` (face ``red``,
+        ``green``, ``blue``, ``alpha`` bytes) and ``.glb`` (``COLOR_0`` per
+        vertex, corners split where the colours of their faces differ).
 
     Returns
     -------
@@ -120,7 +127,9 @@ def save_mesh(mesh: UVMesh, path) -> str:
     Raises
     ------
     MeshFormatError
-        Unsupported suffix.
+        Unsupported suffix, or face colours for ``.obj`` (which has none).
+    ValueError
+        ``face_colors`` of the wrong shape, or not finite.
     OSError
         The folder is missing or not writable (nothing is left behind).
 
@@ -141,4 +150,12 @@ def save_mesh(mesh: UVMesh, path) -> str:
     >>> load_mesh(out).uv_faces.tolist()
     [[0, 1, 2]]
     """
-    return _WRITERS[_suffix(path, _WRITERS, "output format")](mesh, path)
+    suffix = _suffix(path, _WRITERS, "output format")
+    if face_colors is None:
+        return _WRITERS[suffix](mesh, path)
+    if suffix not in _COLOR_WRITERS:
+        raise MeshFormatError(
+            f"{os.fspath(path)}: {suffix} has no face colours; expected one of "
+            f"{', '.join(_COLOR_WRITERS)}"
+        )
+    return _WRITERS[suffix](mesh, path, face_colors=check_face_colors(face_colors, mesh.n_faces))

@@ -172,6 +172,42 @@ def fan_triangles(corners_per_face):
     return np.stack([first, first + k, first + k + 1], axis=1), tri_face
 
 
+# --------------------------------------------------------------------------- face colours
+
+
+def check_face_colors(face_colors, n_faces) -> np.ndarray:
+    """Validate face colours; return them as ``(n_faces, 4)`` RGBA bytes.
+
+    Parameters
+    ----------
+    face_colors : (n_faces, 3) or (n_faces, 4) float array
+        sRGB(A) in [0, 1] (values outside are clipped); alpha defaults to 1.
+    n_faces : int
+
+    Raises
+    ------
+    ValueError
+        Wrong shape, or a NaN / Inf value.
+
+    Examples
+    --------
+    >>> check_face_colors([[1.0, 0.5, 0.0]], 1)
+    array([[255, 128,   0, 255]], dtype=uint8)
+    """
+    c = np.asarray(face_colors, dtype=np.float64)
+    if c.ndim != 2 or c.shape[0] != n_faces or c.shape[1] not in (3, 4):
+        raise ValueError(
+            f"face_colors: expected an array of shape ({n_faces}, 3) or ({n_faces}, 4), "
+            f"got shape {c.shape}"
+        )
+    bad = np.flatnonzero(~np.isfinite(c).all(axis=1))
+    if bad.size:
+        raise ValueError(f"face_colors[{bad[0]}] = {c[bad[0]].tolist()} is not finite")
+    if c.shape[1] == 3:
+        c = np.c_[c, np.ones(n_faces)]
+    return np.round(np.clip(c, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
 # --------------------------------------------------------------------------- atomic writes
 
 

@@ -511,18 +511,28 @@ class _GltfReader:
 # --------------------------------------------------------------------------- writer
 
 
+def _srgb_to_linear(rgba):
+    """RGBA bytes (sRGB) as float32 linear RGB and alpha, as glTF's COLOR_0 wants."""
+    c = rgba.astype(np.float64) / 255.0
+    rgb = c[:, :3]
+    c[:, :3] = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    return c.astype(np.float32)
+
+
 def _pad4(b: bytes, fill: bytes) -> bytes:
     return b + fill * (-len(b) % 4)
 
 
-def save_glb(mesh: UVMesh, path) -> str:
+def save_glb(mesh: UVMesh, path, *, face_colors=None) -> str:
     """Write ``mesh`` as a binary glTF, atomically.
 
     Corners are welded on their (vertex, uv) pair into glTF vertices; one
     primitive per texture (faces ordered by texture, stably), v flipped back
     to v-down.  Positions and UVs are stored as float32, as glTF requires: values
     that float32 cannot hold exactly are rounded.  Texture images are
-    referenced by URI relative to the GLB's folder.
+    referenced by URI relative to the GLB's folder.  ``face_colors``
+    (``(n_faces, 4)`` sRGB bytes from :func:`check_face_colors`) become a
+    linear float ``COLOR_0``, corners welded on (vertex, uv, colour).
     """
     path = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(path)
@@ -545,7 +555,16 @@ def save_glb(mesh: UVMesh, path) -> str:
         if not sel.any():
             continue
         key = mesh.faces[sel].astype(np.int64) * n_uv + mesh.uv_faces[sel]
-        pairs, index = np.unique(key.ravel(), return_inverse=True)
+        if face_colors is None:
+            pairs, index = np.unique(key.ravel(), return_inverse=True)
+        else:  # one glTF vertex per (vertex, uv, colour)
+            color_id = np.unique(face_colors[sel], axis=0, return_inverse=True)[1].ravel()
+            rows = np.stack([key.ravel(), np.repeat(color_id, 3)], axis=1)
+            triples, index = np.unique(rows, axis=0, return_inverse=True)
+            pairs, index = triples[:, 0], index.ravel()
+            corner_rgba = np.repeat(face_colors[sel], 3, axis=0)
+            rgba = np.empty((len(pairs), 4), dtype=np.uint8)
+            rgba[index] = corner_rgba
         pos = mesh.vertices[pairs // n_uv].astype(np.float32)
         tex_uv = mesh.uv[pairs % n_uv].copy()
         tex_uv[:, 1] = 1.0 - tex_uv[:, 1]
@@ -554,6 +573,9 @@ def save_glb(mesh: UVMesh, path) -> str:
                                          "min": pos.min(0).tolist(), "max": pos.max(0).tolist()}),
             "TEXCOORD_0": add(tex_uv.astype(np.float32), 34962, {"componentType": 5126, "type": "VEC2"}),
         }  # fmt: skip
+        if face_colors is not None:
+            attrs["COLOR_0"] = add(_srgb_to_linear(rgba), 34962,
+                                   {"componentType": 5126, "type": "VEC4"})  # fmt: skip
         prim = {"attributes": attrs, "mode": 4,
                 "indices": add(index.astype(np.uint32), 34963, {"componentType": 5125, "type": "SCALAR"})}  # fmt: skip
         if tex.image or tex.name != "default" or tex.materials:

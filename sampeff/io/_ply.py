@@ -461,13 +461,14 @@ def _textures(face, keep, tri_face, comments, src):
 # --------------------------------------------------------------------------- writer
 
 
-def save_ply(mesh: UVMesh, path) -> str:
+def save_ply(mesh: UVMesh, path, *, face_colors=None) -> str:
     """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
 
     Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
     texcoord doubles each.  Textures with images become ``comment TextureFile``
     lines; with several textures a per-face ``texnumber`` (MeshLab's
-    convention) says which one a face uses.
+    convention) says which one a face uses.  ``face_colors`` (``(n_faces, 4)``
+    bytes from :func:`check_face_colors`) add face ``red green blue alpha``.
     """
     path = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(path)
@@ -493,6 +494,9 @@ def save_ply(mesh: UVMesh, path) -> str:
     if several:
         header.append("property int texnumber")
         fields.append(("tex", "<i4"))
+    if face_colors is not None:
+        header += [f"property uchar {c}" for c in ("red", "green", "blue", "alpha")]
+        fields.append(("rgba", "u1", (4,)))
     header.append("end_header\n")
     rec = np.zeros(mesh.n_faces, dtype=np.dtype(fields))
     rec["n"], rec["m"] = 3, 6
@@ -500,6 +504,8 @@ def save_ply(mesh: UVMesh, path) -> str:
     rec["t"] = mesh.uv[mesh.uv_faces].reshape(-1, 6)
     if several:
         rec["tex"] = mesh.face_texture
+    if face_colors is not None:
+        rec["rgba"] = face_colors
 
     def write(fh):
         fh.write("\n".join(header).encode())
