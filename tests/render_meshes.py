@@ -1,7 +1,9 @@
 """Small scenes with known answers for the picture tests (test_render, test_html)."""
 
 import numpy as np
+from PIL import Image
 
+from sampeff.io import save_mesh
 from sampeff.mesh import Texture, make_uvmesh
 
 #: texture size of the single-texture scene
@@ -98,3 +100,22 @@ def udim_scene():
     tile2 = s.add(xyz, uv, faces)
     textures = (Texture("skin.<UDIM>.png", "skin.<UDIM>.png", (512, 512)),)
     return s.mesh(textures, "head_udim.obj"), tile2
+
+
+def write_scenes(folder):
+    """The three scenes as files: OBJ + MTL + PNG, GLB with two textures, UDIM OBJ."""
+    for name, size in (("checker.png", OBJ_TEXTURE), ("body.png", (512, 512)),
+                       ("wheels.png", (256, 128))):  # fmt: skip
+        Image.new("RGB", size, (128, 128, 128)).save(folder / name)
+    obj = obj_scene()[0]
+    obj = obj.replace(textures=(Texture("checker", str(folder / "checker.png")),))
+    glb = two_texture_scene()
+    glb = glb.replace(
+        textures=tuple(Texture(t.name, str(folder / f"{t.name}.png")) for t in glb.textures)
+    )
+    udim = udim_scene()[0]
+    return {
+        "obj": save_mesh(obj, folder / "scene.obj"),
+        "glb": save_mesh(glb, folder / "truck.glb"),
+        "udim": save_mesh(udim, folder / "head_udim.obj"),
+    }

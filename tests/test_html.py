@@ -5,7 +5,7 @@ import io
 import numpy as np
 import pytest
 from PIL import Image
-from render_meshes import obj_scene, two_texture_scene
+from render_meshes import obj_scene, two_texture_scene, write_scenes
 
 import sampeff
 from sampeff import html as page_html
@@ -140,7 +140,6 @@ def test_data_uri_refuses_what_is_not_png():
 
 def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(tmp_path, capsys):
     from sampeff.cli import EXIT_INPUT, main
-    from test_render import write_scenes
 
     files = write_scenes(tmp_path)
     no_uv = tmp_path / "nouv.obj"
@@ -155,5 +154,5 @@ def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(tmp_path
     text = out.read_text(encoding="utf-8")
     p = parse(text)
     assert len(p.images) == 2  # one picture per readable mesh
-    assert "nouv.obj" in text and '<h2>Errors</h2>' in text
+    assert "nouv.obj" in text and "<h2>Errors</h2>" in text
     assert [t[0][0] for t in p.tables].count("chart") == 2

@@ -14,6 +14,7 @@ from render_meshes import (
     obj_scene,
     two_texture_scene,
     udim_scene,
+    write_scenes,
 )  # fmt: skip
 
 import sampeff
@@ -250,28 +251,6 @@ def test_bad_arguments_raise(obj):
 # ---------------------------------------------------------------- files and sampeff show
 
 
-def write_scenes(folder):
-    """The three scenes as files: OBJ + MTL + PNG, GLB with two textures, UDIM OBJ."""
-    from sampeff.io import save_mesh
-    from sampeff.mesh import Texture
-
-    for name, size in (("checker.png", OBJ_TEXTURE), ("body.png", (512, 512)),
-                       ("wheels.png", (256, 128))):  # fmt: skip
-        Image.new("RGB", size, (128, 128, 128)).save(folder / name)
-    obj = obj_scene()[0]
-    obj = obj.replace(textures=(Texture("checker", str(folder / "checker.png")),))
-    glb = two_texture_scene()
-    glb = glb.replace(
-        textures=tuple(Texture(t.name, str(folder / f"{t.name}.png")) for t in glb.textures)
-    )
-    udim = udim_scene()[0]
-    return {
-        "obj": save_mesh(obj, folder / "scene.obj"),
-        "glb": save_mesh(glb, folder / "truck.glb"),
-        "udim": save_mesh(udim, folder / "head_udim.obj"),
-    }
-
-
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     return write_scenes(tmp_path_factory.mktemp("scenes"))
@@ -343,7 +322,7 @@ def _ply_face_colors(data):
     lines = head.decode().splitlines()
     n_vertex = int(next(x for x in lines if x.startswith("element vertex")).split()[-1])
     n_face = int(next(x for x in lines if x.startswith("element face")).split()[-1])
-    face_props = lines[next(i for i, x in enumerate(lines) if x.startswith("element face")) + 1:]
+    face_props = lines[next(i for i, x in enumerate(lines) if x.startswith("element face")) + 1 :]
     types = {"uchar": "u1", "int": "<i4", "double": "<f8"}
     fields = []
     for line in face_props:
