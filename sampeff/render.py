@@ -492,11 +492,30 @@ def draw_uv(ax, mesh, report, field, domain=0, *, outlines=True, worst=True):
     ax.tick_params(labelsize=7, length=2)
     s = tex.scores
     ax.set_title(
-        f"{tex.name}  {tex.size[0]}×{tex.size[1]}\n"
-        f"M_inf {format_number(s.M_inf, 3)}  eff {format_number(s.efficiency_inf, 2)}"
+        f"{_shorten(tex.name, _TITLE_CHARS)}\n{tex.size[0]}×{tex.size[1]}  "
+        f"M_inf {format_number(s.M_inf, 2)}  eff {format_number(s.efficiency_inf, 2)}"
         f" / {format_number(s.efficiency_2, 2)}",
-        fontsize=8,
+        fontsize=7.5,
     )
+
+
+#: longest texture name in a UV panel's title (a quarter of the default width)
+_TITLE_CHARS = 40
+
+
+def _shorten(text, n):
+    """``text`` cut to ``n`` characters in the middle.
+
+    Examples
+    --------
+    >>> _shorten("dutch_ship_medium_sails_diff-dutch_ship_medium_sails_alpha", 24)
+    'dutch_ship_…_sails_alpha'
+    """
+    text = str(text)
+    if len(text) <= n:
+        return text
+    head = (n - 1) // 2
+    return text[:head] + "…" + text[len(text) - (n - 1 - head) :]
 
 
 #: most copies per axis of one shape that wraps around the texture square
@@ -542,7 +561,7 @@ def _wrapped(shapes):
 
 
 #: worst faces closer than this in UV (texture widths) are ringed once
-_RING_MERGE = 0.03
+_RING_MERGE = 0.06
 
 
 def _ring(ax, xy, rank, *, inward=None):
