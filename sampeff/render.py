@@ -232,7 +232,7 @@ def metric_field(report, metric="gamma") -> MetricField:
     ...                         [[0, 1, 2], [1, 3, 2]], [[0, 0], [1, 0], [0, 1], [1, 1]])
     >>> f = metric_field(sampeff.score(m, per_face=True, texture_size=(4, 4)), "density")
     >>> f.values, f.label
-    (array([2., 2.]), 'texel density 1/Γ (texels per world unit)')
+    (array([2., 2.]), 'texel density 1/Γ\\n(texels per world unit)')
     """
     if metric not in METRICS:
         raise ValueError(f"metric: expected one of {', '.join(METRICS)}, got {metric!r}")
@@ -253,18 +253,18 @@ def metric_field(report, metric="gamma") -> MetricField:
             values = np.where(ok, fm.gamma / median, np.nan)
         vmin, vmax, log = _scale(values, area, include=1.0)
         cmap = COLORMAPS[metric]
-        label = f"Γ / median Γ  (median {format_number(median)} world units per texel)"
+        label = f"Γ / median Γ\n(median {format_number(median)} world units per texel)"
     elif metric == "density":
         with np.errstate(divide="ignore"):
             values = np.where(deg, np.nan, 1.0 / fm.gamma)
         vmin, vmax, log = _scale(values, area)
         cmap = COLORMAPS[metric]
-        label = "texel density 1/Γ (texels per world unit)"
+        label = "texel density 1/Γ\n(texels per world unit)"
     elif metric == "isotropy":
         values = np.where(deg, np.nan, fm.isotropy)
         vmin, vmax = 0.0, 1.0
         cmap = COLORMAPS[metric]
-        label = "isotropy λ2/λ1 (1 = square texels)"
+        label = "isotropy λ2/λ1\n(1 = square texels)"
     elif metric == "fold":
         mirrored = np.asarray(report.charts["mirrored"], dtype=bool)[fa["chart"]]
         colors[:] = to_rgba(_PLAIN_COLOR)
@@ -737,7 +737,9 @@ def draw_3d(
         centre = p[faces[highlight[0]]].mean(axis=0)
         diag = float(np.linalg.norm(np.ptp(mesh.vertices[used], axis=0)))
         edge = float(np.ptp(p[faces[highlight[0]]], axis=0).max())
-        r = max(zoom * diag, 3.0 * edge, 1e-12)
+        # the window shows the face and its surroundings, never more than the whole mesh
+        r = min(max(zoom * diag, 0.75 * edge), 0.5 * float((hi - lo).max()))
+        r = max(r, 1e-12)
         px, py, pz = (p[:, k][faces] for k in range(3))  # (n, 3) each
         keep &= pz.min(axis=1) <= centre[2] + r  # cut away what lies in front
         keep &= (px.max(axis=1) >= centre[0] - r) & (px.min(axis=1) <= centre[0] + r)
@@ -974,7 +976,7 @@ def show_figure(
     s = report.scores
     fig.suptitle(
         f"{os.path.basename(report.source)}: {report.n_faces} faces, "
-        f"{report.defects['n_charts']} charts, domain {report.options.get('domain')}  |  "
+        f"{report.defects['n_charts']} charts, domain {report.options.get('domain')}\n"
         f"M_inf {format_number(s.M_inf)}  eff_inf {format_number(s.efficiency_inf, 3)}  "
         f"eff_2 {format_number(s.efficiency_2, 3)}  density p01 {format_number(s.density_p01)}",
         fontsize=9,
