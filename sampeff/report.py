@@ -228,57 +228,48 @@ def per_face_bytes(arrays, suffix):
     raise ValueError(f"per-face export: expected a .npz or .csv path, got suffix {suffix!r}")
 
 
-#: columns of the human table: (score name, header)
-TABLE_COLUMNS = (
-    ("M_inf", "M_inf"),
-    ("M_2", "M_2"),
-    ("M_p99", "M_p99"),
-    ("efficiency_inf", "eff_inf"),
-    ("efficiency_2", "eff_2"),
-    ("min_isotropy", "min_iso"),
-    ("density_min", "dens_min"),
-    ("density_p01", "dens_p01"),
-    ("density_mean", "dens_mean"),
-    ("utilization", "util"),
-    ("sander_L2", "L2"),
+#: rows of the human table: (score name, label)
+TABLE_ROWS = (
+    ("M_inf", "M_inf (L-inf requirement, exact Gamma)"),
+    ("M_2", "M_2 (L2 requirement)"),
+    ("M_p99", "M_p99 (99% of the surface)"),
+    ("M_inf_bound", "M_inf_bound (lambda1)"),
+    ("efficiency_inf", "efficiency_inf"),
+    ("efficiency_2", "efficiency_2"),
+    ("min_isotropy", "min_isotropy"),
+    ("density_min", "density_min (texels/unit)"),
+    ("density_p01", "density_p01"),
+    ("density_mean", "density_mean"),
+    ("utilization", "utilization"),
+    ("sander_L2", "sander_L2"),
+    ("sander_Linf", "sander_Linf"),
 )
-assert all(name in SCORE_NAMES for name, _ in TABLE_COLUMNS)
-
-
-def _texture_row(name, size, scores, n_charts, n_folds):
-    cells = [name, size]
-    cells += [format_number(getattr(scores, key)) for key, _ in TABLE_COLUMNS]
-    cells += [str(n_charts), str(n_folds)]
-    return cells
+assert all(name in SCORE_NAMES for name, _ in TABLE_ROWS)
 
 
 def report_table(report):
-    """A rich Table of one report: a row per texture domain and a total row."""
+    """A rich Table of one report: a row per score, a column per texture domain (and total)."""
     from rich.table import Table
 
     opts = report.options
     title = (
-        f"{report.source}: {report.n_faces} triangles, {len(report.textures)} texture domain(s); "
-        f"domain {opts['domain']} ({opts['domain_reason']}); lattice {opts['lattice']}"
+        f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
+        f"({opts['domain_reason']}); lattice {opts['lattice']}"
     )
-    table = Table(title=title, title_justify="left", show_lines=False, pad_edge=False)
-    table.add_column("texture", overflow="fold", max_width=32)
-    table.add_column("size")
-    for _, header in TABLE_COLUMNS:
-        table.add_column(header, justify="right")
-    table.add_column("charts", justify="right")
-    table.add_column("folds", justify="right")
+    table = Table(title=title, title_justify="left", pad_edge=False)
+    table.add_column("score", no_wrap=True)
+    columns = []
     for tex in report.textures:
         size = f"{tex.size[0]}x{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
-        table.add_row(*_texture_row(tex.name, size, tex.scores, tex.n_charts, tex.n_foldovers))
+        table.add_column(f"{tex.name}\n{size}", justify="right", overflow="fold", max_width=28)
+        columns.append((tex.scores, tex.n_charts, tex.n_foldovers))
     if len(report.textures) > 1:
-        table.add_row(
-            *_texture_row(
-                "total", "", report.scores, report.defects["n_charts"],
-                report.defects["n_foldovers"],
-            ),
-            style="bold",
-        )  # fmt: skip
+        table.add_column("total", justify="right", style="bold")
+        columns.append((report.scores, report.defects["n_charts"], report.defects["n_foldovers"]))
+    for key, label in TABLE_ROWS:
+        table.add_row(label, *[format_number(getattr(sc, key)) for sc, _, _ in columns])
+    table.add_row("charts", *[str(nc) for _, nc, _ in columns])
+    table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
     return table
 
 
