@@ -213,16 +213,16 @@ def score_command(
             reports.append(report)
         except (SampeffError, OSError) as err:
             errors.append(_error_entry(path, err))
-            err_console.print(f"sampeff: {_error_message(path, err)}", markup=False)
+            click.echo(f"sampeff: {_error_message(path, err)}", err=True)
         except Exception as err:  # a bug: report it, keep going unless --debug
             if debug:
                 raise
             internal = True
             errors.append(_error_entry(path, err))
-            err_console.print(
+            click.echo(
                 f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
                 "(re-run with --debug for the traceback)",
-                markup=False,
+                err=True,
             )
     status = "error" if not reports else "partial" if errors else "ok"
     if as_json:
@@ -238,7 +238,7 @@ def score_command(
     else:
         from .report import print_reports
 
-        print_reports(reports, _stdout_console(), err_console if not quiet else None)
+        print_reports(reports, _stdout_console(), notes=not quiet)
     if internal:
         sys.exit(EXIT_INTERNAL)
     if errors:

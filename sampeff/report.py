@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io as _io
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -302,14 +303,14 @@ def report_lines(report):
     return lines
 
 
-def print_reports(reports, console, notes_console=None):
-    """Print each report's table and summary lines; loader notes go to ``notes_console``."""
+def print_reports(reports, console, *, notes=True):
+    """Print each report's table and summary lines; loader notes go to stderr, one line each."""
     for i, report in enumerate(reports):
         if i:
             console.print()
         console.print(report_table(report))
         for line in report_lines(report):
             console.print(line, markup=False)
-        if notes_console is not None:
+        if notes:
             for note in report.notes:
-                notes_console.print(f"note: {report.source}: {note}", markup=False)
+                print(f"note: {report.source}: {note}", file=sys.stderr)
