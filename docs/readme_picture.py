@@ -1,6 +1,6 @@
 """Make the sample mesh and the picture of the README.
 
-    python docs/readme_picture.py          # writes meshes/blob.obj
+    python docs/readme_picture.py          # writes meshes/blob.obj, .mtl and .png
     sampeff show meshes/blob.obj -o docs/sampeff-show.png
 
 ``meshes/blob.obj`` is a lumpy sphere with a cube-map UV layout: six
@@ -27,8 +27,8 @@ _FACES = [
 ]  # fmt: skip
 
 
-def blob_mesh(n=24):
-    """The lumpy cube-mapped sphere: 6·2·n² triangles."""
+def blob_mesh(image="blob.png", n=16):
+    """The lumpy cube-mapped sphere: 6·2·n² triangles on a 1536×1024 texture."""
     a = np.linspace(-1.0, 1.0, n + 1)
     s, t = (x.ravel() for x in np.meshgrid(a, a))
     i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
@@ -53,12 +53,26 @@ def blob_mesh(n=24):
         uvs.append(uv)
     v, uv, f = np.concatenate(verts), np.concatenate(uvs), np.concatenate(faces)
     return make_uvmesh(
-        v, f, uv, f, textures=(Texture("blob", "blob.png", (1536, 1024)),), source="blob.obj"
+        v, f, uv, f, textures=(Texture("blob", image, (1536, 1024)),), source="blob.obj"
     )
 
 
-if __name__ == "__main__":
-    from sampeff.io import save_mesh
+def checker_png(width=1536, height=1024, cell=64):
+    """A grey checker texture as PNG bytes (so that the OBJ's image has a size)."""
+    import io
 
-    out = os.path.join(os.path.dirname(HERE), "meshes", "blob.obj")
-    print(save_mesh(blob_mesh(), out))
+    from PIL import Image
+
+    y, x = np.mgrid[0:height, 0:width]
+    grey = np.where((x // cell + y // cell) % 2, 200, 120).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(grey, mode="L").save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+if __name__ == "__main__":
+    from sampeff.io import save_mesh, write_atomic
+
+    folder = os.path.join(os.path.dirname(HERE), "meshes")
+    print(write_atomic(os.path.join(folder, "blob.png"), checker_png()))
+    print(save_mesh(blob_mesh(os.path.join(folder, "blob.png")), os.path.join(folder, "blob.obj")))

@@ -493,7 +493,7 @@ def draw_uv(ax, mesh, report, field, domain=0, *, outlines=True, worst=True):
     s = tex.scores
     ax.set_title(
         f"{_shorten(tex.name, _TITLE_CHARS)}\n{tex.size[0]}×{tex.size[1]}  "
-        f"M_inf {format_number(s.M_inf, 2)}  eff {format_number(s.efficiency_inf, 2)}"
+        f"M_inf {format_number(s.M_inf, 3)}  eff {format_number(s.efficiency_inf, 2)}"
         f" / {format_number(s.efficiency_2, 2)}",
         fontsize=7.5,
     )
