@@ -393,8 +393,8 @@ class _FlatTriangles(Artist):
         renderer.open_group("flat_triangles", gid=self.get_gid())
         gc = renderer.new_gc()
         self._set_gc_clip(gc)
-        corner_colors = np.empty((len(self._colors), 3, 4))  # built per draw: 96 bytes a face
-        corner_colors[:] = self._colors[:, None, :]
+        # a view: the renderer makes the (n, 3, 4) copy only when it really draws
+        corner_colors = np.broadcast_to(self._colors[:, None, :], (len(self._colors), 3, 4))
         renderer.draw_gouraud_triangles(
             gc, self._corners, corner_colors, self.axes.transData.frozen()
         )
