@@ -23,10 +23,12 @@ from .score import SCORE_NAMES
 
 __all__ = [
     "CHART_COLUMNS",
+    "COMPARE_COLUMNS",
     "MAX_CHART_ROWS",
     "PageEntry",
     "Picture",
     "chart_table",
+    "compare_section",
     "data_uri",
     "report_page",
     "score_table",
@@ -243,7 +245,84 @@ def _mesh_section(index, entry):
     return "".join(parts)
 
 
-def report_page(entries, *, title="sampeff report", errors=(), generator="sampeff"):
+#: columns of the comparison table: (key in an entry's scores or the entry, header)
+COMPARE_COLUMNS = (
+    ("efficiency_inf", "efficiency_inf"),
+    ("efficiency_2", "efficiency_2"),
+    ("M_p99", "M_p99"),
+    ("density_p01", "density_p01"),
+    ("min_isotropy", "min_isotropy"),
+    ("utilization", "utilization"),
+    ("n_charts", "charts"),
+    ("n_foldovers", "fold-overs"),
+    ("seam_length", "seam length"),
+    ("time", "time (s)"),
+)
+
+
+def _entry_value(entry, key):
+    for where in (entry.get("scores") or {}, entry.get("defects") or {}, entry):
+        if key in where and where[key] is not None:
+            return where[key]
+    return None
+
+
+def compare_section(ranking, pictures=None):
+    """HTML of a comparison of UV layouts: the ranked table and the UV pictures side by side.
+
+    Parameters
+    ----------
+    ranking : dict
+        A ranking as ``sampeff compare --json`` gives it (``Ranking.to_dict()``):
+        ``source``, ``rank_by``, ``higher_is_better`` and ``entries`` sorted by
+        rank, each with ``label``, ``rank``, ``status``, ``reason``, ``time``,
+        ``seam_length`` and, when it succeeded, ``scores`` and ``defects``.
+    pictures : dict of str to Picture, optional
+        UV picture of each entry, by label.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> doc = {"source": "cow.obj", "rank_by": "efficiency_inf", "higher_is_better": True,
+    ...        "entries": [{"label": "xatlas", "rank": 1, "status": "ok",
+    ...                     "scores": {"efficiency_inf": 0.31}}]}
+    >>> "<td>0.31</td>" in compare_section(doc)
+    True
+    """
+    pictures = pictures or {}
+    key = ranking["rank_by"]
+    better = "higher" if ranking.get("higher_is_better", True) else "lower"
+    columns = [(key, key)] + [c for c in COMPARE_COLUMNS if c[0] != key]
+    headers = [("rank", ""), ("layout", "")] + [(h, "") for _, h in columns]
+    headers += [("status", ""), ("note", "")]
+    rows = []
+    for e in ranking["entries"]:
+        cells = ["" if e.get("rank") is None else str(e["rank"]), str(e["label"])]
+        cells += [_num(_entry_value(e, k)) for k, _ in columns]
+        cells += [str(e.get("status", "")), str(e.get("reason") or "")]
+        rows.append(cells)
+    parts = [
+        f"<h2>UV layouts of {_esc(os.path.basename(str(ranking['source'])))} compared</h2>",
+        f'<p class="note">Ranked by {_esc(key)} ({better} is better); failed layouts last.</p>',
+        _table(headers, rows, name_columns=2),
+    ]
+    shown = [e for e in ranking["entries"] if e["label"] in pictures]
+    if shown:
+        parts.append('<div class="side">')
+        for e in shown:
+            rank = f"#{e['rank']} " if e.get("rank") is not None else ""
+            caption = f"{rank}{e['label']}: {pictures[e['label']].caption}"
+            parts.append(_figure(Picture(pictures[e["label"]].png, caption)))
+        parts.append("</div>")
+    return "".join(parts)
+
+
+def report_page(
+    entries, *, title="sampeff report", errors=(), generator="sampeff", comparisons=()
+):
     """The whole HTML page.
 
     Parameters
@@ -252,6 +331,8 @@ def report_page(entries, *, title="sampeff report", errors=(), generator="sampef
     title : str
     errors : sequence of dict
         ``{"path", "message"}`` of the inputs that could not be scored.
+    comparisons : sequence of str
+        Sections made by :func:`compare_section`, placed after the score table.
     generator : str
         Name and version for the page's footer and ``<meta name="generator">``.
 
@@ -293,6 +374,7 @@ def report_page(entries, *, title="sampeff report", errors=(), generator="sampef
             )
             + "</ul>"
         )
+    parts += list(comparisons)
     if errors:
         parts.append('<h2>Errors</h2><ul class="error">')
         parts += [f"<li>{_esc(e['path'])}: {_esc(e['message'])}</li>" for e in errors]

@@ -156,3 +156,37 @@ def test_report_command_writes_one_page_and_keeps_going_past_a_bad_file(tmp_path
     assert len(p.images) == 2  # one picture per readable mesh
     assert "nouv.obj" in text and "<h2>Errors</h2>" in text
     assert [t[0][0] for t in p.tables].count("chart") == 2
+
+
+def test_compare_section_ranks_layouts_and_shows_their_uvs_side_by_side():
+    # a ranking as Ranking.to_dict() / `sampeff compare --json` gives it
+    mesh, _ = obj_scene()
+    layouts = {"xatlas": mesh, "lscm": mesh.replace(uv=mesh.uv * [1.0, 0.5])}
+    entries, pictures = [], {}
+    for label, m in layouts.items():
+        rep = sampeff.score(m, per_face=True)
+        fig = render.show_figure(m, rep, view="uv", histogram=False, size=(300, 300))
+        pictures[label] = page_html.Picture(render.png_bytes(fig), "gamma")
+        entries.append({"label": label, "status": "ok", "reason": None, "time": 0.5,
+                        "seam_length": 3.0, "scores": rep.scores.as_dict(),
+                        "defects": dict(rep.defects)})  # fmt: skip
+    entries.sort(key=lambda e: -e["scores"]["efficiency_inf"])
+    for k, e in enumerate(entries, start=1):
+        e["rank"] = k
+    entries.append({"label": "slim", "rank": None, "status": "failed",
+                    "reason": "worker killed by SIGSEGV"})  # fmt: skip
+    ranking = {"source": "/x/scene.obj", "n_faces": mesh.n_faces, "rank_by": "efficiency_inf",
+               "higher_is_better": True, "entries": entries}  # fmt: skip
+    section = page_html.compare_section(ranking, pictures)
+    text = page_html.report_page([], comparisons=[section])
+    p = parse(text)
+    (table,) = p.tables
+    header, rows = table[0], table[1:]
+    assert header[:3] == ["rank", "layout", "efficiency_inf"]
+    assert [r[1] for r in rows] == [e["label"] for e in entries]  # ranked order kept
+    assert rows[-1][-2:] == ["failed", "worker killed by SIGSEGV"]
+    assert rows[0][2] == sampeff.report.format_number(entries[0]["scores"]["efficiency_inf"])
+    assert len(p.images) == 2 and "Ranked by efficiency_inf (higher is better)" in text
+    assert text.count('<div class="side"><figure>') == 1  # the pictures sit in one row
+    captions = [img["alt"] for img in p.images]
+    assert captions == [f"#{e['rank']} {e['label']}: gamma" for e in entries[:2]]
