@@ -260,8 +260,8 @@ def score_command(
 _PICTURE_METRICS = ("gamma", "density", "isotropy", "fold", "chart")
 
 
-def _picture_scoring_options(func):
-    """The scoring options that ``show`` and ``report`` pass on to ``score``."""
+def _picture_options(func):
+    """Options that ``show`` and ``report`` share: scoring options, 3D up axis, DPI, --debug."""
     options = [
         click.option(
             "--texture-size", callback=_parse_size, metavar="WxH",
@@ -356,7 +356,7 @@ def _check_suffix(option, path, suffixes):
     help="Also write the mesh with the metric's colours as face colours (PLY) or vertex "
     "colours split per face (GLB), for viewing in other tools.",
 )  # fmt: skip
-@_picture_scoring_options
+@_picture_options
 def show_command(
     mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
     domain, lattice, strict, up, dpi, debug,
@@ -410,7 +410,7 @@ def show_command(
     help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
 )  # fmt: skip
 @click.option("--title", default="sampeff report", show_default=True, help="Page title.")
-@_picture_scoring_options
+@_picture_options
 def report_command(
     meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
     debug,

@@ -400,3 +400,9 @@ def test_show_reports_bad_input_and_bad_usage(files, tmp_path, capsys):
     assert main(["show", files["obj"], "--export-colored", "x.obj"]) == EXIT_USAGE
     assert "--export-colored: expected a .ply or .glb path" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["nouv.obj"]
+
+
+def test_cli_offers_exactly_the_metrics_render_draws():
+    from sampeff import cli
+
+    assert cli._PICTURE_METRICS == render.METRICS
