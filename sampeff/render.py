@@ -197,6 +197,14 @@ def _scale(values, area, *, include=None):
     return float(lo), float(hi), bool(hi / lo >= 10.0)
 
 
+def _chart_palette():
+    """tab20 without the colours a marker colour could be mistaken for (18 of 20 stay)."""
+    palette = np.asarray(matplotlib.colormaps["tab20"].colors)
+    markers = np.array([to_rgba(c)[:3] for c in (FOLD_COLOR, DEGENERATE_COLOR, WORST_COLOR)])
+    distance = np.linalg.norm(palette[:, None, :] - markers[None, :, :], axis=2).min(axis=1)
+    return palette[distance > 0.5]
+
+
 def metric_field(report, metric="gamma") -> MetricField:
     """Per-face values and colours of one metric of a scored mesh.
 
@@ -271,9 +279,9 @@ def metric_field(report, metric="gamma") -> MetricField:
         colors[mirrored] = to_rgba(_MIRRORED_COLOR)
         label = "fold-overs"
     else:  # chart
-        palette = matplotlib.colormaps["tab20"].colors
-        # a stride co-prime with 20 keeps consecutive chart ids apart in hue
-        colors[:, :3] = np.asarray(palette)[(np.asarray(fa["chart"]) * 7) % len(palette)]
+        palette = _chart_palette()
+        # a stride co-prime with the palette's length keeps consecutive chart ids apart
+        colors[:, :3] = palette[(np.asarray(fa["chart"]) * 7) % len(palette)]
         colors[:, 3] = 1.0
         label = f"charts ({report.defects['n_charts']})"
     if cmap is not None:

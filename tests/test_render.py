@@ -406,3 +406,21 @@ def test_cli_offers_exactly_the_metrics_render_draws():
     from sampeff import cli
 
     assert cli._PICTURE_METRICS == render.METRICS
+
+
+def test_chart_colours_stay_clear_of_the_marker_colours():
+    mesh = two_texture_scene()
+    xyz, uv, faces = grid(6, 6, (0, 0), (1, 1), lambda u, v: np.c_[u, v, 0 * u])
+    corners = uv[faces]  # shrunk towards their centroids: every face its own chart
+    corners = corners.mean(axis=1, keepdims=True) + 0.9 * (
+        corners - corners.mean(axis=1, keepdims=True)
+    )
+    split = make_uvmesh(xyz, faces, corners.reshape(-1, 2), np.arange(faces.size).reshape(-1, 3))
+    for m in (mesh, split):
+        rep = sampeff.score(m, per_face=True)
+        field = render.metric_field(rep, "chart")
+        plain = ~(field.fold_mask | field.degenerate_mask)
+        for marker in (render.FOLD_COLOR, render.DEGENERATE_COLOR, render.WORST_COLOR):
+            distance = np.linalg.norm(field.colors[plain, :3] - to_rgba(marker)[:3], axis=1)
+            assert distance.min() > 0.5
+    assert rep.defects["n_charts"] == split.n_faces  # every palette entry was used
