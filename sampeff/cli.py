@@ -255,9 +255,15 @@ def score_command(
 
 # --------------------------------------------------------------------------- pictures
 
-#: metrics of ``show`` and ``report`` (the same as sampeff.render.METRICS, which
-#: imports matplotlib: kept here so that the CLI starts fast)
-_PICTURE_METRICS = ("gamma", "density", "isotropy", "fold", "chart")
+#: metrics of ``show`` and ``report`` and what they show (the names are
+#: sampeff.render.METRICS, which imports matplotlib: kept here so that the CLI starts fast)
+_PICTURE_METRICS = {
+    "gamma": "spectral stretch Γ relative to the mesh's median",
+    "density": "texel density 1/Γ, texels per world unit",
+    "isotropy": "isotropy λ2/λ1 of the texels on the surface",
+    "fold": "fold-overs against normal and mirrored charts",
+    "chart": "one colour per UV chart",
+}
 
 
 def _picture_options(func):
@@ -338,7 +344,7 @@ def _check_suffix(option, path, suffixes):
     help="Picture to write (default: MESH's name + the metric, .png, in the current folder).",
 )  # fmt: skip
 @click.option(
-    "--metric", type=click.Choice(_PICTURE_METRICS), default="gamma", show_default=True,
+    "--metric", type=click.Choice(list(_PICTURE_METRICS)), default="gamma", show_default=True,
     help="Face colours: stretch relative to the median, texel density, isotropy, "
     "fold-overs, or charts.",
 )  # fmt: skip
@@ -406,7 +412,7 @@ def show_command(
     help="HTML page to write (self-contained: pictures are embedded).",
 )  # fmt: skip
 @click.option(
-    "--metric", "metrics", type=click.Choice(_PICTURE_METRICS), multiple=True,
+    "--metric", "metrics", type=click.Choice(list(_PICTURE_METRICS)), multiple=True,
     help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
 )  # fmt: skip
 @click.option("--title", default="sampeff report", show_default=True, help="Page title.")
@@ -443,8 +449,8 @@ def report_command(
                 fig = render.show_figure(
                     uv_mesh, report, metric=metric, up=up, dpi=dpi, histogram=k == 0
                 )
-                label = render.metric_field(report, metric).label
-                pictures.append(html.Picture(render.png_bytes(fig), f"{metric}: {label}"))
+                caption = f"{metric}: {_PICTURE_METRICS[metric]}"
+                pictures.append(html.Picture(render.png_bytes(fig), caption))
             # the page needs the tables only: let the per-face arrays go
             report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
             entries.append(html.PageEntry(report, pictures))

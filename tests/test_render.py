@@ -405,7 +405,7 @@ def test_show_reports_bad_input_and_bad_usage(files, tmp_path, capsys):
 def test_cli_offers_exactly_the_metrics_render_draws():
     from sampeff import cli
 
-    assert cli._PICTURE_METRICS == render.METRICS
+    assert tuple(cli._PICTURE_METRICS) == render.METRICS
 
 
 def test_chart_colours_stay_clear_of_the_marker_colours():
