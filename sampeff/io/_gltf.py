@@ -558,13 +558,17 @@ def save_glb(mesh: UVMesh, path, *, face_colors=None) -> str:
         if face_colors is None:
             pairs, index = np.unique(key.ravel(), return_inverse=True)
         else:  # one glTF vertex per (vertex, uv, colour)
-            color_id = np.unique(face_colors[sel], axis=0, return_inverse=True)[1].ravel()
-            rows = np.stack([key.ravel(), np.repeat(color_id, 3)], axis=1)
-            triples, index = np.unique(rows, axis=0, return_inverse=True)
-            pairs, index = triples[:, 0], index.ravel()
-            corner_rgba = np.repeat(face_colors[sel], 3, axis=0)
+            rgba_face = face_colors[sel]
+            color_key = rgba_face.astype(np.int64) @ np.array([1 << 24, 1 << 16, 1 << 8, 1])
+            _, color_id = np.unique(color_key, return_inverse=True)
+            pair_values, pair_id = np.unique(key.ravel(), return_inverse=True)
+            n_colors = np.int64(color_id.max() + 1)
+            triples, index = np.unique(
+                pair_id * n_colors + np.repeat(color_id.ravel(), 3), return_inverse=True
+            )
+            pairs = pair_values[triples // n_colors]
             rgba = np.empty((len(pairs), 4), dtype=np.uint8)
-            rgba[index] = corner_rgba
+            rgba[index] = np.repeat(rgba_face, 3, axis=0)
         pos = mesh.vertices[pairs // n_uv].astype(np.float32)
         tex_uv = mesh.uv[pairs % n_uv].copy()
         tex_uv[:, 1] = 1.0 - tex_uv[:, 1]
