@@ -19,7 +19,7 @@ from .mesh import UVMesh
 from .report import Report, TextureReport
 from .stretch import face_metrics_by_texture
 
-__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "score", "score_mesh", "score_file"]
+__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mesh", "score_file"]
 
 #: texture size assumed when neither the file nor the caller gives one
 DEFAULT_TEXTURE_SIZE = (1024, 1024)
@@ -70,13 +70,18 @@ def score(mesh_or_path, **options) -> Report:
 
 def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
     """Load ``path`` and score it; the report's timings include loading."""
+    return load_and_score(path, uv_set=uv_set, progress=progress, **options)[1]
+
+
+def load_and_score(path, *, uv_set=0, progress=None, **options):
+    """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     mesh = load(os.fspath(path), uv_set=uv_set)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
     report.timings["load"] = t_load
     report.options["uv_set"] = uv_set
-    return report
+    return mesh, report
 
 
 def _texture_sizes(mesh, texture_size):
@@ -227,19 +232,8 @@ def score_mesh(
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
         w, h = sizes[tex_i]
-        corners = corners_all[mask]
-        if mode == "udim":
-            t_uv = tile - 1001
-            corners = corners - np.array([t_uv % 10, t_uv // 10], dtype=np.float64)
-            dom_w, dom_h = float(w), float(h)
-        elif mode == "bbox":
-            lo = corners.reshape(-1, 2).min(axis=0)
-            ext = corners.reshape(-1, 2).max(axis=0) - lo
-            ext = np.where(ext > 0, ext, 1.0)
-            corners = (corners - lo) / ext
-            dom_w, dom_h = float(w * ext[0]), float(h * ext[1])
-        else:
-            dom_w, dom_h = float(w), float(h)
+        corners, extent = _charts.domain_corners(corners_all[mask], mode, tile)
+        dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
         uv_sum = float(np.abs(metrics.uv_area[mask & ~metrics.degenerate_uv_mask]).sum())
         if coverage_resolution:

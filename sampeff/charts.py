@@ -29,6 +29,7 @@ __all__ = [
     "DOMAINS",
     "Coverage",
     "uv_coverage",
+    "domain_corners",
 ]
 
 #: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
@@ -353,3 +354,45 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         multiplicity=total / covered if covered else 1.0,
         resolution=res,
     )
+
+
+def domain_corners(corners, mode, tile=None):
+    """UV corners of a texture domain's faces, in that domain's unit square.
+
+    Parameters
+    ----------
+    corners : (k, 3, 2) float array
+        UV corners of the domain's faces.
+    mode : {"unit", "udim", "bbox"}
+        ``unit`` leaves them as they are (they wrap, as a repeating texture
+        does); ``udim`` moves ``tile`` onto the first tile; ``bbox`` scales
+        the corners' bounding box onto the unit square.
+    tile : int, optional
+        UDIM number (``udim`` only).
+
+    Returns
+    -------
+    corners : (k, 3, 2) float64 array
+    extent : (2,) float64 array
+        Size of the domain in units of the texture: ``(1, 1)`` except for
+        ``bbox``, where it is the box's size.
+
+    Examples
+    --------
+    >>> c = np.array([[[2.5, 1.0], [3.0, 1.0], [2.5, 1.5]]])
+    >>> domain_corners(c, "udim", 1013)[0][0].tolist()
+    [[0.5, 0.0], [1.0, 0.0], [0.5, 0.5]]
+    >>> [a.tolist() for a in domain_corners(c, "bbox")]
+    [[[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]], [0.5, 0.5]]
+    """
+    corners = np.asarray(corners, dtype=np.float64)
+    extent = np.ones(2)
+    if mode == "udim":
+        t = int(tile) - 1001
+        corners = corners - np.array([t % 10, t // 10], dtype=np.float64)
+    elif mode == "bbox" and len(corners):
+        lo = corners.reshape(-1, 2).min(axis=0)
+        ext = corners.reshape(-1, 2).max(axis=0) - lo
+        extent = np.where(ext > 0, ext, 1.0)
+        corners = (corners - lo) / extent
+    return corners, extent

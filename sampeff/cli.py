@@ -117,12 +117,11 @@ def _error_entry(path, err):
 
 
 def _error_message(path, err):
-    text = str(err)
-    if isinstance(err, FileNotFoundError) and str(path) not in text:
-        return f"{path}: no such file"
-    if isinstance(err, OSError) and err.strerror and str(path) not in text:
-        return f"{path}: {err.strerror}"
-    return text
+    """One line naming the file: ``path: what went wrong``."""
+    if isinstance(err, OSError) and err.strerror:
+        return f"{err.filename or path}: {err.strerror.lower()}"
+    text = " ".join(str(err).split())
+    return text if str(path) in text else f"{path}: {text}"
 
 
 def _print_json(doc):
@@ -131,29 +130,61 @@ def _print_json(doc):
     click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
 
 
+def _scoring_options(func):
+    """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict, debug."""
+    options = [
+        click.option(
+            "--texture-size", callback=_parse_size, metavar="WxH",
+            help="Texture size for every texture (default: the image's size, else 1024x1024).",
+        ),
+        click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to score."),
+        click.option(
+            "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
+            show_default=True,
+            help="Texture domain: the stored texture with wrapping UVs, UDIM tiles, or the UV "
+            "bounding box (auto: UDIM when a texture name carries a UDIM token).",
+        ),
+        click.option(
+            "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
+            help="Sampling lattice: the texel grid, or hexagonal samples.",
+        ),
+        click.option(
+            "--strict", is_flag=True,
+            help="Zero-UV-area faces make M_inf infinite; defects exit 1.",
+        ),
+        click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _fail(path, err, debug):
+    """Print one line about an error on ``path``; return the exit code it stands for."""
+    from .errors import SampeffError
+
+    if isinstance(err, SampeffError | OSError):
+        click.echo(f"sampeff: {_error_message(path, err)}", err=True)
+        return EXIT_INPUT
+    if debug:
+        raise err
+    click.echo(
+        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
+        "(re-run with --debug for the traceback)",
+        err=True,
+    )
+    return EXIT_INTERNAL
+
+
 @cli.command("score", epilog=EXIT_CODES_HELP)
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option(
-    "--texture-size", callback=_parse_size, metavar="WxH",
-    help="Texture size for every texture (default: the image's size, else 1024x1024).",
-)  # fmt: skip
-@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to score.")
-@click.option(
-    "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
-    show_default=True,
-    help="Texture domain: stored texture with wrapping UVs, UDIM tiles, or the UV bounding box.",
-)  # fmt: skip
+@_scoring_options
 @click.option(
     "--density", type=float, metavar="RHO",
     help="Target texel density (texels per world unit): report the texture size it needs.",
 )  # fmt: skip
 @click.option("--pow2", is_flag=True, help="Round required texture sizes up to powers of two.")
-@click.option(
-    "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
-    help="Sampling lattice: the texel grid, or hexagonal samples.",
-)  # fmt: skip
-@click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite; defects exit 1.")
 @click.option(
     "--per-face", "per_face", type=click.Path(dir_okay=False), metavar="OUT.npz|OUT.csv",
     help="Write per-face arrays; with several meshes, put {stem} in the name.",
@@ -161,7 +192,6 @@ def _print_json(doc):
 @click.option("--fail-below", type=float, metavar="EFF", help="Exit 1 if efficiency_inf < EFF.")
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
 def score_command(
     meshes, as_json, texture_size, uv_set, domain, density, pow2, lattice, strict, per_face,
     fail_below, quiet, no_progress, debug,
@@ -211,19 +241,9 @@ def score_command(
                 suffix = os.path.splitext(out)[1].lower()
                 write_atomic(out, per_face_bytes(report.face_arrays, suffix))
             reports.append(report)
-        except (SampeffError, OSError) as err:
+        except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
+            internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
-            click.echo(f"sampeff: {_error_message(path, err)}", err=True)
-        except Exception as err:  # a bug: report it, keep going unless --debug
-            if debug:
-                raise
-            internal = True
-            errors.append(_error_entry(path, err))
-            click.echo(
-                f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-                "(re-run with --debug for the traceback)",
-                err=True,
-            )
     status = "error" if not reports else "partial" if errors else "ok"
     if as_json:
         _print_json(
@@ -267,22 +287,8 @@ _PICTURE_METRICS = {
 
 
 def _picture_options(func):
-    """Options that ``show`` and ``report`` share: scoring options, 3D up axis, DPI, --debug."""
+    """Options that ``show`` and ``report`` share: the scoring options, 3D up axis, DPI."""
     options = [
-        click.option(
-            "--texture-size", callback=_parse_size, metavar="WxH",
-            help="Texture size for every texture (default: the image's size, else 1024x1024).",
-        ),
-        click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set."),
-        click.option(
-            "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
-            show_default=True, help="Texture domain (see `sampeff score --help`).",
-        ),
-        click.option(
-            "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
-            help="Sampling lattice: the texel grid, or hexagonal samples.",
-        ),
-        click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite."),
         click.option(
             "--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
             help="Up axis of the mesh, for the 3D views.",
@@ -291,43 +297,17 @@ def _picture_options(func):
             "--dpi", type=click.FloatRange(min=10, max=1200), default=100.0, show_default=True,
             help="Pixels per inch: scales text and lines against the picture size.",
         ),
-        click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback."),
     ]  # fmt: skip
     for option in reversed(options):
         func = option(func)
-    return func
+    return _scoring_options(func)
 
 
 def _load_and_score(path, uv_set, **options):
     """``(mesh, report)`` with per-face arrays, the load time in the report's timings."""
-    import time
-
     from . import api
 
-    t0 = time.perf_counter()
-    mesh = api.load(path, uv_set=uv_set)
-    t_load = time.perf_counter() - t0
-    report = api.score_mesh(mesh, per_face=True, **options)
-    report.timings["load"] = t_load
-    report.options["uv_set"] = uv_set
-    return mesh, report
-
-
-def _fail(path, err, debug, err_console):
-    """Report an error on ``path``; return the exit code it stands for."""
-    from .errors import SampeffError
-
-    if isinstance(err, SampeffError | OSError):
-        err_console.print(f"sampeff: {_error_message(path, err)}", markup=False)
-        return EXIT_INPUT
-    if debug:
-        raise err
-    err_console.print(
-        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-        "(re-run with --debug for the traceback)",
-        markup=False,
-    )
-    return EXIT_INTERNAL
+    return api.load_and_score(path, uv_set=uv_set, per_face=True, **options)
 
 
 def _check_suffix(option, path, suffixes):
@@ -379,7 +359,6 @@ def show_command(
     _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
-    err_console = _stderr_console()
     try:
         import dataclasses
 
@@ -402,7 +381,7 @@ def show_command(
             click.echo(save_mesh(uv_mesh.replace(textures=plain), export_colored,
                                  face_colors=colors))  # fmt: skip
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
-        sys.exit(_fail(mesh, err, debug, err_console))
+        sys.exit(_fail(mesh, err, debug))
 
 
 @cli.command("report", epilog=EXIT_CODES_HELP)
@@ -436,7 +415,6 @@ def report_command(
 
     _check_suffix("--output", output, (".html", ".htm"))
     metrics = metrics or ("gamma", "density")
-    err_console = _stderr_console()
     entries, errors, code = [], [], EXIT_OK
     for path in meshes:
         try:
@@ -455,7 +433,7 @@ def report_command(
             report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
             entries.append(html.PageEntry(report, pictures))
         except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
-            code = max(code, _fail(path, err, debug, err_console))
+            code = max(code, _fail(path, err, debug))
             errors.append(_error_entry(path, err))
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
     click.echo(write_atomic(output, page))

@@ -41,7 +41,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 
-from .charts import weld_by_value
+from .charts import domain_corners, weld_by_value
 from .report import format_number
 from .score import area_weighted_quantile
 
@@ -324,17 +324,9 @@ def domain_uv(mesh, report, domain):
     """
     _require_faces(report)
     ids = np.flatnonzero(np.asarray(report.face_arrays["domain"]) == domain)
-    corners = mesh.uv[mesh.uv_faces[ids]]
     mode = report.options.get("domain", "unit")
-    if mode == "udim":
-        t = report.textures[domain].tile - 1001
-        corners = corners - np.array([t % 10, t // 10], dtype=np.float64)
-    elif mode == "bbox":
-        if len(ids):
-            lo = corners.reshape(-1, 2).min(axis=0)
-            ext = corners.reshape(-1, 2).max(axis=0) - lo
-            corners = (corners - lo) / np.where(ext > 0, ext, 1.0)
-    else:
+    corners, _ = domain_corners(mesh.uv[mesh.uv_faces[ids]], mode, report.textures[domain].tile)
+    if mode == "unit":
         corners = corners - np.floor(corners.mean(axis=1))[:, None, :]
     return ids, corners
 
