@@ -1601,3 +1601,14 @@ def test_face_colors_are_checked_and_refused_by_obj(tmp_path):
         with open(save_mesh(tri, tmp_path / f"plain{suffix}"), "rb") as fh:
             data = fh.read()
         assert b"COLOR_0" not in data and b"property uchar red" not in data
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".glb"])
+def test_coloured_exports_load_back(tmp_path, rng, suffix):
+    """Face colours add PLY face properties / a glTF COLOR_0 that the loaders skip."""
+    mesh = textured_mesh(tmp_path, rng, exact32=True)
+    colors = rng.random((mesh.n_faces, 3))
+    back = load_mesh(save_mesh(mesh, tmp_path / f"c{suffix}", face_colors=colors))
+    order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
+    want_p, want_uv = corners(mesh)
+    assert_same_corners(back, want_p[order], want_uv[order])
