@@ -25,6 +25,7 @@ __all__ = [
     "json_safe",
     "per_face_bytes",
     "format_number",
+    "report_header",
     "report_table",
     "report_lines",
     "print_reports",
@@ -252,12 +253,7 @@ def report_table(report):
     """A rich Table of one report: a row per score, a column per texture domain (and total)."""
     from rich.table import Table
 
-    opts = report.options
-    title = (
-        f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
-        f"({opts['domain_reason']}); lattice {opts['lattice']}"
-    )
-    table = Table(title=title, title_justify="left", pad_edge=False)
+    table = Table(pad_edge=False)
     table.add_column("score", no_wrap=True)
     columns = []
     for tex in report.textures:
@@ -272,6 +268,15 @@ def report_table(report):
     table.add_row("charts", *[str(nc) for _, nc, _ in columns])
     table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
     return table
+
+
+def report_header(report):
+    """The line above the table: file, size, domain and lattice."""
+    opts = report.options
+    return (
+        f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
+        f"({opts['domain_reason']}); lattice {opts['lattice']}"
+    )
 
 
 def report_lines(report):
@@ -308,6 +313,7 @@ def print_reports(reports, console, *, notes=True):
     for i, report in enumerate(reports):
         if i:
             console.print()
+        console.print(report_header(report), markup=False)
         console.print(report_table(report))
         for line in report_lines(report):
             console.print(line, markup=False)

@@ -1,7 +1,7 @@
 """Make the sample mesh and the picture of the README.
 
-    python docs/readme_picture.py          # writes meshes/blob.obj, .mtl and .png
-    sampeff show meshes/blob.obj -o docs/sampeff-show.png
+    python meshes/make_blob.py             # writes meshes/blob.obj, .mtl and .png
+    sampeff show meshes/blob.obj -o meshes/blob-gamma.png
 
 ``meshes/blob.obj`` is a lumpy sphere with a cube-map UV layout: six
 gnomonic charts packed 3×2 on a 3:2 texture, the layout of the paper's cube
