@@ -126,7 +126,12 @@ class Region:
         raise NotImplementedError
 
     def tessellate(self, h, **hints):  # pragma: no cover - interface
-        """Triangulate: ``(points (m, 2), triangles (t, 3))``, counter-clockwise."""
+        """Triangulate: ``(points (m, 2), triangles (t, 3), branch (m,))``, counter-clockwise.
+
+        Vertices on a crease between patches are repeated, one per patch, with
+        that patch's branch: where the chart is continuous they weld again in
+        3D, where it is not (a seam) they stay apart.
+        """
         raise NotImplementedError
 
 
@@ -194,7 +199,14 @@ class Rect(Region):
         uv[:, 1] = np.clip(uv[:, 1], self.v0, self.v1)
         return uv
 
-    def tessellate(self, h, **hints):
+    def tessellate(self, h, surface=None, **hints):
+        """Grid cells split into two triangles each.
+
+        Every cell is split along its diagonal ``(i, j)–(i+1, j+1)``, or, when
+        ``surface`` (a function of parameter points) is given, along the
+        diagonal that is shorter on the surface (ties: the first one): a
+        sheared chart then gets its near-equilateral triangles.
+        """
         us, vs = self._axes(h)
         nu, nv = len(us), len(vs)
         uu, vv = np.meshgrid(us, vs, indexing="ij")
@@ -202,8 +214,16 @@ class Rect(Region):
         idx = np.arange(nu * nv).reshape(nu, nv)
         a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
         c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-        tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-        return pts, tris
+        other = np.zeros(len(a), dtype=bool)
+        if surface is not None:
+            xyz = surface(pts)
+            ac = np.linalg.norm(xyz[c] - xyz[a], axis=1)
+            bd = np.linalg.norm(xyz[d] - xyz[b], axis=1)
+            other = bd < ac * (1 - 1e-9)
+        first = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+        second = np.concatenate([np.stack([a, b, d], 1), np.stack([b, c, d], 1)])
+        tris = np.where(np.concatenate([other, other])[:, None], second, first)
+        return pts, tris, np.zeros(len(pts), dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -278,7 +298,9 @@ class Disk(Region):
             n_out = max(8, int(round(2 * np.pi * self.radius / h)))
             outer = 2 * np.pi * np.arange(n_out) / n_out
         else:
-            outer = np.sort(np.mod(np.asarray(boundary_angles, dtype=np.float64), 2 * np.pi))
+            a = np.mod(np.asarray(boundary_angles, dtype=np.float64), 2 * np.pi)
+            a[a > 2 * np.pi - 1e-12] = 0.0
+            outer = np.unique(np.round(a, 12))
             n_out = len(outer)
         phase = outer[0]
         rings = []
@@ -298,7 +320,8 @@ class Disk(Region):
         tris.append(np.stack([np.zeros(n1, dtype=np.int64), i1, np.roll(i1, -1)], 1))
         for k in range(len(rings) - 1):
             tris.append(_zip_rings(rings[k][1], starts[k], rings[k + 1][1], starts[k + 1]))
-        return np.concatenate(pts), np.concatenate(tris).astype(np.int64)
+        pts = np.concatenate(pts)
+        return pts, np.concatenate(tris).astype(np.int64), np.zeros(len(pts), dtype=np.int64)
 
 
 def _zip_rings(inner, i0, outer, o0):
@@ -415,7 +438,7 @@ class Sector(Region):
         a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
         c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
         tris = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-        return pts, tris
+        return pts, tris, np.zeros(len(pts), dtype=np.int64)
 
 
 class Triangles(Region):
@@ -562,12 +585,13 @@ class Triangles(Region):
     def tessellate(self, h, **hints):
         n = self._subdivisions(h)
         i, j, sub = self._subtriangles(n)
-        pts, tris, offset = [], [], 0
-        for t in self.triangles:
+        pts, tris, br, offset = [], [], [], 0
+        for t, b in zip(self.triangles, self.branches):
             pts.append(t[0] + np.outer(i / n, t[1] - t[0]) + np.outer(j / n, t[2] - t[0]))
             tris.append(sub + offset)
+            br.append(np.full(len(i), b))
             offset += len(i)
-        return np.concatenate(pts), np.concatenate(tris)
+        return np.concatenate(pts), np.concatenate(tris), np.concatenate(br)
 
 
 # --------------------------------------------------------------------------- components

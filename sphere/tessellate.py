@@ -1,0 +1,627 @@
+"""Spherical maps as UV-mapped triangle meshes: uniform and adaptive tessellation, OBJ export.
+
+:func:`tessellate` turns any :class:`~sphere.maps.SphereMap` into a
+:class:`sampeff.mesh.UVMesh` of the unit sphere: every piece of the packing is
+triangulated on its component's regular grid (rectangles as grids, disks as
+concentric rings around the exact pole, triangles by barycentric
+subdivision, conforming to the creases of piecewise charts), its vertices
+are ``S(u, v)`` and its texture coordinates are the packed ones in
+``[0, 1]²``.  3D vertices shared by neighbouring pieces are welded (the
+seams keep separate UVs), and the texture has the packing's aspect ratio,
+e.g. 6:1 for the polar-capped map.  The mesh is then scored exactly like a
+user's mesh.
+
+Level ``n`` is the number of grid cells along the texture's height; the
+piecewise-linear mesh converges to the analytic figures as ``n`` grows
+(:func:`convergence` measures the error, its observed order and the time).
+:func:`tessellate_adaptive` refines only the triangles whose stretch still
+differs from the analytic one where it matters (near the worst case for
+``M_inf``, by area-weighted contribution for ``M_2``), by conforming
+longest-edge bisection inside each piece.
+
+Run ``python -m sphere.tessellate --write meshes/`` to write the sample
+meshes (OBJ + MTL + a small PNG whose size carries the texture's aspect).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from sampeff.mesh import Texture, make_uvmesh
+from sampeff.stretch import face_metrics
+
+from .evaluate import evaluate, local_metrics
+from .maps import Disk
+
+__all__ = [
+    "tessellate",
+    "tessellate_adaptive",
+    "mesh_figures",
+    "convergence",
+    "ConvergenceRow",
+    "write_obj",
+    "texture_image",
+    "SAMPLE_MESHES",
+    "write_samples",
+]
+
+#: default texture height (texels) of tessellated maps; M does not depend on it
+TEXTURE_HEIGHT = 512
+
+
+# --------------------------------------------------------------------------- uniform
+
+
+def _piece_meshes(sphere_map, h_layout):
+    """Triangulate every placement: list of (placement, param points, triangles, branches)."""
+    out = [None] * len(sphere_map.placements)
+    order = sorted(
+        range(len(sphere_map.placements)),
+        key=lambda k: isinstance(sphere_map.placements[k].piece, Disk),
+    )
+    done_xyz = []
+    for k in order:
+        pl = sphere_map.placements[k]
+        comp = sphere_map.components[pl.component]
+        h = h_layout / pl.scale
+        hints = {"surface": comp.forward}
+        if isinstance(pl.piece, Disk) and done_xyz:
+            # share the boundary ring with a neighbour already triangulated (band or other cap)
+            xyz = np.concatenate(done_xyz)
+            uv = comp.inverse(xyz)
+            r = np.hypot(uv[:, 0], uv[:, 1])
+            on = np.abs(r - pl.piece.radius) <= 1e-9 * max(pl.piece.radius, 1.0)
+            if on.sum() >= 8:
+                hints["boundary_angles"] = np.arctan2(uv[on, 1], uv[on, 0])
+        pts, tris, br = pl.piece.tessellate(h, **hints)
+        out[k] = (k, pts, tris, br)
+        done_xyz.append(comp.forward(pts, br))
+    return out
+
+
+#: vertices closer than this are one vertex (square roots at a map's rim amplify rounding to ~1e-8)
+WELD_TOLERANCE = 1e-7
+
+
+def _weld(points, tol=WELD_TOLERANCE):
+    """Indices merging points closer than ``tol`` (first of each cluster kept)."""
+    pairs = cKDTree(points).query_pairs(tol, output_type="ndarray")
+    n = len(points)
+    if len(pairs) == 0:
+        return np.arange(n), points
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    return inverse, points[first]
+
+
+def _assemble(sphere_map, pieces, texture_height, source):
+    verts, uvs, faces = [], [], []
+    offset = 0
+    size = np.asarray(sphere_map.size)
+    for k, pts, tris, br in pieces:
+        pl = sphere_map.placements[k]
+        comp = sphere_map.components[pl.component]
+        verts.append(comp.forward(pts, br))
+        uvs.append(np.clip(pl.to_layout(pts) / size, 0.0, 1.0))
+        faces.append(tris + offset)
+        offset += len(pts)
+    xyz = np.concatenate(verts)
+    uv = np.concatenate(uvs)
+    corners = np.concatenate(faces)
+    index, welded = _weld(xyz)
+    faces3d = index[corners]
+    # one texture coordinate per (3D vertex, UV position): shared across creases, split at seams
+    key = np.concatenate([index[:, None].astype(np.float64), np.round(uv * 2**40)], axis=1)
+    _, first, uv_index = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    uv = uv[first]
+    uv_faces = uv_index.reshape(-1)[corners]
+    keep = (
+        (faces3d[:, 0] != faces3d[:, 1])
+        & (faces3d[:, 1] != faces3d[:, 2])
+        & (faces3d[:, 2] != faces3d[:, 0])
+    )
+    tex = Texture(sphere_map.name, None, sphere_map.texture_size(texture_height))
+    return make_uvmesh(
+        welded, faces3d[keep], uv, uv_faces[keep], textures=[tex], source=source,
+        notes=(f"tessellated {sphere_map.title}",),
+    )  # fmt: skip
+
+
+def tessellate(sphere_map, n=32, *, texture_height=TEXTURE_HEIGHT):
+    """A UV-mapped triangle mesh of the unit sphere from a spherical map.
+
+    Parameters
+    ----------
+    sphere_map : SphereMap
+    n : int
+        Level: grid cells along the texture's height (every piece uses the
+        same spacing in texture space).
+    texture_height : int
+        Texel height of the texture; the width follows the packing's aspect.
+
+    Returns
+    -------
+    UVMesh
+        One texture, ``size = sphere_map.texture_size(texture_height)``.
+
+    Examples
+    --------
+    >>> from sphere.cylindrical import plane_chart
+    >>> mesh = tessellate(plane_chart(), 8)
+    >>> mesh.n_faces, mesh.n_vertices, mesh.textures[0].size
+    (224, 114, (1024, 512))
+    """
+    if int(n) < 1:
+        raise ValueError(f"n: expected a positive level, got {n}")
+    h_layout = sphere_map.size[1] / int(n)
+    pieces = _piece_meshes(sphere_map, h_layout)
+    return _assemble(sphere_map, pieces, texture_height, f"sphere:{sphere_map.name}@{n}")
+
+
+# --------------------------------------------------------------------------- scoring
+
+
+def mesh_figures(mesh, texture_size=None):
+    """``M_inf``, ``M_2``, their λ1 bounds and the minimum isotropy of a mesh.
+
+    The definitions of DESIGN §2 (domain = the ``W × H`` texture rectangle)
+    on :func:`sampeff.stretch.face_metrics`; ``texture_size`` overrides the
+    mesh's texture size (floats allowed, e.g. an exact irrational aspect).
+
+    Examples
+    --------
+    >>> from sphere.cylindrical import plane_chart
+    >>> f = mesh_figures(tessellate(plane_chart(), 16))
+    >>> round(f["M_inf"], 3), f["n_faces"]
+    (19.674, 960)
+    """
+    size = texture_size or mesh.textures[0].size
+    m = face_metrics(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, texture_size=size)
+    wh = float(size[0]) * float(size[1])
+    area = m.area_3d
+    ok = ~(m.degenerate_uv_mask | m.degenerate_3d_mask)
+    a = area[ok]
+    return {
+        "M_inf": wh * float(np.max(m.gamma[ok] ** 2)),
+        "M_2": wh * float(np.sum(a * m.gamma[ok] ** 2) / a.sum()),
+        "M_inf_bound": wh * float(np.max(m.gamma_bound[ok] ** 2)),
+        "M_2_bound": wh * float(np.sum(a * m.gamma_bound[ok] ** 2) / a.sum()),
+        "min_isotropy": float(np.nanmin(m.isotropy[ok])),
+        "area": float(area.sum()),
+        "n_faces": int(mesh.n_faces),
+    }
+
+
+# --------------------------------------------------------------------------- convergence
+
+
+@dataclass(frozen=True)
+class ConvergenceRow:
+    """Figures of a tessellation at one level against the analytic ones."""
+
+    n: int
+    n_faces: int
+    M_inf: float
+    M_2: float
+    #: relative errors against the analytic M_inf and M_2
+    error_inf: float
+    error_2: float
+    #: observed order of the M_inf / M_2 error from the previous level: log2(e(n/2)/e(n))
+    order_inf: float
+    order_2: float
+    seconds_tessellate: float
+    seconds_score: float
+
+
+def convergence(sphere_map, levels=(8, 16, 32, 64), analytic=None):
+    """Error of tessellated figures against the analytic ones as the level doubles.
+
+    Parameters
+    ----------
+    sphere_map : SphereMap
+    levels : sequence of int
+        Increasing levels (doubling gives the observed order directly).
+    analytic : Evaluation, optional
+        Reference figures (default: :func:`sphere.evaluate.evaluate` at density 128).
+
+    Returns
+    -------
+    list of ConvergenceRow
+
+    Notes
+    -----
+    The meshes are scored with the packing's exact aspect ratio, so the error
+    is the tessellation's alone; an integer texture size adds its own
+    rounding of the aspect (``Texture.size``, e.g. ``2798 × 512`` for the
+    hexagonal polar-capped map's ``2 + 2√3``: ``+1.4e-4`` on M).
+
+    Examples
+    --------
+    >>> from sphere.polyhedral import cube_map
+    >>> rows = convergence(cube_map(), (8, 16))
+    >>> round(rows[1].order_inf, 1)
+    2.0
+    """
+    ref = analytic or evaluate(sphere_map, 128)
+    rows, prev = [], None
+    for n in levels:
+        t0 = time.perf_counter()
+        mesh = tessellate(sphere_map, n)
+        t1 = time.perf_counter()
+        height = mesh.textures[0].size[1]
+        fig = mesh_figures(mesh, texture_size=(sphere_map.aspect * height, height))
+        t2 = time.perf_counter()
+        e_inf = abs(fig["M_inf"] - ref.M_inf) / ref.M_inf
+        e_2 = abs(fig["M_2"] - ref.M_2) / ref.M_2
+        ratio = float(n / prev.n) if prev else np.nan
+        o_inf = np.log(prev.error_inf / e_inf) / np.log(ratio) if prev and e_inf > 0 else np.nan
+        o_2 = np.log(prev.error_2 / e_2) / np.log(ratio) if prev and e_2 > 0 else np.nan
+        prev = ConvergenceRow(
+            n, fig["n_faces"], fig["M_inf"], fig["M_2"], e_inf, e_2, float(o_inf), float(o_2),
+            t1 - t0, t2 - t1,
+        )  # fmt: skip
+        rows.append(prev)
+    return rows
+
+
+# --------------------------------------------------------------------------- adaptive
+
+
+def _edge_keys(a, b, n_max):
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    return lo * n_max + hi
+
+
+def _bisect_marked(pts, tris, branch, marked, forward_layout):
+    """Conforming longest-edge bisection of the marked triangles (Rivara closure).
+
+    ``pts`` are parameter points; edge lengths are measured in layout units
+    through ``forward_layout`` (a linear map), so pieces of different texel
+    density refine alike.  A midpoint takes the branch (patch) of its edge.
+    Returns the new points, triangles and branches.
+    """
+    pts = [np.asarray(pts, dtype=np.float64)]
+    branch = [np.asarray(branch, dtype=np.int64)]
+    n_pts = len(pts[0])
+    tris = np.asarray(tris, dtype=np.int64)
+    big = np.int64(1) << 31
+    mid_keys = np.zeros(0, dtype=np.int64)
+    mid_index = np.zeros(0, dtype=np.int64)
+    marked = np.asarray(marked, dtype=bool)
+    while marked.any():
+        allp = np.concatenate(pts) if len(pts) > 1 else pts[0]
+        allb = np.concatenate(branch) if len(branch) > 1 else branch[0]
+        pts, branch = [allp], [allb]
+        t = tris[marked]
+        lay = allp @ forward_layout.T
+        e = np.stack(
+            [
+                np.linalg.norm(lay[t[:, 1]] - lay[t[:, 0]], axis=1),
+                np.linalg.norm(lay[t[:, 2]] - lay[t[:, 1]], axis=1),
+                np.linalg.norm(lay[t[:, 0]] - lay[t[:, 2]], axis=1),
+            ],
+            axis=1,
+        )
+        longest = np.argmax(e + 1e-12 * np.arange(3), axis=1)  # deterministic ties
+        a = t[np.arange(len(t)), longest]
+        b = t[np.arange(len(t)), (longest + 1) % 3]
+        c = t[np.arange(len(t)), (longest + 2) % 3]
+        keys = _edge_keys(a, b, big)
+        ukeys, inv = np.unique(keys, return_inverse=True)
+        pos = np.searchsorted(mid_keys, ukeys)
+        known = np.zeros(len(ukeys), dtype=bool)
+        if len(mid_keys):
+            known = (pos < len(mid_keys)) & (mid_keys[np.minimum(pos, len(mid_keys) - 1)] == ukeys)
+        m_idx = np.empty(len(ukeys), dtype=np.int64)
+        m_idx[known] = mid_index[pos[known]]
+        new = ~known
+        if new.any():
+            lo, hi = ukeys[new] // big, ukeys[new] % big
+            pts.append(0.5 * (allp[lo] + allp[hi]))
+            branch.append(allb[lo])
+            m_idx[new] = n_pts + np.arange(new.sum())
+            n_pts += int(new.sum())
+            order = np.argsort(np.concatenate([mid_keys, ukeys[new]]))
+            mid_keys = np.concatenate([mid_keys, ukeys[new]])[order]
+            mid_index = np.concatenate([mid_index, m_idx[new]])[order]
+        m = m_idx[inv]
+        children = np.concatenate([np.stack([a, m, c], 1), np.stack([m, b, c], 1)])
+        tris = np.concatenate([tris[~marked], children])
+        # hanging nodes: any edge whose midpoint exists must be split
+        ek = np.concatenate(
+            [
+                _edge_keys(tris[:, 0], tris[:, 1], big),
+                _edge_keys(tris[:, 1], tris[:, 2], big),
+                _edge_keys(tris[:, 2], tris[:, 0], big),
+            ]
+        )
+        hit = np.isin(ek, mid_keys).reshape(3, -1).any(axis=0)
+        marked = hit
+    return np.concatenate(pts), tris, np.concatenate(branch)
+
+
+def _piece_errors(sphere_map, k, pts, tris, br):
+    """Per triangle: PL Γ², 3D area and the analytic Γ² at 7 points (corners, centroid, edge midpoints)."""
+    pl = sphere_map.placements[k]
+    comp = sphere_map.components[pl.component]
+    xyz = comp.forward(pts, br)
+    fm = face_metrics(xyz, tris, pl.to_layout(pts), tris)
+    # triangles the final mesh drops: two corners welded into one (a pole)
+    p3 = xyz[tris]
+    edge = np.linalg.norm(p3 - np.roll(p3, 1, axis=1), axis=2).min(axis=1)
+    welded = edge < WELD_TOLERANCE
+    mesh_g2 = np.where(welded, 0.0, fm.gamma**2)
+    area = np.where(welded, 0.0, fm.area_3d)
+    corners = pts[tris]  # (m, 3, 2)
+    samples = np.concatenate(
+        [corners, corners.mean(axis=1, keepdims=True),
+         0.5 * (corners + np.roll(corners, -1, axis=1))], axis=1,
+    )  # fmt: skip
+    flat_br = np.repeat(br[tris[:, 0]], samples.shape[1])
+    with np.errstate(invalid="ignore", over="ignore"):
+        jl = comp.local_jacobian(samples.reshape(-1, 2), flat_br) @ np.linalg.inv(pl.linear)
+    ga = local_metrics(jl)[0].reshape(len(tris), -1) ** 2
+    return mesh_g2, area, np.where(np.isnan(ga), 0.0, ga)
+
+
+def _contains_point(pts, tris, point, tol=1e-12):
+    """Triangles (parameter space) whose closure contains ``point``."""
+    a, b, c = pts[tris[:, 0]], pts[tris[:, 1]], pts[tris[:, 2]]
+    e1, e2, d = b - a, c - a, np.asarray(point) - a
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    s = (d[:, 0] * e2[:, 1] - d[:, 1] * e2[:, 0]) / det
+    t = (e1[:, 0] * d[:, 1] - e1[:, 1] * d[:, 0]) / det
+    return (s >= -tol) & (t >= -tol) & (s + t <= 1 + tol)
+
+
+def tessellate_adaptive(
+    sphere_map, tol=1e-3, *, objective="inf", n0=8, max_faces=1_000_000,
+    texture_height=TEXTURE_HEIGHT, analytic=None, max_rounds=80,
+):  # fmt: skip
+    """A tessellation refined only where it matters, until it reaches a requested accuracy.
+
+    Starting from the uniform level ``n0``, each round scores the mesh (in
+    texture-layout units, where the analytic worst case is ``G² = max Γ²``),
+    stops once the requested figure is within ``tol`` of the analytic one,
+    and otherwise bisects (conforming longest-edge bisection, inside each
+    piece):
+
+    - ``objective="inf"`` (``M_inf``): the triangles that may carry the worst
+      case — analytic Γ² of at least ``G²(1 − tol/2)`` somewhere on them, or
+      holding a component's analytic worst point — while no triangle reaches
+      ``G²(1 − tol)`` yet, and any triangle
+      overshooting ``G²(1 + tol)``.  Where Γ is far from its maximum the mesh
+      stays coarse: it cannot set ``M_inf``.
+    - ``objective="2"`` (``M_2``): the triangles carrying half of the sum of
+      ``A_T |Γ_T² − mean analytic Γ² on T|``, i.e. where Γ varies across the
+      triangle more than the piecewise-linear mesh can follow.
+
+    Parameters
+    ----------
+    sphere_map : SphereMap
+    tol : float
+        Requested relative accuracy of ``M_inf`` (or ``M_2``), measured
+        against the analytic value.
+    objective : {"inf", "2"}
+    n0 : int
+        Starting uniform level.
+    max_faces : int
+        Stop refining beyond this many triangles.
+    texture_height : int
+    analytic : Evaluation, optional
+        Reference (default: :func:`sphere.evaluate.evaluate` at density 128).
+    max_rounds : int
+
+    Returns
+    -------
+    UVMesh
+
+    Examples
+    --------
+    >>> from sphere.polyhedral import cube_map
+    >>> mesh = tessellate_adaptive(cube_map(), 1e-3)
+    >>> f = mesh_figures(mesh)
+    >>> abs(f["M_inf"] / 24 - 1) < 1e-3, f["n_faces"] < tessellate(cube_map(), 32).n_faces
+    (True, True)
+    """
+    if objective not in ("inf", "2"):
+        raise ValueError(f"objective: expected 'inf' or '2', got {objective!r}")
+    ref = analytic or evaluate(sphere_map, 128)
+    width, height = sphere_map.size
+    g2 = ref.M_inf / (width * height)  # worst Γ² in layout units
+    state = _piece_meshes(sphere_map, height / int(n0))
+    for _ in range(max_rounds):
+        errs = [_piece_errors(sphere_map, *piece) for piece in state]
+        n_faces = sum(len(e[0]) for e in errs)
+        best = max(float(np.max(mg)) for mg, _, _ in errs)
+        if objective == "inf":
+            if abs(best / g2 - 1) <= tol:
+                break
+            marks = []
+            for (k, pts, tris, _), (mg, area, ga) in zip(state, errs):
+                near = ga.max(axis=1) >= g2 * (1 - tol / 2)
+                worst = ref.components[sphere_map.placements[k].component].argmax
+                near |= _contains_point(pts, tris, worst)
+                marks.append((near & (best < g2 * (1 - tol)) | (mg > g2 * (1 + tol))) & (area > 0))
+        else:
+            total = sum(area.sum() for _, area, _ in errs)
+            m2 = width * height * sum((area * mg).sum() for mg, area, _ in errs) / total
+            if abs(m2 / ref.M_2 - 1) <= tol:
+                break
+            contrib = [area * np.abs(mg - ga.mean(axis=1)) for mg, area, ga in errs]
+            allc = np.sort(np.concatenate(contrib))[::-1]
+            cut = allc[np.searchsorted(np.cumsum(allc), 0.5 * allc.sum())]
+            marks = [c >= cut for c in contrib]
+        if n_faces >= max_faces or not any(m.any() for m in marks):
+            break
+        state = [
+            (k, *_bisect_marked(pts, tris, br, mark, sphere_map.placements[k].linear))
+            if mark.any() else (k, pts, tris, br)
+            for (k, pts, tris, br), mark in zip(state, marks)
+        ]  # fmt: skip
+    return _assemble(sphere_map, state, texture_height, f"sphere:{sphere_map.name}@adaptive{tol:g}")
+
+
+# --------------------------------------------------------------------------- export
+
+
+def _atomic_write(path, data, mode="w"):
+    path = os.fspath(path)
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, mode) as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def write_obj(mesh, path, *, texture_image_name=None, comment=""):
+    """Write a UV mesh as Wavefront OBJ (``v``, ``vt``, ``f v/vt``), plus an MTL if an image is named.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    path : str or path-like
+        ``.obj`` file; the MTL (if any) is written next to it with the same stem.
+    texture_image_name : str, optional
+        Image file (relative to the OBJ) referenced by ``map_Kd``.
+    comment : str
+        Extra header line(s).
+
+    Examples
+    --------
+    >>> import tempfile, os, pathlib
+    >>> from sphere.polyhedral import cube_map
+    >>> d = tempfile.mkdtemp()
+    >>> write_obj(tessellate(cube_map(), 2), os.path.join(d, "cube.obj"))
+    >>> pathlib.Path(d, "cube.obj").read_text().count("\\nf ")
+    48
+    """
+    path = os.fspath(path)
+    stem = os.path.splitext(os.path.basename(path))[0]
+    tex = mesh.textures[0]
+    lines = [f"# {mesh.source} written by sphere.tessellate (sampeff)"]
+    if tex.size:
+        lines.append(f"# texture {tex.name} {tex.size[0]}x{tex.size[1]} texels")
+    lines += [f"# {c}" for c in comment.splitlines() if c]
+    if texture_image_name:
+        lines += [f"mtllib {stem}.mtl", f"usemtl {tex.name}"]
+    lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in mesh.vertices]
+    lines += [f"vt {u:.17g} {v:.17g}" for u, v in mesh.uv]
+    f3, ft = mesh.faces + 1, mesh.uv_faces + 1
+    lines += [
+        f"f {a}/{ta} {b}/{tb} {c}/{tc}" for (a, b, c), (ta, tb, tc) in zip(f3.tolist(), ft.tolist())
+    ]
+    _atomic_write(path, "\n".join(lines) + "\n")
+    if texture_image_name:
+        mtl = f"newmtl {tex.name}\nKd 1 1 1\nmap_Kd {texture_image_name}\n"
+        _atomic_write(os.path.join(os.path.dirname(path), f"{stem}.mtl"), mtl)
+
+
+def texture_image(sphere_map, size):
+    """An RGB image of the packed texture: a 15° latitude/longitude checker, tinted per piece.
+
+    Unused texture space is dark grey.  Returns an ``(H, W, 3)`` uint8 array.
+
+    Examples
+    --------
+    >>> from sphere.cylindrical import plane_chart
+    >>> texture_image(plane_chart(), (8, 4)).shape
+    (4, 8, 3)
+    """
+    w, h = size
+    s, t = np.meshgrid((np.arange(w) + 0.5) / w, (np.arange(h) + 0.5) / h)
+    tex = np.stack([s.ravel(), 1 - t.ravel()], axis=1)  # image rows go down, v goes up
+    xyz, which = sphere_map.to_sphere(tex)
+    img = np.full((len(tex), 3), 40, dtype=np.uint8)
+    ok = which >= 0
+    lat = np.degrees(np.arcsin(np.clip(xyz[ok, 2], -1, 1)))
+    lon = np.degrees(np.arctan2(xyz[ok, 1], xyz[ok, 0]))
+    checker = ((np.floor(lat / 15) + np.floor(lon / 15)) % 2).astype(bool)
+    palette = np.array([[230, 120, 90], [90, 160, 230], [120, 200, 120], [220, 200, 90]])
+    base = palette[which[ok] % len(palette)]
+    img[ok] = np.where(checker[:, None], base, 255 - (255 - base) // 3)
+    return img.reshape(h, w, 3)
+
+
+#: the meshes ``python -m sphere.tessellate --write DIR`` writes: (map name, level)
+SAMPLE_MESHES = (
+    ("latlong", 24),
+    ("cube", 12),
+    ("polar-capped-stretch-invariant", 16),
+    ("polar-capped-hexagonal", 16),
+    ("dual-equidistant", 16),
+    ("ldea", 16),
+)
+
+
+def write_samples(directory, samples=SAMPLE_MESHES, image_height=128):
+    """Write the sample meshes (OBJ, MTL, PNG) and return their figures.
+
+    Returns
+    -------
+    list of dict
+        Per mesh: file names, level, faces, the analytic and tessellated figures.
+    """
+    from PIL import Image
+
+    from .catalog import get_map
+
+    os.makedirs(directory, exist_ok=True)
+    out = []
+    for name, level in samples:
+        m = get_map(name)
+        mesh = tessellate(m, level)
+        size = m.texture_size(image_height)
+        png = f"{name}.png"
+        tmp = os.path.join(directory, f".tmp-{png}")
+        Image.fromarray(texture_image(m, size)).save(tmp, optimize=True)
+        os.replace(tmp, os.path.join(directory, png))
+        fig = mesh_figures(mesh, texture_size=size)
+        ana = evaluate(m, 128)
+        write_obj(
+            mesh, os.path.join(directory, f"{name}.obj"), texture_image_name=png,
+            comment=f"analytic M_inf {ana.M_inf:.6g}, this mesh {fig['M_inf']:.6g}",
+        )  # fmt: skip
+        out.append({"map": name, "level": level, "obj": f"{name}.obj", "png": png,
+                    "texture_size": size, "n_faces": mesh.n_faces, "n_vertices": mesh.n_vertices,
+                    "analytic_M_inf": ana.M_inf, "mesh_M_inf": fig["M_inf"],
+                    "analytic_M_2": ana.M_2, "mesh_M_2": fig["M_2"]})  # fmt: skip
+    return out
+
+
+def _main(argv=None):
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(
+        prog="python -m sphere.tessellate", description="Write tessellated spherical maps."
+    )
+    parser.add_argument("--write", metavar="DIR", required=True, help="output directory")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = parser.parse_args(argv)
+    rows = write_samples(args.write)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        for r in rows:
+            print(f"{r['obj']:40s} {r['n_faces']:6d} faces  texture {r['texture_size'][0]}x"
+                  f"{r['texture_size'][1]}  M_inf {r['mesh_M_inf']:.4f} (analytic "
+                  f"{r['analytic_M_inf']:.4f})")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(_main())
