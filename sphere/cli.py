@@ -1,0 +1,182 @@
+"""``sampeff sphere``: the paper's tables recomputed, beside the printed values.
+
+``sphere_command`` is a :class:`click.Command`; the lead registers it as
+``sampeff sphere`` and ``python -m sphere`` runs it on its own::
+
+    python -m sphere                      # Figure 1, the platonic table, later maps
+    python -m sphere cube ldea conic:30   # only these maps
+    python -m sphere --json               # one JSON document
+    python -m sphere --tessellate 32      # also tessellate each map and score the mesh
+
+Tables go to stdout (rich); nothing else is printed.  In JSON, NaN becomes
+``null`` and an unbounded requirement the string ``"inf"``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import click
+
+__all__ = ["sphere_command", "format_number"]
+
+
+def format_number(x, digits=4):
+    """A table cell: ``∞`` for infinity, ``-`` for missing, else ``digits`` decimals.
+
+    Examples
+    --------
+    >>> format_number(float("inf")), format_number(None), format_number(19.7392088)
+    ('∞', '-', '19.7392')
+    """
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if isinstance(x, float) and math.isinf(x):
+        return "∞" if x > 0 else "-∞"
+    return f"{x:.{digits}f}"
+
+
+def _paper_cell(text):
+    return "∞" if text == "inf" else text
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        obj = obj.item()
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            return None
+        if math.isinf(obj):
+            return "inf" if obj > 0 else "-inf"
+    return obj
+
+
+def _mark(ok):
+    return "[green]yes[/green]" if ok else "[red]NO[/red]"
+
+
+def _paper_table(title, rows, tessellated):
+    from rich.table import Table
+
+    t = Table(title=title, title_justify="left")
+    for col in ("map", "paper M", "M", "M packed", "M (λ1 bound)", "M_2", "paper α*", "α*",
+                "comps", "agrees"):  # fmt: skip
+        t.add_column(col, justify="left" if col == "map" else "right")
+    if tessellated:
+        t.add_column("mesh M", justify="right")
+        t.add_column("mesh err", justify="right")
+    for r in rows:
+        limit = r.get("limit", False)
+        agree = all(r["agrees"].values())
+        cells = [
+            r["label"], _paper_cell(r["paper"]["M"]), format_number(r["M"]),
+            "-" if limit else format_number(r["M_inf"]),
+            "-" if limit else format_number(r["M_bound"]),
+            "-" if limit else format_number(r["M_2"]),
+            r["paper"]["min_isotropy"], format_number(r["min_isotropy"]),
+            r["paper"]["components"] if limit else str(r["components"]), _mark(agree),
+        ]  # fmt: skip
+        if tessellated:
+            tes = r.get("tessellated")
+            cells += [
+                format_number(tes["M_inf"]) if tes else "-",
+                format_number(tes["error_inf"], 5) if tes and tes["error_inf"] is not None else "-",
+            ]
+        t.add_row(*cells)
+    return t
+
+
+def _extra_table(rows, tessellated):
+    from rich.table import Table
+
+    t = Table(title="Beyond the paper's tables", title_justify="left")
+    for col in ("map", "M", "M packed", "M (λ1 bound)", "M_2", "α*", "comps", "aspect",
+                "coverage"):  # fmt: skip
+        t.add_column(col, justify="left" if col == "map" else "right")
+    if tessellated:
+        t.add_column("mesh M", justify="right")
+    for r in rows:
+        cells = [
+            r["title"], format_number(r["M"]), format_number(r["M_inf"]),
+            format_number(r["M_bound"]), format_number(r["M_2"]),
+            format_number(r["min_isotropy"]), str(r["components"]),
+            format_number(r["aspect"], 3), format_number(r["coverage"], 4),
+        ]  # fmt: skip
+        if tessellated:
+            tes = r.get("tessellated")
+            cells.append(format_number(tes["M_inf"]) if tes else "-")
+        t.add_row(*cells)
+    return t
+
+
+def _max_change(doc):
+    worst = 0.0
+    for section in ("figure1", "platonic", "extra"):
+        for r in doc[section]:
+            for key in ("M", "M_inf", "min_isotropy"):
+                c = r.get("change", {}).get(key, 0.0)
+                if math.isfinite(c):
+                    worst = max(worst, c)
+    return worst
+
+
+@click.command(name="sphere", context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("maps", nargs=-1, metavar="[MAP...]")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
+@click.option(
+    "--tessellate", "level", type=click.IntRange(min=1), default=None, metavar="N",
+    help="Also tessellate every map at level N and score the mesh.",
+)  # fmt: skip
+@click.option(
+    "--density", type=click.IntRange(min=4), default=96, show_default=True,
+    help="Analytic sampling density (nodes per texture height); also evaluated at half of it.",
+)  # fmt: skip
+@click.option("--list", "list_maps", is_flag=True, help="List the known map names and exit.")
+def sphere_command(maps, as_json, level, density, list_maps):
+    """Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the printed values.
+
+    MAP names select maps (default: both tables and the later maps); a map may
+    carry its parameter in degrees, e.g. conic:30, mercator:80,
+    polar-capped-conformal:46.5.  "M" is the paper's convention (each
+    component charged its own embedding area); "M packed" is the one-rectangle
+    texture that `sampeff score` sees on the tessellated sphere.
+    """
+    from .catalog import get_map, map_names
+    from .tables import recompute_tables
+
+    if list_maps:
+        click.echo("\n".join(map_names()))
+        return
+    for name in maps:
+        try:
+            get_map(name)
+        except (KeyError, ValueError) as err:
+            raise click.BadParameter(str(err).strip("'\""), param_hint="MAP") from None
+    t0 = time.perf_counter()
+    doc = recompute_tables(list(maps) or None, density=density, tessellate_level=level)
+    doc["seconds"] = time.perf_counter() - t0
+    doc["max_relative_change"] = _max_change(doc)
+    if as_json:
+        doc["schema"] = "sampeff-sphere-tables/1"
+        click.echo(json.dumps(_jsonable(doc), allow_nan=False, indent=2))
+        return
+    from rich.console import Console
+
+    console = Console(soft_wrap=False, width=max(140, Console().width))
+    tes = level is not None
+    if doc["figure1"]:
+        console.print(_paper_table("Figure 1: summary of spherical map properties", doc["figure1"], tes))
+    if doc["platonic"]:
+        console.print(_paper_table("Gnomonic map sets of the platonic solids", doc["platonic"], tes))
+    if doc["extra"]:
+        console.print(_extra_table(doc["extra"], tes))
+    console.print(
+        f"density {density} nodes per texture height (+ zoom search); largest relative change "
+        f"from density {density // 2}: {doc['max_relative_change']:.1e}; {doc['seconds']:.1f} s"
+    )
