@@ -155,7 +155,7 @@ class _Extremum:
         return self.sign * self.value
 
 
-def _zoom(fn, piece, x0, branch, h, rounds=10, shrink=0.35):
+def _zoom(fn, piece, x0, branch, h, rounds=18, shrink=0.35):
     """Local grid search for the maximum of ``fn`` around ``x0`` inside one patch."""
     offs = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
     best_x = np.asarray(x0, dtype=np.float64)
