@@ -138,7 +138,7 @@ def polar_capped(variant="stretch-invariant", theta=None):
     )  # fmt: skip
 
 
-def optimal_transition(variant, objective="components", density=24, bounds=(0.35, 1.2)):
+def optimal_transition(variant, objective="components", density=12, bounds=(0.35, 1.2)):
     """Transition angle minimizing the evaluated requirement, found numerically.
 
     Parameters

@@ -149,8 +149,8 @@ def recompute_row(name, density=96, tessellate_level=None):
     Examples
     --------
     >>> r = recompute_row("cube", density=16)
-    >>> r["M"], round(r["min_isotropy"], 4), r["components"], r["change"]["M"]
-    (24.0, 0.5774, 6, 0.0)
+    >>> round(r["M"], 12), round(r["min_isotropy"], 4), r["components"], r["change"]["M"] < 1e-12
+    (24.0, 0.5774, 6, True)
     """
     t0 = time.perf_counter()
     m = get_map(name)

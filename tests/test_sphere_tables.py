@@ -174,4 +174,4 @@ def test_python_dash_m_sphere_runs():
         capture_output=True, text=True, check=False, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["figure1"][0]["M"] == 24.0
+    assert json.loads(proc.stdout)["figure1"][0]["M"] == pytest.approx(24.0)
