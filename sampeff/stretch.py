@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .jacobian import face_jacobians
-from .lattice import lattice_bound_factor, sampling_lattice, shortest_vector_length
+from .lattice import lattice_bound_factor, reduce_basis, sampling_lattice
 
 __all__ = [
     "FaceMetrics",
@@ -26,6 +26,8 @@ __all__ = [
     "singular_values",
     "spectral_stretch",
     "face_metrics",
+    "face_metrics_by_texture",
+    "COMPILED_MIN_FACES",
 ]
 
 
@@ -61,12 +63,15 @@ def _cross_norm(u, v):
     return np.sqrt(cx * cx + cy * cy + cz * cz)
 
 
-def singular_values(jacobian):
+def singular_values(jacobian, tau=None):
     """Singular values ``λ1 ≥ λ2`` of each 3×2 Jacobian (the Tissot axes).
 
     Parameters
     ----------
     jacobian : (n_faces, 3, 2) float array
+    tau : (n_faces,) float array, optional
+        Area element ``‖S_s × S_t‖`` when already known more accurately
+        (from a reduced basis); computed from the columns otherwise.
 
     Returns
     -------
@@ -87,9 +92,11 @@ def singular_values(jacobian):
     jac = np.asarray(jacobian, dtype=np.float64)
     a, b, c = metric_tensor(jac)
     lam1 = np.sqrt(0.5 * ((a + c) + np.hypot(a - c, 2.0 * b)))
-    tau = _cross_norm(jac[:, :, 0], jac[:, :, 1])
+    if tau is None:
+        tau = _cross_norm(jac[:, :, 0], jac[:, :, 1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        lam2 = np.where(lam1 > 0, tau / np.where(lam1 > 0, lam1, 1.0), 0.0)
+        # min(): rounding must not push λ2 above λ1 on conformal faces
+        lam2 = np.where(lam1 > 0, np.minimum(tau / np.where(lam1 > 0, lam1, 1.0), lam1), 0.0)
     return np.stack([lam1, lam2], axis=1)
 
 
@@ -125,12 +132,24 @@ def spectral_stretch(jacobian, lattice=None):
     (array([1.]), array([1.618034]))
     """
     jac = np.asarray(jacobian, dtype=np.float64)
-    basis = sampling_lattice(lattice)
-    jl = jac @ basis
-    u, v = jl[:, :, 0], jl[:, :, 1]
-    tau = _cross_norm(u, v)
+    gamma, _ = _stretch_and_area(jac, sampling_lattice(lattice))
+    return gamma
+
+
+def _stretch_and_area(jac, basis):
+    """Γ and the area element τ of J, both from the Gauss-reduced basis of J L.
+
+    A unimodular change of basis keeps the lattice and its covolume, so the
+    cross product of the reduced (short, nearly orthogonal) basis gives
+    ``τ |det L|`` without the cancellation of ``‖S_s × S_t‖`` on sheared maps.
+    """
+    jl = jac if basis is None else jac @ basis
+    ru, rv, _ = reduce_basis(jl[:, :, 0], jl[:, :, 1])
+    tau_l = _cross_norm(ru, rv)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return tau / shortest_vector_length(u, v)
+        gamma = tau_l / np.sqrt(np.einsum("ij,ij->i", ru, ru))
+    det = 1.0 if basis is None else abs(float(np.linalg.det(basis)))
+    return gamma, tau_l / det
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,7 +218,14 @@ class FaceMetrics:
         return out
 
 
-def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None):
+#: meshes with at least this many faces use the compiled kernel (numba's import
+#: and cache load cost more than the numpy path saves below it)
+COMPILED_MIN_FACES = 50_000
+
+
+def face_metrics(
+    vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None, *, backend="auto"
+):
     """Every per-face quantity of the paper for a UV-mapped triangle mesh.
 
     Parameters
@@ -211,6 +237,10 @@ def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice
         ``(W, H)`` in texels (per face when textures differ).
     lattice : {"rect", "hex"}, (2, 2) array-like or None
         Sampling lattice in texel units.
+    backend : {"auto", "numpy", "compiled"}
+        ``compiled`` runs the fused numba kernel of :mod:`sampeff.kernels`;
+        ``auto`` uses it from :data:`COMPILED_MIN_FACES` faces on.  Both give
+        the same numbers to rounding.
 
     Returns
     -------
@@ -225,8 +255,67 @@ def face_metrics(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice
     >>> m.lambda1, m.lambda2, m.gamma, m.isotropy.round(4)
     (array([3.]), array([1.]), array([3.]), array([0.3333]))
     """
+    n = len(faces)
+    size = np.asarray(texture_size, dtype=np.float64)
+    if size.shape == (2,):
+        return face_metrics_by_texture(
+            vertices, faces, uv, uv_faces, size[None], np.zeros(n, dtype=np.int32),
+            lattice, backend=backend,
+        )  # fmt: skip
+    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
+        return face_metrics_by_texture(
+            vertices, faces, uv, uv_faces, size, np.arange(n), lattice, backend="compiled"
+        )
     fj = face_jacobians(vertices, faces, uv, uv_faces, texture_size)
+    return _metrics_from_jacobians(fj, sampling_lattice(lattice))
+
+
+_ROWS = (
+    "a", "b", "c", "tau", "lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area",
+)  # fmt: skip
+
+
+def face_metrics_by_texture(
+    vertices, faces, uv, uv_faces, tex_size, face_texture, lattice=None, *, backend="auto"
+):
+    """:func:`face_metrics` with the texture size given per texture, not per face.
+
+    Parameters
+    ----------
+    tex_size : (n_textures, 2) float array
+        ``(W, H)`` of each texture.
+    face_texture : (n_faces,) int array
+        Texture of each face.
+
+    Other parameters are those of :func:`face_metrics`.
+
+    Examples
+    --------
+    >>> m = face_metrics_by_texture([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]] * 2,
+    ...                             [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]] * 2,
+    ...                             [[1, 1], [4, 4]], [0, 1])
+    >>> m.gamma
+    array([1.  , 0.25])
+    """
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
     basis = sampling_lattice(lattice)
+    tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
+    face_texture = np.asarray(face_texture)
+    n = len(face_texture)
+    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
+        from .kernels import fused_face_metrics
+
+        out = fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, basis)
+        rows = dict(zip(_ROWS, out[:10]))
+        return FaceMetrics(
+            **rows,
+            degenerate_uv_mask=out[10] != 0,
+            degenerate_3d_mask=out[11] != 0,
+            sample_area=float(abs(np.linalg.det(basis))),
+            bound_factor=lattice_bound_factor(basis),
+        )
+    fj = face_jacobians(vertices, faces, uv, uv_faces, tex_size[face_texture])
     return _metrics_from_jacobians(fj, basis)
 
 
@@ -251,11 +340,15 @@ def _metrics_from_jacobians(fj, basis):
     a[uv_ok], b[uv_ok], c[uv_ok] = metric_tensor(jac[uv_ok])
 
     jo = jac[ok]
-    sig = singular_values(jo)
+    is_rect = np.array_equal(basis, np.eye(2))
+    if is_rect:
+        gamma[ok], tau[ok] = _stretch_and_area(jo, None)
+    else:
+        _, tau[ok] = _stretch_and_area(jo, None)
+        gamma[ok], _ = _stretch_and_area(jo, basis)
+    sig = singular_values(jo, tau[ok])
     lam1[ok], lam2[ok] = sig[:, 0], sig[:, 1]
-    tau[ok] = sig[:, 0] * sig[:, 1]
     iso[ok] = sig[:, 1] / sig[:, 0]
-    gamma[ok] = spectral_stretch(jo, basis)
 
     for arr in (tau, lam1, gamma):
         arr[deg_uv] = np.inf
