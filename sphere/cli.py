@@ -57,6 +57,15 @@ def _jsonable(obj):
     return obj
 
 
+#: relative change from half the density above which a figure is flagged as not converged
+UNCONVERGED = 1e-3
+
+
+def _m2_cell(r):
+    cell = format_number(r["M_2"])
+    return cell + "†" if r.get("change", {}).get("M_2", 0.0) > UNCONVERGED else cell
+
+
 def _mark(ok):
     return "[green]yes[/green]" if ok else "[red]NO[/red]"
 
@@ -78,7 +87,7 @@ def _paper_table(title, rows, tessellated):
             r["label"], _paper_cell(r["paper"]["M"]), format_number(r["M"]),
             "-" if limit else format_number(r["M_inf"]),
             "-" if limit else format_number(r["M_bound"]),
-            "-" if limit else format_number(r["M_2"]),
+            "-" if limit else _m2_cell(r),
             r["paper"]["min_isotropy"], format_number(r["min_isotropy"]),
             r["paper"]["components"] if limit else str(r["components"]), _mark(agree),
         ]  # fmt: skip
@@ -104,7 +113,7 @@ def _extra_table(rows, tessellated):
     for r in rows:
         cells = [
             r["title"], format_number(r["M"]), format_number(r["M_inf"]),
-            format_number(r["M_bound"]), format_number(r["M_2"]),
+            format_number(r["M_bound"]), _m2_cell(r),
             format_number(r["min_isotropy"]), str(r["components"]),
             format_number(r["aspect"], 3), format_number(r["coverage"], 4),
         ]  # fmt: skip
@@ -177,6 +186,13 @@ def sphere_command(maps, as_json, level, density, list_maps):
     if doc["extra"]:
         console.print(_extra_table(doc["extra"], tes))
     console.print(
-        f"density {density} nodes per texture height (+ zoom search); largest relative change "
-        f"from density {density // 2}: {doc['max_relative_change']:.1e}; {doc['seconds']:.1f} s"
+        f"density {density} nodes per texture height (+ zoom search); largest relative change of "
+        f"M and α* from density {density // 2}: {doc['max_relative_change']:.1e}; "
+        f"{doc['seconds']:.1f} s"
     )
+    rows = doc["figure1"] + doc["platonic"] + doc["extra"]
+    if any(_m2_cell(r).endswith("†") for r in rows if not r.get("limit")):
+        console.print(
+            f"† M_2 changes by more than {UNCONVERGED:g} from half the density: it converges "
+            "slowly (OpenGL, ≈ 27.87) or diverges (cylindrical equal area, by ln 2 per doubling)."
+        )

@@ -20,13 +20,13 @@ differs from the analytic one where it matters (near the worst case for
 longest-edge bisection inside each piece.
 
 Run ``python -m sphere.tessellate --write meshes/`` to write the sample
-meshes (OBJ + MTL + a small PNG whose size carries the texture's aspect).
+meshes (OBJ + MTL through :func:`sampeff.io.save_mesh`, and a small PNG
+whose size carries the texture's aspect).
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 
@@ -47,7 +47,6 @@ __all__ = [
     "mesh_figures",
     "convergence",
     "ConvergenceRow",
-    "write_obj",
     "texture_image",
     "SAMPLE_MESHES",
     "write_samples",
@@ -171,11 +170,19 @@ def tessellate(sphere_map, n=32, *, texture_height=TEXTURE_HEIGHT):
 
 
 def mesh_figures(mesh, texture_size=None):
-    """``M_inf``, ``M_2``, their λ1 bounds and the minimum isotropy of a mesh.
+    """The figures ``sampeff.score`` gives a mesh, as a plain dict.
 
-    The definitions of DESIGN §2 (domain = the ``W × H`` texture rectangle)
-    on :func:`sampeff.stretch.face_metrics`; ``texture_size`` overrides the
-    mesh's texture size (floats allowed, e.g. an exact irrational aspect).
+    Parameters
+    ----------
+    mesh : UVMesh
+    texture_size : (int, int), optional
+        Overrides the mesh's texture size (only the aspect ratio matters).
+
+    Returns
+    -------
+    dict
+        ``M_inf``, ``M_2``, ``M_inf_bound``, ``M_2_bound``, ``min_isotropy``,
+        ``area`` (surface area), ``utilization`` and ``n_faces``.
 
     Examples
     --------
@@ -184,24 +191,22 @@ def mesh_figures(mesh, texture_size=None):
     >>> round(f["M_inf"], 3), f["n_faces"]
     (19.674, 960)
     """
-    size = texture_size or mesh.textures[0].size
-    m = face_metrics(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, texture_size=size)
-    wh = float(size[0]) * float(size[1])
-    area = m.area_3d
-    ok = ~(m.degenerate_uv_mask | m.degenerate_3d_mask)
-    a = area[ok]
-    return {
-        "M_inf": wh * float(np.max(m.gamma[ok] ** 2)),
-        "M_2": wh * float(np.sum(a * m.gamma[ok] ** 2) / a.sum()),
-        "M_inf_bound": wh * float(np.max(m.gamma_bound[ok] ** 2)),
-        "M_2_bound": wh * float(np.sum(a * m.gamma_bound[ok] ** 2) / a.sum()),
-        "min_isotropy": float(np.nanmin(m.isotropy[ok])),
-        "area": float(area.sum()),
-        "n_faces": int(mesh.n_faces),
-    }
+    import sampeff
+
+    s = sampeff.score(mesh, texture_size=texture_size).scores
+    keys = ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "min_isotropy", "utilization")
+    out = {k: float(getattr(s, k)) for k in keys}
+    out["area"] = float(s.surface_area)
+    out["n_faces"] = int(mesh.n_faces)
+    return out
 
 
 # --------------------------------------------------------------------------- convergence
+
+
+def _near_exact_size(sphere_map, height=1 << 20):
+    """An integer texture size whose aspect matches the packing's to < 1e-6."""
+    return (max(1, int(round(sphere_map.aspect * height))), height)
 
 
 @dataclass(frozen=True)
@@ -239,10 +244,12 @@ def convergence(sphere_map, levels=(8, 16, 32, 64), analytic=None):
 
     Notes
     -----
-    The meshes are scored with the packing's exact aspect ratio, so the error
-    is the tessellation's alone; an integer texture size adds its own
-    rounding of the aspect (``Texture.size``, e.g. ``2798 × 512`` for the
-    hexagonal polar-capped map's ``2 + 2√3``: ``+1.4e-4`` on M).
+    The meshes are scored by ``sampeff.score`` on a texture ``2²⁰`` texels
+    high, so that rounding the packing's aspect ratio to whole texels costs
+    less than ``1e-6`` and the error is the tessellation's alone.  The
+    mesh's own ``Texture.size`` (512 high) rounds the aspect more: e.g.
+    ``2798 × 512`` for the hexagonal polar-capped map's ``2 + 2√3`` adds
+    ``+1.4e-4`` to M.
 
     Examples
     --------
@@ -257,8 +264,7 @@ def convergence(sphere_map, levels=(8, 16, 32, 64), analytic=None):
         t0 = time.perf_counter()
         mesh = tessellate(sphere_map, n)
         t1 = time.perf_counter()
-        height = mesh.textures[0].size[1]
-        fig = mesh_figures(mesh, texture_size=(sphere_map.aspect * height, height))
+        fig = mesh_figures(mesh, texture_size=_near_exact_size(sphere_map))
         t2 = time.perf_counter()
         e_inf = abs(fig["M_inf"] - ref.M_inf) / ref.M_inf
         e_2 = abs(fig["M_2"] - ref.M_2) / ref.M_2
@@ -474,62 +480,6 @@ def tessellate_adaptive(
 # --------------------------------------------------------------------------- export
 
 
-def _atomic_write(path, data, mode="w"):
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, mode) as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
-def write_obj(mesh, path, *, texture_image_name=None, comment=""):
-    """Write a UV mesh as Wavefront OBJ (``v``, ``vt``, ``f v/vt``), plus an MTL if an image is named.
-
-    Parameters
-    ----------
-    mesh : UVMesh
-    path : str or path-like
-        ``.obj`` file; the MTL (if any) is written next to it with the same stem.
-    texture_image_name : str, optional
-        Image file (relative to the OBJ) referenced by ``map_Kd``.
-    comment : str
-        Extra header line(s).
-
-    Examples
-    --------
-    >>> import tempfile, os, pathlib
-    >>> from sphere.polyhedral import cube_map
-    >>> d = tempfile.mkdtemp()
-    >>> write_obj(tessellate(cube_map(), 2), os.path.join(d, "cube.obj"))
-    >>> pathlib.Path(d, "cube.obj").read_text().count("\\nf ")
-    48
-    """
-    path = os.fspath(path)
-    stem = os.path.splitext(os.path.basename(path))[0]
-    tex = mesh.textures[0]
-    lines = [f"# {mesh.source} written by sphere.tessellate (sampeff)"]
-    if tex.size:
-        lines.append(f"# texture {tex.name} {tex.size[0]}x{tex.size[1]} texels")
-    lines += [f"# {c}" for c in comment.splitlines() if c]
-    if texture_image_name:
-        lines += [f"mtllib {stem}.mtl", f"usemtl {tex.name}"]
-    lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in mesh.vertices]
-    lines += [f"vt {u:.17g} {v:.17g}" for u, v in mesh.uv]
-    f3, ft = mesh.faces + 1, mesh.uv_faces + 1
-    lines += [
-        f"f {a}/{ta} {b}/{tb} {c}/{tc}" for (a, b, c), (ta, tb, tc) in zip(f3.tolist(), ft.tolist())
-    ]
-    _atomic_write(path, "\n".join(lines) + "\n")
-    if texture_image_name:
-        mtl = f"newmtl {tex.name}\nKd 1 1 1\nmap_Kd {texture_image_name}\n"
-        _atomic_write(os.path.join(os.path.dirname(path), f"{stem}.mtl"), mtl)
-
-
 def texture_image(sphere_map, size):
     """An RGB image of the packed texture: a 15° latitude/longitude checker, tinted per piece.
 
@@ -558,24 +508,34 @@ def texture_image(sphere_map, size):
 
 #: the meshes ``python -m sphere.tessellate --write DIR`` writes: (map name, level)
 SAMPLE_MESHES = (
-    ("latlong", 24),
-    ("cube", 12),
     ("polar-capped-stretch-invariant", 16),
     ("polar-capped-hexagonal", 16),
+    ("cube", 12),
+    ("latlong", 24),
     ("dual-equidistant", 16),
     ("ldea", 16),
 )
 
 
-def write_samples(directory, samples=SAMPLE_MESHES, image_height=128):
-    """Write the sample meshes (OBJ, MTL, PNG) and return their figures.
+def write_samples(directory, samples=SAMPLE_MESHES, image_height=256):
+    """Write tessellated spheres as ``sphere-<map>.obj`` + ``.mtl`` + ``.png`` and return their figures.
+
+    The PNG (:func:`texture_image`, ``image_height`` texels high, the width
+    from the packing's aspect) is what tells a loader the texture size; the
+    OBJ and MTL are written by :func:`sampeff.io.save_mesh`.
 
     Returns
     -------
     list of dict
-        Per mesh: file names, level, faces, the analytic and tessellated figures.
+        Per mesh: file names, level, faces, texture size, the analytic
+        figures and the mesh's (``sampeff.score`` with that texture size).
     """
+    import io
+
     from PIL import Image
+
+    from sampeff.io import save_mesh, write_atomic
+    from sampeff.mesh import Texture
 
     from .catalog import get_map
 
@@ -583,22 +543,23 @@ def write_samples(directory, samples=SAMPLE_MESHES, image_height=128):
     out = []
     for name, level in samples:
         m = get_map(name)
-        mesh = tessellate(m, level)
         size = m.texture_size(image_height)
-        png = f"{name}.png"
-        tmp = os.path.join(directory, f".tmp-{png}")
-        Image.fromarray(texture_image(m, size)).save(tmp, optimize=True)
-        os.replace(tmp, os.path.join(directory, png))
-        fig = mesh_figures(mesh, texture_size=size)
+        stem = f"sphere-{name}"
+        png = os.path.join(directory, f"{stem}.png")
+        buf = io.BytesIO()
+        Image.fromarray(texture_image(m, size)).save(buf, format="PNG", optimize=True)
+        write_atomic(png, buf.getvalue())
+        mesh = tessellate(m, level, texture_height=image_height)
+        mesh = mesh.replace(textures=(Texture(m.name, png, size, (m.name,)),))
+        save_mesh(mesh, os.path.join(directory, f"{stem}.obj"))
+        fig = mesh_figures(mesh)
         ana = evaluate(m, 128)
-        write_obj(
-            mesh, os.path.join(directory, f"{name}.obj"), texture_image_name=png,
-            comment=f"analytic M_inf {ana.M_inf:.6g}, this mesh {fig['M_inf']:.6g}",
-        )  # fmt: skip
-        out.append({"map": name, "level": level, "obj": f"{name}.obj", "png": png,
-                    "texture_size": size, "n_faces": mesh.n_faces, "n_vertices": mesh.n_vertices,
-                    "analytic_M_inf": ana.M_inf, "mesh_M_inf": fig["M_inf"],
-                    "analytic_M_2": ana.M_2, "mesh_M_2": fig["M_2"]})  # fmt: skip
+        out.append({
+            "map": name, "title": m.title, "level": level, "obj": f"{stem}.obj",
+            "png": f"{stem}.png", "texture_size": size, "n_faces": mesh.n_faces,
+            "n_vertices": mesh.n_vertices, "analytic_M_inf": ana.M_inf, "mesh_M_inf": fig["M_inf"],
+            "analytic_M_2": ana.M_2, "mesh_M_2": fig["M_2"],
+        })  # fmt: skip
     return out
 
 
@@ -607,7 +568,7 @@ def _main(argv=None):
     import json
 
     parser = argparse.ArgumentParser(
-        prog="python -m sphere.tessellate", description="Write tessellated spherical maps."
+        prog="python -m sphere.tessellate", description="Write the sample tessellated spheres."
     )
     parser.add_argument("--write", metavar="DIR", required=True, help="output directory")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -617,9 +578,9 @@ def _main(argv=None):
         print(json.dumps(rows, indent=2))
     else:
         for r in rows:
-            print(f"{r['obj']:40s} {r['n_faces']:6d} faces  texture {r['texture_size'][0]}x"
-                  f"{r['texture_size'][1]}  M_inf {r['mesh_M_inf']:.4f} (analytic "
-                  f"{r['analytic_M_inf']:.4f})")  # fmt: skip
+            print(f"{r['obj']:44s} level {r['level']:3d} {r['n_faces']:6d} faces  texture "
+                  f"{r['texture_size'][0]}x{r['texture_size'][1]}  M_inf {r['mesh_M_inf']:.4f} "
+                  f"(analytic {r['analytic_M_inf']:.4f})")  # fmt: skip
     return 0
 
 

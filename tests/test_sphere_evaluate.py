@@ -106,3 +106,18 @@ def test_evaluation_reports_density_samples_and_convergence():
     assert b.coverage == pytest.approx(1.0, abs=1e-7)  # quadrature of τ at density 32
     d = b.as_dict()
     assert d["coverage"] == b.coverage and len(d["components"]) == 2
+
+
+def test_l2_requirement_of_maps_with_unbounded_stretch():
+    # cylindrical equal area: Γ = λ1 = sec θ at the poles, ∫ Γ² dA diverges; on a 1 × 2 domain
+    # the quadrature's cut-off halves per doubling, adding 2 · 2π · (ln 2)/2 · 2/(4π) = ln 2
+    m = get_map("cyl-equal-area")
+    m2 = [evaluate(m, d, refine=False).M_2 for d in (64, 128, 256)]
+    np.testing.assert_allclose(np.diff(m2), np.log(2), rtol=5e-3)
+    # OpenGL: M_inf = ∞, but the exact Γ² is integrable at the antipode (first-order convergence)
+    # while λ1² is not (the bound's M_2 grows by a constant per doubling)
+    e = [evaluate(get_map("opengl"), d, refine=False) for d in (128, 256, 512)]
+    steps = np.diff([x.M_2 for x in e])
+    assert 0 < steps[1] < 0.6 * steps[0]
+    bound_steps = np.diff([x.M_2_bound for x in e])
+    assert bound_steps[1] == pytest.approx(bound_steps[0], rel=1e-3) and bound_steps[0] > 10

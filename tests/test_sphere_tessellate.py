@@ -5,6 +5,8 @@ import os
 import numpy as np
 import pytest
 
+import sampeff
+from sampeff.io import load_mesh
 from sampeff.jacobian import triangle_areas, uv_signed_area
 from sphere.catalog import get_map, map_names
 from sphere.evaluate import evaluate
@@ -13,7 +15,6 @@ from sphere.tessellate import (
     mesh_figures,
     tessellate,
     tessellate_adaptive,
-    write_obj,
     write_samples,
 )
 
@@ -130,35 +131,22 @@ def test_adaptive_l2_objective_reaches_its_tolerance():
         tessellate_adaptive(m, 1e-3, objective="max")
 
 
-def test_obj_round_trip(tmp_path):
-    mesh = tessellate(get_map("dual-equidistant"), 6)
-    path = tmp_path / "d.obj"
-    write_obj(mesh, path, texture_image_name="d.png")
-    v, vt, f, ft = [], [], [], []
-    for line in path.read_text().splitlines():
-        tag, *rest = line.split()
-        if tag == "v":
-            v.append([float(x) for x in rest])
-        elif tag == "vt":
-            vt.append([float(x) for x in rest])
-        elif tag == "f":
-            pairs = [c.split("/") for c in rest]
-            f.append([int(a) - 1 for a, _ in pairs])
-            ft.append([int(b) - 1 for _, b in pairs])
-    np.testing.assert_array_equal(np.array(v), mesh.vertices)
-    np.testing.assert_array_equal(np.array(vt), mesh.uv)
-    np.testing.assert_array_equal(np.array(f), mesh.faces)
-    np.testing.assert_array_equal(np.array(ft), mesh.uv_faces)
-    assert "map_Kd d.png" in (tmp_path / "d.mtl").read_text()
-    assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp")]
-
-
-def test_sample_meshes_are_small(tmp_path):
+def test_sample_meshes_load_back_and_score_alike(tmp_path):
     rows = write_samples(tmp_path, samples=(("cube", 8), ("polar-capped", 8)), image_height=16)
     for r in rows:
         for key in ("obj", "png"):
             assert (tmp_path / r[key]).stat().st_size < 1_000_000
-        assert r["mesh_M_inf"] == pytest.approx(r["analytic_M_inf"], rel=0.1)
+        assert not [p for p in os.listdir(tmp_path) if p.startswith(".")]
+        mesh = tessellate(get_map(r["map"]), 8)
+        loaded = load_mesh(tmp_path / r["obj"])
+        np.testing.assert_array_equal(loaded.vertices, mesh.vertices)
+        np.testing.assert_array_equal(loaded.uv, mesh.uv)
+        np.testing.assert_array_equal(loaded.uv_faces, mesh.uv_faces)
+        # the PNG gives the texture's size: 6:1 for both maps here
+        assert loaded.textures[0].size == tuple(r["texture_size"]) == (96, 16)
+        report = sampeff.score(tmp_path / r["obj"])
+        assert report.scores.M_inf == pytest.approx(r["mesh_M_inf"], rel=1e-12)
+        assert report.scores.M_inf == pytest.approx(r["analytic_M_inf"], rel=0.05)
 
 
 def test_rejects_bad_levels():
