@@ -40,7 +40,6 @@ __all__ = [
     "SphereMap",
     "pack_row",
     "pack_strip",
-    "rotation_to",
     "normalize",
 ]
 
@@ -57,37 +56,6 @@ def normalize(p):
     """
     p = np.asarray(p, dtype=np.float64)
     return p / np.linalg.norm(p, axis=-1, keepdims=True)
-
-
-def rotation_to(z_axis, x_hint=None):
-    """Rotation matrix whose third column is ``z_axis`` (columns: local x, y, z in world).
-
-    Parameters
-    ----------
-    z_axis : (3,) array-like
-        Direction of the local z axis (normalized here).
-    x_hint : (3,) array-like, optional
-        Direction the local x axis should point to (projected to the plane).
-
-    Returns
-    -------
-    frame : (3, 3) float64 array
-        Proper rotation, ``world = frame @ local``.
-
-    Examples
-    --------
-    >>> rotation_to([0, 0, -1], [1, 0, 0]).round(12) + 0.0
-    array([[ 1.,  0.,  0.],
-           [ 0., -1.,  0.],
-           [ 0.,  0., -1.]])
-    """
-    z = normalize(np.asarray(z_axis, dtype=np.float64)[None])[0]
-    if x_hint is None:
-        x_hint = [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0]
-    x = np.asarray(x_hint, dtype=np.float64)
-    x = x - (x @ z) * z
-    x /= np.linalg.norm(x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
 # --------------------------------------------------------------------------- regions

@@ -401,12 +401,12 @@ def tessellate_adaptive(
     and otherwise bisects (conforming longest-edge bisection, inside each
     piece):
 
-    - ``objective="inf"`` (``M_inf``): the triangles that may carry the worst
-      case — analytic Γ² of at least ``G²(1 − tol/2)`` somewhere on them, or
-      holding a component's analytic worst point — while no triangle reaches
-      ``G²(1 − tol)`` yet, and any triangle
-      overshooting ``G²(1 + tol)``.  Where Γ is far from its maximum the mesh
-      stays coarse: it cannot set ``M_inf``.
+    - ``objective="inf"`` (``M_inf``): while no triangle reaches
+      ``G²(1 − tol)``, the triangles that may carry the worst case (analytic
+      Γ² of at least ``G²(1 − tol/2)`` somewhere on them, or holding a
+      component's analytic worst point); and any triangle overshooting
+      ``G²(1 + tol)``.  Where Γ is far from its maximum the mesh stays
+      coarse: it cannot set ``M_inf``.
     - ``objective="2"`` (``M_2``): the triangles carrying half of the sum of
       ``A_T |Γ_T² − mean analytic Γ² on T|``, i.e. where Γ varies across the
       triangle more than the piecewise-linear mesh can follow.
@@ -431,6 +431,11 @@ def tessellate_adaptive(
     -------
     UVMesh
 
+    Raises
+    ------
+    ValueError
+        Unknown objective, or a map whose analytic figure is infinite.
+
     Examples
     --------
     >>> from sphere.polyhedral import cube_map
@@ -442,6 +447,9 @@ def tessellate_adaptive(
     if objective not in ("inf", "2"):
         raise ValueError(f"objective: expected 'inf' or '2', got {objective!r}")
     ref = analytic or evaluate(sphere_map, 128)
+    target = ref.M_inf if objective == "inf" else ref.M_2
+    if not np.isfinite(target):
+        raise ValueError(f"{sphere_map.name}: the analytic figure is infinite; nothing to reach")
     width, height = sphere_map.size
     g2 = ref.M_inf / (width * height)  # worst Γ² in layout units
     state = _piece_meshes(sphere_map, height / int(n0))

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from sampeff.stretch import singular_values
-from sphere.polar_capped import K_HEX, requirement_closed_form
-from sphere.polar_capped import CONFORMAL_THETA
+from sphere.polar_capped import CONFORMAL_THETA, K_HEX, requirement_closed_form
 
 M_SI = 1.5 * np.pi**2
 M_CONF = float(requirement_closed_form("conformal", CONFORMAL_THETA))

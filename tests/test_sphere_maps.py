@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sphere.catalog import get_map, map_names
-from sphere.maps import Disk, Rect, Sector, Triangles, pack_row, pack_strip, rotation_to
+from sphere.maps import Disk, Rect, Sector, Triangles, pack_row, pack_strip
 
 ALL = map_names()
 
@@ -137,13 +137,6 @@ def test_packings():
     assert size == pytest.approx((3.0, s))  # (m + 1) b / 2
     pl, size = pack_strip([(0, tri)] * 6, [1.0], rows=2)
     assert size == pytest.approx((2.0, 2 * s))
-
-
-def test_rotation_to_is_a_proper_rotation():
-    r = rotation_to([1.0, 2.0, 2.0], [0.0, 0.0, 1.0])
-    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-15)
-    assert np.linalg.det(r) == pytest.approx(1.0)
-    np.testing.assert_allclose(r[:, 2], np.array([1, 2, 2]) / 3)
 
 
 def test_unknown_map_and_bad_parameters():

@@ -129,6 +129,8 @@ def test_adaptive_l2_objective_reaches_its_tolerance():
     assert abs(mesh_figures(mesh)["M_2"] / ref.M_2 - 1) <= 2e-3
     with pytest.raises(ValueError, match="objective"):
         tessellate_adaptive(m, 1e-3, objective="max")
+    with pytest.raises(ValueError, match="infinite"):
+        tessellate_adaptive(get_map("opengl"), 1e-3)
 
 
 def test_sample_meshes_load_back_and_score_alike(tmp_path):
