@@ -165,7 +165,7 @@ def json_safe(obj):
     {'a': [1.0, None, 'inf']}
     """
     if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
+        return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):

@@ -20,6 +20,8 @@ import time
 
 import click
 
+from sampeff.report import json_safe
+
 __all__ = ["sphere_command", "format_number"]
 
 
@@ -40,21 +42,6 @@ def format_number(x, digits=4):
 
 def _paper_cell(text):
     return "∞" if text == "inf" else text
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float):
-        if math.isnan(obj):
-            return None
-        if math.isinf(obj):
-            return "inf" if obj > 0 else "-inf"
-    return obj
 
 
 #: relative change from half the density above which a figure is flagged as not converged
@@ -173,7 +160,7 @@ def sphere_command(maps, as_json, level, density, list_maps):
     doc["max_relative_change"] = _max_change(doc)
     if as_json:
         doc["schema"] = "sampeff-sphere-tables/1"
-        click.echo(json.dumps(_jsonable(doc), allow_nan=False, indent=2))
+        click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
         return
     from rich.console import Console
 
