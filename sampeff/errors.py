@@ -11,6 +11,8 @@ __all__ = [
     "MissingUVError",
     "MeshFormatError",
     "MethodFailedError",
+    "InvalidOptionError",
+    "GeometryMismatchError",
     "SampeffWarning",
 ]
 
@@ -44,6 +46,18 @@ class MethodFailedError(SampeffError, RuntimeError):
     """An unwrapping method failed or crashed its worker process."""
 
     code = "method_failed"
+
+
+class InvalidOptionError(SampeffError, ValueError):
+    """An unknown method, an unknown option or an option value of the wrong type."""
+
+    code = "invalid_option"
+
+
+class GeometryMismatchError(InvalidMeshError):
+    """Layouts to be ranked against each other do not share the same geometry."""
+
+    code = "geometry_mismatch"
 
 
 class SampeffWarning(UserWarning):
