@@ -253,6 +253,410 @@ def score_command(
         sys.exit(EXIT_QUALITY)
 
 
+# ---------------------------------------------------------------------------
+# unwrap, compare, rank: new UV layouts and rankings of layouts
+
+_METHOD_EXIT_HELP = EXIT_CODES_HELP.replace(
+    "bad input file (the others of a batch are still scored)",
+    "bad input file, or no method produced a layout",
+)
+
+
+def _parse_key_values(values, what="-O"):
+    out = {}
+    for item in values:
+        key, eq, value = str(item).partition("=")
+        if not eq or not key.strip():
+            raise click.UsageError(f"{what}: expected KEY=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _list_methods(ctx, param, value):
+    if not value or ctx.resilient_parsing:
+        return
+    from .unwrap import DEFAULT_METHODS, METHODS, PACK_OPTIONS, method_options
+
+    for name, m in METHODS.items():
+        default = "" if name in DEFAULT_METHODS else "  (not in compare's default set)"
+        click.echo(f"{name}  [{m.family}]  {m.summary}{default}")
+        own = {k: v for k, v in method_options(name).items() if k not in PACK_OPTIONS}
+        click.echo("    " + ", ".join(f"{k}={v}" for k, v in own.items()))
+    click.echo("pack options (every method): " + ", ".join(f"{k}={v}" for k, v in PACK_OPTIONS.items()))
+    ctx.exit(EXIT_OK)
+
+
+def _load_for_unwrap(path, uv_set):
+    """Load a mesh; a file without UVs gives its geometry when the loaders offer it."""
+    from . import io as _io
+    from .errors import MissingUVError
+
+    try:
+        return _io.load_mesh(path, uv_set=uv_set)
+    except MissingUVError:
+        loader = getattr(_io, "load_geometry", None)
+        if loader is None:
+            raise
+        return loader(path)
+
+
+def _check_output_suffix(path):
+    from .io import WRITABLE_SUFFIXES
+
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in WRITABLE_SUFFIXES:
+        raise click.UsageError(
+            f"-o: expected a {', '.join(WRITABLE_SUFFIXES)} file, got {path!r}"
+        )
+
+
+def _method_progress(show, err_console):
+    """A rich progress display for method workers (or a no-op), and its callback."""
+    import contextlib
+
+    if not show:
+        return contextlib.nullcontext(), None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(
+        TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[state]}"),
+        TimeElapsedColumn(), console=err_console, transient=True,
+    )  # fmt: skip
+    tasks = {}
+
+    def tick(label, done, total):
+        if label not in tasks:
+            tasks[label] = bar.add_task(label, total=None, state="running")
+        task = tasks[label]
+        if done == total == 1:
+            bar.update(task, total=1, completed=1, state="done")
+        elif total:
+            bar.update(task, total=total, completed=done)
+
+    return bar, tick
+
+
+def _json_doc(status, results, errors):
+    from .report import SCHEMA_VERSION
+
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "sampeff_version": __version__,
+        "status": status,
+        "results": results,
+        "errors": errors,
+    }
+
+
+def _print_ranking(ranking, quiet):
+    from rich.console import Console
+
+    from .compare import ranking_lines, ranking_table
+
+    # a ranking has 16 columns: wider than _stdout_console, or rich squeezes them illegible
+    console = Console(highlight=False, soft_wrap=False, width=max(200, _terminal_width()))
+    console.print(ranking_table(ranking))
+    for line in ranking_lines(ranking):
+        console.print(line, markup=False)
+    if not quiet:
+        for e in ranking.entries:
+            for note in e.notes:
+                click.echo(f"note: {e.label}: {note}", err=True)
+
+
+def _safe_label(label):
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in label)
+
+
+def _save_layout(mesh, path, *, atlas_image=True):
+    """Write an unwrapped mesh; with ``atlas_image``, also a blank W x H PNG per atlas.
+
+    The file formats have no field for a texture's size, and xatlas's atlas is
+    rarely square: the placeholder image, referenced by the material, is how
+    the size travels with the file (loaders read it back from the image).
+    """
+    import dataclasses
+    import io as _bytes_io
+
+    from PIL import Image
+
+    from .io import save_mesh, write_atomic
+
+    if atlas_image:
+        stem = os.path.splitext(os.path.abspath(path))[0]
+        textures = []
+        for i, tex in enumerate(mesh.textures):
+            w, h = tex.size
+            image = f"{stem}_{tex.name}.png" if len(mesh.textures) > 1 else f"{stem}_atlas.png"
+            buf = _bytes_io.BytesIO()
+            Image.new("L", (w, h), 128).save(buf, format="PNG", optimize=True)
+            write_atomic(image, buf.getvalue())
+            textures.append(dataclasses.replace(tex, image=image))
+        mesh = mesh.replace(textures=tuple(textures))
+    return save_mesh(mesh, path)
+
+
+@cli.command("unwrap", epilog=_METHOD_EXIT_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Output mesh: .obj (+ .mtl), .glb or .ply.")  # fmt: skip
+@click.option("-m", "--method", default="xatlas", show_default=True,
+              help="Unwrapping method (see --list-methods).")  # fmt: skip
+@click.option("-O", "--option", "options", multiple=True, metavar="KEY=VALUE",
+              help="A method or pack option, e.g. -O padding=2 (repeatable).")  # fmt: skip
+@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to read.")
+@click.option("--timeout", type=float, default=600.0, show_default=True,
+              help="Seconds before the method's worker is killed (0: no limit).")  # fmt: skip
+@click.option("--atlas-image/--no-atlas-image", default=True, show_default=True,
+              help="Also write a blank W x H PNG per atlas, referenced by the material, so "
+                   "that the atlas size travels with the file.")  # fmt: skip
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
+@click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
+              callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
+@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def unwrap_command(
+    mesh, output, method, options, uv_set, timeout, atlas_image, as_json, quiet, no_progress, debug,
+):  # fmt: skip
+    """Write MESH with a new UV layout to OUTPUT: same geometry, new UVs, one atlas.
+
+    The method runs in a worker process, so a crash inside a native library is
+    reported, not fatal.  Every method's charts are packed by xatlas; the
+    atlas is W x H texels (rarely square) and the UVs are normalized by each:
+    the blank OUTPUT_atlas.png of that size carries it (or, with
+    --no-atlas-image, score the output with --texture-size WxH as printed).
+    """
+    from .api import score_mesh
+    from .compare import run_isolated
+    from .errors import InvalidOptionError, SampeffError
+    from .unwrap import resolve_options
+
+    _check_output_suffix(output)
+    opts = _parse_key_values(options)
+    try:
+        resolved = resolve_options(method, opts)
+    except InvalidOptionError as err:
+        raise click.UsageError(str(err)) from None
+    err_console = _stderr_console()
+    errors, results = [], []
+    try:
+        source = _load_for_unwrap(mesh, uv_set)
+        bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
+        with bar:
+            progress = None if tick is None else (lambda d, t: tick(method, d, t))
+            out, info, seconds = run_isolated(
+                source, method, timeout=timeout, progress=progress, **opts
+            )
+        written = _save_layout(out, output, atlas_image=atlas_image)
+        report = score_mesh(out)
+        w, h = info.atlas_size
+        results.append({
+            "source": str(mesh), "output": written, "method": method, "options": resolved,
+            "time": seconds, "n_faces": out.n_faces, "n_charts": info.n_charts,
+            "atlas_size": [w, h], "n_atlases": info.n_atlases,
+            "n_fallback_charts": info.n_fallback_charts, "notes": list(out.notes),
+            "scores": report.scores.as_dict(), "defects": dict(report.defects),
+        })  # fmt: skip
+    except (SampeffError, OSError) as err:
+        errors.append(_error_entry(mesh, err))
+        click.echo(f"sampeff: {_error_message(mesh, err)}", err=True)
+    except Exception as err:  # a bug
+        if debug:
+            raise
+        errors.append(_error_entry(mesh, err))
+        click.echo(f"sampeff: internal error on {mesh}: {type(err).__name__}: {err} "
+                   "(re-run with --debug for the traceback)", err=True)  # fmt: skip
+        if as_json:
+            _print_json(_json_doc("error", results, errors))
+        sys.exit(EXIT_INTERNAL)
+    if as_json:
+        _print_json(_json_doc("ok" if results else "error", results, errors))
+    elif results:
+        from .report import format_number
+
+        r = results[0]
+        s = r["scores"]
+        click.echo(
+            f"{r['output']}: {method} in {r['time']:.2f} s, {r['n_charts']} charts, atlas "
+            f"{w}x{h} (score it with --texture-size {w}x{h}); efficiency_inf "
+            f"{format_number(s['efficiency_inf'])}, efficiency_2 {format_number(s['efficiency_2'])}, "
+            f"M_inf {format_number(s['M_inf'])}, utilization {format_number(s['utilization'])}"
+        )
+        if not quiet:
+            for note in r["notes"]:
+                click.echo(f"note: {mesh}: {note}", err=True)
+    if errors:
+        sys.exit(EXIT_INPUT)
+
+
+@cli.command("compare", epilog=_METHOD_EXIT_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option("--methods", "methods", metavar="LIST",
+              help="Comma-separated methods, each NAME or NAME:KEY=VALUE:...; 'all' for every "
+                   "method (default: all but meshlab-iso, which is not deterministic).")  # fmt: skip
+@click.option("-O", "--option", "options", multiple=True, metavar="KEY=VALUE",
+              help="An option for every method that has it, e.g. -O padding=2 (repeatable).")  # fmt: skip
+@click.option("--rank-by", default="efficiency_inf", show_default=True, metavar="KEY",
+              help="Score to rank by: efficiency_inf, efficiency_2, M_inf, M_2, M_p99, "
+                   "min_isotropy, density_min, density_p01, utilization, seam_length, n_charts, "
+                   "n_foldovers, time, ...")  # fmt: skip
+@click.option("--timeout", type=float, default=600.0, show_default=True,
+              help="Seconds per method before its worker is killed (0: no limit).")  # fmt: skip
+@click.option("-j", "--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
+              help="Methods run at once, each in its own process.")  # fmt: skip
+@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to read.")
+@click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
+@click.option("--output-dir", type=click.Path(file_okay=False), metavar="DIR",
+              help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
+@click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
+              callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
+@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def compare_command(
+    mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, as_json, quiet,
+    no_progress, debug,
+):  # fmt: skip
+    """Unwrap MESH with several methods and rank the layouts by their scores.
+
+    Each method runs in its own worker process with a timeout: one that
+    fails, crashes (the exit signal is reported) or hangs is listed as failed
+    and the others go on.  All charts are packed by xatlas with the same
+    pack options.  Rows are sorted by --rank-by (efficiency_inf by default:
+    surface area over the texels needed for the layout's worst-case density,
+    1 = isometric and fully packed); ties go to efficiency_2.
+    """
+    from .compare import RANK_KEYS, compare
+    from .errors import InvalidOptionError, SampeffError
+    from .unwrap import DEFAULT_METHODS, METHODS
+
+    if rank_by not in RANK_KEYS:
+        raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+    if methods is None:
+        specs = list(DEFAULT_METHODS)
+    elif methods.strip() == "all":
+        specs = list(METHODS)
+    else:
+        specs = [m for m in (x.strip() for x in methods.split(",")) if m]
+        if not specs:
+            raise click.UsageError("--methods: expected at least one method")
+    opts = _parse_key_values(options)
+    err_console = _stderr_console()
+    try:
+        from .compare import _method_specs
+
+        _method_specs(specs, opts)  # unknown methods and options are usage errors
+    except InvalidOptionError as err:
+        raise click.UsageError(str(err)) from None
+    errors = []
+    ranking = None
+    try:
+        source = _load_for_unwrap(mesh, uv_set)
+        bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
+        with bar:
+            ranking = compare(
+                source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
+                score_options={"strict": strict}, progress=tick,
+            )  # fmt: skip
+        if output_dir:
+            os.makedirs(output_dir, exist_ok=True)
+            stem = os.path.splitext(os.path.basename(mesh))[0]
+            for e in ranking.entries:
+                if e.mesh is not None:
+                    name = f"{stem}.{_safe_label(e.label)}.obj"
+                    _save_layout(e.mesh, os.path.join(output_dir, name))
+    except (SampeffError, OSError) as err:
+        errors.append(_error_entry(mesh, err))
+        click.echo(f"sampeff: {_error_message(mesh, err)}", err=True)
+    except Exception as err:  # a bug
+        if debug:
+            raise
+        errors.append(_error_entry(mesh, err))
+        click.echo(f"sampeff: internal error on {mesh}: {type(err).__name__}: {err} "
+                   "(re-run with --debug for the traceback)", err=True)  # fmt: skip
+        if as_json:
+            _print_json(_json_doc("error", [], errors))
+        sys.exit(EXIT_INTERNAL)
+    failed = [] if ranking is None else [e for e in ranking.entries if e.status != "ok"]
+    for e in failed:
+        errors.append({"code": "method_failed", "path": str(mesh), "method": e.label,
+                       "message": f"{e.label}: {e.reason}"})  # fmt: skip
+    n_ok = 0 if ranking is None else len(ranking.entries) - len(failed)
+    status = "error" if not n_ok else "partial" if failed else "ok"
+    if as_json:
+        _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
+    elif ranking is not None:
+        _print_ranking(ranking, quiet)
+    if not n_ok:
+        sys.exit(EXIT_INPUT)
+
+
+@cli.command("rank", epilog=EXIT_CODES_HELP)
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--uv-set", "uv_sets", multiple=True, type=click.IntRange(0), metavar="N",
+              help="UV set(s) to rank, repeatable (glTF TEXCOORD_N; default 0).")  # fmt: skip
+@click.option("--rank-by", default="efficiency_inf", show_default=True, metavar="KEY",
+              help="Score to rank by (see `sampeff compare --help`).")  # fmt: skip
+@click.option("--texture-size", callback=_parse_size, metavar="WxH",
+              help="Texture size for every layout (default: each image's size, else 1024x1024).")  # fmt: skip
+@click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
+@click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def rank_command(files, uv_sets, rank_by, texture_size, strict, as_json, quiet, debug):
+    """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
+
+    Every layout must have the geometry of the first one (same triangles,
+    positions matched within float32 rounding); a file that does not, or
+    cannot be read, is refused with the reason and the others are ranked.
+    """
+    from .api import load
+    from .compare import RANK_KEYS, check_same_geometry, rank_layouts
+    from .errors import SampeffError
+
+    if rank_by not in RANK_KEYS:
+        raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+    sets = list(uv_sets) or [0]
+    layouts, labels, errors = [], [], []
+    internal = False
+    for path in files:
+        for n in sets:
+            label = path if len(sets) == 1 else f"{path} [uv {n}]"
+            try:
+                m = load(path, uv_set=n)
+                if layouts:
+                    check_same_geometry(layouts[0], m)
+                layouts.append(m)
+                labels.append(label)
+            except (SampeffError, OSError) as err:
+                errors.append(_error_entry(path, err))
+                click.echo(f"sampeff: {_error_message(path, err)}", err=True)
+            except Exception as err:  # a bug
+                if debug:
+                    raise
+                internal = True
+                errors.append(_error_entry(path, err))
+                click.echo(f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
+                           "(re-run with --debug for the traceback)", err=True)  # fmt: skip
+    ranking = None
+    if layouts:
+        ranking = rank_layouts(
+            layouts, labels, rank_by=rank_by,
+            score_options={"strict": strict, "texture_size": texture_size},
+        )  # fmt: skip
+    status = "error" if ranking is None else "partial" if errors else "ok"
+    if as_json:
+        _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
+    elif ranking is not None:
+        _print_ranking(ranking, quiet)
+    if internal:
+        sys.exit(EXIT_INTERNAL)
+    if errors:
+        sys.exit(EXIT_INPUT)
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
     try:

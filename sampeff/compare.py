@@ -606,7 +606,7 @@ def check_same_geometry(reference, other, *, rtol=1e-6):
     >>> check_same_geometry(a, b)
     Traceback (most recent call last):
     ...
-    sampeff.errors.GeometryMismatchError: b.obj: geometry differs from a.obj: the result moved vertices: vertex 2 at [0.0, 2.0, 0.0] matches no input vertex (1 such)
+    sampeff.errors.GeometryMismatchError: b.obj: geometry differs from a.obj: vertex 2 at [0.0, 2.0, 0.0] is at no vertex of the reference (within 1.53e-06; 1 such)
     """
     from .unwrap import match_faces
 

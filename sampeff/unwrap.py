@@ -375,13 +375,22 @@ def _pack_layout(vertices, faces, layout, opts) -> _Packed:
         centre[:, d] = np.bincount(chart_of_uv, weights=new_uv[:, d], minlength=n_charts)
     centre /= np.maximum(count, 1)[:, None]
     new_uv = (new_uv - centre[chart_of_uv]) * s[chart_of_uv, None]
+    pack_opts = dict(opts)
+    area = float(np.abs(_uv_areas(new_uv, new_faces)).sum())
+    if opts["texels_per_unit"] == 0 and area > 0:
+        # xatlas halves the area of UV-mesh charts (triangleArea() already has the 1/2 and
+        # addUvMeshCharts multiplies by 0.5 again), so its own estimate would give UV
+        # layouts sqrt(2) more texels per unit than xatlas's charts: estimate it here, as
+        # xatlas does for a mesh (resolution or 1024 at 75% utilization), single atlas
+        pack_opts["texels_per_unit"] = (opts["resolution"] or 1024) * math.sqrt(0.75 / area) * g
+        pack_opts["resolution"] = 0
     atlas = xatlas.Atlas()
     atlas.add_uv_mesh(
         np.ascontiguousarray(new_uv, dtype=np.float32),
         np.ascontiguousarray(new_faces, dtype=np.uint32),
         np.ascontiguousarray(labels[:, None], dtype=np.uint32),
     )
-    atlas.generate(xatlas.ChartOptions(), _pack_options(opts, g))
+    atlas.generate(xatlas.ChartOptions(), _pack_options(pack_opts, g))
     out_uv, out_faces, face_atlas = _atlas_result(atlas, new_faces)
     return _Packed(
         out_uv, out_faces, face_atlas, (int(atlas.width), int(atlas.height)),
@@ -504,7 +513,7 @@ def _segment(vertices, faces, base, opts):
     """Chart label of every face (-1: left out) and a sentence on where they came from."""
     how = opts["charts"]
     if how == "xatlas":
-        atlas, _ = _xatlas_atlas(vertices, faces, base, {**opts, "use_input_mesh_uvs": False})
+        atlas, _ = _xatlas_atlas(vertices, faces, base, opts)
         labels = np.full(len(faces), -1, dtype=np.int64)
         for i in range(atlas.get_mesh_chart_count(0)):
             labels[np.asarray(atlas.get_mesh_chart(0, i).faces, dtype=np.int64)] = i
@@ -641,7 +650,8 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
         The same triangles in any order, corners rotated or reversed,
         vertices duplicated or renumbered.
     rtol : float
-        Positions match within ``rtol`` times the bounding-box diagonal.
+        Positions match within ``rtol`` times the bounding-box diagonal, plus
+        float32 rounding of the largest coordinate (GLB stores float32).
 
     Returns
     -------
@@ -652,7 +662,8 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
     Raises
     ------
     MethodFailedError
-        The triangles differ (count, a vertex without a match, a missing face).
+        The triangles differ (count, a vertex without a match, a missing face);
+        the message says how.
 
     Examples
     --------
@@ -668,21 +679,21 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
     other_vertices = np.asarray(other_vertices, dtype=np.float64)
     other_faces = np.asarray(other_faces, dtype=np.int64)
     if other_faces.shape != faces.shape:
-        raise MethodFailedError(
-            f"the result has {len(other_faces)} triangles, the mesh {len(faces)}"
-        )
+        raise MethodFailedError(f"{len(other_faces)} triangles instead of {len(faces)}")
     from .charts import weld_by_value
 
     vid, n_v = weld_by_value(vertices)
     pos = np.zeros((n_v, 3))
     pos[vid] = vertices
     diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
-    dist, near = cKDTree(pos).query(other_vertices, distance_upper_bound=rtol * diag + 1e-300)
+    big = float(np.abs(vertices).max()) if len(vertices) else 0.0
+    tol = rtol * diag + 1.2e-7 * big + 1e-300
+    dist, near = cKDTree(pos).query(other_vertices, distance_upper_bound=tol)
     if np.isinf(dist).any():
         bad = int(np.flatnonzero(np.isinf(dist))[0])
         raise MethodFailedError(
-            f"the result moved vertices: vertex {bad} at {other_vertices[bad].tolist()} "
-            f"matches no input vertex ({int(np.isinf(dist).sum())} such)"
+            f"vertex {bad} at {other_vertices[bad].tolist()} is at no vertex of the reference "
+            f"(within {tol:.3g}; {int(np.isinf(dist).sum())} such)"
         )
     a = np.sort(vid[faces], axis=1)
     mapped = near[other_faces]
@@ -691,12 +702,12 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
     ib = np.lexsort(b.T[::-1])
     if not np.array_equal(a[ia], b[ib]):
         n_bad = int((a[ia] != b[ib]).any(axis=1).sum())
-        raise MethodFailedError(f"the result changed the triangles ({n_bad} differ)")
+        raise MethodFailedError(f"other triangles ({n_bad} of {len(faces)} differ)")
     j = np.empty(len(faces), dtype=np.int64)
     j[ia] = ib
     eq = vid[faces][:, :, None] == mapped[j][:, None, :]  # (n, k, c)
     if not eq.any(axis=2).all():
-        raise MethodFailedError("the result has degenerate triangles the mesh does not have")
+        raise MethodFailedError("degenerate triangles that the reference does not have")
     return 3 * j[:, None] + eq.argmax(axis=2)
 
 
@@ -835,7 +846,7 @@ METHODS: dict[str, Method] = {
         run=_meshlab_whole(
             [("generate_voronoi_atlas_parametrization",
               {"regionnum": "regionnum", "overlapflag": "overlapflag"})],
-            "MeshLab Voronoi atlas",
+            "MeshLab Voronoi atlas", refines=True,
         ),
     ),  # fmt: skip
     "meshlab-trivial": Method(

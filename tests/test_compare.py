@@ -1,0 +1,245 @@
+"""sampeff.compare and the unwrap / compare / rank commands: workers, crashes, ranking."""
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+import sampeff
+from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, _save_layout, main
+from sampeff.compare import (
+    RANK_KEYS,
+    Entry,
+    check_same_geometry,
+    compare,
+    parse_method_spec,
+    rank_entries,
+    rank_layouts,
+)
+from sampeff.errors import GeometryMismatchError, InvalidOptionError
+from sampeff.io import load_mesh, save_mesh
+from sampeff.report import format_number
+from sampeff.unwrap import unwrap
+
+import shapes
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    return shapes.capped_cylinder(24, 6)
+
+
+@pytest.fixture
+def cylinder_obj(tmp_path, cylinder):
+    # the loaders need some UVs; unwrap ignores them
+    path = tmp_path / "cylinder.obj"
+    save_mesh(shapes.with_planar_uv(*cylinder), path)
+    return path
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_crashing_method_is_reported_and_the_others_go_on(cylinder):
+    ranking = compare(
+        cylinder,
+        ["xatlas", ("segfault", shapes.crash_segfault), ("exit", shapes.crash_exit),
+         ("raise", shapes.fail_raise), "lscm"],
+        timeout=300, jobs=2,
+    )  # fmt: skip
+    by = {e.label: e for e in ranking.entries}
+    assert by["xatlas"].status == by["lscm"].status == "ok"
+    assert {by["xatlas"].rank, by["lscm"].rank} == {1, 2}
+    assert by["segfault"].status == "failed" and "SIGSEGV" in by["segfault"].reason
+    assert by["exit"].status == "failed" and "code 3" in by["exit"].reason
+    assert "ValueError: the test method refuses this mesh" in by["raise"].reason
+    assert [e.status for e in ranking.entries] == ["ok", "ok", "failed", "failed", "failed"]
+    assert all(e.rank is None for e in ranking.entries[2:])
+
+
+def test_a_hanging_method_is_killed_at_its_timeout(cylinder):
+    (entry,) = compare(cylinder, [("hang", shapes.hang)], timeout=3).entries
+    assert entry.status == "failed" and "timed out after 3 s" in entry.reason
+    assert 3 <= entry.time < 60
+
+
+def test_progress_reports_start_and_end(cylinder):
+    seen = []
+    compare(cylinder, ["xatlas"], progress=lambda label, done, total: seen.append((label, done, total)))
+    assert seen[0] == ("xatlas", 0, 0) and seen[-1] == ("xatlas", 1, 1)
+    assert any(t > 1 for _, _, t in seen)  # the method's own steps came through the pipe
+
+
+def _entry(label, eff_inf, eff_2=0.5, status="ok"):
+    class Scores:
+        efficiency_inf = eff_inf
+        efficiency_2 = eff_2
+        M_inf = 1.0 / eff_inf if eff_inf else math.inf
+
+    class Report:
+        scores = Scores()
+        defects = {"n_charts": 1, "n_foldovers": 0}
+
+    return Entry(label, "x", {}, status, report=Report() if status == "ok" else None)
+
+
+def test_rank_entries_order_nan_failures_ties():
+    entries = [
+        _entry("a", 0.5), _entry("b", 0.9), _entry("nan", math.nan), _entry("dead", 0, status="failed"),
+        _entry("tie-low", 0.7, eff_2=0.1), _entry("tie-high", 0.7, eff_2=0.6),
+    ]  # fmt: skip
+    ordered = rank_entries(entries, "efficiency_inf")
+    assert [e.label for e in ordered] == ["b", "tie-high", "tie-low", "a", "nan", "dead"]
+    assert [e.rank for e in ordered] == [1, 2, 3, 4, 5, None]
+    lower = rank_entries(entries, "M_inf")  # lower is better
+    assert [e.label for e in lower][:4] == ["b", "tie-high", "tie-low", "a"]
+    assert RANK_KEYS["M_inf"] is False and RANK_KEYS["efficiency_inf"] is True
+    with pytest.raises(InvalidOptionError, match="rank_by: expected one of"):
+        rank_entries(entries, "beauty")
+
+
+def test_method_specs():
+    assert parse_method_spec(" slim:energy=arap ") == ("slim:energy=arap", "slim", {"energy": "arap"})
+    with pytest.raises(InvalidOptionError, match="expected key=value"):
+        parse_method_spec("slim:arap")
+    with pytest.raises(InvalidOptionError, match="method: expected one of"):
+        parse_method_spec("maya")
+
+
+def test_compare_json_ranking_follows_the_scores(capsys, cylinder_obj):
+    code, out, err = run(
+        capsys, "compare", cylinder_obj, "--json", "-O", "padding=1",
+        "--methods", "xatlas,lscm,harmonic,arap:energy=spokes",
+    )  # fmt: skip
+    assert code == EXIT_OK, err
+    doc = json.loads(out)
+    assert doc["schema_version"] == sampeff.SCHEMA_VERSION and doc["status"] == "partial"
+    (res,) = doc["results"]
+    assert res["rank_by"] == "efficiency_inf" and res["higher_is_better"] is True
+    entries = res["entries"]
+    ok = [e for e in entries if e["status"] == "ok"]
+    assert [e["rank"] for e in ok] == [1, 2, 3]
+    effs = [e["scores"]["efficiency_inf"] for e in ok]
+    assert effs == sorted(effs, reverse=True)
+    assert all(e["options"]["padding"] == 1 for e in entries)
+    assert all(e["time"] > 0 and e["seam_length"] > 0 for e in ok)
+    assert all(e["atlas_size"] == e["textures"][0]["size"] for e in ok)
+    (failed,) = [e for e in entries if e["status"] == "failed"]
+    assert failed["label"] == "arap:energy=spokes" and "crashes libigl" in failed["reason"]
+    (error,) = doc["errors"]
+    assert error["code"] == "method_failed" and error["method"] == "arap:energy=spokes"
+
+
+def test_compare_table_rows_are_in_rank_order(capsys, cylinder_obj):
+    code, out, _ = run(capsys, "compare", cylinder_obj, "--methods", "lscm,xatlas,slim",
+                       "--rank-by", "M_2")  # fmt: skip
+    assert code == EXIT_OK
+    assert "ranked by M_2 (lower is better)" in out
+    rows = [line for line in out.splitlines() if re.match(r"^\W*\d+\W+(lscm|xatlas|slim)\b", line)]
+    assert len(rows) == 3
+    cells = [[c.strip() for c in re.split(r"[│|]", row) if c.strip()] for row in rows]
+    assert [c[0] for c in cells] == ["1", "2", "3"]
+    m2 = [float(c[4]) for c in cells]  # rank, layout, size, M_inf, M_2
+    assert m2 == sorted(m2)
+
+
+def test_compare_usage_errors(capsys, cylinder_obj):
+    assert run(capsys, "compare", cylinder_obj, "--methods", "blender")[0] == EXIT_USAGE
+    code, _, err = run(capsys, "compare", cylinder_obj, "--methods", "xatlas", "-O", "energy=arap")
+    assert code == EXIT_USAGE and "accepted by none" in err
+    assert run(capsys, "compare", cylinder_obj, "--rank-by", "beauty")[0] == EXIT_USAGE
+    assert run(capsys, "compare", cylinder_obj, "-O", "padding")[0] == EXIT_USAGE
+
+
+def test_unwrap_command_writes_the_geometry_with_new_uvs(capsys, tmp_path, cylinder_obj, cylinder):
+    out_path = tmp_path / "out.obj"
+    code, out, err = run(capsys, "unwrap", cylinder_obj, "-m", "slim", "-o", out_path, "--json")
+    assert code == EXIT_OK, err
+    (res,) = json.loads(out)["results"]
+    m = load_mesh(out_path)
+    check_same_geometry(load_mesh(cylinder_obj), m)
+    assert m.uv.min() >= 0 and m.uv.max() <= 1
+    before = load_mesh(cylinder_obj)
+    assert not np.allclose(m.uv[m.uv_faces], before.uv[before.uv_faces])
+    w, h = res["atlas_size"]
+    # the atlas PNG carries the size: the file scores as the library's mesh did
+    assert m.textures[0].size == (w, h) and (tmp_path / "out_atlas.png").exists()
+    rescored = sampeff.score(m).scores
+    assert rescored.efficiency_inf == pytest.approx(res["scores"]["efficiency_inf"], rel=1e-5)
+    code, out, _ = run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.glb", "--no-atlas-image")
+    assert code == EXIT_OK and "--texture-size {}x{}".format(*load_size(out)) in out
+    assert not (tmp_path / "x_atlas.png").exists()
+
+
+def load_size(text):
+    w, h = re.search(r"atlas (\d+)x(\d+)", text).groups()
+    return int(w), int(h)
+
+
+def test_unwrap_command_errors(capsys, tmp_path, cylinder_obj):
+    assert run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.stl")[0] == EXIT_USAGE
+    assert run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.obj", "-O", "k=2")[0] == EXIT_USAGE
+    code, _, err = run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.obj", "-m", "arap",
+                       "-O", "energy=spokes")  # fmt: skip
+    assert code == EXIT_INPUT and "crashes libigl" in err
+    code, _, err = run(capsys, "unwrap", tmp_path / "none.obj", "-o", tmp_path / "x.obj")
+    assert code == EXIT_INPUT and "none.obj" in err
+    assert not (tmp_path / "x.obj").exists()
+
+
+@pytest.fixture(scope="module")
+def two_layouts(cylinder):
+    return unwrap(cylinder, "xatlas"), unwrap(cylinder, "harmonic")
+
+
+def test_rank_follows_the_scores_and_accepts_other_vertex_orders(capsys, tmp_path, two_layouts):
+    a, b = two_layouts
+    pa, pb = tmp_path / "a.obj", tmp_path / "b.glb"  # GLB: float32, vertices split per corner
+    _save_layout(a, pa)
+    _save_layout(b, pb)
+    code, out, err = run(capsys, "rank", pb, pa, "--json")
+    assert code == EXIT_OK, err
+    entries = json.loads(out)["results"][0]["entries"]
+    effs = [e["scores"]["efficiency_inf"] for e in entries]
+    assert effs == sorted(effs, reverse=True)
+    assert [e["label"] for e in entries] == [str(pa), str(pb)]  # xatlas beats harmonic here
+    ranking = rank_layouts([b, a], ["harmonic", "xatlas"])
+    assert [e.label for e in ranking.entries] == ["xatlas", "harmonic"]
+    assert ranking.entries[0].value("efficiency_inf") == pytest.approx(effs[0], rel=1e-4)
+
+
+def test_rank_refuses_other_geometry(capsys, tmp_path, two_layouts, cylinder):
+    a, _ = two_layouts
+    moved = a.replace(vertices=a.vertices + np.where(np.arange(len(a.vertices))[:, None] == 5, 0.01, 0))
+    other = unwrap(shapes.capped_cylinder(24, 7), "xatlas")
+    paths = [tmp_path / n for n in ("a.obj", "moved.obj", "other.obj")]
+    for m, p in zip((a, moved, other), paths):
+        _save_layout(m, p)
+    code, out, err = run(capsys, "rank", *paths, "--json")
+    assert code == EXIT_INPUT
+    doc = json.loads(out)
+    assert doc["status"] == "partial"
+    assert [e["code"] for e in doc["errors"]] == ["geometry_mismatch", "geometry_mismatch"]
+    assert "moved.obj: geometry differs from" in doc["errors"][0]["message"]
+    assert "other.obj" in doc["errors"][1]["message"] and "triangles" in doc["errors"][1]["message"]
+    assert [e["label"] for e in doc["results"][0]["entries"]] == [str(paths[0])]
+    code, out, err = run(capsys, "rank", paths[0], paths[2])
+    assert code == EXIT_INPUT and "geometry differs" in err
+    with pytest.raises(GeometryMismatchError, match="geometry differs"):
+        rank_layouts([a, moved])
+
+
+def test_check_same_geometry_tolerates_float32_and_renumbering(cylinder):
+    a = unwrap(cylinder, "xatlas")
+    perm = np.random.default_rng(3).permutation(a.n_vertices)
+    inv = np.argsort(perm)
+    b = a.replace(vertices=a.vertices[perm].astype(np.float32).astype(np.float64),
+                  faces=inv[a.faces][:, ::-1], uv_faces=a.uv_faces[:, ::-1])  # fmt: skip
+    check_same_geometry(a, b)
+    with pytest.raises(GeometryMismatchError, match="triangles"):
+        check_same_geometry(a, a.subset(np.arange(a.n_faces) > 0))
