@@ -23,6 +23,7 @@ from .mesh import Texture, UVMesh, make_uvmesh
 from .report import SCHEMA_VERSION, Report
 from .score import SCORE_NAMES, Scores
 from .stretch import FaceMetrics, face_metrics
+from .unwrap import unwrap  # the function; the module stays importlib.import_module("sampeff.unwrap")
 
 __version__ = "0.1.0"
 
@@ -45,4 +46,5 @@ __all__ = [
     "score",
     "score_file",
     "score_mesh",
+    "unwrap",
 ]

@@ -428,7 +428,7 @@ def unwrap_command(
     --no-atlas-image, score the output with --texture-size WxH as printed).
     """
     from .api import score_mesh
-    from .compare import run_isolated
+    from .worker import run_isolated
     from .errors import InvalidOptionError, SampeffError
     from .unwrap import resolve_options
 
@@ -545,9 +545,9 @@ def compare_command(
     opts = _parse_key_values(options)
     err_console = _stderr_console()
     try:
-        from .compare import _method_specs
+        from .compare import method_specs
 
-        _method_specs(specs, opts)  # unknown methods and options are usage errors
+        method_specs(specs, opts)  # unknown methods and options are usage errors
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
     errors = []

@@ -25,9 +25,6 @@ Given the same options the ranking is deterministic (xatlas is).
 from __future__ import annotations
 
 import math
-import multiprocessing
-import signal
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,6 +33,7 @@ import numpy as np
 
 from .errors import GeometryMismatchError, InvalidOptionError, MethodFailedError, SampeffError
 from .mesh import UVMesh
+from .worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
 __all__ = [
     "DEFAULT_RANK_BY",
@@ -45,18 +43,18 @@ __all__ = [
     "Ranking",
     "check_same_geometry",
     "compare",
+    "match_faces",
+    "method_specs",
     "parse_method_spec",
     "rank_entries",
     "rank_layouts",
-    "run_isolated",
-    "ranking_table",
     "ranking_lines",
+    "ranking_table",
+    "run_isolated",
 ]
 
 #: the score layouts are ranked by, unless told otherwise
 DEFAULT_RANK_BY = "efficiency_inf"
-#: seconds a method may run in its worker before it is killed
-DEFAULT_TIMEOUT = 600.0
 
 #: rank keys: True where higher is better
 RANK_KEYS = {
@@ -77,9 +75,6 @@ RANK_KEYS = {
     "n_foldovers": False,
     "time": False,
 }
-
-#: modules a worker imports before its clock starts, by method family
-_FAMILY_IMPORTS = {"xatlas": ("xatlas",), "libigl": ("xatlas", "igl"), "pymeshlab": ("xatlas", "igl", "pymeshlab")}
 
 
 @dataclass
@@ -202,220 +197,6 @@ def parse_method_spec(spec):
 
 
 # ---------------------------------------------------------------------------
-# the worker
-
-
-def _worker(conn, method, mesh, options, family, log_path):
-    """Run one method in a worker process; report progress and the result through ``conn``.
-
-    The worker's stdout and stderr (native libraries print there) go to
-    ``log_path``: the caller's stdout carries results only, and the log's
-    tail explains a crash.
-    """
-    import importlib
-    import os
-    import sys
-
-    log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os.dup2(log, 1)
-    os.dup2(log, 2)
-    os.close(log)
-    try:
-        for name in _FAMILY_IMPORTS.get(family, ()):
-            importlib.import_module(name)
-        from .unwrap import unwrap_with_info
-
-        def tick(done, total):
-            conn.send(("progress", int(done), int(total)))
-
-        t0 = time.perf_counter()
-        if callable(method):
-            out, info = method(mesh, **options), None
-        else:
-            out, info = unwrap_with_info(mesh, method, progress=tick, **options)
-        seconds = time.perf_counter() - t0
-        conn.send(("ok", out, info, seconds))
-    except SampeffError as err:
-        conn.send(("error", f"{err}"))
-    except Exception as err:  # a method's own failure, reported with its type
-        conn.send(("error", f"{type(err).__name__}: {err}"))
-    finally:
-        conn.close()
-
-
-def _exit_reason(code):
-    if code is None:
-        return "worker vanished"
-    if code < 0:
-        try:
-            name = signal.Signals(-code).name
-        except ValueError:
-            name = f"signal {-code}"
-        return f"crashed ({name}, exit signal {-code})"
-    return f"worker exited with code {code} before reporting a result"
-
-
-def _log_tail(path, n=300):
-    try:
-        with open(path, "rb") as fh:
-            fh.seek(0, 2)
-            size = fh.tell()
-            fh.seek(max(0, size - 4 * n))
-            text = fh.read().decode("utf-8", "replace")
-    except OSError:
-        return ""
-    lines = [" ".join(x.split()) for x in text.splitlines() if x.strip()]
-    tail = " | ".join(lines[-4:])
-    return tail[-n:]
-
-
-class _Job:
-    def __init__(self, ctx, index, label, method, mesh, options, family, timeout):
-        import tempfile
-
-        self.index, self.label, self.timeout = index, label, timeout
-        fd, self.log_path = tempfile.mkstemp(prefix="sampeff-worker-", suffix=".log")
-        import os
-
-        os.close(fd)
-        self.recv, send = ctx.Pipe(duplex=False)
-        self.proc = ctx.Process(
-            target=_worker, args=(send, method, mesh, options, family, self.log_path),
-            daemon=True,
-        )  # fmt: skip
-        self.proc.start()
-        send.close()
-        self.start = time.perf_counter()
-        self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
-
-    def elapsed(self):
-        return time.perf_counter() - self.start
-
-    def drain(self, progress):
-        """Read what the worker sent; True once a final result is in."""
-        try:
-            while self.result is None and self.recv.poll():
-                msg = self.recv.recv()
-                if msg[0] == "progress":
-                    if progress:
-                        progress(self.label, msg[1], msg[2])
-                elif msg[0] == "ok":
-                    self.result = msg
-                else:
-                    self.result = ("failed", msg[1], self.elapsed())
-        except (EOFError, OSError):
-            self.proc.join(5)
-            self.result = ("failed", self._died(), self.elapsed())
-        return self.result is not None
-
-    def _died(self):
-        reason = _exit_reason(self.proc.exitcode)
-        tail = _log_tail(self.log_path)
-        return f"{reason}; its last output: {tail}" if tail else reason
-
-    def check(self):
-        """Timeouts and silent deaths; True once the job is over."""
-        if self.result is not None:
-            return True
-        if not self.proc.is_alive():
-            self.proc.join()
-            if not self.drain(None):
-                self.result = ("failed", self._died(), self.elapsed())
-            return True
-        if self.timeout and self.elapsed() > self.timeout:
-            self.kill()
-            self.result = ("failed", f"timed out after {self.timeout:g} s (killed)", self.elapsed())
-            return True
-        return False
-
-    def kill(self):
-        if self.proc.is_alive():
-            self.proc.kill()
-        self.proc.join(5)
-
-    def close(self):
-        import os
-
-        self.kill()
-        self.recv.close()
-        try:
-            os.unlink(self.log_path)
-        except OSError:
-            pass
-
-
-def _run_jobs(mesh, specs, *, timeout, jobs, progress):
-    """Run (label, method, options, family) specs in workers; results in spec order."""
-    from multiprocessing.connection import wait
-
-    ctx = multiprocessing.get_context("spawn")
-    pending = list(enumerate(specs))
-    active, results = [], [None] * len(specs)
-    try:
-        while pending or active:
-            while pending and len(active) < max(int(jobs), 1):
-                i, (label, method, options, family) = pending.pop(0)
-                if progress:
-                    progress(label, 0, 0)
-                active.append(_Job(ctx, i, label, method, mesh, options, family, timeout))
-            wait([j.recv for j in active] + [j.proc.sentinel for j in active], timeout=0.2)
-            for job in list(active):
-                job.drain(progress)
-                if job.check():
-                    results[job.index] = job.result
-                    active.remove(job)
-                    job.close()
-                    if progress:
-                        progress(job.label, 1, 1)
-    finally:
-        for job in active:
-            job.close()
-    return results
-
-
-def run_isolated(mesh, method="xatlas", *, timeout=DEFAULT_TIMEOUT, progress=None, **options):
-    """:func:`sampeff.unwrap.unwrap_with_info` in a worker process, so a crash cannot take the caller down.
-
-    Parameters
-    ----------
-    mesh : UVMesh or (vertices, faces)
-    method : str
-    timeout : float
-        Seconds before the worker is killed (0: no limit).
-    progress : callable(done, total), optional
-    **options
-        The method's options.
-
-    Returns
-    -------
-    mesh : UVMesh
-    info : UnwrapInfo
-    seconds : float
-        Time the method took in the worker.
-
-    Raises
-    ------
-    MethodFailedError
-        The method raised, crashed (the exit signal is named) or timed out.
-    InvalidOptionError
-        Unknown method or options (checked before a worker starts).
-    """
-    from .unwrap import METHODS, resolve_options
-
-    resolve_options(method, options)
-    tick = None if progress is None else (lambda label, done, total: progress(done, total))
-    (res,) = _run_jobs(
-        mesh, [(method, method, options, METHODS[method].family)],
-        timeout=timeout, jobs=1, progress=tick,
-    )  # fmt: skip
-    if res[0] != "ok":
-        raise MethodFailedError(f"{method}: {res[1]}")
-    return res[1], res[2], res[3]
-
-
-# ---------------------------------------------------------------------------
 # comparison and ranking
 
 
@@ -450,7 +231,9 @@ def rank_entries(entries, rank_by=DEFAULT_RANK_BY):
         Unknown rank key.
     """
     if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+        raise InvalidOptionError(
+            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
+        )
     sign = -1.0 if RANK_KEYS[rank_by] else 1.0
 
     def key(e):
@@ -474,7 +257,32 @@ def rank_entries(entries, rank_by=DEFAULT_RANK_BY):
     return ordered
 
 
-def _method_specs(methods, options):
+def method_specs(methods, options):
+    """Resolve method specs and shared options into what the workers run.
+
+    Parameters
+    ----------
+    methods : sequence
+        Specs (``name`` or ``name:key=value:...``) or ``(label, function)`` pairs.
+    options : dict or None
+        Options for every method that accepts them (a spec's own win).
+
+    Returns
+    -------
+    specs : list of (label, method, options, family, name)
+        ``method`` is the name or the function; ``name`` is None for functions.
+
+    Raises
+    ------
+    InvalidOptionError
+        Unknown method or option, a label listed twice, or a shared option
+        that no listed method accepts.
+
+    Examples
+    --------
+    >>> [s[:3] for s in method_specs(["xatlas", "slim:iterations=5"], {"padding": 2})][1][2]["iterations"]
+    5
+    """
     from .unwrap import METHODS, method_options, resolve_options
 
     specs, seen = [], set()
@@ -497,7 +305,7 @@ def _method_specs(methods, options):
     unknown = set(common) - used
     if unknown and specs and all(s[4] is not None for s in specs):
         raise InvalidOptionError(
-            f"option {sorted(unknown)[0]!r} is accepted by none of the methods "
+            f"option {min(unknown)!r} is accepted by none of the methods "
             f"{', '.join(s[0] for s in specs)}"
         )
     return specs
@@ -553,12 +361,12 @@ def compare(
     from .unwrap import DEFAULT_METHODS, _geometry
 
     if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
-    vertices, faces, base = _geometry(mesh)
-    specs = _method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
-    results = _run_jobs(
-        mesh, [s[:4] for s in specs], timeout=timeout, jobs=jobs, progress=progress
-    )
+        raise InvalidOptionError(
+            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
+        )
+    _, faces, base = _geometry(mesh)
+    specs = method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
+    results = run_jobs(mesh, [s[:4] for s in specs], timeout=timeout, jobs=jobs, progress=progress)
     entries = []
     for (label, _, opts, _, name), res in zip(specs, results):
         if res[0] == "ok":
@@ -575,7 +383,80 @@ def compare(
             e = Entry(label, name, opts, "failed", reason=res[1], time=res[2])
         entries.append(e)
     source = base.source if base is not None else "<arrays>"
-    return Ranking(source, int(len(faces)), rank_by, rank_entries(entries, rank_by))
+    return Ranking(source, len(faces), rank_by, rank_entries(entries, rank_by))
+
+
+def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
+    """Which face of another mesh is each face, and which of its corners is each corner.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float array
+    faces : (n_faces, 3) int array
+    other_vertices : (m_vertices, 3) float array
+    other_faces : (n_faces, 3) int array
+        The same triangles in any order, corners rotated or reversed,
+        vertices duplicated or renumbered.
+    rtol : float
+        Positions match within ``rtol`` times the bounding-box diagonal, plus
+        float32 rounding of the largest coordinate (GLB stores float32).
+
+    Returns
+    -------
+    corner : (n_faces, 3) int64 array
+        ``corner[i, k]`` is the flat index ``3 * j + c`` of the other mesh's
+        corner that is corner ``k`` of face ``i``.
+
+    Raises
+    ------
+    MethodFailedError
+        The triangles differ (count, a vertex without a match, a missing face);
+        the message says how.
+
+    Examples
+    --------
+    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]])
+    >>> match_faces(v, [[0, 1, 2], [1, 3, 2]], v[[3, 2, 1, 0]], [[2, 1, 0], [3, 2, 1]])
+    array([[3, 4, 5],
+           [0, 2, 1]])
+    """
+    from scipy.spatial import cKDTree
+
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    other_vertices = np.asarray(other_vertices, dtype=np.float64)
+    other_faces = np.asarray(other_faces, dtype=np.int64)
+    if other_faces.shape != faces.shape:
+        raise MethodFailedError(f"{len(other_faces)} triangles instead of {len(faces)}")
+    from .charts import weld_by_value
+
+    vid, n_v = weld_by_value(vertices)
+    pos = np.zeros((n_v, 3))
+    pos[vid] = vertices
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
+    big = float(np.abs(vertices).max()) if len(vertices) else 0.0
+    tol = rtol * diag + 1.2e-7 * big + 1e-300
+    dist, near = cKDTree(pos).query(other_vertices, distance_upper_bound=tol)
+    if np.isinf(dist).any():
+        bad = int(np.flatnonzero(np.isinf(dist))[0])
+        raise MethodFailedError(
+            f"vertex {bad} at {other_vertices[bad].tolist()} is at no vertex of the reference "
+            f"(within {tol:.3g}; {int(np.isinf(dist).sum())} such)"
+        )
+    a = np.sort(vid[faces], axis=1)
+    mapped = near[other_faces]
+    b = np.sort(mapped, axis=1)
+    ia = np.lexsort(a.T[::-1])
+    ib = np.lexsort(b.T[::-1])
+    if not np.array_equal(a[ia], b[ib]):
+        n_bad = int((a[ia] != b[ib]).any(axis=1).sum())
+        raise MethodFailedError(f"other triangles ({n_bad} of {len(faces)} differ)")
+    j = np.empty(len(faces), dtype=np.int64)
+    j[ia] = ib
+    eq = vid[faces][:, :, None] == mapped[j][:, None, :]  # (n, k, c)
+    if not eq.any(axis=2).all():
+        raise MethodFailedError("degenerate triangles that the reference does not have")
+    return 3 * j[:, None] + eq.argmax(axis=2)
 
 
 def check_same_geometry(reference, other, *, rtol=1e-6):
@@ -608,8 +489,6 @@ def check_same_geometry(reference, other, *, rtol=1e-6):
     ...
     sampeff.errors.GeometryMismatchError: b.obj: geometry differs from a.obj: vertex 2 at [0.0, 2.0, 0.0] is at no vertex of the reference (within 1.53e-06; 1 such)
     """
-    from .unwrap import match_faces
-
     try:
         match_faces(reference.vertices, reference.faces, other.vertices, other.faces, rtol=rtol)
     except MethodFailedError as err:
@@ -647,7 +526,9 @@ def rank_layouts(meshes, labels=None, *, rank_by=DEFAULT_RANK_BY, score_options=
     if not meshes:
         raise InvalidOptionError("rank_layouts: expected at least one layout, got none")
     if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+        raise InvalidOptionError(
+            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
+        )
     labels = [m.source for m in meshes] if labels is None else [str(x) for x in labels]
     if len(labels) != len(meshes):
         raise InvalidOptionError(f"labels: expected {len(meshes)}, got {len(labels)}")

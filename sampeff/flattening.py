@@ -26,13 +26,13 @@ from .errors import MethodFailedError
 __all__ = [
     "ARAP_ENERGIES",
     "SLIM_ENERGIES",
+    "arap_uv",
     "boundary_circle",
-    "tutte_uv",
     "harmonic_uv",
     "lscm_uv",
-    "arap_uv",
-    "slim_uv",
     "meshlab_uv",
+    "slim_uv",
+    "tutte_uv",
 ]
 
 #: SLIM's energies (``igl.MappingEnergyType``), by sampeff's option value
@@ -229,7 +229,9 @@ def lscm_uv(vertices, faces):
     return _finite(uv, "igl.lscm")
 
 
-def arap_uv(vertices, faces, *, iterations=100, energy="elements", with_dynamics=False, init="harmonic"):
+def arap_uv(
+    vertices, faces, *, iterations=100, energy="elements", with_dynamics=False, init="harmonic"
+):
     """libigl's as-rigid-as-possible parameterization, free boundary.
 
     Parameters
@@ -400,7 +402,9 @@ def meshlab_uv(vertices, faces, filter_name, **params):
 
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=np.asarray(faces, dtype=np.int32)))
+    ms.add_mesh(
+        pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=np.asarray(faces, dtype=np.int32))
+    )
     try:
         getattr(ms, filter_name)(**params)
     except pymeshlab.PyMeshLabException as err:

@@ -17,6 +17,7 @@ with the reason, so that the caller can fall back and say so.
 
 from __future__ import annotations
 
+import itertools
 from typing import NamedTuple
 
 import numpy as np
@@ -127,14 +128,12 @@ def mesh_topology(faces) -> Topology:
     if len(boundary):
         ids, inv = np.unique(boundary.ravel(), return_inverse=True)
         inv = inv.reshape(-1, 2)
-        g = sp.coo_matrix(
-            (np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(len(ids), len(ids))
-        )
+        g = sp.coo_matrix((np.ones(len(inv)), (inv[:, 0], inv[:, 1])), shape=(len(ids), len(ids)))
         n_loops = int(connected_components(g, directed=False)[0])
     return Topology(
         n_vertices=int(n_v),
-        n_edges=int(len(edges)),
-        n_faces=int(len(faces)),
+        n_edges=len(edges),
+        n_faces=len(faces),
         euler=int(n_v - len(edges) + len(faces)),
         n_boundary_loops=n_loops,
         n_nonmanifold_edges=int((count > 2).sum()),
@@ -168,9 +167,7 @@ def face_components(faces):
     _, emap, _ = _edges(faces)
     face_of = np.repeat(np.arange(n), 3)
     # faces incident to the same edge are connected: link each to the edge's node
-    g = sp.coo_matrix(
-        (np.ones(3 * n), (face_of, n + emap)), shape=(n + emap.max() + 1,) * 2
-    )
+    g = sp.coo_matrix((np.ones(3 * n), (face_of, n + emap)), shape=(n + emap.max() + 1,) * 2)
     _, raw = connected_components(g, directed=False)
     raw = raw[:n]
     _, first = np.unique(raw, return_index=True)
@@ -179,7 +176,7 @@ def face_components(faces):
     rank[order] = np.arange(len(order))
     lookup = np.full(raw.max() + 1, -1, dtype=np.int64)
     lookup[np.unique(raw)] = rank
-    return lookup[raw], int(len(order))
+    return lookup[raw], len(order)
 
 
 def path_cut_flags(vertices, faces):
@@ -230,7 +227,7 @@ def path_cut_flags(vertices, faces):
         # extend the path by an edge at b
         nb = np.union1d(g[b].indices, g[:, b].nonzero()[0])
         path.insert(0, int(nb[nb != a][0]))
-    cut_edges = {(min(p, q), max(p, q)) for p, q in zip(path[:-1], path[1:])}
+    cut_edges = {(min(p, q), max(p, q)) for p, q in itertools.pairwise(path)}
     is_cut = np.array([(int(e[0]), int(e[1])) in cut_edges for e in edges], dtype=bool)
     return is_cut[emap].reshape(-1, 3)
 
@@ -241,7 +238,7 @@ def _cut_to_disk_flags(faces):
     cuts = igl.cut_to_disk(np.ascontiguousarray(faces, dtype=np.int64))
     cut_edges = set()
     for c in cuts:
-        for p, q in zip(c[:-1], c[1:]):
+        for p, q in itertools.pairwise(c):
             cut_edges.add((min(p, q), max(p, q)))
     edges, emap, _ = _edges(faces)
     is_cut = np.array([(int(e[0]), int(e[1])) in cut_edges for e in edges], dtype=bool)
@@ -337,9 +334,7 @@ def disk_charts(vertices, faces, labels) -> DiskCharts:
         for c in range(n_comp):
             sel = np.flatnonzero(comp == c)
             comp_faces, used = _compact(split_faces[sel])
-            result = _component_disk(
-                vertices, chart_faces[sel], comp_faces, ids[split_ids[used]]
-            )
+            result = _component_disk(vertices, chart_faces[sel], comp_faces, ids[split_ids[used]])
             if isinstance(result, str):
                 failed.append((chart_faces[sel], result))
             else:

@@ -19,7 +19,9 @@ def _grid_faces(rows, cols, *, wrap=False):
     b = r * width + (c + 1) % width
     d = (r + 1) * width + c
     e = (r + 1) * width + (c + 1) % width
-    return np.concatenate([np.stack([a, b, e], -1).reshape(-1, 3), np.stack([a, e, d], -1).reshape(-1, 3)])
+    return np.concatenate(
+        [np.stack([a, b, e], -1).reshape(-1, 3), np.stack([a, e, d], -1).reshape(-1, 3)]
+    )
 
 
 def torus(n_major=40, n_minor=16, r_major=1.0, r_minor=0.35):

@@ -3,9 +3,11 @@
 import json
 import math
 import re
+import types
 
 import numpy as np
 import pytest
+import shapes
 
 import sampeff
 from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, _save_layout, main
@@ -20,10 +22,7 @@ from sampeff.compare import (
 )
 from sampeff.errors import GeometryMismatchError, InvalidOptionError
 from sampeff.io import load_mesh, save_mesh
-from sampeff.report import format_number
 from sampeff.unwrap import unwrap
-
-import shapes
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +69,9 @@ def test_a_hanging_method_is_killed_at_its_timeout(cylinder):
 
 def test_progress_reports_start_and_end(cylinder):
     seen = []
-    compare(cylinder, ["xatlas"], progress=lambda label, done, total: seen.append((label, done, total)))
+    compare(
+        cylinder, ["xatlas"], progress=lambda label, done, total: seen.append((label, done, total))
+    )
     assert seen[0] == ("xatlas", 0, 0) and seen[-1] == ("xatlas", 1, 1)
     assert any(t > 1 for _, _, t in seen)  # the method's own steps came through the pipe
 
@@ -83,7 +84,7 @@ def _entry(label, eff_inf, eff_2=0.5, status="ok"):
 
     class Report:
         scores = Scores()
-        defects = {"n_charts": 1, "n_foldovers": 0}
+        defects = types.MappingProxyType({"n_charts": 1, "n_foldovers": 0})
 
     return Entry(label, "x", {}, status, report=Report() if status == "ok" else None)
 
@@ -104,7 +105,11 @@ def test_rank_entries_order_nan_failures_ties():
 
 
 def test_method_specs():
-    assert parse_method_spec(" slim:energy=arap ") == ("slim:energy=arap", "slim", {"energy": "arap"})
+    assert parse_method_spec(" slim:energy=arap ") == (
+        "slim:energy=arap",
+        "slim",
+        {"energy": "arap"},
+    )
     with pytest.raises(InvalidOptionError, match="expected key=value"):
         parse_method_spec("slim:arap")
     with pytest.raises(InvalidOptionError, match="method: expected one of"):
@@ -171,7 +176,9 @@ def test_unwrap_command_writes_the_geometry_with_new_uvs(capsys, tmp_path, cylin
     assert m.textures[0].size == (w, h) and (tmp_path / "out_atlas.png").exists()
     rescored = sampeff.score(m).scores
     assert rescored.efficiency_inf == pytest.approx(res["scores"]["efficiency_inf"], rel=1e-5)
-    code, out, _ = run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.glb", "--no-atlas-image")
+    code, out, _ = run(
+        capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.glb", "--no-atlas-image"
+    )
     assert code == EXIT_OK and "--texture-size {}x{}".format(*load_size(out)) in out
     assert not (tmp_path / "x_atlas.png").exists()
 
@@ -183,7 +190,9 @@ def load_size(text):
 
 def test_unwrap_command_errors(capsys, tmp_path, cylinder_obj):
     assert run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.stl")[0] == EXIT_USAGE
-    assert run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.obj", "-O", "k=2")[0] == EXIT_USAGE
+    assert (
+        run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.obj", "-O", "k=2")[0] == EXIT_USAGE
+    )
     code, _, err = run(capsys, "unwrap", cylinder_obj, "-o", tmp_path / "x.obj", "-m", "arap",
                        "-O", "energy=spokes")  # fmt: skip
     assert code == EXIT_INPUT and "crashes libigl" in err
@@ -215,7 +224,9 @@ def test_rank_follows_the_scores_and_accepts_other_vertex_orders(capsys, tmp_pat
 
 def test_rank_refuses_other_geometry(capsys, tmp_path, two_layouts, cylinder):
     a, _ = two_layouts
-    moved = a.replace(vertices=a.vertices + np.where(np.arange(len(a.vertices))[:, None] == 5, 0.01, 0))
+    moved = a.replace(
+        vertices=a.vertices + np.where(np.arange(len(a.vertices))[:, None] == 5, 0.01, 0)
+    )
     other = unwrap(shapes.capped_cylinder(24, 7), "xatlas")
     paths = [tmp_path / n for n in ("a.obj", "moved.obj", "other.obj")]
     for m, p in zip((a, moved, other), paths):
@@ -226,7 +237,9 @@ def test_rank_refuses_other_geometry(capsys, tmp_path, two_layouts, cylinder):
     assert doc["status"] == "partial"
     assert [e["code"] for e in doc["errors"]] == ["geometry_mismatch", "geometry_mismatch"]
     assert "moved.obj: geometry differs from" in doc["errors"][0]["message"]
-    assert "other.obj" in doc["errors"][1]["message"] and "triangles" in doc["errors"][1]["message"]
+    assert (
+        "other.obj" in doc["errors"][1]["message"] and "triangles" in doc["errors"][1]["message"]
+    )
     assert [e["label"] for e in doc["results"][0]["entries"]] == [str(paths[0])]
     code, out, err = run(capsys, "rank", paths[0], paths[2])
     assert code == EXIT_INPUT and "geometry differs" in err

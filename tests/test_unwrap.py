@@ -5,11 +5,13 @@ import math
 import numpy as np
 import pytest
 import xatlas
+from shapes import SHAPES, developable_strip, sphere, torus
 
 import sampeff
 from sampeff import score
 from sampeff.charts import uv_charts, uv_coverage
-from sampeff.compare import run_isolated
+from sampeff.compare import match_faces
+from sampeff.worker import run_isolated
 from sampeff.errors import InvalidMeshError, InvalidOptionError, MethodFailedError
 from sampeff.jacobian import triangle_areas, uv_signed_area
 from sampeff.mesh import make_uvmesh
@@ -18,14 +20,13 @@ from sampeff.unwrap import (
     DEFAULT_METHODS,
     METHODS,
     PACK_OPTIONS,
-    match_faces,
     method_options,
     pack,
     resolve_options,
     unwrap,
     unwrap_with_info,
 )
-from shapes import SHAPES, developable_strip, sphere, torus
+
 
 @pytest.fixture(scope="module")
 def shapes():
@@ -119,7 +120,8 @@ def test_pack_options_reach_every_method(shapes):
     vertices, faces = shapes["capped_cylinder"]
     small = unwrap((vertices, faces), "slim", resolution=256)
     large = unwrap((vertices, faces), "slim", resolution=2048)
-    assert max(small.textures[0].size) < 400 < 1600 < max(large.textures[0].size)
+    assert max(small.textures[0].size) < 400
+    assert max(large.textures[0].size) > 1600
     padded = unwrap((vertices, faces), "lscm", padding=4)
     plain = unwrap((vertices, faces), "lscm")
     assert score(padded).scores.utilization < score(plain).scores.utilization
@@ -158,7 +160,10 @@ def test_cut_to_disk_segmentation_cuts_what_igl_leaves(shapes, shape, expected):
 
 
 def test_a_failing_chart_falls_back_and_says_so(shapes, monkeypatch):
-    import sampeff.unwrap as unwrap_module
+    import importlib
+
+    # sampeff.unwrap is the function: the module is reached through importlib
+    unwrap_module = importlib.import_module("sampeff.unwrap")
 
     def refuse(vertices, faces):
         raise MethodFailedError("refused for the test")

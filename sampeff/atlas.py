@@ -1,0 +1,284 @@
+"""xatlas behind sampeff's types: its options, its segmentation, and the one packer all methods share.
+
+Every unwrapping method's charts are packed here with the same pack options:
+each chart is rescaled to its 3D area (uniform scale, shape kept, which is
+what xatlas does with its own charts), then xatlas packs them.  Facts this
+module works around, measured on xatlas 0.0.11 (jpcy/xatlas f700c77):
+
+- xatlas's epsilons are absolute (faces below 1.2e-7 area are dropped,
+  vertices within 1.2e-7 are welded): meshes are scaled to a mean face area
+  of 1 first, and length and area options with them;
+- UV-mesh charts get half their area (``triangleArea`` already has the 1/2
+  and ``addUvMeshCharts`` multiplies by 0.5 again), so xatlas's own estimate
+  of texels per unit would be sqrt(2) too fine for repacked layouts: it is
+  estimated here instead, as xatlas does for a mesh;
+- overlapping UV charts that share coordinates are merged by xatlas's
+  UV-mesh charting unless they carry different materials: each chart gets
+  its own;
+- the packer stretches every chart to whole texels in x and in y (the ceil
+  of its extents), so even an isometric chart loses about 1/extent of
+  isotropy;
+- UVs come back divided by the atlas width and height separately: the atlas
+  size goes into ``Texture(size=(W, H))`` and scores are taken in texel space.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import InvalidOptionError, MethodFailedError
+from .mesh import Texture, make_uvmesh
+
+__all__ = [
+    "CHART_OPTIONS",
+    "PACK_OPTIONS",
+    "Layout",
+    "Packed",
+    "atlas_result",
+    "atlas_textures",
+    "chart_options",
+    "face_areas",
+    "pack_layout",
+    "pack_options",
+    "packed_mesh",
+    "uv_areas",
+    "welded",
+    "world_scale",
+    "xatlas_atlas",
+]
+
+
+#: xatlas ``PackOptions`` shared by every method (sampeff name -> default)
+PACK_OPTIONS = {
+    "resolution": 0,
+    "padding": 0,
+    "texels_per_unit": 0.0,
+    "bilinear": True,
+    "block_align": False,
+    "brute_force": False,
+    "rotate_charts": True,
+    "rotate_charts_to_axis": True,
+    "max_chart_size": 0,
+}
+
+
+_PACK_ATTR = {"block_align": "blockAlign", "brute_force": "bruteForce"}
+
+
+#: xatlas ``ChartOptions`` (sampeff name = python-xatlas attribute -> default)
+CHART_OPTIONS = {
+    "max_chart_area": 0.0,
+    "max_boundary_length": 0.0,
+    "normal_deviation_weight": 2.0,
+    "roundness_weight": 0.01,
+    "straightness_weight": 6.0,
+    "normal_seam_weight": 4.0,
+    "texture_seam_weight": 0.5,
+    "max_cost": 2.0,
+    "max_iterations": 1,
+    "use_input_mesh_uvs": False,
+    "fix_winding": False,
+}
+
+
+class Layout(NamedTuple):
+    """Charts before packing: UVs at any per-chart scale."""
+
+    uv: np.ndarray
+    uv_faces: np.ndarray
+    #: (n_faces,) chart of every face
+    labels: np.ndarray
+    notes: tuple[str, ...]
+    #: (vertices, faces) when the method refined the mesh (same surface, more faces)
+    geometry: tuple[np.ndarray, np.ndarray] | None = None
+
+
+class Packed(NamedTuple):
+    uv: np.ndarray
+    uv_faces: np.ndarray
+    face_atlas: np.ndarray
+    size: tuple[int, int]
+    n_atlases: int
+    n_charts: int
+
+
+def welded(vertices, faces):
+    """The mesh with vertices welded by exact position (files split them at UV and normal seams).
+
+    Cutting and flattening need the surface's connectivity, not the file's
+    vertex splits; faces keep their order, so results map back face by face.
+    """
+    from .charts import weld_by_value
+
+    vid, n = weld_by_value(vertices)
+    welded = np.zeros((n, 3))
+    welded[vid] = vertices
+    return welded, vid[faces]
+
+
+def face_areas(vertices, faces):
+    e1 = vertices[faces[:, 1]] - vertices[faces[:, 0]]
+    e2 = vertices[faces[:, 2]] - vertices[faces[:, 0]]
+    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+
+
+def uv_areas(uv, uv_faces):
+    e1 = uv[uv_faces[:, 1]] - uv[uv_faces[:, 0]]
+    e2 = uv[uv_faces[:, 2]] - uv[uv_faces[:, 0]]
+    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def world_scale(vertices, faces):
+    """Uniform factor that brings the mean face area to 1.
+
+    xatlas's epsilons are absolute (zero-area faces below 1.2e-7, colocal
+    vertices within 1.2e-7): a mesh in small units would lose faces.
+    """
+    total = float(face_areas(vertices, faces).sum())
+    if not total > 0:
+        return 1.0
+    return math.sqrt(len(faces) / total)
+
+
+def chart_options(opts, scale):
+    import xatlas
+
+    co = xatlas.ChartOptions()
+    for key in CHART_OPTIONS:
+        value = opts[key]
+        if key == "max_chart_area":
+            value *= scale**2
+        elif key == "max_boundary_length":
+            value *= scale
+        setattr(co, key, value)
+    return co
+
+
+def pack_options(opts, scale):
+    import xatlas
+
+    po = xatlas.PackOptions()
+    for key in PACK_OPTIONS:
+        value = opts[key]
+        if key == "texels_per_unit":
+            value /= scale
+        setattr(po, _PACK_ATTR.get(key, key), value)
+    return po
+
+
+def atlas_result(atlas, expected_index, xref_to_corner=None):
+    """Read mesh 0 of a generated atlas: UVs, faces and atlas of every face."""
+    vmap, ind, uv = atlas.get_mesh(0)
+    ind = np.asarray(ind, dtype=np.int64)
+    vmap = np.asarray(vmap, dtype=np.int64)
+    if xref_to_corner is not None:
+        vmap = xref_to_corner[vmap]
+    if ind.shape != expected_index.shape or not np.array_equal(vmap[ind], expected_index):
+        raise MethodFailedError("xatlas returned faces in another order or with other corners")
+    atlas_index, _ = atlas.get_mesh_vertex_assignment(0)
+    atlas_index = np.asarray(atlas_index).astype(np.uint32).view(np.int32)  # -1: not atlased
+    face_atlas = np.maximum(atlas_index[ind[:, 0]], 0)
+    return np.asarray(uv, dtype=np.float64), ind, face_atlas
+
+
+def atlas_textures(packed):
+    w, h = packed.size
+    if packed.n_atlases <= 1:
+        return (Texture("atlas", size=(w, h)),)
+    return tuple(Texture(f"atlas_{i}", size=(w, h)) for i in range(packed.n_atlases))
+
+
+def pack_layout(vertices, faces, layout, opts) -> Packed:
+    """Rescale every chart to its 3D area and pack all charts with xatlas."""
+    import xatlas
+
+    uv, uv_faces, labels = layout.uv, layout.uv_faces, layout.labels
+    # one UV vertex per (chart, uv index): charts never share corners
+    _, labels = np.unique(labels, return_inverse=True)
+    labels = labels.ravel()
+    pair = labels[:, None].repeat(3, axis=1).ravel() * np.int64(len(uv) + 1) + uv_faces.ravel()
+    keys, inv = np.unique(pair, return_inverse=True)
+    new_faces = inv.reshape(-1, 3).astype(np.int64)
+    src = (keys % np.int64(len(uv) + 1)).astype(np.int64)
+    chart_of_uv = (keys // np.int64(len(uv) + 1)).astype(np.int64)
+    new_uv = uv[src].copy()
+    n_charts = int(labels.max()) + 1 if len(labels) else 0
+    a3 = np.bincount(labels, weights=face_areas(vertices, faces), minlength=n_charts)
+    auv = np.bincount(labels, weights=np.abs(uv_areas(new_uv, new_faces)), minlength=n_charts)
+    g = world_scale(vertices, faces)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where((auv > 0) & (a3 > 0), np.sqrt(a3 / auv), 0.0) * g
+    centre = np.zeros((n_charts, 2))
+    count = np.bincount(chart_of_uv, minlength=n_charts)
+    for d in range(2):
+        centre[:, d] = np.bincount(chart_of_uv, weights=new_uv[:, d], minlength=n_charts)
+    centre /= np.maximum(count, 1)[:, None]
+    new_uv = (new_uv - centre[chart_of_uv]) * s[chart_of_uv, None]
+    pack_opts = dict(opts)
+    area = float(np.abs(uv_areas(new_uv, new_faces)).sum())
+    if opts["texels_per_unit"] == 0 and area > 0:
+        # xatlas halves the area of UV-mesh charts (triangleArea() already has the 1/2 and
+        # addUvMeshCharts multiplies by 0.5 again), so its own estimate would give UV
+        # layouts sqrt(2) more texels per unit than xatlas's charts: estimate it here, as
+        # xatlas does for a mesh (resolution or 1024 at 75% utilization), single atlas
+        pack_opts["texels_per_unit"] = (opts["resolution"] or 1024) * math.sqrt(0.75 / area) * g
+        pack_opts["resolution"] = 0
+    atlas = xatlas.Atlas()
+    atlas.add_uv_mesh(
+        np.ascontiguousarray(new_uv, dtype=np.float32),
+        np.ascontiguousarray(new_faces, dtype=np.uint32),
+        np.ascontiguousarray(labels[:, None], dtype=np.uint32),
+    )
+    atlas.generate(xatlas.ChartOptions(), pack_options(pack_opts, g))
+    out_uv, out_faces, face_atlas = atlas_result(atlas, new_faces)
+    return Packed(
+        out_uv, out_faces, face_atlas, (int(atlas.width), int(atlas.height)),
+        max(int(atlas.atlas_count), 1), int(atlas.chart_count),
+    )  # fmt: skip
+
+
+def packed_mesh(vertices, faces, base, packed, notes):
+    w, h = packed.size
+    summary = (
+        f"{packed.n_charts} charts packed by xatlas into {packed.n_atlases} atlas(es) of {w}x{h}"
+    )
+    return make_uvmesh(
+        vertices, faces, packed.uv, packed.uv_faces,
+        face_texture=packed.face_atlas, textures=atlas_textures(packed),
+        source=base.source if base is not None else "<arrays>",
+        notes=(*notes, summary),
+    )  # fmt: skip
+
+
+def xatlas_atlas(vertices, faces, base, opts):
+    """Run xatlas on the mesh; return the atlas and the corner map of its input."""
+    import xatlas
+
+    g = world_scale(vertices, faces)
+    pos = (vertices - vertices.mean(axis=0)) * g
+    atlas = xatlas.Atlas()
+    xref_to_vertex = None
+    if opts["use_input_mesh_uvs"]:
+        if base is None:
+            raise InvalidOptionError("xatlas: use_input_mesh_uvs needs a mesh with UVs (a UVMesh)")
+        # xatlas takes one UV per vertex: split vertices at UV seams
+        corner = faces.astype(np.int64) * np.int64(len(base.uv)) + base.uv_faces
+        keys, inv = np.unique(corner.ravel(), return_inverse=True)
+        split_faces = inv.reshape(-1, 3)
+        xref_to_vertex = (keys // len(base.uv)).astype(np.int64)
+        split_uv = base.uv[keys % len(base.uv)]
+        atlas.add_mesh(
+            np.ascontiguousarray(pos[xref_to_vertex], dtype=np.float32),
+            np.ascontiguousarray(split_faces, dtype=np.uint32),
+            uvs=np.ascontiguousarray(split_uv, dtype=np.float32),
+        )
+    else:
+        atlas.add_mesh(
+            np.ascontiguousarray(pos, dtype=np.float32),
+            np.ascontiguousarray(faces, dtype=np.uint32),
+        )
+    atlas.generate(chart_options(opts, g), pack_options(opts, g))
+    return atlas, xref_to_vertex
