@@ -117,12 +117,11 @@ def _error_entry(path, err):
 
 
 def _error_message(path, err):
-    text = str(err)
-    if isinstance(err, FileNotFoundError) and str(path) not in text:
-        return f"{path}: no such file"
-    if isinstance(err, OSError) and err.strerror and str(path) not in text:
-        return f"{path}: {err.strerror}"
-    return text
+    """One line naming the file: ``path: what went wrong``."""
+    if isinstance(err, OSError) and err.strerror:
+        return f"{err.filename or path}: {err.strerror.lower()}"
+    text = " ".join(str(err).split())
+    return text if str(path) in text else f"{path}: {text}"
 
 
 def _print_json(doc):
@@ -131,29 +130,61 @@ def _print_json(doc):
     click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
 
 
+def _scoring_options(func):
+    """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict, debug."""
+    options = [
+        click.option(
+            "--texture-size", callback=_parse_size, metavar="WxH",
+            help="Texture size for every texture (default: the image's size, else 1024x1024).",
+        ),
+        click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to score."),
+        click.option(
+            "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
+            show_default=True,
+            help="Texture domain: the stored texture with wrapping UVs, UDIM tiles, or the UV "
+            "bounding box (auto: UDIM when a texture name carries a UDIM token).",
+        ),
+        click.option(
+            "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
+            help="Sampling lattice: the texel grid, or hexagonal samples.",
+        ),
+        click.option(
+            "--strict", is_flag=True,
+            help="Zero-UV-area faces make M_inf infinite; defects exit 1.",
+        ),
+        click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        func = option(func)
+    return func
+
+
+def _fail(path, err, debug):
+    """Print one line about an error on ``path``; return the exit code it stands for."""
+    from .errors import SampeffError
+
+    if isinstance(err, SampeffError | OSError):
+        click.echo(f"sampeff: {_error_message(path, err)}", err=True)
+        return EXIT_INPUT
+    if debug:
+        raise err
+    click.echo(
+        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
+        "(re-run with --debug for the traceback)",
+        err=True,
+    )
+    return EXIT_INTERNAL
+
+
 @cli.command("score", epilog=EXIT_CODES_HELP)
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option(
-    "--texture-size", callback=_parse_size, metavar="WxH",
-    help="Texture size for every texture (default: the image's size, else 1024x1024).",
-)  # fmt: skip
-@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to score.")
-@click.option(
-    "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
-    show_default=True,
-    help="Texture domain: stored texture with wrapping UVs, UDIM tiles, or the UV bounding box.",
-)  # fmt: skip
+@_scoring_options
 @click.option(
     "--density", type=float, metavar="RHO",
     help="Target texel density (texels per world unit): report the texture size it needs.",
 )  # fmt: skip
 @click.option("--pow2", is_flag=True, help="Round required texture sizes up to powers of two.")
-@click.option(
-    "--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
-    help="Sampling lattice: the texel grid, or hexagonal samples.",
-)  # fmt: skip
-@click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite; defects exit 1.")
 @click.option(
     "--per-face", "per_face", type=click.Path(dir_okay=False), metavar="OUT.npz|OUT.csv",
     help="Write per-face arrays; with several meshes, put {stem} in the name.",
@@ -161,7 +192,6 @@ def _print_json(doc):
 @click.option("--fail-below", type=float, metavar="EFF", help="Exit 1 if efficiency_inf < EFF.")
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
 def score_command(
     meshes, as_json, texture_size, uv_set, domain, density, pow2, lattice, strict, per_face,
     fail_below, quiet, no_progress, debug,
@@ -211,19 +241,9 @@ def score_command(
                 suffix = os.path.splitext(out)[1].lower()
                 write_atomic(out, per_face_bytes(report.face_arrays, suffix))
             reports.append(report)
-        except (SampeffError, OSError) as err:
+        except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
+            internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
-            click.echo(f"sampeff: {_error_message(path, err)}", err=True)
-        except Exception as err:  # a bug: report it, keep going unless --debug
-            if debug:
-                raise
-            internal = True
-            errors.append(_error_entry(path, err))
-            click.echo(
-                f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-                "(re-run with --debug for the traceback)",
-                err=True,
-            )
     status = "error" if not reports else "partial" if errors else "ok"
     if as_json:
         _print_json(
@@ -251,6 +271,174 @@ def score_command(
     )
     if low or defective:
         sys.exit(EXIT_QUALITY)
+
+
+# --------------------------------------------------------------------------- pictures
+
+#: metrics of ``show`` and ``report`` and what they show (the names are
+#: sampeff.render.METRICS, which imports matplotlib: kept here so that the CLI starts fast)
+_PICTURE_METRICS = {
+    "gamma": "spectral stretch Γ relative to the mesh's median",
+    "density": "texel density 1/Γ, texels per world unit",
+    "isotropy": "isotropy λ2/λ1 of the texels on the surface",
+    "fold": "fold-overs against normal and mirrored charts",
+    "chart": "one colour per UV chart",
+}
+
+
+def _picture_options(func):
+    """Options that ``show`` and ``report`` share: the scoring options, 3D up axis, DPI."""
+    options = [
+        click.option(
+            "--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
+            help="Up axis of the mesh, for the 3D views.",
+        ),
+        click.option(
+            "--dpi", type=click.FloatRange(min=10, max=1200), default=100.0, show_default=True,
+            help="Pixels per inch: scales text and lines against the picture size.",
+        ),
+    ]  # fmt: skip
+    for option in reversed(options):
+        func = option(func)
+    return _scoring_options(func)
+
+
+def _load_and_score(path, uv_set, **options):
+    """``(mesh, report)`` with per-face arrays, the load time in the report's timings."""
+    from . import api
+
+    return api.load_and_score(path, uv_set=uv_set, per_face=True, **options)
+
+
+def _check_suffix(option, path, suffixes):
+    if path is not None and os.path.splitext(path)[1].lower() not in suffixes:
+        raise click.UsageError(
+            f"{option}: expected a {' or '.join(suffixes)} path, got {path!r}"
+        )
+
+
+@cli.command("show", epilog=EXIT_CODES_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.png",
+    help="Picture to write (default: MESH's name + the metric, .png, in the current folder).",
+)  # fmt: skip
+@click.option(
+    "--metric", type=click.Choice(list(_PICTURE_METRICS)), default="gamma", show_default=True,
+    help="Face colours: stretch relative to the median, texel density, isotropy, "
+    "fold-overs, or charts.",
+)  # fmt: skip
+@click.option(
+    "--view", type=click.Choice(["uv", "3d", "both"]), default="both", show_default=True,
+    help="UV layout (one square per texture or UDIM tile), 3D views, or both.",
+)  # fmt: skip
+@click.option(
+    "--size", callback=_parse_size, metavar="WxH",
+    help="Picture size in pixels (default: 1200 wide, as tall as the panels need).",
+)  # fmt: skip
+@click.option("--no-histogram", is_flag=True, help="Leave out the density histogram.")
+@click.option(
+    "--export-colored", type=click.Path(dir_okay=False), metavar="OUT.ply|OUT.glb",
+    help="Also write the mesh with the metric's colours as face colours (PLY) or vertex "
+    "colours split per face (GLB), for viewing in other tools.",
+)  # fmt: skip
+@_picture_options
+def show_command(
+    mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
+    domain, lattice, strict, up, dpi, debug,
+):  # fmt: skip
+    """Draw the UV layout and 3D views of MESH coloured by a metric.
+
+    Faces are filled on a perceptual colour map (log scale where the values
+    span a decade); fold-overs are magenta, degenerate faces red (crosses in
+    UV where they have no area), the worst faces ringed in cyan.  The
+    picture also has a histogram of texel density over surface area.  Prints
+    the path of each file written (the picture, then the coloured mesh).
+    """
+    _check_suffix("--output", output, (".png",))
+    _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
+    if output is None:
+        output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
+    try:
+        import dataclasses
+
+        from . import render
+        from .io import save_mesh, write_atomic
+
+        uv_mesh, report = _load_and_score(
+            mesh, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+            strict=strict,
+        )  # fmt: skip
+        fig = render.show_figure(
+            uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
+            histogram=not no_histogram,
+        )  # fmt: skip
+        click.echo(write_atomic(output, render.png_bytes(fig)))
+        if export_colored:
+            # no texture images: viewers would multiply them with the colours
+            plain = tuple(dataclasses.replace(t, image=None) for t in uv_mesh.textures)
+            colors = render.metric_field(report, metric).colors
+            click.echo(save_mesh(uv_mesh.replace(textures=plain), export_colored,
+                                 face_colors=colors))  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+        sys.exit(_fail(mesh, err, debug))
+
+
+@cli.command("report", epilog=EXIT_CODES_HELP)
+@click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.html", required=True,
+    help="HTML page to write (self-contained: pictures are embedded).",
+)  # fmt: skip
+@click.option(
+    "--metric", "metrics", type=click.Choice(list(_PICTURE_METRICS)), multiple=True,
+    help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
+)  # fmt: skip
+@click.option("--title", default="sampeff report", show_default=True, help="Page title.")
+@_picture_options
+def report_command(
+    meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
+    debug,
+):  # fmt: skip
+    """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
+
+    The score table lists every score per texture domain; each mesh gets its
+    pictures (UV layout, 3D views, density histogram), its defects, its worst
+    faces and its charts sorted worst first.  A mesh that cannot be read is
+    listed under Errors and the others are still reported (exit code 3).
+    """
+    import dataclasses
+
+    from . import __version__ as version
+    from . import html, render
+    from .io import write_atomic
+
+    _check_suffix("--output", output, (".html", ".htm"))
+    metrics = metrics or ("gamma", "density")
+    entries, errors, code = [], [], EXIT_OK
+    for path in meshes:
+        try:
+            uv_mesh, report = _load_and_score(
+                path, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+                strict=strict,
+            )  # fmt: skip
+            pictures = []
+            for k, metric in enumerate(metrics):
+                fig = render.show_figure(
+                    uv_mesh, report, metric=metric, up=up, dpi=dpi, histogram=k == 0
+                )
+                caption = f"{metric}: {_PICTURE_METRICS[metric]}"
+                pictures.append(html.Picture(render.png_bytes(fig), caption))
+            # the page needs the tables only: let the per-face arrays go
+            report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
+            entries.append(html.PageEntry(report, pictures))
+        except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+            code = max(code, _fail(path, err, debug))
+            errors.append(_error_entry(path, err))
+    page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
+    click.echo(write_atomic(output, page))
+    if code:
+        sys.exit(code)
 
 
 # ---------------------------------------------------------------------------

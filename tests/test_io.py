@@ -17,12 +17,16 @@ import igl
 import numpy as np
 import pymeshlab
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
-from sampeff.errors import InvalidMeshError, MeshFormatError, MissingUVError
+from sampeff.errors import InvalidMeshError, MeshFormatError, MissingUVError, SampeffError
 from sampeff.io import (
     SUPPORTED_SUFFIXES,
+    _obj,
+    _objnb,
     load_gltf,
     load_mesh,
     load_obj,
@@ -30,7 +34,6 @@ from sampeff.io import (
     save_mesh,
     write_atomic,
 )
-from sampeff.io import _obj
 from sampeff.mesh import Texture, make_uvmesh
 
 # --------------------------------------------------------------------------- helpers
@@ -39,6 +42,13 @@ from sampeff.mesh import Texture, make_uvmesh
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def obj_engine(request, monkeypatch):
+    """Run an OBJ test with the vectorized numpy parser and with the compiled one."""
+    monkeypatch.setattr(_obj, "_NUMBA_MIN_BYTES", 1 << 62 if request.param == "numpy" else 0)
+    return request.param
 
 
 def corners(mesh):
@@ -69,7 +79,11 @@ def seamed_grid(n, rng):
         s = np.arange(0, half + 1) if c % 2 == 0 else np.arange(half, n + 1)
         ii, jj = np.meshgrid(r, s, indexing="ij")
         vt_id[c, ii, jj] = base + np.arange(ii.size).reshape(ii.shape)
-        vt.append(np.stack([ii.ravel() / n + 0.01 * c, jj.ravel() / n * 0.9 + rng.random(ii.size) * 1e-3], 1))
+        vt.append(
+            np.stack(
+                [ii.ravel() / n + 0.01 * c, jj.ravel() / n * 0.9 + rng.random(ii.size) * 1e-3], 1
+            )
+        )
         base += ii.size
     quad = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)]
     f = np.stack([vid[a, b] for a, b in quad], -1).reshape(-1, 4)
@@ -168,6 +182,7 @@ def face_material_names(mesh):
 # --------------------------------------------------------------------------- OBJ
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     v, vt, quads, quad_vt = seamed_grid(12, rng)
     tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
@@ -176,7 +191,7 @@ def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     m = load_obj(path)
     pos, uvs, _, n_poly, n_without = oracle_obj(path)
     assert_same_corners(m, pos, uvs)
-    assert (m.n_polygons, m.n_faces_without_uv, m.notes) == (0, 0, ())
+    assert (m.n_polygons, m.n_faces_without_uv, m.notes) == (n_poly, n_without, ()) == (0, 0, ())
     assert len(m.uv) == len(vt) > len(v) == m.n_vertices  # nothing welded or split
     assert m.source == str(path)
     # libigl resolves relative indices too, but needs one corner format in the file
@@ -187,6 +202,7 @@ def test_obj_seams_and_negative_indices_match_oracle(tmp_path, rng):
     assert np.array_equal(m.faces, F) and np.array_equal(m.uv_faces, FTC)
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_polygons_fan_triangulated_and_counted(tmp_path, rng):
     v, vt, quads, quad_vt = seamed_grid(6, rng)
     faces = [list(q) for q in quads[:10]] + [list(quads[10]) + [len(v) - 1]]
@@ -199,6 +215,26 @@ def test_obj_polygons_fan_triangulated_and_counted(tmp_path, rng):
     assert m.notes == ("11 polygons fan-triangulated into 23 triangles",)
 
 
+@pytest.mark.usefixtures("obj_engine")
+def test_obj_faces_without_uv_left_out(tmp_path, rng, monkeypatch):
+    v, vt, quads, quad_vt = seamed_grid(6, rng)
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    tris_vt = [None if k % 5 == 0 else list(t) for k, t in
+               enumerate(np.concatenate([quad_vt[:, [0, 1, 2]], quad_vt[:, [0, 2, 3]]]))]  # fmt: skip
+    path = write(
+        tmp_path / "partial.obj",
+        streamed_obj(v, vt, tris, tris_vt, rng, materials=["m"] * len(tris)),
+    )
+    monkeypatch.setattr(_obj, "_CHUNK", 300)  # slices with and without such faces
+    m = load_obj(path)
+    pos, uvs, _, _, n_without = oracle_obj(path)
+    assert_same_corners(m, pos, uvs)
+    assert m.n_faces_without_uv == n_without == len(tris) // 5 + 1
+    assert m.notes[0] == f"{n_without} of {len(tris)} faces have no texture coordinates: left out"
+    assert m.textures[0].name == "m" and not m.face_texture.any()
+
+
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_small_slices_match_one_slice(tmp_path, rng, monkeypatch):
     """Slice boundaries cut v/vt/f runs, usemtl groups and relative indices."""
     v, vt, quads, quad_vt = seamed_grid(10, rng)
@@ -215,16 +251,46 @@ def test_obj_small_slices_match_one_slice(tmp_path, rng, monkeypatch):
     assert np.array_equal(whole.face_texture, sliced.face_texture)
 
 
-def test_obj_line_by_line_path_gives_the_same_mesh(tmp_path, rng, monkeypatch):
+def test_obj_line_by_line_path_gives_the_same_mesh(tmp_path, rng, monkeypatch, obj_engine):
     v, vt, quads, quad_vt = seamed_grid(8, rng)
     path = write(tmp_path / "m.obj", streamed_obj(v, vt, quads, quad_vt, rng))
     fast = load_obj(path)
     monkeypatch.setattr(_obj, "_parse_faces", lambda block, off: None)
     monkeypatch.setattr(_obj, "_parse_coords", lambda *args: None)
+    monkeypatch.setattr(_objnb, "face_block", lambda buf, n: (False, None, None, None, None))
+    monkeypatch.setattr(_objnb, "coord_block", lambda *args: (False, None, None))
     slow = load_obj(path)
     for name in ("vertices", "faces", "uv", "uv_faces", "face_texture"):
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
     assert fast.notes == slow.notes and fast.n_polygons == slow.n_polygons
+
+
+@pytest.mark.parametrize("style", ["mixed", "repr"])
+def test_obj_decimals_parse_exactly(tmp_path, rng, obj_engine, style):
+    """Every way of writing a decimal, against Python's correctly rounded float().
+
+    "mixed" has a few decimals beyond the compiled parser's fast path (reparsed
+    one by one), "repr" mostly such (the slice goes to np.fromstring)."""
+    n = 900 if style == "repr" else 600  # repr: more than 256 lines, the kernel gives up early
+    x = rng.normal(size=n) * 10.0 ** rng.integers(
+        -30 if style == "repr" else -3, 30 if style == "repr" else 7, n
+    )
+    words = []
+    for k, value in enumerate(x):
+        if style == "repr":
+            words.append(repr(float(value)))
+            continue
+        form = ["%.6f", "%.3e", "%g", "%+.9E", "%.0f", "%.1f"][k % 6]
+        words.append(form % value)
+    words += ["-0.0", ".5", "5.", "+1", "1e-300", "4.9e-324", "1.7976931348623157e308",
+              "0.1234567890123456789012345", "123456789012345678901234567890", "1e0000005",
+              "9007199254740993", "2.2250738585072011e-308", "0.000000000000000000000001"]  # fmt: skip
+    words += ["0"] * (-len(words) % 3)
+    lines = ["v " + " ".join(words[i : i + 3]) for i in range(0, len(words), 3)]
+    text = "\n".join(lines) + "\nvt 0 0\nf 1/1 2/1 3/1\n"
+    m = load_obj(write(tmp_path / "num.obj", text))
+    assert np.array_equal(m.vertices.ravel(), [float(w) for w in words])
+    assert np.array_equal(np.signbit(m.vertices.ravel()), [w.startswith("-") for w in words])
 
 
 MESSY_OBJ = (
@@ -259,6 +325,7 @@ MESSY_OBJ = (
 )
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_quirks_match_oracle(tmp_path):
     path = write(tmp_path / "messy.obj", MESSY_OBJ)
     m = load_obj(path)
@@ -276,6 +343,7 @@ def make_png(path, size, color=(255, 0, 0)):
     return path
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_materials_and_texture_sizes(tmp_path, rng):
     (tmp_path / "tex").mkdir()
     make_png(tmp_path / "tex" / "wood grain.png", (64, 32))
@@ -297,7 +365,15 @@ def test_obj_materials_and_texture_sizes(tmp_path, rng):
     pos, uvs, omats, _, _ = oracle_obj(path)
     assert_same_corners(m, pos, uvs)
     by_name = {t.name: t for t in m.textures}
-    assert set(by_name) == {"default", "wood grain.png", "plain", "metal", "gone", "bad", "nowhere"}
+    assert set(by_name) == {
+        "default",
+        "wood grain.png",
+        "plain",
+        "metal",
+        "gone",
+        "bad",
+        "nowhere",
+    }
     wood = by_name["wood grain.png"]
     assert wood.materials == ("wood", "wood_again") and wood.size == (64, 32)
     assert wood.image == str(tmp_path / "tex" / "wood grain.png")
@@ -315,11 +391,16 @@ def test_obj_materials_and_texture_sizes(tmp_path, rng):
     assert "'nowhere' not defined" in notes
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_missing_uv(tmp_path):
     write(tmp_path / "novt.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    with pytest.raises(MissingUVError, match=r"novt\.obj: no texture coordinates \(vt lines\).*sampeff unwrap"):
+    with pytest.raises(
+        MissingUVError, match=r"novt\.obj: no texture coordinates \(vt lines\).*sampeff unwrap"
+    ):
         load_mesh(tmp_path / "novt.obj")
-    write(tmp_path / "unused.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1//1 2//1 3//1\n")
+    write(
+        tmp_path / "unused.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1//1 2//1 3//1\n"
+    )
     with pytest.raises(MissingUVError, match=r"none of the 2 faces has texture coordinates"):
         load_obj(tmp_path / "unused.obj")
     with pytest.raises(MissingUVError, match=r"uv_set=1: OBJ files have a single set"):
@@ -355,12 +436,14 @@ HEAD = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
         ("\n\\\n\nf 1/1 2/2 9/3\n", InvalidMeshError, "bad.obj:11: face 1: vertex index 9 out of range"),
     ],
 )  # fmt: skip
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_errors_name_file_line_and_face(tmp_path, body, error, message):
     path = write(tmp_path / "bad.obj", HEAD + body)
     with pytest.raises(error, match=re.escape(message)):
         load_obj(path)
 
 
+@pytest.mark.usefixtures("obj_engine")
 def test_obj_no_faces(tmp_path):
     write(tmp_path / "pts.obj", "v 0 0 0\nvt 0 0\n")
     with pytest.raises(InvalidMeshError, match=r"pts\.obj: no faces \(f lines\)"):
@@ -374,7 +457,10 @@ def test_load_mesh_dispatch_and_path_errors(tmp_path):
     assert SUPPORTED_SUFFIXES == (".obj", ".gltf", ".glb", ".ply")
     write(tmp_path / "UPPER.OBJ", HEAD)
     assert load_mesh(tmp_path / "UPPER.OBJ").n_faces == 1
-    with pytest.raises(MeshFormatError, match=r"x\.stl: unsupported mesh format '\.stl'; expected one of \.obj, \.gltf, \.glb, \.ply"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"x\.stl: unsupported mesh format '\.stl'; expected one of \.obj, \.gltf, \.glb, \.ply",
+    ):
         load_mesh(tmp_path / "x.stl")
     with pytest.raises(MeshFormatError, match=r"unsupported mesh format '\(no suffix\)'"):
         load_mesh(tmp_path / "noext")
@@ -455,7 +541,9 @@ class GltfBuilder:
         doc = json.loads(json.dumps(self.doc))
         doc["buffers"][0]["byteLength"] = len(self.bin)
         if data_uri:
-            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(self.bin).decode()
+            doc["buffers"][0]["uri"] = (
+                "data:application/octet-stream;base64," + base64.b64encode(self.bin).decode()
+            )
         else:
             (path.parent / bin_name).write_bytes(self.bin)
             doc["buffers"][0]["uri"] = bin_name.replace(" ", "%20")
@@ -501,8 +589,7 @@ def scene_fixture(tmp_path, rng):
     uv1 = [(0, 65535), (32768, 1), (65535, 12345)]
     make_png(tmp_path / "albedo.png", (32, 16))
     tex_file = g.image("albedo", uri="albedo.png")
-    tex_again = len(g.doc["textures"])
-    g.doc["textures"].append({"source": 0})
+    tex_again = g.image("albedo again", uri="albedo.png")  # another image entry, same file
     tex_embedded = g.image("decal", png=png_bytes((8, 4)))
     mat_a, mat_b = g.material("A", tex_file), g.material("B", tex_again)
     mat_c = g.material("C", tex_embedded)
@@ -541,7 +628,10 @@ def scene_fixture(tmp_path, rng):
     uv1e = np.array(uv1) / 65535.0 * [1, -1] + [0, 1]
     exp_p, exp_uv, exp_tex = [], [], []
     for w in world:
-        for pts, tri, uv, tex in ((p0, tri0, uv0e, "albedo"), (p1, np.array([[0, 1, 2]]), uv1e, "albedo")):
+        for pts, tri, uv, tex in (
+            (p0, tri0, uv0e, "albedo"),
+            (p1, np.array([[0, 1, 2]]), uv1e, "albedo"),
+        ):
             xyz = f32(pts) @ w[:3, :3].T + w[:3, 3]
             exp_p.append(xyz[tri])
             exp_uv.append(uv[tri])
@@ -561,7 +651,12 @@ def check_scene(m, exp_p, exp_uv, exp_tex):
     assert [m.textures[t].name for t in m.face_texture] == exp_tex
     albedo, decal = m.textures
     assert (albedo.name, albedo.size, albedo.materials) == ("albedo", (32, 16), ("A", "B"))
-    assert (decal.name, decal.size, decal.materials, decal.image) == ("decal", (8, 4), ("C",), None)
+    assert (decal.name, decal.size, decal.materials, decal.image) == (
+        "decal",
+        (8, 4),
+        ("C",),
+        None,
+    )
     assert "glTF v flipped to v-up (v = 1 - v)" in m.notes
 
 
@@ -604,7 +699,9 @@ def test_gltf_untransformed_corners_match_struct_decode(tmp_path, rng):
     exp_p, exp_uv = [], []
     for prim in doc["meshes"][0]["primitives"]:
         pos, uv = decode(prim["attributes"]["POSITION"]), decode(prim["attributes"]["TEXCOORD_0"])
-        idx = [int(r[0]) for r in decode(prim["indices"])] if "indices" in prim else range(len(pos))
+        idx = (
+            [int(r[0]) for r in decode(prim["indices"])] if "indices" in prim else range(len(pos))
+        )
         for k in range(0, len(idx), 3):
             exp_p.append([pos[i] for i in idx[k : k + 3]])
             exp_uv.append([[uv[i][0], 1.0 - uv[i][1]] for i in idx[k : k + 3]])
@@ -615,8 +712,12 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     g = GltfBuilder()
     pts = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (2, 0.5, 0)]
     pos = g.accessor(pts, 5126, "VEC3")
-    t0 = g.accessor([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)], 5120, "VEC2", normalized=True)
-    t1 = g.accessor([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)], 5121, "VEC2", normalized=True)
+    t0 = g.accessor(
+        [(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)], 5120, "VEC2", normalized=True
+    )
+    t1 = g.accessor(
+        [(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)], 5121, "VEC2", normalized=True
+    )
     t0_sparse = g.accessor([(0.0, 0.0)] * 5, 5126, "VEC2")
     g.doc["accessors"][t0_sparse]["sparse"] = {
         "count": 2,
@@ -645,7 +746,9 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     p = np.array(pts, dtype=np.float64)
     uv0 = np.maximum(np.array([(0, 0), (127, 0), (0, 127), (127, 127), (-128, 64)]) / 127.0, -1)
     uvs = np.array([(0, 0), (0.5, 0.25), (0, 0), (0, 0), (1, 1)])
-    exp_p = np.concatenate([p[strip_tris], p[fan_tris], np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]])])
+    exp_p = np.concatenate(
+        [p[strip_tris], p[fan_tris], np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]])]
+    )
     exp_uv = np.concatenate([uv0[strip_tris], uvs[fan_tris], uvs[[[0, 1, 4]]]]) * [1, -1] + [0, 1]
     assert_same_corners(m, exp_p, exp_uv)
     assert "mesh 0 primitive 2 (mode LINES) skipped: not triangles" in m.notes
@@ -654,7 +757,10 @@ def test_gltf_modes_sparse_normalized_and_uv_sets(tmp_path):
     assert "4 of 7 triangles have no TEXCOORD_1: left out" in m1.notes
     uv1 = np.array([(0, 0), (255, 0), (0, 255), (255, 255), (128, 64)]) / 255.0 * [1, -1] + [0, 1]
     assert np.array_equal(m1.uv[m1.uv_faces[:3]], uv1[strip_tris])
-    with pytest.raises(MissingUVError, match=r"no primitive has TEXCOORD_2 \(texture coordinate sets present: TEXCOORD_0, TEXCOORD_1\)"):
+    with pytest.raises(
+        MissingUVError,
+        match=r"no primitive has TEXCOORD_2 \(texture coordinate sets present: TEXCOORD_0, TEXCOORD_1\)",
+    ):
         load_mesh(path, uv_set=2)
     with pytest.raises(ValueError, match="uv_set: expected a non-negative integer"):
         load_gltf(path, uv_set=-1)
@@ -682,12 +788,14 @@ def test_gltf_without_scene_or_nodes(tmp_path):
 def draco_glb(tmp_path, rng, name="draco.glb"):
     import DracoPy
 
-    v, vt, quads, quad_vt = seamed_grid(4, rng)
+    v, _, quads, _ = seamed_grid(4, rng)
     faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     tex = rng.random((len(v), 2))
     blob = DracoPy.encode(v, faces, tex_coord=tex, quantization_bits=16, preserve_order=True)
     decoded = DracoPy.decode(blob)
-    ids = {a["attribute_type"]: a["unique_id"] for a in decoded.attributes}  # 0 position, 3 texcoord
+    ids = {
+        a["attribute_type"]: a["unique_id"] for a in decoded.attributes
+    }  # 0 position, 3 texcoord
     g = GltfBuilder()
     view = g.view(blob)
     pos = g.accessor([(0, 0, 0)] * len(v), 5126, "VEC3", view=False)
@@ -713,10 +821,25 @@ def test_gltf_draco(tmp_path, rng):
     assert np.allclose(m.uv[m.uv_faces], (tex * [1, -1] + [0, 1])[faces], atol=1e-6)
 
 
+def test_gltf_draco_corrupt(tmp_path, rng):
+    path, *_ = draco_glb(tmp_path, rng)
+    data = bytearray(path.read_bytes())
+    start = data.index(b"DRACO")
+    data[start : start + 5] = b"XXXXX"
+    with pytest.raises(
+        MeshFormatError,
+        match=r"primitive 0: Draco decoding failed \(Input mesh is not draco encoded\)",
+    ):
+        load_gltf(write(tmp_path / "corrupt.glb", bytes(data)))
+
+
 def test_gltf_draco_without_dracopy(tmp_path, rng, monkeypatch):
     path, *_ = draco_glb(tmp_path, rng)
     monkeypatch.setitem(sys.modules, "DracoPy", None)  # import fails
-    with pytest.raises(MeshFormatError, match=r"mesh 0 primitive 0: uses KHR_draco_mesh_compression; install the DracoPy package"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"mesh 0 primitive 0: uses KHR_draco_mesh_compression; install the DracoPy package",
+    ):
         load_gltf(path)
 
 
@@ -752,7 +875,7 @@ def small_gltf():
         (lambda d: d["accessors"][0].update(componentType=5130), MeshFormatError,
          "accessor 0: unsupported componentType 5130"),
         (lambda d: d["accessors"][2].update(componentType=5126, count=1), MeshFormatError,
-         "indices: accessor 2: indices must be integers, got float"),
+         "indices: accessor 2: indices must be SCALAR integers, got SCALAR of componentType 5126"),
         (lambda d: d["accessors"][2].update(count=2), MeshFormatError, "2 indices, not a multiple of 3"),
         (lambda d: d["accessors"][1].update(type="VEC3", count=2), MeshFormatError,
          "TEXCOORD_0 has shape (2, 3), expected (3, 2)"),
@@ -760,6 +883,19 @@ def small_gltf():
          "requires EXT_meshopt_compression, which sampeff cannot decode"),
         (lambda d: d["buffers"][0].update(uri="gone.bin"), MeshFormatError, "buffer 0: file 'gone.bin' not found"),
         (lambda d: d["nodes"][0].update(children=[0]), MeshFormatError, "node hierarchy has a cycle"),
+        (lambda d: d["nodes"][0].update(rotation=[0, 0, 0, 0]), MeshFormatError,
+         "node 0: rotation: the quaternion is zero"),
+        (lambda d: d["nodes"][0].update(matrix=[1, 2]), MeshFormatError,
+         "node 0: matrix: expected 16 finite numbers, got [1, 2]"),
+        (lambda d: d["nodes"].extend([{"children": [0], "scale": [1e200] * 3}, {"children": [1], "scale": [1e200] * 3}])
+         or d["scenes"][0].update(nodes=[2]), MeshFormatError, "node 1: transform overflows"),
+        (lambda d: d["accessors"][0].update(count="3"), MeshFormatError,
+         "POSITION: accessor 0: count must be a non-negative integer, got '3'"),
+        (lambda d: d["meshes"][0].update(primitives={}), MeshFormatError,
+         "mesh 0 ('m'): primitives must be an array, got {}"),
+        (lambda d: d["meshes"][0]["primitives"][0].update(material=-1), MeshFormatError,
+         "primitive 0: material must be a non-negative integer, got -1"),
+        (lambda d: d.update(accessors={}), MeshFormatError, "document: accessors must be an array"),
     ],
 )  # fmt: skip
 def test_gltf_errors_name_mesh_primitive_accessor(tmp_path, edit, error, message):
@@ -778,11 +914,17 @@ def test_gltf_errors_name_mesh_primitive_accessor(tmp_path, edit, error, message
 def test_gltf_index_out_of_range_and_nan(tmp_path):
     g = small_gltf()
     g.bin[36 + 24 + 4 : 36 + 24 + 6] = struct.pack("<H", 7)
-    with pytest.raises(MeshFormatError, match=re.escape("mesh 0 ('m') primitive 0: indices[2] = 7 out of range (3 vertices)")):
+    with pytest.raises(
+        MeshFormatError,
+        match=re.escape("mesh 0 ('m') primitive 0: indices[2] = 7 out of range (3 vertices)"),
+    ):
         load_gltf(g.save_glb(tmp_path / "idx.glb"))
     g = small_gltf()
     g.bin[12:16] = struct.pack("<f", float("nan"))
-    with pytest.raises(InvalidMeshError, match=re.escape("primitive 0: POSITION[1] = [nan, 0.0, 0.0] is not finite")):
+    with pytest.raises(
+        InvalidMeshError,
+        match=re.escape("primitive 0: POSITION[1] = [nan, 0.0, 0.0] is not finite"),
+    ):
         load_gltf(g.save_glb(tmp_path / "nan.glb"))
 
 
@@ -792,7 +934,10 @@ def test_gltf_container_errors(tmp_path):
     cases = {
         "magic.glb": (b"glTX" + good[4:], "not a GLB file (magic b'glTX', expected b'glTF')"),
         "short.glb": (good[:8], "truncated GLB header (8 bytes)"),
-        "cut.glb": (good[:-10], f"truncated GLB: header says {len(good)} bytes, file has {len(good) - 10}"),
+        "cut.glb": (
+            good[:-10],
+            f"truncated GLB: header says {len(good)} bytes, file has {len(good) - 10}",
+        ),
         "version.glb": (good[:4] + struct.pack("<I", 1) + good[8:], "GLB version 1"),
     }
     for name, (data, message) in cases.items():
@@ -801,8 +946,18 @@ def test_gltf_container_errors(tmp_path):
     write(tmp_path / "bad.gltf", "{not json")
     with pytest.raises(MeshFormatError, match=r"bad\.gltf: invalid glTF JSON"):
         load_mesh(tmp_path / "bad.gltf")
-    with pytest.raises(MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"):
+    with pytest.raises(
+        MeshFormatError, match=r"buffer 0: expected 10000 bytes \(byteLength\), got 68"
+    ):
         load_gltf(g.save_glb(tmp_path / "len.glb", byte_length=10_000))
+
+
+def test_gltf_quaternion_normalized_with_a_note(tmp_path):
+    g = small_gltf()
+    g.doc["nodes"][0]["rotation"] = [0, 0, 2, 0]  # 180° about z, length 2
+    m = load_gltf(g.save_glb(tmp_path / "q.glb"))
+    assert np.allclose(m.vertices, [[0, 0, 0], [-1, 0, 0], [0, -1, 0]], atol=1e-15)
+    assert "rotation quaternion of length 2 normalized" in m.notes
 
 
 def test_gltf_missing_texture_image_is_a_note(tmp_path):
@@ -844,7 +999,11 @@ def write_ply(path, fmt, elements, comments=()):
             if end is None:
                 words = []
                 for (prop, kind), value in zip(props, row):
-                    words += [str(len(value)), *map(num, value)] if isinstance(kind, tuple) else [num(value)]
+                    words += (
+                        [str(len(value)), *map(num, value)]
+                        if isinstance(kind, tuple)
+                        else [num(value)]
+                    )
                 out += (" ".join(words) + "\n").encode()
                 continue
             for (prop, kind), value in zip(props, row):
@@ -904,10 +1063,18 @@ def test_ply_formats_match_struct_written_values(tmp_path, rng, fmt, per_face, p
 
 
 def test_ply_cross_checked_with_pymeshlab(tmp_path, rng):
-    elements, exp_p, exp_uv = ply_fixture(rng, per_face=True)
+    elements, _, _ = ply_fixture(rng, per_face=True)
     elements = elements[:2]
-    elements[0] = ("vertex", elements[0][1][:1] + elements[0][1][2:4], [(r[0], r[2], r[3]) for r in elements[0][2]])
-    elements[1] = ("face", [elements[1][1][1], elements[1][1][2]], [(r[1], r[2]) for r in elements[1][2]])
+    elements[0] = (
+        "vertex",
+        elements[0][1][:1] + elements[0][1][2:4],
+        [(r[0], r[2], r[3]) for r in elements[0][2]],
+    )
+    elements[1] = (
+        "face",
+        [elements[1][1][1], elements[1][1][2]],
+        [(r[1], r[2]) for r in elements[1][2]],
+    )
     path = write_ply(tmp_path / "wedge.ply", "binary_little_endian", elements)
     m = load_ply(path)
     ms = pymeshlab.MeshSet()
@@ -927,14 +1094,26 @@ def test_ply_texture_files_and_texnumber(tmp_path, rng):
         ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")],
          [((0, 1, 2), 1), ((0, 2, 3), 0), ((1, 2, 3), 1)]),
     ]  # fmt: skip
-    path = write_ply(tmp_path / "tex.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"])
+    path = write_ply(
+        tmp_path / "tex.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]
+    )
     m = load_ply(path)
     assert [(t.name, t.size) for t in m.textures] == [("b.png", (5, 50)), ("a.png", (20, 10))]
     assert m.face_texture.tolist() == [0, 1, 0]
     assert m.textures[0].image == str(tmp_path / "b.png")
-    elements[1] = ("face", [("vertex_index", ("uchar", "uint")), ("texnumber", "int")], [((0, 1, 2), 2)])
-    with pytest.raises(InvalidMeshError, match=r"face 0: texnumber 2 out of range \(2 TextureFile comments\)"):
-        load_ply(write_ply(tmp_path / "bad.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]))
+    elements[1] = (
+        "face",
+        [("vertex_index", ("uchar", "uint")), ("texnumber", "int")],
+        [((0, 1, 2), 2)],
+    )
+    with pytest.raises(
+        InvalidMeshError, match=r"face 0: texnumber 2 out of range \(2 TextureFile comments\)"
+    ):
+        load_ply(
+            write_ply(
+                tmp_path / "bad.ply", "ascii", elements, ["TextureFile a.png", "TextureFile b.png"]
+            )
+        )
 
 
 def test_ply_faces_without_texcoord_left_out(tmp_path):
@@ -956,9 +1135,15 @@ PLY_F = [("vertex_indices", ("uchar", "int"))]
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
 def test_ply_errors(tmp_path, fmt):
     def load(faces, vprops=PLY_V, vrows=PLY_ROWS, fprops=PLY_F):
-        return load_ply(write_ply(tmp_path / "e.ply", fmt, [("vertex", vprops, vrows), ("face", fprops, faces)]))
+        return load_ply(
+            write_ply(
+                tmp_path / "e.ply", fmt, [("vertex", vprops, vrows), ("face", fprops, faces)]
+            )
+        )
 
-    with pytest.raises(InvalidMeshError, match=r"e\.ply: face 1: vertex index 3 out of range \(3 vertices\)"):
+    with pytest.raises(
+        InvalidMeshError, match=r"e\.ply: face 1: vertex index 3 out of range \(3 vertices\)"
+    ):
         load([((0, 1, 2),), ((0, 1, 3),)])
     with pytest.raises(InvalidMeshError, match=r"face 0: expected at least 3 corners, got 2"):
         load([((0, 1),)])
@@ -973,20 +1158,53 @@ def test_ply_errors(tmp_path, fmt):
         load([((0, 1, 2),)], vrows=nan_rows)
     with pytest.raises(MissingUVError, match=r"uv_set=1"):
         load_ply(tmp_path / "e.ply", uv_set=1)
+    with pytest.raises(InvalidMeshError, match=r"e\.ply: no faces \(the face element is empty\)"):
+        load([])
+
+    float_faces = [("vertex_indices", ("uchar", "float"))]
+    with pytest.raises(MeshFormatError, match=r"face vertex_indices: value 1.5 is not an integer"):
+        load([((0, 1.5, 2),)], fprops=float_faces)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+@pytest.mark.parametrize("row", [0, 1])
+def test_ply_bad_list_length(tmp_path, fmt, row):
+    faces = [((0, 1, 2),), ((0, 2, 1),), ((1, 2, 0),)]
+    fprops = [("vertex_indices", ("char", "int"))]
+    path = write_ply(
+        tmp_path / "l.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", fprops, faces)]
+    )
+    data = path.read_bytes()
+    body = data.index(b"end_header\n") + 11
+    if fmt == "ascii":
+        lines = data[body:].split(b"\n")
+        lines[3 + row] = b"-3" + lines[3 + row][1:]
+        data = data[:body] + b"\n".join(lines)
+    else:
+        at = body + 3 * 20 + row * 13
+        data = data[:at] + struct.pack("b", -3) + data[at + 1 :]
+    with pytest.raises(MeshFormatError, match=rf"element 'face' row {row}: bad list length -3"):
+        load_ply(write(path, data))
 
 
 @pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
 @pytest.mark.parametrize("polygons", [False, True])
 def test_ply_truncated_names_element_and_row(tmp_path, fmt, polygons):
     faces = [((0, 1, 2),)] * 4 + ([((0, 1, 2, 0),)] if polygons else [((0, 2, 1),)])
-    path = write_ply(tmp_path / "t.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", PLY_F, faces)])
+    path = write_ply(
+        tmp_path / "t.ply", fmt, [("vertex", PLY_V, PLY_ROWS), ("face", PLY_F, faces)]
+    )
     data = path.read_bytes()
     cut = data[: -4 if fmt == "ascii" else -9]  # inside the last face
-    with pytest.raises(MeshFormatError, match=r"t\.ply: element 'face' row 4: data end early \(5 rows declared\)"):
+    with pytest.raises(
+        MeshFormatError, match=r"t\.ply: element 'face' row 4: data end early \(5 rows declared\)"
+    ):
         load_ply(write(tmp_path / "t.ply", cut))
     head = data[: data.index(b"end_header")]
     with pytest.raises(MeshFormatError, match=r"element 'vertex' row 1: data end early"):
-        load_ply(write(tmp_path / "t.ply", data[: len(head) + 11 + (12 if fmt == "ascii" else 20)]))
+        load_ply(
+            write(tmp_path / "t.ply", data[: len(head) + 11 + (12 if fmt == "ascii" else 20)])
+        )
 
 
 def test_ply_header_errors(tmp_path):
@@ -1000,11 +1218,15 @@ def test_ply_header_errors(tmp_path):
         b"ply\nformat ascii 1.0\nelement vertex x\nend_header\n": "h.ply:3: bad element line",
         b"ply\nformat ascii 1.0\nbogus\nend_header\n": "h.ply:3: unknown PLY header line 'bogus'",
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n": "needs 'vertex' and 'face' elements",
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nelement face 0\nend_header\n": "needs 'vertex' and 'face' elements",
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement face 0\n"
         b"property list uchar int vertex_indices\nend_header\n0 x\n": "h.ply:8: cannot parse 'x' as a number",
     }
     for data, message in cases.items():
-        with pytest.raises(MeshFormatError if "needs" not in message else InvalidMeshError, match=re.escape(message)):
+        with pytest.raises(
+            MeshFormatError if "needs" not in message else InvalidMeshError,
+            match=re.escape(message),
+        ):
             load_ply(write(tmp_path / "h.ply", data))
 
 
@@ -1052,7 +1274,9 @@ def test_writers_round_trip(tmp_path, rng, suffix):
     assert only_files(out) == expected  # and no temporary files
     if suffix == ".obj":
         assert np.array_equal(back.vertices, mesh.vertices) and np.array_equal(back.uv, mesh.uv)
-        assert np.array_equal(back.faces, mesh.faces) and np.array_equal(back.uv_faces, mesh.uv_faces)
+        assert np.array_equal(back.faces, mesh.faces) and np.array_equal(
+            back.uv_faces, mesh.uv_faces
+        )
         assert "map_Kd ../img/paint coat.png" in (out / "round trip.mtl").read_text()
 
 
@@ -1092,7 +1316,10 @@ def test_obj_writer_failure_midway_leaves_no_mtl(tmp_path, rng, monkeypatch):
 
 def test_save_mesh_errors(tmp_path, rng):
     mesh = textured_mesh(tmp_path, rng)
-    with pytest.raises(MeshFormatError, match=r"unsupported output format '\.gltf'; expected one of \.obj, \.glb, \.ply"):
+    with pytest.raises(
+        MeshFormatError,
+        match=r"unsupported output format '\.gltf'; expected one of \.obj, \.glb, \.ply",
+    ):
         save_mesh(mesh, tmp_path / "x.gltf")
     with pytest.raises(FileNotFoundError):
         save_mesh(mesh, tmp_path / "no such folder" / "x.obj")
@@ -1126,7 +1353,262 @@ def test_write_atomic(tmp_path, monkeypatch):
         write_atomic(tmp_path / "new.txt", b"x")
     monkeypatch.undo()
     assert only_files(tmp_path) == ["report.json"]
-    with pytest.raises(TypeError, match="data_or_callback: expected bytes, str or a callable, got int"):
+    with pytest.raises(
+        TypeError, match="data_or_callback: expected bytes, str or a callable, got int"
+    ):
         write_atomic(target, 42)
     with pytest.raises(FileNotFoundError):
         write_atomic(tmp_path / "missing" / "x.txt", b"x")
+
+
+@pytest.mark.parametrize(
+    "names", [("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t")]
+)
+def test_ply_vertex_uv_names(tmp_path, names):
+    vprops = PLY_V[:3] + [(names[0], "float"), (names[1], "float")]
+    rows = [(0, 0, 0, 0.25, 0.5), (1, 0, 0, 0.75, 0.5), (0, 1, 0, 0.25, 1.0)]
+    m = load_ply(
+        write_ply(
+            tmp_path / "n.ply",
+            "binary_big_endian",
+            [("vertex", vprops, rows), ("face", PLY_F, [((0, 1, 2),)])],
+        )
+    )
+    assert m.uv[m.uv_faces[0]].tolist() == [[0.25, 0.5], [0.75, 0.5], [0.25, 1.0]]
+
+
+def test_gltf_data_uri_image_size(tmp_path):
+    g = small_gltf()
+    uri = "data:image/png;base64," + base64.b64encode(png_bytes((6, 3))).decode()
+    tex = g.image("inline", uri=uri)
+    g.doc["meshes"][0]["primitives"][0]["material"] = g.material("M", tex)
+    m = load_gltf(g.save_glb(tmp_path / "d.glb"))
+    assert (m.textures[0].name, m.textures[0].size, m.textures[0].image) == (
+        "inline",
+        (6, 3),
+        None,
+    )
+
+
+# --------------------------------------------------------------------------- fuzz
+# `pytest -m fuzz`: random byte edits of valid files and random JSON values anywhere in
+# a glTF document must give a mesh or a SampeffError/OSError, never another exception
+# (or a numpy warning, which the test configuration turns into an error).
+
+FUZZ = settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+def mutate(data, edits):
+    data = bytearray(data)
+    for kind, pos, value in edits:
+        if not data:
+            break
+        pos %= len(data)
+        if kind == 0:
+            data[pos] = value
+        elif kind == 1:
+            del data[pos : pos + 1 + value % 8]
+        else:
+            data[pos:pos] = bytes([value]) * (1 + value % 3)
+    return bytes(data)
+
+
+EDITS = st.lists(
+    st.tuples(st.integers(0, 2), st.integers(0, 1 << 30), st.integers(0, 255)), max_size=6
+)
+
+
+def must_load_or_refuse(path, data):
+    path.write_bytes(data)
+    try:
+        load_mesh(path)
+    except (SampeffError, OSError):
+        pass
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, engine=st.sampled_from([1 << 62, 0]))
+@FUZZ
+def test_fuzz_obj(tmp_path_factory, edits, engine):
+    _obj._NUMBA_MIN_BYTES = engine
+    try:
+        folder = tmp_path_factory.mktemp("fz")
+        must_load_or_refuse(folder / "f.obj", mutate(MESSY_OBJ.encode() + HEAD.encode(), edits))
+    finally:
+        _obj._NUMBA_MIN_BYTES = 24 << 20
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, fmt=st.sampled_from(["ascii", "binary_little_endian", "binary_big_endian"]))
+@FUZZ
+def test_fuzz_ply(tmp_path_factory, edits, fmt):
+    folder = tmp_path_factory.mktemp("fz")
+    elements, _, _ = ply_fixture(np.random.default_rng(1), per_face=True, polygons=True)
+    good = write_ply(folder / "g.ply", fmt, elements).read_bytes()
+    must_load_or_refuse(folder / "f.ply", mutate(good, edits))
+
+
+@pytest.mark.fuzz
+@given(edits=EDITS, json_only=st.booleans())
+@FUZZ
+def test_fuzz_glb(tmp_path_factory, edits, json_only):
+    folder = tmp_path_factory.mktemp("fz")
+    g, *_ = scene_fixture(folder, np.random.default_rng(2))
+    good = g.save_glb(folder / "g.glb").read_bytes()
+    if json_only:  # edit inside the JSON chunk, keeping the container valid
+        n = struct.unpack_from("<I", good, 12)[0]
+        text = mutate(good[20 : 20 + n], edits)
+        doc_bytes = text + b" " * (-len(text) % 4)
+        data = (
+            good[:12] + struct.pack("<II", len(doc_bytes), 0x4E4F534A) + doc_bytes + good[20 + n :]
+        )
+        data = data[:8] + struct.pack("<I", len(data)) + data[12:]
+    else:
+        data = mutate(good, edits)
+    must_load_or_refuse(folder / "f.glb", data)
+
+
+def json_slots(node, out):
+    """Every (container, key) pair of a JSON document."""
+    items = (
+        node.items()
+        if isinstance(node, dict)
+        else enumerate(node)
+        if isinstance(node, list)
+        else ()
+    )
+    for key, value in items:
+        out.append((node, key))
+        json_slots(value, out)
+    return out
+
+
+JSON_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 70), st.sampled_from([2**31, 2**64, -(2**40)]),
+    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=4),
+    st.lists(st.integers(-2, 5), max_size=17), st.dictionaries(st.sampled_from(["index", "source", "uri"]), st.integers(-1, 3)),
+)  # fmt: skip
+
+
+@pytest.mark.fuzz
+@given(changes=st.lists(st.tuples(st.integers(0, 1 << 20), JSON_VALUES), min_size=1, max_size=3))
+@FUZZ
+def test_fuzz_gltf_document(tmp_path_factory, changes):
+    """Wrong types, ranges and shapes anywhere in the JSON: a clear error or a mesh."""
+    folder = tmp_path_factory.mktemp("fz")
+    g, *_ = scene_fixture(folder, np.random.default_rng(3))
+    doc = json.loads(json.dumps(g.doc))
+    doc["buffers"][0]["byteLength"] = len(g.bin)
+    for pick, value in changes:
+        slots = json_slots(doc, [])
+        container, key = slots[pick % len(slots)]
+        container[key] = value
+    try:
+        data = pack_glb(doc, bytes(g.bin))
+    except ValueError:  # NaN is not JSON
+        return
+    must_load_or_refuse(folder / "f.glb", data)
+
+
+@st.composite
+def obj_texts(draw):
+    """Valid OBJ text: random number formats, blanks, comments, statements, corner
+    formats, relative indices, materials and polygons."""
+    blank = st.sampled_from([" ", "  ", "\t", " \t "])
+    number = st.one_of(
+        st.integers(-99, 99).map(str),
+        st.floats(-1e6, 1e6, allow_nan=False).map(repr),
+        st.floats(-10, 10, allow_nan=False).map(lambda x: f"{x:.6f}"),
+        st.floats(-1e-3, 1e-3, allow_nan=False).map(lambda x: f"{x:.3e}"),
+    )
+    lines, n_v, n_vt, n_f = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "vt 0 0"], 3, 1, 0
+    for _ in range(draw(st.integers(1, 40))):
+        kind = draw(st.sampled_from(["v", "vt", "f", "f", "other"]))
+        b = draw(blank)
+        if kind == "v":
+            extra = draw(st.sampled_from([[], ["1"], ["0.5", "0.5", "0.5"]]))
+            lines.append("v" + b + b.join([draw(number) for _ in range(3)] + extra))
+            n_v += 1
+        elif kind == "vt":
+            lines.append("vt" + b + b.join([draw(number) for _ in range(draw(st.integers(2, 3)))]))
+            n_vt += 1
+        elif kind == "f":
+            k = draw(st.integers(3, 6))
+            with_vt = draw(st.booleans())
+            corners = []
+            for _ in range(k):
+                v = draw(st.integers(1, n_v))
+                v = v if draw(st.booleans()) else v - n_v - 1
+                t = draw(st.integers(1, n_vt))
+                t = t if draw(st.booleans()) else t - n_vt - 1
+                style = draw(st.integers(0, 1))
+                if with_vt:
+                    corners.append(f"{v}/{t}" if style == 0 else f"{v}/{t}/1")
+                else:
+                    corners.append(f"{v}" if style == 0 else f"{v}//1")
+            lines.append("f" + b + b.join(corners))
+            n_f += with_vt
+        else:
+            lines.append(draw(st.sampled_from(["# comment", "", "o thing", "g a b", "s 1", "vn 0 0 1",
+                                               "usemtl red", "usemtl blue", "l 1 2", "p 1"])))  # fmt: skip
+        if draw(st.integers(0, 9)) == 0:
+            lines[-1] += " # trailing comment"
+    if n_f == 0:
+        lines.append("f 1/1 2/1 3/1")
+    ending = draw(st.sampled_from(["\n", "\r\n"]))
+    return ending.join(lines) + draw(st.sampled_from(["", ending]))
+
+
+@given(text=obj_texts())
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+def test_obj_engines_agree_with_the_oracle(tmp_path_factory, text):
+    """numpy and compiled engines, in one slice or in many, against the slow oracle."""
+    path = tmp_path_factory.mktemp("prop") / "p.obj"
+    path.write_text(text)
+    pos, uvs, mats, n_poly, n_without = oracle_obj(path)
+    saved = _obj._NUMBA_MIN_BYTES, _obj._CHUNK
+    try:
+        for engine, chunk in ((1 << 62, 1 << 22), (0, 1 << 22), (1 << 62, 61), (0, 61)):
+            _obj._NUMBA_MIN_BYTES, _obj._CHUNK = engine, chunk
+            m = load_obj(path)
+            assert_same_corners(m, pos, uvs)
+            assert face_material_names(m) == mats
+            assert (m.n_polygons, m.n_faces_without_uv) == (n_poly, n_without)
+    finally:
+        _obj._NUMBA_MIN_BYTES, _obj._CHUNK = saved
+
+
+# ---------------------------------------------------------------- face colours (coloured exports)
+
+
+def test_face_colors_are_checked_and_refused_by_obj(tmp_path):
+    from sampeff.io import check_face_colors, save_mesh
+    from sampeff.mesh import make_uvmesh
+
+    tri = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    np.testing.assert_array_equal(check_face_colors([[2.0, -1.0, 0.5, 0.0]], 1),
+                                  [[255, 0, 128, 0]])  # fmt: skip
+    with pytest.raises(ValueError, match=r"face_colors: expected an array of shape \(1, 3\)"):
+        check_face_colors([[0.0, 0.0]], 1)
+    with pytest.raises(ValueError, match=r"face_colors: expected .* got shape \(2, 3\)"):
+        check_face_colors(np.zeros((2, 3)), 1)
+    with pytest.raises(ValueError, match=r"face_colors\[0\] = \[nan, 0.0, 0.0\] is not finite"):
+        check_face_colors([[np.nan, 0.0, 0.0]], 1)
+    with pytest.raises(MeshFormatError, match=r"tri.obj: .obj has no face colours; expected one of .glb, .ply"):
+        save_mesh(tri, tmp_path / "tri.obj", face_colors=[[1.0, 0.0, 0.0]])
+    assert list(tmp_path.iterdir()) == []
+    for suffix in (".ply", ".glb"):  # the colour-less files are unchanged by the option's existence
+        with open(save_mesh(tri, tmp_path / f"plain{suffix}"), "rb") as fh:
+            data = fh.read()
+        assert b"COLOR_0" not in data and b"property uchar red" not in data
+
+
+@pytest.mark.parametrize("suffix", [".ply", ".glb"])
+def test_coloured_exports_load_back(tmp_path, rng, suffix):
+    """Face colours add PLY face properties / a glTF COLOR_0 that the loaders skip."""
+    mesh = textured_mesh(tmp_path, rng, exact32=True)
+    colors = rng.random((mesh.n_faces, 3))
+    back = load_mesh(save_mesh(mesh, tmp_path / f"c{suffix}", face_colors=colors))
+    order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
+    want_p, want_uv = corners(mesh)
+    assert_same_corners(back, want_p[order], want_uv[order])

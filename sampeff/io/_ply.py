@@ -128,7 +128,12 @@ def _header(data: bytes, src: str):
         elif key == "property":
             if not elements:
                 raise MeshFormatError(f"{src}:{n}: property before any element")
-            if len(words) == 5 and words[1] == "list" and words[2] in _TYPES and words[3] in _TYPES:
+            if (
+                len(words) == 5
+                and words[1] == "list"
+                and words[2] in _TYPES
+                and words[3] in _TYPES
+            ):
                 prop = _Property(words[4], _TYPES[words[3]], _TYPES[words[2]])
             elif len(words) == 3 and words[1] in _TYPES:
                 prop = _Property(words[2], _TYPES[words[1]])
@@ -150,8 +155,16 @@ def _read_body(data, pos, fmt, elements, src):
         return _read_ascii(data, pos, elements, src)
     out = {}
     for el in elements:
-        out[el.name], pos = _read_binary_element(data, pos, el, fmt, src)
+        if el.props:  # an element without properties takes no bytes
+            out[el.name], pos = _read_binary_element(data, pos, el, fmt, src)
     return out
+
+
+def _list_length(value, el, row, src) -> int:
+    """A list length read from the data: a non-negative integer, or a clear error."""
+    if not (np.isfinite(value) and value >= 0 and value == int(value)):
+        raise MeshFormatError(f"{src}: element {el.name!r} row {row}: bad list length {value}")
+    return int(value)
 
 
 def _truncated(el, row, src):
@@ -173,7 +186,7 @@ def _read_binary_element(data, pos, el, endian, src):
             count_dt = np.dtype(p.count_code).newbyteorder(endian)
             if cur + count_dt.itemsize > len(data):
                 raise _truncated(el, 0, src)
-            lengths[p.name] = int(np.frombuffer(data, count_dt, 1, cur)[0])
+            lengths[p.name] = _list_length(np.frombuffer(data, count_dt, 1, cur)[0], el, 0, src)
             cur += count_dt.itemsize + lengths[p.name] * np.dtype(p.code).itemsize
     fields = []
     for p in el.props:
@@ -218,7 +231,7 @@ def _walk_binary(data, pos, el, endian, src):
             else:
                 if pos + count.size > n:
                     raise _truncated(el, row, src)
-                k = count.unpack_from(data, pos)[0]
+                k = _list_length(count.unpack_from(data, pos)[0], el, row, src)
                 pos += count.size
                 offsets[name].append(pos)
                 counts[name].append(k)
@@ -264,10 +277,11 @@ def _read_ascii(data, pos, elements, src):
                     raise MeshFormatError(
                         f"{src}:{n}: cannot parse {word.decode(errors='replace')!r} as a number"
                     ) from None
-        raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")  # pragma: no cover
+        raise MeshFormatError(f"{src}: cannot parse the ascii PLY data")
     out, cur = {}, 0
     for el in elements:
-        out[el.name], cur = _ascii_element(tokens, cur, el, src)
+        if el.props:
+            out[el.name], cur = _ascii_element(tokens, cur, el, src)
     return out
 
 
@@ -283,7 +297,7 @@ def _ascii_element(tokens, cur, el, src):
             continue
         if probe >= n_tok:
             raise _truncated(el, 0, src)
-        lengths.append(int(tokens[probe]))
+        lengths.append(_list_length(tokens[probe], el, 0, src))
         probe += 1 + lengths[-1]
     width = sum(1 + k if p.count_code else 1 for p, k in _zip_lengths(el, lengths))
     if cur + width * el.count <= n_tok:
@@ -295,7 +309,10 @@ def _ascii_element(tokens, cur, el, src):
                 col += 1
             else:
                 uniform &= bool((table[:, col] == k).all())
-                values[p.name] = (np.full(el.count, k, np.int64), table[:, col + 1 : col + 1 + k].reshape(-1))
+                values[p.name] = (
+                    np.full(el.count, k, np.int64),
+                    table[:, col + 1 : col + 1 + k].reshape(-1),
+                )
                 col += 1 + k
         if uniform:
             return values, cur + width * el.count
@@ -321,7 +338,7 @@ def _walk_ascii(tokens, cur, el, src):
                 starts[p.name].append(cur)
                 cur += 1
             else:
-                k = int(tokens[cur])
+                k = _list_length(tokens[cur], el, row, src)
                 starts[p.name].append(cur + 1)
                 counts[p.name].append(k)
                 cur += 1 + k
@@ -339,6 +356,16 @@ def _walk_ascii(tokens, cur, el, src):
     return values, cur
 
 
+def _as_index(values, what, src) -> np.ndarray:
+    """Integer indices from a PLY list or property of any type (ascii gives floats)."""
+    if values.dtype.kind == "f":
+        bad = np.flatnonzero(~np.isfinite(values) | (values != np.round(values)))
+        if bad.size:
+            raise MeshFormatError(f"{src}: {what}: value {values[bad[0]]} is not an integer")
+    with np.errstate(invalid="ignore"):
+        return values.astype(np.int64)
+
+
 def _assemble(values, elements, comments, src):
     names = {el.name: el for el in elements}
     if "vertex" not in values or "face" not in values:
@@ -347,16 +374,21 @@ def _assemble(values, elements, comments, src):
     missing = [c for c in "xyz" if c not in vert]
     if missing:
         raise MeshFormatError(f"{src}: vertex element has no {', '.join(missing)} property")
-    vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
+    with np.errstate(invalid="ignore"):  # a signalling NaN: reported as not finite below
+        vertices = np.stack([np.asarray(vert[c], dtype=np.float64) for c in "xyz"], axis=1)
     bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
     if bad.size:
-        raise InvalidMeshError(f"{src}: vertex {bad[0]} = {vertices[bad[0]].tolist()} is not finite")
+        raise InvalidMeshError(
+            f"{src}: vertex {bad[0]} = {vertices[bad[0]].tolist()} is not finite"
+        )
     list_name = next((n for n in _FACE_LISTS if isinstance(face.get(n), tuple)), None)
     if list_name is None:
         raise MeshFormatError(f"{src}: face element has no vertex_indices list")
     n_corners, corner_v = face[list_name]
-    corner_v = corner_v.astype(np.int64)
+    corner_v = _as_index(corner_v, "face vertex_indices", src)
     n_faces = names["face"].count
+    if not n_faces:
+        raise InvalidMeshError(f"{src}: no faces (the face element is empty)")
     short = np.flatnonzero(n_corners < 3)
     if short.size:
         raise InvalidMeshError(
@@ -385,13 +417,18 @@ def _assemble(values, elements, comments, src):
                 f"{src}: face {f}: texcoord has {n_tc[f]} values, expected {2 * n_corners[f]} "
                 "(2 per corner)"
             )
-        uv = flat.astype(np.float64).reshape(-1, 2)
-        corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
-        corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
+        with np.errstate(invalid="ignore"):
+            uv = flat.astype(np.float64).reshape(-1, 2)
+        if keep.all():
+            corner_uv = np.arange(len(uv))
+        else:
+            corner_uv = np.full(corner_v.size, -1, dtype=np.int64)
+            corner_uv[np.repeat(keep, n_corners)] = np.arange(len(uv))
         if vertex_uv:
             notes.append(f"per-face texcoord used; per-vertex {','.join(vertex_uv)} ignored")
     elif vertex_uv:
-        uv = np.stack([np.asarray(vert[n], dtype=np.float64) for n in vertex_uv], axis=1)
+        with np.errstate(invalid="ignore"):
+            uv = np.stack([np.asarray(vert[n], dtype=np.float64) for n in vertex_uv], axis=1)
         corner_uv = corner_v
     else:
         raise MissingUVError(
@@ -403,17 +440,22 @@ def _assemble(values, elements, comments, src):
         raise MissingUVError(f"{src}: none of the {n_faces} faces has texture coordinates")
     if n_without:
         notes.append(f"{n_without} of {n_faces} faces have no texcoord: left out")
-    corner_keep = np.repeat(keep, n_corners)
-    n_kept = n_corners[keep]
-    tri, tri_face = fan_triangles(n_kept)
+    if n_without:
+        corner_keep = np.repeat(keep, n_corners)
+        corner_v, corner_uv, n_kept = corner_v[corner_keep], corner_uv[corner_keep], n_corners[keep]
+    else:
+        n_kept = n_corners
     n_polygons = int(np.count_nonzero(n_kept > 3))
     if n_polygons:
+        tri, tri_face = fan_triangles(n_kept)
+        faces, uv_faces = corner_v[tri], corner_uv[tri]
         notes.append(
             f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated into "
             f"{int((n_kept[n_kept > 3] - 2).sum())} triangles"
         )
-    faces = corner_v[corner_keep][tri]
-    uv_faces = corner_uv[corner_keep][tri]
+    else:
+        faces, uv_faces = corner_v.reshape(-1, 3), corner_uv.reshape(-1, 3)
+        tri_face = None
     textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src)
     notes.extend(tex_notes)
     return make_uvmesh(
@@ -423,26 +465,29 @@ def _assemble(values, elements, comments, src):
 
 
 def _textures(face, keep, tri_face, comments, src):
+    """Texture domains from the TextureFile comments; ``tri_face`` is None for identity."""
     folder = os.path.dirname(os.path.abspath(src))
     files = [c.split(None, 1)[1].strip() for c in comments
              if c.split(None, 1)[0] == "TextureFile" and len(c.split(None, 1)) > 1]  # fmt: skip
-    n_tri = tri_face.size
+    n_tri = int(np.count_nonzero(keep)) if tri_face is None else tri_face.size
     if not files:
         return (), np.zeros(n_tri, dtype=np.int32), []
     number = face.get("texnumber")
     notes = []
     if isinstance(number, np.ndarray):
-        number = number.astype(np.int64)
+        number = _as_index(number, "face texnumber", src)
         bad = np.flatnonzero(keep & ((number < 0) | (number >= len(files))))
         if bad.size:
             raise InvalidMeshError(
                 f"{src}: face {bad[0]}: texnumber {number[bad[0]]} out of range "
                 f"({len(files)} TextureFile comments)"
             )
-        per_tri = number[keep][tri_face]
+        per_tri = number[keep] if tri_face is None else number[keep][tri_face]
     else:
         if len(files) > 1:
-            notes.append(f"{len(files)} TextureFile comments and no texnumber: all faces use the first")
+            notes.append(
+                f"{len(files)} TextureFile comments and no texnumber: all faces use the first"
+            )
         per_tri = np.zeros(n_tri, dtype=np.int64)
     used, first = np.unique(per_tri, return_index=True)
     used = used[np.argsort(first)]
@@ -461,13 +506,14 @@ def _textures(face, keep, tri_face, comments, src):
 # --------------------------------------------------------------------------- writer
 
 
-def save_ply(mesh: UVMesh, path) -> str:
+def save_ply(mesh: UVMesh, path, *, face_colors=None) -> str:
     """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
 
     Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
     texcoord doubles each.  Textures with images become ``comment TextureFile``
     lines; with several textures a per-face ``texnumber`` (MeshLab's
-    convention) says which one a face uses.
+    convention) says which one a face uses.  ``face_colors`` (``(n_faces, 4)``
+    bytes from :func:`check_face_colors`) add face ``red green blue alpha``.
     """
     path = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(path)
@@ -493,6 +539,9 @@ def save_ply(mesh: UVMesh, path) -> str:
     if several:
         header.append("property int texnumber")
         fields.append(("tex", "<i4"))
+    if face_colors is not None:
+        header += [f"property uchar {c}" for c in ("red", "green", "blue", "alpha")]
+        fields.append(("rgba", "u1", (4,)))
     header.append("end_header\n")
     rec = np.zeros(mesh.n_faces, dtype=np.dtype(fields))
     rec["n"], rec["m"] = 3, 6
@@ -500,6 +549,8 @@ def save_ply(mesh: UVMesh, path) -> str:
     rec["t"] = mesh.uv[mesh.uv_faces].reshape(-1, 6)
     if several:
         rec["tex"] = mesh.face_texture
+    if face_colors is not None:
+        rec["rgba"] = face_colors
 
     def write(fh):
         fh.write("\n".join(header).encode())
