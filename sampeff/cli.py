@@ -616,9 +616,9 @@ def unwrap_command(
     --no-atlas-image, score the output with --texture-size WxH as printed).
     """
     from .api import score_mesh
-    from .worker import run_isolated
     from .errors import InvalidOptionError, SampeffError
     from .unwrap import resolve_options
+    from .worker import run_isolated
 
     _check_output_suffix(output)
     opts = _parse_key_values(options)

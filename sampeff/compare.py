@@ -615,6 +615,8 @@ def ranking_lines(ranking):
             lines.append(f"note: {e.label}: {fb[0] if fb else e.n_fallback_charts}")
     lines.append(
         "M in world units squared (texels needed at one texel per world unit); densities in "
-        "texels per world unit at each layout's own atlas size; seams in world units"
+        "texels per world unit at each layout's own atlas size; seams in world units; time: "
+        "the method's seconds in its worker (segmentation, flattening and packing; imports "
+        "and scoring excluded)"
     )
     return lines

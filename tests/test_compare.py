@@ -256,3 +256,13 @@ def test_check_same_geometry_tolerates_float32_and_renumbering(cylinder):
     check_same_geometry(a, b)
     with pytest.raises(GeometryMismatchError, match="triangles"):
         check_same_geometry(a, a.subset(np.arange(a.n_faces) > 0))
+
+
+def test_rank_several_uv_sets_refuses_a_missing_one(capsys, tmp_path, two_layouts):
+    path = tmp_path / "a.obj"
+    _save_layout(two_layouts[0], path)
+    code, out, _ = run(capsys, "rank", path, "--uv-set", "0", "--uv-set", "1", "--json")
+    assert code == EXIT_INPUT
+    doc = json.loads(out)
+    assert [e["code"] for e in doc["errors"]] == ["missing_uv"]  # OBJ has one UV set
+    assert [e["label"] for e in doc["results"][0]["entries"]] == [f"{path} [uv 0]"]

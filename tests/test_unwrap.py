@@ -11,7 +11,6 @@ import sampeff
 from sampeff import score
 from sampeff.charts import uv_charts, uv_coverage
 from sampeff.compare import match_faces
-from sampeff.worker import run_isolated
 from sampeff.errors import InvalidMeshError, InvalidOptionError, MethodFailedError
 from sampeff.jacobian import triangle_areas, uv_signed_area
 from sampeff.mesh import make_uvmesh
@@ -26,6 +25,7 @@ from sampeff.unwrap import (
     unwrap,
     unwrap_with_info,
 )
+from sampeff.worker import run_isolated
 
 
 @pytest.fixture(scope="module")
