@@ -665,9 +665,13 @@ def unwrap_command(
 
         r = results[0]
         s = r["scores"]
+        where = (
+            f"its size carried by {os.path.basename(os.path.splitext(written)[0])}_atlas.png"
+            if atlas_image else f"score it with --texture-size {w}x{h}"
+        )  # fmt: skip
         click.echo(
             f"{r['output']}: {method} in {r['time']:.2f} s, {r['n_charts']} charts, atlas "
-            f"{w}x{h} (score it with --texture-size {w}x{h}); efficiency_inf "
+            f"{w}x{h} ({where}); efficiency_inf "
             f"{format_number(s['efficiency_inf'])}, efficiency_2 {format_number(s['efficiency_2'])}, "
             f"M_inf {format_number(s['M_inf'])}, utilization {format_number(s['utilization'])}"
         )
