@@ -6,6 +6,7 @@ file does not pay for the imports of unwrapping or plotting.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -159,6 +160,19 @@ def _scoring_options(func):
     return func
 
 
+@contextlib.contextmanager
+def _stage_progress(show, description, total):
+    """A transient rich progress bar on stderr; yields its ``progress(done, total)`` or None."""
+    if not show:
+        yield None
+        return
+    from rich.progress import Progress
+
+    with Progress(console=_stderr_console(), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda done, _total: bar.update(task, completed=done)
+
+
 def _fail(path, err, debug):
     """Print one line about an error on ``path``; return the exit code it stands for."""
     from .errors import SampeffError
@@ -205,7 +219,6 @@ def score_command(
     Sander's stretch norms, plus charts, fold-overs and degenerate faces.
     """
     from . import api
-    from .errors import SampeffError
     from .io import write_atomic
     from .report import SCHEMA_VERSION, per_face_bytes
 
@@ -213,28 +226,16 @@ def score_command(
         raise click.UsageError("--per-face with several meshes needs {stem} in the file name")
     if per_face and os.path.splitext(per_face)[1].lower() not in (".npz", ".csv"):
         raise click.UsageError(f"--per-face: expected a .npz or .csv path, got {per_face!r}")
-    err_console = _stderr_console()
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
     internal = False
     for path in meshes:
         try:
-            if show:
-                from rich.progress import Progress
-
-                with Progress(console=err_console, transient=True) as bar:
-                    task = bar.add_task(f"scoring {os.path.basename(path)}", total=5)
-                    report = api.score_file(
-                        path, uv_set=uv_set, texture_size=texture_size, domain=domain,
-                        lattice=lattice, strict=strict, density=density, pow2=pow2,
-                        per_face=bool(per_face),
-                        progress=lambda done, total: bar.update(task, completed=done),
-                    )  # fmt: skip
-            else:
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 report = api.score_file(
                     path, uv_set=uv_set, texture_size=texture_size, domain=domain,
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
-                    per_face=bool(per_face),
+                    per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
             if per_face:
                 out = per_face.replace("{stem}", os.path.splitext(os.path.basename(path))[0])
@@ -573,7 +574,7 @@ def _save_layout(mesh, path, *, atlas_image=True):
     if atlas_image:
         stem = os.path.splitext(os.path.abspath(path))[0]
         textures = []
-        for i, tex in enumerate(mesh.textures):
+        for tex in mesh.textures:
             w, h = tex.size
             image = f"{stem}_{tex.name}.png" if len(mesh.textures) > 1 else f"{stem}_atlas.png"
             buf = _bytes_io.BytesIO()
@@ -616,7 +617,7 @@ def unwrap_command(
     --no-atlas-image, score the output with --texture-size WxH as printed).
     """
     from .api import score_mesh
-    from .errors import InvalidOptionError, SampeffError
+    from .errors import InvalidOptionError
     from .unwrap import resolve_options
     from .worker import run_isolated
 
@@ -646,18 +647,12 @@ def unwrap_command(
             "n_fallback_charts": info.n_fallback_charts, "notes": list(out.notes),
             "scores": report.scores.as_dict(), "defects": dict(report.defects),
         })  # fmt: skip
-    except (SampeffError, OSError) as err:
+    except Exception as err:  # bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
-        click.echo(f"sampeff: {_error_message(mesh, err)}", err=True)
-    except Exception as err:  # a bug
-        if debug:
-            raise
-        errors.append(_error_entry(mesh, err))
-        click.echo(f"sampeff: internal error on {mesh}: {type(err).__name__}: {err} "
-                   "(re-run with --debug for the traceback)", err=True)  # fmt: skip
-        if as_json:
-            _print_json(_json_doc("error", results, errors))
-        sys.exit(EXIT_INTERNAL)
+        if _fail(mesh, err, debug) == EXIT_INTERNAL:
+            if as_json:
+                _print_json(_json_doc("error", results, errors))
+            sys.exit(EXIT_INTERNAL)
     if as_json:
         _print_json(_json_doc("ok" if results else "error", results, errors))
     elif results:
@@ -701,6 +696,8 @@ def unwrap_command(
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
 @click.option("--output-dir", type=click.Path(file_okay=False), metavar="DIR",
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
+@click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
+              help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
               callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
@@ -708,8 +705,8 @@ def unwrap_command(
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
 def compare_command(
-    mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, as_json, quiet,
-    no_progress, debug,
+    mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out, as_json,
+    quiet, no_progress, debug,
 ):  # fmt: skip
     """Unwrap MESH with several methods and rank the layouts by their scores.
 
@@ -721,11 +718,12 @@ def compare_command(
     1 = isometric and fully packed); ties go to efficiency_2.
     """
     from .compare import RANK_KEYS, compare
-    from .errors import InvalidOptionError, SampeffError
+    from .errors import InvalidOptionError
     from .unwrap import DEFAULT_METHODS, METHODS
 
     if rank_by not in RANK_KEYS:
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+    _check_suffix("--html", html_out, (".html", ".htm"))
     if methods is None:
         specs = list(DEFAULT_METHODS)
     elif methods.strip() == "all":
@@ -759,18 +757,14 @@ def compare_command(
                 if e.mesh is not None:
                     name = f"{stem}.{_safe_label(e.label)}.obj"
                     _save_layout(e.mesh, os.path.join(output_dir, name))
-    except (SampeffError, OSError) as err:
+        if html_out:
+            click.echo(_write_ranking_page(html_out, ranking, strict=strict), err=True)
+    except Exception as err:  # bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
-        click.echo(f"sampeff: {_error_message(mesh, err)}", err=True)
-    except Exception as err:  # a bug
-        if debug:
-            raise
-        errors.append(_error_entry(mesh, err))
-        click.echo(f"sampeff: internal error on {mesh}: {type(err).__name__}: {err} "
-                   "(re-run with --debug for the traceback)", err=True)  # fmt: skip
-        if as_json:
-            _print_json(_json_doc("error", [], errors))
-        sys.exit(EXIT_INTERNAL)
+        if _fail(mesh, err, debug) == EXIT_INTERNAL:
+            if as_json:
+                _print_json(_json_doc("error", [], errors))
+            sys.exit(EXIT_INTERNAL)
     failed = [] if ranking is None else [e for e in ranking.entries if e.status != "ok"]
     for e in failed:
         errors.append({"code": "method_failed", "path": str(mesh), "method": e.label,
@@ -794,10 +788,12 @@ def compare_command(
 @click.option("--texture-size", callback=_parse_size, metavar="WxH",
               help="Texture size for every layout (default: each image's size, else 1024x1024).")  # fmt: skip
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
+@click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
+              help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
-def rank_command(files, uv_sets, rank_by, texture_size, strict, as_json, quiet, debug):
+def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug):
     """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
 
     Every layout must have the geometry of the first one (same triangles,
@@ -806,10 +802,10 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, as_json, quiet, 
     """
     from .api import load
     from .compare import RANK_KEYS, check_same_geometry, rank_layouts
-    from .errors import SampeffError
 
     if rank_by not in RANK_KEYS:
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
+    _check_suffix("--html", html_out, (".html", ".htm"))
     sets = list(uv_sets) or [0]
     layouts, labels, errors = [], [], []
     internal = False
@@ -822,22 +818,20 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, as_json, quiet, 
                     check_same_geometry(layouts[0], m)
                 layouts.append(m)
                 labels.append(label)
-            except (SampeffError, OSError) as err:
+            except Exception as err:  # bad input, or a bug (re-raised with --debug)
+                internal |= _fail(path, err, debug) == EXIT_INTERNAL
                 errors.append(_error_entry(path, err))
-                click.echo(f"sampeff: {_error_message(path, err)}", err=True)
-            except Exception as err:  # a bug
-                if debug:
-                    raise
-                internal = True
-                errors.append(_error_entry(path, err))
-                click.echo(f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-                           "(re-run with --debug for the traceback)", err=True)  # fmt: skip
     ranking = None
     if layouts:
         ranking = rank_layouts(
             layouts, labels, rank_by=rank_by,
             score_options={"strict": strict, "texture_size": texture_size},
         )  # fmt: skip
+        if html_out:
+            click.echo(
+                _write_ranking_page(html_out, ranking, strict=strict, texture_size=texture_size),
+                err=True,
+            )
     status = "error" if ranking is None else "partial" if errors else "ok"
     if as_json:
         _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
@@ -847,6 +841,27 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, as_json, quiet, 
         sys.exit(EXIT_INTERNAL)
     if errors:
         sys.exit(EXIT_INPUT)
+
+
+def _write_ranking_page(path, ranking, **score_options):
+    """An HTML page of a ranking: its table and each layout's UV picture (gamma); the path."""
+    from . import __version__ as version
+    from . import html, render
+    from .api import score_mesh
+    from .io import write_atomic
+
+    pictures = {}
+    for e in ranking.entries:
+        if e.status == "ok" and e.mesh is not None:
+            rep = score_mesh(e.mesh, per_face=True, **score_options)
+            fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
+            pictures[e.label] = html.Picture(render.png_bytes(fig), f"{e.label}: {_PICTURE_METRICS['gamma']}")
+    section = html.compare_section(ranking.to_dict(), pictures)
+    page = html.report_page(
+        [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
+        comparisons=[section], generator=f"sampeff {version}",
+    )  # fmt: skip
+    return write_atomic(path, page)
 
 
 def main(argv=None):

@@ -190,3 +190,26 @@ def test_compare_section_ranks_layouts_and_shows_their_uvs_side_by_side():
     assert text.count('<div class="side"><figure>') == 1  # the pictures sit in one row
     captions = [img["alt"] for img in p.images]
     assert captions == [f"#{e['rank']} {e['label']}: gamma" for e in entries[:2]]
+
+
+def test_rank_html_page_has_the_ranking_and_each_layouts_uv_picture(tmp_path, capsys):
+    from sampeff.cli import EXIT_OK, main
+    from sampeff.io import save_mesh
+
+    mesh, _ = obj_scene()
+    a = save_mesh(mesh, tmp_path / "artist.obj")
+    b = save_mesh(mesh.replace(uv=mesh.uv * [1.0, 0.5]), tmp_path / "squashed.obj")
+    out = tmp_path / "rank.html"
+    code = main(["rank", a, b, "--html", str(out), "--json"])
+    assert code == EXIT_OK
+    doc = __import__("json").loads(capsys.readouterr().out)
+    ranked = [e["label"] for e in doc["results"][0]["entries"]]
+    text = out.read_text(encoding="utf-8")
+    p = parse(text)
+    (table,) = p.tables
+    assert [r[1] for r in table[1:]] == ranked
+    assert len(p.images) == 2
+    for img in p.images:
+        png = base64.b64decode(img["src"].split(",", 1)[1])
+        assert Image.open(io.BytesIO(png)).format == "PNG"
+    assert main(["rank", a, b, "--html", str(tmp_path / "x.txt")]) == 2
