@@ -111,6 +111,8 @@ def _resolve_domain(mesh, domain, chart_labels):
     outside = _charts.uv_outside_unit_mask(mesh.uv, mesh.uv_faces)
     if domain in ("unit", "bbox"):
         return domain, "requested", None, outside
+    if domain == "auto" and not outside.any():
+        return "unit", "all UVs inside [0, 1]", None, outside
     tiles, valid, bad_chart = _charts.udim_tiles(mesh.uv, mesh.uv_faces, chart_labels)
     if domain == "udim":
         if not valid:
@@ -119,15 +121,27 @@ def _resolve_domain(mesh, domain, chart_labels):
                 "or lies outside u in [0, 10], v >= 0"
             )
         return "udim", "requested", tiles, outside
-    # auto
-    if not outside.any():
-        return "unit", "all UVs inside [0, 1]", None, outside
+    # auto, with UVs outside the unit square
     if valid and any(_is_udim_name(t) for t in mesh.textures):
         return "udim", "texture name carries a UDIM token", tiles, outside
     reason = "stored texture, UVs wrap (repeat)"
     if valid and len(np.unique(tiles)) > 1:
         reason += f"; the layout fits {len(np.unique(tiles))} UDIM tiles (use --domain udim)"
     return "unit", reason, None, outside
+
+
+def _face_domains(face_texture, n_textures, tiles):
+    """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's."""
+    if tiles is None:
+        used = np.flatnonzero(np.bincount(face_texture, minlength=n_textures))
+        if len(used) == n_textures:
+            return used.astype(np.int64), face_texture.astype(np.int64)
+        remap = np.zeros(n_textures, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        return used.astype(np.int64), remap[face_texture]
+    dom_key = face_texture.astype(np.int64) * 100000 + tiles
+    keys, face_domain = np.unique(dom_key, return_inverse=True)
+    return keys, face_domain.ravel()
 
 
 def score_mesh(
@@ -195,8 +209,9 @@ def score_mesh(
 
     t = time.perf_counter()
     metrics = face_metrics_by_texture(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis
-    )
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis,
+        full=per_face,
+    )  # fmt: skip
     timings["face_metrics"] = time.perf_counter() - t
     tick(1, stages)
 
@@ -210,58 +225,64 @@ def score_mesh(
     tick(2, stages)
 
     # texture domains: (texture, tile) pairs
-    if tiles is None:
-        dom_key = mesh.face_texture.astype(np.int64)
-    else:
-        dom_key = mesh.face_texture.astype(np.int64) * 100000 + tiles
-    keys, face_domain = np.unique(dom_key, return_inverse=True)
-    face_domain = face_domain.ravel()
+    keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
+    chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
+    chart_domain[ch.labels] = face_domain
+
+    t = time.perf_counter()
+    domain_info = []
+    for d, key in enumerate(keys):
+        mask = face_domain == d if len(keys) > 1 else None
+        ids = np.flatnonzero(mask) if mask is not None else np.arange(mesh.n_faces)
+        tex_i = int(key // 100000) if tiles is not None else int(key)
+        tile = int(key % 100000) if tiles is not None else None
+        w, h = sizes[tex_i]
+        if coverage_resolution:
+            cov, extent = _charts.domain_coverage(
+                mesh.uv, mesh.uv_faces, ids, mode, tile, coverage_resolution
+            )
+        else:
+            cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
+        dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
+        domain_texels = dom_w * dom_h
+        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
+    del ids
+    timings["coverage"] = time.perf_counter() - t
+    tick(3, stages)
+
+    t = time.perf_counter()
     table = _score.chart_table(
         metrics, ch.labels, ch.n_charts,
         foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
         face_texture=mesh.face_texture, strict=strict,
     )  # fmt: skip
-    chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
-    chart_domain[ch.labels] = face_domain
-
-    t = time.perf_counter()
-    corners_all = mesh.uv[mesh.uv_faces]  # (n, 3, 2)
-    domain_info = []
-    for d, key in enumerate(keys):
-        mask = face_domain == d
-        tex_i = int(key // 100000) if tiles is not None else int(key)
-        tile = int(key % 100000) if tiles is not None else None
-        w, h = sizes[tex_i]
-        corners, extent = _charts.domain_corners(corners_all[mask], mode, tile)
-        dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
-        domain_texels = dom_w * dom_h
-        uv_sum = float(np.abs(metrics.uv_area[mask & ~metrics.degenerate_uv_mask]).sum())
-        if coverage_resolution:
-            cov = _charts.uv_coverage(corners, coverage_resolution)
-            overlap = cov.overlap
-            util = uv_sum / domain_texels / cov.multiplicity
-        else:
-            overlap = math.nan
-            util = uv_sum / domain_texels
-        domain_info.append((mask, tex_i, tile, (dom_w, dom_h), domain_texels, util, overlap))
-    timings["coverage"] = time.perf_counter() - t
-    tick(3, stages)
-
-    t = time.perf_counter()
+    # utilization: the UV area of the scored faces over the domain, overlaps counted once
+    uv_sums = np.bincount(
+        face_domain, weights=np.where(metrics.degenerate_uv_mask, 0.0, np.abs(metrics.uv_area)),
+        minlength=len(keys),
+    )  # fmt: skip
+    utils, overlaps = [], []
+    for d, info in enumerate(domain_info):
+        cov = info[5]
+        uv_sum = float(uv_sums[d])
+        utils.append(uv_sum / info[4] / cov.multiplicity if cov is not None else uv_sum / info[4])
+        overlaps.append(cov.overlap if cov is not None else math.nan)
+    dom_scores, scene = _score.texture_scores(
+        metrics, face_domain, len(keys), [info[4] for info in domain_info], utils, strict=strict
+    )
     texture_reports = []
-    dom_scores = []
-    for d, (mask, tex_i, tile, dom_size, domain_texels, util, overlap) in enumerate(domain_info):
-        s = _score.domain_scores(metrics, mask, domain_texels, util, strict=strict)
-        dom_scores.append(s)
+    for d, (mask, tex_i, tile, dom_size, domain_texels, _) in enumerate(domain_info):
+        s = dom_scores[d]
         chart_mask = chart_domain == d
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
-            table, chart_mask, util, metrics.sample_area
+            table, chart_mask, utils[d], metrics.sample_area
         )
         tex = mesh.textures[tex_i]
         w, h = sizes[tex_i]
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+        n_fold = int(ch.foldover_mask.sum() if mask is None else ch.foldover_mask[mask].sum())
         texture_reports.append(
             TextureReport(
                 name=tex.name if tile is None else f"{tex.name} [{tile}]",
@@ -272,18 +293,14 @@ def score_mesh(
                 tile=tile,
                 scores=s,
                 n_charts=int(chart_mask.sum()),
-                n_foldovers=int(ch.foldover_mask[mask].sum()),
-                overlap=overlap,
+                n_foldovers=n_fold,
+                overlap=overlaps[d],
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
             )
         )
-    all_faces = np.ones(mesh.n_faces, dtype=bool)
-    scene = _score.scene_scores(
-        dom_scores, metrics, all_faces, [d[4] for d in domain_info], strict=strict
-    )
-    scored = all_faces if strict else ~metrics.degenerate_uv_mask
+    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
     worst_ids = _score.worst_faces(metrics, scored, k=worst)
     worst_list = [
         {

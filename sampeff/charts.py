@@ -14,8 +14,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from .errors import InvalidMeshError
 
@@ -30,10 +28,23 @@ __all__ = [
     "Coverage",
     "uv_coverage",
     "domain_corners",
+    "domain_coverage",
+    "domain_extent",
+    "COMPILED_MIN",
 ]
 
 #: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
 DOMAINS = ("auto", "unit", "udim", "bbox")
+
+#: from this many rows (weld) or faces (charts, coverage) on, the compiled versions of
+#: :mod:`sampeff._chartsnb` run; below it numba's import costs more than it saves
+COMPILED_MIN = 50_000
+
+
+def _compiled(backend, n):
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
+    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN)
 
 
 class ChartLabels(NamedTuple):
@@ -48,12 +59,16 @@ class ChartLabels(NamedTuple):
     foldover_mask: np.ndarray
 
 
-def weld_by_value(points):
+def weld_by_value(points, *, backend="auto"):
     """Index of each row among the distinct rows of ``points`` (exact equality).
 
     Parameters
     ----------
     points : (n, d) float array
+    backend : {"auto", "numpy", "compiled"}
+        ``compiled`` hashes the rows (linear time); ``numpy`` sorts them
+        (``np.unique``); ``auto`` picks ``compiled`` from :data:`COMPILED_MIN`
+        rows on.  Both give the same ids.
 
     Returns
     -------
@@ -66,6 +81,10 @@ def weld_by_value(points):
     >>> weld_by_value(np.array([[0.0, 1.0], [2.0, 3.0], [-0.0, 1.0]]))
     (array([0, 1, 0]), 2)
     """
+    if _compiled(backend, len(points)):
+        from ._chartsnb import weld_rows
+
+        return weld_rows(points)
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64) + 0.0)  # -0.0 -> 0.0
     if len(pts) == 0:
         return np.zeros(0, dtype=np.int64), 0
@@ -78,7 +97,7 @@ def weld_by_value(points):
     return rank[inverse.ravel()].astype(np.int64), int(len(first))
 
 
-def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None):
+def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, backend="auto"):
     """Label UV charts and find mirrored charts and fold-overs.
 
     Parameters
@@ -91,6 +110,11 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None):
     uv_area : (n_faces,) float array, optional
         Signed UV area; computed when omitted.  Zero-area faces do not vote on
         their chart's orientation and are never fold-overs.
+    backend : {"auto", "numpy", "compiled"}
+        ``compiled`` (from :data:`COMPILED_MIN` faces on with ``auto``) welds
+        by hashing and joins faces with a union-find over half-edges grouped
+        by a counting sort; ``numpy`` sorts the half-edge keys and calls
+        scipy's connected components.  Both give the same labels.
 
     Returns
     -------
@@ -108,8 +132,12 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None):
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     uv = np.asarray(uv, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    uv_faces = np.asarray(uv_faces, dtype=np.int64)
+    faces = np.asarray(faces)
+    uv_faces = np.asarray(uv_faces)
+    if not np.issubdtype(faces.dtype, np.integer):
+        faces = faces.astype(np.int64)
+    if not np.issubdtype(uv_faces.dtype, np.integer):
+        uv_faces = uv_faces.astype(np.int64)
     n_faces = len(faces)
     if uv_area is None:
         from .jacobian import uv_signed_area
@@ -118,16 +146,33 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None):
     if n_faces == 0:
         empty = np.zeros(0, dtype=bool)
         return ChartLabels(np.zeros(0, dtype=np.int64), 0, empty, empty)
-
-    vid, _ = weld_by_value(vertices)
-    tid, n_t = weld_by_value(uv)
-    corner = vid[faces] * np.int64(max(n_t, 1)) + tid[uv_faces]  # (n_faces, 3)
     if face_group is not None:
-        group = np.asarray(face_group, dtype=np.int64)
+        group = np.asarray(face_group)
         if group.shape != (n_faces,):
             raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
+        if group.min() == group.max():
+            group = None  # one group: nothing to keep apart
     else:
         group = None
+
+    compiled = _compiled(backend, n_faces)
+    vid, n_v = weld_by_value(vertices, backend="compiled" if compiled else "numpy")
+    tid, n_t = weld_by_value(uv, backend="compiled" if compiled else "numpy")
+    if compiled:
+        from ._chartsnb import chart_labels
+
+        labels, n_charts, mirrored, foldover = chart_labels(
+            vid, n_v, tid, faces, uv_faces, group, uv_area
+        )
+        return ChartLabels(labels, n_charts, mirrored, foldover)
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    faces = faces.astype(np.int64, copy=False)
+    uv_faces = uv_faces.astype(np.int64, copy=False)
+    corner = vid[faces] * np.int64(max(n_t, 1)) + tid[uv_faces]  # (n_faces, 3)
+    if group is not None:
+        group = group.astype(np.int64)
 
     # half-edges (k, k+1) of every face, as a pair of dense corner ids
     _, corner_id = np.unique(corner.ravel(), return_inverse=True)
@@ -188,14 +233,20 @@ def chart_orientation(labels, n_charts, uv_area):
     return mirrored, foldover
 
 
-def uv_outside_unit_mask(uv, uv_faces):
+def uv_outside_unit_mask(uv, uv_faces, *, backend="auto"):
     """Faces with a UV corner outside the unit square ``[0, 1]²``.
+
+    ``backend`` as in :func:`uv_charts` (same result).
 
     Examples
     --------
     >>> uv_outside_unit_mask([[0.0, 0], [1, 0], [0, 1.5]], [[0, 1, 2], [0, 1, 0]]).tolist()
     [True, False]
     """
+    if _compiled(backend, len(uv_faces)):
+        from ._chartsnb import outside_unit
+
+        return outside_unit(uv, uv_faces)
     uv = np.asarray(uv, dtype=np.float64)
     out = ((uv < 0.0) | (uv > 1.0)).any(axis=1)
     return out[np.asarray(uv_faces)].any(axis=1)
@@ -345,6 +396,10 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
             inside &= (e > 0) | ((e == 0) & top_left)
         lin = (py[inside] % res) * res + (px[inside] % res)
         hits += np.bincount(lin, minlength=res * res)
+    return _coverage(hits, res)
+
+
+def _coverage(hits, res):
     covered = int((hits > 0).sum())
     total = int(hits.sum())
     n_pix = res * res
@@ -396,3 +451,77 @@ def domain_corners(corners, mode, tile=None):
         extent = np.where(ext > 0, ext, 1.0)
         corners = (corners - lo) / extent
     return corners, extent
+
+
+def domain_coverage(
+    uv, uv_faces, face_ids, mode, tile=None, resolution=512, *, max_candidates=60_000_000,
+    backend="auto",
+):  # fmt: skip
+    """:func:`uv_coverage` of some faces in their texture domain, and the domain's extent.
+
+    The same as ``uv_coverage(domain_corners(uv[uv_faces[face_ids]], mode, tile)[0], ...)``
+    without the ``(k, 3, 2)`` corner array: the compiled rasterizer reads the
+    corners through the indices and applies the domain transform itself.
+
+    Parameters
+    ----------
+    uv : (n_uv, 2) float array
+    uv_faces : (n_faces, 3) int array
+    face_ids : (k,) int array
+        Faces of the domain.
+    mode, tile
+        As in :func:`domain_corners`.
+    resolution, max_candidates
+        As in :func:`uv_coverage`.
+    backend : {"auto", "numpy", "compiled"}
+        ``auto`` compiles from :data:`COMPILED_MIN` faces on; both count the
+        same pixels.
+
+    Returns
+    -------
+    coverage : Coverage
+    extent : (2,) float64 array
+
+    Examples
+    --------
+    >>> uv = np.array([[0.0, 0], [1, 0], [1, 1], [0, 1]])
+    >>> domain_coverage(uv, np.array([[0, 1, 2], [0, 2, 3]]), np.array([0]), "unit", None, 64)[0]
+    Coverage(covered=0.5078125, overlap=0.0, multiplicity=1.0, resolution=64)
+    """
+    face_ids = np.asarray(face_ids, dtype=np.int64)
+    if not _compiled(backend, len(face_ids)):
+        corners, extent = domain_corners(np.asarray(uv)[np.asarray(uv_faces)[face_ids]], mode, tile)
+        return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
+    from ._chartsnb import coverage_hits
+
+    uv = np.asarray(uv, dtype=np.float64)
+    extent = np.ones(2)
+    shift = np.zeros(2)
+    if mode == "udim":
+        t = int(tile) - 1001
+        shift = np.array([t % 10, t // 10], dtype=np.float64)
+    elif mode == "bbox" and len(face_ids):
+        from ._chartsnb import corner_bounds
+
+        lo, hi = corner_bounds(uv, uv_faces, face_ids)
+        ext = hi - lo
+        extent = np.where(ext > 0, ext, 1.0)
+        shift = lo
+    hits, res = coverage_hits(uv, uv_faces, face_ids, shift, extent, resolution, max_candidates)
+    return _coverage(hits, res), extent
+
+
+def domain_extent(uv, uv_faces, face_ids, mode):
+    """The ``extent`` of :func:`domain_corners` for the faces ``face_ids`` (no corner copy).
+
+    Examples
+    --------
+    >>> uv = np.array([[0.0, 0], [0.5, 0], [0, 0.25]])
+    >>> domain_extent(uv, np.array([[0, 1, 2]]), np.array([0]), "bbox").tolist()
+    [0.5, 0.25]
+    """
+    if mode != "bbox" or len(face_ids) == 0:
+        return np.ones(2)
+    corners = np.asarray(uv, dtype=np.float64)[np.unique(np.asarray(uv_faces)[face_ids])]
+    ext = corners.max(axis=0) - corners.min(axis=0)
+    return np.where(ext > 0, ext, 1.0)

@@ -1,11 +1,21 @@
-"""Compiled per-face kernel: Jacobian, metric tensor, Tissot axes and exact Γ in one pass.
+"""Compiled per-face kernels: Jacobian, metric tensor, Tissot axes and exact Γ in one pass.
 
 The same arithmetic as :mod:`sampeff.jacobian`, :mod:`sampeff.stretch` and
 :mod:`sampeff.lattice` (which stay the reference implementation), fused into
 one numba loop over faces: no ``(n_faces, 3, 2)`` temporaries, one read of
-each corner.  numba is imported only when this module is, and compiled
-functions are cached on disk (``cache=True``), so only the first run after
-installation pays for compilation.
+each corner, and only the outputs the caller asks for are written.
+
+- :func:`fused_face_metrics` — every per-face quantity (or the scoring subset);
+- :func:`face_bounds` and :func:`face_gammas` — the λ1 bound of every face, and
+  the exact Γ of chosen faces: the two halves of the early-exit L∞
+  (:func:`sampeff.stretch.max_gamma`);
+- :func:`face_stretch32` — Γ, λ1 and the areas in float32 arithmetic, for the
+  speed/accuracy trade (``sampeff tradeoff``).
+
+numba is imported only when this module is, and compiled functions are
+cached on disk (``cache=True``, in ``__pycache__`` next to this file, or under
+``NUMBA_CACHE_DIR``), so only the first run after installation pays for
+compilation.
 """
 
 from __future__ import annotations
@@ -18,9 +28,15 @@ from numba import njit
 from .jacobian import DEGENERATE_RTOL
 from .lattice import MAX_REDUCTION_STEPS
 
-__all__ = ["fused_face_metrics"]
+__all__ = ["fused_face_metrics", "face_bounds", "face_gammas", "face_stretch32", "ROWS", "FULL_ROWS"]
 
 _SPLIT = 134217729.0  # 2**27 + 1
+_SPLIT32 = np.float32(4097.0)  # 2**12 + 1
+
+#: rows :func:`fused_face_metrics` always returns
+ROWS = ("tau", "lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area")
+#: and the metric tensor with ``full=True``
+FULL_ROWS = ("a", "b", "c") + ROWS
 
 
 @njit(cache=True, inline="always")
@@ -36,7 +52,7 @@ def _two_product(a, b):
     return p, e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _reduce(ux, uy, uz, vx, vy, vz):
     """Gauss reduction of the 3D lattice {n u + m v}; returns (|u_red|², |u_red × v_red|)."""
     uu = ux * ux + uy * uy + uz * uz
@@ -46,7 +62,12 @@ def _reduce(ux, uy, uz, vx, vy, vz):
         uu, vv = vv, uu
     if uu > 0.0 and math.isfinite(uu) and math.isfinite(vv):
         for _ in range(MAX_REDUCTION_STEPS):
-            mu = np.rint((ux * vx + uy * vy + uz * vz) / uu)
+            dot = ux * vx + uy * vy + uz * vz
+            # |u·v| <= |u|²/2 means round(u·v / |u|²) = 0 (rint rounds halves to even):
+            # reduced, without the division
+            if 2.0 * abs(dot) <= uu:
+                break
+            mu = np.rint(dot / uu)
             if mu == 0.0:
                 break
             p, e = _two_product(mu, ux)
@@ -67,55 +88,36 @@ def _reduce(ux, uy, uz, vx, vy, vz):
     return uu, math.sqrt(cx * cx + cy * cy + cz * cz)
 
 
-@njit(cache=True)
-def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, out):
-    n = faces.shape[0]
+@njit(cache=True, inline="always")
+def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
+    """Corners of face ``i`` -> (deg_uv, deg_3d, 3D area, signed texel area, S_s, S_t)."""
     rtol = DEGENERATE_RTOL
-    l00, l01, l10, l11 = basis[0, 0], basis[0, 1], basis[1, 0], basis[1, 1]
-    inf = np.inf
-    nan = np.nan
-    for i in range(n):
-        f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
-        x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
-        e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
-        e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
+    f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
+    x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
+    e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
+    e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
+    if tex_size.shape[0] == 1:
+        w, h = tex_size[0, 0], tex_size[0, 1]
+    else:
         t = face_texture[i]
         w, h = tex_size[t, 0], tex_size[t, 1]
-        g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
-        s0, t0 = uv[g0, 0], uv[g0, 1]
-        d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
-        d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
-        det = d1s * d2t - d1t * d2s
-        uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
-        deg_uv = not (abs(det) > rtol * uvn)
-        cx = e1y * e2z - e1z * e2y
-        cy = e1z * e2x - e1x * e2z
-        cz = e1x * e2y - e1y * e2x
-        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-        n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
-            e2x * e2x + e2y * e2y + e2z * e2z
-        )
-        deg_3d = not (cn > rtol * n3)
-        out[8, i] = 0.5 * cn
-        out[9, i] = 0.5 * det
-        out[10, i] = 1.0 if (deg_uv and not deg_3d) else 0.0
-        out[11, i] = 1.0 if deg_3d else 0.0
-        if deg_uv:
-            out[0, i] = nan
-            out[1, i] = nan
-            out[2, i] = nan
-            if deg_3d:
-                out[3, i] = 0.0
-                out[4, i] = 0.0
-                out[5, i] = 0.0
-                out[7, i] = 0.0
-            else:
-                out[3, i] = inf
-                out[4, i] = inf
-                out[5, i] = nan
-                out[7, i] = inf
-            out[6, i] = nan
-            continue
+    g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
+    s0, t0 = uv[g0, 0], uv[g0, 1]
+    d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
+    d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
+    det = d1s * d2t - d1t * d2s
+    uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
+    deg_uv = not (abs(det) > rtol * uvn)
+    cx = e1y * e2z - e1z * e2y
+    cy = e1z * e2x - e1x * e2z
+    cz = e1x * e2y - e1y * e2x
+    cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+    n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
+        e2x * e2x + e2y * e2y + e2z * e2z
+    )
+    deg_3d = not (cn > rtol * n3)
+    sx = sy = sz = tx = ty = tz = 0.0
+    if not deg_uv:
         inv = 1.0 / det
         sx = (e1x * d2t - e2x * d1t) * inv
         sy = (e1y * d2t - e2y * d1t) * inv
@@ -123,37 +125,134 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
         tx = (e2x * d1s - e1x * d2s) * inv
         ty = (e2y * d1s - e1y * d2s) * inv
         tz = (e2z * d1s - e1z * d2s) * inv
+    return deg_uv, deg_3d, 0.5 * cn, 0.5 * det, sx, sy, sz, tx, ty, tz
+
+
+@njit(cache=True, inline="always")
+def _gamma(sx, sy, sz, tx, ty, tz, basis, rect):
+    """Exact Γ of a non-degenerate face from its Jacobian columns; also τ (rect lattice)."""
+    uu, tau = _reduce(sx, sy, sz, tx, ty, tz)
+    if rect:
+        return tau / math.sqrt(uu), tau
+    l00, l01, l10, l11 = basis[0, 0], basis[0, 1], basis[1, 0], basis[1, 1]
+    px, py, pz = sx * l00 + tx * l10, sy * l00 + ty * l10, sz * l00 + tz * l10
+    qx, qy, qz = sx * l01 + tx * l11, sy * l01 + ty * l11, sz * l01 + tz * l11
+    uu_l, tau_l = _reduce(px, py, pz, qx, qy, qz)
+    return tau_l / math.sqrt(uu_l), tau
+
+
+@njit(cache=True, inline="always")
+def _lambda1(a, b, c):
+    return math.sqrt(0.5 * ((a + c) + math.hypot(a - c, 2.0 * b)))
+
+
+@njit(cache=True)
+def _metrics_kernel(
+    vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, full, out, deg_uv, deg_3d
+):
+    # out rows: FULL_ROWS when full (a, b, c first), else ROWS
+    n = faces.shape[0]
+    inf = np.inf
+    nan = np.nan
+    k = 3 if full else 0
+    for i in range(n):
+        dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz = _jacobian(
+            vertices, faces, uv, uv_faces, tex_size, face_texture, i
+        )
+        out[k + 5, i] = area3
+        out[k + 6, i] = uvarea
+        deg_uv[i] = dg_uv and not dg_3d
+        deg_3d[i] = dg_3d
+        if dg_uv:
+            if full:
+                out[0, i] = nan
+                out[1, i] = nan
+                out[2, i] = nan
+            g = 0.0 if dg_3d else inf
+            out[k, i] = g
+            out[k + 1, i] = g
+            out[k + 2, i] = 0.0 if dg_3d else nan
+            out[k + 3, i] = nan
+            out[k + 4, i] = g
+            continue
         a = sx * sx + sy * sy + sz * sz
         b = sx * tx + sy * ty + sz * tz
         c = tx * tx + ty * ty + tz * tz
-        out[0, i] = a
-        out[1, i] = b
-        out[2, i] = c
-        if deg_3d:
-            out[3, i] = 0.0
-            out[4, i] = 0.0
-            out[5, i] = 0.0
-            out[6, i] = nan
-            out[7, i] = 0.0
+        if full:
+            out[0, i] = a
+            out[1, i] = b
+            out[2, i] = c
+        if dg_3d:
+            out[k, i] = 0.0
+            out[k + 1, i] = 0.0
+            out[k + 2, i] = 0.0
+            out[k + 3, i] = nan
+            out[k + 4, i] = 0.0
             continue
-        uu, tau = _reduce(sx, sy, sz, tx, ty, tz)
-        if rect:
-            gamma = tau / math.sqrt(uu)
-        else:
-            px, py, pz = sx * l00 + tx * l10, sy * l00 + ty * l10, sz * l00 + tz * l10
-            qx, qy, qz = sx * l01 + tx * l11, sy * l01 + ty * l11, sz * l01 + tz * l11
-            uu_l, tau_l = _reduce(px, py, pz, qx, qy, qz)
-            gamma = tau_l / math.sqrt(uu_l)
-        lam1 = math.sqrt(0.5 * ((a + c) + math.hypot(a - c, 2.0 * b)))
+        gamma, tau = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)
+        lam1 = _lambda1(a, b, c)
         lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0
-        out[3, i] = tau
-        out[4, i] = lam1
-        out[5, i] = lam2
-        out[6, i] = lam2 / lam1 if lam1 > 0.0 else nan
-        out[7, i] = gamma
+        out[k, i] = tau
+        out[k + 1, i] = lam1
+        out[k + 2, i] = lam2
+        out[k + 3, i] = lam2 / lam1 if lam1 > 0.0 else nan
+        out[k + 4, i] = gamma
 
 
-def fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, basis):
+@njit(cache=True)
+def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
+    n = faces.shape[0]
+    for i in range(n):
+        dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+            vertices, faces, uv, uv_faces, tex_size, face_texture, i
+        )
+        if dg_3d:
+            out[i] = 0.0
+        elif dg_uv:
+            out[i] = np.inf
+        else:
+            a = sx * sx + sy * sy + sz * sz
+            b = sx * tx + sy * ty + sz * tz
+            c = tx * tx + ty * ty + tz * tz
+            out[i] = _lambda1(a, b, c)
+
+
+@njit(cache=True)
+def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, idx, out):
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+            vertices, faces, uv, uv_faces, tex_size, face_texture, i
+        )
+        if dg_3d:
+            out[j] = 0.0
+        elif dg_uv:
+            out[j] = np.inf
+        else:
+            out[j] = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)[0]
+
+
+def _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, dtype=np.float64):
+    vertices = np.ascontiguousarray(vertices, dtype=dtype)
+    uv = np.ascontiguousarray(uv, dtype=dtype)
+    faces = np.ascontiguousarray(faces)
+    uv_faces = np.ascontiguousarray(uv_faces)
+    tex_size = np.ascontiguousarray(tex_size, dtype=dtype).reshape(-1, 2)
+    if tex_size.shape[0] == 1:
+        face_texture = np.zeros(1, dtype=np.int32)  # not read
+    else:
+        face_texture = np.ascontiguousarray(face_texture)
+    return vertices, faces, uv, uv_faces, tex_size, face_texture
+
+
+def _basis(basis):
+    basis = np.ascontiguousarray(basis, dtype=np.float64)
+    return basis, bool(np.array_equal(basis, np.eye(2)))
+
+
+def fused_face_metrics(
+    vertices, faces, uv, uv_faces, tex_size, face_texture, basis, *, full=True
+):
     """Per-face quantities in one compiled pass.
 
     Parameters
@@ -166,27 +265,156 @@ def fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, ba
     face_texture : (n_faces,) integer array
     basis : (2, 2) float64 array
         Sampling lattice.
+    full : bool
+        Also return the metric tensor ``a, b, c`` (only per-face exports need it).
 
     Returns
     -------
-    out : (12, n_faces) float64 array
-        Rows ``a, b, c, tau, lambda1, lambda2, isotropy, gamma, area_3d,
-        uv_area, degenerate_uv, degenerate_3d`` with the degenerate-face
-        policy of :class:`sampeff.stretch.FaceMetrics`.
+    out : (10, n_faces) or (7, n_faces) float64 array
+        Rows :data:`FULL_ROWS` (``full``) or :data:`ROWS`, with the
+        degenerate-face policy of :class:`sampeff.stretch.FaceMetrics`.
+    degenerate_uv, degenerate_3d : (n_faces,) bool arrays
     """
-    n = len(faces)
-    out = np.empty((12, n))
-    basis = np.ascontiguousarray(basis, dtype=np.float64)
-    rect = bool(np.array_equal(basis, np.eye(2)))
-    _kernel(
-        np.ascontiguousarray(vertices, dtype=np.float64),
-        np.ascontiguousarray(faces),
-        np.ascontiguousarray(uv, dtype=np.float64),
-        np.ascontiguousarray(uv_faces),
-        np.ascontiguousarray(tex_size, dtype=np.float64),
-        np.ascontiguousarray(face_texture),
-        basis,
-        rect,
-        out,
-    )
+    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
+    basis, rect = _basis(basis)
+    n = args[1].shape[0]
+    out = np.empty((len(FULL_ROWS) if full else len(ROWS), n))
+    deg_uv = np.empty(n, dtype=np.bool_)
+    deg_3d = np.empty(n, dtype=np.bool_)
+    _metrics_kernel(*args, basis, rect, bool(full), out, deg_uv, deg_3d)
+    return out, deg_uv, deg_3d
+
+
+def face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture):
+    """λ1 of every face (∞ where only the UV triangle is degenerate, 0 for zero 3D area).
+
+    The Jacobian and metric tensor of :func:`fused_face_metrics` without the
+    lattice reduction: ``λ1 · bound_factor ≥ Γ`` on any lattice.
+    """
+    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
+    out = np.empty(args[1].shape[0])
+    _bounds_kernel(*args, out)
+    return out
+
+
+def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
+    """Exact Γ of the faces ``face_ids``, bit for bit what :func:`fused_face_metrics` gives."""
+    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
+    basis, rect = _basis(basis)
+    idx = np.ascontiguousarray(face_ids, dtype=np.int64)
+    out = np.empty(idx.shape[0])
+    _gammas_kernel(*args, basis, rect, idx, out)
+    return out
+
+
+# --------------------------------------------------------------------------- float32
+
+
+@njit(cache=True, inline="always")
+def _two_product32(a, b):
+    p = a * b
+    ca = _SPLIT32 * a
+    ah = ca - (ca - a)
+    al = a - ah
+    cb = _SPLIT32 * b
+    bh = cb - (cb - b)
+    bl = b - bh
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    return p, e
+
+
+@njit(cache=True)
+def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
+    # every operand float32: rows gamma, lambda1, area_3d, |uv_area| (0 / inf as in float64)
+    n = faces.shape[0]
+    half = np.float32(0.5)
+    two = np.float32(2.0)
+    zero = np.float32(0.0)
+    rtol = np.float32(1e-6)
+    for i in range(n):
+        f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
+        x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
+        e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
+        e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
+        if tex_size.shape[0] == 1:
+            w, h = tex_size[0, 0], tex_size[0, 1]
+        else:
+            t = face_texture[i]
+            w, h = tex_size[t, 0], tex_size[t, 1]
+        g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
+        s0, t0 = uv[g0, 0], uv[g0, 1]
+        d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
+        d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
+        det = d1s * d2t - d1t * d2s
+        uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
+        cx = e1y * e2z - e1z * e2y
+        cy = e1z * e2x - e1x * e2z
+        cz = e1x * e2y - e1y * e2x
+        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+        n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
+            e2x * e2x + e2y * e2y + e2z * e2z
+        )
+        out[2, i] = half * cn
+        out[3, i] = abs(half * det)
+        if not (cn > rtol * n3):
+            out[0, i] = zero
+            out[1, i] = zero
+            continue
+        if not (abs(det) > rtol * uvn):
+            out[0, i] = np.float32(np.inf)
+            out[1, i] = np.float32(np.inf)
+            continue
+        inv = np.float32(1.0) / det
+        sx = (e1x * d2t - e2x * d1t) * inv
+        sy = (e1y * d2t - e2y * d1t) * inv
+        sz = (e1z * d2t - e2z * d1t) * inv
+        tx = (e2x * d1s - e1x * d2s) * inv
+        ty = (e2y * d1s - e1y * d2s) * inv
+        tz = (e2z * d1s - e1z * d2s) * inv
+        a = sx * sx + sy * sy + sz * sz
+        b = sx * tx + sy * ty + sz * tz
+        c = tx * tx + ty * ty + tz * tz
+        d = a - c
+        out[1, i] = math.sqrt(half * ((a + c) + math.sqrt(d * d + two * two * b * b)))
+        ux, uy, uz, vx, vy, vz, uu, vv = sx, sy, sz, tx, ty, tz, a, c
+        if vv < uu:
+            ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+            uu, vv = vv, uu
+        for _ in range(MAX_REDUCTION_STEPS):
+            dot = ux * vx + uy * vy + uz * vz
+            if two * abs(dot) <= uu:
+                break
+            mu = np.rint(dot / uu)
+            p, e = _two_product32(mu, ux)
+            vx = (vx - p) - e
+            p, e = _two_product32(mu, uy)
+            vy = (vy - p) - e
+            p, e = _two_product32(mu, uz)
+            vz = (vz - p) - e
+            vv = vx * vx + vy * vy + vz * vz
+            if vv < uu:
+                ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+                uu, vv = vv, uu
+            else:
+                break
+        rx = uy * vz - uz * vy
+        ry = uz * vx - ux * vz
+        rz = ux * vy - uy * vx
+        out[0, i] = math.sqrt(rx * rx + ry * ry + rz * rz) / math.sqrt(uu)
+
+
+def face_stretch32(vertices, faces, uv, uv_faces, tex_size, face_texture):
+    """Γ (texel lattice), λ1, 3D area and |texel area| per face, computed in float32.
+
+    Inputs are rounded to float32 first (as a GLB stores them), then every
+    operation is single precision.  Degenerate faces use a float32 tolerance.
+
+    Returns
+    -------
+    out : (4, n_faces) float32 array
+        Rows ``gamma, lambda1, area_3d, uv_area`` (``uv_area`` unsigned).
+    """
+    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, np.float32)
+    out = np.empty((4, args[1].shape[0]), dtype=np.float32)
+    _stretch32_kernel(*args, out)
     return out

@@ -32,6 +32,8 @@ __all__ = [
     "required_texture_size",
     "worst_faces",
     "top_share",
+    "texture_scores",
+    "COMPILED_MIN_FACES",
 ]
 
 #: the score names of DESIGN §2, in report order
@@ -82,13 +84,27 @@ class Scores:
         return asdict(self)
 
 
-def area_weighted_quantile(values, weights, q):
+#: from this many faces on, aggregation runs the compiled loops of :mod:`sampeff._scorenb`
+COMPILED_MIN_FACES = 50_000
+
+
+def _compiled(backend, n):
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
+    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
+
+
+def area_weighted_quantile(values, weights, q, *, backend="auto"):
     """Smallest value whose faces, with all smaller ones, hold a share ``q`` of the weight.
 
     Parameters
     ----------
     values, weights : (n,) float arrays
     q : float in [0, 1]
+    backend : {"auto", "numpy", "compiled"}
+        ``numpy`` sorts; ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES`
+        on) selects in expected linear time.  The value is the same unless
+        ``q · Σ weights`` lies within rounding of a cumulative boundary.
 
     Returns
     -------
@@ -104,6 +120,10 @@ def area_weighted_quantile(values, weights, q):
     """
     values = np.asarray(values, dtype=np.float64)
     weights = np.asarray(weights, dtype=np.float64)
+    if _compiled(backend, len(values)):
+        from ._scorenb import weighted_select
+
+        return weighted_select(values, weights, q)
     keep = weights > 0
     values, weights = values[keep], weights[keep]
     if len(values) == 0:
@@ -114,11 +134,13 @@ def area_weighted_quantile(values, weights, q):
     return float(values[order[min(k, len(order) - 1)]])
 
 
-def top_share(gamma, area, share=0.001):
+def top_share(gamma, area, share=0.001, *, backend="auto"):
     """Share of ``Σ A Γ²`` carried by the worst ``share`` of surface area.
 
     The face that crosses the threshold counts with the fraction of its area
-    inside it.
+    inside it.  ``backend``: ``compiled`` (``auto`` from
+    :data:`COMPILED_MIN_FACES` on) sorts only the faces of the worst ``share``,
+    found by selection; ``numpy`` sorts all.  Same result to rounding.
 
     Examples
     --------
@@ -133,6 +155,19 @@ def top_share(gamma, area, share=0.001):
     total = contrib.sum()
     if not total > 0 or not np.isfinite(total):
         return math.nan
+    if _compiled(backend, len(gamma)):
+        from ._scorenb import top_candidates
+
+        cand = top_candidates(gamma, area, share)
+        order = cand[np.argsort(-gamma[cand], kind="stable")]
+        cum = np.cumsum(area[order])
+        limit = share * float(area.sum())
+        k = int(np.searchsorted(cum, limit, side="left"))
+        if k < len(order):  # else rounding left the prefix short: sort everything
+            full = contrib[order[:k]].sum()
+            before = cum[k - 1] if k else 0.0
+            frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
+            return float((full + frac * contrib[order[k]]) / total)
     order = np.argsort(-gamma, kind="stable")
     cum = np.cumsum(area[order])
     limit = share * cum[-1]
@@ -267,6 +302,10 @@ def scene_scores(domains, metrics, face_mask, domain_texels, *, strict=False):
         (densities are then in each face's own texels).
     """
     whole = domain_scores(metrics, face_mask, 1.0, 0.0, strict=strict)
+    return _scene_from(domains, whole, domain_texels)
+
+
+def _scene_from(domains, whole, domain_texels):
     texels = np.asarray(domain_texels, dtype=np.float64)
 
     def total(name):
@@ -298,7 +337,137 @@ def scene_scores(domains, metrics, face_mask, domain_texels, *, strict=False):
     )
 
 
-def chart_table(metrics, labels, n_charts, *, foldover_mask, mirrored, face_texture, strict=False):
+def texture_scores(
+    metrics, face_domain, n_domains, domain_texels, utilization, *, strict=False, backend="auto"
+):  # fmt: skip
+    """Scores of every texture domain and of the scene, in one pass over the faces.
+
+    Parameters
+    ----------
+    metrics : FaceMetrics
+    face_domain : (n_faces,) int array
+        Domain of each face, ``0 .. n_domains - 1``.
+    n_domains : int
+    domain_texels, utilization : (n_domains,) float sequences
+        As for :func:`domain_scores`, per domain.
+    strict : bool
+    backend : {"auto", "numpy", "compiled"}
+        ``numpy`` calls :func:`domain_scores` per domain and
+        :func:`scene_scores` (the reference); ``compiled`` (``auto`` from
+        :data:`COMPILED_MIN_FACES` faces on) takes every sum in one compiled
+        pass and the percentiles by selection.  Same figures to rounding.
+
+    Returns
+    -------
+    domains : list of Scores
+    scene : Scores
+    """
+    face_domain = np.asarray(face_domain, dtype=np.int64)
+    n = len(face_domain)
+    if not _compiled(backend, n):
+        domains = [
+            domain_scores(metrics, face_domain == d, domain_texels[d], utilization[d],
+                          strict=strict)  # fmt: skip
+            for d in range(n_domains)
+        ]
+        scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
+                             strict=strict)  # fmt: skip
+        return domains, scene
+    from ._scorenb import face_sums
+
+    sums = face_sums(face_domain, n_domains, metrics, strict=strict)
+    scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
+    domains = []
+    for d in range(n_domains):
+        if n_domains == 1:
+            mask = scored
+        else:
+            mask = face_domain == d
+            if scored is not None:
+                mask &= scored
+        domains.append(
+            _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area,
+                              utilization[d])  # fmt: skip
+        )
+    if n_domains == 1:
+        whole = domains[0]
+    else:
+        all_sums = face_sums(np.zeros(n, dtype=np.int64), 1, metrics, strict=strict)[0]
+        whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
+    return domains, _scene_from(domains, whole, domain_texels)
+
+
+def _scores_from_sums(row, metrics, mask, samples, utilization):
+    """:func:`domain_scores` from the sums of :func:`sampeff._scorenb.face_sums`."""
+    from ._scorenb import top_candidates, weighted_select
+
+    (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
+     lam1_max) = (float(x) for x in row)  # fmt: skip
+    n = int(n)
+    if n == 0:
+        nan = math.nan
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        m_inf = samples * gmax * gmax
+        m_inf_bound = samples * bmax * bmax
+        m_2 = samples * (s_g2 / total_area) if total_area > 0 else 0.0
+        m_2_bound = samples * (s_b2 / total_area) if total_area > 0 else 0.0
+        g99 = weighted_select(metrics.gamma, metrics.area_3d, 0.99, mask)
+        m_p99 = samples * g99 * g99
+        density_mean = s_dens / total_area if total_area > 0 else math.nan
+        norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
+        sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
+        sander_linf = lam1_max * norm
+        gamma = metrics.gamma
+        finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
+        if mask is None:
+            top = top_share(finite_g, metrics.area_3d)
+        else:
+            cand = top_candidates(finite_g, metrics.area_3d, 0.001, mask)
+            top = _top_share_prefix(finite_g, metrics.area_3d, mask, cand, 0.001)
+    return Scores(
+        M_inf=m_inf,
+        M_2=m_2,
+        M_inf_bound=m_inf_bound,
+        M_2_bound=m_2_bound,
+        M_p99=m_p99,
+        efficiency_inf=_safe_div(total_area, m_inf),
+        efficiency_2=_safe_div(total_area, m_2),
+        min_isotropy=iso_min if math.isfinite(iso_min) else math.nan,
+        density_min=_safe_div(1.0, gmax),
+        density_p01=_safe_div(1.0, g99),
+        density_mean=density_mean,
+        utilization=float(utilization),
+        sander_L2=sander_l2,
+        sander_Linf=sander_linf,
+        surface_area=total_area,
+        M_2_top_share=top,
+        n_faces=n,
+    )
+
+
+def _top_share_prefix(gamma, area, mask, cand, share):
+    """:func:`top_share` of ``gamma[mask]`` from its candidate faces ``cand``."""
+    a = area[mask]
+    contrib_total = float((a * gamma[mask] * gamma[mask]).sum())
+    if not contrib_total > 0 or not np.isfinite(contrib_total):
+        return math.nan
+    order = cand[np.argsort(-gamma[cand], kind="stable")]
+    cum = np.cumsum(area[order])
+    limit = share * float(a.sum())
+    k = int(np.searchsorted(cum, limit, side="left"))
+    if k >= len(order):
+        return top_share(gamma[mask], a, share, backend="numpy")
+    contrib = area[order] * gamma[order] * gamma[order]
+    before = cum[k - 1] if k else 0.0
+    frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
+    return float((contrib[:k].sum() + frac * contrib[k]) / contrib_total)
+
+
+def chart_table(
+    metrics, labels, n_charts, *, foldover_mask, mirrored, face_texture, strict=False,
+    backend="auto",
+):  # fmt: skip
     """Per-chart figures, as a dict of ``(n_charts,)`` arrays.
 
     Keys: ``texture``, ``n_faces``, ``area_3d``, ``uv_area`` (texels²),
@@ -306,6 +475,10 @@ def chart_table(metrics, labels, n_charts, *, foldover_mask, mirrored, face_text
     ``density_min``, ``efficiency_inf`` and ``efficiency_2`` (the chart's own
     efficiency if it alone filled a domain of its UV area), ``mirrored``,
     ``n_foldovers``, ``n_degenerate_uv``.
+
+    ``backend`` (``auto``: compiled from :data:`COMPILED_MIN_FACES` faces on)
+    picks one compiled pass over the faces or the ``np.bincount`` reference;
+    both sum in face order and give the same table.
 
     Examples
     --------
@@ -320,6 +493,16 @@ def chart_table(metrics, labels, n_charts, *, foldover_mask, mirrored, face_text
     labels = np.asarray(labels, dtype=np.int64)
     deg = metrics.degenerate_uv_mask
     use = np.ones(len(labels), dtype=bool) if strict else ~deg
+    if _compiled(backend, len(labels)):
+        from ._scorenb import chart_sums
+
+        t = chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture)
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            a3, auv, g2, gmax, iso = (t[k] for k in ("area_3d", "uv_area", "g2", "gamma_max",
+                                                      "min_isotropy"))  # fmt: skip
+            iso[np.isinf(iso)] = np.nan
+            return _chart_columns(t["texture"], t["n_faces"], a3, auv, g2, gmax, iso,
+                                  mirrored, t["n_foldovers"], t["n_degenerate_uv"])  # fmt: skip
     area = np.where(use, metrics.area_3d, 0.0)
     uv_area = np.where(use, np.abs(metrics.uv_area), 0.0)
     gamma = np.where(use, metrics.gamma, 0.0)
@@ -338,9 +521,16 @@ def chart_table(metrics, labels, n_charts, *, foldover_mask, mirrored, face_text
         finite = np.isfinite(metrics.isotropy) & use
         np.minimum.at(iso, labels[finite], metrics.isotropy[finite])
         iso[np.isinf(iso)] = np.nan
-        gamma_rms = np.sqrt(g2 / a3)
         texture = np.zeros(n_charts, dtype=np.int64)
         texture[labels] = face_texture
+        n_fold = np.bincount(labels, weights=foldover_mask, minlength=n_charts).astype(np.int64)
+        n_deg = np.bincount(labels, weights=deg, minlength=n_charts).astype(np.int64)
+        return _chart_columns(texture, n_faces, a3, auv, g2, gmax, iso, mirrored, n_fold, n_deg)
+
+
+def _chart_columns(texture, n_faces, a3, auv, g2, gmax, iso, mirrored, n_fold, n_deg):
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        gamma_rms = np.sqrt(g2 / a3)
         return {
             "texture": texture,
             "n_faces": n_faces,
@@ -353,12 +543,8 @@ def chart_table(metrics, labels, n_charts, *, foldover_mask, mirrored, face_text
             "efficiency_inf": a3 / (auv * gmax * gmax),
             "efficiency_2": a3 / (auv * g2 / a3),
             "mirrored": np.asarray(mirrored, dtype=bool),
-            "n_foldovers": np.bincount(labels, weights=foldover_mask, minlength=n_charts).astype(
-                np.int64
-            ),
-            "n_degenerate_uv": np.bincount(labels, weights=deg, minlength=n_charts).astype(
-                np.int64
-            ),
+            "n_foldovers": n_fold,
+            "n_degenerate_uv": n_deg,
         }
 
 

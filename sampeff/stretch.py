@@ -13,7 +13,9 @@ With a sampling lattice ``L`` (see :mod:`sampeff.lattice`) Γ is taken on
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,6 +29,8 @@ __all__ = [
     "spectral_stretch",
     "face_metrics",
     "face_metrics_by_texture",
+    "max_gamma",
+    "MaxGamma",
     "COMPILED_MIN_FACES",
 ]
 
@@ -160,11 +164,14 @@ class FaceMetrics:
     3D area has ``gamma = lambda1 = tau = inf`` (undersampled) and NaN
     ``a, b, c, lambda2, isotropy``; a face of zero 3D area has
     ``gamma = lambda1 = lambda2 = tau = 0`` and NaN isotropy.
+
+    The metric tensor ``a, b, c`` is None when the metrics were computed with
+    ``full=False`` (scoring does not need it; per-face exports do).
     """
 
-    a: np.ndarray
-    b: np.ndarray
-    c: np.ndarray
+    a: np.ndarray | None
+    b: np.ndarray | None
+    c: np.ndarray | None
     #: area element λ1·λ2 = 3D area / texel area
     tau: np.ndarray
     lambda1: np.ndarray
@@ -211,6 +218,7 @@ class FaceMetrics:
                 "a", "b", "c", "tau", "lambda1", "lambda2", "isotropy", "gamma",
                 "area_3d", "uv_area", "degenerate_uv_mask", "degenerate_3d_mask",
             )
+            if getattr(self, name) is not None
         }  # fmt: skip
         out["gamma_bound"] = self.gamma_bound
         out["density"] = self.density
@@ -262,7 +270,7 @@ def face_metrics(
             vertices, faces, uv, uv_faces, size[None], np.zeros(n, dtype=np.int32),
             lattice, backend=backend,
         )  # fmt: skip
-    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
+    if _use_compiled(backend, n):
         return face_metrics_by_texture(
             vertices, faces, uv, uv_faces, size, np.arange(n), lattice, backend="compiled"
         )
@@ -270,14 +278,16 @@ def face_metrics(
     return _metrics_from_jacobians(fj, sampling_lattice(lattice))
 
 
-_ROWS = (
-    "a", "b", "c", "tau", "lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area",
-)  # fmt: skip
+def _use_compiled(backend, n):
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
+    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
 
 
 def face_metrics_by_texture(
-    vertices, faces, uv, uv_faces, tex_size, face_texture, lattice=None, *, backend="auto"
-):
+    vertices, faces, uv, uv_faces, tex_size, face_texture, lattice=None, *, backend="auto",
+    full=True,
+):  # fmt: skip
     """:func:`face_metrics` with the texture size given per texture, not per face.
 
     Parameters
@@ -286,6 +296,9 @@ def face_metrics_by_texture(
         ``(W, H)`` of each texture.
     face_texture : (n_faces,) int array
         Texture of each face.
+    full : bool
+        Keep the metric tensor ``a, b, c`` (None otherwise: scoring does not
+        use it, and at 4M faces it is 96 MB).
 
     Other parameters are those of :func:`face_metrics`.
 
@@ -297,26 +310,141 @@ def face_metrics_by_texture(
     >>> m.gamma
     array([1.  , 0.25])
     """
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
     basis = sampling_lattice(lattice)
     tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
     face_texture = np.asarray(face_texture)
-    n = len(face_texture)
-    if backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES):
-        from .kernels import fused_face_metrics
+    if _use_compiled(backend, len(face_texture)):
+        from .kernels import FULL_ROWS, ROWS, fused_face_metrics
 
-        out = fused_face_metrics(vertices, faces, uv, uv_faces, tex_size, face_texture, basis)
-        rows = dict(zip(_ROWS, out[:10]))
+        out, deg_uv, deg_3d = fused_face_metrics(
+            vertices, faces, uv, uv_faces, tex_size, face_texture, basis, full=full
+        )
+        rows = dict(zip(FULL_ROWS if full else ROWS, out))
+        if not full:
+            rows.update(a=None, b=None, c=None)
         return FaceMetrics(
             **rows,
-            degenerate_uv_mask=out[10] != 0,
-            degenerate_3d_mask=out[11] != 0,
+            degenerate_uv_mask=deg_uv,
+            degenerate_3d_mask=deg_3d,
             sample_area=float(abs(np.linalg.det(basis))),
             bound_factor=lattice_bound_factor(basis),
         )
     fj = face_jacobians(vertices, faces, uv, uv_faces, tex_size[face_texture])
-    return _metrics_from_jacobians(fj, basis)
+    m = _metrics_from_jacobians(fj, basis)
+    if not full:
+        m = replace(m, a=None, b=None, c=None)
+    return m
+
+
+class MaxGamma(NamedTuple):
+    """The largest Γ of a mesh and how much work finding it took."""
+
+    #: max Γ over the faces (∞ if a face has zero UV area and positive 3D area)
+    gamma: float
+    #: a face where it is reached (the first such face in the evaluation order), or -1
+    face: int
+    #: faces whose exact Γ was computed (the rest were ruled out by their λ1 bound)
+    n_exact: int
+
+
+#: faces evaluated exactly before the first bound test of :func:`max_gamma`
+_MAX_GAMMA_FIRST = 256
+
+
+def max_gamma(
+    vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None, *, face_mask=None,
+    face_texture=None, backend="auto",
+):  # fmt: skip
+    """The exact ``max Γ`` (L∞ spectral stretch) without computing Γ on every face.
+
+    Parameters
+    ----------
+    vertices, faces, uv, uv_faces
+        As in :func:`face_metrics`.
+    texture_size : (2,) or (n_textures, 2) array-like
+        ``(W, H)``, one per texture when ``face_texture`` is given.
+    lattice : {"rect", "hex"}, (2, 2) array-like or None
+    face_mask : (n_faces,) bool array, optional
+        Faces to take the maximum over (default: all).
+    face_texture : (n_faces,) int array, optional
+        Texture of each face, indexing ``texture_size``.
+    backend : {"auto", "numpy", "compiled"}
+
+    Returns
+    -------
+    MaxGamma
+        ``gamma`` is bit for bit ``face_metrics(...).gamma[face_mask].max()``.
+
+    Notes
+    -----
+    ``Γ ≤ λ1 · bound_factor`` (:func:`sampeff.lattice.lattice_bound_factor`),
+    and λ1 needs no lattice reduction.  So: compute the bound of every face,
+    take the exact Γ of the faces of largest bound, then of every face whose
+    bound still exceeds the best Γ found — usually none.  The faces are
+    chosen by partial selection (``argpartition``), not a full sort, and
+    their Γ comes from the same code as :func:`face_metrics`, which is why
+    the maximum is identical.
+
+    Examples
+    --------
+    >>> v = [[0.0, 0, 0], [3, 0, 0], [0, 1, 0], [0, 2, 0]]
+    >>> max_gamma(v, [[0, 1, 2], [0, 1, 3]], [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]] * 2)
+    MaxGamma(gamma=3.0, face=0, n_exact=2)
+    """
+    basis = sampling_lattice(lattice)
+    n = len(faces)
+    tex_size = np.asarray(texture_size, dtype=np.float64).reshape(-1, 2)
+    if face_texture is None:
+        if len(tex_size) != 1:
+            raise ValueError("texture_size: one (W, H) per texture needs face_texture")
+        face_texture = np.zeros(n, dtype=np.int32)
+    face_texture = np.asarray(face_texture)
+    factor = lattice_bound_factor(basis)
+    compiled = _use_compiled(backend, n)
+    if compiled:
+        from .kernels import face_bounds, face_gammas
+
+        bound = face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture)
+
+        def exact(ids):
+            return face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, ids)
+    else:
+        faces_arr, uv_faces_arr = np.asarray(faces), np.asarray(uv_faces)
+        fj = face_jacobians(vertices, faces_arr, uv, uv_faces_arr, tex_size[face_texture])
+        bound = np.where(fj.degenerate_uv_mask, np.inf, 0.0)
+        ok = ~(fj.degenerate_uv_mask | fj.degenerate_3d_mask)
+        bound[ok] = singular_values(fj.jacobian[ok])[:, 0]
+        bound[fj.degenerate_3d_mask] = 0.0
+        del fj
+
+        def exact(ids):
+            sub = face_jacobians(vertices, faces_arr[ids], uv, uv_faces_arr[ids],
+                                 tex_size[face_texture[ids]])  # fmt: skip
+            return _metrics_from_jacobians(sub, basis).gamma
+    if factor != 1.0:
+        bound = bound * factor
+    candidates = np.arange(n) if face_mask is None else np.flatnonzero(face_mask)
+    if candidates.size == 0:
+        return MaxGamma(math.nan, -1, 0)
+    cb = bound[candidates]
+    first = min(_MAX_GAMMA_FIRST, candidates.size)
+    top = np.argpartition(-cb, first - 1)[:first] if first < candidates.size else np.arange(first)
+    ids = candidates[top]
+    g = exact(ids)
+    best_j = int(np.argmax(g))
+    best, face = float(g[best_j]), int(ids[best_j])
+    done = np.zeros(candidates.size, dtype=bool)
+    done[top] = True
+    rest = np.flatnonzero((cb > best) & ~done)
+    n_exact = first
+    if rest.size:
+        ids = candidates[rest]
+        g = exact(ids)
+        n_exact += rest.size
+        j = int(np.argmax(g))
+        if g[j] > best:
+            best, face = float(g[j]), int(ids[j])
+    return MaxGamma(best, face, n_exact)
 
 
 def _metrics_from_jacobians(fj, basis):

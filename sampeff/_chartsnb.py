@@ -1,0 +1,411 @@
+"""Compiled charts, welds and coverage: the numba versions of :mod:`sampeff.charts`.
+
+Same results as the numpy implementations there (which stay the reference
+and serve small meshes, where importing numba costs more than it saves), in
+linear time and without the ``np.unique`` sorts and copies:
+
+- welding by value hashes the bit patterns of each row (open addressing);
+- corners and half-edges are grouped by a counting sort on their first
+  index, which keeps the memory access as local as the mesh is;
+- charts are the components of a union-find over faces sharing a half-edge;
+- the rasterizer tests each pixel centre of a triangle's bounding box with
+  the same edge functions (same float64 expressions) as the numpy one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["weld_rows", "chart_labels", "coverage_hits", "corner_bounds", "outside_unit"]
+
+_MUL = np.uint64(0x9E3779B97F4A7C15)
+_MIX = np.uint64(0xBF58476D1CE4E5B9)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+
+
+@njit(cache=True)
+def _weld_kernel(bits, ids, table):
+    n, d = bits.shape
+    mask = np.uint64(table.shape[0] - 1)
+    n_distinct = 0
+    for i in range(n):
+        h = np.uint64(0)
+        for k in range(d):
+            h = (h ^ bits[i, k]) * _MUL
+            h = (h ^ (h >> _S30)) * _MIX
+        h = h ^ (h >> _S27)
+        j = h & mask
+        while True:
+            r = table[j]
+            if r < 0:
+                table[j] = i
+                ids[i] = n_distinct
+                n_distinct += 1
+                break
+            same = True
+            for k in range(d):
+                if bits[r, k] != bits[i, k]:
+                    same = False
+                    break
+            if same:
+                ids[i] = ids[r]
+                break
+            j = (j + np.uint64(1)) & mask
+    return n_distinct
+
+
+def weld_rows(points):
+    """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`."""
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64) + 0.0)  # -0.0 -> 0.0
+    n = len(pts)
+    ids = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return ids, 0
+    size = 1 << max(4, int(2 * n - 1).bit_length())
+    table = np.full(size, -1, dtype=np.int32 if n < 2**31 else np.int64)
+    n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table)
+    return ids, int(n_distinct)
+
+
+@njit(cache=True)
+def _find(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _bucket(keys, n_keys):
+    """Counting sort of ``keys`` (values in [0, n_keys)): (offsets, order)."""
+    offsets = np.zeros(n_keys + 1, dtype=np.int64)
+    for x in keys:
+        offsets[x + 1] += 1
+    for k in range(n_keys):
+        offsets[k + 1] += offsets[k]
+    fill = offsets[:-1].copy()
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    for i in range(keys.shape[0]):
+        x = keys[i]
+        order[fill[x]] = i
+        fill[x] += 1
+    return offsets, order
+
+
+@njit(cache=True)
+def _corners(ids, index, out):
+    """``out[3 i + k] = ids[index[i, k]]``: welded ids of every face corner, in face order."""
+    for i in range(index.shape[0]):
+        for k in range(3):
+            out[3 * i + k] = ids[index[i, k]]
+
+
+@njit(cache=True)
+def _corner_buckets(cv, n_v):
+    """Face corners ``3 i + k`` grouped by welded vertex: (offsets, order), a counting sort."""
+    offsets = np.zeros(n_v + 1, dtype=np.int64)
+    for c in range(cv.shape[0]):
+        offsets[cv[c] + 1] += 1
+    for v in range(n_v):
+        offsets[v + 1] += offsets[v]
+    fill = offsets[:-1].copy()
+    order = np.empty(cv.shape[0], dtype=np.int32)
+    for c in range(cv.shape[0]):
+        v = cv[c]
+        order[fill[v]] = c
+        fill[v] += 1
+    return offsets, order
+
+
+@njit(cache=True)
+def _union(parent, a, b):
+    ra, rb = _find(parent, a), _find(parent, b)
+    if ra != rb:
+        parent[max(ra, rb)] = min(ra, rb)
+
+
+@njit(cache=True)
+def _join_faces(cv, ct, group, has_group, n_v, parent):
+    """Union faces that share an edge: same welded corners at both ends, same group.
+
+    ``cv``, ``ct`` are the welded vertex and UV ids of corner ``3 i + k``.
+    Every shared edge has an endpoint ``v``; both faces have a corner at ``v``
+    with equal UV, and the edge's other end is the next or previous corner of
+    each.  So comparing the corners of each vertex's bucket pairwise finds all
+    of them.  Buckets are as large as the vertex valence; a huge one (a fan
+    apex) is sorted by its corners' keys first.
+    """
+    offsets, order = _corner_buckets(cv, n_v)
+    biggest = 0
+    for v in range(n_v):
+        biggest = max(biggest, offsets[v + 1] - offsets[v])
+    fc = np.empty(biggest, dtype=np.int64)
+    t = np.empty(biggest, dtype=np.int64)
+    vn = np.empty(biggest, dtype=np.int64)
+    tn = np.empty(biggest, dtype=np.int64)
+    vp = np.empty(biggest, dtype=np.int64)
+    tp = np.empty(biggest, dtype=np.int64)
+    for v in range(n_v):
+        lo, hi = offsets[v], offsets[v + 1]
+        k = hi - lo
+        if k < 2:
+            continue
+        for j in range(k):
+            c = np.int64(order[lo + j])
+            f = c // 3
+            base = 3 * f
+            kk = c - base
+            cn = base + (kk + 1 if kk < 2 else 0)
+            cp = base + (kk - 1 if kk > 0 else 2)
+            fc[j] = f
+            t[j] = ct[c]
+            vn[j] = cv[cn]
+            tn[j] = ct[cn]
+            vp[j] = cv[cp]
+            tp[j] = ct[cp]
+        if k > _BIG_BUCKET:
+            _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent)
+            continue
+        for j in range(1, k):
+            for m in range(j):
+                if t[j] != t[m] or fc[j] == fc[m]:
+                    continue
+                if has_group and group[fc[j]] != group[fc[m]]:
+                    continue
+                if (
+                    (vn[j] == vn[m] and tn[j] == tn[m])
+                    or (vn[j] == vp[m] and tn[j] == tp[m])
+                    or (vp[j] == vn[m] and tp[j] == tn[m])
+                    or (vp[j] == vp[m] and tp[j] == tp[m])
+                ):
+                    _union(parent, fc[j], fc[m])
+
+
+#: vertex buckets larger than this are matched by sorting instead of pairwise
+_BIG_BUCKET = 64
+
+
+@njit(cache=True)
+def _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent):
+    # one record per edge at this vertex: (uv here, other vertex, other uv, face)
+    m = 2 * k
+    key_t = np.empty(m, dtype=np.int64)
+    key_v = np.empty(m, dtype=np.int64)
+    key_o = np.empty(m, dtype=np.int64)
+    face = np.empty(m, dtype=np.int64)
+    for j in range(k):
+        key_t[2 * j], key_v[2 * j], key_o[2 * j], face[2 * j] = t[j], vn[j], tn[j], fc[j]
+        key_t[2 * j + 1], key_v[2 * j + 1], key_o[2 * j + 1] = t[j], vp[j], tp[j]
+        face[2 * j + 1] = fc[j]
+    # sort by (uv here, other vertex); compare the rest pairwise within runs
+    n_v = max(key_v.max() + 1, 1)
+    srt = np.argsort(key_t * n_v + key_v, kind="mergesort")
+    a = 0
+    while a < m:
+        b = a + 1
+        while b < m and key_t[srt[b]] == key_t[srt[a]] and key_v[srt[b]] == key_v[srt[a]]:
+            b += 1
+        for j in range(a + 1, b):
+            for i in range(a, j):
+                rj, ri = srt[j], srt[i]
+                if key_o[rj] != key_o[ri] or face[rj] == face[ri]:
+                    continue
+                if has_group and group[face[rj]] != group[face[ri]]:
+                    continue
+                _union(parent, face[rj], face[ri])
+                break
+        a = b
+
+
+@njit(cache=True)
+def _chart_kernel(cv, ct, group, has_group, n_v, uv_area, labels):
+    n = labels.shape[0]
+    parent = np.arange(n)
+    _join_faces(cv, ct, group, has_group, n_v, parent)
+    # charts numbered by their first face; orientation votes in face order
+    chart_of_root = np.full(n, -1, dtype=np.int64)
+    n_charts = 0
+    for i in range(n):
+        r = _find(parent, i)
+        if chart_of_root[r] < 0:
+            chart_of_root[r] = n_charts
+            n_charts += 1
+        labels[i] = chart_of_root[r]
+    pos = np.zeros(n_charts)
+    neg = np.zeros(n_charts)
+    area_pos = np.zeros(n_charts)
+    area_neg = np.zeros(n_charts)
+    for i in range(n):
+        c = labels[i]
+        a = uv_area[i]
+        if a > 0:
+            pos[c] += 1.0
+            area_pos[c] += a
+        else:
+            area_pos[c] += 0.0
+        if a < 0:
+            neg[c] += 1.0
+            area_neg[c] += -a
+        else:
+            area_neg[c] += 0.0
+    mirrored = np.empty(n_charts, dtype=np.bool_)
+    for c in range(n_charts):
+        mirrored[c] = (neg[c] > pos[c]) or (neg[c] == pos[c] and area_neg[c] > area_pos[c])
+    foldover = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        a = uv_area[i]
+        m = -1.0 if mirrored[labels[i]] else 1.0
+        s = 1.0 if a > 0 else (-1.0 if a < 0 else 0.0)
+        foldover[i] = s != 0.0 and s != m
+    return n_charts, mirrored, foldover
+
+
+def chart_labels(vid, n_v, tid, faces, uv_faces, group, uv_area):
+    """``(labels, n_charts, mirrored, foldover_mask)`` as :func:`sampeff.charts.uv_charts`.
+
+    ``vid``/``tid`` are the welded ids of vertices and UVs (``n_v`` distinct
+    positions); ``group`` (or None) keeps faces of different groups apart.
+    """
+    faces = np.ascontiguousarray(faces)
+    uv_faces = np.ascontiguousarray(uv_faces)
+    has_group = group is not None
+    group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
+    labels = np.empty(len(faces), dtype=np.int64)
+    uv_area = np.ascontiguousarray(uv_area, dtype=np.float64)
+    small = max(n_v, len(tid), 3 * len(faces)) < 2**31
+    cv = np.empty(3 * len(faces), dtype=np.int32 if small else np.int64)
+    ct = np.empty_like(cv)
+    _corners(vid, faces, cv)
+    _corners(tid, uv_faces, ct)
+    n_charts, mirrored, foldover = _chart_kernel(cv, ct, group, has_group, n_v, uv_area, labels)
+    return labels, int(n_charts), mirrored, foldover
+
+
+# --------------------------------------------------------------------------- coverage
+
+
+@njit(cache=True)
+def _candidates(uv, uv_faces, face_ids, shift, scale, res):
+    """Pixel centres in the bounding boxes of the faces at resolution ``res``."""
+    total = 0
+    for j in range(face_ids.shape[0]):
+        i = face_ids[j]
+        xmin = ymin = np.inf
+        xmax = ymax = -np.inf
+        for k in range(3):
+            g = uv_faces[i, k]
+            x = ((uv[g, 0] - shift[0]) / scale[0]) * res
+            y = ((uv[g, 1] - shift[1]) / scale[1]) * res
+            xmin, xmax = min(xmin, x), max(xmax, x)
+            ymin, ymax = min(ymin, y), max(ymax, y)
+        wx = np.int64(np.floor(xmax - 0.5)) - (np.int64(np.floor(xmin - 0.5)) + 1) + 1
+        wy = np.int64(np.floor(ymax - 0.5)) - (np.int64(np.floor(ymin - 0.5)) + 1) + 1
+        if wx > 0 and wy > 0:
+            total += wx * wy
+    return total
+
+
+@njit(cache=True)
+def _raster(uv, uv_faces, face_ids, shift, scale, res, hits):
+    px = np.empty(3)
+    py = np.empty(3)
+    for j in range(face_ids.shape[0]):
+        i = face_ids[j]
+        for k in range(3):
+            g = uv_faces[i, k]
+            px[k] = ((uv[g, 0] - shift[0]) / scale[0]) * res
+            py[k] = ((uv[g, 1] - shift[1]) / scale[1]) * res
+        area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0])
+        if area == 0:
+            continue
+        if area < 0:  # CCW orientation for the edge functions
+            px[1], px[2] = px[2], px[1]
+            py[1], py[2] = py[2], py[1]
+        x_lo = np.int64(np.floor(min(px[0], px[1], px[2]) - 0.5)) + 1
+        x_hi = np.int64(np.floor(max(px[0], px[1], px[2]) - 0.5))
+        y_lo = np.int64(np.floor(min(py[0], py[1], py[2]) - 0.5)) + 1
+        y_hi = np.int64(np.floor(max(py[0], py[1], py[2]) - 0.5))
+        for y in range(y_lo, y_hi + 1):
+            cy = y + 0.5
+            for x in range(x_lo, x_hi + 1):
+                cx = x + 0.5
+                inside = True
+                for k in range(3):
+                    ax, ay = px[k], py[k]
+                    bx, by = px[(k + 1) % 3], py[(k + 1) % 3]
+                    dx, dy = bx - ax, by - ay
+                    e = dx * (cy - ay) - dy * (cx - ax)
+                    top_left = (dy < 0) or (dy == 0 and dx < 0)
+                    if not ((e > 0) or (e == 0 and top_left)):
+                        inside = False
+                        break
+                if inside:
+                    hits[(y % res) * res + (x % res)] += 1
+
+
+def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
+    """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids``.
+
+    Corners are ``(uv - shift) / scale`` in domain units (the transform of
+    :func:`sampeff.charts.domain_corners`); the grid is halved until the
+    candidate pixel tests fit ``max_candidates``, as there.
+
+    Returns
+    -------
+    hits : (res * res,) int64 array
+    res : int
+    """
+    uv = np.ascontiguousarray(uv, dtype=np.float64)
+    uv_faces = np.ascontiguousarray(uv_faces)
+    face_ids = np.ascontiguousarray(face_ids, dtype=np.int64)
+    shift = np.ascontiguousarray(shift, dtype=np.float64)
+    scale = np.ascontiguousarray(scale, dtype=np.float64)
+    res = int(resolution)
+    while _candidates(uv, uv_faces, face_ids, shift, scale, res) > max_candidates and res > 16:
+        res //= 2
+    hits = np.zeros(res * res, dtype=np.int64)
+    _raster(uv, uv_faces, face_ids, shift, scale, res, hits)
+    return hits, res
+
+
+@njit(cache=True)
+def _corner_bounds(uv, uv_faces, face_ids, lo, hi):
+    for j in range(face_ids.shape[0]):
+        i = face_ids[j]
+        for k in range(3):
+            g = uv_faces[i, k]
+            for d in range(2):
+                x = uv[g, d]
+                if x < lo[d]:
+                    lo[d] = x
+                if x > hi[d]:
+                    hi[d] = x
+
+
+def corner_bounds(uv, uv_faces, face_ids):
+    """Smallest and largest UV corner coordinates of the faces ``face_ids``."""
+    lo = np.full(2, np.inf)
+    hi = np.full(2, -np.inf)
+    _corner_bounds(np.ascontiguousarray(uv, dtype=np.float64), np.ascontiguousarray(uv_faces),
+                   np.ascontiguousarray(face_ids, dtype=np.int64), lo, hi)  # fmt: skip
+    return lo, hi
+
+
+@njit(cache=True)
+def _outside(uv, uv_faces, out):
+    n_uv = uv.shape[0]
+    flag = np.empty(n_uv, dtype=np.bool_)
+    for g in range(n_uv):
+        u, v = uv[g, 0], uv[g, 1]
+        flag[g] = u < 0.0 or u > 1.0 or v < 0.0 or v > 1.0
+    for i in range(uv_faces.shape[0]):
+        out[i] = flag[uv_faces[i, 0]] or flag[uv_faces[i, 1]] or flag[uv_faces[i, 2]]
+
+
+def outside_unit(uv, uv_faces):
+    """:func:`sampeff.charts.uv_outside_unit_mask`, compiled."""
+    out = np.empty(len(uv_faces), dtype=np.bool_)
+    _outside(np.ascontiguousarray(uv, dtype=np.float64), np.ascontiguousarray(uv_faces), out)
+    return out
