@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["weld_rows", "chart_labels", "coverage_hits", "corner_bounds", "outside_unit"]
+__all__ = ["weld_rows", "chart_components", "orientation", "coverage_hits", "corner_bounds", "outside_unit"]
 
 _MUL = np.uint64(0x9E3779B97F4A7C15)
 _MIX = np.uint64(0xBF58476D1CE4E5B9)
@@ -220,50 +220,58 @@ def _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent):
 
 
 @njit(cache=True)
-def _chart_kernel(cv, ct, group, has_group, n_v, uv_area, labels):
+def _components(cv, ct, group, has_group, n_v, labels):
     n = labels.shape[0]
     parent = np.arange(n)
     _join_faces(cv, ct, group, has_group, n_v, parent)
-    # charts numbered by their first face; orientation votes in face order
-    chart_of_root = np.full(n, -1, dtype=np.int64)
+    # charts numbered by their first face
     n_charts = 0
     for i in range(n):
         r = _find(parent, i)
-        if chart_of_root[r] < 0:
-            chart_of_root[r] = n_charts
+        if r == i:
+            labels[i] = n_charts
             n_charts += 1
-        labels[i] = chart_of_root[r]
+        else:
+            labels[i] = labels[r]  # r < i: the root is the component's first face
+    return n_charts
+
+
+@njit(cache=True)
+def _orientation(labels, n_charts, uv_area, mirrored, foldover):
+    # the sums of chart_orientation's np.bincount calls, in the same (face) order
     pos = np.zeros(n_charts)
     neg = np.zeros(n_charts)
     area_pos = np.zeros(n_charts)
     area_neg = np.zeros(n_charts)
-    for i in range(n):
+    for i in range(labels.shape[0]):
         c = labels[i]
         a = uv_area[i]
         if a > 0:
             pos[c] += 1.0
             area_pos[c] += a
-        else:
-            area_pos[c] += 0.0
-        if a < 0:
+        elif a < 0:
             neg[c] += 1.0
             area_neg[c] += -a
-        else:
-            area_neg[c] += 0.0
-    mirrored = np.empty(n_charts, dtype=np.bool_)
     for c in range(n_charts):
         mirrored[c] = (neg[c] > pos[c]) or (neg[c] == pos[c] and area_neg[c] > area_pos[c])
-    foldover = np.empty(n, dtype=np.bool_)
-    for i in range(n):
+    for i in range(labels.shape[0]):
         a = uv_area[i]
         m = -1.0 if mirrored[labels[i]] else 1.0
         s = 1.0 if a > 0 else (-1.0 if a < 0 else 0.0)
         foldover[i] = s != 0.0 and s != m
-    return n_charts, mirrored, foldover
 
 
-def chart_labels(vid, n_v, tid, faces, uv_faces, group, uv_area):
-    """``(labels, n_charts, mirrored, foldover_mask)`` as :func:`sampeff.charts.uv_charts`.
+def orientation(labels, n_charts, uv_area):
+    """``(mirrored, foldover_mask)`` of :func:`sampeff.charts.chart_orientation`, compiled."""
+    mirrored = np.empty(int(n_charts), dtype=np.bool_)
+    foldover = np.empty(len(labels), dtype=np.bool_)
+    _orientation(np.ascontiguousarray(labels), int(n_charts),
+                 np.ascontiguousarray(uv_area, dtype=np.float64), mirrored, foldover)  # fmt: skip
+    return mirrored, foldover
+
+
+def chart_components(vid, n_v, tid, faces, uv_faces, group):
+    """``(labels, n_charts)``: the charts of :func:`sampeff.charts.uv_charts`, compiled.
 
     ``vid``/``tid`` are the welded ids of vertices and UVs (``n_v`` distinct
     positions); ``group`` (or None) keeps faces of different groups apart.
@@ -272,15 +280,14 @@ def chart_labels(vid, n_v, tid, faces, uv_faces, group, uv_area):
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
     group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
-    labels = np.empty(len(faces), dtype=np.int64)
-    uv_area = np.ascontiguousarray(uv_area, dtype=np.float64)
     small = max(n_v, len(tid), 3 * len(faces)) < 2**31
     cv = np.empty(3 * len(faces), dtype=np.int32 if small else np.int64)
     ct = np.empty_like(cv)
     _corners(vid, faces, cv)
     _corners(tid, uv_faces, ct)
-    n_charts, mirrored, foldover = _chart_kernel(cv, ct, group, has_group, n_v, uv_area, labels)
-    return labels, int(n_charts), mirrored, foldover
+    labels = np.empty(len(faces), dtype=np.int64)
+    n_charts = _components(cv, ct, group, has_group, n_v, labels)
+    return labels, int(n_charts)
 
 
 # --------------------------------------------------------------------------- coverage

@@ -247,3 +247,37 @@ def chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture):
         np.ascontiguousarray(face_texture), *out.values(),
     )  # fmt: skip
     return out
+
+
+@njit(cache=True)
+def _top_k(values, mask, use_mask, k, out_idx):
+    # a sorted list of the k largest so far: (value desc, index asc)
+    n_top = 0
+    top_v = np.empty(k)
+    for i in range(values.shape[0]):
+        if use_mask and not mask[i]:
+            continue
+        x = values[i]
+        if n_top == k and not (x > top_v[k - 1]):
+            continue
+        j = n_top if n_top < k else k - 1
+        while j > 0 and x > top_v[j - 1]:
+            if j < k:
+                top_v[j] = top_v[j - 1]
+                out_idx[j] = out_idx[j - 1]
+            j -= 1
+        top_v[j] = x
+        out_idx[j] = i
+        if n_top < k:
+            n_top += 1
+    return n_top
+
+
+def top_k(values, k, mask=None):
+    """Indices of the ``k`` largest ``values[mask]``, largest first (ties: lower index first)."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    use_mask = mask is not None
+    mask = np.ascontiguousarray(mask, dtype=np.bool_) if use_mask else np.zeros(1, np.bool_)
+    out = np.empty(max(int(k), 1), dtype=np.int64)
+    n = _top_k(values, mask, use_mask, max(int(k), 1), out)
+    return out[: min(n, int(k))]

@@ -207,22 +207,27 @@ def score_mesh(
 
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
+    # charts first: their temporaries are the largest, and are gone before the metrics exist
+    t = time.perf_counter()
+    labels, n_charts = _charts.chart_components(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
+    )
+    timings["charts"] = time.perf_counter() - t
+    tick(1, stages)
+
     t = time.perf_counter()
     metrics = face_metrics_by_texture(
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis,
         full=per_face,
     )  # fmt: skip
     timings["face_metrics"] = time.perf_counter() - t
-    tick(1, stages)
+    tick(2, stages)
 
     t = time.perf_counter()
-    ch = _charts.uv_charts(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
-        face_group=mesh.face_texture, uv_area=metrics.uv_area,
-    )  # fmt: skip
+    mirrored, foldover = _charts.chart_orientation(labels, n_charts, metrics.uv_area)
+    ch = _charts.ChartLabels(labels, n_charts, mirrored, foldover)
     mode, reason, tiles, outside = _resolve_domain(mesh, domain, ch.labels)
-    timings["charts"] = time.perf_counter() - t
-    tick(2, stages)
+    timings["charts"] += time.perf_counter() - t
 
     # texture domains: (texture, tile) pairs
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)

@@ -21,6 +21,7 @@ __all__ = [
     "ChartLabels",
     "weld_by_value",
     "uv_charts",
+    "chart_components",
     "chart_orientation",
     "uv_outside_unit_mask",
     "udim_tiles",
@@ -146,25 +147,46 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
     if n_faces == 0:
         empty = np.zeros(0, dtype=bool)
         return ChartLabels(np.zeros(0, dtype=np.int64), 0, empty, empty)
+    labels, n_charts = chart_components(
+        vertices, faces, uv, uv_faces, face_group, backend=backend
+    )
+    mirrored, foldover = chart_orientation(labels, n_charts, uv_area, backend=backend)
+    return ChartLabels(labels, int(n_charts), mirrored, foldover)
+
+
+def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend="auto"):
+    """The chart of every face, without orientations: ``(labels, n_charts)``.
+
+    The first half of :func:`uv_charts` (the heavy one), for callers that
+    compute the UV areas later: :func:`chart_orientation` is the second half.
+
+    Examples
+    --------
+    >>> v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    >>> t = [[0.0, 0], [1, 0], [1, 1], [0, 1], [0.5, 2]]
+    >>> chart_components(v, [[0, 1, 2], [0, 2, 3]], t, [[0, 1, 2], [0, 2, 4]])
+    (array([0, 0]), 1)
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    uv = np.asarray(uv, dtype=np.float64)
+    faces, uv_faces = np.asarray(faces), np.asarray(uv_faces)
+    n_faces = len(faces)
+    if n_faces == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    group = None
     if face_group is not None:
         group = np.asarray(face_group)
         if group.shape != (n_faces,):
             raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
         if group.min() == group.max():
             group = None  # one group: nothing to keep apart
-    else:
-        group = None
-
     compiled = _compiled(backend, n_faces)
     vid, n_v = weld_by_value(vertices, backend="compiled" if compiled else "numpy")
     tid, n_t = weld_by_value(uv, backend="compiled" if compiled else "numpy")
     if compiled:
-        from ._chartsnb import chart_labels
+        from ._chartsnb import chart_components as components
 
-        labels, n_charts, mirrored, foldover = chart_labels(
-            vid, n_v, tid, faces, uv_faces, group, uv_area
-        )
-        return ChartLabels(labels, n_charts, mirrored, foldover)
+        return components(vid, n_v, tid, faces, uv_faces, group)
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
 
@@ -201,16 +223,14 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
     rank = np.empty(n_charts, dtype=np.int64)
     rank[np.argsort(first, kind="stable")] = np.arange(n_charts)
     labels = rank[raw]
-
-    mirrored, foldover = chart_orientation(labels, n_charts, uv_area)
-    return ChartLabels(labels, int(n_charts), mirrored, foldover)
+    return labels, int(n_charts)
 
 
-def chart_orientation(labels, n_charts, uv_area):
+def chart_orientation(labels, n_charts, uv_area, *, backend="auto"):
     """Majority orientation of each chart and the faces that disagree with it.
 
     The majority is by face count; a tie goes to the orientation with the
-    larger total UV area.
+    larger total UV area.  ``backend`` as in :func:`uv_charts` (same result).
 
     Returns
     -------
@@ -222,6 +242,10 @@ def chart_orientation(labels, n_charts, uv_area):
     >>> chart_orientation(np.array([0, 0, 0, 1]), 2, np.array([1.0, 1.0, -0.5, -2.0]))
     (array([False,  True]), array([False, False,  True, False]))
     """
+    if _compiled(backend, len(labels)):
+        from ._chartsnb import orientation
+
+        return orientation(labels, n_charts, uv_area)
     sign = np.sign(uv_area)
     pos = np.bincount(labels, weights=(sign > 0).astype(float), minlength=n_charts)
     neg = np.bincount(labels, weights=(sign < 0).astype(float), minlength=n_charts)

@@ -34,9 +34,9 @@ _SPLIT = 134217729.0  # 2**27 + 1
 _SPLIT32 = np.float32(4097.0)  # 2**12 + 1
 
 #: rows :func:`fused_face_metrics` always returns
-ROWS = ("tau", "lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area")
-#: and the metric tensor with ``full=True``
-FULL_ROWS = ("a", "b", "c") + ROWS
+ROWS = ("lambda1", "lambda2", "isotropy", "gamma", "area_3d", "uv_area")
+#: and the metric tensor and area element with ``full=True``
+FULL_ROWS = ("a", "b", "c", "tau") + ROWS
 
 
 @njit(cache=True, inline="always")
@@ -150,30 +150,30 @@ def _lambda1(a, b, c):
 def _metrics_kernel(
     vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, full, out, deg_uv, deg_3d
 ):
-    # out rows: FULL_ROWS when full (a, b, c first), else ROWS
+    # out rows: FULL_ROWS when full (a, b, c, tau first), else ROWS
     n = faces.shape[0]
     inf = np.inf
     nan = np.nan
-    k = 3 if full else 0
+    k = 4 if full else 0
     for i in range(n):
         dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
-        out[k + 5, i] = area3
-        out[k + 6, i] = uvarea
+        out[k + 4, i] = area3
+        out[k + 5, i] = uvarea
         deg_uv[i] = dg_uv and not dg_3d
         deg_3d[i] = dg_3d
         if dg_uv:
+            g = 0.0 if dg_3d else inf
             if full:
                 out[0, i] = nan
                 out[1, i] = nan
                 out[2, i] = nan
-            g = 0.0 if dg_3d else inf
+                out[3, i] = g
             out[k, i] = g
-            out[k + 1, i] = g
-            out[k + 2, i] = 0.0 if dg_3d else nan
-            out[k + 3, i] = nan
-            out[k + 4, i] = g
+            out[k + 1, i] = 0.0 if dg_3d else nan
+            out[k + 2, i] = nan
+            out[k + 3, i] = g
             continue
         a = sx * sx + sy * sy + sz * sz
         b = sx * tx + sy * ty + sz * tz
@@ -183,20 +183,22 @@ def _metrics_kernel(
             out[1, i] = b
             out[2, i] = c
         if dg_3d:
+            if full:
+                out[3, i] = 0.0
             out[k, i] = 0.0
             out[k + 1, i] = 0.0
-            out[k + 2, i] = 0.0
-            out[k + 3, i] = nan
-            out[k + 4, i] = 0.0
+            out[k + 2, i] = nan
+            out[k + 3, i] = 0.0
             continue
         gamma, tau = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)
         lam1 = _lambda1(a, b, c)
         lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0
-        out[k, i] = tau
-        out[k + 1, i] = lam1
-        out[k + 2, i] = lam2
-        out[k + 3, i] = lam2 / lam1 if lam1 > 0.0 else nan
-        out[k + 4, i] = gamma
+        if full:
+            out[3, i] = tau
+        out[k, i] = lam1
+        out[k + 1, i] = lam2
+        out[k + 2, i] = lam2 / lam1 if lam1 > 0.0 else nan
+        out[k + 3, i] = gamma
 
 
 @njit(cache=True)
@@ -266,11 +268,12 @@ def fused_face_metrics(
     basis : (2, 2) float64 array
         Sampling lattice.
     full : bool
-        Also return the metric tensor ``a, b, c`` (only per-face exports need it).
+        Also return the metric tensor ``a, b, c`` and the area element ``tau``
+        (only per-face exports need them).
 
     Returns
     -------
-    out : (10, n_faces) or (7, n_faces) float64 array
+    out : (10, n_faces) or (6, n_faces) float64 array
         Rows :data:`FULL_ROWS` (``full``) or :data:`ROWS`, with the
         degenerate-face policy of :class:`sampeff.stretch.FaceMetrics`.
     degenerate_uv, degenerate_3d : (n_faces,) bool arrays

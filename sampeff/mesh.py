@@ -133,6 +133,10 @@ def check_points(name, points, dim, *, source="<arrays>"):
             f"got {arr.dtype} array of shape {arr.shape}"
         )
     arr = np.ascontiguousarray(arr, dtype=np.float64)
+    # one reduction, no temporaries: the sum of finite values is finite unless it
+    # overflows, and any NaN or Inf makes it NaN or Inf
+    if arr.size and np.isfinite(arr.sum()):
+        return arr
     finite = np.isfinite(arr).all(axis=1)
     if not finite.all():
         bad = np.flatnonzero(~finite)
@@ -168,6 +172,8 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
             f"{source}: {name}: expected an integer array of shape (n_faces, 3), "
             f"got {arr.dtype} array of shape {arr.shape}"
         )
+    if arr.size == 0 or (arr.min() >= 0 and arr.max() < n_targets):
+        return np.ascontiguousarray(arr, dtype=np.int64)
     bad_mask = (arr < 0).any(axis=1) | (arr >= n_targets).any(axis=1)
     if bad_mask.any():
         bad = np.flatnonzero(bad_mask)
@@ -235,6 +241,7 @@ def make_uvmesh(
         )
     vertices = check_points("vertices", vertices, 3, source=source)
     uv = check_points("uv", uv, 2, source=source)
+    faces_in = faces
     faces = check_index_array("faces", faces, len(vertices), "vertices", source=source)
     if uv_faces is None:
         if len(uv) != len(vertices):
@@ -243,7 +250,10 @@ def make_uvmesh(
                 f"expected {len(vertices)} rows, got {len(uv)}"
             )
         uv_faces = faces
-    uv_faces = check_index_array("uv_faces", uv_faces, len(uv), "uv", source=source)
+    elif uv_faces is faces_in and len(uv) == len(vertices):
+        uv_faces = faces  # one index array for both (glTF): checked once
+    else:
+        uv_faces = check_index_array("uv_faces", uv_faces, len(uv), "uv", source=source)
     if uv_faces.shape[0] != faces.shape[0]:
         raise InvalidMeshError(
             f"{source}: uv_faces: expected {faces.shape[0]} rows (one per face), "

@@ -419,7 +419,8 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
         sander_linf = lam1_max * norm
         gamma = metrics.gamma
-        finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
+        # Γ = inf only on zero-UV-area faces, which are masked out unless strict
+        finite_g = gamma if np.isfinite(gmax) else np.where(np.isfinite(gamma), gamma, 0.0)
         if mask is None:
             top = top_share(finite_g, metrics.area_3d)
         else:
@@ -626,8 +627,12 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
     return n, int(wi), int(hi)
 
 
-def worst_faces(metrics, face_mask, k=5):
+def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     """The ``k`` scored faces of largest Γ, worst first: indices into the mesh.
+
+    ``backend``: ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on)
+    keeps the ``k`` largest in one pass, ties by lower face index; ``numpy``
+    partitions a copy (ties in no particular order).
 
     Examples
     --------
@@ -638,6 +643,10 @@ def worst_faces(metrics, face_mask, k=5):
     >>> worst_faces(m, np.ones(2, bool), k=1).tolist()
     [1]
     """
+    if _compiled(backend, len(metrics.gamma)):
+        from ._scorenb import top_k
+
+        return top_k(metrics.gamma, k, face_mask)
     idx = np.flatnonzero(np.asarray(face_mask, dtype=bool))
     if len(idx) == 0:
         return idx

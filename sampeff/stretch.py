@@ -165,15 +165,16 @@ class FaceMetrics:
     ``a, b, c, lambda2, isotropy``; a face of zero 3D area has
     ``gamma = lambda1 = lambda2 = tau = 0`` and NaN isotropy.
 
-    The metric tensor ``a, b, c`` is None when the metrics were computed with
-    ``full=False`` (scoring does not need it; per-face exports do).
+    The metric tensor ``a, b, c`` and ``tau`` are None when the metrics were
+    computed with ``full=False`` (scoring does not need them; per-face
+    exports do).
     """
 
     a: np.ndarray | None
     b: np.ndarray | None
     c: np.ndarray | None
     #: area element λ1·λ2 = 3D area / texel area
-    tau: np.ndarray
+    tau: np.ndarray | None
     lambda1: np.ndarray
     lambda2: np.ndarray
     #: λ2 / λ1 in [0, 1]
@@ -297,8 +298,8 @@ def face_metrics_by_texture(
     face_texture : (n_faces,) int array
         Texture of each face.
     full : bool
-        Keep the metric tensor ``a, b, c`` (None otherwise: scoring does not
-        use it, and at 4M faces it is 96 MB).
+        Keep the metric tensor ``a, b, c`` and ``tau`` (None otherwise:
+        scoring does not use them, and at 4M faces they take 128 MB).
 
     Other parameters are those of :func:`face_metrics`.
 
@@ -321,7 +322,7 @@ def face_metrics_by_texture(
         )
         rows = dict(zip(FULL_ROWS if full else ROWS, out))
         if not full:
-            rows.update(a=None, b=None, c=None)
+            rows.update(a=None, b=None, c=None, tau=None)
         return FaceMetrics(
             **rows,
             degenerate_uv_mask=deg_uv,
@@ -332,7 +333,7 @@ def face_metrics_by_texture(
     fj = face_jacobians(vertices, faces, uv, uv_faces, tex_size[face_texture])
     m = _metrics_from_jacobians(fj, basis)
     if not full:
-        m = replace(m, a=None, b=None, c=None)
+        m = replace(m, a=None, b=None, c=None, tau=None)
     return m
 
 

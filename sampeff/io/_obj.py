@@ -116,7 +116,163 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
         )
+    if os.path.isfile(src) and os.path.getsize(src) >= _NUMBA_MIN_BYTES:
+        mesh = _load_plain(src)
+        if mesh is not None:
+            return mesh
     return _ObjReader(read_bytes(src), src).mesh()
+
+
+#: bytes per slice of the whole-file path (pages of a slice are dropped once it is read)
+_PLAIN_SLICE = 32 << 20
+
+
+def _slices(buf, start):
+    """``(a, b)`` ranges of whole lines of about ``_PLAIN_SLICE`` bytes."""
+    out, a, n = [], start, len(buf)
+    while a < n:
+        b = min(a + _PLAIN_SLICE, n)
+        if b < n:
+            nl = np.flatnonzero(buf[b - 1 : min(b - 1 + (1 << 20), n)] == 10)
+            b = b + int(nl[0]) if nl.size else n  # a line of a megabyte: one slice to the end
+        out.append((a, b))
+        a = b
+    return out
+
+
+def _load_plain(src):
+    """The mesh of a plain OBJ file through the whole-file kernels, or None to use the reader.
+
+    The file is memory-mapped, not read: each slice is parsed where the page cache
+    holds it and its pages are released afterwards, so the file costs no copy and
+    almost no resident memory.  Two passes: :func:`._objnb.scan` counts the lines,
+    :func:`._objnb.fill` parses them into arrays of the final size.  Whatever the
+    kernels do not accept goes to :class:`_ObjReader` (same numbers, same errors).
+    """
+    import mmap
+
+    from . import _objnb
+
+    with open(src, "rb") as fh:
+        if os.fstat(fh.fileno()).st_size == 0:
+            return None
+        mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    try:
+        return _parse_plain(mm, src, _objnb)
+    finally:
+        mm.close()
+
+
+def _release(mm, a, b):
+    """Drop the pages of ``mm[a:b]`` from this process (the page cache keeps them)."""
+    import mmap
+
+    if hasattr(mm, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
+        lo = a - a % mmap.PAGESIZE
+        mm.madvise(mmap.MADV_DONTNEED, lo, b - lo)
+
+
+def _fill_plain(mm, buf, slices, kernels, corners):
+    """Scan and fill every slice: the arrays, None (not plain) or 2 (polygons: count corners)."""
+    counts = np.zeros(5, dtype=np.int64)
+    for a, b in slices:
+        if not kernels.scan(buf, a, b, counts, corners):
+            return None
+        _release(mm, a, b)
+    n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
+    if not n_f or not n_vt:
+        return None  # the reader says which
+    vertices = np.empty((n_v, 3))
+    uv = np.empty((n_vt, 2))
+    v_idx = np.empty(n_c, dtype=np.int64)
+    vt_idx = np.empty(n_c, dtype=np.int64)
+    n_corners = np.empty(0 if n_c == 3 * n_f else n_f, dtype=np.int64)
+    special = np.empty((n_s, 2), dtype=np.int64)
+    hard = np.empty((1024, 5), dtype=np.int64)
+    state = np.zeros(6, dtype=np.int64)
+    big = np.iinfo(np.int64).max
+    bounds = np.array([big, -1, big, -1], dtype=np.int64)
+    for a, b in slices:
+        saved = state.copy(), bounds.copy()
+        while True:
+            code = kernels.fill(buf, a, b, state, vertices, uv, v_idx, vt_idx, n_corners,
+                                special, hard, bounds)  # fmt: skip
+            if code != 1:
+                return None if code == 0 else 2
+            if state[5] <= len(hard):
+                break
+            hard = np.concatenate([hard, np.empty((int(state[5]), 5), dtype=np.int64)])
+            state[:], bounds[:] = saved
+        _release(mm, a, b)
+    return (vertices, uv, v_idx, vt_idx, None if n_c == 3 * n_f else n_corners, special, hard,
+            state, bounds, counts)  # fmt: skip
+
+
+def _parse_plain(mm, src, kernels):
+    buf = np.frombuffer(mm, np.uint8)
+    try:
+        if buf[-1] != 10:
+            return None  # the kernels need a final newline as their sentinel
+        start = 3 if mm[:3] == _BOM else 0
+        slices = _slices(buf, start)
+        parsed = None
+        for corners in (False, True):  # triangles assumed first; polygons need a count
+            parsed = _fill_plain(mm, buf, slices, kernels, corners)
+            if parsed != 2:
+                break
+        if parsed is None or parsed == 2:
+            return None
+        vertices, uv, v_idx, vt_idx, n_corners, special, hard, state, bounds, counts = parsed
+        n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
+        triangles = n_corners is None
+        if state[0] != n_v or state[1] != n_vt or state[2] != n_f or state[3] != n_c:
+            return None
+        n_hard = int(state[5])
+        for kind, row, col, a, b in hard[:n_hard].tolist():
+            (vertices if kind == 0 else uv)[row, col] = float(mm[a:b])
+        if bounds[0] < 0 or bounds[1] >= n_v or bounds[2] < 0 or bounds[3] >= n_vt:
+            return None  # an index out of range: the reader names its line
+        if not (np.isfinite(vertices.sum()) and np.isfinite(uv.sum())):
+            return None  # huge exponents: the reader names the line
+        reader = _ObjReader(b"", src)
+        starts, ids = [0], [-1]
+        for pos, before in special.tolist():
+            text = mm[pos : mm.find(b"\n", pos)]
+            words = _COMMENT_RE.sub(b"", text).split(None, 1)
+            rest = words[1].strip() if len(words) > 1 else b""
+            if words and words[0] == b"usemtl":
+                starts.append(before)
+                ids.append(reader._material_id(rest))
+            elif words and words[0] == b"mtllib" and rest:
+                reader.mtllibs.append(rest)
+    finally:
+        del buf
+    lengths = np.diff(np.r_[starts, n_f])
+    used = {i for i, k in zip(ids, lengths.tolist()) if k > 0}
+    if len(used) == 1:
+        face_material = used.pop()
+    else:
+        face_material = np.repeat(np.asarray(ids, dtype=np.int32), lengths)
+    notes = []
+    n_polygons = 0
+    if triangles:
+        faces, uv_faces = v_idx.reshape(-1, 3), vt_idx.reshape(-1, 3)
+    else:
+        n_polygons = int(np.count_nonzero(n_corners > 3))
+        tri, tri_face = fan_triangles(n_corners)
+        faces, uv_faces = v_idx[tri], vt_idx[tri]
+        if np.ndim(face_material):
+            face_material = face_material[tri_face]
+        notes.append(
+            f"{n_polygons} polygon{'s' if n_polygons > 1 else ''} fan-triangulated "
+            f"into {int((n_corners[n_corners > 3] - 2).sum())} triangles"
+        )
+    textures, face_texture, tex_notes = reader._textures(face_material, len(faces))
+    notes.extend(tex_notes)
+    return make_uvmesh(
+        vertices, faces, uv, uv_faces, face_texture, textures,
+        source=src, n_polygons=n_polygons, n_faces_without_uv=0, notes=notes,
+    )  # fmt: skip
 
 
 class _LineNumbers:

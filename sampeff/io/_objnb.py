@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["coord_block", "face_block"]
+__all__ = ["coord_block", "face_block", "scan", "fill"]
 
 _POW10 = np.array([10.0**k for k in range(23)])
 
@@ -209,3 +209,267 @@ def coord_block(buf, n_lines, skip, width):
         if line == 255 and n_hard * 16 > 256 * width:  # mostly 17-digit decimals: give up early
             return False, out, hard[:0]
     return True, out, hard[:n_hard]
+
+
+# --------------------------------------------------------------------------- whole files
+#
+# ``scan`` and ``fill`` read a whole file (in slices cut at line ends) with the same
+# number and index rules as the block kernels above, straight into the final arrays.
+# They accept only plain files: ``v``/``vt`` lines, ``f`` lines whose corners all carry
+# a ``vt``, comments, blank and ignored statements, ``usemtl``/``mtllib`` (left to
+# Python); anything else (``\`` continuations, corners without ``vt``, index 0, a
+# token that is not a plain number) returns ``ok = False`` and the file goes to the
+# reader of :mod:`._obj`, which also produces the error messages.
+
+#: line kinds (_BARE: a keyword with nothing after it, which the reader reports)
+_BARE, _IGNORED, _V, _VT, _F, _SPECIAL = -1, 0, 1, 2, 3, 4
+
+
+@njit(cache=True, inline="always")
+def _is_blank(c):
+    return c == 32 or c == 9 or c == 13 or c == 11 or c == 12
+
+
+@njit(cache=True, inline="always")
+def _kind(buf, i):
+    """Kind of the line starting at ``i`` (after leading blanks) and where its body starts."""
+    while buf[i] == 32 or buf[i] == 9:
+        i += 1
+    c0 = buf[i]
+    if c0 == 118:  # v
+        c1 = buf[i + 1]
+        if c1 <= 32:
+            return (_V if c1 != 10 else _BARE), i + 1
+        if c1 == 116 and buf[i + 2] <= 32:
+            return (_VT if buf[i + 2] != 10 else _BARE), i + 2
+        return _IGNORED, i
+    if c0 == 102:  # f
+        c1 = buf[i + 1]
+        if c1 <= 32:
+            return (_F if c1 != 10 else _BARE), i + 1
+        return _IGNORED, i
+    if c0 == 117 or c0 == 109:  # usemtl, mtllib (and other u/m statements)
+        return _SPECIAL, i
+    return _IGNORED, i
+
+
+@njit(cache=True)
+def scan(buf, start, stop, counts, corners):
+    """Count the lines of ``buf[start:stop]`` (whole lines) into ``counts``.
+
+    ``counts``: v lines, vt lines, f lines, f corners (only when ``corners``:
+    otherwise 3 per f line are assumed, and :func:`fill` says if a polygon
+    proves that wrong), u/m lines.  Returns False for a ``\\`` continuation or
+    a bare ``v``/``vt``/``f`` keyword line.
+    """
+    i = start
+    while i < stop:
+        kind, j = _kind(buf, i)
+        if kind == _F:
+            counts[2] += 1
+            if corners:
+                n = 0
+                prev_blank = True
+                while True:
+                    c = buf[j]
+                    if c == 10 or c == 35:
+                        break
+                    blank = _is_blank(c)
+                    if prev_blank and not blank:
+                        n += 1
+                    prev_blank = blank
+                    j += 1
+                counts[3] += n
+            else:
+                counts[3] += 3
+        elif kind == _V:
+            counts[0] += 1
+        elif kind == _VT:
+            counts[1] += 1
+        elif kind == _SPECIAL:
+            counts[4] += 1
+        elif kind == _BARE:
+            return False
+        while buf[j] != 10:
+            j += 1
+        if buf[j - 1] == 92 or (buf[j - 1] == 13 and buf[j - 2] == 92):
+            return False  # a line continuation
+        i = j + 1
+    return True
+
+
+@njit(cache=True, inline="always")
+def _number(buf, i, pow10):
+    """Parse a decimal at ``buf[i]``: (ok, value, exact, end)."""
+    c = buf[i]
+    neg = c == 45
+    if neg or c == 43:
+        i += 1
+        c = buf[i]
+    m = 0
+    e10 = 0
+    digits = 0
+    exact = True
+    point = False
+    while True:
+        if 48 <= c <= 57:
+            digits += 1
+            if m < 900719925474099:
+                m = m * 10 + (c - 48)
+                if point:
+                    e10 -= 1
+            else:
+                exact = exact and c == 48
+                if not point:
+                    e10 += 1
+        elif c == 46 and not point:
+            point = True
+        else:
+            break
+        i += 1
+        c = buf[i]
+    if digits == 0:
+        return False, 0.0, False, i
+    if c == 101 or c == 69:
+        i += 1
+        c = buf[i]
+        eneg = c == 45
+        if eneg or c == 43:
+            i += 1
+            c = buf[i]
+        estart = i
+        x = 0
+        while 48 <= c <= 57:
+            if x < 100000:
+                x = x * 10 + (c - 48)
+            i += 1
+            c = buf[i]
+        if i == estart:
+            return False, 0.0, False, i
+        e10 += -x if eneg else x
+    if not (_is_blank(c) or c == 10 or c == 35):
+        return False, 0.0, False, i
+    if exact and -22 <= e10 <= 22:
+        value = m * pow10[e10] if e10 >= 0 else m / pow10[-e10]
+        return True, -value if neg else value, True, i
+    return True, 0.0, False, i
+
+
+@njit(cache=True)
+def fill(buf, start, stop, state, vertices, uv, v_idx, vt_idx, n_corners, special, hard,
+         bounds):  # fmt: skip
+    """Parse ``buf[start:stop]`` into the arrays sized by :func:`scan`.
+
+    ``state``: v, vt, f, corners and u/m lines so far, hard numbers so far
+    (updated).  ``special[k] = (line start, faces before it)`` of each u/m
+    line; ``hard[k] = (0 for v / 1 for vt, row, column, start, end)`` of each
+    number to reparse exactly (``hard`` may fill up: then ``state[5]`` keeps
+    counting and the caller re-runs with room).  ``bounds``: min and max
+    0-based v and vt index.  Returns 1 (parsed), 0 (not a plain file) or 2 (more
+    corners than ``v_idx`` holds: scan again, counting them).
+    """
+    pow10 = _POW10
+    i = start
+    cap_c = v_idx.shape[0]
+    n_v, n_vt, n_f, n_c, n_s, n_h = state[0], state[1], state[2], state[3], state[4], state[5]
+    cap_h = hard.shape[0]
+    v_lo, v_hi, t_lo, t_hi = bounds[0], bounds[1], bounds[2], bounds[3]
+    while i < stop:
+        kind, j = _kind(buf, i)
+        if kind == _V or kind == _VT:
+            width = 3 if kind == _V else 2
+            row = n_v if kind == _V else n_vt
+            col = 0
+            while True:
+                c = buf[j]
+                while _is_blank(c):
+                    j += 1
+                    c = buf[j]
+                if c == 10 or c == 35 or col == width:
+                    break
+                ok, value, exact, end = _number(buf, j, pow10)
+                if not ok:
+                    return 0
+                if not exact:
+                    if n_h < cap_h:
+                        hard[n_h, 0] = kind - _V
+                        hard[n_h, 1] = row
+                        hard[n_h, 2] = col
+                        hard[n_h, 3] = j
+                        hard[n_h, 4] = end
+                    n_h += 1
+                    value = 0.0
+                if kind == _V:
+                    vertices[row, col] = value
+                else:
+                    uv[row, col] = value
+                col += 1
+                j = end
+            if col < width:
+                return 0
+            if kind == _V:
+                n_v += 1
+            else:
+                n_vt += 1
+        elif kind == _F:
+            count = 0
+            while True:
+                c = buf[j]
+                while _is_blank(c):
+                    j += 1
+                    c = buf[j]
+                if c == 10 or c == 35:
+                    break
+                field = 0
+                a = 0
+                b = 0
+                while True:  # v/vt[/vn]
+                    neg = c == 45
+                    if neg:
+                        j += 1
+                        c = buf[j]
+                    s = j
+                    x = 0
+                    while 48 <= c <= 57:
+                        x = x * 10 + (c - 48)
+                        j += 1
+                        c = buf[j]
+                    if j == s or j - s > 18 or (x == 0 and field < 2):
+                        return 0
+                    if field == 0:
+                        a = -x if neg else x
+                    elif field == 1:
+                        b = -x if neg else x
+                    field += 1
+                    if c == 47 and field < 3:
+                        j += 1
+                        c = buf[j]
+                        continue
+                    break
+                if field < 2 or not (_is_blank(c) or c == 10 or c == 35):
+                    return 0  # no vt, or a bad token
+                if n_c == cap_c:
+                    return 2  # more corners than the scan assumed: polygons
+                va = a - 1 if a > 0 else a + n_v
+                tb = b - 1 if b > 0 else b + n_vt
+                v_idx[n_c] = va
+                vt_idx[n_c] = tb
+                v_lo, v_hi = min(v_lo, va), max(v_hi, va)
+                t_lo, t_hi = min(t_lo, tb), max(t_hi, tb)
+                n_c += 1
+                count += 1
+            if count < 3:
+                return 0
+            if n_corners.shape[0]:
+                n_corners[n_f] = count
+            n_f += 1
+        elif kind == _SPECIAL:
+            special[n_s, 0] = j
+            special[n_s, 1] = n_f
+            n_s += 1
+        while buf[j] != 10:
+            j += 1
+        i = j + 1
+    state[0], state[1], state[2], state[3], state[4], state[5] = n_v, n_vt, n_f, n_c, n_s, n_h
+    bounds[0], bounds[1], bounds[2], bounds[3] = v_lo, v_hi, t_lo, t_hi
+    return 1
