@@ -441,6 +441,61 @@ def report_command(
         sys.exit(code)
 
 
+# --------------------------------------------------------------------------- performance
+
+
+@cli.command("bench")
+@click.option(
+    "--sizes", default="10k,100k,1m,4m", show_default=True, metavar="LIST",
+    help="Triangle counts of the generated meshes (k = thousand, m = million).",
+)  # fmt: skip
+@click.option(
+    "--formats", default="obj,glb,ply", show_default=True, metavar="LIST",
+    help="File formats to write and read.",
+)  # fmt: skip
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Runs per measurement (median, min, max).")  # fmt: skip
+@click.option(
+    "--dir", "folder", type=click.Path(file_okay=False), default=None, metavar="DIR",
+    help="Folder of the generated files, reused between runs (default: $TMPDIR/sampeff-bench).",
+)  # fmt: skip
+@click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
+@click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
+@click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
+def bench_command(sizes, formats, repeat, folder, no_kernel, no_first_run, as_json, quiet):
+    """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
+
+    Writes each mesh (UV charts, some mirrored, v and vt indexed apart) as OBJ,
+    GLB and PLY once, then measures in fresh processes: `sampeff score` end to
+    end with its peak memory (ru_maxrss), each stage, trimesh.load(process=False)
+    on the same files, and the per-face kernel against a naive numpy version and
+    a C loop (gcc).  Medians of --repeat runs; noisy on a loaded machine (the
+    load average is recorded).
+    """
+    from . import bench
+
+    try:
+        size_list = bench.parse_sizes(sizes)
+    except ValueError as err:
+        raise click.BadParameter(str(err), param_hint="--sizes") from None
+    fmt_list = [f.strip().lower() for f in formats.split(",") if f.strip()]
+    bad = [f for f in fmt_list if f not in bench.FORMATS]
+    if bad or not fmt_list:
+        raise click.BadParameter(
+            f"expected some of {', '.join(bench.FORMATS)}, got {formats!r}", param_hint="--formats"
+        )
+    say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
+    doc = bench.run_benchmark(
+        size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
+        kernel=not no_kernel, first_run=not no_first_run, progress=say,
+    )  # fmt: skip
+    if as_json:
+        _print_json(doc)
+    else:
+        click.echo(bench.format_tables(doc))
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
     try:
