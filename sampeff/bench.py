@@ -337,7 +337,10 @@ void face_kernel(int64_t n, const double *V, const int64_t *F, const double *T,
         }
         double rx = uy * vz - uz * vy, ry = uz * vx - ux * vz, rz = ux * vy - uy * vx;
         double tau = sqrt(rx * rx + ry * ry + rz * rz);
-        double l1 = sqrt(0.5 * ((a + c) + hypot(a - c, 2.0 * b)));
+        double d = a - c;
+        double r = (fabs(d) < 1e150 && fabs(b) < 1e150) ? sqrt(d * d + 4.0 * (b * b))
+                                                         : hypot(d, 2.0 * b);
+        double l1 = sqrt(0.5 * ((a + c) + r));
         double l2 = l1 > 0.0 ? fmin(tau / l1, l1) : 0.0;
         lam1o[i] = l1; lam2o[i] = l2; iso[i] = l1 > 0.0 ? l2 / l1 : NAN;
         gamma[i] = tau / sqrt(uu);
@@ -512,12 +515,14 @@ def _worker_kernel(path, repeat, folder):
     res = {"n_faces": n}
     # numba: the fused kernel into preallocated rows (as the C loop), and as the library calls it
     args = kernels._prepare(v, f, uv, ft, size, tex)
-    rows = np.empty((len(kernels.ROWS), n))
-    du, d3 = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-    kernels._metrics_kernel(*args, basis, True, False, rows, du, d3)  # load from cache
-    res["numba"] = _timed(
-        lambda: kernels._metrics_kernel(*args, basis, True, False, rows, du, d3), repeat
-    )
+    rows = [np.empty(n) for _ in kernels.ROWS] + [np.empty(n, dtype=bool) for _ in range(2)]
+    empty = [np.empty(0)] * 4
+
+    def numba_run():
+        kernels._metrics_kernel(*args, basis, True, *rows, *empty)
+
+    numba_run()  # load from the cache
+    res["numba"] = _timed(numba_run, repeat)
     res["numba_with_alloc"] = _timed(
         lambda: kernels.fused_face_metrics(v, f, uv, ft, size, tex, basis, full=False), repeat
     )

@@ -90,18 +90,25 @@ def _reduce(ux, uy, uz, vx, vy, vz):
 
 @njit(cache=True, inline="always")
 def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
-    """Corners of face ``i`` -> (deg_uv, deg_3d, 3D area, signed texel area, S_s, S_t)."""
+    """Corners of face ``i`` -> (ok, deg_uv, deg_3d, 3D area, signed texel area, S_s, S_t).
+
+    Indices are read as unsigned (no negative wrap-around: a C loop's code) and
+    range-checked; ``ok`` is False for an index out of range.
+    """
     rtol = DEGENERATE_RTOL
-    f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
+    nv = np.uint64(vertices.shape[0])
+    nt = np.uint64(uv.shape[0])
+    f0, f1, f2 = np.uint64(faces[i, 0]), np.uint64(faces[i, 1]), np.uint64(faces[i, 2])
+    g0, g1, g2 = np.uint64(uv_faces[i, 0]), np.uint64(uv_faces[i, 1]), np.uint64(uv_faces[i, 2])
+    ok = f0 < nv and f1 < nv and f2 < nv and g0 < nt and g1 < nt and g2 < nt
+    if not ok:
+        return False, True, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
     e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
     e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
-    if tex_size.shape[0] == 1:
-        w, h = tex_size[0, 0], tex_size[0, 1]
-    else:
-        t = face_texture[i]
-        w, h = tex_size[t, 0], tex_size[t, 1]
-    g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
+    # one texture: face_texture has one entry and the mask is 0 (no branch in the loop)
+    t = face_texture[i & (face_texture.shape[0] > 1) * -1]
+    w, h = tex_size[t, 0], tex_size[t, 1]
     s0, t0 = uv[g0, 0], uv[g0, 1]
     d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
     d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
@@ -125,7 +132,7 @@ def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
         tx = (e2x * d1s - e1x * d2s) * inv
         ty = (e2y * d1s - e1y * d2s) * inv
         tz = (e2z * d1s - e1z * d2s) * inv
-    return deg_uv, deg_3d, 0.5 * cn, 0.5 * det, sx, sy, sz, tx, ty, tz
+    return True, deg_uv, deg_3d, 0.5 * cn, 0.5 * det, sx, sy, sz, tx, ty, tz
 
 
 @njit(cache=True, inline="always")
@@ -143,71 +150,85 @@ def _gamma(sx, sy, sz, tx, ty, tz, basis, rect):
 
 @njit(cache=True, inline="always")
 def _lambda1(a, b, c):
-    return math.sqrt(0.5 * ((a + c) + math.hypot(a - c, 2.0 * b)))
+    """``sqrt(((a + c) + sqrt((a - c)² + 4 b²)) / 2)``; ``hypot`` only where squares overflow."""
+    d = a - c
+    if abs(d) < 1e150 and abs(b) < 1e150:
+        r = math.sqrt(d * d + 4.0 * (b * b))
+    else:
+        r = math.hypot(d, 2.0 * b)
+    return math.sqrt(0.5 * ((a + c) + r))
 
 
 @njit(cache=True)
-def _metrics_kernel(
-    vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, full, out, deg_uv, deg_3d
-):
-    # out rows: FULL_ROWS when full (a, b, c, tau first), else ROWS
+def _metrics_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect,
+                    lam1_o, lam2_o, iso_o, gamma_o, area3_o, uvarea_o, deg_uv_o, deg_3d_o,
+                    a_o, b_o, c_o, tau_o):  # fmt: skip
+    """Every output its own array (as a C loop writes them); ``a_o .. tau_o`` may be empty.
+
+    Returns -1, or the first face with an index out of range.
+    """
     n = faces.shape[0]
+    full = a_o.shape[0] > 0
     inf = np.inf
     nan = np.nan
-    k = 4 if full else 0
     for i in range(n):
-        dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
-        out[k + 4, i] = area3
-        out[k + 5, i] = uvarea
-        deg_uv[i] = dg_uv and not dg_3d
-        deg_3d[i] = dg_3d
+        if not ok:
+            return i
+        area3_o[i] = area3
+        uvarea_o[i] = uvarea
+        deg_uv_o[i] = dg_uv and not dg_3d
+        deg_3d_o[i] = dg_3d
         if dg_uv:
             g = 0.0 if dg_3d else inf
             if full:
-                out[0, i] = nan
-                out[1, i] = nan
-                out[2, i] = nan
-                out[3, i] = g
-            out[k, i] = g
-            out[k + 1, i] = 0.0 if dg_3d else nan
-            out[k + 2, i] = nan
-            out[k + 3, i] = g
+                a_o[i] = nan
+                b_o[i] = nan
+                c_o[i] = nan
+                tau_o[i] = g
+            lam1_o[i] = g
+            lam2_o[i] = 0.0 if dg_3d else nan
+            iso_o[i] = nan
+            gamma_o[i] = g
             continue
         a = sx * sx + sy * sy + sz * sz
         b = sx * tx + sy * ty + sz * tz
         c = tx * tx + ty * ty + tz * tz
         if full:
-            out[0, i] = a
-            out[1, i] = b
-            out[2, i] = c
+            a_o[i] = a
+            b_o[i] = b
+            c_o[i] = c
         if dg_3d:
             if full:
-                out[3, i] = 0.0
-            out[k, i] = 0.0
-            out[k + 1, i] = 0.0
-            out[k + 2, i] = nan
-            out[k + 3, i] = 0.0
+                tau_o[i] = 0.0
+            lam1_o[i] = 0.0
+            lam2_o[i] = 0.0
+            iso_o[i] = nan
+            gamma_o[i] = 0.0
             continue
         gamma, tau = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)
         lam1 = _lambda1(a, b, c)
         lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0
         if full:
-            out[3, i] = tau
-        out[k, i] = lam1
-        out[k + 1, i] = lam2
-        out[k + 2, i] = lam2 / lam1 if lam1 > 0.0 else nan
-        out[k + 3, i] = gamma
+            tau_o[i] = tau
+        lam1_o[i] = lam1
+        lam2_o[i] = lam2
+        iso_o[i] = lam2 / lam1 if lam1 > 0.0 else nan
+        gamma_o[i] = gamma
+    return -1
 
 
 @njit(cache=True)
 def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
     n = faces.shape[0]
     for i in range(n):
-        dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
+        if not ok:
+            return i
         if dg_3d:
             out[i] = 0.0
         elif dg_uv:
@@ -217,21 +238,30 @@ def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
             b = sx * tx + sy * ty + sz * tz
             c = tx * tx + ty * ty + tz * tz
             out[i] = _lambda1(a, b, c)
+    return -1
 
 
 @njit(cache=True)
 def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, idx, out):
     for j in range(idx.shape[0]):
         i = idx[j]
-        dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
+        if not ok:
+            return i
         if dg_3d:
             out[j] = 0.0
         elif dg_uv:
             out[j] = np.inf
         else:
             out[j] = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)[0]
+    return -1
+
+
+def _check(bad):
+    if bad >= 0:
+        raise IndexError(f"face {bad}: a vertex or uv index is out of range")
 
 
 def _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, dtype=np.float64):
@@ -241,9 +271,14 @@ def _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, dtype=np.flo
     uv_faces = np.ascontiguousarray(uv_faces)
     tex_size = np.ascontiguousarray(tex_size, dtype=dtype).reshape(-1, 2)
     if tex_size.shape[0] == 1:
-        face_texture = np.zeros(1, dtype=np.int32)  # not read
+        face_texture = np.zeros(1, dtype=np.int32)  # every face reads entry 0
     else:
         face_texture = np.ascontiguousarray(face_texture)
+        if face_texture.shape != (faces.shape[0],):
+            raise ValueError(f"face_texture: expected shape ({faces.shape[0]},), "
+                             f"got {face_texture.shape}")  # fmt: skip
+        if face_texture.size and (face_texture.min() < 0 or face_texture.max() >= len(tex_size)):
+            raise IndexError("face_texture: out of range for tex_size")
     return vertices, faces, uv, uv_faces, tex_size, face_texture
 
 
@@ -273,19 +308,27 @@ def fused_face_metrics(
 
     Returns
     -------
-    out : (10, n_faces) or (6, n_faces) float64 array
-        Rows :data:`FULL_ROWS` (``full``) or :data:`ROWS`, with the
-        degenerate-face policy of :class:`sampeff.stretch.FaceMetrics`.
+    rows : dict of (n_faces,) float64 arrays
+        :data:`FULL_ROWS` (``full``) or :data:`ROWS`, with the degenerate-face
+        policy of :class:`sampeff.stretch.FaceMetrics`.
     degenerate_uv, degenerate_3d : (n_faces,) bool arrays
+
+    Raises
+    ------
+    IndexError
+        A vertex or uv index out of range (the numba code does not wrap).
     """
     args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
     basis, rect = _basis(basis)
     n = args[1].shape[0]
-    out = np.empty((len(FULL_ROWS) if full else len(ROWS), n))
+    rows = {name: np.empty(n) for name in (FULL_ROWS if full else ROWS)}
+    empty = np.empty(0)
     deg_uv = np.empty(n, dtype=np.bool_)
     deg_3d = np.empty(n, dtype=np.bool_)
-    _metrics_kernel(*args, basis, rect, bool(full), out, deg_uv, deg_3d)
-    return out, deg_uv, deg_3d
+    extra = [rows[k] if full else empty for k in ("a", "b", "c", "tau")]
+    _check(_metrics_kernel(*args, basis, rect, *(rows[k] for k in ROWS), deg_uv, deg_3d,
+                           *extra))  # fmt: skip
+    return rows, deg_uv, deg_3d
 
 
 def face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture):
@@ -296,7 +339,7 @@ def face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture):
     """
     args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
     out = np.empty(args[1].shape[0])
-    _bounds_kernel(*args, out)
+    _check(_bounds_kernel(*args, out))
     return out
 
 
@@ -305,8 +348,10 @@ def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, fa
     args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
     basis, rect = _basis(basis)
     idx = np.ascontiguousarray(face_ids, dtype=np.int64)
+    if idx.size and (idx.min() < 0 or idx.max() >= args[1].shape[0]):
+        raise IndexError("face_ids: out of range")
     out = np.empty(idx.shape[0])
-    _gammas_kernel(*args, basis, rect, idx, out)
+    _check(_gammas_kernel(*args, basis, rect, idx, out))
     return out
 
 
@@ -334,17 +379,18 @@ def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out
     two = np.float32(2.0)
     zero = np.float32(0.0)
     rtol = np.float32(1e-6)
+    nv = np.uint64(vertices.shape[0])
+    nt = np.uint64(uv.shape[0])
     for i in range(n):
-        f0, f1, f2 = faces[i, 0], faces[i, 1], faces[i, 2]
+        f0, f1, f2 = np.uint64(faces[i, 0]), np.uint64(faces[i, 1]), np.uint64(faces[i, 2])
+        g0, g1, g2 = np.uint64(uv_faces[i, 0]), np.uint64(uv_faces[i, 1]), np.uint64(uv_faces[i, 2])
+        if not (f0 < nv and f1 < nv and f2 < nv and g0 < nt and g1 < nt and g2 < nt):
+            return i
         x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
         e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
         e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
-        if tex_size.shape[0] == 1:
-            w, h = tex_size[0, 0], tex_size[0, 1]
-        else:
-            t = face_texture[i]
-            w, h = tex_size[t, 0], tex_size[t, 1]
-        g0, g1, g2 = uv_faces[i, 0], uv_faces[i, 1], uv_faces[i, 2]
+        t = face_texture[i & (face_texture.shape[0] > 1) * -1]
+        w, h = tex_size[t, 0], tex_size[t, 1]
         s0, t0 = uv[g0, 0], uv[g0, 1]
         d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
         d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
@@ -404,6 +450,7 @@ def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out
         ry = uz * vx - ux * vz
         rz = ux * vy - uy * vx
         out[0, i] = math.sqrt(rx * rx + ry * ry + rz * rz) / math.sqrt(uu)
+    return -1
 
 
 def face_stretch32(vertices, faces, uv, uv_faces, tex_size, face_texture):
@@ -419,5 +466,5 @@ def face_stretch32(vertices, faces, uv, uv_faces, tex_size, face_texture):
     """
     args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, np.float32)
     out = np.empty((4, args[1].shape[0]), dtype=np.float32)
-    _stretch32_kernel(*args, out)
+    _check(_stretch32_kernel(*args, out))
     return out

@@ -315,12 +315,11 @@ def face_metrics_by_texture(
     tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
     face_texture = np.asarray(face_texture)
     if _use_compiled(backend, len(face_texture)):
-        from .kernels import FULL_ROWS, ROWS, fused_face_metrics
+        from .kernels import fused_face_metrics
 
-        out, deg_uv, deg_3d = fused_face_metrics(
+        rows, deg_uv, deg_3d = fused_face_metrics(
             vertices, faces, uv, uv_faces, tex_size, face_texture, basis, full=full
         )
-        rows = dict(zip(FULL_ROWS if full else ROWS, out))
         if not full:
             rows.update(a=None, b=None, c=None, tau=None)
         return FaceMetrics(
