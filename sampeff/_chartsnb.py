@@ -44,13 +44,14 @@ def _weld_kernel(bits, ids, table):
                 ids[i] = n_distinct
                 n_distinct += 1
                 break
+            ru = np.uint64(r)
             same = True
             for k in range(d):
-                if bits[r, k] != bits[i, k]:
+                if bits[ru, k] != bits[i, k]:
                     same = False
                     break
             if same:
-                ids[i] = ids[r]
+                ids[i] = ids[ru]
                 break
             j = (j + np.uint64(1)) & mask
     return n_distinct
@@ -71,10 +72,11 @@ def weld_rows(points):
 
 @njit(cache=True)
 def _find(parent, i):
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
+    i = np.uint64(i)
+    while np.uint64(parent[i]) != i:
+        parent[i] = parent[np.uint64(parent[i])]
+        i = np.uint64(parent[i])
+    return np.int64(i)
 
 
 @njit(cache=True)
@@ -97,9 +99,14 @@ def _bucket(keys, n_keys):
 @njit(cache=True)
 def _corners(ids, index, out):
     """``out[3 i + k] = ids[index[i, k]]``: welded ids of every face corner, in face order."""
+    n = np.uint64(ids.shape[0])
     for i in range(index.shape[0]):
         for k in range(3):
-            out[3 * i + k] = ids[index[i, k]]
+            g = np.uint64(index[i, k])
+            if g >= n:
+                return i
+            out[3 * i + k] = ids[g]
+    return -1
 
 
 @njit(cache=True)
@@ -107,14 +114,14 @@ def _corner_buckets(cv, n_v):
     """Face corners ``3 i + k`` grouped by welded vertex: (offsets, order), a counting sort."""
     offsets = np.zeros(n_v + 1, dtype=np.int64)
     for c in range(cv.shape[0]):
-        offsets[cv[c] + 1] += 1
+        offsets[np.uint64(cv[c]) + np.uint64(1)] += 1
     for v in range(n_v):
         offsets[v + 1] += offsets[v]
     fill = offsets[:-1].copy()
     order = np.empty(cv.shape[0], dtype=np.int32)
     for c in range(cv.shape[0]):
-        v = cv[c]
-        order[fill[v]] = c
+        v = np.uint64(cv[c])
+        order[np.uint64(fill[v])] = c
         fill[v] += 1
     return offsets, order
 
@@ -153,12 +160,12 @@ def _join_faces(cv, ct, group, has_group, n_v, parent):
         if k < 2:
             continue
         for j in range(k):
-            c = np.int64(order[lo + j])
-            f = c // 3
-            base = 3 * f
+            c = np.uint64(order[np.uint64(lo + j)])
+            f = c // np.uint64(3)
+            base = np.uint64(3) * f
             kk = c - base
-            cn = base + (kk + 1 if kk < 2 else 0)
-            cp = base + (kk - 1 if kk > 0 else 2)
+            cn = base + (kk + np.uint64(1) if kk < np.uint64(2) else np.uint64(0))
+            cp = base + (kk - np.uint64(1) if kk > np.uint64(0) else np.uint64(2))
             fc[j] = f
             t[j] = ct[c]
             vn[j] = cv[cn]
@@ -283,8 +290,8 @@ def chart_components(vid, n_v, tid, faces, uv_faces, group):
     small = max(n_v, len(tid), 3 * len(faces)) < 2**31
     cv = np.empty(3 * len(faces), dtype=np.int32 if small else np.int64)
     ct = np.empty_like(cv)
-    _corners(vid, faces, cv)
-    _corners(tid, uv_faces, ct)
+    if _corners(vid, faces, cv) >= 0 or _corners(tid, uv_faces, ct) >= 0:
+        raise IndexError("faces or uv_faces: an index is out of range")
     labels = np.empty(len(faces), dtype=np.int64)
     n_charts = _components(cv, ct, group, has_group, n_v, labels)
     return labels, int(n_charts)

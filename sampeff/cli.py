@@ -496,6 +496,40 @@ def bench_command(sizes, formats, repeat, folder, no_kernel, no_first_run, as_js
         click.echo(bench.format_tables(doc))
 
 
+@cli.command("tradeoff", epilog=EXIT_CODES_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print the rows as one JSON document.")
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Timed runs per method (median).")  # fmt: skip
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the face samples.")
+@click.option("--texture-size", callback=_parse_size, metavar="WxH",
+              help="Texture size for every texture (default: the image's size, else 1024x1024).")
+@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to use.")
+@click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
+              help="Sampling lattice.")  # fmt: skip
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug):
+    """Time and error of the cheaper ways to MESH's requirements, against exact float64.
+
+    Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32
+    vs float64, and M_2 from a 1% and a 10% sample of the faces with a 95%
+    confidence interval.  Each row's time is the per-face pass alone (median of
+    --repeat runs); its error is relative to the exact float64 result.
+    """
+    try:
+        from . import api, tradeoff
+
+        uv_mesh = api.load(mesh, uv_set=uv_set)
+        doc = tradeoff.tradeoff_rows(uv_mesh, repeat=repeat, texture_size=texture_size,
+                                     lattice=lattice, seed=seed)  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+        sys.exit(_fail(mesh, err, debug))
+    if as_json:
+        _print_json(doc)
+    else:
+        click.echo(tradeoff.format_tradeoff(doc))
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
     try:

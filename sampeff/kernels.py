@@ -28,7 +28,10 @@ from numba import njit
 from .jacobian import DEGENERATE_RTOL
 from .lattice import MAX_REDUCTION_STEPS
 
-__all__ = ["fused_face_metrics", "face_bounds", "face_gammas", "face_stretch32", "ROWS", "FULL_ROWS"]
+__all__ = [
+    "fused_face_metrics", "face_bounds", "face_gammas", "face_gammas_areas", "face_stretch32",
+    "ROWS", "FULL_ROWS",
+]  # fmt: skip
 
 _SPLIT = 134217729.0  # 2**27 + 1
 _SPLIT32 = np.float32(4097.0)  # 2**12 + 1
@@ -259,6 +262,27 @@ def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis,
     return -1
 
 
+@njit(cache=True)
+def _gammas_areas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, idx,
+                         gamma, area, deg_uv):  # fmt: skip
+    for j in range(idx.shape[0]):
+        i = idx[j]
+        ok, dg_uv, dg_3d, area3, _, sx, sy, sz, tx, ty, tz = _jacobian(
+            vertices, faces, uv, uv_faces, tex_size, face_texture, i
+        )
+        if not ok:
+            return i
+        area[j] = area3
+        deg_uv[j] = dg_uv and not dg_3d
+        if dg_3d:
+            gamma[j] = 0.0
+        elif dg_uv:
+            gamma[j] = np.inf
+        else:
+            gamma[j] = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)[0]
+    return -1
+
+
 def _check(bad):
     if bad >= 0:
         raise IndexError(f"face {bad}: a vertex or uv index is out of range")
@@ -353,6 +377,19 @@ def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, fa
     out = np.empty(idx.shape[0])
     _check(_gammas_kernel(*args, basis, rect, idx, out))
     return out
+
+
+def face_gammas_areas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
+    """Exact Γ, 3D area and the zero-UV-area flag of the faces ``face_ids`` (a sample)."""
+    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
+    basis, rect = _basis(basis)
+    idx = np.ascontiguousarray(face_ids, dtype=np.int64)
+    if idx.size and (idx.min() < 0 or idx.max() >= args[1].shape[0]):
+        raise IndexError("face_ids: out of range")
+    gamma, area = np.empty(idx.shape[0]), np.empty(idx.shape[0])
+    deg_uv = np.empty(idx.shape[0], dtype=np.bool_)
+    _check(_gammas_areas_kernel(*args, basis, rect, idx, gamma, area, deg_uv))
+    return gamma, area, deg_uv
 
 
 # --------------------------------------------------------------------------- float32

@@ -35,6 +35,9 @@ _CHUNK = 1 << 22
 #: even near 45 MB; but scoring a mesh of 50k faces or more imports numba anyway
 #: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
 _NUMBA_MIN_BYTES = 24 << 20
+#: ... and from this size on when numba is imported already (its import is paid for:
+#: the compiled parse then costs only loading two cached kernels, about 10 ms)
+_NUMBA_MIN_BYTES_WARM = 1 << 20
 _BOM = b"\xef\xbb\xbf"
 _BLANK_V = bytes.maketrans(b"v", b" ")
 _BLANK_VT = bytes.maketrans(b"vt", b"  ")
@@ -116,11 +119,18 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
         )
-    if os.path.isfile(src) and os.path.getsize(src) >= _NUMBA_MIN_BYTES:
+    if os.path.isfile(src) and _compiled(os.path.getsize(src)):
         mesh = _load_plain(src)
         if mesh is not None:
             return mesh
     return _ObjReader(read_bytes(src), src).mesh()
+
+
+def _compiled(size):
+    import sys
+
+    warm = "numba" in sys.modules and size >= _NUMBA_MIN_BYTES_WARM
+    return size >= _NUMBA_MIN_BYTES or warm
 
 
 #: bytes per slice of the whole-file path (pages of a slice are dropped once it is read)
@@ -490,7 +500,7 @@ class _ObjReader:
 
     def mesh(self) -> UVMesh:
         data = self.data
-        if len(data) >= _NUMBA_MIN_BYTES:
+        if _compiled(len(data)):
             from . import _objnb
 
             self.kernels = _objnb

@@ -1,0 +1,336 @@
+"""The speed/accuracy trade, measured on one mesh (``sampeff tradeoff``).
+
+Each way of getting a mesh's sampling requirements cheaper is timed and
+compared with the exact float64 answer on the same mesh:
+
+- **λ1 bound** instead of the exact lattice stretch Γ (``M_inf_bound``,
+  ``M_2_bound``): no lattice reduction, always ≥ the exact value;
+- **early-exit exact L∞** (:func:`sampeff.stretch.max_gamma`): exact Γ only
+  where the λ1 bound could still beat the best Γ found — the same ``M_inf``,
+  bit for bit;
+- **float32** arithmetic (inputs rounded to float32, as a GLB stores them);
+- **sampled L²**: ``M_2`` estimated from a uniform random sample of faces
+  (1 % and 10 %), with a 95 % confidence interval (:func:`sampled_m2`).
+
+The reference is :func:`sampeff.api.score_mesh`'s exact float64 result.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["M2Estimate", "sampled_m2", "tradeoff_rows", "format_tradeoff"]
+
+#: two-sided 95 % normal quantile
+_Z95 = 1.959963984540054
+
+
+class M2Estimate(NamedTuple):
+    """A sampled estimate of ``M_2`` with its 95 % confidence interval."""
+
+    value: float
+    low: float
+    high: float
+    #: faces sampled (over all domains)
+    n_sampled: int
+
+
+def _domain_ratio(gamma, area, n_pop):
+    """Ratio estimate of ``Σ A Γ² / Σ A`` from a simple random sample, and its variance."""
+    y = area * gamma * gamma
+    m = len(area)
+    if m == 0 or not area.sum() > 0:
+        return math.nan, math.nan
+    r = float(y.sum() / area.sum())
+    if m < 2:
+        return r, math.inf
+    d = y - r * area
+    x_bar = float(area.mean())
+    var = (1.0 - m / n_pop) * float((d * d).sum() / (m - 1)) / (m * x_bar * x_bar)
+    return r, var
+
+
+def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_domain=None,
+               domain_samples=None, strict=False):  # fmt: skip
+    """``M_2`` estimated from a random ``fraction`` of the faces, with a 95 % interval.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    fraction : float in (0, 1]
+        Share of each texture domain's faces to evaluate (at least 2 per domain).
+    seed : int
+        Seed of the sample (``np.random.default_rng``).
+    texture_size : (int, int), optional
+        As in :func:`sampeff.api.score_mesh`.
+    lattice : {"rect", "hex"}, (2, 2) array-like or None
+    face_domain : (n_faces,) int array, optional
+        Texture domain of each face (default: its texture).
+    domain_samples : sequence of float, optional
+        Samples of each domain, ``domain texels / |det L|`` (default: the
+        texture's ``W·H``).
+    strict : bool
+        Count zero-UV-area faces (then any sampled one makes the estimate ∞).
+
+    Returns
+    -------
+    M2Estimate
+
+    Notes
+    -----
+    Per domain, the ratio estimator ``R = Σ_s A Γ² / Σ_s A`` over the sampled
+    faces ``s`` (simple random sampling without replacement); its variance is
+    the usual linearization ``(1 - f) s_d² / (m x̄²)`` with ``d = A Γ² - R A``
+    and ``f = m / N``.  Domains are independent strata: the estimates and
+    variances add up.  The interval is the normal one, ``± 1.96 σ``: it is
+    honest for layouts whose ``M_2`` is spread over many faces, and misleading
+    for those where a few slivers carry it (``M_2_top_share`` near 1): a 1 %
+    sample misses them, and the interval with them.
+
+    Examples
+    --------
+    On a uniformly stretched grid every face has the same Γ, so the estimate
+    is exact and the interval has no width:
+
+    >>> from sampeff.bench import seamed_mesh
+    >>> from sampeff.mesh import make_uvmesh
+    >>> u, v = np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11))
+    >>> i = (np.arange(10)[:, None] * 11 + np.arange(10)).ravel()
+    >>> f = np.r_[np.c_[i, i + 1, i + 12], np.c_[i, i + 12, i + 11]]
+    >>> grid = make_uvmesh(np.c_[2 * u.ravel(), v.ravel(), 0 * u.ravel()], f, np.c_[u.ravel(), v.ravel()])
+    >>> est = sampled_m2(grid, 0.1, texture_size=(4, 4))
+    >>> round(est.value, 9), round(est.high - est.low, 9), est.n_sampled
+    (4.0, 0.0, 20)
+    """
+    from .kernels import face_gammas_areas
+    from .lattice import sampling_lattice
+    from .stretch import face_metrics_by_texture
+
+    if not 0 < fraction <= 1:
+        raise ValueError(f"fraction: expected a number in (0, 1], got {fraction!r}")
+    basis = sampling_lattice(lattice)
+    det = abs(float(np.linalg.det(basis)))
+    sizes = [tuple(texture_size) if texture_size is not None else (t.size or (1024, 1024))
+             for t in mesh.textures]  # fmt: skip
+    tex_size = np.asarray(sizes, dtype=np.float64)
+    if face_domain is None:
+        face_domain = mesh.face_texture
+        domain_samples = [w * h / det for w, h in sizes]
+    face_domain = np.asarray(face_domain)
+    rng = np.random.default_rng(seed)
+    total, var, n_sampled = 0.0, 0.0, 0
+    compiled = mesh.n_faces >= 50_000
+    for d, samples in enumerate(domain_samples):
+        ids = np.flatnonzero(face_domain == d) if len(domain_samples) > 1 else None
+        n_pop = mesh.n_faces if ids is None else len(ids)
+        if n_pop == 0:
+            continue
+        m = min(n_pop, max(2, int(round(fraction * n_pop))))
+        pick = np.sort(rng.choice(n_pop, size=m, replace=False))
+        faces = pick if ids is None else ids[pick]
+        if compiled:
+            gamma, area, deg_uv = face_gammas_areas(
+                mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, tex_size, mesh.face_texture,
+                basis, faces,
+            )  # fmt: skip
+        else:
+            fm = face_metrics_by_texture(
+                mesh.vertices, mesh.faces[faces], mesh.uv, mesh.uv_faces[faces], tex_size,
+                mesh.face_texture[faces], basis, full=False,
+            )  # fmt: skip
+            gamma, area, deg_uv = fm.gamma, fm.area_3d, fm.degenerate_uv_mask
+        if not strict:  # unscored faces are part of the population with A = 0
+            area = np.where(deg_uv, 0.0, area)
+            gamma = np.where(deg_uv, 0.0, gamma)
+        with np.errstate(invalid="ignore", over="ignore"):
+            r, v = _domain_ratio(gamma, area, n_pop)
+        total += samples * r
+        var += samples * samples * v
+        n_sampled += m
+    half = _Z95 * math.sqrt(var) if var == var else math.nan
+    return M2Estimate(total, total - half, total + half, n_sampled)
+
+
+def _timed(fn, repeat):
+    times, result = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - t)
+    times.sort()
+    return result, {"median": float(np.median(times)), "min": times[0], "max": times[-1]}
+
+
+def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=(0.01, 0.1),
+                  seed=0):  # fmt: skip
+    """Time and result of each cheaper way to the requirements, against exact float64.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    repeat : int
+        Timed runs per method (median, min, max).
+    texture_size, lattice
+        As in :func:`sampeff.api.score_mesh`.
+    fractions : sequence of float
+        Shares of faces for the sampled ``M_2``.
+    seed : int
+        Seed of the samples.
+
+    Returns
+    -------
+    dict
+        ``reference`` (the exact float64 figures and ``M_2_top_share``) and
+        ``rows``: ``method``, ``metric``, ``value``, ``exact``, ``rel_error``,
+        ``ci`` (sampled only), ``contains_exact``, ``faces_evaluated``,
+        ``time_s`` (median, min, max) and ``speedup`` against the exact
+        float64 pass.
+    """
+    from . import api, kernels
+    from .lattice import lattice_bound_factor, sampling_lattice
+    from .stretch import face_metrics_by_texture, max_gamma
+
+    ref = api.score_mesh(mesh, texture_size=texture_size, lattice=lattice, per_face=True)
+    basis = sampling_lattice(lattice)
+    det = abs(float(np.linalg.det(basis)))
+    factor = lattice_bound_factor(basis)
+    face_domain = ref.face_arrays["domain"]
+    n_dom = len(ref.textures)
+    samples = np.array([t.domain_size[0] * t.domain_size[1] / det for t in ref.textures])
+    tex_of_face = mesh.face_texture
+    tex_size = np.asarray([tuple(texture_size) if texture_size is not None else
+                           (t.size or api.DEFAULT_TEXTURE_SIZE) for t in mesh.textures],
+                          dtype=np.float64)  # fmt: skip
+    scored = ~ref.face_metrics.degenerate_uv_mask
+    v, f, uv, ft = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces
+    compiled = mesh.n_faces >= 50_000
+    backend = "compiled" if compiled else "numpy"
+
+    def requirements(gamma, area, use):
+        """(M_inf, M_2) summed over domains from per-face Γ (or a bound) and areas."""
+        g = np.where(use, gamma, 0.0).astype(np.float64)
+        a = np.where(use, area, 0.0).astype(np.float64)
+        with np.errstate(invalid="ignore", over="ignore"):
+            gmax = np.full(n_dom, -np.inf)
+            np.maximum.at(gmax, face_domain, np.where(use, g, -np.inf))
+            s_a = np.bincount(face_domain, weights=a, minlength=n_dom)
+            s_g2 = np.bincount(face_domain, weights=np.where(a > 0, a * g * g, 0.0),
+                               minlength=n_dom)  # fmt: skip
+            m_inf = float((samples * gmax * gmax).sum())
+            m_2 = float((samples * s_g2 / s_a).sum())
+        return m_inf, m_2
+
+    exact_inf, exact_2 = ref.scores.M_inf, ref.scores.M_2
+    bound_inf, bound_2 = ref.scores.M_inf_bound, ref.scores.M_2_bound
+    rows = []
+
+    def row(method, metric, value, exact, timing, base, n_eval, ci=None):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            err = abs(value / exact - 1.0) if exact not in (0.0,) and math.isfinite(exact) else (
+                0.0 if value == exact else math.inf)  # fmt: skip
+        rows.append({
+            "method": method, "metric": metric, "value": value, "exact": exact,
+            "rel_error": err, "ci": ci,
+            "contains_exact": None if ci is None else bool(ci[0] <= exact <= ci[1]),
+            "faces_evaluated": int(n_eval), "time_s": timing,
+            "speedup": base["median"] / timing["median"] if timing["median"] > 0 else math.nan,
+        })  # fmt: skip
+
+    def exact64():
+        return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, basis,
+                                       backend=backend, full=False)  # fmt: skip
+
+    fm, t_exact = _timed(exact64, repeat)
+    m_inf, m_2 = requirements(fm.gamma, fm.area_3d, scored)
+    row("exact Γ, float64 (every face)", "M_inf", m_inf, exact_inf, t_exact, t_exact, len(f))
+    row("exact Γ, float64 (every face)", "M_2", m_2, exact_2, t_exact, t_exact, len(f))
+    del fm
+
+    if compiled:
+        def bounds64():
+            return kernels.face_bounds(v, f, uv, ft, tex_size, tex_of_face)
+    else:
+        def bounds64():
+            return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, basis,
+                                           backend="numpy", full=False).lambda1  # fmt: skip
+    lam1, t_bound = _timed(bounds64, repeat)
+    del lam1
+    row("λ1 bound, float64", "M_inf", bound_inf, exact_inf, t_bound, t_exact, len(f))
+    row("λ1 bound, float64", "M_2", bound_2, exact_2, t_bound, t_exact, len(f))
+
+    def early_exit():
+        out = []
+        for d in range(n_dom):
+            mask = scored & (face_domain == d) if n_dom > 1 else scored
+            out.append(max_gamma(v, f, uv, ft, tex_size, lattice, face_mask=mask,
+                                 face_texture=tex_of_face, backend=backend))  # fmt: skip
+        return out
+    mg, t_mg = _timed(early_exit, repeat)
+    m_inf_mg = float(sum(samples[d] * r.gamma * r.gamma for d, r in enumerate(mg)
+                         if r.face >= 0))  # fmt: skip
+    row("exact L∞ by the λ1 bound (early exit)", "M_inf", m_inf_mg, exact_inf, t_mg, t_exact,
+        sum(r.n_exact for r in mg))  # fmt: skip
+
+    s32, t_32 = _timed(lambda: kernels.face_stretch32(v, f, uv, ft, tex_size, tex_of_face), repeat)
+    g32 = s32[0].astype(np.float64)
+    l32 = s32[1].astype(np.float64) * factor
+    a32 = s32[2].astype(np.float64)
+    use32 = scored if lattice in (None, "rect") else np.zeros(len(f), dtype=bool)
+    if use32.any():
+        m_inf32, m_2_32 = requirements(g32, a32, use32)
+        row("exact Γ, float32", "M_inf", m_inf32, exact_inf, t_32, t_exact, len(f))
+        row("exact Γ, float32", "M_2", m_2_32, exact_2, t_32, t_exact, len(f))
+    b_inf32, b_2_32 = requirements(l32, a32, scored)
+    row("λ1 bound, float32", "M_inf", b_inf32, bound_inf, t_32, t_exact, len(f))
+    row("λ1 bound, float32", "M_2", b_2_32, bound_2, t_32, t_exact, len(f))
+    del s32, g32, l32, a32
+
+    for frac in fractions:
+        est, t_s = _timed(lambda frac=frac: sampled_m2(
+            mesh, frac, seed=seed, texture_size=texture_size, lattice=lattice,
+            face_domain=face_domain, domain_samples=samples), repeat)  # fmt: skip
+        row(f"sampled L², {frac:.0%} of faces", "M_2", est.value, exact_2, t_s, t_exact,
+            est.n_sampled, ci=[est.low, est.high])  # fmt: skip
+    return {
+        "source": mesh.source,
+        "n_faces": mesh.n_faces,
+        "lattice": ref.options["lattice"],
+        "reference": {"M_inf": exact_inf, "M_2": exact_2, "M_inf_bound": bound_inf,
+                      "M_2_bound": bound_2, "M_2_top_share": ref.scores.M_2_top_share},
+        "repeat": repeat,
+        "rows": rows,
+    }  # fmt: skip
+
+
+def format_tradeoff(doc):
+    """The rows of :func:`tradeoff_rows` as a plain-text table."""
+    from .report import format_number
+
+    ref = doc["reference"]
+    lines = [
+        f"{doc['source']}: {doc['n_faces']} triangles, lattice {doc['lattice']}; exact float64: "
+        f"M_inf {format_number(ref['M_inf'])}, M_2 {format_number(ref['M_2'])}; the worst 0.1% "
+        f"of the surface carries {format_number(100 * ref['M_2_top_share'], 3)}% of M_2",
+        "",
+        f"{'method':<40} {'metric':<6} {'value':>11} {'rel. error':>10} {'95% interval':>25} "
+        f"{'faces':>9} {'ms':>8} {'speedup':>7}",
+    ]
+    lines.append("-" * len(lines[-1]))
+    for r in doc["rows"]:
+        ci = "" if r["ci"] is None else (
+            f"[{format_number(r['ci'][0])}, {format_number(r['ci'][1])}]"
+            + ("" if r["contains_exact"] else " miss"))  # fmt: skip
+        lines.append(
+            f"{r['method']:<40} {r['metric']:<6} {format_number(r['value']):>11} "
+            f"{format_number(r['rel_error'], 2):>10} {ci:>25} {r['faces_evaluated']:>9} "
+            f"{r['time_s']['median'] * 1e3:>8.2f} {r['speedup']:>7.1f}"
+        )
+    lines.append("")
+    lines.append("rel. error: against exact float64 (the λ1-bound rows of float32 against the "
+                 "float64 bound); ms: median of the per-face pass alone; speedup: against the "
+                 "exact float64 pass.")  # fmt: skip
+    return "\n".join(lines)
