@@ -59,7 +59,7 @@ def _select(vals, wts, target):
             else:
                 w_eq += wts[i]
                 i += 1
-        if below + w_less >= target:
+        if lt > lo and below + w_less >= target:
             hi = lt
         elif below + w_less + w_eq >= target:
             return p

@@ -441,11 +441,11 @@ _CLI_WRAPPER = (
 )
 
 
-def _warm_up():
-    """Load every compiled function the pipeline uses (from numba's cache), untimed."""
+def _warm_up(n_faces):
+    """Load the compiled functions a mesh of ``n_faces`` uses (from numba's cache), untimed."""
     from . import api, kernels, stretch
 
-    mesh = seamed_mesh(60_000)
+    mesh = seamed_mesh(60_000 if n_faces >= 50_000 else 1_000)
     api.score_mesh(mesh)
     stretch.max_gamma(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, (1024, 1024),
                       backend="compiled")  # fmt: skip
@@ -461,9 +461,9 @@ def _worker_stages(path, repeat, folder):
     from . import api, kernels, report, stretch
     from .io import load_mesh
 
-    _warm_up()
-    if path.lower().endswith(".obj"):  # the OBJ kernels too
-        load_mesh(path)
+    first = load_mesh(path)  # the OBJ kernels too, for files that use them
+    _warm_up(first.n_faces)
+    del first
     out = {k: [] for k in ("load", "charts", "kernel", "coverage", "aggregate", "report",
                            "score_total", "gamma", "bound", "max_gamma")}  # fmt: skip
     info = {}
@@ -586,6 +586,9 @@ def _run_wait(argv, env):
                 key.data.append(data)
             else:
                 sel.unregister(key.fileobj)
+    sel.close()
+    proc.stdout.close()
+    proc.stderr.close()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -746,7 +749,8 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
             k["ratios"] = r
             doc["kernel"].append(k)
     obj_paths = [files[label]["obj"] for label, _ in sizes if "obj" in files[label]]
-    small = small or (obj_paths[0] if obj_paths else None)
+    first_files = [next(iter(files[label].values())) for label, _ in sizes]
+    small = small or (obj_paths[0] if obj_paths else first_files[0])
     if small:
         say("start-up")
         cli = _cli_runs(small, repeat, env, folder)
@@ -755,12 +759,9 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
         doc["startup"]["ratio"] = (doc["startup"]["sampeff_score"]["median"]
                                    / doc["startup"]["python_c_trimesh_load"]["median"])  # fmt: skip
     if first_run:
-        # a file that takes every compiled path: the largest OBJ of at most ~1M faces
-        cand = [files[l]["obj"] for l, n in sizes if "obj" in files[l] and n <= 1_500_000]
-        target = cand[-1] if cand else (obj_paths[0] if obj_paths else None)
-        if target:
-            say("first run")
-            doc["first_run"] = _first_run(target, env, folder)
+        # a file that takes every compiled path (at least 50k faces; OBJ, so its kernels too)
+        say("first run")
+        doc["first_run"] = _first_run(bench_files(folder, 100_000, ["obj"])["obj"], env, folder)
     doc["machine"]["load_average_end"] = _load_average()
     return doc
 

@@ -119,3 +119,103 @@ def test_utilization_counts_overlaps_once():
     assert r.scores.utilization == pytest.approx(0.25)
     assert r.textures[0].overlap == 1.0
     assert r.defects["n_charts"] == 2
+
+
+# --- compiled paths against the numpy reference ------------------------------------------------
+
+
+def seamed_split(n_triangles, seed=0):
+    """A generated seamed mesh, and the same mesh stored one vertex per corner (glTF-style)."""
+    from sampeff.bench import seamed_mesh_arrays
+
+    v, f, uv, ft = seamed_mesh_arrays(n_triangles, seed)
+    idx = np.arange(3 * len(f)).reshape(-1, 3)
+    return (v, f, uv, ft), (v[f].reshape(-1, 3), idx, uv[ft].reshape(-1, 2), idx)
+
+
+def assert_same_charts(a, b):
+    assert a.n_charts == b.n_charts
+    for name in ("labels", "mirrored", "foldover_mask"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_compiled_weld_matches_numpy(rng):
+    pts = rng.integers(0, 6, size=(4000, 3)).astype(float) - 2.0  # many duplicates
+    pts[::7, 1] = -0.0
+    for data in (pts, pts[:, :2], rng.random((3000, 2)), np.zeros((0, 3))):
+        ref = weld_by_value(data, backend="numpy")
+        fast = weld_by_value(data, backend="compiled")
+        np.testing.assert_array_equal(fast[0], ref[0])
+        assert fast[1] == ref[1]
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_compiled_charts_match_numpy_on_a_seamed_mesh(split):
+    shared, corners = seamed_split(3000)
+    v, f, uv, ft = corners if split else shared
+    ref = uv_charts(v, f, uv, ft, backend="numpy")
+    fast = uv_charts(v, f, uv, ft, backend="compiled")
+    assert ref.n_charts == 4 and ref.mirrored.sum() == 1  # the generator's layout: 2x2, one mirrored
+    assert_same_charts(fast, ref)
+    # face groups keep charts apart, in both
+    group = (np.arange(len(f)) // 7) % 3
+    assert_same_charts(uv_charts(v, f, uv, ft, face_group=group, backend="compiled"),
+                       uv_charts(v, f, uv, ft, face_group=group, backend="numpy"))  # fmt: skip
+
+
+def test_compiled_charts_match_numpy_on_random_soups_and_fans(rng):
+    # random triangles over few vertices: non-manifold edges, repeated corners, huge buckets
+    for n_v, n_f in ((6, 400), (40, 300), (300, 600)):
+        v = rng.integers(0, 3, size=(n_v, 3)).astype(float)  # duplicates to weld
+        uv = rng.integers(0, 2, size=(n_v, 2)).astype(float)
+        f = rng.integers(0, n_v, size=(n_f, 3))
+        ft = rng.integers(0, n_v, size=(n_f, 3))
+        group = rng.integers(0, 2, size=n_f)
+        for g in (None, group):
+            assert_same_charts(uv_charts(v, f, uv, ft, face_group=g, backend="compiled"),
+                               uv_charts(v, f, uv, ft, face_group=g, backend="numpy"))  # fmt: skip
+    # a fan of 300 faces around one apex (a bucket past the pairwise limit), cut in two
+    k = 300
+    ring = np.c_[np.cos(np.arange(k) * 2 * np.pi / k), np.sin(np.arange(k) * 2 * np.pi / k), 0 * np.arange(k)]
+    v = np.r_[[[0.0, 0, 1]], ring]
+    f = np.c_[np.zeros(k, int), 1 + np.arange(k), 1 + (np.arange(k) + 1) % k]
+    uv = np.r_[[[0.5, 0.5]], 0.5 + 0.4 * ring[:, :2], [[0.5, 0.5]]]
+    ft = f.copy()
+    ft[k // 2 :, 0] = len(uv) - 1  # a second apex UV: a seam through the apex only
+    for a, b in ((f, ft), (f, f)):
+        assert_same_charts(uv_charts(v, a, uv, b, backend="compiled"),
+                           uv_charts(v, a, uv, b, backend="numpy"))  # fmt: skip
+
+
+def test_compiled_orientation_and_outside_match_numpy(rng):
+    labels = rng.integers(0, 20, size=2000)
+    area = rng.normal(size=2000)
+    area[::9] = 0.0
+    area[labels == 3] = np.abs(area[labels == 3])
+    ref = chart_orientation(labels, 20, area, backend="numpy")
+    fast = chart_orientation(labels, 20, area, backend="compiled")
+    for a, b in zip(fast, ref):
+        np.testing.assert_array_equal(a, b)
+    uv = rng.uniform(-0.2, 1.2, size=(500, 2))
+    ft = rng.integers(0, 500, size=(900, 3))
+    np.testing.assert_array_equal(uv_outside_unit_mask(uv, ft, backend="compiled"),
+                                  uv_outside_unit_mask(uv, ft, backend="numpy"))  # fmt: skip
+
+
+@pytest.mark.parametrize("mode, shift", [("unit", (0.0, 0.0)), ("unit", (0.37, -2.6)),
+                                         ("udim", (3.0, 1.0)), ("bbox", (0.2, 0.1))])
+def test_compiled_coverage_matches_numpy(rng, mode, shift):
+    from sampeff.charts import domain_coverage
+
+    (v, f, uv, ft), _ = seamed_split(3000)
+    uv = uv * (0.9 if mode != "bbox" else 0.3) + shift
+    # a second copy of a few faces on top: overlaps; and one zero-area face
+    ft = np.r_[ft, ft[:40], [[0, 0, 1]]]
+    ids = np.arange(len(ft))
+    tile = 1014 if mode == "udim" else None
+    for res, cap in ((512, 60_000_000), (300, 60_000_000), (512, 20_000)):  # the last one coarsens
+        a = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap, backend="compiled")
+        b = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap, backend="numpy")
+        assert a[0] == b[0]
+        np.testing.assert_array_equal(a[1], b[1])
+    assert b[0].resolution < 512 and a[0].overlap > 0

@@ -1612,3 +1612,89 @@ def test_coloured_exports_load_back(tmp_path, rng, suffix):
     order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
     want_p, want_uv = corners(mesh)
     assert_same_corners(back, want_p[order], want_uv[order])
+
+
+# ---------------------------------------------------------------- OBJ: the whole-file compiled path
+
+
+def same_mesh(a, b):
+    for name in ("vertices", "faces", "uv", "uv_faces", "face_texture"):
+        got, want = getattr(a, name), getattr(b, name)
+        assert got.dtype == want.dtype and np.array_equal(got, want), name
+    assert (a.notes, a.textures, a.n_polygons, a.n_faces_without_uv) == (
+        b.notes, b.textures, b.n_polygons, b.n_faces_without_uv)  # fmt: skip
+
+
+PLAIN_OBJ = """\ufeff# plain, with everything the whole-file path takes
+mtllib m.mtl
+o thing
+v 0 0 0
+v 1.5 0 0   # trailing comment
+  v 1 1 0
+v 0 1 0.25 1.0
+vt 0 0
+vt 1 0 0
+vt 1 1
+vt 0.123456789012345678 1
+vn 0 0 1
+g group
+usemtl red # comment after the name
+f 1/1 2/2 3/3
+f 1/1/1 3/3/1 4/4/1
+s off
+usemtl blue
+f -4/-4 -3/-3 -2/-2 -1/-1
+\tf 1/1 3/3 4/4\r
+l 1 2
+"""
+
+
+def test_whole_file_obj_path_gives_the_reader_s_mesh(tmp_path):
+    (tmp_path / "m.mtl").write_text("newmtl red\nnewmtl blue\n")
+    path = write(tmp_path / "m.obj", PLAIN_OBJ)
+    fast = _obj._load_plain(str(path))
+    assert fast is not None  # polygons, BOM, comments, CRLF, indents: all plain
+    same_mesh(fast, _obj._ObjReader(path.read_bytes(), str(path)).mesh())
+    assert fast.n_polygons == 1 and len(fast.textures) == 2
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1",  # no final newline
+        "v 0 0 0\nv 1 0 0\\\n\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",  # a line continuation
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1/1 2/1 3/1\n",  # a face without vt
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1 4/1\n",  # index out of range
+        "v 0 0 0\nv 1 0 0\nv 0 1 nan\nvt 0 0\nf 1/1 2/1 3/1\n",  # not a plain number
+        "v 0 0 0\nv 1 0 0\nv 0 1 1e999\nvt 0 0\nf 1/1 2/1 3/1\n",  # overflows
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 0/1 2/1 3/1\n",  # index 0
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1\n",  # two corners
+        "v\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",  # a bare keyword
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n",  # no vt at all
+    ],
+)
+def test_whole_file_obj_path_leaves_anything_else_to_the_reader(tmp_path, text):
+    path = write(tmp_path / "odd.obj", text)
+    assert _obj._load_plain(str(path)) is None
+    try:
+        want = _obj._ObjReader(path.read_bytes(), str(path)).mesh()
+    except SampeffError as err:
+        with pytest.raises(type(err), match=re.escape(str(err))):
+            load_obj(path)
+    else:
+        same_mesh(load_obj(path), want)
+
+
+def test_whole_file_obj_path_reparses_17_digit_decimals_exactly(tmp_path, rng, monkeypatch):
+    v, vt, quads, quad_vt = seamed_grid(40, rng)
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in (v * np.pi).tolist()]
+    lines += [f"vt {a!r} {b!r}" for a, b in vt.tolist()]
+    lines += ["f " + " ".join(f"{a + 1}/{b + 1}" for a, b in zip(q, t)) for q, t in
+              zip(quads.tolist(), quad_vt.tolist())]  # fmt: skip
+    path = write(tmp_path / "repr.obj", "\n".join(lines) + "\n")
+    monkeypatch.setattr(_obj, "_PLAIN_SLICE", 1 << 12)  # many slices, each re-run for room
+    fast = _obj._load_plain(str(path))
+    assert fast is not None and fast.n_polygons == len(quads)
+    same_mesh(fast, _obj._ObjReader(path.read_bytes(), str(path)).mesh())
+    np.testing.assert_array_equal(fast.vertices, np.array([float(x) for x in " ".join(
+        lines[: len(v)]).replace("v ", " ").split()]).reshape(-1, 3))  # fmt: skip

@@ -47,3 +47,94 @@ def test_compiled_kernel_on_extreme_shear():
 def test_unknown_backend_is_rejected():
     with pytest.raises(ValueError, match="backend: expected"):
         face_metrics([[0.0, 0, 0]] * 3, [[0, 1, 2]], [[0.0, 0]] * 3, [[0, 1, 2]], backend="gpu")
+
+
+def _seamed(n=3000, seed=0):
+    from sampeff.bench import seamed_mesh_arrays
+
+    return seamed_mesh_arrays(n, seed)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+@pytest.mark.parametrize("lattice", [None, "hex"])
+def test_early_exit_max_gamma_equals_full_exact_bit_for_bit(rng, backend, lattice):
+    from sampeff.stretch import max_gamma
+
+    for v, f, uv, ft in (_seamed(), _random_mesh(rng, 800)):
+        sizes = np.array([[512.0, 256.0], [64.0, 1024.0]])
+        tex = rng.integers(0, 2, size=len(f))
+        full = face_metrics(v, f, uv, ft, sizes[tex], lattice, backend=backend)
+        finite = np.isfinite(full.gamma)
+        for mask in (None, finite, finite & (rng.random(len(f)) < 0.3)):
+            got = max_gamma(v, f, uv, ft, sizes, lattice, face_mask=mask, face_texture=tex,
+                            backend=backend)  # fmt: skip
+            want = full.gamma if mask is None else full.gamma[mask]
+            assert got.gamma == want.max()  # bit for bit: the same code computes each Γ
+            assert full.gamma[got.face] == got.gamma
+            assert got.n_exact <= len(f)
+    # the bound prunes: on the seamed mesh most faces are never reduced
+    v, f, uv, ft = _seamed(20000)
+    assert max_gamma(v, f, uv, ft, (512, 512), backend=backend).n_exact < len(f) / 4
+    assert np.isnan(max_gamma(v, f, uv, ft, face_mask=np.zeros(len(f), bool)).gamma)
+
+
+def test_scoring_subset_of_the_kernel_is_the_full_kernel(rng):
+    from sampeff.kernels import face_bounds, face_gammas, face_gammas_areas, fused_face_metrics
+
+    v, f, uv, ft = _random_mesh(rng)
+    args = (v, f, uv, ft, np.array([[300.0, 200.0]]), np.zeros(len(f), np.int32))
+    full, du, d3 = fused_face_metrics(*args, np.eye(2), full=True)
+    part, du2, d32 = fused_face_metrics(*args, np.eye(2), full=False)
+    assert set(full) - set(part) == {"a", "b", "c", "tau"}
+    for name, arr in part.items():
+        np.testing.assert_array_equal(arr, full[name], err_msg=name)
+    np.testing.assert_array_equal(du, du2)
+    np.testing.assert_array_equal(face_bounds(*args), full["lambda1"])
+    ids = rng.permutation(len(f))[:500]
+    np.testing.assert_array_equal(face_gammas(*args, np.eye(2), ids), full["gamma"][ids])
+    g, a, d = face_gammas_areas(*args, np.eye(2), ids)
+    np.testing.assert_array_equal(g, full["gamma"][ids])
+    np.testing.assert_array_equal(a, full["area_3d"][ids])
+    np.testing.assert_array_equal(d, du[ids])
+
+
+def test_compiled_kernels_refuse_indices_out_of_range():
+    from sampeff.kernels import face_bounds, face_stretch32, fused_face_metrics
+
+    v, uv = np.zeros((3, 3)), np.zeros((3, 2))
+    one = np.array([[1.0, 1.0]]), np.zeros(1, np.int32)
+    for f, ft in (([[0, 1, 3]], [[0, 1, 2]]), ([[0, 1, 2]], [[0, -1, 2]])):
+        f, ft = np.array(f), np.array(ft)
+        with pytest.raises(IndexError, match="face 0: a vertex or uv index is out of range"):
+            fused_face_metrics(v, f, uv, ft, *one, np.eye(2))
+        with pytest.raises(IndexError, match="out of range"):
+            face_bounds(v, f, uv, ft, *one)
+        with pytest.raises(IndexError, match="out of range"):
+            face_stretch32(v, f, uv, ft, *one)
+    with pytest.raises(IndexError, match="face_texture: out of range"):
+        fused_face_metrics(v, [[0, 1, 2]], uv, [[0, 1, 2]], np.ones((2, 2)), [2], np.eye(2))
+
+
+#: the stated float32 error of Γ per face, in units of 2**-24 · ρ / α (README, "float32")
+FLOAT32_GAMMA_BOUND = 4.0
+
+
+def test_float32_gamma_is_within_its_stated_error():
+    """|Γ32/Γ64 - 1| <= 4 · 2⁻²⁴ · ρ / α, with ρ = max |coordinate| / shortest edge in 3D
+    plus the same in texels, and α the isotropy."""
+    from sampeff.kernels import face_stretch32
+
+    for seed, size in ((0, 512.0), (1, 4096.0)):
+        v, f, uv, ft = _seamed(20000, seed)
+        v = v * 37.0 + [100.0, -20.0, 3.0]  # away from the origin: float32 rounding matters more
+        ref = face_metrics(v, f, uv, ft, (size, size), backend="compiled")
+        out = face_stretch32(v, f, uv, ft, np.array([[size, size]]), np.zeros(1, np.int32))
+        p, q = v[f], uv[ft] * size
+        e3 = np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2).min(axis=1)
+        e2 = np.linalg.norm(q - np.roll(q, 1, axis=1), axis=2).min(axis=1)
+        rho = np.abs(p).max(axis=(1, 2)) / e3 + np.abs(q).max(axis=(1, 2)) / e2
+        bound = FLOAT32_GAMMA_BOUND * 2.0**-24 * rho / ref.isotropy
+        for row, want in ((0, ref.gamma), (1, ref.lambda1)):
+            err = np.abs(out[row] / want - 1)
+            assert (err <= bound).all(), (row, float((err / bound).max()))
+        np.testing.assert_allclose(out[2], ref.area_3d, rtol=1e-4)

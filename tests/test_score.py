@@ -131,3 +131,94 @@ def test_density_option_reports_required_size():
     assert tex.required_size[0] == pytest.approx(100.0**2 * 4.0)
     assert tex.required_size[1:] == (256, 256)
     assert r.required_texels == pytest.approx(40000.0)
+
+
+# --- compiled aggregation against the numpy reference --------------------------------------
+
+
+def _skewed(rng, n):
+    """Heavy-tailed values with ties and zero weights, like Γ over real meshes."""
+    vals = rng.lognormal(sigma=2.0, size=n)
+    vals[::17] = vals[3]  # ties
+    w = rng.random(n)
+    w[::11] = 0.0
+    return vals, w
+
+
+@pytest.mark.parametrize("n", [7, 1000, 60_000])
+def test_compiled_quantile_and_top_share_match_numpy(rng, n):
+    vals, w = _skewed(rng, n)
+    for q in (0.0, 0.01, 0.5, 0.99):  # (q = 1 depends on how the last tiny weights round)
+        assert area_weighted_quantile(vals, w, q, backend="compiled") == area_weighted_quantile(
+            vals, w, q, backend="numpy"
+        ), q
+    for share in (0.001, 0.3, 1.0):
+        assert top_share(vals, w, share, backend="compiled") == pytest.approx(
+            top_share(vals, w, share, backend="numpy"), rel=1e-12
+        )
+
+
+def _scored_mesh(strict_faces=True):
+    from sampeff.bench import seamed_mesh_arrays
+
+    v, f, uv, ft = seamed_mesh_arrays(4000, seed=3)
+    ft = ft.copy()
+    ft[5, 2] = ft[5, 0]  # a zero-UV-area face (Γ = inf)
+    tex = (np.arange(len(f)) * 7 // len(f)) % 3  # three textures
+    return v, f, uv, ft, tex
+
+
+@pytest.mark.parametrize("strict", [False, True])
+def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict):
+    from sampeff.charts import uv_charts
+    from sampeff.score import chart_table, texture_scores, worst_faces
+    from sampeff.stretch import face_metrics_by_texture
+
+    v, f, uv, ft, tex = _scored_mesh()
+    m = face_metrics_by_texture(v, f, uv, ft, [[512, 512], [256, 1024], [64, 64]], tex)
+    ch = uv_charts(v, f, uv, ft, face_group=tex, uv_area=m.uv_area)
+    texels, util = [512.0 * 512, 256.0 * 1024, 64.0 * 64], [0.5, 0.25, 0.125]
+    ref_d, ref_s = texture_scores(m, tex, 3, texels, util, strict=strict, backend="numpy")
+    got_d, got_s = texture_scores(m, tex, 3, texels, util, strict=strict, backend="compiled")
+    for a, b in zip(got_d + [got_s], ref_d + [ref_s]):
+        for key, want in b.as_dict().items():
+            assert getattr(a, key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
+    kw = dict(foldover_mask=ch.foldover_mask, mirrored=ch.mirrored, face_texture=tex,
+              strict=strict)  # fmt: skip
+    ref_t = chart_table(m, ch.labels, ch.n_charts, backend="numpy", **kw)
+    got_t = chart_table(m, ch.labels, ch.n_charts, backend="compiled", **kw)
+    for key, want in ref_t.items():  # same sums in the same order: equal, not just close
+        np.testing.assert_array_equal(got_t[key], want, err_msg=key)
+    scored = np.ones(len(f), bool) if strict else ~m.degenerate_uv_mask
+    got = worst_faces(m, scored, k=9, backend="compiled")
+    ref = worst_faces(m, scored, k=9, backend="numpy")
+    np.testing.assert_array_equal(m.gamma[got], m.gamma[ref])
+    assert got[0] == (5 if strict else ref[0])
+
+
+def test_pipeline_gives_the_same_report_on_both_sides_of_the_compiled_threshold(monkeypatch):
+    """score_mesh through numpy and through the compiled paths: the same figures."""
+    import importlib
+
+    charts, score, stretch = (importlib.import_module(f"sampeff.{m}")
+                              for m in ("charts", "score", "stretch"))  # fmt: skip
+    v, f, uv, ft, tex = _scored_mesh()
+    mesh = make_uvmesh(v, f, uv, ft, tex, [sampeff.Texture(n, None, (512, 256)) for n in "abc"])
+    reports = []
+    for limit in (1 << 40, 0):
+        for mod, name in ((charts, "COMPILED_MIN"), (score, "COMPILED_MIN_FACES"),
+                          (stretch, "COMPILED_MIN_FACES")):  # fmt: skip
+            monkeypatch.setattr(mod, name, limit)
+        reports.append(sampeff.score(mesh).to_dict())
+    numpy_rep, compiled_rep = reports
+    for key in sampeff.SCORE_NAMES:
+        assert compiled_rep[key] == pytest.approx(numpy_rep[key], rel=1e-12, nan_ok=True), key
+    for a, b in zip(compiled_rep["textures"], numpy_rep["textures"]):
+        for key in sampeff.SCORE_NAMES + ("n_charts", "n_foldovers", "overlap"):
+            assert a[key] == pytest.approx(b[key], rel=1e-12, nan_ok=True), key
+    assert len(compiled_rep["charts"]) == len(numpy_rep["charts"])
+    for a, b in zip(compiled_rep["charts"], numpy_rep["charts"]):
+        assert a == pytest.approx(b, rel=1e-12, nan_ok=True)
+    assert [w["face"] for w in compiled_rep["worst_faces"]] == [
+        w["face"] for w in numpy_rep["worst_faces"]
+    ]
