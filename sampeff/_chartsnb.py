@@ -301,46 +301,32 @@ def chart_components(vid, n_v, tid, faces, uv_faces, group):
 
 
 @njit(cache=True)
-def _candidates(uv, uv_faces, face_ids, shift, scale, res):
-    """Pixel centres in the bounding boxes of the faces at resolution ``res``."""
-    total = 0
-    for j in range(face_ids.shape[0]):
-        i = face_ids[j]
-        xmin = ymin = np.inf
-        xmax = ymax = -np.inf
-        for k in range(3):
-            g = uv_faces[i, k]
-            x = ((uv[g, 0] - shift[0]) / scale[0]) * res
-            y = ((uv[g, 1] - shift[1]) / scale[1]) * res
-            xmin, xmax = min(xmin, x), max(xmax, x)
-            ymin, ymax = min(ymin, y), max(ymax, y)
-        wx = np.int64(np.floor(xmax - 0.5)) - (np.int64(np.floor(xmin - 0.5)) + 1) + 1
-        wy = np.int64(np.floor(ymax - 0.5)) - (np.int64(np.floor(ymin - 0.5)) + 1) + 1
-        if wx > 0 and wy > 0:
-            total += wx * wy
-    return total
-
-
-@njit(cache=True)
-def _raster(uv, uv_faces, face_ids, shift, scale, res, hits):
+def _raster(uv, uv_faces, face_ids, shift, scale, res, hits, max_candidates):
+    """Count the pixel centres of every face; False (and ``hits`` partial) as soon as the
+    candidate pixel tests, zero-area faces' included, exceed ``max_candidates``."""
     px = np.empty(3)
     py = np.empty(3)
+    tested = 0
     for j in range(face_ids.shape[0]):
         i = face_ids[j]
         for k in range(3):
             g = uv_faces[i, k]
             px[k] = ((uv[g, 0] - shift[0]) / scale[0]) * res
             py[k] = ((uv[g, 1] - shift[1]) / scale[1]) * res
+        x_lo = np.int64(np.floor(min(px[0], px[1], px[2]) - 0.5)) + 1
+        x_hi = np.int64(np.floor(max(px[0], px[1], px[2]) - 0.5))
+        y_lo = np.int64(np.floor(min(py[0], py[1], py[2]) - 0.5)) + 1
+        y_hi = np.int64(np.floor(max(py[0], py[1], py[2]) - 0.5))
+        if x_hi >= x_lo and y_hi >= y_lo:
+            tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1)
+            if tested > max_candidates:
+                return False
         area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0])
         if area == 0:
             continue
         if area < 0:  # CCW orientation for the edge functions
             px[1], px[2] = px[2], px[1]
             py[1], py[2] = py[2], py[1]
-        x_lo = np.int64(np.floor(min(px[0], px[1], px[2]) - 0.5)) + 1
-        x_hi = np.int64(np.floor(max(px[0], px[1], px[2]) - 0.5))
-        y_lo = np.int64(np.floor(min(py[0], py[1], py[2]) - 0.5)) + 1
-        y_hi = np.int64(np.floor(max(py[0], py[1], py[2]) - 0.5))
         for y in range(y_lo, y_hi + 1):
             cy = y + 0.5
             for x in range(x_lo, x_hi + 1):
@@ -357,6 +343,7 @@ def _raster(uv, uv_faces, face_ids, shift, scale, res, hits):
                         break
                 if inside:
                     hits[(y % res) * res + (x % res)] += 1
+    return True
 
 
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
@@ -377,11 +364,12 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     shift = np.ascontiguousarray(shift, dtype=np.float64)
     scale = np.ascontiguousarray(scale, dtype=np.float64)
     res = int(resolution)
-    while _candidates(uv, uv_faces, face_ids, shift, scale, res) > max_candidates and res > 16:
+    while True:  # rasterize; halve the grid while the candidate tests exceed the cap
+        hits = np.zeros(res * res, dtype=np.int64)
+        cap = max_candidates if res > 16 else np.iinfo(np.int64).max
+        if _raster(uv, uv_faces, face_ids, shift, scale, res, hits, cap):
+            return hits, res
         res //= 2
-    hits = np.zeros(res * res, dtype=np.int64)
-    _raster(uv, uv_faces, face_ids, shift, scale, res, hits)
-    return hits, res
 
 
 @njit(cache=True)

@@ -134,7 +134,7 @@ def top_candidates(values, weights, share, mask=None):
 #: columns of :func:`face_sums`, per domain
 SUM_FIELDS = (
     "n", "area", "gamma_max", "bound_max", "area_gamma2", "area_bound2", "area_over_gamma",
-    "isotropy_min", "uv_area", "area_sander2", "lambda1_max",
+    "isotropy_min", "uv_area", "area_sander2", "lambda1_max", "uv_area_nondegenerate",
 )  # fmt: skip
 
 
@@ -153,9 +153,15 @@ def _face_sums(domain, gamma, bound, area, lam1, lam2, uv_area, iso, deg_uv, str
         out[d, 8] = 0.0
         out[d, 9] = 0.0
         out[d, 10] = -np.inf
+        out[d, 11] = 0.0
+    one = domain.shape[0] == 0  # every face in domain 0
     for i in range(gamma.shape[0]):
-        d = domain[i]
-        if d < 0 or (deg_uv[i] and not strict):
+        d = 0 if one else domain[i]
+        if d < 0:
+            continue
+        if not deg_uv[i]:
+            out[d, 11] += abs(uv_area[i])
+        elif not strict:
             continue
         g, b, a = gamma[i], bound[i], area[i]
         out[d, 0] += 1.0
@@ -183,9 +189,12 @@ def _face_sums(domain, gamma, bound, area, lam1, lam2, uv_area, iso, deg_uv, str
 def face_sums(domain, n_domains, metrics, *, strict=False):
     """Per-domain sums and extremes (:data:`SUM_FIELDS`) over the scored faces.
 
-    ``domain`` gives each face's domain (``-1``: in none).  Zero-UV-area faces
-    count only when ``strict``.
+    ``domain`` gives each face's domain (``-1``: in none; None: all in domain 0).
+    Zero-UV-area faces count only when ``strict`` (and never in
+    ``uv_area_nondegenerate``, which utilization uses).
     """
+    if domain is None:
+        domain = np.zeros(0, dtype=np.int64)
     out = np.empty((int(n_domains), len(SUM_FIELDS)))
     bound = metrics.gamma_bound
     _face_sums(

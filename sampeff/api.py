@@ -138,7 +138,10 @@ def _resolve_domain(mesh, domain, chart_labels):
 
 
 def _face_domains(face_texture, n_textures, tiles):
-    """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's."""
+    """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's
+    (None when there is one domain)."""
+    if tiles is None and n_textures == 1:
+        return np.zeros(1, dtype=np.int64), None  # every face on texture 0
     if tiles is None:
         used = np.flatnonzero(np.bincount(face_texture, minlength=n_textures))
         if len(used) == n_textures:
@@ -239,12 +242,13 @@ def score_mesh(
     # texture domains: (texture, tile) pairs
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
     chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
-    chart_domain[ch.labels] = face_domain
+    if face_domain is not None:
+        chart_domain[ch.labels] = face_domain
 
     t = time.perf_counter()
     domain_info = []
     for d, key in enumerate(keys):
-        mask = face_domain == d if len(keys) > 1 else None
+        mask = face_domain == d if face_domain is not None else None
         ids = np.flatnonzero(mask) if mask is not None else np.arange(mesh.n_faces)
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
@@ -268,20 +272,14 @@ def score_mesh(
         foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
         face_texture=mesh.face_texture, strict=strict,
     )  # fmt: skip
-    # utilization: the UV area of the scored faces over the domain, overlaps counted once
-    uv_sums = np.bincount(
-        face_domain, weights=np.where(metrics.degenerate_uv_mask, 0.0, np.abs(metrics.uv_area)),
-        minlength=len(keys),
-    )  # fmt: skip
-    utils, overlaps = [], []
-    for d, info in enumerate(domain_info):
-        cov = info[5]
-        uv_sum = float(uv_sums[d])
-        utils.append(uv_sum / info[4] / cov.multiplicity if cov is not None else uv_sum / info[4])
-        overlaps.append(cov.overlap if cov is not None else math.nan)
+    covs = [info[5] for info in domain_info]
+    overlaps = [cov.overlap if cov is not None else math.nan for cov in covs]
+    multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
     dom_scores, scene = _score.texture_scores(
-        metrics, face_domain, len(keys), [info[4] for info in domain_info], utils, strict=strict
-    )
+        metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
+        strict=strict,
+    )  # fmt: skip
+    utils = [s.utilization for s in dom_scores]
     texture_reports = []
     for d, (mask, tex_i, tile, dom_size, domain_texels, _) in enumerate(domain_info):
         s = dom_scores[d]
@@ -343,7 +341,8 @@ def score_mesh(
         face_arrays["chart"] = ch.labels
         face_arrays["foldover"] = ch.foldover_mask
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
-        face_arrays["domain"] = face_domain.astype(np.int64)
+        face_arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
+                                 else face_domain.astype(np.int64))  # fmt: skip
     required_texels = None
     if density is not None:
         required_texels = float(sum(tr.required_size[0] for tr in texture_reports))

@@ -338,18 +338,24 @@ def _scene_from(domains, whole, domain_texels):
 
 
 def texture_scores(
-    metrics, face_domain, n_domains, domain_texels, utilization, *, strict=False, backend="auto"
+    metrics, face_domain, n_domains, domain_texels, multiplicity=None, *, strict=False,
+    backend="auto",
 ):  # fmt: skip
     """Scores of every texture domain and of the scene, in one pass over the faces.
 
     Parameters
     ----------
     metrics : FaceMetrics
-    face_domain : (n_faces,) int array
-        Domain of each face, ``0 .. n_domains - 1``.
+    face_domain : (n_faces,) int array or None
+        Domain of each face, ``0 .. n_domains - 1`` (None: every face in domain 0).
     n_domains : int
-    domain_texels, utilization : (n_domains,) float sequences
+    domain_texels : (n_domains,) float sequence
         As for :func:`domain_scores`, per domain.
+    multiplicity : (n_domains,) float sequence, optional
+        :attr:`sampeff.charts.Coverage.multiplicity` of each domain: the
+        utilization is the UV area of the faces (zero-UV-area ones left out)
+        over the domain's texels, divided by it (overlaps counted once).
+        None: no coverage measured, overlaps count twice.
     strict : bool
     backend : {"auto", "numpy", "compiled"}
         ``numpy`` calls :func:`domain_scores` per domain and
@@ -362,19 +368,26 @@ def texture_scores(
     domains : list of Scores
     scene : Scores
     """
-    face_domain = np.asarray(face_domain, dtype=np.int64)
-    n = len(face_domain)
+    n = len(metrics.gamma)
+    mult = [1.0] * n_domains if multiplicity is None else [float(m) for m in multiplicity]
     if not _compiled(backend, n):
-        domains = [
-            domain_scores(metrics, face_domain == d, domain_texels[d], utilization[d],
-                          strict=strict)  # fmt: skip
-            for d in range(n_domains)
-        ]
+        if face_domain is None:
+            face_domain = np.zeros(n, dtype=np.int64)
+        face_domain = np.asarray(face_domain, dtype=np.int64)
+        deg = metrics.degenerate_uv_mask
+        domains = []
+        for d in range(n_domains):
+            mask = face_domain == d
+            uv_sum = float(np.abs(metrics.uv_area[mask & ~deg]).sum())
+            util = uv_sum / domain_texels[d] / mult[d]
+            domains.append(domain_scores(metrics, mask, domain_texels[d], util, strict=strict))
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
     from ._scorenb import face_sums
 
+    if face_domain is not None:
+        face_domain = np.asarray(face_domain, dtype=np.int64)
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
     domains = []
@@ -385,14 +398,14 @@ def texture_scores(
             mask = face_domain == d
             if scored is not None:
                 mask &= scored
+        util = float(sums[d, 11]) / domain_texels[d] / mult[d]
         domains.append(
-            _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area,
-                              utilization[d])  # fmt: skip
+            _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area, util)
         )
     if n_domains == 1:
         whole = domains[0]
     else:
-        all_sums = face_sums(np.zeros(n, dtype=np.int64), 1, metrics, strict=strict)[0]
+        all_sums = face_sums(None, 1, metrics, strict=strict)[0]
         whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
     return domains, _scene_from(domains, whole, domain_texels)
 
@@ -402,7 +415,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
     from ._scorenb import top_candidates, weighted_select
 
     (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
-     lam1_max) = (float(x) for x in row)  # fmt: skip
+     lam1_max, _) = (float(x) for x in row)  # fmt: skip
     n = int(n)
     if n == 0:
         nan = math.nan

@@ -177,9 +177,13 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
     v, f, uv, ft, tex = _scored_mesh()
     m = face_metrics_by_texture(v, f, uv, ft, [[512, 512], [256, 1024], [64, 64]], tex)
     ch = uv_charts(v, f, uv, ft, face_group=tex, uv_area=m.uv_area)
-    texels, util = [512.0 * 512, 256.0 * 1024, 64.0 * 64], [0.5, 0.25, 0.125]
-    ref_d, ref_s = texture_scores(m, tex, 3, texels, util, strict=strict, backend="numpy")
-    got_d, got_s = texture_scores(m, tex, 3, texels, util, strict=strict, backend="compiled")
+    texels, mult = [512.0 * 512, 256.0 * 1024, 64.0 * 64], [1.0, 1.5, 2.0]
+    ref_d, ref_s = texture_scores(m, tex, 3, texels, mult, strict=strict, backend="numpy")
+    got_d, got_s = texture_scores(m, tex, 3, texels, mult, strict=strict, backend="compiled")
+    one = texture_scores(m, None, 1, texels[:1], strict=strict, backend="compiled")
+    ref_one = texture_scores(m, None, 1, texels[:1], strict=strict, backend="numpy")
+    for key, want in ref_one[1].as_dict().items():
+        assert getattr(one[1], key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
     for a, b in zip(got_d + [got_s], ref_d + [ref_s]):
         for key, want in b.as_dict().items():
             assert getattr(a, key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
