@@ -25,8 +25,15 @@ _S30 = np.uint64(30)
 _S27 = np.uint64(27)
 
 
+_LOW32 = np.uint64(0xFFFFFFFF)
+_S32 = np.uint64(32)
+
+
 @njit(cache=True)
 def _weld_kernel(bits, ids, table):
+    """Open addressing on the rows' bit patterns.  A slot holds ``hash-high-bits << 32 |
+    row + 1`` (0 = empty), so a probe that meets another row's slot moves on without
+    reading that row unless the 32 fingerprint bits agree."""
     n, d = bits.shape
     mask = np.uint64(table.shape[0] - 1)
     n_distinct = 0
@@ -36,23 +43,25 @@ def _weld_kernel(bits, ids, table):
             h = (h ^ bits[i, k]) * _MUL
             h = (h ^ (h >> _S30)) * _MIX
         h = h ^ (h >> _S27)
+        tag = h & ~_LOW32
         j = h & mask
         while True:
-            r = table[j]
-            if r < 0:
-                table[j] = i
+            slot = table[j]
+            if slot == 0:
+                table[j] = tag | np.uint64(i + 1)
                 ids[i] = n_distinct
                 n_distinct += 1
                 break
-            ru = np.uint64(r)
-            same = True
-            for k in range(d):
-                if bits[ru, k] != bits[i, k]:
-                    same = False
+            if (slot & ~_LOW32) == tag:
+                r = (slot & _LOW32) - np.uint64(1)
+                same = True
+                for k in range(d):
+                    if bits[r, k] != bits[i, k]:
+                        same = False
+                        break
+                if same:
+                    ids[i] = ids[r]
                     break
-            if same:
-                ids[i] = ids[ru]
-                break
             j = (j + np.uint64(1)) & mask
     return n_distinct
 
@@ -64,8 +73,10 @@ def weld_rows(points):
     ids = np.empty(n, dtype=np.int64)
     if n == 0:
         return ids, 0
+    if n >= 2**32 - 1:
+        raise ValueError(f"points: at most 2**32 - 2 rows, got {n}")
     size = 1 << max(4, int(2 * n - 1).bit_length())
-    table = np.full(size, -1, dtype=np.int32 if n < 2**31 else np.int64)
+    table = np.zeros(size, dtype=np.uint64)
     n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table)
     return ids, int(n_distinct)
 
@@ -130,7 +141,7 @@ def _corner_buckets(cv, n_v):
 def _union(parent, a, b):
     ra, rb = _find(parent, a), _find(parent, b)
     if ra != rb:
-        parent[max(ra, rb)] = min(ra, rb)
+        parent[max(ra, rb)] = np.int32(min(ra, rb))
 
 
 @njit(cache=True)
@@ -229,7 +240,7 @@ def _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent):
 @njit(cache=True)
 def _components(cv, ct, group, has_group, n_v, labels):
     n = labels.shape[0]
-    parent = np.arange(n)
+    parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**31)
     _join_faces(cv, ct, group, has_group, n_v, parent)
     # charts numbered by their first face
     n_charts = 0
@@ -287,8 +298,9 @@ def chart_components(vid, n_v, tid, faces, uv_faces, group):
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
     group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
-    small = max(n_v, len(tid), 3 * len(faces)) < 2**31
-    cv = np.empty(3 * len(faces), dtype=np.int32 if small else np.int64)
+    if max(n_v, len(tid), 3 * len(faces)) >= 2**31:
+        raise ValueError("chart_components: at most 2**31 - 1 corners, vertices and UVs")
+    cv = np.empty(3 * len(faces), dtype=np.int32)
     ct = np.empty_like(cv)
     if _corners(vid, faces, cv) >= 0 or _corners(tid, uv_faces, ct) >= 0:
         raise IndexError("faces or uv_faces: an index is out of range")
@@ -301,14 +313,16 @@ def chart_components(vid, n_v, tid, faces, uv_faces, group):
 
 
 @njit(cache=True)
-def _raster(uv, uv_faces, face_ids, shift, scale, res, hits, max_candidates):
+def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_candidates):
     """Count the pixel centres of every face; False (and ``hits`` partial) as soon as the
     candidate pixel tests, zero-area faces' included, exceed ``max_candidates``."""
     px = np.empty(3)
     py = np.empty(3)
     tested = 0
-    for j in range(face_ids.shape[0]):
-        i = face_ids[j]
+    every = every_face
+    n = uv_faces.shape[0] if every else face_ids.shape[0]
+    for j in range(n):
+        i = j if every else face_ids[j]
         for k in range(3):
             g = uv_faces[i, k]
             px[k] = ((uv[g, 0] - shift[0]) / scale[0]) * res
@@ -347,7 +361,7 @@ def _raster(uv, uv_faces, face_ids, shift, scale, res, hits, max_candidates):
 
 
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
-    """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids``.
+    """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids`` (None: all).
 
     Corners are ``(uv - shift) / scale`` in domain units (the transform of
     :func:`sampeff.charts.domain_corners`); the grid is halved until the
@@ -360,14 +374,15 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     """
     uv = np.ascontiguousarray(uv, dtype=np.float64)
     uv_faces = np.ascontiguousarray(uv_faces)
-    face_ids = np.ascontiguousarray(face_ids, dtype=np.int64)
+    every = face_ids is None
+    face_ids = np.zeros(0, np.int64) if every else np.ascontiguousarray(face_ids, dtype=np.int64)
     shift = np.ascontiguousarray(shift, dtype=np.float64)
     scale = np.ascontiguousarray(scale, dtype=np.float64)
     res = int(resolution)
     while True:  # rasterize; halve the grid while the candidate tests exceed the cap
         hits = np.zeros(res * res, dtype=np.int64)
         cap = max_candidates if res > 16 else np.iinfo(np.int64).max
-        if _raster(uv, uv_faces, face_ids, shift, scale, res, hits, cap):
+        if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, cap):
             return hits, res
         res //= 2
 

@@ -107,6 +107,29 @@ def weighted_select(values, weights, q, mask=None):
 
 
 @njit(cache=True)
+def _quantile_and_top(values, weights, mask, use_mask, q, share):
+    """:func:`_quantile` and :func:`_top_threshold` from one gather (selection permutes
+    the copy; the second query runs on the permuted, negated copy)."""
+    vals, wts, total = _gather(values, weights, mask, use_mask, 1.0)
+    if vals.shape[0] == 0:
+        return np.nan, np.nan
+    quantile = _select(vals, wts, q * total)
+    for i in range(vals.shape[0]):
+        vals[i] = -vals[i]
+    return quantile, -_select(vals, wts, share * total)
+
+
+def quantile_and_top(values, weights, q, share, mask=None):
+    """``(weighted_select(values, weights, q, mask), the top_candidates threshold)``."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    weights = np.ascontiguousarray(weights, dtype=np.float64)
+    use_mask = mask is not None
+    mask = np.ascontiguousarray(mask, dtype=np.bool_) if use_mask else np.zeros(1, np.bool_)
+    qv, thr = _quantile_and_top(values, weights, mask, use_mask, float(q), float(share))
+    return float(qv), float(thr)
+
+
+@njit(cache=True)
 def _top_threshold(values, weights, mask, use_mask, share):
     """The value where the largest values reach ``share`` of the weight, and the total."""
     vals, wts, total = _gather(values, weights, mask, use_mask, -1.0)
@@ -115,14 +138,17 @@ def _top_threshold(values, weights, mask, use_mask, share):
     return -_select(vals, wts, share * total), total
 
 
-def top_candidates(values, weights, share, mask=None):
+def top_candidates(values, weights, share, mask=None, threshold=None):
     """Indices (ascending) of every face whose value is at least the one where the
-    largest values reach ``share`` of the weight (ties included)."""
+    largest values reach ``share`` of the weight (ties included); ``threshold``, when
+    known (:func:`quantile_and_top`), saves the selection."""
     values = np.ascontiguousarray(values, dtype=np.float64)
     weights = np.ascontiguousarray(weights, dtype=np.float64)
     use_mask = mask is not None
     mask_arr = np.ascontiguousarray(mask, dtype=np.bool_) if use_mask else np.zeros(1, np.bool_)
-    thr, _ = _top_threshold(values, weights, mask_arr, use_mask, float(share))
+    thr = threshold
+    if thr is None:
+        thr, _ = _top_threshold(values, weights, mask_arr, use_mask, float(share))
     if thr != thr:
         return np.zeros(0, dtype=np.int64)
     sel = values >= thr

@@ -249,7 +249,7 @@ def score_mesh(
     domain_info = []
     for d, key in enumerate(keys):
         mask = face_domain == d if face_domain is not None else None
-        ids = np.flatnonzero(mask) if mask is not None else np.arange(mesh.n_faces)
+        ids = np.flatnonzero(mask) if mask is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
         w, h = sizes[tex_i]

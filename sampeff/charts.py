@@ -491,8 +491,8 @@ def domain_coverage(
     ----------
     uv : (n_uv, 2) float array
     uv_faces : (n_faces, 3) int array
-    face_ids : (k,) int array
-        Faces of the domain.
+    face_ids : (k,) int array or None
+        Faces of the domain (None: every face).
     mode, tile
         As in :func:`domain_corners`.
     resolution, max_candidates
@@ -512,8 +512,10 @@ def domain_coverage(
     >>> domain_coverage(uv, np.array([[0, 1, 2], [0, 2, 3]]), np.array([0]), "unit", None, 64)[0]
     Coverage(covered=0.5078125, overlap=0.0, multiplicity=1.0, resolution=64)
     """
-    face_ids = np.asarray(face_ids, dtype=np.int64)
-    if not _compiled(backend, len(face_ids)):
+    n_ids = len(uv_faces) if face_ids is None else len(face_ids)
+    if not _compiled(backend, n_ids):
+        if face_ids is None:
+            face_ids = np.arange(len(uv_faces))
         corners, extent = domain_corners(np.asarray(uv)[np.asarray(uv_faces)[face_ids]], mode, tile)
         return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
     from ._chartsnb import coverage_hits
@@ -524,10 +526,11 @@ def domain_coverage(
     if mode == "udim":
         t = int(tile) - 1001
         shift = np.array([t % 10, t // 10], dtype=np.float64)
-    elif mode == "bbox" and len(face_ids):
+    elif mode == "bbox" and n_ids:
         from ._chartsnb import corner_bounds
 
-        lo, hi = corner_bounds(uv, uv_faces, face_ids)
+        ids = np.arange(len(uv_faces)) if face_ids is None else face_ids
+        lo, hi = corner_bounds(uv, uv_faces, ids)
         ext = hi - lo
         extent = np.where(ext > 0, ext, 1.0)
         shift = lo
@@ -544,6 +547,8 @@ def domain_extent(uv, uv_faces, face_ids, mode):
     >>> domain_extent(uv, np.array([[0, 1, 2]]), np.array([0]), "bbox").tolist()
     [0.5, 0.25]
     """
+    if face_ids is None:
+        face_ids = np.arange(len(uv_faces))
     if mode != "bbox" or len(face_ids) == 0:
         return np.ones(2)
     corners = np.asarray(uv, dtype=np.float64)[np.unique(np.asarray(uv_faces)[face_ids])]

@@ -412,7 +412,7 @@ def texture_scores(
 
 def _scores_from_sums(row, metrics, mask, samples, utilization):
     """:func:`domain_scores` from the sums of :func:`sampeff._scorenb.face_sums`."""
-    from ._scorenb import top_candidates, weighted_select
+    from ._scorenb import quantile_and_top, top_candidates, weighted_select
 
     (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
      lam1_max, _) = (float(x) for x in row)  # fmt: skip
@@ -425,20 +425,21 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         m_inf_bound = samples * bmax * bmax
         m_2 = samples * (s_g2 / total_area) if total_area > 0 else 0.0
         m_2_bound = samples * (s_b2 / total_area) if total_area > 0 else 0.0
-        g99 = weighted_select(metrics.gamma, metrics.area_3d, 0.99, mask)
+        gamma, area = metrics.gamma, metrics.area_3d
+        if math.isfinite(gmax):  # no Γ = inf among the scored faces: one gather for both
+            g99, thr = quantile_and_top(gamma, area, 0.99, 0.001, mask)
+            cand = top_candidates(gamma, area, 0.001, mask, threshold=thr)
+            top = _top_share_prefix(gamma, area, mask, cand, 0.001)
+        else:  # strict, with zero-UV-area faces: M_2's share is over the finite Γ
+            g99 = weighted_select(gamma, area, 0.99, mask)
+            finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
+            cand = top_candidates(finite_g, area, 0.001, mask)
+            top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
         m_p99 = samples * g99 * g99
         density_mean = s_dens / total_area if total_area > 0 else math.nan
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
         sander_linf = lam1_max * norm
-        gamma = metrics.gamma
-        # Γ = inf only on zero-UV-area faces, which are masked out unless strict
-        finite_g = gamma if np.isfinite(gmax) else np.where(np.isfinite(gamma), gamma, 0.0)
-        if mask is None:
-            top = top_share(finite_g, metrics.area_3d)
-        else:
-            cand = top_candidates(finite_g, metrics.area_3d, 0.001, mask)
-            top = _top_share_prefix(finite_g, metrics.area_3d, mask, cand, 0.001)
     return Scores(
         M_inf=m_inf,
         M_2=m_2,
@@ -461,9 +462,11 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
 
 
 def _top_share_prefix(gamma, area, mask, cand, share):
-    """:func:`top_share` of ``gamma[mask]`` from its candidate faces ``cand``."""
-    a = area[mask]
-    contrib_total = float((a * gamma[mask] * gamma[mask]).sum())
+    """:func:`top_share` of ``gamma[mask]`` (mask None: all) from its candidate faces ``cand``."""
+    a = area if mask is None else area[mask]
+    g = gamma if mask is None else gamma[mask]
+    contrib_total = float((a * g * g).sum())
+    del g
     if not contrib_total > 0 or not np.isfinite(contrib_total):
         return math.nan
     order = cand[np.argsort(-gamma[cand], kind="stable")]
@@ -471,7 +474,7 @@ def _top_share_prefix(gamma, area, mask, cand, share):
     limit = share * float(a.sum())
     k = int(np.searchsorted(cum, limit, side="left"))
     if k >= len(order):
-        return top_share(gamma[mask], a, share, backend="numpy")
+        return top_share(gamma if mask is None else gamma[mask], a, share, backend="numpy")
     contrib = area[order] * gamma[order] * gamma[order]
     before = cum[k - 1] if k else 0.0
     frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
