@@ -144,27 +144,34 @@ def _union(parent, a, b):
         parent[max(ra, rb)] = np.int32(min(ra, rb))
 
 
-@njit(cache=True)
-def _join_faces(cv, ct, group, has_group, n_v, parent):
-    """Union faces that share an edge: same welded corners at both ends, same group.
+@njit(cache=True, inline="always")
+def _corner_uv(uv, uv_faces, f, k):
+    g = np.uint64(uv_faces[f, k])
+    return uv[g, 0], uv[g, 1]
 
-    ``cv``, ``ct`` are the welded vertex and UV ids of corner ``3 i + k``.
-    Every shared edge has an endpoint ``v``; both faces have a corner at ``v``
-    with equal UV, and the edge's other end is the next or previous corner of
-    each.  So comparing the corners of each vertex's bucket pairwise finds all
-    of them.  Buckets are as large as the vertex valence; a huge one (a fan
-    apex) is sorted by its corners' keys first.
+
+@njit(cache=True)
+def _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent):
+    """Union faces that share an edge: same corners at both ends, same group.
+
+    A corner is a welded vertex (``cv[3 i + k]``, the welded id of corner ``k``
+    of face ``i``) with a UV value: two corners are the same when their vertices
+    are and their UVs are equal (``==``, so ``-0.0`` is ``0.0``), which is what
+    welding the UVs first would give, without the weld.  Every shared edge has
+    an endpoint ``v``; both faces have a corner at ``v`` with equal UV, and the
+    edge's other end is the next or previous corner of each.  So comparing the
+    corners of each vertex's bucket pairwise finds all of them.  Buckets are as
+    large as the vertex valence; a huge one (a fan apex) is sorted by the
+    edges' other vertex first.
     """
     offsets, order = _corner_buckets(cv, n_v)
     biggest = 0
     for v in range(n_v):
         biggest = max(biggest, offsets[v + 1] - offsets[v])
     fc = np.empty(biggest, dtype=np.int64)
-    t = np.empty(biggest, dtype=np.int64)
     vn = np.empty(biggest, dtype=np.int64)
-    tn = np.empty(biggest, dtype=np.int64)
     vp = np.empty(biggest, dtype=np.int64)
-    tp = np.empty(biggest, dtype=np.int64)
+    uvs = np.empty((biggest, 6))  # uv here, uv of the next corner, uv of the previous one
     for v in range(n_v):
         lo, hi = offsets[v], offsets[v + 1]
         k = hi - lo
@@ -175,28 +182,28 @@ def _join_faces(cv, ct, group, has_group, n_v, parent):
             f = c // np.uint64(3)
             base = np.uint64(3) * f
             kk = c - base
-            cn = base + (kk + np.uint64(1) if kk < np.uint64(2) else np.uint64(0))
-            cp = base + (kk - np.uint64(1) if kk > np.uint64(0) else np.uint64(2))
+            kn = kk + np.uint64(1) if kk < np.uint64(2) else np.uint64(0)
+            kp = kk - np.uint64(1) if kk > np.uint64(0) else np.uint64(2)
             fc[j] = f
-            t[j] = ct[c]
-            vn[j] = cv[cn]
-            tn[j] = ct[cn]
-            vp[j] = cv[cp]
-            tp[j] = ct[cp]
+            vn[j] = cv[base + kn]
+            vp[j] = cv[base + kp]
+            uvs[j, 0], uvs[j, 1] = _corner_uv(uv, uv_faces, f, kk)
+            uvs[j, 2], uvs[j, 3] = _corner_uv(uv, uv_faces, f, kn)
+            uvs[j, 4], uvs[j, 5] = _corner_uv(uv, uv_faces, f, kp)
         if k > _BIG_BUCKET:
-            _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent)
+            _join_big(fc, vn, vp, uvs, k, group, has_group, parent)
             continue
         for j in range(1, k):
             for m in range(j):
-                if t[j] != t[m] or fc[j] == fc[m]:
+                if uvs[j, 0] != uvs[m, 0] or uvs[j, 1] != uvs[m, 1] or fc[j] == fc[m]:
                     continue
                 if has_group and group[fc[j]] != group[fc[m]]:
                     continue
                 if (
-                    (vn[j] == vn[m] and tn[j] == tn[m])
-                    or (vn[j] == vp[m] and tn[j] == tp[m])
-                    or (vp[j] == vn[m] and tp[j] == tn[m])
-                    or (vp[j] == vp[m] and tp[j] == tp[m])
+                    (vn[j] == vn[m] and uvs[j, 2] == uvs[m, 2] and uvs[j, 3] == uvs[m, 3])
+                    or (vn[j] == vp[m] and uvs[j, 2] == uvs[m, 4] and uvs[j, 3] == uvs[m, 5])
+                    or (vp[j] == vn[m] and uvs[j, 4] == uvs[m, 2] and uvs[j, 5] == uvs[m, 3])
+                    or (vp[j] == vp[m] and uvs[j, 4] == uvs[m, 4] and uvs[j, 5] == uvs[m, 5])
                 ):
                     _union(parent, fc[j], fc[m])
 
@@ -206,42 +213,45 @@ _BIG_BUCKET = 64
 
 
 @njit(cache=True)
-def _join_big(fc, t, vn, tn, vp, tp, k, group, has_group, parent):
-    # one record per edge at this vertex: (uv here, other vertex, other uv, face)
+def _join_big(fc, vn, vp, uvs, k, group, has_group, parent):
+    # one record per edge at this vertex: (other vertex, face, uv here, uv there)
     m = 2 * k
-    key_t = np.empty(m, dtype=np.int64)
-    key_v = np.empty(m, dtype=np.int64)
-    key_o = np.empty(m, dtype=np.int64)
+    other = np.empty(m, dtype=np.int64)
     face = np.empty(m, dtype=np.int64)
+    rec = np.empty((m, 4))
     for j in range(k):
-        key_t[2 * j], key_v[2 * j], key_o[2 * j], face[2 * j] = t[j], vn[j], tn[j], fc[j]
-        key_t[2 * j + 1], key_v[2 * j + 1], key_o[2 * j + 1] = t[j], vp[j], tp[j]
-        face[2 * j + 1] = fc[j]
-    # sort by (uv here, other vertex); compare the rest pairwise within runs
-    n_v = max(key_v.max() + 1, 1)
-    srt = np.argsort(key_t * n_v + key_v, kind="mergesort")
+        other[2 * j], face[2 * j] = vn[j], fc[j]
+        other[2 * j + 1], face[2 * j + 1] = vp[j], fc[j]
+        rec[2 * j, 0], rec[2 * j, 1] = uvs[j, 0], uvs[j, 1]
+        rec[2 * j, 2], rec[2 * j, 3] = uvs[j, 2], uvs[j, 3]
+        rec[2 * j + 1, 0], rec[2 * j + 1, 1] = uvs[j, 0], uvs[j, 1]
+        rec[2 * j + 1, 2], rec[2 * j + 1, 3] = uvs[j, 4], uvs[j, 5]
+    # sort by the other vertex; compare the UVs pairwise within its runs
+    srt = np.argsort(other, kind="mergesort")
     a = 0
     while a < m:
         b = a + 1
-        while b < m and key_t[srt[b]] == key_t[srt[a]] and key_v[srt[b]] == key_v[srt[a]]:
+        while b < m and other[srt[b]] == other[srt[a]]:
             b += 1
         for j in range(a + 1, b):
             for i in range(a, j):
                 rj, ri = srt[j], srt[i]
-                if key_o[rj] != key_o[ri] or face[rj] == face[ri]:
+                if face[rj] == face[ri]:
+                    continue
+                if (rec[rj, 0] != rec[ri, 0] or rec[rj, 1] != rec[ri, 1]
+                        or rec[rj, 2] != rec[ri, 2] or rec[rj, 3] != rec[ri, 3]):  # fmt: skip
                     continue
                 if has_group and group[face[rj]] != group[face[ri]]:
                     continue
                 _union(parent, face[rj], face[ri])
-                break
         a = b
 
 
 @njit(cache=True)
-def _components(cv, ct, group, has_group, n_v, labels):
+def _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels):
     n = labels.shape[0]
     parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**31)
-    _join_faces(cv, ct, group, has_group, n_v, parent)
+    _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent)
     # charts numbered by their first face
     n_charts = 0
     for i in range(n):
@@ -288,24 +298,27 @@ def orientation(labels, n_charts, uv_area):
     return mirrored, foldover
 
 
-def chart_components(vid, n_v, tid, faces, uv_faces, group):
+def chart_components(vid, n_v, uv, faces, uv_faces, group):
     """``(labels, n_charts)``: the charts of :func:`sampeff.charts.uv_charts`, compiled.
 
-    ``vid``/``tid`` are the welded ids of vertices and UVs (``n_v`` distinct
-    positions); ``group`` (or None) keeps faces of different groups apart.
+    ``vid`` are the welded ids of the vertices (``n_v`` distinct positions);
+    UVs are compared by value; ``group`` (or None) keeps faces of different
+    groups apart.
     """
     faces = np.ascontiguousarray(faces)
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
     group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
-    if max(n_v, len(tid), 3 * len(faces)) >= 2**31:
-        raise ValueError("chart_components: at most 2**31 - 1 corners, vertices and UVs")
+    if max(n_v, 3 * len(faces)) >= 2**31:
+        raise ValueError("chart_components: at most 2**31 - 1 corners and vertices")
+    uv = np.ascontiguousarray(uv, dtype=np.float64)
+    if len(uv_faces) and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
+        raise IndexError("uv_faces: an index is out of range")
     cv = np.empty(3 * len(faces), dtype=np.int32)
-    ct = np.empty_like(cv)
-    if _corners(vid, faces, cv) >= 0 or _corners(tid, uv_faces, ct) >= 0:
-        raise IndexError("faces or uv_faces: an index is out of range")
+    if _corners(vid, faces, cv) >= 0:
+        raise IndexError("faces: an index is out of range")
     labels = np.empty(len(faces), dtype=np.int64)
-    n_charts = _components(cv, ct, group, has_group, n_v, labels)
+    n_charts = _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels)
     return labels, int(n_charts)
 
 

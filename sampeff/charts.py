@@ -113,9 +113,10 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
         their chart's orientation and are never fold-overs.
     backend : {"auto", "numpy", "compiled"}
         ``compiled`` (from :data:`COMPILED_MIN` faces on with ``auto``) welds
-        by hashing and joins faces with a union-find over half-edges grouped
-        by a counting sort; ``numpy`` sorts the half-edge keys and calls
-        scipy's connected components.  Both give the same labels.
+        the vertices by hashing, groups the corners by vertex with a counting
+        sort, compares their UVs by value there, and joins faces with a
+        union-find; ``numpy`` welds both by sorting, sorts the half-edge keys
+        and calls scipy's connected components.  Both give the same labels.
 
     Returns
     -------
@@ -180,13 +181,13 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
             raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
         if group.min() == group.max():
             group = None  # one group: nothing to keep apart
-    compiled = _compiled(backend, n_faces)
-    vid, n_v = weld_by_value(vertices, backend="compiled" if compiled else "numpy")
-    tid, n_t = weld_by_value(uv, backend="compiled" if compiled else "numpy")
-    if compiled:
+    if _compiled(backend, n_faces):
         from ._chartsnb import chart_components as components
 
-        return components(vid, n_v, tid, faces, uv_faces, group)
+        vid, n_v = weld_by_value(vertices, backend="compiled")
+        return components(vid, n_v, uv, faces, uv_faces, group)  # UVs compared by value
+    vid, n_v = weld_by_value(vertices, backend="numpy")
+    tid, n_t = weld_by_value(uv, backend="numpy")
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
 
