@@ -201,11 +201,11 @@ def _read_binary_element(data, pos, el, endian, src):
         rec = np.frombuffer(data, dtype, el.count, pos)
         if all((rec[f"{p.name}#n"] == lengths.get(p.name, 0)).all() for p in lists):
             values = {}
-            for p in el.props:
+            for p in el.props:  # views where the file's type is native: one copy, later
                 if p.count_code is None:
-                    values[p.name] = rec[p.name].astype(p.code)
+                    values[p.name] = rec[p.name].astype(p.code, copy=False)
                 else:
-                    flat = rec[p.name].astype(p.code).reshape(-1)
+                    flat = rec[p.name].astype(p.code, copy=False).reshape(-1)
                     values[p.name] = (np.full(el.count, lengths.get(p.name, 0), np.int64), flat)
             return values, pos + dtype.itemsize * el.count
     if not lists:
@@ -418,7 +418,7 @@ def _assemble(values, elements, comments, src):
                 "(2 per corner)"
             )
         with np.errstate(invalid="ignore"):
-            uv = flat.astype(np.float64).reshape(-1, 2)
+            uv = flat.astype(np.float64, copy=not flat.flags.writeable).reshape(-1, 2)
         if keep.all():
             corner_uv = np.arange(len(uv))
         else:
