@@ -108,9 +108,10 @@ def _parse_glb(data: bytes, src: str):
             f"{src}: truncated GLB: header says {length} bytes, file has {len(data)}"
         )
     pos, doc, binary = 12, None, None
+    view = memoryview(data)  # chunks are views, not copies (the BIN chunk is most of the file)
     while pos + 8 <= length:
         size, kind = struct.unpack_from("<II", data, pos)
-        body = data[pos + 8 : pos + 8 + size]
+        body = view[pos + 8 : pos + 8 + size]
         if len(body) < size or pos + 8 + size > length:
             raise MeshFormatError(
                 f"{src}: truncated GLB chunk at byte {pos} ({size} bytes declared)"
@@ -118,7 +119,7 @@ def _parse_glb(data: bytes, src: str):
         if doc is None:
             if kind != _CHUNK_JSON:
                 raise MeshFormatError(f"{src}: the first GLB chunk is not JSON (type {kind:#x})")
-            doc = _parse_json(body, src)
+            doc = _parse_json(bytes(body), src)
         elif kind == _CHUNK_BIN and binary is None:
             binary = body
         pos += 8 + size
@@ -298,8 +299,9 @@ class _GltfReader:
             )
         return data, offset, length, self._field(view, "byteStride", "int", label)
 
-    def _strided(self, view_index, offset, count, code, n_comp, where):
-        """``count`` rows of ``n_comp`` components from a bufferView, range-checked."""
+    def _strided(self, view_index, offset, count, code, n_comp, where, *, copy=True):
+        """``count`` rows of ``n_comp`` components from a bufferView, range-checked
+        (a read-only view of the buffer with ``copy=False``)."""
         data, view_offset, view_length, stride = self._view(view_index, where)
         dtype = np.dtype(code).newbyteorder("<")
         row = dtype.itemsize * n_comp
@@ -314,7 +316,7 @@ class _GltfReader:
             (count, n_comp), dtype=dtype, buffer=data, offset=view_offset + offset,
             strides=(stride, dtype.itemsize),
         )  # fmt: skip
-        return np.array(arr)
+        return np.array(arr) if copy else arr
 
     def _accessor(self, i, where, *, integer=False) -> np.ndarray:
         """Accessor ``i`` as ``(count, n)`` float64 (normalized applied) or int64 array."""
@@ -329,11 +331,12 @@ class _GltfReader:
             )
         count = self._field(acc, "count", "int", where, 0)
         offset = self._field(acc, "byteOffset", "int", where, 0)
-        if "bufferView" in acc:
-            arr = self._strided(acc["bufferView"], offset, count, code, n_comp, where)
+        sparse = self._field(acc, "sparse", "dict", where)
+        if "bufferView" in acc:  # a view when nothing writes to it: astype below copies once
+            arr = self._strided(acc["bufferView"], offset, count, code, n_comp, where,
+                                copy=bool(sparse))  # fmt: skip
         else:
             arr = np.zeros((count, n_comp), dtype=code)
-        sparse = self._field(acc, "sparse", "dict", where)
         if sparse:
             self._apply_sparse(arr, sparse, code, n_comp, where)
         if integer:
@@ -548,7 +551,7 @@ class _GltfReader:
             ) from None
         data, offset, length, _ = self._view(ext.get("bufferView"), f"{where}: {_DRACO}")
         try:
-            decoded = DracoPy.decode(data[offset : offset + length])
+            decoded = DracoPy.decode(bytes(data[offset : offset + length]))
         except (DracoPy.FileTypeException, ValueError, RuntimeError, OSError) as err:
             raise MeshFormatError(f"{self.src}: {where}: Draco decoding failed ({err})") from None
         ids = self._field(ext, "attributes", "dict", f"{where}: {_DRACO}", {})
