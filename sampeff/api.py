@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -137,6 +138,35 @@ def _resolve_domain(mesh, domain, chart_labels):
     return "unit", reason, None, outside
 
 
+def _only_textures(mesh, textures):
+    """``mesh`` restricted to the faces of some textures (given by name or index)."""
+    names = [t.name for t in mesh.textures]
+    keep = []
+    for t in textures:
+        if isinstance(t, str):
+            if t not in names:
+                raise InvalidMeshError(
+                    f"{mesh.source}: textures: no texture named {t!r} (have {', '.join(names)})"
+                )
+            keep.append(names.index(t))
+        elif isinstance(t, int | np.integer) and 0 <= int(t) < len(names):
+            keep.append(int(t))
+        else:
+            raise InvalidMeshError(
+                f"{mesh.source}: textures: expected names or indices below {len(names)}, got {t!r}"
+            )
+    if sorted(set(keep)) == list(range(len(names))):
+        return mesh
+    index = np.full(len(names), -1, dtype=np.int32)
+    kept = sorted(set(keep))
+    index[kept] = np.arange(len(kept), dtype=np.int32)
+    face_mask = index[mesh.face_texture] >= 0
+    sub = mesh.subset(face_mask)
+    return dataclasses.replace(
+        sub, face_texture=index[sub.face_texture], textures=tuple(mesh.textures[k] for k in kept)
+    )
+
+
 def _face_domains(face_texture, n_textures, tiles):
     """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's
     (None when there is one domain)."""
@@ -166,6 +196,7 @@ def score_mesh(
     per_face=False,
     coverage_resolution=512,
     worst=5,
+    textures=None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Report:
     """Score a :class:`UVMesh`.
@@ -198,14 +229,26 @@ def score_mesh(
         (0 disables: utilization is then the UV area sum).
     worst : int
         Number of worst faces to list.
+    textures : sequence of str or int, optional
+        Score only these textures (names or indices into ``mesh.textures``):
+        the faces of the others are left out before anything is computed.
+        Default: every texture.
     progress : callable(done, total), optional
         Called after each stage.
 
     Returns
     -------
     Report
+
+    Raises
+    ------
+    InvalidMeshError
+        An unknown texture in ``textures``, a bad ``domain`` or ``density``.
     """
     from .lattice import sampling_lattice
+
+    if textures is not None:
+        mesh = _only_textures(mesh, textures)
 
     timings = {}
     stages = 5

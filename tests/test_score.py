@@ -226,3 +226,23 @@ def test_pipeline_gives_the_same_report_on_both_sides_of_the_compiled_threshold(
     assert [w["face"] for w in compiled_rep["worst_faces"]] == [
         w["face"] for w in numpy_rep["worst_faces"]
     ]
+
+
+def test_scoring_only_the_textures_asked_for():
+    v, f, uv, ft, tex = _scored_mesh()
+    names = [sampeff.Texture(n, None, (512, 256)) for n in ("a", "b", "c")]
+    mesh = make_uvmesh(v, f, uv, ft, tex, names)
+    whole = sampeff.score(mesh)
+    only_b = sampeff.score(mesh, textures=["b"])
+    assert [t.name for t in only_b.textures] == ["b"] and only_b.n_faces == int((tex == 1).sum())
+    b = next(t for t in whole.textures if t.name == "b")
+    assert only_b.textures[0].scores.M_inf == b.scores.M_inf
+    assert only_b.scores.M_2 == pytest.approx(b.scores.M_2, rel=1e-12)
+    assert sampeff.score(mesh, textures=[2, 0]).scores.M_inf == pytest.approx(
+        sum(t.scores.M_inf for t in whole.textures if t.name in ("a", "c")), rel=1e-12
+    )
+    assert sampeff.score(mesh, textures=[0, 1, 2]).scores == whole.scores
+    with pytest.raises(sampeff.InvalidMeshError, match="no texture named 'd'"):
+        sampeff.score(mesh, textures=["d"])
+    with pytest.raises(sampeff.InvalidMeshError, match="expected names or indices below 3"):
+        sampeff.score(mesh, textures=[3])
