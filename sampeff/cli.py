@@ -459,11 +459,16 @@ def report_command(
     "--dir", "folder", type=click.Path(file_okay=False), default=None, metavar="DIR",
     help="Folder of the generated files, reused between runs (default: $TMPDIR/sampeff-bench).",
 )  # fmt: skip
+@click.option(
+    "--small", type=click.Path(dir_okay=False, exists=True), metavar="MESH",
+    help="Small file for the start-up comparison with python -c 'import trimesh; "
+    "trimesh.load(...)' (default: the smallest generated OBJ).",
+)  # fmt: skip
 @click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
 @click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
 @click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
-def bench_command(sizes, formats, repeat, folder, no_kernel, no_first_run, as_json, quiet):
+def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet):
     """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
 
     Writes each mesh (UV charts, some mirrored, v and vt indexed apart) as OBJ,
@@ -488,7 +493,7 @@ def bench_command(sizes, formats, repeat, folder, no_kernel, no_first_run, as_js
     say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
     doc = bench.run_benchmark(
         size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
-        kernel=not no_kernel, first_run=not no_first_run, progress=say,
+        kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
     )  # fmt: skip
     if as_json:
         _print_json(doc)

@@ -115,13 +115,18 @@ def test_compiled_kernels_refuse_indices_out_of_range():
         fused_face_metrics(v, [[0, 1, 2]], uv, [[0, 1, 2]], np.ones((2, 2)), [2], np.eye(2))
 
 
-#: the stated float32 error of Γ per face, in units of 2**-24 · ρ / α (README, "float32")
+#: the stated float32 error of Γ per face, in units of 2**-24 · ρ · κ / α (README, "float32")
 FLOAT32_GAMMA_BOUND = 4.0
 
 
 def test_float32_gamma_is_within_its_stated_error():
-    """|Γ32/Γ64 - 1| <= 4 · 2⁻²⁴ · ρ / α, with ρ = max |coordinate| / shortest edge in 3D
-    plus the same in texels, and α the isotropy."""
+    """|Γ32/Γ64 - 1| <= 4 · 2⁻²⁴ · ρ κ / α: ρ = max |coordinate| / shortest edge in 3D plus
+    the same in texels, κ = (longest texel edge)² / (2 · texel area), α the isotropy.
+
+    First order: corner rounding and the edge differences err by about 2⁻²⁴ ρ
+    relative, inverting the UV edge matrix multiplies that by its condition κ,
+    and τ / λ1 by 1 / α.  (Measured on the project's real meshes: at most a
+    quarter of the bound.)"""
     from sampeff.kernels import face_stretch32
 
     for seed, size in ((0, 512.0), (1, 4096.0)):
@@ -133,7 +138,9 @@ def test_float32_gamma_is_within_its_stated_error():
         e3 = np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2).min(axis=1)
         e2 = np.linalg.norm(q - np.roll(q, 1, axis=1), axis=2).min(axis=1)
         rho = np.abs(p).max(axis=(1, 2)) / e3 + np.abs(q).max(axis=(1, 2)) / e2
-        bound = FLOAT32_GAMMA_BOUND * 2.0**-24 * rho / ref.isotropy
+        l2 = np.linalg.norm(q - np.roll(q, 1, axis=1), axis=2).max(axis=1)
+        kappa = l2**2 / (2 * np.abs(ref.uv_area))
+        bound = FLOAT32_GAMMA_BOUND * 2.0**-24 * rho * kappa / ref.isotropy
         for row, want in ((0, ref.gamma), (1, ref.lambda1)):
             err = np.abs(out[row] / want - 1)
             assert (err <= bound).all(), (row, float((err / bound).max()))
