@@ -17,7 +17,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["weld_rows", "chart_components", "orientation", "coverage_hits", "corner_bounds", "outside_unit"]
+__all__ = [
+    "weld_rows",
+    "chart_components",
+    "orientation",
+    "coverage_hits",
+    "corner_bounds",
+    "outside_unit",
+]
 
 _MUL = np.uint64(0x9E3779B97F4A7C15)
 _MIX = np.uint64(0xBF58476D1CE4E5B9)
@@ -408,10 +415,8 @@ def _corner_bounds(uv, uv_faces, face_ids, lo, hi):
             g = uv_faces[i, k]
             for d in range(2):
                 x = uv[g, d]
-                if x < lo[d]:
-                    lo[d] = x
-                if x > hi[d]:
-                    hi[d] = x
+                lo[d] = min(lo[d], x)
+                hi[d] = max(hi[d], x)
 
 
 def corner_bounds(uv, uv_faces, face_ids):

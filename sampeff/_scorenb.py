@@ -15,6 +15,8 @@ value except when ``q · Σw`` falls within rounding of a cumulative boundary.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -149,7 +151,7 @@ def top_candidates(values, weights, share, mask=None, threshold=None):
     thr = threshold
     if thr is None:
         thr, _ = _top_threshold(values, weights, mask_arr, use_mask, float(share))
-    if thr != thr:
+    if math.isnan(thr):
         return np.zeros(0, dtype=np.int64)
     sel = values >= thr
     if use_mask:
@@ -200,12 +202,12 @@ def _face_sums(domain, gamma, bound, area, lam1, lam2, uv_area, iso, deg_uv, str
             if g > 0:
                 out[d, 6] += a / g
         s = iso[i]
-        if s == s and abs(s) != np.inf:
+        if math.isfinite(s):
             out[d, 7] = min(out[d, 7], s)
         out[d, 8] += abs(uv_area[i])
         l1 = lam1[i]
         l2 = lam2[i]
-        if l2 != l2:
+        if math.isnan(l2):
             l2 = 0.0
         if a > 0:
             out[d, 9] += a * (0.5 * (l1 * l1 + l2 * l2))
@@ -254,7 +256,7 @@ def _chart_sums(labels, n_charts, use, area3, uv_area, gamma, iso, foldover, deg
         g2[c] += (a * g) * g if a > 0 else 0.0
         gmax[c] = max(gmax[c], g)
         s = iso[i]
-        if u and s == s and abs(s) != np.inf:
+        if u and math.isfinite(s):
             iso_min[c] = min(iso_min[c], s)
         n_fold[c] += foldover[i]
         n_deg[c] += deg[i]

@@ -85,7 +85,7 @@ def parse_sizes(text):
         scale = {"k": 1_000, "m": 1_000_000}.get(word[-1], 1)
         number = word[:-1] if scale > 1 else word
         try:
-            n = int(round(float(number) * scale))
+            n = round(float(number) * scale)
         except ValueError:
             raise ValueError(f"sizes: expected numbers like 10k or 1m, got {word!r}") from None
         if n < 100:
@@ -203,11 +203,13 @@ def _write_obj(path, mesh, mtl_name):
         fh.write(f"mtllib {mtl_name}\nusemtl atlas\n".encode())
         for fmt, rows in (("v %.6f %.6f %.6f\n", mesh.vertices), ("vt %.6f %.6f\n", mesh.uv)):
             for i in range(0, len(rows), 1 << 16):
-                fh.write("".join([fmt % tuple(r) for r in rows[i : i + (1 << 16)].tolist()]).encode())
+                fh.write(
+                    "".join([fmt % tuple(r) for r in rows[i : i + (1 << 16)].tolist()]).encode()
+                )
         corners = np.stack([mesh.faces + 1, mesh.uv_faces + 1], axis=2).reshape(-1, 6)
         for i in range(0, len(corners), 1 << 16):
             block = corners[i : i + (1 << 16)].tolist()
-            fh.write("".join(["f %d/%d %d/%d %d/%d\n" % tuple(r) for r in block]).encode())
+            fh.write("".join(["f {}/{} {}/{} {}/{}\n".format(*r) for r in block]).encode())
 
     write_atomic(path, write)
 
@@ -363,13 +365,15 @@ def _c_kernel(folder):
     with open(src, "w") as fh:
         fh.write(C_KERNEL)
     cmd = [cc, "-O3", "-shared", "-fPIC", "-o", lib, src, "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode:
         return None, f"{' '.join(cmd)} failed: {proc.stderr.strip()[:200]}"
     fn = ctypes.CDLL(lib).face_kernel
     os.remove(lib)
     ptr = ctypes.c_void_p
-    fn.argtypes = [ctypes.c_int64, ptr, ptr, ptr, ptr, ctypes.c_double, ctypes.c_double] + [ptr] * 7
+    fn.argtypes = [ctypes.c_int64, ptr, ptr, ptr, ptr, ctypes.c_double, ctypes.c_double] + [
+        ptr
+    ] * 7
     fn.restype = None
     return fn, " ".join(cmd)
 
@@ -562,7 +566,7 @@ def _child_env():
 
 def _worker(kind, path, repeat, folder, env):
     argv = [sys.executable, "-m", "sampeff.bench", "--worker", kind, path, str(repeat), folder]
-    wall, maxrss, code, out, err = _run_wait(argv, env)
+    _, _, code, out, err = _run_wait(argv, env)
     if code != 0:
         raise RuntimeError(f"bench worker {kind} {path} failed ({code}): {err.strip()[-500:]}")
     return json.loads(out)
@@ -593,7 +597,13 @@ def _run_wait(argv, env):
     wall = time.perf_counter() - t
     proc.returncode = os.waitstatus_to_exitcode(status)
     maxrss = usage.ru_maxrss / (1 << 20) if sys.platform == "darwin" else usage.ru_maxrss / 1024
-    return wall, maxrss, proc.returncode, b"".join(out_chunks).decode(), b"".join(err_chunks).decode()
+    return (
+        wall,
+        maxrss,
+        proc.returncode,
+        b"".join(out_chunks).decode(),
+        b"".join(err_chunks).decode(),
+    )
 
 
 def _cli_runs(path, repeat, env, folder, extra=()):
@@ -603,7 +613,7 @@ def _cli_runs(path, repeat, env, folder, extra=()):
     env = dict(env, SAMPEFF_BENCH_RSS=rss_file)
     walls, rss = [], []
     for _ in range(repeat):
-        wall, maxrss, code, out, err = _run_wait(argv, env)
+        wall, _, code, _, err = _run_wait(argv, env)
         if code != 0:
             raise RuntimeError(f"sampeff score {path} failed ({code}): {err.strip()[-500:]}")
         walls.append(wall)
@@ -693,8 +703,13 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
             "cpus": os.cpu_count(),
             "load_average_start": _load_average(),
         },
-        "settings": {"sizes": [s for s, _ in sizes], "formats": list(formats), "repeat": repeat,
-                     "folder": folder, "generator": GENERATOR_VERSION},  # fmt: skip
+        "settings": {
+            "sizes": [s for s, _ in sizes],
+            "formats": list(formats),
+            "repeat": repeat,
+            "folder": folder,
+            "generator": GENERATOR_VERSION,
+        },
         "files": [],
         "results": [],
         "kernel": [],
@@ -729,7 +744,9 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
                      "stages_maxrss_mb": stages["maxrss_mb"], "trimesh": tri}  # fmt: skip
             if tri:
                 t_load = tri["load"]["median"]
-                in_process = stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
+                in_process = (
+                    stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
+                )
                 entry["ratios"] = {
                     "score_cli_over_trimesh_load": cli["wall"]["median"] / t_load,
                     "load_and_score_over_trimesh_load": in_process / t_load,
@@ -809,12 +826,18 @@ def format_tables(doc):
                                                           "max_gamma"))
         )  # fmt: skip
     lines.append("")
-    lines.append("score s: `sampeff score FILE --json -q` in a fresh process (wall); trimesh s: "
-                 "trimesh.load(FILE, process=False), the call alone; ratio = score / trimesh.")
-    lines.append("peak MB: that process's peak resident memory (VmHWM); tri MB: the trimesh "
-                 "process's.  Stage columns: ms, medians, in a warm worker (numba code loaded).")
-    lines.append("kernel = fused per-face pass (J, λ1, λ2, α, exact Γ); Γ only / λ1 = the exact Γ "
-                 "and the λ1 bound alone; L∞ = early-exit exact max Γ (max_gamma).")
+    lines.append(
+        "score s: `sampeff score FILE --json -q` in a fresh process (wall); trimesh s: "
+        "trimesh.load(FILE, process=False), the call alone; ratio = score / trimesh."
+    )
+    lines.append(
+        "peak MB: that process's peak resident memory (VmHWM); tri MB: the trimesh "
+        "process's.  Stage columns: ms, medians, in a warm worker (numba code loaded)."
+    )
+    lines.append(
+        "kernel = fused per-face pass (J, λ1, λ2, α, exact Γ); Γ only / λ1 = the exact Γ "
+        "and the λ1 bound alone; L∞ = early-exit exact max Γ (max_gamma)."
+    )
     if doc.get("kernel"):
         lines.append("")
         head = (f"{'size':>5} {'faces':>9} | {'numba ms':>8} {'+alloc':>7} {'C ms':>7} "
@@ -829,8 +852,10 @@ def format_tables(doc):
                 f"{r['numpy_naive_over_numba']:>11.1f} {r.get('numba_over_c', math.nan):>8.2f} "
                 f"{r.get('numba_with_alloc_over_c', math.nan):>10.2f}"
             )  # fmt: skip
-        lines.append("numba: into preallocated rows, as the C loop (gcc -O3, same arithmetic); "
-                     "+alloc: as the library calls it (fresh output arrays).")
+        lines.append(
+            "numba: into preallocated rows, as the C loop (gcc -O3, same arithmetic); "
+            "+alloc: as the library calls it (fresh output arrays)."
+        )
     if doc.get("startup"):
         s = doc["startup"]
         lines.append("")

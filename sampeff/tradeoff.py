@@ -129,7 +129,7 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
         n_pop = mesh.n_faces if ids is None else len(ids)
         if n_pop == 0:
             continue
-        m = min(n_pop, max(2, int(round(fraction * n_pop))))
+        m = min(n_pop, max(2, round(fraction * n_pop)))
         pick = np.sort(rng.choice(n_pop, size=m, replace=False))
         faces = pick if ids is None else ids[pick]
         if compiled:
@@ -151,7 +151,7 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
         total += samples * r
         var += samples * samples * v
         n_sampled += m
-    half = _Z95 * math.sqrt(var) if var == var else math.nan
+    half = _Z95 * math.sqrt(var) if not math.isnan(var) else math.nan
     return M2Estimate(total, total - half, total + half, n_sampled)
 
 
@@ -251,12 +251,15 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     del fm
 
     if compiled:
+
         def bounds64():
             return kernels.face_bounds(v, f, uv, ft, tex_size, tex_of_face)
     else:
+
         def bounds64():
             return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, basis,
                                            backend="numpy", full=False).lambda1  # fmt: skip
+
     lam1, t_bound = _timed(bounds64, repeat)
     del lam1
     row("λ1 bound, float64", "M_inf", bound_inf, exact_inf, t_bound, t_exact, len(f))
@@ -269,6 +272,7 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
             out.append(max_gamma(v, f, uv, ft, tex_size, lattice, face_mask=mask,
                                  face_texture=tex_of_face, backend=backend))  # fmt: skip
         return out
+
     mg, t_mg = _timed(early_exit, repeat)
     m_inf_mg = float(sum(samples[d] * r.gamma * r.gamma for d, r in enumerate(mg)
                          if r.face >= 0))  # fmt: skip
@@ -312,18 +316,23 @@ def format_tradeoff(doc):
 
     ref = doc["reference"]
     lines = [
-        f"{doc['source']}: {doc['n_faces']} triangles, lattice {doc['lattice']}; exact float64: "
-        f"M_inf {format_number(ref['M_inf'])}, M_2 {format_number(ref['M_2'])}; the worst 0.1% "
-        f"of the surface carries {format_number(100 * ref['M_2_top_share'], 3)}% of M_2",
+        (
+            f"{doc['source']}: {doc['n_faces']} triangles, lattice {doc['lattice']}; exact float64: "
+            f"M_inf {format_number(ref['M_inf'])}, M_2 {format_number(ref['M_2'])}; the worst 0.1% "
+            f"of the surface carries {format_number(100 * ref['M_2_top_share'], 3)}% of M_2"
+        ),
         "",
-        f"{'method':<40} {'metric':<6} {'value':>11} {'rel. error':>10} {'95% interval':>25} "
-        f"{'faces':>9} {'ms':>8} {'speedup':>7}",
+        (
+            f"{'method':<40} {'metric':<6} {'value':>11} {'rel. error':>10} {'95% interval':>25} "
+            f"{'faces':>9} {'ms':>8} {'speedup':>7}"
+        ),
     ]
     lines.append("-" * len(lines[-1]))
     for r in doc["rows"]:
-        ci = "" if r["ci"] is None else (
-            f"[{format_number(r['ci'][0])}, {format_number(r['ci'][1])}]"
-            + ("" if r["contains_exact"] else " miss"))  # fmt: skip
+        ci = ""
+        if r["ci"] is not None:
+            ci = f"[{format_number(r['ci'][0])}, {format_number(r['ci'][1])}]"
+            ci += "" if r["contains_exact"] else " miss"
         lines.append(
             f"{r['method']:<40} {r['metric']:<6} {format_number(r['value']):>11} "
             f"{format_number(r['rel_error'], 2):>10} {ci:>25} {r['faces_evaluated']:>9} "

@@ -23,7 +23,7 @@ def test_generator_has_seams_mirrored_charts_and_locality():
 
 def test_naive_baseline_computes_the_same_metrics():
     v, f, uv, ft = seamed_mesh_arrays(2000)
-    lam1, lam2, iso, gamma, area, uv_area = naive_face_metrics(v, f, uv, ft, (256.0, 512.0))
+    lam1, lam2, _, gamma, area, uv_area = naive_face_metrics(v, f, uv, ft, (256.0, 512.0))
     m = face_metrics(v, f, uv, ft, (256, 512))
     for got, want in ((lam1, m.lambda1), (lam2, m.lambda2), (gamma, m.gamma), (area, m.area_3d),
                       (uv_area, m.uv_area)):  # fmt: skip
@@ -72,5 +72,7 @@ def test_bench_command_runs_and_emits_the_documented_keys(tmp_path, capsys):
 @pytest.mark.slow
 def test_bench_command_as_documented(tmp_path, capsys):
     """`sampeff bench --sizes 10k --repeat 1 --json` (about 20 s: the empty-cache run compiles)."""
-    assert main(["bench", "--sizes", "10k", "--repeat", "1", "--json", "--dir", str(tmp_path)]) == 0
+    assert (
+        main(["bench", "--sizes", "10k", "--repeat", "1", "--json", "--dir", str(tmp_path)]) == 0
+    )
     check_bench_document(json.loads(capsys.readouterr().out), ["obj", "glb", "ply"], True)

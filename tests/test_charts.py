@@ -207,7 +207,7 @@ def test_compiled_orientation_and_outside_match_numpy(rng):
 def test_compiled_coverage_matches_numpy(rng, mode, shift):
     from sampeff.charts import domain_coverage
 
-    (v, f, uv, ft), _ = seamed_split(3000)
+    (_, _, uv, ft), _ = seamed_split(3000)
     uv = uv * (0.9 if mode != "bbox" else 0.3) + shift
     # a second copy of a few faces on top: overlaps; and one zero-area face
     ft = np.r_[ft, ft[:40], [[0, 0, 1]]]

@@ -83,8 +83,8 @@ def test_scoring_subset_of_the_kernel_is_the_full_kernel(rng):
 
     v, f, uv, ft = _random_mesh(rng)
     args = (v, f, uv, ft, np.array([[300.0, 200.0]]), np.zeros(len(f), np.int32))
-    full, du, d3 = fused_face_metrics(*args, np.eye(2), full=True)
-    part, du2, d32 = fused_face_metrics(*args, np.eye(2), full=False)
+    full, du, _ = fused_face_metrics(*args, np.eye(2), full=True)
+    part, du2, _ = fused_face_metrics(*args, np.eye(2), full=False)
     assert set(full) - set(part) == {"a", "b", "c", "tau"}
     for name, arr in part.items():
         np.testing.assert_array_equal(arr, full[name], err_msg=name)

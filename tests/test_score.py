@@ -187,8 +187,8 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
     for a, b in zip(got_d + [got_s], ref_d + [ref_s]):
         for key, want in b.as_dict().items():
             assert getattr(a, key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
-    kw = dict(foldover_mask=ch.foldover_mask, mirrored=ch.mirrored, face_texture=tex,
-              strict=strict)  # fmt: skip
+    kw = {"foldover_mask": ch.foldover_mask, "mirrored": ch.mirrored, "face_texture": tex,
+          "strict": strict}  # fmt: skip
     ref_t = chart_table(m, ch.labels, ch.n_charts, backend="numpy", **kw)
     got_t = chart_table(m, ch.labels, ch.n_charts, backend="compiled", **kw)
     for key, want in ref_t.items():  # same sums in the same order: equal, not just close

@@ -233,7 +233,7 @@ def _parse_plain(mm, src, kernels):
         if parsed is None or parsed == 2:
             return None
         vertices, uv, v_idx, vt_idx, n_corners, special, hard, state, bounds, counts = parsed
-        n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
+        n_v, n_vt, n_f, n_c, _ = (int(x) for x in counts)
         triangles = n_corners is None
         if state[0] != n_v or state[1] != n_vt or state[2] != n_f or state[3] != n_c:
             return None
