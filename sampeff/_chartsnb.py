@@ -33,6 +33,7 @@ _S27 = np.uint64(27)
 
 
 _LOW32 = np.uint64(0xFFFFFFFF)
+_NEG_ZERO = np.uint64(0x8000000000000000)
 _S32 = np.uint64(32)
 
 
@@ -47,7 +48,10 @@ def _weld_kernel(bits, ids, table):
     for i in range(n):
         h = np.uint64(0)
         for k in range(d):
-            h = (h ^ bits[i, k]) * _MUL
+            b = bits[i, k]
+            if b == _NEG_ZERO:  # -0.0 welds with 0.0
+                b = np.uint64(0)
+            h = (h ^ b) * _MUL
             h = (h ^ (h >> _S30)) * _MIX
         h = h ^ (h >> _S27)
         tag = h & ~_LOW32
@@ -63,7 +67,8 @@ def _weld_kernel(bits, ids, table):
                 r = (slot & _LOW32) - np.uint64(1)
                 same = True
                 for k in range(d):
-                    if bits[r, k] != bits[i, k]:
+                    a, b = bits[r, k], bits[i, k]
+                    if a != b and not ((a | b) == _NEG_ZERO and (a & b) == 0):
                         same = False
                         break
                 if same:
@@ -75,7 +80,9 @@ def _weld_kernel(bits, ids, table):
 
 def weld_rows(points):
     """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`."""
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64) + 0.0)  # -0.0 -> 0.0
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
+    if pts.ndim != 2:
+        pts = pts.reshape(len(pts), -1)
     n = len(pts)
     ids = np.empty(n, dtype=np.int64)
     if n == 0:

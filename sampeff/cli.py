@@ -535,8 +535,30 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
         click.echo(tradeoff.format_tradeoff(doc))
 
 
+def _small_pages():
+    """Turn off numpy's transparent-huge-page hint for this process (the command's own).
+
+    numpy asks for huge pages (``madvise(MADV_HUGEPAGE)``) on every large array;
+    where the kernel then compacts memory to find them (``defrag = madvise``, a
+    common default), first touches stall.  Measured on the project's machines,
+    a 4M-triangle OBJ scores in 2.3 s without the hint and 2.7-3.3 s with it.
+    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set.
+    """
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # pragma: no cover - numpy < 2
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            return
+    _set_madvise_hugepage(False)
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
+    _small_pages()
     try:
         cli.main(args=argv, prog_name="sampeff", standalone_mode=True)
     except SystemExit as exc:

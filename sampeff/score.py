@@ -429,7 +429,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         if math.isfinite(gmax):  # no Γ = inf among the scored faces: one gather for both
             g99, thr = quantile_and_top(gamma, area, 0.99, 0.001, mask)
             cand = top_candidates(gamma, area, 0.001, mask, threshold=thr)
-            top = _top_share_prefix(gamma, area, mask, cand, 0.001)
+            top = _top_share_prefix(gamma, area, mask, cand, 0.001, (s_g2, total_area))
         else:  # strict, with zero-UV-area faces: M_2's share is over the finite Γ
             g99 = weighted_select(gamma, area, 0.99, mask)
             finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
@@ -461,20 +461,25 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
     )
 
 
-def _top_share_prefix(gamma, area, mask, cand, share):
-    """:func:`top_share` of ``gamma[mask]`` (mask None: all) from its candidate faces ``cand``."""
-    a = area if mask is None else area[mask]
-    g = gamma if mask is None else gamma[mask]
-    contrib_total = float((a * g * g).sum())
-    del g
+def _top_share_prefix(gamma, area, mask, cand, share, totals=None):
+    """:func:`top_share` of ``gamma[mask]`` (mask None: all) from its candidate faces ``cand``;
+    ``totals`` = ``(Σ A Γ², Σ A)`` over those faces when already summed."""
+    if totals is None:
+        a = area if mask is None else area[mask]
+        g = gamma if mask is None else gamma[mask]
+        contrib_total, area_total = float((a * g * g).sum()), float(a.sum())
+        del a, g
+    else:
+        contrib_total, area_total = totals
     if not contrib_total > 0 or not np.isfinite(contrib_total):
         return math.nan
     order = cand[np.argsort(-gamma[cand], kind="stable")]
     cum = np.cumsum(area[order])
-    limit = share * float(a.sum())
+    limit = share * area_total
     k = int(np.searchsorted(cum, limit, side="left"))
-    if k >= len(order):
-        return top_share(gamma if mask is None else gamma[mask], a, share, backend="numpy")
+    if k >= len(order):  # rounding left the candidates short of the limit: sort them all
+        g, a = (gamma, area) if mask is None else (gamma[mask], area[mask])
+        return top_share(g, a, share, backend="numpy")
     contrib = area[order] * gamma[order] * gamma[order]
     before = cum[k - 1] if k else 0.0
     frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
