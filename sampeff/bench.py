@@ -787,7 +787,10 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
 
 
 def _ms(stat):
-    return "-" if stat is None else f"{stat['median'] * 1e3:.0f}"
+    if stat is None:
+        return "-"
+    ms = stat["median"] * 1e3
+    return f"{ms:.1f}" if ms < 10 else f"{ms:.0f}"
 
 
 def _s(stat):
@@ -876,6 +879,9 @@ def format_tables(doc):
 
 def _main(argv):
     if len(argv) >= 2 and argv[0] == "--worker":
+        from .cli import _small_pages
+
+        _small_pages()  # as the command runs: the stages add up to its time
         kind, path, repeat, folder = argv[1], argv[2], int(argv[3]), argv[4]
         print(json.dumps(_WORKERS[kind](path, repeat, folder)))
         return 0
