@@ -573,8 +573,16 @@ def _worker(kind, path, repeat, folder, env):
 
 
 def _run_wait(argv, env):
-    """Like :func:`_run`, with the child's own resource usage (``os.wait4``)."""
+    """Run a child: ``(wall s, ru_maxrss MB or None, returncode, stdout, stderr)``.
+
+    The child is reaped with ``os.wait4`` for its resource usage where that
+    exists (not on Windows: there ``ru_maxrss`` is None).
+    """
     t = time.perf_counter()
+    if not hasattr(os, "wait4"):  # pragma: no cover - Windows
+        proc = subprocess.run(argv, capture_output=True, env=env, check=False)
+        return (time.perf_counter() - t, None, proc.returncode, proc.stdout.decode(),
+                proc.stderr.decode())  # fmt: skip
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     out_chunks, err_chunks = [], []
     # read both pipes to the end, then reap the child ourselves to get its rusage

@@ -34,7 +34,7 @@ _CHUNK = 1 << 22
 #: importing numba and loading the cached kernels costs 0.3-0.5 s, so a bare load breaks
 #: even near 45 MB; but scoring a mesh of 50k faces or more imports numba anyway
 #: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
-_NUMBA_MIN_BYTES = 24 << 20
+_NUMBA_MIN_BYTES = _NUMBA_MIN_BYTES_DEFAULT = 24 << 20
 #: ... and from this size on when numba is imported already (its import is paid for:
 #: the compiled parse then costs only loading two cached kernels, about 10 ms)
 _NUMBA_MIN_BYTES_WARM = 1 << 20
@@ -129,8 +129,14 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
 def _compiled(size):
     import sys
 
-    warm = "numba" in sys.modules and size >= _NUMBA_MIN_BYTES_WARM
-    return size >= _NUMBA_MIN_BYTES or warm
+    if size >= _NUMBA_MIN_BYTES:
+        return True
+    # numba loaded anyway; not when _NUMBA_MIN_BYTES was raised to keep the numpy engine
+    return (
+        "numba" in sys.modules
+        and size >= _NUMBA_MIN_BYTES_WARM
+        and _NUMBA_MIN_BYTES <= _NUMBA_MIN_BYTES_DEFAULT
+    )
 
 
 #: bytes per slice of the whole-file path (pages of a slice are dropped once it is read)
