@@ -15,7 +15,7 @@ linear time and without the ``np.unique`` sorts and copies:
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._numba import njit
 
 __all__ = [
     "weld_rows",

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._numba import njit
 
 from .jacobian import DEGENERATE_RTOL
 from .lattice import MAX_REDUCTION_STEPS

@@ -145,3 +145,28 @@ def test_float32_gamma_is_within_its_stated_error():
             err = np.abs(out[row] / want - 1)
             assert (err <= bound).all(), (row, float((err / bound).max()))
         np.testing.assert_allclose(out[2], ref.area_3d, rtol=1e-4)
+
+
+def test_numba_starts_without_scipy_linalg_and_leaves_it_importable():
+    """sampeff._numba starts numba's target with a placeholder for scipy's cython_blas,
+    then removes it: a fresh process has no scipy.linalg after a compiled call, and
+    both scipy.linalg and numba's np.dot still work afterwards."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from sampeff.kernels import face_bounds\n"
+        "face_bounds(np.eye(3), np.array([[0, 1, 2]]), np.eye(3)[:, :2], np.array([[0, 1, 2]]),"
+        " np.ones((1, 2)), np.zeros(1, np.int32))\n"
+        "assert 'scipy.linalg' not in sys.modules, 'scipy.linalg was imported'\n"
+        "assert 'scipy.linalg.cython_blas' not in sys.modules\n"
+        "from numba import njit\n"
+        "dot = njit(lambda a, b: np.dot(a, b))\n"
+        "assert dot(np.ones((2, 2)), np.ones(2)).tolist() == [2.0, 2.0]\n"
+        "import scipy.linalg\n"
+        "assert scipy.linalg.solve(np.eye(2), np.ones(2)).tolist() == [1.0, 1.0]\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
