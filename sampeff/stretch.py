@@ -30,6 +30,7 @@ __all__ = [
     "face_metrics",
     "face_metrics_by_texture",
     "max_gamma",
+    "max_gamma_per_domain",
     "MaxGamma",
     "COMPILED_MIN_FACES",
 ]
@@ -399,9 +400,66 @@ def max_gamma(
             raise ValueError("texture_size: one (W, H) per texture needs face_texture")
         face_texture = np.zeros(n, dtype=np.int32)
     face_texture = np.asarray(face_texture)
+    bound, exact = _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture,
+                                     basis, backend)  # fmt: skip
+    return _max_over(np.arange(n) if face_mask is None else np.flatnonzero(face_mask), bound, exact)
+
+
+def max_gamma_per_domain(
+    vertices, faces, uv, uv_faces, texture_size, lattice=None, *, face_domain, n_domains,
+    face_mask=None, face_texture=None, backend="auto",
+):  # fmt: skip
+    """:func:`max_gamma` of each domain (texture, UDIM tile) from one pass of λ1 bounds.
+
+    Parameters
+    ----------
+    face_domain : (n_faces,) int array
+        Domain of each face, ``0 .. n_domains - 1``.
+    n_domains : int
+
+    Other parameters are those of :func:`max_gamma` (``face_mask`` restricts
+    every domain).
+
+    Returns
+    -------
+    list of MaxGamma
+        One per domain.
+
+    Examples
+    --------
+    >>> v = [[0.0, 0, 0], [3, 0, 0], [0, 1, 0], [0, 2, 0]]
+    >>> r = max_gamma_per_domain(v, [[0, 1, 2], [0, 1, 3]], [[0.0, 0], [1, 0], [0, 1]],
+    ...                          [[0, 1, 2]] * 2, (1, 1), face_domain=[1, 0], n_domains=2)
+    >>> [(x.gamma, x.face) for x in r]
+    [(3.0, 1), (3.0, 0)]
+    """
+    n = len(faces)
+    tex_size = np.asarray(texture_size, dtype=np.float64).reshape(-1, 2)
+    if face_texture is None:
+        if len(tex_size) != 1:
+            raise ValueError("texture_size: one (W, H) per texture needs face_texture")
+        face_texture = np.zeros(n, dtype=np.int32)
+    face_domain = np.asarray(face_domain)
+    if face_domain.shape != (n,):
+        raise ValueError(f"face_domain: expected shape ({n},), got {face_domain.shape}")
+    bound, exact = _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size,
+                                     np.asarray(face_texture), sampling_lattice(lattice), backend)
+    order = np.argsort(face_domain, kind="stable")
+    starts = np.searchsorted(face_domain[order], np.arange(n_domains + 1))
+    out = []
+    for d in range(n_domains):
+        ids = order[starts[d] : starts[d + 1]]
+        if face_mask is not None:
+            ids = ids[np.asarray(face_mask)[ids]]
+        out.append(_max_over(ids, bound, exact))
+    return out
+
+
+def _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, backend):
+    """The λ1 bound of every face (times the lattice factor), and a function giving exact Γ."""
+    n = len(faces)
     factor = lattice_bound_factor(basis)
-    compiled = _use_compiled(backend, n)
-    if compiled:
+    if _use_compiled(backend, n):
         from .kernels import face_bounds, face_gammas
 
         bound = face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture)
@@ -423,7 +481,12 @@ def max_gamma(
             return _metrics_from_jacobians(sub, basis).gamma
     if factor != 1.0:
         bound = bound * factor
-    candidates = np.arange(n) if face_mask is None else np.flatnonzero(face_mask)
+    return bound, exact
+
+
+def _max_over(candidates, bound, exact):
+    """max Γ over the faces ``candidates``: exact Γ of the largest bounds, then of every
+    face whose bound still exceeds the best Γ found."""
     if candidates.size == 0:
         return MaxGamma(math.nan, -1, 0)
     cb = bound[candidates]

@@ -55,7 +55,7 @@ def _domain_ratio(gamma, area, n_pop):
 
 
 def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_domain=None,
-               domain_samples=None, strict=False):  # fmt: skip
+               domain_samples=None, strict=False, backend="auto"):  # fmt: skip
     """``M_2`` estimated from a random ``fraction`` of the faces, with a 95 % interval.
 
     Parameters
@@ -75,6 +75,8 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
         texture's ``W·H``).
     strict : bool
         Count zero-UV-area faces (then any sampled one makes the estimate ∞).
+    backend : {"auto", "numpy", "compiled"}
+        Kernel for the sampled faces (``auto``: compiled from 50 000 faces on).
 
     Returns
     -------
@@ -123,7 +125,7 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     face_domain = np.asarray(face_domain)
     rng = np.random.default_rng(seed)
     total, var, n_sampled = 0.0, 0.0, 0
-    compiled = mesh.n_faces >= 50_000
+    compiled = backend == "compiled" or (backend == "auto" and mesh.n_faces >= 50_000)
     for d, samples in enumerate(domain_samples):
         ids = np.flatnonzero(face_domain == d) if len(domain_samples) > 1 else None
         n_pop = mesh.n_faces if ids is None else len(ids)
@@ -166,7 +168,7 @@ def _timed(fn, repeat):
 
 
 def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=(0.01, 0.1),
-                  seed=0):  # fmt: skip
+                  seed=0, backend="compiled"):  # fmt: skip
     """Time and result of each cheaper way to the requirements, against exact float64.
 
     Parameters
@@ -180,6 +182,9 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
         Shares of faces for the sampled ``M_2``.
     seed : int
         Seed of the samples.
+    backend : {"compiled", "numpy", "auto"}
+        Backend of the float64 rows (float32 has only the compiled kernel, so
+        the default compares compiled with compiled at any size).
 
     Returns
     -------
@@ -192,7 +197,7 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     """
     from . import api, kernels
     from .lattice import lattice_bound_factor, sampling_lattice
-    from .stretch import face_metrics_by_texture, max_gamma
+    from .stretch import face_metrics_by_texture, max_gamma, max_gamma_per_domain
 
     ref = api.score_mesh(mesh, texture_size=texture_size, lattice=lattice, per_face=True)
     basis = sampling_lattice(lattice)
@@ -207,7 +212,7 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
                           dtype=np.float64)  # fmt: skip
     scored = ~ref.face_metrics.degenerate_uv_mask
     v, f, uv, ft = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces
-    compiled = mesh.n_faces >= 50_000
+    compiled = backend == "compiled" or (backend == "auto" and mesh.n_faces >= 50_000)
     backend = "compiled" if compiled else "numpy"
 
     def requirements(gamma, area, use):
@@ -266,12 +271,13 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     row("λ1 bound, float64", "M_2", bound_2, exact_2, t_bound, t_exact, len(f))
 
     def early_exit():
-        out = []
-        for d in range(n_dom):
-            mask = scored & (face_domain == d) if n_dom > 1 else scored
-            out.append(max_gamma(v, f, uv, ft, tex_size, lattice, face_mask=mask,
-                                 face_texture=tex_of_face, backend=backend))  # fmt: skip
-        return out
+        if n_dom == 1:
+            return [max_gamma(v, f, uv, ft, tex_size, lattice, face_mask=scored,
+                              face_texture=tex_of_face, backend=backend)]  # fmt: skip
+        return max_gamma_per_domain(
+            v, f, uv, ft, tex_size, lattice, face_domain=face_domain, n_domains=n_dom,
+            face_mask=scored, face_texture=tex_of_face, backend=backend,
+        )  # fmt: skip
 
     mg, t_mg = _timed(early_exit, repeat)
     m_inf_mg = float(sum(samples[d] * r.gamma * r.gamma for d, r in enumerate(mg)
@@ -296,7 +302,7 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     for frac in fractions:
         est, t_s = _timed(lambda frac=frac: sampled_m2(
             mesh, frac, seed=seed, texture_size=texture_size, lattice=lattice,
-            face_domain=face_domain, domain_samples=samples), repeat)  # fmt: skip
+            face_domain=face_domain, domain_samples=samples, backend=backend), repeat)  # fmt: skip
         row(f"sampled L², {frac:.0%} of faces", "M_2", est.value, exact_2, t_s, t_exact,
             est.n_sampled, ci=[est.low, est.high])  # fmt: skip
     return {

@@ -170,3 +170,22 @@ def test_numba_starts_without_scipy_linalg_and_leaves_it_importable():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, check=False)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_max_gamma_per_domain_is_max_gamma_of_each_domain(rng, backend):
+    from sampeff.stretch import max_gamma, max_gamma_per_domain
+
+    v, f, uv, ft = _seamed(4000)
+    dom = rng.integers(0, 3, size=len(f))
+    dom[dom == 2] = 0  # domain 2 empty
+    mask = rng.random(len(f)) < 0.8
+    got = max_gamma_per_domain(v, f, uv, ft, (256, 512), "hex", face_domain=dom, n_domains=3,
+                               face_mask=mask, backend=backend)  # fmt: skip
+    for d in range(3):
+        want = max_gamma(v, f, uv, ft, (256, 512), "hex", face_mask=mask & (dom == d),
+                         backend=backend)  # fmt: skip
+        assert got[d].gamma == want.gamma or (np.isnan(got[d].gamma) and np.isnan(want.gamma))
+    assert got[2].face == -1
+    with pytest.raises(ValueError, match=r"face_domain: expected shape"):
+        max_gamma_per_domain(v, f, uv, ft, (1, 1), face_domain=dom[:5], n_domains=3)
