@@ -32,7 +32,7 @@ def _has_cython_blas() -> bool:
     spec = importlib.util.find_spec("scipy")  # the package only: scipy.linalg is not run
     if spec is None or not spec.submodule_search_locations:
         return False
-    folder = os.path.join(list(spec.submodule_search_locations)[0], "linalg")
+    folder = os.path.join(next(iter(spec.submodule_search_locations)), "linalg")
     return any(
         os.path.exists(os.path.join(folder, "cython_blas" + suffix))
         for suffix in importlib.machinery.EXTENSION_SUFFIXES
