@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -23,6 +24,10 @@ __all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mes
 
 #: texture size assumed when neither the file nor the caller gives one
 DEFAULT_TEXTURE_SIZE = (1024, 1024)
+
+#: OBJ files from this size on (about 50k triangles) get scored by the compiled kernels,
+#: so :func:`load_and_score` imports numba first and the OBJ parser uses its kernels too
+_OBJ_COMPILED = 3 << 20
 
 #: image-name tokens that mark a UDIM texture set
 _UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
@@ -76,7 +81,10 @@ def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
 def load_and_score(path, *, uv_set=0, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
-    mesh = load(os.fspath(path), uv_set=uv_set)
+    path = os.fspath(path)
+    if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
+        import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
+    mesh = load(path, uv_set=uv_set)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
     report.timings["load"] = t_load
@@ -111,6 +119,8 @@ def _resolve_domain(mesh, domain, chart_labels):
     outside = _charts.uv_outside_unit_mask(mesh.uv, mesh.uv_faces)
     if domain in ("unit", "bbox"):
         return domain, "requested", None, outside
+    if domain == "auto" and not outside.any():
+        return "unit", "all UVs inside [0, 1]", None, outside
     tiles, valid, bad_chart = _charts.udim_tiles(mesh.uv, mesh.uv_faces, chart_labels)
     if domain == "udim":
         if not valid:
@@ -119,15 +129,59 @@ def _resolve_domain(mesh, domain, chart_labels):
                 "or lies outside u in [0, 10], v >= 0"
             )
         return "udim", "requested", tiles, outside
-    # auto
-    if not outside.any():
-        return "unit", "all UVs inside [0, 1]", None, outside
+    # auto, with UVs outside the unit square
     if valid and any(_is_udim_name(t) for t in mesh.textures):
         return "udim", "texture name carries a UDIM token", tiles, outside
     reason = "stored texture, UVs wrap (repeat)"
     if valid and len(np.unique(tiles)) > 1:
         reason += f"; the layout fits {len(np.unique(tiles))} UDIM tiles (use --domain udim)"
     return "unit", reason, None, outside
+
+
+def _only_textures(mesh, textures):
+    """``mesh`` restricted to the faces of some textures (given by name or index)."""
+    names = [t.name for t in mesh.textures]
+    keep = []
+    for t in textures:
+        if isinstance(t, str):
+            if t not in names:
+                raise InvalidMeshError(
+                    f"{mesh.source}: textures: no texture named {t!r} (have {', '.join(names)})"
+                )
+            keep.append(names.index(t))
+        elif isinstance(t, int | np.integer) and 0 <= int(t) < len(names):
+            keep.append(int(t))
+        else:
+            raise InvalidMeshError(
+                f"{mesh.source}: textures: expected names or indices below {len(names)}, got {t!r}"
+            )
+    if sorted(set(keep)) == list(range(len(names))):
+        return mesh
+    index = np.full(len(names), -1, dtype=np.int32)
+    kept = sorted(set(keep))
+    index[kept] = np.arange(len(kept), dtype=np.int32)
+    face_mask = index[mesh.face_texture] >= 0
+    sub = mesh.subset(face_mask)
+    return dataclasses.replace(
+        sub, face_texture=index[sub.face_texture], textures=tuple(mesh.textures[k] for k in kept)
+    )
+
+
+def _face_domains(face_texture, n_textures, tiles):
+    """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's
+    (None when there is one domain)."""
+    if tiles is None and n_textures == 1:
+        return np.zeros(1, dtype=np.int64), None  # every face on texture 0
+    if tiles is None:
+        used = np.flatnonzero(np.bincount(face_texture, minlength=n_textures))
+        if len(used) == n_textures:
+            return used.astype(np.int64), face_texture.astype(np.int64)
+        remap = np.zeros(n_textures, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        return used.astype(np.int64), remap[face_texture]
+    dom_key = face_texture.astype(np.int64) * 100000 + tiles
+    keys, face_domain = np.unique(dom_key, return_inverse=True)
+    return keys, face_domain.ravel()
 
 
 def score_mesh(
@@ -142,6 +196,7 @@ def score_mesh(
     per_face=False,
     coverage_resolution=512,
     worst=5,
+    textures=None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Report:
     """Score a :class:`UVMesh`.
@@ -174,14 +229,26 @@ def score_mesh(
         (0 disables: utilization is then the UV area sum).
     worst : int
         Number of worst faces to list.
+    textures : sequence of str or int, optional
+        Score only these textures (names or indices into ``mesh.textures``):
+        the faces of the others are left out before anything is computed.
+        Default: every texture.
     progress : callable(done, total), optional
         Called after each stage.
 
     Returns
     -------
     Report
+
+    Raises
+    ------
+    InvalidMeshError
+        An unknown texture in ``textures``, a bad ``domain`` or ``density``.
     """
     from .lattice import sampling_lattice
+
+    if textures is not None:
+        mesh = _only_textures(mesh, textures)
 
     timings = {}
     stages = 5
@@ -193,75 +260,82 @@ def score_mesh(
 
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
+    # charts first: their temporaries are the largest, and are gone before the metrics exist
     t = time.perf_counter()
-    metrics = face_metrics_by_texture(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis
+    labels, n_charts = _charts.chart_components(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
     )
-    timings["face_metrics"] = time.perf_counter() - t
+    timings["charts"] = time.perf_counter() - t
     tick(1, stages)
 
     t = time.perf_counter()
-    ch = _charts.uv_charts(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
-        face_group=mesh.face_texture, uv_area=metrics.uv_area,
+    metrics = face_metrics_by_texture(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis,
+        full=per_face,
     )  # fmt: skip
-    mode, reason, tiles, outside = _resolve_domain(mesh, domain, ch.labels)
-    timings["charts"] = time.perf_counter() - t
+    timings["face_metrics"] = time.perf_counter() - t
     tick(2, stages)
 
+    t = time.perf_counter()
+    mirrored, foldover = _charts.chart_orientation(labels, n_charts, metrics.uv_area)
+    ch = _charts.ChartLabels(labels, n_charts, mirrored, foldover)
+    mode, reason, tiles, outside = _resolve_domain(mesh, domain, ch.labels)
+    timings["charts"] += time.perf_counter() - t
+
     # texture domains: (texture, tile) pairs
-    if tiles is None:
-        dom_key = mesh.face_texture.astype(np.int64)
-    else:
-        dom_key = mesh.face_texture.astype(np.int64) * 100000 + tiles
-    keys, face_domain = np.unique(dom_key, return_inverse=True)
-    face_domain = face_domain.ravel()
+    keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
+    chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
+    if face_domain is not None:
+        chart_domain[ch.labels] = face_domain
+
+    t = time.perf_counter()
+    domain_info = []
+    for d, key in enumerate(keys):
+        mask = face_domain == d if face_domain is not None else None
+        ids = np.flatnonzero(mask) if mask is not None else None
+        tex_i = int(key // 100000) if tiles is not None else int(key)
+        tile = int(key % 100000) if tiles is not None else None
+        w, h = sizes[tex_i]
+        if coverage_resolution:
+            cov, extent = _charts.domain_coverage(
+                mesh.uv, mesh.uv_faces, ids, mode, tile, coverage_resolution
+            )
+        else:
+            cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
+        dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
+        domain_texels = dom_w * dom_h
+        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
+    del ids
+    timings["coverage"] = time.perf_counter() - t
+    tick(3, stages)
+
+    t = time.perf_counter()
     table = _score.chart_table(
         metrics, ch.labels, ch.n_charts,
         foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
         face_texture=mesh.face_texture, strict=strict,
     )  # fmt: skip
-    chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
-    chart_domain[ch.labels] = face_domain
-
-    t = time.perf_counter()
-    corners_all = mesh.uv[mesh.uv_faces]  # (n, 3, 2)
-    domain_info = []
-    for d, key in enumerate(keys):
-        mask = face_domain == d
-        tex_i = int(key // 100000) if tiles is not None else int(key)
-        tile = int(key % 100000) if tiles is not None else None
-        w, h = sizes[tex_i]
-        corners, extent = _charts.domain_corners(corners_all[mask], mode, tile)
-        dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
-        domain_texels = dom_w * dom_h
-        uv_sum = float(np.abs(metrics.uv_area[mask & ~metrics.degenerate_uv_mask]).sum())
-        if coverage_resolution:
-            cov = _charts.uv_coverage(corners, coverage_resolution)
-            overlap = cov.overlap
-            util = uv_sum / domain_texels / cov.multiplicity
-        else:
-            overlap = math.nan
-            util = uv_sum / domain_texels
-        domain_info.append((mask, tex_i, tile, (dom_w, dom_h), domain_texels, util, overlap))
-    timings["coverage"] = time.perf_counter() - t
-    tick(3, stages)
-
-    t = time.perf_counter()
+    covs = [info[5] for info in domain_info]
+    overlaps = [cov.overlap if cov is not None else math.nan for cov in covs]
+    multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
+    dom_scores, scene = _score.texture_scores(
+        metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
+        strict=strict,
+    )  # fmt: skip
+    utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    dom_scores = []
-    for d, (mask, tex_i, tile, dom_size, domain_texels, util, overlap) in enumerate(domain_info):
-        s = _score.domain_scores(metrics, mask, domain_texels, util, strict=strict)
-        dom_scores.append(s)
+    for d, (mask, tex_i, tile, dom_size, domain_texels, _) in enumerate(domain_info):
+        s = dom_scores[d]
         chart_mask = chart_domain == d
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
-            table, chart_mask, util, metrics.sample_area
+            table, chart_mask, utils[d], metrics.sample_area
         )
         tex = mesh.textures[tex_i]
         w, h = sizes[tex_i]
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+        n_fold = int(ch.foldover_mask.sum() if mask is None else ch.foldover_mask[mask].sum())
         texture_reports.append(
             TextureReport(
                 name=tex.name if tile is None else f"{tex.name} [{tile}]",
@@ -272,18 +346,14 @@ def score_mesh(
                 tile=tile,
                 scores=s,
                 n_charts=int(chart_mask.sum()),
-                n_foldovers=int(ch.foldover_mask[mask].sum()),
-                overlap=overlap,
+                n_foldovers=n_fold,
+                overlap=overlaps[d],
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
             )
         )
-    all_faces = np.ones(mesh.n_faces, dtype=bool)
-    scene = _score.scene_scores(
-        dom_scores, metrics, all_faces, [d[4] for d in domain_info], strict=strict
-    )
-    scored = all_faces if strict else ~metrics.degenerate_uv_mask
+    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
     worst_ids = _score.worst_faces(metrics, scored, k=worst)
     worst_list = [
         {
@@ -314,7 +384,8 @@ def score_mesh(
         face_arrays["chart"] = ch.labels
         face_arrays["foldover"] = ch.foldover_mask
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
-        face_arrays["domain"] = face_domain.astype(np.int64)
+        face_arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
+                                 else face_domain.astype(np.int64))  # fmt: skip
     required_texels = None
     if density is not None:
         required_texels = float(sum(tr.required_size[0] for tr in texture_reports))

@@ -864,8 +864,124 @@ def _write_ranking_page(path, ranking, **score_options):
     return write_atomic(path, page)
 
 
+# --------------------------------------------------------------------------- performance
+
+
+@cli.command("bench")
+@click.option(
+    "--sizes", default="10k,100k,1m,4m", show_default=True, metavar="LIST",
+    help="Triangle counts of the generated meshes (k = thousand, m = million).",
+)  # fmt: skip
+@click.option(
+    "--formats", default="obj,glb,ply", show_default=True, metavar="LIST",
+    help="File formats to write and read.",
+)  # fmt: skip
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Runs per measurement (median, min, max).")  # fmt: skip
+@click.option(
+    "--dir", "folder", type=click.Path(file_okay=False), default=None, metavar="DIR",
+    help="Folder of the generated files, reused between runs (default: $TMPDIR/sampeff-bench).",
+)  # fmt: skip
+@click.option(
+    "--small", type=click.Path(dir_okay=False, exists=True), metavar="MESH",
+    help="Small file for the start-up comparison with python -c 'import trimesh; "
+    "trimesh.load(...)' (default: the smallest generated OBJ).",
+)  # fmt: skip
+@click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
+@click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
+@click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
+def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet):
+    """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
+
+    Writes each mesh (UV charts, some mirrored, v and vt indexed apart) as OBJ,
+    GLB and PLY once, then measures in fresh processes: `sampeff score` end to
+    end with its peak memory (ru_maxrss), each stage, trimesh.load(process=False)
+    on the same files, and the per-face kernel against a naive numpy version and
+    a C loop (gcc).  Medians of --repeat runs; noisy on a loaded machine (the
+    load average is recorded).
+    """
+    from . import bench
+
+    try:
+        size_list = bench.parse_sizes(sizes)
+    except ValueError as err:
+        raise click.BadParameter(str(err), param_hint="--sizes") from None
+    fmt_list = [f.strip().lower() for f in formats.split(",") if f.strip()]
+    bad = [f for f in fmt_list if f not in bench.FORMATS]
+    if bad or not fmt_list:
+        raise click.BadParameter(
+            f"expected some of {', '.join(bench.FORMATS)}, got {formats!r}", param_hint="--formats"
+        )
+    say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
+    doc = bench.run_benchmark(
+        size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
+        kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
+    )  # fmt: skip
+    if as_json:
+        _print_json(doc)
+    else:
+        click.echo(bench.format_tables(doc))
+
+
+@cli.command("tradeoff", epilog=EXIT_CODES_HELP)
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print the rows as one JSON document.")
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Timed runs per method (median).")  # fmt: skip
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the face samples.")
+@click.option("--texture-size", callback=_parse_size, metavar="WxH",
+              help="Texture size for every texture (default: the image's size, else 1024x1024).")
+@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to use.")
+@click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
+              help="Sampling lattice.")  # fmt: skip
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug):
+    """Time and error of the cheaper ways to MESH's requirements, against exact float64.
+
+    Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32
+    vs float64, and M_2 from a 1% and a 10% sample of the faces with a 95%
+    confidence interval.  Each row's time is the per-face pass alone (median of
+    --repeat runs); its error is relative to the exact float64 result.
+    """
+    try:
+        from . import api, tradeoff
+
+        uv_mesh = api.load(mesh, uv_set=uv_set)
+        doc = tradeoff.tradeoff_rows(uv_mesh, repeat=repeat, texture_size=texture_size,
+                                     lattice=lattice, seed=seed)  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
+        sys.exit(_fail(mesh, err, debug))
+    if as_json:
+        _print_json(doc)
+    else:
+        click.echo(tradeoff.format_tradeoff(doc))
+
+
+def _small_pages():
+    """Turn off numpy's transparent-huge-page hint for this process (the command's own).
+
+    numpy asks for huge pages (``madvise(MADV_HUGEPAGE)``) on every large array;
+    where the kernel then compacts memory to find them (``defrag = madvise``, a
+    common default), first touches stall.  Measured on the project's machines,
+    a 4M-triangle OBJ scores in 2.3 s without the hint and 2.7-3.3 s with it.
+    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set.
+    """
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:  # pragma: no cover - numpy < 2
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            return
+    _set_madvise_hugepage(False)
+
+
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
+    _small_pages()
     try:
         cli.main(args=argv, prog_name="sampeff", standalone_mode=True)
     except SystemExit as exc:
