@@ -40,13 +40,15 @@ def _has_cython_blas() -> bool:
 
 
 def _start_target():
-    from numba.core.registry import cpu_target
-
     if "scipy.linalg" in sys.modules or _BLAS in sys.modules or not _has_cython_blas():
         return
     sys.modules[_BLAS] = types.ModuleType(_BLAS)
     try:
+        from numba.core.registry import cpu_target
+
         cpu_target.target_context.refresh()
+    except Exception:  # noqa: BLE001 - another numba: start the target the usual way, later
+        pass
     finally:
         sys.modules.pop(_BLAS, None)
 
