@@ -77,8 +77,8 @@ class Scores:
     surface_area: float
     #: share of M_2's sum carried by the worst 0.1 % of surface area
     M_2_top_share: float
-    #: faces scored (degenerate-UV faces are left out unless strict)
-    n_faces: int
+    #: faces scored (zero-UV-area faces are left out unless strict)
+    n_scored: int
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -276,7 +276,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         sander_Linf=sander_linf,
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
-        n_faces=n,
+        n_scored=n,
     )
 
 
@@ -309,7 +309,7 @@ def _scene_from(domains, whole, domain_texels):
     texels = np.asarray(domain_texels, dtype=np.float64)
 
     def total(name):
-        vals = [getattr(d, name) for d in domains if d.n_faces]
+        vals = [getattr(d, name) for d in domains if d.n_scored]
         return float(np.sum(vals)) if vals else math.nan
 
     m = {name: total(name) for name in ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99")}
@@ -333,7 +333,7 @@ def _scene_from(domains, whole, domain_texels):
         sander_Linf=whole.sander_Linf,
         surface_area=area,
         M_2_top_share=whole.M_2_top_share,
-        n_faces=whole.n_faces,
+        n_scored=whole.n_scored,
     )
 
 
@@ -457,7 +457,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         sander_Linf=sander_linf,
         surface_area=total_area,
         M_2_top_share=top,
-        n_faces=n,
+        n_scored=n,
     )
 
 

@@ -100,7 +100,9 @@ def test_degenerate_uv_faces_are_flagged_and_strict_makes_m_infinite():
     mesh = make_uvmesh(v, f, uv, ft)
     r = sampeff.score(mesh, texture_size=(8, 8))
     assert r.defects["n_degenerate_uv"] == 1
-    assert math.isfinite(r.scores.M_inf) and r.scores.n_faces == 2
+    assert math.isfinite(r.scores.M_inf) and r.scores.n_scored == 2
+    doc = r.to_dict()
+    assert doc["n_faces"] == 3 and doc["n_scored"] == 2  # the file's faces, and those scored
     r = sampeff.score(mesh, texture_size=(8, 8), strict=True)
     assert math.isinf(r.scores.M_inf) and r.scores.density_min == 0.0
 
