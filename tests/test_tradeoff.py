@@ -49,15 +49,14 @@ def test_tradeoff_rows_compare_each_method_with_exact_float64():
 
 
 def test_tradeoff_command(tmp_path, capsys):
-    path = sampeff.io.save_mesh(seamed_mesh(2000), tmp_path / "m.glb") if hasattr(
-        sampeff, "io") else None  # fmt: skip
-    if path is None:
-        from sampeff.io import save_mesh
+    from sampeff.io import save_mesh
 
-        path = save_mesh(seamed_mesh(2000), tmp_path / "m.glb")
+    mesh = seamed_mesh(2000)
+    path = save_mesh(mesh, tmp_path / "m.glb")
     assert main(["tradeoff", path, "--json", "--repeat", "1"]) == EXIT_OK
     doc = json.loads(capsys.readouterr().out)
-    assert doc["n_faces"] == 2 * 32 * 32 - 0 or doc["n_faces"] > 0
+    assert doc["n_faces"] == mesh.n_faces
+    assert doc["reference"]["M_inf"] == pytest.approx(sampeff.score(path).scores.M_inf, rel=1e-12)
     assert {r["metric"] for r in doc["rows"]} == {"M_inf", "M_2"}
     assert main(["tradeoff", path, "--repeat", "1"]) == EXIT_OK
     out = capsys.readouterr().out
