@@ -13,6 +13,7 @@ array([2.])
 
 from .api import load, score, score_file, score_mesh
 from .errors import (
+    DegenerateMeshError,
     InvalidMeshError,
     MeshFormatError,
     MissingUVError,
@@ -27,6 +28,7 @@ from .stretch import FaceMetrics, face_metrics
 __version__ = "0.1.0"
 
 __all__ = [
+    "DegenerateMeshError",
     "FaceMetrics",
     "InvalidMeshError",
     "MeshFormatError",

@@ -14,8 +14,8 @@ import numpy as np
 
 from . import charts as _charts
 from . import score as _score
-from .errors import InvalidMeshError
-from .mesh import UVMesh
+from .errors import DegenerateMeshError, InvalidMeshError
+from .mesh import UVMesh, check_scorable_range
 from .report import Report, TextureReport
 from .stretch import face_metrics_by_texture
 
@@ -130,6 +130,23 @@ def _resolve_domain(mesh, domain, chart_labels):
     return "unit", reason, None, outside
 
 
+def _check_scorable(mesh, metrics, strict):
+    """Raise DegenerateMeshError when no face can be measured (DESIGN §3: zero-UV-area
+    faces are left out unless strict, zero-area faces carry no weight)."""
+    deg_uv, deg_3d = metrics.degenerate_uv_mask, metrics.degenerate_3d_mask
+    measured = ~deg_3d if strict else ~(deg_uv | deg_3d)
+    if measured.any():
+        return
+    n_uv, n_3d = int(deg_uv.sum()), int(deg_3d.sum())
+    if mesh.n_faces == 0:
+        raise DegenerateMeshError(f"{mesh.source}: nothing to score: the mesh has no faces")
+    hint = "; strict mode counts zero-UV-area faces as infinitely stretched" if n_uv else ""
+    raise DegenerateMeshError(
+        f"{mesh.source}: nothing to score: all {mesh.n_faces} faces are degenerate "
+        f"({n_3d} of zero 3D area, {n_uv} of zero UV area){hint}"
+    )
+
+
 def score_mesh(
     mesh: UVMesh,
     *,
@@ -180,6 +197,15 @@ def score_mesh(
     Returns
     -------
     Report
+
+    Raises
+    ------
+    DegenerateMeshError
+        No face has both a positive 3D area and a positive UV area (in strict
+        mode: a positive 3D area): nothing can be measured.
+    InvalidMeshError
+        Bad options (domain, lattice, density), or coordinates outside the range
+        float64 scoring handles (:func:`sampeff.mesh.check_scorable_range`).
     """
     from .lattice import sampling_lattice
 
@@ -191,6 +217,7 @@ def score_mesh(
     if density is not None and not (float(density) > 0 and math.isfinite(float(density))):
         raise InvalidMeshError(f"density: expected a positive number, got {density!r}")
 
+    check_scorable_range(mesh)
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
     t = time.perf_counter()
@@ -198,6 +225,7 @@ def score_mesh(
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, sizes, mesh.face_texture, basis
     )
     timings["face_metrics"] = time.perf_counter() - t
+    _check_scorable(mesh, metrics, strict)
     tick(1, stages)
 
     t = time.perf_counter()

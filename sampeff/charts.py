@@ -11,6 +11,7 @@ face whose orientation differs from its chart's majority is a *fold-over*.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -273,6 +274,27 @@ class Coverage(NamedTuple):
 _RASTER_CHUNK = 2_000_000
 
 
+def _candidate_chunks(keep, count):
+    """``(face, offset)`` of the candidate pixel tests of faces ``keep``, about
+    ``_RASTER_CHUNK`` at a time; a face with more candidates is split, so memory
+    stays bounded whatever the size of a triangle."""
+    small = keep[count[keep] <= _RASTER_CHUNK]
+    cum = np.cumsum(count[small])
+    start = 0
+    while start < len(small):
+        stop = int(np.searchsorted(cum, (cum[start - 1] if start else 0) + _RASTER_CHUNK))
+        stop = max(stop, start + 1)
+        idx = small[start:stop]
+        start = stop
+        c = count[idx]
+        yield np.repeat(idx, c), np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+    for f in keep[count[keep] > _RASTER_CHUNK].tolist():
+        n = int(count[f])
+        for first in range(0, n, _RASTER_CHUNK):
+            offs = np.arange(first, min(first + _RASTER_CHUNK, n))
+            yield np.full(offs.size, f), offs
+
+
 def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
     """Rasterize UV triangles over the unit domain (wrapping) and measure overlap.
 
@@ -291,6 +313,12 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
     Returns
     -------
     Coverage
+        All NaN (and resolution 0) when even a 16×16 grid needs more than
+        ``max_candidates`` tests (UVs wrapping over ~10^5 tiles or more): the
+        overlap and the utilization are then unknown.  Layouts that wrap over
+        many tiles get a coarser grid (at most about 64 tests per pixel), and
+        tests run in chunks, so time and memory stay bounded whatever the
+        size of the triangles.
 
     Examples
     --------
@@ -310,8 +338,12 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
         span = np.maximum(hi - lo + 1, 0)
         count = span[:, 0] * span[:, 1]
-        if count.sum() <= max_candidates or res <= 16:
+        total = int(count.sum())
+        # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
+        if total <= max_candidates and (total <= 64 * res * res + 16 * len(p) or res <= 16):
             break
+        if res <= 16:  # wrapping over ~10^5 tiles or more: overlaps not measured
+            return Coverage(covered=math.nan, overlap=math.nan, multiplicity=math.nan, resolution=0)
         res //= 2
     hits = np.zeros(res * res, dtype=np.int64)
     # CCW orientation for the edge functions
@@ -321,24 +353,14 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
     flip = area < 0
     p[flip] = p[flip][:, [0, 2, 1]]
     keep = np.flatnonzero((area != 0) & (count > 0))
-    cum = np.cumsum(count[keep])
-    start = 0
-    while start < len(keep):
-        stop = int(np.searchsorted(cum, (cum[start - 1] if start else 0) + _RASTER_CHUNK))
-        stop = max(stop, start + 1)
-        idx = keep[start:stop]
-        start = stop
-        c = count[idx]
-        tri = np.repeat(np.arange(len(idx)), c)
-        offs = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
-        w = span[idx, 0][tri]
-        px = lo[idx, 0][tri] + offs % w
-        py = lo[idx, 1][tri] + offs // w
+    for face, offs in _candidate_chunks(keep, count):
+        w = span[face, 0]
+        px = lo[face, 0] + offs % w
+        py = lo[face, 1] + offs // w
         cx, cy = px + 0.5, py + 0.5
-        inside = np.ones(len(tri), dtype=bool)
-        pt = p[idx]
+        inside = np.ones(len(face), dtype=bool)
         for k in range(3):
-            a, b = pt[:, k][tri], pt[:, (k + 1) % 3][tri]
+            a, b = p[face, k], p[face, (k + 1) % 3]
             dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
             e = dx * (cy - a[:, 1]) - dy * (cx - a[:, 0])
             top_left = (dy < 0) | ((dy == 0) & (dx < 0))

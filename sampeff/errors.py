@@ -9,6 +9,7 @@ __all__ = [
     "SampeffError",
     "InvalidMeshError",
     "MissingUVError",
+    "DegenerateMeshError",
     "MeshFormatError",
     "MethodFailedError",
     "SampeffWarning",
@@ -32,6 +33,12 @@ class MissingUVError(InvalidMeshError):
     """The mesh has no texture coordinates (nothing to score)."""
 
     code = "missing_uv"
+
+
+class DegenerateMeshError(InvalidMeshError):
+    """Every face is degenerate (zero 3D or UV area): there is nothing to score."""
+
+    code = "degenerate_mesh"
 
 
 class MeshFormatError(SampeffError, ValueError):

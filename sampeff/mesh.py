@@ -15,12 +15,27 @@ import numpy as np
 from .errors import InvalidMeshError, MissingUVError
 
 __all__ = [
+    "MAX_COORDINATE",
+    "MIN_SCALE",
+    "MAX_UV_COORDINATE",
     "Texture",
     "UVMesh",
     "check_points",
     "check_index_array",
     "make_uvmesh",
+    "check_scorable_range",
 ]
+
+
+#: largest |vertex coordinate| accepted: scores multiply up to four lengths (3D area · Γ²),
+#: which stays finite in float64 up to about 1e75
+MAX_COORDINATE = 1e60
+#: smallest largest-|vertex coordinate| of a mesh that is not all zeros: below it squared
+#: texel-space lengths underflow float64
+MIN_SCALE = 1e-60
+#: largest |texture coordinate| accepted (in texture repeats): tile numbers and wrapped
+#: positions stay exact in int64 / float64 far beyond any real layout
+MAX_UV_COORDINATE = 1e12
 
 
 @dataclass(frozen=True)
@@ -283,3 +298,43 @@ def make_uvmesh(
         n_faces_without_uv=int(n_faces_without_uv),
         notes=tuple(notes),
     )
+
+
+def check_scorable_range(mesh: UVMesh) -> None:
+    """Check that a mesh's coordinates are in the range scoring can handle in float64.
+
+    Loaders keep any finite value; scoring needs vertex coordinates within
+    :data:`MAX_COORDINATE` (and, unless all zero, some of magnitude
+    :data:`MIN_SCALE` or more) and texture coordinates within
+    :data:`MAX_UV_COORDINATE`.  Scores are scale-invariant or scale as a power
+    of the length, so a mesh outside this range only needs rescaling.
+
+    Raises
+    ------
+    InvalidMeshError
+        The first vertex or texture coordinate out of range, or a mesh too small.
+
+    Examples
+    --------
+    >>> m = make_uvmesh([[0, 0, 0], [1e300, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    >>> check_scorable_range(m)
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidMeshError: <arrays>: vertices[1] = [1e+300, 0.0, 0.0] is out of range: expected |values| <= 1e+60 (rescale the mesh); bad rows: 1
+    """
+    for name, arr, limit in (
+        ("vertices", mesh.vertices, MAX_COORDINATE),
+        ("uv", mesh.uv, MAX_UV_COORDINATE),
+    ):
+        if arr.size and np.abs(arr).max() > limit:
+            bad = np.flatnonzero((np.abs(arr) > limit).any(axis=1))
+            raise InvalidMeshError(
+                f"{mesh.source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range: "
+                f"expected |values| <= {limit:g} (rescale the mesh); bad rows: {bad.size}"
+            )
+    scale = float(np.abs(mesh.vertices).max(initial=0.0))
+    if 0.0 < scale < MIN_SCALE:
+        raise InvalidMeshError(
+            f"{mesh.source}: vertices: expected coordinates of magnitude {MIN_SCALE:g} or more, "
+            f"got none above {scale:g} (squared lengths underflow float64; rescale the mesh)"
+        )

@@ -390,9 +390,9 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     a3 = table["area_3d"][mask]
     if not mask.any() or not utilization > 0:
         return math.nan, math.nan
-    w = a3 / a3.sum()
-    g2 = table["gamma_rms"][mask] ** 2
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        w = a3 / a3.sum()  # NaN on a domain of zero surface area: no optimum then
+        g2 = table["gamma_rms"][mask] ** 2
         m_inf = float((gmax * gmax * area).sum() / utilization / sample_area)
         m_2 = float(np.nansum(np.sqrt(area * w * g2)) ** 2 / utilization / sample_area)
     return m_inf, m_2

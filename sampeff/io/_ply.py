@@ -124,6 +124,8 @@ def _header(data: bytes, src: str):
         elif key == "element":
             if len(words) != 3 or not words[2].isdigit():
                 raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
+            if any(el.name == words[1] for el in elements):
+                raise MeshFormatError(f"{src}:{n}: element {words[1]!r} defined twice")
             elements.append(_Element(words[1], int(words[2])))
         elif key == "property":
             if not elements:
@@ -139,6 +141,11 @@ def _header(data: bytes, src: str):
                 prop = _Property(words[2], _TYPES[words[1]])
             else:
                 raise MeshFormatError(f"{src}:{n}: bad property line {raw.strip()!r}")
+            if any(q.name == prop.name for q in elements[-1].props):
+                raise MeshFormatError(
+                    f"{src}:{n}: property {prop.name!r} defined twice in element "
+                    f"{elements[-1].name!r}"
+                )
             elements[-1].props.append(prop)
         elif key in ("comment", "obj_info"):
             comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
@@ -193,13 +200,13 @@ def _read_binary_element(data, pos, el, endian, src):
         if p.count_code is None:
             fields.append((p.name, np.dtype(p.code).newbyteorder(endian)))
         else:
-            fields.append((f"{p.name}#n", np.dtype(p.count_code).newbyteorder(endian)))
+            fields.append((f"{p.name} n", np.dtype(p.count_code).newbyteorder(endian)))
             item = np.dtype(p.code).newbyteorder(endian)
             fields.append((p.name, item, (lengths.get(p.name, 0),)))
     dtype = np.dtype(fields)
     if pos + dtype.itemsize * el.count <= len(data):
         rec = np.frombuffer(data, dtype, el.count, pos)
-        if all((rec[f"{p.name}#n"] == lengths.get(p.name, 0)).all() for p in lists):
+        if all((rec[f"{p.name} n"] == lengths.get(p.name, 0)).all() for p in lists):
             values = {}
             for p in el.props:
                 if p.count_code is None:
