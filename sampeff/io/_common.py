@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import os
+import stat
 import tempfile
 import threading
 import warnings
@@ -17,16 +18,109 @@ import numpy as np
 from ..errors import MeshFormatError
 from ..mesh import Texture
 
-__all__ = ["write_atomic"]
+__all__ = ["MAX_FILE_BYTES", "max_file_bytes", "read_bytes", "read_head", "write_atomic"]
 
 
-def read_bytes(path) -> bytes:
-    """The whole file, or a clear error: missing file, directory, unreadable."""
-    path = os.fspath(path)
-    if os.path.isdir(path):
+#: largest file sampeff reads, in bytes, unless the environment variable
+#: ``SAMPEFF_MAX_FILE_BYTES`` says otherwise: parsing takes a few times the file's size
+#: in memory, so a larger file is refused before any byte is read
+MAX_FILE_BYTES = 4 << 30
+#: bytes a text file's head and tail are checked for NUL before the whole file is read
+_SNIFF = 1 << 16
+
+
+def max_file_bytes() -> int:
+    """:data:`MAX_FILE_BYTES`, or ``SAMPEFF_MAX_FILE_BYTES`` when that is set."""
+    env = os.environ.get("SAMPEFF_MAX_FILE_BYTES", "").strip()
+    if not env:
+        return MAX_FILE_BYTES
+    try:
+        value = int(float(env))
+    except ValueError:
+        raise MeshFormatError(
+            f"SAMPEFF_MAX_FILE_BYTES: expected a number of bytes, got {env!r}"
+        ) from None
+    return value
+
+
+def _size(n: int) -> str:
+    for unit, step in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= step:
+            return f"{n / step:.1f} {unit}"
+    return f"{n} bytes"
+
+
+def _checked_size(path: str, limit=None) -> int:
+    """Bytes to read from ``path``: a regular file within the size limit, or a clear error."""
+    st = os.stat(path)  # FileNotFoundError / PermissionError name the path
+    if stat.S_ISDIR(st.st_mode):
         raise MeshFormatError(f"{path}: is a directory, expected a mesh file")
+    if not stat.S_ISREG(st.st_mode):
+        raise MeshFormatError(
+            f"{path}: expected a regular file, got a device, pipe or socket"
+        )
+    size = st.st_size if limit is None else min(st.st_size, limit)
+    cap = max_file_bytes()
+    if size > cap:
+        raise MeshFormatError(
+            f"{path}: expected at most {_size(cap)} (SAMPEFF_MAX_FILE_BYTES={cap}), got "
+            f"{_size(size)} ({size} bytes); set SAMPEFF_MAX_FILE_BYTES to read larger files"
+        )
+    return size
+
+
+def _nul_error(path, offset, text):
+    return MeshFormatError(
+        f"{path}: byte {offset}: expected a text {text} file, got binary data (a NUL byte)"
+    )
+
+
+def read_bytes(path, *, text=None, limit=None) -> bytes:
+    """The whole file (or its first ``limit`` bytes), or a clear error.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    text : str, optional
+        Name of the text format the file must be (``"OBJ"``...): a NUL byte
+        anywhere is an error.  The first and last 64 KiB are checked before
+        the rest is read, so binary garbage or a sparse file fails at once.
+    limit : int, optional
+        Read at most this many bytes (containers that declare their length).
+
+    Raises
+    ------
+    FileNotFoundError, PermissionError
+        No such file, or no right to read it.
+    MeshFormatError
+        A directory, a device or pipe, a file larger than :func:`max_file_bytes`,
+        or a NUL byte in a text file.
+    """
+    path = os.fspath(path)
+    size = _checked_size(path, limit)
     with open(path, "rb") as fh:  # FileNotFoundError / PermissionError name the path
-        return fh.read()
+        if text is not None and size > 2 * _SNIFF:
+            for at in (0, size - _SNIFF):
+                fh.seek(at)
+                nul = fh.read(_SNIFF).find(b"\0")
+                if nul >= 0:
+                    raise _nul_error(path, at + nul, text)
+            fh.seek(0)
+        data = fh.read(size) if limit is not None else fh.read()
+    if text is not None:
+        nul = data.find(b"\0")
+        if nul >= 0:
+            raise _nul_error(path, nul, text)
+    return data
+
+
+def read_head(path, n: int) -> bytes:
+    """The first ``n`` bytes of a file (fewer if it is shorter), with the checks of
+    :func:`read_bytes`."""
+    path = os.fspath(path)
+    _checked_size(path, n)
+    with open(path, "rb") as fh:
+        return fh.read(n)
 
 
 # --------------------------------------------------------------------------- textures

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, group_textures, read_bytes, write_staged
+from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
 
 __all__ = ["load_gltf", "save_glb"]
 
@@ -91,7 +91,18 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     src = os.fspath(path)
     if not isinstance(uv_set, int) or uv_set < 0:
         raise ValueError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
-    return _GltfReader(read_bytes(src), src, uv_set).mesh()
+    return _GltfReader(_read_gltf_bytes(src), src, uv_set).mesh()
+
+
+def _read_gltf_bytes(src: str) -> bytes:
+    """A GLB up to the length its header declares (bytes after it are never read), or a
+    text glTF whole; garbage in a ``.glb`` fails on its first 12 bytes."""
+    head = read_head(src, 12)
+    if head[:4] == _GLB_MAGIC or src.lower().endswith(".glb"):
+        if len(head) < 12 or head[:4] != _GLB_MAGIC:
+            return head  # _parse_glb says what is wrong
+        return read_bytes(src, limit=max(12, struct.unpack_from("<I", head, 8)[0]))
+    return read_bytes(src, text="glTF JSON")
 
 
 def _parse_glb(data: bytes, src: str):
@@ -275,7 +286,8 @@ class _GltfReader:
                 file = os.path.join(self.folder, urllib.parse.unquote(uri))
                 if not os.path.isfile(file):
                     raise MeshFormatError(f"{self.src}: {label}: file {uri!r} not found ({file})")
-                data = read_bytes(file)
+                # only the declared bytes: a huge or sparse .bin costs nothing more
+                data = read_bytes(file, limit=self._field(buf, "byteLength", "int", label))
         need = self._field(buf, "byteLength", "int", label, len(data))
         if len(data) < need:
             raise MeshFormatError(

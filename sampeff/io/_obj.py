@@ -116,7 +116,7 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
         )
-    return _ObjReader(read_bytes(src), src).mesh()
+    return _ObjReader(read_bytes(src, text="OBJ"), src).mesh()
 
 
 class _LineNumbers:
@@ -636,7 +636,15 @@ class _ObjReader:
                 if path in seen:
                     continue
                 seen.add(path)
-                for mat, image in _parse_mtl(path).items():
+                try:
+                    materials = _parse_mtl(path)
+                except (OSError, MeshFormatError) as err:  # the mesh is still fine
+                    reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+                    notes.append(
+                        f"material library {name!r} unreadable ({reason}): texture sizes unknown"
+                    )
+                    continue
+                for mat, image in materials.items():
                     library.setdefault(mat, (image, os.path.dirname(path)))
         return library, notes
 
@@ -666,7 +674,7 @@ def _image_ref(material, image, folder):
 
 def _parse_mtl(path) -> dict[str, str | None]:
     """``{material: map_Kd file name or None}`` of one MTL file."""
-    data = read_bytes(path)
+    data = read_bytes(path, text="MTL")
     if data.startswith(_BOM):
         data = data[3:]
     data = re.sub(rb"\\\r?\n", b" ", data)

@@ -19,7 +19,14 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, write_staged
+from ._common import (
+    MaterialRef,
+    fan_triangles,
+    group_textures,
+    read_bytes,
+    read_head,
+    write_staged,
+)
 
 __all__ = ["load_ply", "save_ply"]
 
@@ -29,6 +36,8 @@ _TYPES = {
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }  # fmt: skip
+#: bytes read first: a PLY header must end within them to bound the body read
+_HEAD_BYTES = 1 << 16
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 _UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
 _FACE_LISTS = ("vertex_indices", "vertex_index")
@@ -99,10 +108,41 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
         )
-    data = read_bytes(src)
+    data = _read_ply_bytes(src)
     fmt, elements, comments, body = _header(data, src)
     values = _read_body(data, body, fmt, elements, src)
     return _assemble(values, elements, comments, src)
+
+
+def _read_ply_bytes(src: str) -> bytes:
+    """The bytes of a PLY file that its header can account for.
+
+    Garbage fails on the first bytes; an ascii body must be text (no NUL); a
+    binary body is read only up to the most its declared elements can take
+    (list lengths at their type's maximum), so trailing bytes, however many,
+    are never read.
+    """
+    head = read_head(src, _HEAD_BYTES)
+    if not head.startswith(b"ply"):
+        raise MeshFormatError(f"{src}: not a PLY file (it does not start with 'ply')")
+    if re.search(rb"(?:^|\n)end_header[ \t]*\r?\n", head) is None:
+        return read_bytes(src)  # a header longer than the head: read it all
+    fmt, elements, _, body = _header(head, src)
+    if fmt == "ascii":
+        return read_bytes(src, text="ascii PLY")
+    most = body
+    for el in elements:
+        row = 0
+        for p in el.props:
+            item = np.dtype(p.code).itemsize
+            if p.count_code is None:
+                row += item
+                continue
+            count = np.dtype(p.count_code)
+            longest = np.iinfo(count).max if count.kind in "iu" else 1 << 62
+            row += count.itemsize + longest * item
+        most += row * el.count
+    return read_bytes(src, limit=most)
 
 
 def _header(data: bytes, src: str):
