@@ -18,11 +18,16 @@ __all__ = [
     "triangle_areas",
     "uv_signed_area",
     "DEGENERATE_RTOL",
+    "COORDINATE_NOISE",
 ]
 
 #: a triangle is degenerate when |e1 × e2| <= DEGENERATE_RTOL · |e1| · |e2|
 #: (about 45 ulps: below that, the area is rounding noise of the corner values)
 DEGENERATE_RTOL = 1e-14
+#: ... or when |e1 × e2| <= COORDINATE_NOISE · R · (|e1| + |e2|), R the largest |coordinate|
+#: of its corners: an area that rounding the coordinates to float64 can make or unmake
+#: (a sliver between pole vertices that differ by 1e-17, a UV edge of one ulp)
+COORDINATE_NOISE = 4 * 2.0**-52
 
 
 class FaceJacobians(NamedTuple):
@@ -72,6 +77,13 @@ def face_texel_scale(n_faces, texture_size):
 def _columns(points, index):
     """Structure-of-arrays gather: corner k of every face, per coordinate."""
     return [[points[index[:, k], d] for d in range(points.shape[1])] for k in range(3)]
+
+
+def _largest_abs(columns):
+    out = np.abs(columns[0])
+    for c in columns[1:]:
+        np.maximum(out, np.abs(c), out=out)
+    return out
 
 
 def uv_signed_area(uv, uv_faces, texture_size=(1.0, 1.0)):
@@ -129,7 +141,13 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     Notes
     -----
     With 3D edges ``E3 = [p1-p0, p2-p0]`` and texel edges ``E2 = [q1-q0, q2-q0]``,
-    ``J = E3 · E2⁻¹``; ``E2⁻¹`` is written out with the 2×2 adjugate.  The
+    ``J = E3 · E2⁻¹``; ``E2⁻¹`` is written out with the 2×2 adjugate.  A triangle
+    (3D, or in texel units) is degenerate when its doubled area ``|e1 × e2|`` is
+    at most ``DEGENERATE_RTOL · |e1| |e2|`` (its angle is rounding noise) or at
+    most ``COORDINATE_NOISE · R · (|e1| + |e2|)`` with ``R`` the largest
+    |coordinate| of its corners (its area is rounding noise of its coordinates:
+    pole vertices that differ by 1e-17 make no triangle).  Both tests are
+    invariant under scaling.  The
     gathers are one coordinate at a time (structure of arrays), which is
     several times faster than ``vertices[faces]``.
 
@@ -158,15 +176,24 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     d2s, d2t = (s2 - s0) * scale[:, 0], (t2 - t0) * scale[:, 1]
 
     det = d1s * d2t - d1t * d2s
-    uv_norms = np.sqrt(d1s * d1s + d1t * d1t) * np.sqrt(d2s * d2s + d2t * d2t)
-    degenerate_uv = ~(np.abs(det) > DEGENERATE_RTOL * uv_norms)
+    n1, n2 = np.sqrt(d1s * d1s + d1t * d1t), np.sqrt(d2s * d2s + d2t * d2t)
+    r_uv = _largest_abs([s0 * scale[:, 0], t0 * scale[:, 1], s1 * scale[:, 0],
+                         t1 * scale[:, 1], s2 * scale[:, 0], t2 * scale[:, 1]])  # fmt: skip
+    degenerate_uv = ~(
+        (np.abs(det) > DEGENERATE_RTOL * (n1 * n2))
+        & (np.abs(det) > COORDINATE_NOISE * r_uv * (n1 + n2))
+    )
 
     cross = np.stack(
         [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
     )
     cross_norm = np.sqrt((cross * cross).sum(axis=0))
-    norms_3d = np.sqrt((e1 * e1).sum(axis=0)) * np.sqrt((e2 * e2).sum(axis=0))
-    degenerate_3d = ~(cross_norm > DEGENERATE_RTOL * norms_3d)
+    n1, n2 = np.sqrt((e1 * e1).sum(axis=0)), np.sqrt((e2 * e2).sum(axis=0))
+    r_3d = _largest_abs([x0, y0, z0, x1, y1, z1, x2, y2, z2])
+    degenerate_3d = ~(
+        (cross_norm > DEGENERATE_RTOL * (n1 * n2))
+        & (cross_norm > COORDINATE_NOISE * r_3d * (n1 + n2))
+    )
 
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_det = np.where(degenerate_uv, np.nan, 1.0 / np.where(degenerate_uv, 1.0, det))

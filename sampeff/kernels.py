@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .jacobian import DEGENERATE_RTOL
+from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL
 from .lattice import MAX_REDUCTION_STEPS
 
 __all__ = ["fused_face_metrics"]
@@ -71,6 +71,7 @@ def _reduce(ux, uy, uz, vx, vy, vz):
 def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, out):
     n = faces.shape[0]
     rtol = DEGENERATE_RTOL
+    noise = COORDINATE_NOISE
     l00, l01, l10, l11 = basis[0, 0], basis[0, 1], basis[1, 0], basis[1, 1]
     inf = np.inf
     nan = np.nan
@@ -86,16 +87,21 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
         d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
         d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
         det = d1s * d2t - d1t * d2s
-        uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
-        deg_uv = not (abs(det) > rtol * uvn)
+        u1 = math.sqrt(d1s * d1s + d1t * d1t)
+        u2 = math.sqrt(d2s * d2s + d2t * d2t)
+        r_uv = max(abs(s0 * w), abs(t0 * h), abs(uv[g1, 0] * w), abs(uv[g1, 1] * h),
+                   abs(uv[g2, 0] * w), abs(uv[g2, 1] * h))  # fmt: skip
+        deg_uv = not (abs(det) > rtol * (u1 * u2) and abs(det) > noise * r_uv * (u1 + u2))
         cx = e1y * e2z - e1z * e2y
         cy = e1z * e2x - e1x * e2z
         cz = e1x * e2y - e1y * e2x
         cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-        n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
-            e2x * e2x + e2y * e2y + e2z * e2z
-        )
-        deg_3d = not (cn > rtol * n3)
+        n1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+        n2 = math.sqrt(e2x * e2x + e2y * e2y + e2z * e2z)
+        r_3d = max(abs(x0), abs(y0), abs(z0), abs(vertices[f1, 0]), abs(vertices[f1, 1]),
+                   abs(vertices[f1, 2]), abs(vertices[f2, 0]), abs(vertices[f2, 1]),
+                   abs(vertices[f2, 2]))  # fmt: skip
+        deg_3d = not (cn > rtol * (n1 * n2) and cn > noise * r_3d * (n1 + n2))
         out[8, i] = 0.5 * cn
         out[9, i] = 0.5 * det
         out[10, i] = 1.0 if (deg_uv and not deg_3d) else 0.0

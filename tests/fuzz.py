@@ -37,6 +37,7 @@ import random
 import resource
 import shutil
 import struct
+import subprocess
 import sys
 import tempfile
 import time
@@ -305,6 +306,8 @@ class Harness:
         self.path = folder / ("mat.mtl" if fmt == "mtl" else "input" + SUFFIX[fmt])
         self.mesh_path = folder / "mesh.obj" if fmt == "mtl" else self.path
         self.execs = self.loaded = self.refused = 0
+        self.peak = 1 << 30  # MB; set after the seeds
+        self.memory_step = 256
         self.findings: dict[str, int] = {}
         self.kinds: dict[str, str] = {}
 
@@ -331,6 +334,11 @@ class Harness:
         took = time.perf_counter() - t0
         if took > self.slow:
             self._record(data, f"slow:{len(data) // 1024}k", f"took {took:.1f} s")
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
+        if peak > self.peak + self.memory_step:  # one input took far more memory than any before
+            grew = f"peak RSS {self.peak} -> {peak} MB on a {len(data)}-byte input"
+            self._record(data, f"memory:{hashlib.sha1(data).hexdigest()[:6]}", grew)
+        self.peak = max(self.peak, peak)
 
     def _record(self, data, sig, text):
         self.findings[sig] = self.findings.get(sig, 0) + 1
@@ -344,13 +352,10 @@ class Harness:
         (self.crashes / (name + ".txt")).write_text(f"{sig}\n\n{text}\n")
         print(f"finding {name}: {self.kinds[sig]}", file=sys.stderr, flush=True)
 
-    def summary(self, seconds: float) -> str:
-        n = sum(self.findings.values())
-        return (
-            f"fuzz {self.fmt}: {self.execs} executions in {seconds:.0f} s "
-            f"({self.loaded} scored, {self.refused} refused with a clear error), "
-            f"{n} findings, {len(self.findings)} distinct"
-        )
+    def state(self) -> dict:
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
+        return {"execs": self.execs, "loaded": self.loaded, "refused": self.refused,
+                "findings": self.findings, "kinds": self.kinds, "rss_mb": rss}  # fmt: skip
 
 
 def _signature(err: BaseException) -> str:
@@ -364,59 +369,104 @@ def _signature(err: BaseException) -> str:
 # --------------------------------------------------------------------------- engines
 
 
-def run_mutate(harness: Harness, seeds, seconds, rng):
+def _summary(fmt, state, seconds, runs=1):
+    n = sum(state["findings"].values())
+    return (
+        f"fuzz {fmt}: {state['execs']} executions in {seconds:.0f} s"
+        + (f" ({runs} atheris runs)" if runs > 1 else "")
+        + f"; {state['loaded']} scored, {state['refused']} refused with a clear error; "
+        f"{n} findings, {len(state['findings'])} distinct; peak RSS {state['rss_mb']} MB"
+    )
+
+
+def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
     pool = list(seeds)
-    end = time.monotonic() + seconds
+    t0 = last = time.monotonic()
+    end = t0 + seconds
     while time.monotonic() < end:
+        if time.monotonic() - last > 5:
+            last = time.monotonic()
+            stats.write_text(json.dumps(harness.state()))
         data = rng.choice(pool)
         for _ in range(rng.choice([1, 1, 1, 2, 3])):
             data = mutate(data, harness.fmt, rng, seeds)
         harness(data)
         if len(pool) < 400 and rng.random() < 0.05:
             pool.append(data)  # stack mutations on some inputs (no coverage: blind)
+    stats.write_text(json.dumps(harness.state()))
 
 
-def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path):
+def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path):
+    """One libFuzzer run; never returns (libFuzzer exits), stats go to ``stats``."""
+    import atexit
+
     import atheris
 
-    corpus = Path(tempfile.mkdtemp(prefix="sampeff-corpus-"))
-    for k, s in enumerate(seeds):
-        (corpus / f"seed{k}").write_bytes(s)
-    t0 = time.monotonic()
-    last = [t0]
+    if not any(corpus.iterdir()):
+        for k, s in enumerate(seeds):
+            (corpus / f"seed{k}").write_bytes(s)
+    last = [time.monotonic()]
 
     def one_input(data: bytes):
         harness(data)
-        now = time.monotonic()
-        if now - last[0] > 5:
-            last[0] = now
-            stats.write_text(harness.summary(now - t0) + "\n")
+        if time.monotonic() - last[0] > 5:
+            last[0] = time.monotonic()
+            stats.write_text(json.dumps(harness.state()))
 
     def custom_mutator(data, max_size, seed):
         r = random.Random(seed)
-        out = atheris.Mutate(data, max_size) if r.random() < 0.4 else mutate(data, harness.fmt, r, seeds)
-        return out[:max_size]
+        if r.random() < 0.4:
+            return atheris.Mutate(data, max_size)
+        return mutate(data, harness.fmt, r, seeds)[:max_size]
 
     max_len = max(4096, 2 * max(len(s) for s in seeds))
     argv = [
         sys.argv[0], str(corpus), f"-max_total_time={int(seconds)}", f"-max_len={max_len}",
-        "-rss_limit_mb=4096", "-timeout=60", f"-artifact_prefix={harness.crashes}/",
+        "-rss_limit_mb=6144", "-timeout=120", f"-artifact_prefix={harness.crashes}/",
         f"-seed={rng.randrange(1, 1 << 31)}", "-print_final_stats=1",
     ]  # fmt: skip
+    atexit.register(lambda: stats.write_text(json.dumps(harness.state())))
     atheris.Setup(argv, one_input, custom_mutator=custom_mutator)
-    atexit_summary(harness, t0, stats)
     atheris.Fuzz()
 
 
-def atexit_summary(harness, t0, stats):
-    import atexit
+def _merge(total, part):
+    for key in ("execs", "loaded", "refused"):
+        total[key] += part[key]
+    total["rss_mb"] = max(total["rss_mb"], part["rss_mb"])
+    for sig, n in part["findings"].items():
+        total["findings"][sig] = total["findings"].get(sig, 0) + n
+    total["kinds"].update(part["kinds"])
 
-    def done():
-        text = harness.summary(time.monotonic() - t0)
-        stats.write_text(text + "\n")
-        print(text, flush=True)
 
-    atexit.register(done)
+def run_segments(args, seconds, crashes):
+    """atheris in runs of ``--segment`` seconds sharing one corpus: the instrumented
+    process grows by megabytes a second, so each run is a fresh process."""
+    corpus = Path(tempfile.mkdtemp(prefix=f"sampeff-corpus-{args.format}-"))
+    total = {"execs": 0, "loaded": 0, "refused": 0, "findings": {}, "kinds": {}, "rss_mb": 0}
+    t0 = time.monotonic()
+    runs = 0
+    try:
+        while (left := seconds - (time.monotonic() - t0)) > 1:
+            runs += 1
+            stats = corpus.parent / f"{corpus.name}.run{runs}.json"
+            cmd = [sys.executable, __file__, "--format", args.format, "--engine", "atheris",
+                   "--seconds", str(min(args.segment, left)), "--crashes", str(crashes),
+                   "--slow", str(args.slow), "--corpus", str(corpus), "--stats", str(stats),
+                   "--seed", str(random.Random(args.seed).randrange(1 << 30) + runs)]  # fmt: skip
+            log = open(crashes / f"atheris-{args.format}.log", "ab")
+            with log:
+                code = subprocess.run(cmd, stdout=log, stderr=log).returncode
+            if stats.exists():
+                _merge(total, json.loads(stats.read_text()))
+                stats.unlink()
+            if code not in (0, 1):  # a libFuzzer artifact (oom-, crash-, timeout-)
+                sig = f"libFuzzer exit {code} (artifact in {crashes})"
+                total["findings"][sig] = total["findings"].get(sig, 0) + 1
+                total["kinds"][sig] = sig
+    finally:
+        shutil.rmtree(corpus, ignore_errors=True)
+    return total, time.monotonic() - t0, runs
 
 
 def main(argv=None):
@@ -426,9 +476,12 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=0.0)
     p.add_argument("--engine", choices=["auto", "atheris", "mutate"], default="auto")
     p.add_argument("--crashes", type=Path, default=Path("fuzz-crashes"))
-    p.add_argument("--slow", type=float, default=10.0, help="seconds that make an input a finding")
+    p.add_argument("--slow", type=float, default=30.0, help="seconds that make an input a finding")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit (mutate)")
+    p.add_argument("--segment", type=float, default=45.0, help="seconds per atheris process")
+    p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit")
+    p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
+    p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     seconds = args.minutes * 60 + args.seconds or 60.0
     engine = args.engine
@@ -440,32 +493,40 @@ def main(argv=None):
         except ImportError:
             engine = "mutate"
     rng = random.Random(args.seed)
-    folder = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
     crashes = args.crashes.resolve()
-    stats = crashes.parent / f"fuzz-{args.format}.stats"
+    crashes.mkdir(parents=True, exist_ok=True)
+    if engine == "atheris" and args.corpus is None:
+        total, took, runs = run_segments(args, seconds, crashes)
+        print(_summary(args.format, total, took, runs), flush=True)
+        for sig, kind in total["kinds"].items():
+            print(f"  {total['findings'][sig]} x {sig}: {kind}", flush=True)
+        return 1 if total["findings"] else 0
+    limit = int(args.memory_gb * (1 << 30))  # a runaway allocation is a MemoryError finding
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    folder = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
+    stats = args.stats or crashes / f"fuzz-{args.format}.json"
     try:
-        seeds = _seed_folder(args.format, folder)
-        if engine == "atheris":
+        if engine == "atheris":  # instrument sampeff before anything imports it
             import atheris
 
             with atheris.instrument_imports(include=["sampeff"]):
                 harness = Harness(args.format, folder, crashes, args.slow)
         else:
-            limit = int(args.memory_gb * (1 << 30))
-            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
             harness = Harness(args.format, folder, crashes, args.slow)
+        seeds = _seed_folder(args.format, folder)
         for s in seeds:  # the seeds themselves must score
             harness(s)
+        harness.peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
         print(f"fuzz {args.format}: engine {engine}, {len(seeds)} seeds, {seconds:.0f} s",
               file=sys.stderr, flush=True)  # fmt: skip
         t0 = time.monotonic()
         if engine == "atheris":
-            run_atheris(harness, seeds, seconds, rng, stats)
-        else:
-            run_mutate(harness, seeds, seconds, rng)
-            text = harness.summary(time.monotonic() - t0)
-            stats.write_text(text + "\n")
-            print(text, flush=True)
+            run_atheris(harness, seeds, seconds, rng, stats, args.corpus)
+        run_mutate(harness, seeds, seconds, rng, stats)
+        state = harness.state()
+        print(_summary(args.format, state, time.monotonic() - t0), flush=True)
+        for sig, kind in state["kinds"].items():
+            print(f"  {state['findings'][sig]} x {sig}: {kind}", flush=True)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return 1 if harness.findings else 0

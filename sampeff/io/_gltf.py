@@ -141,7 +141,7 @@ def _parse_glb(data: bytes, src: str):
 def _parse_json(text: bytes, src: str):
     try:
         doc = json.loads(text.decode("utf-8-sig"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+    except (UnicodeDecodeError, ValueError, RecursionError) as err:  # JSONDecodeError, too big
         raise MeshFormatError(f"{src}: invalid glTF JSON ({err})") from None
     if not isinstance(doc, dict):
         raise MeshFormatError(f"{src}: invalid glTF JSON (expected an object)")

@@ -36,6 +36,8 @@ _CHUNK = 1 << 22
 #: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
 _NUMBA_MIN_BYTES = 24 << 20
 _BOM = b"\xef\xbb\xbf"
+#: face indices of this magnitude or more are out of range for any file (int64-safe bound)
+_HUGE_INDEX = 10**18
 _BLANK_V = bytes.maketrans(b"v", b" ")
 _BLANK_VT = bytes.maketrans(b"vt", b"  ")
 _BLANK_F = bytes.maketrans(b"f", b" ")
@@ -204,6 +206,8 @@ def _parse_faces(block: bytes, off: np.ndarray):
         return None
     vals = _fromstring(block.translate(_BLANK_FS), np.int64)
     if vals is None or vals.size != number.size or not vals.all():
+        return None
+    if ((vals >= _HUGE_INDEX) | (vals <= -_HUGE_INDEX)).any():  # maybe saturated: slow path
         return None
     first = np.searchsorted(number, corner)
     k = np.diff(first, append=number.size)
@@ -493,6 +497,12 @@ class _ObjReader:
                         f"{where}: cannot parse corner {w.decode(errors='replace')!r} "
                         "(expected v, v/vt, v/vt/vn or v//vn with integer indices)"
                     )
+                for digits, what in ((m.group(1), "vertex"), (m.group(2), "texture coordinate")):
+                    if digits is not None and len(digits.lstrip(b"-")) > 18:  # >= 10^18
+                        raise InvalidMeshError(
+                            f"{where}: {what} index {digits.decode()[:40]} out of range "
+                            "(expected |index| < 10^18)"
+                        )
                 v, vt = int(m.group(1)), m.group(2)
                 if v == 0:
                     raise InvalidMeshError(f"{where}: vertex index 0 (OBJ indices start at 1)")

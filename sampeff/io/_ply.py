@@ -110,6 +110,12 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         )
     data = _read_ply_bytes(src)
     fmt, elements, comments, body = _header(data, src)
+    for el in elements:  # every row of an element with properties takes a byte or more
+        if el.props and el.count > len(data) - body:
+            raise MeshFormatError(
+                f"{src}: element {el.name!r}: expected at most {len(data) - body} rows (the "
+                f"bytes after the header), got {el.count} declared"
+            )
     values = _read_body(data, body, fmt, elements, src)
     return _assemble(values, elements, comments, src)
 
@@ -162,7 +168,7 @@ def _header(data: bytes, src: str):
                 raise MeshFormatError(f"{src}:{n}: unknown PLY format {raw.strip()!r}")
             fmt = _FORMATS[words[1]] or "ascii"
         elif key == "element":
-            if len(words) != 3 or not words[2].isdigit():
+            if len(words) != 3 or not re.fullmatch(r"[0-9]{1,18}", words[2]):
                 raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
             if any(el.name == words[1] for el in elements):
                 raise MeshFormatError(f"{src}:{n}: element {words[1]!r} defined twice")
@@ -235,6 +241,8 @@ def _read_binary_element(data, pos, el, endian, src):
                 raise _truncated(el, 0, src)
             lengths[p.name] = _list_length(np.frombuffer(data, count_dt, 1, cur)[0], el, 0, src)
             cur += count_dt.itemsize + lengths[p.name] * np.dtype(p.code).itemsize
+            if cur > len(data):  # the first row's lists alone run past the end
+                raise _truncated(el, 0, src)
     fields = []
     for p in el.props:
         if p.count_code is None:
