@@ -307,7 +307,7 @@ class Harness:
         self.mesh_path = folder / "mesh.obj" if fmt == "mtl" else self.path
         self.execs = self.loaded = self.refused = 0
         self.peak = 1 << 30  # MB; set after the seeds
-        self.memory_step = 256
+        self.memory_step = 512  # the UV rasterizer alone may take ~300 MB (chunked)
         self.findings: dict[str, int] = {}
         self.kinds: dict[str, str] = {}
 
