@@ -24,9 +24,11 @@ __all__ = [
 #: a triangle is degenerate when |e1 × e2| <= DEGENERATE_RTOL · |e1| · |e2|
 #: (about 45 ulps: below that, the area is rounding noise of the corner values)
 DEGENERATE_RTOL = 1e-14
-#: ... or when |e1 × e2| <= COORDINATE_NOISE · R · (|e1| + |e2|), R the largest |coordinate|
-#: of its corners: an area that rounding the coordinates to float64 can make or unmake
-#: (a sliver between pole vertices that differ by 1e-17, a UV edge of one ulp)
+#: a 3D triangle is also degenerate when |e1 × e2| <= COORDINATE_NOISE · R · (|e1| + |e2|),
+#: R the largest |coordinate| of its corners: an area that rounding the coordinates to
+#: float64 can make or unmake (a sliver between pole vertices that differ by 1e-17).  UV
+#: triangles keep the relative test only: a UV sliver is a layout defect to report, and an
+#: exactly given UV triangle sheared 1e12 times is still scored exactly
 COORDINATE_NOISE = 4 * 2.0**-52
 
 
@@ -43,6 +45,10 @@ class FaceJacobians(NamedTuple):
     degenerate_uv_mask: np.ndarray
     #: (n_faces,) True where the 3D triangle has zero area up to rounding
     degenerate_3d_mask: np.ndarray
+    #: (n_faces, 3, 2) 3D edges ``[p1 - p0, p2 - p0]`` (``jacobian = edges @ inverse(uv_edges)``)
+    edges: np.ndarray | None = None
+    #: (n_faces, 2, 2) texel-space edges ``[q1 - q0, q2 - q0]``, in columns
+    uv_edges: np.ndarray | None = None
 
 
 def face_texel_scale(n_faces, texture_size):
@@ -143,11 +149,11 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     With 3D edges ``E3 = [p1-p0, p2-p0]`` and texel edges ``E2 = [q1-q0, q2-q0]``,
     ``J = E3 · E2⁻¹``; ``E2⁻¹`` is written out with the 2×2 adjugate.  A triangle
     (3D, or in texel units) is degenerate when its doubled area ``|e1 × e2|`` is
-    at most ``DEGENERATE_RTOL · |e1| |e2|`` (its angle is rounding noise) or at
-    most ``COORDINATE_NOISE · R · (|e1| + |e2|)`` with ``R`` the largest
-    |coordinate| of its corners (its area is rounding noise of its coordinates:
-    pole vertices that differ by 1e-17 make no triangle).  Both tests are
-    invariant under scaling.  The
+    at most ``DEGENERATE_RTOL · |e1| |e2|`` (its angle is rounding noise); a 3D
+    triangle also when it is at most ``COORDINATE_NOISE · R · (|e1| + |e2|)``
+    with ``R`` the largest |coordinate| of its corners (its area is rounding
+    noise of its coordinates: pole vertices that differ by 1e-17 make no
+    triangle).  Both tests are invariant under scaling.  The
     gathers are one coordinate at a time (structure of arrays), which is
     several times faster than ``vertices[faces]``.
 
@@ -176,13 +182,8 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     d2s, d2t = (s2 - s0) * scale[:, 0], (t2 - t0) * scale[:, 1]
 
     det = d1s * d2t - d1t * d2s
-    n1, n2 = np.sqrt(d1s * d1s + d1t * d1t), np.sqrt(d2s * d2s + d2t * d2t)
-    r_uv = _largest_abs([s0 * scale[:, 0], t0 * scale[:, 1], s1 * scale[:, 0],
-                         t1 * scale[:, 1], s2 * scale[:, 0], t2 * scale[:, 1]])  # fmt: skip
-    degenerate_uv = ~(
-        (np.abs(det) > DEGENERATE_RTOL * (n1 * n2))
-        & (np.abs(det) > COORDINATE_NOISE * r_uv * (n1 + n2))
-    )
+    uv_norms = np.sqrt(d1s * d1s + d1t * d1t) * np.sqrt(d2s * d2s + d2t * d2t)
+    degenerate_uv = ~(np.abs(det) > DEGENERATE_RTOL * uv_norms)
 
     cross = np.stack(
         [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
@@ -207,4 +208,6 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
         area_3d=0.5 * cross_norm,
         degenerate_uv_mask=degenerate_uv,
         degenerate_3d_mask=degenerate_3d,
+        edges=np.stack([e1.T, e2.T], axis=2),
+        uv_edges=np.stack([np.stack([d1s, d1t], axis=1), np.stack([d2s, d2t], axis=1)], axis=2),
     )

@@ -37,33 +37,49 @@ def _two_product(a, b):
 
 
 @njit(cache=True)
-def _reduce(ux, uy, uz, vx, vy, vz):
-    """Gauss reduction of the 3D lattice {n u + m v}; returns (|u_red|², |u_red × v_red|)."""
+def _reduce_coef(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z):
+    """Gauss reduction of the lattice {n E a + m E b} made on the coefficients a, b
+    (:func:`sampeff.lattice.reduce_coefficients`); returns the reduced a, b."""
+    ux, uy, uz = e1x * a0 + e2x * a1, e1y * a0 + e2y * a1, e1z * a0 + e2z * a1
+    vx, vy, vz = e1x * b0 + e2x * b1, e1y * b0 + e2y * b1, e1z * b0 + e2z * b1
     uu = ux * ux + uy * uy + uz * uz
     vv = vx * vx + vy * vy + vz * vz
     if vv < uu:
-        ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+        a0, a1, b0, b1, ux, uy, uz, vx, vy, vz = b0, b1, a0, a1, vx, vy, vz, ux, uy, uz
         uu, vv = vv, uu
     if uu > 0.0 and math.isfinite(uu) and math.isfinite(vv):
         for _ in range(MAX_REDUCTION_STEPS):
             mu = np.rint((ux * vx + uy * vy + uz * vz) / uu)
             if mu == 0.0:
                 break
-            p, e = _two_product(mu, ux)
-            vx = (vx - p) - e
-            p, e = _two_product(mu, uy)
-            vy = (vy - p) - e
-            p, e = _two_product(mu, uz)
-            vz = (vz - p) - e
+            p, e = _two_product(mu, a0)
+            b0 = (b0 - p) - e
+            p, e = _two_product(mu, a1)
+            b1 = (b1 - p) - e
+            vx, vy, vz = e1x * b0 + e2x * b1, e1y * b0 + e2y * b1, e1z * b0 + e2z * b1
             vv = vx * vx + vy * vy + vz * vz
             if vv < uu:
-                ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+                a0, a1, b0, b1, ux, uy, uz, vx, vy, vz = b0, b1, a0, a1, vx, vy, vz, ux, uy, uz
                 uu, vv = vv, uu
             else:
                 break
+    return a0, a1, b0, b1
+
+
+@njit(cache=True)
+def _lattice_reduce(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z, det):
+    """(|u|², |u × v|) of a reduced basis u, v of {n E a + m E b} / det."""
+    a0, a1, b0, b1 = _reduce_coef(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z)
+    ux, uy, uz = (e1x * a0 + e2x * a1) / det, (e1y * a0 + e2y * a1) / det, (
+        e1z * a0 + e2z * a1
+    ) / det
+    vx, vy, vz = (e1x * b0 + e2x * b1) / det, (e1y * b0 + e2y * b1) / det, (
+        e1z * b0 + e2z * b1
+    ) / det
     cx = uy * vz - uz * vy
     cy = uz * vx - ux * vz
     cz = ux * vy - uy * vx
+    uu = min(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz)  # reduced up to rounding
     return uu, math.sqrt(cx * cx + cy * cy + cz * cz)
 
 
@@ -87,11 +103,8 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
         d1s, d1t = (uv[g1, 0] - s0) * w, (uv[g1, 1] - t0) * h
         d2s, d2t = (uv[g2, 0] - s0) * w, (uv[g2, 1] - t0) * h
         det = d1s * d2t - d1t * d2s
-        u1 = math.sqrt(d1s * d1s + d1t * d1t)
-        u2 = math.sqrt(d2s * d2s + d2t * d2t)
-        r_uv = max(abs(s0 * w), abs(t0 * h), abs(uv[g1, 0] * w), abs(uv[g1, 1] * h),
-                   abs(uv[g2, 0] * w), abs(uv[g2, 1] * h))  # fmt: skip
-        deg_uv = not (abs(det) > rtol * (u1 * u2) and abs(det) > noise * r_uv * (u1 + u2))
+        uvn = math.sqrt(d1s * d1s + d1t * d1t) * math.sqrt(d2s * d2s + d2t * d2t)
+        deg_uv = not (abs(det) > rtol * uvn)
         cx = e1y * e2z - e1z * e2y
         cy = e1z * e2x - e1x * e2z
         cz = e1x * e2y - e1y * e2x
@@ -142,13 +155,17 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
             out[6, i] = nan
             out[7, i] = 0.0
             continue
-        uu, tau = _reduce(sx, sy, sz, tx, ty, tz)
+        # the lattice J L Z² = E3 adj(E2) L Z² / det, reduced on the coefficients
+        # adj(E2) L first: no accuracy lost to shear in texel space
+        uu, tau = _lattice_reduce(d2t, -d1t, -d2s, d1s, e1x, e1y, e1z, e2x, e2y, e2z, det)
         if rect:
             gamma = tau / math.sqrt(uu)
         else:
-            px, py, pz = sx * l00 + tx * l10, sy * l00 + ty * l10, sz * l00 + tz * l10
-            qx, qy, qz = sx * l01 + tx * l11, sy * l01 + ty * l11, sz * l01 + tz * l11
-            uu_l, tau_l = _reduce(px, py, pz, qx, qy, qz)
+            uu_l, tau_l = _lattice_reduce(
+                d2t * l00 + -d2s * l10, -d1t * l00 + d1s * l10,
+                d2t * l01 + -d2s * l11, -d1t * l01 + d1s * l11,
+                e1x, e1y, e1z, e2x, e2y, e2z, det,
+            )  # fmt: skip
             gamma = tau_l / math.sqrt(uu_l)
         lam1 = math.sqrt(0.5 * ((a + c) + math.hypot(a - c, 2.0 * b)))
         lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0

@@ -23,6 +23,7 @@ __all__ = [
     "lattice_bound_factor",
     "shortest_vector_length",
     "reduce_basis",
+    "reduce_coefficients",
     "MAX_REDUCTION_STEPS",
 ]
 
@@ -176,6 +177,76 @@ def reduce_basis(u, v):
         # a step that did not produce a shorter vector leaves |u.v| <= |u|^2/2: done
         active = active[shorter]
     return u, v, n_steps
+
+
+def _mapped(edges, c):
+    """``edges[i] @ c[i]`` for every lattice: (n, d, 2) × (n, 2) -> (n, d)."""
+    return edges[:, :, 0] * c[:, :1] + edges[:, :, 1] * c[:, 1:]
+
+
+def reduce_coefficients(cu, cv, edges):
+    """Gauss reduction of the lattices ``{n E cu + m E cv}``, carried out on the coefficients.
+
+    Parameters
+    ----------
+    cu, cv : (n, 2) float arrays
+        Coefficients of the two generators in the columns of ``edges``.
+    edges : (n, d, 2) float array
+        The map from coefficients to vectors (a face's two 3D edges).
+
+    Returns
+    -------
+    cu, cv : (n, 2) float64 arrays
+        Coefficients of a reduced basis of the same lattice: ``E cu`` is a
+        shortest nonzero vector.
+
+    Notes
+    -----
+    The same steps as :func:`reduce_basis`, but each subtraction
+    ``cv - round(·) cu`` is made (exactly, by Dekker's two-product) on the
+    coefficients instead of on the mapped vectors: when the coefficients are
+    exact (a UV triangle with texel-aligned corners, sheared 1e12 times), the
+    reduced ones are too, and the short vectors ``E c`` are then formed with
+    one rounding instead of from a difference of huge rounded products.
+
+    Examples
+    --------
+    A texel lattice sheared by 10^12, on a 3D triangle of edges (1, 0.1, 0) and (0.3, 1, 0):
+
+    >>> e = np.array([[[1.0, 0.3], [0.1, 1.0], [0.0, 0.0]]])
+    >>> cu, cv = reduce_coefficients([[1.0, 0.0]], [[-1e12, 1.0]], e)
+    >>> cu.tolist(), cv.tolist()
+    ([[1.0, 0.0]], [[0.0, 1.0]])
+    """
+    cu = np.array(cu, dtype=np.float64, ndmin=2, copy=True)
+    cv = np.array(cv, dtype=np.float64, ndmin=2, copy=True)
+    edges = np.asarray(edges, dtype=np.float64)
+    wu, wv = _mapped(edges, cu), _mapped(edges, cv)
+    uu = np.einsum("ij,ij->i", wu, wu)
+    vv = np.einsum("ij,ij->i", wv, wv)
+    swap = vv < uu
+    cu[swap], cv[swap] = cv[swap].copy(), cu[swap].copy()
+    uu[swap], vv[swap] = vv[swap], uu[swap].copy()
+    active = np.flatnonzero((uu > 0) & np.isfinite(uu) & np.isfinite(vv))
+    for _ in range(MAX_REDUCTION_STEPS):
+        if active.size == 0:
+            break
+        e, ca, cb = edges[active], cu[active], cv[active]
+        wa, wb = _mapped(e, ca), _mapped(e, cb)
+        mu = np.rint(np.einsum("ij,ij->i", wa, wb) / uu[active])
+        moving = mu != 0
+        active, e, ca, cb, mu = active[moving], e[moving], ca[moving], cb[moving], mu[moving]
+        cb = _sub_multiple(cb, mu, ca)
+        wb = _mapped(e, cb)
+        vvb = np.einsum("ij,ij->i", wb, wb)
+        uua = uu[active]
+        shorter = vvb < uua
+        cu[active] = np.where(shorter[:, None], cb, ca)
+        cv[active] = np.where(shorter[:, None], ca, cb)
+        uu[active] = np.where(shorter, vvb, uua)
+        vv[active] = np.where(shorter, uua, vvb)
+        active = active[shorter]
+    return cu, cv
 
 
 def shortest_vector_length(u, v):

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .jacobian import face_jacobians
-from .lattice import lattice_bound_factor, reduce_basis, sampling_lattice
+from .lattice import lattice_bound_factor, reduce_basis, reduce_coefficients, sampling_lattice
 
 __all__ = [
     "FaceMetrics",
@@ -319,6 +319,26 @@ def face_metrics_by_texture(
     return _metrics_from_jacobians(fj, basis)
 
 
+def _lattice_bases(fj, ok, basis):
+    """Bases of the lattices ``J L Z²`` of faces ``ok``, reduced before they are formed.
+
+    ``J = E3 E2⁻¹ = E3 adj(E2) / det``: the lattice is ``E3`` applied to the
+    coefficient lattice ``adj(E2) L Z²``, which is Gauss-reduced first
+    (:func:`sampeff.lattice.reduce_coefficients`), so a UV triangle sheared
+    1e12 times in texel space loses no accuracy to cancellation.
+    """
+    e, d = fj.edges[ok], fj.uv_edges[ok]
+    adj = np.empty_like(d)  # [[d2t, -d2s], [-d1t, d1s]]
+    adj[:, 0, 0], adj[:, 0, 1] = d[:, 1, 1], -d[:, 0, 1]
+    adj[:, 1, 0], adj[:, 1, 1] = -d[:, 1, 0], d[:, 0, 0]
+    c = adj if basis is None else adj @ basis
+    cu, cv = reduce_coefficients(c[:, :, 0], c[:, :, 1], e)
+    det = 2.0 * fj.uv_area[ok]
+    wu = (e[:, :, 0] * cu[:, :1] + e[:, :, 1] * cu[:, 1:]) / det[:, None]
+    wv = (e[:, :, 0] * cv[:, :1] + e[:, :, 1] * cv[:, 1:]) / det[:, None]
+    return np.stack([wu, wv], axis=2)
+
+
 def _metrics_from_jacobians(fj, basis):
     jac = fj.jacobian
     deg_3d = fj.degenerate_3d_mask
@@ -341,11 +361,9 @@ def _metrics_from_jacobians(fj, basis):
 
     jo = jac[ok]
     is_rect = np.array_equal(basis, np.eye(2))
-    if is_rect:
-        gamma[ok], tau[ok] = _stretch_and_area(jo, None)
-    else:
-        _, tau[ok] = _stretch_and_area(jo, None)
-        gamma[ok], _ = _stretch_and_area(jo, basis)
+    gamma[ok], tau[ok] = _stretch_and_area(_lattice_bases(fj, ok, None), None)
+    if not is_rect:
+        gamma[ok], _ = _stretch_and_area(_lattice_bases(fj, ok, basis), None)
     sig = singular_values(jo, tau[ok])
     lam1[ok], lam2[ok] = sig[:, 0], sig[:, 1]
     iso[ok] = sig[:, 1] / sig[:, 0]
