@@ -34,6 +34,9 @@ _N_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
 _MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
           5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}  # fmt: skip
 _DRACO = "KHR_draco_mesh_compression"
+#: elements an accessor without a bufferView (all zeros, maybe sparse) may declare: its
+#: count is not backed by any data, so it is bounded (2^24: 400 MB as float64 VEC3)
+_MAX_ZERO_ELEMENTS = 1 << 24
 #: extensions that change how geometry is stored: without them the file cannot be read
 _GEOMETRY_EXTENSIONS = {"EXT_meshopt_compression", "KHR_meshopt_compression"}
 
@@ -343,6 +346,11 @@ class _GltfReader:
         offset = self._field(acc, "byteOffset", "int", where, 0)
         if "bufferView" in acc:
             arr = self._strided(acc["bufferView"], offset, count, code, n_comp, where)
+        elif count > _MAX_ZERO_ELEMENTS:  # no data backs the count: bound it
+            raise MeshFormatError(
+                f"{self.src}: {where}: expected at most {_MAX_ZERO_ELEMENTS} elements in an "
+                f"accessor without a bufferView (zeros), got count {count}"
+            )
         else:
             arr = np.zeros((count, n_comp), dtype=code)
         sparse = self._field(acc, "sparse", "dict", where)
