@@ -343,7 +343,7 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         if total <= max_candidates and (total <= 64 * res * res + 16 * len(p) or res <= 16):
             break
         if res <= 16:  # wrapping over ~10^5 tiles or more: overlaps not measured
-            return Coverage(covered=math.nan, overlap=math.nan, multiplicity=math.nan, resolution=0)
+            return Coverage(math.nan, math.nan, math.nan, resolution=0)
         res //= 2
     hits = np.zeros(res * res, dtype=np.int64)
     # CCW orientation for the edge functions

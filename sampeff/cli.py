@@ -15,7 +15,10 @@ import click
 
 from . import __version__
 
-__all__ = ["main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL"]
+__all__ = [
+    "main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
+]  # fmt: skip
 
 #: every file scored, every gate passed
 EXIT_OK = 0
@@ -27,6 +30,8 @@ EXIT_USAGE = 2
 EXIT_INPUT = 3
 #: an internal error (a bug): please report it; --debug shows the traceback
 EXIT_INTERNAL = 4
+#: interrupted (Ctrl-C): outputs are written whole or not at all, so none is left half-written
+EXIT_INTERRUPTED = 130
 
 EXIT_CODES_HELP = (
     "\b\nExit codes:\n"
@@ -34,7 +39,8 @@ EXIT_CODES_HELP = (
     f"  {EXIT_QUALITY}  quality gate failed (--fail-below, or --strict with defects)\n"
     f"  {EXIT_USAGE}  usage error\n"
     f"  {EXIT_INPUT}  bad input file (the others of a batch are still scored)\n"
-    f"  {EXIT_INTERNAL}  internal error"
+    f"  {EXIT_INTERNAL}  internal error\n"
+    f"  {EXIT_INTERRUPTED}  interrupted (no partial output is left)"
 )
 
 #: subcommand name -> (module, attribute), imported on first use
@@ -444,7 +450,13 @@ def report_command(
 def main(argv=None):
     """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
     try:
-        cli.main(args=argv, prog_name="sampeff", standalone_mode=True)
+        code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
+    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort)
+        click.echo("sampeff: interrupted", err=True)
+        return EXIT_INTERRUPTED
+    except click.exceptions.ClickException as err:  # usage errors
+        err.show()
+        return err.exit_code
     except SystemExit as exc:
         code = exc.code
         if code is None:
@@ -452,7 +464,7 @@ def main(argv=None):
         elif not isinstance(code, int):
             code = EXIT_USAGE
         return code
-    return EXIT_OK
+    return code if isinstance(code, int) else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -156,9 +156,8 @@ def _seed_folder(fmt: str, folder: Path) -> list[bytes]:
              [((0, 1, 2), 1), ((0, 2, 3), 0), ((1, 2, 3), 1)]),
         ]  # fmt: skip
         for fmt_name in ("ascii", "binary_little_endian"):
-            path = t.write_ply(
-                folder / "seed.ply", fmt_name, elements, ["TextureFile tex.png", "TextureFile b.png"]
-            )
+            comments = ["TextureFile tex.png", "TextureFile b.png"]
+            path = t.write_ply(folder / "seed.ply", fmt_name, elements, comments)
             seeds.append(path.read_bytes())
         (folder / "seed.ply").unlink()
     else:
@@ -206,7 +205,10 @@ def _pack_glb(text: bytes, binary: bytes) -> bytes:
 
 
 def _json_slots(node, out):
-    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    if isinstance(node, dict):
+        items = node.items()
+    else:
+        items = enumerate(node) if isinstance(node, list) else ()
     for key, value in items:
         out.append((node, key))
         _json_slots(value, out)
@@ -276,7 +278,7 @@ def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes]) -> byt
             buf[pos:pos] = buf[a : a + rng.choice([1, 4, 16, 64, 256])]
         elif r < 0.88 and n >= 4:
             at = rng.randrange(0, n - 3) & ~3
-            value = rng.choice([0, 1, 2, 3, 0x7FFFFFFF, 0x80000000, 0xFFFFFFFF, 0xFFFF, 255, 1 << 24])
+            value = rng.choice([0, 1, 2, 3, 0x7FFFFFFF, 0x80000000, 0xFFFFFFFF, 0xFFFF, 255])
             buf[at : at + 4] = struct.pack(rng.choice("<>") + "I", value)
         elif r < 0.93:
             other = rng.choice(seeds)

@@ -286,7 +286,7 @@ def test_bad_input_is_one_line_on_stderr_and_exit_3(bad, capsys):
     assert lines[0].startswith("sampeff: ") and path.name in lines[0]
     assert "Traceback" not in err and "internal error" not in err
     if case.error is not PermissionError:  # OSErrors print strerror only
-        assert re.search(case.message, lines[0]) or re.search(case.message.split(": ", 1)[-1], lines[0])
+        assert re.search(case.message, lines[0]), (case.message, lines[0])
 
 
 def test_bad_input_json_document(bad, capsys):

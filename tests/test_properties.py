@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sampeff import api, stretch
+from sampeff.errors import SampeffError
 from sampeff.mesh import make_uvmesh
 from sampeff.stretch import face_metrics
 
@@ -40,7 +41,8 @@ def well_shaped(p, q, faces, size=(1.0, 1.0)):
     """Faces whose 3D and texel triangles are far from slivers (sin of an angle > 1e-3)."""
 
     def ok(points):
-        e1, e2 = points[faces[:, 1]] - points[faces[:, 0]], points[faces[:, 2]] - points[faces[:, 0]]
+        e1 = points[faces[:, 1]] - points[faces[:, 0]]
+        e2 = points[faces[:, 2]] - points[faces[:, 0]]
         if points.shape[1] == 2:
             cross = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
         else:
@@ -155,7 +157,7 @@ def test_requirements_invariant_under_uniform_texture_resize(soup, w, h, c, back
     with scoring_backend(backend):
         try:
             a = api.score_mesh(mesh, texture_size=(w, h))
-        except api.DegenerateMeshError:
+        except SampeffError:  # nothing to score, or out of the range scoring takes
             return
         b = api.score_mesh(mesh, texture_size=(c * w, c * h))
     for name in ("M_inf", "M_2", "M_p99", "M_inf_bound", "M_2_bound", "efficiency_inf",

@@ -314,7 +314,10 @@ class _Staged:
     def open(self, path) -> BinaryIO:
         path = os.path.abspath(os.fspath(path))
         folder, name = os.path.split(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+        except OSError as err:  # name the file asked for, not the temporary one
+            raise type(err)(err.errno, err.strerror, path) from None
         self._items.append((tmp, path))
         return os.fdopen(fd, "wb")
 
@@ -324,7 +327,10 @@ class _Staged:
         for tmp, _ in self._items:
             os.chmod(tmp, 0o666 & ~umask)
         for tmp, path in self._items:
-            os.replace(tmp, path)
+            try:
+                os.replace(tmp, path)
+            except OSError as err:
+                raise type(err)(err.errno, err.strerror, path) from None
         self._items.clear()
 
     def discard(self):
@@ -347,9 +353,14 @@ def write_staged(writers: Sequence[tuple[object, Callable[[BinaryIO], None]]]):
     try:
         for path, callback in writers:
             with staged.open(path) as fh:
-                callback(fh)
-                fh.flush()
-                os.fsync(fh.fileno())
+                try:
+                    callback(fh)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                except OSError as err:  # disk full...: say which output, not the input
+                    if err.filename is not None or err.errno is None:
+                        raise
+                    raise type(err)(err.errno, err.strerror, os.fspath(path)) from err
         staged.commit()
     except BaseException:
         staged.discard()
