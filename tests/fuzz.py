@@ -315,8 +315,15 @@ class Harness:
 
     def __call__(self, data: bytes):
         self.execs += 1
+        default = self._obj._NUMBA_MIN_BYTES
         if self.fmt == "obj":  # both engines
             self._obj._NUMBA_MIN_BYTES = 0 if self.execs % 2 else 1 << 62
+        try:
+            self._run(data)
+        finally:
+            self._obj._NUMBA_MIN_BYTES = default
+
+    def _run(self, data: bytes):
         self.path.write_bytes(data)
         t0 = time.perf_counter()
         try:
@@ -481,7 +488,7 @@ def main(argv=None):
     p.add_argument("--slow", type=float, default=30.0, help="seconds that make an input a finding")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--segment", type=float, default=45.0, help="seconds per atheris process")
-    p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit")
+    p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit (0: none)")
     p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
     p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -503,8 +510,9 @@ def main(argv=None):
         for sig, kind in total["kinds"].items():
             print(f"  {total['findings'][sig]} x {sig}: {kind}", flush=True)
         return 1 if total["findings"] else 0
-    limit = int(args.memory_gb * (1 << 30))  # a runaway allocation is a MemoryError finding
-    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    if args.memory_gb > 0:  # a runaway allocation is a MemoryError finding
+        limit = int(args.memory_gb * (1 << 30))
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     folder = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
     stats = args.stats or crashes / f"fuzz-{args.format}.json"
     try:
