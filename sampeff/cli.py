@@ -165,6 +165,16 @@ def _scoring_options(func):
     return func
 
 
+def _same_file(a, b):
+    if os.path.abspath(a) == os.path.abspath(b):
+        return True
+    return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+
+
+def _stem(path):
+    return os.path.splitext(os.path.basename(path))[0]
+
+
 def _fail(path, err, debug):
     """Print one line about an error on ``path``; return the exit code it stands for."""
     from .errors import SampeffError
@@ -219,6 +229,15 @@ def score_command(
         raise click.UsageError("--per-face with several meshes needs {stem} in the file name")
     if per_face and os.path.splitext(per_face)[1].lower() not in (".npz", ".csv"):
         raise click.UsageError(f"--per-face: expected a .npz or .csv path, got {per_face!r}")
+    if per_face and len(meshes) > 1:  # one output per mesh: none may overwrite another's
+        seen = {}
+        for path in meshes:
+            out = os.path.abspath(per_face.replace("{stem}", _stem(path)))
+            if out in seen:
+                raise click.UsageError(
+                    f"--per-face: {seen[out]} and {path} would both write {out}"
+                )
+            seen[out] = path
     err_console = _stderr_console()
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
@@ -243,7 +262,7 @@ def score_command(
                     per_face=bool(per_face),
                 )  # fmt: skip
             if per_face:
-                out = per_face.replace("{stem}", os.path.splitext(os.path.basename(path))[0])
+                out = per_face.replace("{stem}", _stem(path))
                 suffix = os.path.splitext(out)[1].lower()
                 write_atomic(out, per_face_bytes(report.face_arrays, suffix))
             reports.append(report)
@@ -363,6 +382,8 @@ def show_command(
     """
     _check_suffix("--output", output, (".png",))
     _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
+    if export_colored and _same_file(export_colored, mesh):  # never overwrite the input
+        raise click.UsageError(f"--export-colored: {export_colored} is the input mesh")
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
     try:

@@ -137,6 +137,8 @@ BAD = [
         r"dir\.obj: is a directory, expected a mesh file"),
     Bad("fifo", "pipe.obj", lambda p: (os.mkfifo(p), p)[1], MeshFormatError,
         r"pipe\.obj: expected a regular file, got a device, pipe or socket"),
+    Bad("device", "zero.glb", lambda p: (p.symlink_to("/dev/zero"), p)[1], MeshFormatError,
+        r"zero\.glb: expected a regular file, got a device, pipe or socket"),
     Bad("unreadable", "locked.obj", text(GOOD), PermissionError, r"Permission denied",
         setup=lambda mp: mp.setattr(_common, "open", _denied, raising=False)),
     # ------------------------------------------------------------------ OBJ
@@ -287,6 +289,19 @@ def test_bad_input_is_one_line_on_stderr_and_exit_3(bad, capsys):
     assert "Traceback" not in err and "internal error" not in err
     if case.error is not PermissionError:  # OSErrors print strerror only
         assert re.search(case.message, lines[0]), (case.message, lines[0])
+
+
+@pytest.mark.parametrize("command", ["show", "report"])
+def test_bad_input_in_show_and_report_is_one_line_too(tmp_path, capsys, command):
+    picked = ("empty-obj", "garbage-glb", "obj-index-past-end", "obj-all-collinear", "ply-nan")
+    for case in (c for c in BAD if c.id in picked):
+        path = case.make(tmp_path / f"{case.id}-{case.name}")
+        out = tmp_path / ("p.png" if command == "show" else "r.html")
+        code = main([command, str(path), "-o", str(out)])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == EXIT_INPUT and len(err) == 1, err
+        assert err[0].startswith("sampeff: ") and path.name in err[0]
+        assert out.exists() == (command == "report")  # the page lists the error
 
 
 def test_bad_input_json_document(bad, capsys):

@@ -188,13 +188,31 @@ def test_ctrl_c_during_a_cli_write_exits_130_and_leaves_nothing(tmp_path, capsys
     assert only(out) == [] and only(tmp_path) == ["a.obj", "out"]
 
 
+def test_outputs_never_overwrite_an_input_or_each_other(tmp_path, capsys):
+    folder = inputs(tmp_path)
+    before = snapshot(folder)
+    (tmp_path / "x").mkdir()
+    (tmp_path / "x" / "a.ply").write_bytes((folder / "d.ply").read_bytes())
+    two = [str(folder / "d.ply"), str(tmp_path / "x" / "a.ply"), str(folder / "a.obj")]
+    assert main(["score", *two, "--per-face", str(tmp_path / "{stem}.npz")]) == 2
+    assert "would both write" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.npz"))
+    (folder / "link.ply").symlink_to(folder / "d.ply")
+    for target in (folder / "d.ply", folder / "link.ply"):
+        code = main(["show", str(folder / "d.ply"), "-o", str(tmp_path / "p.png"),
+                     "--export-colored", str(target)])  # fmt: skip
+        assert code == 2 and "is the input mesh" in capsys.readouterr().err
+    (folder / "link.ply").unlink()
+    assert snapshot(folder) == before and not (tmp_path / "p.png").exists()
+
+
 def test_batch_with_bad_files_scores_the_others(tmp_path, capsys):
     folder = inputs(tmp_path)
     (folder / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
-    (folder / "bad.glb").write_bytes(b"glTF\x02\0\0\0")
+    (folder / "worse.glb").write_bytes(b"glTF\x02\0\0\0")
     (folder / "empty.ply").write_bytes(b"")
     good = [folder / n for n in ("a.obj", "b.gltf", "c.glb", "d.ply")]
-    bad = [folder / n for n in ("bad.obj", "bad.glb", "empty.ply")]
+    bad = [folder / n for n in ("bad.obj", "worse.glb", "empty.ply")]
     order = [bad[0], good[0], good[1], bad[1], good[2], good[3], bad[2]]
     out = tmp_path / "out"
     out.mkdir()
