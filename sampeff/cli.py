@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import os
 import sys
 
@@ -104,6 +105,17 @@ def _parse_size(ctx, param, value):
     return w, h
 
 
+def _finite(value, *, positive=False):
+    """A number option's value checked: finite (and positive), else a usage error."""
+    if value is None:
+        return None
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise click.BadParameter(
+            f"expected a {'positive ' if positive else ''}finite number, got {value!r}"
+        )
+    return value
+
+
 def _show_progress(quiet, no_progress):
     return sys.stderr.isatty() and not (quiet or no_progress)
 
@@ -197,7 +209,7 @@ def _fail(path, err, debug):
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @_scoring_options
 @click.option(
-    "--density", type=float, metavar="RHO",
+    "--density", type=float, metavar="RHO", callback=lambda c, p, v: _finite(v, positive=True),
     help="Target texel density (texels per world unit): report the texture size it needs.",
 )  # fmt: skip
 @click.option("--pow2", is_flag=True, help="Round required texture sizes up to powers of two.")
@@ -205,7 +217,10 @@ def _fail(path, err, debug):
     "--per-face", "per_face", type=click.Path(dir_okay=False), metavar="OUT.npz|OUT.csv",
     help="Write per-face arrays; with several meshes, put {stem} in the name.",
 )  # fmt: skip
-@click.option("--fail-below", type=float, metavar="EFF", help="Exit 1 if efficiency_inf < EFF.")
+@click.option(
+    "--fail-below", type=float, metavar="EFF", callback=lambda c, p, v: _finite(v),
+    help="Exit 1 if efficiency_inf < EFF.",
+)  # fmt: skip
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def score_command(

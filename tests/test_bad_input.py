@@ -585,3 +585,16 @@ def test_batch_reports_every_bad_file_and_scores_the_others(tmp_path, capsys):
     assert [r["source"] for r in doc["results"]] == [str(good)]
     assert [e["path"] for e in doc["errors"]] == [str(p) for p in bads]
     assert len(err.strip().splitlines()) == len(bads)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--density", "nan"], "Invalid value for '--density': expected a positive finite number"),
+    (["--density", "0"], "expected a positive finite number, got 0.0"),
+    (["--fail-below", "inf"], "Invalid value for '--fail-below': expected a finite number"),
+    (["--texture-size", "0x4"], "expected positive sizes"),
+    (["--per-face", "out.txt"], "--per-face: expected a .npz or .csv path"),
+])  # fmt: skip
+def test_bad_options_are_usage_errors(tmp_path, capsys, args, message):
+    path = text(GOOD)(tmp_path / "good.obj")
+    assert main(["score", str(path), *args]) == 2
+    assert message in capsys.readouterr().err
