@@ -483,8 +483,29 @@ def report_command(
         sys.exit(code)
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # unwinds like Ctrl-C: temporary outputs are removed
+
+
 def main(argv=None):
-    """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
+    """Entry point of the ``sampeff`` command (and ``python -m sampeff``).
+
+    SIGTERM is handled like Ctrl-C while it runs: whatever was being written is
+    discarded (outputs appear whole or not at all) and the exit code is 130.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv):
     try:
         code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort)

@@ -225,3 +225,30 @@ def test_batch_with_bad_files_scores_the_others(tmp_path, capsys):
     for g in good:
         assert g.name in stdout
     np.testing.assert_equal(len((out / "a.csv").read_text().splitlines()), 2)
+
+
+def test_sigterm_during_a_write_leaves_nothing(tmp_path):
+    """``kill`` (SIGTERM) while an output is being written: exit 130, no file, no temporary.
+    Run in a child process, which sends itself the signal from inside the write."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "a.obj"
+    src.write_text(GOOD.replace("mtllib m.mtl\n", ""))
+    out = tmp_path / "out"
+    out.mkdir()
+    script = (
+        "import os, signal, sys\n"
+        "from sampeff.io import _common\n"
+        "from sampeff.cli import main\n"
+        "_common.os.fsync = lambda fd: os.kill(os.getpid(), signal.SIGTERM)\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script, "score", str(src), "--per-face", str(out / "f.npz"), "-q"],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    assert proc.returncode == EXIT_INTERRUPTED, proc.stderr
+    assert "sampeff: interrupted" in proc.stderr
+    assert only(out) == []
