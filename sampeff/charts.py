@@ -337,8 +337,9 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
         hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
         span = np.maximum(hi - lo + 1, 0)
-        count = span[:, 0] * span[:, 1]
-        total = int(count.sum())
+        # in float: a triangle over 10^9 tiles has more tests than int64 holds
+        total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
+        count = span[:, 0] * span[:, 1] if total <= max_candidates else None
         # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
         if total <= max_candidates and (total <= 64 * res * res + 16 * len(p) or res <= 16):
             break

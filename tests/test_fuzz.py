@@ -73,6 +73,9 @@ INLINE = {
                      InvalidMeshError, r"uv\[1\] = \[1e\+301, 0\.0\] is out of range"),
     "uv-wraps-1e9.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1150650714 0\nvt 0 1\n"
                          b"f 1/1 2/2 3/3\n", None, ""),
+    "uv-wraps-1e9-both-ways.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1062739850 1\n"
+                                   b"vt 0 -1063334100\nf 1/1 2/2 3/3\n", None, ""),  # int64
+    # overflow in the rasterizer's test count: 5.5 GB and minutes, now 3 ms
     "flat-material.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
                           b"usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 2/2 4/3\n", None, ""),
     "index-5000-digits.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/"
