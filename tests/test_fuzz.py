@@ -94,11 +94,13 @@ def test_inline_fuzz_findings(tmp_path, name):
     data, error, message = INLINE[name]
     path = tmp_path / name
     path.write_bytes(data)
+    t0 = time.perf_counter()
     if error is None:
         run(path)
     else:
         with pytest.raises(error, match=message):
             run(path)
+    assert time.perf_counter() - t0 < 10
 
 
 def test_glb_uv_beyond_range_is_refused_not_cast(tmp_path):
