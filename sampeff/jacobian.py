@@ -19,11 +19,16 @@ __all__ = [
     "uv_signed_area",
     "DEGENERATE_RTOL",
     "COORDINATE_NOISE",
+    "MAX_STRETCH",
 ]
 
 #: a triangle is degenerate when |e1 × e2| <= DEGENERATE_RTOL · |e1| · |e2|
 #: (about 45 ulps: below that, the area is rounding noise of the corner values)
 DEGENERATE_RTOL = 1e-14
+#: a UV triangle is also degenerate when an entry of its Jacobian exceeds MAX_STRETCH world
+#: units per texel: it is then ~1e-70 of its 3D triangle's size, and squares of the stretch
+#: (and areas times them) would overflow float64; like a zero UV area, Γ = ∞
+MAX_STRETCH = 1e70
 #: a 3D triangle is also degenerate when |e1 × e2| <= COORDINATE_NOISE · R · (|e1| + |e2|),
 #: R the largest |coordinate| of its corners: an area that rounding the coordinates to
 #: float64 can make or unmake (a sliver between pole vertices that differ by 1e-17).  UV
@@ -196,12 +201,16 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
         & (cross_norm > COORDINATE_NOISE * r_3d * (n1 + n2))
     )
 
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv_det = np.where(degenerate_uv, np.nan, 1.0 / np.where(degenerate_uv, 1.0, det))
         # E2^-1 = [[d2t, -d2s], [-d1t, d1s]] / det ;  J = E3 @ E2^-1
         jac = np.empty((n, 3, 2))
         jac[:, :, 0] = ((e1 * d2t - e2 * d1t) * inv_det).T
         jac[:, :, 1] = ((e2 * d1s - e1 * d2s) * inv_det).T
+        huge = ~(np.abs(jac).max(axis=(1, 2), initial=0.0) <= MAX_STRETCH) & ~degenerate_uv
+    if huge.any():  # a UV triangle too small for float64 to square its stretch: zero UV area
+        degenerate_uv = degenerate_uv | huge
+        jac[huge] = np.nan
     return FaceJacobians(
         jacobian=jac,
         uv_area=0.5 * det,

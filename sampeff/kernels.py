@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL
+from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL, MAX_STRETCH
 from .lattice import MAX_REDUCTION_STEPS
 
 __all__ = ["fused_face_metrics"]
@@ -115,6 +115,17 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
                    abs(vertices[f1, 2]), abs(vertices[f2, 0]), abs(vertices[f2, 1]),
                    abs(vertices[f2, 2]))  # fmt: skip
         deg_3d = not (cn > rtol * (n1 * n2) and cn > noise * r_3d * (n1 + n2))
+        sx = sy = sz = tx = ty = tz = 0.0
+        if not deg_uv:
+            inv = 1.0 / det
+            sx = (e1x * d2t - e2x * d1t) * inv
+            sy = (e1y * d2t - e2y * d1t) * inv
+            sz = (e1z * d2t - e2z * d1t) * inv
+            tx = (e2x * d1s - e1x * d2s) * inv
+            ty = (e2y * d1s - e1y * d2s) * inv
+            tz = (e2z * d1s - e1z * d2s) * inv
+            big = max(abs(sx), abs(sy), abs(sz), abs(tx), abs(ty), abs(tz))
+            deg_uv = not (big <= MAX_STRETCH)  # too small a UV triangle: zero UV area
         out[8, i] = 0.5 * cn
         out[9, i] = 0.5 * det
         out[10, i] = 1.0 if (deg_uv and not deg_3d) else 0.0
@@ -135,13 +146,6 @@ def _kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, 
                 out[7, i] = inf
             out[6, i] = nan
             continue
-        inv = 1.0 / det
-        sx = (e1x * d2t - e2x * d1t) * inv
-        sy = (e1y * d2t - e2y * d1t) * inv
-        sz = (e1z * d2t - e2z * d1t) * inv
-        tx = (e2x * d1s - e1x * d2s) * inv
-        ty = (e2y * d1s - e1y * d2s) * inv
-        tz = (e2z * d1s - e1z * d2s) * inv
         a = sx * sx + sy * sy + sz * sz
         b = sx * tx + sy * ty + sz * tz
         c = tx * tx + ty * ty + tz * tz

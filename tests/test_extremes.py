@@ -345,3 +345,15 @@ def test_rotation_and_translation_far_from_origin_keep_gamma(rng):
     moved = mesh.vertices @ r.T + [1e3, -2e3, 5e2]
     m = face_metrics(moved, mesh.faces, mesh.uv, mesh.uv_faces, (256, 256))
     np.testing.assert_allclose(m.gamma, ref.gamma, rtol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_uv_triangle_too_small_for_float64_counts_as_zero_uv_area(backend):
+    """UV edges of 1e-283 texels under a unit 3D triangle: the stretch (1e283) cannot be
+    squared in float64, so the face is degenerate in UV (Γ = ∞), without a warning."""
+    v = [[0, 0, 0], [1, 0, 0], [0, 1, 0]] * 2
+    uv = [[0, 0], [1.5e-283, 0], [0, 1.5e-283], [0, 0], [1e-60, 0], [0, 1e-60]]
+    f = [[0, 1, 2], [3, 4, 5]]
+    m = face_metrics(v, f, uv, f, backend=backend)
+    assert m.degenerate_uv_mask.tolist() == [True, False]
+    assert m.gamma[0] == np.inf and m.gamma[1] == pytest.approx(1e60)
