@@ -308,6 +308,7 @@ class Harness:
         self.path = folder / ("mat.mtl" if fmt == "mtl" else "input" + SUFFIX[fmt])
         self.mesh_path = folder / "mesh.obj" if fmt == "mtl" else self.path
         self.execs = self.loaded = self.refused = 0
+        self.score_options = {"coverage_resolution": 32} if fmt == "mtl" else {}
         self.peak = 1 << 30  # MB; set after the seeds
         self.memory_step = 512  # the UV rasterizer alone may take ~300 MB (chunked)
         self.findings: dict[str, int] = {}
@@ -331,7 +332,8 @@ class Harness:
                 warnings.simplefilter("error")
                 warnings.simplefilter("default", self.warning_ok)
                 mesh = self.load_mesh(self.mesh_path)
-                report = self.api.score_mesh(mesh)
+                # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
+                report = self.api.score_mesh(mesh, **self.score_options)
                 json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
             self.loaded += 1
         except self.allowed as err:
