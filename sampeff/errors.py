@@ -12,6 +12,8 @@ __all__ = [
     "DegenerateMeshError",
     "MeshFormatError",
     "MethodFailedError",
+    "InvalidOptionError",
+    "GeometryMismatchError",
     "SampeffWarning",
 ]
 
@@ -51,6 +53,18 @@ class MethodFailedError(SampeffError, RuntimeError):
     """An unwrapping method failed or crashed its worker process."""
 
     code = "method_failed"
+
+
+class InvalidOptionError(SampeffError, ValueError):
+    """An unknown method, an unknown option or an option value of the wrong type."""
+
+    code = "invalid_option"
+
+
+class GeometryMismatchError(InvalidMeshError):
+    """Layouts to be ranked against each other do not share the same geometry."""
+
+    code = "geometry_mismatch"
 
 
 class SampeffWarning(UserWarning):

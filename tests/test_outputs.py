@@ -32,12 +32,17 @@ WRITES = re.compile(
 )
 
 
+#: modules allowed to write: the atomic writer itself, and the unwrap workers' scratch
+#: logs (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C)
+ALLOWED_WRITERS = {"sampeff/io/_common.py", "sampeff/worker.py"}
+
+
 def test_every_writer_goes_through_write_atomic():
-    """Static check of the library and the sphere package: only io/_common.py writes."""
+    """Static check of the library and the sphere package: only io/_common.py writes outputs."""
     offenders = []
     for folder in ("sampeff", "sphere"):
         for path in sorted((ROOT / folder).rglob("*.py")):
-            if path.relative_to(ROOT).as_posix() == "sampeff/io/_common.py":
+            if path.relative_to(ROOT).as_posix() in ALLOWED_WRITERS:
                 continue
             for n, line in enumerate(path.read_text().splitlines(), 1):
                 code = line.split("#", 1)[0]
