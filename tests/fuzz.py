@@ -310,7 +310,7 @@ class Harness:
         self.execs = self.loaded = self.refused = 0
         self.score_options = {"coverage_resolution": 32} if fmt == "mtl" else {}
         self.peak = 1 << 30  # MB; set after the seeds
-        self.memory_step = 512  # the UV rasterizer alone may take ~300 MB (chunked)
+        self.memory_step = 1024  # one UV rasterizer chunk takes ~400 MB (bounded)
         self.findings: dict[str, int] = {}
         self.kinds: dict[str, str] = {}
 
@@ -489,7 +489,7 @@ def main(argv=None):
     p.add_argument("--crashes", type=Path, default=Path("fuzz-crashes"))
     p.add_argument("--slow", type=float, default=30.0, help="seconds that make an input a finding")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--segment", type=float, default=45.0, help="seconds per atheris process")
+    p.add_argument("--segment", type=float, default=30.0, help="seconds per atheris process")
     p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit (0: none)")
     p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
     p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
