@@ -17,6 +17,7 @@ import struct
 import sys
 import tempfile
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -330,7 +331,9 @@ def test_unreadable_file_as_another_user(tmp_path):
         path.write_text(GOOD)
         path.chmod(0)
         read, write = os.pipe()
-        pid = os.fork()
+        with warnings.catch_warnings():  # 3.12+ warns about fork in a threaded process
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
         if pid == 0:  # the child: never returns into pytest
             try:
                 os.close(read)
