@@ -33,6 +33,9 @@ FOUND = {
     "glb-zero-accessor-2e31.glb": (MeshFormatError, "expected at most 16777216 elements in an "
                                    "accessor without a bufferView"),  # 24 GiB np.zeros
     "obj-wrapping-uv-raster.obj": (None, ""),  # 300 MB per rasterized triangle, 25 s
+    "glb-unhashable-children.glb": (MeshFormatError, r"node 0: children must be node indices, "
+                                    r"got \[0, 1\]"),  # TypeError: unhashable type: 'list'
+
 }  # fmt: skip
 
 

@@ -402,8 +402,14 @@ class _GltfReader:
         elif nodes:
             children = set()
             for i in range(len(nodes)):
-                children.update(self._field(self._get("nodes", i, "nodes"), "children", "list",
-                                            f"node {i}", []))  # fmt: skip
+                kids = self._field(self._get("nodes", i, "nodes"), "children", "list",
+                                   f"node {i}", [])  # fmt: skip
+                bad = [c for c in kids if not isinstance(c, int) or isinstance(c, bool)]
+                if bad:
+                    raise MeshFormatError(
+                        f"{self.src}: node {i}: children must be node indices, got {bad[0]!r}"
+                    )
+                children.update(kids)
             roots = [i for i in range(len(nodes)) if i not in children]
         else:
             meshes = self._field(doc, "meshes", "list", "document", [])
