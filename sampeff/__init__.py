@@ -13,6 +13,7 @@ array([2.])
 
 from .api import load, score, score_file, score_mesh
 from .errors import (
+    DegenerateMeshError,
     InvalidMeshError,
     MeshFormatError,
     MissingUVError,
@@ -28,6 +29,7 @@ from .unwrap import unwrap  # the function; the module stays importlib.import_mo
 __version__ = "0.1.0"
 
 __all__ = [
+    "DegenerateMeshError",
     "FaceMetrics",
     "InvalidMeshError",
     "MeshFormatError",

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import json
+import math
 import os
 import sys
 
@@ -16,7 +17,10 @@ import click
 
 from . import __version__
 
-__all__ = ["main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL"]
+__all__ = [
+    "main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL",
+    "EXIT_INTERRUPTED",
+]  # fmt: skip
 
 #: every file scored, every gate passed
 EXIT_OK = 0
@@ -28,6 +32,8 @@ EXIT_USAGE = 2
 EXIT_INPUT = 3
 #: an internal error (a bug): please report it; --debug shows the traceback
 EXIT_INTERNAL = 4
+#: interrupted (Ctrl-C): outputs are written whole or not at all, so none is left half-written
+EXIT_INTERRUPTED = 130
 
 EXIT_CODES_HELP = (
     "\b\nExit codes:\n"
@@ -35,7 +41,8 @@ EXIT_CODES_HELP = (
     f"  {EXIT_QUALITY}  quality gate failed (--fail-below, or --strict with defects)\n"
     f"  {EXIT_USAGE}  usage error\n"
     f"  {EXIT_INPUT}  bad input file (the others of a batch are still scored)\n"
-    f"  {EXIT_INTERNAL}  internal error"
+    f"  {EXIT_INTERNAL}  internal error\n"
+    f"  {EXIT_INTERRUPTED}  interrupted (no partial output is left)"
 )
 
 #: subcommand name -> (module, attribute), imported on first use
@@ -99,6 +106,17 @@ def _parse_size(ctx, param, value):
     return w, h
 
 
+def _finite(value, *, positive=False):
+    """A number option's value checked: finite (and positive), else a usage error."""
+    if value is None:
+        return None
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise click.BadParameter(
+            f"expected a {'positive ' if positive else ''}finite number, got {value!r}"
+        )
+    return value
+
+
 def _show_progress(quiet, no_progress):
     return sys.stderr.isatty() and not (quiet or no_progress)
 
@@ -160,6 +178,16 @@ def _scoring_options(func):
     return func
 
 
+def _same_file(a, b):
+    if os.path.abspath(a) == os.path.abspath(b):
+        return True
+    return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+
+
+def _stem(path):
+    return os.path.splitext(os.path.basename(path))[0]
+
+
 @contextlib.contextmanager
 def _stage_progress(show, description, total):
     """A transient rich progress bar on stderr; yields its ``progress(done, total)`` or None."""
@@ -195,7 +223,7 @@ def _fail(path, err, debug):
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @_scoring_options
 @click.option(
-    "--density", type=float, metavar="RHO",
+    "--density", type=float, metavar="RHO", callback=lambda c, p, v: _finite(v, positive=True),
     help="Target texel density (texels per world unit): report the texture size it needs.",
 )  # fmt: skip
 @click.option("--pow2", is_flag=True, help="Round required texture sizes up to powers of two.")
@@ -203,7 +231,10 @@ def _fail(path, err, debug):
     "--per-face", "per_face", type=click.Path(dir_okay=False), metavar="OUT.npz|OUT.csv",
     help="Write per-face arrays; with several meshes, put {stem} in the name.",
 )  # fmt: skip
-@click.option("--fail-below", type=float, metavar="EFF", help="Exit 1 if efficiency_inf < EFF.")
+@click.option(
+    "--fail-below", type=float, metavar="EFF", callback=lambda c, p, v: _finite(v),
+    help="Exit 1 if efficiency_inf < EFF.",
+)  # fmt: skip
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def score_command(
@@ -226,6 +257,15 @@ def score_command(
         raise click.UsageError("--per-face with several meshes needs {stem} in the file name")
     if per_face and os.path.splitext(per_face)[1].lower() not in (".npz", ".csv"):
         raise click.UsageError(f"--per-face: expected a .npz or .csv path, got {per_face!r}")
+    if per_face and len(meshes) > 1:  # one output per mesh: none may overwrite another's
+        seen = {}
+        for path in meshes:
+            out = os.path.abspath(per_face.replace("{stem}", _stem(path)))
+            if out in seen:
+                raise click.UsageError(
+                    f"--per-face: {seen[out]} and {path} would both write {out}"
+                )
+            seen[out] = path
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
     internal = False
@@ -238,7 +278,7 @@ def score_command(
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
             if per_face:
-                out = per_face.replace("{stem}", os.path.splitext(os.path.basename(path))[0])
+                out = per_face.replace("{stem}", _stem(path))
                 suffix = os.path.splitext(out)[1].lower()
                 write_atomic(out, per_face_bytes(report.face_arrays, suffix))
             reports.append(report)
@@ -358,6 +398,8 @@ def show_command(
     """
     _check_suffix("--output", output, (".png",))
     _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
+    if export_colored and _same_file(export_colored, mesh):  # never overwrite the input
+        raise click.UsageError(f"--export-colored: {export_colored} is the input mesh")
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
     try:
@@ -979,11 +1021,38 @@ def _small_pages():
     _set_madvise_hugepage(False)
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # unwinds like Ctrl-C: temporary outputs are removed
+
+
 def main(argv=None):
-    """Entry point of the ``sampeff`` command (and ``python -m sampeff``)."""
+    """Entry point of the ``sampeff`` command (and ``python -m sampeff``).
+
+    SIGTERM is handled like Ctrl-C while it runs: whatever was being written is
+    discarded (outputs appear whole or not at all) and the exit code is 130.
+    """
+    import signal
+    import threading
+
     _small_pages()
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
-        cli.main(args=argv, prog_name="sampeff", standalone_mode=True)
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv):
+    try:
+        code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
+    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort)
+        click.echo("sampeff: interrupted", err=True)
+        return EXIT_INTERRUPTED
+    except click.exceptions.ClickException as err:  # usage errors
+        err.show()
+        return err.exit_code
     except SystemExit as exc:
         code = exc.code
         if code is None:
@@ -991,7 +1060,7 @@ def main(argv=None):
         elif not isinstance(code, int):
             code = EXIT_USAGE
         return code
-    return EXIT_OK
+    return code if isinstance(code, int) else EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,11 +18,23 @@ __all__ = [
     "triangle_areas",
     "uv_signed_area",
     "DEGENERATE_RTOL",
+    "COORDINATE_NOISE",
+    "MAX_STRETCH",
 ]
 
 #: a triangle is degenerate when |e1 × e2| <= DEGENERATE_RTOL · |e1| · |e2|
 #: (about 45 ulps: below that, the area is rounding noise of the corner values)
 DEGENERATE_RTOL = 1e-14
+#: a UV triangle is also degenerate when an entry of its Jacobian exceeds MAX_STRETCH world
+#: units per texel: it is then ~1e-70 of its 3D triangle's size, and squares of the stretch
+#: (and areas times them) would overflow float64; like a zero UV area, Γ = ∞
+MAX_STRETCH = 1e70
+#: a 3D triangle is also degenerate when |e1 × e2| <= COORDINATE_NOISE · R · (|e1| + |e2|),
+#: R the largest |coordinate| of its corners: an area that rounding the coordinates to
+#: float64 can make or unmake (a sliver between pole vertices that differ by 1e-17).  UV
+#: triangles keep the relative test only: a UV sliver is a layout defect to report, and an
+#: exactly given UV triangle sheared 1e12 times is still scored exactly
+COORDINATE_NOISE = 4 * 2.0**-52
 
 
 class FaceJacobians(NamedTuple):
@@ -38,6 +50,10 @@ class FaceJacobians(NamedTuple):
     degenerate_uv_mask: np.ndarray
     #: (n_faces,) True where the 3D triangle has zero area up to rounding
     degenerate_3d_mask: np.ndarray
+    #: (n_faces, 3, 2) 3D edges ``[p1 - p0, p2 - p0]`` (``jacobian = edges @ inverse(uv_edges)``)
+    edges: np.ndarray | None = None
+    #: (n_faces, 2, 2) texel-space edges ``[q1 - q0, q2 - q0]``, in columns
+    uv_edges: np.ndarray | None = None
 
 
 def face_texel_scale(n_faces, texture_size):
@@ -72,6 +88,13 @@ def face_texel_scale(n_faces, texture_size):
 def _columns(points, index):
     """Structure-of-arrays gather: corner k of every face, per coordinate."""
     return [[points[index[:, k], d] for d in range(points.shape[1])] for k in range(3)]
+
+
+def _largest_abs(columns):
+    out = np.abs(columns[0])
+    for c in columns[1:]:
+        np.maximum(out, np.abs(c), out=out)
+    return out
 
 
 def uv_signed_area(uv, uv_faces, texture_size=(1.0, 1.0)):
@@ -129,7 +152,13 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     Notes
     -----
     With 3D edges ``E3 = [p1-p0, p2-p0]`` and texel edges ``E2 = [q1-q0, q2-q0]``,
-    ``J = E3 · E2⁻¹``; ``E2⁻¹`` is written out with the 2×2 adjugate.  The
+    ``J = E3 · E2⁻¹``; ``E2⁻¹`` is written out with the 2×2 adjugate.  A triangle
+    (3D, or in texel units) is degenerate when its doubled area ``|e1 × e2|`` is
+    at most ``DEGENERATE_RTOL · |e1| |e2|`` (its angle is rounding noise); a 3D
+    triangle also when it is at most ``COORDINATE_NOISE · R · (|e1| + |e2|)``
+    with ``R`` the largest |coordinate| of its corners (its area is rounding
+    noise of its coordinates: pole vertices that differ by 1e-17 make no
+    triangle).  Both tests are invariant under scaling.  The
     gathers are one coordinate at a time (structure of arrays), which is
     several times faster than ``vertices[faces]``.
 
@@ -165,19 +194,29 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
         [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
     )
     cross_norm = np.sqrt((cross * cross).sum(axis=0))
-    norms_3d = np.sqrt((e1 * e1).sum(axis=0)) * np.sqrt((e2 * e2).sum(axis=0))
-    degenerate_3d = ~(cross_norm > DEGENERATE_RTOL * norms_3d)
+    n1, n2 = np.sqrt((e1 * e1).sum(axis=0)), np.sqrt((e2 * e2).sum(axis=0))
+    r_3d = _largest_abs([x0, y0, z0, x1, y1, z1, x2, y2, z2])
+    degenerate_3d = ~(
+        (cross_norm > DEGENERATE_RTOL * (n1 * n2))
+        & (cross_norm > COORDINATE_NOISE * r_3d * (n1 + n2))
+    )
 
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv_det = np.where(degenerate_uv, np.nan, 1.0 / np.where(degenerate_uv, 1.0, det))
         # E2^-1 = [[d2t, -d2s], [-d1t, d1s]] / det ;  J = E3 @ E2^-1
         jac = np.empty((n, 3, 2))
         jac[:, :, 0] = ((e1 * d2t - e2 * d1t) * inv_det).T
         jac[:, :, 1] = ((e2 * d1s - e1 * d2s) * inv_det).T
+        huge = ~(np.abs(jac).max(axis=(1, 2), initial=0.0) <= MAX_STRETCH) & ~degenerate_uv
+    if huge.any():  # a UV triangle too small for float64 to square its stretch: zero UV area
+        degenerate_uv = degenerate_uv | huge
+        jac[huge] = np.nan
     return FaceJacobians(
         jacobian=jac,
         uv_area=0.5 * det,
         area_3d=0.5 * cross_norm,
         degenerate_uv_mask=degenerate_uv,
         degenerate_3d_mask=degenerate_3d,
+        edges=np.stack([e1.T, e2.T], axis=2),
+        uv_edges=np.stack([np.stack([d1s, d1t], axis=1), np.stack([d2s, d2t], axis=1)], axis=2),
     )

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from ._numba import njit
 
-from .jacobian import DEGENERATE_RTOL
+from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL, MAX_STRETCH
 from .lattice import MAX_REDUCTION_STEPS
 
 __all__ = [
@@ -56,12 +56,20 @@ def _two_product(a, b):
 
 
 @njit(cache=True, inline="always")
-def _reduce(ux, uy, uz, vx, vy, vz):
-    """Gauss reduction of the 3D lattice {n u + m v}; returns (|u_red|², |u_red × v_red|)."""
+def _reduce_coef(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z):
+    """Gauss reduction of the lattice {n E a + m E b} made on the coefficients a, b
+    (:func:`sampeff.lattice.reduce_coefficients`); returns the reduced a, b.
+
+    Each subtraction ``b - round(·) a`` is exact (Dekker's two-product) on the
+    coefficients, so a texel lattice sheared 1e12 times reduces without the
+    loss of forming huge 3D vectors first.
+    """
+    ux, uy, uz = e1x * a0 + e2x * a1, e1y * a0 + e2y * a1, e1z * a0 + e2z * a1
+    vx, vy, vz = e1x * b0 + e2x * b1, e1y * b0 + e2y * b1, e1z * b0 + e2z * b1
     uu = ux * ux + uy * uy + uz * uz
     vv = vx * vx + vy * vy + vz * vz
     if vv < uu:
-        ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+        a0, a1, b0, b1, ux, uy, uz, vx, vy, vz = b0, b1, a0, a1, vx, vy, vz, ux, uy, uz
         uu, vv = vv, uu
     if uu > 0.0 and math.isfinite(uu) and math.isfinite(vv):
         for _ in range(MAX_REDUCTION_STEPS):
@@ -73,30 +81,46 @@ def _reduce(ux, uy, uz, vx, vy, vz):
             mu = np.rint(dot / uu)
             if mu == 0.0:
                 break
-            p, e = _two_product(mu, ux)
-            vx = (vx - p) - e
-            p, e = _two_product(mu, uy)
-            vy = (vy - p) - e
-            p, e = _two_product(mu, uz)
-            vz = (vz - p) - e
+            p, e = _two_product(mu, a0)
+            b0 = (b0 - p) - e
+            p, e = _two_product(mu, a1)
+            b1 = (b1 - p) - e
+            vx, vy, vz = e1x * b0 + e2x * b1, e1y * b0 + e2y * b1, e1z * b0 + e2z * b1
             vv = vx * vx + vy * vy + vz * vz
             if vv < uu:
-                ux, uy, uz, vx, vy, vz = vx, vy, vz, ux, uy, uz
+                a0, a1, b0, b1, ux, uy, uz, vx, vy, vz = b0, b1, a0, a1, vx, vy, vz, ux, uy, uz
                 uu, vv = vv, uu
             else:
                 break
+    return a0, a1, b0, b1
+
+
+@njit(cache=True, inline="always")
+def _lattice_reduce(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z, det):
+    """(|u|², |u × v|) of a reduced basis u, v of {n E a + m E b} / det."""
+    a0, a1, b0, b1 = _reduce_coef(a0, a1, b0, b1, e1x, e1y, e1z, e2x, e2y, e2z)
+    ux = (e1x * a0 + e2x * a1) / det
+    uy = (e1y * a0 + e2y * a1) / det
+    uz = (e1z * a0 + e2z * a1) / det
+    vx = (e1x * b0 + e2x * b1) / det
+    vy = (e1y * b0 + e2y * b1) / det
+    vz = (e1z * b0 + e2z * b1) / det
     cx = uy * vz - uz * vy
     cy = uz * vx - ux * vz
     cz = ux * vy - uy * vx
+    uu = min(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz)  # reduced up to rounding
     return uu, math.sqrt(cx * cx + cy * cy + cz * cz)
 
 
 @njit(cache=True, inline="always")
 def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
-    """Corners of face ``i`` -> (ok, deg_uv, deg_3d, 3D area, signed texel area, S_s, S_t).
+    """Corners of face ``i`` -> (ok, deg_uv, deg_3d, 3D area, signed texel area, S_s, S_t,
+    edges): ``edges`` = (3D edges e1, e2, texel edges d1, d2, their determinant), what the
+    exact Γ reduces.
 
     Indices are read as unsigned (no negative wrap-around: a C loop's code) and
-    range-checked; ``ok`` is False for an index out of range.
+    range-checked; ``ok`` is False for an index out of range.  The degeneracy
+    rules are those of :func:`sampeff.jacobian.face_jacobians`.
     """
     rtol = DEGENERATE_RTOL
     nv = np.uint64(vertices.shape[0])
@@ -105,10 +129,14 @@ def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
     g0, g1, g2 = np.uint64(uv_faces[i, 0]), np.uint64(uv_faces[i, 1]), np.uint64(uv_faces[i, 2])
     ok = f0 < nv and f1 < nv and f2 < nv and g0 < nt and g1 < nt and g2 < nt
     if not ok:
-        return False, True, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        z = 0.0
+        return (False, True, True, z, z, z, z, z, z, z, z,
+                (z, z, z, z, z, z, z, z, z, z, 1.0))  # fmt: skip
     x0, y0, z0 = vertices[f0, 0], vertices[f0, 1], vertices[f0, 2]
-    e1x, e1y, e1z = vertices[f1, 0] - x0, vertices[f1, 1] - y0, vertices[f1, 2] - z0
-    e2x, e2y, e2z = vertices[f2, 0] - x0, vertices[f2, 1] - y0, vertices[f2, 2] - z0
+    x1, y1, z1 = vertices[f1, 0], vertices[f1, 1], vertices[f1, 2]
+    x2, y2, z2 = vertices[f2, 0], vertices[f2, 1], vertices[f2, 2]
+    e1x, e1y, e1z = x1 - x0, y1 - y0, z1 - z0
+    e2x, e2y, e2z = x2 - x0, y2 - y0, z2 - z0
     # one texture: face_texture has one entry and the mask is 0 (no branch in the loop)
     t = face_texture[i & (face_texture.shape[0] > 1) * -1]
     w, h = tex_size[t, 0], tex_size[t, 1]
@@ -122,10 +150,11 @@ def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
     cy = e1z * e2x - e1x * e2z
     cz = e1x * e2y - e1y * e2x
     cn = math.sqrt(cx * cx + cy * cy + cz * cz)
-    n3 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z) * math.sqrt(
-        e2x * e2x + e2y * e2y + e2z * e2z
-    )
-    deg_3d = not (cn > rtol * n3)
+    n1 = math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+    n2 = math.sqrt(e2x * e2x + e2y * e2y + e2z * e2z)
+    r_3d = max(abs(x0), abs(y0), abs(z0), abs(x1), abs(y1), abs(z1), abs(x2), abs(y2), abs(z2))
+    # zero 3D area up to rounding, or an area that is rounding noise of the coordinates
+    deg_3d = not (cn > rtol * (n1 * n2) and cn > COORDINATE_NOISE * r_3d * (n1 + n2))
     sx = sy = sz = tx = ty = tz = 0.0
     if not deg_uv:
         inv = 1.0 / det
@@ -135,19 +164,29 @@ def _jacobian(vertices, faces, uv, uv_faces, tex_size, face_texture, i):
         tx = (e2x * d1s - e1x * d2s) * inv
         ty = (e2y * d1s - e1y * d2s) * inv
         tz = (e2z * d1s - e1z * d2s) * inv
-    return True, deg_uv, deg_3d, 0.5 * cn, 0.5 * det, sx, sy, sz, tx, ty, tz
+        big = max(abs(sx), abs(sy), abs(sz), abs(tx), abs(ty), abs(tz))
+        deg_uv = not (big <= MAX_STRETCH)  # too small a UV triangle: zero UV area
+    edges = (e1x, e1y, e1z, e2x, e2y, e2z, d1s, d1t, d2s, d2t, det)
+    return True, deg_uv, deg_3d, 0.5 * cn, 0.5 * det, sx, sy, sz, tx, ty, tz, edges
 
 
 @njit(cache=True, inline="always")
-def _gamma(sx, sy, sz, tx, ty, tz, basis, rect):
-    """Exact Γ of a non-degenerate face from its Jacobian columns; also τ (rect lattice)."""
-    uu, tau = _reduce(sx, sy, sz, tx, ty, tz)
+def _gamma(edges, basis, rect):
+    """Exact Γ of a non-degenerate face, and τ (texel lattice).
+
+    The lattice ``J L Z² = E3 adj(E2) L Z² / det`` is reduced on its
+    coefficients ``adj(E2) L`` (no accuracy lost to shear in texel space).
+    """
+    e1x, e1y, e1z, e2x, e2y, e2z, d1s, d1t, d2s, d2t, det = edges
+    uu, tau = _lattice_reduce(d2t, -d1t, -d2s, d1s, e1x, e1y, e1z, e2x, e2y, e2z, det)
     if rect:
         return tau / math.sqrt(uu), tau
     l00, l01, l10, l11 = basis[0, 0], basis[0, 1], basis[1, 0], basis[1, 1]
-    px, py, pz = sx * l00 + tx * l10, sy * l00 + ty * l10, sz * l00 + tz * l10
-    qx, qy, qz = sx * l01 + tx * l11, sy * l01 + ty * l11, sz * l01 + tz * l11
-    uu_l, tau_l = _reduce(px, py, pz, qx, qy, qz)
+    uu_l, tau_l = _lattice_reduce(
+        d2t * l00 - d2s * l10, -d1t * l00 + d1s * l10,
+        d2t * l01 - d2s * l11, -d1t * l01 + d1s * l11,
+        e1x, e1y, e1z, e2x, e2y, e2z, det,
+    )  # fmt: skip
     return tau_l / math.sqrt(uu_l), tau
 
 
@@ -175,7 +214,7 @@ def _metrics_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis
     inf = np.inf
     nan = np.nan
     for i in range(n):
-        ok, dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, area3, uvarea, sx, sy, sz, tx, ty, tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -211,7 +250,7 @@ def _metrics_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis
             iso_o[i] = nan
             gamma_o[i] = 0.0
             continue
-        gamma, tau = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)
+        gamma, tau = _gamma(edges, basis, rect)
         lam1 = _lambda1(a, b, c)
         lam2 = min(tau / lam1, lam1) if lam1 > 0.0 else 0.0
         if full:
@@ -227,7 +266,7 @@ def _metrics_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis
 def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
     n = faces.shape[0]
     for i in range(n):
-        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -248,7 +287,7 @@ def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
 def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, idx, out):
     for j in range(idx.shape[0]):
         i = idx[j]
-        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -258,7 +297,7 @@ def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis,
         elif dg_uv:
             out[j] = np.inf
         else:
-            out[j] = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)[0]
+            out[j] = _gamma(edges, basis, rect)[0]
     return -1
 
 
@@ -267,7 +306,7 @@ def _gammas_areas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, 
                          gamma, area, deg_uv):  # fmt: skip
     for j in range(idx.shape[0]):
         i = idx[j]
-        ok, dg_uv, dg_3d, area3, _, sx, sy, sz, tx, ty, tz = _jacobian(
+        ok, dg_uv, dg_3d, area3, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -279,7 +318,7 @@ def _gammas_areas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, 
         elif dg_uv:
             gamma[j] = np.inf
         else:
-            gamma[j] = _gamma(sx, sy, sz, tx, ty, tz, basis, rect)[0]
+            gamma[j] = _gamma(edges, basis, rect)[0]
     return -1
 
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, group_textures, read_bytes, write_staged
+from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
 
 __all__ = ["load_gltf", "save_glb"]
 
@@ -34,6 +34,9 @@ _N_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
 _MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
           5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}  # fmt: skip
 _DRACO = "KHR_draco_mesh_compression"
+#: elements an accessor without a bufferView (all zeros, maybe sparse) may declare: its
+#: count is not backed by any data, so it is bounded (2^24: 400 MB as float64 VEC3)
+_MAX_ZERO_ELEMENTS = 1 << 24
 #: extensions that change how geometry is stored: without them the file cannot be read
 _GEOMETRY_EXTENSIONS = {"EXT_meshopt_compression", "KHR_meshopt_compression"}
 
@@ -91,7 +94,18 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     src = os.fspath(path)
     if not isinstance(uv_set, int) or uv_set < 0:
         raise ValueError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
-    return _GltfReader(read_bytes(src), src, uv_set).mesh()
+    return _GltfReader(_read_gltf_bytes(src), src, uv_set).mesh()
+
+
+def _read_gltf_bytes(src: str) -> bytes:
+    """A GLB up to the length its header declares (bytes after it are never read), or a
+    text glTF whole; garbage in a ``.glb`` fails on its first 12 bytes."""
+    head = read_head(src, 12)
+    if head[:4] == _GLB_MAGIC or src.lower().endswith(".glb"):
+        if len(head) < 12 or head[:4] != _GLB_MAGIC:
+            return head  # _parse_glb says what is wrong
+        return read_bytes(src, limit=max(12, struct.unpack_from("<I", head, 8)[0]))
+    return read_bytes(src, text="glTF JSON")
 
 
 def _parse_glb(data: bytes, src: str):
@@ -131,7 +145,7 @@ def _parse_glb(data: bytes, src: str):
 def _parse_json(text: bytes, src: str):
     try:
         doc = json.loads(text.decode("utf-8-sig"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+    except (UnicodeDecodeError, ValueError, RecursionError) as err:  # JSONDecodeError, too big
         raise MeshFormatError(f"{src}: invalid glTF JSON ({err})") from None
     if not isinstance(doc, dict):
         raise MeshFormatError(f"{src}: invalid glTF JSON (expected an object)")
@@ -276,7 +290,8 @@ class _GltfReader:
                 file = os.path.join(self.folder, urllib.parse.unquote(uri))
                 if not os.path.isfile(file):
                     raise MeshFormatError(f"{self.src}: {label}: file {uri!r} not found ({file})")
-                data = read_bytes(file)
+                # only the declared bytes: a huge or sparse .bin costs nothing more
+                data = read_bytes(file, limit=self._field(buf, "byteLength", "int", label))
         need = self._field(buf, "byteLength", "int", label, len(data))
         if len(data) < need:
             raise MeshFormatError(
@@ -335,6 +350,11 @@ class _GltfReader:
         if "bufferView" in acc:  # a view when nothing writes to it: astype below copies once
             arr = self._strided(acc["bufferView"], offset, count, code, n_comp, where,
                                 copy=bool(sparse))  # fmt: skip
+        elif count > _MAX_ZERO_ELEMENTS:  # no data backs the count: bound it
+            raise MeshFormatError(
+                f"{self.src}: {where}: expected at most {_MAX_ZERO_ELEMENTS} elements in an "
+                f"accessor without a bufferView (zeros), got count {count}"
+            )
         else:
             arr = np.zeros((count, n_comp), dtype=code)
         if sparse:
@@ -385,8 +405,14 @@ class _GltfReader:
         elif nodes:
             children = set()
             for i in range(len(nodes)):
-                children.update(self._field(self._get("nodes", i, "nodes"), "children", "list",
-                                            f"node {i}", []))  # fmt: skip
+                kids = self._field(self._get("nodes", i, "nodes"), "children", "list",
+                                   f"node {i}", [])  # fmt: skip
+                bad = [c for c in kids if not isinstance(c, int) or isinstance(c, bool)]
+                if bad:
+                    raise MeshFormatError(
+                        f"{self.src}: node {i}: children must be node indices, got {bad[0]!r}"
+                    )
+                children.update(kids)
             roots = [i for i in range(len(nodes)) if i not in children]
         else:
             meshes = self._field(doc, "meshes", "list", "document", [])

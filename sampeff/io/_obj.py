@@ -24,7 +24,9 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, write_staged
+from ._common import (
+    MaterialRef, checked_size, fan_triangles, group_textures, read_bytes, write_staged,
+)
 
 __all__ = ["load_obj", "save_obj"]
 
@@ -39,6 +41,8 @@ _NUMBA_MIN_BYTES = _NUMBA_MIN_BYTES_DEFAULT = 24 << 20
 #: the compiled parse then costs only loading two cached kernels, about 10 ms)
 _NUMBA_MIN_BYTES_WARM = 1 << 20
 _BOM = b"\xef\xbb\xbf"
+#: face indices of this magnitude or more are out of range for any file (int64-safe bound)
+_HUGE_INDEX = 10**18
 _BLANK_V = bytes.maketrans(b"v", b" ")
 _BLANK_VT = bytes.maketrans(b"vt", b"  ")
 _BLANK_F = bytes.maketrans(b"f", b" ")
@@ -119,11 +123,12 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
         )
-    if os.path.isfile(src) and _compiled(os.path.getsize(src)):
+    size = checked_size(src)  # a regular file within the size limit, before anything is read
+    if _compiled(size):
         mesh = _load_plain(src)
         if mesh is not None:
             return mesh
-    return _ObjReader(read_bytes(src), src).mesh()
+    return _ObjReader(read_bytes(src, text="OBJ"), src).mesh()
 
 
 def _compiled(size):
@@ -174,6 +179,8 @@ def _load_plain(src):
             return None
         mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
     try:
+        if mm.find(b"\0") >= 0:
+            return None  # binary data: the reader's NUL check words the error
         return _parse_plain(mm, src, _objnb)
     finally:
         mm.close()
@@ -376,6 +383,8 @@ def _parse_faces(block: bytes, off: np.ndarray):
         return None
     vals = _fromstring(block.translate(_BLANK_FS), np.int64)
     if vals is None or vals.size != number.size or not vals.all():
+        return None
+    if ((vals >= _HUGE_INDEX) | (vals <= -_HUGE_INDEX)).any():  # maybe saturated: slow path
         return None
     first = np.searchsorted(number, corner)
     k = np.diff(first, append=number.size)
@@ -665,6 +674,12 @@ class _ObjReader:
                         f"{where}: cannot parse corner {w.decode(errors='replace')!r} "
                         "(expected v, v/vt, v/vt/vn or v//vn with integer indices)"
                     )
+                for digits, what in ((m.group(1), "vertex"), (m.group(2), "texture coordinate")):
+                    if digits is not None and len(digits.lstrip(b"-")) > 18:  # >= 10^18
+                        raise InvalidMeshError(
+                            f"{where}: {what} index {digits.decode()[:40]} out of range "
+                            "(expected |index| < 10^18)"
+                        )
                 v, vt = int(m.group(1)), m.group(2)
                 if v == 0:
                     raise InvalidMeshError(f"{where}: vertex index 0 (OBJ indices start at 1)")
@@ -808,7 +823,15 @@ class _ObjReader:
                 if path in seen:
                     continue
                 seen.add(path)
-                for mat, image in _parse_mtl(path).items():
+                try:
+                    materials = _parse_mtl(path)
+                except (OSError, MeshFormatError) as err:  # the mesh is still fine
+                    reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+                    notes.append(
+                        f"material library {name!r} unreadable ({reason}): texture sizes unknown"
+                    )
+                    continue
+                for mat, image in materials.items():
                     library.setdefault(mat, (image, os.path.dirname(path)))
         return library, notes
 
@@ -838,7 +861,7 @@ def _image_ref(material, image, folder):
 
 def _parse_mtl(path) -> dict[str, str | None]:
     """``{material: map_Kd file name or None}`` of one MTL file."""
-    data = read_bytes(path)
+    data = read_bytes(path, text="MTL")
     if data.startswith(_BOM):
         data = data[3:]
     data = re.sub(rb"\\\r?\n", b" ", data)

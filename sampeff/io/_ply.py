@@ -19,7 +19,14 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, fan_triangles, group_textures, read_bytes, write_staged
+from ._common import (
+    MaterialRef,
+    fan_triangles,
+    group_textures,
+    read_bytes,
+    read_head,
+    write_staged,
+)
 
 __all__ = ["load_ply", "save_ply"]
 
@@ -29,6 +36,8 @@ _TYPES = {
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }  # fmt: skip
+#: bytes read first: a PLY header must end within them to bound the body read
+_HEAD_BYTES = 1 << 16
 _FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
 _UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
 _FACE_LISTS = ("vertex_indices", "vertex_index")
@@ -99,10 +108,47 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
         )
-    data = read_bytes(src)
+    data = _read_ply_bytes(src)
     fmt, elements, comments, body = _header(data, src)
+    for el in elements:  # every row of an element with properties takes a byte or more
+        if el.props and el.count > len(data) - body:
+            raise MeshFormatError(
+                f"{src}: element {el.name!r}: expected at most {len(data) - body} rows (the "
+                f"bytes after the header), got {el.count} declared"
+            )
     values = _read_body(data, body, fmt, elements, src)
     return _assemble(values, elements, comments, src)
+
+
+def _read_ply_bytes(src: str) -> bytes:
+    """The bytes of a PLY file that its header can account for.
+
+    Garbage fails on the first bytes; an ascii body must be text (no NUL); a
+    binary body is read only up to the most its declared elements can take
+    (list lengths at their type's maximum), so trailing bytes, however many,
+    are never read.
+    """
+    head = read_head(src, _HEAD_BYTES)
+    if not head.startswith(b"ply"):
+        raise MeshFormatError(f"{src}: not a PLY file (it does not start with 'ply')")
+    if re.search(rb"(?:^|\n)end_header[ \t]*\r?\n", head) is None:
+        return read_bytes(src)  # a header longer than the head: read it all
+    fmt, elements, _, body = _header(head, src)
+    if fmt == "ascii":
+        return read_bytes(src, text="ascii PLY")
+    most = body
+    for el in elements:
+        row = 0
+        for p in el.props:
+            item = np.dtype(p.code).itemsize
+            if p.count_code is None:
+                row += item
+                continue
+            count = np.dtype(p.count_code)
+            longest = np.iinfo(count).max if count.kind in "iu" else 1 << 62
+            row += count.itemsize + longest * item
+        most += row * el.count
+    return read_bytes(src, limit=most)
 
 
 def _header(data: bytes, src: str):
@@ -122,8 +168,10 @@ def _header(data: bytes, src: str):
                 raise MeshFormatError(f"{src}:{n}: unknown PLY format {raw.strip()!r}")
             fmt = _FORMATS[words[1]] or "ascii"
         elif key == "element":
-            if len(words) != 3 or not words[2].isdigit():
+            if len(words) != 3 or not re.fullmatch(r"[0-9]{1,18}", words[2]):
                 raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
+            if any(el.name == words[1] for el in elements):
+                raise MeshFormatError(f"{src}:{n}: element {words[1]!r} defined twice")
             elements.append(_Element(words[1], int(words[2])))
         elif key == "property":
             if not elements:
@@ -139,6 +187,11 @@ def _header(data: bytes, src: str):
                 prop = _Property(words[2], _TYPES[words[1]])
             else:
                 raise MeshFormatError(f"{src}:{n}: bad property line {raw.strip()!r}")
+            if any(q.name == prop.name for q in elements[-1].props):
+                raise MeshFormatError(
+                    f"{src}:{n}: property {prop.name!r} defined twice in element "
+                    f"{elements[-1].name!r}"
+                )
             elements[-1].props.append(prop)
         elif key in ("comment", "obj_info"):
             comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
@@ -188,18 +241,20 @@ def _read_binary_element(data, pos, el, endian, src):
                 raise _truncated(el, 0, src)
             lengths[p.name] = _list_length(np.frombuffer(data, count_dt, 1, cur)[0], el, 0, src)
             cur += count_dt.itemsize + lengths[p.name] * np.dtype(p.code).itemsize
+            if cur > len(data):  # the first row's lists alone run past the end
+                raise _truncated(el, 0, src)
     fields = []
     for p in el.props:
         if p.count_code is None:
             fields.append((p.name, np.dtype(p.code).newbyteorder(endian)))
         else:
-            fields.append((f"{p.name}#n", np.dtype(p.count_code).newbyteorder(endian)))
+            fields.append((f"{p.name} n", np.dtype(p.count_code).newbyteorder(endian)))
             item = np.dtype(p.code).newbyteorder(endian)
             fields.append((p.name, item, (lengths.get(p.name, 0),)))
     dtype = np.dtype(fields)
     if pos + dtype.itemsize * el.count <= len(data):
         rec = np.frombuffer(data, dtype, el.count, pos)
-        if all((rec[f"{p.name}#n"] == lengths.get(p.name, 0)).all() for p in lists):
+        if all((rec[f"{p.name} n"] == lengths.get(p.name, 0)).all() for p in lists):
             values = {}
             for p in el.props:  # views where the file's type is native: one copy, later
                 if p.count_code is None:
