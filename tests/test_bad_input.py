@@ -2,7 +2,7 @@
 
 Each entry of ``BAD`` is a file that sampeff refuses: the exception and a
 fragment of its message, and the exit code of ``sampeff score`` on it, which
-must print exactly one line on stderr (``docs/robustness.md`` lists the same
+must print exactly one line on stderr (the README's "Bad input" section lists the same
 cases).  Each entry of ``HANDLED`` is a file that is odd but readable: it must
 score, with the documented handling (a note, a count, the same mesh as the
 plain file).  Files are generated in ``tmp_path``; the 2 GB ones are sparse
