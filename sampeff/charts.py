@@ -430,7 +430,12 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
     flip = area < 0
     p[flip] = p[flip][:, [0, 2, 1]]
     keep = np.flatnonzero((area != 0) & (count > 0))
-    for face, offs in _candidate_chunks(keep, count):
+    # large triangles one at a time on their own pixel block (no per-test gathers), the many
+    # small ones in chunks of gathered tests; both with the same edge arithmetic
+    big = count[keep] >= _BIG_FACE
+    for f in keep[big].tolist():
+        hits += _face_hits(p[f], lo[f], span[f], res)
+    for face, offs in _candidate_chunks(keep[~big], count):
         w = span[face, 0]
         px = lo[face, 0] + offs % w
         py = lo[face, 1] + offs // w
@@ -445,6 +450,28 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         lin = (py[inside] % res) * res + (px[inside] % res)
         hits += np.bincount(lin, minlength=res * res)
     return _coverage(hits, res)
+
+
+#: triangles with at least this many candidate pixel tests are rasterized one by one
+_BIG_FACE = 4096
+
+
+def _face_hits(pt, lo, span, res):
+    """Pixel-centre hits of one CCW triangle ``pt`` (pixel units) over its bounding block."""
+    xs = lo[0] + np.arange(span[0])
+    ys = lo[1] + np.arange(span[1])
+    cx, cy = (xs + 0.5)[None, :], (ys + 0.5)[:, None]
+    inside = np.ones((len(ys), len(xs)), dtype=bool)
+    for k in range(3):
+        a, b = pt[k], pt[(k + 1) % 3]
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        e = dx * (cy - a[1]) - dy * (cx - a[0])
+        if (dy < 0) or (dy == 0 and dx < 0):  # top-left edge: centres on it are inside
+            inside &= e >= 0
+        else:
+            inside &= e > 0
+    lin = ((ys % res)[:, None] * res + (xs % res)[None, :])[inside]
+    return np.bincount(lin, minlength=res * res)
 
 
 def _coverage(hits, res):

@@ -219,3 +219,19 @@ def test_compiled_coverage_matches_numpy(rng, mode, shift):
         assert a[0] == b[0]
         np.testing.assert_array_equal(a[1], b[1])
     assert b[0].resolution < 512 and a[0].overlap > 0
+
+
+def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
+    import sampeff.charts as charts
+
+    coarse = grid_mesh(1, 2)  # two big cells on the left half
+    fine = grid_mesh(32, 64)  # many small ones on the right half
+    corners = np.concatenate([
+        coarse.uv[coarse.uv_faces] * [0.5, 1.0],
+        fine.uv[fine.uv_faces] * [0.5, 1.0] + [0.5, 0.0],
+    ])  # fmt: skip
+    by_face = uv_coverage(corners, 256)
+    monkeypatch.setattr(charts, "_BIG_FACE", 10**18)  # every triangle through the chunks
+    gathered = uv_coverage(corners, 256)
+    assert by_face == gathered
+    assert by_face.covered == 1.0 and by_face.overlap == 0.0 and by_face.multiplicity == 1.0
