@@ -518,17 +518,19 @@ def _list_methods(ctx, param, value):
 
 
 def _load_for_unwrap(path, uv_set):
-    """Load a mesh; a file without UVs gives its geometry when the loaders offer it."""
+    """The mesh to unwrap: a UVMesh, or ``(vertices, faces)`` of a file without UVs."""
     from . import io as _io
     from .errors import MissingUVError
+    from .mesh import check_coordinate_range
 
     try:
-        return _io.load_mesh(path, uv_set=uv_set)
+        mesh = _io.load_mesh(path, uv_set=uv_set)
     except MissingUVError:
-        loader = getattr(_io, "load_geometry", None)
-        if loader is None:
-            raise
-        return loader(path)
+        mesh = _io.load_geometry(path)
+        check_coordinate_range(mesh[0], source=str(path))
+    else:
+        check_coordinate_range(mesh.vertices, source=mesh.source)
+    return mesh
 
 
 def _check_output_suffix(path):

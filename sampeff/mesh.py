@@ -24,6 +24,7 @@ __all__ = [
     "check_index_array",
     "make_uvmesh",
     "check_scorable_range",
+    "check_coordinate_range",
 ]
 
 
@@ -332,19 +333,24 @@ def check_scorable_range(mesh: UVMesh) -> None:
     ...
     sampeff.errors.InvalidMeshError: <arrays>: vertices[1] = [1e+300, 0.0, 0.0] is out of range: expected |values| <= 1e+60 (rescale the mesh); bad rows: 1
     """
-    for name, arr, limit in (
-        ("vertices", mesh.vertices, MAX_COORDINATE),
-        ("uv", mesh.uv, MAX_UV_COORDINATE),
-    ):
+    check_coordinate_range(mesh.vertices, mesh.uv, source=mesh.source)
+
+
+def check_coordinate_range(vertices, uv=None, *, source="<arrays>") -> None:
+    """:func:`check_scorable_range` on arrays (``uv`` optional: a mesh to unwrap has none)."""
+    checks = [("vertices", vertices, MAX_COORDINATE)]
+    if uv is not None:
+        checks.append(("uv", uv, MAX_UV_COORDINATE))
+    for name, arr, limit in checks:
         if arr.size and np.abs(arr).max() > limit:
             bad = np.flatnonzero((np.abs(arr) > limit).any(axis=1))
             raise InvalidMeshError(
-                f"{mesh.source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range: "
+                f"{source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range: "
                 f"expected |values| <= {limit:g} (rescale the mesh); bad rows: {bad.size}"
             )
-    scale = float(np.abs(mesh.vertices).max(initial=0.0))
+    scale = float(np.abs(vertices).max(initial=0.0))
     if 0.0 < scale < MIN_SCALE:
         raise InvalidMeshError(
-            f"{mesh.source}: vertices: expected coordinates of magnitude {MIN_SCALE:g} or more, "
+            f"{source}: vertices: expected coordinates of magnitude {MIN_SCALE:g} or more, "
             f"got none above {scale:g} (squared lengths underflow float64; rescale the mesh)"
         )

@@ -32,10 +32,35 @@ def cylinder():
 
 @pytest.fixture
 def cylinder_obj(tmp_path, cylinder):
-    # the loaders need some UVs; unwrap ignores them
+    # a layout to replace (unwrap ignores it)
     path = tmp_path / "cylinder.obj"
     save_mesh(shapes.with_planar_uv(*cylinder), path)
     return path
+
+
+def test_unwrap_and_compare_take_a_mesh_without_uvs(capsys, tmp_path, cylinder):
+    vertices, faces = cylinder
+    bare = tmp_path / "bare.obj"
+    bare.write_text("".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in vertices.tolist())
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces.tolist()))
+    with pytest.raises(sampeff.MissingUVError, match="try `sampeff unwrap`"):
+        load_mesh(bare)
+    out_path = tmp_path / "bare_lscm.obj"
+    code, out, err = run(capsys, "unwrap", bare, "-m", "lscm", "-o", out_path, "--json")
+    assert code == EXIT_OK, err
+    m = load_mesh(out_path)
+    np.testing.assert_array_equal(m.vertices[m.faces], vertices[faces])  # same geometry, in order
+    assert m.uv.min() >= 0 and m.uv.max() <= 1
+    code, out, err = run(capsys, "compare", bare, "--methods", "xatlas,lscm", "--json")
+    assert code == EXIT_OK, err
+    entries = json.loads(out)["results"][0]["entries"]
+    assert {e["label"] for e in entries} == {"xatlas", "lscm"} and all(
+        e["status"] == "ok" for e in entries
+    )
+    huge = tmp_path / "huge.obj"
+    huge.write_text("v 0 0 0\nv 1e300 0 0\nv 0 1 0\nf 1 2 3\n")
+    code, _, err = run(capsys, "unwrap", huge, "-o", tmp_path / "h.obj")
+    assert code == EXIT_INPUT and "out of range" in err and err.count("\n") == 1
 
 
 def run(capsys, *args):

@@ -1698,3 +1698,37 @@ def test_whole_file_obj_path_reparses_17_digit_decimals_exactly(tmp_path, rng, m
     same_mesh(fast, _obj._ObjReader(path.read_bytes(), str(path)).mesh())
     np.testing.assert_array_equal(fast.vertices, np.array([float(x) for x in " ".join(
         lines[: len(v)]).replace("v ", " ").split()]).reshape(-1, 3))  # fmt: skip
+
+
+# --------------------------------------------------------------------------- geometry only
+
+
+def test_load_geometry_reads_meshes_without_uvs_in_every_format(tmp_path):
+    from sampeff.io import load_geometry
+
+    quad = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 0 1 0\nv 0 0 3\nf 1 2 3 4\nf 1 2 5\n"
+    (tmp_path / "q.obj").write_text(quad)
+    v, f = load_geometry(tmp_path / "q.obj")
+    assert f.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 4]] and v[4].tolist() == [0, 0, 3]
+    # faces without vt among faces with vt are kept too (load_mesh leaves them out)
+    (tmp_path / "mixed.obj").write_text(quad.replace("f 1 2 5", "vt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 5/3"))
+    assert load_geometry(tmp_path / "mixed.obj")[1].shape == (3, 3)
+    assert load_mesh(tmp_path / "mixed.obj").n_faces == 1
+    ply = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+           "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+           "end_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n")  # fmt: skip
+    (tmp_path / "q.ply").write_text(ply)
+    v, f = load_geometry(tmp_path / "q.ply")
+    assert f.tolist() == [[0, 1, 2], [0, 2, 3]] and v.shape == (4, 3)
+    with pytest.raises(MissingUVError):
+        load_mesh(tmp_path / "q.ply")
+    # glTF: a primitive without TEXCOORD_0 under a scaled node
+    mesh = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    glb = save_mesh(mesh, tmp_path / "t.glb")
+    v, f = load_geometry(glb)
+    np.testing.assert_array_equal(v[f], mesh.vertices[mesh.faces])
+    with pytest.raises(MeshFormatError, match="unsupported mesh format"):
+        load_geometry(tmp_path / "q.stl")
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
+    with pytest.raises(InvalidMeshError, match=r"bad.obj:2: face 0: vertex index 2 out of range"):
+        load_geometry(tmp_path / "bad.obj")

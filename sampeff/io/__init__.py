@@ -21,18 +21,21 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from ..errors import MeshFormatError
 from ..mesh import UVMesh
 from ._common import check_face_colors, write_atomic
-from ._gltf import load_gltf, save_glb
-from ._obj import load_obj, save_obj
-from ._ply import load_ply, save_ply
+from ._gltf import load_gltf, load_gltf_geometry, save_glb
+from ._obj import load_obj, load_obj_geometry, save_obj
+from ._ply import load_ply, load_ply_geometry, save_ply
 
 __all__ = [
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
     "load_gltf",
     "load_mesh",
+    "load_geometry",
     "load_obj",
     "load_ply",
     "save_mesh",
@@ -41,6 +44,10 @@ __all__ = [
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
+_GEOMETRY_LOADERS = {
+    ".obj": load_obj_geometry, ".gltf": load_gltf_geometry, ".glb": load_gltf_geometry,
+    ".ply": load_ply_geometry,
+}  # fmt: skip
 _WRITERS = {".obj": save_obj, ".glb": save_glb, ".ply": save_ply}
 #: writers that take ``face_colors``
 _COLOR_WRITERS = (".glb", ".ply")
@@ -104,6 +111,32 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     if not os.path.exists(path):
         raise FileNotFoundError(2, "No such file or directory", os.fspath(path))
     return _LOADERS[suffix](path, uv_set=uv_set)
+
+
+def load_geometry(path):
+    """``(vertices, faces)`` of a mesh file, whether or not it has a UV layout.
+
+    Every triangle the file holds (polygons fan-triangulated, glTF node
+    transforms applied, primitives and faces without texture coordinates
+    kept); what ``sampeff unwrap`` needs from a mesh that has no UVs yet.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    vertices : (n_vertices, 3) float64 array
+    faces : (n_faces, 3) int64 array
+
+    Raises
+    ------
+    FileNotFoundError, MeshFormatError, InvalidMeshError
+        As :func:`load_mesh`, except that missing texture coordinates are fine.
+    """
+    loader = _GEOMETRY_LOADERS[_suffix(path, _GEOMETRY_LOADERS, "mesh format")]
+    vertices, faces = loader(os.fspath(path))
+    return np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, np.int64)
 
 
 def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:

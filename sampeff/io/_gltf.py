@@ -23,7 +23,7 @@ from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
 
-__all__ = ["load_gltf", "save_glb"]
+__all__ = ["load_gltf", "load_gltf_geometry", "save_glb"]
 
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
@@ -106,6 +106,17 @@ def _read_gltf_bytes(src: str) -> bytes:
             return head  # _parse_glb says what is wrong
         return read_bytes(src, limit=max(12, struct.unpack_from("<I", head, 8)[0]))
     return read_bytes(src, text="glTF JSON")
+
+
+def load_gltf_geometry(path):
+    """``(vertices, faces)`` of every triangle a glTF scene shows, with or without UVs.
+
+    Node transforms are applied as in :func:`load_gltf`; primitives without
+    texture coordinates are kept.  For unwrapping a mesh that has no UV
+    layout yet.
+    """
+    src = os.fspath(path)
+    return _GltfReader(_read_gltf_bytes(src), src, 0, geometry=True).mesh()
 
 
 def _parse_glb(data: bytes, src: str):
@@ -235,8 +246,9 @@ _KINDS = {"int": int, "list": list, "dict": dict, "str": str, "bool": bool}
 
 
 class _GltfReader:
-    def __init__(self, data: bytes, src: str, uv_set: int):
+    def __init__(self, data: bytes, src: str, uv_set: int, *, geometry=False):
         self.src, self.uv_set = src, uv_set
+        self.geometry = geometry  # vertices and triangles only: UVs not needed
         self.folder = os.path.dirname(os.path.abspath(src))
         if data[:4] == _GLB_MAGIC or src.lower().endswith(".glb"):
             self.doc, self.glb_bin = _parse_glb(data, src)
@@ -478,7 +490,8 @@ class _GltfReader:
                 n_tri += len(tri)
                 if tex is None:
                     n_without += len(tri)
-                    continue
+                    if not self.geometry:
+                        continue
                 with np.errstate(over="ignore", invalid="ignore"):
                     pos = _transform(pos, world)
                     mirrored = np.linalg.det(world[:3, :3]) < 0
@@ -502,6 +515,8 @@ class _GltfReader:
             raise InvalidMeshError(
                 f"{self.src}: no triangles (no triangle primitive in the scene)"
             )
+        if self.geometry:
+            return _concatenate(vertices), _concatenate(faces)
         if not faces:
             have = ", ".join(sorted(sets)) if sets else "none"
             raise MissingUVError(

@@ -28,7 +28,7 @@ from ._common import (
     MaterialRef, checked_size, fan_triangles, group_textures, read_bytes, write_staged,
 )
 
-__all__ = ["load_obj", "save_obj"]
+__all__ = ["load_obj", "load_obj_geometry", "save_obj"]
 
 _CHUNK = 1 << 22
 #: files from this size on are parsed by the compiled kernels of ``_objnb``.  Measured on
@@ -129,6 +129,24 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         if mesh is not None:
             return mesh
     return _ObjReader(read_bytes(src, text="OBJ"), src).mesh()
+
+
+def load_obj_geometry(path):
+    """``(vertices, faces)`` of an OBJ file, with or without texture coordinates.
+
+    Every face is kept (polygons fan-triangulated); ``vt`` and materials are
+    not needed.  For unwrapping a mesh that has no UV layout yet.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "quad.obj"
+    >>> _ = p.write_text("v 0 0 0\\nv 1 0 0\\nv 1 1 0\\nv 0 1 0\\nf 1 2 3 4\\n")
+    >>> load_obj_geometry(p)[1].tolist()
+    [[0, 1, 2], [0, 2, 3]]
+    """
+    src = os.fspath(path)
+    return _ObjReader(read_bytes(src, text="OBJ"), src, geometry=True).mesh()
 
 
 def _compiled(size):
@@ -495,8 +513,9 @@ class _PerFace:
 
 
 class _ObjReader:
-    def __init__(self, data: bytes, src: str):
+    def __init__(self, data: bytes, src: str, *, geometry=False):
         self.src = src
+        self.geometry = geometry  # vertices and triangles only: UVs not needed
         self.data, self.line_no = _normalize(data)
         self.coords = {"v": [], "vt": []}
         self.n_v = self.n_vt = self.n_f = 0
@@ -711,6 +730,8 @@ class _ObjReader:
         vertices = np.concatenate(self.coords["v"]) if self.coords["v"] else np.zeros((0, 3))
         if not self.n_f:
             raise InvalidMeshError(f"{src}: no faces (f lines)")
+        if self.geometry:
+            return self._geometry(vertices)
         if not self.n_vt:
             raise MissingUVError(
                 f"{src}: no texture coordinates (vt lines); sampeff needs a UV layout to "
@@ -772,6 +793,22 @@ class _ObjReader:
             vertices, faces, uv, uv_faces, face_texture, textures,
             source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
         )  # fmt: skip
+
+    def _geometry(self, vertices):
+        """``(vertices, faces)`` of every face, polygons fan-triangulated."""
+        v_idx = np.concatenate(self.v_idx)
+        if v_idx.max() >= self.n_v:
+            bad = int(np.flatnonzero(v_idx >= self.n_v)[0])
+            f = int(np.searchsorted(np.cumsum(self.n_corners.array()), bad, side="right"))
+            line = np.concatenate(self.face_line)[f]
+            raise InvalidMeshError(
+                f"{self._where(line, f'face {f}')}: vertex index {v_idx[bad] + 1} "
+                f"out of range ({self.n_v} vertices)"
+            )
+        if self.n_corners.constant() == 3:
+            return vertices, v_idx.reshape(-1, 3)
+        tri, _ = fan_triangles(self.n_corners.array())
+        return vertices, v_idx[tri]
 
     def _textures(self, face_material, n_faces):
         """Texture domains and each face's texture; ``face_material`` may be one int."""

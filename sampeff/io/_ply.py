@@ -28,7 +28,7 @@ from ._common import (
     write_staged,
 )
 
-__all__ = ["load_ply", "save_ply"]
+__all__ = ["load_ply", "load_ply_geometry", "save_ply"]
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -108,6 +108,21 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
         )
+    return _assemble(*_read(src), src)
+
+
+def load_ply_geometry(path):
+    """``(vertices, faces)`` of a PLY file, with or without texture coordinates.
+
+    Polygons are fan-triangulated.  For unwrapping a mesh that has no UV
+    layout yet.
+    """
+    src = os.fspath(path)
+    return _assemble(*_read(src), src, geometry=True)
+
+
+def _read(src):
+    """``(values, elements, comments)`` of a PLY file, its body read as far as the header allows."""
     data = _read_ply_bytes(src)
     fmt, elements, comments, body = _header(data, src)
     for el in elements:  # every row of an element with properties takes a byte or more
@@ -117,7 +132,7 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
                 f"bytes after the header), got {el.count} declared"
             )
     values = _read_body(data, body, fmt, elements, src)
-    return _assemble(values, elements, comments, src)
+    return values, elements, comments
 
 
 def _read_ply_bytes(src: str) -> bytes:
@@ -421,7 +436,7 @@ def _as_index(values, what, src) -> np.ndarray:
         return values.astype(np.int64)
 
 
-def _assemble(values, elements, comments, src):
+def _assemble(values, elements, comments, src, *, geometry=False):
     names = {el.name: el for el in elements}
     if "vertex" not in values or "face" not in values:
         raise InvalidMeshError(f"{src}: PLY needs 'vertex' and 'face' elements")
@@ -456,6 +471,11 @@ def _assemble(values, elements, comments, src):
             f"{src}: face {f}: vertex index {corner_v[out[0]]} out of range "
             f"({len(vertices)} vertices)"
         )
+    if geometry:  # vertices and triangles only: UVs not needed
+        if (n_corners == 3).all():
+            return vertices, corner_v.reshape(-1, 3)
+        tri, _ = fan_triangles(n_corners)
+        return vertices, corner_v[tri]
     notes = []
     vertex_uv = next((pair for pair in _UV_NAMES if all(n in vert for n in pair)), None)
     texcoord = face.get("texcoord") if isinstance(face.get("texcoord"), tuple) else None
