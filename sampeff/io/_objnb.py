@@ -142,56 +142,11 @@ def coord_block(buf, n_lines, skip, width):
                 i += 1
                 break
             start = i
-            neg = c == 45
-            if neg or c == 43:
-                i += 1
-                c = buf[i]
-            m = 0
-            e10 = 0
-            digits = 0
-            exact = True
-            point = False
-            while True:
-                if 48 <= c <= 57:
-                    digits += 1
-                    if m < 900719925474099:  # m * 10 + 9 stays below 2**53
-                        m = m * 10 + (c - 48)
-                        if point:
-                            e10 -= 1
-                    else:
-                        exact = exact and c == 48
-                        if not point:
-                            e10 += 1
-                elif c == 46 and not point:
-                    point = True
-                else:
-                    break
-                i += 1
-                c = buf[i]
-            if digits == 0:
+            ok, value, exact, i = _number(buf, i, pow10)
+            if not ok:
                 return False, out, hard[:0]
-            if c == 101 or c == 69:  # exponent
-                i += 1
-                c = buf[i]
-                eneg = c == 45
-                if eneg or c == 43:
-                    i += 1
-                    c = buf[i]
-                estart = i
-                x = 0
-                while 48 <= c <= 57:
-                    if x < 100000:  # larger exponents go to the exact parse anyway
-                        x = x * 10 + (c - 48)
-                    i += 1
-                    c = buf[i]
-                if i == estart:
-                    return False, out, hard[:0]
-                e10 += -x if eneg else x
-            if not (c == 32 or c == 9 or c == 13 or c == 11 or c == 12 or c == 10 or c == 35):
-                return False, out, hard[:0]
-            if exact and -22 <= e10 <= 22:
-                value = m * pow10[e10] if e10 >= 0 else m / pow10[-e10]
-                out[line, col] = -value if neg else value
+            if exact:
+                out[line, col] = value
             else:
                 if n_hard == hard.shape[0]:
                     grown = np.empty((2 * n_hard, 4), np.int64)
