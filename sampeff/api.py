@@ -347,7 +347,7 @@ def score_mesh(
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, domain_texels, _) in enumerate(domain_info):
+    for d, (mask, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
         s = dom_scores[d]
         chart_mask = chart_domain == d
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(

@@ -738,7 +738,7 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
         for fmt, path in files[label].items():
             doc["files"].append({"size": label, "format": fmt, "path": path,
                                  "mb": os.path.getsize(path) / 1e6})  # fmt: skip
-    for label, n in sizes:
+    for label, _ in sizes:
         for fmt in formats:
             path = files[label][fmt]
             say(f"{label} {fmt}: sampeff score")

@@ -246,7 +246,7 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
                 pl = sphere_map.placements[k]
                 comp = comps[pl.component]
 
-                def fn(pts, br, pl=pl, comp=comp, metric=metric):
+                def fn(pts, br, pl=pl, comp=comp, metric=metric, ext=ext):
                     _, jl = layout_jac(pl, comp, pts, np.full(len(pts), br))
                     m = local_metrics(jl, basis)[metric]
                     return ext.sign * m

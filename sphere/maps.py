@@ -739,7 +739,7 @@ def pack_strip(pieces, scales, rows=None, max_aspect=8.0):
             rows += 1
     per_row = int(np.ceil(n / rows))
     out = []
-    for k, ((comp, region), (bk, hk, ang)) in enumerate(zip(pieces, geo)):
+    for k, ((comp, region), (_, _, ang)) in enumerate(zip(pieces, geo)):
         row, slot = divmod(k, per_row)
         y0 = (rows - 1 - row) * h
         p0 = tuple(region.triangles[0][0])

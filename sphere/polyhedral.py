@@ -224,7 +224,7 @@ def gnomonic_set(solid, layout=None):
     """
     normals, faces = _faces(solid)
     comps, pieces = [], []
-    for i, n, frame, local in faces:
+    for i, _, frame, local in faces:
         if len(local) == 4:
             lo, hi = local.min(axis=0), local.max(axis=0)
             region = Rect(lo[0], hi[0], lo[1], hi[1])

@@ -998,7 +998,7 @@ def write_ply(path, fmt, elements, comments=()):
         for row in rows:
             if end is None:
                 words = []
-                for (prop, kind), value in zip(props, row):
+                for (_, kind), value in zip(props, row):
                     words += (
                         [str(len(value)), *map(num, value)]
                         if isinstance(kind, tuple)
@@ -1006,7 +1006,7 @@ def write_ply(path, fmt, elements, comments=()):
                     )
                 out += (" ".join(words) + "\n").encode()
                 continue
-            for (prop, kind), value in zip(props, row):
+            for (_, kind), value in zip(props, row):
                 if isinstance(kind, tuple):
                     out += struct.pack(end + _PLY_TYPES[kind[0]], len(value))
                     out += struct.pack(end + _PLY_TYPES[kind[1]] * len(value), *value)
