@@ -613,10 +613,14 @@ def ranking_lines(ranking):
         elif e.n_fallback_charts:
             fb = [n for n in e.notes if "fell back" in n]
             lines.append(f"note: {e.label}: {fb[0] if fb else e.n_fallback_charts}")
-    lines.append(
+    units = (
         "M in world units squared (texels needed at one texel per world unit); densities in "
-        "texels per world unit at each layout's own atlas size; seams in world units; time: "
-        "the method's seconds in its worker (segmentation, flattening and packing; imports "
-        "and scoring excluded)"
+        "texels per world unit at each layout's own atlas size; seams in world units"
     )
+    if any(e.time is not None for e in ranking.entries):  # compare: methods were run
+        units += (
+            "; time: the method's seconds in its worker (segmentation, flattening and "
+            "packing; imports and scoring excluded)"
+        )
+    lines.append(units)
     return lines

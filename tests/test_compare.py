@@ -176,6 +176,7 @@ def test_compare_table_rows_are_in_rank_order(capsys, cylinder_obj):
     assert [c[0] for c in cells] == ["1", "2", "3"]
     m2 = [float(c[4]) for c in cells]  # rank, layout, size, M_inf, M_2
     assert m2 == sorted(m2)
+    assert "time: the method's seconds in its worker" in " ".join(out.split())
 
 
 def test_compare_usage_errors(capsys, cylinder_obj):
@@ -245,6 +246,9 @@ def test_rank_follows_the_scores_and_accepts_other_vertex_orders(capsys, tmp_pat
     ranking = rank_layouts([b, a], ["harmonic", "xatlas"])
     assert [e.label for e in ranking.entries] == ["xatlas", "harmonic"]
     assert ranking.entries[0].value("efficiency_inf") == pytest.approx(effs[0], rel=1e-4)
+    code, out, err = run(capsys, "rank", pb, pa)  # the table: no method ran, so no time note
+    flat = " ".join(out.split())
+    assert code == EXIT_OK and "seams in world units" in flat and "in its worker" not in flat
 
 
 def test_rank_refuses_other_geometry(capsys, tmp_path, two_layouts, cylinder):
