@@ -8,6 +8,7 @@ Every fixture is generated in ``tmp_path``.
 import base64
 import json
 import os
+import pathlib
 import re
 import stat
 import struct
@@ -1612,6 +1613,35 @@ def test_coloured_exports_load_back(tmp_path, rng, suffix):
     order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
     want_p, want_uv = corners(mesh)
     assert_same_corners(back, want_p[order], want_uv[order])
+
+
+def test_ply_texcoords_float_when_exact_and_meshlab_reads_coloured_ones(tmp_path, rng):
+    """Texcoords are written as float32 when nothing is lost (or for a coloured export,
+    which is for viewing), double otherwise; MeshLab reads the float ones."""
+
+    def texcoord_type(path):
+        head = pathlib.Path(path).read_bytes().split(b"end_header")[0].decode()
+        return next(x.split()[3] for x in head.splitlines() if x.endswith(" texcoord"))
+
+    mesh = textured_mesh(tmp_path, rng)
+    assert not np.array_equal(mesh.uv.astype(np.float32), mesh.uv)
+    plain = save_mesh(mesh, tmp_path / "double.ply")
+    assert texcoord_type(plain) == "double"
+    exact32 = textured_mesh(tmp_path, rng, exact32=True)
+    single = save_mesh(exact32, tmp_path / "float.ply")
+    assert texcoord_type(single) == "float"
+    assert_same_corners(load_mesh(single), *corners(exact32))  # still exact
+    colors = rng.random((mesh.n_faces, 3))
+    coloured = save_mesh(mesh, tmp_path / "coloured.ply", face_colors=colors)
+    assert texcoord_type(coloured) == "float"
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(coloured)
+    m = ms.current_mesh()
+    assert m.face_number() == mesh.n_faces and m.has_wedge_tex_coord() and m.has_face_color()
+    want_uv = mesh.uv[mesh.uv_faces].reshape(-1, 2).astype(np.float32)
+    np.testing.assert_array_equal(m.wedge_tex_coord_matrix(), want_uv)
+    np.testing.assert_array_equal(m.vertex_matrix(), mesh.vertices)
+    np.testing.assert_allclose(m.face_color_matrix()[:, :3], colors, atol=0.5 / 255 + 1e-9)
 
 
 # ---------------------------------------------------------------- OBJ: the whole-file compiled path

@@ -323,7 +323,7 @@ def _ply_face_colors(data):
     n_vertex = int(next(x for x in lines if x.startswith("element vertex")).split()[-1])
     n_face = int(next(x for x in lines if x.startswith("element face")).split()[-1])
     face_props = lines[next(i for i, x in enumerate(lines) if x.startswith("element face")) + 1 :]
-    types = {"uchar": "u1", "int": "<i4", "double": "<f8"}
+    types = {"uchar": "u1", "int": "<i4", "float": "<f4", "double": "<f8"}
     fields = []
     for line in face_props:
         parts = line.split()

@@ -150,7 +150,9 @@ def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
     face_colors : (n_faces, 3) or (n_faces, 4) float array, optional
         sRGB(A) colour of each face in [0, 1], for ``.ply`` (face ``red``,
         ``green``, ``blue``, ``alpha`` bytes) and ``.glb`` (``COLOR_0`` per
-        vertex, corners split where the colours of their faces differ).
+        vertex, corners split where the colours of their faces differ).  A
+        coloured PLY is for viewing: its texcoords are written as float32,
+        the type MeshLab reads.
 
     Returns
     -------
@@ -169,9 +171,10 @@ def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
     Notes
     -----
     Loading what was saved gives the same corner positions and UVs: exactly for
-    OBJ (shortest round-trip decimals) and PLY (doubles); GLB stores float32,
-    so it is exact only for values float32 holds (its faces come back grouped
-    by texture).  Each output goes to a temporary file in the target folder
+    OBJ (shortest round-trip decimals) and PLY (double coordinates; texcoords
+    as float32 when they are float32 values, double otherwise); GLB stores
+    float32, so it is exact only for values float32 holds (its faces come back
+    grouped by texture).  Coloured outputs are exact in positions only.  Each output goes to a temporary file in the target folder
     that is renamed into place; OBJ and its MTL appear together or not at all.
 
     Examples
@@ -191,4 +194,7 @@ def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
             f"{os.fspath(path)}: {suffix} has no face colours; expected one of "
             f"{', '.join(_COLOR_WRITERS)}"
         )
-    return _WRITERS[suffix](mesh, path, face_colors=check_face_colors(face_colors, mesh.n_faces))
+    colors = check_face_colors(face_colors, mesh.n_faces)
+    if suffix == ".ply":
+        return save_ply(mesh, path, face_colors=colors, float_uv=True)
+    return _WRITERS[suffix](mesh, path, face_colors=colors)

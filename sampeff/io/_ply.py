@@ -581,14 +581,18 @@ def _textures(face, keep, tri_face, comments, src):
 # --------------------------------------------------------------------------- writer
 
 
-def save_ply(mesh: UVMesh, path, *, face_colors=None) -> str:
+def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None) -> str:
     """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
 
     Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
-    texcoord doubles each.  Textures with images become ``comment TextureFile``
-    lines; with several textures a per-face ``texnumber`` (MeshLab's
-    convention) says which one a face uses.  ``face_colors`` (``(n_faces, 4)``
-    bytes from :func:`check_face_colors`) add face ``red green blue alpha``.
+    texcoord values each: ``float`` when ``float_uv`` is True, or when it is
+    None and every UV is a float32 value (xatlas's output, a GLB's), so
+    nothing is lost; ``double`` otherwise (exact, but MeshLab then ignores the
+    texcoords: it reads only ``float`` ones).  Textures with images become
+    ``comment TextureFile`` lines; with several textures a per-face
+    ``texnumber`` (MeshLab's convention) says which one a face uses.
+    ``face_colors`` (``(n_faces, 4)`` bytes from :func:`check_face_colors`)
+    add face ``red green blue alpha``.
     """
     path = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(path)
@@ -608,9 +612,13 @@ def save_ply(mesh: UVMesh, path, *, face_colors=None) -> str:
         "property double x", "property double y", "property double z",
         f"element face {mesh.n_faces}",
         "property list uchar int vertex_indices",
-        "property list uchar double texcoord",
-    ]  # fmt: skip
-    fields = [("n", "u1"), ("v", "<i4", (3,)), ("m", "u1"), ("t", "<f8", (6,))]
+    ]
+    corner_uv = mesh.uv[mesh.uv_faces].reshape(-1, 6)
+    if float_uv is None:
+        float_uv = bool(np.array_equal(corner_uv.astype(np.float32), corner_uv))
+    header.append(f"property list uchar {'float' if float_uv else 'double'} texcoord")
+    t_type = "<f4" if float_uv else "<f8"
+    fields = [("n", "u1"), ("v", "<i4", (3,)), ("m", "u1"), ("t", t_type, (6,))]
     if several:
         header.append("property int texnumber")
         fields.append(("tex", "<i4"))
@@ -621,7 +629,7 @@ def save_ply(mesh: UVMesh, path, *, face_colors=None) -> str:
     rec = np.zeros(mesh.n_faces, dtype=np.dtype(fields))
     rec["n"], rec["m"] = 3, 6
     rec["v"] = mesh.faces
-    rec["t"] = mesh.uv[mesh.uv_faces].reshape(-1, 6)
+    rec["t"] = corner_uv
     if several:
         rec["tex"] = mesh.face_texture
     if face_colors is not None:
