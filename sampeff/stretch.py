@@ -394,15 +394,20 @@ def max_gamma(
     """
     basis = sampling_lattice(lattice)
     n = len(faces)
+    tex_size, face_texture = _texture_sizes(texture_size, face_texture, n)
+    bound, exact = _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture,
+                                     basis, backend)  # fmt: skip
+    return _max_over(np.arange(n) if face_mask is None else np.flatnonzero(face_mask), bound, exact)
+
+
+def _texture_sizes(texture_size, face_texture, n):
+    """``(W, H)`` rows as a float array and the face → texture index (zeros for one texture)."""
     tex_size = np.asarray(texture_size, dtype=np.float64).reshape(-1, 2)
     if face_texture is None:
         if len(tex_size) != 1:
             raise ValueError("texture_size: one (W, H) per texture needs face_texture")
-        face_texture = np.zeros(n, dtype=np.int32)
-    face_texture = np.asarray(face_texture)
-    bound, exact = _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture,
-                                     basis, backend)  # fmt: skip
-    return _max_over(np.arange(n) if face_mask is None else np.flatnonzero(face_mask), bound, exact)
+        return tex_size, np.zeros(n, dtype=np.int32)
+    return tex_size, np.asarray(face_texture)
 
 
 def max_gamma_per_domain(
@@ -434,11 +439,7 @@ def max_gamma_per_domain(
     [(3.0, 1), (3.0, 0)]
     """
     n = len(faces)
-    tex_size = np.asarray(texture_size, dtype=np.float64).reshape(-1, 2)
-    if face_texture is None:
-        if len(tex_size) != 1:
-            raise ValueError("texture_size: one (W, H) per texture needs face_texture")
-        face_texture = np.zeros(n, dtype=np.int32)
+    tex_size, face_texture = _texture_sizes(texture_size, face_texture, n)
     face_domain = np.asarray(face_domain)
     if face_domain.shape != (n,):
         raise ValueError(f"face_domain: expected shape ({n},), got {face_domain.shape}")
