@@ -17,7 +17,7 @@ needs its own texels).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -259,7 +259,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum())) * norm
         sander_linf = float(lam1.max()) * norm
-    return Scores(
+    return _surfaceless(total_area, Scores(
         M_inf=m_inf,
         M_2=m_2,
         M_inf_bound=m_inf_bound,
@@ -277,7 +277,16 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
         n_scored=n,
-    )
+    ))
+
+
+def _surfaceless(total_area, scores):
+    """A domain whose scored faces have no 3D area (Γ = 0 on all of them) needs no samples:
+    its requirements are 0, like ``M_inf`` and ``M_2``, and its densities undefined."""
+    if total_area > 0:
+        return scores
+    nan = math.nan
+    return replace(scores, M_p99=0.0, density_min=nan, density_p01=nan, density_mean=nan)
 
 
 def scene_scores(domains, metrics, face_mask, domain_texels, *, strict=False):
@@ -337,6 +346,14 @@ def _scene_from(domains, whole, domain_texels):
     )
 
 
+def _utilization(uv_area, texels, multiplicity):
+    """UV area over the domain's texels, overlaps counted once: the exact area divided by
+    the rasterized multiplicity, which can overshoot 1 by the raster's error (a full
+    layout with one extra face on top of it): capped there.  NaN stays NaN."""
+    util = uv_area / texels / multiplicity
+    return 1.0 if util > 1.0 else util
+
+
 def texture_scores(
     metrics, face_domain, n_domains, domain_texels, multiplicity=None, *, strict=False,
     backend="auto",
@@ -379,7 +396,7 @@ def texture_scores(
         for d in range(n_domains):
             mask = face_domain == d
             uv_sum = float(np.abs(metrics.uv_area[mask & ~deg]).sum())
-            util = uv_sum / domain_texels[d] / mult[d]
+            util = _utilization(uv_sum, domain_texels[d], mult[d])
             domains.append(domain_scores(metrics, mask, domain_texels[d], util, strict=strict))
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
@@ -398,7 +415,7 @@ def texture_scores(
             mask = face_domain == d
             if scored is not None:
                 mask &= scored
-        util = float(sums[d, 11]) / domain_texels[d] / mult[d]
+        util = _utilization(float(sums[d, 11]), domain_texels[d], mult[d])
         domains.append(
             _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area, util)
         )
@@ -440,7 +457,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
         sander_linf = lam1_max * norm
-    return Scores(
+    return _surfaceless(total_area, Scores(
         M_inf=m_inf,
         M_2=m_2,
         M_inf_bound=m_inf_bound,
@@ -458,7 +475,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         surface_area=total_area,
         M_2_top_share=top,
         n_scored=n,
-    )
+    ))
 
 
 def _top_share_prefix(gamma, area, mask, cand, share, totals=None):

@@ -121,6 +121,33 @@ def test_utilization_counts_overlaps_once():
     assert r.defects["n_charts"] == 2
 
 
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_utilization_never_exceeds_one(backend):
+    """A full layout with one more face on top: the exact UV area over the rasterized
+    multiplicity overshoots 1 by the raster's error, and is capped at 1."""
+    from sampeff.score import texture_scores
+    from sampeff.stretch import face_metrics
+
+    mesh = grid_mesh(4, 4)  # fills the unit square
+    extra = np.array([[0.3, 0.3], [0.31, 0.3], [0.3, 0.3137]])
+    n_uv = len(mesh.uv)
+    full = make_uvmesh(
+        np.r_[mesh.vertices, [[0, 0, 1], [0.01, 0, 1], [0, 0.0137, 1]]],
+        np.r_[mesh.faces, [[len(mesh.vertices) + k for k in range(3)]]],
+        np.r_[mesh.uv, extra], np.r_[mesh.uv_faces, [[n_uv, n_uv + 1, n_uv + 2]]],
+    )
+    r = sampeff.score(full, texture_size=(64, 64))
+    assert 0 < r.textures[0].overlap < 0.01 and r.scores.utilization == 1.0
+    m = face_metrics(full.vertices, full.faces, full.uv, full.uv_faces, (64, 64))
+    uv_sum = float(np.abs(m.uv_area).sum())
+    over = uv_sum / (64 * 64) / 1.00001  # a multiplicity that leaves the ratio above 1
+    assert over > 1
+    domains, scene = texture_scores(m, None, 1, [64 * 64], [1.00001], backend=backend)
+    assert domains[0].utilization == 1.0 and scene.utilization == 1.0
+    domains, _ = texture_scores(m, None, 1, [64 * 64], [float("nan")], backend=backend)
+    assert np.isnan(domains[0].utilization)
+
+
 # --- compiled paths against the numpy reference ------------------------------------------------
 
 

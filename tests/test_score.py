@@ -107,6 +107,26 @@ def test_degenerate_uv_faces_are_flagged_and_strict_makes_m_infinite():
     assert math.isinf(r.scores.M_inf) and r.scores.density_min == 0.0
 
 
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_a_texture_without_surface_needs_no_samples(backend):
+    """Texture b's only face has no 3D area: its requirements are 0 (Γ = 0), its densities
+    undefined, and the file's figures are texture a's."""
+    from sampeff.score import texture_scores
+    from sampeff.stretch import face_metrics
+
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]
+    uv = [[0.0, 0], [1, 0], [1, 1], [0, 1]]
+    f = [[0, 1, 2], [0, 2, 3], [0, 1, 4]]  # face 2 is collinear in 3D
+    ft = [[0, 1, 2], [0, 2, 3], [0, 1, 2]]
+    m = face_metrics(v, f, uv, ft, (4, 4))
+    (a, b), scene = texture_scores(m, np.array([0, 0, 1]), 2, [16.0, 16.0], backend=backend)
+    assert (a.M_inf, a.M_2, a.M_p99, a.density_min) == pytest.approx((1.0, 1.0, 1.0, 4.0))
+    assert (b.M_inf, b.M_2, b.M_p99, b.n_scored) == (0.0, 0.0, 0.0, 1)
+    assert all(math.isnan(x) for x in (b.density_min, b.density_p01, b.density_mean))
+    assert (scene.M_inf, scene.M_2, scene.M_p99) == pytest.approx((1.0, 1.0, 1.0))
+    assert scene.density_min == pytest.approx(4.0) and scene.efficiency_inf == pytest.approx(1.0)
+
+
 def test_area_weighted_quantile_and_top_share():
     vals = np.array([5.0, 1.0, 3.0])
     w = np.array([1.0, 1.0, 2.0])
