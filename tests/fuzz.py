@@ -416,12 +416,17 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
     if not any(corpus.iterdir()):
         for k, s in enumerate(seeds):
             (corpus / f"seed{k}").write_bytes(s)
-    last = [time.monotonic()]
+    start = time.monotonic()
+    last = [start]
 
     def one_input(data: bytes):
         harness(data)
-        if time.monotonic() - last[0] > 5:
-            last[0] = time.monotonic()
+        now = time.monotonic()
+        if now - start >= seconds:  # the end of the run, counted exactly: libFuzzer's own
+            stats.write_text(json.dumps(harness.state()))  # exit skips atexit handlers
+            os._exit(0)
+        if now - last[0] > 5:
+            last[0] = now
             stats.write_text(json.dumps(harness.state()))
 
     def custom_mutator(data, max_size, seed):
@@ -432,7 +437,7 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
 
     max_len = max(4096, 2 * max(len(s) for s in seeds))
     argv = [
-        sys.argv[0], str(corpus), f"-max_total_time={int(seconds)}", f"-max_len={max_len}",
+        sys.argv[0], str(corpus), f"-max_total_time={int(seconds) + 30}", f"-max_len={max_len}",
         "-rss_limit_mb=6144", "-timeout=120", f"-artifact_prefix={harness.crashes}/",
         f"-seed={rng.randrange(1, 1 << 31)}", "-print_final_stats=1",
     ]  # fmt: skip
