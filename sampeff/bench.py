@@ -70,6 +70,10 @@ BENCH_SCHEMA = 1
 DEFAULT_FOLDER = os.path.join(os.environ.get("TMPDIR", "/tmp"), "sampeff-bench")
 
 
+#: largest benchmark mesh: 50M triangles write about 4 GB of OBJ and need ~10 GB to score
+MAX_TRIANGLES = 50_000_000
+
+
 def parse_sizes(text):
     """``"10k,1m"`` -> ``[("10k", 10000), ("1m", 1000000)]``; any ``<n>[k|m]`` works.
 
@@ -86,10 +90,14 @@ def parse_sizes(text):
         number = word[:-1] if scale > 1 else word
         try:
             n = round(float(number) * scale)
-        except ValueError:
+        except (ValueError, OverflowError):  # "abc", "inf", "nan"
             raise ValueError(f"sizes: expected numbers like 10k or 1m, got {word!r}") from None
         if n < 100:
             raise ValueError(f"sizes: expected at least 100 triangles, got {word!r}")
+        if n > MAX_TRIANGLES:  # the generated files and the run must fit this machine
+            raise ValueError(
+                f"sizes: expected at most {MAX_TRIANGLES // 1_000_000}m triangles, got {word!r}"
+            )
         out.append((word, n))
     if not out:
         raise ValueError("sizes: expected at least one size")

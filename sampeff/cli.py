@@ -40,9 +40,15 @@ EXIT_CODES_HELP = (
     f"  {EXIT_OK}  ok\n"
     f"  {EXIT_QUALITY}  quality gate failed (--fail-below, or --strict with defects)\n"
     f"  {EXIT_USAGE}  usage error\n"
-    f"  {EXIT_INPUT}  bad input file (the others of a batch are still scored)\n"
+    f"  {EXIT_INPUT}  bad input file (the others of a batch are still scored), or an output\n"
+    "     that could not be written\n"
     f"  {EXIT_INTERNAL}  internal error\n"
     f"  {EXIT_INTERRUPTED}  interrupted (no partial output is left)"
+)
+
+#: the exit codes of the commands that have no quality gate (all but score)
+EXIT_CODES_NO_GATE_HELP = "\n".join(
+    line for line in EXIT_CODES_HELP.split("\n") if not line.startswith(f"  {EXIT_QUALITY} ")
 )
 
 #: subcommand name -> (module, attribute), imported on first use
@@ -77,13 +83,14 @@ def cli():
 def _stderr_console():
     from rich.console import Console
 
-    return Console(stderr=True, highlight=False)
+    return Console(stderr=True, highlight=False, markup=False)  # names are not markup
 
 
 def _stdout_console():
     from rich.console import Console
 
-    return Console(highlight=False, soft_wrap=False, width=max(120, _terminal_width()))
+    return Console(highlight=False, markup=False, soft_wrap=False,
+                   width=max(120, _terminal_width()))  # fmt: skip
 
 
 def _terminal_width():
@@ -97,13 +104,20 @@ def _parse_size(ctx, param, value):
     if value is None:
         return None
     text = value.lower().replace("×", "x")
+    shown = repr(value) if len(value) <= 40 else repr(value[:37] + "...")
     try:
         w, h = (int(x) for x in text.split("x"))
     except ValueError:
-        raise click.BadParameter(f"expected WxH, e.g. 2048x1024, got {value!r}") from None
+        raise click.BadParameter(f"expected WxH, e.g. 2048x1024, got {shown}") from None
     if w <= 0 or h <= 0:
-        raise click.BadParameter(f"expected positive sizes, got {value!r}")
+        raise click.BadParameter(f"expected positive sizes, got {shown}")
+    if max(w, h) > _MAX_SIZE:
+        raise click.BadParameter(f"expected sizes up to {_MAX_SIZE}, got {shown}")
     return w, h
+
+
+#: largest width or height accepted for a texture or a picture (pixels)
+_MAX_SIZE = 2**31 - 1
 
 
 def _finite(value, *, positive=False):
@@ -149,14 +163,18 @@ def _print_json(doc):
     click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
 
 
-def _scoring_options(func):
-    """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict, debug."""
+def _scoring_options(func=None, *, gate=False):
+    """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict,
+    debug (``gate``: the command's --strict is also a quality gate)."""
+    if func is None:
+        return lambda f: _scoring_options(f, gate=gate)
     options = [
         click.option(
             "--texture-size", callback=_parse_size, metavar="WxH",
             help="Texture size for every texture (default: the image's size, else 1024x1024).",
         ),
-        click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to score."),
+        click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
+                     help="glTF TEXCOORD_n set to score."),
         click.option(
             "--domain", type=click.Choice(["auto", "unit", "udim", "bbox"]), default="auto",
             show_default=True,
@@ -169,7 +187,8 @@ def _scoring_options(func):
         ),
         click.option(
             "--strict", is_flag=True,
-            help="Zero-UV-area faces make M_inf infinite; defects exit 1.",
+            help="Zero-UV-area faces make M_inf infinite"
+            + ("; zero-UV-area faces or fold-overs exit 1." if gate else "."),
         ),
         click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback."),
     ]  # fmt: skip
@@ -194,10 +213,11 @@ def _stage_progress(show, description, total):
     if not show:
         yield None
         return
+    from rich.markup import escape
     from rich.progress import Progress
 
     with Progress(console=_stderr_console(), transient=True) as bar:
-        task = bar.add_task(description, total=total)
+        task = bar.add_task(escape(description), total=total)
         yield lambda done, _total: bar.update(task, completed=done)
 
 
@@ -221,7 +241,7 @@ def _fail(path, err, debug):
 @cli.command("score", epilog=EXIT_CODES_HELP)
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@_scoring_options
+@_scoring_options(gate=True)
 @click.option(
     "--density", type=float, metavar="RHO", callback=lambda c, p, v: _finite(v, positive=True),
     help="Target texel density (texels per world unit): report the texture size it needs.",
@@ -266,6 +286,8 @@ def score_command(
                     f"--per-face: {seen[out]} and {path} would both write {out}"
                 )
             seen[out] = path
+    for path in meshes if per_face else ():
+        _check_output("--per-face", per_face.replace("{stem}", _stem(path)))
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
     internal = False
@@ -277,41 +299,68 @@ def score_command(
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
-            if per_face:
-                out = per_face.replace("{stem}", _stem(path))
-                suffix = os.path.splitext(out)[1].lower()
-                write_atomic(out, per_face_bytes(report.face_arrays, suffix))
-            reports.append(report)
         except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
             internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
+            continue
+        reports.append(report)
+        if per_face:
+            out = per_face.replace("{stem}", _stem(path))
+            try:
+                suffix = os.path.splitext(out)[1].lower()
+                write_atomic(out, per_face_bytes(report.face_arrays, suffix))
+            except OSError as err:  # the output, not the mesh: the scores stand
+                _fail(out, err, debug)
+                errors.append(dict(_error_entry(out, err), code="write_failed"))
     status = "error" if not reports else "partial" if errors else "ok"
+    gate = _quality_gate(reports, fail_below, strict)
     if as_json:
-        _print_json(
-            {
-                "schema_version": SCHEMA_VERSION,
-                "sampeff_version": __version__,
-                "status": status,
-                "results": [r.to_dict() for r in reports],
-                "errors": errors,
-            }
-        )
+        doc = {
+            "schema_version": SCHEMA_VERSION,
+            "sampeff_version": __version__,
+            "status": status,
+            "results": [r.to_dict() for r in reports],
+            "errors": errors,
+        }
+        if gate is not None:
+            doc["quality_gate"] = gate
+        _print_json(doc)
     else:
         from .report import print_reports
 
         print_reports(reports, _stdout_console(), notes=not quiet)
+    for failure in (gate or {}).get("failures", ()):
+        click.echo(f"sampeff: {failure['path']}: quality gate failed: {failure['reason']}", err=True)
     if internal:
         sys.exit(EXIT_INTERNAL)
     if errors:
         sys.exit(EXIT_INPUT)
-    low = fail_below is not None and any(
-        not (r.scores.efficiency_inf >= fail_below) for r in reports
-    )
-    defective = strict and any(
-        r.defects["n_degenerate_uv"] or r.defects["n_foldovers"] for r in reports
-    )
-    if low or defective:
+    if gate is not None and not gate["passed"]:
         sys.exit(EXIT_QUALITY)
+
+
+def _quality_gate(reports, fail_below, strict):
+    """``{"passed", "failures": [{"path", "reason"}]}`` of --fail-below and --strict (None
+    without either)."""
+    from .report import format_number
+
+    if fail_below is None and not strict:
+        return None
+    failures = []
+    for r in reports:
+        reasons = []
+        eff = r.scores.efficiency_inf
+        if fail_below is not None and not eff >= fail_below:
+            reasons.append(f"efficiency_inf {format_number(eff)} < {format_number(fail_below)}")
+        if strict:
+            n_uv, n_fold = r.defects["n_degenerate_uv"], r.defects["n_foldovers"]
+            if n_uv:
+                reasons.append(f"{n_uv} zero-UV-area face{'s' * (n_uv > 1)} (--strict)")
+            if n_fold:
+                reasons.append(f"{n_fold} fold-over{'s' * (n_fold > 1)} (--strict)")
+        if reasons:
+            failures.append({"path": r.source, "reason": "; ".join(reasons)})
+    return {"passed": not failures, "failures": failures}
 
 
 # --------------------------------------------------------------------------- pictures
@@ -358,7 +407,32 @@ def _check_suffix(option, path, suffixes):
         )
 
 
-@cli.command("show", epilog=EXIT_CODES_HELP)
+def _check_output(option, path, *, folder=False):
+    """Refuse, before any work, an output the command could not write: its folder missing
+    or not writable, a folder where a file is expected (``folder``: the path is a folder,
+    created if missing, whose parent must exist)."""
+    if path is None:
+        return
+    path = os.fspath(path)
+    parent = os.path.dirname(os.path.abspath(path))
+    if folder:
+        if os.path.exists(path) and not os.path.isdir(path):
+            raise click.UsageError(f"{option}: {path} exists and is not a folder")
+        if os.path.isdir(path):
+            parent = path
+    elif os.path.isdir(path):
+        raise click.UsageError(f"{option}: {path} is a folder")
+    if not os.path.isdir(parent):
+        raise click.UsageError(f"{option}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise click.UsageError(f"{option}: folder {parent} is not writable")
+
+
+#: picture sides accepted by show --size (pixels): legible panels, and a PNG that fits memory
+_PICTURE_MIN, _PICTURE_MAX = 100, 16384
+
+
+@cli.command("show", epilog=EXIT_CODES_NO_GATE_HELP)
 @click.argument("mesh", type=click.Path(dir_okay=False))
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.png",
@@ -375,7 +449,8 @@ def _check_suffix(option, path, suffixes):
 )  # fmt: skip
 @click.option(
     "--size", callback=_parse_size, metavar="WxH",
-    help="Picture size in pixels (default: 1200 wide, as tall as the panels need).",
+    help="Picture size in pixels, 100 to 16384 a side (default: 1200 wide, as tall as the "
+    "panels need).",
 )  # fmt: skip
 @click.option("--no-histogram", is_flag=True, help="Leave out the density histogram.")
 @click.option(
@@ -402,6 +477,13 @@ def show_command(
         raise click.UsageError(f"--export-colored: {export_colored} is the input mesh")
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
+    _check_output("--output", output)
+    _check_output("--export-colored", export_colored)
+    if size is not None and not (_PICTURE_MIN <= min(size) and max(size) <= _PICTURE_MAX):
+        raise click.BadParameter(
+            f"expected {_PICTURE_MIN} to {_PICTURE_MAX} pixels a side, got {size[0]}x{size[1]}",
+            param_hint="--size",
+        )
     try:
         import dataclasses
 
@@ -427,7 +509,7 @@ def show_command(
         sys.exit(_fail(mesh, err, debug))
 
 
-@cli.command("report", epilog=EXIT_CODES_HELP)
+@cli.command("report", epilog=EXIT_CODES_NO_GATE_HELP)
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), metavar="OUT.html", required=True,
@@ -457,6 +539,7 @@ def report_command(
     from .io import write_atomic
 
     _check_suffix("--output", output, (".html", ".htm"))
+    _check_output("--output", output)
     metrics = metrics or ("gamma", "density")
     entries, errors, code = [], [], EXIT_OK
     for path in meshes:
@@ -487,9 +570,9 @@ def report_command(
 # ---------------------------------------------------------------------------
 # unwrap, compare, rank: new UV layouts and rankings of layouts
 
-_METHOD_EXIT_HELP = EXIT_CODES_HELP.replace(
+_METHOD_EXIT_HELP = EXIT_CODES_NO_GATE_HELP.replace(
     "bad input file (the others of a batch are still scored)",
-    "bad input file, or no method produced a layout",
+    "bad input file, no method produced a layout",
 )
 
 
@@ -552,7 +635,8 @@ def _method_progress(show, err_console):
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     bar = Progress(
-        TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[state]}"),
+        TextColumn("{task.description}", markup=False), BarColumn(),
+        TextColumn("{task.fields[state]}", markup=False),
         TimeElapsedColumn(), console=err_console, transient=True,
     )  # fmt: skip
     tasks = {}
@@ -587,7 +671,8 @@ def _print_ranking(ranking, quiet):
     from .compare import ranking_lines, ranking_table
 
     # a ranking has 16 columns: wider than _stdout_console, or rich squeezes them illegible
-    console = Console(highlight=False, soft_wrap=False, width=max(200, _terminal_width()))
+    console = Console(highlight=False, markup=False, soft_wrap=False,
+                      width=max(200, _terminal_width()))  # fmt: skip
     console.print(ranking_table(ranking))
     for line in ranking_lines(ranking):
         console.print(line, markup=False)
@@ -637,8 +722,10 @@ def _save_layout(mesh, path, *, atlas_image=True):
               help="Unwrapping method (see --list-methods).")  # fmt: skip
 @click.option("-O", "--option", "options", multiple=True, metavar="KEY=VALUE",
               help="A method or pack option, e.g. -O padding=2 (repeatable).")  # fmt: skip
-@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to read.")
-@click.option("--timeout", type=float, default=600.0, show_default=True,
+@click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
+              help="glTF TEXCOORD_n set to read.")
+@click.option("--timeout", type=click.FloatRange(min=0), default=600.0, show_default=True,
+              callback=lambda c, p, v: _finite(v),
               help="Seconds before the method's worker is killed (0: no limit).")  # fmt: skip
 @click.option("--atlas-image/--no-atlas-image", default=True, show_default=True,
               help="Also write a blank W x H PNG per atlas, referenced by the material, so "
@@ -666,6 +753,9 @@ def unwrap_command(
     from .worker import run_isolated
 
     _check_output_suffix(output)
+    _check_output("--output", output)
+    if _same_file(output, mesh):  # never overwrite the input
+        raise click.UsageError(f"--output: {output} is the input mesh")
     opts = _parse_key_values(options)
     try:
         resolved = resolve_options(method, opts)
@@ -732,11 +822,13 @@ def unwrap_command(
               help="Score to rank by: efficiency_inf, efficiency_2, M_inf, M_2, M_p99, "
                    "min_isotropy, density_min, density_p01, utilization, seam_length, n_charts, "
                    "n_foldovers, time, ...")  # fmt: skip
-@click.option("--timeout", type=float, default=600.0, show_default=True,
+@click.option("--timeout", type=click.FloatRange(min=0), default=600.0, show_default=True,
+              callback=lambda c, p, v: _finite(v),
               help="Seconds per method before its worker is killed (0: no limit).")  # fmt: skip
 @click.option("-j", "--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
               help="Methods run at once, each in its own process.")  # fmt: skip
-@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to read.")
+@click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
+              help="glTF TEXCOORD_n set to read.")
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
 @click.option("--output-dir", type=click.Path(file_okay=False), metavar="DIR",
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
@@ -768,6 +860,8 @@ def compare_command(
     if rank_by not in RANK_KEYS:
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
     _check_suffix("--html", html_out, (".html", ".htm"))
+    _check_output("--html", html_out)
+    _check_output("--output-dir", output_dir, folder=True)
     if methods is None:
         specs = list(DEFAULT_METHODS)
     elif methods.strip() == "all":
@@ -792,7 +886,7 @@ def compare_command(
         with bar:
             ranking = compare(
                 source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
-                score_options={"strict": strict}, progress=tick,
+                score_options={"strict": strict}, progress=tick, source=str(mesh),
             )  # fmt: skip
         if output_dir:
             os.makedirs(output_dir, exist_ok=True)
@@ -823,7 +917,7 @@ def compare_command(
         sys.exit(EXIT_INPUT)
 
 
-@cli.command("rank", epilog=EXIT_CODES_HELP)
+@cli.command("rank", epilog=EXIT_CODES_NO_GATE_HELP)
 @click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @click.option("--uv-set", "uv_sets", multiple=True, type=click.IntRange(0), metavar="N",
               help="UV set(s) to rank, repeatable (glTF TEXCOORD_N; default 0).")  # fmt: skip
@@ -850,7 +944,14 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
     if rank_by not in RANK_KEYS:
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
     _check_suffix("--html", html_out, (".html", ".htm"))
+    _check_output("--html", html_out)
+    for i, a in enumerate(files):  # one layout twice would tie with itself
+        for b in files[:i]:
+            if _same_file(a, b):
+                raise click.UsageError(f"{a} is given twice (as {b})")
     sets = list(uv_sets) or [0]
+    if len(set(sets)) < len(sets):
+        raise click.UsageError(f"--uv-set: a set is given twice: {', '.join(map(str, sets))}")
     layouts, labels, errors = [], [], []
     internal = False
     for path in files:
@@ -957,6 +1058,14 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
         raise click.BadParameter(
             f"expected some of {', '.join(bench.FORMATS)}, got {formats!r}", param_hint="--formats"
         )
+    if small is not None:  # before the long runs: the start-up comparison must score it
+        from .api import load
+        from .errors import SampeffError
+
+        try:
+            load(small)
+        except (SampeffError, OSError) as err:
+            raise click.BadParameter(_error_message(small, err), param_hint="--small") from None
     say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
     doc = bench.run_benchmark(
         size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
@@ -1054,6 +1163,11 @@ def _main(argv):
         return EXIT_INTERRUPTED
     except click.exceptions.ClickException as err:  # usage errors
         err.show()
+        args = sys.argv[1:] if argv is None else list(argv)
+        if "--json" in args and "--help" not in args:  # still one document on stdout
+            _print_json(_json_doc("error", [], [
+                {"code": "usage", "path": None, "message": " ".join(err.format_message().split())}
+            ]))  # fmt: skip
         return err.exit_code
     except SystemExit as exc:
         code = exc.code

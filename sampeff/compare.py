@@ -321,6 +321,7 @@ def compare(
     jobs=1,
     score_options=None,
     progress: Callable[[str, int, int], None] | None = None,
+    source: str | None = None,
 ) -> Ranking:
     """Unwrap a mesh with several methods, each in a worker process, score and rank them.
 
@@ -348,6 +349,9 @@ def compare(
     progress : callable(label, done, total), optional
         Called when a method starts (``0, 0``), as it advances, and when it
         ends (``1, 1``).
+    source : str, optional
+        Name of the mesh in the ranking (default: the UVMesh's source, or
+        ``"<arrays>"`` for plain arrays).
 
     Returns
     -------
@@ -382,7 +386,8 @@ def compare(
         else:
             e = Entry(label, name, opts, "failed", reason=res[1], time=res[2])
         entries.append(e)
-    source = base.source if base is not None else "<arrays>"
+    if source is None:
+        source = base.source if base is not None else "<arrays>"
     return Ranking(source, len(faces), rank_by, rank_entries(entries, rank_by))
 
 

@@ -79,7 +79,9 @@ class TextureReport:
         )
         if self.required_size is not None:
             n, w, h = self.required_size
-            out["required_size"] = {"texels": n, "width": w, "height": h}
+            out["required_size"] = {  # null sizes: no finite texture reaches the density
+                "texels": n, "width": w if w > 0 else None, "height": h if h > 0 else None,
+            }
         return out
 
 
@@ -157,15 +159,26 @@ def _scalar(x):
 
 
 def json_safe(obj):
-    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively.
+    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively; strings
+    holding undecodable file-name bytes (surrogate escapes) get ``\\xNN`` escapes instead,
+    so that the document is valid Unicode.
 
     Examples
     --------
     >>> json_safe({"a": [1.0, float("nan"), float("inf")]})
     {'a': [1.0, None, 'inf']}
+    >>> json_safe("bad\\udcffname.obj")
+    'bad\\\\xffname.obj'
     """
+    if isinstance(obj, str):
+        try:
+            obj.encode("utf-8")
+        except UnicodeEncodeError:
+            raw = obj.encode("utf-8", "surrogateescape")
+            return raw.decode("utf-8", "backslashreplace")
+        return obj
     if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
+        return {json_safe(str(k)): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
@@ -296,14 +309,27 @@ def report_lines(report):
             f"(UV area {format_number(w['uv_area'])} texels, 3D area {format_number(w['area_3d'])}); "
             f"worst 0.1% of the surface carries {format_number(100 * s.M_2_top_share, 3)}% of M_2"
         )
+    shared = [
+        t for t in report.textures if t.scores.efficiency_inf > 1 or t.scores.efficiency_2 > 1
+    ]
+    for tex in shared:  # more surface than an isometric, fully packed layout could cover
+        why = (
+            f"{format_number(100 * tex.overlap, 3)}% of its covered texels are used by "
+            "several faces" if tex.overlap > 0 else "its faces share texels"
+        )
+        lines.append(
+            f"{tex.name}: efficiency above 1: {why} (overlapping or repeating UVs), so the "
+            "same texels show on several places of the surface"
+        )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
     for tex in report.textures:
         if tex.required_size is not None:
             n, w, h = tex.required_size
+            needs = f"{w}x{h} ({format_number(n)} texels)" if w > 0 else "no finite texture"
             lines.append(
                 f"{tex.name}: {format_number(report.options['density'])} texels/unit everywhere "
-                f"needs {w}x{h} ({format_number(n)} texels)"
+                f"needs {needs}"
             )
     return lines
 

@@ -653,13 +653,16 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
     (6291456.0, 6144, 1024)
     >>> required_texture_size(24.0, 500.0, pow2=True)[1:]
     (4096, 4096)
+    >>> required_texture_size(24.0, 1e200), required_texture_size(24.0, 1e-308)[1:]
+    ((inf, -1, -1), (1, 1))
     """
-    n = float(density) ** 2 * float(m_inf)
+    n = float(density) * float(density) * float(m_inf)  # inf, not OverflowError, past 1e308
     if not np.isfinite(n):
         return n, -1, -1
     w = math.sqrt(n * aspect)
     h = math.sqrt(n / aspect)
-    wi, hi = math.ceil(w - 1e-9 * w), math.ceil(h - 1e-9 * h)
+    # at least one texel a side: a density far below the mesh's needs still needs a texture
+    wi, hi = max(1, math.ceil(w - 1e-9 * w)), max(1, math.ceil(h - 1e-9 * h))
     if pow2:
         wi, hi = 1 << max(wi - 1, 0).bit_length(), 1 << max(hi - 1, 0).bit_length()
     return n, int(wi), int(hi)

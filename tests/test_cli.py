@@ -1,6 +1,7 @@
 """The command line, in process (click) plus one subprocess smoke test."""
 
 import csv
+import os
 import io
 import json
 import subprocess
@@ -134,3 +135,106 @@ def test_python_dash_m_smoke(strip):
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["results"][0]["n_faces"] == 4
+
+
+def test_names_are_printed_as_they_are_not_as_markup(capsys, tmp_path, strip):
+    """Material and file names with rich markup brackets: printed verbatim, no crash, and
+    the rest of the batch is scored."""
+    odd = tmp_path / "[bold]odd.obj"
+    odd.write_text(OBJ.replace("usemtl mat", "usemtl [/]"))
+    code, out, err = run(capsys, "score", str(odd), str(strip), "--texture-size", "4x4")
+    assert code == EXIT_OK, err
+    assert "[bold]odd" in out and "[/]" in out and "strip" in out
+    code, out, err = run(capsys, "rank", str(odd), str(strip))
+    assert code == EXIT_OK, err
+    assert "[bold]odd.obj" in out
+
+
+def test_out_of_range_options_are_usage_errors(capsys, strip):
+    s = str(strip)
+    for args in (["score", s, "--uv-set", "-1"], ["show", s, "--size", "1x1"],
+                 ["show", s, "--size", "100000x100000"], ["score", s, "--texture-size", "9" * 400 + "x5"],
+                 ["compare", s, "--timeout", "-1"], ["compare", s, "--timeout", "nan"],
+                 ["unwrap", s, "-o", s]):  # fmt: skip
+        code, out, err = run(capsys, *args)
+        assert code == EXIT_USAGE, (args, err)
+        assert "Traceback" not in err and len(err) < 600, args  # no 400-digit echo
+    code, _, err = run(capsys, "unwrap", s, "-o", s)
+    assert "is the input mesh" in err
+
+
+def test_density_beyond_float_range_and_far_below_the_need(capsys, strip):
+    code, out, err = run(capsys, "score", str(strip), "--density", "1e200", "--texture-size", "4x4")
+    assert code == EXIT_OK and "needs no finite texture" in out, err
+    code, out, _ = run(capsys, "score", str(strip), "--density", "1e200", "--json")
+    req = json.loads(out)["results"][0]["textures"][0]["required_size"]
+    assert req == {"texels": "inf", "width": None, "height": None}
+    code, out, _ = run(capsys, "score", str(strip), "--density", "1e-308", "--texture-size", "4x4")
+    assert code == EXIT_OK and "needs 1x1" in out
+
+
+def test_outputs_in_missing_folders_are_refused_before_any_work(capsys, tmp_path, strip):
+    s, gone = str(strip), tmp_path / "gone"
+    for args in (["show", s, "-o", gone / "a.png"], ["show", s, "--export-colored", gone / "a.ply"],
+                 ["report", s, "-o", gone / "r.html"], ["rank", s, "--html", gone / "r.html"],
+                 ["compare", s, "--methods", "xatlas", "--html", gone / "c.html"],
+                 ["unwrap", s, "-o", gone / "u.obj"], ["score", s, "--per-face", gone / "f.npz"],
+                 ["show", s, "-o", tmp_path]):  # fmt: skip
+        code, out, err = run(capsys, *map(str, args))
+        assert code == EXIT_USAGE, (args, err)
+        assert any(w in err for w in ("does not exist", "is a folder", "is a directory")), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["strip.obj"]  # nothing written
+
+
+def test_json_usage_errors_give_one_document(capsys, strip):
+    code, out, err = run(capsys, "score", str(strip), "--json", "--no-such-option")
+    assert code == EXIT_USAGE and "No such option" in err
+    doc = json.loads(out)
+    assert doc["status"] == "error" and doc["results"] == []
+    assert [e["code"] for e in doc["errors"]] == ["usage"] and "--no-such-option" in out
+
+
+def test_quality_gate_failures_are_named_on_stderr_and_in_json(capsys, strip):
+    code, out, err = run(capsys, "score", str(strip), "--fail-below", "0.9", "-q")
+    assert code == EXIT_QUALITY
+    # surface area 3 over M_inf = 1 x 4^2 (the stretched quad: 2 world units on 0.5 of u)
+    assert err.strip().splitlines() == [
+        f"sampeff: {strip}: quality gate failed: efficiency_inf {3 / 16} < 0.9"
+    ]
+    code, out, err = run(capsys, "score", str(strip), "--fail-below", "0.1", "--json", "-q")
+    assert code == EXIT_OK and json.loads(out)["quality_gate"] == {"passed": True, "failures": []}
+    code, out, _ = run(capsys, "score", str(strip), "--json", "-q")
+    assert "quality_gate" not in json.loads(out)  # no gate asked for
+    code, out, _ = run(capsys, "show", "--help")
+    assert "exit 1" not in out and "quality gate" not in out  # show has no gate
+
+
+def test_odd_paths_get_one_clear_line(capsys, tmp_path, strip):
+    loop = tmp_path / "loop.obj"
+    loop.symlink_to(tmp_path / "loop.obj")
+    code, _, err = run(capsys, "score", str(loop), "-", str(strip), "--texture-size", "4x4")
+    lines = [x for x in err.splitlines() if x.startswith("sampeff:")]
+    assert code == EXIT_INPUT and len(lines) == 2, err
+    assert "too many levels of symbolic links" in lines[0] and "standard input" in lines[1]
+    code, _, err = run(capsys, "rank", str(strip), str(strip))
+    assert code == EXIT_USAGE and "given twice" in err
+    odd = tmp_path / os.fsdecode(b"bad\xff.obj")
+    odd.write_text(OBJ)
+    code, out, err = run(capsys, "score", str(odd), "--json", "-q")
+    assert code == EXIT_OK, err
+    out.encode("utf-8")  # valid Unicode: the undecodable byte is escaped
+    assert json.loads(out)["results"][0]["source"].endswith("bad\\xff.obj")
+
+
+def test_efficiency_above_one_is_explained(capsys, tmp_path):
+    twice = tmp_path / "twice.obj"
+    # four isometric copies of one half-square chart, stacked in 3D and in UV: surface 2,
+    # M_inf 1, efficiency 2
+    twice.write_text("".join(f"v 0 0 {z}\nv 1 0 {z}\nv 0 1 {z}\n" for z in range(4))
+                     + "vt 0 0\nvt 1 0\nvt 0 1\n"
+                     + "".join(f"f {3*k+1}/1 {3*k+2}/2 {3*k+3}/3\n" for k in range(4)))
+    code, out, err = run(capsys, "score", str(twice), "--texture-size", "4x4", "--json")
+    assert json.loads(out)["results"][0]["efficiency_inf"] == pytest.approx(2.0)
+    code, out, err = run(capsys, "score", str(twice), "--texture-size", "4x4")
+    assert code == EXIT_OK, err
+    assert "efficiency above 1" in " ".join(out.split()) and "several faces" in out

@@ -53,7 +53,9 @@ def test_unwrap_and_compare_take_a_mesh_without_uvs(capsys, tmp_path, cylinder):
     assert m.uv.min() >= 0 and m.uv.max() <= 1
     code, out, err = run(capsys, "compare", bare, "--methods", "xatlas,lscm", "--json")
     assert code == EXIT_OK, err
-    entries = json.loads(out)["results"][0]["entries"]
+    result = json.loads(out)["results"][0]
+    assert result["source"] == str(bare)  # named after the file, not "<arrays>"
+    entries = result["entries"]
     assert {e["label"] for e in entries} == {"xatlas", "lscm"} and all(
         e["status"] == "ok" for e in entries
     )

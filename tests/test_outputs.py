@@ -7,6 +7,7 @@ leaves the input's bytes and modification time as they were; a batch with a
 bad file scores the others.
 """
 
+import json
 import os
 import re
 from pathlib import Path
@@ -16,7 +17,7 @@ import pytest
 from test_io import make_png, small_gltf, write_ply
 
 from sampeff import api
-from sampeff.cli import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, main
+from sampeff.cli import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, main
 from sampeff.io import _common, save_mesh, write_atomic
 from sampeff.mesh import Texture, make_uvmesh
 
@@ -165,13 +166,20 @@ def test_cli_output_failure_names_the_output_and_leaves_nothing(tmp_path, capsys
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(_common.os, "fsync", full)
-    assert main(["score", str(src), "--per-face", str(out)]) == EXIT_INPUT
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"sampeff: {out}: no space left on device"]
+    assert main(["score", str(src), "--per-face", str(out), "--json"]) == EXIT_INPUT
+    captured = capsys.readouterr()
+    errors = [line for line in captured.err.splitlines() if line.startswith("sampeff:")]
+    assert errors == [f"sampeff: {out}: no space left on device"]
+    doc = json.loads(captured.out)  # the scores stand; the error is the output's
+    assert doc["status"] == "partial" and len(doc["results"]) == 1
+    assert [(e["code"], e["path"]) for e in doc["errors"]] == [("write_failed", str(out))]
     assert out.read_bytes() == b"previous" and only(tmp_path) == ["a.obj", "faces.npz"]
-    missing = tmp_path / "missing" / "f.npz"
-    assert main(["score", str(src), "--per-face", str(missing)]) == EXIT_INPUT
-    assert f"{missing}: no such file or directory" in capsys.readouterr().err
+    # a folder that is missing or not a folder: refused before any work, as a usage error
+    for bad, words in [(tmp_path / "missing" / "f.npz", "does not exist"),
+                       (tmp_path / "a.obj" / "f.npz", "does not exist")]:  # fmt: skip
+        assert main(["score", str(src), "--per-face", str(bad)]) == EXIT_USAGE
+        assert words in capsys.readouterr().err
+    assert only(tmp_path) == ["a.obj", "faces.npz"]
 
 
 @pytest.mark.parametrize("command", ["score", "show", "report"])

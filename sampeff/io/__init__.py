@@ -59,6 +59,8 @@ WRITABLE_SUFFIXES = tuple(_WRITERS)
 
 
 def _suffix(path, table, what) -> str:
+    if os.fspath(path) == "-":
+        raise MeshFormatError("-: meshes are not read from standard input; give a file path")
     suffix = os.path.splitext(os.fspath(path))[1].lower()
     if suffix not in table:
         raise MeshFormatError(
@@ -108,8 +110,7 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     sampeff.errors.MeshFormatError: model.stl: unsupported mesh format '.stl'; expected one of .obj, .gltf, .glb, .ply
     """
     suffix = _suffix(path, _LOADERS, "mesh format")
-    if not os.path.exists(path):
-        raise FileNotFoundError(2, "No such file or directory", os.fspath(path))
+    os.stat(path)  # missing, a symlink loop, no permission: the OSError names the path
     return _LOADERS[suffix](path, uv_set=uv_set)
 
 
