@@ -10,7 +10,8 @@ compared with the exact float64 answer on the same mesh:
   bit for bit;
 - **float32** arithmetic (inputs rounded to float32, as a GLB stores them);
 - **sampled L²**: ``M_2`` estimated from a uniform random sample of faces
-  (1 % and 10 %), with a 95 % confidence interval (:func:`sampled_m2`).
+  (1 % and 10 %), with a 95 % confidence interval (:func:`sampled_m2`); a
+  sample of fewer than :data:`MIN_SAMPLE_FACES` faces gives no row.
 
 The reference is :func:`sampeff.api.score_mesh`'s exact float64 result.
 """
@@ -23,35 +24,66 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["M2Estimate", "sampled_m2", "tradeoff_rows", "format_tradeoff"]
+__all__ = ["MIN_SAMPLE_FACES", "M2Estimate", "format_tradeoff", "sampled_m2", "tradeoff_rows"]
 
 #: two-sided 95 % normal quantile
 _Z95 = 1.959963984540054
 
+#: fewest faces a sample of a share of the faces must have (``round(fraction · n_faces)``)
+#: for its interval, and in :func:`tradeoff_rows` for its row: below it the normal
+#: approximation of the ratio estimator, and a "1 %" label, mean nothing
+MIN_SAMPLE_FACES = 30
+
+#: sampled faces whose Γ² agree to this relative spread count as all equal
+_SAME_STRETCH_RTOL = 1e-9
+
 
 class M2Estimate(NamedTuple):
-    """A sampled estimate of ``M_2`` with its 95 % confidence interval."""
+    """A sampled estimate of ``M_2`` with its 95 % confidence interval.
+
+    ``low`` and ``high`` are NaN when the sample gives no interval, and
+    ``reason`` then says why (else it is None).
+    """
 
     value: float
     low: float
     high: float
     #: faces sampled (over all domains)
     n_sampled: int
+    #: why there is no interval (None when there is one)
+    reason: str | None = None
+
+
+def _too_few_faces(fraction, n_faces):
+    """Why a ``fraction`` sample of ``n_faces`` faces is too small to mean anything, or None."""
+    nominal = round(fraction * n_faces)
+    if nominal >= MIN_SAMPLE_FACES or nominal >= n_faces:  # big enough, or every face
+        return None
+    return (
+        f"too few faces for a {100 * fraction:g}% sample: {n_faces} faces give {nominal}, "
+        f"at least {MIN_SAMPLE_FACES} are needed"
+    )
 
 
 def _domain_ratio(gamma, area, n_pop):
-    """Ratio estimate of ``Σ A Γ² / Σ A`` from a simple random sample, and its variance."""
+    """Ratio estimate of ``Σ A Γ² / Σ A`` from a simple random sample, its variance, and
+    whether that variance means nothing (the sampled faces with an area all have one Γ²,
+    or fewer than two have an area, while some faces are not sampled)."""
     y = area * gamma * gamma
     m = len(area)
     if m == 0 or not area.sum() > 0:
-        return math.nan, math.nan
+        return math.nan, math.nan, m < n_pop
     r = float(y.sum() / area.sum())
+    if m >= n_pop:  # every face: exact
+        return r, 0.0, False
+    g2 = (gamma * gamma)[area > 0]
+    same = len(g2) < 2 or bool(np.ptp(g2) <= _SAME_STRETCH_RTOL * np.max(g2))
     if m < 2:
-        return r, math.inf
+        return r, math.inf, same
     d = y - r * area
     x_bar = float(area.mean())
     var = (1.0 - m / n_pop) * float((d * d).sum() / (m - 1)) / (m * x_bar * x_bar)
-    return r, var
+    return r, var, same
 
 
 def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_domain=None,
@@ -81,6 +113,10 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     Returns
     -------
     M2Estimate
+        With no interval (``low``, ``high`` NaN and a ``reason``) when
+        ``round(fraction · n_faces)`` is below :data:`MIN_SAMPLE_FACES` (and
+        not every face), or when, in a domain not sampled whole, the sampled
+        faces all have the same Γ (or fewer than two have an area).
 
     Notes
     -----
@@ -88,25 +124,34 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     faces ``s`` (simple random sampling without replacement); its variance is
     the usual linearization ``(1 - f) s_d² / (m x̄²)`` with ``d = A Γ² - R A``
     and ``f = m / N``.  Domains are independent strata: the estimates and
-    variances add up.  The interval is the normal one, ``± 1.96 σ``: it is
-    honest for layouts whose ``M_2`` is spread over many faces, and misleading
-    for those where a few slivers carry it (``M_2_top_share`` near 1): a 1 %
-    sample misses them, and the interval with them.
+    variances add up.  The interval is the normal one, ``± 1.96 σ``, with its
+    lower end clipped at 0 (``M_2`` is never negative): it is honest for
+    layouts whose ``M_2`` is spread over many faces, and misleading for those
+    where a few slivers carry it (``M_2_top_share`` near 1): a 1 % sample
+    misses them, and the interval with them.  A sample whose faces all have
+    the same Γ has ``s_d = 0``: that says nothing about the faces not sampled,
+    so it gives no interval rather than one of no width.  A domain sampled
+    whole is exact (``f = 1``).
 
     Examples
     --------
     On a uniformly stretched grid every face has the same Γ, so the estimate
-    is exact and the interval has no width:
+    is exact; but the sample cannot tell, so it gives no interval:
 
-    >>> from sampeff.bench import seamed_mesh
     >>> from sampeff.mesh import make_uvmesh
     >>> u, v = np.meshgrid(np.linspace(0, 1, 11), np.linspace(0, 1, 11))
     >>> i = (np.arange(10)[:, None] * 11 + np.arange(10)).ravel()
     >>> f = np.r_[np.c_[i, i + 1, i + 12], np.c_[i, i + 12, i + 11]]
     >>> grid = make_uvmesh(np.c_[2 * u.ravel(), v.ravel(), 0 * u.ravel()], f, np.c_[u.ravel(), v.ravel()])
-    >>> est = sampled_m2(grid, 0.1, texture_size=(4, 4))
-    >>> round(est.value, 9), round(est.high - est.low, 9), est.n_sampled
-    (4.0, 0.0, 20)
+    >>> est = sampled_m2(grid, 0.2, texture_size=(4, 4))
+    >>> round(est.value, 9), est.n_sampled, math.isnan(est.low), est.reason[:40]
+    (4.0, 40, True, 'no interval: the 40 faces sampled (of 20')
+
+    Every face sampled, the estimate is exact and its interval has no width:
+
+    >>> est = sampled_m2(grid, 1.0, texture_size=(4, 4))
+    >>> round(est.value, 9), round(est.high - est.low, 9), est.n_sampled, est.reason
+    (4.0, 0.0, 200, None)
     """
     from .kernels import face_gammas_areas
     from .lattice import sampling_lattice
@@ -125,6 +170,7 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     face_domain = np.asarray(face_domain)
     rng = np.random.default_rng(seed)
     total, var, n_sampled = 0.0, 0.0, 0
+    degenerate = None  # (faces sampled, faces) of a domain whose sample has no spread
     compiled = backend == "compiled" or (backend == "auto" and mesh.n_faces >= 50_000)
     for d, samples in enumerate(domain_samples):
         ids = np.flatnonzero(face_domain == d) if len(domain_samples) > 1 else None
@@ -149,12 +195,27 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
             area = np.where(deg_uv, 0.0, area)
             gamma = np.where(deg_uv, 0.0, gamma)
         with np.errstate(invalid="ignore", over="ignore"):
-            r, v = _domain_ratio(gamma, area, n_pop)
+            r, v, same = _domain_ratio(gamma, area, n_pop)
         total += samples * r
         var += samples * samples * v
         n_sampled += m
-    half = _Z95 * math.sqrt(var) if not math.isnan(var) else math.nan
-    return M2Estimate(total, total - half, total + half, n_sampled)
+        if same and degenerate is None:
+            degenerate = (m, n_pop)
+    if not math.isfinite(total):  # ∞: a sampled face needs it (strict); NaN: no area
+        reason = None if total > 0 else "no interval: the sampled faces have no 3D area"
+        return M2Estimate(total, total, total, n_sampled, reason)
+    reason = _too_few_faces(fraction, mesh.n_faces)
+    if reason is None and degenerate is not None:
+        reason = (
+            f"no interval: the {degenerate[0]} faces sampled (of {degenerate[1]}) all have the "
+            "same stretch, which says nothing about the faces not sampled"
+        )
+    if reason is None and not math.isfinite(var):
+        reason = "no interval: the sample gives no variance"
+    if reason is not None:
+        return M2Estimate(total, math.nan, math.nan, n_sampled, reason)
+    half = _Z95 * math.sqrt(var)
+    return M2Estimate(total, max(0.0, total - half), total + half, n_sampled)
 
 
 def _timed(fn, repeat):
@@ -179,7 +240,9 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     texture_size, lattice
         As in :func:`sampeff.api.score_mesh`.
     fractions : sequence of float
-        Shares of faces for the sampled ``M_2``.
+        Shares of faces for the sampled ``M_2``.  A share whose sample,
+        ``round(fraction · n_faces)``, has fewer than :data:`MIN_SAMPLE_FACES`
+        faces (and is not every face) gives a row with no value, and why.
     seed : int
         Seed of the samples.
     backend : {"compiled", "numpy", "auto"}
@@ -191,9 +254,13 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     dict
         ``reference`` (the exact float64 figures and ``M_2_top_share``) and
         ``rows``: ``method``, ``metric``, ``value``, ``exact``, ``rel_error``,
-        ``ci`` (sampled only), ``contains_exact``, ``faces_evaluated``,
-        ``time_s`` (median, min, max) and ``speedup`` against the exact
-        float64 pass.
+        ``ci`` (sampled only: the 95 % interval, lower end clipped at 0),
+        ``contains_exact``, ``reason`` (why ``value`` or ``ci`` is None, else
+        None), ``faces_evaluated``, ``time_s`` (median, min, max) and
+        ``speedup`` against the exact float64 pass.  A sampled row too small
+        to mean anything has ``value``, ``rel_error``, ``time_s`` and
+        ``speedup`` None and 0 ``faces_evaluated``; one whose sample gives no
+        interval (see :func:`sampled_m2`) has ``ci`` None.
     """
     from . import api, kernels
     from .lattice import lattice_bound_factor, sampling_lattice
@@ -233,16 +300,20 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     bound_inf, bound_2 = ref.scores.M_inf_bound, ref.scores.M_2_bound
     rows = []
 
-    def row(method, metric, value, exact, timing, base, n_eval, ci=None):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            err = abs(value / exact - 1.0) if exact not in (0.0,) and math.isfinite(exact) else (
-                0.0 if value == exact else math.inf)  # fmt: skip
+    def row(method, metric, value, exact, timing, base, n_eval, ci=None, reason=None):
+        if value is None:  # not given: ``reason`` says why
+            err = speedup = None
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                err = abs(value / exact - 1.0) if exact not in (0.0,) and math.isfinite(exact) \
+                    else (0.0 if value == exact else math.inf)  # fmt: skip
+            speedup = base["median"] / timing["median"] if timing["median"] > 0 else math.nan
         rows.append({
             "method": method, "metric": metric, "value": value, "exact": exact,
             "rel_error": err, "ci": ci,
             "contains_exact": None if ci is None else bool(ci[0] <= exact <= ci[1]),
-            "faces_evaluated": int(n_eval), "time_s": timing,
-            "speedup": base["median"] / timing["median"] if timing["median"] > 0 else math.nan,
+            "reason": reason, "faces_evaluated": int(n_eval), "time_s": timing,
+            "speedup": speedup,
         })  # fmt: skip
 
     def exact64():
@@ -300,11 +371,17 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
     del s32, g32, l32, a32
 
     for frac in fractions:
+        label = f"sampled L², {frac:.0%} of faces"
+        too_few = _too_few_faces(frac, mesh.n_faces)
+        if too_few is not None:
+            row(label, "M_2", None, exact_2, None, t_exact, 0, reason=too_few)
+            continue
         est, t_s = _timed(lambda frac=frac: sampled_m2(
             mesh, frac, seed=seed, texture_size=texture_size, lattice=lattice,
             face_domain=face_domain, domain_samples=samples, backend=backend), repeat)  # fmt: skip
-        row(f"sampled L², {frac:.0%} of faces", "M_2", est.value, exact_2, t_s, t_exact,
-            est.n_sampled, ci=[est.low, est.high])  # fmt: skip
+        ci = None if est.reason is not None else [est.low, est.high]
+        row(label, "M_2", est.value, exact_2, t_s, t_exact, est.n_sampled, ci=ci,
+            reason=est.reason)  # fmt: skip
     return {
         "source": mesh.source,
         "n_faces": mesh.n_faces,
@@ -334,18 +411,29 @@ def format_tradeoff(doc):
         ),
     ]
     lines.append("-" * len(lines[-1]))
+    notes = []
     for r in doc["rows"]:
+        if r["value"] is None:
+            lines.append(f"{r['method']:<40} {r['metric']:<6} not given: {r['reason']}")
+            continue
         ci = ""
         if r["ci"] is not None:
             ci = f"[{format_number(r['ci'][0])}, {format_number(r['ci'][1])}]"
             ci += "" if r["contains_exact"] else " miss"
+        elif r.get("reason"):
+            notes.append(f"{r['method']}: {r['reason']}.")
+            ci = f"none ({len(notes)})"
         lines.append(
             f"{r['method']:<40} {r['metric']:<6} {format_number(r['value']):>11} "
             f"{format_number(r['rel_error'], 2):>10} {ci:>25} {r['faces_evaluated']:>9} "
             f"{r['time_s']['median'] * 1e3:>8.2f} {r['speedup']:>7.1f}"
         )
     lines.append("")
+    lines.extend(f"({i}) {note}" for i, note in enumerate(notes, 1))
     lines.append("rel. error: against exact float64 (the λ1-bound rows of float32 against the "
                  "float64 bound); ms: median of the per-face pass alone; speedup: against the "
                  "exact float64 pass.")  # fmt: skip
+    lines.append(f"95% interval: the normal one, ±1.96 standard errors of the sampled ratio "
+                 f"estimator, its lower end clipped at 0 (none from a sample of under "
+                 f"{MIN_SAMPLE_FACES} faces, or of faces all of one stretch).")  # fmt: skip
     return "\n".join(lines)

@@ -1,13 +1,39 @@
 """The speed/accuracy trade: sampled M_2 against its interval, tradeoff rows and command."""
 
 import json
+import math
 
+import numpy as np
 import pytest
 
 import sampeff
 from sampeff.bench import seamed_mesh
 from sampeff.cli import EXIT_OK, main
-from sampeff.tradeoff import sampled_m2, tradeoff_rows
+from sampeff.io import save_mesh
+from sampeff.mesh import make_uvmesh
+from sampeff.tradeoff import MIN_SAMPLE_FACES, format_tradeoff, sampled_m2, tradeoff_rows
+
+
+def triangles(uv_scales):
+    """One congruent right triangle per face (same 3D area), each in its own UV cell, its UV
+    legs ``uv_scales[i]`` times the cell: face i's stretch Γ is inversely proportional to it."""
+    n = len(uv_scales)
+    k = math.ceil(math.sqrt(n))
+    corner = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    xyz = np.concatenate([np.c_[corner + [2.0 * i, 0.0], np.zeros(3)] for i in range(n)])
+    uv = np.concatenate([(np.array([i % k, i // k]) + s * corner) / k
+                         for i, s in enumerate(uv_scales)])  # fmt: skip
+    return make_uvmesh(xyz, np.arange(3 * n).reshape(n, 3), uv)
+
+
+def few_heavy(n=300, heavy=3):
+    """``n`` faces, ``heavy`` of them with 64 times the stretch of the others: they carry
+    most of M_2, and a 10 % sample often misses them all."""
+    return triangles([1 / 64] * heavy + [1.0] * (n - heavy))
+
+
+def sampled_rows(doc):
+    return {r["method"]: r for r in doc["rows"] if r["method"].startswith("sampled")}
 
 
 def test_sampled_m2_is_within_its_interval_on_a_generated_mesh():
@@ -32,7 +58,7 @@ def test_sampled_m2_refuses_bad_fractions():
 
 
 def test_tradeoff_rows_compare_each_method_with_exact_float64():
-    mesh = seamed_mesh(3000)
+    mesh = seamed_mesh(3200)  # 1 % of it: 32 faces, enough for a row
     doc = tradeoff_rows(mesh, repeat=1)
     ref = sampeff.score(mesh).scores
     assert doc["reference"]["M_inf"] == ref.M_inf and doc["n_faces"] == mesh.n_faces
@@ -62,3 +88,83 @@ def test_tradeoff_command(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "sampled L², 1% of faces" in out and "float32" in out
     assert main(["tradeoff", str(tmp_path / "missing.obj")]) == 3
+
+
+def test_a_sample_of_too_few_faces_gives_no_row_and_says_why(tmp_path, capsys):
+    mesh = triangles([1.0, 0.5, 0.25])  # 3 faces of different stretch
+    doc = tradeoff_rows(mesh, repeat=1)
+    rows = sampled_rows(doc)
+    assert set(rows) == {"sampled L², 1% of faces", "sampled L², 10% of faces"}
+    for pct, r in zip(("1%", "10%"), rows.values()):
+        assert r["value"] is None and r["ci"] is None and r["rel_error"] is None
+        assert r["contains_exact"] is None and r["faces_evaluated"] == 0
+        assert r["reason"].startswith(f"too few faces for a {pct} sample")
+        assert f"at least {MIN_SAMPLE_FACES}" in r["reason"]
+    table = format_tradeoff(doc)
+    assert (
+        "sampled L², 1% of faces                  M_2    not given: too few faces for a 1% "
+        in table
+    )
+    path = save_mesh(mesh, tmp_path / "tri3var.obj")
+    assert main(["tradeoff", path, "--json", "--repeat", "1"]) == EXIT_OK
+    js = sampled_rows(json.loads(capsys.readouterr().out))
+    assert [r["value"] for r in js.values()] == [None, None]
+    assert all(r["reason"].startswith("too few faces") for r in js.values())
+    # the rule is the sample's size: 10 % of 300 faces is enough, 1 % is not
+    rows = sampled_rows(tradeoff_rows(triangles(np.linspace(0.2, 1, 300)), repeat=1))
+    assert rows["sampled L², 1% of faces"]["value"] is None
+    ten = rows["sampled L², 10% of faces"]
+    assert ten["value"] > 0 and ten["ci"] is not None and ten["faces_evaluated"] == 30
+    # sampled_m2 itself: an estimate, but no interval; every face: exact
+    est = sampled_m2(mesh, 0.5)
+    assert est.n_sampled == 2 and math.isnan(est.low) and math.isnan(est.high)
+    assert est.reason.startswith("too few faces for a 50% sample")
+    exact = sampeff.score(mesh).scores.M_2
+    full = sampled_m2(mesh, 1.0)
+    assert full.reason is None and full.value == pytest.approx(exact, rel=1e-12)
+    assert full.low == pytest.approx(full.high, rel=1e-12)
+
+
+def test_the_interval_of_m2_never_goes_below_zero():
+    mesh = few_heavy()
+    exact = sampeff.score(mesh).scores.M_2
+    clipped = []
+    for seed in range(20):
+        est = sampled_m2(mesh, 0.1, seed=seed)
+        if est.high > est.value:  # a heavy face sampled: a wide interval
+            assert 0.0 <= est.low < est.value
+            if est.low == 0.0:  # ±1.96 σ would reach below 0
+                clipped.append(seed)
+    assert clipped
+    rows = sampled_rows(tradeoff_rows(mesh, repeat=1, seed=clipped[0]))
+    ci = rows["sampled L², 10% of faces"]["ci"]
+    assert ci[0] == 0.0 and ci[1] > 0 and rows["sampled L², 10% of faces"]["contains_exact"]
+    assert ci[0] <= exact <= ci[1]
+
+
+def test_a_sample_of_faces_of_one_stretch_claims_no_certainty(tmp_path, capsys):
+    mesh = few_heavy()
+    exact = sampeff.score(mesh).scores.M_2
+    missed = [s for s in range(20) if sampled_m2(mesh, 0.1, seed=s).reason is not None]
+    assert missed  # samples with no heavy face: all 30 of the same stretch
+    seed = missed[0]
+    est = sampled_m2(mesh, 0.1, seed=seed)
+    assert est.n_sampled == 30 and est.value < exact / 10  # far off, and it cannot know
+    assert math.isnan(est.low) and math.isnan(est.high)
+    assert est.reason == (
+        "no interval: the 30 faces sampled (of 300) all have the same stretch, which says "
+        "nothing about the faces not sampled"
+    )
+    row = sampled_rows(tradeoff_rows(mesh, repeat=1, seed=seed))["sampled L², 10% of faces"]
+    assert row["value"] == est.value and row["ci"] is None and row["contains_exact"] is None
+    assert row["reason"] == est.reason and row["faces_evaluated"] == 30
+    path = save_mesh(mesh, tmp_path / "heavy.obj")
+    assert main(["tradeoff", path, "--repeat", "1", "--seed", str(seed)]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert "none (1)" in out and " miss" not in out
+    assert "(1) sampled L², 10% of faces: no interval: the 30 faces sampled" in out
+    # a uniform mesh sampled in part gets no interval either; sampled whole it is exact
+    uniform = triangles([0.5] * 300)
+    assert sampled_m2(uniform, 0.1).reason.startswith("no interval: the 30 faces")
+    whole = sampled_m2(uniform, 1.0)
+    assert whole.reason is None and whole.high - whole.low < 1e-9 * whole.value
