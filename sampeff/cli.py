@@ -968,12 +968,16 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
         click.echo(bench.format_tables(doc))
 
 
-@cli.command("tradeoff", epilog=EXIT_CODES_HELP)
+@cli.command("tradeoff", epilog="\n".join(  # the exit codes less 1: no quality gate here
+    line.replace(" (the others of a batch are still scored)", "")
+    for line in EXIT_CODES_HELP.split("\n") if not line.startswith(f"  {EXIT_QUALITY}  ")))
 @click.argument("mesh", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print the rows as one JSON document.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the rows as one JSON document (with status and errors, as score's).")
 @click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
               help="Timed runs per method (median).")  # fmt: skip
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the face samples.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of the face samples.")
 @click.option("--texture-size", callback=_parse_size, metavar="WxH",
               help="Texture size for every texture (default: the image's size, else 1024x1024).")
 @click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to use.")
@@ -984,9 +988,16 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
     """Time and error of the cheaper ways to MESH's requirements, against exact float64.
 
     Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32
-    vs float64, and M_2 from a 1% and a 10% sample of the faces with a 95%
-    confidence interval.  Each row's time is the per-face pass alone (median of
-    --repeat runs); its error is relative to the exact float64 result.
+    vs float64, and M_2 from a random 1% and 10% of the faces (--seed) with a
+    95% confidence interval.  Each row's time is the per-face pass alone (median
+    of --repeat runs); its error is relative to the exact float64 result.
+
+    The interval is the normal one: the estimate +- 1.96 standard errors of the
+    ratio estimator, its lower end clipped at 0 (M_2 is never negative).  A
+    sampled row needs at least 30 faces in its sample (1% of 3000 faces, 10% of
+    300): below that it gives no value, only the reason (JSON: null and
+    "reason").  A sample whose faces all have the same stretch gives its value
+    but no interval: its zero spread says nothing about the faces not sampled.
     """
     try:
         from . import api, tradeoff
@@ -995,9 +1006,14 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
         doc = tradeoff.tradeoff_rows(uv_mesh, repeat=repeat, texture_size=texture_size,
                                      lattice=lattice, seed=seed)  # fmt: skip
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
-        sys.exit(_fail(mesh, err, debug))
+        code = _fail(mesh, err, debug)
+        if as_json:  # one document all the same, as score --json prints
+            _print_json(_json_doc("error", [], [_error_entry(mesh, err)]))
+        sys.exit(code)
     if as_json:
-        _print_json(doc)
+        head = _json_doc("ok", [], [])
+        del head["results"]  # the rows are the document's own keys
+        _print_json({**head, **doc})
     else:
         click.echo(tradeoff.format_tradeoff(doc))
 

@@ -8,7 +8,7 @@ import pytest
 
 import sampeff
 from sampeff.bench import seamed_mesh
-from sampeff.cli import EXIT_OK, main
+from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, main
 from sampeff.io import save_mesh
 from sampeff.mesh import make_uvmesh
 from sampeff.tradeoff import MIN_SAMPLE_FACES, format_tradeoff, sampled_m2, tradeoff_rows
@@ -168,3 +168,43 @@ def test_a_sample_of_faces_of_one_stretch_claims_no_certainty(tmp_path, capsys):
     assert sampled_m2(uniform, 0.1).reason.startswith("no interval: the 30 faces")
     whole = sampled_m2(uniform, 1.0)
     assert whole.reason is None and whole.high - whole.low < 1e-9 * whole.value
+
+
+def test_tradeoff_seed_must_be_non_negative(tmp_path, capsys):
+    path = save_mesh(triangles([1.0, 0.5, 0.25]), tmp_path / "m.obj")
+    assert main(["tradeoff", path, "--seed", "-1", "--repeat", "1"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "--seed" in err and "x>=0" in err and "internal error" not in err
+
+
+@pytest.mark.parametrize(
+    "text, code",
+    [("", "invalid_mesh"), ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "missing_uv")],
+    ids=["empty", "no-uv"],
+)  # fmt: skip
+def test_tradeoff_json_on_a_bad_mesh_is_one_error_document(tmp_path, capsys, text, code):
+    path = tmp_path / "bad.obj"
+    path.write_text(text)
+    assert main(["tradeoff", str(path), "--json"]) == EXIT_INPUT
+    out, err = capsys.readouterr()
+    doc = json.loads(out)
+    assert doc["status"] == "error" and doc["results"] == []
+    assert [(e["code"], e["path"]) for e in doc["errors"]] == [(code, str(path))]
+    assert str(path) in err  # the one-line message on stderr too
+    good = save_mesh(triangles([1.0, 0.5, 0.25]), tmp_path / "good.obj")
+    assert main(["tradeoff", good, "--json", "--repeat", "1"]) == EXIT_OK
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "ok" and doc["errors"] == [] and doc["n_faces"] == 3
+
+
+def test_tradeoff_help_lists_its_own_exit_codes_and_its_interval(capsys):
+    assert main(["tradeoff", "--help"]) == EXIT_OK
+    out = capsys.readouterr().out
+    codes = out[out.index("Exit codes:") :]
+    assert [line.split()[0] for line in codes.splitlines()[1:] if line.strip()] == [
+        "0", "2", "3", "4", "130"
+    ]  # fmt: skip
+    assert "--fail-below" not in out and "--strict" not in out and "quality" not in out
+    text = " ".join(out.split())
+    assert "1.96 standard errors" in text and "clipped at 0" in text
+    assert f"at least {MIN_SAMPLE_FACES} faces in its sample" in text
