@@ -1077,9 +1077,8 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
         click.echo(bench.format_tables(doc))
 
 
-@cli.command("tradeoff", epilog="\n".join(  # the exit codes less 1: no quality gate here
-    line.replace(" (the others of a batch are still scored)", "")
-    for line in EXIT_CODES_HELP.split("\n") if not line.startswith(f"  {EXIT_QUALITY}  ")))
+@cli.command("tradeoff", epilog=EXIT_CODES_NO_GATE_HELP.replace(  # one mesh, nothing written
+    " (the others of a batch are still scored), or an output\n     that could not be written", ""))
 @click.argument("mesh", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True,
               help="Print the rows as one JSON document (with status and errors, as score's).")
@@ -1089,7 +1088,8 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
               help="Seed of the face samples.")
 @click.option("--texture-size", callback=_parse_size, metavar="WxH",
               help="Texture size for every texture (default: the image's size, else 1024x1024).")
-@click.option("--uv-set", default=0, show_default=True, help="glTF TEXCOORD_n set to use.")
+@click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
+              help="glTF TEXCOORD_n set to use.")
 @click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
               help="Sampling lattice.")  # fmt: skip
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
