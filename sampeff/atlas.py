@@ -19,7 +19,13 @@ module works around, measured on xatlas 0.0.11 (jpcy/xatlas f700c77):
   of its extents), so even an isometric chart loses about 1/extent of
   isotropy;
 - UVs come back divided by the atlas width and height separately: the atlas
-  size goes into ``Texture(size=(W, H))`` and scores are taken in texel space.
+  size goes into ``Texture(size=(W, H))`` and scores are taken in texel space;
+- xatlas takes any option value, and out-of-range ones only make it slow
+  (``padding=1e9`` on three triangles ran for minutes; its packing time grows
+  with the atlas area and the square of the padding) or mean nothing: numeric
+  options are bounded (:data:`OPTION_RANGES`), atlases to
+  :data:`MAX_ATLAS_RESOLUTION` texels a side, ``texels_per_unit`` included
+  (:func:`check_atlas_side`).
 """
 
 from __future__ import annotations
@@ -34,12 +40,15 @@ from .mesh import Texture, make_uvmesh
 
 __all__ = [
     "CHART_OPTIONS",
+    "MAX_ATLAS_RESOLUTION",
+    "OPTION_RANGES",
     "PACK_OPTIONS",
     "Layout",
     "Packed",
     "atlas_result",
     "atlas_textures",
     "chart_options",
+    "check_atlas_side",
     "face_areas",
     "pack_layout",
     "pack_options",
@@ -82,6 +91,75 @@ CHART_OPTIONS = {
     "use_input_mesh_uvs": False,
     "fix_winding": False,
 }
+
+
+#: the largest atlas side, in texels, that the pack options may ask for: ``resolution``
+#: and ``max_chart_size`` are at most this, and so is the side that ``texels_per_unit``
+#: makes on a given mesh (:func:`check_atlas_side`); 16384 is the largest texture
+#: common GPUs take, and the packer's time grows with the atlas area
+MAX_ATLAS_RESOLUTION = 16384
+
+#: allowed range ``(low, high, what)`` of every numeric xatlas option (``high`` None: no
+#: upper bound); values outside are refused with :class:`InvalidOptionError` before xatlas
+#: runs, since out-of-range values only make it slow (``padding=1e9`` on three triangles
+#: ran for minutes) or mean nothing (negative weights and lengths)
+OPTION_RANGES = {
+    "max_chart_area": (0.0, None, "0: no limit"),
+    "max_boundary_length": (0.0, None, "0: no limit"),
+    "normal_deviation_weight": (0.0, 1000.0, "a chart-growing weight"),
+    "roundness_weight": (0.0, 1000.0, "a chart-growing weight"),
+    "straightness_weight": (0.0, 1000.0, "a chart-growing weight"),
+    "normal_seam_weight": (0.0, 1000.0, "a chart-growing weight"),
+    "texture_seam_weight": (0.0, 1000.0, "a chart-growing weight"),
+    "max_cost": (0.0, 1000.0, "a chart-growing cost"),
+    "max_iterations": (1, 100, "chart-growing iterations; they stop early once seeds settle"),
+    "resolution": (0, MAX_ATLAS_RESOLUTION, "atlas side in texels; 0: 1024 or texels_per_unit"),
+    "padding": (0, 32, "texels around each chart"),
+    "texels_per_unit": (0.0, None, "0: from resolution"),
+    "max_chart_size": (0, MAX_ATLAS_RESOLUTION, "texels; 0: no limit"),
+}
+
+#: share of the atlas xatlas expects its charts to fill, as in its own estimate of
+#: ``texels_per_unit`` from ``resolution``
+_UTILIZATION = 0.75
+
+
+def check_atlas_side(vertices, faces, opts, method="xatlas"):
+    """Refuse a ``texels_per_unit`` that would make an atlas wider than :data:`MAX_ATLAS_RESOLUTION`.
+
+    The atlas's side is estimated as xatlas relates the two options:
+    ``texels_per_unit * sqrt(area / 0.75)``, the side of a square atlas that
+    the mesh's surface area fills to 75%.  With ``resolution`` set as well,
+    xatlas makes as many atlases of that side as the charts need, which
+    costs as much: the estimate is refused all the same.
+
+    Raises
+    ------
+    InvalidOptionError
+        The estimated side exceeds :data:`MAX_ATLAS_RESOLUTION`; the message
+        gives the largest ``texels_per_unit`` this mesh allows.
+
+    Examples
+    --------
+    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> check_atlas_side(v, np.array([[0, 1, 2]]), {"texels_per_unit": 1e9})
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidOptionError: xatlas: option texels_per_unit: 1e+09 texels per unit would make an atlas about 8.2e+08 texels wide on this mesh (surface area 0.5, filled to 75%); the largest atlas side is 16384, so expected texels_per_unit <= 2.007e+04 here
+    """
+    tpu = float(opts.get("texels_per_unit") or 0.0)
+    if not tpu > 0:
+        return
+    area = float(face_areas(np.asarray(vertices, dtype=np.float64), np.asarray(faces)).sum())
+    unit_side = math.sqrt(area / _UTILIZATION)
+    side = tpu * unit_side
+    if side > MAX_ATLAS_RESOLUTION:
+        raise InvalidOptionError(
+            f"{method}: option texels_per_unit: {tpu:g} texels per unit would make an atlas "
+            f"about {side:.2g} texels wide on this mesh (surface area {area:.4g}, filled to "
+            f"{_UTILIZATION:.0%}); the largest atlas side is {MAX_ATLAS_RESOLUTION}, so "
+            f"expected texels_per_unit <= {MAX_ATLAS_RESOLUTION / unit_side:.4g} here"
+        )
 
 
 class Layout(NamedTuple):
@@ -224,7 +302,8 @@ def pack_layout(vertices, faces, layout, opts) -> Packed:
         # addUvMeshCharts multiplies by 0.5 again), so its own estimate would give UV
         # layouts sqrt(2) more texels per unit than xatlas's charts: estimate it here, as
         # xatlas does for a mesh (resolution or 1024 at 75% utilization), single atlas
-        pack_opts["texels_per_unit"] = (opts["resolution"] or 1024) * math.sqrt(0.75 / area) * g
+        side = opts["resolution"] or 1024
+        pack_opts["texels_per_unit"] = side * math.sqrt(_UTILIZATION / area) * g
         pack_opts["resolution"] = 0
     atlas = xatlas.Atlas()
     atlas.add_uv_mesh(

@@ -15,7 +15,11 @@ Methods (:data:`METHODS`, options with defaults in :func:`method_options`):
 
 ``xatlas``
     xatlas's own segmentation, parameterization and packing; its
-    ``ChartOptions`` and ``PackOptions`` are options.
+    ``ChartOptions`` and ``PackOptions`` are options, numeric ones within
+    :data:`OPTION_RANGES` (``resolution``, ``max_chart_size`` 0-16384,
+    ``padding`` 0-32, ``max_iterations`` 1-100, weights and ``max_cost``
+    0-1000, lengths and areas >= 0; ``texels_per_unit`` >= 0 and at most
+    an atlas of 16384 texels a side on the mesh's surface area).
 ``lscm``, ``harmonic``, ``arap``, ``slim``
     libigl, applied per chart.  Charts come from xatlas's segmentation
     (``charts="xatlas"``, default, shaped by the chart options), from the
@@ -48,10 +52,13 @@ import numpy as np
 
 from .atlas import (
     CHART_OPTIONS,
+    MAX_ATLAS_RESOLUTION,
+    OPTION_RANGES,
     PACK_OPTIONS,
     Layout,
     Packed,
     atlas_result,
+    check_atlas_side,
     pack_layout,
     packed_mesh,
     uv_areas,
@@ -65,7 +72,9 @@ from .meshlab import whole_mesh_method
 __all__ = [
     "CHART_OPTIONS",
     "DEFAULT_METHODS",
+    "MAX_ATLAS_RESOLUTION",
     "METHODS",
+    "OPTION_RANGES",
     "PACK_OPTIONS",
     "Method",
     "UnwrapInfo",
@@ -137,8 +146,24 @@ def _method(name) -> Method:
         ) from None
 
 
-#: smallest allowed value of integer options (0 otherwise)
-_MINIMUM = {"k": 1, "regionnum": 1, "textdim": 1, "convergencespeed": 1}
+#: allowed ``(low, high, what)`` of numeric options (integers: ``(0, None)`` otherwise;
+#: floats: any finite value otherwise); xatlas's come from :data:`OPTION_RANGES`
+_RANGES = {
+    **{k: (1, None, "") for k in ("k", "regionnum", "textdim", "convergencespeed")},
+    **OPTION_RANGES,
+}
+
+
+def _check_range(where, key, number, value, kind):
+    """Raise when ``number`` is outside the option's range (:data:`_RANGES`)."""
+    if key not in _RANGES and kind != "an integer":
+        return
+    low, high, what = _RANGES.get(key, (0, None, ""))
+    if number >= low and (high is None or number <= high):
+        return
+    bounds = f">= {low:g}" if high is None else f"in [{low:g}, {high:g}]"
+    why = f" ({what})" if what else ""
+    raise InvalidOptionError(f"{where}: expected {kind} {bounds}{why}, got {value!r}")
 
 
 def _coerce(method, key, value, default, choices):
@@ -158,9 +183,7 @@ def _coerce(method, key, value, default, choices):
             number = math.nan
         if not (math.isfinite(number) and number == int(number)) or isinstance(value, bool):
             raise InvalidOptionError(f"{where}: expected an integer, got {value!r}")
-        low = _MINIMUM.get(key, 0)
-        if int(number) < low:
-            raise InvalidOptionError(f"{where}: expected an integer >= {low}, got {value!r}")
+        _check_range(where, key, int(number), value, "an integer")
         return int(number)
     if isinstance(default, float):
         try:
@@ -169,6 +192,7 @@ def _coerce(method, key, value, default, choices):
             number = math.nan
         if not math.isfinite(number) or isinstance(value, bool):
             raise InvalidOptionError(f"{where}: expected a finite number, got {value!r}")
+        _check_range(where, key, number, value, "a number")
         return number
     value = str(value)
     if key in choices and value not in choices[key]:
@@ -178,16 +202,23 @@ def _coerce(method, key, value, default, choices):
     return value
 
 
-def resolve_options(method, options=None) -> dict[str, Any]:
+def resolve_options(method, options=None, *, mesh=None) -> dict[str, Any]:
     """Validate options against a method's and fill in the defaults.
 
     Values may be strings (as from a command line): they are converted to the
-    default's type.
+    default's type.  Numeric xatlas options must lie in their range
+    (:data:`OPTION_RANGES`: e.g. ``resolution`` and ``max_chart_size`` in
+    [0, 16384], ``padding`` in [0, 32], ``max_iterations`` in [1, 100],
+    weights and ``max_cost`` in [0, 1000], lengths and areas >= 0).
 
     Parameters
     ----------
     method : str
     options : dict, optional
+    mesh : UVMesh or (vertices, faces), optional
+        The mesh the options are for: also checks what depends on it, the
+        atlas side ``texels_per_unit`` makes on its surface area
+        (:func:`sampeff.atlas.check_atlas_side`; :func:`unwrap` always does).
 
     Returns
     -------
@@ -197,7 +228,9 @@ def resolve_options(method, options=None) -> dict[str, Any]:
     Raises
     ------
     InvalidOptionError
-        Unknown method or option, or a value of the wrong type.
+        Unknown method or option, a value of the wrong type or out of its
+        range, or (with ``mesh``) an atlas wider than
+        :data:`MAX_ATLAS_RESOLUTION`.
 
     Examples
     --------
@@ -217,6 +250,9 @@ def resolve_options(method, options=None) -> dict[str, Any]:
                 f"{m.name}: unknown option {key!r}; options: {', '.join(defaults)}"
             )
         out[key] = _coerce(m.name, key, value, defaults[key], m.choices)
+    if mesh is not None:
+        vertices, faces, _ = _geometry(mesh)
+        check_atlas_side(vertices, faces, out, m.name)
     return out
 
 
@@ -260,6 +296,12 @@ def pack(mesh, **options) -> UVMesh:
     UVMesh
         Same geometry, the packed UVs, ``Texture(size=(W, H))`` of the atlas.
 
+    Raises
+    ------
+    InvalidOptionError
+        Unknown option, a value out of its range, or a ``texels_per_unit``
+        that would make an atlas wider than :data:`MAX_ATLAS_RESOLUTION`.
+
     Examples
     --------
     Two unit squares stacked on the same UV square come out side by side:
@@ -281,6 +323,7 @@ def pack(mesh, **options) -> UVMesh:
             f"pack: unknown option {min(unknown)!r}; options: {', '.join(PACK_OPTIONS)}"
         )
     opts = {k: _coerce("pack", k, options.get(k, d), d, {}) for k, d in PACK_OPTIONS.items()}
+    check_atlas_side(mesh.vertices, mesh.faces, opts, "pack")
     from .charts import uv_charts
 
     ch = uv_charts(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, face_group=mesh.face_texture)
@@ -637,7 +680,9 @@ def unwrap(mesh, method="xatlas", *, progress=None, **options) -> UVMesh:
     Raises
     ------
     InvalidOptionError
-        Unknown method, option or option value.
+        Unknown method, option or option value, a value out of its range
+        (:func:`resolve_options`), or a ``texels_per_unit`` that would make
+        an atlas wider than :data:`MAX_ATLAS_RESOLUTION` on this mesh.
     InvalidMeshError
         Not a mesh, or no faces.
     MethodFailedError
@@ -674,6 +719,7 @@ def unwrap_with_info(mesh, method="xatlas", *, progress=None, **options):
         raise InvalidMeshError(f"{base.source if base else '<arrays>'}: no faces to unwrap")
     m = _method(method)
     opts = resolve_options(m, options)
+    check_atlas_side(vertices, faces, opts, m.name)
     if m.name == "arap":
         from .flattening import ARAP_ENERGIES
 

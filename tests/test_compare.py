@@ -209,6 +209,37 @@ def test_unwrap_command_writes_the_geometry_with_new_uvs(capsys, tmp_path, cylin
     assert not (tmp_path / "x_atlas.png").exists()
 
 
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("padding=1e9", "option padding: expected an integer in [0, 32]"),
+     ("resolution=100000", "option resolution: expected an integer in [0, 16384]"),
+     ("max_iterations=1e9", "option max_iterations: expected an integer in [1, 100]"),
+     ("max_chart_area=-1", "option max_chart_area: expected a number >= 0")],
+)  # fmt: skip
+def test_unwrap_command_refuses_pointless_options_quickly(capsys, tmp_path, option, message):
+    tri3 = tmp_path / "tri3.obj"
+    tri3.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 3 4\nf 2 5 3\n")
+    out = tmp_path / "u.obj"
+    # --timeout: before the bounds these ran xatlas for minutes (the worker is killed)
+    code, _, err = run(capsys, "unwrap", tri3, "-o", out, "-O", option, "--timeout", "20")
+    assert code == EXIT_USAGE and message in err, err
+    assert not out.exists()
+
+
+def test_unwrap_command_refuses_a_texels_per_unit_too_fine_for_the_mesh(capsys, tmp_path):
+    tri3 = tmp_path / "tri3.obj"
+    tri3.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 3 4\nf 2 5 3\n")
+    out = tmp_path / "u.obj"
+    code, _, err = run(
+        capsys, "unwrap", tri3, "-o", out, "-O", "texels_per_unit=1e9", "--timeout", "20"
+    )
+    # the check needs the mesh: the CLI reports it as a usage error once it asks
+    # resolve_options(..., mesh=...) itself, as a one-line error from the worker until then
+    assert code in (EXIT_USAGE, EXIT_INPUT), err
+    assert "largest atlas side is 16384, so expected texels_per_unit <= 1.159e+04" in err
+    assert not out.exists()
+
+
 def load_size(text):
     w, h = re.search(r"atlas (\d+)x(\d+)", text).groups()
     return int(w), int(h)

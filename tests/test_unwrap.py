@@ -302,3 +302,86 @@ def test_isoparametrization_where_it_succeeds():
     )
     assert np.isfinite(out.uv).all() and out.uv.min() >= 0 and out.uv.max() <= 1
     assert any("split triangles" in n for n in out.notes)
+
+
+# ---------------------------------------------------------------------------
+# bounded xatlas options: out-of-range values are refused before xatlas runs
+
+#: three triangles: padding=1e9 on it ran xatlas for minutes before options were bounded
+TRI3 = (
+    np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]),
+    np.array([[0, 1, 2], [0, 2, 3], [1, 4, 2]]),
+)
+
+OUT_OF_RANGE = [
+    ("padding", "1e9", r"an integer in \[0, 32\]"),
+    ("padding", "-1", r"an integer in \[0, 32\]"),
+    ("resolution", "100000", r"an integer in \[0, 16384\]"),
+    ("max_chart_size", "1e9", r"an integer in \[0, 16384\]"),
+    ("max_iterations", "1e9", r"an integer in \[1, 100\]"),
+    ("max_iterations", "0", r"an integer in \[1, 100\]"),
+    ("max_cost", "1e9", r"a number in \[0, 1000\]"),
+    ("max_cost", "-1", r"a number in \[0, 1000\]"),
+    ("normal_deviation_weight", "-2", r"a number in \[0, 1000\]"),
+    ("roundness_weight", "1e30", r"a number in \[0, 1000\]"),
+    ("straightness_weight", "1e4", r"a number in \[0, 1000\]"),
+    ("normal_seam_weight", "-1e-3", r"a number in \[0, 1000\]"),
+    ("texture_seam_weight", "5000", r"a number in \[0, 1000\]"),
+    ("max_chart_area", "-1", r"a number >= 0"),
+    ("max_boundary_length", "-1", r"a number >= 0"),
+    ("texels_per_unit", "-5", r"a number >= 0"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "message"), OUT_OF_RANGE)
+def test_out_of_range_xatlas_options_are_refused_quickly(key, value, message):
+    import time
+
+    assert {k for k, _, _ in OUT_OF_RANGE} == {
+        k for k, d in {**CHART_OPTIONS, **PACK_OPTIONS}.items() if not isinstance(d, bool)
+    }
+    t0 = time.perf_counter()
+    with pytest.raises(InvalidOptionError, match=f"xatlas: option {key}: expected {message}"):
+        resolve_options("xatlas", {key: value})
+    with pytest.raises(InvalidOptionError, match=f"option {key}: expected {message}"):
+        unwrap(TRI3, "xatlas", **{key: value})
+    if key in PACK_OPTIONS:  # pack options apply to every method, and to pack()
+        with pytest.raises(InvalidOptionError, match=f"slim: option {key}: expected {message}"):
+            unwrap(TRI3, "slim", **{key: value})
+        with pytest.raises(InvalidOptionError, match=f"pack: option {key}: expected {message}"):
+            pack(make_uvmesh(*TRI3, TRI3[0][:, :2]), **{key: value})
+    assert time.perf_counter() - t0 < 5
+
+
+def test_in_range_bounds_are_accepted():
+    ok = resolve_options(
+        "xatlas", {"padding": "32", "resolution": "16384", "max_iterations": "100",
+                   "max_cost": "1000", "max_chart_size": "0", "max_chart_area": "0"},
+    )  # fmt: skip
+    assert (ok["padding"], ok["resolution"], ok["max_iterations"]) == (32, 16384, 100)
+
+
+def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide():
+    import time
+
+    t0 = time.perf_counter()
+    # with a mesh, resolve_options checks it too; without one it cannot
+    assert resolve_options("xatlas", {"texels_per_unit": "1e9"})["texels_per_unit"] == 1e9
+    with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
+        resolve_options("xatlas", {"texels_per_unit": "1e9"}, mesh=TRI3)
+    with pytest.raises(InvalidOptionError, match=r"texels_per_unit: 1e\+09 .*largest atlas side "
+                       r"is 16384, so expected texels_per_unit <= 1\.159e\+04"):  # fmt: skip
+        unwrap(TRI3, "xatlas", texels_per_unit="1e9")
+    with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
+        unwrap(TRI3, "lscm", texels_per_unit=1e5)
+    with pytest.raises(InvalidOptionError, match="pack: option texels_per_unit"):
+        pack(make_uvmesh(*TRI3, TRI3[0][:, :2]), texels_per_unit=1e5)
+    # refused even with a resolution: xatlas would make as many atlases as the texels need
+    with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
+        unwrap(TRI3, "xatlas", texels_per_unit=1e5, resolution=64)
+    assert time.perf_counter() - t0 < 5
+    # the limit is in the mesh's own units: fine on the unit mesh, too much 1000x larger
+    _, info = unwrap_with_info(TRI3, "xatlas", texels_per_unit=100)
+    assert max(info.atlas_size) <= 16384
+    with pytest.raises(InvalidOptionError, match="surface area 1.5e\\+06"):
+        unwrap((TRI3[0] * 1000, TRI3[1]), "xatlas", texels_per_unit=100)
