@@ -32,6 +32,7 @@ from sampeff.io import (
     load_mesh,
     load_obj,
     load_ply,
+    save_layout,
     save_mesh,
     write_atomic,
 )
@@ -1762,3 +1763,76 @@ def test_load_geometry_reads_meshes_without_uvs_in_every_format(tmp_path):
     (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
     with pytest.raises(InvalidMeshError, match=r"bad.obj:2: face 0: vertex index 2 out of range"):
         load_geometry(tmp_path / "bad.obj")
+
+
+# --------------------------------------------------------------------------- unwrapped layouts
+
+TRI3 = (
+    np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]),
+    np.array([[0, 1, 2], [0, 2, 3], [1, 4, 2]]),
+)
+
+
+def glb_json_and_binary(path):
+    data = path.read_bytes()
+    n = struct.unpack("<I", data[12:16])[0]
+    doc = json.loads(data[20 : 20 + n])
+    return doc, data[20 + n + 8 :]
+
+
+@pytest.fixture(scope="module")
+def unwrapped_pair():
+    """Two unwrapped layouts of different atlas sizes."""
+    from sampeff.unwrap import unwrap
+
+    a, b = unwrap(TRI3), unwrap(TRI3, resolution=256)
+    assert a.textures[0].size != b.textures[0].size
+    return a, b
+
+
+def test_save_layout_embeds_the_atlas_image_in_a_glb(tmp_path, unwrapped_pair):
+    import io
+
+    import trimesh
+
+    m = unwrapped_pair[0]
+    size = m.textures[0].size
+    out, images = save_layout(m, tmp_path / "c.glb")
+    assert images == () and only_files(tmp_path) == ["c.glb"]  # self-contained, no side file
+    doc, binary = glb_json_and_binary(tmp_path / "c.glb")
+    (image,) = doc["images"]
+    assert "uri" not in image and image["mimeType"] == "image/png"
+    view = doc["bufferViews"][image["bufferView"]]
+    png = binary[view["byteOffset"] : view["byteOffset"] + view["byteLength"]]
+    assert Image.open(io.BytesIO(png)).size == size
+    back = load_mesh(out)
+    assert [t.size for t in back.textures] == [size]
+    np.testing.assert_allclose(back.uv[back.uv_faces], m.uv[m.uv_faces], atol=1e-6)
+    # other readers see the image too
+    geom = next(iter(trimesh.load(out).geometry.values()))
+    assert geom.visual.material.baseColorTexture.size == size
+    from sampeff.io._gltf import save_glb
+
+    with pytest.raises(ValueError, match="PNG or JPEG"):
+        save_glb(m, tmp_path / "x.glb", embedded_images=[b"not an image"])
+    with pytest.raises(ValueError, match="one entry per texture"):
+        save_glb(m, tmp_path / "x.glb", embedded_images=[None, None])
+    # without the image, no texture at all
+    out, images = save_layout(m, tmp_path / "bare.glb", atlas_image=False)
+    assert images == () and "images" not in glb_json_and_binary(tmp_path / "bare.glb")[0]
+
+
+@pytest.mark.parametrize("order", [(".obj", ".ply", ".glb"), (".glb", ".ply", ".obj")])
+def test_layouts_of_one_stem_keep_their_own_atlas(tmp_path, unwrapped_pair, order):
+    a, b = unwrapped_pair
+    layout = {".obj": a, ".ply": b, ".glb": a}  # the PLY's atlas has another size
+    written = {}
+    for suffix in order:
+        written[suffix] = save_layout(layout[suffix], tmp_path / f"c{suffix}")[1]
+    assert [os.path.basename(p) for p in written[".obj"]] == ["c_atlas.png"]
+    assert [os.path.basename(p) for p in written[".ply"]] == ["c_atlas.ply.png"]
+    assert written[".glb"] == ()
+    assert only_files(tmp_path) == ["c.glb", "c.mtl", "c.obj", "c.ply", "c_atlas.ply.png",
+                                    "c_atlas.png"]  # fmt: skip
+    for suffix, m in layout.items():
+        assert load_mesh(tmp_path / f"c{suffix}").textures[0].size == m.textures[0].size, suffix

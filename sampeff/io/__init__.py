@@ -13,19 +13,21 @@ file behind.
 :func:`load_gltf`      glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
 :func:`load_ply`       PLY ascii / binary, per-vertex or per-face UVs
 :func:`save_mesh`      ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
+:func:`save_layout`    an unwrapped mesh with its atlas size (GLB: embedded image)
 :func:`write_atomic`   any output file (reports, images, exports), atomically
 =====================  ===========================================================
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
 
 from ..errors import MeshFormatError
 from ..mesh import UVMesh
-from ._common import check_face_colors, write_atomic
+from ._common import blank_png, check_face_colors, write_atomic, write_staged
 from ._gltf import load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, save_obj
 from ._ply import load_ply, load_ply_geometry, save_ply
@@ -33,11 +35,13 @@ from ._ply import load_ply, load_ply_geometry, save_ply
 __all__ = [
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
+    "atlas_image_paths",
     "load_gltf",
     "load_mesh",
     "load_geometry",
     "load_obj",
     "load_ply",
+    "save_layout",
     "save_mesh",
     "write_atomic",
     "check_face_colors",
@@ -198,3 +202,98 @@ def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
     if suffix == ".ply":
         return save_ply(mesh, path, face_colors=colors, float_uv=True)
     return _WRITERS[suffix](mesh, path, face_colors=colors)
+
+
+def atlas_image_paths(mesh: UVMesh, path) -> tuple[str | None, ...]:
+    """The side files :func:`save_layout` writes for ``mesh`` saved as ``path``, one per texture.
+
+    ``None`` for a GLB (its images are embedded) and for a texture without a
+    size.  Otherwise, beside ``path`` and named after its stem: for ``.obj``,
+    ``<stem>_atlas.png`` (``<stem>_<texture>.png`` with several atlases); for
+    ``.ply``, ``<stem>_atlas.ply.png`` (``<stem>_<texture>.ply.png``).  The
+    OBJ and the PLY of one stem thus never share an image, and no name of
+    one format can be a name of the other.
+
+    Examples
+    --------
+    >>> from sampeff.mesh import Texture, make_uvmesh
+    >>> m = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]],
+    ...                 textures=(Texture("atlas", size=(64, 32)),))
+    >>> [os.path.basename(p) for p in atlas_image_paths(m, "out/c.obj") + atlas_image_paths(m, "out/c.ply")]
+    ['c_atlas.png', 'c_atlas.ply.png']
+    >>> atlas_image_paths(m, "out/c.glb")
+    (None,)
+    """
+    suffix = _suffix(path, _WRITERS, "output format")
+    stem = os.path.splitext(os.path.abspath(os.fspath(path)))[0]
+    tail = {".obj": ".png", ".ply": ".ply.png"}.get(suffix)
+    several = len(mesh.textures) > 1
+    return tuple(
+        None if tail is None or tex.size is None
+        else f"{stem}_{tex.name if several else 'atlas'}{tail}"
+        for tex in mesh.textures
+    )  # fmt: skip
+
+
+def save_layout(mesh: UVMesh, path, *, atlas_image=True) -> tuple[str, tuple[str, ...]]:
+    """Write an unwrapped mesh so that its atlas size travels with the file.
+
+    The mesh formats have no field for a texture's size, and an unwrapped
+    atlas is rarely square: a blank W x H image per atlas, referenced by the
+    material, carries it (loaders read the size back from the image).  A
+    ``.glb`` embeds its images (glTF images with a ``bufferView``, PNG) and is
+    self-contained; ``.obj`` and ``.ply`` reference a PNG beside the file,
+    named by :func:`atlas_image_paths` so that outputs of the same stem in
+    different formats do not overwrite each other's.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+        Typically from :func:`sampeff.unwrap.unwrap`: textures with a size.
+    path : str or os.PathLike
+        ``.obj`` (+ ``.mtl``), ``.glb`` or ``.ply``.
+    atlas_image : bool
+        False: write the mesh alone (score it with the atlas size given
+        explicitly).
+
+    Returns
+    -------
+    path : str
+        The absolute path of the mesh written.
+    images : tuple of str
+        The side images written (none for a GLB).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from sampeff.mesh import Texture, make_uvmesh
+    >>> m = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]],
+    ...                 textures=(Texture("atlas", size=(64, 32)),))
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> out, images = save_layout(m, folder / "c.glb")
+    >>> images, load_mesh(out).textures[0].size, sorted(p.name for p in folder.iterdir())
+    ((), (64, 32), ['c.glb'])
+    >>> out, images = save_layout(m, folder / "c.ply")
+    >>> [os.path.basename(p) for p in images], load_mesh(out).textures[0].size
+    (['c_atlas.ply.png'], (64, 32))
+    """
+    if not isinstance(mesh, UVMesh):
+        raise TypeError(f"save_layout: expected a UVMesh, got {type(mesh).__name__}")
+    suffix = _suffix(path, _WRITERS, "output format")
+    if not atlas_image:
+        return save_mesh(mesh, path), ()
+    pngs = [None if tex.size is None else blank_png(*tex.size) for tex in mesh.textures]
+    if suffix == ".glb":
+        return save_glb(mesh, path, embedded_images=pngs), ()
+    names = atlas_image_paths(mesh, path)
+    written = [(name, png) for name, png in zip(names, pngs, strict=True) if name is not None]
+    write_staged([(name, _writer(png)) for name, png in written])
+    textures = tuple(
+        tex if name is None else dataclasses.replace(tex, image=name)
+        for tex, name in zip(mesh.textures, names, strict=True)
+    )
+    return save_mesh(mesh.replace(textures=textures), path), tuple(n for n, _ in written)
+
+
+def _writer(data):
+    return lambda fh: fh.write(data)

@@ -428,3 +428,41 @@ def write_atomic(path, data_or_callback) -> str:
     path = os.path.abspath(os.fspath(path))
     write_staged([(path, callback)])
     return path
+
+
+def blank_png(width: int, height: int, *, grey: int = 128) -> bytes:
+    """A PNG of ``width`` x ``height`` texels, all ``grey`` (a one-colour, 1-bit palette).
+
+    Rows are compressed as they are made (1 bit a texel), so a 16384 x 16384
+    image takes a fraction of a second, some 100 kB, and no full-size buffer;
+    readers take its size from the header.
+
+    Examples
+    --------
+    >>> from PIL import Image
+    >>> im = Image.open(io.BytesIO(blank_png(300, 20)))
+    >>> im.size, im.convert("L").getextrema()
+    ((300, 20), (128, 128))
+    """
+    import struct
+    import zlib
+
+    width, height = int(width), int(height)
+    if width <= 0 or height <= 0:
+        raise ValueError(f"blank_png: expected a positive size, got {width}x{height}")
+
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    row = bytes(1 + (width + 7) // 8)  # filter type 0, then palette index 0 for every texel
+    rows_per_block = max(1, (1 << 20) // len(row))
+    z = zlib.compressobj(9)
+    parts = [z.compress(row * min(rows_per_block, height - start))
+             for start in range(0, height, rows_per_block)]  # fmt: skip
+    parts.append(z.flush())
+    header = struct.pack(">IIBBBBB", width, height, 1, 3, 0, 0, 0)  # 1-bit, palette
+    return (
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"PLTE", bytes([grey] * 3))
+        + chunk(b"IDAT", b"".join(parts)) + chunk(b"IEND", b"")
+    )  # fmt: skip

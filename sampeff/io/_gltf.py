@@ -682,32 +682,55 @@ def _pad4(b: bytes, fill: bytes) -> bytes:
     return b + fill * (-len(b) % 4)
 
 
-def save_glb(mesh: UVMesh, path, *, face_colors=None) -> str:
+_IMAGE_TYPES = ((b"\x89PNG\r\n\x1a\n", "image/png"), (b"\xff\xd8\xff", "image/jpeg"))
+
+
+def _mime_type(data: bytes, where: str) -> str:
+    for magic, mime in _IMAGE_TYPES:
+        if bytes(data[: len(magic)]) == magic:
+            return mime
+    raise ValueError(f"{where}: embedded images must be PNG or JPEG bytes")
+
+
+def save_glb(mesh: UVMesh, path, *, face_colors=None, embedded_images=None) -> str:
     """Write ``mesh`` as a binary glTF, atomically.
 
     Corners are welded on their (vertex, uv) pair into glTF vertices; one
     primitive per texture (faces ordered by texture, stably), v flipped back
     to v-down.  Positions and UVs are stored as float32, as glTF requires: values
     that float32 cannot hold exactly are rounded.  Texture images are
-    referenced by URI relative to the GLB's folder.  ``face_colors``
-    (``(n_faces, 4)`` sRGB bytes from :func:`check_face_colors`) become a
-    linear float ``COLOR_0``, corners welded on (vertex, uv, colour).
+    referenced by URI relative to the GLB's folder, unless
+    ``embedded_images`` (one PNG or JPEG ``bytes`` or None per texture of
+    ``mesh.textures``) gives a texture's image: it is then stored in the GLB's
+    binary chunk (an image with a ``bufferView`` and a ``mimeType``) and the
+    file is self-contained.  ``face_colors`` (``(n_faces, 4)`` sRGB bytes from
+    :func:`check_face_colors`) become a linear float ``COLOR_0``, corners
+    welded on (vertex, uv, colour).
     """
     path = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(path)
+    embedded = list(embedded_images) if embedded_images is not None else []
+    if embedded and len(embedded) != len(mesh.textures):
+        raise ValueError(
+            f"embedded_images: expected one entry per texture ({len(mesh.textures)}), "
+            f"got {len(embedded)}"
+        )
+    embedded += [None] * (len(mesh.textures) - len(embedded))
     chunks, views, accessors, prims = [], [], [], []
     materials, images, textures = [], [], []
     offset = 0
 
-    def add(arr, target, acc):
+    def add_view(data, **view):
         nonlocal offset
-        raw = _pad4(np.ascontiguousarray(arr).tobytes(), b"\0")
-        views.append(
-            {"buffer": 0, "byteOffset": offset, "byteLength": arr.nbytes, "target": target}
-        )
-        accessors.append({"bufferView": len(views) - 1, "count": len(arr), **acc})
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(data), **view})
+        raw = _pad4(data, b"\0")
         chunks.append(raw)
         offset += len(raw)
+        return len(views) - 1
+
+    def add(arr, target, acc):
+        view = add_view(np.ascontiguousarray(arr).tobytes(), target=target)
+        accessors.append({"bufferView": view, "count": len(arr), **acc})
         return len(accessors) - 1
 
     n_uv = len(mesh.uv)
@@ -743,14 +766,20 @@ def save_glb(mesh: UVMesh, path, *, face_colors=None) -> str:
                                    {"componentType": 5126, "type": "VEC4"})  # fmt: skip
         prim = {"attributes": attrs, "mode": 4,
                 "indices": add(index.astype(np.uint32), 34963, {"componentType": 5125, "type": "SCALAR"})}  # fmt: skip
-        if tex.image or tex.name != "default" or tex.materials:
+        data = embedded[t]
+        if data is not None or tex.image or tex.name != "default" or tex.materials:
             mat = {"name": tex.name}
-            if tex.image:
+            if data is not None:
+                mime = _mime_type(data, f"embedded_images[{t}]")
+                images.append({"bufferView": add_view(bytes(data)), "mimeType": mime,
+                               "name": tex.name})  # fmt: skip
+            elif tex.image:
                 try:
                     uri = os.path.relpath(os.path.abspath(tex.image), folder).replace(os.sep, "/")
                 except ValueError:
                     uri = os.path.abspath(tex.image).replace(os.sep, "/")
                 images.append({"uri": urllib.parse.quote(uri), "name": tex.name})
+            if data is not None or tex.image:
                 textures.append({"source": len(images) - 1})
                 mat["pbrMetallicRoughness"] = {"baseColorTexture": {"index": len(textures) - 1}}
             materials.append(mat)
