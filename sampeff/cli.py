@@ -687,31 +687,10 @@ def _safe_label(label):
 
 
 def _save_layout(mesh, path, *, atlas_image=True):
-    """Write an unwrapped mesh; with ``atlas_image``, also a blank W x H PNG per atlas.
+    """Write an unwrapped mesh with its atlas image(s): :func:`sampeff.io.save_layout`."""
+    from .io import save_layout
 
-    The file formats have no field for a texture's size, and xatlas's atlas is
-    rarely square: the placeholder image, referenced by the material, is how
-    the size travels with the file (loaders read it back from the image).
-    """
-    import dataclasses
-    import io as _bytes_io
-
-    from PIL import Image
-
-    from .io import save_mesh, write_atomic
-
-    if atlas_image:
-        stem = os.path.splitext(os.path.abspath(path))[0]
-        textures = []
-        for tex in mesh.textures:
-            w, h = tex.size
-            image = f"{stem}_{tex.name}.png" if len(mesh.textures) > 1 else f"{stem}_atlas.png"
-            buf = _bytes_io.BytesIO()
-            Image.new("L", (w, h), 128).save(buf, format="PNG", optimize=True)
-            write_atomic(image, buf.getvalue())
-            textures.append(dataclasses.replace(tex, image=image))
-        mesh = mesh.replace(textures=tuple(textures))
-    return save_mesh(mesh, path)
+    return save_layout(mesh, path, atlas_image=atlas_image)
 
 
 @cli.command("unwrap", epilog=_METHOD_EXIT_HELP)
@@ -728,8 +707,8 @@ def _save_layout(mesh, path, *, atlas_image=True):
               callback=lambda c, p, v: _finite(v),
               help="Seconds before the method's worker is killed (0: no limit).")  # fmt: skip
 @click.option("--atlas-image/--no-atlas-image", default=True, show_default=True,
-              help="Also write a blank W x H PNG per atlas, referenced by the material, so "
-                   "that the atlas size travels with the file.")  # fmt: skip
+              help="Also write a blank W x H PNG per atlas, referenced by the material "
+                   "(embedded in a .glb), so that the atlas size travels with the file.")  # fmt: skip
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
               callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
@@ -744,8 +723,9 @@ def unwrap_command(
     The method runs in a worker process, so a crash inside a native library is
     reported, not fatal.  Every method's charts are packed by xatlas; the
     atlas is W x H texels (rarely square) and the UVs are normalized by each:
-    the blank OUTPUT_atlas.png of that size carries it (or, with
-    --no-atlas-image, score the output with --texture-size WxH as printed).
+    a blank image of that size carries it: embedded in a .glb, beside the file
+    for .obj (OUTPUT_atlas.png) and .ply (OUTPUT_atlas.ply.png); or, with
+    --no-atlas-image, score the output with --texture-size WxH as printed.
     """
     from .api import score_mesh
     from .errors import InvalidOptionError
@@ -765,13 +745,17 @@ def unwrap_command(
     errors, results = [], []
     try:
         source = _load_for_unwrap(mesh, uv_set)
+        try:  # options that depend on the mesh (texels_per_unit against its area)
+            resolve_options(method, opts, mesh=source)
+        except InvalidOptionError as err:
+            raise click.UsageError(str(err)) from None
         bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
         with bar:
             progress = None if tick is None else (lambda d, t: tick(method, d, t))
             out, info, seconds = run_isolated(
                 source, method, timeout=timeout, progress=progress, **opts
             )
-        written = _save_layout(out, output, atlas_image=atlas_image)
+        written, images = _save_layout(out, output, atlas_image=atlas_image)
         report = score_mesh(out)
         w, h = info.atlas_size
         results.append({
@@ -781,6 +765,8 @@ def unwrap_command(
             "n_fallback_charts": info.n_fallback_charts, "notes": list(out.notes),
             "scores": report.scores.as_dict(), "defects": dict(report.defects),
         })  # fmt: skip
+    except click.UsageError:
+        raise
     except Exception as err:  # bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
@@ -794,9 +780,10 @@ def unwrap_command(
 
         r = results[0]
         s = r["scores"]
+        carried = ", ".join(os.path.basename(p) for p in images) or "the image embedded in it"
         where = (
-            f"its size carried by {os.path.basename(os.path.splitext(written)[0])}_atlas.png"
-            if atlas_image else f"score it with --texture-size {w}x{h}"
+            f"its size carried by {carried}" if atlas_image
+            else f"score it with --texture-size {w}x{h}"
         )  # fmt: skip
         click.echo(
             f"{r['output']}: {method} in {r['time']:.2f} s, {r['n_charts']} charts, atlas "

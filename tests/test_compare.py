@@ -235,10 +235,10 @@ def test_unwrap_command_refuses_a_texels_per_unit_too_fine_for_the_mesh(capsys, 
     code, _, err = run(
         capsys, "unwrap", tri3, "-o", out, "-O", "texels_per_unit=1e9", "--timeout", "20"
     )
-    # the check needs the mesh: the CLI reports it as a usage error once it asks
-    # resolve_options(..., mesh=...) itself, as a one-line error from the worker until then
-    assert code in (EXIT_USAGE, EXIT_INPUT), err
+    # the check needs the mesh: made once it is loaded, before the worker starts
+    assert code == EXIT_USAGE, err
     assert "largest atlas side is 16384, so expected texels_per_unit <= 1.159e+04" in err
+    assert "xatlas: xatlas:" not in err
     assert not out.exists()
 
 
