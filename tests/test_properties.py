@@ -38,7 +38,9 @@ def soups(draw, max_faces=8):
 
 
 def well_shaped(p, q, faces, size=(1.0, 1.0)):
-    """Faces whose 3D and texel triangles are far from slivers (area > 1e-3 longest edge²)."""
+    """Faces whose 3D and texel triangles are far from slivers (area > 1e-3 longest edge²),
+    with edges above 1e-4 of the coordinates' magnitude (an edge of 6e-8 between corners
+    near 3 keeps only 8 digits of its length, whatever the kernel does)."""
 
     def ok(points):
         e1 = points[faces[:, 1]] - points[faces[:, 0]]
@@ -49,7 +51,8 @@ def well_shaped(p, q, faces, size=(1.0, 1.0)):
             cross = np.linalg.norm(np.cross(e1, e2), axis=1)
         e3 = e2 - e1
         longest = np.max([np.einsum("ij,ij->i", e, e) for e in (e1, e2, e3)], axis=0)
-        return cross > 1e-3 * longest
+        scale = float(np.abs(points).max()) if points.size else 0.0
+        return (cross > 1e-3 * longest) & (longest > (1e-4 * scale) ** 2)
 
     return ok(p) & ok(q * size)
 
