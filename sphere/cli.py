@@ -137,11 +137,20 @@ def _max_change(doc):
 def sphere_command(maps, as_json, level, density, list_maps):
     """Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the printed values.
 
-    MAP names select maps (default: both tables and the later maps); a map may
-    carry its parameter in degrees, e.g. conic:30, mercator:80,
-    polar-capped-conformal:46.5.  "M" is the paper's convention (each
-    component charged its own embedding area); "M packed" is the one-rectangle
-    texture that `sampeff score` sees on the tessellated sphere.
+    MAP names select maps (default: both tables and the later maps; --list
+    names them).  A map may carry its parameter in degrees after a colon:
+
+    \b
+      conic:RHO                    tangent parallel from the pole, 1 to 89 (default 45)
+      mercator:LAT                 cut-off latitude, 1 to 89 (default 85.05, Web Mercator)
+      cyl-equal-area:LAT           cut-off latitude, 1 to 90 (default 90, the whole sphere)
+      polar-capped-stretch-invariant:THETA, polar-capped-conformal:THETA,
+      polar-capped-hexagonal:THETA transition angle from the pole, 1 to 89
+                                   (default 45; conformal 47.8)
+
+    "M" is the paper's convention (each component charged its own embedding
+    area); "M packed" is the one-rectangle texture that `sampeff score` sees on
+    the tessellated sphere.
     """
     from .catalog import get_map, map_names
     from .tables import recompute_tables
@@ -153,7 +162,7 @@ def sphere_command(maps, as_json, level, density, list_maps):
         try:
             get_map(name)
         except (KeyError, ValueError) as err:
-            raise click.BadParameter(str(err).strip("'\""), param_hint="MAP") from None
+            raise click.BadParameter(str(err.args[0]), param_hint="MAP") from None
     t0 = time.perf_counter()
     doc = recompute_tables(list(maps) or None, density=density, tessellate_level=level)
     doc["seconds"] = time.perf_counter() - t0

@@ -63,7 +63,10 @@ class ConicCap(Component):
 
     def __init__(self, rho, theta_max=np.pi / 2, frame=None, name=None):
         if not 0 < rho < np.pi / 2:
-            raise ValueError(f"rho: expected 0 < rho < pi/2, got {rho}")
+            raise ValueError(
+                f"rho: the tangent parallel must lie strictly between 0° and 90° from the pole "
+                f"(0 < rho < pi/2 radians), got {np.degrees(rho):.6g}°"
+            )
         self.rho = float(rho)
         self.theta_max = float(theta_max)
         self.r1 = float(np.tan(rho) - rho)

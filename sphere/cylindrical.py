@@ -118,10 +118,17 @@ class CylindricalBand(Component):
     def __init__(self, kind, lat0, lat1, name=None):
         _check_kind(kind)
         if not -np.pi / 2 <= lat0 < lat1 <= np.pi / 2:
-            raise ValueError(f"latitudes: expected -pi/2 <= lat0 < lat1 <= pi/2, got {lat0}, {lat1}")
+            raise ValueError(
+                f"latitudes: a band needs -90° <= lat0 < lat1 <= 90° (radians: ±pi/2), got "
+                f"{np.degrees(lat0):.6g}°, {np.degrees(lat1):.6g}°"
+            )
         v0, v1 = (float(v_of_latitude(kind, t)) for t in (lat0, lat1))
         if not (np.isfinite(v0) and np.isfinite(v1)):
-            raise ValueError("a Mercator band reaching a pole needs an unbounded domain; cut it off")
+            raise ValueError(
+                f"a Mercator band reaching a pole needs an unbounded domain: its latitudes "
+                f"{np.degrees(lat0):.6g}°, {np.degrees(lat1):.6g}° must stay off ±90° "
+                "(in floating point, farther than about 1e-6°)"
+            )
         self.kind = kind
         self.lat0, self.lat1 = float(lat0), float(lat1)
         super().__init__(name or kind, Rect(-0.5, 0.5, v0, v1), None, self._gamma_max())

@@ -112,7 +112,15 @@ def polar_capped(variant="stretch-invariant", theta=None):
     _check_variant(variant)
     theta = default_theta(variant) if theta is None else float(theta)
     if not 0 < theta < np.pi / 2:
-        raise ValueError(f"theta: expected 0 < theta < pi/2, got {theta}")
+        raise ValueError(
+            f"theta: the transition angle must lie strictly between 0° and 90° from the pole "
+            f"(0 < theta < pi/2 radians), got {np.degrees(theta):.6g}°"
+        )
+    if variant == "conformal" and np.cos(theta) >= 1.0:  # atanh(cos θ), the band, is infinite
+        raise ValueError(
+            f"theta: a conformal transition angle of {np.degrees(theta):.6g}° puts the Mercator "
+            "band on the pole (an unbounded domain); take a larger angle"
+        )
     cap_kind = "stereographic" if variant == "conformal" else "equidistant"
     band_kind = "mercator" if variant == "conformal" else "plane"
     north = AzimuthalCap(cap_kind, theta, name="north")

@@ -144,7 +144,24 @@ def test_unknown_map_and_bad_parameters():
         get_map("nope")
     with pytest.raises(ValueError, match="takes no parameter"):
         get_map("cube:30")
-    with pytest.raises(ValueError, match="angle in degrees"):
+    with pytest.raises(ValueError, match="tangent parallel ρ in degrees"):
         get_map("conic:abc")
-    with pytest.raises(ValueError, match="rho"):
+    with pytest.raises(ValueError, match="must be from 1 to 89 degrees"):
         get_map("conic:95")
+    with pytest.raises(ValueError, match="empty parameter"):
+        get_map("conic:")
+
+
+def test_component_checks_speak_in_degrees():
+    from sphere.conic import ConicCap
+    from sphere.cylindrical import CylindricalBand
+    from sphere.polar_capped import polar_capped
+
+    with pytest.raises(ValueError, match=r"rho: .* from the pole .* got 114\.592°"):
+        ConicCap(2.0)
+    with pytest.raises(ValueError, match=r"latitudes: .* got -95°, 95°"):
+        CylindricalBand("mercator", np.radians(-95), np.radians(95))
+    with pytest.raises(ValueError, match=r"theta: .* got 100°"):
+        polar_capped("hexagonal", np.radians(100))
+    with pytest.raises(ValueError, match="Mercator band on the pole"):
+        polar_capped("conformal", 1e-300)
