@@ -22,7 +22,16 @@ import click
 
 from sampeff.report import json_safe
 
-__all__ = ["sphere_command", "format_number"]
+__all__ = ["sphere_command", "format_number", "limits", "MAX_PIECE_SAMPLES", "MAX_TRIANGLES"]
+
+#: the most samples ``--density`` may ask of one piece of a map: :func:`sphere.evaluate.evaluate`
+#: works a piece at a time at about 400 bytes a sample, so about 4 GB
+MAX_PIECE_SAMPLES = 10_000_000
+#: the most triangles ``--tessellate`` may ask of one map: about 280 bytes each once scored,
+#: so about 3.5 GB
+MAX_TRIANGLES = 12_000_000
+#: the coarse density / level whose counts, scaled by ``(N / ESTIMATE_AT)²``, estimate N's
+ESTIMATE_AT = 32
 
 
 def format_number(x, digits=4):
@@ -111,6 +120,77 @@ def _extra_table(rows, tessellated):
     return t
 
 
+def max_level(count_at_estimate, limit):
+    """The largest N whose estimate ``count_at_estimate (N / ESTIMATE_AT)²`` is within ``limit``.
+
+    Examples
+    --------
+    >>> max_level(4096, 4096), max_level(4096, 4095), max_level(4096, 16384)
+    (32, 31, 64)
+    """
+    return math.isqrt(limit * ESTIMATE_AT**2 // count_at_estimate)
+
+
+def limits(name):
+    """``(largest --density, largest --tessellate)`` for the map called ``name``.
+
+    Examples
+    --------
+    >>> limits("latlong")
+    (995, 1732)
+    """
+    from .catalog import get_map
+    from .evaluate import largest_piece_samples
+    from .tessellate import triangle_count
+
+    m = get_map(name)
+    samples = largest_piece_samples(m, ESTIMATE_AT)
+    triangles = triangle_count(m, ESTIMATE_AT)
+    return max_level(samples, MAX_PIECE_SAMPLES), max_level(triangles, MAX_TRIANGLES)
+
+
+def _about(count):
+    return f"about {count:.3g}" if math.isfinite(count) else "more than 1e+300"
+
+
+def _check_sizes(maps, density, level):
+    """Refuse a density or level that would need more memory than the limits for some map.
+
+    Estimated from each map's counts at :data:`ESTIMATE_AT` (a few hundredths of a
+    second for all of them) before any evaluation; the most demanding map decides.
+    """
+    from .catalog import EXTRA, FIGURE1, PLATONIC, get_map
+    from .evaluate import largest_piece_samples
+    from .tessellate import triangle_count
+
+    names = list(dict.fromkeys(maps or FIGURE1 + PLATONIC + EXTRA))
+    checks = [
+        ("--density", density, largest_piece_samples, MAX_PIECE_SAMPLES,
+         "its largest piece would be evaluated at", "samples", "about 4 GB"),
+        ("--tessellate", level, triangle_count, MAX_TRIANGLES,
+         "its mesh would have", "triangles", "about 3.5 GB"),
+    ]  # fmt: skip
+    for option, n, count, limit, would, unit, memory in checks:
+        if n is None or n <= ESTIMATE_AT:
+            continue
+        worst = None
+        for name in names:
+            at_estimate = count(get_map(name), ESTIMATE_AT)
+            top = max_level(at_estimate, limit)
+            if n > top and (worst is None or top < worst[1]):
+                worst = (name, top, at_estimate)
+        if worst is None:
+            continue
+        name, top, at_estimate = worst
+        estimate = at_estimate * (float(n) / ESTIMATE_AT) ** 2 if n < 10**150 else math.inf
+        shown = str(n) if n < 10**15 else f"a {len(str(n))}-digit N"
+        raise click.BadParameter(
+            f"{shown} is too fine for map {name!r}: {would} {_about(estimate)} {unit}, "
+            f"above the limit of {limit:,} ({memory}); use {option} {top} or less for this map",
+            param_hint=f"'{option}'",
+        )
+
+
 def _max_change(doc):
     worst = 0.0
     for section in ("figure1", "platonic", "extra"):
@@ -127,11 +207,15 @@ def _max_change(doc):
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 @click.option(
     "--tessellate", "level", type=click.IntRange(min=1), default=None, metavar="N",
-    help="Also tessellate every map at level N and score the mesh.",
+    help="Also tessellate every map at level N (grid cells per texture height) and score the "
+    "mesh.  At most 12,000,000 triangles a map (about 3.5 GB), estimated before any work: "
+    "N <= 894 for the default set, 1000 for the cube, 1732 for lat/long.",
 )  # fmt: skip
 @click.option(
-    "--density", type=click.IntRange(min=4), default=96, show_default=True,
-    help="Analytic sampling density (nodes per texture height); also evaluated at half of it.",
+    "--density", type=click.IntRange(min=4), default=96, show_default=True, metavar="N",
+    help="Analytic sampling density N (nodes per texture height); also evaluated at N/2.  "
+    "At most 10,000,000 samples in a map's largest piece (about 4 GB), estimated before any "
+    "work: N <= 704 for the default set, 823 for ldea, 995 for lat/long, 1405 for the cube.",
 )  # fmt: skip
 @click.option("--list", "list_maps", is_flag=True, help="List the known map names and exit.")
 def sphere_command(maps, as_json, level, density, list_maps):
@@ -163,6 +247,7 @@ def sphere_command(maps, as_json, level, density, list_maps):
             get_map(name)
         except (KeyError, ValueError) as err:
             raise click.BadParameter(str(err.args[0]), param_hint="MAP") from None
+    _check_sizes(maps, density, level)
     t0 = time.perf_counter()
     doc = recompute_tables(list(maps) or None, density=density, tessellate_level=level)
     doc["seconds"] = time.perf_counter() - t0

@@ -33,7 +33,10 @@ import numpy as np
 from sampeff.lattice import lattice_bound_factor, sampling_lattice
 from sampeff.stretch import singular_values, spectral_stretch
 
-__all__ = ["Evaluation", "ComponentFigures", "evaluate", "evaluate_converged", "local_metrics"]
+__all__ = [
+    "Evaluation", "ComponentFigures", "evaluate", "evaluate_converged", "local_metrics",
+    "largest_piece_samples",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -292,6 +295,28 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
         aspect=float(width / height),
         components=tuple(figures),
     )
+
+
+def largest_piece_samples(sphere_map, density):
+    """Samples (nodes and quadrature points) of the map's largest piece at ``density``.
+
+    :func:`evaluate` works one piece at a time, so this sets its memory: about
+    400 bytes a sample (14 GB for the 35 million samples of the LDEA map at
+    density 1581).  The count grows as ``density²``; a count at a modest density
+    scaled by the square of the ratio slightly overestimates a finer one.
+
+    Examples
+    --------
+    >>> from sphere.cylindrical import plane_chart
+    >>> largest_piece_samples(plane_chart(), 16)   # 33 × 17 nodes + 4 × 32 × 16 Gauss points
+    2609
+    """
+    h_layout = sphere_map.size[1] / int(density)
+    counts = []
+    for pl in sphere_map.placements:
+        h = h_layout / pl.scale
+        counts.append(len(pl.piece.nodes(h)[0]) + len(pl.piece.quadrature(h)[0]))
+    return max(counts)
 
 
 def evaluate_converged(sphere_map, densities=(32, 64), lattice=None):

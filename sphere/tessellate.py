@@ -43,6 +43,7 @@ from .maps import Disk
 
 __all__ = [
     "tessellate",
+    "triangle_count",
     "tessellate_adaptive",
     "mesh_figures",
     "convergence",
@@ -164,6 +165,24 @@ def tessellate(sphere_map, n=32, *, texture_height=TEXTURE_HEIGHT):
     h_layout = sphere_map.size[1] / int(n)
     pieces = _piece_meshes(sphere_map, h_layout)
     return _assemble(sphere_map, pieces, texture_height, f"sphere:{sphere_map.name}@{n}")
+
+
+def triangle_count(sphere_map, n):
+    """Triangles of ``tessellate(sphere_map, n)`` before welding (a few more than after).
+
+    The count grows as ``n²`` (2 to 4 triangles a cell of the ``n``-high grid);
+    a tessellated and scored mesh takes about 280 bytes a triangle.
+
+    Examples
+    --------
+    >>> from sphere.cylindrical import plane_chart
+    >>> triangle_count(plane_chart(), 8), tessellate(plane_chart(), 8).n_faces
+    (256, 224)
+    """
+    if int(n) < 1:
+        raise ValueError(f"n: expected a positive level, got {n}")
+    pieces = _piece_meshes(sphere_map, sphere_map.size[1] / int(n))
+    return sum(len(tris) for _, _, tris, _ in pieces)
 
 
 # --------------------------------------------------------------------------- scoring

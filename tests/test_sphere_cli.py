@@ -114,3 +114,98 @@ def test_help_states_the_parameter_ranges(capsys):
     for base, spec in sphere.catalog.PARAMETERS.items():
         assert f"{base}:" in text
         assert f"{spec.low:g} to {spec.high:g}" in text
+
+
+# --------------------------------------------------------------------------- size limits
+
+
+def test_limits_bound_the_estimated_counts():
+    from sphere.evaluate import largest_piece_samples
+    from sphere.tessellate import triangle_count
+
+    cli = sphere.cli
+    assert (cli.MAX_PIECE_SAMPLES, cli.MAX_TRIANGLES) == (10_000_000, 12_000_000)
+    m = sphere.catalog.get_map("latlong")
+    density, level = cli.limits("latlong")
+    assert (density, level) == (995, 1732)
+    # the counts grow as N²: the one at ESTIMATE_AT, scaled, bounds the real one at N
+    samples = largest_piece_samples(m, cli.ESTIMATE_AT)
+    assert samples * (density / cli.ESTIMATE_AT) ** 2 <= cli.MAX_PIECE_SAMPLES
+    assert samples * ((density + 1) / cli.ESTIMATE_AT) ** 2 > cli.MAX_PIECE_SAMPLES
+    for n in (64, 128):
+        assert largest_piece_samples(m, n) <= samples * (n / cli.ESTIMATE_AT) ** 2
+        assert triangle_count(m, n) == pytest.approx(
+            triangle_count(m, cli.ESTIMATE_AT) * (n / cli.ESTIMATE_AT) ** 2, rel=0.05
+        )
+
+
+def test_huge_density_is_refused_before_any_work(capsys, no_work):
+    line = usage_error(capsys, "cube", "--density", "100000000")
+    assert "Invalid value for '--density'" in line
+    assert "map 'cube'" in line and "about 5.06e+16 samples" in line
+    assert "limit of 10,000,000" in line and "4 GB" in line
+    assert "--density 1405 or less" in line
+
+
+def test_huge_tessellation_level_is_refused_before_any_work(capsys, no_work):
+    line = usage_error(capsys, "cube", "--tessellate", "100000000")
+    assert "Invalid value for '--tessellate'" in line
+    assert "map 'cube'" in line and "about 1.2e+17 triangles" in line
+    assert "limit of 12,000,000" in line and "3.5 GB" in line
+    assert "--tessellate 1000 or less" in line
+
+
+def test_the_default_set_is_limited_by_its_most_demanding_map(capsys, no_work):
+    line = usage_error(capsys, "--density", "100000000")
+    assert "map 'polar-capped-stretch-invariant'" in line and "--density 704 or less" in line
+    line = usage_error(capsys, "--tessellate", "1" + "0" * 400)  # beyond any float
+    assert "a 401-digit N" in line and "more than 1e+300 triangles" in line
+    assert "map 'gnomonic-dodecahedron'" in line and "--tessellate 894 or less" in line
+
+
+def test_an_elongated_parameterised_map_has_a_lower_limit(capsys, no_work):
+    line = usage_error(capsys, "latlong", "mercator:1", "--density", "200")
+    assert "map 'mercator:1'" in line and "--density 105 or less" in line
+
+
+def test_the_limit_itself_is_accepted(capsys, stub_tables):
+    code, out, err = run(capsys, "cube", "--density", "1405", "--tessellate", "1000", "--json")
+    assert code == 0, err
+    assert stub_tables == [(["cube"], 1405, 1000)]
+    for args, bound in ((["--density", "1406"], "--density 1405"),
+                        (["--tessellate", "1001"], "--tessellate 1000")):  # fmt: skip
+        code, _, err = run(capsys, "cube", *args)
+        assert code == EXIT_USAGE and f"{bound} or less" in err
+    assert len(stub_tables) == 1
+
+
+def test_help_states_the_limits_the_code_applies(capsys):
+    from sphere.catalog import EXTRA, FIGURE1, PLATONIC
+
+    code, out, _ = run(capsys, "--help")
+    assert code == 0
+    text = " ".join(out.split())
+    assert "At most 10,000,000 samples in a map's largest piece (about 4 GB)" in text
+    assert "At most 12,000,000 triangles a map (about 3.5 GB)" in text
+    table = {n: sphere.cli.limits(n) for n in dict.fromkeys(FIGURE1 + PLATONIC + EXTRA)}
+    density = min(d for d, _ in table.values())
+    level = min(t for _, t in table.values())
+    (d_ldea, _), (d_latlong, t_latlong), (d_cube, t_cube) = (
+        table["ldea"], table["latlong"], table["cube"]
+    )
+    assert (
+        f"N <= {level} for the default set, {t_cube} for the cube, {t_latlong} for lat/long"
+        in text
+    )
+    assert (
+        f"N <= {density} for the default set, {d_ldea} for ldea, {d_latlong} for lat/long, "
+        f"{d_cube} for the cube" in text
+    )
+
+
+def test_every_accepted_parameter_fits_the_default_density():
+    for base, spec in sphere.catalog.PARAMETERS.items():
+        for deg in (spec.low, spec.high):
+            name = f"{base}:{deg:g}"
+            sphere.catalog.get_map(name)  # both ends of the range build
+            assert sphere.cli.limits(name)[0] >= 96, name
