@@ -23,8 +23,11 @@ from .errors import (
 from .mesh import Texture, UVMesh, make_uvmesh
 from .report import SCHEMA_VERSION, Report
 from .score import SCORE_NAMES, Scores
-from .stretch import FaceMetrics, face_metrics
-from .unwrap import unwrap  # the function; the module stays importlib.import_module("sampeff.unwrap")
+from .compare import compare  # the functions; the modules stay importlib.import_module(...)
+from .io import load_geometry
+from .report import json_safe
+from .stretch import FaceMetrics, face_metrics, max_gamma
+from .unwrap import unwrap
 
 __version__ = "0.1.0"
 
@@ -42,9 +45,13 @@ __all__ = [
     "Scores",
     "Texture",
     "UVMesh",
+    "compare",
     "face_metrics",
+    "json_safe",
     "load",
+    "load_geometry",
     "make_uvmesh",
+    "max_gamma",
     "score",
     "score_file",
     "score_mesh",

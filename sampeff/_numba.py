@@ -9,7 +9,10 @@ placeholder module stands in for ``scipy.linalg.cython_blas``; the placeholder
 is removed right after, so a later ``np.dot`` in any numba function, and any
 ``import scipy.linalg``, get the real module.  The placeholder is used only
 when the real one exists (so numba's "BLAS available" answer stays true) and
-``scipy.linalg`` is not imported yet (otherwise there is nothing to save).
+``scipy.linalg`` is not imported yet (otherwise there is nothing to save),
+and only while this is the process's one thread: another thread importing
+``scipy`` meanwhile would find the placeholder (then numba starts the usual
+way, and pays for ``scipy.linalg``).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import importlib.machinery
 import importlib.util
 import os
 import sys
+import threading
 import types
 
 import numba
@@ -41,6 +45,8 @@ def _has_cython_blas() -> bool:
 
 def _start_target():
     if "scipy.linalg" in sys.modules or _BLAS in sys.modules or not _has_cython_blas():
+        return
+    if threading.active_count() > 1:  # the placeholder would be seen by the other threads
         return
     sys.modules[_BLAS] = types.ModuleType(_BLAS)
     try:

@@ -92,6 +92,71 @@ def load_and_score(path, *, uv_set=0, progress=None, **options):
     return mesh, report
 
 
+def _checked_texture_size(texture_size):
+    """``(W, H)`` as two positive ints (None stays None); integral floats are accepted."""
+    if texture_size is None:
+        return None
+    try:
+        w, h = (float(x) for x in texture_size)
+    except (TypeError, ValueError):
+        raise InvalidMeshError(
+            f"texture_size: expected (W, H), two positive integers, got {texture_size!r}"
+        ) from None
+    if not all(math.isfinite(x) and x >= 1 and x == int(x) and x < 2**31 for x in (w, h)):
+        raise InvalidMeshError(
+            f"texture_size: expected (W, H), two positive integers below 2**31, got "
+            f"{texture_size!r}"
+        )
+    return int(w), int(h)
+
+
+def _checked_number(name, value):
+    """A positive finite real option as a float (None stays None)."""
+    if value is None:
+        return None
+    if isinstance(value, bool | str) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InvalidMeshError(f"{name}: expected a positive number, got {value!r}")
+    value = float(value)
+    if not (value > 0 and math.isfinite(value)):
+        raise InvalidMeshError(f"{name}: expected a positive finite number, got {value!r}")
+    return value
+
+
+def _checked_mesh(mesh):
+    """A UVMesh built directly (not by make_uvmesh or a loader) gets make_uvmesh's checks:
+    the numpy kernels would wrap a -1 index, or fail on lists."""
+    from .mesh import make_uvmesh
+
+    arrays = (mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture)
+    if all(isinstance(a, np.ndarray) for a in arrays) and _well_formed(mesh):
+        return mesh
+    return make_uvmesh(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture, mesh.textures,
+        source=mesh.source, n_polygons=mesh.n_polygons,
+        n_faces_without_uv=mesh.n_faces_without_uv, notes=mesh.notes,
+    )  # fmt: skip
+
+
+def _well_formed(mesh):
+    """The cheap part of make_uvmesh's checks (dtypes, shapes, index ranges): a few min/max
+    reductions, ~20 ms at 4M faces; finite values are checked by check_scorable_range."""
+    v, f, uv, ft, tex = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
+    if not (v.ndim == 2 and v.shape[1] == 3 and uv.ndim == 2 and uv.shape[1] == 2
+            and f.ndim == 2 and f.shape[1] == 3 and ft.shape == f.shape
+            and tex.shape == (len(f),)):  # fmt: skip
+        return False
+    if not all(np.issubdtype(a.dtype, np.integer) for a in (f, ft, tex)):
+        return False
+    if not all(np.issubdtype(a.dtype, np.floating) for a in (v, uv)):
+        return False
+    if len(f) == 0:
+        return True
+    return bool(
+        f.min() >= 0 and f.max() < len(v) and ft.min() >= 0 and ft.max() < len(uv)
+        and tex.min() >= 0 and tex.max() < len(mesh.textures)
+    )  # fmt: skip
+
+
 def _texture_sizes(mesh, texture_size):
     sizes, sources = [], []
     for tex in mesh.textures:
@@ -268,7 +333,21 @@ def score_mesh(
     """
     from .lattice import sampling_lattice
 
+    if not isinstance(mesh, UVMesh):
+        raise InvalidMeshError(f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}")
+    mesh = _checked_mesh(mesh)
+    texture_size = _checked_texture_size(texture_size)
+    density = _checked_number("density", density)
+    for name, value, low in (("worst", worst, 0), ("coverage_resolution", coverage_resolution, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise InvalidMeshError(f"{name}: expected an integer >= {low}, got {value!r}")
+    worst, coverage_resolution = int(worst), int(coverage_resolution)
     if textures is not None:
+        if isinstance(textures, str | int | np.integer):
+            textures = [textures]  # one texture, by name or index
+        textures = list(textures)
+        if not textures:
+            raise InvalidMeshError(f"{mesh.source}: textures: expected at least one texture")
         mesh = _only_textures(mesh, textures)
 
     timings = {}
@@ -276,8 +355,6 @@ def score_mesh(
     tick = progress or (lambda done, total: None)
     basis = sampling_lattice(lattice)
     lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
-    if density is not None and not (float(density) > 0 and math.isfinite(float(density))):
-        raise InvalidMeshError(f"density: expected a positive number, got {density!r}")
 
     check_scorable_range(mesh)
     sizes, size_sources = _texture_sizes(mesh, texture_size)
@@ -425,7 +502,7 @@ def score_mesh(
             "domain": mode,
             "domain_reason": reason,
             "strict": bool(strict),
-            "texture_size": list(texture_size) if texture_size is not None else None,
+            "texture_size": list(texture_size) if texture_size is not None else None,  # ints
             "density": density,
             "pow2": bool(pow2),
             "coverage_resolution": int(coverage_resolution),

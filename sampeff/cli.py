@@ -216,9 +216,17 @@ def _stage_progress(show, description, total):
     from rich.markup import escape
     from rich.progress import Progress
 
-    with Progress(console=_stderr_console(), transient=True) as bar:
+    # refreshed on each step, by this thread: no refresh thread, so the compiled modules still
+    # start numba single-threaded (sampeff._numba), without paying for scipy.linalg
+    with Progress(console=_stderr_console(), transient=True, auto_refresh=False) as bar:
         task = bar.add_task(escape(description), total=total)
-        yield lambda done, _total: bar.update(task, completed=done)
+        bar.refresh()
+
+        def step(done, _total):
+            bar.update(task, completed=done)
+            bar.refresh()
+
+        yield step
 
 
 def _fail(path, err, debug):

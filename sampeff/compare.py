@@ -311,6 +311,23 @@ def method_specs(methods, options):
     return specs
 
 
+def _check_score_options(score_options):
+    """Refuse score options that :func:`sampeff.api.score_mesh` does not take, before the
+    workers run (they would fail only when the layouts are scored)."""
+    import inspect
+
+    from .api import score_mesh
+
+    params = inspect.signature(score_mesh).parameters
+    known = {k for k, p in params.items() if p.kind == p.KEYWORD_ONLY or k != "mesh"}
+    unknown = sorted(set(score_options or {}) - known - {"mesh"})
+    if unknown:
+        raise InvalidOptionError(
+            f"score_options: unknown {', '.join(map(repr, unknown))}; expected some of "
+            f"{', '.join(sorted(known - {'mesh', 'progress'}))}"
+        )
+
+
 def compare(
     mesh,
     methods=None,
@@ -360,7 +377,15 @@ def compare(
     Raises
     ------
     InvalidOptionError
-        Unknown method, option or rank key (before any worker starts).
+        Unknown method, option, rank key or score option (before any worker
+        starts).
+
+    Notes
+    -----
+    Workers are started with ``multiprocessing``'s spawn method, which runs
+    the calling script again in each worker: a script that calls this function
+    needs the ``if __name__ == "__main__":`` guard (without it the workers fail
+    to start).
     """
     from .unwrap import DEFAULT_METHODS, _geometry
 
@@ -369,6 +394,7 @@ def compare(
             f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
         )
     _, faces, base = _geometry(mesh)
+    _check_score_options(score_options)
     specs = method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
     results = run_jobs(mesh, [s[:4] for s in specs], timeout=timeout, jobs=jobs, progress=progress)
     entries = []
@@ -534,6 +560,7 @@ def rank_layouts(meshes, labels=None, *, rank_by=DEFAULT_RANK_BY, score_options=
         raise InvalidOptionError(
             f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
         )
+    _check_score_options(score_options)
     labels = [m.source for m in meshes] if labels is None else [str(x) for x in labels]
     if len(labels) != len(meshes):
         raise InvalidOptionError(f"labels: expected {len(meshes)}, got {len(labels)}")

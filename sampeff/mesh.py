@@ -143,7 +143,8 @@ def check_points(name, points, dim, *, source="<arrays>"):
     sampeff.errors.InvalidMeshError: <arrays>: uv[0] = [0.0, nan] is not finite; bad rows: 1
     """
     arr = np.asarray(points)
-    if arr.ndim != 2 or arr.shape[1] != dim or not np.issubdtype(arr.dtype, np.number):
+    if (arr.ndim != 2 or arr.shape[1] != dim or not np.issubdtype(arr.dtype, np.number)
+            or np.iscomplexobj(arr)):  # fmt: skip
         raise InvalidMeshError(
             f"{source}: {name}: expected a numeric array of shape (n, {dim}), "
             f"got {arr.dtype} array of shape {arr.shape}"
@@ -182,7 +183,7 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
     """
     arr = np.asarray(index)
     if arr.size == 0 and arr.ndim <= 2:
-        arr = arr.reshape(0, 3)
+        return np.zeros((0, 3), dtype=np.int64)  # no faces ([] reads as float64)
     if arr.ndim != 2 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.integer):
         raise InvalidMeshError(
             f"{source}: {name}: expected an integer array of shape (n_faces, 3), "
@@ -279,7 +280,12 @@ def make_uvmesh(
     for t in textures:
         if not isinstance(t, Texture):
             raise InvalidMeshError(f"{source}: textures: expected Texture objects, got {t!r}")
-        if t.size is not None and (len(t.size) != 2 or min(t.size) <= 0):
+        if t.size is not None and not (
+            len(t.size) == 2 and all(
+                isinstance(x, int | np.integer) and not isinstance(x, bool) and x > 0
+                for x in t.size
+            )
+        ):  # fmt: skip
             raise InvalidMeshError(
                 f"{source}: texture {t.name!r}: size must be two positive integers, got {t.size}"
             )

@@ -123,7 +123,9 @@ class Report:
     required_texels: float | None = None
 
     def to_dict(self, *, charts=True) -> dict[str, Any]:
-        """The report as plain JSON-ready data (NaN and inf kept as floats)."""
+        """The report as plain data, a new copy each call: what ``--json`` prints once
+        :func:`json_safe` has written NaN as None and inf as ``"inf"`` (here they are
+        floats, so ``json.dumps(allow_nan=False)`` wants ``json_safe`` first)."""
         out: dict[str, Any] = {
             "source": self.source,
             "n_faces": self.n_faces,
@@ -136,7 +138,7 @@ class Report:
         }
         out.update(self.scores.as_dict())
         out.update(self.defects)
-        out["worst_faces"] = self.worst_faces
+        out["worst_faces"] = [dict(w) for w in self.worst_faces]
         if self.required_texels is not None:
             out["required_texels"] = self.required_texels
         out["textures"] = [t.to_dict() for t in self.textures]

@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .errors import InvalidMeshError
 from .jacobian import face_jacobians
 from .lattice import lattice_bound_factor, reduce_basis, reduce_coefficients, sampling_lattice
 
@@ -233,6 +234,53 @@ class FaceMetrics:
 COMPILED_MIN_FACES = 50_000
 
 
+def _checked_arrays(vertices, faces, uv, uv_faces, texture_size, face_texture=None):
+    """The arrays of the public per-face functions, validated as :func:`sampeff.make_uvmesh`
+    does (shapes, finite values, indices in range, one UV triangle per face) and a texture
+    size of positive finite values, ``(2,)`` or one row per texture (per face without
+    ``face_texture``).  Raises :class:`InvalidMeshError` naming the array and row."""
+    from .mesh import check_index_array, check_points
+
+    vertices = check_points("vertices", vertices, 3)
+    uv = check_points("uv", uv, 2)
+    faces = check_index_array("faces", faces, len(vertices), "vertices")
+    uv_faces = check_index_array("uv_faces", uv_faces, len(uv), "uv")
+    n = len(faces)
+    if len(uv_faces) != n:
+        raise InvalidMeshError(f"uv_faces: expected {n} rows (one per face), got {len(uv_faces)}")
+    try:
+        size = np.asarray(texture_size, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidMeshError(
+            f"texture_size: expected (W, H) numbers, got {texture_size!r}"
+        ) from None
+    rows = "n_textures" if face_texture is not None else "n_faces"
+    if not (size.shape == (2,) or (size.ndim == 2 and size.shape[1] == 2 and (
+            face_texture is not None or len(size) == n))):  # fmt: skip
+        raise InvalidMeshError(
+            f"texture_size: expected (W, H) or one (W, H) row per {rows[2:-1]} "
+            f"(({rows}, 2)), got shape {size.shape}"
+        )
+    if not (np.isfinite(size).all() and (size > 0).all()):
+        raise InvalidMeshError(f"texture_size: expected positive finite sizes, got {size.tolist()}")
+    if face_texture is not None:
+        face_texture = np.asarray(face_texture)
+        n_tex = len(size.reshape(-1, 2))
+        if face_texture.shape != (n,) or not np.issubdtype(face_texture.dtype, np.integer):
+            raise InvalidMeshError(
+                f"face_texture: expected an integer array of shape ({n},), "
+                f"got {face_texture.dtype} array of shape {face_texture.shape}"
+            )
+        bad = np.flatnonzero((face_texture < 0) | (face_texture >= n_tex))
+        if bad.size:
+            raise InvalidMeshError(
+                f"face_texture[{bad[0]}] = {face_texture[bad[0]]} is out of range for "
+                f"texture_size ({n_tex} rows); bad rows: {bad.size}"
+            )
+        face_texture = np.ascontiguousarray(face_texture, dtype=np.int64)
+    return vertices, faces, uv, uv_faces, size, face_texture
+
+
 def face_metrics(
     vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0), lattice=None, *, backend="auto"
 ):
@@ -265,8 +313,10 @@ def face_metrics(
     >>> m.lambda1, m.lambda2, m.gamma, m.isotropy.round(4)
     (array([3.]), array([1.]), array([3.]), array([0.3333]))
     """
+    vertices, faces, uv, uv_faces, size, _ = _checked_arrays(
+        vertices, faces, uv, uv_faces, texture_size
+    )
     n = len(faces)
-    size = np.asarray(texture_size, dtype=np.float64)
     if size.shape == (2,):
         return face_metrics_by_texture(
             vertices, faces, uv, uv_faces, size[None], np.zeros(n, dtype=np.int32),
@@ -276,7 +326,7 @@ def face_metrics(
         return face_metrics_by_texture(
             vertices, faces, uv, uv_faces, size, np.arange(n), lattice, backend="compiled"
         )
-    fj = face_jacobians(vertices, faces, uv, uv_faces, texture_size)
+    fj = face_jacobians(vertices, faces, uv, uv_faces, size)
     return _metrics_from_jacobians(fj, sampling_lattice(lattice))
 
 
@@ -393,11 +443,27 @@ def max_gamma(
     MaxGamma(gamma=3.0, face=0, n_exact=2)
     """
     basis = sampling_lattice(lattice)
+    vertices, faces, uv, uv_faces, _, face_texture = _checked_arrays(
+        vertices, faces, uv, uv_faces, texture_size, face_texture
+    )
     n = len(faces)
+    face_mask = _checked_mask(face_mask, n)
     tex_size, face_texture = _texture_sizes(texture_size, face_texture, n)
     bound, exact = _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture,
                                      basis, backend)  # fmt: skip
     return _max_over(np.arange(n) if face_mask is None else np.flatnonzero(face_mask), bound, exact)
+
+
+def _checked_mask(face_mask, n):
+    if face_mask is None:
+        return None
+    mask = np.asarray(face_mask)
+    if mask.shape != (n,) or mask.dtype != np.bool_:
+        raise InvalidMeshError(
+            f"face_mask: expected a bool array of shape ({n},), got {mask.dtype} array of "
+            f"shape {mask.shape}"
+        )
+    return mask
 
 
 def _texture_sizes(texture_size, face_texture, n):
@@ -405,7 +471,7 @@ def _texture_sizes(texture_size, face_texture, n):
     tex_size = np.asarray(texture_size, dtype=np.float64).reshape(-1, 2)
     if face_texture is None:
         if len(tex_size) != 1:
-            raise ValueError("texture_size: one (W, H) per texture needs face_texture")
+            raise InvalidMeshError("texture_size: one (W, H) per texture needs face_texture")
         return tex_size, np.zeros(n, dtype=np.int32)
     return tex_size, np.asarray(face_texture)
 
@@ -438,7 +504,11 @@ def max_gamma_per_domain(
     >>> [(x.gamma, x.face) for x in r]
     [(3.0, 1), (3.0, 0)]
     """
+    vertices, faces, uv, uv_faces, _, face_texture = _checked_arrays(
+        vertices, faces, uv, uv_faces, texture_size, face_texture
+    )
     n = len(faces)
+    face_mask = _checked_mask(face_mask, n)
     tex_size, face_texture = _texture_sizes(texture_size, face_texture, n)
     face_domain = np.asarray(face_domain)
     if face_domain.shape != (n,):

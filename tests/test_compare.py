@@ -328,3 +328,17 @@ def test_rank_several_uv_sets_refuses_a_missing_one(capsys, tmp_path, two_layout
     doc = json.loads(out)
     assert [e["code"] for e in doc["errors"]] == ["missing_uv"]  # OBJ has one UV set
     assert [e["label"] for e in doc["results"][0]["entries"]] == [f"{path} [uv 0]"]
+
+
+def test_unknown_score_options_are_refused_before_any_worker(cylinder, monkeypatch):
+    import sys
+
+    def no_workers(*args, **kwargs):
+        raise AssertionError("a worker started")
+
+    monkeypatch.setattr(sys.modules["sampeff.compare"], "run_jobs", no_workers)
+    with pytest.raises(InvalidOptionError, match="score_options: unknown 'bogus'"):
+        compare(cylinder, ["xatlas"], score_options={"bogus": 1})
+    a = unwrap(cylinder, "xatlas")
+    with pytest.raises(InvalidOptionError, match="score_options: unknown 'bogus'"):
+        rank_layouts([a], score_options={"bogus": 1})

@@ -1836,3 +1836,14 @@ def test_layouts_of_one_stem_keep_their_own_atlas(tmp_path, unwrapped_pair, orde
                                     "c_atlas.png"]  # fmt: skip
     for suffix, m in layout.items():
         assert load_mesh(tmp_path / f"c{suffix}").textures[0].size == m.textures[0].size, suffix
+
+
+def test_uv_set_must_be_a_non_negative_integer(tmp_path):
+    from sampeff.errors import InvalidOptionError
+
+    path = tmp_path / "t.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
+    for bad in (-1, "0", 1.0, True, None):
+        with pytest.raises(InvalidOptionError, match="uv_set: expected a non-negative integer"):
+            load_mesh(path, uv_set=bad)
+    assert load_mesh(path, uv_set=np.int64(0)).n_faces == 1

@@ -1,5 +1,7 @@
 """The compiled kernel against the numpy reference implementation."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -189,3 +191,28 @@ def test_max_gamma_per_domain_is_max_gamma_of_each_domain(rng, backend):
     assert got[2].face == -1
     with pytest.raises(ValueError, match=r"face_domain: expected shape"):
         max_gamma_per_domain(v, f, uv, ft, (1, 1), face_domain=dom[:5], n_domains=3)
+
+
+def test_numba_start_up_shows_no_placeholder_to_other_threads():
+    """sampeff._numba starts numba's target behind a stand-in scipy.linalg.cython_blas; with
+    another thread running, that thread could import scipy meanwhile and get the stand-in
+    (AttributeError: no __pyx_capi__), so the stand-in is then not used."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, threading\n"
+        "seen, stop = [], threading.Event()\n"
+        "def watch():\n"
+        "    while not stop.is_set():\n"
+        "        m = sys.modules.get('scipy.linalg.cython_blas')\n"
+        "        if m is not None and not hasattr(m, '__pyx_capi__'):\n"
+        "            seen.append(m)\n"
+        "t = threading.Thread(target=watch); t.start()\n"
+        "import sampeff._numba\n"
+        "stop.set(); t.join()\n"
+        "print(len(seen))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True, cwd=os.path.dirname(os.path.dirname(__file__)))  # fmt: skip
+    assert out.stdout.strip() == "0", out.stderr

@@ -1,4 +1,6 @@
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -268,3 +270,41 @@ def test_scoring_only_the_textures_asked_for():
         sampeff.score(mesh, textures=["d"])
     with pytest.raises(sampeff.InvalidMeshError, match="expected names or indices below 3"):
         sampeff.score(mesh, textures=[3])
+
+
+def test_score_options_are_checked_and_named():
+    from sampeff.mesh import UVMesh
+
+    mesh = grid_mesh(2, 2)
+    bad = [
+        ({"texture_size": (-512, 256)}, "texture_size: expected (W, H), two positive integers"),
+        ({"texture_size": (0, 256)}, "texture_size"),
+        ({"texture_size": (512.7, 512)}, "texture_size"),
+        ({"texture_size": (float("nan"), 256)}, "texture_size"),
+        ({"texture_size": 512}, "texture_size"),
+        ({"texture_size": (512, 256, 1)}, "texture_size"),
+        ({"worst": -1}, "worst: expected an integer >= 0"),
+        ({"worst": 2.5}, "worst"),
+        ({"coverage_resolution": -5}, "coverage_resolution"),
+        ({"density": "512"}, "density: expected a positive number"),
+        ({"density": True}, "density"),
+        ({"density": float("inf")}, "density"),
+        ({"textures": []}, "textures: expected at least one texture"),
+    ]
+    for options, words in bad:
+        with pytest.raises(sampeff.InvalidMeshError, match=re.escape(words)):
+            sampeff.score(mesh, **options)
+    # integral floats and numpy scalars are fine, and the options stay JSON-able
+    r = sampeff.score(mesh, texture_size=np.array([64.0, 32.0]), density=np.float32(8.0),
+                      worst=np.int64(2), textures="default")  # fmt: skip
+    assert r.options["texture_size"] == [64, 32] and r.options["density"] == 8.0
+    assert len(r.worst_faces) == 2
+    json.dumps(r.to_dict())
+    # a UVMesh built by hand gets make_uvmesh's checks: no silent wrap of index -1
+    raw = UVMesh(vertices=mesh.vertices, faces=mesh.faces - 1, uv=mesh.uv,
+                 uv_faces=mesh.uv_faces, face_texture=mesh.face_texture, textures=mesh.textures)
+    with pytest.raises(sampeff.InvalidMeshError, match=r"faces\[0\] = \[-1, "):
+        sampeff.score(raw)
+    listy = UVMesh(vertices=mesh.vertices.tolist(), faces=mesh.faces, uv=mesh.uv,
+                   uv_faces=mesh.uv_faces, face_texture=mesh.face_texture, textures=mesh.textures)
+    assert sampeff.score(listy).scores.M_inf == sampeff.score(mesh).scores.M_inf

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+import sampeff
 from conftest import random_rotation
 from sampeff.lattice import HEX
 from sampeff.stretch import face_metrics, metric_tensor, singular_values, spectral_stretch
@@ -144,3 +145,61 @@ def test_gamma_invariant_under_3d_rotation(jac, seed):
     assert spectral_stretch((rot @ jac)[None])[0] == pytest.approx(
         spectral_stretch(jac[None])[0], rel=1e-9
     )
+
+
+V = [[0.0, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0]]
+F = [[0, 1, 2], [1, 3, 2]]
+UV = [[0.0, 0], [1, 0], [0, 1], [1, 1]]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"faces": [[0, 1, -1], [1, 3, 2]]}, "faces[0] = [0, 1, -1] is out of range"),
+        ({"faces": [[0, 1, 9], [1, 3, 2]]}, "faces[0] = [0, 1, 9] is out of range"),
+        ({"faces": [[0, 1, 2, 3], [1, 3, 2, 0]]}, "faces: expected an integer array of shape"),
+        ({"faces": np.ones((2, 3), dtype=bool)}, "faces: expected an integer array"),
+        ({"uv_faces": [[0, 1, 2]]}, "uv_faces: expected 2 rows"),
+        ({"vertices": [[0.0, 0], [2, 0], [0, 1], [1, 1]]}, "vertices: expected a numeric array"),
+        ({"vertices": [[0.0, 0, 0], [2, 0, 0], [0, float("nan"), 0], [1, 1, 0]]},
+         "vertices[2] = [0.0, nan, 0.0] is not finite"),
+        ({"uv": [[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]}, "uv: expected a numeric array"),
+        ({"texture_size": (-512, 256)}, "texture_size: expected positive finite sizes"),
+        ({"texture_size": (float("nan"), 256)}, "texture_size: expected positive finite"),
+        ({"texture_size": 512}, "texture_size: expected (W, H)"),
+        ({"texture_size": [[4, 4]] * 3}, "texture_size: expected (W, H)"),
+    ],
+)  # fmt: skip
+def test_public_array_functions_validate_their_input(change, words, backend):
+    """face_metrics and max_gamma refuse what make_uvmesh refuses, naming the array and row,
+    on both backends (the compiled one read past short rows; the numpy one wrapped -1)."""
+    from sampeff.errors import InvalidMeshError
+    from sampeff.stretch import max_gamma
+
+    args = {"vertices": V, "faces": F, "uv": UV, "uv_faces": F, "texture_size": (4, 4)} | change
+    with pytest.raises(InvalidMeshError) as err:
+        face_metrics(**args, backend=backend)
+    assert words in str(err.value)
+    if "texture_size" not in change or np.ndim(change["texture_size"]) < 2:
+        with pytest.raises(InvalidMeshError) as err:
+            max_gamma(**args, backend=backend)
+        assert words in str(err.value)
+
+
+def test_public_array_functions_take_any_equivalent_layout():
+    """Lists, big-endian, Fortran-ordered, unsigned and read-only arrays: the same numbers."""
+    from sampeff.stretch import max_gamma
+
+    want = face_metrics(V, F, UV, F, (4, 4)).gamma
+    v = np.asfortranarray(np.array(V, dtype=">f8"))
+    f = np.array(F, dtype=">u4")
+    v.flags.writeable = False
+    for backend in ("numpy", "compiled"):
+        got = face_metrics(v, f, np.array(UV, dtype=np.float32), f, (4, 4), backend=backend)
+        np.testing.assert_array_equal(got.gamma, want)
+        assert max_gamma(v, f, UV, f, (4, 4), backend=backend).gamma == want.max()
+    with pytest.raises(sampeff.InvalidMeshError, match="face_texture\\[1\\] = -1 is out of range"):
+        max_gamma(V, F, UV, F, [(4, 4)], face_texture=[0, -1])
+    with pytest.raises(sampeff.InvalidMeshError, match="face_mask: expected a bool array"):
+        max_gamma(V, F, UV, F, (4, 4), face_mask=[1, 0])

@@ -25,7 +25,7 @@ import os
 
 import numpy as np
 
-from ..errors import MeshFormatError
+from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
 from ._common import blank_png, check_face_colors, write_atomic, write_staged
 from ._gltf import load_gltf, load_gltf_geometry, save_glb
@@ -114,8 +114,10 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     sampeff.errors.MeshFormatError: model.stl: unsupported mesh format '.stl'; expected one of .obj, .gltf, .glb, .ply
     """
     suffix = _suffix(path, _LOADERS, "mesh format")
+    if isinstance(uv_set, bool) or not isinstance(uv_set, int | np.integer) or uv_set < 0:
+        raise InvalidOptionError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
     os.stat(path)  # missing, a symlink loop, no permission: the OSError names the path
-    return _LOADERS[suffix](path, uv_set=uv_set)
+    return _LOADERS[suffix](path, uv_set=int(uv_set))
 
 
 def load_geometry(path):
