@@ -345,7 +345,7 @@ def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_can
     candidate pixel tests, zero-area faces' included, exceed ``max_candidates``."""
     px = np.empty(3)
     py = np.empty(3)
-    tested = 0
+    tested = 0.0
     every = every_face
     n = uv_faces.shape[0] if every else face_ids.shape[0]
     for j in range(n):
@@ -359,7 +359,8 @@ def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_can
         y_lo = np.int64(np.floor(min(py[0], py[1], py[2]) - 0.5)) + 1
         y_hi = np.int64(np.floor(max(py[0], py[1], py[2]) - 0.5))
         if x_hi >= x_lo and y_hi >= y_lo:
-            tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1)
+            # in float: a triangle over 10^9 tiles has more tests than int64 holds
+            tested += float(x_hi - x_lo + 1) * float(y_hi - y_lo + 1)
             if tested > max_candidates:
                 return False
         area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0])
@@ -396,7 +397,8 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
 
     Returns
     -------
-    hits : (res * res,) int64 array
+    hits : (res * res,) int64 array, or None (and res 0) when even a 16x16 grid needs more
+        than ``max_candidates`` tests
     res : int
     """
     uv = np.ascontiguousarray(uv, dtype=np.float64)
@@ -408,9 +410,10 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     res = int(resolution)
     while True:  # rasterize; halve the grid while the candidate tests exceed the cap
         hits = np.zeros(res * res, dtype=np.int64)
-        cap = max_candidates if res > 16 else np.iinfo(np.int64).max
-        if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, cap):
+        if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates):
             return hits, res
+        if res <= 16:  # UVs wrapping over ~10^5 tiles or more: not measured, as uv_coverage
+            return None, 0
         res //= 2
 
 

@@ -204,7 +204,8 @@ def _face_sums(domain, gamma, bound, area, lam1, lam2, uv_area, iso, deg_uv, str
         s = iso[i]
         if math.isfinite(s):
             out[d, 7] = min(out[d, 7], s)
-        out[d, 8] += abs(uv_area[i])
+        if g > 0:  # Sander's normalization: zero-3D-area faces (Γ = 0) have no effect
+            out[d, 8] += abs(uv_area[i])
         l1 = lam1[i]
         l2 = lam2[i]
         if math.isnan(l2):

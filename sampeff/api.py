@@ -451,6 +451,7 @@ def score_mesh(
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
+                coverage_grid=covs[d].resolution if covs[d] is not None else None,
             )
         )
     scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask

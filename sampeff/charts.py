@@ -371,7 +371,17 @@ def _candidate_chunks(keep, count):
             yield np.full(offs.size, f), offs
 
 
-def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
+#: pixel tests the coverage rasterizer may make before it coarsens its grid (compiled: ~1 s)
+MAX_COVERAGE_TESTS = 200_000_000
+#: and, in numpy, tests per grid pixel (layouts wrapping over ~30 tiles or more get a coarser
+#: grid there; domain_coverage sends those to the compiled rasterizer)
+_TESTS_PER_PIXEL = 64
+#: pixel tests (bounding boxes) above which domain_coverage rasterizes compiled, whatever
+#: the number of faces
+_NUMPY_MAX_TESTS = 8_000_000
+
+
+def uv_coverage(corners, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS):
     """Rasterize UV triangles over the unit domain (wrapping) and measure overlap.
 
     Parameters
@@ -417,7 +427,9 @@ def uv_coverage(corners, resolution=512, *, max_candidates=60_000_000):
         total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
         count = span[:, 0] * span[:, 1] if total <= max_candidates else None
         # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
-        if total <= max_candidates and (total <= 64 * res * res + 16 * len(p) or res <= 16):
+        if total <= max_candidates and (
+            total <= _TESTS_PER_PIXEL * res * res + 16 * len(p) or res <= 16
+        ):
             break
         if res <= 16:  # wrapping over ~10^5 tiles or more: overlaps not measured
             return Coverage(math.nan, math.nan, math.nan, resolution=0)
@@ -529,7 +541,7 @@ def domain_corners(corners, mode, tile=None):
 
 
 def domain_coverage(
-    uv, uv_faces, face_ids, mode, tile=None, resolution=512, *, max_candidates=60_000_000,
+    uv, uv_faces, face_ids, mode, tile=None, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS,
     backend="auto",
 ):  # fmt: skip
     """:func:`uv_coverage` of some faces in their texture domain, and the domain's extent.
@@ -568,7 +580,13 @@ def domain_coverage(
         if face_ids is None:
             face_ids = np.arange(len(uv_faces))
         corners, extent = domain_corners(np.asarray(uv)[np.asarray(uv_faces)[face_ids]], mode, tile)
-        return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
+        box = (corners.max(axis=1) - corners.min(axis=1)) * resolution + 1.0
+        tests = float((box[:, 0] * box[:, 1]).sum())
+        # few faces but many pixel tests (UVs wrapping over many tiles): compiled, where the
+        # grid stays as asked instead of coarsening to bound numpy's time -- when that grid
+        # fits the test budget (beyond it, uv_coverage's coarsening and giving up apply)
+        if backend == "numpy" or not (_NUMPY_MAX_TESTS < tests <= max_candidates):
+            return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
     from ._chartsnb import coverage_hits
 
     uv = np.asarray(uv, dtype=np.float64)
@@ -586,6 +604,8 @@ def domain_coverage(
         extent = np.where(ext > 0, ext, 1.0)
         shift = lo
     hits, res = coverage_hits(uv, uv_faces, face_ids, shift, extent, resolution, max_candidates)
+    if hits is None:
+        return Coverage(math.nan, math.nan, math.nan, resolution=0), extent
     return _coverage(hits, res), extent
 
 

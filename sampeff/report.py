@@ -59,6 +59,9 @@ class TextureReport:
     M_2_chart_optimal: float
     #: (texels, width, height) for the requested density, or None
     required_size: tuple[float, int, int] | None = None
+    #: side of the grid overlaps and utilization were measured on (coarser than asked for
+    #: layouts wrapping over many tiles; 0: not measured), or None when not asked
+    coverage_grid: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -76,6 +79,7 @@ class TextureReport:
             overlap=self.overlap,
             M_inf_chart_optimal=self.M_inf_chart_optimal,
             M_2_chart_optimal=self.M_2_chart_optimal,
+            coverage_grid=self.coverage_grid,
         )
         if self.required_size is not None:
             n, w, h = self.required_size
@@ -323,6 +327,16 @@ def report_lines(report):
             f"{tex.name}: efficiency above 1: {why} (overlapping or repeating UVs), so the "
             "same texels show on several places of the surface"
         )
+    asked = report.options.get("coverage_resolution")
+    for tex in report.textures:
+        if tex.coverage_grid is not None and asked and tex.coverage_grid < asked:
+            lines.append(
+                f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
+                f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
+                if tex.coverage_grid else
+                f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
+                "unknown"
+            )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
     for tex in report.textures:

@@ -255,7 +255,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
             else math.nan
         )
         finite_iso = iso[np.isfinite(iso)]
-        uv_total = float(uv_area.sum())
+        uv_total = float(uv_area[gamma > 0].sum())  # zero-3D-area faces (Γ = 0): no effect
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum())) * norm
         sander_linf = float(lam1.max()) * norm

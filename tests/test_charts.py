@@ -262,3 +262,30 @@ def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
     gathered = uv_coverage(corners, 256)
     assert by_face == gathered
     assert by_face.covered == 1.0 and by_face.overlap == 0.0 and by_face.multiplicity == 1.0
+
+
+def test_few_faces_wrapping_over_many_tiles_keep_the_asked_grid():
+    """200 faces whose UVs wrap over 100 tiles: 5e7 pixel tests, too many for numpy's grid
+    (it would coarsen), so they are rasterized compiled on the grid asked for, and the
+    report says which grid it used."""
+    mesh = grid_mesh(10, 10)
+    wrapped = make_uvmesh(mesh.vertices, mesh.faces, mesh.uv * 10.0, mesh.uv_faces)
+    r = sampeff.score(wrapped, texture_size=(64, 64), domain="unit")
+    tex = r.textures[0]
+    assert tex.coverage_grid == 512 and r.to_dict()["textures"][0]["coverage_grid"] == 512
+    assert tex.scores.utilization == pytest.approx(1.0) and tex.overlap == pytest.approx(1.0)
+    small = sampeff.score(mesh, texture_size=(64, 64), coverage_resolution=128)
+    assert small.textures[0].coverage_grid == 128
+    assert sampeff.score(mesh, coverage_resolution=0).textures[0].coverage_grid is None
+
+
+def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():
+    """The compiled rasterizer counted its tests in int64 (a triangle over 10^9 tiles wraps
+    it) and had no give-up at 16x16: it ran for ever.  Now both say 'not measured'."""
+    from sampeff.charts import domain_coverage
+
+    uv = np.array([[0.0, 0], [1e9, 1], [0, -1e9]])
+    faces = np.zeros((2, 3), dtype=np.int64) + [0, 1, 2]
+    for backend in ("numpy", "compiled"):
+        cov, _ = domain_coverage(uv, faces, None, "unit", None, 512, backend=backend)
+        assert cov.resolution == 0 and np.isnan(cov.covered) and np.isnan(cov.overlap)

@@ -308,3 +308,19 @@ def test_score_options_are_checked_and_named():
     listy = UVMesh(vertices=mesh.vertices.tolist(), faces=mesh.faces, uv=mesh.uv,
                    uv_faces=mesh.uv_faces, face_texture=mesh.face_texture, textures=mesh.textures)
     assert sampeff.score(listy).scores.M_inf == sampeff.score(mesh).scores.M_inf
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
+    """DESIGN §3: a zero-3D-area face has no effect on the scores, so Sander's normalization
+    (UV area over 3D area) leaves its UV area out: an isometric square stays at 1."""
+    from sampeff.score import texture_scores
+    from sampeff.stretch import face_metrics
+
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]
+    uv = [[0.0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5], [0.9, 0.9], [1, 0.9], [1, 1]]
+    f = [[0, 1, 2], [0, 2, 3], [0, 1, 4]]  # face 2 collinear in 3D, with UV area
+    ft = [[0, 1, 2], [0, 2, 3], [4, 5, 6]]
+    m = face_metrics(v, f, uv, ft, (2, 2))
+    (dom,), scene = texture_scores(m, None, 1, [4.0], backend=backend)
+    assert dom.sander_L2 == pytest.approx(1.0) and dom.sander_Linf == pytest.approx(1.0)
