@@ -285,17 +285,14 @@ def score_command(
         raise click.UsageError("--per-face with several meshes needs {stem} in the file name")
     if per_face and os.path.splitext(per_face)[1].lower() not in (".npz", ".csv"):
         raise click.UsageError(f"--per-face: expected a .npz or .csv path, got {per_face!r}")
-    if per_face and len(meshes) > 1:  # one output per mesh: none may overwrite another's
-        seen = {}
-        for path in meshes:
-            out = os.path.abspath(per_face.replace("{stem}", _stem(path)))
-            if out in seen:
-                raise click.UsageError(
-                    f"--per-face: {seen[out]} and {path} would both write {out}"
-                )
-            seen[out] = path
+    seen = {}  # one output per mesh: none may overwrite another's
     for path in meshes if per_face else ():
-        _check_output("--per-face", per_face.replace("{stem}", _stem(path)))
+        out = per_face.replace("{stem}", _stem(path))
+        key = os.path.abspath(out)
+        if key in seen:
+            raise click.UsageError(f"--per-face: {seen[key]} and {path} would both write {key}")
+        seen[key] = path
+        _check_output("--per-face", out)
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
     internal = False
@@ -608,6 +605,15 @@ def _list_methods(ctx, param, value):
     ctx.exit(EXIT_OK)
 
 
+def _json_and_list_methods(func):
+    """--json and --list-methods, as unwrap and compare have them."""
+    func = click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
+                        callback=_list_methods,
+                        help="List the methods and their options, then exit.")(func)  # fmt: skip
+    return click.option("--json", "as_json", is_flag=True,
+                        help="Print one JSON document (schema-versioned).")(func)  # fmt: skip
+
+
 def _load_for_unwrap(path, uv_set):
     """The mesh to unwrap: a UVMesh, or ``(vertices, faces)`` of a file without UVs."""
     from . import io as _io
@@ -717,9 +723,7 @@ def _save_layout(mesh, path, *, atlas_image=True):
 @click.option("--atlas-image/--no-atlas-image", default=True, show_default=True,
               help="Also write a blank W x H PNG per atlas, referenced by the material "
                    "(embedded in a .glb), so that the atlas size travels with the file.")  # fmt: skip
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
-              callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
+@_json_and_list_methods
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
@@ -829,9 +833,7 @@ def unwrap_command(
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
-              callback=_list_methods, help="List the methods and their options, then exit.")  # fmt: skip
+@_json_and_list_methods
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")

@@ -201,6 +201,32 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
     return np.ascontiguousarray(arr, dtype=np.int64)
 
 
+def check_face_texture(face_texture, n_faces, n_textures, target_name, *, source="<arrays>"):
+    """Validate the texture index of each face: shape ``(n_faces,)``, integers in
+    ``[0, n_textures)``; return it as an array (dtype kept).
+
+    Examples
+    --------
+    >>> check_face_texture([0, 2], 2, 2, "textures")
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidMeshError: <arrays>: face_texture[1] = 2 is out of range for textures (2 entries); bad rows: 1
+    """
+    face_texture = np.asarray(face_texture)
+    if face_texture.shape != (n_faces,) or not np.issubdtype(face_texture.dtype, np.integer):
+        raise InvalidMeshError(
+            f"{source}: face_texture: expected an integer array of shape ({n_faces},), "
+            f"got {face_texture.dtype} array of shape {face_texture.shape}"
+        )
+    bad = np.flatnonzero((face_texture < 0) | (face_texture >= n_textures))
+    if bad.size:
+        raise InvalidMeshError(
+            f"{source}: face_texture[{bad[0]}] = {face_texture[bad[0]]} is out of range "
+            f"for {target_name} ({n_textures} entries); bad rows: {bad.size}"
+        )
+    return face_texture
+
+
 def make_uvmesh(
     vertices,
     faces,
@@ -291,18 +317,8 @@ def make_uvmesh(
             )
     if face_texture is None:
         face_texture = np.zeros(len(faces), dtype=np.int32)
-    face_texture = np.asarray(face_texture)
-    if face_texture.shape != (len(faces),) or not np.issubdtype(face_texture.dtype, np.integer):
-        raise InvalidMeshError(
-            f"{source}: face_texture: expected an integer array of shape ({len(faces)},), "
-            f"got {face_texture.dtype} array of shape {face_texture.shape}"
-        )
-    bad = np.flatnonzero((face_texture < 0) | (face_texture >= len(textures)))
-    if bad.size:
-        raise InvalidMeshError(
-            f"{source}: face_texture[{bad[0]}] = {face_texture[bad[0]]} is out of range "
-            f"for textures ({len(textures)} entries); bad rows: {bad.size}"
-        )
+    face_texture = check_face_texture(face_texture, len(faces), len(textures), "textures",
+                                      source=source)  # fmt: skip
     return UVMesh(
         vertices=vertices,
         faces=faces,

@@ -239,7 +239,7 @@ def _checked_arrays(vertices, faces, uv, uv_faces, texture_size, face_texture=No
     does (shapes, finite values, indices in range, one UV triangle per face) and a texture
     size of positive finite values, ``(2,)`` or one row per texture (per face without
     ``face_texture``).  Raises :class:`InvalidMeshError` naming the array and row."""
-    from .mesh import check_index_array, check_points
+    from .mesh import check_face_texture, check_index_array, check_points
 
     vertices = check_points("vertices", vertices, 3)
     uv = check_points("uv", uv, 2)
@@ -264,19 +264,8 @@ def _checked_arrays(vertices, faces, uv, uv_faces, texture_size, face_texture=No
     if not (np.isfinite(size).all() and (size > 0).all()):
         raise InvalidMeshError(f"texture_size: expected positive finite sizes, got {size.tolist()}")
     if face_texture is not None:
-        face_texture = np.asarray(face_texture)
-        n_tex = len(size.reshape(-1, 2))
-        if face_texture.shape != (n,) or not np.issubdtype(face_texture.dtype, np.integer):
-            raise InvalidMeshError(
-                f"face_texture: expected an integer array of shape ({n},), "
-                f"got {face_texture.dtype} array of shape {face_texture.shape}"
-            )
-        bad = np.flatnonzero((face_texture < 0) | (face_texture >= n_tex))
-        if bad.size:
-            raise InvalidMeshError(
-                f"face_texture[{bad[0]}] = {face_texture[bad[0]]} is out of range for "
-                f"texture_size ({n_tex} rows); bad rows: {bad.size}"
-            )
+        face_texture = check_face_texture(face_texture, n, len(size.reshape(-1, 2)),
+                                          "texture_size")  # fmt: skip
         face_texture = np.ascontiguousarray(face_texture, dtype=np.int64)
     return vertices, faces, uv, uv_faces, size, face_texture
 

@@ -319,11 +319,14 @@ def test_bad_input_json_document(bad, capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.skipif(
+    not hasattr(os, "fork"),
+    reason="POSIX only: the check runs in a forked child that drops to user nobody, and "
+    "chmod 000 does not make a file unreadable on Windows",
+)
 def test_unreadable_file_as_another_user(tmp_path):
     """chmod 000 for real: as root (who reads anything) the check runs in a forked child
     that drops to user nobody first; the parent only collects what the child saw."""
-    if not hasattr(os, "fork"):
-        pytest.skip("needs fork")
     folder = Path(tempfile.mkdtemp(dir="/tmp", prefix="sampeff-locked-"))
     try:
         folder.chmod(0o755)
