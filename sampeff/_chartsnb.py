@@ -2,12 +2,16 @@
 
 Same results as the numpy implementations there (which stay the reference
 and serve small meshes, where importing numba costs more than it saves), in
-linear time and without the ``np.unique`` sorts and copies:
+near-linear time whatever the mesh holds, and without the ``np.unique`` sorts
+and copies:
 
-- welding by value hashes the bit patterns of each row (open addressing);
-- corners and half-edges are grouped by a counting sort on their first
-  index, which keeps the memory access as local as the mesh is;
-- charts are the components of a union-find over faces sharing a half-edge;
+- welding by value hashes the bit patterns of each row (open addressing),
+  and sorts instead if crafted rows make the probes pass a linear budget;
+- charts: every face edge is filed under the welded vertex of its first
+  corner by a counting sort; a vertex's edges are compared pairwise when they
+  are few and sorted when they are many (fans, coincident faces, non-manifold
+  edges), and faces sharing an edge are joined by a union-find (by rank, with
+  path halving); charts are numbered by their smallest face;
 - the rasterizer tests each pixel centre of a triangle's bounding box with
   the same edge functions (same float64 expressions) as the numpy one.
 """
@@ -37,14 +41,22 @@ _NEG_ZERO = np.uint64(0x8000000000000000)
 _S32 = np.uint64(32)
 
 
+#: probes the weld may make per row (plus a constant) before it stops hashing: the hash is
+#: not keyed, so rows crafted to collide would otherwise cost n^2 / 2 probes
+_PROBES_PER_ROW = 16
+_PROBES_MIN = 1 << 16
+
+
 @njit(cache=True)
-def _weld_kernel(bits, ids, table):
+def _weld_kernel(bits, ids, table, max_probes, work):
     """Open addressing on the rows' bit patterns.  A slot holds ``hash-high-bits << 32 |
     row + 1`` (0 = empty), so a probe that meets another row's slot moves on without
-    reading that row unless the 32 fingerprint bits agree."""
+    reading that row unless the 32 fingerprint bits agree.  Returns the number of distinct
+    rows, or -1 once the probes pass ``max_probes``; ``work[0]`` gets the probes made."""
     n, d = bits.shape
     mask = np.uint64(table.shape[0] - 1)
     n_distinct = 0
+    probes = 0
     for i in range(n):
         h = np.uint64(0)
         for k in range(d):
@@ -57,6 +69,7 @@ def _weld_kernel(bits, ids, table):
         tag = h & ~_LOW32
         j = h & mask
         while True:
+            probes += 1
             slot = table[j]
             if slot == 0:
                 table[j] = tag | np.uint64(i + 1)
@@ -74,51 +87,69 @@ def _weld_kernel(bits, ids, table):
                 if same:
                     ids[i] = ids[r]
                     break
+            if probes > max_probes:
+                work[0] = probes
+                return -1
             j = (j + np.uint64(1)) & mask
+    work[0] = probes
     return n_distinct
 
 
-def weld_rows(points):
-    """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`."""
+def weld_rows(points, *, work=None):
+    """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`.
+
+    Hashing makes it linear in time for any rows but ones crafted to collide;
+    past ``16 n + 65536`` probes it sorts the rows instead (the numpy path,
+    same ids), so no input costs more than ``O(n log n)``.  ``work`` (a
+    1-element int64 array), when given, receives the probes made, plus
+    ``n log2 n`` for a sort.
+    """
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
     if pts.ndim != 2:
         pts = pts.reshape(len(pts), -1)
     n = len(pts)
     ids = np.empty(n, dtype=np.int64)
+    count = np.zeros(1, dtype=np.int64)
     if n == 0:
         return ids, 0
     if n >= 2**32 - 1:
         raise ValueError(f"points: at most 2**32 - 2 rows, got {n}")
     size = 1 << max(4, int(2 * n - 1).bit_length())
     table = np.zeros(size, dtype=np.uint64)
-    n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table)
+    budget = _PROBES_PER_ROW * n + _PROBES_MIN
+    n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table, budget, count)
+    del table
+    if n_distinct < 0:
+        from .charts import weld_by_value
+
+        count[0] += n * n.bit_length()
+        ids, n_distinct = weld_by_value(pts, backend="numpy")
+    if work is not None:
+        work[0] += count[0]
     return ids, int(n_distinct)
 
 
 @njit(cache=True)
-def _find(parent, i):
-    i = np.uint64(i)
-    while np.uint64(parent[i]) != i:
-        parent[i] = parent[np.uint64(parent[i])]
-        i = np.uint64(parent[i])
-    return np.int64(i)
+def _find(parent, i, work):
+    """Root of ``i`` (path halving); ``work[0]`` counts the steps."""
+    while parent[i] != i:
+        work[0] += 1
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
 
 
 @njit(cache=True)
-def _bucket(keys, n_keys):
-    """Counting sort of ``keys`` (values in [0, n_keys)): (offsets, order)."""
-    offsets = np.zeros(n_keys + 1, dtype=np.int64)
-    for x in keys:
-        offsets[x + 1] += 1
-    for k in range(n_keys):
-        offsets[k + 1] += offsets[k]
-    fill = offsets[:-1].copy()
-    order = np.empty(keys.shape[0], dtype=np.int64)
-    for i in range(keys.shape[0]):
-        x = keys[i]
-        order[fill[x]] = i
-        fill[x] += 1
-    return offsets, order
+def _union(parent, rank, a, b, work):
+    """Join the sets of ``a`` and ``b``, by rank (the tree stays O(log n) deep)."""
+    ra, rb = _find(parent, a, work), _find(parent, b, work)
+    if ra == rb:
+        return
+    if rank[ra] < rank[rb]:
+        ra, rb = rb, ra
+    parent[rb] = ra
+    if rank[ra] == rank[rb]:
+        rank[ra] += 1
 
 
 @njit(cache=True)
@@ -134,147 +165,137 @@ def _corners(ids, index, out):
     return -1
 
 
+@njit(cache=True, inline="always")
+def _corner_less(cv, ub, uv_faces, f, ka, kb):
+    """Corner ``ka`` of face ``f`` before corner ``kb``: by (welded vertex, u bits, v bits)."""
+    va, vb = cv[3 * f + ka], cv[3 * f + kb]
+    if va != vb:
+        return va < vb
+    ga, gb = uv_faces[f, ka], uv_faces[f, kb]
+    if ub[ga, 0] != ub[gb, 0]:
+        return ub[ga, 0] < ub[gb, 0]
+    return ub[ga, 1] < ub[gb, 1]
+
+
+@njit(cache=True, inline="always")
+def _edge_ends(cv, ub, uv_faces, r):
+    """``(face, first corner, second corner)`` of edge ``r`` (``3 face + k``: corners ``k``
+    and ``k + 1``), its corners in :func:`_corner_less` order."""
+    f = r // 3
+    k = r - 3 * f
+    k1 = k + 1 if k < 2 else 0
+    if _corner_less(cv, ub, uv_faces, f, k1, k):
+        return f, k1, k
+    return f, k, k1
+
+
 @njit(cache=True)
-def _corner_buckets(cv, n_v):
-    """Face corners ``3 i + k`` grouped by welded vertex: (offsets, order), a counting sort."""
+def _edge_buckets(cv, ub, uv_faces, n_v):
+    """Every face edge grouped by the welded vertex of its first corner: (offsets, order),
+    a counting sort."""
+    n_e = cv.shape[0]
     offsets = np.zeros(n_v + 1, dtype=np.int64)
-    for c in range(cv.shape[0]):
-        offsets[np.uint64(cv[c]) + np.uint64(1)] += 1
+    for r in range(n_e):
+        f, a, _ = _edge_ends(cv, ub, uv_faces, r)
+        offsets[cv[3 * f + a] + 1] += 1
     for v in range(n_v):
         offsets[v + 1] += offsets[v]
     fill = offsets[:-1].copy()
-    order = np.empty(cv.shape[0], dtype=np.int32)
-    for c in range(cv.shape[0]):
-        v = np.uint64(cv[c])
-        order[np.uint64(fill[v])] = c
+    order = np.empty(n_e, dtype=np.int32)
+    for r in range(n_e):
+        f, a, _ = _edge_ends(cv, ub, uv_faces, r)
+        v = cv[3 * f + a]
+        order[fill[v]] = r
         fill[v] += 1
     return offsets, order
 
 
-@njit(cache=True)
-def _union(parent, a, b):
-    ra, rb = _find(parent, a), _find(parent, b)
-    if ra != rb:
-        parent[max(ra, rb)] = np.int32(min(ra, rb))
-
-
-@njit(cache=True, inline="always")
-def _corner_uv(uv, uv_faces, f, k):
-    g = np.uint64(uv_faces[f, k])
-    return uv[g, 0], uv[g, 1]
+#: buckets larger than this are matched by sorting their edges, smaller ones pairwise
+_SMALL_BUCKET = 16
+#: fields that identify an edge within its bucket: the other corner's welded vertex, the
+#: UV bits of both corners, the face's group
+_EDGE_FIELDS = 6
 
 
 @njit(cache=True)
-def _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent):
-    """Union faces that share an edge: same corners at both ends, same group.
+def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
+    """Union faces that share an edge: same two corners (welded vertex and UV, by value),
+    same group.
 
-    A corner is a welded vertex (``cv[3 i + k]``, the welded id of corner ``k``
-    of face ``i``) with a UV value: two corners are the same when their vertices
-    are and their UVs are equal (``==``, so ``-0.0`` is ``0.0``), which is what
-    welding the UVs first would give, without the weld.  Every shared edge has
-    an endpoint ``v``; both faces have a corner at ``v`` with equal UV, and the
-    edge's other end is the next or previous corner of each.  So comparing the
-    corners of each vertex's bucket pairwise finds all of them.  Buckets are as
-    large as the vertex valence; a huge one (a fan apex) is sorted by the
-    edges' other vertex first.
+    Every edge is filed under the vertex of its first corner (a counting sort), so two
+    edges that are the same share a bucket; a bucket's edges are compared pairwise when it
+    is small, and sorted by their fields otherwise (fans, coincident faces, non-manifold
+    edges), whose equal runs are then joined: ``O(k log k)`` for a bucket of ``k`` edges,
+    whatever the content.  ``work`` counts pair tests (``[0]``), sorted elements times
+    passes (``[1]``) and find steps (``[2]``).
     """
-    offsets, order = _corner_buckets(cv, n_v)
+    offsets, order = _edge_buckets(cv, ub, uv_faces, n_v)
     biggest = 0
     for v in range(n_v):
         biggest = max(biggest, offsets[v + 1] - offsets[v])
-    fc = np.empty(biggest, dtype=np.int64)
-    vn = np.empty(biggest, dtype=np.int64)
-    vp = np.empty(biggest, dtype=np.int64)
-    uvs = np.empty((biggest, 6))  # uv here, uv of the next corner, uv of the previous one
+    face = np.empty(biggest, dtype=np.int64)
+    rec = np.empty((biggest, _EDGE_FIELDS), dtype=np.int64)
+    steps = work[2:3]
     for v in range(n_v):
         lo, hi = offsets[v], offsets[v + 1]
         k = hi - lo
         if k < 2:
             continue
         for j in range(k):
-            c = np.uint64(order[np.uint64(lo + j)])
-            f = c // np.uint64(3)
-            base = np.uint64(3) * f
-            kk = c - base
-            kn = kk + np.uint64(1) if kk < np.uint64(2) else np.uint64(0)
-            kp = kk - np.uint64(1) if kk > np.uint64(0) else np.uint64(2)
-            fc[j] = f
-            vn[j] = cv[base + kn]
-            vp[j] = cv[base + kp]
-            uvs[j, 0], uvs[j, 1] = _corner_uv(uv, uv_faces, f, kk)
-            uvs[j, 2], uvs[j, 3] = _corner_uv(uv, uv_faces, f, kn)
-            uvs[j, 4], uvs[j, 5] = _corner_uv(uv, uv_faces, f, kp)
-        if k > _BIG_BUCKET:
-            _join_big(fc, vn, vp, uvs, k, group, has_group, parent)
+            f, a, b = _edge_ends(cv, ub, uv_faces, np.int64(order[lo + j]))
+            ga, gb = uv_faces[f, a], uv_faces[f, b]
+            face[j] = f
+            rec[j, 0] = cv[3 * f + b]
+            rec[j, 1] = np.int64(ub[ga, 0])
+            rec[j, 2] = np.int64(ub[ga, 1])
+            rec[j, 3] = np.int64(ub[gb, 0])
+            rec[j, 4] = np.int64(ub[gb, 1])
+            rec[j, 5] = group[f] if has_group else 0
+        if k <= _SMALL_BUCKET:
+            for j in range(1, k):
+                for m in range(j):
+                    work[0] += 1
+                    same = True
+                    for c in range(_EDGE_FIELDS):
+                        if rec[j, c] != rec[m, c]:
+                            same = False
+                            break
+                    if same:  # equal edges are one class: joining the first is enough
+                        if face[j] != face[m]:
+                            _union(parent, rank, face[j], face[m], steps)
+                        break
             continue
+        perm = np.arange(k)
+        for c in range(_EDGE_FIELDS - 1, -1, -1):  # stable passes, the first field last
+            perm = perm[np.argsort(rec[:k, c][perm], kind="mergesort")]
+            work[1] += k
         for j in range(1, k):
-            for m in range(j):
-                if uvs[j, 0] != uvs[m, 0] or uvs[j, 1] != uvs[m, 1] or fc[j] == fc[m]:
-                    continue
-                if has_group and group[fc[j]] != group[fc[m]]:
-                    continue
-                if (
-                    (vn[j] == vn[m] and uvs[j, 2] == uvs[m, 2] and uvs[j, 3] == uvs[m, 3])
-                    or (vn[j] == vp[m] and uvs[j, 2] == uvs[m, 4] and uvs[j, 3] == uvs[m, 5])
-                    or (vp[j] == vn[m] and uvs[j, 4] == uvs[m, 2] and uvs[j, 5] == uvs[m, 3])
-                    or (vp[j] == vp[m] and uvs[j, 4] == uvs[m, 4] and uvs[j, 5] == uvs[m, 5])
-                ):
-                    _union(parent, fc[j], fc[m])
-
-
-#: vertex buckets larger than this are matched by sorting instead of pairwise
-_BIG_BUCKET = 64
+            p, q = perm[j], perm[j - 1]
+            same = True
+            for c in range(_EDGE_FIELDS):
+                if rec[p, c] != rec[q, c]:
+                    same = False
+                    break
+            if same and face[p] != face[q]:
+                _union(parent, rank, face[p], face[q], steps)
 
 
 @njit(cache=True)
-def _join_big(fc, vn, vp, uvs, k, group, has_group, parent):
-    # one record per edge at this vertex: (other vertex, face, uv here, uv there)
-    m = 2 * k
-    other = np.empty(m, dtype=np.int64)
-    face = np.empty(m, dtype=np.int64)
-    rec = np.empty((m, 4))
-    for j in range(k):
-        other[2 * j], face[2 * j] = vn[j], fc[j]
-        other[2 * j + 1], face[2 * j + 1] = vp[j], fc[j]
-        rec[2 * j, 0], rec[2 * j, 1] = uvs[j, 0], uvs[j, 1]
-        rec[2 * j, 2], rec[2 * j, 3] = uvs[j, 2], uvs[j, 3]
-        rec[2 * j + 1, 0], rec[2 * j + 1, 1] = uvs[j, 0], uvs[j, 1]
-        rec[2 * j + 1, 2], rec[2 * j + 1, 3] = uvs[j, 4], uvs[j, 5]
-    # sort by the other vertex; compare the UVs pairwise within its runs
-    srt = np.argsort(other, kind="mergesort")
-    a = 0
-    while a < m:
-        b = a + 1
-        while b < m and other[srt[b]] == other[srt[a]]:
-            b += 1
-        for j in range(a + 1, b):
-            for i in range(a, j):
-                rj, ri = srt[j], srt[i]
-                if face[rj] == face[ri]:
-                    continue
-                if (rec[rj, 0] != rec[ri, 0] or rec[rj, 1] != rec[ri, 1]
-                        or rec[rj, 2] != rec[ri, 2] or rec[rj, 3] != rec[ri, 3]):  # fmt: skip
-                    continue
-                if has_group and group[face[rj]] != group[face[ri]]:
-                    continue
-                _union(parent, face[rj], face[ri])
-        a = b
-
-
-@njit(cache=True)
-def _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels):
+def _components(cv, ub, uv_faces, group, has_group, n_v, labels, work):
     n = labels.shape[0]
     parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**31)
-    _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent)
-    # charts numbered by their first face
+    rank = np.zeros(n, dtype=np.uint8)
+    _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work)
+    # charts numbered by their smallest face (faces in order: a chart is met first there)
+    chart_of_root = np.full(n, -1, dtype=np.int32)
+    steps = work[2:3]
     n_charts = 0
     for i in range(n):
-        r = _find(parent, i)
-        if r == i:
-            labels[i] = n_charts
+        r = _find(parent, np.int32(i), steps)
+        if chart_of_root[r] < 0:
+            chart_of_root[r] = n_charts
             n_charts += 1
-        else:
-            labels[i] = labels[r]  # r < i: the root is the component's first face
+        labels[i] = chart_of_root[r]
     return n_charts
 
 
@@ -312,27 +333,34 @@ def orientation(labels, n_charts, uv_area):
     return mirrored, foldover
 
 
-def chart_components(vid, n_v, uv, faces, uv_faces, group):
+def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
     """``(labels, n_charts)``: the charts of :func:`sampeff.charts.uv_charts`, compiled.
 
     ``vid`` are the welded ids of the vertices (``n_v`` distinct positions);
-    UVs are compared by value; ``group`` (or None) keeps faces of different
-    groups apart.
+    UVs are compared by value (their bit patterns, ``-0.0`` as ``0.0``);
+    ``group`` (or None) keeps faces of different groups apart.  ``work`` (a
+    3-element int64 array), when given, receives the work done: pair tests,
+    sorted elements times passes, union-find steps -- each ``O(n log n)`` at
+    most for ``n`` faces, whatever the mesh.
     """
     faces = np.ascontiguousarray(faces)
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
-    group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
+    group = np.ascontiguousarray(group, dtype=np.int64) if has_group else np.zeros(1, np.int64)
     if max(n_v, 3 * len(faces)) >= 2**31:
         raise ValueError("chart_components: at most 2**31 - 1 corners and vertices")
-    uv = np.ascontiguousarray(uv, dtype=np.float64)
     if len(uv_faces) and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
         raise IndexError("uv_faces: an index is out of range")
+    # UV bit patterns, -0.0 as 0.0 (adding 0.0 does that): equal bits, equal values
+    ub = (np.asarray(uv, dtype=np.float64) + 0.0).view(np.uint64)
     cv = np.empty(3 * len(faces), dtype=np.int32)
     if _corners(vid, faces, cv) >= 0:
         raise IndexError("faces: an index is out of range")
     labels = np.empty(len(faces), dtype=np.int64)
-    n_charts = _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels)
+    counts = np.zeros(3, dtype=np.int64)
+    n_charts = _components(cv, ub, uv_faces, group, has_group, n_v, labels, counts)
+    if work is not None:
+        work[:3] += counts
     return labels, int(n_charts)
 
 

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import time
@@ -206,14 +207,18 @@ def _resolve_domain(mesh, domain, chart_labels):
 def _only_textures(mesh, textures):
     """``mesh`` restricted to the faces of some textures (given by name or index)."""
     names = [t.name for t in mesh.textures]
+    index_of = {}
+    for i, name in enumerate(names):
+        index_of.setdefault(name, i)
     keep = []
     for t in textures:
         if isinstance(t, str):
-            if t not in names:
+            if t not in index_of:
+                have = ", ".join(names[:20]) + (f" and {len(names) - 20} more" if len(names) > 20 else "")
                 raise InvalidMeshError(
-                    f"{mesh.source}: textures: no texture named {t!r} (have {', '.join(names)})"
+                    f"{mesh.source}: textures: no texture named {t!r} (have {have})"
                 )
-            keep.append(names.index(t))
+            keep.append(index_of[t])
         elif isinstance(t, int | np.integer) and 0 <= int(t) < len(names):
             keep.append(int(t))
         else:
@@ -230,6 +235,20 @@ def _only_textures(mesh, textures):
     return dataclasses.replace(
         sub, face_texture=index[sub.face_texture], textures=tuple(mesh.textures[k] for k in kept)
     )
+
+
+#: grid pixels the overlap measurement may use over all texture domains together (256
+#: domains at 512²): a file with more textures gets coarser grids, so that the coverage stage
+#: stays linear in the number of faces whatever the number of materials
+_COVERAGE_PIXELS = 1 << 26
+
+
+def _coverage_resolution(resolution, n_domains):
+    """The grid of every domain's coverage: ``resolution``, halved (down to 16) while the
+    domains' grids together pass :data:`_COVERAGE_PIXELS`."""
+    while resolution > 16 and n_domains * resolution * resolution > _COVERAGE_PIXELS:
+        resolution //= 2
+    return resolution
 
 
 def _face_domains(face_texture, n_textures, tiles):
@@ -265,7 +284,24 @@ def _check_scorable(mesh, metrics, strict):
         f"({n_3d} of zero 3D area, {n_uv} of zero UV area){hint}"
     )
 
+def _memory_error_is_input(func):
+    """``func(mesh, ...)`` with a MemoryError made an :class:`~sampeff.errors.OutOfMemoryError`
+    that names the mesh and its size: a file too big for the machine is bad input (exit 3)."""
 
+    @functools.wraps(func)
+    def guarded(mesh, *args, **options):
+        try:
+            return func(mesh, *args, **options)
+        except MemoryError:
+            from .io._common import out_of_memory
+
+            source = getattr(mesh, "source", None) or "<mesh>"
+            raise out_of_memory(source, "scoring it", getattr(mesh, "n_faces", None)) from None
+
+    return guarded
+
+
+@_memory_error_is_input
 def score_mesh(
     mesh: UVMesh,
     *,
@@ -327,6 +363,8 @@ def score_mesh(
     DegenerateMeshError
         No face has both a positive 3D area and a positive UV area (in strict
         mode: a positive 3D area): nothing can be measured.
+    OutOfMemoryError
+        Memory ran out (the message names the mesh and its number of faces).
     InvalidMeshError
         Bad options (domain, lattice, density, an unknown texture in ``textures``), or coordinates outside the range
         float64 scoring handles (:func:`sampeff.mesh.check_scorable_range`).
@@ -390,22 +428,25 @@ def score_mesh(
 
     t = time.perf_counter()
     domain_info = []
+    # faces and charts of each domain from one sort: a mask per domain would cost
+    # n_faces x n_domains (a file with a material per face)
+    face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
+    chart_groups = _score.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
+    resolution = _coverage_resolution(coverage_resolution, len(keys))
     for d, key in enumerate(keys):
-        mask = face_domain == d if face_domain is not None else None
-        ids = np.flatnonzero(mask) if mask is not None else None
+        ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
         w, h = sizes[tex_i]
         if coverage_resolution:
             cov, extent = _charts.domain_coverage(
-                mesh.uv, mesh.uv_faces, ids, mode, tile, coverage_resolution
+                mesh.uv, mesh.uv_faces, ids, mode, tile, resolution
             )
         else:
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
-    del ids
+        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -424,9 +465,9 @@ def score_mesh(
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
+    for d, (ids, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
         s = dom_scores[d]
-        chart_mask = chart_domain == d
+        chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
             table, chart_mask, utils[d], metrics.sample_area
         )
@@ -435,7 +476,7 @@ def score_mesh(
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
-        n_fold = int(ch.foldover_mask.sum() if mask is None else ch.foldover_mask[mask].sum())
+        n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
         texture_reports.append(
             TextureReport(
                 name=tex.name if tile is None else f"{tex.name} [{tile}]",
@@ -445,7 +486,7 @@ def score_mesh(
                 domain_size=dom_size,
                 tile=tile,
                 scores=s,
-                n_charts=int(chart_mask.sum()),
+                n_charts=ch.n_charts if chart_groups is None else len(chart_mask),
                 n_foldovers=n_fold,
                 overlap=overlaps[d],
                 M_inf_chart_optimal=m_inf_opt,

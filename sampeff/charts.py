@@ -52,7 +52,7 @@ def _compiled(backend, n):
 class ChartLabels(NamedTuple):
     """Chart of every face and what each chart's orientation says."""
 
-    #: (n_faces,) int64 chart id, 0..n_charts-1, charts numbered by their first face
+    #: (n_faces,) int64 chart id, 0..n_charts-1, charts numbered by their smallest face
     labels: np.ndarray
     n_charts: int
     #: (n_charts,) True where the chart's majority orientation is mirrored
@@ -114,10 +114,13 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
         their chart's orientation and are never fold-overs.
     backend : {"auto", "numpy", "compiled"}
         ``compiled`` (from :data:`COMPILED_MIN` faces on with ``auto``) welds
-        the vertices by hashing, groups the corners by vertex with a counting
-        sort, compares their UVs by value there, and joins faces with a
-        union-find; ``numpy`` welds both by sorting, sorts the half-edge keys
-        and calls scipy's connected components.  Both give the same labels.
+        the vertices by hashing, files every edge under the vertex of its
+        first corner with a counting sort, matches a vertex's edges there by
+        value (pairwise when few, sorted when many) and joins faces with a
+        union-find; ``numpy`` welds both by sorting, sorts the edge keys and
+        calls scipy's connected components.  Both give the same labels, in
+        ``O(n log n)`` time at worst whatever the mesh holds (coincident
+        faces, fans, non-manifold edges, duplicate vertices).
 
     Returns
     -------
@@ -194,22 +197,21 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
 
     faces = faces.astype(np.int64, copy=False)
     uv_faces = uv_faces.astype(np.int64, copy=False)
+    # a corner is a (vertex, uv) pair by value, and a face's group: faces of different
+    # groups never share a corner, hence never an edge
     corner = vid[faces] * np.int64(max(n_t, 1)) + tid[uv_faces]  # (n_faces, 3)
-    if group is not None:
-        group = group.astype(np.int64)
-
-    # half-edges (k, k+1) of every face, as a pair of dense corner ids
     _, corner_id = np.unique(corner.ravel(), return_inverse=True)
+    if group is not None:
+        _, g = np.unique(group, return_inverse=True)
+        pair = corner_id.astype(np.int64) * np.int64(g.max() + 1) + np.repeat(g, 3)
+        _, corner_id = np.unique(pair, return_inverse=True)
     corner_id = corner_id.reshape(n_faces, 3).astype(np.int64)
+
+    # edges (k, k+1) of every face, as an unordered pair of dense corner ids
     a = corner_id.ravel()
     b = corner_id[:, [1, 2, 0]].ravel()
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    n_c = np.int64(corner_id.max() + 1)
-    key = lo * n_c + hi
-    if group is not None:
-        # keep edges of different groups apart
-        _, g = np.unique(group, return_inverse=True)
-        key = key * np.int64(g.max() + 1) + np.repeat(g, 3)
+    key = lo * np.int64(corner_id.max() + 1) + hi  # < (3 n_faces)^2
     face_of = np.repeat(np.arange(n_faces, dtype=np.int64), 3)
     order = np.argsort(key, kind="stable")
     ks = key[order]
@@ -219,7 +221,7 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
         (np.ones(len(f1), dtype=np.int8), (f1, f2)), shape=(n_faces, n_faces)
     ).tocsr()
     n_charts, raw = connected_components(adj, directed=False)
-    # number charts by their first face, for stable ids
+    # charts numbered by their smallest face, as the compiled path does
     first = np.full(n_charts, n_faces, dtype=np.int64)
     np.minimum.at(first, raw, np.arange(n_faces))
     rank = np.empty(n_charts, dtype=np.int64)

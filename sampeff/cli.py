@@ -140,6 +140,8 @@ def _error_entry(path, err):
 
     if isinstance(err, FileNotFoundError):
         code = "not_found"
+    elif isinstance(err, MemoryError):  # (drawing, writing: the library converts its own)
+        code = "out_of_memory"
     elif isinstance(err, SampeffError):
         code = err.code
     elif isinstance(err, OSError):
@@ -153,6 +155,8 @@ def _error_message(path, err):
     """One line naming the file: ``path: what went wrong``."""
     if isinstance(err, OSError) and err.strerror:
         return f"{err.filename or path}: {err.strerror.lower()}"
+    if isinstance(err, MemoryError):
+        return f"{path}: out of memory"
     text = " ".join(str(err).split())
     return text if str(path) in text else f"{path}: {text}"
 
@@ -233,7 +237,7 @@ def _fail(path, err, debug):
     """Print one line about an error on ``path``; return the exit code it stands for."""
     from .errors import SampeffError
 
-    if isinstance(err, SampeffError | OSError):
+    if isinstance(err, SampeffError | OSError | MemoryError):  # a file too big is bad input
         click.echo(f"sampeff: {_error_message(path, err)}", err=True)
         return EXIT_INPUT
     if debug:

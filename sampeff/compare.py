@@ -379,13 +379,17 @@ def compare(
     InvalidOptionError
         Unknown method, option, rank key or score option (before any worker
         starts).
+    MethodFailedError
+        The calling script has no ``if __name__ == "__main__":`` guard.
 
     Notes
     -----
     Workers are started with ``multiprocessing``'s spawn method, which runs
     the calling script again in each worker: a script that calls this function
-    needs the ``if __name__ == "__main__":`` guard (without it the workers fail
-    to start).
+    needs the ``if __name__ == "__main__":`` guard (without it the first
+    worker exits at once and this function raises a ``MethodFailedError``
+    that says so).  The timeout covers a worker's start-up; a worker that dies
+    while it starts is a failed method.
     """
     from .unwrap import DEFAULT_METHODS, _geometry
 

@@ -14,6 +14,8 @@ __all__ = [
     "MethodFailedError",
     "InvalidOptionError",
     "GeometryMismatchError",
+    "TooLargeError",
+    "OutOfMemoryError",
     "SampeffWarning",
 ]
 
@@ -65,6 +67,18 @@ class GeometryMismatchError(InvalidMeshError):
     """Layouts to be ranked against each other do not share the same geometry."""
 
     code = "geometry_mismatch"
+
+
+class TooLargeError(SampeffError):
+    """A file that instantiates more triangles than sampeff reads (``SAMPEFF_MAX_FACES``)."""
+
+    code = "too_large"
+
+
+class OutOfMemoryError(TooLargeError):
+    """Loading, scoring or drawing a file ran out of memory (a MemoryError, made a clear error)."""
+
+    code = "out_of_memory"
 
 
 class SampeffWarning(UserWarning):

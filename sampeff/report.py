@@ -328,15 +328,25 @@ def report_lines(report):
             "same texels show on several places of the surface"
         )
     asked = report.options.get("coverage_resolution")
-    for tex in report.textures:
-        if tex.coverage_grid is not None and asked and tex.coverage_grid < asked:
-            lines.append(
-                f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
-                f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
-                if tex.coverage_grid else
-                f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
-                "unknown"
-            )
+    coarse = [t for t in report.textures
+              if t.coverage_grid is not None and asked and t.coverage_grid < asked]  # fmt: skip
+    if len(coarse) > 5:  # many textures share the grid budget (or wrap): one line for all
+        grids = sorted({t.coverage_grid for t in coarse})
+        lines.append(
+            f"{len(coarse)} textures: overlaps and utilization measured on grids of "
+            f"{', '.join(f'{g}²' for g in grids if g)}{' or not at all' if 0 in grids else ''}, "
+            f"not {asked}² (many textures share one grid budget, or UVs wrap over many "
+            "tiles): utilization is approximate"
+        )
+        coarse = []
+    for tex in coarse:
+        lines.append(
+            f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
+            f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
+            if tex.coverage_grid else
+            f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
+            "unknown"
+        )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
     for tex in report.textures:

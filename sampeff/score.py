@@ -17,7 +17,8 @@ needs its own texels).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,6 +34,8 @@ __all__ = [
     "worst_faces",
     "top_share",
     "texture_scores",
+    "domain_faces",
+    "face_subset",
     "COMPILED_MIN_FACES",
 ]
 
@@ -387,37 +390,35 @@ def texture_scores(
     """
     n = len(metrics.gamma)
     mult = [1.0] * n_domains if multiplicity is None else [float(m) for m in multiplicity]
-    if not _compiled(backend, n):
-        if face_domain is None:
-            face_domain = np.zeros(n, dtype=np.int64)
+    if face_domain is not None:
         face_domain = np.asarray(face_domain, dtype=np.int64)
-        deg = metrics.degenerate_uv_mask
+    # each domain works on its own faces: a mask per domain would cost n_faces x n_domains
+    groups = domain_faces(face_domain, n_domains) if n_domains > 1 else None
+    if not _compiled(backend, n):
         domains = []
         for d in range(n_domains):
-            mask = face_domain == d
-            uv_sum = float(np.abs(metrics.uv_area[mask & ~deg]).sum())
+            sub = metrics if groups is None else face_subset(metrics, groups[d])
+            uv_sum = float(np.abs(sub.uv_area[~sub.degenerate_uv_mask]).sum())
             util = _utilization(uv_sum, domain_texels[d], mult[d])
-            domains.append(domain_scores(metrics, mask, domain_texels[d], util, strict=strict))
+            everything = np.ones(sub.n_faces, dtype=bool)
+            domains.append(domain_scores(sub, everything, domain_texels[d], util, strict=strict))
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
     from ._scorenb import face_sums
 
-    if face_domain is not None:
-        face_domain = np.asarray(face_domain, dtype=np.int64)
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
     domains = []
     for d in range(n_domains):
-        if n_domains == 1:
-            mask = scored
-        else:
-            mask = face_domain == d
-            if scored is not None:
-                mask &= scored
+        sub, mask = metrics, scored
+        if groups is not None:
+            ids = groups[d]
+            sub = _Faces(metrics.gamma[ids], metrics.area_3d[ids])
+            mask = None if scored is None else scored[ids]
         util = _utilization(float(sums[d, 11]), domain_texels[d], mult[d])
         domains.append(
-            _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area, util)
+            _scores_from_sums(sums[d], sub, mask, domain_texels[d] / metrics.sample_area, util)
         )
     if n_domains == 1:
         whole = domains[0]
@@ -425,6 +426,37 @@ def texture_scores(
         all_sums = face_sums(None, 1, metrics, strict=strict)[0]
         whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
     return domains, _scene_from(domains, whole, domain_texels)
+
+
+class _Faces(NamedTuple):
+    """The per-face arrays :func:`_scores_from_sums` reads, for one domain's faces."""
+
+    gamma: np.ndarray
+    area_3d: np.ndarray
+
+
+def domain_faces(face_domain, n_domains):
+    """The faces of every domain, ascending: ``n_domains`` index arrays from one stable sort.
+
+    Examples
+    --------
+    >>> [ids.tolist() for ids in domain_faces(np.array([1, 0, 1, 2, 0]), 4)]
+    [[1, 4], [0, 2], [3], []]
+    """
+    face_domain = np.asarray(face_domain, dtype=np.int64)
+    order = np.argsort(face_domain, kind="stable")
+    bounds = np.searchsorted(face_domain[order], np.arange(n_domains + 1)).tolist()
+    return [order[bounds[d] : bounds[d + 1]] for d in range(n_domains)]
+
+
+def face_subset(metrics, ids):
+    """:class:`~sampeff.stretch.FaceMetrics` of the faces ``ids`` only (in that order)."""
+    arrays = {
+        f.name: getattr(metrics, f.name)[ids]
+        for f in fields(metrics)
+        if isinstance(getattr(metrics, f.name), np.ndarray)
+    }
+    return replace(metrics, **arrays)
 
 
 def _scores_from_sums(row, metrics, mask, samples, utilization):
@@ -595,6 +627,15 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     ``M_inf* = Σ_c Γ*_c² area_c / u``; for L², ``s_c² ∝ √(w_c G_c / area_c)``
     gives ``M_2* = (Σ_c √(area_c w_c G_c))² / u``.
 
+    Parameters
+    ----------
+    table : dict
+        :func:`chart_table`.
+    chart_mask : (n_charts,) bool array, or int array of chart indices
+        The charts of the domain.
+    utilization : float
+    sample_area : float
+
     Returns
     -------
     M_inf_opt, M_2_opt : float
@@ -609,11 +650,13 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     >>> [round(m, 12) for m in chart_optimal_requirements(t, np.array([True, True]), 1.0)]
     [2.0, 2.0]
     """
-    mask = np.asarray(chart_mask, dtype=bool)
+    mask = np.asarray(chart_mask)
+    if mask.dtype != bool:
+        mask = mask.astype(np.int64)  # chart indices
     area = table["uv_area"][mask]
     gmax = table["gamma_max"][mask]
     a3 = table["area_3d"][mask]
-    if not mask.any() or not utilization > 0:
+    if not area.size or not utilization > 0:
         return math.nan, math.nan
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         w = a3 / a3.sum()  # NaN on a domain of zero surface area: no optimum then

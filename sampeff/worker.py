@@ -6,14 +6,27 @@ timeout; it reports its progress and its result through a pipe.  A worker
 that crashes, exits or hangs is reported as failed with the exit signal, the
 exit code or the timeout, and the tail of what it printed (native libraries
 print to stdout and stderr: a worker's go to a log file, so that the
-caller's stdout carries results only).  The clock starts after the method's
-libraries are imported.
+caller's stdout carries results only).
+
+The mesh goes to the workers through a temporary file, not through the pipe
+that starts them: a worker that dies while it starts (an import that fails,
+a plugin that exits) can never leave the caller blocked in a pipe write, and
+the timeout bounds the whole job, start-up included.  A script that calls
+:func:`sampeff.compare` without the ``if __name__ == "__main__":`` guard makes
+every worker run it again (spawn imports the main script); the worker sees
+that and exits at once, and the caller raises a clear error instead of
+waiting.  The seconds reported for a method are measured in the worker,
+after its libraries are imported.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import pickle
 import signal
+import sys
+import tempfile
 import time
 
 from .errors import MethodFailedError, SampeffError
@@ -31,16 +44,20 @@ _FAMILY_IMPORTS = {
 }
 
 
-def _worker(conn, method, mesh, options, family, log_path):
+#: exit code of a worker that finds itself importing a script which calls compare() at import
+#: time (no ``__main__`` guard): the caller turns it into a clear error
+_EXIT_UNGUARDED = 87
+
+
+def _worker(conn, mesh_path, method, options, family, log_path):
     """Run one method in a worker process; report progress and the result through ``conn``.
 
     The worker's stdout and stderr (native libraries print there) go to
     ``log_path``: the caller's stdout carries results only, and the log's
-    tail explains a crash.
+    tail explains a crash.  The mesh is read from ``mesh_path`` (a pickle the
+    caller wrote).
     """
     import importlib
-    import os
-    import sys
 
     log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     sys.stdout.flush()
@@ -49,6 +66,8 @@ def _worker(conn, method, mesh, options, family, log_path):
     os.dup2(log, 2)
     os.close(log)
     try:
+        with open(mesh_path, "rb") as fh:
+            mesh = pickle.load(fh)
         for name in _FAMILY_IMPORTS.get(family, ()):
             importlib.import_module(name)
         from .unwrap import unwrap_with_info
@@ -98,23 +117,20 @@ def _log_tail(path, n=300):
 
 
 class _Job:
-    def __init__(self, ctx, index, label, method, mesh, options, family, timeout):
-        import tempfile
-
+    def __init__(self, ctx, index, label, method, mesh_path, options, family, timeout):
         self.index, self.label, self.timeout = index, label, timeout
+        self.start = time.perf_counter()  # the timeout covers start-up too
+        self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
         fd, self.log_path = tempfile.mkstemp(prefix="sampeff-worker-", suffix=".log")
-        import os
-
         os.close(fd)
         self.recv, send = ctx.Pipe(duplex=False)
+        # only small arguments go through the start-up pipe: the mesh waits in its file
         self.proc = ctx.Process(
-            target=_worker, args=(send, method, mesh, options, family, self.log_path),
+            target=_worker, args=(send, mesh_path, method, options, family, self.log_path),
             daemon=True,
         )  # fmt: skip
         self.proc.start()
         send.close()
-        self.start = time.perf_counter()
-        self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
 
     def elapsed(self):
         return time.perf_counter() - self.start
@@ -137,6 +153,8 @@ class _Job:
         return self.result is not None
 
     def _died(self):
+        if self.proc.exitcode == _EXIT_UNGUARDED:
+            raise MethodFailedError(_unguarded_message())
         reason = _exit_reason(self.proc.exitcode)
         tail = _log_tail(self.log_path)
         return f"{reason}; its last output: {tail}" if tail else reason
@@ -166,8 +184,6 @@ class _Job:
         self.proc.join(5)
 
     def close(self):
-        import os
-
         self.kill()
         self.recv.close()
         try:
@@ -176,20 +192,47 @@ class _Job:
             pass
 
 
+def _unguarded_message():
+    main = getattr(sys.modules.get("__main__"), "__file__", None) or "the main script"
+    return (
+        f"the worker processes re-ran {main}, which calls sampeff.compare when it is "
+        "imported: put that call under `if __name__ == \"__main__\":` (workers start with "
+        "multiprocessing's spawn method, which imports the main script)"
+    )
+
+
+def _in_bootstrap() -> bool:
+    """True in a spawned process that is importing the caller's main script (the only
+    time multiprocessing marks the process as inheriting)."""
+    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
+
+
 def run_jobs(mesh, specs, *, timeout, jobs, progress):
-    """Run (label, method, options, family) specs in workers; results in spec order."""
+    """Run (label, method, options, family) specs in workers; results in spec order.
+
+    Raises
+    ------
+    MethodFailedError
+        The calling script has no ``__main__`` guard: its workers ran it again
+        (raised as soon as the first worker exits, instead of a hang).
+    """
     from multiprocessing.connection import wait
 
+    if _in_bootstrap():  # a worker re-running an unguarded script: leave, the caller says why
+        os._exit(_EXIT_UNGUARDED)
     ctx = multiprocessing.get_context("spawn")
     pending = list(enumerate(specs))
     active, results = [], [None] * len(specs)
+    fd, mesh_path = tempfile.mkstemp(prefix="sampeff-mesh-", suffix=".pickle")
     try:
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(mesh, fh, protocol=pickle.HIGHEST_PROTOCOL)
         while pending or active:
             while pending and len(active) < max(int(jobs), 1):
                 i, (label, method, options, family) = pending.pop(0)
                 if progress:
                     progress(label, 0, 0)
-                active.append(_Job(ctx, i, label, method, mesh, options, family, timeout))
+                active.append(_Job(ctx, i, label, method, mesh_path, options, family, timeout))
             wait([j.recv for j in active] + [j.proc.sentinel for j in active], timeout=0.2)
             for job in list(active):
                 job.drain(progress)
@@ -202,6 +245,10 @@ def run_jobs(mesh, specs, *, timeout, jobs, progress):
     finally:
         for job in active:
             job.close()
+        try:
+            os.unlink(mesh_path)
+        except OSError:
+            pass
     return results
 
 

@@ -342,3 +342,82 @@ def test_unknown_score_options_are_refused_before_any_worker(cylinder, monkeypat
     a = unwrap(cylinder, "xatlas")
     with pytest.raises(InvalidOptionError, match="score_options: unknown 'bogus'"):
         rank_layouts([a], score_options={"bogus": 1})
+
+
+# --------------------------------------------------------------------------- start-up
+
+
+_DIES_AT_IMPORT = '''
+import multiprocessing, os, signal, time
+
+if multiprocessing.current_process().name != "MainProcess":  # in a worker, while it starts
+    if os.environ.get("HOW") == "kill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    elif os.environ.get("HOW") == "hang":
+        time.sleep(600)
+    else:
+        os._exit(9)
+
+
+def method(mesh, **options):
+    raise AssertionError("never runs")
+'''
+
+_COMPARE_SCRIPT = '''
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import dies_at_import
+import shapes
+from sampeff import compare
+
+if __name__ == "__main__":
+    v, f = shapes.capped_cylinder(200, 100)  # 40k faces: megabytes, more than a pipe holds
+    t0 = time.perf_counter()
+    ranking = compare((v, f), [("dies", dies_at_import.method)], timeout=float(sys.argv[2]))
+    (e,) = ranking.entries
+    print(json.dumps({"status": e.status, "reason": e.reason, "faces": len(f),
+                      "seconds": time.perf_counter() - t0}))
+'''
+
+
+def _run_script(tmp_path, text, *args, env=None, timeout=120):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "dies_at_import.py").write_text(_DIES_AT_IMPORT)
+    script = tmp_path / "script.py"
+    script.write_text(text)
+    tests = str(Path(__file__).resolve().parent)
+    environ = dict(os.environ, PYTHONPATH=tests, **(env or {}))
+    return subprocess.run([sys.executable, str(script), str(tmp_path), *args], env=environ,
+                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+
+
+@pytest.mark.parametrize("how, reason", [("exit", "exited with code 9"),
+                                         ("kill", "SIGKILL"), ("hang", "timed out after 5 s")])
+def test_a_worker_that_dies_or_hangs_while_it_starts_is_a_failed_method(tmp_path, how, reason):
+    # the mesh (megabytes) used to go through the pipe that starts the worker: a worker that
+    # died before reading it left the caller blocked in that write for good, --timeout or not
+    proc = _run_script(tmp_path, _COMPARE_SCRIPT, "5", env={"HOW": how})
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["faces"] > 20_000 and out["status"] == "failed" and reason in out["reason"]
+    if how == "hang":
+        assert "timed out after 5 s" in out["reason"]
+
+
+def test_compare_from_a_script_without_the_main_guard_raises_a_clear_error(tmp_path):
+    # spawn runs the main script again in each worker; without the guard that used to
+    # start workers from workers, and the caller waited for ever
+    unguarded = (_COMPARE_SCRIPT.replace('if __name__ == "__main__":', "if True:")
+                 .replace("import dies_at_import\n", "")
+                 .replace('("dies", dies_at_import.method)', '("raise", shapes.fail_raise)'))
+    assert "dies_at_import" not in unguarded
+    proc = _run_script(tmp_path, unguarded, "600")
+    assert proc.returncode == 1 and proc.stdout == ""
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("sampeff.errors.MethodFailedError: the worker processes re-ran ")
+    assert "script.py, which calls sampeff.compare when it is imported" in last
+    assert 'if __name__ == "__main__":' in last

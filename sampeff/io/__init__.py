@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
-from ._common import blank_png, check_face_colors, write_atomic, write_staged
+from ._common import blank_png, check_face_colors, out_of_memory, write_atomic, write_staged
 from ._gltf import load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, save_obj
 from ._ply import load_ply, load_ply_geometry, save_ply
@@ -101,6 +101,10 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
         Indices out of range, NaN or Inf coordinates, nothing triangular.
     MissingUVError
         No texture coordinates (try ``sampeff unwrap``).
+    TooLargeError
+        More triangles than ``SAMPEFF_MAX_FACES`` (glTF: over every node
+        instance), refused before they are allocated; ``OutOfMemoryError``
+        (a subclass) when memory ran out all the same.
 
     See Also
     --------
@@ -117,7 +121,10 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     if isinstance(uv_set, bool) or not isinstance(uv_set, int | np.integer) or uv_set < 0:
         raise InvalidOptionError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
     os.stat(path)  # missing, a symlink loop, no permission: the OSError names the path
-    return _LOADERS[suffix](path, uv_set=int(uv_set))
+    try:
+        return _LOADERS[suffix](path, uv_set=int(uv_set))
+    except MemoryError:  # (a loader that knows what the file instantiates says so itself)
+        raise out_of_memory(os.fspath(path), "loading it") from None
 
 
 def load_geometry(path):
@@ -142,7 +149,10 @@ def load_geometry(path):
         As :func:`load_mesh`, except that missing texture coordinates are fine.
     """
     loader = _GEOMETRY_LOADERS[_suffix(path, _GEOMETRY_LOADERS, "mesh format")]
-    vertices, faces = loader(os.fspath(path))
+    try:
+        vertices, faces = loader(os.fspath(path))
+    except MemoryError:
+        raise out_of_memory(os.fspath(path), "loading it") from None
     return np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, np.int64)
 
 

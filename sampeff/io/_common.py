@@ -15,10 +15,13 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..errors import MeshFormatError
+from ..errors import MeshFormatError, OutOfMemoryError, TooLargeError
 from ..mesh import Texture
 
-__all__ = ["MAX_FILE_BYTES", "max_file_bytes", "read_bytes", "read_head", "write_atomic"]
+__all__ = [
+    "MAX_FILE_BYTES", "MAX_FACES", "BYTES_PER_FACE", "max_file_bytes", "max_faces",
+    "check_face_count", "out_of_memory", "read_bytes", "read_head", "write_atomic",
+]  # fmt: skip
 
 
 #: largest file sampeff reads, in bytes, unless the environment variable
@@ -36,11 +39,59 @@ def max_file_bytes() -> int:
         return MAX_FILE_BYTES
     try:
         value = int(float(env))
-    except ValueError:
+    except (ValueError, OverflowError):
         raise MeshFormatError(
             f"SAMPEFF_MAX_FILE_BYTES: expected a number of bytes, got {env!r}"
         ) from None
     return value
+
+
+#: most triangles a file may instantiate (glTF: over every node instance of every
+#: primitive; OBJ, PLY: after fan triangulation) unless ``SAMPEFF_MAX_FACES`` says
+#: otherwise; checked before the triangles are allocated
+MAX_FACES = 100_000_000
+#: memory scoring takes per triangle at its peak (a 4M-triangle OBJ: 704 MB), for messages
+BYTES_PER_FACE = 180
+
+
+def _env_count(name: str, default: int) -> int:
+    env = os.environ.get(name, "").strip()
+    if not env:
+        return default
+    try:
+        value = int(float(env))
+    except (ValueError, OverflowError):
+        raise MeshFormatError(f"{name}: expected a number, got {env!r}") from None
+    return value
+
+
+def max_faces() -> int:
+    """:data:`MAX_FACES`, or ``SAMPEFF_MAX_FACES`` when that is set."""
+    return _env_count("SAMPEFF_MAX_FACES", MAX_FACES)
+
+
+def check_face_count(src: str, n_faces: int, what: str = "holds") -> None:
+    """Refuse a file whose triangles pass :func:`max_faces`, before they are allocated.
+
+    ``what`` completes ``"<src>: the file <what> N triangles"`` (``"holds"``,
+    ``"declares"``, ``"instantiates"``...).
+    """
+    cap = max_faces()
+    if n_faces > cap:
+        raise TooLargeError(
+            f"{src}: the file {what} {n_faces:,} triangles, more than SAMPEFF_MAX_FACES="
+            f"{cap} allows (scoring them takes about {_size(n_faces * BYTES_PER_FACE)}); "
+            "set SAMPEFF_MAX_FACES to read larger meshes"
+        )
+
+
+def out_of_memory(src: str, stage: str, n_faces: int | None = None) -> OutOfMemoryError:
+    """The clear error that stands for a MemoryError while ``stage`` (``"loading"``...)."""
+    what = "" if n_faces is None else (
+        f"; the file instantiates {n_faces:,} triangles (scoring them takes about "
+        f"{_size(n_faces * BYTES_PER_FACE)})"
+    )  # fmt: skip
+    return OutOfMemoryError(f"{src}: out of memory while {stage}{what}")
 
 
 def _size(n: int) -> str:

@@ -21,7 +21,10 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
+from ._common import (
+    MaterialRef, check_face_count, group_textures, out_of_memory, read_bytes, read_head,
+    write_staged,
+)
 
 __all__ = ["load_gltf", "load_gltf_geometry", "save_glb"]
 
@@ -242,6 +245,13 @@ def _triangles(index: np.ndarray, mode: int) -> np.ndarray:
     return np.stack([index[i + 1], index[i + 2], np.full(n, index[0] if n else 0)], axis=1)
 
 
+def _listing(items, most=5) -> str:
+    """``a, b, c`` -- the first ``most`` items and how many more (notes stay one short line)."""
+    if len(items) <= most:
+        return ", ".join(items)
+    return f"{', '.join(items[:most])} and {len(items) - most} more"
+
+
 _KINDS = {"int": int, "list": list, "dict": dict, "str": str, "bool": bool}
 
 
@@ -432,6 +442,7 @@ class _GltfReader:
                 self.notes.append("no nodes: every mesh read once, untransformed")
             return [(m, np.eye(4), False) for m in range(len(meshes))]
         out, stack, visits = [], [(r, np.eye(4)) for r in reversed(roots)], 0
+        node_notes: list[str] = []
         while stack:
             i, parent = stack.pop()
             visits += 1
@@ -440,7 +451,7 @@ class _GltfReader:
             node = self._get("nodes", i, "scene")
             try:
                 with np.errstate(over="ignore", invalid="ignore"):
-                    world = parent @ _node_matrix(node, self.notes)
+                    world = parent @ _node_matrix(node, node_notes)
             except ValueError as err:
                 raise MeshFormatError(f"{self.src}: node {i}: {err}") from None
             if not np.isfinite(world).all():
@@ -449,6 +460,10 @@ class _GltfReader:
                 out.append((node["mesh"], world, "skin" in node))
             children = self._field(node, "children", "list", f"node {i}", [])
             stack.extend((c, world) for c in reversed(children))
+        if node_notes:  # one line, however many nodes
+            more = len(node_notes) - 1
+            tail = f" (and in {more} more node{'s' if more > 1 else ''})" if more else ""
+            self.notes.append(node_notes[0] + tail)
         return out
 
     # ----------------------------------------------------------------- primitives
@@ -461,12 +476,62 @@ class _GltfReader:
                 f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
             )
         key = f"TEXCOORD_{self.uv_set}"
+        decoded = {}  # a mesh instanced twice is decoded once
+        instances = self._instances()
+        n_instanced = self._instanced_triangles(instances)
+        check_face_count(self.src, n_instanced, "instantiates")  # before any allocation
+        try:
+            return self._assemble(instances, decoded, key)
+        except MemoryError:
+            raise out_of_memory(self.src, "loading it", n_instanced) from None
+
+    def _instanced_triangles(self, instances) -> int:
+        """Triangles the scene instantiates, from the accessors' declared counts (nothing
+        decoded): over every instance of every triangle primitive.  Malformed entries count
+        0 here; reading them gives the clear error."""
+        per_mesh: dict[object, int] = {}
+        total = 0
+        for mesh_index, _, _ in instances:
+            if not isinstance(mesh_index, int) or isinstance(mesh_index, bool):
+                continue
+            if mesh_index not in per_mesh:
+                per_mesh[mesh_index] = self._mesh_triangles(mesh_index)
+            total += per_mesh[mesh_index]
+        return total
+
+    def _mesh_triangles(self, mesh_index) -> int:
+        meshes = self.doc.get("meshes")
+        ok = isinstance(meshes, list) and 0 <= mesh_index < len(meshes)
+        mesh = meshes[mesh_index] if ok else None
+        prims = mesh.get("primitives") if isinstance(mesh, dict) else None
+        accessors = self.doc.get("accessors")
+        if not isinstance(prims, list) or not isinstance(accessors, list):
+            return 0
+        n = 0
+        for prim in prims:
+            if not isinstance(prim, dict) or prim.get("mode", 4) not in (4, 5, 6):
+                continue
+            attrs = prim.get("attributes")
+            ref = prim["indices"] if "indices" in prim else (
+                attrs.get("POSITION") if isinstance(attrs, dict) else None
+            )  # fmt: skip
+            if not isinstance(ref, int) or isinstance(ref, bool) or not 0 <= ref < len(accessors):
+                continue
+            acc = accessors[ref]
+            count = acc.get("count") if isinstance(acc, dict) else None
+            if not isinstance(count, int) or isinstance(count, bool) or count < 0:
+                continue
+            n += count // 3 if prim.get("mode", 4) == 4 else max(count - 2, 0)
+        return n
+
+    def _assemble(self, instances, decoded, key):
+        """The mesh (or the geometry) of every instance, in scene order."""
         vertices, uv, faces, face_material, n_tris = [], [], [], [], []
         n_v = n_without = n_tri = 0
-        sets, skipped, skinned = set(), [], set()
+        sets, skinned = set(), set()
+        skipped: dict[str, None] = {}  # once per primitive, however often it is instanced
         materials: dict[object, int] = {}
-        decoded = {}  # a mesh instanced twice is decoded once
-        for mesh_index, world, is_skinned in self._instances():
+        for mesh_index, world, is_skinned in instances:
             mesh = self._get("meshes", mesh_index, "node")
             if is_skinned:
                 skinned.add(mesh_index)
@@ -481,7 +546,7 @@ class _GltfReader:
                 if not isinstance(mode, int) or mode not in _MODES:
                     raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
                 if mode < 4:
-                    skipped.append(f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})")
+                    skipped[f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})"] = None
                     continue
                 if (mesh_index, p) not in decoded:
                     decoded[mesh_index, p] = self._primitive(prim, mode, key, where)
@@ -510,7 +575,7 @@ class _GltfReader:
                 n_tris.append(len(tri))
         notes = self.notes
         if skipped:
-            notes.append(f"{', '.join(skipped)} skipped: not triangles")
+            notes.append(f"{_listing(list(skipped))} skipped: not triangles")
         if not n_tri:
             raise InvalidMeshError(
                 f"{self.src}: no triangles (no triangle primitive in the scene)"
@@ -525,7 +590,8 @@ class _GltfReader:
             )
         if skinned:
             notes.append(
-                f"skinned mesh {', '.join(map(str, sorted(skinned)))}: bind pose, node transform ignored"
+                f"skinned mesh {_listing([str(m) for m in sorted(skinned)])}: bind pose, node "
+                "transform ignored"
             )
         if n_without:
             notes.append(f"{n_without} of {n_tri} triangles have no {key}: left out")

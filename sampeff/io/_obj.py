@@ -25,7 +25,8 @@ import numpy as np
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
-    MaterialRef, checked_size, fan_triangles, group_textures, read_bytes, write_staged,
+    MaterialRef, check_face_count, checked_size, fan_triangles, group_textures, read_bytes,
+    write_staged,
 )
 
 __all__ = ["load_obj", "load_obj_geometry", "save_obj"]
@@ -213,7 +214,7 @@ def _release(mm, a, b):
         mm.madvise(mmap.MADV_DONTNEED, lo, b - lo)
 
 
-def _fill_plain(mm, buf, slices, kernels, corners):
+def _fill_plain(mm, buf, slices, kernels, corners, src):
     """Scan and fill every slice: the arrays, None (not plain) or 2 (polygons: count corners)."""
     counts = np.zeros(5, dtype=np.int64)
     for a, b in slices:
@@ -223,6 +224,7 @@ def _fill_plain(mm, buf, slices, kernels, corners):
     n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
     if not n_f or not n_vt:
         return None  # the reader says which
+    check_face_count(src, n_c - 2 * n_f, "holds")  # before the arrays are allocated
     vertices = np.empty((n_v, 3))
     uv = np.empty((n_vt, 2))
     v_idx = np.empty(n_c, dtype=np.int64)
@@ -258,7 +260,7 @@ def _parse_plain(mm, src, kernels):
         slices = _slices(buf, start)
         parsed = None
         for corners in (False, True):  # triangles assumed first; polygons need a count
-            parsed = _fill_plain(mm, buf, slices, kernels, corners)
+            parsed = _fill_plain(mm, buf, slices, kernels, corners, src)
             if parsed != 2:
                 break
         if parsed is None or parsed == 2:
@@ -763,6 +765,8 @@ class _ObjReader:
         material = self.face_material.constant()
         face_material = self.face_material.array() if material is None else material
         n_corners = None if triangles else self.n_corners.array()
+        n_tri = self.n_f if n_corners is None else int((n_corners - 2).sum())
+        check_face_count(src, n_tri, "holds")  # before the triangles are allocated
         if self.has_uv.constant() is None:
             has_uv = self.has_uv.array()
             n_without = int(has_uv.size - np.count_nonzero(has_uv))
@@ -807,7 +811,9 @@ class _ObjReader:
             )
         if self.n_corners.constant() == 3:
             return vertices, v_idx.reshape(-1, 3)
-        tri, _ = fan_triangles(self.n_corners.array())
+        n_corners = self.n_corners.array()
+        check_face_count(self.src, int((n_corners - 2).sum()), "holds")
+        tri, _ = fan_triangles(n_corners)
         return vertices, v_idx[tri]
 
     def _textures(self, face_material, n_faces):

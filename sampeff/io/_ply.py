@@ -21,6 +21,7 @@ from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
     MaterialRef,
+    check_face_count,
     fan_triangles,
     group_textures,
     read_bytes,
@@ -131,6 +132,8 @@ def _read(src):
                 f"{src}: element {el.name!r}: expected at most {len(data) - body} rows (the "
                 f"bytes after the header), got {el.count} declared"
             )
+        if el.name == "face":  # every face is a triangle or more: refuse before reading
+            check_face_count(src, el.count, "declares")
     values = _read_body(data, body, fmt, elements, src)
     return values, elements, comments
 
@@ -173,6 +176,7 @@ def _header(data: bytes, src: str):
     if end is None:
         raise MeshFormatError(f"{src}: PLY header has no end_header line")
     fmt, elements, comments = None, [], []
+    element_names, prop_names = set(), set()  # sets: a header of 10^5 lines stays linear
     for n, raw in enumerate(data[: end.start()].decode("latin-1").splitlines()[1:], start=2):
         words = raw.split()
         if not words:
@@ -185,8 +189,10 @@ def _header(data: bytes, src: str):
         elif key == "element":
             if len(words) != 3 or not re.fullmatch(r"[0-9]{1,18}", words[2]):
                 raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
-            if any(el.name == words[1] for el in elements):
+            if words[1] in element_names:
                 raise MeshFormatError(f"{src}:{n}: element {words[1]!r} defined twice")
+            element_names.add(words[1])
+            prop_names = set()
             elements.append(_Element(words[1], int(words[2])))
         elif key == "property":
             if not elements:
@@ -202,11 +208,12 @@ def _header(data: bytes, src: str):
                 prop = _Property(words[2], _TYPES[words[1]])
             else:
                 raise MeshFormatError(f"{src}:{n}: bad property line {raw.strip()!r}")
-            if any(q.name == prop.name for q in elements[-1].props):
+            if prop.name in prop_names:
                 raise MeshFormatError(
                     f"{src}:{n}: property {prop.name!r} defined twice in element "
                     f"{elements[-1].name!r}"
                 )
+            prop_names.add(prop.name)
             elements[-1].props.append(prop)
         elif key in ("comment", "obj_info"):
             comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
@@ -471,6 +478,7 @@ def _assemble(values, elements, comments, src, *, geometry=False):
             f"{src}: face {f}: vertex index {corner_v[out[0]]} out of range "
             f"({len(vertices)} vertices)"
         )
+    check_face_count(src, int((n_corners - 2).sum()), "holds")  # before fan triangulation
     if geometry:  # vertices and triangles only: UVs not needed
         if (n_corners == 3).all():
             return vertices, corner_v.reshape(-1, 3)
