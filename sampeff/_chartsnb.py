@@ -226,8 +226,8 @@ def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
     edges that are the same share a bucket; a bucket's edges are compared pairwise when it
     is small, and sorted by their fields otherwise (fans, coincident faces, non-manifold
     edges), whose equal runs are then joined: ``O(k log k)`` for a bucket of ``k`` edges,
-    whatever the content.  ``work`` counts pair tests (``[0]``), sorted elements times
-    passes (``[1]``) and find steps (``[2]``).
+    whatever the content.  ``work`` counts pair tests (``[0]``), merge-sort comparisons
+    (the most a merge sort makes, ``[1]``) and find steps (``[2]``).
     """
     offsets, order = _edge_buckets(cv, ub, uv_faces, n_v)
     biggest = 0
@@ -266,9 +266,12 @@ def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
                         break
             continue
         perm = np.arange(k)
+        depth = 1
+        while (1 << depth) < k:
+            depth += 1
         for c in range(_EDGE_FIELDS - 1, -1, -1):  # stable passes, the first field last
             perm = perm[np.argsort(rec[:k, c][perm], kind="mergesort")]
-            work[1] += k
+            work[1] += k * depth  # a merge sort's comparisons, at most
         for j in range(1, k):
             p, q = perm[j], perm[j - 1]
             same = True
@@ -340,8 +343,8 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
     UVs are compared by value (their bit patterns, ``-0.0`` as ``0.0``);
     ``group`` (or None) keeps faces of different groups apart.  ``work`` (a
     3-element int64 array), when given, receives the work done: pair tests,
-    sorted elements times passes, union-find steps -- each ``O(n log n)`` at
-    most for ``n`` faces, whatever the mesh.
+    merge-sort comparisons (at most), union-find steps -- together
+    ``O(n log n)`` at most for ``n`` faces, whatever the mesh.
     """
     faces = np.ascontiguousarray(faces)
     uv_faces = np.ascontiguousarray(uv_faces)
@@ -416,6 +419,31 @@ def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_can
     return True
 
 
+@njit(cache=True)
+def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
+    """The pixel tests :func:`_raster` would make on a ``res`` grid (bounding boxes, as
+    floats): one cheap pass, so a grid too fine for the budget is never rasterized."""
+    tested = 0.0
+    n = uv_faces.shape[0] if every_face else face_ids.shape[0]
+    for j in range(n):
+        i = j if every_face else face_ids[j]
+        x_min = y_min = np.inf
+        x_max = y_max = -np.inf
+        for k in range(3):
+            g = uv_faces[i, k]
+            x = ((uv[g, 0] - shift[0]) / scale[0]) * res
+            y = ((uv[g, 1] - shift[1]) / scale[1]) * res
+            x_min, x_max = min(x_min, x), max(x_max, x)
+            y_min, y_max = min(y_min, y), max(y_max, y)
+        x_lo = np.floor(x_min - 0.5) + 1
+        x_hi = np.floor(x_max - 0.5)
+        y_lo = np.floor(y_min - 0.5) + 1
+        y_hi = np.floor(y_max - 0.5)
+        if x_hi >= x_lo and y_hi >= y_lo:
+            tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1)
+    return tested
+
+
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
     """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids`` (None: all).
 
@@ -436,7 +464,13 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     shift = np.ascontiguousarray(shift, dtype=np.float64)
     scale = np.ascontiguousarray(scale, dtype=np.float64)
     res = int(resolution)
-    while True:  # rasterize; halve the grid while the candidate tests exceed the cap
+    # halve the grid while the candidate tests exceed the cap, counted before rasterizing:
+    # each failed attempt would otherwise rasterize up to the cap before giving up
+    while res > 16 and (
+        _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res) > max_candidates
+    ):
+        res //= 2
+    while True:  # rasterize (the float bounds of the count and of _raster agree; in case not)
         hits = np.zeros(res * res, dtype=np.int64)
         if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates):
             return hits, res

@@ -214,7 +214,8 @@ def _only_textures(mesh, textures):
     for t in textures:
         if isinstance(t, str):
             if t not in index_of:
-                have = ", ".join(names[:20]) + (f" and {len(names) - 20} more" if len(names) > 20 else "")
+                more = f" and {len(names) - 20} more" if len(names) > 20 else ""
+                have = ", ".join(names[:20]) + more
                 raise InvalidMeshError(
                     f"{mesh.source}: textures: no texture named {t!r} (have {have})"
                 )
@@ -241,6 +242,31 @@ def _only_textures(mesh, textures):
 #: domains at 512²): a file with more textures gets coarser grids, so that the coverage stage
 #: stays linear in the number of faces whatever the number of materials
 _COVERAGE_PIXELS = 1 << 26
+#: texture domains past which every per-domain stage runs compiled
+_MANY_DOMAINS = 64
+#: most texture domains (textures, or UDIM tiles of them: each a row of the report) a mesh
+#: may have unless ``SAMPEFF_MAX_TEXTURES`` says otherwise; each costs about 0.3 ms and a
+#: kilobyte of JSON, so a file with a material per face (20 bytes each) is refused past it
+MAX_TEXTURES = 10_000
+
+
+def max_textures() -> int:
+    """:data:`MAX_TEXTURES`, or ``SAMPEFF_MAX_TEXTURES`` when that is set."""
+    from .io._common import _env_count
+
+    return _env_count("SAMPEFF_MAX_TEXTURES", MAX_TEXTURES)
+
+
+def _check_domain_count(mesh, n, what):
+    cap = max_textures()
+    if n > cap:
+        from .errors import TooLargeError
+
+        raise TooLargeError(
+            f"{mesh.source}: the mesh has {n:,} {what}, more than SAMPEFF_MAX_TEXTURES={cap} "
+            "allows (each is scored and reported on its own); set SAMPEFF_MAX_TEXTURES to "
+            "score them"
+        )
 
 
 def _coverage_resolution(resolution, n_domains):
@@ -363,6 +389,8 @@ def score_mesh(
     DegenerateMeshError
         No face has both a positive 3D area and a positive UV area (in strict
         mode: a positive 3D area): nothing can be measured.
+    TooLargeError
+        More textures (or UDIM tiles) than ``SAMPEFF_MAX_TEXTURES``.
     OutOfMemoryError
         Memory ran out (the message names the mesh and its number of faces).
     InvalidMeshError
@@ -395,6 +423,7 @@ def score_mesh(
     lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
 
     check_scorable_range(mesh)
+    _check_domain_count(mesh, len(mesh.textures), "textures")
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
     # charts first: their temporaries are the largest, and are gone before the metrics exist
@@ -422,6 +451,7 @@ def score_mesh(
 
     # texture domains: (texture, tile) pairs
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
+    _check_domain_count(mesh, len(keys), "texture domains (UDIM tiles of its textures)")
     chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
     if face_domain is not None:
         chart_domain[ch.labels] = face_domain
@@ -433,6 +463,9 @@ def score_mesh(
     face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
     chart_groups = _score.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
     resolution = _coverage_resolution(coverage_resolution, len(keys))
+    # many domains: the compiled stages, whatever the number of faces (numpy's per-call
+    # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
+    backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
     for d, key in enumerate(keys):
         ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
@@ -440,7 +473,7 @@ def score_mesh(
         w, h = sizes[tex_i]
         if coverage_resolution:
             cov, extent = _charts.domain_coverage(
-                mesh.uv, mesh.uv_faces, ids, mode, tile, resolution
+                mesh.uv, mesh.uv_faces, ids, mode, tile, resolution, backend=backend
             )
         else:
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
@@ -461,7 +494,7 @@ def score_mesh(
     multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
     dom_scores, scene = _score.texture_scores(
         metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
-        strict=strict,
+        strict=strict, backend=backend,
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []

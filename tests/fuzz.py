@@ -15,8 +15,21 @@ allowed outcomes are a report, a :class:`~sampeff.errors.SampeffError` or an
 ``OSError``; anything else (including a numpy warning, which the tests'
 configuration turns into an error, and a MemoryError) is a finding: the input
 and its traceback are saved under ``--crashes`` (default ``fuzz-crashes/``),
-one file per distinct place in the code, and the run goes on.  Inputs slower
-than ``--slow`` seconds are saved as findings too.
+one file per distinct place in the code, and the run goes on.
+
+The budget: an input of ``n`` bytes that instantiates ``t`` triangles must
+answer within ``3 s + 10 s/MB · n + 2 s per million triangles`` of CPU time,
+and raise the peak memory by at most ``1 GB + 400 B · (n + t)``, under an
+address-space limit of 4 GB (``--memory-gb``, as ``ulimit -v``); the fuzzer
+sets ``SAMPEFF_MAX_FACES`` to 10^6, so ``t`` is bounded too (the loaders
+refuse more before allocating).  An input over its budget is a finding
+(``slow:`` or ``memory:``).  These constants are 20-50 times what sampeff needs;
+a quadratic stage passes them at a few hundred kilobytes.  A share of the
+inputs (``--hostile``, 2 %) comes from generators of small files with costly
+content (:data:`HOSTILE`: coincident faces, fans, faces on one edge, duplicate
+vertices, a material per face, huge polygons, PLY headers of many properties
+or elements, glTF chains, wide trees, cycles, shared nodes and instancing), of
+a size log-uniform up to ``--hostile-max``.
 
 Engines: ``atheris`` (coverage-guided libFuzzer, ``pip install -e '.[fuzz]'``)
 with a custom mutator that mixes libFuzzer's byte mutations with the
@@ -32,6 +45,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
 import random
 import resource
@@ -43,6 +57,7 @@ import tempfile
 import time
 import traceback
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -178,6 +193,191 @@ def _seed_folder(fmt: str, folder: Path) -> list[bytes]:
     return seeds
 
 
+# --------------------------------------------------------------------------- hostile inputs
+#
+# Small files whose content, not their size, used to cost minutes or gigabytes: the budget
+# class.  Each generator takes a size ``n`` (faces, nodes, properties...) and returns the
+# bytes of one input; the fuzzer draws them now and then (``--hostile``), and
+# tests/test_budgets.py runs them at fixed sizes.
+
+
+def _obj(v, vt, faces, head=b""):
+    lines = [head] if head else []
+    lines += [b"v %r %r %r\n" % tuple(map(float, p)) for p in v]
+    lines += [b"vt %r %r\n" % tuple(map(float, t)) for t in vt]
+    lines += [b"f " + b" ".join(b"%d/%d" % (a + 1, b + 1) for a, b in f) + b"\n" for f in faces]
+    return b"".join(lines)
+
+
+def obj_coincident(n):
+    """``n`` copies of one triangle: every edge is shared by ``n`` faces."""
+    return b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n" + b"f 1/1 2/2 3/3\n" * n
+
+
+def obj_fan(n):
+    """One apex vertex (and UV) shared by ``n`` faces around it."""
+    k = np.arange(n + 1)
+    ring = np.c_[np.cos(k / n * 6.283), np.sin(k / n * 6.283)]
+    v = np.r_[[[0.0, 0, 1]], np.c_[ring, np.zeros(n + 1)]]
+    vt = np.r_[[[0.5, 0.5]], 0.5 + 0.4 * ring]
+    faces = [((0, 0), (i + 1, i + 1), (i + 2, i + 2)) for i in range(n)]
+    return _obj(v, vt, faces)
+
+
+def obj_nonmanifold(n):
+    """``n`` faces on one edge (same corners and UVs), each with its own third vertex."""
+    v = np.r_[[[0.0, 0, 0], [1, 0, 0]], np.c_[np.full(n, 0.5), np.ones(n), np.arange(n)]]
+    vt = np.r_[[[0.0, 0], [1, 0]], np.c_[np.linspace(0, 1, n), np.ones(n)]]
+    return _obj(v, vt, [((0, 0), (1, 1), (i + 2, i + 2)) for i in range(n)])
+
+
+def obj_duplicates(n):
+    """``n`` faces whose vertices are all one position, each stored anew, with distinct UVs."""
+    v = np.zeros((3 * n, 3))
+    vt = np.random.default_rng(0).random((3 * n, 2))
+    return _obj(v, vt, [((3 * i + k, 3 * i + k) for k in range(3)) for i in range(n)])
+
+
+def obj_materials(n):
+    """``n`` triangles, each with a material of its own (``n`` textures)."""
+    head = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+    return head + b"".join(b"usemtl m%d\nf 1/1 2/2 3/3\n" % i for i in range(n))
+
+
+def obj_polygon(n):
+    """One face of ``n`` corners (a fan of ``n - 2`` triangles) on a circle."""
+    k = np.arange(n) / n * 6.283
+    ring = np.c_[np.cos(k), np.sin(k)]
+    return _obj(np.c_[ring, np.zeros(n)], 0.5 + 0.4 * ring, [[(i, i) for i in range(n)]])
+
+
+def mtl_materials(n):
+    """A material library of ``n`` materials, each with an image of its own (missing)."""
+    return b"".join(b"newmtl m%d\nmap_Kd t%d.png\n" % (i, i) for i in range(n))
+
+
+def ply_properties(n, fmt="ascii"):
+    """A vertex element with ``n`` extra properties (a header of ``n`` lines)."""
+    head = ["ply", f"format {fmt} 1.0", "element vertex 3", "property float x",
+            "property float y", "property float z", "property float s", "property float t"]
+    head += [f"property uchar p{i}" for i in range(n)]
+    head += ["element face 1", "property list uchar int vertex_indices", "end_header", ""]
+    rows = [[0, 0, 0, 0, 0], [1, 0, 0, 1, 0], [0, 1, 0, 0, 1]]
+    if fmt == "ascii":
+        body = "".join(" ".join(map(str, r)) + " 0" * n + "\n" for r in rows) + "3 0 1 2\n"
+        return "\n".join(head).encode() + body.encode()
+    body = b"".join(struct.pack("<5f", *r) + bytes(n) for r in rows)
+    return "\n".join(head).encode() + body + struct.pack("<B3i", 3, 0, 1, 2)
+
+
+def ply_elements(n):
+    """``n`` empty elements between the vertices and the faces (a header of ``2 n`` lines)."""
+    head = ["ply", "format ascii 1.0", "element vertex 3", "property float x",
+            "property float y", "property float z", "property float s", "property float t"]
+    head += [f"element e{i} 0\nproperty float a" for i in range(n)]
+    head += ["element face 1", "property list uchar int vertex_indices", "end_header", ""]
+    return ("\n".join(head) + "0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n").encode()
+
+
+def ply_coincident(n):
+    """``n`` copies of one triangle, binary."""
+    head = ("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+            "property float y\nproperty float z\nproperty float s\nproperty float t\n"
+            f"element face {n}\nproperty list uchar int vertex_indices\nend_header\n")
+    verts = struct.pack("<15f", 0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1)
+    return head.encode() + verts + struct.pack("<B3i", 3, 0, 1, 2) * n
+
+
+def _gltf_doc(n_faces, nodes, scenes):
+    """A glTF document of one mesh of ``n_faces`` triangles (a grid), its buffer in a data URI,
+    and the given nodes and scenes."""
+    import base64
+
+    k = max(1, int(np.ceil(np.sqrt(n_faces / 2))))
+    xs, ys = np.meshgrid(np.arange(k + 1), np.arange(k + 1))
+    pos = np.c_[xs.ravel(), ys.ravel(), np.zeros(xs.size)].astype(np.float32) / k
+    uv = np.ascontiguousarray(pos[:, :2])
+    i = (np.arange(k)[None, :] + (k + 1) * np.arange(k)[:, None]).ravel()
+    tri = np.r_[np.c_[i, i + 1, i + k + 2], np.c_[i, i + k + 2, i + k + 1]][:n_faces]
+    tri = tri.astype(np.uint32)
+    data = pos.tobytes() + uv.tobytes() + tri.tobytes()
+    views = [(0, pos.nbytes), (pos.nbytes, uv.nbytes), (pos.nbytes + uv.nbytes, tri.nbytes)]
+    return {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": scenes, "nodes": nodes,
+        "buffers": [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
+                     + base64.b64encode(data).decode()}],
+        "bufferViews": [{"buffer": 0, "byteOffset": a, "byteLength": b} for a, b in views],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": len(pos), "type": "VEC3"},
+            {"bufferView": 1, "componentType": 5126, "count": len(uv), "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5125, "count": tri.size, "type": "SCALAR"},
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1},
+                                    "indices": 2}]}],
+    }  # fmt: skip
+
+
+def gltf_chain(n):
+    """A chain of ``n`` nodes, each a child of the one before, each showing the mesh."""
+    nodes = [{"mesh": 0, "children": [i + 1]} for i in range(n - 1)] + [{"mesh": 0}]
+    return _gltf_doc(1, nodes, [{"nodes": [0]}])
+
+
+def gltf_wide(n):
+    """One root with ``n`` children, each showing the mesh (moved apart)."""
+    nodes = [{"children": list(range(1, n + 1))}]
+    nodes += [{"mesh": 0, "translation": [i, 0, 0]} for i in range(n)]
+    return _gltf_doc(1, nodes, [{"nodes": [0]}])
+
+
+def gltf_cycle(n):
+    """A chain of ``n`` nodes whose last node points back to the first."""
+    nodes = [{"mesh": 0, "children": [(i + 1) % n]} for i in range(n)]
+    return _gltf_doc(1, nodes, [{"nodes": [0]}])
+
+
+def gltf_shared(n):
+    """``n`` levels, each node listing the next one twice (a DAG: 2^n paths)."""
+    nodes = [{"mesh": 0, "children": [i + 1, i + 1]} for i in range(n - 1)] + [{"mesh": 0}]
+    return _gltf_doc(1, nodes, [{"nodes": [0]}])
+
+
+def gltf_instances(n_nodes, n_faces):
+    """``n_nodes`` nodes showing one mesh of ``n_faces`` triangles: a few bytes per node,
+    ``n_nodes x n_faces`` triangles once instantiated."""
+    nodes = [{"mesh": 0, "translation": [i, 0, 0]} for i in range(n_nodes)]
+    return _gltf_doc(n_faces, nodes, [{"nodes": list(range(n_nodes))}])
+
+
+def gltf_bytes(doc, fmt):
+    """A document as ``.gltf`` text or as a ``.glb``."""
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    return text if fmt == "gltf" else _pack_glb(text, b"")
+
+
+#: the hostile generators of each format, by name (size ``n`` in faces, nodes, lines...)
+HOSTILE = {
+    "obj": {"coincident": obj_coincident, "fan": obj_fan, "nonmanifold": obj_nonmanifold,
+            "duplicates": obj_duplicates, "materials": obj_materials, "polygon": obj_polygon},
+    "mtl": {"materials": mtl_materials},
+    "ply": {"properties": ply_properties, "binary-properties":
+            lambda n: ply_properties(n, "binary_little_endian"), "elements": ply_elements,
+            "coincident": ply_coincident},
+    "glb": {"chain": gltf_chain, "wide": gltf_wide, "cycle": gltf_cycle,
+            "shared": gltf_shared, "instances": lambda n: gltf_instances(n, 64)},
+}  # fmt: skip
+HOSTILE["gltf"] = HOSTILE["glb"]
+
+
+def hostile(fmt: str, rng: random.Random, largest: int) -> bytes:
+    """One hostile input of ``fmt`` from a random generator, its size log-uniform up to
+    ``largest``."""
+    name = rng.choice(sorted(HOSTILE[fmt]))
+    n = max(2, round(math.exp(rng.uniform(0, math.log(largest)))))
+    data = HOSTILE[fmt][name](n)
+    return gltf_bytes(data, fmt) if isinstance(data, dict) else data
+
+
 # --------------------------------------------------------------------------- mutations
 
 
@@ -292,22 +492,51 @@ def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes]) -> byt
 # --------------------------------------------------------------------------- the oracle
 
 
+@dataclass(frozen=True)
+class Budget:
+    """What one input may cost: linear in its bytes and in the triangles it instantiates
+    (which ``SAMPEFF_MAX_FACES`` bounds; the fuzzer sets it to :data:`FUZZ_MAX_FACES`).
+
+    ``seconds = base + per_mb * MB + per_mface * million triangles`` of CPU time (not
+    wall time: a loaded machine does not make an input slow), and ``per_mb_memory``
+    MB of peak memory per MB of input and per million triangles, beyond a constant
+    allowance of ``Harness.memory_step``.  The defaults are 20-50 times what sampeff
+    needs; a super-linear stage passes them at a few hundred kilobytes.
+    """
+
+    base: float = 3.0
+    per_mb: float = 10.0
+    per_mface: float = 2.0
+    per_mb_memory: float = 400.0
+
+    def seconds(self, n_bytes: int, n_faces: int) -> float:
+        return self.base + self.per_mb * n_bytes / 1e6 + self.per_mface * n_faces / 1e6
+
+    def megabytes(self, n_bytes: int, n_faces: int) -> float:
+        return self.per_mb_memory * (n_bytes + n_faces) / 1e6
+
+
+BUDGET = Budget()
+#: triangles an input may instantiate in a fuzz run (a few bytes of glTF can ask for 10^9)
+FUZZ_MAX_FACES = 1_000_000
+
+
 class Harness:
     """Runs one input through load + score + JSON and sorts the outcome."""
 
-    def __init__(self, fmt: str, folder: Path, crashes: Path, slow: float):
+    def __init__(self, fmt: str, folder: Path, crashes: Path, budget=BUDGET):
         from sampeff import api
         from sampeff.errors import SampeffError, SampeffWarning
         from sampeff.io import _obj, load_mesh
         from sampeff.report import json_safe
 
-        self.fmt, self.folder, self.crashes, self.slow = fmt, folder, crashes, slow
+        self.fmt, self.folder, self.crashes, self.budget = fmt, folder, crashes, budget
         self.api, self.load_mesh, self.json_safe, self._obj = api, load_mesh, json_safe, _obj
         self.allowed = (SampeffError, OSError)
         self.warning_ok = SampeffWarning
         self.path = folder / ("mat.mtl" if fmt == "mtl" else "input" + SUFFIX[fmt])
         self.mesh_path = folder / "mesh.obj" if fmt == "mtl" else self.path
-        self.execs = self.loaded = self.refused = 0
+        self.execs = self.loaded = self.refused = self.hostile = 0
         self.score_options = {"coverage_resolution": 32} if fmt == "mtl" else {}
         self.peak = 1 << 30  # MB; set after the seeds
         self.memory_step = 1024  # one UV rasterizer chunk takes ~400 MB (bounded)
@@ -326,12 +555,14 @@ class Harness:
 
     def _run(self, data: bytes):
         self.path.write_bytes(data)
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time: other processes on the machine do not count
+        n_faces = 0
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error")
                 warnings.simplefilter("default", self.warning_ok)
                 mesh = self.load_mesh(self.mesh_path)
+                n_faces = mesh.n_faces
                 # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
                 report = self.api.score_mesh(mesh, **self.score_options)
                 json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
@@ -342,13 +573,18 @@ class Harness:
                 self._record(data, "empty message", f"{type(err).__name__} with no message")
         except Exception as err:  # noqa: BLE001 - the findings
             self._record(data, _signature(err), traceback.format_exc())
-        took = time.perf_counter() - t0
-        if took > self.slow:
-            self._record(data, f"slow:{len(data) // 1024}k", f"took {took:.1f} s")
+        took = time.process_time() - t0
+        size = len(data) + (self.mesh_path.stat().st_size if self.fmt == "mtl" else 0)
+        limit = self.budget.seconds(size, n_faces)
+        if took > limit:
+            self._record(data, f"slow:{len(data) // 1024}k",
+                         f"took {took:.1f} s of CPU, over its budget of {limit:.1f} s "
+                         f"({size} bytes, {n_faces} triangles)")  # fmt: skip
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
-        if peak > self.peak + self.memory_step:  # one input took far more memory than any before
-            grew = f"peak RSS {self.peak} -> {peak} MB on a {len(data)}-byte input"
-            self._record(data, f"memory:{hashlib.sha1(data).hexdigest()[:6]}", grew)
+        grew = peak - self.peak
+        if grew > self.memory_step + self.budget.megabytes(size, n_faces):
+            text = f"peak RSS {self.peak} -> {peak} MB on a {len(data)}-byte input"
+            self._record(data, f"memory:{hashlib.sha1(data).hexdigest()[:6]}", text)
         self.peak = max(self.peak, peak)
 
     def _record(self, data, sig, text):
@@ -366,7 +602,8 @@ class Harness:
     def state(self) -> dict:
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
         return {"execs": self.execs, "loaded": self.loaded, "refused": self.refused,
-                "findings": self.findings, "kinds": self.kinds, "rss_mb": rss}  # fmt: skip
+                "hostile": self.hostile, "findings": self.findings, "kinds": self.kinds,
+                "rss_mb": rss}  # fmt: skip
 
 
 def _signature(err: BaseException) -> str:
@@ -385,12 +622,23 @@ def _summary(fmt, state, seconds, runs=1):
     return (
         f"fuzz {fmt}: {state['execs']} executions in {seconds:.0f} s"
         + (f" ({runs} atheris runs)" if runs > 1 else "")
+        + f" ({state.get('hostile', 0)} hostile)"
         + f"; {state['loaded']} scored, {state['refused']} refused with a clear error; "
         f"{n} findings, {len(state['findings'])} distinct; peak RSS {state['rss_mb']} MB"
     )
 
 
-def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
+def run_hostile(harness: Harness, rng, largest: int):
+    """One hostile input (:data:`HOSTILE`), mutated once in three."""
+    data = hostile(harness.fmt, rng, largest)
+    if rng.random() < 1 / 3:
+        data = mutate(data, harness.fmt, rng, [data])
+    harness.hostile += 1
+    harness(data)
+
+
+def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path, hostile_rate=0.0,
+               largest=100_000):  # fmt: skip
     pool = list(seeds)
     t0 = last = time.monotonic()
     end = t0 + seconds
@@ -398,6 +646,9 @@ def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
         if time.monotonic() - last > 5:
             last = time.monotonic()
             stats.write_text(json.dumps(harness.state()))
+        if rng.random() < hostile_rate:
+            run_hostile(harness, rng, largest)
+            continue
         data = rng.choice(pool)
         for _ in range(rng.choice([1, 1, 1, 2, 3])):
             data = mutate(data, harness.fmt, rng, seeds)
@@ -407,7 +658,8 @@ def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
     stats.write_text(json.dumps(harness.state()))
 
 
-def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path):
+def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path,
+                hostile_rate=0.0, largest=100_000):  # fmt: skip
     """One libFuzzer run; never returns (libFuzzer exits), stats go to ``stats``."""
     import atexit
 
@@ -421,6 +673,8 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
 
     def one_input(data: bytes):
         harness(data)
+        if rng.random() < hostile_rate:  # beside libFuzzer's inputs: too big for its max_len
+            run_hostile(harness, rng, largest)
         now = time.monotonic()
         if now - start >= seconds:  # the end of the run, counted exactly: libFuzzer's own
             stats.write_text(json.dumps(harness.state()))  # exit skips atexit handlers
@@ -447,8 +701,8 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
 
 
 def _merge(total, part):
-    for key in ("execs", "loaded", "refused"):
-        total[key] += part[key]
+    for key in ("execs", "loaded", "refused", "hostile"):
+        total[key] += part.get(key, 0)
     total["rss_mb"] = max(total["rss_mb"], part["rss_mb"])
     for sig, n in part["findings"].items():
         total["findings"][sig] = total["findings"].get(sig, 0) + n
@@ -459,7 +713,8 @@ def run_segments(args, seconds, crashes):
     """atheris in runs of ``--segment`` seconds sharing one corpus: the instrumented
     process grows by megabytes a second, so each run is a fresh process."""
     corpus = Path(tempfile.mkdtemp(prefix=f"sampeff-corpus-{args.format}-"))
-    total = {"execs": 0, "loaded": 0, "refused": 0, "findings": {}, "kinds": {}, "rss_mb": 0}
+    total = {"execs": 0, "loaded": 0, "refused": 0, "hostile": 0, "findings": {}, "kinds": {},
+             "rss_mb": 0}  # fmt: skip
     t0 = time.monotonic()
     runs = 0
     try:
@@ -468,7 +723,11 @@ def run_segments(args, seconds, crashes):
             stats = corpus.parent / f"{corpus.name}.run{runs}.json"
             cmd = [sys.executable, __file__, "--format", args.format, "--engine", "atheris",
                    "--seconds", str(min(args.segment, left)), "--crashes", str(crashes),
-                   "--slow", str(args.slow), "--corpus", str(corpus), "--stats", str(stats),
+                   "--budget-base", str(args.budget_base), "--budget-per-mb",
+                   str(args.budget_per_mb), "--budget-per-mface", str(args.budget_per_mface),
+                   "--hostile", str(args.hostile), "--hostile-max", str(args.hostile_max),
+                   "--memory-gb", str(args.memory_gb),
+                   "--corpus", str(corpus), "--stats", str(stats),
                    "--seed", str(random.Random(args.seed).randrange(1 << 30) + runs)]  # fmt: skip
             log = open(crashes / f"atheris-{args.format}.log", "ab")
             with log:
@@ -492,10 +751,19 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=0.0)
     p.add_argument("--engine", choices=["auto", "atheris", "mutate"], default="auto")
     p.add_argument("--crashes", type=Path, default=Path("fuzz-crashes"))
-    p.add_argument("--slow", type=float, default=30.0, help="seconds that make an input a finding")
+    p.add_argument("--budget-base", type=float, default=BUDGET.base,
+                   help="CPU seconds any input may take (the budget's constant)")
+    p.add_argument("--budget-per-mb", type=float, default=BUDGET.per_mb,
+                   help="CPU seconds more per MB of input")
+    p.add_argument("--budget-per-mface", type=float, default=BUDGET.per_mface,
+                   help="CPU seconds more per million triangles the input instantiates")
+    p.add_argument("--hostile", type=float, default=0.02,
+                   help="share of inputs drawn from the hostile generators (HOSTILE)")
+    p.add_argument("--hostile-max", type=int, default=100_000,
+                   help="largest size (faces, nodes, header lines) of a hostile input")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--segment", type=float, default=30.0, help="seconds per atheris process")
-    p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit (0: none)")
+    p.add_argument("--memory-gb", type=float, default=4.0, help="address-space limit (0: none)")
     p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
     p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -509,6 +777,9 @@ def main(argv=None):
         except ImportError:
             engine = "mutate"
     rng = random.Random(args.seed)
+    # a few bytes of glTF can instantiate 10^9 triangles: the budget counts them, bounded
+    os.environ.setdefault("SAMPEFF_MAX_FACES", str(FUZZ_MAX_FACES))
+    budget = Budget(args.budget_base, args.budget_per_mb, args.budget_per_mface)
     crashes = args.crashes.resolve()
     crashes.mkdir(parents=True, exist_ok=True)
     if engine == "atheris" and args.corpus is None:
@@ -527,9 +798,9 @@ def main(argv=None):
             import atheris
 
             with atheris.instrument_imports(include=["sampeff"]):
-                harness = Harness(args.format, folder, crashes, args.slow)
+                harness = Harness(args.format, folder, crashes, budget)
         else:
-            harness = Harness(args.format, folder, crashes, args.slow)
+            harness = Harness(args.format, folder, crashes, budget)
         seeds = _seed_folder(args.format, folder)
         for s in seeds:  # the seeds themselves must score
             harness(s)
@@ -538,8 +809,9 @@ def main(argv=None):
               file=sys.stderr, flush=True)  # fmt: skip
         t0 = time.monotonic()
         if engine == "atheris":
-            run_atheris(harness, seeds, seconds, rng, stats, args.corpus)
-        run_mutate(harness, seeds, seconds, rng, stats)
+            run_atheris(harness, seeds, seconds, rng, stats, args.corpus, args.hostile,
+                        args.hostile_max)  # fmt: skip
+        run_mutate(harness, seeds, seconds, rng, stats, args.hostile, args.hostile_max)
         state = harness.state()
         print(_summary(args.format, state, time.monotonic() - t0), flush=True)
         for sig, kind in state["kinds"].items():

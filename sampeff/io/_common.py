@@ -19,8 +19,9 @@ from ..errors import MeshFormatError, OutOfMemoryError, TooLargeError
 from ..mesh import Texture
 
 __all__ = [
-    "MAX_FILE_BYTES", "MAX_FACES", "BYTES_PER_FACE", "max_file_bytes", "max_faces",
-    "check_face_count", "out_of_memory", "read_bytes", "read_head", "write_atomic",
+    "MAX_FILE_BYTES", "MAX_FACES", "BYTES_PER_FACE", "BYTES_PER_VERTEX", "max_file_bytes",
+    "max_faces", "memory_limit", "check_face_count", "out_of_memory", "read_bytes", "read_head",
+    "write_atomic",
 ]  # fmt: skip
 
 
@@ -50,8 +51,10 @@ def max_file_bytes() -> int:
 #: primitive; OBJ, PLY: after fan triangulation) unless ``SAMPEFF_MAX_FACES`` says
 #: otherwise; checked before the triangles are allocated
 MAX_FACES = 100_000_000
-#: memory scoring takes per triangle at its peak (a 4M-triangle OBJ: 704 MB), for messages
+#: memory loading and scoring take per triangle and per vertex at their peak (a 4M-triangle
+#: OBJ: 704 MB; 10^7 instanced glTF triangles: 1.6 GB), for the estimate before allocating
 BYTES_PER_FACE = 180
+BYTES_PER_VERTEX = 100
 
 
 def _env_count(name: str, default: int) -> int:
@@ -70,23 +73,64 @@ def max_faces() -> int:
     return _env_count("SAMPEFF_MAX_FACES", MAX_FACES)
 
 
-def check_face_count(src: str, n_faces: int, what: str = "holds") -> None:
-    """Refuse a file whose triangles pass :func:`max_faces`, before they are allocated.
+def memory_limit() -> tuple[int, str] | None:
+    """``(bytes, what)``: the most memory this process can still get, by the tightest of
+    its address-space limit (``ulimit -v``, less what it has mapped), a cgroup limit and the
+    physical memory; None when none is known."""
+    limits = []
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/statm") as fh:
+                mapped = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+            limits.append((soft - mapped, f"an address-space limit of {_size(soft)}"))
+    except (ImportError, OSError, ValueError, IndexError):
+        pass
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(path) as fh:
+                text = fh.read().strip()
+        except OSError:
+            continue
+        if text.isdigit() and int(text) < 1 << 60:
+            limits.append((int(text), f"a cgroup memory limit of {_size(int(text))}"))
+        break
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        limits.append((physical, f"{_size(physical)} of physical memory"))
+    except (ValueError, OSError, AttributeError):
+        pass
+    return min(limits) if limits else None
+
+
+def check_face_count(src: str, n_faces: int, what: str = "holds", n_vertices: int = 0) -> None:
+    """Refuse a file past :func:`max_faces`, or whose estimated memory passes
+    :func:`memory_limit`, before its triangles are allocated.
 
     ``what`` completes ``"<src>: the file <what> N triangles"`` (``"holds"``,
     ``"declares"``, ``"instantiates"``...).
     """
     cap = max_faces()
+    need = n_faces * BYTES_PER_FACE + n_vertices * BYTES_PER_VERTEX
     if n_faces > cap:
         raise TooLargeError(
             f"{src}: the file {what} {n_faces:,} triangles, more than SAMPEFF_MAX_FACES="
-            f"{cap} allows (scoring them takes about {_size(n_faces * BYTES_PER_FACE)}); "
-            "set SAMPEFF_MAX_FACES to read larger meshes"
+            f"{cap} allows (scoring them takes about {_size(need)}); set SAMPEFF_MAX_FACES "
+            "to read larger meshes"
+        )
+    limit = memory_limit() if need > 1 << 28 else None  # (256 MB: always there, never asked)
+    if limit is not None and need > limit[0]:
+        vertices = f" and {n_vertices:,} vertices" if n_vertices else ""
+        raise TooLargeError(
+            f"{src}: the file {what} {n_faces:,} triangles{vertices}: scoring them takes about "
+            f"{_size(need)}, more than this process can have ({limit[1]})"
         )
 
 
 def out_of_memory(src: str, stage: str, n_faces: int | None = None) -> OutOfMemoryError:
-    """The clear error that stands for a MemoryError while ``stage`` (``"loading"``...)."""
+    """The clear error that stands for a MemoryError while ``stage`` (``"loading it"``...)."""
     what = "" if n_faces is None else (
         f"; the file instantiates {n_faces:,} triangles (scoring them takes about "
         f"{_size(n_faces * BYTES_PER_FACE)})"

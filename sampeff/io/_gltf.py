@@ -187,30 +187,47 @@ def _numbers(value, n, what) -> np.ndarray:
     return arr
 
 
-def _node_matrix(node, notes) -> np.ndarray:
-    """The node's local 4×4 transform (``matrix``, or T·R·S); ValueError if malformed.
+def _node_matrix(node, notes) -> np.ndarray | None:
+    """The node's local 4×4 transform (``matrix``, or T·R·S), None for a node without
+    one (the identity); ValueError if malformed.
 
     A rotation quaternion that is not of unit length is normalized, with a note.
     """
     if "matrix" in node:
         return _numbers(node["matrix"], 16, "matrix").reshape(4, 4).T
+    if "rotation" not in node and "scale" not in node and "translation" not in node:
+        return None  # (the defaults give the identity bit for bit: nothing to compose)
     m = np.eye(4)
-    q = _numbers(node.get("rotation", (0, 0, 0, 1)), 4, "rotation")
-    norm = math.hypot(*q)
-    if not norm:
-        raise ValueError("rotation: the quaternion is zero")
-    if abs(norm - 1.0) > 1e-6:
-        notes.append(f"rotation quaternion of length {norm:.6g} normalized")
-        q = q / norm
-    x, y, z, w = q
-    m[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    m[:3, :3] *= _numbers(node.get("scale", (1, 1, 1)), 3, "scale")
-    m[:3, 3] = _numbers(node.get("translation", (0, 0, 0)), 3, "translation")
+    if "rotation" in node:
+        q = _numbers(node["rotation"], 4, "rotation")
+        norm = math.hypot(*q)
+        if not norm:
+            raise ValueError("rotation: the quaternion is zero")
+        if abs(norm - 1.0) > 1e-6:
+            notes.append(f"rotation quaternion of length {norm:.6g} normalized")
+            q = q / norm
+        x, y, z, w = q
+        m[:3, :3] = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    if "scale" in node:
+        m[:3, :3] *= _numbers(node["scale"], 3, "scale")
+    if "translation" in node:
+        m[:3, 3] = _numbers(node["translation"], 3, "translation")
     return m
+
+
+_EYE = np.eye(4)
+_EYE.flags.writeable = False
+
+
+def _mirrors(matrix) -> bool:
+    """True where the linear part of ``matrix`` has a negative determinant (it reverses
+    the winding); written out, as ``np.linalg.det`` costs more than the node itself."""
+    (a, b, c), (d, e, f), (g, h, i) = matrix[:3, :3].tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0
 
 
 def _lookup(table, key):
@@ -228,7 +245,7 @@ def _transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     Written out per column rather than with ``@``: a (n, 3) × (3, 3) product
     through BLAS costs more in thread start-up than in arithmetic.
     """
-    if np.array_equal(matrix, np.eye(4)):
+    if matrix is None or np.array_equal(matrix, _EYE):
         return points
     m = matrix[:3]
     return points[:, :1] * m[:, 0] + points[:, 1:2] * m[:, 1] + points[:, 2:3] * m[:, 2] + m[:, 3]
@@ -417,7 +434,8 @@ class _GltfReader:
     # ----------------------------------------------------------------- scene
 
     def _instances(self):
-        """``(mesh index, 4×4 world matrix, skinned)`` for every mesh the scene shows."""
+        """``(mesh index, 4×4 world matrix or None for the identity, skinned)`` for every
+        mesh the scene shows."""
         doc = self.doc
         nodes = self._field(doc, "nodes", "list", "document", [])
         scenes = self._field(doc, "scenes", "list", "document", [])
@@ -440,22 +458,30 @@ class _GltfReader:
             meshes = self._field(doc, "meshes", "list", "document", [])
             if meshes:
                 self.notes.append("no nodes: every mesh read once, untransformed")
-            return [(m, np.eye(4), False) for m in range(len(meshes))]
-        out, stack, visits = [], [(r, np.eye(4)) for r in reversed(roots)], 0
+            return [(m, None, False) for m in range(len(meshes))]
+        # depth first, with a stack (no recursion: a chain of 10^5 nodes is fine); a world
+        # transform of None is the identity, which costs nothing to compose or apply
+        out, stack, visits = [], [(r, None) for r in reversed(roots)], 0
         node_notes: list[str] = []
         while stack:
             i, parent = stack.pop()
             visits += 1
-            if visits > len(nodes) * 4 + 16:
-                raise MeshFormatError(f"{self.src}: the node hierarchy has a cycle")
+            if visits > len(nodes) * 4 + 16:  # (nodes form trees: each is visited once)
+                raise MeshFormatError(
+                    f"{self.src}: the node hierarchy has a cycle, or nodes with several "
+                    f"parents (more than {visits - 1} visits to {len(nodes)} nodes)"
+                )
             node = self._get("nodes", i, "scene")
             try:
-                with np.errstate(over="ignore", invalid="ignore"):
-                    world = parent @ _node_matrix(node, node_notes)
+                local = _node_matrix(node, node_notes)
             except ValueError as err:
                 raise MeshFormatError(f"{self.src}: node {i}: {err}") from None
-            if not np.isfinite(world).all():
-                raise MeshFormatError(f"{self.src}: node {i}: transform overflows")
+            world = parent
+            if local is not None:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    world = local if parent is None else parent @ local
+                if not np.isfinite(world).all():
+                    raise MeshFormatError(f"{self.src}: node {i}: transform overflows")
             if "mesh" in node:
                 out.append((node["mesh"], world, "skin" in node))
             children = self._field(node, "children", "list", f"node {i}", [])
@@ -476,96 +502,110 @@ class _GltfReader:
                 f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
             )
         key = f"TEXCOORD_{self.uv_set}"
-        decoded = {}  # a mesh instanced twice is decoded once
         instances = self._instances()
-        n_instanced = self._instanced_triangles(instances)
-        check_face_count(self.src, n_instanced, "instantiates")  # before any allocation
+        n_instanced, n_vertices = self._instanced_size(instances)
+        check_face_count(self.src, n_instanced, "instantiates", n_vertices)  # before allocating
         try:
-            return self._assemble(instances, decoded, key)
+            return self._assemble(instances, key)
         except MemoryError:
             raise out_of_memory(self.src, "loading it", n_instanced) from None
 
-    def _instanced_triangles(self, instances) -> int:
-        """Triangles the scene instantiates, from the accessors' declared counts (nothing
-        decoded): over every instance of every triangle primitive.  Malformed entries count
-        0 here; reading them gives the clear error."""
-        per_mesh: dict[object, int] = {}
-        total = 0
+    def _instanced_size(self, instances) -> tuple[int, int]:
+        """``(triangles, vertices)`` the scene instantiates, from the accessors' declared
+        counts (nothing decoded): over every instance of every triangle primitive.
+        Malformed entries count 0 here; reading them gives the clear error."""
+        per_mesh: dict[int, tuple[int, int]] = {}
+        triangles = vertices = 0
         for mesh_index, _, _ in instances:
             if not isinstance(mesh_index, int) or isinstance(mesh_index, bool):
                 continue
             if mesh_index not in per_mesh:
-                per_mesh[mesh_index] = self._mesh_triangles(mesh_index)
-            total += per_mesh[mesh_index]
-        return total
+                per_mesh[mesh_index] = self._mesh_size(mesh_index)
+            triangles += per_mesh[mesh_index][0]
+            vertices += per_mesh[mesh_index][1]
+        return triangles, vertices
 
-    def _mesh_triangles(self, mesh_index) -> int:
-        meshes = self.doc.get("meshes")
+    def _mesh_size(self, mesh_index) -> tuple[int, int]:
+        meshes, accessors = self.doc.get("meshes"), self.doc.get("accessors")
         ok = isinstance(meshes, list) and 0 <= mesh_index < len(meshes)
         mesh = meshes[mesh_index] if ok else None
         prims = mesh.get("primitives") if isinstance(mesh, dict) else None
-        accessors = self.doc.get("accessors")
         if not isinstance(prims, list) or not isinstance(accessors, list):
-            return 0
-        n = 0
+            return 0, 0
+
+        def count(ref):
+            if not isinstance(ref, int) or isinstance(ref, bool) or not 0 <= ref < len(accessors):
+                return 0
+            acc = accessors[ref]
+            n = acc.get("count") if isinstance(acc, dict) else None
+            return n if isinstance(n, int) and not isinstance(n, bool) and n > 0 else 0
+
+        triangles = vertices = 0
         for prim in prims:
             if not isinstance(prim, dict) or prim.get("mode", 4) not in (4, 5, 6):
                 continue
             attrs = prim.get("attributes")
-            ref = prim["indices"] if "indices" in prim else (
-                attrs.get("POSITION") if isinstance(attrs, dict) else None
-            )  # fmt: skip
-            if not isinstance(ref, int) or isinstance(ref, bool) or not 0 <= ref < len(accessors):
-                continue
-            acc = accessors[ref]
-            count = acc.get("count") if isinstance(acc, dict) else None
-            if not isinstance(count, int) or isinstance(count, bool) or count < 0:
-                continue
-            n += count // 3 if prim.get("mode", 4) == 4 else max(count - 2, 0)
-        return n
+            n_pos = count(attrs.get("POSITION")) if isinstance(attrs, dict) else 0
+            n_index = count(prim["indices"]) if "indices" in prim else n_pos
+            triangles += n_index // 3 if prim.get("mode", 4) == 4 else max(n_index - 2, 0)
+            vertices += n_pos
+        return triangles, vertices
 
-    def _assemble(self, instances, decoded, key):
-        """The mesh (or the geometry) of every instance, in scene order."""
+    def _mesh_primitives(self, mesh, mesh_index, key, sets, skipped):
+        """``(where, positions, triangles, uv or None, primitive)`` of each triangle primitive
+        of a mesh, decoded; its texture coordinate sets go to ``sets``, its other primitives to
+        ``skipped``."""
+        name = mesh.get("name")
+        label = f"mesh {mesh_index}" + (f" ({name!r})" if name else "")
+        out = []
+        for p, prim in enumerate(self._field(mesh, "primitives", "list", label, [])):
+            where = f"{label} primitive {p}"
+            if not isinstance(prim, dict):
+                raise MeshFormatError(f"{self.src}: {where} is not a JSON object")
+            mode = prim.get("mode", 4)
+            if not isinstance(mode, int) or mode not in _MODES:
+                raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
+            if mode < 4:
+                skipped[f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})"] = None
+                continue
+            pos, tri, tex, attrs = self._primitive(prim, mode, key, where)
+            sets.update(a for a in attrs if a.startswith("TEXCOORD_"))
+            out.append((where, pos, tri, tex, prim))
+        return out
+
+    def _assemble(self, instances, key):
+        """The mesh (or the geometry) of every instance, in scene order (a mesh instanced
+        several times is decoded once)."""
         vertices, uv, faces, face_material, n_tris = [], [], [], [], []
         n_v = n_without = n_tri = 0
         sets, skinned = set(), set()
         skipped: dict[str, None] = {}  # once per primitive, however often it is instanced
         materials: dict[object, int] = {}
+        prepared: dict[int, list] = {}  # a mesh's primitives, checked once for all instances
         for mesh_index, world, is_skinned in instances:
-            mesh = self._get("meshes", mesh_index, "node")
+            mesh = None
+            if not (isinstance(mesh_index, int) and mesh_index in prepared):
+                mesh = self._get("meshes", mesh_index, "node")  # (an index, or a clear error)
             if is_skinned:
                 skinned.add(mesh_index)
-                world = np.eye(4)
-            name = mesh.get("name")
-            label = f"mesh {mesh_index}" + (f" ({name!r})" if name else "")
-            for p, prim in enumerate(self._field(mesh, "primitives", "list", label, [])):
-                where = f"{label} primitive {p}"
-                if not isinstance(prim, dict):
-                    raise MeshFormatError(f"{self.src}: {where} is not a JSON object")
-                mode = prim.get("mode", 4)
-                if not isinstance(mode, int) or mode not in _MODES:
-                    raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
-                if mode < 4:
-                    skipped[f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})"] = None
-                    continue
-                if (mesh_index, p) not in decoded:
-                    decoded[mesh_index, p] = self._primitive(prim, mode, key, where)
-                pos, tri, tex, attrs = decoded[mesh_index, p]
-                sets.update(a for a in attrs if a.startswith("TEXCOORD_"))
+                world = None
+            if mesh is not None:
+                prepared[mesh_index] = self._mesh_primitives(mesh, mesh_index, key, sets, skipped)
+            for where, pos, tri, tex, prim in prepared[mesh_index]:
                 n_tri += len(tri)
                 if tex is None:
                     n_without += len(tri)
                     if not self.geometry:
                         continue
-                with np.errstate(over="ignore", invalid="ignore"):
-                    pos = _transform(pos, world)
-                    mirrored = np.linalg.det(world[:3, :3]) < 0
-                if not np.isfinite(pos).all():
-                    raise InvalidMeshError(
-                        f"{self.src}: {where}: positions overflow under the node transform"
-                    )
-                if mirrored:
-                    tri = tri[:, [0, 2, 1]]
+                if world is not None:
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        pos = _transform(pos, world)
+                    if not np.isfinite(pos).all():
+                        raise InvalidMeshError(
+                            f"{self.src}: {where}: positions overflow under the node transform"
+                        )
+                    if _mirrors(world):
+                        tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
                 faces.append(tri + n_v if n_v else tri)
