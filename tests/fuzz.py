@@ -323,10 +323,10 @@ def gltf_chain(n):
     return _gltf_doc(1, nodes, [{"nodes": [0]}])
 
 
-def gltf_wide(n):
-    """One root with ``n`` children, each showing the mesh (moved apart)."""
+def gltf_wide(n, spread=True):
+    """One root with ``n`` children, each showing the mesh (moved apart, or coincident)."""
     nodes = [{"children": list(range(1, n + 1))}]
-    nodes += [{"mesh": 0, "translation": [i, 0, 0]} for i in range(n)]
+    nodes += [{"mesh": 0, "translation": [i, 0, 0]} if spread else {"mesh": 0} for i in range(n)]
     return _gltf_doc(1, nodes, [{"nodes": [0]}])
 
 

@@ -22,7 +22,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError, TooLargeError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
     MaterialRef, check_face_count, checked_size, fan_triangles, group_textures, read_bytes,
@@ -163,6 +163,8 @@ def _compiled(size):
     )
 
 
+#: what :func:`_fill_plain` returns first for a file with too many triangles
+_TOO_MANY = object()
 #: bytes per slice of the whole-file path (pages of a slice are dropped once it is read)
 _PLAIN_SLICE = 32 << 20
 
@@ -200,9 +202,12 @@ def _load_plain(src):
     try:
         if mm.find(b"\0") >= 0:
             return None  # binary data: the reader's NUL check words the error
-        return _parse_plain(mm, src, _objnb)
+        mesh = _parse_plain(mm, src, _objnb)
     finally:
         mm.close()
+    if isinstance(mesh, tuple):  # too many triangles (an error raised with the map open
+        check_face_count(src, mesh[1], "holds", mesh[2])  # would hold views of it)
+    return mesh
 
 
 def _release(mm, a, b):
@@ -224,7 +229,10 @@ def _fill_plain(mm, buf, slices, kernels, corners, src):
     n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
     if not n_f or not n_vt:
         return None  # the reader says which
-    check_face_count(src, n_c - 2 * n_f, "holds")  # before the arrays are allocated
+    try:  # before the arrays are allocated
+        check_face_count(src, n_c - 2 * n_f, "holds", n_v)
+    except TooLargeError:
+        return _TOO_MANY, n_c - 2 * n_f, n_v  # raised once the map is closed
     vertices = np.empty((n_v, 3))
     uv = np.empty((n_vt, 2))
     v_idx = np.empty(n_c, dtype=np.int64)
@@ -265,6 +273,8 @@ def _parse_plain(mm, src, kernels):
                 break
         if parsed is None or parsed == 2:
             return None
+        if parsed[0] is _TOO_MANY:
+            return parsed
         vertices, uv, v_idx, vt_idx, n_corners, special, hard, state, bounds, counts = parsed
         n_v, n_vt, n_f, n_c, _ = (int(x) for x in counts)
         triangles = n_corners is None
