@@ -10,8 +10,8 @@ and copies:
 - charts: every face edge is filed under the welded vertex of its first
   corner by a counting sort; a vertex's edges are compared pairwise when they
   are few and sorted when they are many (fans, coincident faces, non-manifold
-  edges), and faces sharing an edge are joined by a union-find (by rank, with
-  path halving); charts are numbered by their smallest face;
+  edges), and faces sharing an edge are joined by a union-find (the smaller
+  root wins, path halving); charts are numbered by their smallest face;
 - the rasterizer tests each pixel centre of a triangle's bounding box with
   the same edge functions (same float64 expressions) as the numpy one.
 """
@@ -130,26 +130,28 @@ def weld_rows(points, *, work=None):
 
 
 @njit(cache=True)
-def _find(parent, i, work):
-    """Root of ``i`` (path halving); ``work[0]`` counts the steps."""
-    while parent[i] != i:
-        work[0] += 1
-        parent[i] = parent[parent[i]]
-        i = parent[i]
-    return i
+def _find(parent, i):
+    """``(root of i, steps)``, with path halving (unsigned indices: no wraparound checks)."""
+    i = np.uint64(i)
+    steps = 0
+    while np.uint64(parent[i]) != i:
+        steps += 1
+        parent[i] = parent[np.uint64(parent[i])]
+        i = np.uint64(parent[i])
+    return i, steps
 
 
-@njit(cache=True)
-def _union(parent, rank, a, b, work):
-    """Join the sets of ``a`` and ``b``, by rank (the tree stays O(log n) deep)."""
-    ra, rb = _find(parent, a, work), _find(parent, b, work)
-    if ra == rb:
-        return
-    if rank[ra] < rank[rb]:
-        ra, rb = rb, ra
-    parent[rb] = ra
-    if rank[ra] == rank[rb]:
-        rank[ra] += 1
+@njit(cache=True, inline="always")
+def _union(parent, a, b):
+    """Join the sets of ``a`` and ``b`` under the smaller root (so a root is its set's
+    smallest face); returns the find steps.  Linking by index with path halving takes
+    ``O(m log n)`` steps at worst for ``m`` unions (Tarjan and van Leeuwen 1984), and
+    half the memory traffic of linking by rank."""
+    ra, sa = _find(parent, a)
+    rb, sb = _find(parent, b)
+    if ra != rb:
+        parent[max(ra, rb)] = np.int32(min(ra, rb))
+    return sa + sb
 
 
 @njit(cache=True)
@@ -165,47 +167,48 @@ def _corners(ids, index, out):
     return -1
 
 
-@njit(cache=True, inline="always")
-def _corner_less(cv, ub, uv_faces, f, ka, kb):
-    """Corner ``ka`` of face ``f`` before corner ``kb``: by (welded vertex, u bits, v bits)."""
-    va, vb = cv[3 * f + ka], cv[3 * f + kb]
-    if va != vb:
-        return va < vb
-    ga, gb = uv_faces[f, ka], uv_faces[f, kb]
+@njit(cache=True)
+def _uv_less(ub, uv_faces, f, ka, kb):
+    """The UV of corner ``ka`` of face ``f`` before that of corner ``kb`` (by bits): the
+    order of two corners on one welded vertex."""
+    ga, gb = np.uint64(uv_faces[f, ka]), np.uint64(uv_faces[f, kb])
     if ub[ga, 0] != ub[gb, 0]:
         return ub[ga, 0] < ub[gb, 0]
     return ub[ga, 1] < ub[gb, 1]
 
 
-@njit(cache=True, inline="always")
-def _edge_ends(cv, ub, uv_faces, r):
-    """``(face, first corner, second corner)`` of edge ``r`` (``3 face + k``: corners ``k``
-    and ``k + 1``), its corners in :func:`_corner_less` order."""
-    f = r // 3
-    k = r - 3 * f
-    k1 = k + 1 if k < 2 else 0
-    if _corner_less(cv, ub, uv_faces, f, k1, k):
-        return f, k1, k
-    return f, k, k1
-
-
 @njit(cache=True)
 def _edge_buckets(cv, ub, uv_faces, n_v):
-    """Every face edge grouped by the welded vertex of its first corner: (offsets, order),
-    a counting sort."""
-    n_e = cv.shape[0]
+    """Every face edge grouped by the welded vertex of its first corner (a counting sort):
+    ``(offsets, order)``.  Corners are ordered by (welded vertex, u bits, v bits); an edge
+    is ``8 face + 4 swapped + k``, corners ``k`` and ``k + 1`` of the face (``swapped``:
+    ``k + 1`` comes first), so the buckets are read back with shifts, not divisions.
+    (Unsigned indices here and below: numba then skips the negative-index wraparound.)"""
+    n_f = uv_faces.shape[0]
+    one, three = np.uint64(1), np.uint64(3)
     offsets = np.zeros(n_v + 1, dtype=np.int64)
-    for r in range(n_e):
-        f, a, _ = _edge_ends(cv, ub, uv_faces, r)
-        offsets[cv[3 * f + a] + 1] += 1
+    first = np.empty(3 * n_f, dtype=np.uint32)  # the welded vertex of each edge's first corner
+    code = np.empty(3 * n_f, dtype=np.int32)
+    for fi in range(n_f):
+        f = np.uint64(fi)
+        for ki in range(3):
+            k = np.uint64(ki)
+            k1 = k + one if ki < 2 else np.uint64(0)
+            e = three * f + k
+            va, vb = cv[e], cv[three * f + k1]
+            swapped = vb < va if va != vb else _uv_less(ub, uv_faces, f, k1, k)
+            v = np.uint64(vb if swapped else va)
+            first[e] = v
+            code[e] = 8 * fi + 4 * np.int64(swapped) + ki
+            offsets[v + one] += 1
     for v in range(n_v):
         offsets[v + 1] += offsets[v]
     fill = offsets[:-1].copy()
-    order = np.empty(n_e, dtype=np.int32)
-    for r in range(n_e):
-        f, a, _ = _edge_ends(cv, ub, uv_faces, r)
-        v = cv[3 * f + a]
-        order[fill[v]] = r
+    order = np.empty(3 * n_f, dtype=np.int32)
+    for ei in range(3 * n_f):
+        e = np.uint64(ei)
+        v = np.uint64(first[e])
+        order[np.uint64(fill[v])] = code[e]
         fill[v] += 1
     return offsets, order
 
@@ -218,7 +221,7 @@ _EDGE_FIELDS = 6
 
 
 @njit(cache=True)
-def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
+def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, work):
     """Union faces that share an edge: same two corners (welded vertex and UV, by value),
     same group.
 
@@ -234,36 +237,38 @@ def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
     for v in range(n_v):
         biggest = max(biggest, offsets[v + 1] - offsets[v])
     face = np.empty(biggest, dtype=np.int64)
-    rec = np.empty((biggest, _EDGE_FIELDS), dtype=np.int64)
-    steps = work[2:3]
+    rec = np.empty((biggest, _EDGE_FIELDS), dtype=np.uint64)
+    pairs = compared = steps = 0
     for v in range(n_v):
         lo, hi = offsets[v], offsets[v + 1]
         k = hi - lo
         if k < 2:
             continue
         for j in range(k):
-            f, a, b = _edge_ends(cv, ub, uv_faces, np.int64(order[lo + j]))
-            ga, gb = uv_faces[f, a], uv_faces[f, b]
+            code = np.uint64(order[np.uint64(lo + j)])
+            f = code >> np.uint64(3)
+            c = code & np.uint64(3)
+            c1 = c + np.uint64(1) if c < np.uint64(2) else np.uint64(0)
+            a, b = (c1, c) if code & np.uint64(4) else (c, c1)
+            ga, gb = np.uint64(uv_faces[f, a]), np.uint64(uv_faces[f, b])
             face[j] = f
-            rec[j, 0] = cv[3 * f + b]
-            rec[j, 1] = np.int64(ub[ga, 0])
-            rec[j, 2] = np.int64(ub[ga, 1])
-            rec[j, 3] = np.int64(ub[gb, 0])
-            rec[j, 4] = np.int64(ub[gb, 1])
+            rec[j, 0] = cv[np.uint64(3) * f + b]
+            rec[j, 1] = ub[ga, 0]
+            rec[j, 2] = ub[ga, 1]
+            rec[j, 3] = ub[gb, 0]
+            rec[j, 4] = ub[gb, 1]
             rec[j, 5] = group[f] if has_group else 0
         if k <= _SMALL_BUCKET:
             for j in range(1, k):
                 for m in range(j):
-                    work[0] += 1
-                    same = True
-                    for c in range(_EDGE_FIELDS):
-                        if rec[j, c] != rec[m, c]:
-                            same = False
-                            break
-                    if same:  # equal edges are one class: joining the first is enough
-                        if face[j] != face[m]:
-                            _union(parent, rank, face[j], face[m], steps)
-                        break
+                    pairs += 1
+                    if (rec[j, 0] != rec[m, 0] or rec[j, 1] != rec[m, 1]
+                            or rec[j, 2] != rec[m, 2] or rec[j, 3] != rec[m, 3]
+                            or rec[j, 4] != rec[m, 4] or rec[j, 5] != rec[m, 5]):  # fmt: skip
+                        continue
+                    if face[j] != face[m]:  # equal edges are one class: the first will do
+                        steps += _union(parent, face[j], face[m])
+                    break
             continue
         perm = np.arange(k)
         depth = 1
@@ -271,7 +276,7 @@ def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
             depth += 1
         for c in range(_EDGE_FIELDS - 1, -1, -1):  # stable passes, the first field last
             perm = perm[np.argsort(rec[:k, c][perm], kind="mergesort")]
-            work[1] += k * depth  # a merge sort's comparisons, at most
+            compared += k * depth  # a merge sort's comparisons, at most
         for j in range(1, k):
             p, q = perm[j], perm[j - 1]
             same = True
@@ -280,25 +285,29 @@ def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work):
                     same = False
                     break
             if same and face[p] != face[q]:
-                _union(parent, rank, face[p], face[q], steps)
+                steps += _union(parent, face[p], face[q])
+    work[0] += pairs
+    work[1] += compared
+    work[2] += steps
 
 
 @njit(cache=True)
 def _components(cv, ub, uv_faces, group, has_group, n_v, labels, work):
     n = labels.shape[0]
-    parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**31)
-    rank = np.zeros(n, dtype=np.uint8)
-    _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, rank, work)
-    # charts numbered by their smallest face (faces in order: a chart is met first there)
-    chart_of_root = np.full(n, -1, dtype=np.int32)
-    steps = work[2:3]
-    n_charts = 0
+    parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**28)
+    _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, work)
+    # charts numbered by their smallest face: a root is its chart's smallest face, so the
+    # faces, in order, meet each chart first at its root
+    n_charts = steps = 0
     for i in range(n):
-        r = _find(parent, np.int32(i), steps)
-        if chart_of_root[r] < 0:
-            chart_of_root[r] = n_charts
+        r, s = _find(parent, i)
+        steps += s
+        if r == np.uint64(i):
+            labels[i] = n_charts
             n_charts += 1
-        labels[i] = chart_of_root[r]
+        else:
+            labels[i] = labels[r]  # r < i
+    work[2] += steps
     return n_charts
 
 
@@ -350,8 +359,8 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
     group = np.ascontiguousarray(group, dtype=np.int64) if has_group else np.zeros(1, np.int64)
-    if max(n_v, 3 * len(faces)) >= 2**31:
-        raise ValueError("chart_components: at most 2**31 - 1 corners and vertices")
+    if max(n_v, 8 * len(faces)) >= 2**31:  # (an edge is 8 face + 4 swapped + k, in int32)
+        raise ValueError("chart_components: at most 2**28 - 1 faces and 2**31 - 1 vertices")
     if len(uv_faces) and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
         raise IndexError("uv_faces: an index is out of range")
     # UV bit patterns, -0.0 as 0.0 (adding 0.0 does that): equal bits, equal values
