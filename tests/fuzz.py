@@ -778,7 +778,17 @@ def main(argv=None):
             engine = "mutate"
     rng = random.Random(args.seed)
     # a few bytes of glTF can instantiate 10^9 triangles: the budget counts them, bounded
+    # (restored at the end: tests call main() in their own process)
+    own_limit = "SAMPEFF_MAX_FACES" not in os.environ
     os.environ.setdefault("SAMPEFF_MAX_FACES", str(FUZZ_MAX_FACES))
+    try:
+        return _run(args, seconds, engine, rng)
+    finally:
+        if own_limit:
+            os.environ.pop("SAMPEFF_MAX_FACES", None)
+
+
+def _run(args, seconds, engine, rng):
     budget = Budget(args.budget_base, args.budget_per_mb, args.budget_per_mface)
     crashes = args.crashes.resolve()
     crashes.mkdir(parents=True, exist_ok=True)

@@ -533,12 +533,33 @@ class _GltfReader:
         if not isinstance(prims, list) or not isinstance(accessors, list):
             return 0, 0
 
+        views = self.doc.get("bufferViews")
+
         def count(ref):
+            """An accessor's count, at most what its data can hold (a count its bufferView
+            cannot back fails later, with the accessor's own error)."""
             if not isinstance(ref, int) or isinstance(ref, bool) or not 0 <= ref < len(accessors):
                 return 0
             acc = accessors[ref]
             n = acc.get("count") if isinstance(acc, dict) else None
-            return n if isinstance(n, int) and not isinstance(n, bool) and n > 0 else 0
+            if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
+                return 0
+            code = _lookup(_COMPONENT, acc.get("componentType"))
+            width = _lookup(_N_COMPONENTS, acc.get("type"))
+            view = acc.get("bufferView")
+            if "bufferView" not in acc:
+                return min(n, _MAX_ZERO_ELEMENTS)
+            if code is None or width is None or not isinstance(view, int) or not (
+                isinstance(views, list) and 0 <= view < len(views) and isinstance(views[view], dict)
+            ):  # fmt: skip
+                return 0
+            length = views[view].get("byteLength")
+            if not isinstance(length, int):
+                return 0
+            stride = views[view].get("byteStride")
+            row = np.dtype(code).itemsize * width
+            step = stride if isinstance(stride, int) and stride >= row else row
+            return min(n, length // step + 1)
 
         triangles = vertices = 0
         for prim in prims:
