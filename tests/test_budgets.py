@@ -311,6 +311,8 @@ def test_many_textures_are_refused_past_sampeff_max_textures(tmp_path, monkeypat
         api.score_file(path)
     monkeypatch.setenv("SAMPEFF_MAX_TEXTURES", "300")
     report = api.score_file(path)
+    assert "materials 'm0', 'm1', 'm2', 'm3', 'm4' and 295 more not defined in any material " \
+        "library (no mtllib): texture size unknown" in report.notes  # one line, not 300 names
     # 300 domains share the coverage grid budget: 256² each, said once
     assert len(report.textures) == 300
     assert {t.coverage_grid for t in report.textures} == {256}

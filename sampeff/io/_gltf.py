@@ -71,11 +71,17 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
         sets that exist).
     InvalidMeshError
         Nothing triangular to read, or non-finite values.
+    TooLargeError
+        The scene instantiates more triangles than ``SAMPEFF_MAX_FACES``, or
+        more memory than the process can have: counted over every node
+        instance from the accessors' counts, before anything is decoded.
 
     Notes
     -----
     The scene is the default ``scene``, else scene 0, else every root node; a
-    file without nodes contributes each mesh once.  Skinned meshes keep their
+    file without nodes contributes each mesh once.  The hierarchy is walked
+    with a stack (any depth) and a node reached more than about 4 times per
+    node (a cycle, or shared children) is an error.  Skinned meshes keep their
     bind pose (the node transform is ignored, as the spec says).  A mirroring
     node transform (negative determinant) reverses the winding, so UV
     orientation relative to the surface is kept.  Modes 5 and 6 (strip, fan)

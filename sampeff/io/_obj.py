@@ -97,6 +97,9 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         An index out of range or zero, a NaN or Inf coordinate (file, line, face).
     MissingUVError
         No ``vt`` lines, or no face uses them.
+    TooLargeError
+        More triangles (after fan triangulation) than ``SAMPEFF_MAX_FACES``,
+        counted before they are allocated.
 
     Notes
     -----
@@ -850,9 +853,12 @@ class _ObjReader:
             where = (
                 "the material libraries" if self.mtllibs else "any material library (no mtllib)"
             )
+            names = ", ".join(map(repr, undefined[:5]))
+            if len(undefined) > 5:  # one short line, however many
+                names += f" and {len(undefined) - 5} more"
             notes.append(
-                f"material{'s' if len(undefined) > 1 else ''} "
-                f"{', '.join(map(repr, undefined))} not defined in {where}: texture size unknown"
+                f"material{'s' if len(undefined) > 1 else ''} {names} not defined in {where}: "
+                "texture size unknown"
             )
         textures, index, tex_notes = group_textures(refs, name_by_image=False)
         if used.size == 1:

@@ -86,6 +86,9 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         A face with fewer than 3 corners or an index out of range.
     MissingUVError
         No texture coordinates.
+    TooLargeError
+        More faces declared, or triangles after fan triangulation, than
+        ``SAMPEFF_MAX_FACES``.
 
     Notes
     -----
