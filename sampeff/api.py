@@ -245,9 +245,9 @@ _COVERAGE_PIXELS = 1 << 26
 #: texture domains past which every per-domain stage runs compiled
 _MANY_DOMAINS = 64
 #: most texture domains (textures, or UDIM tiles of them: each a row of the report) a mesh
-#: may have unless ``SAMPEFF_MAX_TEXTURES`` says otherwise; each costs about 0.3 ms and a
-#: kilobyte of JSON, so a file with a material per face (20 bytes each) is refused past it
-MAX_TEXTURES = 10_000
+#: may have unless ``SAMPEFF_MAX_TEXTURES`` says otherwise: each costs about 0.4 ms of CPU
+#: and a kilobyte and a half of JSON, where a material per face takes 27 bytes of OBJ
+MAX_TEXTURES = 4096
 
 
 def max_textures() -> int:

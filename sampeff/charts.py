@@ -43,6 +43,11 @@ DOMAINS = ("auto", "unit", "udim", "bbox")
 COMPILED_MIN = 50_000
 
 
+#: faces from which charts run in numpy whatever the backend: the compiled kernel codes an
+#: edge as ``8 face + 4 swapped + k`` in 32 bits
+_COMPILED_MAX = 1 << 28
+
+
 def _compiled(backend, n):
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
@@ -185,7 +190,7 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
             raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
         if group.min() == group.max():
             group = None  # one group: nothing to keep apart
-    if _compiled(backend, n_faces):
+    if _compiled(backend, n_faces) and n_faces < _COMPILED_MAX:
         from ._chartsnb import chart_components as components
 
         vid, n_v = weld_by_value(vertices, backend="compiled")

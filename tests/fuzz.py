@@ -693,6 +693,8 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
     argv = [
         sys.argv[0], str(corpus), f"-max_total_time={int(seconds) + 30}", f"-max_len={max_len}",
         "-rss_limit_mb=6144", "-timeout=120", f"-artifact_prefix={harness.crashes}/",
+        "-report_slow_units=600",  # wall time, and hostile inputs share a unit: the harness
+        # checks each input against its CPU-time budget instead
         f"-seed={rng.randrange(1, 1 << 31)}", "-print_final_stats=1",
     ]  # fmt: skip
     atexit.register(lambda: stats.write_text(json.dumps(harness.state())))

@@ -14,10 +14,10 @@ import resource
 import subprocess
 import sys
 
+import fuzz
 import numpy as np
 import pytest
 
-import fuzz
 from sampeff import api
 from sampeff._chartsnb import chart_components as compiled_components
 from sampeff._chartsnb import weld_rows
@@ -171,7 +171,8 @@ HOSTILE = [
     ("polygon.obj", lambda: fuzz.obj_polygon(100_000), EXIT_OK, {"n_faces": 99_998}),
     ("coincident.ply", lambda: fuzz.ply_coincident(100_000), EXIT_OK,
      {"n_faces": 100_000, "n_charts": 1}),
-    ("properties.ply", lambda: fuzz.ply_properties(200_000), EXIT_OK, {"n_faces": 1}),  # 10 s at 20k
+    # 17 s of CPU at 20k properties, over 60 s at 100k
+    ("properties.ply", lambda: fuzz.ply_properties(200_000), EXIT_OK, {"n_faces": 1}),
     ("binary-properties.ply", lambda: fuzz.ply_properties(200_000, "binary_little_endian"),
      EXIT_OK, {"n_faces": 1}),
     ("elements.ply", lambda: fuzz.ply_elements(100_000), EXIT_OK, {"n_faces": 1}),
@@ -202,7 +203,7 @@ def score_in_subprocess(paths, timeout, env=None):
     """``sampeff score --json`` on ``paths`` in a process limited to 4 GB of address space."""
     proc = subprocess.run(
         [sys.executable, "-m", "sampeff", "score", "--json", "-q", *map(str, paths)],
-        capture_output=True, text=True, timeout=timeout, preexec_fn=_limit_memory,
+        capture_output=True, text=True, timeout=timeout, preexec_fn=_limit_memory, check=False,
         env=dict(os.environ, **(env or {})),
     )  # fmt: skip
     return proc.returncode, json.loads(proc.stdout), proc.stderr
@@ -293,7 +294,8 @@ def test_sampeff_max_faces_must_be_a_number(tmp_path, monkeypatch):
 def test_the_memory_estimate_names_the_limit(monkeypatch):
     from sampeff.io import _common
 
-    monkeypatch.setattr(_common, "memory_limit", lambda: (1 << 30, "a cgroup memory limit of 1 GiB"))
+    limit = (1 << 30, "a cgroup memory limit of 1 GiB")
+    monkeypatch.setattr(_common, "memory_limit", lambda: limit)
     check_face_count("m.glb", 5_000_000, "instantiates", 1_000_000)  # 0.99 GB: fits
     with pytest.raises(TooLargeError, match=r"m\.glb: the file instantiates 6,000,000 triangles "
                        r"and 1,000,000 vertices: scoring them takes about 1\.1 GiB, more than "
@@ -363,7 +365,8 @@ def test_a_memory_error_while_scoring_is_bad_input(tmp_path, monkeypatch, capsys
     assert main(["score", "--json", str(path)]) == EXIT_INPUT
     captured = capsys.readouterr()
     (error,) = json.loads(captured.out)["errors"]
-    assert error["code"] == "out_of_memory" and "out of memory while scoring it" in error["message"]
+    assert error["code"] == "out_of_memory"
+    assert "out of memory while scoring it" in error["message"]
     assert captured.err.count("\n") == 1 and "internal error" not in captured.err
 
 
@@ -425,7 +428,7 @@ def test_a_real_memory_error_under_an_address_space_limit_is_bad_input(tmp_path)
     script = tmp_path / "limit.py"
     script.write_text(_SCORE_UNDER_A_LIMIT)
     proc = subprocess.run([sys.executable, str(script), str(path)], capture_output=True,
-                          text=True, timeout=300)  # fmt: skip
+                          text=True, timeout=300, check=False)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith(f"{path}: out of memory while scoring it; the file "
                                   f"instantiates {len(f):,} triangles")  # fmt: skip

@@ -391,8 +391,9 @@ def _run_script(tmp_path, text, *args, env=None, timeout=120):
     script.write_text(text)
     tests = str(Path(__file__).resolve().parent)
     environ = dict(os.environ, PYTHONPATH=tests, **(env or {}))
-    return subprocess.run([sys.executable, str(script), str(tmp_path), *args], env=environ,
-                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+    argv = [sys.executable, str(script), str(tmp_path), *args]
+    return subprocess.run(argv, env=environ, capture_output=True, text=True, timeout=timeout,
+                          check=False)  # fmt: skip
 
 
 @pytest.mark.parametrize("how, reason", [("exit", "exited with code 9"),
