@@ -423,24 +423,11 @@ def uv_coverage(corners, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS):
     >>> uv_coverage(np.concatenate([sq, sq]), 64).overlap
     1.0
     """
-    corners = np.asarray(corners, dtype=np.float64)
-    res = int(resolution)
-    while True:
-        p = corners * res
-        lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
-        hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
-        span = np.maximum(hi - lo + 1, 0)
-        # in float: a triangle over 10^9 tiles has more tests than int64 holds
-        total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
-        count = span[:, 0] * span[:, 1] if total <= max_candidates else None
-        # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
-        if total <= max_candidates and (
-            total <= _TESTS_PER_PIXEL * res * res + 16 * len(p) or res <= 16
-        ):
-            break
-        if res <= 16:  # wrapping over ~10^5 tiles or more: overlaps not measured
-            return Coverage(math.nan, math.nan, math.nan, resolution=0)
-        res //= 2
+    grid = _numpy_grid(corners, resolution, max_candidates)
+    if grid is None:  # wrapping over ~10^5 tiles or more: overlaps not measured
+        return Coverage(math.nan, math.nan, math.nan, resolution=0)
+    res, p, lo, span, _ = grid
+    count = span[:, 0] * span[:, 1]
     hits = np.zeros(res * res, dtype=np.int64)
     # CCW orientation for the edge functions
     area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
@@ -471,26 +458,57 @@ def uv_coverage(corners, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS):
     return _coverage(hits, res)
 
 
+def _numpy_grid(corners, resolution, max_candidates):
+    """The grid :func:`uv_coverage` rasterizes on: ``(res, corners in pixels, first pixel,
+    pixel span, total tests)`` of each face, or None when even 16×16 needs more than
+    ``max_candidates`` tests."""
+    corners = np.asarray(corners, dtype=np.float64)
+    res = int(resolution)
+    while True:
+        p = corners * res
+        lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
+        hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
+        span = np.maximum(hi - lo + 1, 0)
+        # in float: a triangle over 10^9 tiles has more tests than int64 holds
+        total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
+        # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
+        if total <= max_candidates and (
+            total <= _TESTS_PER_PIXEL * res * res + 16 * len(p) or res <= 16
+        ):
+            return res, p, lo, span, total
+        if res <= 16:
+            return None
+        res //= 2
+
+
 #: triangles with at least this many candidate pixel tests are rasterized one by one
 _BIG_FACE = 4096
 
 
 def _face_hits(pt, lo, span, res):
-    """Pixel-centre hits of one CCW triangle ``pt`` (pixel units) over its bounding block."""
-    xs = lo[0] + np.arange(span[0])
-    ys = lo[1] + np.arange(span[1])
-    cx, cy = (xs + 0.5)[None, :], (ys + 0.5)[:, None]
-    inside = np.ones((len(ys), len(xs)), dtype=bool)
-    for k in range(3):
-        a, b = pt[k], pt[(k + 1) % 3]
-        dx, dy = b[0] - a[0], b[1] - a[1]
-        e = dx * (cy - a[1]) - dy * (cx - a[0])
-        if (dy < 0) or (dy == 0 and dx < 0):  # top-left edge: centres on it are inside
-            inside &= e >= 0
-        else:
-            inside &= e > 0
-    lin = ((ys % res)[:, None] * res + (xs % res)[None, :])[inside]
-    return np.bincount(lin, minlength=res * res)
+    """Pixel-centre hits of one CCW triangle ``pt`` (pixel units) over its bounding block,
+    in blocks of at most ``_RASTER_CHUNK`` pixels (a triangle over many tiles, alone, has up
+    to ``MAX_COVERAGE_TESTS`` of them: gigabytes at once)."""
+    hits = np.zeros(res * res, dtype=np.int64)
+    width = min(int(span[0]), _RASTER_CHUNK)
+    rows = max(1, _RASTER_CHUNK // width)
+    for x0 in range(0, int(span[0]), width):
+        xs = lo[0] + np.arange(x0, min(x0 + width, int(span[0])))
+        for y0 in range(0, int(span[1]), rows):
+            ys = lo[1] + np.arange(y0, min(y0 + rows, int(span[1])))
+            cx, cy = (xs + 0.5)[None, :], (ys + 0.5)[:, None]
+            inside = np.ones((len(ys), len(xs)), dtype=bool)
+            for k in range(3):
+                a, b = pt[k], pt[(k + 1) % 3]
+                dx, dy = b[0] - a[0], b[1] - a[1]
+                e = dx * (cy - a[1]) - dy * (cx - a[0])
+                if (dy < 0) or (dy == 0 and dx < 0):  # top-left edge: centres on it are inside
+                    inside &= e >= 0
+                else:
+                    inside &= e > 0
+            lin = ((ys % res)[:, None] * res + (xs % res)[None, :])[inside]
+            hits += np.bincount(lin, minlength=res * res)
+    return hits
 
 
 def _coverage(hits, res):
@@ -592,7 +610,14 @@ def domain_coverage(
         # few faces but many pixel tests (UVs wrapping over many tiles): compiled, where the
         # grid stays as asked instead of coarsening to bound numpy's time -- when that grid
         # fits the test budget (beyond it, uv_coverage's coarsening and giving up apply)
-        if backend == "numpy" or not (_NUMPY_MAX_TESTS < tests <= max_candidates):
+        heavy = _NUMPY_MAX_TESTS < tests <= max_candidates
+        if backend != "numpy" and tests > max_candidates:
+            # uv_coverage's coarser grid, rasterized compiled when it still needs many tests
+            # (up to max_candidates: seconds in numpy); the same pixels either way
+            grid = _numpy_grid(corners, resolution, max_candidates)
+            if grid is not None and grid[4] > _NUMPY_MAX_TESTS:
+                resolution, heavy = grid[0], True
+        if backend == "numpy" or not heavy:
             return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
     from ._chartsnb import coverage_hits
 

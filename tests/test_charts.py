@@ -264,6 +264,21 @@ def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
     assert by_face.covered == 1.0 and by_face.overlap == 0.0 and by_face.multiplicity == 1.0
 
 
+def test_a_big_triangle_is_rasterized_in_bounded_blocks(monkeypatch):
+    """One triangle's pixel block was one array: a triangle over many tiles took gigabytes.
+    In blocks of any size it counts the same pixels."""
+    import sampeff.charts as charts
+
+    corners = np.array([[[0.1, 0.2], [7.3, 0.9], [0.4, 5.6]], [[0.0, 0.0], [0.5, 0.0], [0, 0.5]]])
+    whole = uv_coverage(corners, 64)
+    for chunk in (1000, 37, 1):  # blocks of rows, of part of a row, of one pixel
+        monkeypatch.setattr(charts, "_RASTER_CHUNK", chunk)
+        assert uv_coverage(corners, 64) == whole
+    # every pixel covered, each as often as the triangles' UV area in tiles: 19.335 + 0.125
+    assert whole.resolution == 64 and whole.covered == 1.0
+    assert whole.multiplicity == pytest.approx((7.2 * 5.4 - 0.7 * 0.3) / 2 + 0.125, rel=2e-3)
+
+
 def test_few_faces_wrapping_over_many_tiles_keep_the_asked_grid():
     """200 faces whose UVs wrap over 100 tiles: 5e7 pixel tests, too many for numpy's grid
     (it would coarsen), so they are rasterized compiled on the grid asked for, and the

@@ -35,6 +35,8 @@ FOUND = {
     "obj-wrapping-uv-raster.obj": (None, ""),  # 300 MB per rasterized triangle, 25 s
     "glb-unhashable-children.glb": (MeshFormatError, r"node 0: children must be node indices, "
                                     r"got \[0, 1\]"),  # TypeError: unhashable type: 'list'
+    # one face over 280,000 tiles: its 7e7 pixel tests in one block, 1.5 GB and 3 s of numpy
+    "glb-one-face-over-280k-tiles.glb": (None, ""),
 
 }  # fmt: skip
 
