@@ -17,13 +17,14 @@ configuration turns into an error, and a MemoryError) is a finding: the input
 and its traceback are saved under ``--crashes`` (default ``fuzz-crashes/``),
 one file per distinct place in the code, and the run goes on.
 
-The budget: an input of ``n`` bytes that instantiates ``t`` triangles must
-answer within ``3 s + 10 s/MB · n + 2 s per million triangles`` of CPU time,
-and raise the peak memory by at most ``1 GB + 400 B · (n + t)``, under an
-address-space limit of 4 GB (``--memory-gb``, as ``ulimit -v``); the fuzzer
-sets ``SAMPEFF_MAX_FACES`` to 10^6, so ``t`` is bounded too (the loaders
-refuse more before allocating).  An input over its budget is a finding
-(``slow:`` or ``memory:``).  These constants are 20-50 times what sampeff needs;
+The budget: an input of ``n`` bytes that instantiates ``t`` triangles in ``d``
+texture domains must answer within ``3 s + 10 s/MB · n + 2 s per million
+triangles + 2 s per thousand domains`` of CPU time, and raise the peak memory
+by at most ``1 GB + 400 B · (n + t)``, under an address-space limit of 4 GB
+(``--memory-gb``, as ``ulimit -v``); the fuzzer sets ``SAMPEFF_MAX_FACES`` to
+10^6, so ``t`` is bounded too (the loaders refuse more before allocating), as
+``SAMPEFF_MAX_TEXTURES`` bounds ``d``.  An input over its budget is a finding
+(``slow:`` or ``memory:``).  These constants are 5-50 times what sampeff needs;
 a quadratic stage passes them at a few hundred kilobytes.  A share of the
 inputs (``--hostile``, 2 %) comes from generators of small files with costly
 content (:data:`HOSTILE`: coincident faces, fans, faces on one edge, duplicate
@@ -497,8 +498,9 @@ class Budget:
     """What one input may cost: linear in its bytes and in the triangles it instantiates
     (which ``SAMPEFF_MAX_FACES`` bounds; the fuzzer sets it to :data:`FUZZ_MAX_FACES`).
 
-    ``seconds = base + per_mb * MB + per_mface * million triangles`` of CPU time (not
-    wall time: a loaded machine does not make an input slow), and ``per_mb_memory``
+    ``seconds = base + per_mb * MB + per_mface * million triangles + per_ktexture *
+    thousand texture domains`` of CPU time (not wall time: a loaded machine does not make
+    an input slow; ``SAMPEFF_MAX_TEXTURES`` bounds the domains), and ``per_mb_memory``
     MB of peak memory per MB of input and per million triangles, beyond a constant
     allowance of ``Harness.memory_step``.  The defaults are 20-50 times what sampeff
     needs; a super-linear stage passes them at a few hundred kilobytes.
@@ -507,10 +509,12 @@ class Budget:
     base: float = 3.0
     per_mb: float = 10.0
     per_mface: float = 2.0
+    per_ktexture: float = 2.0
     per_mb_memory: float = 400.0
 
-    def seconds(self, n_bytes: int, n_faces: int) -> float:
-        return self.base + self.per_mb * n_bytes / 1e6 + self.per_mface * n_faces / 1e6
+    def seconds(self, n_bytes: int, n_faces: int, n_textures: int = 0) -> float:
+        return (self.base + self.per_mb * n_bytes / 1e6 + self.per_mface * n_faces / 1e6
+                + self.per_ktexture * n_textures / 1e3)  # fmt: skip
 
     def megabytes(self, n_bytes: int, n_faces: int) -> float:
         return self.per_mb_memory * (n_bytes + n_faces) / 1e6
@@ -556,7 +560,7 @@ class Harness:
     def _run(self, data: bytes):
         self.path.write_bytes(data)
         t0 = time.process_time()  # CPU time: other processes on the machine do not count
-        n_faces = 0
+        n_faces = n_textures = 0
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error")
@@ -565,6 +569,7 @@ class Harness:
                 n_faces = mesh.n_faces
                 # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
                 report = self.api.score_mesh(mesh, **self.score_options)
+                n_textures = len(report.textures)
                 json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
             self.loaded += 1
         except self.allowed as err:
@@ -575,11 +580,11 @@ class Harness:
             self._record(data, _signature(err), traceback.format_exc())
         took = time.process_time() - t0
         size = len(data) + (self.mesh_path.stat().st_size if self.fmt == "mtl" else 0)
-        limit = self.budget.seconds(size, n_faces)
+        limit = self.budget.seconds(size, n_faces, n_textures)
         if took > limit:
-            self._record(data, f"slow:{len(data) // 1024}k",
-                         f"took {took:.1f} s of CPU, over its budget of {limit:.1f} s "
-                         f"({size} bytes, {n_faces} triangles)")  # fmt: skip
+            why = (f"took {took:.1f} s of CPU, over its budget of {limit:.1f} s ({size} bytes, "
+                   f"{n_faces} triangles, {n_textures} textures)")  # fmt: skip
+            self._record(data, f"slow:{len(data) // 1024}k", why)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
         grew = peak - self.peak
         if grew > self.memory_step + self.budget.megabytes(size, n_faces):
@@ -727,6 +732,7 @@ def run_segments(args, seconds, crashes):
                    "--seconds", str(min(args.segment, left)), "--crashes", str(crashes),
                    "--budget-base", str(args.budget_base), "--budget-per-mb",
                    str(args.budget_per_mb), "--budget-per-mface", str(args.budget_per_mface),
+                   "--budget-per-ktexture", str(args.budget_per_ktexture),
                    "--hostile", str(args.hostile), "--hostile-max", str(args.hostile_max),
                    "--memory-gb", str(args.memory_gb),
                    "--corpus", str(corpus), "--stats", str(stats),
@@ -759,6 +765,8 @@ def main(argv=None):
                    help="CPU seconds more per MB of input")
     p.add_argument("--budget-per-mface", type=float, default=BUDGET.per_mface,
                    help="CPU seconds more per million triangles the input instantiates")
+    p.add_argument("--budget-per-ktexture", type=float, default=BUDGET.per_ktexture,
+                   help="CPU seconds more per thousand texture domains scored")
     p.add_argument("--hostile", type=float, default=0.02,
                    help="share of inputs drawn from the hostile generators (HOSTILE)")
     p.add_argument("--hostile-max", type=int, default=100_000,
@@ -791,7 +799,8 @@ def main(argv=None):
 
 
 def _run(args, seconds, engine, rng):
-    budget = Budget(args.budget_base, args.budget_per_mb, args.budget_per_mface)
+    budget = Budget(args.budget_base, args.budget_per_mb, args.budget_per_mface,
+                    args.budget_per_ktexture)  # fmt: skip
     crashes = args.crashes.resolve()
     crashes.mkdir(parents=True, exist_ok=True)
     if engine == "atheris" and args.corpus is None:
