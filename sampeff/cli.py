@@ -53,6 +53,8 @@ EXIT_CODES_NO_GATE_HELP = "\n".join(
 
 #: subcommand name -> (module, attribute), imported on first use
 _LAZY_COMMANDS = {
+    "batch": ("sampeff.batch.command", "batch_command"),
+    "db": ("sampeff.batch.command", "db_group"),
     "score": ("sampeff.cli", "score_command"),
     "sphere": ("sphere.cli", "sphere_command"),
 }

@@ -7,15 +7,16 @@ whatever the loader did (triangulation, v flip, skipped primitives, faces
 without UVs left out).  Writers and :func:`write_atomic` never leave a partial
 file behind.
 
-=====================  ===========================================================
-:func:`load_mesh`      dispatch on the suffix (``SUPPORTED_SUFFIXES``)
-:func:`load_obj`       Wavefront OBJ + MTL (vectorized parser)
-:func:`load_gltf`      glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
-:func:`load_ply`       PLY ascii / binary, per-vertex or per-face UVs
-:func:`save_mesh`      ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
-:func:`save_layout`    an unwrapped mesh with its atlas size (GLB: embedded image)
-:func:`write_atomic`   any output file (reports, images, exports), atomically
-=====================  ===========================================================
+=========================  ===========================================================
+:func:`load_mesh`          dispatch on the suffix (``SUPPORTED_SUFFIXES``)
+:func:`load_obj`           Wavefront OBJ + MTL (vectorized parser)
+:func:`load_gltf`          glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
+:func:`load_ply`           PLY ascii / binary, per-vertex or per-face UVs
+:func:`save_mesh`          ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
+:func:`save_layout`        an unwrapped mesh with its atlas size (GLB: embedded image)
+:func:`write_atomic`       any output file (reports, images, exports), atomically
+:func:`find_mesh_files`    the mesh files that files, folders and glob patterns name
+=========================  ===========================================================
 """
 
 from __future__ import annotations
@@ -28,14 +29,18 @@ import numpy as np
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
 from ._common import blank_png, check_face_colors, write_atomic, write_staged
+from ._discover import FoundFiles, MeshFile, find_mesh_files
 from ._gltf import load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, save_obj
 from ._ply import load_ply, load_ply_geometry, save_ply
 
 __all__ = [
+    "FoundFiles",
+    "MeshFile",
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
     "atlas_image_paths",
+    "find_mesh_files",
     "load_gltf",
     "load_mesh",
     "load_geometry",

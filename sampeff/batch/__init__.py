@@ -1,0 +1,49 @@
+"""Scoring a library: many mesh files into a results database, incrementally, in parallel.
+
+>>> import sampeff.batch                                              # doctest: +SKIP
+>>> summary = sampeff.batch.run(["assets/"], db="results.sqlite", jobs=2)  # doctest: +SKIP
+>>> summary.n_scored, summary.n_skipped, summary.statuses            # doctest: +SKIP
+(480, 20, {'ok': 497, 'error': 3})
+
+=======================  ===========================================================
+:func:`run`              score files, folders and globs into a database (skips the
+                         unchanged; a local pool of workers, or a Dask cluster)
+:func:`summary`          counts by status, worst files, distributions of a database
+:func:`export`           the results as CSV, JSON lines or Parquet bytes
+:func:`diff`             the files that got worse between two databases
+:func:`page`             the self-contained HTML page of a database
+=======================  ===========================================================
+
+The database is plain SQLite: ``pandas.read_sql("SELECT * FROM results", con)``
+or DuckDB read it without sampeff.  The layout is described in :mod:`._db`
+and in the README ("Scoring a library").  Use ``run`` under an
+``if __name__ == "__main__":`` guard in scripts that Dask may re-import.
+"""
+
+from ._db import DB_SCHEMA_VERSION, STATUSES, DatabaseBusyError, DatabaseError
+from ._diff import Diff, diff
+from ._export import EXPORT_FORMATS, export
+from ._page import page
+from ._run import DEFAULT_TIMEOUT, Summary, run
+from ._summary import LibrarySummary, summary
+from ._task import HOOK_VARIABLE, SCORE_OPTIONS, options_hash
+
+__all__ = [
+    "DB_SCHEMA_VERSION",
+    "DEFAULT_TIMEOUT",
+    "EXPORT_FORMATS",
+    "HOOK_VARIABLE",
+    "SCORE_OPTIONS",
+    "STATUSES",
+    "DatabaseBusyError",
+    "DatabaseError",
+    "Diff",
+    "LibrarySummary",
+    "Summary",
+    "diff",
+    "export",
+    "options_hash",
+    "page",
+    "run",
+    "summary",
+]

@@ -1,0 +1,328 @@
+"""A batch: find the files, skip the unchanged, score the rest in workers, write each result.
+
+The coordinating process (this one) is the database's only writer.  It walks
+the files in order; a file whose row matches (same content hash, same
+referenced files, same options, same sampeff version) is skipped, every other
+one is handed to the next idle worker, of the local pool or of a Dask cluster,
+and its result is committed the moment it comes back.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import InvalidOptionError
+from ._db import STATUSES, ResultsWriter
+from ._files import (
+    Reference,
+    _referenced_files,
+    file_sha256,
+    recheck_references,
+    references_digest,
+)
+from ._task import checked_options, options_hash
+
+__all__ = ["DEFAULT_TIMEOUT", "Summary", "default_jobs", "run"]
+
+#: seconds one file may take in its worker before the worker is killed
+DEFAULT_TIMEOUT = 600.0
+
+
+def default_jobs() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What a batch did.
+
+    Attributes
+    ----------
+    db : str
+        The results database.
+    run_id : int
+        This batch's row in the ``runs`` table.
+    n_files, n_scored, n_skipped : int
+        Files of the batch; scored now; skipped (unchanged since their row).
+    statuses : dict of str to int
+        Status of every file of the batch (scored now, or as its row says).
+    failures : list of dict
+        ``{path, status, code, message, earlier}`` of the files whose status is not
+        ``ok``; ``earlier``: recorded by an earlier batch, unchanged since.
+    skipped_paths : list of (str, str)
+        Entries left out while searching folders (symlinks out of them, loops).
+    result_ids : list of int
+        Rows of the batch's files in ``results``.
+    """
+
+    db: str
+    run_id: int
+    n_files: int
+    n_scored: int
+    n_skipped: int
+    statuses: dict[str, int]
+    failures: list[dict[str, Any]]
+    skipped_paths: list[tuple[str, str]]
+    result_ids: list[int]
+    seconds: float
+    scheduler: str
+    jobs: int
+    options: dict[str, Any]
+    options_hash: str
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(n for s, n in self.statuses.items() if s != "ok")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "db": self.db, "run_id": self.run_id, "n_files": self.n_files,
+            "n_scored": self.n_scored, "n_skipped": self.n_skipped,
+            "n_failed": self.n_failed, "statuses": dict(self.statuses),
+            "seconds": self.seconds, "files_per_second": (
+                self.n_scored / self.seconds if self.seconds > 0 else None),
+            "scheduler": self.scheduler, "jobs": self.jobs, "options": dict(self.options),
+            "options_hash": self.options_hash, "failures": [dict(f) for f in self.failures],
+            "skipped_paths": [{"path": p, "reason": r} for p, r in self.skipped_paths],
+        }  # fmt: skip
+
+
+def _checked_limits(jobs, timeout, max_memory):
+    if jobs is None:
+        jobs = default_jobs()
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= 1024:
+        raise InvalidOptionError(f"jobs: expected an integer from 1 to 1024, got {jobs!r}")
+    if timeout is None:
+        timeout = 0.0
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not (
+        math.isfinite(timeout) and timeout >= 0
+    ):
+        raise InvalidOptionError(f"timeout: expected seconds >= 0 (0: no limit), got {timeout!r}")
+    if max_memory is not None and (
+        isinstance(max_memory, bool) or not isinstance(max_memory, int) or max_memory <= 0
+    ):
+        raise InvalidOptionError(f"max_memory: expected a positive number of bytes, got "
+                                 f"{max_memory!r}")  # fmt: skip
+    return jobs, float(timeout), max_memory
+
+
+def _identity(path, root) -> dict:
+    """Size, mtime, hash and references of a file whose worker reported nothing (it crashed
+    or timed out), so that a rerun can tell whether it changed."""
+    try:
+        st = os.stat(path)
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError:
+        return {}
+    import hashlib
+
+    refs = _referenced_files(path, data, root)
+    return {"size": len(data), "mtime": st.st_mtime, "sha256": hashlib.sha256(data).hexdigest(),
+            "refs": [tuple(r) for r in refs], "refs_sha256": references_digest(refs)}  # fmt: skip
+
+
+def _unchanged(path, root, row, refs) -> bool:
+    """True when the file and its references are what ``row`` was scored from."""
+    if row["sha256"] is None or row["refs_sha256"] is None:
+        return False
+    try:
+        sha, _ = file_sha256(path)
+    except OSError:
+        return False
+    if sha != row["sha256"]:
+        return False
+    now = recheck_references([Reference(*r) for r in refs], root)
+    return references_digest(now) == row["refs_sha256"]
+
+
+def run(
+    paths,
+    *,
+    db,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    root=None,
+    force: bool = False,
+    retry_failed: bool = False,
+    timeout: float = DEFAULT_TIMEOUT,
+    max_memory: int | None = None,
+    glob: str | None = None,
+    wait: float = 0.0,
+    progress: Callable[[int, int], None] | None = None,
+    **score_options,
+) -> Summary:
+    """Score many mesh files into a results database, skipping those already scored.
+
+    Parameters
+    ----------
+    paths : iterable of str or os.PathLike
+        Files, folders (searched recursively) and glob patterns
+        (:func:`sampeff.io.find_mesh_files`).
+    db : str or os.PathLike
+        The SQLite results database, created when missing.
+    jobs : int, optional
+        Worker processes (default: the cores); with ``scheduler="dask"``, the
+        local cluster's workers.
+    scheduler : str, optional
+        ``None``: a pool of worker processes on this machine.  ``"dask"``: a Dask
+        ``LocalCluster`` on 127.0.0.1.  An address (``"tcp://host:8786"``): an existing
+        Dask cluster, whose workers must be able to read the same paths.
+    root : str or os.PathLike, optional
+        Asset root of every file: references outside it are never read.  Default:
+        the folder each file was found under (or its own folder).
+    force : bool
+        Score every file, even those unchanged since their row.
+    retry_failed : bool
+        Score again the unchanged files whose row is not ``ok``.
+    timeout : float
+        Seconds a file may take in its worker before the worker is killed (0: no limit).
+    max_memory : int, optional
+        Bytes of memory a file may take in its worker (its address space on top of
+        what the worker holds already).
+    glob : str, optional
+        Pattern the files found in folders must match (see ``find_mesh_files``).
+    wait : float
+        Seconds to wait for another batch writing ``db`` (0: refuse at once).
+    progress : callable(done, total), optional
+        Called after each file (skipped or scored).
+    **score_options
+        ``texture_size``, ``uv_set``, ``domain``, ``lattice``, ``strict``: as for
+        :func:`sampeff.score`; they make the rows' ``options_hash``.
+
+    Returns
+    -------
+    Summary
+
+    Raises
+    ------
+    InvalidOptionError
+        Unknown or bad options (before anything is read).
+    DatabaseBusyError
+        Another batch is writing ``db``.
+    DatabaseError
+        ``db`` is not a sampeff results database.
+    KeyboardInterrupt
+        Ctrl-C: the results committed so far stay; the run is marked interrupted.
+    """
+    from ..io import find_mesh_files
+
+    options = checked_options(score_options)
+    ohash = options_hash(options)
+    options_json = json.dumps(options, sort_keys=True)
+    jobs, timeout, max_memory = _checked_limits(jobs, timeout, max_memory)
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise InvalidOptionError(f"scheduler: expected 'dask' or an address, got {scheduler!r}")
+    if scheduler is not None:
+        from ._dask import check_available
+
+        check_available()
+    t0 = time.perf_counter()
+    found = find_mesh_files(paths, glob=glob)
+    fixed_root = None if root is None else os.path.abspath(os.fspath(root))
+    files = []
+    for f in found.files:
+        path = os.path.abspath(f.path)
+        file_root = fixed_root or os.path.abspath(f.folder)
+        files.append((path, file_root, os.path.relpath(path, file_root)))
+    where = {path: (file_root, rel) for path, file_root, rel in files}
+    total = len(files)
+    statuses: Counter = Counter()
+    failures, result_ids = [], []
+    counts = {"done": 0, "scored": 0, "skipped": 0}
+
+    def tick():
+        counts["done"] += 1
+        if progress is not None:
+            progress(counts["done"], total)
+
+    with ResultsWriter(db, wait=wait) as writer:
+        run_id = writer.begin_run(
+            options_hash=ohash, options=options, scheduler=scheduler or "local",
+            jobs=jobs, n_files=total,
+        )  # fmt: skip
+
+        def tasks():
+            for path, file_root, _ in files:
+                known = None if force else writer.existing(path, ohash)
+                if known is not None:
+                    row, refs = known
+                    from .. import __version__
+                    from ..report import SCHEMA_VERSION
+
+                    same = (row["sampeff_version"] == __version__
+                            and row["schema_version"] == SCHEMA_VERSION
+                            and not (retry_failed and row["status"] != "ok")
+                            and _unchanged(path, file_root, row, refs))  # fmt: skip
+                    if same:
+                        counts["skipped"] += 1
+                        statuses[row["status"]] += 1
+                        result_ids.append(row["result_id"])
+                        if row["status"] != "ok":
+                            failures.append(_earlier_failure(writer, row["result_id"]))
+                        tick()
+                        continue
+                yield {"path": path, "root": file_root, "options": options}
+
+        if scheduler is None:
+            from ._pool import Pool
+
+            results = Pool(jobs, timeout=timeout, max_memory=max_memory).results(tasks())
+        else:
+            from ._dask import dask_results
+
+            results = dask_results(tasks(), scheduler, jobs=jobs, timeout=timeout,
+                                   max_memory=max_memory)  # fmt: skip
+        status = "interrupted"
+        try:
+            for result in results:
+                path = result["path"]
+                file_root, rel = where[path]
+                if "sha256" not in result:
+                    result.update(_identity(path, file_root))
+                rid = writer.write(result, run_id=run_id, options_hash=ohash,
+                                   options_json=options_json, relpath=rel, root=file_root)  # fmt: skip
+                result_ids.append(rid)
+                statuses[result["status"]] += 1
+                counts["scored"] += 1
+                if result["status"] != "ok":
+                    failures.append({
+                        "path": path, "status": result["status"], "code": result["error_code"],
+                        "message": result["message"], "earlier": False,
+                    })  # fmt: skip
+                tick()
+            status = "done"
+        finally:
+            results.close()
+            n_failed = sum(1 for f in failures if not f["earlier"])
+            writer.finish_run(run_id, status=status, n_scored=counts["scored"],
+                              n_skipped=counts["skipped"], n_failed=n_failed,
+                              seconds=time.perf_counter() - t0)  # fmt: skip
+    return Summary(
+        db=os.fspath(db), run_id=run_id, n_files=total, n_scored=counts["scored"],
+        n_skipped=counts["skipped"],
+        statuses={s: statuses[s] for s in STATUSES if statuses[s]},
+        failures=failures, skipped_paths=list(found.skipped), result_ids=result_ids,
+        seconds=time.perf_counter() - t0, scheduler=scheduler or "local", jobs=jobs,
+        options=options, options_hash=ohash,
+    )  # fmt: skip
+
+
+def _earlier_failure(writer, result_id) -> dict:
+    path, status, code, message = writer.con.execute(
+        "SELECT path, status, error_code, message FROM results WHERE result_id = ?",
+        (result_id,),
+    ).fetchone()
+    return {"path": path, "status": status, "code": code, "message": message, "earlier": True}
