@@ -34,11 +34,11 @@ def _arrow_type(sql_type, pa):
 
 def _query(table, columns, options_hash):
     names = ", ".join(f'"{c}"' for c in columns)
-    if options_hash is None or table == "runs":
-        return f'SELECT {names} FROM "{table}" ORDER BY rowid', ()
     if table == "results":
         where, params = rows_filter(options_hash)
-        return f"SELECT {names} FROM results{where} ORDER BY path", params
+        return f"SELECT {names} FROM results{where} ORDER BY path, options_hash", params
+    if options_hash is None or table == "runs":
+        return f'SELECT {names} FROM "{table}" ORDER BY rowid', ()
     names = ", ".join(f't."{c}"' for c in columns)
     sql = (f'SELECT {names} FROM "{table}" t JOIN results r USING (result_id) '
            "WHERE r.options_hash = ? ORDER BY t.rowid")  # fmt: skip

@@ -21,7 +21,7 @@ __all__ = ["PAGE_COLUMNS", "page"]
 PAGE_COLUMNS = ("efficiency_inf", "efficiency_2", "M_p99", "density_p01", "min_isotropy",
                 "utilization", "n_faces", "n_charts", "n_foldovers")  # fmt: skip
 #: side of each worst file's UV picture, pixels
-_PICTURE_SIDE = 360
+_PICTURE_SIDE = 400
 
 _STYLE = """
 body { font: 14px/1.4 system-ui, sans-serif; margin: 1.2em auto; max-width: 1400px;
@@ -45,7 +45,7 @@ th, td { padding: 2px 8px; border-bottom: 1px solid #e4e4e4; text-align: right;
 th { background: #f0f0f0; position: sticky; top: 0; cursor: pointer; user-select: none; }
 td.name, th.name { text-align: left; } tr.failed td { color: #a00000; }
 .worst { display: flex; flex-wrap: wrap; gap: 1em; }
-.worst figure { margin: 0; width: 360px; } .worst img { width: 100%; height: auto; }
+.worst figure { margin: 0; width: 400px; } .worst img { width: 100%; height: auto; }
 .worst figcaption { font-size: 0.85em; color: #444; overflow-wrap: anywhere; }
 """
 
@@ -214,13 +214,13 @@ def _picture(path, options, root):
         mesh, report = load_and_score(path, uv_set=options.get("uv_set", 0), per_face=True,
                                       **opts)  # fmt: skip
         fig = show_figure(mesh, report, metric="gamma", view="uv", histogram=False,
-                          size=(_PICTURE_SIDE, _PICTURE_SIDE))  # fmt: skip
+                          size=(_PICTURE_SIDE, _PICTURE_SIDE), dpi=64)  # fmt: skip
         return png_bytes(fig), None
     except Exception as err:  # noqa: BLE001 - the page says why a picture is missing
         return None, f"{type(err).__name__}: {err}"
 
 
-def page(db, *, result_ids=None, by="efficiency_inf", worst=8, options_hash=None, title=None,
+def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None, title=None,
          max_rows=1000, pictures=True) -> str:
     """The HTML page of a results database (or of some of its rows).
 

@@ -49,6 +49,21 @@ def _limit_memory(resource, max_memory, start):
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
 
 
+def _warm_up() -> None:
+    """Pay once, before the first file, for what scoring imports on first use (scipy's sparse
+    graphs, the image readers, the error codes of the command line)."""
+    import PIL.Image
+    import PIL.PngImagePlugin
+
+    import sampeff.cli  # noqa: F401
+    from sampeff.api import score_mesh
+    from sampeff.mesh import make_uvmesh
+
+    PIL.Image.init()
+    score_mesh(make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+                           [[0, 0], [1, 0], [0, 1]]))  # fmt: skip
+
+
 def main(argv) -> int:
     tasks_fd, results_fd, parent = (int(x) for x in argv[1:4])
     _die_with_parent(parent)
@@ -57,9 +72,7 @@ def main(argv) -> int:
 
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     start = resource.getrlimit(resource.RLIMIT_AS)
-    # the imports scoring needs, paid for once
-    import sampeff.api
-    import sampeff.cli  # noqa: F401  - its error codes
+    _warm_up()
     from sampeff.batch._pool import FrameReader, write_frame
     from sampeff.batch._task import _hook, score_task
 

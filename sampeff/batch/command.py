@@ -161,6 +161,8 @@ def _summary_line(s):
               help="Wait this long for another batch writing the database (default: refuse).")
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write a self-contained HTML page of the batch's files.")
+@click.option("--html-worst", type=click.IntRange(0, 200), default=6, show_default=True,
+              metavar="N", help="Worst files (by efficiency_inf) drawn on the --html page.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @_scoring_options
 @click.option("--log-every", type=click.IntRange(1), default=100, show_default=True,
@@ -169,7 +171,7 @@ def _summary_line(s):
 @click.option("--no-progress", is_flag=True, help="No progress bar or lines.")
 def batch_command(
     paths, db, from_list, glob, root, jobs, scheduler, timeout, max_memory, force, retry_failed,
-    wait, html_out, as_json, texture_size, uv_set, domain, lattice, strict, debug, log_every,
+    wait, html_out, html_worst, as_json, texture_size, uv_set, domain, lattice, strict, debug, log_every,
     quiet, no_progress,
 ):  # fmt: skip
     """Score every mesh of PATHS (files, folders searched recursively, globs) into a database.
@@ -231,7 +233,7 @@ def batch_command(
                        "them again)", err=True)  # fmt: skip
     if html_out:
         try:
-            text = page(db, result_ids=summary.result_ids)
+            text = page(db, result_ids=summary.result_ids, worst=html_worst)
             click.echo(f"wrote {write_atomic(html_out, text)}", err=True)
         except (SampeffError, OSError) as err:
             click.echo(f"sampeff: {_error_message(html_out, err)}", err=True)
@@ -363,7 +365,7 @@ def diff_command(old, new, score, threshold, key, options_hash, as_json):
               metavar="OUT.html", help="Page to write (self-contained).")
 @click.option("--by", default="efficiency_inf", show_default=True, metavar="SCORE",
               help="Score of the histogram and of the worst files' pictures.")
-@click.option("--worst", type=click.IntRange(0, 200), default=8, show_default=True,
+@click.option("--worst", type=click.IntRange(0, 200), default=6, show_default=True,
               help="Worst files shown with their UV pictures.")
 @click.option("--title", metavar="TEXT", help="Page title.")
 @_options_hash_option
