@@ -34,7 +34,7 @@ class FoundFiles(NamedTuple):
 
     files: list[MeshFile]
     #: ``(path, reason)`` of the entries left out: symlinks leading out of their folder,
-    #: symlink loops, unreadable folders
+    #: unreadable folders
     skipped: list[tuple[str, str]]
 
 
@@ -71,13 +71,19 @@ def _wanted(relpath: str, name: str, glob: str | None, suffixes) -> bool:
 
 
 def _walk(folder: str, glob, suffixes, skipped) -> list[str]:
-    """Mesh files under ``folder``, sorted by their path components, symlinks kept inside."""
+    """Mesh files under ``folder``, sorted by their path components, each by its real path.
+
+    Symlinks never lead out of ``folder``: one whose target lies outside is left out (and
+    listed in ``skipped``).  Every folder inside is searched by its own path, so a symlink to
+    one adds nothing, and a symlink to a file inside stands for that file only where its
+    own name is the one that matches (``a.obj -> data.bin``); a dangling one is kept, for the
+    caller to report as missing.
+    """
     top = os.path.realpath(folder)
-    found: list[tuple[tuple[str, ...], str]] = []
-    visited = {top}
+    files: dict[str, tuple[bool, tuple[str, ...], str]] = {}  # real path -> (link, key, path)
     stack = [(folder, ())]
     while stack:
-        here, rel = stack.pop()
+        here, parts0 = stack.pop()
         try:
             with os.scandir(here) as it:
                 entries = list(it)
@@ -85,33 +91,27 @@ def _walk(folder: str, glob, suffixes, skipped) -> list[str]:
             skipped.append((here, (err.strerror or str(err)).lower()))
             continue
         for entry in entries:
-            parts = (*rel, entry.name)
+            parts = (*parts0, entry.name)
             try:
                 is_link = entry.is_symlink()
-                if is_link:
-                    target = os.path.realpath(entry.path)
-                    if not _inside(target, top):
-                        skipped.append((entry.path, f"symlink leads out of {folder}"))
-                        continue
-                    is_dir = os.path.isdir(target)
-                else:
-                    target = None
-                    is_dir = entry.is_dir(follow_symlinks=False)
+                target = os.path.realpath(entry.path)
+                if is_link and not _inside(target, top):
+                    skipped.append((entry.path, f"symlink leads out of {folder}"))
+                    continue
+                is_dir = entry.is_dir()  # follows a link
             except OSError as err:
                 skipped.append((entry.path, (err.strerror or str(err)).lower()))
                 continue
             if is_dir:
-                key = target or os.path.realpath(entry.path)
-                if key in visited:
-                    if is_link:
-                        skipped.append((entry.path, "symlink loop (folder already searched)"))
-                    continue
-                visited.add(key)
-                stack.append((entry.path, parts))
+                if not is_link:
+                    stack.append((entry.path, parts))
             elif _wanted(os.path.join(*parts), entry.name, glob, suffixes):
-                found.append((parts, entry.path))
-    found.sort(key=lambda item: item[0])
-    return [path for _, path in found]
+                known = files.get(target)
+                if known is None or (known[0] and not is_link) or (
+                    known[0] == is_link and parts < known[1]
+                ):
+                    files[target] = (is_link, parts, entry.path)
+    return [path for _, _, path in sorted(files.values(), key=lambda item: item[1])]
 
 
 def find_mesh_files(paths: Iterable, *, glob: str | None = None) -> FoundFiles:
@@ -132,14 +132,15 @@ def find_mesh_files(paths: Iterable, *, glob: str | None = None) -> FoundFiles:
     FoundFiles
         ``files``: the files in the order of ``paths``, a folder's sorted by their path
         components; a file reached twice (two arguments, or a symlink to a file already
-        found) is kept the first time.  ``skipped``: what was left out, and why.
+        found) is kept once.  ``skipped``: what was left out, and why.
 
     Notes
     -----
     A folder is searched recursively for files whose suffix is one of
-    :data:`~sampeff.io.SUPPORTED_SUFFIXES` (case-insensitive).  Symlinks inside it
-    are followed only where they resolve inside the folder (a symlink to a folder
-    already searched is a loop, and is skipped).  A pattern that is not an existing
+    :data:`~sampeff.io.SUPPORTED_SUFFIXES` (case-insensitive).  Symlinks never lead
+    out of the folder (those that would are listed in ``skipped``); inside it every
+    file is found by its real path, so a symlink to a folder inside adds nothing and
+    loops cannot occur.  A pattern that is not an existing
     path is expanded (``**`` matches any depth); the folder it was found under is the
     pattern's fixed head.  Anything else (a file, a missing path, ``-``) is passed on
     unchanged, for the caller to read or to report.
