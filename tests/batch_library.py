@@ -11,6 +11,7 @@ file waits while the file ``SAMPEFF_TEST_HOLD`` names exists.
 """
 
 import os
+import shutil
 import sys
 import time
 
@@ -25,7 +26,7 @@ CHROMIUM_ARGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 )  # fmt: skip
-CHROMIUM = "/usr/bin/chromium"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or "/usr/bin/chromium"
 
 
 def hook(path):

@@ -34,9 +34,11 @@ WRITES = re.compile(
 
 
 #: modules allowed to write: the atomic writer itself, the unwrap workers' scratch logs
-#: (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C), and the
-#: benchmark's scratch files (its C reference and peak-memory probes, in its own folder)
-ALLOWED_WRITERS = {"sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py"}
+#: (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C), the
+#: benchmark's scratch files (its C reference and peak-memory probes, in its own folder), and
+#: the results database's writer lock (``<db>.lock``, removed when the batch ends)
+ALLOWED_WRITERS = {"sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py",
+                   "sampeff/batch/_db.py"}  # fmt: skip
 
 
 def test_every_writer_goes_through_write_atomic():

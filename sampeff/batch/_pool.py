@@ -317,21 +317,29 @@ class Pool:
             workers[workers.index(old)] = new
             sel.register(new.from_worker, selectors.EVENT_READ, new)
 
+        def feed(w):
+            """Give an idle worker the next task; the failure when the worker was gone."""
+            nonlocal exhausted
+            if exhausted or not w.ready or w.task is not None:
+                return None
+            task = next(pending, None)
+            if task is None:
+                exhausted = True
+                return None
+            if on_start is not None:
+                on_start(task)
+            if w.send(task):
+                return None
+            lost = w.died()
+            replace(w)
+            return lost
+
         try:
             while True:
                 for w in list(workers):
-                    if exhausted:
-                        break
-                    if w.ready and w.task is None:
-                        task = next(pending, None)
-                        if task is None:
-                            exhausted = True
-                            break
-                        if on_start is not None:
-                            on_start(task)
-                        if not w.send(task):
-                            yield w.died()
-                            replace(w)
+                    lost = feed(w)
+                    if lost is not None:
+                        yield lost
                 if exhausted and all(w.task is None for w in workers):
                     return
                 now = time.monotonic()
@@ -343,8 +351,8 @@ class Pool:
                     if w not in workers:
                         continue
                     results = w.handle(w.reader.read_available())
-                    yield from results
                     if w.reader.eof:
+                        yield from results
                         if not w.ready and w.task is None:
                             raise w.start_failure()
                         lost = w.died()
@@ -352,7 +360,13 @@ class Pool:
                             yield lost
                         replace(w)
                     elif any(r.get("status") == "memory" for r in results):
+                        yield from results
                         replace(w)  # what a failed allocation left behind goes with it
+                    else:
+                        lost = feed(w)  # the next file first: it is scored while these are written
+                        yield from results
+                        if lost is not None:
+                            yield lost
                 now = time.monotonic()
                 for w in list(workers):
                     if self.timeout and w.task is not None and now - w.started > self.timeout:
