@@ -25,7 +25,8 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
     assert code == EXIT_INPUT  # props/broken.obj has no UVs
     capsys.readouterr()
     con = sqlite3.connect(db)
-    rows = con.execute("SELECT path, status, efficiency_inf FROM results ORDER BY path").fetchall()
+    rows = con.execute("SELECT relpath, status, efficiency_inf FROM results ORDER BY path")
+    rows = rows.fetchall()
     con.close()
     assert len(rows) == 25
     text = html.read_text()
@@ -67,7 +68,7 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
             ok = sorted((r[2], r[0]) for r in rows if r[2] is not None)
             assert first() == ok[0][1]
             page.click('#files th[data-key="efficiency_inf"]')
-            assert first() == ok[-1][1]
+            assert first() == min((-e, p) for e, p in ok)[1]  # ties: by path, either way
             page.fill("#f-text", "props/")
             shot = tmp_path / "page.png"
             page.screenshot(path=str(shot))

@@ -128,15 +128,15 @@ _SCRIPT = r"""
     var key = sortKey, sign = sortUp ? 1 : -1;
     list = list.slice().sort(function (p, q) {
       var a = num(p[key]), b = num(q[key]);
-      if (a === b) { return p.path < q.path ? -1 : (p.path > q.path ? 1 : 0); }
+      if (a === b) { return p.relpath < q.relpath ? -1 : (p.relpath > q.relpath ? 1 : 0); }
       if (a === null || a === undefined) { return 1; }
       if (b === null || b === undefined) { return -1; }
       return (a < b ? -1 : 1) * sign;
     });
     var html = [];
     list.slice(0, limit).forEach(function (r) {
-      var cells = ["<td class=\"name\">" + esc(r.path) + "</td>", "<td class=\"name\">" +
-        esc(r.status) + "</td>"];
+      var cells = ["<td class=\"name\" title=\"" + esc(r.path) + "\">" + esc(r.relpath) +
+        "</td>", "<td class=\"name\">" + esc(r.status) + "</td>"];
       columns.forEach(function (c) { cells.push("<td>" + esc(fmt(r[c])) + "</td>"); });
       cells.push("<td class=\"name\">" + esc(r.message || "") + "</td>");
       html.push("<tr" + (r.status !== "ok" ? " class=\"failed\"" : "") + ">" + cells.join("") +
@@ -189,8 +189,8 @@ def _json_for_script(doc) -> str:
 
 
 def _rows(con, result_ids, options_hash):
-    names = ", ".join(f'"{c}"' for c in ("result_id", "path", "status", "error_code",
-                                          "message", *PAGE_COLUMNS))  # fmt: skip
+    names = ", ".join(f'"{c}"' for c in ("result_id", "path", "relpath", "status",
+                                          "error_code", "message", *PAGE_COLUMNS))  # fmt: skip
     if result_ids is not None:
         ids = sorted({int(i) for i in result_ids})
         con.execute("CREATE TEMP TABLE IF NOT EXISTS page_ids (result_id INTEGER PRIMARY KEY)")
@@ -275,7 +275,8 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         "columns": list(PAGE_COLUMNS), "by": by, "max_rows": int(max_rows),
         "higher_is_better": {k: SCORE_KEYS[k] for k in keys} | {"n_faces": False},
     }  # fmt: skip
-    head_cells = ['<th class="name" data-key="path">file</th>',
+    head_cells = ['<th class="name" data-key="relpath" title="path relative to the asset root; '
+                  'the full path in each cell\'s tooltip">file</th>',
                   '<th class="name" data-key="status">status</th>']  # fmt: skip
     head_cells += [f'<th data-key="{_esc(c)}">{_esc(c)}</th>' for c in PAGE_COLUMNS]
     head_cells.append('<th class="name">message</th>')
@@ -322,7 +323,7 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         for r in chosen:
             opts, root = extra[r["result_id"]]
             png, why = _picture(r["path"], opts, root) if pictures else (None, None)
-            caption = f"{format_number(r[by])} {by}: {r['path']}"
+            caption = f"{format_number(r[by])} {by}: {r['relpath']}"
             img = (f'<img src="{data_uri(png)}" alt="{_esc(caption)}">' if png is not None
                    else f'<p class="note">no picture{": " + _esc(why) if why else ""}</p>')
             parts.append(f"<figure>{img}<figcaption>{_esc(caption)}</figcaption></figure>")
