@@ -12,8 +12,10 @@ measures, each in a fresh database:
 - files per second with ``--jobs 1`` and ``--jobs 2``, and for a loop of
   ``sampeff score FILE --json -q`` processes over the first ``--loop`` files;
 - the per-file overhead of a warm worker on a 1k-triangle file: a batch of 200
-  copies through one worker (hashing, pipes, the database commit) against
-  :func:`sampeff.batch._task.score_task` in this process;
+  copies through one worker, its wall time per file (less one worker start-up)
+  against the time each file took inside the worker (what the pipes, the
+  coordinator and the database commit add), and :func:`sampeff.batch._task.score_task`
+  in this process for reference;
 - the same files through a Dask scheduler and two workers started as separate
   processes on 127.0.0.1 (``dask scheduler``, ``dask worker``): rows identical to
   ``--jobs 2`` (every column but row id, run, time, timings, worker), and its rate;
@@ -166,7 +168,6 @@ def process_loop(paths):
 
 def overhead(folder, n=200):
     """Per-file time of a warm worker on a 1k-face file, against scoring it in-process."""
-    import sampeff.batch
     from sampeff.batch._task import checked_options, score_task
     from sampeff.io import save_mesh
 
@@ -192,15 +193,18 @@ def overhead(folder, n=200):
         score_task(dict(task, path=os.path.join(sub, f"m{i:04d}.obj")))
     inproc = (time.perf_counter() - t0) / n
     db = fresh(os.path.join(folder, "overhead.sqlite"))
-    sampeff.batch.run([first], db=db, jobs=1)  # the worker's start-up, paid once: not timed
-    fresh(db)
-    s, seconds = timed_run([sub], db, jobs=1)
-    # the batch's seconds include the one worker start-up: take it out
     startup = worker_startup()
+    s, seconds = timed_run([sub], db, jobs=1)
+    con = sqlite3.connect(db)
+    (in_worker,) = con.execute("SELECT avg(seconds) FROM results").fetchone()
+    con.close()
+    # the batch's wall time, less one worker's start-up, per file; against the time each file
+    # took inside its worker in the same run (hash, load, score, JSON): what the pool, the
+    # pipes and the database add
     per_file = (seconds - startup) / s.n_scored
     return {"faces": int(mesh.n_faces), "files": n, "in_process_ms": 1e3 * inproc,
-            "batch_ms": 1e3 * per_file, "overhead_ms": 1e3 * (per_file - inproc),
-            "worker_startup_s": startup}  # fmt: skip
+            "in_worker_ms": 1e3 * in_worker, "batch_ms": 1e3 * per_file,
+            "overhead_ms": 1e3 * (per_file - in_worker), "worker_startup_s": startup}  # fmt: skip
 
 
 def worker_startup():

@@ -4,6 +4,7 @@ import hashlib
 import io
 import json
 import os
+import re
 import shutil
 import signal
 import sqlite3
@@ -532,7 +533,7 @@ def test_diff_flags_files_that_got_worse_or_fail(scored, tmp_path, capsys):
     batch.run([lib], db=old, jobs=2)
     shutil.copy(old, db)
     d = batch.diff(old, db, score="efficiency_2", threshold=0.05)
-    assert not d.regressed and d.n_compared == 9 and d.n_unchanged == 9
+    assert not d.regressed and d.n_compared == 9 and d.n_within_threshold == 9
     # one layout stretched further, one file broken, one improved
     objs = [p for p in paths if p.endswith(".obj") and "broken" not in p]
     worse, broken, better = objs[0], objs[1], objs[2]
@@ -590,3 +591,18 @@ def test_cli_batch_json_exit_codes_and_from_list(scored, tmp_path, capsys, monke
     assert main(["db", "export", str(db), "-o", str(out_csv)]) == EXIT_OK
     assert out_csv.read_text().count("\n") == 11
     assert main(["db", "export", str(db), "--format", "parquet"]) == EXIT_USAGE
+
+
+def test_readme_documents_every_column():
+    """The README's schema lists every column of every table (the scores as one range)."""
+    from sampeff.batch._db import _SCORE_FIELDS
+
+    text = (TESTS.parent / "README.md").read_text()
+    section = text.split("### The results database", 1)[1].split("\n## ", 1)[0]
+    assert f"schema version {DB_SCHEMA_VERSION}" in section
+    named = set(re.findall(r"`([A-Za-z_0-9]+)`", section))
+    scores = set(_SCORE_FIELDS) - {"M_inf", "sander_Linf", "surface_area", "M_2_top_share",
+                                   "n_scored"}  # fmt: skip
+    for spec in (RESULT_COLUMNS, TEXTURE_COLUMNS, REFERENCE_COLUMNS, RUN_COLUMNS):
+        missing = [c[0] for c in spec if c[0] not in named and c[0] not in scores]
+        assert missing == []

@@ -372,8 +372,8 @@ class ResultsWriter:
     def existing(self, path, options_hash):
         """``(row, references)`` of the result of ``path`` under these options, or None."""
         row = self.con.execute(
-            "SELECT result_id, sha256, refs_sha256, sampeff_version, schema_version, status "
-            "FROM results WHERE path = ? AND options_hash = ?",
+            "SELECT result_id, sha256, refs_sha256, sampeff_version, schema_version, status, "
+            "root FROM results WHERE path = ? AND options_hash = ?",
             (path, options_hash),
         ).fetchone()
         if row is None:
@@ -383,7 +383,7 @@ class ResultsWriter:
             (row[0],),
         ).fetchall()
         keys = ("result_id", "sha256", "refs_sha256", "sampeff_version", "schema_version",
-                "status")  # fmt: skip
+                "status", "root")  # fmt: skip
         return dict(zip(keys, row, strict=True)), refs
 
     def write(self, result, *, run_id, options_hash, options_json, relpath, root) -> int:

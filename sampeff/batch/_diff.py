@@ -34,7 +34,7 @@ class Diff:
     higher_is_better: bool
     n_compared: int
     n_better: int
-    n_unchanged: int
+    n_within_threshold: int
     worse: list[dict[str, Any]]
     failed: list[dict[str, Any]]
     fixed: list[dict[str, Any]]
@@ -53,7 +53,7 @@ class Diff:
             "key": self.key, "higher_is_better": self.higher_is_better,
             "regressed": self.regressed, "n_compared": self.n_compared,
             "n_worse": len(self.worse), "n_better": self.n_better,
-            "n_unchanged": self.n_unchanged, "n_failed": len(self.failed),
+            "n_within_threshold": self.n_within_threshold, "n_failed": len(self.failed),
             "n_fixed": len(self.fixed), "n_added": len(self.added),
             "n_removed": len(self.removed), "n_incomparable": self.n_incomparable,
             "worse": list(self.worse), "failed": list(self.failed), "fixed": list(self.fixed),
@@ -67,7 +67,7 @@ class Diff:
         lines = [
             f"{self.score} ({direction} is better), worse by more than "
             f"{format_number(100 * self.threshold)} %: {len(self.worse)} of {self.n_compared} "
-            f"files compared ({self.n_better} better, {self.n_unchanged} within the threshold"
+            f"files compared ({self.n_better} better, {self.n_within_threshold} within the threshold"
             + (f", {self.n_incomparable} without a value" if self.n_incomparable else "") + ")"
         ]
         for w in self.worse[:limit]:
@@ -172,7 +172,7 @@ def diff(old, new, *, score="efficiency_2", threshold=0.05, key="path", options_
     return Diff(
         old=os.fspath(old), new=os.fspath(new), score=score, threshold=float(threshold),
         key=key, higher_is_better=higher, n_compared=n_compared, n_better=n_better,
-        n_unchanged=n_same, worse=worse, failed=failed, fixed=fixed,
+        n_within_threshold=n_same, worse=worse, failed=failed, fixed=fixed,
         added=sorted(k[0] for k in set(after) - set(before)),
         removed=sorted(k[0] for k in set(before) - set(after)), n_incomparable=n_none,
     )  # fmt: skip

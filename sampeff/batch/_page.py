@@ -204,7 +204,7 @@ def _rows(con, result_ids, options_hash):
     return [dict(r) for r in con.execute(sql + " ORDER BY path", params)]
 
 
-def _picture(path, options, root):
+def _picture(path, options):
     """PNG bytes of a file's UV layout coloured by stretch, or ``(None, reason)``."""
     from ..api import load_and_score
     from ..render import png_bytes, show_figure
@@ -258,11 +258,11 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         higher = SCORE_KEYS[by]
         ok_rows.sort(key=lambda r: (r[by] if higher else -r[by], r["path"]))
         chosen = ok_rows[: max(0, int(worst))]
-        extra = {}
+        options_of = {}
         for r in chosen:
-            row = con.execute("SELECT options, root FROM results WHERE result_id = ?",
+            row = con.execute("SELECT options FROM results WHERE result_id = ?",
                               (r["result_id"],)).fetchone()  # fmt: skip
-            extra[r["result_id"]] = (json.loads(row[0]), row[1])
+            options_of[r["result_id"]] = json.loads(row[0])
     finally:
         con.close()
     counts = {}
@@ -275,8 +275,8 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         "columns": list(PAGE_COLUMNS), "by": by, "max_rows": int(max_rows),
         "higher_is_better": {k: SCORE_KEYS[k] for k in keys} | {"n_faces": False},
     }  # fmt: skip
-    head_cells = ['<th class="name" data-key="relpath" title="path relative to the asset root; '
-                  'the full path in each cell\'s tooltip">file</th>',
+    tip = "path relative to the asset root; the full path in each cell's tooltip"
+    head_cells = [f'<th class="name" data-key="relpath" title="{_esc(tip)}">file</th>',
                   '<th class="name" data-key="status">status</th>']  # fmt: skip
     head_cells += [f'<th data-key="{_esc(c)}">{_esc(c)}</th>' for c in PAGE_COLUMNS]
     head_cells.append('<th class="name">message</th>')
@@ -321,8 +321,7 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
                      "worst faces ringed.</p>")  # fmt: skip
         parts.append('<div class="worst">')
         for r in chosen:
-            opts, root = extra[r["result_id"]]
-            png, why = _picture(r["path"], opts, root) if pictures else (None, None)
+            png, why = _picture(r["path"], options_of[r["result_id"]]) if pictures else (None, None)
             caption = f"{format_number(r[by])} {by}: {r['relpath']}"
             img = (f'<img src="{data_uri(png)}" alt="{_esc(caption)}">' if png is not None
                    else f'<p class="note">no picture{": " + _esc(why) if why else ""}</p>')

@@ -27,7 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 
 from ..errors import SampeffError
 from ._task import failure
@@ -292,7 +292,7 @@ class Pool:
     def _spawn(self):
         return Worker(max_memory=self.max_memory, env=self.env)
 
-    def results(self, tasks: Iterable[dict], *, on_start: Callable | None = None) -> Iterator:
+    def results(self, tasks: Iterable[dict]) -> Iterator:
         """Results of ``tasks`` in the order they finish (one per task).
 
         ``tasks`` is consumed lazily, one task per idle worker: a generator can decide
@@ -326,8 +326,6 @@ class Pool:
             if task is None:
                 exhausted = True
                 return None
-            if on_start is not None:
-                on_start(task)
             if w.send(task):
                 return None
             lost = w.died()

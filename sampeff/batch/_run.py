@@ -15,7 +15,7 @@ import os
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from ..errors import InvalidOptionError
@@ -80,7 +80,6 @@ class Summary:
     jobs: int
     options: dict[str, Any]
     options_hash: str
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_failed(self) -> int:
@@ -219,6 +218,8 @@ def run(
     """
     from ..io import find_mesh_files
 
+    if isinstance(paths, str | os.PathLike):
+        paths = [paths]
     options = checked_options(score_options)
     ohash = options_hash(options)
     options_json = json.dumps(options, sort_keys=True)
@@ -264,6 +265,7 @@ def run(
 
                     same = (row["sampeff_version"] == __version__
                             and row["schema_version"] == SCHEMA_VERSION
+                            and row["root"] == file_root
                             and not (retry_failed and row["status"] != "ok")
                             and _unchanged(path, file_root, row, refs))  # fmt: skip
                     if same:

@@ -160,6 +160,8 @@ def find_mesh_files(paths: Iterable, *, glob: str | None = None) -> FoundFiles:
     from . import SUPPORTED_SUFFIXES
 
     suffixes = tuple(SUPPORTED_SUFFIXES)
+    if isinstance(paths, str | os.PathLike):
+        paths = [paths]
     files: list[MeshFile] = []
     skipped: list[tuple[str, str]] = []
     seen: set[str] = set()
