@@ -178,30 +178,26 @@ def test_unchanged_files_are_skipped_and_changes_rescored(tmp_path):
     obj = next(p for p in paths if p.endswith("asset00.obj"))
     os.utime(obj, (1e9, 1e9))
     assert batch.run([lib], db=db, jobs=1).n_scored == 0
-    # new content: that file alone
-    sampeff.io.save_mesh(grid_mesh(5, stretch=4.0), obj)
-    s = batch.run([lib], db=db, jobs=1)
-    assert (s.n_scored, s.n_skipped) == (1, 6)
-    after = by_path(db)
-    assert after[obj]["sha256"] != before[obj]["sha256"]
-    assert after[obj]["efficiency_inf"] < before[obj]["efficiency_inf"]
-    # a referenced image changes size: the OBJs using it are scored again, with the new size
+    # new content of one file, and a new size of the image that others reference: those
     con = sqlite3.connect(db)
     users = [p for (p,) in con.execute(
         "SELECT r.path FROM referenced_files f JOIN results r USING (result_id) "
         "WHERE f.path = ?", (str(lib / "skin.png"),))]  # fmt: skip
     con.close()
-    assert len(users) >= 2
+    assert obj in users and len(users) >= 3
+    sampeff.io.save_mesh(grid_mesh(5, stretch=4.0), obj)  # no texture now
     write_png(lib / "skin.png", (128, 128))
-    s = batch.run([lib], db=db, jobs=1)
-    assert s.n_scored == len(users)
+    s = batch.run([lib], db=db, jobs=2)
+    assert (s.n_scored, s.n_skipped) == (len(users), 7 - len(users))
+    after = by_path(db)
+    assert after[obj]["sha256"] != before[obj]["sha256"]
+    assert after[obj]["efficiency_inf"] < before[obj]["efficiency_inf"]
     con = sqlite3.connect(db)
     widths = dict(con.execute("SELECT r.path, t.width FROM textures t JOIN results r "
                               "USING (result_id)").fetchall())  # fmt: skip
     con.close()
-    assert all(widths[p] == 128 for p in users)
-    # --force: every file; --retry-failed: the failed one
-    assert batch.run([lib], db=db, jobs=2, force=True).n_scored == 7
+    assert widths[obj] == 1024 and all(widths[p] == 128 for p in users if p != obj)
+    # --retry-failed: the failed one
     s = batch.run([lib], db=db, jobs=1, retry_failed=True)
     assert (s.n_scored, s.n_skipped) == (1, 6)
     # other options: new rows beside the old ones
@@ -226,6 +222,8 @@ def test_a_missing_reference_that_appears_rescores_the_file(tmp_path):
     write_png(lib / "later.png", (64, 32))
     assert batch.run([lib], db=db, jobs=1).n_scored == 1
     assert con.execute("SELECT width, height FROM textures").fetchone() == (64, 32)
+    assert batch.run([lib], db=db, jobs=1).n_scored == 0
+    assert batch.run([lib], db=db, jobs=1, force=True).n_scored == 1  # --force: every file
     con.close()
 
 
@@ -296,11 +294,11 @@ def test_a_timeout_kills_the_worker_and_the_batch_goes_on(tmp_path, hooked):
     lib = tmp_path / "lib"
     make_library(lib, n=3, bad=False, extra_names=["hang"])
     db = tmp_path / "r.sqlite"
-    s = batch.run([lib], db=db, jobs=1, timeout=1.5)
+    s = batch.run([lib], db=db, jobs=1, timeout=1)
     assert s.statuses == {"ok": 3, "timeout": 1}
     row = next(r for r in rows(db) if "hang" in os.path.basename(r["path"]))
     assert (row["status"], row["error_code"]) == ("timeout", "timeout")
-    assert row["message"].endswith("timed out after 1.5 s (killed)")
+    assert row["message"].endswith("timed out after 1 s (killed)")
 
 
 def test_memory_budget(tmp_path, hooked):
@@ -315,16 +313,16 @@ def test_memory_budget(tmp_path, hooked):
 
 def test_a_killed_batch_resumes_losing_only_the_files_in_flight(tmp_path, hooked, monkeypatch):
     lib = tmp_path / "lib"
-    paths = make_library(lib, n=6, bad=False, extra_names=[f"slow{k}" for k in range(6)])
+    paths = make_library(lib, n=3, bad=False, extra_names=[f"slow{k}" for k in range(6)])
     db = tmp_path / "r.sqlite"
-    monkeypatch.setenv("SAMPEFF_TEST_SLOW", "0.4")
+    monkeypatch.setenv("SAMPEFF_TEST_SLOW", "0.3")
     proc = subprocess.Popen(
         [sys.executable, "-m", "sampeff", "batch", str(lib), "--db", str(db), "-j", "1", "-q"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )  # fmt: skip
     deadline = time.monotonic() + 120
     done = 0
-    while done < 8 and time.monotonic() < deadline and proc.poll() is None:
+    while done < 5 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
         if db.exists():
             try:
@@ -337,7 +335,7 @@ def test_a_killed_batch_resumes_losing_only_the_files_in_flight(tmp_path, hooked
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
     survived = rows(db)
-    assert 8 <= len(survived) < len(paths)
+    assert 5 <= len(survived) < len(paths)
     assert all(r["status"] == "ok" and json.loads(r["report"])["n_faces"] == r["n_faces"]
                for r in survived)  # fmt: skip
     con = sqlite3.connect(db)
@@ -442,14 +440,14 @@ def test_dask_local_cluster_gives_the_rows_of_the_local_pool(tmp_path, hooked):
     """Two Dask worker processes on 127.0.0.1: the same rows, scores bit-identical, as two
     local workers; a crashing file is isolated there too."""
     lib = tmp_path / "lib"
-    make_library(lib, n=8, extra_names=["crash_me"])
+    make_library(lib, n=5, extra_names=["crash_me"])
     local, dask = tmp_path / "local.sqlite", tmp_path / "dask.sqlite"
     a = batch.run([lib], db=local, jobs=2)
     b = batch.run([lib], db=dask, jobs=2, scheduler="dask")
-    assert a.statuses == b.statuses == {"ok": 8, "error": 1, "crashed": 1}
+    assert a.statuses == b.statuses == {"ok": 5, "error": 1, "crashed": 1}
     assert b.scheduler == "dask"
     ra, rb = rows(local), rows(dask)
-    assert len(ra) == 10 and ra == rb
+    assert len(ra) == 7 and ra == rb
     con = sqlite3.connect(dask)
     assert con.execute("SELECT scheduler, status FROM runs").fetchall() == [("dask", "done")]
     con.close()

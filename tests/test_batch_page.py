@@ -18,7 +18,7 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
     from playwright.sync_api import sync_playwright
 
     lib = tmp_path / "lib"
-    make_library(lib, n=24, seed=3)
+    make_library(lib, n=14, seed=3)
     db, html = tmp_path / "r.sqlite", tmp_path / "page.html"
     code = main(["batch", str(lib), "--db", str(db), "--html", str(html), "--html-worst", "2",
                  "-q", "-j", "2"])  # fmt: skip
@@ -28,7 +28,7 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
     rows = con.execute("SELECT relpath, status, efficiency_inf FROM results ORDER BY path")
     rows = rows.fetchall()
     con.close()
-    assert len(rows) == 25
+    assert len(rows) == 15
     text = html.read_text()
     assert not re.search(r"""(src|href)\s*=\s*["']?(https?:|//)""", text)  # nothing fetched
 
@@ -44,14 +44,14 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
             def first():
                 return page.inner_text("#files tbody tr:first-child td:first-child")
 
-            assert (shown(), int(page.inner_text("#total")), listed()) == (25, 25, 25)
-            assert page.locator("#histogram rect.bar").count() >= 8
+            assert (shown(), int(page.inner_text("#total")), listed()) == (15, 15, 15)
+            assert page.locator("#histogram rect.bar").count() == 8  # bins: 8 to 40, √n
             # the worst files' pictures decode, at their size
             widths = page.eval_on_selector_all(".worst img", "els => els.map(e => e.naturalWidth)")
             assert widths == [400] * 2
             # the path filter
             page.fill("#f-text", "props/small")
-            assert shown() == listed() == sum("props/small" in r[0] for r in rows) == 8
+            assert shown() == listed() == sum("props/small" in r[0] for r in rows) == 4
             # the status filter, with the path filter cleared
             page.fill("#f-text", "")
             page.select_option("#f-status", "error")
@@ -60,7 +60,7 @@ def test_page_opens_filters_and_sorts_without_console_errors(tmp_path, capsys):
             page.select_option("#f-status", "")
             page.fill("#f-min", "0.5")
             want = sum(1 for r in rows if r[2] is not None and r[2] >= 0.5)
-            assert 0 < want < 24 and shown() == listed() == want
+            assert 0 < want < 14 and shown() == listed() == want
             caption = page.inner_text("#hist-caption")
             assert caption.startswith(f"{want} files with a finite efficiency_inf")
             # sorted by efficiency_inf, worst first; a click on the header reverses it
