@@ -1,9 +1,9 @@
 """Throughput of ``sampeff batch``: one machine, a Dask cluster, reruns, and kills.
 
-    python tests/bench_batch.py [--files 500] [--dir DIR] [--loop 40] [--json OUT]
+    python tests/bench_batch.py [--files 500] [--sources DIR] [--dir DIR] [--loop 40] [--json OUT]
 
-Generates ``--files`` meshes of 1k-20k triangles from the sample meshes of
-``../shared/meshes`` (when present; a region of faces around a random vertex of
+Generates ``--files`` meshes of 1k-20k triangles from the UV-mapped meshes found
+under ``--sources`` (default: the sample meshes of ``../shared/meshes``; a region of faces around a random vertex of
 a random mesh, a random rotation, anisotropic scale and translation, and a
 random affine map, a mirror or a jitter of the UVs; OBJ with a shared texture,
 GLB or PLY) into ``DIR/library`` (default ``$TMPDIR/sampeff-bench-batch``), then
@@ -48,12 +48,12 @@ def say(text):
     print(f"bench: {text}", file=sys.stderr, flush=True)
 
 
-def sources():
-    """The sample meshes with at least 1000 UV-mapped triangles."""
+def sources(folder=SHARED):
+    """The meshes under ``folder`` with at least 1000 UV-mapped triangles."""
     import sampeff
 
     out = []
-    for path in sorted(glob.glob(os.path.join(SHARED, "*", "*"))):
+    for path in sorted(glob.glob(os.path.join(folder, "**", "*"), recursive=True)):
         if os.path.splitext(path)[1].lower() not in (".obj", ".glb", ".gltf", ".ply"):
             continue
         try:
@@ -100,7 +100,7 @@ def edited(mesh, rng, texture):
     return mesh.replace(vertices=v, uv=uv, textures=(Texture("skin", image=texture),))
 
 
-def make_files(folder, n, seed=2026):
+def make_files(folder, n, seed=2026, source_folder=SHARED):
     """Write ``n`` meshes of 1k-20k faces into ``folder``; reuse them when already there."""
     from PIL import Image
 
@@ -114,9 +114,9 @@ def make_files(folder, n, seed=2026):
     os.makedirs(folder)
     texture = os.path.join(folder, "texture.png")
     Image.new("RGB", (1024, 512), (120, 120, 120)).save(texture)
-    meshes = sources()
+    meshes = sources(source_folder)
     if not meshes:
-        raise SystemExit(f"bench: no sample meshes in {SHARED}")
+        raise SystemExit(f"bench: no UV-mapped meshes of 1000 triangles or more in {source_folder}")
     rng = np.random.default_rng(seed)
     paths = []
     for i in range(n):
@@ -166,7 +166,7 @@ def process_loop(paths):
     return len(paths) / (time.perf_counter() - t0)
 
 
-def overhead(folder, n=200):
+def overhead(folder, n=200, source_folder=SHARED):
     """Per-file time of a warm worker on a 1k-face file, against scoring it in-process."""
     from sampeff.batch._task import checked_options, score_task
     from sampeff.io import save_mesh
@@ -176,7 +176,7 @@ def overhead(folder, n=200):
     os.makedirs(sub)
     rng = np.random.default_rng(5)
     mesh = None
-    for src in sources():
+    for src in sources(source_folder):
         if src.n_faces >= 1000:
             mesh = edited(region(src, 1000, rng), rng, None)
             break
@@ -330,6 +330,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--files", type=int, default=500)
     ap.add_argument("--loop", type=int, default=40, help="files for the process loop")
+    ap.add_argument("--sources", default=SHARED, help="folder of UV-mapped meshes to draw from")
     ap.add_argument("--dir", default=os.path.join(tempfile.gettempdir(), "sampeff-bench-batch"))
     ap.add_argument("--json", help="also write the numbers here")
     ap.add_argument("--skip", default="", help="comma-separated parts to skip: loop,dask,kill")
@@ -338,7 +339,7 @@ def main(argv=None):
     os.makedirs(args.dir, exist_ok=True)
     lib = os.path.join(args.dir, "library")
     say(f"generating {args.files} files in {lib}")
-    paths = make_files(lib, args.files)
+    paths = make_files(lib, args.files, source_folder=args.sources)
     import sampeff
 
     faces = [sampeff.load(p).n_faces for p in paths[:: max(1, len(paths) // 50)]]
@@ -363,7 +364,7 @@ def main(argv=None):
                                "load": os.getloadavg()}  # fmt: skip
         doc["speedup_2_over_loop"] = doc["jobs_2"]["files_per_second"] / rate
     say("per-file overhead in a warm worker")
-    doc["overhead"] = overhead(args.dir)
+    doc["overhead"] = overhead(args.dir, source_folder=args.sources)
     if "dask" not in skip:
         say("Dask: a scheduler and two workers on 127.0.0.1")
         doc["dask"] = dask_cluster(args.dir, [lib], os.path.join(args.dir, "jobs2.sqlite"))
