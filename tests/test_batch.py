@@ -604,3 +604,48 @@ def test_readme_documents_every_column():
     for spec in (RESULT_COLUMNS, TEXTURE_COLUMNS, REFERENCE_COLUMNS, RUN_COLUMNS):
         missing = [c[0] for c in spec if c[0] not in named and c[0] not in scores]
         assert missing == []
+
+
+def test_cli_db_summary_and_html(scored, tmp_path, capsys):
+    db = scored[2]
+    assert main(["db", "summary", str(db), "--by", "density_p01", "--worst", "2", "--json"]) == 0
+    (doc,) = json.loads(capsys.readouterr().out)["results"]
+    assert doc["by"] == "density_p01" and len(doc["worst"]) == 2 and doc["n_rows"] == 10
+    assert [w["density_p01"] for w in doc["worst"]] == sorted(
+        r["density_p01"] for r in rows(db) if r["status"] == "ok")[:2]
+    assert main(["db", "summary", str(db), "--by", "nonsense"]) == EXIT_USAGE
+    page = tmp_path / "p.html"
+    assert main(["db", "html", str(db), "-o", str(page), "--worst", "0"]) == EXIT_OK
+    text = page.read_text()
+    assert text.startswith("<!DOCTYPE html>") and text.count('"status":"ok"') == 9
+    assert main(["db", "html", str(db), "-o", str(tmp_path / "p.txt")]) == EXIT_USAGE
+
+
+def test_referenced_files_of_gltf_and_ply(tmp_path):
+    """What a glTF's buffers and images and a PLY's TextureFile comments name, with their
+    status: read (and hashed), missing, or outside the root (a URI scheme, ../, absolute)."""
+    from sampeff.batch._files import _referenced_files
+
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "m.bin").write_bytes(b"\0" * 8)
+    write_png(lib / "tex a.png", (4, 4))
+    write_png(tmp_path / "up.png", (4, 4))
+    doc = {"asset": {"version": "2.0"},
+           "buffers": [{"uri": "m.bin", "byteLength": 8}, {"uri": "data:,x", "byteLength": 1}],
+           "images": [{"uri": "tex%20a.png"}, {"uri": "https://example.org/y.png"},
+                      {"uri": "../up.png"}, {"uri": "gone.png"}, {"uri": str(tmp_path / "up.png")}]}  # fmt: skip
+    path = lib / "a.gltf"
+    path.write_text(json.dumps(doc))
+    refs = _referenced_files(str(path), path.read_bytes(), str(lib))
+    got = {(os.path.relpath(r.path, tmp_path) if os.path.isabs(r.path) else r.path): r.status
+           for r in refs}  # fmt: skip
+    assert got == {"lib/m.bin": "read", "lib/tex a.png": "read", "up.png": "outside",
+                   "lib/gone.png": "missing", "https://example.org/y.png": "outside"}  # fmt: skip
+    sha = {r.path: r.sha256 for r in refs}
+    assert sha[str(lib / "m.bin")] == hashlib.sha256(b"\0" * 8).hexdigest()
+    ply = lib / "b.ply"
+    ply.write_bytes(b"ply\nformat ascii 1.0\ncomment TextureFile tex a.png\nelement vertex 0\n"
+                    b"end_header\n")  # fmt: skip
+    (ref,) = _referenced_files(str(ply), ply.read_bytes(), str(lib))
+    assert (ref.path, ref.kind, ref.status) == (str(lib / "tex a.png"), "image", "read")

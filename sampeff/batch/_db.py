@@ -370,7 +370,7 @@ class ResultsWriter:
     # ---------------------------------------------------------------------- results
 
     def existing(self, path, options_hash):
-        """``(row, references)`` of the result of ``path`` under these options, or None."""
+        """The row of ``path`` under these options (what a skip compares), or None."""
         row = self.con.execute(
             "SELECT result_id, sha256, refs_sha256, sampeff_version, schema_version, status, "
             "root FROM results WHERE path = ? AND options_hash = ?",
@@ -378,13 +378,9 @@ class ResultsWriter:
         ).fetchone()
         if row is None:
             return None
-        refs = self.con.execute(
-            "SELECT path, kind, status, size, sha256 FROM referenced_files WHERE result_id = ?",
-            (row[0],),
-        ).fetchall()
         keys = ("result_id", "sha256", "refs_sha256", "sampeff_version", "schema_version",
                 "status", "root")  # fmt: skip
-        return dict(zip(keys, row, strict=True)), refs
+        return dict(zip(keys, row, strict=True))
 
     def write(self, result, *, run_id, options_hash, options_json, relpath, root) -> int:
         """Replace the row of ``result["path"]`` under these options (with its textures and

@@ -4,9 +4,11 @@ A scored result stands for the bytes of a mesh file *and* of every file its
 loading reads: an OBJ's material libraries and their ``map_Kd`` images, a glTF's
 external buffers and images, a PLY's ``TextureFile`` images.  Each reference is
 recorded with its status: ``read`` (with its size and SHA-256), ``missing``, or
-``outside`` the asset root (never read, DESIGN §7).  A later batch re-checks the
+``outside`` the asset root (never read; absolute paths and URI schemes are always
+outside, DESIGN §7).  A later batch re-checks the
 same references the same way: any change of content or of status means the mesh
-is scored again.
+is scored again: the references are found again in the file (whose hash matched),
+and each is looked at again under the current asset root.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from typing import NamedTuple
 
 __all__ = [
     "Reference",
+    "file_identity",
     "file_sha256",
     "inside_root",
-    "recheck_references",
     "references_digest",
 ]
 
@@ -80,13 +82,21 @@ def _reference(path: str, kind: str, root: str) -> Reference:
     return Reference(path, kind, "read", size, sha)
 
 
-def recheck_references(stored, root: str) -> list[Reference]:
-    """The references a result recorded, looked at again now (same paths, same kinds); a
-    URI with a scheme stays outside."""
-    return [
-        _reference(ref.path, ref.kind, root) if os.path.isabs(ref.path) else ref
-        for ref in stored
-    ]
+def file_identity(path: str, root: str) -> dict:
+    """What a result stands for: the file's ``size``, ``mtime`` and ``sha256``, its ``refs``
+    (:class:`Reference` tuples) and their ``refs_sha256`` (:func:`references_digest`).
+
+    Raises
+    ------
+    OSError
+        The file cannot be read.
+    """
+    st = os.stat(path)
+    with open(path, "rb") as fh:
+        data = fh.read()
+    refs = _referenced_files(path, data, root)
+    return {"size": len(data), "mtime": st.st_mtime, "sha256": hashlib.sha256(data).hexdigest(),
+            "refs": [tuple(r) for r in refs], "refs_sha256": references_digest(refs)}  # fmt: skip
 
 
 def references_digest(refs) -> str:
@@ -142,7 +152,7 @@ def _gltf_references(data, suffix, folder, root):
             if not isinstance(uri, str) or uri.startswith("data:"):
                 continue
             path = _uri_path(uri, folder)
-            if path is None:
+            if path is None:  # a URI scheme, or an absolute path: outside any root
                 refs.append(Reference(uri, kind, "outside"))
             else:
                 refs.append(_reference(path, kind, root))
@@ -162,8 +172,8 @@ def _obj_references(data, folder, root):
             continue
         names = [whole] if _find(folder, whole) else whole.split()
         for name in names:
-            if os.path.isabs(name):
-                refs.append(_reference(name, "mtl", root))
+            if os.path.isabs(name):  # outside any root (DESIGN §7)
+                refs.append(Reference(os.path.normpath(name), "mtl", "outside"))
                 continue
             path = _find(folder, name) or os.path.join(folder, name)
             ref = _reference(path, "mtl", root)
@@ -176,7 +186,9 @@ def _obj_references(data, folder, root):
                 images = {}
             mtl_folder = os.path.dirname(path)
             for image in images.values():
-                if image:
+                if image and os.path.isabs(image):
+                    refs.append(Reference(os.path.normpath(image), "image", "outside"))
+                elif image:
                     found = _find(mtl_folder, image) or os.path.join(mtl_folder, image)
                     refs.append(_reference(found, "image", root))
     return refs
@@ -191,8 +203,10 @@ def _ply_references(data, folder, root):
         words = line.strip().split(None, 2)
         if len(words) == 3 and words[0] == b"comment" and words[1] == b"TextureFile":
             name = os.fsdecode(words[2].strip())
-            path = name if os.path.isabs(name) else os.path.join(folder, name)
-            refs.append(_reference(path, "image", root))
+            if os.path.isabs(name):
+                refs.append(Reference(os.path.normpath(name), "image", "outside"))
+            else:
+                refs.append(_reference(os.path.join(folder, name), "image", root))
     return refs
 
 

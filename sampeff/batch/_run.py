@@ -20,13 +20,7 @@ from typing import Any
 
 from ..errors import InvalidOptionError
 from ._db import STATUSES, ResultsWriter
-from ._files import (
-    Reference,
-    _referenced_files,
-    file_sha256,
-    recheck_references,
-    references_digest,
-)
+from ._files import file_identity
 from ._task import checked_options, options_hash
 
 __all__ = ["DEFAULT_TIMEOUT", "Summary", "default_jobs", "run"]
@@ -118,33 +112,20 @@ def _checked_limits(jobs, timeout, max_memory):
 
 
 def _identity(path, root) -> dict:
-    """Size, mtime, hash and references of a file whose worker reported nothing (it crashed
-    or timed out), so that a rerun can tell whether it changed."""
+    """:func:`~._files.file_identity` of a file whose worker reported nothing (it crashed or
+    timed out), so that a rerun can tell whether it changed; empty if it cannot be read."""
     try:
-        st = os.stat(path)
-        with open(path, "rb") as fh:
-            data = fh.read()
+        return file_identity(path, root)
     except OSError:
         return {}
-    import hashlib
-
-    refs = _referenced_files(path, data, root)
-    return {"size": len(data), "mtime": st.st_mtime, "sha256": hashlib.sha256(data).hexdigest(),
-            "refs": [tuple(r) for r in refs], "refs_sha256": references_digest(refs)}  # fmt: skip
 
 
-def _unchanged(path, root, row, refs) -> bool:
-    """True when the file and its references are what ``row`` was scored from."""
+def _unchanged(path, root, row) -> bool:
+    """True when the file and the files it references are what ``row`` was scored from."""
     if row["sha256"] is None or row["refs_sha256"] is None:
         return False
-    try:
-        sha, _ = file_sha256(path)
-    except OSError:
-        return False
-    if sha != row["sha256"]:
-        return False
-    now = recheck_references([Reference(*r) for r in refs], root)
-    return references_digest(now) == row["refs_sha256"]
+    now = _identity(path, root)
+    return now.get("sha256") == row["sha256"] and now["refs_sha256"] == row["refs_sha256"]
 
 
 def run(
@@ -259,7 +240,7 @@ def run(
             for path, file_root, _ in files:
                 known = None if force else writer.existing(path, ohash)
                 if known is not None:
-                    row, refs = known
+                    row = known
                     from .. import __version__
                     from ..report import SCHEMA_VERSION
 
@@ -267,7 +248,7 @@ def run(
                             and row["schema_version"] == SCHEMA_VERSION
                             and row["root"] == file_root
                             and not (retry_failed and row["status"] != "ok")
-                            and _unchanged(path, file_root, row, refs))  # fmt: skip
+                            and _unchanged(path, file_root, row))  # fmt: skip
                     if same:
                         counts["skipped"] += 1
                         statuses[row["status"]] += 1

@@ -129,7 +129,7 @@ def score_task(task: dict, *, hook=None) -> dict:
     from ..api import score_file
     from ..cli import _error_entry
     from ..report import SCHEMA_VERSION, json_safe
-    from ._files import _referenced_files, references_digest
+    from ._files import file_identity
 
     t0 = time.perf_counter()
     path, root = task["path"], task["root"]
@@ -137,13 +137,7 @@ def score_task(task: dict, *, hook=None) -> dict:
     try:
         if hook is not None:
             hook(path)
-        st = os.stat(path)
-        with open(path, "rb") as fh:
-            data = fh.read()
-        out.update(size=len(data), mtime=st.st_mtime, sha256=hashlib.sha256(data).hexdigest())
-        refs = _referenced_files(path, data, root)
-        del data
-        out.update(refs=[tuple(r) for r in refs], refs_sha256=references_digest(refs))
+        out.update(file_identity(path, root))
         report = score_file(path, **task["options"])
     except MemoryError:
         limit = task.get("max_memory")
