@@ -1,9 +1,11 @@
 """Scoring a library: many mesh files into a results database, incrementally, in parallel.
 
->>> import sampeff.batch                                              # doctest: +SKIP
->>> summary = sampeff.batch.run(["assets/"], db="results.sqlite", jobs=2)  # doctest: +SKIP
->>> summary.n_scored, summary.n_skipped, summary.statuses            # doctest: +SKIP
-(480, 20, {'ok': 497, 'error': 3})
+A batch, from a script (run it under ``if __name__ == "__main__":``)::
+
+    import sampeff.batch
+
+    summary = sampeff.batch.run(["assets/"], db="results.sqlite", jobs=2)
+    summary.n_scored, summary.n_skipped, summary.statuses    # (480, 20, {"ok": 497, ...})
 
 =======================  ===========================================================
 :func:`run`              score files, folders and globs into a database (skips the
@@ -16,8 +18,13 @@
 
 The database is plain SQLite: ``pandas.read_sql("SELECT * FROM results", con)``
 or DuckDB read it without sampeff.  The layout is described in :mod:`._db`
-and in the README ("Scoring a library").  Use ``run`` under an
-``if __name__ == "__main__":`` guard in scripts that Dask may re-import.
+and in the README ("Scoring a library").
+
+>>> import tempfile, pathlib
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> summary = run([folder / "missing.obj"], db=folder / "r.sqlite", jobs=1)
+>>> summary.statuses, summary.failures[0]["code"]
+({'error': 1}, 'not_found')
 """
 
 from ._db import DB_SCHEMA_VERSION, STATUSES, DatabaseBusyError, DatabaseError
