@@ -232,7 +232,9 @@ def chart_orientation(labels, n_charts, uv_area, *, backend="auto"):
     """Majority orientation of each chart and the faces that disagree with it.
 
     The majority is by face count; a tie goes to the orientation with the
-    larger total UV area.  ``backend`` as in :func:`uv_charts` (same result).
+    larger total UV area (summed in face order), and a tie in both to the
+    unmirrored orientation.  Zero-area faces count for neither and are never
+    fold-overs.  ``backend`` as in :func:`uv_charts` (same result).
 
     Returns
     -------

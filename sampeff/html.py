@@ -173,7 +173,7 @@ def score_table(reports):
 
 
 def chart_table(report, *, max_rows=MAX_CHART_ROWS):
-    """HTML table of the charts of one report, worst (largest Γ max) first.
+    """HTML table of the charts of one report, worst (largest Γ max) first, ties by chart id.
 
     Returns
     -------

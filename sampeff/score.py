@@ -517,7 +517,7 @@ def chart_table(
 
     ``backend`` (``auto``: compiled from :data:`COMPILED_MIN_FACES` faces on)
     picks one compiled pass over the faces or the ``np.bincount`` reference;
-    both sum in face order and give the same table.
+    the same counts, and the same sums to rounding.
 
     Examples
     --------
@@ -671,9 +671,12 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
 def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     """The ``k`` scored faces of largest Γ, worst first: indices into the mesh.
 
-    ``backend``: ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on)
-    keeps the ``k`` largest in one pass, ties by lower face index; ``numpy``
-    partitions a copy (ties in no particular order).
+    Faces are ordered by Γ, largest first, then by face index, smallest first:
+    of several faces of equal Γ the lowest index comes first, and the ``k``
+    listed are the lowest-index ones of a tie that ``k`` cuts.  ``backend``:
+    ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on) keeps the ``k``
+    largest in one pass; ``numpy`` selects with a partition.  Both give the
+    same faces.
 
     Examples
     --------
@@ -693,5 +696,10 @@ def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
         return idx
     g = metrics.gamma[idx]
     k = min(k, len(idx))
-    part = np.argpartition(-g, k - 1)[:k]
-    return idx[part[np.argsort(-g[part], kind="stable")]]
+    if k == 0:
+        return idx[:0]
+    kth = np.partition(g, len(g) - k)[len(g) - k]  # the k-th largest Γ
+    above = np.flatnonzero(g > kth)
+    tied = np.flatnonzero(g == kth)[: k - len(above)]  # lowest indices of the tie at the cut
+    part = np.concatenate([above, tied])
+    return idx[part[np.lexsort((part, -g[part]))]]

@@ -381,7 +381,7 @@ class MaxGamma(NamedTuple):
 
     #: max Γ over the faces (∞ if a face has zero UV area and positive 3D area)
     gamma: float
-    #: a face where it is reached (the first such face in the evaluation order), or -1
+    #: the face where it is reached (the lowest index of several), or -1
     face: int
     #: faces whose exact Γ was computed (the rest were ruled out by their λ1 bound)
     n_exact: int
@@ -545,28 +545,40 @@ def _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture, bas
 
 
 def _max_over(candidates, bound, exact):
-    """max Γ over the faces ``candidates``: exact Γ of the largest bounds, then of every
-    face whose bound still exceeds the best Γ found."""
+    """max Γ over the faces ``candidates`` (ascending face ids): exact Γ of the largest
+    bounds, then of every face whose bound still exceeds the best Γ found.  The face is
+    the lowest index of Γ = max: faces whose bound only equals the maximum are checked,
+    lowest index first, until one reaches it (one chunk on a uniform mesh)."""
     if candidates.size == 0:
         return MaxGamma(math.nan, -1, 0)
     cb = bound[candidates]
     first = min(_MAX_GAMMA_FIRST, candidates.size)
     top = np.argpartition(-cb, first - 1)[:first] if first < candidates.size else np.arange(first)
-    ids = candidates[top]
-    g = exact(ids)
-    best_j = int(np.argmax(g))
-    best, face = float(g[best_j]), int(ids[best_j])
+    g = exact(candidates[top])
+    best = float(g.max())
     done = np.zeros(candidates.size, dtype=bool)
     done[top] = True
     rest = np.flatnonzero((cb > best) & ~done)
     n_exact = first
+    face = int(candidates[top[g == best]].min())
     if rest.size:
-        ids = candidates[rest]
-        g = exact(ids)
+        g = exact(candidates[rest])
         n_exact += rest.size
-        j = int(np.argmax(g))
-        if g[j] > best:
-            best, face = float(g[j]), int(ids[j])
+        done[rest] = True
+        if g.max() > best:
+            best = float(g.max())
+            face = int(candidates[rest[g == best]].min())
+        elif g.max() == best:
+            face = min(face, int(candidates[rest[g == best]].min()))
+    # ties: faces not yet computed whose bound equals the maximum could reach it too
+    tied = np.flatnonzero((cb >= best) & ~done & (candidates < face))
+    for start in range(0, tied.size, _MAX_GAMMA_FIRST):
+        chunk = tied[start : start + _MAX_GAMMA_FIRST]
+        g = exact(candidates[chunk])
+        n_exact += chunk.size
+        if (g == best).any():
+            face = int(candidates[chunk[g == best]].min())
+            break
     return MaxGamma(best, face, n_exact)
 
 

@@ -16,7 +16,9 @@ allowed outcomes are a report, a :class:`~sampeff.errors.SampeffError` or an
 configuration turns into an error, and a MemoryError) is a finding: the input
 and its traceback are saved under ``--crashes`` (default ``fuzz-crashes/``),
 one file per distinct place in the code, and the run goes on.  Inputs slower
-than ``--slow`` seconds are saved as findings too.
+than ``--slow`` seconds are saved as findings too (``--slow 0``: not timed).
+``--execs N`` (mutate engine) stops after N mutated inputs instead of a time: with
+``--seed`` the same inputs on every machine, as the default test suite needs.
 
 Engines: ``atheris`` (coverage-guided libFuzzer, ``pip install -e '.[fuzz]'``)
 with a custom mutator that mixes libFuzzer's byte mutations with the
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
 import random
 import resource
@@ -343,7 +346,7 @@ class Harness:
         except Exception as err:  # noqa: BLE001 - the findings
             self._record(data, _signature(err), traceback.format_exc())
         took = time.perf_counter() - t0
-        if took > self.slow:
+        if self.slow and took > self.slow:
             self._record(data, f"slow:{len(data) // 1024}k", f"took {took:.1f} s")
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
         if peak > self.peak + self.memory_step:  # one input took far more memory than any before
@@ -390,11 +393,12 @@ def _summary(fmt, state, seconds, runs=1):
     )
 
 
-def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
+def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path, execs=None):
     pool = list(seeds)
     t0 = last = time.monotonic()
     end = t0 + seconds
-    while time.monotonic() < end:
+    stop = math.inf if execs is None else harness.execs + execs
+    while time.monotonic() < end and harness.execs < stop:
         if time.monotonic() - last > 5:
             last = time.monotonic()
             stats.write_text(json.dumps(harness.state()))
@@ -492,15 +496,18 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=0.0)
     p.add_argument("--engine", choices=["auto", "atheris", "mutate"], default="auto")
     p.add_argument("--crashes", type=Path, default=Path("fuzz-crashes"))
-    p.add_argument("--slow", type=float, default=30.0, help="seconds that make an input a finding")
+    p.add_argument("--slow", type=float, default=30.0,
+                   help="seconds that make an input a finding (0: inputs are not timed)")
+    p.add_argument("--execs", type=int, default=None,
+                   help="stop after this many mutated inputs (mutate engine; no time limit)")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--segment", type=float, default=30.0, help="seconds per atheris process")
     p.add_argument("--memory-gb", type=float, default=6.0, help="address-space limit (0: none)")
     p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
     p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    seconds = args.minutes * 60 + args.seconds or 60.0
-    engine = args.engine
+    seconds = args.minutes * 60 + args.seconds or (math.inf if args.execs else 60.0)
+    engine = "mutate" if args.execs else args.engine
     if engine == "auto":
         try:
             import atheris  # noqa: F401
@@ -534,12 +541,13 @@ def main(argv=None):
         for s in seeds:  # the seeds themselves must score
             harness(s)
         harness.peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
-        print(f"fuzz {args.format}: engine {engine}, {len(seeds)} seeds, {seconds:.0f} s",
+        budget = f"{args.execs} executions" if args.execs else f"{seconds:.0f} s"
+        print(f"fuzz {args.format}: engine {engine}, {len(seeds)} seeds, {budget}",
               file=sys.stderr, flush=True)  # fmt: skip
         t0 = time.monotonic()
         if engine == "atheris":
             run_atheris(harness, seeds, seconds, rng, stats, args.corpus)
-        run_mutate(harness, seeds, seconds, rng, stats)
+        run_mutate(harness, seeds, seconds, rng, stats, args.execs)
         state = harness.state()
         print(_summary(args.format, state, time.monotonic() - t0), flush=True)
         for sig, kind in state["kinds"].items():

@@ -16,7 +16,6 @@ import resource
 import struct
 import sys
 import tempfile
-import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -375,14 +374,30 @@ def sparse(path, head=b""):
     return path
 
 
-def _fast_and_small(func):
-    """Run ``func``; assert it took under 5 s and grew the peak RSS by under 200 MB."""
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    t0 = time.perf_counter()
+def _bytes_read():
+    """Bytes this process has read through read calls (Linux ``/proc/self/io``), or None."""
+    try:
+        with open("/proc/self/io", "rb") as fh:
+            return int(fh.read().split(b"rchar:")[1].split()[0])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _reads_little(func):
+    """Run ``func``; assert it read, touched and kept little of the 2 GB file: under 64 MiB
+    through read calls, under 2**16 page faults (256 MiB of 4 KiB pages: what a memory map
+    scanned would cost) and under 200 MB more peak RSS.  Work, not seconds: a clock limit
+    fails on a busy machine."""
+    before = resource.getrusage(resource.RUSAGE_SELF)
+    read = _bytes_read()
     result = func()
-    took = time.perf_counter() - t0
-    grew = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
-    assert took < 5 and grew < 200, (took, grew)
+    after = resource.getrusage(resource.RUSAGE_SELF)
+    faults = (after.ru_minflt + after.ru_majflt) - (before.ru_minflt + before.ru_majflt)
+    grew = (after.ru_maxrss - before.ru_maxrss) / 1024
+    read = None if read is None else _bytes_read() - read
+    assert faults < 1 << 16 and grew < 200 and (read is None or read < 64 << 20), (
+        faults, grew, read
+    )
     return result
 
 
@@ -396,24 +411,24 @@ SPARSE_BAD = [
 
 
 @pytest.mark.parametrize("name, head, message", SPARSE_BAD, ids=[c[0] for c in SPARSE_BAD])
-def test_sparse_2gb_fails_fast(tmp_path, capsys, name, head, message):
+def test_sparse_2gb_fails_without_reading_it(tmp_path, capsys, name, head, message):
     path = sparse(tmp_path / name, head)
     with pytest.raises(MeshFormatError, match=message):
-        _fast_and_small(lambda: load_mesh(path))
-    code = _fast_and_small(lambda: main(["score", str(path)]))
+        _reads_little(lambda: load_mesh(path))
+    code = _reads_little(lambda: main(["score", str(path)]))
     err = capsys.readouterr().err
     assert code == EXIT_INPUT and len(err.strip().splitlines()) == 1
 
 
 def test_sparse_2gb_after_a_binary_mesh_is_never_read(tmp_path):
     """Binary containers that declare their length are read up to it: the 2 GB hole
-    after a valid GLB or binary PLY costs neither time nor memory."""
+    after a valid GLB or binary PLY is never read, touched or kept."""
     glb = sparse(tmp_path / "tail.glb", gltf(glb=True)(tmp_path / "g.glb").read_bytes())
-    assert _fast_and_small(lambda: load_mesh(glb)).n_faces == 1
+    assert _reads_little(lambda: load_mesh(glb)).n_faces == 1
     elements, _, _ = ply_fixture(np.random.default_rng(0), per_face=True)
     good = write_ply(tmp_path / "p.ply", "binary_little_endian", elements).read_bytes()
     path = sparse(tmp_path / "tail.ply", good)
-    assert _fast_and_small(lambda: load_mesh(path)).n_faces == 5
+    assert _reads_little(lambda: load_mesh(path)).n_faces == 5
 
 
 def test_size_limit_refuses_before_reading(tmp_path, monkeypatch, capsys):
@@ -424,7 +439,7 @@ def test_size_limit_refuses_before_reading(tmp_path, monkeypatch, capsys):
         r"\(2147483648 bytes\); set SAMPEFF_MAX_FILE_BYTES to read larger files"
     )
     with pytest.raises(MeshFormatError, match=message):
-        _fast_and_small(lambda: load_mesh(path))
+        _reads_little(lambda: load_mesh(path))
     assert main(["score", str(path)]) == EXIT_INPUT
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     monkeypatch.setenv("SAMPEFF_MAX_FILE_BYTES", "lots")

@@ -62,9 +62,20 @@ def test_groups_keep_charts_apart():
     assert ch.n_charts == 2
 
 
-def test_chart_orientation_tie_breaks_by_area():
-    mirrored, fold = chart_orientation(np.zeros(2, int), 1, np.array([1.0, -3.0]))
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_chart_orientation_tie_breaks_by_area_then_unmirrored(backend):
+    """Majority by face count, then by UV area, then the unmirrored orientation."""
+    one = np.zeros(2, int)
+    mirrored, fold = chart_orientation(one, 1, np.array([1.0, -3.0]), backend=backend)
     assert mirrored.tolist() == [True] and fold.tolist() == [True, False]
+    mirrored, fold = chart_orientation(one, 1, np.array([-3.0, 1.0]), backend=backend)
+    assert mirrored.tolist() == [True] and fold.tolist() == [False, True]
+    for area in ([2.0, -2.0], [-2.0, 2.0]):  # a tie in both: not mirrored, whatever the order
+        mirrored, fold = chart_orientation(one, 1, np.array(area), backend=backend)
+        assert mirrored.tolist() == [False] and fold.tolist() == [a < 0 for a in area]
+    mirrored, _ = chart_orientation(np.zeros(3, int), 1, np.array([-1.0, -1.0, 5.0]),
+                                    backend=backend)  # fmt: skip
+    assert mirrored.tolist() == [True]  # by count first: two small mirrored faces win
 
 
 def test_weld_by_value():

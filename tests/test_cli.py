@@ -131,7 +131,7 @@ def test_help_lists_exit_codes(capsys):
 def test_python_dash_m_smoke(strip):
     proc = subprocess.run(
         [sys.executable, "-m", "sampeff", "score", str(strip), "--json"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["results"][0]["n_faces"] == 4

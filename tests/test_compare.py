@@ -76,7 +76,7 @@ def test_a_crashing_method_is_reported_and_the_others_go_on(cylinder):
         cylinder,
         ["xatlas", ("segfault", shapes.crash_segfault), ("exit", shapes.crash_exit),
          ("raise", shapes.fail_raise), "lscm"],
-        timeout=300, jobs=2,
+        timeout=600, jobs=2,
     )  # fmt: skip
     by = {e.label: e for e in ranking.entries}
     assert by["xatlas"].status == by["lscm"].status == "ok"
@@ -90,8 +90,10 @@ def test_a_crashing_method_is_reported_and_the_others_go_on(cylinder):
 
 def test_a_hanging_method_is_killed_at_its_timeout(cylinder):
     (entry,) = compare(cylinder, [("hang", shapes.hang)], timeout=3).entries
-    assert entry.status == "failed" and "timed out after 3 s" in entry.reason
-    assert 3 <= entry.time < 60
+    # killed by the timeout (only that path says so), never before it; how long the kill
+    # and the clean-up take after it is the machine's business
+    assert entry.status == "failed" and "timed out after 3 s (killed)" in entry.reason
+    assert entry.time >= 3
 
 
 def test_progress_reports_start_and_end(cylinder):

@@ -195,13 +195,21 @@ def test_pole_noise_slivers_do_not_change_the_figures(rng, backend, noise):
         noisy = latlong_sphere(pole_noise=noise, rng=rng)
     assert not np.array_equal(noisy.vertices, exact.vertices)
     with scoring_backend(backend):
-        want = api.score_mesh(exact, texture_size=(1024, 512))
-        got = api.score_mesh(noisy, texture_size=(1024, 512))
+        want = api.score_mesh(exact, texture_size=(1024, 512), per_face=True)
+        got = api.score_mesh(noisy, texture_size=(1024, 512), per_face=True)
     assert got.defects["n_degenerate_3d"] == want.defects["n_degenerate_3d"] == 2 * 64
     for name in ("M_inf", "M_2", "M_p99", "efficiency_inf", "min_isotropy", "density_min",
                  "sander_Linf", "M_2_top_share"):  # fmt: skip
         assert getattr(got.scores, name) == pytest.approx(getattr(want.scores, name), rel=1e-12)
-    assert got.worst_faces[0]["face"] == want.worst_faces[0]["face"]
+    # the faces of a ring tie at the largest Γ up to rounding, which the machine's sin and
+    # cos decide: the worst face is one of them, and the lowest index of the exact ties
+    g = want.face_metrics.gamma
+    ring = np.flatnonzero(g >= g.max() * (1 - 1e-12))
+    assert len(ring) >= 64
+    for rep in (want, got):
+        g = rep.face_metrics.gamma
+        assert [w["face"] for w in rep.worst_faces[:1]] == [np.flatnonzero(g == g.max())[0]]
+        assert rep.worst_faces[0]["face"] in ring
     # the paper's lat/long requirement on the unit sphere: 2π² (tessellation error ~0.1%)
     assert want.scores.M_inf == pytest.approx(2 * np.pi**2, rel=3e-3)
 

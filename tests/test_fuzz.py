@@ -1,6 +1,11 @@
 """Inputs the fuzzer (``tests/fuzz.py``) found, replayed: each must now give its clear
 error (or a report), through what ``sampeff score`` runs, on both OBJ engines.
 
+Several findings were slow (minutes, or for ever): what bounds their work is
+asserted as work, not seconds (the grid the coverage was measured on, or that it
+gave up), here and in ``test_charts.py``; a wall-clock limit would fail on a slow
+or busy machine, or on the run that pays numba's first compilation.
+
 The files under ``tests/data/fuzz/`` are the fuzzer's own findings (minimal, as
 found); the inline cases rebuild findings whose files were not kept.  A short
 run of the fuzzer itself checks that it still works (``pytest -m fuzz`` and
@@ -8,8 +13,8 @@ run of the fuzzer itself checks that it still works (``pytest -m fuzz`` and
 """
 
 import json
+import re
 import struct
-import time
 from pathlib import Path
 
 import pytest
@@ -32,7 +37,7 @@ FOUND = {
     "ply-huge-first-list.ply": (MeshFormatError, "data end early"),  # dtype too big
     "glb-zero-accessor-2e31.glb": (MeshFormatError, "expected at most 16777216 elements in an "
                                    "accessor without a bufferView"),  # 24 GiB np.zeros
-    "obj-wrapping-uv-raster.obj": (None, ""),  # 300 MB per rasterized triangle, 25 s
+    "obj-wrapping-uv-raster.obj": (None, 512),  # 300 MB per rasterized triangle, 25 s
     "glb-unhashable-children.glb": (MeshFormatError, r"node 0: children must be node indices, "
                                     r"got \[0, 1\]"),  # TypeError: unhashable type: 'list'
 
@@ -54,13 +59,18 @@ def test_fuzz_findings_stay_fixed(tmp_path, monkeypatch, name, engine):
     error, message = FOUND[name]
     path = tmp_path / name
     path.write_bytes((DATA / name).read_bytes())
-    t0 = time.perf_counter()
-    if error is None:
-        run(path)
-    else:
+    replay(path, error, message)
+
+
+def replay(path, error, message):
+    """The finding gives its error, or a report measured on the coverage grid ``message``
+    (the asked 512², or 0: the tiles are too many to measure, for ever before)."""
+    if error is not None:
         with pytest.raises(error, match=message):
             run(path)
-    assert time.perf_counter() - t0 < 10
+        return
+    report = run(path)
+    assert [t.coverage_grid for t in report.textures] == [message] * len(report.textures)
 
 
 def _glb_with_uv(value):
@@ -75,12 +85,12 @@ INLINE = {
     "uv-1e301.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1e301 0\nvt 0 1\nf 1/1 2/2 3/3\n",
                      InvalidMeshError, r"uv\[1\] = \[1e\+301, 0\.0\] is out of range"),
     "uv-wraps-1e9.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1150650714 0\nvt 0 1\n"
-                         b"f 1/1 2/2 3/3\n", None, ""),
+                         b"f 1/1 2/2 3/3\n", None, 0),
     "uv-wraps-1e9-both-ways.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1062739850 1\n"
-                                   b"vt 0 -1063334100\nf 1/1 2/2 3/3\n", None, ""),  # int64
+                                   b"vt 0 -1063334100\nf 1/1 2/2 3/3\n", None, 0),  # int64
     # overflow in the rasterizer's test count: 5.5 GB and minutes, now 3 ms
     "flat-material.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
-                          b"usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 2/2 4/3\n", None, ""),
+                          b"usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 2/2 4/3\n", None, 512),
     "index-5000-digits.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/"
                               + b"9" * 5000 + b"\n", InvalidMeshError, r"index 9{40} out of range"),
     "count-19-digits.ply": (b"ply\nformat ascii 1.0\nelement vertex 1234567890123456789\n"
@@ -97,13 +107,7 @@ def test_inline_fuzz_findings(tmp_path, name):
     data, error, message = INLINE[name]
     path = tmp_path / name
     path.write_bytes(data)
-    t0 = time.perf_counter()
-    if error is None:
-        run(path)
-    else:
-        with pytest.raises(error, match=message):
-            run(path)
-    assert time.perf_counter() - t0 < 10
+    replay(path, error, message)
 
 
 def test_glb_uv_beyond_range_is_refused_not_cast(tmp_path):
@@ -114,9 +118,11 @@ def test_glb_uv_beyond_range_is_refused_not_cast(tmp_path):
 
 
 def test_fuzzer_runs(tmp_path, capsys):
-    """Two seconds of the built-in mutation engine: seeds score, nothing escapes."""
-    code = fuzz.main(["--format", "obj", "--seconds", "2", "--engine", "mutate", "--seed", "1",
+    """60 executions of the built-in mutation engine (seeded: the same inputs on every
+    machine, however fast): seeds score, nothing escapes."""
+    code = fuzz.main(["--format", "obj", "--execs", "60", "--seed", "1", "--slow", "0",
                       "--memory-gb", "0", "--crashes", str(tmp_path / "crashes")])  # fmt: skip
     out = capsys.readouterr().out
-    assert "fuzz obj:" in out and "0 findings" in out, out
+    runs = re.search(r"fuzz obj: (\d+) executions", out)
+    assert runs and int(runs[1]) > 60 and "0 findings" in out, out  # the seeds, then 60
     assert code == 0

@@ -113,7 +113,7 @@ def test_chart_table_is_sorted_worst_first(page):
         ids = [int(row[0]) for row in table[1:]]
         gmax = rep.charts["gamma_max"]
         assert sorted(ids) == list(range(len(gmax)))
-        assert np.all(np.diff(gmax[ids]) <= 0)
+        assert ids == sorted(ids, key=lambda i: (-gmax[i], i))  # Γ max down, then chart id
 
 
 def test_chart_table_is_cut_after_max_rows():
@@ -121,7 +121,8 @@ def test_chart_table_is_cut_after_max_rows():
     rep = sampeff.score(mesh)
     text = page_html.chart_table(rep, max_rows=1)
     rows = [t for t in parse(text).tables[0][1:]]
-    assert len(rows) == 1 and int(rows[0][0]) == int(np.argmax(rep.charts["gamma_max"]))
+    g = rep.charts["gamma_max"]
+    assert len(rows) == 1 and int(rows[0][0]) == np.flatnonzero(g == g.max())[0]  # ties: by id
     assert f"{rep.defects['n_charts'] - 1} more charts" in text
 
 

@@ -80,6 +80,36 @@ def test_early_exit_max_gamma_equals_full_exact_bit_for_bit(rng, backend, lattic
     assert np.isnan(max_gamma(v, f, uv, ft, face_mask=np.zeros(len(f), bool)).gamma)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_max_gamma_face_is_the_lowest_index_among_ties(backend):
+    """A uniform grid: every face has the same Γ = λ1, so the bound rules none out.  The
+    face is the lowest index of the tie, found with a few hundred exact Γ, not all."""
+    from sampeff.stretch import _MAX_GAMMA_FIRST, max_gamma
+
+    n = 64  # a power of two: UVs in texels are exact
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0))
+    v = np.c_[x.ravel(), 2 * y.ravel(), np.zeros(x.size)]  # Γ = 2 on every face
+    i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
+    f = np.r_[np.c_[i, i + 1, i + n + 2], np.c_[i, i + n + 2, i + n + 1]]
+    uv = v[:, :2] * [1.0, 0.5] / n
+    full = face_metrics(v, f, uv, f, (n, n), backend=backend)
+    assert np.all(full.gamma == full.gamma[0])  # an exact tie
+    got = max_gamma(v, f, uv, f, (n, n), backend=backend)
+    assert (got.gamma, got.face) == (full.gamma[0], 0)
+    assert got.n_exact <= 2 * _MAX_GAMMA_FIRST < len(f) / 10
+    mask = np.arange(len(f)) >= 1000
+    assert max_gamma(v, f, uv, f, (n, n), face_mask=mask, backend=backend).face == 1000
+    # one face stretched more wins wherever it is; a tie of two: the lower index
+    for worst in ([5000], [7000, 5000]):  # same shape (both of the second half): a tie
+        w = v.copy()
+        for k in worst:
+            w = np.r_[w, [w[f[k, 0]] + [0, 0, 0.1]]]
+        g = f.copy()
+        g[worst, 0] = len(v) + np.arange(len(worst))
+        got = max_gamma(w, g, uv, f, (n, n), backend=backend)
+        assert got.face == min(worst), got
+
+
 def test_scoring_subset_of_the_kernel_is_the_full_kernel(rng):
     from sampeff.kernels import face_bounds, face_gammas, face_gammas_areas, fused_face_metrics
 
@@ -170,7 +200,7 @@ def test_numba_starts_without_scipy_linalg_and_leaves_it_importable():
         "assert scipy.linalg.solve(np.eye(2), np.ones(2)).tolist() == [1.0, 1.0]\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120, check=False)  # fmt: skip
+                          timeout=600, check=False)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
 
 

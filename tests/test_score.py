@@ -215,13 +215,44 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
           "strict": strict}  # fmt: skip
     ref_t = chart_table(m, ch.labels, ch.n_charts, backend="numpy", **kw)
     got_t = chart_table(m, ch.labels, ch.n_charts, backend="compiled", **kw)
-    for key, want in ref_t.items():  # same sums in the same order: equal, not just close
-        np.testing.assert_array_equal(got_t[key], want, err_msg=key)
+    for key, want in ref_t.items():  # counts exact; sums to rounding (np.bincount's order)
+        if want.dtype.kind == "f":
+            np.testing.assert_allclose(got_t[key], want, rtol=1e-13, err_msg=key)
+        else:
+            np.testing.assert_array_equal(got_t[key], want, err_msg=key)
     scored = np.ones(len(f), bool) if strict else ~m.degenerate_uv_mask
     got = worst_faces(m, scored, k=9, backend="compiled")
     ref = worst_faces(m, scored, k=9, backend="numpy")
-    np.testing.assert_array_equal(m.gamma[got], m.gamma[ref])
-    assert got[0] == (5 if strict else ref[0])
+    # the rule, from a full sort: by Γ descending, then by face index
+    ids = np.flatnonzero(scored)
+    want = ids[np.lexsort((ids, -m.gamma[ids]))][:9]
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(ref, want)
+    assert got[0] == (5 if strict else want[0])
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_worst_faces_among_ties_are_the_lowest_indices(backend):
+    """Ten faces of one stretch, three of a larger one: the larger first, each tie by face
+    index, and a tie cut by ``k`` keeps its lowest indices."""
+    from sampeff.score import worst_faces
+    from sampeff.stretch import face_metrics
+
+    rng = np.random.default_rng(3)
+    scale = np.ones(13)
+    scale[[4, 9, 11]] = 2.0  # Γ twice as large on these
+    order = rng.permutation(13)
+    tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    v = np.concatenate([tri * s for s in scale[order]])
+    f = np.arange(39).reshape(-1, 3)
+    m = face_metrics(v, f, [[0.0, 0], [1, 0], [0, 1]], np.zeros((13, 3), int) + [0, 1, 2])
+    big = np.sort(np.flatnonzero(scale[order] == 2.0))
+    small = np.sort(np.flatnonzero(scale[order] == 1.0))
+    every = np.ones(13, bool)
+    assert worst_faces(m, every, k=5, backend=backend).tolist() == [*big, *small[:2]]
+    assert worst_faces(m, every, k=2, backend=backend).tolist() == big[:2].tolist()
+    assert worst_faces(m, every, k=13, backend=backend).tolist() == [*big, *small]
+    assert worst_faces(m, every, k=0, backend=backend).tolist() == []
 
 
 def test_pipeline_gives_the_same_report_on_both_sides_of_the_compiled_threshold(monkeypatch):

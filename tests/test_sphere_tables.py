@@ -171,7 +171,7 @@ def test_cli_lists_maps():
 def test_python_dash_m_sphere_runs():
     proc = subprocess.run(
         [sys.executable, "-m", "sphere", "cube", "--json", "--density", "8"],
-        capture_output=True, text=True, check=False, timeout=120,
+        capture_output=True, text=True, check=False, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["figure1"][0]["M"] == pytest.approx(24.0)

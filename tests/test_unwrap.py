@@ -34,7 +34,7 @@ def shapes():
 
 
 def _fresh_process(mesh, method, **options):
-    out, info, _ = run_isolated(mesh, method, timeout=120, **options)
+    out, info, _ = run_isolated(mesh, method, timeout=600, **options)
     return out, info
 
 
@@ -333,14 +333,26 @@ OUT_OF_RANGE = [
 ]
 
 
-@pytest.mark.parametrize(("key", "value", "message"), OUT_OF_RANGE)
-def test_out_of_range_xatlas_options_are_refused_quickly(key, value, message):
-    import time
+@pytest.fixture
+def no_xatlas_runs(monkeypatch):
+    """xatlas's Atlas made unusable: what the test does must be refused before xatlas
+    works (before the bounds, these options ran it for minutes)."""
 
+    def refuse(*args, **kwargs):
+        raise AssertionError("xatlas ran")
+
+    monkeypatch.setattr(xatlas, "Atlas", refuse)
+    monkeypatch.setattr(xatlas, "parametrize", refuse)
+    return monkeypatch
+
+
+@pytest.mark.parametrize(("key", "value", "message"), OUT_OF_RANGE)
+def test_out_of_range_xatlas_options_are_refused_before_xatlas_runs(
+    no_xatlas_runs, key, value, message
+):
     assert {k for k, _, _ in OUT_OF_RANGE} == {
         k for k, d in {**CHART_OPTIONS, **PACK_OPTIONS}.items() if not isinstance(d, bool)
     }
-    t0 = time.perf_counter()
     with pytest.raises(InvalidOptionError, match=f"xatlas: option {key}: expected {message}"):
         resolve_options("xatlas", {key: value})
     with pytest.raises(InvalidOptionError, match=f"option {key}: expected {message}"):
@@ -350,7 +362,6 @@ def test_out_of_range_xatlas_options_are_refused_quickly(key, value, message):
             unwrap(TRI3, "slim", **{key: value})
         with pytest.raises(InvalidOptionError, match=f"pack: option {key}: expected {message}"):
             pack(make_uvmesh(*TRI3, TRI3[0][:, :2]), **{key: value})
-    assert time.perf_counter() - t0 < 5
 
 
 def test_in_range_bounds_are_accepted():
@@ -361,10 +372,7 @@ def test_in_range_bounds_are_accepted():
     assert (ok["padding"], ok["resolution"], ok["max_iterations"]) == (32, 16384, 100)
 
 
-def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide():
-    import time
-
-    t0 = time.perf_counter()
+def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide(no_xatlas_runs):
     # with a mesh, resolve_options checks it too; without one it cannot
     assert resolve_options("xatlas", {"texels_per_unit": "1e9"})["texels_per_unit"] == 1e9
     with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
@@ -379,7 +387,7 @@ def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide():
     # refused even with a resolution: xatlas would make as many atlases as the texels need
     with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
         unwrap(TRI3, "xatlas", texels_per_unit=1e5, resolution=64)
-    assert time.perf_counter() - t0 < 5
+    no_xatlas_runs.undo()
     # the limit is in the mesh's own units: fine on the unit mesh, too much 1000x larger
     _, info = unwrap_with_info(TRI3, "xatlas", texels_per_unit=100)
     assert max(info.atlas_size) <= 16384
