@@ -962,6 +962,39 @@ def test_gltf_quaternion_normalized_with_a_note(tmp_path):
     assert "rotation quaternion of length 2 normalized" in m.notes
 
 
+def _rotation(axis, angle):
+    """Rodrigues' rotation matrix and the unit quaternion (x, y, z, w) of the same rotation."""
+    axis = np.asarray(axis, dtype=np.float64) / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    r = np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+    return r, np.r_[np.sin(angle / 2) * axis, np.cos(angle / 2)]
+
+
+@pytest.mark.parametrize("length", [1 + 1e-7, 1 - 3e-7, 2.0, 0.25])
+def test_gltf_quaternion_off_unit_length_is_always_normalized(tmp_path, length):
+    """A quaternion of length s is a rotation and a scale s²: exporters write them ~1e-7
+    off (they were taken as they came below 1e-6).  The node matrix is a pure rotation
+    to rounding, the one of the unit quaternion; a note only beyond 1e-6."""
+    from sampeff.io._gltf import _node_matrix
+
+    want, q = _rotation([1.0, -2.0, 0.5], 0.7)
+    notes = []
+    m = _node_matrix({"rotation": (q * length).tolist()}, notes)
+    r = m[:3, :3]
+    assert np.abs(r.T @ r - np.eye(3)).max() < 1e-15
+    assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-15)
+    assert np.abs(r - want).max() < 1e-15
+    assert notes == ([] if abs(length - 1) < 1e-6 else [
+        f"rotation quaternion of length {length:.6g} normalized"])
+    # through the loader: the triangle keeps its edge lengths (float32 corners, as stored)
+    g = small_gltf()
+    g.doc["nodes"][0]["rotation"] = (q * length).tolist()
+    mesh = load_gltf(g.save_glb(tmp_path / "q.glb"))
+    e = mesh.vertices[1:] - mesh.vertices[0]
+    np.testing.assert_allclose(np.linalg.norm(e, axis=1), [1.0, 1.0], rtol=1e-15)
+    np.testing.assert_allclose(mesh.vertices, [[0, 0, 0], want[:, 0], want[:, 1]], atol=1e-15)
+
+
 def test_gltf_missing_texture_image_is_a_note(tmp_path):
     g = small_gltf()
     tex = g.image("skin", uri="textures/skin%20tone.png")

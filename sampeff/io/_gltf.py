@@ -187,7 +187,9 @@ def _numbers(value, n, what) -> np.ndarray:
 def _node_matrix(node, notes) -> np.ndarray:
     """The node's local 4×4 transform (``matrix``, or T·R·S); ValueError if malformed.
 
-    A rotation quaternion that is not of unit length is normalized, with a note.
+    The rotation quaternion is always normalized (a quaternion off unit length is a
+    rotation and a scale of its squared length; exporters write them off by ~1e-7),
+    with a note when it is off by more than 1e-6.
     """
     if "matrix" in node:
         return _numbers(node["matrix"], 16, "matrix").reshape(4, 4).T
@@ -198,8 +200,7 @@ def _node_matrix(node, notes) -> np.ndarray:
         raise ValueError("rotation: the quaternion is zero")
     if abs(norm - 1.0) > 1e-6:
         notes.append(f"rotation quaternion of length {norm:.6g} normalized")
-        q = q / norm
-    x, y, z, w = q
+    x, y, z, w = q / norm
     m[:3, :3] = [
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
