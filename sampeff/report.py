@@ -298,6 +298,16 @@ def report_header(report):
     )
 
 
+def _surface_line(s, strict):
+    """The surface area the efficiencies are taken over, and the area left out beside it."""
+    if strict:
+        return (f"surface area {format_number(s.surface_area)}, every face (--strict scores the "
+                "zero-UV-area faces too); the efficiencies are taken over it")
+    return (f"surface area {format_number(s.surface_area)} over the scored faces, which the "
+            f"efficiencies are taken over; unscored {format_number(s.surface_area_unscored)} "
+            "(zero-UV-area faces, left out)")
+
+
 def report_lines(report):
     """Plain-text lines under the table: defects, bounds, worst faces, sizes."""
     d, s = report.defects, report.scores
@@ -306,7 +316,8 @@ def report_lines(report):
         f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
         f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}",
         f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
-        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}",
+        f"{format_number(s.M_2_bound)}",
+        _surface_line(s, report.options.get("strict")),
     ]
     if report.worst_faces:
         w = report.worst_faces[0]

@@ -73,12 +73,14 @@ class Scores:
     utilization: float
     sander_L2: float
     sander_Linf: float
-    #: surface area the figures are taken over
+    #: 3D area of the scored faces: the figures, efficiencies included, are taken over it
     surface_area: float
     #: share of M_2's sum carried by the worst 0.1 % of surface area
     M_2_top_share: float
     #: faces scored (zero-UV-area faces are left out unless strict)
     n_scored: int
+    #: 3D area of the faces left out (zero UV area; 0 when strict, which scores them)
+    surface_area_unscored: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -218,7 +220,9 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
     (1.0, 1.0, 1.0, 1.0)
     """
     face_mask = np.asarray(face_mask, dtype=bool)
+    unscored = 0.0
     if not strict:
+        unscored = float(metrics.area_3d[face_mask & metrics.degenerate_uv_mask].sum())
         face_mask = face_mask & ~metrics.degenerate_uv_mask
     gamma = metrics.gamma[face_mask]
     bound = metrics.gamma_bound[face_mask]
@@ -233,7 +237,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
 
     if n == 0:
         nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
 
     with np.errstate(invalid="ignore", over="ignore"):
         gmax = float(gamma.max())
@@ -277,6 +281,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
         n_scored=n,
+        surface_area_unscored=unscored,
     ))
 
 
@@ -343,6 +348,7 @@ def _scene_from(domains, whole, domain_texels):
         surface_area=area,
         M_2_top_share=whole.M_2_top_share,
         n_scored=whole.n_scored,
+        surface_area_unscored=whole.surface_area_unscored,
     )
 
 
@@ -424,6 +430,13 @@ def texture_scores(
     else:
         all_sums = face_sums(None, 1, metrics, strict=strict)[0]
         whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
+    if scored is not None:  # the 3D area of the faces left out, per domain and in all
+        left = metrics.degenerate_uv_mask
+        area = metrics.area_3d[left]
+        per = (np.bincount(face_domain[left], weights=area, minlength=n_domains)
+               if face_domain is not None else np.array([area.sum()]))  # fmt: skip
+        domains = [replace(d, surface_area_unscored=float(a)) for d, a in zip(domains, per)]
+        whole = replace(whole, surface_area_unscored=float(area.sum()))
     return domains, _scene_from(domains, whole, domain_texels)
 
 

@@ -110,6 +110,37 @@ def test_degenerate_uv_faces_are_flagged_and_strict_makes_m_infinite():
 
 
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_efficiencies_use_the_scored_area_and_the_unscored_is_given_beside(backend):
+    """Texture a: a unit square (2 faces) and a zero-UV-area face of 3D area 1/2; texture b:
+    only a zero-UV-area face of area 2.  The efficiencies use the scored area (1), the
+    area left out is given per texture and for the file; --strict scores all of it."""
+    from sampeff.score import texture_scores
+    from sampeff.stretch import face_metrics
+
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [0, 0, 2], [2, 0, 0]]
+    uv = [[0.0, 0], [1, 0], [1, 1], [0, 1]]
+    f = [[0, 1, 2], [0, 2, 3], [0, 1, 4], [0, 6, 5]]
+    ft = [[0, 1, 2], [0, 2, 3], [0, 1, 1], [2, 2, 2]]  # faces 2 and 3: zero UV area
+    m = face_metrics(v, f, uv, ft, (1, 1))
+    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], backend=backend)
+    assert (a.surface_area, a.surface_area_unscored) == pytest.approx((1.0, 0.5))
+    assert a.efficiency_inf == pytest.approx(1.0) and a.efficiency_2 == pytest.approx(1.0)
+    assert (b.n_scored, b.surface_area, b.surface_area_unscored) == (0, 0.0, 2.0)
+    assert (scene.surface_area, scene.surface_area_unscored) == pytest.approx((1.0, 2.5))
+    assert scene.efficiency_inf == pytest.approx(1.0)
+    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], strict=True,
+                                   backend=backend)  # fmt: skip
+    assert (a.surface_area, a.surface_area_unscored, b.surface_area) == (1.5, 0.0, 2.0)
+    assert (scene.surface_area, scene.surface_area_unscored) == (3.5, 0.0)
+    mesh = make_uvmesh(v, f, uv, ft, [0, 0, 0, 1],
+                       [sampeff.Texture("a", None, (1, 1)), sampeff.Texture("b", None, (1, 1))])
+    doc = sampeff.score(mesh).to_dict()
+    assert (doc["surface_area"], doc["surface_area_unscored"]) == pytest.approx((1.0, 2.5))
+    assert [(t["surface_area"], t["surface_area_unscored"]) for t in doc["textures"]] == [
+        pytest.approx((1.0, 0.5)), (0.0, 2.0)]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
 def test_a_texture_without_surface_needs_no_samples(backend):
     """Texture b's only face has no 3D area: its requirements are 0 (Γ = 0), its densities
     undefined, and the file's figures are texture a's."""
