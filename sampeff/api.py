@@ -481,7 +481,15 @@ def score_mesh(
 
     face_arrays = None
     if per_face:
+        from .jacobian import face_classes
+
         face_arrays = metrics.as_dict()
+        face_arrays["face_class"] = face_classes(
+            mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
+            np.asarray(sizes, dtype=np.float64)[mesh.face_texture],
+            metrics.degenerate_uv_mask, metrics.degenerate_3d_mask,
+        )  # fmt: skip
+        face_arrays["scored"] = scored
         face_arrays["chart"] = ch.labels
         face_arrays["foldover"] = ch.foldover_mask
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)

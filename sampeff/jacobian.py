@@ -12,7 +12,9 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = [
+    "FACE_CLASSES",
     "FaceJacobians",
+    "face_classes",
     "face_jacobians",
     "face_texel_scale",
     "triangle_areas",
@@ -94,6 +96,85 @@ def _largest_abs(columns):
     out = np.abs(columns[0])
     for c in columns[1:]:
         np.maximum(out, np.abs(c), out=out)
+    return out
+
+
+def _degeneracy(e1, e2, uv_edges, corners):
+    """The degeneracy tests of :func:`face_jacobians`: ``(det, degenerate_uv, |e1 × e2|,
+    flat_3d, noise_3d)``, the 3D tests apart (zero area against the edges' product; area
+    within rounding noise of the coordinates)."""
+    d1s, d1t, d2s, d2t = uv_edges
+    det = d1s * d2t - d1t * d2s
+    uv_norms = np.sqrt(d1s * d1s + d1t * d1t) * np.sqrt(d2s * d2s + d2t * d2t)
+    degenerate_uv = ~(np.abs(det) > DEGENERATE_RTOL * uv_norms)
+    cross = np.stack(
+        [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
+    )
+    cross_norm = np.sqrt((cross * cross).sum(axis=0))
+    n1, n2 = np.sqrt((e1 * e1).sum(axis=0)), np.sqrt((e2 * e2).sum(axis=0))
+    flat_3d = ~(cross_norm > DEGENERATE_RTOL * (n1 * n2))
+    noise_3d = ~flat_3d & ~(cross_norm > COORDINATE_NOISE * _largest_abs(corners) * (n1 + n2))
+    return det, degenerate_uv, cross_norm, flat_3d, noise_3d
+
+
+#: the class of a face (:func:`face_classes`), by precedence: zero area in 3D comes first
+FACE_CLASSES = ("ok", "degenerate_uv", "degenerate_3d", "noise_3d", "degenerate_both")
+
+
+def face_classes(vertices, faces, uv, uv_faces, texture_size, degenerate_uv_mask,
+                 degenerate_3d_mask):  # fmt: skip
+    """Name the class of every face, from the masks that scoring used.
+
+    Parameters
+    ----------
+    vertices, faces, uv, uv_faces, texture_size
+        As in :func:`face_jacobians`.
+    degenerate_uv_mask, degenerate_3d_mask : (n_faces,) bool arrays
+        :class:`sampeff.stretch.FaceMetrics`' masks (zero UV area only where the 3D area
+        is positive).
+
+    Returns
+    -------
+    (n_faces,) str array
+        One of :data:`FACE_CLASSES`: ``ok`` (positive 3D and UV area), ``degenerate_uv``
+        (zero UV area, or a stretch above :data:`MAX_STRETCH`; Γ = ∞), ``degenerate_3d``
+        (zero 3D area: its angle is rounding noise; Γ = 0), ``noise_3d`` (a 3D area that is
+        rounding noise of its coordinates; Γ = 0) and ``degenerate_both`` (zero area in 3D
+        and in UV; Γ = 0).  The last three are the faces counted as ``degenerate_3d``.  Only
+        those are tested again here (which 3D test, and their UV triangle).
+
+    Examples
+    --------
+    >>> v = [[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]]
+    >>> t = [[0.0, 0], [1, 0], [0, 1]]
+    >>> f, ft = [[0, 1, 2], [0, 1, 3], [0, 1, 2]], [[0, 1, 2], [0, 1, 2], [0, 1, 1]]
+    >>> fj = face_jacobians(v, f, t, ft, (1, 1))
+    >>> face_classes(v, f, t, ft, (1, 1), fj.degenerate_uv_mask & ~fj.degenerate_3d_mask,
+    ...              fj.degenerate_3d_mask).tolist()
+    ['ok', 'degenerate_3d', 'degenerate_uv']
+    """
+    deg_uv = np.asarray(degenerate_uv_mask, dtype=bool)
+    deg_3d = np.asarray(degenerate_3d_mask, dtype=bool)
+    out = np.full(len(deg_uv), FACE_CLASSES[0], dtype=f"<U{max(map(len, FACE_CLASSES))}")
+    out[deg_uv] = "degenerate_uv"
+    ids = np.flatnonzero(deg_3d)
+    if ids.size:
+        vertices = np.asarray(vertices, dtype=np.float64)
+        uv = np.asarray(uv, dtype=np.float64)
+        f = np.asarray(faces, dtype=np.int64)[ids]
+        ft = np.asarray(uv_faces, dtype=np.int64)[ids]
+        scale = face_texel_scale(len(np.asarray(faces)), texture_size)[ids]
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = _columns(vertices, f)
+        e1 = np.stack([x1 - x0, y1 - y0, z1 - z0])
+        e2 = np.stack([x2 - x0, y2 - y0, z2 - z0])
+        (s0, t0), (s1, t1), (s2, t2) = _columns(uv, ft)
+        uv_edges = ((s1 - s0) * scale[:, 0], (t1 - t0) * scale[:, 1],
+                    (s2 - s0) * scale[:, 0], (t2 - t0) * scale[:, 1])  # fmt: skip
+        _, zero_uv, _, _, noise = _degeneracy(
+            e1, e2, uv_edges, [x0, y0, z0, x1, y1, z1, x2, y2, z2]
+        )
+        out[ids] = np.where(zero_uv, "degenerate_both", np.where(noise, "noise_3d",
+                                                                 "degenerate_3d"))  # fmt: skip
     return out
 
 
@@ -186,20 +267,10 @@ def face_jacobians(vertices, faces, uv, uv_faces, texture_size=(1.0, 1.0)):
     d1s, d1t = (s1 - s0) * scale[:, 0], (t1 - t0) * scale[:, 1]
     d2s, d2t = (s2 - s0) * scale[:, 0], (t2 - t0) * scale[:, 1]
 
-    det = d1s * d2t - d1t * d2s
-    uv_norms = np.sqrt(d1s * d1s + d1t * d1t) * np.sqrt(d2s * d2s + d2t * d2t)
-    degenerate_uv = ~(np.abs(det) > DEGENERATE_RTOL * uv_norms)
-
-    cross = np.stack(
-        [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]]
+    det, degenerate_uv, cross_norm, flat_3d, noise_3d = _degeneracy(
+        e1, e2, (d1s, d1t, d2s, d2t), [x0, y0, z0, x1, y1, z1, x2, y2, z2]
     )
-    cross_norm = np.sqrt((cross * cross).sum(axis=0))
-    n1, n2 = np.sqrt((e1 * e1).sum(axis=0)), np.sqrt((e2 * e2).sum(axis=0))
-    r_3d = _largest_abs([x0, y0, z0, x1, y1, z1, x2, y2, z2])
-    degenerate_3d = ~(
-        (cross_norm > DEGENERATE_RTOL * (n1 * n2))
-        & (cross_norm > COORDINATE_NOISE * r_3d * (n1 + n2))
-    )
+    degenerate_3d = flat_3d | noise_3d
 
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         inv_det = np.where(degenerate_uv, np.nan, 1.0 / np.where(degenerate_uv, 1.0, det))

@@ -97,6 +97,76 @@ def test_batch_keeps_going_and_json_reports_partial(capsys, strip, tmp_path):
     assert len(doc["results"]) == 1 and doc["results"][0]["source"] == str(strip)
 
 
+#: one face of every class: corners (3D, UV) and the class the per-face file must name
+FACE_CLASS_OBJ = """\
+v 0 0 0
+v 2 0 0
+v 2 1 0
+v 0 1 0
+v 3 0 0
+v 0 0 1
+v 1e-17 0 1
+v 0.1 0 0.99
+v 0 0 2
+v 1 0 2
+v 3 0 2
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vt 0.5 0
+vt 0.25 0.75
+f 1/1 2/2 3/3
+f 1/1 3/3 4/6
+f 2/2 5/5 3/3
+f 1/1 2/2 4/5
+f 9/1 10/2 11/4
+f 6/1 7/2 8/4
+f 9/1 10/2 11/5
+"""
+FACE_CLASS_WANT = ["ok", "ok", "ok", "degenerate_uv", "degenerate_3d", "noise_3d",
+                   "degenerate_both"]  # fmt: skip
+
+
+@pytest.mark.parametrize("strict", [False, True])
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_per_face_file_reproduces_the_figures(capsys, tmp_path, strict, suffix):
+    """Every face's class is in the per-face file, and with it the JSON's figures follow:
+    M = W·H · max Γ² and Σ A Γ² / Σ A over the scored faces, min_isotropy over the ok
+    ones, surface_area and surface_area_unscored."""
+    mesh = tmp_path / "classes.obj"
+    mesh.write_text(FACE_CLASS_OBJ)
+    out = tmp_path / f"faces{suffix}"
+    code, text, _ = run(capsys, "score", str(mesh), "--per-face", str(out), "--json",
+                        "--texture-size", "64x32", *(["--strict"] if strict else []))  # fmt: skip
+    assert code == (1 if strict else EXIT_OK)
+    doc = json.loads(text)["results"][0]
+    if suffix == ".csv":
+        rows = list(csv.DictReader(io.StringIO(out.read_text())))
+        col = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+        face_class, scored = col["face_class"], col["scored"] == "1"
+        gamma, area, iso = (col[k].astype(float) for k in ("gamma", "area_3d", "isotropy"))
+    else:
+        with np.load(out) as data:
+            face_class, scored = data["face_class"], data["scored"]
+            gamma, area, iso = data["gamma"], data["area_3d"], data["isotropy"]
+    assert face_class.tolist() == FACE_CLASS_WANT
+    assert scored.tolist() == [strict or c != "degenerate_uv" for c in face_class]
+    assert doc["n_degenerate_uv"] == 1 and doc["n_degenerate_3d"] == 3
+    w, h = doc["textures"][0]["domain_size"]
+    g, a = gamma[scored], area[scored]
+    if strict:  # the zero-UV-area face is scored, with Γ = ∞
+        assert np.isinf(g.max()) and doc["M_inf"] == doc["M_2"] == "inf"
+    else:
+        assert w * h * g.max() ** 2 == pytest.approx(doc["M_inf"], rel=1e-12)
+        assert w * h * (a * g * g).sum() / a.sum() == pytest.approx(doc["M_2"], rel=1e-12)
+    assert iso[face_class == "ok"].min() == doc["min_isotropy"]
+    assert np.isnan(iso[face_class != "ok"]).all()
+    assert a.sum() == pytest.approx(doc["surface_area"], rel=1e-12)
+    assert area[~scored].sum() == pytest.approx(doc["surface_area_unscored"], abs=0)
+    assert doc["surface_area_unscored"] == (0.0 if strict else 1.0)  # the zero-UV-area face
+
+
 def test_per_face_exports(capsys, strip, tmp_path):
     npz = tmp_path / "faces.npz"
     code, _, _ = run(capsys, "score", str(strip), "--per-face", str(npz), "--texture-size", "4x4")
