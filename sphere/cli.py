@@ -57,9 +57,9 @@ def _paper_cell(text):
 UNCONVERGED = 1e-3
 
 
-def _m2_cell(r):
-    cell = format_number(r["M_2"])
-    return cell + "†" if r.get("change", {}).get("M_2", 0.0) > UNCONVERGED else cell
+def _m2_cell(r, key="M_2"):
+    cell = format_number(r[key])
+    return cell + "†" if r.get("change", {}).get(key, 0.0) > UNCONVERGED else cell
 
 
 def _mark(ok):
@@ -70,8 +70,8 @@ def _paper_table(title, rows, tessellated):
     from rich.table import Table
 
     t = Table(title=title, title_justify="left")
-    for col in ("map", "paper M", "M", "M packed", "M (λ1 bound)", "M_2", "paper α*", "α*",
-                "comps", "agrees"):  # fmt: skip
+    for col in ("map", "paper M", "M", "M_2", "M packed", "M_2 packed", "M (λ1 bound)",
+                "paper α*", "α*", "comps", "agrees"):  # fmt: skip
         t.add_column(col, justify="left" if col == "map" else "right")
     if tessellated:
         t.add_column("mesh M", justify="right")
@@ -81,9 +81,10 @@ def _paper_table(title, rows, tessellated):
         agree = all(r["agrees"].values())
         cells = [
             r["label"], _paper_cell(r["paper"]["M"]), format_number(r["M"]),
-            "-" if limit else format_number(r["M_inf"]),
-            "-" if limit else format_number(r["M_bound"]),
             "-" if limit else _m2_cell(r),
+            "-" if limit else format_number(r["M_packed"]),
+            "-" if limit else _m2_cell(r, "M_2_packed"),
+            "-" if limit else format_number(r["M_bound"]),
             r["paper"]["min_isotropy"], format_number(r["min_isotropy"]),
             r["paper"]["components"] if limit else str(r["components"]), _mark(agree),
         ]  # fmt: skip
@@ -101,15 +102,15 @@ def _extra_table(rows, tessellated):
     from rich.table import Table
 
     t = Table(title="Beyond the paper's tables", title_justify="left")
-    for col in ("map", "M", "M packed", "M (λ1 bound)", "M_2", "α*", "comps", "aspect",
-                "coverage"):  # fmt: skip
+    for col in ("map", "M", "M_2", "M packed", "M_2 packed", "M (λ1 bound)", "α*", "comps",
+                "aspect", "coverage"):  # fmt: skip
         t.add_column(col, justify="left" if col == "map" else "right")
     if tessellated:
         t.add_column("mesh M", justify="right")
     for r in rows:
         cells = [
-            r["title"], format_number(r["M"]), format_number(r["M_inf"]),
-            format_number(r["M_bound"]), _m2_cell(r),
+            r["title"], format_number(r["M"]), _m2_cell(r), format_number(r["M_packed"]),
+            _m2_cell(r, "M_2_packed"), format_number(r["M_bound"]),
             format_number(r["min_isotropy"]), str(r["components"]),
             format_number(r["aspect"], 3), format_number(r["coverage"], 4),
         ]  # fmt: skip
@@ -195,7 +196,7 @@ def _max_change(doc):
     worst = 0.0
     for section in ("figure1", "platonic", "extra"):
         for r in doc[section]:
-            for key in ("M", "M_inf", "min_isotropy"):
+            for key in ("M", "M_packed", "min_isotropy"):
                 c = r.get("change", {}).get(key, 0.0)
                 if math.isfinite(c):
                     worst = max(worst, c)
@@ -232,9 +233,10 @@ def sphere_command(maps, as_json, level, density, list_maps):
       polar-capped-hexagonal:THETA transition angle from the pole, 1 to 89
                                    (default 45; conformal 47.8)
 
-    "M" is the paper's convention (each component charged its own embedding
-    area); "M packed" is the one-rectangle texture that `sampeff score` sees on
-    the tessellated sphere.
+    One domain per column pair: "M" and "M_2" are on the paper's domain (each
+    component charged its own embedding area, scaled to its own worst-case
+    stretch), "M packed" and "M_2 packed" on the one-rectangle texture that
+    `sampeff score` sees on the tessellated sphere; M_2 <= M within each pair.
     """
     from .catalog import get_map, map_names
     from .tables import recompute_tables
@@ -258,7 +260,7 @@ def sphere_command(maps, as_json, level, density, list_maps):
         return
     from rich.console import Console
 
-    console = Console(soft_wrap=False, width=max(140, Console().width))
+    console = Console(soft_wrap=False, width=max(160, Console().width))
     tes = level is not None
     if doc["figure1"]:
         console.print(_paper_table("Figure 1: summary of spherical map properties", doc["figure1"], tes))
@@ -272,7 +274,8 @@ def sphere_command(maps, as_json, level, density, list_maps):
         f"{doc['seconds']:.1f} s"
     )
     rows = doc["figure1"] + doc["platonic"] + doc["extra"]
-    if any(_m2_cell(r).endswith("†") for r in rows if not r.get("limit")):
+    if any(_m2_cell(r, k).endswith("†") for r in rows if not r.get("limit")
+           for k in ("M_2", "M_2_packed")):
         console.print(
             f"† M_2 changes by more than {UNCONVERGED:g} from half the density: it converges "
             "slowly (OpenGL, ≈ 27.87) or diverges (cylindrical equal area, by ln 2 per doubling)."

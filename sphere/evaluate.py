@@ -16,7 +16,12 @@ and reduced with :mod:`sampeff.stretch` exactly as a mesh would be:
   component charged its embedding area ``A_c`` (bounding square of a disk,
   intrinsic area of a triangle) at its own worst-case stretch.  It equals
   ``M_inf`` whenever the packing wastes no texture (all Figure 1 maps except
-  the conformal polar-capped one, whose caps and band differ in height).
+  the conformal polar-capped one, whose caps and band differ in height);
+- ``M_2_components``: ``M_2`` on the same domain, each component scaled as
+  ``M_components`` scales it (its worst Γ brought to one common value):
+  ``M_components · Σ_c ∫_c (Γ/Γ*_c)² dA / ∫ dA``, so ``M_2_components ≤
+  M_components`` as ``M_2 ≤ M_inf`` (components of unbounded Γ*: the packed
+  texture's own scales instead).
 
 A Jacobian that is not finite at a sample (OpenGL's map at the antipode, the
 cylindrical equal-area map at the poles) makes Γ infinite there: the
@@ -74,6 +79,9 @@ class Evaluation:
     min_isotropy: float
     M_components: float
     M_components_bound: float
+    #: M_2 and its λ1 bound on the components' own areas, scaled as M_components scales them
+    M_2_components: float
+    M_2_components_bound: float
     #: surface area covered (quadrature of τ); 4π for a map of the whole sphere
     area: float
     #: nodes per texture height used for the maxima (before the zoom search)
@@ -212,6 +220,7 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
     i_ext = [_Extremum(-1) for _ in comps]
     area_c = np.zeros(len(comps))
     sums = np.zeros(3)  # ∫Γ²dA, ∫λ1²dA, ∫dA  (layout units)
+    sums_c = np.zeros((len(comps), 2))  # ∫Γ²dA, ∫λ1²dA per component (layout units)
     n_samples = 0
 
     def layout_jac(pl, comp, pts, br):
@@ -237,7 +246,9 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
         dA = qw * _cross_norm(jp)
         area_c[c] += dA.sum()
         with np.errstate(invalid="ignore"):
-            sums += [np.nansum(gq**2 * dA), np.sum(lq**2 * dA), dA.sum()]
+            piece = [np.nansum(gq**2 * dA), np.sum(lq**2 * dA)]
+            sums += [*piece, dA.sum()]
+            sums_c[c] += piece
         n_samples += len(qp)
 
     if refine:
@@ -280,6 +291,12 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
         )
     wh = width * height / det
     area = sums[2]
+    m2_comp = _components_m2(
+        [e.result for e in g_ext], sums_c[:, 0], comps, sphere_map.scales, det, area, 1.0
+    )
+    m2_comp_b = _components_m2(
+        [e.result for e in l_ext], sums_c[:, 1], comps, sphere_map.scales, det, area, bound
+    )
     return Evaluation(
         map=sphere_map.name,
         M_inf=float(wh * g_layout**2),
@@ -289,12 +306,31 @@ def evaluate(sphere_map, density=64, lattice=None, refine=True):
         min_isotropy=float(min(e.result for e in i_ext)),
         M_components=float(m_comp),
         M_components_bound=float(m_comp_b),
+        M_2_components=float(m2_comp),
+        M_2_components_bound=float(m2_comp_b),
         area=float(area),
         density=int(density),
         n_samples=int(n_samples),
         aspect=float(width / height),
         components=tuple(figures),
     )
+
+
+def _components_m2(worst, integral, comps, scales, det, area, factor):
+    """M_2 on the components' own areas (see the module notes).
+
+    ``worst`` and ``integral`` are each component's largest stretch and ``∫ stretch² dA``
+    in layout units; ``factor`` the lattice bound factor (1 for Γ).  Component ``c`` at
+    scale ``s_c`` (layout units) takes ``A_c (scale_c s_c)²`` texels and has stretch
+    ``stretch / s_c``: with ``s_c`` its worst stretch, the worst is one everywhere and
+    ``Σ_c A_c (scale_c s_c)² · Σ_c ∫_c (stretch/s_c)² dA / ∫dA`` is at most the
+    components' M; ``s_c = 1`` (the packed texture's scales) when a worst is unbounded.
+    """
+    worst = np.asarray(worst, dtype=np.float64)
+    s = worst if np.all(np.isfinite(worst) & (worst > 0)) else np.ones(len(comps))
+    texels = sum(c.region.embedding_area * (sc * w) ** 2 for c, sc, w in zip(comps, scales, s))
+    with np.errstate(invalid="ignore", over="ignore"):
+        return float(factor**2 * texels / det * np.sum(np.asarray(integral) / s**2) / area)
 
 
 def largest_piece_samples(sphere_map, density):

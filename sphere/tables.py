@@ -2,12 +2,14 @@
 
 Each row pairs the values Snyder & Mitchell printed with the ones recomputed
 here by dense analytic evaluation (:func:`sphere.evaluate.evaluate`), at two
-densities to show convergence.  The requirement compared with the paper is
-``M_components``, the paper's own convention (each component charged its
-embedding area at its own worst-case stretch); ``M_inf`` is the requirement of
-the single packed texture, which is what ``sampeff score`` reports for the
-tessellated sphere.  They differ only where the packing wastes texture (the
-conformal polar-capped map; triangles packed in strips).
+densities to show convergence.  Every figure comes on two domains, one per
+key: ``M``, ``M_2`` and their bounds on the paper's own (each component
+charged its embedding area at its own worst-case stretch; ``M`` is the
+requirement compared with the paper), ``M_packed``, ``M_2_packed`` and theirs
+on the single packed texture, which is what ``sampeff score`` reports for the
+tessellated sphere.  So ``M_2 ≤ M`` within each pair.  The domains differ only
+where the packing wastes texture (the conformal polar-capped map; triangles
+packed in strips).
 
 The two "optimal" rows of Figure 1 are theoretical limits, not maps: an
 isometric map would need ``M = 4π`` (the sphere's area), and hexagonal
@@ -141,8 +143,10 @@ def recompute_row(name, density=96, tessellate_level=None):
     Returns
     -------
     dict
-        ``M`` (paper convention), ``M_inf`` (packed texture), ``M_2``,
-        bounds, ``min_isotropy``, ``components``, ``aspect``, ``coverage``,
+        ``M``, ``M_2``, ``M_bound``, ``M_2_bound`` (the paper's domain: the
+        components' own areas), ``M_packed``, ``M_2_packed``,
+        ``M_packed_bound``, ``M_2_packed_bound`` (the packed texture),
+        ``min_isotropy``, ``components``, ``aspect``, ``coverage``,
         ``density``, ``n_samples``, ``change`` (relative change of each figure
         from the half density), ``seconds``, and ``tessellated`` when asked.
 
@@ -157,8 +161,10 @@ def recompute_row(name, density=96, tessellate_level=None):
     coarse = evaluate(m, max(4, density // 2))
     e = evaluate(m, density)
     keys = {
-        "M": "M_components", "M_inf": "M_inf", "M_2": "M_2", "M_bound": "M_components_bound",
-        "M_inf_bound": "M_inf_bound", "M_2_bound": "M_2_bound", "min_isotropy": "min_isotropy",
+        "M": "M_components", "M_2": "M_2_components", "M_bound": "M_components_bound",
+        "M_2_bound": "M_2_components_bound", "M_packed": "M_inf", "M_2_packed": "M_2",
+        "M_packed_bound": "M_inf_bound", "M_2_packed_bound": "M_2_bound",
+        "min_isotropy": "min_isotropy",
     }  # fmt: skip
     row = {"map": m.name, "title": m.title}
     row.update({k: getattr(e, v) for k, v in keys.items()})

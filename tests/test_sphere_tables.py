@@ -105,14 +105,34 @@ def test_theoretical_limits_rows():
 def test_packed_texture_differs_from_the_paper_convention_only_where_it_wastes(rows):
     for name in ("cube", "latlong", "dual-equidistant", "ldea", "polar-capped-stretch-invariant",
                  "polar-capped-hexagonal"):  # fmt: skip
-        assert rows[name]["M_inf"] == pytest.approx(rows[name]["M"], rel=1e-12)
+        assert rows[name]["M_packed"] == pytest.approx(rows[name]["M"], rel=1e-12)
+        assert rows[name]["M_2_packed"] == pytest.approx(rows[name]["M_2"], rel=1e-12)
     # conformal polar cap: caps 2·2tan(θ/2) tall, band 2 atanh(cos θ) tall (layout units)
     t = np.arccos((1 - np.pi / 16) / (1 + np.pi / 16))
     cap, band_h = 4 * np.tan(t / 2), 2 * np.arctanh(np.cos(t))
-    assert rows["polar-capped-conformal"]["M_inf"] == pytest.approx((2 * cap + 2 * np.pi) * cap)
+    assert rows["polar-capped-conformal"]["M_packed"] == pytest.approx((2 * cap + 2 * np.pi) * cap)
     # a strip of m triangles wastes one triangle: M_inf = M (m + 1)/m
-    assert rows["gnomonic-tetrahedron"]["M_inf"] == pytest.approx(24 * np.sqrt(3) * 5 / 4)
+    assert rows["gnomonic-tetrahedron"]["M_packed"] == pytest.approx(24 * np.sqrt(3) * 5 / 4)
     assert band_h < cap
+
+
+def test_every_row_puts_m_2_and_m_on_one_domain(rows):
+    """M_2 ≤ M within each pair: on the paper's domain (the components' own areas) and on
+    the packed texture.  Conformal polar-capped map: M 16.5113 and M_2 14.0021 on the
+    components (M_2 was 14.7726, the packed texture's, beside the paper's M); packed
+    M 17.4198.  The packed M_2 is the components' times the packing's waste there."""
+    for name, r in rows.items():
+        if r.get("limit"):
+            continue
+        assert r["M_2"] <= r["M"] * (1 + 1e-12), name
+        assert r["M_2_packed"] <= r["M_packed"] * (1 + 1e-12), name
+        assert r["M_2_bound"] <= r["M_bound"] * (1 + 1e-12), name
+        assert r["M_2"] <= r["M_2_bound"] * (1 + 1e-12), name
+    pc = rows["polar-capped-conformal"]
+    assert (round(pc["M"], 4), round(pc["M_2"], 4)) == (16.5113, 14.0021)
+    assert (round(pc["M_packed"], 4), round(pc["M_2_packed"], 4)) == (17.4198, 14.7726)
+    # its caps and band have one worst Γ in the layout: the domains differ by a factor
+    assert pc["M_2_packed"] / pc["M_2"] == pytest.approx(pc["M_packed"] / pc["M"], rel=1e-6)
 
 
 def test_printed_precision_helpers():
