@@ -6,8 +6,12 @@ what xatlas does with its own charts), then xatlas packs them.  Facts this
 module works around, measured on xatlas 0.0.11 (jpcy/xatlas f700c77):
 
 - xatlas's epsilons are absolute (faces below 1.2e-7 area are dropped,
-  vertices within 1.2e-7 are welded): meshes are scaled to a mean face area
-  of 1 first, and length and area options with them;
+  vertices within 1.2e-7 are welded) and its segmentation is not
+  scale-invariant: xatlas runs on the mesh as given, the layout plain
+  ``xatlas.parametrize`` makes (``normalize="auto"``), unless that would drop
+  faces of positive area; then, or always with ``normalize="true"``, on the
+  mesh centred and scaled to a mean face area of 1 (length and area options
+  with it), with a note (:func:`xatlas_input_scale`);
 - UV-mesh charts get half their area (``triangleArea`` already has the 1/2
   and ``addUvMeshCharts`` multiplies by 0.5 again), so xatlas's own estimate
   of texels per unit would be sqrt(2) too fine for repacked layouts: it is
@@ -57,6 +61,9 @@ __all__ = [
     "welded",
     "world_scale",
     "xatlas_atlas",
+    "xatlas_input_scale",
+    "XATLAS_EPSILON",
+    "NORMALIZE_CHOICES",
 ]
 
 
@@ -221,6 +228,84 @@ def world_scale(vertices, faces):
     return math.sqrt(len(faces) / total)
 
 
+#: xatlas's absolute epsilon (FLT_EPSILON): faces of smaller area get no UVs, and vertices
+#: closer than it are welded
+XATLAS_EPSILON = float(np.finfo(np.float32).eps)
+
+#: values of the ``normalize`` option: run xatlas on the mesh as given unless its epsilon
+#: would drop faces (``auto``), always scaled to a mean face area of 1, or never
+NORMALIZE_CHOICES = ("auto", "true", "false")
+
+
+def _faces_below_epsilon(vertices, faces):
+    """Faces of positive area (not flat to rounding) that xatlas's epsilon would drop: area
+    or an edge at most :data:`XATLAS_EPSILON`, in the float32 coordinates xatlas gets."""
+    from .jacobian import DEGENERATE_RTOL
+
+    v = np.asarray(vertices, dtype=np.float32).astype(np.float64)
+    e1 = v[faces[:, 1]] - v[faces[:, 0]]
+    e2 = v[faces[:, 2]] - v[faces[:, 0]]
+    cross = np.linalg.norm(np.cross(e1, e2), axis=1)
+    n1, n2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    real = cross > DEGENERATE_RTOL * n1 * n2
+    shortest = np.minimum(np.minimum(n1, n2), np.linalg.norm(e2 - e1, axis=1))
+    return int((real & ((0.5 * cross <= XATLAS_EPSILON) | (shortest <= XATLAS_EPSILON))).sum())
+
+
+def xatlas_input_scale(vertices, faces, normalize="auto"):
+    """The factor xatlas's input is scaled by (1: the mesh as given) and a note, or None.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float array
+    faces : (n_faces, 3) int array
+    normalize : {"auto", "true", "false"}
+        ``false``: the mesh as given, what plain ``xatlas.parametrize`` gets.
+        ``true``: centred and scaled to a mean face area of 1 (:func:`world_scale`).
+        ``auto``: as given, unless xatlas's absolute epsilon (:data:`XATLAS_EPSILON`,
+        in area and in edge length) would drop faces of positive area that the
+        scaled mesh keeps: a mesh in small units (a 4 cm apple modelled in metres
+        loses 167 of its 7012 faces to it).
+
+    Returns
+    -------
+    scale : float
+    note : str or None
+        Says why, when the mesh was scaled.
+
+    Examples
+    --------
+    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    >>> xatlas_input_scale(v, np.array([[0, 1, 2]]))
+    (1.0, None)
+    >>> xatlas_input_scale(v * 1e-4, np.array([[0, 1, 2]]))[0]
+    14142.13562373095
+    """
+    if normalize not in NORMALIZE_CHOICES:
+        raise InvalidOptionError(
+            f"normalize: expected one of {', '.join(NORMALIZE_CHOICES)}, got {normalize!r}"
+        )
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if normalize == "false":
+        return 1.0, None
+    g = world_scale(vertices, faces)
+    how = f"xatlas ran on the mesh centred and scaled by {g:.4g} (mean face area 1)"
+    if normalize == "true":
+        return g, f"{how}: normalize=true"
+    dropped = _faces_below_epsilon(vertices, faces)
+    if dropped == 0 or g == 1.0:
+        return 1.0, None
+    kept = _faces_below_epsilon((vertices - vertices.mean(axis=0)) * g, faces)
+    if kept >= dropped:
+        return 1.0, None
+    return g, (
+        f"{how}: as given, {dropped} of its {len(faces)} faces are below xatlas's absolute "
+        f"epsilon {XATLAS_EPSILON:.3g} (area or edge) and would get no UVs "
+        "(normalize=auto; normalize=false runs it as given)"
+    )
+
+
 def chart_options(opts, scale):
     import xatlas
 
@@ -333,11 +418,13 @@ def packed_mesh(vertices, faces, base, packed, notes):
 
 
 def xatlas_atlas(vertices, faces, base, opts):
-    """Run xatlas on the mesh; return the atlas and the corner map of its input."""
+    """Run xatlas on the mesh, as given or scaled (:func:`xatlas_input_scale` with the
+    ``normalize`` option); return the atlas, the corner map of its input and the note
+    on its scale (None: the mesh as given)."""
     import xatlas
 
-    g = world_scale(vertices, faces)
-    pos = (vertices - vertices.mean(axis=0)) * g
+    g, note = xatlas_input_scale(vertices, faces, opts.get("normalize", "auto"))
+    pos = vertices if g == 1.0 else (vertices - vertices.mean(axis=0)) * g
     atlas = xatlas.Atlas()
     xref_to_vertex = None
     if opts["use_input_mesh_uvs"]:
@@ -360,4 +447,4 @@ def xatlas_atlas(vertices, faces, base, opts):
             np.ascontiguousarray(faces, dtype=np.uint32),
         )
     atlas.generate(chart_options(opts, g), pack_options(opts, g))
-    return atlas, xref_to_vertex
+    return atlas, xref_to_vertex, note

@@ -774,7 +774,8 @@ def unwrap_command(
             "source": str(mesh), "output": written, "method": method, "options": resolved,
             "time": seconds, "n_faces": out.n_faces, "n_charts": info.n_charts,
             "atlas_size": [w, h], "n_atlases": info.n_atlases,
-            "n_fallback_charts": info.n_fallback_charts, "notes": list(out.notes),
+            "n_fallback_charts": info.n_fallback_charts, "xatlas_scale": info.xatlas_scale,
+            "notes": list(out.notes),
             "scores": report.scores.as_dict(), "defects": dict(report.defects),
         })  # fmt: skip
     except click.UsageError:

@@ -97,6 +97,8 @@ class Entry:
     n_charts: int | None = None
     atlas_size: tuple[int, int] | None = None
     n_fallback_charts: int = 0
+    #: factor the mesh was scaled by for xatlas's segmentation (1: as given), or None
+    xatlas_scale: float | None = None
     notes: tuple[str, ...] = ()
     rank: int | None = None
 
@@ -124,6 +126,7 @@ class Entry:
             "n_charts": self.n_charts,
             "atlas_size": list(self.atlas_size) if self.atlas_size else None,
             "n_fallback_charts": self.n_fallback_charts,
+            "xatlas_scale": self.xatlas_scale,
             "seam_length": self.seam_length,
             "notes": list(self.notes),
         }
@@ -405,6 +408,7 @@ def compare(
             if info is not None:
                 e.n_charts, e.atlas_size = info.n_charts, tuple(info.atlas_size)
                 e.n_fallback_charts = info.n_fallback_charts
+                e.xatlas_scale = info.xatlas_scale
             try:
                 _score_entry(e, dict(score_options or {}))
             except SampeffError as err:

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .report import format_number
+from .report import format_number, format_share
 from .score import SCORE_NAMES
 
 __all__ = [
@@ -232,8 +232,9 @@ def _mesh_section(index, entry):
         f"<p>charts {d['n_charts']} ({d['n_mirrored_charts']} mirrored), fold-overs "
         f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
         f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}. "
-        f"The worst 0.1% of the surface carries {_esc(format_number(100 * s.M_2_top_share, 3))}"
-        "% of M_2.</p>"
+        f"The worst 0.1% of the surface carries {_esc(format_share(s.M_2_top_share))} of M_2"
+        + (", more than half: M_p99 is the robust figure." if s.M_2_top_share > 0.5 else ".")
+        + "</p>"
     )
     for note in rep.notes:
         parts.append(f'<p class="note">note: {_esc(note)}</p>')

@@ -25,6 +25,7 @@ __all__ = [
     "json_safe",
     "per_face_bytes",
     "format_number",
+    "format_share",
     "report_header",
     "report_table",
     "report_lines",
@@ -219,6 +220,32 @@ def format_number(x, digits=4):
     return f"{x:.{digits}g}"
 
 
+def format_share(x):
+    """A share as a percentage, with enough digits never to round a partial share to 100%
+    (or a positive one to 0%).
+
+    Examples
+    --------
+    >>> format_share(0.0924), format_share(0.99985), format_share(0.999999), format_share(1.0)
+    ('9.24%', '99.98%', '99.9999%', '100%')
+    >>> format_share(float("nan")), format_share(2e-9)
+    ('-', '2e-07%')
+    """
+    if x is None or math.isnan(float(x)):
+        return "-"
+    x = float(x)
+    pct = 100.0 * x
+    text = f"{pct:.3g}"
+    if 0.0 < x < 1.0:
+        digits = 1
+        while (float(text) >= 100.0 or float(text) == 0.0) and digits < 17:
+            text = f"{pct:.{digits}f}"
+            digits += 1
+        if float(text) >= 100.0:  # 100 · x rounds to 100 itself
+            text = "99.99999999999999"
+    return f"{text}%"
+
+
 def per_face_bytes(arrays, suffix):
     """Serialize per-face arrays as ``.npz`` or ``.csv`` bytes.
 
@@ -284,9 +311,22 @@ def report_table(report):
         columns.append((report.scores, report.defects["n_charts"], report.defects["n_foldovers"]))
     for key, label in TABLE_ROWS:
         table.add_row(label, *[format_number(getattr(sc, key)) for sc, _, _ in columns])
+        if key == "M_2":  # a few slivers can carry it: say so beside it
+            table.add_row("  share of the worst 0.1% of area", *[_top_share_cell(sc)
+                                                                 for sc, _, _ in columns])
     table.add_row("charts", *[str(nc) for _, nc, _ in columns])
     table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
     return table
+
+
+#: M_2_top_share above which the table says that M_2 is a few faces' figure
+TOP_SHARE_WARNING = 0.5
+
+
+def _top_share_cell(scores):
+    """M_2_top_share as a table cell; beyond :data:`TOP_SHARE_WARNING` it points to M_p99."""
+    cell = format_share(scores.M_2_top_share)
+    return f"{cell}: read M_p99" if scores.M_2_top_share > TOP_SHARE_WARNING else cell
 
 
 def report_header(report):
@@ -324,7 +364,7 @@ def report_lines(report):
         lines.append(
             f"worst face {w['face']}: Gamma {format_number(w['gamma'])} world units/texel "
             f"(UV area {format_number(w['uv_area'])} texels, 3D area {format_number(w['area_3d'])}); "
-            f"worst 0.1% of the surface carries {format_number(100 * s.M_2_top_share, 3)}% of M_2"
+            f"worst 0.1% of the surface carries {format_share(s.M_2_top_share)} of M_2"
         )
     shared = [
         t for t in report.textures if t.scores.efficiency_inf > 1 or t.scores.efficiency_2 > 1

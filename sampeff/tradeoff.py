@@ -395,14 +395,14 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
 
 def format_tradeoff(doc):
     """The rows of :func:`tradeoff_rows` as a plain-text table."""
-    from .report import format_number
+    from .report import format_number, format_share
 
     ref = doc["reference"]
     lines = [
         (
             f"{doc['source']}: {doc['n_faces']} triangles, lattice {doc['lattice']}; exact float64: "
             f"M_inf {format_number(ref['M_inf'])}, M_2 {format_number(ref['M_2'])}; the worst 0.1% "
-            f"of the surface carries {format_number(100 * ref['M_2_top_share'], 3)}% of M_2"
+            f"of the surface carries {format_share(ref['M_2_top_share'])} of M_2"
         ),
         "",
         (

@@ -14,7 +14,10 @@ so that layouts compare fairly:
 Methods (:data:`METHODS`, options with defaults in :func:`method_options`):
 
 ``xatlas``
-    xatlas's own segmentation, parameterization and packing; its
+    xatlas's own segmentation, parameterization and packing, on the mesh as
+    given (the layout plain ``xatlas.parametrize`` makes) unless xatlas's
+    absolute epsilon would drop faces (``normalize="auto"``; ``"true"``,
+    ``"false"``: :func:`sampeff.atlas.xatlas_input_scale`); its
     ``ChartOptions`` and ``PackOptions`` are options, numeric ones within
     :data:`OPTION_RANGES` (``resolution``, ``max_chart_size`` 0-16384,
     ``padding`` 0-32, ``max_iterations`` 1-100, weights and ``max_cost``
@@ -53,8 +56,10 @@ import numpy as np
 from .atlas import (
     CHART_OPTIONS,
     MAX_ATLAS_RESOLUTION,
+    NORMALIZE_CHOICES,
     OPTION_RANGES,
     PACK_OPTIONS,
+    XATLAS_EPSILON,
     Layout,
     Packed,
     atlas_result,
@@ -64,6 +69,7 @@ from .atlas import (
     uv_areas,
     welded,
     xatlas_atlas,
+    xatlas_input_scale,
 )
 from .errors import InvalidMeshError, InvalidOptionError, MethodFailedError
 from .mesh import UVMesh, check_index_array, check_points
@@ -88,6 +94,9 @@ __all__ = [
 
 _SEGMENT_OPTIONS = {"charts": "xatlas"}
 _SEGMENTATIONS = ("xatlas", "cut_to_disk", "input")
+#: how xatlas gets the mesh (:func:`sampeff.atlas.xatlas_input_scale`): as given unless its
+#: absolute epsilon would drop faces (auto), always scaled to a mean face area of 1, never
+_SCALE_OPTIONS = {"normalize": "auto"}
 
 
 @dataclass(frozen=True)
@@ -239,7 +248,7 @@ def resolve_options(method, options=None, *, mesh=None) -> dict[str, Any]:
     >>> resolve_options("xatlas", {"energy": "arap"})
     Traceback (most recent call last):
     ...
-    sampeff.errors.InvalidOptionError: xatlas: unknown option 'energy'; options: max_chart_area, max_boundary_length, normal_deviation_weight, roundness_weight, straightness_weight, normal_seam_weight, texture_seam_weight, max_cost, max_iterations, use_input_mesh_uvs, fix_winding, resolution, padding, texels_per_unit, bilinear, block_align, brute_force, rotate_charts, rotate_charts_to_axis, max_chart_size
+    sampeff.errors.InvalidOptionError: xatlas: unknown option 'energy'; options: max_chart_area, max_boundary_length, normal_deviation_weight, roundness_weight, straightness_weight, normal_seam_weight, texture_seam_weight, max_cost, max_iterations, use_input_mesh_uvs, fix_winding, normalize, resolution, padding, texels_per_unit, bilinear, block_align, brute_force, rotate_charts, rotate_charts_to_axis, max_chart_size
     """
     m = _method(method)
     defaults = method_options(m.name)
@@ -339,15 +348,22 @@ def pack(mesh, **options) -> UVMesh:
 
 def _run_xatlas(vertices, faces, base, opts, tick):
     tick(0, 2)
-    atlas, xref = xatlas_atlas(vertices, faces, base, opts)
+    atlas, xref, scale_note = xatlas_atlas(vertices, faces, base, opts)
     tick(1, 2)
     uv, uv_faces, face_atlas = atlas_result(atlas, faces, xref)
+    bad = ~np.isfinite(uv).all(axis=1)
+    if bad.any():  # xatlas's absolute epsilons dropped the faces of a mesh in small units
+        raise MethodFailedError(
+            f"xatlas returned non-finite UVs for {int(bad.sum())} of {len(uv)} vertices: "
+            f"faces below its absolute epsilon {XATLAS_EPSILON:.3g} get none "
+            f"(normalize={opts.get('normalize', 'auto')}; normalize=true scales the mesh first)"
+        )
     packed = Packed(
         uv, uv_faces, face_atlas, (int(atlas.width), int(atlas.height)),
         max(int(atlas.atlas_count), 1), int(atlas.chart_count),
     )  # fmt: skip
     tick(2, 2)
-    return packed, ("unwrapped by xatlas",), 0
+    return packed, ("unwrapped by xatlas", *([scale_note] if scale_note else [])), 0
 
 
 # ---------------------------------------------------------------------------
@@ -358,11 +374,13 @@ def _segment(vertices, faces, base, opts):
     """Chart label of every face (-1: left out) and a sentence on where they came from."""
     how = opts["charts"]
     if how == "xatlas":
-        atlas, _ = xatlas_atlas(vertices, faces, base, opts)
+        atlas, _, scale_note = xatlas_atlas(vertices, faces, base, opts)
         labels = np.full(len(faces), -1, dtype=np.int64)
         for i in range(atlas.get_mesh_chart_count(0)):
             labels[np.asarray(atlas.get_mesh_chart(0, i).faces, dtype=np.int64)] = i
-        return labels, f"{int(labels.max()) + 1} xatlas charts"
+        return labels, f"{int(labels.max()) + 1} xatlas charts" + (
+            f" ({scale_note})" if scale_note else ""
+        )
     if how == "cut_to_disk":
         from .segmentation import face_components
 
@@ -505,8 +523,8 @@ def _flatteners():
 def _per_chart_method(name, family, summary, options=None, choices=None):
     options = dict(options or {})
     return Method(
-        name, family, summary, {**options, **_SEGMENT_OPTIONS, **CHART_OPTIONS},
-        {"charts": _SEGMENTATIONS, **(choices or {})}, run=None,
+        name, family, summary, {**options, **_SEGMENT_OPTIONS, **CHART_OPTIONS, **_SCALE_OPTIONS},
+        {"charts": _SEGMENTATIONS, "normalize": NORMALIZE_CHOICES, **(choices or {})}, run=None,
     )  # fmt: skip
 
 
@@ -516,7 +534,8 @@ METHODS: dict[str, Method] = {
         "xatlas",
         "xatlas",
         "xatlas: its segmentation, parameterization and packing",
-        dict(CHART_OPTIONS),
+        {**CHART_OPTIONS, **_SCALE_OPTIONS},
+        {"normalize": NORMALIZE_CHOICES},
         run=_run_xatlas,
     ),
     "lscm": _per_chart_method("lscm", "libigl", "libigl least-squares conformal map per chart"),
@@ -650,6 +669,9 @@ class UnwrapInfo(NamedTuple):
     n_atlases: int
     #: charts a per-chart method could not flatten (Tutte or per-triangle instead)
     n_fallback_charts: int
+    #: factor the mesh was scaled by before xatlas segmented it (1: as given, what plain
+    #: xatlas.parametrize gets), None when xatlas did not segment it
+    xatlas_scale: float | None = None
 
 
 def unwrap(mesh, method="xatlas", *, progress=None, **options) -> UVMesh:
@@ -736,12 +758,16 @@ def unwrap_with_info(mesh, method="xatlas", *, progress=None, **options):
         if keys:
             flatten = _bind(flatten, {k: opts[k] for k in keys})
         runner = _run_per_chart(flatten, m.name)
+    scale = None  # what xatlas_atlas will decide, for the caller
+    if "normalize" in opts and opts.get("charts", "xatlas") == "xatlas":
+        scale = xatlas_input_scale(vertices, faces, opts["normalize"])[0]
     result, notes, n_fallback = runner(vertices, faces, base, opts, tick)
     if isinstance(result, Layout) and result.geometry is not None:
         vertices, faces = result.geometry
     packed = result if isinstance(result, Packed) else pack_layout(vertices, faces, result, opts)
     out = packed_mesh(vertices, faces, base, packed, notes)
-    info = UnwrapInfo(m.name, opts, packed.n_charts, packed.size, packed.n_atlases, n_fallback)
+    info = UnwrapInfo(m.name, opts, packed.n_charts, packed.size, packed.n_atlases, n_fallback,
+                      scale)  # fmt: skip
     return out, info
 
 

@@ -163,6 +163,8 @@ def test_compare_json_ranking_follows_the_scores(capsys, cylinder_obj):
     assert all(e["options"]["padding"] == 1 for e in entries)
     assert all(e["time"] > 0 and e["seam_length"] > 0 for e in ok)
     assert all(e["atlas_size"] == e["textures"][0]["size"] for e in ok)
+    # xatlas's segmentation took the mesh as given (no method here uses other charts)
+    assert [e["xatlas_scale"] for e in ok] == [1.0, 1.0, 1.0]
     (failed,) = [e for e in entries if e["status"] == "failed"]
     assert failed["label"] == "arap:energy=spokes" and "crashes libigl" in failed["reason"]
     (error,) = doc["errors"]
@@ -202,6 +204,7 @@ def test_unwrap_command_writes_the_geometry_with_new_uvs(capsys, tmp_path, cylin
     before = load_mesh(cylinder_obj)
     assert not np.allclose(m.uv[m.uv_faces], before.uv[before.uv_faces])
     w, h = res["atlas_size"]
+    assert res["xatlas_scale"] == 1.0 and res["options"]["normalize"] == "auto"
     # the atlas PNG carries the size: the file scores as the library's mesh did
     assert m.textures[0].size == (w, h) and (tmp_path / "out_atlas.png").exists()
     rescored = sampeff.score(m).scores

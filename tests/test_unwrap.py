@@ -276,13 +276,44 @@ def test_match_faces_finds_rotated_reversed_renumbered_faces():
         match_faces(v, f, moved, other_f)
 
 
-def test_world_scale_does_not_matter(shapes):
-    # xatlas's epsilons are absolute: a mesh in tiny units must unwrap the same way
+def test_default_xatlas_is_plain_xatlas_parametrize(shapes):
+    """By default xatlas gets the mesh as given: the layout a user gets from
+    ``xatlas.parametrize`` (same faces, same UVs to the bit, same charts)."""
     vertices, faces = shapes["capped_cylinder"]
-    big = score(unwrap((vertices, faces), "xatlas")).scores
-    tiny = score(unwrap((vertices * 1e-4, faces), "xatlas")).scores
-    assert tiny.efficiency_2 == pytest.approx(big.efficiency_2, rel=1e-3)
-    assert not math.isnan(tiny.M_inf)
+    out, info = unwrap_with_info((vertices, faces), "xatlas")
+    vmap, ind, uv = xatlas.parametrize(vertices.astype(np.float32), faces.astype(np.uint32))
+    np.testing.assert_array_equal(out.uv_faces, ind)
+    np.testing.assert_array_equal(out.uv, np.asarray(uv, dtype=np.float64))
+    np.testing.assert_array_equal(np.asarray(vmap)[ind], faces)
+    assert info.xatlas_scale == 1.0 and info.options["normalize"] == "auto"
+    assert not any("scaled by" in n for n in out.notes)
+
+
+def test_xatlas_on_a_tiny_mesh_is_scaled_and_says_so(shapes):
+    """xatlas's epsilons are absolute (1.2e-7): at 1e-4 of its size the cylinder would lose
+    its faces' UVs as given, so normalize=auto scales it to a mean face area of 1 first (as
+    normalize=true always does), and the notes and the info say so.  Scaled, the layout is
+    the same at any size; a huge mesh loses nothing and is taken as given."""
+    from sampeff.atlas import world_scale
+
+    vertices, faces = shapes["capped_cylinder"]
+    tiny = vertices * 1e-4
+    out, info = unwrap_with_info((tiny, faces), "xatlas")
+    assert info.xatlas_scale == world_scale(tiny, faces) > 1
+    note = next(n for n in out.notes if "scaled by" in n)
+    assert "below xatlas's absolute epsilon" in note and "normalize=auto" in note
+    ref, ref_info = unwrap_with_info((vertices, faces), "xatlas", normalize="true")
+    assert ref_info.xatlas_scale == world_scale(vertices, faces)
+    a, b = score(out).scores, score(ref).scores
+    assert a.efficiency_2 == pytest.approx(b.efficiency_2, rel=1e-6)
+    assert score(out).defects["n_degenerate_uv"] == 0
+    with pytest.raises(MethodFailedError, match=r"xatlas returned non-finite UVs for \d+ of "
+                       r"\d+ vertices: faces below its absolute epsilon 1.19e-07"):  # fmt: skip
+        unwrap((tiny, faces), "xatlas", normalize="false")  # as given, it has no layout
+    huge, huge_info = unwrap_with_info((vertices * 1e4, faces), "xatlas")
+    assert huge_info.xatlas_scale == 1.0
+    with pytest.raises(InvalidOptionError, match="normalize: expected one of auto, true"):
+        unwrap((vertices, faces), "xatlas", normalize="maybe")
 
 
 @pytest.mark.slow
