@@ -404,7 +404,11 @@ def score_mesh(
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
+        reason = None
+        if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
+            reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                                                coverage_resolution)  # fmt: skip
+        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
     del ids
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
@@ -424,7 +428,7 @@ def score_mesh(
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
+    for d, (mask, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
         s = dom_scores[d]
         chart_mask = chart_domain == d
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
@@ -452,6 +456,7 @@ def score_mesh(
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
+                coverage_reason=reason,
             )
         )
     scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask

@@ -24,6 +24,7 @@ __all__ = [
     "uv_charts",
     "chart_components",
     "chart_orientation",
+    "coarse_grid_reason",
     "uv_outside_unit_mask",
     "udim_tiles",
     "DOMAINS",
@@ -584,10 +585,11 @@ def domain_coverage(
         corners, extent = domain_corners(np.asarray(uv)[np.asarray(uv_faces)[face_ids]], mode, tile)
         box = (corners.max(axis=1) - corners.min(axis=1)) * resolution + 1.0
         tests = float((box[:, 0] * box[:, 1]).sum())
-        # few faces but many pixel tests (UVs wrapping over many tiles): compiled, where the
-        # grid stays as asked instead of coarsening to bound numpy's time -- when that grid
-        # fits the test budget (beyond it, uv_coverage's coarsening and giving up apply)
-        if backend == "numpy" or not (_NUMPY_MAX_TESTS < tests <= max_candidates):
+        # few faces but many pixel tests (UVs wrapping over many tiles, large overlapping
+        # triangles): compiled, where the grid stays as asked, or is halved only as far as
+        # the test budget needs, instead of coarsening to bound numpy's time
+        fits = min(_NUMPY_MAX_TESTS, _TESTS_PER_PIXEL * resolution**2 + 16 * len(corners))
+        if backend == "numpy" or tests <= fits:  # numpy keeps the asked grid then
             return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
     from ._chartsnb import coverage_hits
 
@@ -609,6 +611,58 @@ def domain_coverage(
     if hits is None:
         return Coverage(math.nan, math.nan, math.nan, resolution=0), extent
     return _coverage(hits, res), extent
+
+
+def coarse_grid_reason(uv, uv_faces, face_ids, mode, tile=None, resolution=512, *,
+                       max_candidates=MAX_COVERAGE_TESTS):  # fmt: skip
+    """Why :func:`domain_coverage` measured on a coarser grid than ``resolution``, or not
+    at all: the pixel tests that the bounding boxes of the faces' UV triangles need on the
+    asked grid, and how many texture tiles the UVs span.
+
+    Returns
+    -------
+    str
+        A clause for the report's note, from the case that applies: UVs that wrap over
+        several tiles, or (all in one tile) large, overlapping or long thin triangles.
+
+    Examples
+    --------
+    A thousand triangles, each over the whole texture, all in [0, 1]:
+
+    >>> uv = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> coarse_grid_reason(uv, np.zeros((1000, 3), int) + [0, 1, 2], None, "unit")
+    'its UVs lie in one tile, but the bounding boxes of its UV triangles need 2.6e+08 pixel tests on the 512² grid (1e+03 per pixel; the budget is 2e+08): large, overlapping or long thin triangles'
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    uv_faces = np.asarray(uv_faces)
+    ids = np.arange(len(uv_faces)) if face_ids is None else np.asarray(face_ids)
+    chunk = 1 << 20
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    for start in range(0, len(ids), chunk):
+        c = uv[uv_faces[ids[start : start + chunk]]].reshape(-1, 2)
+        lo, hi = np.minimum(lo, c.min(axis=0)), np.maximum(hi, c.max(axis=0))
+    shift, scale = np.zeros(2), np.ones(2)
+    if mode == "udim":
+        t = int(tile) - 1001
+        shift = np.array([t % 10, t // 10], dtype=np.float64)
+    elif mode == "bbox" and len(ids):
+        shift, scale = lo, np.where(hi > lo, hi - lo, 1.0)
+    tests = 0.0
+    for start in range(0, len(ids), chunk):
+        p = (uv[uv_faces[ids[start : start + chunk]]] - shift) / scale * resolution
+        first = np.floor(p.min(axis=1) - 0.5) + 1
+        last = np.floor(p.max(axis=1) - 0.5)
+        span = np.maximum(last - first + 1, 0.0)
+        tests += float((span[:, 0] * span[:, 1]).sum())
+    with np.errstate(invalid="ignore", over="ignore"):
+        d_lo, d_hi = (lo - shift) / scale, (hi - shift) / scale
+        tiles = np.maximum(np.ceil(d_hi) - np.floor(d_lo), 1.0) if len(ids) else np.ones(2)
+    need = (f"the bounding boxes of its UV triangles need {tests:.2g} pixel tests on the "
+            f"{resolution}² grid ({tests / resolution**2:.2g} per pixel; the budget is "
+            f"{max_candidates:.0e})")  # fmt: skip
+    if tiles[0] * tiles[1] > 1:
+        return f"its UVs span {tiles[0]:.3g}x{tiles[1]:.3g} tiles, which wrap: {need}"
+    return f"its UVs lie in one tile, but {need}: large, overlapping or long thin triangles"
 
 
 def domain_extent(uv, uv_faces, face_ids, mode):

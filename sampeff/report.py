@@ -63,6 +63,8 @@ class TextureReport:
     #: side of the grid overlaps and utilization were measured on (coarser than asked for
     #: layouts wrapping over many tiles; 0: not measured), or None when not asked
     coverage_grid: int | None = None
+    #: why the grid is coarser than asked (or 0), from the case that applies; else None
+    coverage_reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -81,6 +83,7 @@ class TextureReport:
             M_inf_chart_optimal=self.M_inf_chart_optimal,
             M_2_chart_optimal=self.M_2_chart_optimal,
             coverage_grid=self.coverage_grid,
+            coverage_reason=self.coverage_reason,
         )
         if self.required_size is not None:
             n, w, h = self.required_size
@@ -381,12 +384,12 @@ def report_lines(report):
     asked = report.options.get("coverage_resolution")
     for tex in report.textures:
         if tex.coverage_grid is not None and asked and tex.coverage_grid < asked:
+            why = tex.coverage_reason or "the pixel tests exceed the budget"
             lines.append(
                 f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
-                f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
+                f"not {asked}², because {why}: utilization is approximate"
                 if tex.coverage_grid else
-                f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
-                "unknown"
+                f"{tex.name}: overlaps not measured, utilization unknown, because {why}"
             )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")

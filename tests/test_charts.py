@@ -290,6 +290,39 @@ def test_few_faces_wrapping_over_many_tiles_keep_the_asked_grid():
     assert sampeff.score(mesh, coverage_resolution=0).textures[0].coverage_grid is None
 
 
+def test_a_coarser_grid_says_why_from_the_case_that_applies(tmp_path, capsys):
+    """800 triangles each over the whole texture, UVs all in [0, 1]: 2.1e8 pixel tests at
+    512², beyond the budget, so the grid is halved once (numpy's own rule would have gone
+    to 16²); the note says the UVs lie in one tile, not that they wrap.  The same faces
+    shifted over 3 tiles say they wrap."""
+    from sampeff.cli import main
+
+    n = 800
+    lines = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "vt 0 0", "vt 1 0", "vt 0 1"]
+    lines += [f"v {k} 0 1\nv {k + 1} 0 1\nv {k} 1 1" for k in range(n)]
+    lines += [f"f {3 * k + 4}/1 {3 * k + 5}/2 {3 * k + 6}/3" for k in range(n)]
+    path = tmp_path / "stack.obj"
+    path.write_text("\n".join(lines) + "\n")
+    rep = sampeff.score(sampeff.load(path), texture_size=(64, 64))
+    tex = rep.textures[0]
+    assert rep.defects["n_uv_outside_unit"] == 0 and tex.coverage_grid == 256
+    assert tex.overlap == 1.0 and tex.scores.utilization == pytest.approx(0.5, abs=0.01)
+    assert tex.coverage_reason.startswith("its UVs lie in one tile, but the bounding boxes")
+    assert "2.1e+08 pixel tests on the 512² grid" in tex.coverage_reason
+    assert rep.to_dict()["textures"][0]["coverage_reason"] == tex.coverage_reason
+    assert main(["score", str(path), "--texture-size", "64x64"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "measured on a 256² grid, not 512², because its UVs lie in one tile" in out
+    assert "wrap" not in out
+    wide = sampeff.load(path)
+    shifted = wide.uv + [2.0, 0.0]
+    shifted[0] = [0.0, 0.0]  # the corners span [0, 3): three tiles
+    rep = sampeff.score(sampeff.make_uvmesh(wide.vertices, wide.faces, shifted, wide.uv_faces))
+    assert rep.textures[0].coverage_reason.startswith("its UVs span 3x1 tiles, which wrap")
+    assert sampeff.score(sampeff.load(path), coverage_resolution=128).textures[0].coverage_reason \
+        is None  # 128² fits the budget: measured as asked
+
+
 def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():
     """The compiled rasterizer counted its tests in int64 (a triangle over 10^9 tiles wraps
     it) and had no give-up at 16x16: it ran for ever.  Now both say 'not measured'."""
