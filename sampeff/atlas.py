@@ -45,8 +45,10 @@ from .mesh import Texture, make_uvmesh
 __all__ = [
     "CHART_OPTIONS",
     "MAX_ATLAS_RESOLUTION",
+    "NORMALIZE_CHOICES",
     "OPTION_RANGES",
     "PACK_OPTIONS",
+    "XATLAS_EPSILON",
     "Layout",
     "Packed",
     "atlas_result",
@@ -62,8 +64,6 @@ __all__ = [
     "world_scale",
     "xatlas_atlas",
     "xatlas_input_scale",
-    "XATLAS_EPSILON",
-    "NORMALIZE_CHOICES",
 ]
 
 

@@ -167,6 +167,28 @@ def test_per_face_file_reproduces_the_figures(capsys, tmp_path, strict, suffix):
     assert doc["surface_area_unscored"] == (0.0 if strict else 1.0)  # the zero-UV-area face
 
 
+def test_a_sliver_carrying_m_2_is_said_beside_m_2(capsys, tmp_path):
+    """One sliver of 0.05 % of the area carries 99.99.. % of M_2: the table's row under M_2
+    says so with digits that do not round it to 100 %, and points to M_p99."""
+    from sampeff.report import format_share
+
+    path = tmp_path / "sliver.obj"
+    path.write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 2 0.001 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\nvt 0.5001 0.5\nvt 0.5 0.5001\n"
+        "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 5/5 6/6 7/7\n"
+    )
+    share = sampeff.score(sampeff.load(path)).scores.M_2_top_share
+    assert 0.9999 < share < 1.0 and format_share(share) != "100%"
+    assert float(format_share(share).rstrip("%")) < 100
+    code, out, _ = run(capsys, "score", str(path))
+    assert code == EXIT_OK
+    row = next(line for line in out.splitlines() if "share of the worst 0.1% of area" in line)
+    assert f"{format_share(share)}: read M_p99" in row and "100%" not in out
+    assert [format_share(x) for x in (0.99985, 0.999999, 0.5, 1.0, 0.0)] == [
+        "99.98%", "99.9999%", "50%", "100%", "0%"]
+
+
 def test_per_face_exports(capsys, strip, tmp_path):
     npz = tmp_path / "faces.npz"
     code, _, _ = run(capsys, "score", str(strip), "--per-face", str(npz), "--texture-size", "4x4")

@@ -1,7 +1,5 @@
 """sampeff.unwrap: every method on generated meshes, packing, options, fallbacks."""
 
-import math
-
 import numpy as np
 import pytest
 import xatlas
@@ -310,8 +308,7 @@ def test_xatlas_on_a_tiny_mesh_is_scaled_and_says_so(shapes):
     with pytest.raises(MethodFailedError, match=r"xatlas returned non-finite UVs for \d+ of "
                        r"\d+ vertices: faces below its absolute epsilon 1.19e-07"):  # fmt: skip
         unwrap((tiny, faces), "xatlas", normalize="false")  # as given, it has no layout
-    huge, huge_info = unwrap_with_info((vertices * 1e4, faces), "xatlas")
-    assert huge_info.xatlas_scale == 1.0
+    assert unwrap_with_info((vertices * 1e4, faces), "xatlas")[1].xatlas_scale == 1.0
     with pytest.raises(InvalidOptionError, match="normalize: expected one of auto, true"):
         unwrap((vertices, faces), "xatlas", normalize="maybe")
 
