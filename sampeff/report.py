@@ -60,8 +60,9 @@ class TextureReport:
     M_2_chart_optimal: float
     #: (texels, width, height) for the requested density, or None
     required_size: tuple[float, int, int] | None = None
-    #: side of the grid overlaps and utilization were measured on (coarser than asked for
-    #: layouts wrapping over many tiles; 0: not measured), or None when not asked
+    #: side of the grid overlaps and utilization were measured on (coarser than asked when
+    #: the UV triangles need more pixel tests than the budget; 0: not measured), or None
+    #: when not asked
     coverage_grid: int | None = None
     #: why the grid is coarser than asked (or 0), from the case that applies; else None
     coverage_reason: str | None = None
