@@ -25,6 +25,7 @@ __all__ = [
     "json_safe",
     "per_face_bytes",
     "format_number",
+    "format_share",
     "report_header",
     "report_table",
     "report_lines",
@@ -59,9 +60,12 @@ class TextureReport:
     M_2_chart_optimal: float
     #: (texels, width, height) for the requested density, or None
     required_size: tuple[float, int, int] | None = None
-    #: side of the grid overlaps and utilization were measured on (coarser than asked for
-    #: layouts wrapping over many tiles; 0: not measured), or None when not asked
+    #: side of the grid overlaps and utilization were measured on (coarser than asked when
+    #: the UV triangles need more pixel tests than the budget; 0: not measured), or None
+    #: when not asked
     coverage_grid: int | None = None
+    #: why the grid is coarser than asked (or 0), from the case that applies; else None
+    coverage_reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -80,6 +84,7 @@ class TextureReport:
             M_inf_chart_optimal=self.M_inf_chart_optimal,
             M_2_chart_optimal=self.M_2_chart_optimal,
             coverage_grid=self.coverage_grid,
+            coverage_reason=self.coverage_reason,
         )
         if self.required_size is not None:
             n, w, h = self.required_size
@@ -219,6 +224,32 @@ def format_number(x, digits=4):
     return f"{x:.{digits}g}"
 
 
+def format_share(x):
+    """A share as a percentage, with enough digits never to round a partial share to 100%
+    (or a positive one to 0%).
+
+    Examples
+    --------
+    >>> format_share(0.0924), format_share(0.99985), format_share(0.999999), format_share(1.0)
+    ('9.24%', '99.98%', '99.9999%', '100%')
+    >>> format_share(float("nan")), format_share(2e-9)
+    ('-', '2e-07%')
+    """
+    if x is None or math.isnan(float(x)):
+        return "-"
+    x = float(x)
+    pct = 100.0 * x
+    text = f"{pct:.3g}"
+    if 0.0 < x < 1.0:
+        digits = 1
+        while (float(text) >= 100.0 or float(text) == 0.0) and digits < 17:
+            text = f"{pct:.{digits}f}"
+            digits += 1
+        if float(text) >= 100.0:  # 100 · x rounds to 100 itself
+            text = "99.99999999999999"
+    return f"{text}%"
+
+
 def per_face_bytes(arrays, suffix):
     """Serialize per-face arrays as ``.npz`` or ``.csv`` bytes.
 
@@ -284,9 +315,22 @@ def report_table(report):
         columns.append((report.scores, report.defects["n_charts"], report.defects["n_foldovers"]))
     for key, label in TABLE_ROWS:
         table.add_row(label, *[format_number(getattr(sc, key)) for sc, _, _ in columns])
+        if key == "M_2":  # a few slivers can carry it: say so beside it
+            table.add_row("  share of the worst 0.1% of area", *[_top_share_cell(sc)
+                                                                 for sc, _, _ in columns])
     table.add_row("charts", *[str(nc) for _, nc, _ in columns])
     table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
     return table
+
+
+#: M_2_top_share above which the table says that M_2 is a few faces' figure
+TOP_SHARE_WARNING = 0.5
+
+
+def _top_share_cell(scores):
+    """M_2_top_share as a table cell; beyond :data:`TOP_SHARE_WARNING` it points to M_p99."""
+    cell = format_share(scores.M_2_top_share)
+    return f"{cell}: read M_p99" if scores.M_2_top_share > TOP_SHARE_WARNING else cell
 
 
 def report_header(report):
@@ -298,6 +342,16 @@ def report_header(report):
     )
 
 
+def _surface_line(s, strict):
+    """The surface area the efficiencies are taken over, and the area left out beside it."""
+    if strict:
+        return (f"surface area {format_number(s.surface_area)}, every face (--strict scores the "
+                "zero-UV-area faces too); the efficiencies are taken over it")
+    return (f"surface area {format_number(s.surface_area)} over the scored faces, which the "
+            f"efficiencies are taken over; unscored {format_number(s.surface_area_unscored)} "
+            "(zero-UV-area faces, left out)")
+
+
 def report_lines(report):
     """Plain-text lines under the table: defects, bounds, worst faces, sizes."""
     d, s = report.defects, report.scores
@@ -306,14 +360,15 @@ def report_lines(report):
         f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
         f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}",
         f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
-        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}",
+        f"{format_number(s.M_2_bound)}",
+        _surface_line(s, report.options.get("strict")),
     ]
     if report.worst_faces:
         w = report.worst_faces[0]
         lines.append(
             f"worst face {w['face']}: Gamma {format_number(w['gamma'])} world units/texel "
             f"(UV area {format_number(w['uv_area'])} texels, 3D area {format_number(w['area_3d'])}); "
-            f"worst 0.1% of the surface carries {format_number(100 * s.M_2_top_share, 3)}% of M_2"
+            f"worst 0.1% of the surface carries {format_share(s.M_2_top_share)} of M_2"
         )
     shared = [
         t for t in report.textures if t.scores.efficiency_inf > 1 or t.scores.efficiency_2 > 1
@@ -330,12 +385,12 @@ def report_lines(report):
     asked = report.options.get("coverage_resolution")
     for tex in report.textures:
         if tex.coverage_grid is not None and asked and tex.coverage_grid < asked:
+            why = tex.coverage_reason or "the pixel tests exceed the budget"
             lines.append(
                 f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
-                f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
+                f"not {asked}², because {why}: utilization is approximate"
                 if tex.coverage_grid else
-                f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
-                "unknown"
+                f"{tex.name}: overlaps not measured, utilization unknown, because {why}"
             )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")

@@ -110,6 +110,37 @@ def test_degenerate_uv_faces_are_flagged_and_strict_makes_m_infinite():
 
 
 @pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_efficiencies_use_the_scored_area_and_the_unscored_is_given_beside(backend):
+    """Texture a: a unit square (2 faces) and a zero-UV-area face of 3D area 1/2; texture b:
+    only a zero-UV-area face of area 2.  The efficiencies use the scored area (1), the
+    area left out is given per texture and for the file; --strict scores all of it."""
+    from sampeff.score import texture_scores
+    from sampeff.stretch import face_metrics
+
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [0, 0, 2], [2, 0, 0]]
+    uv = [[0.0, 0], [1, 0], [1, 1], [0, 1]]
+    f = [[0, 1, 2], [0, 2, 3], [0, 1, 4], [0, 6, 5]]
+    ft = [[0, 1, 2], [0, 2, 3], [0, 1, 1], [2, 2, 2]]  # faces 2 and 3: zero UV area
+    m = face_metrics(v, f, uv, ft, (1, 1))
+    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], backend=backend)
+    assert (a.surface_area, a.surface_area_unscored) == pytest.approx((1.0, 0.5))
+    assert a.efficiency_inf == pytest.approx(1.0) and a.efficiency_2 == pytest.approx(1.0)
+    assert (b.n_scored, b.surface_area, b.surface_area_unscored) == (0, 0.0, 2.0)
+    assert (scene.surface_area, scene.surface_area_unscored) == pytest.approx((1.0, 2.5))
+    assert scene.efficiency_inf == pytest.approx(1.0)
+    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], strict=True,
+                                   backend=backend)  # fmt: skip
+    assert (a.surface_area, a.surface_area_unscored, b.surface_area) == (1.5, 0.0, 2.0)
+    assert (scene.surface_area, scene.surface_area_unscored) == (3.5, 0.0)
+    mesh = make_uvmesh(v, f, uv, ft, [0, 0, 0, 1],
+                       [sampeff.Texture("a", None, (1, 1)), sampeff.Texture("b", None, (1, 1))])
+    doc = sampeff.score(mesh).to_dict()
+    assert (doc["surface_area"], doc["surface_area_unscored"]) == pytest.approx((1.0, 2.5))
+    assert [(t["surface_area"], t["surface_area_unscored"]) for t in doc["textures"]] == [
+        pytest.approx((1.0, 0.5)), (0.0, 2.0)]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
 def test_a_texture_without_surface_needs_no_samples(backend):
     """Texture b's only face has no 3D area: its requirements are 0 (Γ = 0), its densities
     undefined, and the file's figures are texture a's."""
@@ -215,13 +246,44 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
           "strict": strict}  # fmt: skip
     ref_t = chart_table(m, ch.labels, ch.n_charts, backend="numpy", **kw)
     got_t = chart_table(m, ch.labels, ch.n_charts, backend="compiled", **kw)
-    for key, want in ref_t.items():  # same sums in the same order: equal, not just close
-        np.testing.assert_array_equal(got_t[key], want, err_msg=key)
+    for key, want in ref_t.items():  # counts exact; sums to rounding (np.bincount's order)
+        if want.dtype.kind == "f":
+            np.testing.assert_allclose(got_t[key], want, rtol=1e-13, err_msg=key)
+        else:
+            np.testing.assert_array_equal(got_t[key], want, err_msg=key)
     scored = np.ones(len(f), bool) if strict else ~m.degenerate_uv_mask
     got = worst_faces(m, scored, k=9, backend="compiled")
     ref = worst_faces(m, scored, k=9, backend="numpy")
-    np.testing.assert_array_equal(m.gamma[got], m.gamma[ref])
-    assert got[0] == (5 if strict else ref[0])
+    # the rule, from a full sort: by Γ descending, then by face index
+    ids = np.flatnonzero(scored)
+    want = ids[np.lexsort((ids, -m.gamma[ids]))][:9]
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(ref, want)
+    assert got[0] == (5 if strict else want[0])
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_worst_faces_among_ties_are_the_lowest_indices(backend):
+    """Ten faces of one stretch, three of a larger one: the larger first, each tie by face
+    index, and a tie cut by ``k`` keeps its lowest indices."""
+    from sampeff.score import worst_faces
+    from sampeff.stretch import face_metrics
+
+    rng = np.random.default_rng(3)
+    scale = np.ones(13)
+    scale[[4, 9, 11]] = 2.0  # Γ twice as large on these
+    order = rng.permutation(13)
+    tri = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    v = np.concatenate([tri * s for s in scale[order]])
+    f = np.arange(39).reshape(-1, 3)
+    m = face_metrics(v, f, [[0.0, 0], [1, 0], [0, 1]], np.zeros((13, 3), int) + [0, 1, 2])
+    big = np.sort(np.flatnonzero(scale[order] == 2.0))
+    small = np.sort(np.flatnonzero(scale[order] == 1.0))
+    every = np.ones(13, bool)
+    assert worst_faces(m, every, k=5, backend=backend).tolist() == [*big, *small[:2]]
+    assert worst_faces(m, every, k=2, backend=backend).tolist() == big[:2].tolist()
+    assert worst_faces(m, every, k=13, backend=backend).tolist() == [*big, *small]
+    assert worst_faces(m, every, k=0, backend=backend).tolist() == []
 
 
 def test_pipeline_gives_the_same_report_on_both_sides_of_the_compiled_threshold(monkeypatch):
