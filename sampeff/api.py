@@ -33,14 +33,15 @@ _OBJ_COMPILED = 3 << 20
 _UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
 
 
-def load(path, *, uv_set=0) -> UVMesh:
+def load(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a UV-mapped mesh (OBJ, glTF/GLB, PLY) as a :class:`UVMesh`.
 
-    See :func:`sampeff.io.load_mesh`.
+    Files the mesh file references are read only inside ``root`` (default: the
+    file's folder).  See :func:`sampeff.io.load_mesh`.
     """
     from .io import load_mesh
 
-    return load_mesh(path, uv_set=uv_set)
+    return load_mesh(path, uv_set=uv_set, root=root)
 
 
 def score(mesh_or_path, **options) -> Report:
@@ -50,7 +51,8 @@ def score(mesh_or_path, **options) -> Report:
     ----------
     mesh_or_path : UVMesh, str or os.PathLike
     **options
-        ``uv_set`` (files only) and the keyword options of :func:`score_mesh`.
+        ``uv_set`` and ``root`` (files only: see :func:`load`) and the keyword
+        options of :func:`score_mesh`.
 
     Returns
     -------
@@ -69,22 +71,24 @@ def score(mesh_or_path, **options) -> Report:
     """
     if isinstance(mesh_or_path, UVMesh):
         options.pop("uv_set", None)
+        options.pop("root", None)
         return score_mesh(mesh_or_path, **options)
     return score_file(mesh_or_path, **options)
 
 
-def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
-    """Load ``path`` and score it; the report's timings include loading."""
-    return load_and_score(path, uv_set=uv_set, progress=progress, **options)[1]
+def score_file(path, *, uv_set=0, root=None, progress=None, **options) -> Report:
+    """Load ``path`` (references inside ``root``, see :func:`load`) and score it; the
+    report's timings include loading."""
+    return load_and_score(path, uv_set=uv_set, root=root, progress=progress, **options)[1]
 
 
-def load_and_score(path, *, uv_set=0, progress=None, **options):
+def load_and_score(path, *, uv_set=0, root=None, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     path = os.fspath(path)
     if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
         import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
-    mesh = load(path, uv_set=uv_set)
+    mesh = load(path, uv_set=uv_set, root=root)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
     report.timings["load"] = t_load
@@ -134,6 +138,7 @@ def _checked_mesh(mesh):
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture, mesh.textures,
         source=mesh.source, n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv, notes=mesh.notes,
+        references=mesh.references,
     )  # fmt: skip
 
 
@@ -517,6 +522,7 @@ def score_mesh(
         face_metrics=metrics if per_face else None,
         face_arrays=face_arrays,
         required_texels=required_texels,
+        references=mesh.references,
     )
     tick(5, stages)
     return report

@@ -163,6 +163,15 @@ def _print_json(doc):
     click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
 
 
+def _root_option(func):
+    """--root, on every command that reads meshes."""
+    return click.option(
+        "--root", type=click.Path(exists=True, file_okay=False), metavar="DIR",
+        help="Asset root: files a mesh references (material libraries, textures, buffers) "
+        "are read only inside it (default: each mesh's folder).",
+    )(func)  # fmt: skip
+
+
 def _scoring_options(func=None, *, gate=False):
     """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict,
     debug (``gate``: the command's --strict is also a quality gate)."""
@@ -194,7 +203,7 @@ def _scoring_options(func=None, *, gate=False):
     ]  # fmt: skip
     for option in reversed(options):
         func = option(func)
-    return func
+    return _root_option(func)
 
 
 def _same_file(a, b):
@@ -267,7 +276,7 @@ def _fail(path, err, debug):
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def score_command(
     meshes, as_json, texture_size, uv_set, domain, density, pow2, lattice, strict, per_face,
-    fail_below, quiet, no_progress, debug,
+    fail_below, quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Score the UV layout of each MESH (OBJ, glTF/GLB, PLY).
 
@@ -300,7 +309,7 @@ def score_command(
         try:
             with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 report = api.score_file(
-                    path, uv_set=uv_set, texture_size=texture_size, domain=domain,
+                    path, uv_set=uv_set, root=root, texture_size=texture_size, domain=domain,
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
@@ -398,11 +407,11 @@ def _picture_options(func):
     return _scoring_options(func)
 
 
-def _load_and_score(path, uv_set, **options):
+def _load_and_score(path, uv_set, root, **options):
     """``(mesh, report)`` with per-face arrays, the load time in the report's timings."""
     from . import api
 
-    return api.load_and_score(path, uv_set=uv_set, per_face=True, **options)
+    return api.load_and_score(path, uv_set=uv_set, root=root, per_face=True, **options)
 
 
 def _check_suffix(option, path, suffixes):
@@ -466,7 +475,7 @@ _PICTURE_MIN, _PICTURE_MAX = 100, 16384
 @_picture_options
 def show_command(
     mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
-    domain, lattice, strict, up, dpi, debug,
+    domain, lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Draw the UV layout and 3D views of MESH coloured by a metric.
 
@@ -496,7 +505,7 @@ def show_command(
         from .io import save_mesh, write_atomic
 
         uv_mesh, report = _load_and_score(
-            mesh, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+            mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
             strict=strict,
         )  # fmt: skip
         fig = render.show_figure(
@@ -528,7 +537,7 @@ def show_command(
 @_picture_options
 def report_command(
     meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
-    debug,
+    debug, root,
 ):  # fmt: skip
     """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
 
@@ -550,7 +559,7 @@ def report_command(
     for path in meshes:
         try:
             uv_mesh, report = _load_and_score(
-                path, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+                path, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
                 strict=strict,
             )  # fmt: skip
             pictures = []
@@ -614,16 +623,16 @@ def _json_and_list_methods(func):
                         help="Print one JSON document (schema-versioned).")(func)  # fmt: skip
 
 
-def _load_for_unwrap(path, uv_set):
+def _load_for_unwrap(path, uv_set, root):
     """The mesh to unwrap: a UVMesh, or ``(vertices, faces)`` of a file without UVs."""
     from . import io as _io
     from .errors import MissingUVError
     from .mesh import check_coordinate_range
 
     try:
-        mesh = _io.load_mesh(path, uv_set=uv_set)
+        mesh = _io.load_mesh(path, uv_set=uv_set, root=root)
     except MissingUVError:
-        mesh = _io.load_geometry(path)
+        mesh = _io.load_geometry(path, root=root)
         check_coordinate_range(mesh[0], source=str(path))
     else:
         check_coordinate_range(mesh.vertices, source=mesh.source)
@@ -727,8 +736,10 @@ def _save_layout(mesh, path, *, atlas_image=True):
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_root_option
 def unwrap_command(
     mesh, output, method, options, uv_set, timeout, atlas_image, as_json, quiet, no_progress, debug,
+    root,
 ):  # fmt: skip
     """Write MESH with a new UV layout to OUTPUT: same geometry, new UVs, one atlas.
 
@@ -756,7 +767,7 @@ def unwrap_command(
     err_console = _stderr_console()
     errors, results = [], []
     try:
-        source = _load_for_unwrap(mesh, uv_set)
+        source = _load_for_unwrap(mesh, uv_set, root)
         try:  # options that depend on the mesh (texels_per_unit against its area)
             resolve_options(method, opts, mesh=source)
         except InvalidOptionError as err:
@@ -837,9 +848,10 @@ def unwrap_command(
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_root_option
 def compare_command(
     mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out, as_json,
-    quiet, no_progress, debug,
+    quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Unwrap MESH with several methods and rank the layouts by their scores.
 
@@ -878,7 +890,7 @@ def compare_command(
     errors = []
     ranking = None
     try:
-        source = _load_for_unwrap(mesh, uv_set)
+        source = _load_for_unwrap(mesh, uv_set, root)
         bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
         with bar:
             ranking = compare(
@@ -928,7 +940,10 @@ def compare_command(
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
-def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug):
+@_root_option
+def rank_command(
+    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug, root,
+):  # fmt: skip
     """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
 
     Every layout must have the geometry of the first one (same triangles,
@@ -955,7 +970,7 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
         for n in sets:
             label = path if len(sets) == 1 else f"{path} [uv {n}]"
             try:
-                m = load(path, uv_set=n)
+                m = load(path, uv_set=n, root=root)
                 if layouts:
                     check_same_geometry(layouts[0], m)
                 layouts.append(m)
@@ -1090,7 +1105,8 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
 @click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
               help="Sampling lattice.")  # fmt: skip
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
-def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug):
+@_root_option
+def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug, root):
     """Time and error of the cheaper ways to MESH's requirements, against exact float64.
 
     Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32
@@ -1108,7 +1124,7 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
     try:
         from . import api, tradeoff
 
-        uv_mesh = api.load(mesh, uv_set=uv_set)
+        uv_mesh = api.load(mesh, uv_set=uv_set, root=root)
         doc = tradeoff.tradeoff_rows(uv_mesh, repeat=repeat, texture_size=texture_size,
                                      lattice=lattice, seed=seed)  # fmt: skip
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors

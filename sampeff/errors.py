@@ -11,6 +11,7 @@ __all__ = [
     "MissingUVError",
     "DegenerateMeshError",
     "MeshFormatError",
+    "OutsideRootError",
     "MethodFailedError",
     "InvalidOptionError",
     "GeometryMismatchError",
@@ -47,6 +48,12 @@ class MeshFormatError(SampeffError, ValueError):
     """A file that cannot be read: unknown format, corrupt or truncated data."""
 
     code = "bad_format"
+
+
+class OutsideRootError(MeshFormatError):
+    """A file the mesh needs (a glTF buffer) lies outside the asset root: it is not read."""
+
+    code = "outside_root"
 
 
 class MethodFailedError(SampeffError, RuntimeError):

@@ -18,6 +18,7 @@ __all__ = [
     "MAX_COORDINATE",
     "MIN_SCALE",
     "MAX_UV_COORDINATE",
+    "Reference",
     "Texture",
     "UVMesh",
     "check_points",
@@ -61,6 +62,48 @@ class Texture:
     materials: tuple[str, ...] = ()
 
 
+@dataclass(frozen=True)
+class Reference:
+    """A file that a mesh file references (a material library, a texture, a buffer).
+
+    Parameters
+    ----------
+    kind : str
+        The statement or field that holds the reference, as the file writes it:
+        ``"mtllib"``, ``"map_Kd"`` (any ``map_*``, ``bump``, ``disp``...),
+        ``"buffer 0"``, ``"image 2"``, ``"TextureFile"``.
+    name : str
+        The reference as written (a glTF URI before percent-decoding).
+    referrer : str
+        The file that holds it (the mesh, or its MTL).
+    status : str
+        ``"read"`` (sampeff read it), ``"found"`` (a file inside the asset root
+        that sampeff does not need, e.g. a bump map), ``"outside"`` (outside the
+        asset root: a path that leaves it, an absolute path or a URI with a
+        scheme; never opened), ``"missing"`` or ``"unreadable"``.
+    path : str or None
+        The file read or found (absolute, symlinks resolved); None otherwise.
+    candidates : tuple of str
+        Every local path the name stands for, in lookup order (absolute; as
+        joined and with symlinks resolved), whether inside the root or not: the
+        files an output must not replace.  Empty for a URI with a scheme.
+    """
+
+    kind: str
+    name: str
+    referrer: str
+    status: str
+    path: str | None = None
+    candidates: tuple[str, ...] = ()
+
+    @property
+    def what(self) -> str:
+        """``"material library"``, ``"buffer"`` or ``"texture"``."""
+        if self.kind == "mtllib":
+            return "material library"
+        return "buffer" if self.kind.startswith("buffer") else "texture"
+
+
 @dataclass(frozen=True, eq=False)
 class UVMesh:
     """A triangle mesh with a UV layout, corners indexed separately.
@@ -85,6 +128,9 @@ class UVMesh:
         Faces of the file that carry no texture coordinates and were left out.
     notes : tuple of str
         What the loader did that a user should know (triangulation, v flip, ...).
+    references : tuple of Reference
+        Every file the mesh file references, with what became of it (read,
+        outside the asset root, missing...); see :func:`sampeff.io.files_read`.
 
     Use :func:`make_uvmesh` to build one from array-likes with validation.
     """
@@ -99,6 +145,7 @@ class UVMesh:
     n_polygons: int = 0
     n_faces_without_uv: int = 0
     notes: tuple[str, ...] = field(default_factory=tuple)
+    references: tuple[Reference, ...] = ()
 
     @property
     def n_faces(self) -> int:
@@ -239,6 +286,7 @@ def make_uvmesh(
     n_polygons=0,
     n_faces_without_uv=0,
     notes=(),
+    references=(),
 ) -> UVMesh:
     """Build a validated :class:`UVMesh` from array-likes.
 
@@ -259,6 +307,8 @@ def make_uvmesh(
         Loader counts carried into the report.
     notes : sequence of str
         Loader notes carried into the report.
+    references : sequence of Reference
+        Files the mesh file references (loaders fill it).
 
     Returns
     -------
@@ -330,7 +380,18 @@ def make_uvmesh(
         n_polygons=int(n_polygons),
         n_faces_without_uv=int(n_faces_without_uv),
         notes=tuple(notes),
+        references=_checked_references(references, source),
     )
+
+
+def _checked_references(references, source):
+    references = tuple(references)
+    for r in references:
+        if not isinstance(r, Reference):
+            raise InvalidMeshError(
+                f"{source}: references: expected Reference objects, got {r!r}"
+            )
+    return references
 
 
 def check_scorable_range(mesh: UVMesh) -> None:

@@ -125,6 +125,7 @@ class Report:
     face_metrics: Any = None
     face_arrays: dict[str, np.ndarray] | None = None
     required_texels: float | None = None
+    references: tuple = ()
 
     def to_dict(self, *, charts=True) -> dict[str, Any]:
         """The report as plain data, a new copy each call: what ``--json`` prints once
@@ -152,6 +153,11 @@ class Report:
             out["charts"] = [
                 {"id": i, **{k: _scalar(self.charts[k][i]) for k in keys}} for i in range(n)
             ]
+        out["references"] = [
+            {"kind": r.kind, "name": r.name, "referrer": r.referrer, "status": r.status,
+             "path": r.path}
+            for r in self.references
+        ]  # fmt: skip
         out["timings"] = dict(self.timings)
         return out
 

@@ -141,7 +141,7 @@ BAD = [
     Bad("device", "zero.glb", lambda p: (p.symlink_to("/dev/zero"), p)[1], MeshFormatError,
         r"zero\.glb: expected a regular file, got a device, pipe or socket"),
     Bad("unreadable", "locked.obj", text(GOOD), PermissionError, r"Permission denied",
-        setup=lambda mp: mp.setattr(_common, "open", _denied, raising=False)),
+        setup=lambda mp: mp.setattr(_common, "open_input", _denied)),
     # ------------------------------------------------------------------ OBJ
     Bad("obj-truncated-face", "t.obj", text(TRI + "f 1/1 2/2 3"), MeshFormatError,
         r"t\.obj:7: face 0: mixes corners with and without texture coordinates"),

@@ -480,7 +480,7 @@ def test_load_mesh_unreadable_file(tmp_path, monkeypatch):
     def denied(file, mode="r", *args, **kwargs):
         raise PermissionError(13, "Permission denied", os.fspath(file))
 
-    monkeypatch.setattr(_common, "open", denied, raising=False)  # also denied to root
+    monkeypatch.setattr(_common, "open_input", denied)  # also denied to root
     with pytest.raises(PermissionError, match=r"Permission denied: '.*locked\.obj'"):
         load_mesh(path)
 
@@ -1261,7 +1261,12 @@ def test_writers_round_trip(tmp_path, rng, suffix):
     out.mkdir()
     path = save_mesh(mesh, out / f"round trip{suffix}")
     assert path == str(out / f"round trip{suffix}")
-    back = load_mesh(path)
+    back = load_mesh(path, root=tmp_path)  # the image is in a sibling folder: widen the root
+    if suffix != ".ply":  # by default the image, outside the output's folder, is not read
+        alone = load_mesh(path)
+        assert alone.textures[0].size is None
+        assert any(("'../img/paint%20coat.png'" in n or "'../img/paint coat.png'" in n)
+                   and "outside the asset root" in n for n in alone.notes), alone.notes
     order = np.argsort(mesh.face_texture, kind="stable") if suffix == ".glb" else slice(None)
     want_p, want_uv = corners(mesh)
     assert_same_corners(back, want_p[order], want_uv[order])

@@ -15,7 +15,12 @@ file behind.
 :func:`save_mesh`      ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
 :func:`save_layout`    an unwrapped mesh with its atlas size (GLB: embedded image)
 :func:`write_atomic`   any output file (reports, images, exports), atomically
+:func:`references`     the files a mesh file references, before it is loaded
+:func:`files_read`     the files a loaded mesh was read from
 =====================  ===========================================================
+
+Every file a mesh file references is read only inside its asset root (see
+:mod:`._root`): the folder of the named file, or ``root``.
 """
 
 from __future__ import annotations
@@ -28,9 +33,10 @@ import numpy as np
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
 from ._common import blank_png, check_face_colors, write_atomic, write_staged
-from ._gltf import load_gltf, load_gltf_geometry, save_glb
-from ._obj import load_obj, load_obj_geometry, save_obj
-from ._ply import load_ply, load_ply_geometry, save_ply
+from ._gltf import gltf_references, load_gltf, load_gltf_geometry, save_glb
+from ._obj import load_obj, load_obj_geometry, obj_references, save_obj
+from ._ply import load_ply, load_ply_geometry, ply_references, save_ply
+from ._root import AssetRoot, files_read
 
 __all__ = [
     "SUPPORTED_SUFFIXES",
@@ -45,6 +51,8 @@ __all__ = [
     "save_mesh",
     "write_atomic",
     "check_face_colors",
+    "files_read",
+    "references",
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
@@ -52,6 +60,8 @@ _GEOMETRY_LOADERS = {
     ".obj": load_obj_geometry, ".gltf": load_gltf_geometry, ".glb": load_gltf_geometry,
     ".ply": load_ply_geometry,
 }  # fmt: skip
+_REFERENCES = {".obj": obj_references, ".gltf": gltf_references, ".glb": gltf_references,
+               ".ply": ply_references}  # fmt: skip
 _WRITERS = {".obj": save_obj, ".glb": save_glb, ".ply": save_ply}
 #: writers that take ``face_colors``
 _COLOR_WRITERS = (".glb", ".ply")
@@ -74,7 +84,16 @@ def _suffix(path, table, what) -> str:
     return suffix
 
 
-def load_mesh(path, *, uv_set=0) -> UVMesh:
+def _checked_root(root):
+    if root is None:
+        return None
+    root = os.fspath(root)
+    if not os.path.isdir(root):
+        raise InvalidOptionError(f"root: expected a folder, got {root!r}")
+    return root
+
+
+def load_mesh(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a UV-mapped triangle mesh from an OBJ, glTF/GLB or PLY file.
 
     Parameters
@@ -84,11 +103,16 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     uv_set : int
         Texture coordinate set: ``TEXCOORD_<uv_set>`` in glTF; OBJ and PLY
         have only set 0.
+    root : str or os.PathLike, optional
+        The asset root: files the mesh file references (material libraries,
+        images, buffers) are read only when they lie inside it (symlinks
+        resolved).  Default: the folder of ``path``.
 
     Returns
     -------
     mesh : UVMesh
-        ``source`` is ``path``; ``notes`` says what the loader did.
+        ``source`` is ``path``; ``notes`` says what the loader did;
+        ``references`` lists the files it references and what became of each.
 
     Raises
     ------
@@ -101,6 +125,10 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
         Indices out of range, NaN or Inf coordinates, nothing triangular.
     MissingUVError
         No texture coordinates (try ``sampeff unwrap``).
+    OutsideRootError
+        A buffer the mesh needs lies outside the asset root (it is not read).
+    InvalidOptionError
+        ``root`` is not a folder.
 
     See Also
     --------
@@ -116,11 +144,53 @@ def load_mesh(path, *, uv_set=0) -> UVMesh:
     suffix = _suffix(path, _LOADERS, "mesh format")
     if isinstance(uv_set, bool) or not isinstance(uv_set, int | np.integer) or uv_set < 0:
         raise InvalidOptionError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
+    root = _checked_root(root)
     os.stat(path)  # missing, a symlink loop, no permission: the OSError names the path
-    return _LOADERS[suffix](path, uv_set=int(uv_set))
+    return _LOADERS[suffix](path, uv_set=int(uv_set), root=root)
 
 
-def load_geometry(path):
+def references(path, *, root=None):
+    """Every file a mesh file references, resolved against the asset root, without loading it.
+
+    What a command must not write over: ``mtllib`` and every ``map_*``,
+    ``bump``, ``disp``... of the material libraries inside the root; glTF
+    buffer and image URIs (data URIs aside); PLY ``TextureFile`` comments.  A
+    superset of what :func:`load_mesh` reads (a name is listed even where the
+    loader would not follow it, e.g. ``mtllib`` inside a comment); nothing
+    outside the root is opened.  A file that cannot be parsed lists what was
+    found before the fault.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    root : str or os.PathLike, optional
+        As for :func:`load_mesh`.
+
+    Returns
+    -------
+    references : tuple of Reference
+        Status ``found``, ``missing`` or ``outside`` (``read`` for material
+        libraries, which are read to find their images).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "m.mtl").write_text("newmtl a\\nmap_Kd tex.png\\nbump ../bump.png\\n")
+    >>> _ = (d / "m.obj").write_text("mtllib m.mtl\\n")
+    >>> [(r.kind, r.name, r.status) for r in references(d / "m.obj")]
+    [('mtllib', 'm.mtl', 'read'), ('bump', '../bump.png', 'outside'), ('map_Kd', 'tex.png', 'missing')]
+    """
+    suffix = _suffix(path, _LOADERS, "mesh format")
+    asset_root = AssetRoot(path, _checked_root(root))
+    try:
+        _REFERENCES[suffix](os.fspath(path), asset_root)
+    except (OSError, MeshFormatError, ValueError, RecursionError, MemoryError):
+        pass  # the loader words the fault; what was found so far stands
+    return tuple(asset_root.references)
+
+
+def load_geometry(path, *, root=None):
     """``(vertices, faces)`` of a mesh file, whether or not it has a UV layout.
 
     Every triangle the file holds (polygons fan-triangulated, glTF node
@@ -130,6 +200,8 @@ def load_geometry(path):
     Parameters
     ----------
     path : str or os.PathLike
+    root : str or os.PathLike, optional
+        The asset root (glTF buffers must lie in it), as for :func:`load_mesh`.
 
     Returns
     -------
@@ -141,8 +213,11 @@ def load_geometry(path):
     FileNotFoundError, MeshFormatError, InvalidMeshError
         As :func:`load_mesh`, except that missing texture coordinates are fine.
     """
-    loader = _GEOMETRY_LOADERS[_suffix(path, _GEOMETRY_LOADERS, "mesh format")]
-    vertices, faces = loader(os.fspath(path))
+    suffix = _suffix(path, _GEOMETRY_LOADERS, "mesh format")
+    root = _checked_root(root)
+    path = os.fspath(path)
+    loader = _GEOMETRY_LOADERS[suffix]
+    vertices, faces = loader(path, root=root) if suffix in (".gltf", ".glb") else loader(path)
     return np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, np.int64)
 
 

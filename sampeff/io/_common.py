@@ -50,9 +50,7 @@ def _size(n: int) -> str:
     return f"{n} bytes"
 
 
-def checked_size(path: str, limit=None) -> int:
-    """Bytes to read from ``path``: a regular file within the size limit, or a clear error."""
-    st = os.stat(path)  # FileNotFoundError / PermissionError name the path
+def _check_stat(path, st, limit=None) -> int:
     if stat.S_ISDIR(st.st_mode):
         raise MeshFormatError(f"{path}: is a directory, expected a mesh file")
     if not stat.S_ISREG(st.st_mode):
@@ -67,6 +65,31 @@ def checked_size(path: str, limit=None) -> int:
             f"{_size(size)} ({size} bytes); set SAMPEFF_MAX_FILE_BYTES to read larger files"
         )
     return size
+
+
+def checked_size(path: str, limit=None) -> int:
+    """Bytes to read from ``path``: a regular file within the size limit, or a clear error."""
+    return _check_stat(path, os.stat(path), limit)  # FileNotFoundError... name the path
+
+
+def open_input(path, limit=None) -> tuple[BinaryIO, int]:
+    """``(binary file, bytes to read)`` of an input file: the one way sampeff opens one.
+
+    Opened without blocking (a FIFO or a device put in a file's place after a
+    check cannot stall the reader), then checked on the open file as
+    :func:`checked_size` does: a regular file within the size limit.
+    """
+    path = os.fspath(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    fd = os.open(path, flags)  # FileNotFoundError / PermissionError name the path
+    try:
+        size = _check_stat(path, os.fstat(fd), limit)
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb"), size
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def _nul_error(path, offset, text):
@@ -97,8 +120,9 @@ def read_bytes(path, *, text=None, limit=None) -> bytes:
         or a NUL byte in a text file.
     """
     path = os.fspath(path)
-    size = checked_size(path, limit)
-    with open(path, "rb") as fh:  # FileNotFoundError / PermissionError name the path
+    checked_size(path, limit)  # a directory or a pipe fails here, before it is opened
+    fh, size = open_input(path, limit)
+    with fh:
         if text is not None and size > 2 * _SNIFF:
             for at in (0, size - _SNIFF):
                 fh.seek(at)
@@ -119,7 +143,8 @@ def read_head(path, n: int) -> bytes:
     :func:`read_bytes`."""
     path = os.fspath(path)
     checked_size(path, n)
-    with open(path, "rb") as fh:
+    fh, _ = open_input(path, n)
+    with fh:
         return fh.read(n)
 
 
@@ -139,9 +164,20 @@ def image_size(image, label) -> tuple[tuple[int, int] | None, str | None]:
     if isinstance(image, str) and not os.path.isfile(image):
         where = repr(label) if os.path.basename(image) == label else f"{label!r} ({image})"
         return None, f"texture image {where} not found: texture size unknown"
+    if isinstance(image, str):
+        try:
+            src, _ = open_input(image)
+        except (OSError, MeshFormatError) as err:
+            reason = err.strerror if isinstance(err, OSError) and err.strerror else err
+            return None, f"texture image {label!r} unreadable ({reason}): texture size unknown"
+        with src:
+            return _image_header_size(src, label)
+    return _image_header_size(io.BytesIO(image), label)
+
+
+def _image_header_size(src, label):
     from PIL import Image, UnidentifiedImageError
 
-    src = io.BytesIO(image) if isinstance(image, bytes | bytearray | memoryview) else image
     with _PIL_LOCK:
         limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None
         try:

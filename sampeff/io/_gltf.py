@@ -19,11 +19,12 @@ import urllib.parse
 
 import numpy as np
 
-from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError, OutsideRootError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
+from ._root import AssetRoot
 
-__all__ = ["load_gltf", "load_gltf_geometry", "save_glb"]
+__all__ = ["gltf_references", "load_gltf", "load_gltf_geometry", "save_glb"]
 
 _GLB_MAGIC = b"glTF"
 _CHUNK_JSON = 0x4E4F534A
@@ -41,7 +42,7 @@ _MAX_ZERO_ELEMENTS = 1 << 24
 _GEOMETRY_EXTENSIONS = {"EXT_meshopt_compression", "KHR_meshopt_compression"}
 
 
-def load_gltf(path, *, uv_set=0) -> UVMesh:
+def load_gltf(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a glTF 2.0 file (``.gltf`` or ``.glb``): every triangle the scene shows.
 
     Parameters
@@ -49,6 +50,8 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     path : str or os.PathLike
     uv_set : int
         Which ``TEXCOORD_n`` to read.
+    root : str or os.PathLike, optional
+        The asset root buffers and images must lie in (default: the file's folder).
 
     Returns
     -------
@@ -63,6 +66,8 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     MeshFormatError
         A broken container, JSON, buffer, accessor or index (the message names
         the file, mesh, primitive and accessor); a Draco primitive without DracoPy.
+    OutsideRootError
+        A buffer outside the asset root (not read).
     MissingUVError
         No triangle primitive has ``TEXCOORD_<uv_set>`` (the message lists the
         sets that exist).
@@ -78,7 +83,9 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     orientation relative to the surface is kept.  Modes 5 and 6 (strip, fan)
     become triangles; points and lines are skipped with a note.  Texture
     domains are the base-colour images: materials sampling one image share it,
-    named by the image's ``name`` or URI.
+    named by the image's ``name`` or URI.  Buffer and image URIs are
+    percent-decoded and read only inside the asset root (an image outside gets a
+    note and an unknown size).
 
     Examples
     --------
@@ -94,7 +101,7 @@ def load_gltf(path, *, uv_set=0) -> UVMesh:
     src = os.fspath(path)
     if not isinstance(uv_set, int) or uv_set < 0:
         raise ValueError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
-    return _GltfReader(_read_gltf_bytes(src), src, uv_set).mesh()
+    return _GltfReader(_read_gltf_bytes(src), src, uv_set, root=AssetRoot(src, root)).mesh()
 
 
 def _read_gltf_bytes(src: str) -> bytes:
@@ -108,7 +115,7 @@ def _read_gltf_bytes(src: str) -> bytes:
     return read_bytes(src, text="glTF JSON")
 
 
-def load_gltf_geometry(path):
+def load_gltf_geometry(path, *, root=None):
     """``(vertices, faces)`` of every triangle a glTF scene shows, with or without UVs.
 
     Node transforms are applied as in :func:`load_gltf`; primitives without
@@ -116,7 +123,27 @@ def load_gltf_geometry(path):
     layout yet.
     """
     src = os.fspath(path)
-    return _GltfReader(_read_gltf_bytes(src), src, 0, geometry=True).mesh()
+    reader = _GltfReader(_read_gltf_bytes(src), src, 0, geometry=True, root=AssetRoot(src, root))
+    return reader.mesh()
+
+
+def gltf_references(src, root: AssetRoot):
+    """Record in ``root`` every buffer and image URI of a glTF (``data:`` URIs aside), read
+    from its JSON alone (a GLB's first chunk), none of them opened."""
+    head = read_head(src, 20)
+    if head[:4] == _GLB_MAGIC:
+        if len(head) < 20:
+            return
+        length = struct.unpack_from("<I", head, 12)[0]
+        doc = _parse_json(read_head(src, 20 + length)[20:], src)
+    else:
+        doc = _parse_json(read_bytes(src, text="glTF JSON"), src)
+    for kind in ("buffers", "images"):
+        items = doc.get(kind)
+        for i, item in enumerate(items if isinstance(items, list) else ()):
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and not uri.startswith("data:"):
+                root.record(root.locate(f"{kind[:-1]} {i}", uri, src, uri=True))
 
 
 def _parse_glb(data: bytes, src: str):
@@ -246,10 +273,10 @@ _KINDS = {"int": int, "list": list, "dict": dict, "str": str, "bool": bool}
 
 
 class _GltfReader:
-    def __init__(self, data: bytes, src: str, uv_set: int, *, geometry=False):
+    def __init__(self, data: bytes, src: str, uv_set: int, *, geometry=False, root=None):
         self.src, self.uv_set = src, uv_set
         self.geometry = geometry  # vertices and triangles only: UVs not needed
-        self.folder = os.path.dirname(os.path.abspath(src))
+        self.root = AssetRoot(src) if root is None else root
         if data[:4] == _GLB_MAGIC or src.lower().endswith(".glb"):
             self.doc, self.glb_bin = _parse_glb(data, src)
         else:
@@ -299,11 +326,19 @@ class _GltfReader:
             except (binascii.Error, ValueError) as err:
                 raise MeshFormatError(f"{self.src}: {label}: bad data URI ({err})") from None
             if data is None:
-                file = os.path.join(self.folder, urllib.parse.unquote(uri))
-                if not os.path.isfile(file):
+                ref = self.root.locate(label, uri, self.src, uri=True)
+                if ref.status == "outside":
+                    self.root.record(ref)
+                    why, hint = self.root.why_outside(ref)
+                    raise OutsideRootError(f"{self.src}: {label}: {why}" + (f"; {hint}" * bool(hint)))
+                if ref.status == "missing":
+                    self.root.record(ref)
+                    file = ref.candidates[0] if ref.candidates else uri
                     raise MeshFormatError(f"{self.src}: {label}: file {uri!r} not found ({file})")
                 # only the declared bytes: a huge or sparse .bin costs nothing more
-                data = read_bytes(file, limit=self._field(buf, "byteLength", "int", label))
+                limit = self._field(buf, "byteLength", "int", label)
+                data = read_bytes(ref.path, limit=limit)
+                self.root.record(ref, "read")
         need = self._field(buf, "byteLength", "int", label, len(data))
         if len(data) < need:
             raise MeshFormatError(
@@ -538,6 +573,7 @@ class _GltfReader:
             _concatenate(vertices), faces, _concatenate(uv), faces,
             np.repeat(index[face_material], n_tris), textures,
             source=self.src, n_faces_without_uv=n_without, notes=notes,
+            references=self.root.references,
         )  # fmt: skip
 
     def _primitive(self, prim, mode, key, where):
@@ -653,9 +689,22 @@ class _GltfReader:
         path = source = None
         key = ("image", j)
         if uri is not None and not uri.startswith("data:"):
-            path = source = os.path.join(self.folder, urllib.parse.unquote(uri))
-            label = label or os.path.basename(urllib.parse.unquote(uri))
-            key = os.path.realpath(path)  # two image entries, one file: one texture
+            label = label or os.path.basename(urllib.parse.unquote(uri)) or f"image {j}"
+            ref = self.root.locate(f"image {j}", uri, self.src, uri=True)
+            if ref.status == "found":
+                path = source = ref.path
+                key = ref.path  # two image entries, one file: one texture
+                self.root.record(ref, "read")
+            elif ref.status == "outside":
+                self.root.record(ref)
+                why, hint = self.root.why_outside(ref)
+                self.notes.append(f"texture image {why}: not read, texture size unknown"
+                                  + (f" ({hint})" * bool(hint)))  # fmt: skip
+                key = ("outside", uri)
+            else:
+                self.root.record(ref)
+                path = source = ref.candidates[0] if ref.candidates else None
+                key = ("missing", uri)
         elif uri is not None:
             try:
                 source = _data_uri(uri)

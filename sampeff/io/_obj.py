@@ -25,10 +25,17 @@ import numpy as np
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
-    MaterialRef, checked_size, fan_triangles, group_textures, read_bytes, write_staged,
+    MaterialRef,
+    checked_size,
+    fan_triangles,
+    group_textures,
+    open_input,
+    read_bytes,
+    write_staged,
 )
+from ._root import AssetRoot
 
-__all__ = ["load_obj", "load_obj_geometry", "save_obj"]
+__all__ = ["load_obj", "load_obj_geometry", "obj_references", "save_obj"]
 
 _CHUNK = 1 << 22
 #: files from this size on are parsed by the compiled kernels of ``_objnb``.  Measured on
@@ -70,7 +77,7 @@ _MAP_OPTIONS = {
 }  # fmt: skip  (negative: up to that many numbers)
 
 
-def load_obj(path, *, uv_set=0) -> UVMesh:
+def load_obj(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a Wavefront OBJ file, with its MTL materials and texture sizes.
 
     Parameters
@@ -78,6 +85,9 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
     path : str or os.PathLike
     uv_set : int
         Must be 0: OBJ has one set of texture coordinates.
+    root : str or os.PathLike, optional
+        The asset root material libraries and images must lie in (default: the
+        file's folder); those outside are not read (a note, an unknown size).
 
     Returns
     -------
@@ -125,10 +135,10 @@ def load_obj(path, *, uv_set=0) -> UVMesh:
         )
     size = checked_size(src)  # a regular file within the size limit, before anything is read
     if _compiled(size):
-        mesh = _load_plain(src)
+        mesh = _load_plain(src, root)
         if mesh is not None:
             return mesh
-    return _ObjReader(read_bytes(src, text="OBJ"), src).mesh()
+    return _ObjReader(read_bytes(src, text="OBJ"), src, root=AssetRoot(src, root)).mesh()
 
 
 def load_obj_geometry(path):
@@ -179,7 +189,7 @@ def _slices(buf, start):
     return out
 
 
-def _load_plain(src):
+def _load_plain(src, root=None):
     """The mesh of a plain OBJ file through the whole-file kernels, or None to use the reader.
 
     The file is memory-mapped, not read: each slice is parsed where the page cache
@@ -192,14 +202,15 @@ def _load_plain(src):
 
     from . import _objnb
 
-    with open(src, "rb") as fh:
-        if os.fstat(fh.fileno()).st_size == 0:
+    fh, size = open_input(src)
+    with fh:
+        if size == 0:
             return None
         mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
     try:
         if mm.find(b"\0") >= 0:
             return None  # binary data: the reader's NUL check words the error
-        return _parse_plain(mm, src, _objnb)
+        return _parse_plain(mm, src, _objnb, root)
     finally:
         mm.close()
 
@@ -249,7 +260,7 @@ def _fill_plain(mm, buf, slices, kernels, corners):
             state, bounds, counts)  # fmt: skip
 
 
-def _parse_plain(mm, src, kernels):
+def _parse_plain(mm, src, kernels, root=None):
     buf = np.frombuffer(mm, np.uint8)
     try:
         if buf[-1] != 10:
@@ -275,7 +286,7 @@ def _parse_plain(mm, src, kernels):
             return None  # an index out of range: the reader names its line
         if not (np.isfinite(vertices.sum()) and np.isfinite(uv.sum())):
             return None  # huge exponents: the reader names the line
-        reader = _ObjReader(b"", src)
+        reader = _ObjReader(b"", src, root=AssetRoot(src, root))
         starts, ids = [0], [-1]
         for pos, before in special.tolist():
             text = mm[pos : mm.find(b"\n", pos)]
@@ -313,6 +324,7 @@ def _parse_plain(mm, src, kernels):
     return make_uvmesh(
         vertices, faces, uv, uv_faces, face_texture, textures,
         source=src, n_polygons=n_polygons, n_faces_without_uv=0, notes=notes,
+        references=reader.root.references,
     )  # fmt: skip
 
 
@@ -513,8 +525,9 @@ class _PerFace:
 
 
 class _ObjReader:
-    def __init__(self, data: bytes, src: str, *, geometry=False):
+    def __init__(self, data: bytes, src: str, *, geometry=False, root=None):
         self.src = src
+        self.root = AssetRoot(src) if root is None else root
         self.geometry = geometry  # vertices and triangles only: UVs not needed
         self.data, self.line_no = _normalize(data)
         self.coords = {"v": [], "vt": []}
@@ -792,6 +805,7 @@ class _ObjReader:
         return make_uvmesh(
             vertices, faces, uv, uv_faces, face_texture, textures,
             source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
+            references=self.root.references,
         )  # fmt: skip
 
     def _geometry(self, vertices):
@@ -826,7 +840,10 @@ class _ObjReader:
             if m < 0:
                 refs.append(None)
             elif names[m] in library:
-                refs.append(_image_ref(names[m], *library[names[m]]))
+                ref, note = self._image_ref(names[m], *library[names[m]])
+                refs.append(ref)
+                if note:
+                    notes.append(note)
             else:
                 undefined.append(names[m])
                 refs.append(MaterialRef(names[m]))
@@ -846,63 +863,114 @@ class _ObjReader:
         return textures, lookup[face_material + 1], notes + tex_notes
 
     def _libraries(self):
-        """``{material: (map_Kd or None, mtl folder)}`` from every mtllib, and notes."""
-        folder = os.path.dirname(os.path.abspath(self.src))
+        """``{material: (map_Kd or None, mtl path)}`` from every mtllib, and notes."""
+        root = self.root
         library, notes, seen = {}, [], set()
-        for rest in self.mtllibs:
+        for rest in dict.fromkeys(self.mtllibs):
             whole = os.fsdecode(rest)
-            names = [whole] if _find(folder, whole) else whole.split()
-            for name in names:
-                path = _find(folder, name)
-                if path is None:
+            found = root.locate("mtllib", whole, self.src, fallbacks=True)
+            names = [whole] if found.status == "found" else whole.split()
+            for name in dict.fromkeys(names):
+                ref = found if name == whole else root.locate("mtllib", name, self.src,
+                                                              fallbacks=True)  # fmt: skip
+                if ref.status == "outside":
+                    root.record(ref)
+                    why, hint = root.why_outside(ref)
+                    notes.append(f"material library {why}: not read, texture sizes unknown"
+                                 + (f" ({hint})" * bool(hint)))  # fmt: skip
+                    continue
+                if ref.status == "missing":
+                    root.record(ref)
                     notes.append(f"material library {name!r} not found: texture sizes unknown")
                     continue
-                if path in seen:
+                if ref.path in seen:
                     continue
-                seen.add(path)
+                seen.add(ref.path)
                 try:
-                    materials = _parse_mtl(path)
+                    materials, others = _parse_mtl(ref.path)
                 except (OSError, MeshFormatError) as err:  # the mesh is still fine
+                    root.record(ref, "unreadable")
                     reason = err.strerror if isinstance(err, OSError) and err.strerror else err
                     notes.append(
                         f"material library {name!r} unreadable ({reason}): texture sizes unknown"
                     )
                     continue
+                root.record(ref, "read")
                 for mat, image in materials.items():
-                    library.setdefault(mat, (image, os.path.dirname(path)))
+                    library.setdefault(mat, (image, ref.path))
+                for kind, image in others:  # bump maps...: not read, but the asset's files
+                    root.record(root.locate(kind, image, ref.path, fallbacks=True))
         return library, notes
+
+    def _image_ref(self, material, image, mtl_path):
+        """``(MaterialRef, note or None)`` of a material's ``map_Kd``."""
+        if image is None:
+            return MaterialRef(material), None
+        root = self.root
+        label = os.path.basename(image.replace("\\", "/")) or image
+        ref = root.locate("map_Kd", image, mtl_path, fallbacks=True)
+        if ref.status == "found":
+            root.record(ref, "read")
+            return MaterialRef(material, ref.path, label, ref.path, ref.path), None
+        root.record(ref)
+        if ref.status == "outside":
+            why, hint = root.why_outside(ref)
+            note = (f"texture image {why}: not read, texture size unknown"
+                    + (f" ({hint})" * bool(hint)))  # fmt: skip
+            return MaterialRef(material, ("outside", image), label, None, None), note
+        path = ref.candidates[0] if ref.candidates else None
+        return MaterialRef(material, ("missing", path or image), label, path, path), None
+
+
+def obj_references(src, root: AssetRoot):
+    """Record in ``root`` every file an OBJ references: each ``mtllib`` name (wherever the
+    word stands, so a superset of what the reader follows) and the files its libraries
+    inside the root name.  The OBJ is memory-mapped and searched, not parsed."""
+    import mmap
+
+    fh, size = open_input(src)
+    with fh:
+        if size == 0:
+            return
+        mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    try:
+        rests, at = [], mm.find(b"mtllib")
+        while at >= 0:
+            end = at
+            while True:  # the logical line: ``\`` continuations joined, as the reader does
+                end = mm.find(b"\n", end)
+                if end < 0:
+                    end = len(mm)
+                    break
+                if not mm[max(at, end - 2) : end].rstrip(b"\r").endswith(b"\\"):
+                    break
+                end += 1
+            text = re.sub(rb"\\\r?\n", b" ", mm[at + 6 : end])
+            rests.append(_COMMENT_RE.sub(b"", text).strip())
+            at = mm.find(b"mtllib", end)
+    finally:
+        mm.close()
+    reader = _ObjReader(b"", src, root=root)
+    reader.mtllibs = [r for r in dict.fromkeys(rests) if r]
+    library, _ = reader._libraries()
+    for image, mtl_path in library.values():
+        if image is not None:
+            root.record(root.locate("map_Kd", image, mtl_path, fallbacks=True))
 
 
 def _plural(what):
     return "vertices" if what == "vertex" else f"{what}s"
 
 
-def _find(folder, name):
-    """An existing file for a name an OBJ/MTL references, or None."""
-    for cand in (name, name.replace("\\", "/")):
-        path = os.path.join(folder, cand)
-        if os.path.isfile(path):
-            return path
-    base = os.path.join(folder, os.path.basename(name.replace("\\", "/")))
-    return base if os.path.isfile(base) else None
-
-
-def _image_ref(material, image, folder):
-    if image is None:
-        return MaterialRef(material)
-    found = _find(folder, image)
-    path = found or os.path.join(folder, image)
-    key = os.path.realpath(found) if found else os.path.normpath(path)
-    return MaterialRef(material, key, os.path.basename(image.replace("\\", "/")), path, path)
-
-
-def _parse_mtl(path) -> dict[str, str | None]:
-    """``{material: map_Kd file name or None}`` of one MTL file."""
+def _parse_mtl(path):
+    """``({material: map_Kd file name or None}, [(statement, file name)])`` of one MTL file:
+    the second list holds the other files it names (``map_Ks``, ``bump``, ``disp``...)."""
     data = read_bytes(path, text="MTL")
     if data.startswith(_BOM):
         data = data[3:]
     data = re.sub(rb"\\\r?\n", b" ", data)
     out: dict[str, str | None] = {}
+    others: list[tuple[str, str]] = []
     current = None
     for line in data.splitlines():
         words = _COMMENT_RE.sub(b"", line).strip().split(None, 1)
@@ -914,7 +982,15 @@ def _parse_mtl(path) -> dict[str, str | None]:
             out.setdefault(current, None)
         elif key == b"map_kd" and current is not None:
             out[current] = _map_file_name(rest)
-    return out
+        elif key.startswith(b"map_") or key in _MTL_FILE_STATEMENTS:
+            name = _map_file_name(rest)
+            if name:
+                others.append((os.fsdecode(words[0]), name))
+    return out, others
+
+
+#: MTL statements besides ``map_*`` whose argument is a file
+_MTL_FILE_STATEMENTS = {b"bump", b"disp", b"decal", b"refl", b"norm"}
 
 
 def _map_file_name(rest: bytes) -> str | None:

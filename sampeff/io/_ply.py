@@ -27,8 +27,9 @@ from ._common import (
     read_head,
     write_staged,
 )
+from ._root import AssetRoot
 
-__all__ = ["load_ply", "load_ply_geometry", "save_ply"]
+__all__ = ["load_ply", "load_ply_geometry", "ply_references", "save_ply"]
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -57,7 +58,7 @@ class _Element:
     props: list[_Property] = field(default_factory=list)
 
 
-def load_ply(path, *, uv_set=0) -> UVMesh:
+def load_ply(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a PLY file with per-vertex or per-face (wedge) texture coordinates.
 
     Parameters
@@ -65,6 +66,8 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
     path : str or os.PathLike
     uv_set : int
         Must be 0: PLY has one set of texture coordinates.
+    root : str or os.PathLike, optional
+        The asset root texture images must lie in (default: the file's folder).
 
     Returns
     -------
@@ -108,7 +111,7 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
         )
-    return _assemble(*_read(src), src)
+    return _assemble(*_read(src), src, root=AssetRoot(src, root))
 
 
 def load_ply_geometry(path):
@@ -119,6 +122,23 @@ def load_ply_geometry(path):
     """
     src = os.fspath(path)
     return _assemble(*_read(src), src, geometry=True)
+
+
+def ply_references(src, root: AssetRoot):
+    """Record in ``root`` the image of every ``TextureFile`` comment of a PLY header (read
+    from the header alone, the images not opened)."""
+    n = 1 << 16
+    while True:
+        head = read_head(src, n)
+        end = head.find(b"end_header")
+        if end >= 0 or len(head) < n:
+            break
+        n *= 4
+    header = head if end < 0 else head[:end]
+    for m in re.finditer(rb"TextureFile[ \t]+([^\r\n]*)", header):
+        name = m.group(1).decode("latin-1").strip()  # as the header reader decodes it
+        if name:
+            root.record(root.locate("TextureFile", name, src, fallbacks=True))
 
 
 def _read(src):
@@ -436,7 +456,7 @@ def _as_index(values, what, src) -> np.ndarray:
         return values.astype(np.int64)
 
 
-def _assemble(values, elements, comments, src, *, geometry=False):
+def _assemble(values, elements, comments, src, *, geometry=False, root=None):
     names = {el.name: el for el in elements}
     if "vertex" not in values or "face" not in values:
         raise InvalidMeshError(f"{src}: PLY needs 'vertex' and 'face' elements")
@@ -531,17 +551,18 @@ def _assemble(values, elements, comments, src, *, geometry=False):
     else:
         faces, uv_faces = corner_v.reshape(-1, 3), corner_uv.reshape(-1, 3)
         tri_face = None
-    textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src)
+    root = AssetRoot(src) if root is None else root
+    textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src, root)
     notes.extend(tex_notes)
     return make_uvmesh(
         vertices, faces, uv, uv_faces, face_texture, textures,
         source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
+        references=root.references,
     )  # fmt: skip
 
 
-def _textures(face, keep, tri_face, comments, src):
+def _textures(face, keep, tri_face, comments, src, root):
     """Texture domains from the TextureFile comments; ``tri_face`` is None for identity."""
-    folder = os.path.dirname(os.path.abspath(src))
     files = [c.split(None, 1)[1].strip() for c in comments
              if c.split(None, 1)[0] == "TextureFile" and len(c.split(None, 1)) > 1]  # fmt: skip
     n_tri = int(np.count_nonzero(keep)) if tri_face is None else tri_face.size
@@ -568,10 +589,21 @@ def _textures(face, keep, tri_face, comments, src):
     used = used[np.argsort(first)]
     refs = []
     for k in used.tolist():
-        path = os.path.join(folder, files[k])
-        key = os.path.realpath(path) if os.path.isfile(path) else os.path.normpath(path)
-        label = os.path.basename(files[k])
-        refs.append(MaterialRef(label, key, label, path, path))
+        ref = root.locate("TextureFile", files[k], src, fallbacks=True)
+        label = os.path.basename(files[k]) or files[k]
+        if ref.status == "found":
+            root.record(ref, "read")
+            refs.append(MaterialRef(label, ref.path, label, ref.path, ref.path))
+            continue
+        root.record(ref)
+        if ref.status == "outside":
+            why, hint = root.why_outside(ref)
+            notes.append(f"texture image {why}: not read, texture size unknown"
+                         + (f" ({hint})" * bool(hint)))  # fmt: skip
+            refs.append(MaterialRef(label, ("outside", files[k]), label, None, None))
+            continue
+        path = ref.candidates[0] if ref.candidates else None
+        refs.append(MaterialRef(label, ("missing", path), label, path, path))
     textures, index, tex_notes = group_textures(refs, name_by_image=True)
     lookup = np.zeros(len(files), dtype=np.int32)
     lookup[used] = index
