@@ -207,9 +207,63 @@ def _scoring_options(func=None, *, gate=False):
 
 
 def _same_file(a, b):
-    if os.path.abspath(a) == os.path.abspath(b):
+    """Whether writing ``a`` would replace ``b``: the same name, the same file once symlinks
+    are resolved, or two names (hard links) of one file."""
+    if os.path.abspath(a) == os.path.abspath(b) or os.path.realpath(a) == os.path.realpath(b):
         return True
-    return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):  # either missing
+        return False
+
+
+def _refuse_overwrites(outputs, meshes, root):
+    """Refuse, before any work (a usage error naming both), an output that would replace an
+    input mesh or a file an input references (its MTL, textures, buffers, bump maps...),
+    inside the asset root or not: the asset's files are never written, whether sampeff
+    reads them or not.
+
+    ``outputs`` holds ``(option, path)`` pairs; a path whose base name has a ``*`` stands
+    for every name it matches (the atlas images of an output, whose count is known only
+    after unwrapping).
+    """
+    import fnmatch
+
+    from .io import references
+
+    if not outputs:
+        return
+    for mesh in meshes:
+        protected = [(os.fspath(mesh), "is the input mesh")]
+        try:
+            refs = references(mesh, root=root)
+        except Exception:  # noqa: BLE001 - an unreadable mesh is the loader's to report
+            refs = ()
+        name = os.path.basename(os.fspath(mesh))
+        for ref in refs:
+            for cand in ref.candidates:
+                protected.append((cand, f"is {name}'s {ref.what} ({ref.kind} {ref.name!r})"))
+        for option, out in outputs:
+            folder, glob = os.path.split(os.path.abspath(os.fspath(out)))
+            for path, what in protected:
+                if "*" in glob:
+                    hit = (os.path.realpath(os.path.dirname(path)) == os.path.realpath(folder)
+                           and fnmatch.fnmatchcase(os.path.basename(path), glob))  # fmt: skip
+                    hit = hit or any(
+                        _same_file(os.path.join(folder, f), path)
+                        for f in fnmatch.filter(_listdir(folder), glob)
+                    )
+                else:
+                    hit = _same_file(out, path)
+                if hit:
+                    raise click.UsageError(f"{option} {out}: {what}; choose another name")
+
+
+def _listdir(folder):
+    try:
+        return os.listdir(folder)
+    except OSError:
+        return []
 
 
 def _stem(path):
@@ -302,6 +356,9 @@ def score_command(
             raise click.UsageError(f"--per-face: {seen[key]} and {path} would both write {key}")
         seen[key] = path
         _check_output("--per-face", out)
+    if per_face:
+        outs = [("--per-face", per_face.replace("{stem}", _stem(p))) for p in meshes]
+        _refuse_overwrites(list(dict.fromkeys(outs)), meshes, root)
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
     internal = False
@@ -487,12 +544,16 @@ def show_command(
     """
     _check_suffix("--output", output, (".png",))
     _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
-    if export_colored and _same_file(export_colored, mesh):  # never overwrite the input
-        raise click.UsageError(f"--export-colored: {export_colored} is the input mesh")
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
     _check_output("--output", output)
     _check_output("--export-colored", export_colored)
+    outputs = [("--output", output)]
+    if export_colored:
+        outputs.append(("--export-colored", export_colored))
+        if export_colored.lower().endswith(".obj"):  # pragma: no cover - refused above
+            outputs.append(("--export-colored", os.path.splitext(export_colored)[0] + ".mtl"))
+    _refuse_overwrites(outputs, [mesh], root)
     if size is not None and not (_PICTURE_MIN <= min(size) and max(size) <= _PICTURE_MAX):
         raise click.BadParameter(
             f"expected {_PICTURE_MIN} to {_PICTURE_MAX} pixels a side, got {size[0]}x{size[1]}",
@@ -502,7 +563,7 @@ def show_command(
         import dataclasses
 
         from . import render
-        from .io import save_mesh, write_atomic
+        from .io import mesh_writers, write_staged
 
         uv_mesh, report = _load_and_score(
             mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
@@ -512,13 +573,18 @@ def show_command(
             uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
             histogram=not no_histogram,
         )  # fmt: skip
-        click.echo(write_atomic(output, render.png_bytes(fig)))
+        png = render.png_bytes(fig)
+        writers = [(os.path.abspath(output), lambda fh: fh.write(png))]
         if export_colored:
             # no texture images: viewers would multiply them with the colours
             plain = tuple(dataclasses.replace(t, image=None) for t in uv_mesh.textures)
             colors = render.metric_field(report, metric).colors
-            click.echo(save_mesh(uv_mesh.replace(textures=plain), export_colored,
-                                 face_colors=colors))  # fmt: skip
+            writers += mesh_writers(uv_mesh.replace(textures=plain), export_colored,
+                                    face_colors=colors)  # fmt: skip
+        write_staged(writers)  # the picture and the coloured mesh together, or neither
+        click.echo(os.path.abspath(output))
+        if export_colored:
+            click.echo(os.path.abspath(export_colored))
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
         sys.exit(_fail(mesh, err, debug))
 
@@ -554,6 +620,7 @@ def report_command(
 
     _check_suffix("--output", output, (".html", ".htm"))
     _check_output("--output", output)
+    _refuse_overwrites([("--output", output)], meshes, root)
     metrics = metrics or ("gamma", "density")
     entries, errors, code = [], [], EXIT_OK
     for path in meshes:
@@ -709,6 +776,19 @@ def _safe_label(label):
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in label)
 
 
+def _layout_outputs(option, path, atlas_image=True):
+    """``(option, path)`` of every file :func:`_save_layout` may write for ``path``: the mesh,
+    an OBJ's MTL, the atlas images (a ``*`` pattern: one or several)."""
+    stem, suffix = os.path.splitext(os.fspath(path))
+    out = [(option, os.fspath(path))]
+    if suffix.lower() == ".obj":
+        out.append((f"{option} (its material library)", stem + ".mtl"))
+    tail = {".obj": ".png", ".ply": ".ply.png"}.get(suffix.lower())
+    if atlas_image and tail:
+        out.append((f"{option} (its atlas image)", f"{stem}_atlas*{tail}"))
+    return out
+
+
 def _save_layout(mesh, path, *, atlas_image=True):
     """Write an unwrapped mesh with its atlas image(s): :func:`sampeff.io.save_layout`."""
     from .io import save_layout
@@ -757,8 +837,7 @@ def unwrap_command(
 
     _check_output_suffix(output)
     _check_output("--output", output)
-    if _same_file(output, mesh):  # never overwrite the input
-        raise click.UsageError(f"--output: {output} is the input mesh")
+    _refuse_overwrites(_layout_outputs("--output", output, atlas_image), [mesh], root)
     opts = _parse_key_values(options)
     try:
         resolved = resolve_options(method, opts)
@@ -884,9 +963,15 @@ def compare_command(
     try:
         from .compare import method_specs
 
-        method_specs(specs, opts)  # unknown methods and options are usage errors
+        labels = [spec[0] for spec in method_specs(specs, opts)]  # unknown: usage errors
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
+    stem = os.path.splitext(os.path.basename(mesh))[0]
+    outputs = [("--html", html_out)] if html_out else []
+    for label in labels if output_dir else ():
+        name = os.path.join(output_dir, f"{stem}.{_safe_label(label)}.obj")
+        outputs += _layout_outputs("--output-dir", name)
+    _refuse_overwrites(outputs, [mesh], root)
     errors = []
     ranking = None
     try:
@@ -897,32 +982,32 @@ def compare_command(
                 source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
                 score_options={"strict": strict}, progress=tick, source=str(mesh),
             )  # fmt: skip
-        if output_dir:
-            os.makedirs(output_dir, exist_ok=True)
-            stem = os.path.splitext(os.path.basename(mesh))[0]
-            for e in ranking.entries:
-                if e.mesh is not None:
-                    name = f"{stem}.{_safe_label(e.label)}.obj"
-                    _save_layout(e.mesh, os.path.join(output_dir, name))
-        if html_out:
-            click.echo(_write_ranking_page(html_out, ranking, strict=strict), err=True)
     except Exception as err:  # bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
                 _print_json(_json_doc("error", [], errors))
             sys.exit(EXIT_INTERNAL)
+    unwritten = False
+    if ranking is not None and (output_dir or html_out):
+        try:
+            _write_ranking_outputs(ranking, stem, output_dir, html_out, strict=strict)
+        except OSError as err:  # the outputs, not the mesh: the ranking stands
+            unwritten = True
+            target = err.filename or html_out or output_dir
+            _fail(target, err, debug)
+            errors.append(dict(_error_entry(target, err), code="write_failed"))
     failed = [] if ranking is None else [e for e in ranking.entries if e.status != "ok"]
     for e in failed:
         errors.append({"code": "method_failed", "path": str(mesh), "method": e.label,
                        "message": f"{e.label}: {e.reason}"})  # fmt: skip
     n_ok = 0 if ranking is None else len(ranking.entries) - len(failed)
-    status = "error" if not n_ok else "partial" if failed else "ok"
+    status = "error" if not n_ok else "partial" if failed or unwritten else "ok"
     if as_json:
         _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
     elif ranking is not None:
         _print_ranking(ranking, quiet)
-    if not n_ok:
+    if not n_ok or unwritten:
         sys.exit(EXIT_INPUT)
 
 
@@ -957,6 +1042,7 @@ def rank_command(
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
     _check_suffix("--html", html_out, (".html", ".htm"))
     _check_output("--html", html_out)
+    _refuse_overwrites([("--html", html_out)] if html_out else [], files, root)
     for i, a in enumerate(files):  # one layout twice would tie with itself
         for b in files[:i]:
             if _same_file(a, b):
@@ -985,10 +1071,12 @@ def rank_command(
             score_options={"strict": strict, "texture_size": texture_size},
         )  # fmt: skip
         if html_out:
-            click.echo(
-                _write_ranking_page(html_out, ranking, strict=strict, texture_size=texture_size),
-                err=True,
-            )
+            try:
+                _write_ranking_outputs(ranking, None, None, html_out, strict=strict,
+                                       texture_size=texture_size)  # fmt: skip
+            except OSError as err:  # the page, not the layouts: the ranking stands
+                _fail(html_out, err, debug)
+                errors.append(dict(_error_entry(html_out, err), code="write_failed"))
     status = "error" if ranking is None else "partial" if errors else "ok"
     if as_json:
         _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
@@ -1000,12 +1088,38 @@ def rank_command(
         sys.exit(EXIT_INPUT)
 
 
-def _write_ranking_page(path, ranking, **score_options):
-    """An HTML page of a ranking: its table and each layout's UV picture (gamma); the path."""
+def _write_ranking_outputs(ranking, stem, output_dir, html_out, **score_options):
+    """Write a ranking's layouts (``output_dir``: ``<stem>.<label>.obj`` with MTL and atlas
+    images) and its HTML page, all together or none; print the page's path on stderr."""
+    from .io import layout_writers, write_staged
+
+    writers = []
+    created = output_dir is not None and not os.path.isdir(output_dir)
+    if output_dir:
+        os.makedirs(output_dir, exist_ok=True)
+        for e in ranking.entries:
+            if e.mesh is not None:
+                name = os.path.join(output_dir, f"{stem}.{_safe_label(e.label)}.obj")
+                layout_writers(e.mesh, name, stage=writers)
+    if html_out:
+        page = _ranking_page(ranking, **score_options).encode("utf-8")
+        writers.append((os.path.abspath(html_out), lambda fh: fh.write(page)))
+    try:
+        write_staged(writers)
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                os.rmdir(output_dir)
+        raise
+    if html_out:
+        click.echo(os.path.abspath(html_out), err=True)
+
+
+def _ranking_page(ranking, **score_options):
+    """An HTML page of a ranking: its table and each layout's UV picture (gamma)."""
     from . import __version__ as version
     from . import html, render
     from .api import score_mesh
-    from .io import write_atomic
 
     pictures = {}
     for e in ranking.entries:
@@ -1014,11 +1128,10 @@ def _write_ranking_page(path, ranking, **score_options):
             fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
             pictures[e.label] = html.Picture(render.png_bytes(fig), f"{e.label}: {_PICTURE_METRICS['gamma']}")
     section = html.compare_section(ranking.to_dict(), pictures)
-    page = html.report_page(
+    return html.report_page(
         [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
         comparisons=[section], generator=f"sampeff {version}",
     )  # fmt: skip
-    return write_atomic(path, page)
 
 
 # --------------------------------------------------------------------------- performance

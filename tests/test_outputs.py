@@ -266,3 +266,167 @@ def test_sigterm_during_a_write_leaves_nothing(tmp_path):
     assert proc.returncode == EXIT_INTERRUPTED, proc.stderr
     assert "sampeff: interrupted" in proc.stderr
     assert only(out) == []
+
+
+# --------------------------------------------------------------------------- inputs' own files
+
+
+def textured(folder, name="blob", image="blob.png", mtl=None, size=(12, 8)):
+    """``folder/<name>.obj`` with its MTL (``mtl``, default ``<name>.mtl``) naming ``image``."""
+    mtl = mtl or f"{name}.mtl"
+    (folder / mtl).write_text(f"newmtl a\nmap_Kd {image}\n")
+    if image and "/" not in image and not image.startswith("future"):
+        if image.endswith(".png"):
+            make_png(folder / image, size)
+        else:
+            (folder / image).write_bytes(b"not an image")
+    (folder / f"{name}.obj").write_text(GOOD.replace("m.mtl", mtl))
+    return folder / f"{name}.obj"
+
+
+def refused(capsys, args, message):
+    assert main(args) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert message in err, err
+    return err
+
+
+def test_show_refuses_to_overwrite_the_mesh_texture(tmp_path, capsys):
+    mesh = textured(tmp_path)
+    before = snapshot(tmp_path)
+    err = refused(capsys, ["show", str(mesh), "-o", str(tmp_path / "blob.png")],
+                  f"--output {tmp_path / 'blob.png'}: is blob.obj's texture (map_Kd 'blob.png'); "
+                  "choose another name")  # fmt: skip
+    assert err.strip().splitlines()[-1].startswith("Error: --output ")  # after click's usage
+    assert snapshot(tmp_path) == before
+
+
+def test_writes_refused_through_links_and_for_names_not_read(tmp_path, capsys):
+    """A symlink or a hard link to a texture; a texture outside the root (never read) and a
+    missing one (an output there would become the texture): all refused."""
+    folder = tmp_path / "asset"
+    folder.mkdir()
+    mesh = textured(folder)
+    (tmp_path / "alias.png").symlink_to(folder / "blob.png")
+    os.link(folder / "blob.png", tmp_path / "hard.png")
+    before = snapshot(folder)
+    for out in ("alias.png", "hard.png"):
+        refused(capsys, ["show", str(mesh), "-o", str(tmp_path / out)], "is blob.obj's texture")
+    textured(folder, image="../up.png")
+    make_png(tmp_path / "up.png", (4, 4))
+    refused(capsys, ["show", str(mesh), "-o", str(tmp_path / "up.png")],
+            "is blob.obj's texture (map_Kd '../up.png')")  # fmt: skip
+    textured(folder, image="future.png")
+    refused(capsys, ["show", str(mesh), "-o", str(folder / "future.png")],
+            "is blob.obj's texture (map_Kd 'future.png')")  # fmt: skip
+    assert (tmp_path / "up.png").exists() and not (folder / "future.png").exists()
+    assert sorted(snapshot(folder)) == sorted(before)
+
+
+def test_unwrap_refuses_outputs_that_replace_the_input_mtl_or_texture(tmp_path, capsys):
+    """``unwrap a.obj -o lib.obj`` (lib.mtl is a's); ``unwrap x_in.obj -o x.obj`` (x_atlas.png is
+    x_in's texture); refused before the method runs."""
+    a = textured(tmp_path, "a", image="t.png", mtl="lib.mtl")
+    before = snapshot(tmp_path)
+    refused(capsys, ["unwrap", str(a), "-o", str(tmp_path / "lib.obj")],
+            f"--output (its material library) {tmp_path / 'lib.mtl'}: is a.obj's material "
+            "library (mtllib 'lib.mtl'); choose another name")  # fmt: skip
+    x = textured(tmp_path, "x_in", image="x_atlas.png")
+    before = snapshot(tmp_path)
+    refused(capsys, ["unwrap", str(x), "-o", str(tmp_path / "x.obj")],
+            "is x_in.obj's texture (map_Kd 'x_atlas.png')")
+    assert snapshot(tmp_path) == before
+
+
+def test_score_compare_and_rank_refuse_the_same(tmp_path, capsys):
+    g = small_gltf()
+    path = g.save_gltf(tmp_path / "m.gltf", bin_name="faces.npz")  # a buffer named like an output
+    refused(capsys, ["score", str(path), "--per-face", str(tmp_path / "faces.npz")],
+            "--per-face " + str(tmp_path / "faces.npz") + ": is m.gltf's buffer (buffer 0 "
+            "'faces.npz')")  # fmt: skip
+    mesh = textured(tmp_path, "c", image="c.xatlas_atlas.png")
+    refused(capsys, ["compare", str(mesh), "--methods", "xatlas", "--output-dir", str(tmp_path)],
+            "is c.obj's texture (map_Kd 'c.xatlas_atlas.png')")  # fmt: skip
+    page = textured(tmp_path, "r", image="page.html")
+    refused(capsys, ["rank", str(page), "--html", str(tmp_path / "page.html")],
+            "--html " + str(tmp_path / "page.html") + ": is r.obj's texture")
+    refused(capsys, ["report", str(page), "-o", str(tmp_path / "page.html")], "is r.obj's texture")
+
+
+# --------------------------------------------------------------------------- output sets
+
+
+def grid_obj(path, n=12):
+    """An ``n`` x ``n`` grid OBJ without UVs (for unwrap): some 2n² faces, tens of kB."""
+    xy = np.stack(np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0)), -1).reshape(-1, 2)
+    lines = [f"v {x} {y} {0.05 * x * y}" for x, y in xy]
+    for i in range(n):
+        for j in range(n):
+            a = i * (n + 1) + j + 1
+            lines += [f"f {a} {a + 1} {a + n + 2}", f"f {a} {a + n + 2} {a + n + 1}"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def fail_on_second_file(monkeypatch):
+    real = os.fsync
+    calls = []
+
+    def fsync(fd):
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        real(fd)
+
+    monkeypatch.setattr(_common.os, "fsync", fsync)
+    return calls
+
+
+@pytest.mark.parametrize("command", ["unwrap", "show", "compare"])
+def test_an_output_set_is_written_whole_or_not_at_all(tmp_path, capsys, monkeypatch, command):
+    """The second file of a set fails: none of the set is left (no orphan atlas image, no
+    MTL, no picture without its coloured mesh), and the message names the output."""
+    src = tmp_path / "in"
+    src.mkdir()
+    mesh = grid_obj(src / "g.obj") if command != "show" else src / "a.obj"
+    if command == "show":
+        mesh.write_text(GOOD.replace("mtllib m.mtl\n", ""))
+    out = tmp_path / "out"
+    out.mkdir()
+    args = {
+        "unwrap": ["unwrap", str(mesh), "-o", str(out / "uw.obj")],
+        "show": ["show", str(mesh), "-o", str(out / "p.png"), "--export-colored",
+                 str(out / "c.ply")],
+        "compare": ["compare", str(mesh), "--methods", "xatlas", "--output-dir",
+                    str(out / "layouts"), "--html", str(out / "r.html")],
+    }[command]  # fmt: skip
+    calls = fail_on_second_file(monkeypatch)
+    assert main(args) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert "no space left on device" in err and str(out) in err
+    assert len(calls) == 2 and only(out) == [] and only(src) == [mesh.name]
+
+
+def test_a_file_size_limit_during_unwrap_leaves_no_orphan(tmp_path):
+    """``ulimit -f``: the OBJ does not fit, its atlas image and MTL would; none is left."""
+    import subprocess
+    import sys
+
+    mesh = grid_obj(tmp_path / "g.obj", n=20)
+    out = tmp_path / "out"
+    out.mkdir()
+    script = (
+        "import resource, signal, sys\n"
+        "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit: EFBIG\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
+        "from sampeff.cli import main\n"
+        "sys.exit(main(sys.argv[1:]))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script, "unwrap", str(mesh), "-o", str(out / "uw.obj"), "-q"],
+        capture_output=True, text=True, timeout=300, cwd=ROOT, check=False,
+        env={**os.environ, "PYTHONPATH": str(ROOT), "PYTHONDONTWRITEBYTECODE": "1"},
+    )  # fmt: skip
+    assert proc.returncode == EXIT_INPUT, proc.stderr
+    assert "file too large" in proc.stderr.lower() and "uw.obj" in proc.stderr
+    assert only(out) == []

@@ -47,9 +47,12 @@ __all__ = [
     "load_geometry",
     "load_obj",
     "load_ply",
+    "layout_writers",
+    "mesh_writers",
     "save_layout",
     "save_mesh",
     "write_atomic",
+    "write_staged",
     "check_face_colors",
     "files_read",
     "references",
@@ -268,18 +271,41 @@ def save_mesh(mesh: UVMesh, path, *, face_colors=None) -> str:
     >>> load_mesh(out).uv_faces.tolist()
     [[0, 1, 2]]
     """
+    writers = []
+    out = _mesh_writers(mesh, path, face_colors, writers)
+    write_staged(writers)
+    return out
+
+
+def mesh_writers(mesh: UVMesh, path, *, face_colors=None):
+    """What :func:`save_mesh` writes, not written: ``[(path, callback(fh))]`` for
+    :func:`write_staged`, so that a command writes its outputs all together or none.
+
+    Examples
+    --------
+    >>> from sampeff.mesh import make_uvmesh
+    >>> m = make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], [[0, 0], [1, 0], [0, 1]])
+    >>> [os.path.basename(p) for p, _ in mesh_writers(m, "out/tri.obj")]
+    ['tri.mtl', 'tri.obj']
+    """
+    writers = []
+    _mesh_writers(mesh, path, face_colors, writers)
+    return writers
+
+
+def _mesh_writers(mesh, path, face_colors, stage):
     suffix = _suffix(path, _WRITERS, "output format")
+    path = os.path.abspath(os.fspath(path))
     if face_colors is None:
-        return _WRITERS[suffix](mesh, path)
+        return _WRITERS[suffix](mesh, path, stage=stage)
     if suffix not in _COLOR_WRITERS:
         raise MeshFormatError(
-            f"{os.fspath(path)}: {suffix} has no face colours; expected one of "
-            f"{', '.join(_COLOR_WRITERS)}"
+            f"{path}: {suffix} has no face colours; expected one of {', '.join(_COLOR_WRITERS)}"
         )
     colors = check_face_colors(face_colors, mesh.n_faces)
     if suffix == ".ply":
-        return save_ply(mesh, path, face_colors=colors, float_uv=True)
-    return _WRITERS[suffix](mesh, path, face_colors=colors)
+        return save_ply(mesh, path, face_colors=colors, float_uv=True, stage=stage)
+    return _WRITERS[suffix](mesh, path, face_colors=colors, stage=stage)
 
 
 def atlas_image_paths(mesh: UVMesh, path) -> tuple[str | None, ...]:
@@ -355,22 +381,35 @@ def save_layout(mesh: UVMesh, path, *, atlas_image=True) -> tuple[str, tuple[str
     >>> [os.path.basename(p) for p in images], load_mesh(out).textures[0].size
     (['c_atlas.ply.png'], (64, 32))
     """
+    writers = []
+    out = layout_writers(mesh, path, atlas_image=atlas_image, stage=writers)
+    write_staged(writers)
+    return out
+
+
+def layout_writers(mesh: UVMesh, path, *, atlas_image=True, stage=None):
+    """What :func:`save_layout` writes, not written: ``(path, images)`` as it returns them,
+    and the ``(path, callback)`` pairs appended to ``stage`` (a list) for :func:`write_staged`:
+    the mesh, its MTL and its atlas images then appear together or not at all."""
     if not isinstance(mesh, UVMesh):
         raise TypeError(f"save_layout: expected a UVMesh, got {type(mesh).__name__}")
     suffix = _suffix(path, _WRITERS, "output format")
+    stage = [] if stage is None else stage
     if not atlas_image:
-        return save_mesh(mesh, path), ()
+        return _mesh_writers(mesh, path, None, stage), ()
     pngs = [None if tex.size is None else blank_png(*tex.size) for tex in mesh.textures]
     if suffix == ".glb":
-        return save_glb(mesh, path, embedded_images=pngs), ()
+        return save_glb(mesh, os.path.abspath(os.fspath(path)), embedded_images=pngs,
+                        stage=stage), ()  # fmt: skip
     names = atlas_image_paths(mesh, path)
     written = [(name, png) for name, png in zip(names, pngs, strict=True) if name is not None]
-    write_staged([(name, _writer(png)) for name, png in written])
+    stage.extend((name, _writer(png)) for name, png in written)
     textures = tuple(
         tex if name is None else dataclasses.replace(tex, image=name)
         for tex, name in zip(mesh.textures, names, strict=True)
     )
-    return save_mesh(mesh.replace(textures=textures), path), tuple(n for n, _ in written)
+    out = _mesh_writers(mesh.replace(textures=textures), path, None, stage)
+    return out, tuple(n for n, _ in written)
 
 
 def _writer(data):

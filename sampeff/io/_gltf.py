@@ -741,7 +741,7 @@ def _mime_type(data: bytes, where: str) -> str:
     raise ValueError(f"{where}: embedded images must be PNG or JPEG bytes")
 
 
-def save_glb(mesh: UVMesh, path, *, face_colors=None, embedded_images=None) -> str:
+def save_glb(mesh: UVMesh, path, *, face_colors=None, embedded_images=None, stage=None) -> str:
     """Write ``mesh`` as a binary glTF, atomically.
 
     Corners are welded on their (vertex, uv) pair into glTF vertices; one
@@ -851,5 +851,9 @@ def save_glb(mesh: UVMesh, path, *, face_colors=None, embedded_images=None) -> s
         fh.write(struct.pack("<II", len(text), _CHUNK_JSON) + text)
         fh.write(struct.pack("<II", len(binary), _CHUNK_BIN) + binary)
 
-    write_staged([(path, write)])
+    writers = [(path, write)]
+    if stage is not None:  # the caller writes them, with its other outputs (write_staged)
+        stage.extend(writers)
+        return path
+    write_staged(writers)
     return path

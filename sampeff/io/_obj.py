@@ -1025,7 +1025,7 @@ def _write_lines(fh, fmt, rows, batch=1 << 16):
         fh.write("".join([fmt % tuple(r) for r in rows[i : i + batch]]).encode())
 
 
-def save_obj(mesh: UVMesh, path) -> str:
+def save_obj(mesh: UVMesh, path, *, stage=None) -> str:
     """Write ``mesh`` as OBJ plus an MTL next to it, atomically (both files or neither).
 
     ``v`` and ``vt`` are written separately indexed and exactly (shortest
@@ -1058,5 +1058,9 @@ def save_obj(mesh: UVMesh, path) -> str:
             fh.write(f"usemtl {mesh.textures[mesh.face_texture[lo]].name}\n".encode())
             _write_lines(fh, "f %d/%d %d/%d %d/%d\n", corners[lo:hi].tolist())
 
-    write_staged([(mtl_path, write_mtl), (path, write_obj)])
+    writers = [(mtl_path, write_mtl), (path, write_obj)]
+    if stage is not None:  # the caller writes them, with its other outputs (write_staged)
+        stage.extend(writers)
+        return path
+    write_staged(writers)
     return path

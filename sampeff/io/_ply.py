@@ -613,7 +613,7 @@ def _textures(face, keep, tri_face, comments, src, root):
 # --------------------------------------------------------------------------- writer
 
 
-def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None) -> str:
+def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None, stage=None) -> str:
     """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
 
     Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
@@ -672,5 +672,9 @@ def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None) -> str:
         fh.write(mesh.vertices.astype("<f8").tobytes())
         fh.write(rec.tobytes())
 
-    write_staged([(path, write)])
+    writers = [(path, write)]
+    if stage is not None:  # the caller writes them, with its other outputs (write_staged)
+        stage.extend(writers)
+        return path
+    write_staged(writers)
     return path
