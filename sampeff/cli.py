@@ -157,10 +157,57 @@ def _error_message(path, err):
     return text if str(path) in text else f"{path}: {text}"
 
 
+class _Run:
+    """What the running command has done so far, for the one JSON document an interrupt
+    must still print: ``partial()`` gives ``(results, errors)``; ``current`` is the file at
+    work; ``printed`` says the document is out already."""
+
+    def __init__(self):
+        self.partial = None
+        self.current = None
+        self.printed = False
+        self.signal = "SIGINT"
+
+
+_RUN = _Run()
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back (delivered afterwards) while a document is written, so
+    that it is never cut short."""
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _print_json(doc):
     from .report import json_safe
 
-    click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
+    text = json.dumps(json_safe(doc), allow_nan=False, indent=2)
+    with _signals_held():
+        click.echo(text)
+        sys.stdout.flush()
+        _RUN.printed = True
+
+
+def _interrupted_document():
+    """The document of a --json command stopped by Ctrl-C or SIGTERM: what was done, and an
+    ``interrupted`` error."""
+    results, errors = ([], []) if _RUN.partial is None else _RUN.partial()
+    where = f" while reading {_RUN.current}" if _RUN.current is not None else ""
+    entry = {"code": "interrupted", "path": None if _RUN.current is None else str(_RUN.current),
+             "message": f"interrupted by {_RUN.signal}{where}; {len(results)} result"
+                        f"{'s' * (len(results) != 1)} done"}  # fmt: skip
+    return _json_doc("error", list(results), [*errors, entry])
 
 
 def _root_option(func):
@@ -361,8 +408,10 @@ def score_command(
         _refuse_overwrites(list(dict.fromkeys(outs)), meshes, root)
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
+    _RUN.partial = lambda: ([r.to_dict() for r in reports], errors)
     internal = False
     for path in meshes:
+        _RUN.current = path
         try:
             with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 report = api.score_file(
@@ -383,6 +432,7 @@ def score_command(
             except OSError as err:  # the output, not the mesh: the scores stand
                 _fail(out, err, debug)
                 errors.append(dict(_error_entry(out, err), code="write_failed"))
+    _RUN.current = None
     status = "error" if not reports else "partial" if errors else "ok"
     gate = _quality_gate(reports, fail_below, strict)
     if as_json:
@@ -845,6 +895,7 @@ def unwrap_command(
         raise click.UsageError(str(err)) from None
     err_console = _stderr_console()
     errors, results = [], []
+    _RUN.partial, _RUN.current = (lambda: (results, errors)), mesh
     try:
         source = _load_for_unwrap(mesh, uv_set, root)
         try:  # options that depend on the mesh (texels_per_unit against its area)
@@ -974,6 +1025,7 @@ def compare_command(
     _refuse_overwrites(outputs, [mesh], root)
     errors = []
     ranking = None
+    _RUN.partial, _RUN.current = (lambda: ([], errors)), mesh
     try:
         source = _load_for_unwrap(mesh, uv_set, root)
         bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
@@ -1051,8 +1103,10 @@ def rank_command(
     if len(set(sets)) < len(sets):
         raise click.UsageError(f"--uv-set: a set is given twice: {', '.join(map(str, sets))}")
     layouts, labels, errors = [], [], []
+    _RUN.partial = lambda: ([], errors)
     internal = False
     for path in files:
+        _RUN.current = path
         for n in sets:
             label = path if len(sets) == 1 else f"{path} [uv {n}]"
             try:
@@ -1065,6 +1119,7 @@ def rank_command(
                 internal |= _fail(path, err, debug) == EXIT_INTERNAL
                 errors.append(_error_entry(path, err))
     ranking = None
+    _RUN.current = None
     if layouts:
         ranking = rank_layouts(
             layouts, labels, rank_by=rank_by,
@@ -1234,6 +1289,7 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
     "reason").  A sample whose faces all have the same stretch gives its value
     but no interval: its zero spread says nothing about the faces not sampled.
     """
+    _RUN.current = mesh
     try:
         from . import api, tradeoff
 
@@ -1275,6 +1331,7 @@ def _small_pages():
 
 
 def _terminated(signum, frame):
+    _RUN.signal = "SIGTERM"
     raise KeyboardInterrupt  # unwinds like Ctrl-C: temporary outputs are removed
 
 
@@ -1298,14 +1355,22 @@ def main(argv=None):
 
 
 def _main(argv):
+    global _RUN
+    _RUN = _Run()
+    args = sys.argv[1:] if argv is None else [str(a) for a in argv]
     try:
         code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
-    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort)
-        click.echo("sampeff: interrupted", err=True)
+    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
+        with _signals_held():
+            click.echo(f"sampeff: interrupted ({_RUN.signal})", err=True)
+        if "--json" in args and "--help" not in args and not _RUN.printed:
+            try:
+                _print_json(_interrupted_document())
+            except KeyboardInterrupt:  # a second signal once the document is out
+                pass
         return EXIT_INTERRUPTED
     except click.exceptions.ClickException as err:  # usage errors
         err.show()
-        args = sys.argv[1:] if argv is None else list(argv)
         if "--json" in args and "--help" not in args:  # still one document on stdout
             _print_json(_json_doc("error", [], [
                 {"code": "usage", "path": None, "message": " ".join(err.format_message().split())}

@@ -14,13 +14,10 @@ Tables go to stdout (rich); nothing else is printed.  In JSON, NaN becomes
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
 import click
-
-from sampeff.report import json_safe
 
 __all__ = ["sphere_command", "format_number", "limits", "MAX_PIECE_SAMPLES", "MAX_TRIANGLES"]
 
@@ -254,7 +251,9 @@ def sphere_command(maps, as_json, level, density, list_maps):
     doc["max_relative_change"] = _max_change(doc)
     if as_json:
         doc["schema"] = "sampeff-sphere-tables/1"
-        click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
+        from sampeff.cli import _print_json  # signals held while it is written
+
+        _print_json(doc)
         return
     from rich.console import Console
 

@@ -430,3 +430,84 @@ def test_a_file_size_limit_during_unwrap_leaves_no_orphan(tmp_path):
     assert proc.returncode == EXIT_INPUT, proc.stderr
     assert "file too large" in proc.stderr.lower() and "uw.obj" in proc.stderr
     assert only(out) == []
+
+
+# --------------------------------------------------------------------------- interrupts
+
+#: a child running ``sampeff`` whose ``hook`` (a dotted name) is made to stop on its second
+#: call: it says so on stderr and waits to be killed
+_STALLING = (
+    "import importlib, sys, time\n"
+    "from sampeff.cli import main\n"
+    "module, name = sys.argv[1].rsplit('.', 1)\n"
+    "mod = importlib.import_module(module)\n"
+    "real, calls = getattr(mod, name), []\n"
+    "def stall(*a, **k):\n"
+    "    calls.append(1)\n"
+    "    if len(calls) == 2:\n"
+    "        print('STALLED', file=sys.stderr, flush=True)\n"
+    "        time.sleep(600)\n"
+    "    return real(*a, **k)\n"
+    "setattr(mod, name, stall)\n"
+    "sys.exit(main(sys.argv[2:]))\n"
+)
+
+
+def interrupt(hook, args, signum):
+    """Run ``sampeff ARGS`` in a child, send it ``signum`` once ``hook`` stalls; return
+    ``(exit code, stdout, stderr)``."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _STALLING, hook, *args], stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    try:
+        lines = []
+        for line in proc.stderr:  # until the hook stalls (or the child ends)
+            lines.append(line)
+            if line.startswith("STALLED"):
+                proc.send_signal(signum)
+                break
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert any(line.startswith("STALLED") for line in lines), "".join(lines) + err
+    return proc.returncode, out, "".join(lines) + err
+
+
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+def test_score_json_interrupted_prints_the_document_and_exits_130(tmp_path, signame):
+    import signal
+
+    files = []
+    for name in ("a", "b", "c"):
+        (tmp_path / f"{name}.obj").write_text(GOOD.replace("mtllib m.mtl\n", ""))
+        files.append(str(tmp_path / f"{name}.obj"))
+    code, out, err = interrupt("sampeff.api.score_mesh", ["score", *files, "--json"],
+                               getattr(signal, signame))  # fmt: skip
+    assert code == EXIT_INTERRUPTED, err
+    doc = json.loads(out)  # exactly one document
+    assert doc["status"] == "error"
+    assert [r["source"] for r in doc["results"]] == files[:1]  # the file done so far
+    (entry,) = doc["errors"]
+    assert entry["code"] == "interrupted" and entry["path"] == files[1]
+    assert entry["message"] == f"interrupted by {signame} while reading {files[1]}; 1 result done"
+    assert f"sampeff: interrupted ({signame})" in err
+
+
+def test_every_json_command_survives_sigterm(tmp_path):
+    """The same for a command of one mesh: rank stalls while reading its second layout."""
+    import signal
+
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.obj").write_text(GOOD.replace("mtllib m.mtl\n", ""))
+    files = [str(tmp_path / "a.obj"), str(tmp_path / "b.obj")]
+    code, out, err = interrupt("sampeff.api.load", ["rank", *files, "--json"], signal.SIGTERM)
+    assert code == EXIT_INTERRUPTED, err
+    doc = json.loads(out)
+    assert doc["status"] == "error" and doc["results"] == []
+    assert [(e["code"], e["path"]) for e in doc["errors"]] == [("interrupted", files[1])]
