@@ -11,6 +11,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 
 import click
@@ -150,11 +151,17 @@ def _error_entry(path, err):
 
 
 def _error_message(path, err):
-    """One line naming the file: ``path: what went wrong``."""
+    """One line naming the file: ``path: what went wrong`` (control characters escaped)."""
+    from .errors import printable
+
     if isinstance(err, OSError) and err.strerror:
-        return f"{err.filename or path}: {err.strerror.lower()}"
-    text = " ".join(str(err).split())
-    return text if str(path) in text else f"{path}: {text}"
+        return printable(f"{err.filename or path}: {err.strerror.lower()}")
+    name, text = str(path), str(err)
+    # runs of white space in the message become one space (a multi-line library message),
+    # but not in the file name, whose newlines or tabs are escaped
+    parts = [re.sub(r"\s+", " ", part) for part in (text.split(name) if name else [text])]
+    text = name.join(parts).strip()
+    return printable(text if name in text else f"{name}: {text}")
 
 
 class _Run:
@@ -187,6 +194,12 @@ def _signals_held():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _printable(text):
+    from .errors import printable
+
+    return printable(text)
 
 
 def _print_json(doc):
@@ -329,7 +342,7 @@ def _stage_progress(show, description, total):
     # refreshed on each step, by this thread: no refresh thread, so the compiled modules still
     # start numba single-threaded (sampeff._numba), without paying for scipy.linalg
     with Progress(console=_stderr_console(), transient=True, auto_refresh=False) as bar:
-        task = bar.add_task(escape(description), total=total)
+        task = bar.add_task(escape(_printable(description)), total=total)
         bar.refresh()
 
         def step(done, _total):
@@ -348,9 +361,11 @@ def _fail(path, err, debug):
         return EXIT_INPUT
     if debug:
         raise err
+    from .errors import printable
+
     click.echo(
-        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-        "(re-run with --debug for the traceback)",
+        printable(f"sampeff: internal error on {path}: {type(err).__name__}: {err}")
+        + " (re-run with --debug for the traceback)",
         err=True,
     )
     return EXIT_INTERNAL
@@ -451,7 +466,8 @@ def score_command(
 
         print_reports(reports, _stdout_console(), notes=not quiet)
     for failure in (gate or {}).get("failures", ()):
-        click.echo(f"sampeff: {failure['path']}: quality gate failed: {failure['reason']}", err=True)
+        click.echo(_printable(f"sampeff: {failure['path']}: quality gate failed: "
+                              f"{failure['reason']}"), err=True)  # fmt: skip
     if internal:
         sys.exit(EXIT_INTERNAL)
     if errors:
@@ -632,9 +648,9 @@ def show_command(
             writers += mesh_writers(uv_mesh.replace(textures=plain), export_colored,
                                     face_colors=colors)  # fmt: skip
         write_staged(writers)  # the picture and the coloured mesh together, or neither
-        click.echo(os.path.abspath(output))
+        click.echo(_printable(os.path.abspath(output)))
         if export_colored:
-            click.echo(os.path.abspath(export_colored))
+            click.echo(_printable(os.path.abspath(export_colored)))
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
         sys.exit(_fail(mesh, err, debug))
 
@@ -693,7 +709,7 @@ def report_command(
             code = max(code, _fail(path, err, debug))
             errors.append(_error_entry(path, err))
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
-    click.echo(write_atomic(output, page))
+    click.echo(_printable(write_atomic(output, page)))
     if code:
         sys.exit(code)
 
@@ -819,7 +835,7 @@ def _print_ranking(ranking, quiet):
     if not quiet:
         for e in ranking.entries:
             for note in e.notes:
-                click.echo(f"note: {e.label}: {note}", err=True)
+                click.echo(_printable(f"note: {e.label}: {note}"), err=True)
 
 
 def _safe_label(label):
@@ -938,15 +954,15 @@ def unwrap_command(
             f"its size carried by {carried}" if atlas_image
             else f"score it with --texture-size {w}x{h}"
         )  # fmt: skip
-        click.echo(
+        click.echo(_printable(
             f"{r['output']}: {method} in {r['time']:.2f} s, {r['n_charts']} charts, atlas "
             f"{w}x{h} ({where}); efficiency_inf "
             f"{format_number(s['efficiency_inf'])}, efficiency_2 {format_number(s['efficiency_2'])}, "
             f"M_inf {format_number(s['M_inf'])}, utilization {format_number(s['utilization'])}"
-        )
+        ))
         if not quiet:
             for note in r["notes"]:
-                click.echo(f"note: {mesh}: {note}", err=True)
+                click.echo(_printable(f"note: {mesh}: {note}"), err=True)
     if errors:
         sys.exit(EXIT_INPUT)
 
@@ -1167,7 +1183,7 @@ def _write_ranking_outputs(ranking, stem, output_dir, html_out, **score_options)
                 os.rmdir(output_dir)
         raise
     if html_out:
-        click.echo(os.path.abspath(html_out), err=True)
+        click.echo(_printable(os.path.abspath(html_out)), err=True)
 
 
 def _ranking_page(ranking, **score_options):
@@ -1362,7 +1378,7 @@ def _main(argv):
         code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
         with _signals_held():
-            click.echo(f"sampeff: interrupted ({_RUN.signal})", err=True)
+            click.echo(_printable(f"sampeff: interrupted ({_RUN.signal})"), err=True)
         if "--json" in args and "--help" not in args and not _RUN.printed:
             try:
                 _print_json(_interrupted_document())
@@ -1370,6 +1386,7 @@ def _main(argv):
                 pass
         return EXIT_INTERRUPTED
     except click.exceptions.ClickException as err:  # usage errors
+        err.message = _printable(err.message)  # names in it stay on their line
         err.show()
         if "--json" in args and "--help" not in args:  # still one document on stdout
             _print_json(_json_doc("error", [], [

@@ -31,7 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import GeometryMismatchError, InvalidOptionError, MethodFailedError, SampeffError
+from .errors import (
+    GeometryMismatchError,
+    InvalidOptionError,
+    MethodFailedError,
+    SampeffError,
+    printable,
+)
 from .mesh import UVMesh
 from .worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
@@ -617,7 +623,7 @@ def ranking_table(ranking):
         f"{ranking.source}: {ranking.n_faces} triangles; ranked by {ranking.rank_by} "
         f"({better} is better)"
     )
-    table = Table(title=title, title_justify="left", pad_edge=False)
+    table = Table(title=printable(title), title_justify="left", pad_edge=False)
     table.add_column("#", justify="right")
     table.add_column("layout", overflow="fold", max_width=36)
     table.add_column("size")
@@ -626,13 +632,14 @@ def ranking_table(ranking):
         table.add_column(header, justify="right", style=style)
     for e in ranking.entries:
         if e.status != "ok":
-            cells = ["-", e.label, "failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
+            cells = ["-", printable(e.label), "failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
             cells.append("-" if e.time is None else f"{e.time:.2f}")
             table.add_row(*cells, style="dim")
             continue
         tex = e.report.textures
         size = f"{tex[0].size[0]}x{tex[0].size[1]}" + (f"+{len(tex) - 1}" if len(tex) > 1 else "")
-        table.add_row(str(e.rank), e.label, size, *[_cell(e, k) for k, _ in TABLE_COLUMNS])
+        table.add_row(str(e.rank), printable(e.label), size,
+                      *[_cell(e, k) for k, _ in TABLE_COLUMNS])  # fmt: skip
     return table
 
 
@@ -655,4 +662,4 @@ def ranking_lines(ranking):
             "packing; imports and scoring excluded)"
         )
     lines.append(units)
-    return lines
+    return [printable(line) for line in lines]

@@ -1,11 +1,14 @@
-"""Exception and warning classes of sampeff.
+"""Exception and warning classes of sampeff, and the escaping of what messages quote.
 
 Every error a user can cause derives from :class:`SampeffError`; its message
 names the file or argument, the element and the index at fault.  A missing
 file stays :class:`FileNotFoundError`.
 """
 
+import re
+
 __all__ = [
+    "printable",
     "SampeffError",
     "InvalidMeshError",
     "MissingUVError",
@@ -76,3 +79,43 @@ class GeometryMismatchError(InvalidMeshError):
 
 class SampeffWarning(UserWarning):
     """Degenerate faces, excluded faces and other findings in non-strict mode."""
+
+
+#: what a message or a table cell must not print as is: C0 and C1 controls (newline, CR,
+#: ESC...), DEL, Unicode line and paragraph separators, bidirectional overrides and marks
+#: (text that reorders what follows it), and the lone surrogates that stand for the bytes
+#: of a file name that is not UTF-8
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u2028\u2029"
+                          "\u202a-\u202e\u2066-\u2069\ud800-\udfff]")
+_NAMED = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def _escape(match):
+    c = match.group()
+    code = ord(c)
+    if c in _NAMED:
+        return _NAMED[c]
+    if 0xDC80 <= code <= 0xDCFF:  # os.fsdecode's stand-in for the byte code - 0xDC00
+        return f"\\x{code - 0xDC00:02x}"
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+
+def printable(text) -> str:
+    """``text`` with every control character escaped, for one line of a message or a cell.
+
+    Newline, CR and tab become ``\\n``, ``\\r``, ``\\t``; other C0/C1 controls,
+    DEL, U+2028/U+2029 and the bidirectional controls become ``\\xNN`` / ``\\uNNNN``;
+    the bytes of a file name that is not UTF-8 (surrogate escapes) become ``\\xNN``.
+    So a file named ``x\\nsampeff: ok.obj: PASSED`` stays on its line and forges none.
+    Backslashes are left as they are (Windows paths stay legible): JSON output keeps the
+    exact names.
+
+    Examples
+    --------
+    >>> printable("x\\nsampeff: ok.obj: PASSED")
+    'x\\\\nsampeff: ok.obj: PASSED'
+    >>> printable("bad\\udcffname\\x1b[2J.obj")
+    'bad\\\\xffname\\\\x1b[2J.obj'
+    """
+    text = str(text)
+    return _UNPRINTABLE.sub(_escape, text) if _UNPRINTABLE.search(text) else text

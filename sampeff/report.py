@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import io as _io
 import math
+import os
 import sys
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .errors import printable
 from .score import SCORE_NAMES, Scores
 
 __all__ = [
@@ -170,27 +172,45 @@ def _scalar(x):
     return float(x)
 
 
+def _name_bytes(text):
+    """Hex of the file-name bytes a string stands for, when it is not valid UTF-8 (holds
+    :func:`os.fsdecode`'s surrogate escapes); None otherwise."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        try:
+            return os.fsencode(text).hex()
+        except UnicodeEncodeError:  # a lone surrogate that stands for no byte
+            return None
+    return None
+
+
 def json_safe(obj):
-    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively; strings
-    holding undecodable file-name bytes (surrogate escapes) get ``\\xNN`` escapes instead,
-    so that the document is valid Unicode.
+    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively.
+
+    A string that is a file name holding bytes that are not UTF-8 stays the
+    :func:`os.fsdecode` string (its surrogate escapes are written as JSON
+    ``\\udcNN`` escapes) and, in an object, gains a ``<key>_bytes`` entry: the hex of
+    the name's bytes, from which any tool can find the file again
+    (``bytes.fromhex``).
 
     Examples
     --------
     >>> json_safe({"a": [1.0, float("nan"), float("inf")]})
     {'a': [1.0, None, 'inf']}
-    >>> json_safe("bad\\udcffname.obj")
-    'bad\\\\xffname.obj'
+    >>> json_safe({"source": "bad\\udcffname.obj"})
+    {'source': 'bad\\udcffname.obj', 'source_bytes': '626164ff6e616d652e6f626a'}
     """
     if isinstance(obj, str):
-        try:
-            obj.encode("utf-8")
-        except UnicodeEncodeError:
-            raw = obj.encode("utf-8", "surrogateescape")
-            return raw.decode("utf-8", "backslashreplace")
         return obj
     if isinstance(obj, dict):
-        return {json_safe(str(k)): json_safe(v) for k, v in obj.items()}
+        out = {}
+        for k, v in obj.items():
+            out[str(k)] = json_safe(v)
+            raw = _name_bytes(v) if isinstance(v, str) else None
+            if raw is not None and f"{k}_bytes" not in obj:
+                out[f"{k}_bytes"] = raw
+        return out
     if isinstance(obj, list | tuple):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
@@ -283,7 +303,8 @@ def report_table(report):
     columns = []
     for tex in report.textures:
         size = f"{tex.size[0]}x{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
-        table.add_column(f"{tex.name}\n{size}", justify="right", overflow="fold", max_width=28)
+        table.add_column(f"{printable(tex.name)}\n{size}", justify="right", overflow="fold",
+                         max_width=28)  # fmt: skip
         columns.append((tex.scores, tex.n_charts, tex.n_foldovers))
     if len(report.textures) > 1:
         table.add_column("total", justify="right", style="bold")
@@ -298,7 +319,7 @@ def report_table(report):
 def report_header(report):
     """The line above the table: file, size, domain and lattice."""
     opts = report.options
-    return (
+    return printable(
         f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
         f"({opts['domain_reason']}); lattice {opts['lattice']}"
     )
@@ -364,7 +385,7 @@ def print_reports(reports, console, *, notes=True):
         console.print(report_header(report), markup=False)
         console.print(report_table(report))
         for line in report_lines(report):
-            console.print(line, markup=False)
+            console.print(printable(line), markup=False)
         if notes:
             for note in report.notes:
-                print(f"note: {report.source}: {note}", file=sys.stderr)
+                print(printable(f"note: {report.source}: {note}"), file=sys.stderr)

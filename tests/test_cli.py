@@ -222,8 +222,11 @@ def test_odd_paths_get_one_clear_line(capsys, tmp_path, strip):
     odd.write_text(OBJ)
     code, out, err = run(capsys, "score", str(odd), "--json", "-q")
     assert code == EXIT_OK, err
-    out.encode("utf-8")  # valid Unicode: the undecodable byte is escaped
-    assert json.loads(out)["results"][0]["source"].endswith("bad\\xff.obj")
+    out.encode("ascii")  # the undecodable byte is a JSON escape
+    result = json.loads(out)["results"][0]
+    assert result["source"] == str(odd) and "\\udcff.obj" in out  # os.fsdecode's string
+    found = os.fsdecode(bytes.fromhex(result["source_bytes"]))  # the bytes find the file
+    assert os.path.samefile(found, odd) and os.fsencode(result["source"]) == os.fsencode(odd)
 
 
 def test_efficiency_above_one_is_explained(capsys, tmp_path):
@@ -238,3 +241,37 @@ def test_efficiency_above_one_is_explained(capsys, tmp_path):
     code, out, err = run(capsys, "score", str(twice), "--texture-size", "4x4")
     assert code == EXIT_OK, err
     assert "efficiency above 1" in " ".join(out.split()) and "several faces" in out
+
+
+def test_control_characters_in_names_cannot_forge_lines(capsys, tmp_path):
+    """A name holding a newline, CR, ESC or U+2028 stays on its one line, escaped, in every
+    message, note and table; JSON keeps the exact name."""
+    forged = "x\nsampeff: ok.obj: PASSED\r\x1b[2K\u2028"
+    bad = tmp_path / f"{forged}.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    code, out, err = run(capsys, "score", str(bad))
+    assert code == EXIT_INPUT
+    assert err.count("\n") == 1 and err.startswith("sampeff: ")
+    assert "x\\nsampeff: ok.obj: PASSED\\r\\x1b[2K\\u2028.obj" in err
+    good = tmp_path / f"{forged}good.obj"
+    good.write_text(OBJ.replace("none.mtl", "odd.mtl").replace("usemtl mat", "usemtl \x1b[31mred"))
+    (tmp_path / "odd.mtl").write_text("newmtl \x1b[31mred\u2029\n")
+    code, out, err = run(capsys, "score", str(good), "--texture-size", "4x4")
+    assert code == EXIT_OK, err
+    assert not any(c in out + err for c in "\r\x1b\u2028\u2029")
+    assert "x\\nsampeff: ok.obj: PASSED" in out and "\\x1b[31mred" in out
+    assert not any(line.startswith("sampeff: ok.obj") for line in (out + err).splitlines())
+    code, out, err = run(capsys, "score", str(good), "--texture-size", "4x4", "--json")
+    assert json.loads(out)["results"][0]["source"] == str(good)
+    # a usage error quoting the name, and a name that is not UTF-8 in a table and an error
+    code, out, err = run(capsys, "show", str(good), "-o", str(tmp_path / f"{forged}.txt"))
+    assert code == EXIT_USAGE and "\x1b" not in err and "\\x1b[2K" in err
+    odd = tmp_path / os.fsdecode(b"bad\xff\n.obj")
+    odd.write_text(OBJ)
+    code, out, err = run(capsys, "score", str(odd), "--texture-size", "4x4")
+    assert code == EXIT_OK and "bad\\xff\\n.obj" in out
+    (tmp_path / os.fsdecode(b"gone\xfe.obj")).write_text("v 0 0 0\nf 1 2 3\n")
+    code, out, err = run(capsys, "score", str(tmp_path / os.fsdecode(b"gone\xfe.obj")), "--json")
+    (entry,) = json.loads(out)["errors"]
+    assert "gone\\xfe.obj" in err and err.count("\n") == 1
+    assert bytes.fromhex(entry["path_bytes"]).endswith(b"gone\xfe.obj")
