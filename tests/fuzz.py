@@ -10,7 +10,13 @@ endian seeds), ``glb`` (raw bytes, the JSON chunk, or one JSON value replaced,
 container kept valid) and ``gltf`` (JSON text beside an external ``.bin``).
 
 Every input is written to a file and goes through what ``sampeff score --json``
-does: ``load_mesh``, ``score_mesh``, ``Report.to_dict`` and strict JSON.  The
+does: ``load_mesh``, ``score_mesh``, ``Report.to_dict`` and strict JSON, and
+``sampeff.io.references``.  A path-escape mutation points the references each
+format carries (glTF buffer and image URIs, OBJ ``mtllib``, MTL ``map_*``, PLY
+``TextureFile``) outside the asset folder (climbs, percent-encoded climbs,
+absolute paths, ``file:`` and ``http:`` URIs, symlinks that leave it) at files
+that exist there: every file the process opens meanwhile is watched (an audit
+hook), and one opened outside the asset folder is a finding.  The
 allowed outcomes are a report, a :class:`~sampeff.errors.SampeffError` or an
 ``OSError``; anything else (including a numpy warning, which the tests'
 configuration turns into an error, and a MemoryError) is a finding: the input
@@ -42,6 +48,7 @@ import sys
 import tempfile
 import time
 import traceback
+import urllib.parse
 import warnings
 from pathlib import Path
 
@@ -236,8 +243,66 @@ def _mutate_json(doc, rng: random.Random):
     return doc
 
 
-def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes]) -> bytes:
-    """One format-aware mutation of ``data`` (several byte edits, tokens, splices...)."""
+#: references that leave the asset folder (``{base}``: the folder above it, where files named
+#: ``outside.*`` exist and a read would succeed), and some that stay inside
+ESCAPES = [
+    "../outside.bin", "../outside.png", "../outside.mtl", "..%2Foutside.bin", "%2E%2E/outside.png",
+    "%2e%2e%2foutside.mtl", "{base}/outside.bin", "{base}/outside.png", "file://{base}/outside.bin",
+    "file:///etc/passwd", "http://127.0.0.1:9/outside.bin", "https://example.invalid/x.png",
+    "..\\outside.png", "C:\\outside.png", "C:outside.bin", "escape.png", "escape-dir/outside.mtl",
+    "escape-dir/asset/tex.png", "/etc/passwd", "../../../../../../../../etc/passwd",
+    "sub/../../outside.png", "./../outside.bin", "tex.png",
+]  # fmt: skip
+
+
+def escape_reference(data: bytes, fmt: str, rng: random.Random, base: str) -> bytes:
+    """``data`` with one of its file references (or a new one) pointed at an :data:`ESCAPES`
+    name: a glTF buffer or image URI, an OBJ ``mtllib``, an MTL ``map_*``, a PLY
+    ``TextureFile``."""
+    name = rng.choice(ESCAPES).replace("{base}", base)
+    if fmt in ("glb", "gltf"):
+        if fmt == "glb":
+            parts = _glb_parts(data)
+            if not parts or parts[0] is None:
+                return data
+            doc, binary = parts
+        else:
+            try:
+                doc, binary = json.loads(data), None
+            except (ValueError, UnicodeDecodeError, RecursionError):
+                return data
+            if not isinstance(doc, dict):
+                return data
+        uri = urllib.parse.quote(name, safe="/:%") if rng.random() < 0.5 else name
+        if rng.random() < 0.5 and isinstance(doc.get("buffers"), list) and doc["buffers"]:
+            buf = rng.choice(doc["buffers"])
+            if isinstance(buf, dict):
+                buf["uri"] = uri
+        else:  # an image, and a material sampling it on every primitive
+            doc["images"] = [{"uri": uri}]
+            doc["textures"] = [{"source": 0}]
+            doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+            for mesh in doc.get("meshes") or ():
+                for prim in (mesh.get("primitives") or ()) if isinstance(mesh, dict) else ():
+                    if isinstance(prim, dict):
+                        prim["material"] = 0
+        text = json.dumps(doc).encode()
+        return _pack_glb(text, binary) if fmt == "glb" else text
+    line = name.encode("utf-8", "surrogateescape")
+    if fmt == "obj":
+        return b"mtllib " + line + b"\n" + data
+    if fmt == "mtl":
+        key = rng.choice([b"map_Kd ", b"map_Kd -s 1 1 1 ", b"map_Bump ", b"bump ", b"disp "])
+        return data.replace(b"newmtl m\n", b"newmtl m\n" + key + line + b"\n", 1)
+    head, sep, rest = data.partition(b"\n")  # after "ply": the first header line
+    return head + sep + b"comment TextureFile " + line + b"\n" + rest
+
+
+def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes], base=None) -> bytes:
+    """One format-aware mutation of ``data`` (several byte edits, tokens, splices...); with
+    ``base`` (the folder above the asset folder), sometimes a path escape."""
+    if base is not None and rng.random() < 0.15:
+        return escape_reference(data, fmt, rng, base)
     if fmt in ("glb", "gltf") and rng.random() < 0.5:
         if fmt == "glb":
             parts = _glb_parts(data)
@@ -302,7 +367,13 @@ class Harness:
         from sampeff.report import json_safe
 
         self.fmt, self.folder, self.crashes, self.slow = fmt, folder, crashes, slow
+        from sampeff.io import references
+
         self.api, self.load_mesh, self.json_safe, self._obj = api, load_mesh, json_safe, _obj
+        self.references = references
+        self.root = os.path.realpath(folder)
+        self.base = os.path.dirname(self.root)  # where the outside.* files are
+        _watch_opens()
         self.allowed = (SampeffError, OSError)
         self.warning_ok = SampeffWarning
         self.path = folder / ("mat.mtl" if fmt == "mtl" else "input" + SUFFIX[fmt])
@@ -328,13 +399,21 @@ class Harness:
         self.path.write_bytes(data)
         t0 = time.perf_counter()
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), _opens() as opened:
                 warnings.simplefilter("error")
                 warnings.simplefilter("default", self.warning_ok)
-                mesh = self.load_mesh(self.mesh_path)
-                # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
-                report = self.api.score_mesh(mesh, **self.score_options)
-                json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
+                try:
+                    scanned = self.references(self.mesh_path)
+                    mesh = self.load_mesh(self.mesh_path)
+                    # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
+                    report = self.api.score_mesh(mesh, **self.score_options)
+                    json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
+                finally:
+                    self._check_opens(data, opened)
+            missed = {(r.kind, r.name) for r in mesh.references} - {
+                (r.kind, r.name) for r in scanned}  # fmt: skip
+            if missed:
+                self._record(data, "references() missed", f"not listed: {sorted(missed)}")
             self.loaded += 1
         except self.allowed as err:
             self.refused += 1
@@ -350,6 +429,15 @@ class Harness:
             grew = f"peak RSS {self.peak} -> {peak} MB on a {len(data)}-byte input"
             self._record(data, f"memory:{hashlib.sha1(data).hexdigest()[:6]}", grew)
         self.peak = max(self.peak, peak)
+
+    def _check_opens(self, data, opened):
+        """A file opened outside the asset folder (where the escapes point) is a finding."""
+        for path in opened:
+            real = os.path.realpath(path)
+            if real == "/etc/passwd" or (real.startswith(self.base + os.sep)
+                                         and not real.startswith(self.root + os.sep)):  # fmt: skip
+                self._record(data, f"opened outside the root: {os.path.basename(real)}",
+                             f"opened {path} (resolves to {real}), outside {self.root}")
 
     def _record(self, data, sig, text):
         self.findings[sig] = self.findings.get(sig, 0) + 1
@@ -377,6 +465,48 @@ def _signature(err: BaseException) -> str:
     return f"{type(err).__name__}@{where}"
 
 
+_OPENED: list | None = None
+
+
+def _watch_opens():
+    """An audit hook that records the files this process opens while :func:`_opens` runs
+    (once per process; idle otherwise)."""
+    global _OPENED
+    if _OPENED is None:
+        _OPENED = [None]
+
+        def hook(event, args):
+            if event == "open" and _OPENED[-1] is not None and isinstance(args[0], str | bytes):
+                _OPENED[-1].append(os.fsdecode(args[0]))
+
+        sys.addaudithook(hook)
+
+
+class _opens:  # noqa: N801 - a context manager
+    def __enter__(self):
+        _OPENED.append([])
+        return _OPENED[-1]
+
+    def __exit__(self, *exc):
+        _OPENED.pop()
+        return False
+
+
+def outside_files(base: Path):
+    """Files outside the asset folder ``base/asset`` for the escapes to point at, and links
+    inside it that leave it (``escape.png``, ``escape-dir/``)."""
+    from PIL import Image
+
+    folder = base / "asset"
+    folder.mkdir(exist_ok=True)
+    (base / "outside.bin").write_bytes(bytes(range(256)) * 64)
+    Image.new("RGB", (40, 20)).save(base / "outside.png")
+    (base / "outside.mtl").write_text("newmtl m\nmap_Kd outside.png\n")
+    (folder / "escape.png").symlink_to(base / "outside.png")
+    (folder / "escape-dir").symlink_to(base, target_is_directory=True)
+    return folder
+
+
 # --------------------------------------------------------------------------- engines
 
 
@@ -400,7 +530,7 @@ def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path):
             stats.write_text(json.dumps(harness.state()))
         data = rng.choice(pool)
         for _ in range(rng.choice([1, 1, 1, 2, 3])):
-            data = mutate(data, harness.fmt, rng, seeds)
+            data = mutate(data, harness.fmt, rng, seeds, harness.base)
         harness(data)
         if len(pool) < 400 and rng.random() < 0.05:
             pool.append(data)  # stack mutations on some inputs (no coverage: blind)
@@ -433,7 +563,7 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
         r = random.Random(seed)
         if r.random() < 0.4:
             return atheris.Mutate(data, max_size)
-        return mutate(data, harness.fmt, r, seeds)[:max_size]
+        return mutate(data, harness.fmt, r, seeds, harness.base)[:max_size]
 
     max_len = max(4096, 2 * max(len(s) for s in seeds))
     argv = [
@@ -520,7 +650,8 @@ def main(argv=None):
     if args.memory_gb > 0:  # a runaway allocation is a MemoryError finding
         limit = int(args.memory_gb * (1 << 30))
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    folder = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
+    base = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
+    folder = outside_files(base)  # the asset folder, with files outside it to escape to
     stats = args.stats or crashes / f"fuzz-{args.format}.json"
     try:
         if engine == "atheris":  # instrument sampeff before anything imports it
@@ -545,7 +676,7 @@ def main(argv=None):
         for sig, kind in state["kinds"].items():
             print(f"  {state['findings'][sig]} x {sig}: {kind}", flush=True)
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        shutil.rmtree(base, ignore_errors=True)
     return 1 if harness.findings else 0
 
 

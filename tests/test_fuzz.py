@@ -120,3 +120,27 @@ def test_fuzzer_runs(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "fuzz obj:" in out and "0 findings" in out, out
     assert code == 0
+
+
+@pytest.mark.parametrize("fmt", fuzz.FORMATS)
+def test_the_path_escape_generator_opens_nothing_outside_the_root(tmp_path, fmt):
+    """Every escape of :data:`fuzz.ESCAPES` in the reference each format carries, on each
+    seed: the harness watches every file opened, and none outside the asset folder is."""
+    import random
+
+    folder = fuzz.outside_files(tmp_path)
+    harness = fuzz.Harness(fmt, folder, tmp_path / "crashes", slow=60)
+    seeds = fuzz._seed_folder(fmt, folder)
+    rng = random.Random(7)
+    inputs = [fuzz.escape_reference(s, fmt, rng, str(tmp_path)) for s in seeds for _ in range(12)]
+    for data in inputs:
+        harness(data)
+    assert harness.findings == {}, harness.kinds
+    assert harness.loaded + harness.refused == len(inputs)
+    escaped = [d for d in inputs if b"outside" in d or b"passwd" in d or b"escape" in d]
+    assert len(escaped) > len(inputs) // 2  # most point outside
+    # the oracle would see an escape: the same harness flags a file opened outside
+    with fuzz._opens() as opened:
+        (tmp_path / "outside.bin").read_bytes()
+    harness._check_opens(b"probe", opened)
+    assert list(harness.findings) == ["opened outside the root: outside.bin"]
