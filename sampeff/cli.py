@@ -293,6 +293,20 @@ def _refuse_overwrites(outputs, meshes, root):
 
     if not outputs:
         return
+    names, inodes, patterns = {}, {}, []
+    for option, out in outputs:  # each output's names and file, once
+        path = os.path.abspath(os.fspath(out))
+        folder, base = os.path.split(path)
+        found = [path]
+        if "*" in base:
+            patterns.append((option, out, os.path.realpath(folder), base))
+            found = [os.path.join(folder, f) for f in fnmatch.filter(_listdir(folder), base)]
+        for p in found:
+            for key in (os.path.abspath(p), os.path.realpath(p)):
+                names.setdefault(key, (option, out))
+            with contextlib.suppress(OSError, ValueError):
+                st = os.stat(p)
+                inodes.setdefault((st.st_dev, st.st_ino), (option, out))
     for mesh in meshes:
         protected = [(os.fspath(mesh), "is the input mesh")]
         try:
@@ -303,20 +317,18 @@ def _refuse_overwrites(outputs, meshes, root):
         for ref in refs:
             for cand in ref.candidates:
                 protected.append((cand, f"is {name}'s {ref.what} ({ref.kind} {ref.name!r})"))
-        for option, out in outputs:
-            folder, glob = os.path.split(os.path.abspath(os.fspath(out)))
-            for path, what in protected:
-                if "*" in glob:
-                    hit = (os.path.realpath(os.path.dirname(path)) == os.path.realpath(folder)
-                           and fnmatch.fnmatchcase(os.path.basename(path), glob))  # fmt: skip
-                    hit = hit or any(
-                        _same_file(os.path.join(folder, f), path)
-                        for f in fnmatch.filter(_listdir(folder), glob)
-                    )
-                else:
-                    hit = _same_file(out, path)
-                if hit:
-                    raise click.UsageError(f"{option} {out}: {what}; choose another name")
+        for path, what in protected:
+            hit = names.get(os.path.abspath(path)) or names.get(os.path.realpath(path))
+            if hit is None:
+                with contextlib.suppress(OSError, ValueError):
+                    st = os.stat(path)
+                    hit = inodes.get((st.st_dev, st.st_ino))
+            for option, out, folder, glob in patterns if hit is None else ():
+                if (os.path.realpath(os.path.dirname(path)) == folder
+                        and fnmatch.fnmatchcase(os.path.basename(path), glob)):  # fmt: skip
+                    hit = (option, out)
+            if hit is not None:
+                raise click.UsageError(f"{hit[0]} {hit[1]}: {what}; choose another name")
 
 
 def _listdir(folder):

@@ -108,6 +108,8 @@ class Report:
         outside the unit square.
     face_metrics : FaceMetrics or None
         Per-face arrays, kept only when asked for (``per_face=True``).
+    references : tuple of Reference
+        The files the mesh file names and what became of each (the mesh's own).
     """
 
     source: str

@@ -482,7 +482,7 @@ def _watch_opens():
         sys.addaudithook(hook)
 
 
-class _opens:  # noqa: N801 - a context manager
+class _opens:  # a context manager, named for its use: with _opens() as opened
     def __enter__(self):
         _OPENED.append([])
         return _OPENED[-1]

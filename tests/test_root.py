@@ -136,8 +136,8 @@ def test_the_cli_refuses_it_in_one_line_and_root_widens(tree, capsys):
     out, err = capsys.readouterr()
     root = os.path.realpath(tree)
     assert err.splitlines() == [
-        f"sampeff: {path}: buffer 0: '../../outside.bin' is outside the asset root ({root}); "
-        "pass --root to widen it"
+        (f"sampeff: {path}: buffer 0: '../../outside.bin' is outside the asset root ({root}); "
+         "pass --root to widen it")
     ]
     doc = json.loads(out)
     assert [(e["code"], e["path"]) for e in doc["errors"]] == [("outside_root", str(path))]
@@ -315,7 +315,7 @@ def test_fifos_never_block_a_load(tree):
         "    except Exception as e:\n        print('error', type(e).__name__)\n"
     )
     proc = subprocess.run([sys.executable, "-c", script, *map(str, cases)], capture_output=True,
-                          text=True, timeout=120, cwd=ROOT)  # fmt: skip
+                          text=True, timeout=120, cwd=ROOT, check=False)  # fmt: skip
     lines = proc.stdout.splitlines()
     assert proc.returncode == 0, proc.stderr
     assert lines[0] == "error OutsideRootError"
