@@ -282,8 +282,10 @@ def escape_reference(data: bytes, fmt: str, rng: random.Random, base: str) -> by
             doc["images"] = [{"uri": uri}]
             doc["textures"] = [{"source": 0}]
             doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
-            for mesh in doc.get("meshes") or ():
-                for prim in (mesh.get("primitives") or ()) if isinstance(mesh, dict) else ():
+            meshes = doc.get("meshes")
+            for mesh in meshes if isinstance(meshes, list) else ():
+                prims = mesh.get("primitives") if isinstance(mesh, dict) else None
+                for prim in prims if isinstance(prims, list) else ():
                     if isinstance(prim, dict):
                         prim["material"] = 0
         text = json.dumps(doc).encode()
