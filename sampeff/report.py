@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import io as _io
 import math
+import os
 import sys
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .errors import printable
 from .score import SCORE_NAMES, Scores
 
 __all__ = [
@@ -111,6 +113,8 @@ class Report:
         outside the unit square.
     face_metrics : FaceMetrics or None
         Per-face arrays, kept only when asked for (``per_face=True``).
+    references : tuple of Reference
+        The files the mesh file names and what became of each (the mesh's own).
     """
 
     source: str
@@ -130,6 +134,7 @@ class Report:
     face_metrics: Any = None
     face_arrays: dict[str, np.ndarray] | None = None
     required_texels: float | None = None
+    references: tuple = ()
 
     def to_dict(self, *, charts=True) -> dict[str, Any]:
         """The report as plain data, a new copy each call: what ``--json`` prints once
@@ -157,6 +162,11 @@ class Report:
             out["charts"] = [
                 {"id": i, **{k: _scalar(self.charts[k][i]) for k in keys}} for i in range(n)
             ]
+        out["references"] = [
+            {"kind": r.kind, "name": r.name, "referrer": r.referrer, "status": r.status,
+             "path": r.path}
+            for r in self.references
+        ]  # fmt: skip
         out["timings"] = dict(self.timings)
         return out
 
@@ -169,27 +179,45 @@ def _scalar(x):
     return float(x)
 
 
+def _name_bytes(text):
+    """Hex of the file-name bytes a string stands for, when it is not valid UTF-8 (holds
+    :func:`os.fsdecode`'s surrogate escapes); None otherwise."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        try:
+            return os.fsencode(text).hex()
+        except UnicodeEncodeError:  # a lone surrogate that stands for no byte
+            return None
+    return None
+
+
 def json_safe(obj):
-    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively; strings
-    holding undecodable file-name bytes (surrogate escapes) get ``\\xNN`` escapes instead,
-    so that the document is valid Unicode.
+    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively.
+
+    A string that is a file name holding bytes that are not UTF-8 stays the
+    :func:`os.fsdecode` string (its surrogate escapes are written as JSON
+    ``\\udcNN`` escapes) and, in an object, gains a ``<key>_bytes`` entry: the hex of
+    the name's bytes, from which any tool can find the file again
+    (``bytes.fromhex``).
 
     Examples
     --------
     >>> json_safe({"a": [1.0, float("nan"), float("inf")]})
     {'a': [1.0, None, 'inf']}
-    >>> json_safe("bad\\udcffname.obj")
-    'bad\\\\xffname.obj'
+    >>> json_safe({"source": "bad\\udcffname.obj"})
+    {'source': 'bad\\udcffname.obj', 'source_bytes': '626164ff6e616d652e6f626a'}
     """
     if isinstance(obj, str):
-        try:
-            obj.encode("utf-8")
-        except UnicodeEncodeError:
-            raw = obj.encode("utf-8", "surrogateescape")
-            return raw.decode("utf-8", "backslashreplace")
         return obj
     if isinstance(obj, dict):
-        return {json_safe(str(k)): json_safe(v) for k, v in obj.items()}
+        out = {}
+        for k, v in obj.items():
+            out[str(k)] = json_safe(v)
+            raw = _name_bytes(v) if isinstance(v, str) else None
+            if raw is not None and f"{k}_bytes" not in obj:
+                out[f"{k}_bytes"] = raw
+        return out
     if isinstance(obj, list | tuple):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
@@ -308,7 +336,8 @@ def report_table(report):
     columns = []
     for tex in report.textures:
         size = f"{tex.size[0]}x{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
-        table.add_column(f"{tex.name}\n{size}", justify="right", overflow="fold", max_width=28)
+        table.add_column(f"{printable(tex.name)}\n{size}", justify="right", overflow="fold",
+                         max_width=28)  # fmt: skip
         columns.append((tex.scores, tex.n_charts, tex.n_foldovers))
     if len(report.textures) > 1:
         table.add_column("total", justify="right", style="bold")
@@ -336,7 +365,7 @@ def _top_share_cell(scores):
 def report_header(report):
     """The line above the table: file, size, domain and lattice."""
     opts = report.options
-    return (
+    return printable(
         f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
         f"({opts['domain_reason']}); lattice {opts['lattice']}"
     )
@@ -413,7 +442,7 @@ def print_reports(reports, console, *, notes=True):
         console.print(report_header(report), markup=False)
         console.print(report_table(report))
         for line in report_lines(report):
-            console.print(line, markup=False)
+            console.print(printable(line), markup=False)
         if notes:
             for note in report.notes:
-                print(f"note: {report.source}: {note}", file=sys.stderr)
+                print(printable(f"note: {report.source}: {note}"), file=sys.stderr)
