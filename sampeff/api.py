@@ -33,14 +33,15 @@ _OBJ_COMPILED = 3 << 20
 _UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
 
 
-def load(path, *, uv_set=0) -> UVMesh:
+def load(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a UV-mapped mesh (OBJ, glTF/GLB, PLY) as a :class:`UVMesh`.
 
-    See :func:`sampeff.io.load_mesh`.
+    Files the mesh file references are read only inside ``root`` (default: the
+    file's folder).  See :func:`sampeff.io.load_mesh`.
     """
     from .io import load_mesh
 
-    return load_mesh(path, uv_set=uv_set)
+    return load_mesh(path, uv_set=uv_set, root=root)
 
 
 def score(mesh_or_path, **options) -> Report:
@@ -50,7 +51,8 @@ def score(mesh_or_path, **options) -> Report:
     ----------
     mesh_or_path : UVMesh, str or os.PathLike
     **options
-        ``uv_set`` (files only) and the keyword options of :func:`score_mesh`.
+        ``uv_set`` and ``root`` (files only: see :func:`load`) and the keyword
+        options of :func:`score_mesh`.
 
     Returns
     -------
@@ -69,22 +71,24 @@ def score(mesh_or_path, **options) -> Report:
     """
     if isinstance(mesh_or_path, UVMesh):
         options.pop("uv_set", None)
+        options.pop("root", None)
         return score_mesh(mesh_or_path, **options)
     return score_file(mesh_or_path, **options)
 
 
-def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
-    """Load ``path`` and score it; the report's timings include loading."""
-    return load_and_score(path, uv_set=uv_set, progress=progress, **options)[1]
+def score_file(path, *, uv_set=0, root=None, progress=None, **options) -> Report:
+    """Load ``path`` (references inside ``root``, see :func:`load`) and score it; the
+    report's timings include loading."""
+    return load_and_score(path, uv_set=uv_set, root=root, progress=progress, **options)[1]
 
 
-def load_and_score(path, *, uv_set=0, progress=None, **options):
+def load_and_score(path, *, uv_set=0, root=None, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     path = os.fspath(path)
     if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
         import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
-    mesh = load(path, uv_set=uv_set)
+    mesh = load(path, uv_set=uv_set, root=root)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
     report.timings["load"] = t_load
@@ -134,6 +138,7 @@ def _checked_mesh(mesh):
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture, mesh.textures,
         source=mesh.source, n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv, notes=mesh.notes,
+        references=mesh.references,
     )  # fmt: skip
 
 
@@ -404,7 +409,11 @@ def score_mesh(
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
+        reason = None
+        if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
+            reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                                                coverage_resolution)  # fmt: skip
+        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
     del ids
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
@@ -424,7 +433,7 @@ def score_mesh(
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
+    for d, (mask, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
         s = dom_scores[d]
         chart_mask = chart_domain == d
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
@@ -452,6 +461,7 @@ def score_mesh(
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
+                coverage_reason=reason,
             )
         )
     scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
@@ -481,7 +491,15 @@ def score_mesh(
 
     face_arrays = None
     if per_face:
+        from .jacobian import face_classes
+
         face_arrays = metrics.as_dict()
+        face_arrays["face_class"] = face_classes(
+            mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
+            np.asarray(sizes, dtype=np.float64)[mesh.face_texture],
+            metrics.degenerate_uv_mask, metrics.degenerate_3d_mask,
+        )  # fmt: skip
+        face_arrays["scored"] = scored
         face_arrays["chart"] = ch.labels
         face_arrays["foldover"] = ch.foldover_mask
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
@@ -517,6 +535,7 @@ def score_mesh(
         face_metrics=metrics if per_face else None,
         face_arrays=face_arrays,
         required_texels=required_texels,
+        references=mesh.references,
     )
     tick(5, stages)
     return report

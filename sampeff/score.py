@@ -73,12 +73,14 @@ class Scores:
     utilization: float
     sander_L2: float
     sander_Linf: float
-    #: surface area the figures are taken over
+    #: 3D area of the scored faces: the figures, efficiencies included, are taken over it
     surface_area: float
     #: share of M_2's sum carried by the worst 0.1 % of surface area
     M_2_top_share: float
     #: faces scored (zero-UV-area faces are left out unless strict)
     n_scored: int
+    #: 3D area of the faces left out (zero UV area; 0 when strict, which scores them)
+    surface_area_unscored: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -218,7 +220,9 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
     (1.0, 1.0, 1.0, 1.0)
     """
     face_mask = np.asarray(face_mask, dtype=bool)
+    unscored = 0.0
     if not strict:
+        unscored = float(metrics.area_3d[face_mask & metrics.degenerate_uv_mask].sum())
         face_mask = face_mask & ~metrics.degenerate_uv_mask
     gamma = metrics.gamma[face_mask]
     bound = metrics.gamma_bound[face_mask]
@@ -233,7 +237,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
 
     if n == 0:
         nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
 
     with np.errstate(invalid="ignore", over="ignore"):
         gmax = float(gamma.max())
@@ -277,6 +281,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
         n_scored=n,
+        surface_area_unscored=unscored,
     ))
 
 
@@ -343,6 +348,7 @@ def _scene_from(domains, whole, domain_texels):
         surface_area=area,
         M_2_top_share=whole.M_2_top_share,
         n_scored=whole.n_scored,
+        surface_area_unscored=whole.surface_area_unscored,
     )
 
 
@@ -424,6 +430,13 @@ def texture_scores(
     else:
         all_sums = face_sums(None, 1, metrics, strict=strict)[0]
         whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
+    if scored is not None:  # the 3D area of the faces left out, per domain and in all
+        left = metrics.degenerate_uv_mask
+        area = metrics.area_3d[left]
+        per = (np.bincount(face_domain[left], weights=area, minlength=n_domains)
+               if face_domain is not None else np.array([area.sum()]))  # fmt: skip
+        domains = [replace(d, surface_area_unscored=float(a)) for d, a in zip(domains, per)]
+        whole = replace(whole, surface_area_unscored=float(area.sum()))
     return domains, _scene_from(domains, whole, domain_texels)
 
 
@@ -517,7 +530,7 @@ def chart_table(
 
     ``backend`` (``auto``: compiled from :data:`COMPILED_MIN_FACES` faces on)
     picks one compiled pass over the faces or the ``np.bincount`` reference;
-    both sum in face order and give the same table.
+    the same counts, and the same sums to rounding.
 
     Examples
     --------
@@ -671,9 +684,12 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
 def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     """The ``k`` scored faces of largest Γ, worst first: indices into the mesh.
 
-    ``backend``: ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on)
-    keeps the ``k`` largest in one pass, ties by lower face index; ``numpy``
-    partitions a copy (ties in no particular order).
+    Faces are ordered by Γ, largest first, then by face index, smallest first:
+    of several faces of equal Γ the lowest index comes first, and the ``k``
+    listed are the lowest-index ones of a tie that ``k`` cuts.  ``backend``:
+    ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on) keeps the ``k``
+    largest in one pass; ``numpy`` selects with a partition.  Both give the
+    same faces.
 
     Examples
     --------
@@ -693,5 +709,10 @@ def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
         return idx
     g = metrics.gamma[idx]
     k = min(k, len(idx))
-    part = np.argpartition(-g, k - 1)[:k]
-    return idx[part[np.argsort(-g[part], kind="stable")]]
+    if k == 0:
+        return idx[:0]
+    kth = np.partition(g, len(g) - k)[len(g) - k]  # the k-th largest Γ
+    above = np.flatnonzero(g > kth)
+    tied = np.flatnonzero(g == kth)[: k - len(above)]  # lowest indices of the tie at the cut
+    part = np.concatenate([above, tied])
+    return idx[part[np.lexsort((part, -g[part]))]]

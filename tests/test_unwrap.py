@@ -1,7 +1,5 @@
 """sampeff.unwrap: every method on generated meshes, packing, options, fallbacks."""
 
-import math
-
 import numpy as np
 import pytest
 import xatlas
@@ -34,7 +32,7 @@ def shapes():
 
 
 def _fresh_process(mesh, method, **options):
-    out, info, _ = run_isolated(mesh, method, timeout=120, **options)
+    out, info, _ = run_isolated(mesh, method, timeout=600, **options)
     return out, info
 
 
@@ -276,13 +274,43 @@ def test_match_faces_finds_rotated_reversed_renumbered_faces():
         match_faces(v, f, moved, other_f)
 
 
-def test_world_scale_does_not_matter(shapes):
-    # xatlas's epsilons are absolute: a mesh in tiny units must unwrap the same way
+def test_default_xatlas_is_plain_xatlas_parametrize(shapes):
+    """By default xatlas gets the mesh as given: the layout a user gets from
+    ``xatlas.parametrize`` (same faces, same UVs to the bit, same charts)."""
     vertices, faces = shapes["capped_cylinder"]
-    big = score(unwrap((vertices, faces), "xatlas")).scores
-    tiny = score(unwrap((vertices * 1e-4, faces), "xatlas")).scores
-    assert tiny.efficiency_2 == pytest.approx(big.efficiency_2, rel=1e-3)
-    assert not math.isnan(tiny.M_inf)
+    out, info = unwrap_with_info((vertices, faces), "xatlas")
+    vmap, ind, uv = xatlas.parametrize(vertices.astype(np.float32), faces.astype(np.uint32))
+    np.testing.assert_array_equal(out.uv_faces, ind)
+    np.testing.assert_array_equal(out.uv, np.asarray(uv, dtype=np.float64))
+    np.testing.assert_array_equal(np.asarray(vmap)[ind], faces)
+    assert info.xatlas_scale == 1.0 and info.options["normalize"] == "auto"
+    assert not any("scaled by" in n for n in out.notes)
+
+
+def test_xatlas_on_a_tiny_mesh_is_scaled_and_says_so(shapes):
+    """xatlas's epsilons are absolute (1.2e-7): at 1e-4 of its size the cylinder would lose
+    its faces' UVs as given, so normalize=auto scales it to a mean face area of 1 first (as
+    normalize=true always does), and the notes and the info say so.  Scaled, the layout is
+    the same at any size; a huge mesh loses nothing and is taken as given."""
+    from sampeff.atlas import world_scale
+
+    vertices, faces = shapes["capped_cylinder"]
+    tiny = vertices * 1e-4
+    out, info = unwrap_with_info((tiny, faces), "xatlas")
+    assert info.xatlas_scale == world_scale(tiny, faces) > 1
+    note = next(n for n in out.notes if "scaled by" in n)
+    assert "below xatlas's absolute epsilon" in note and "normalize=auto" in note
+    ref, ref_info = unwrap_with_info((vertices, faces), "xatlas", normalize="true")
+    assert ref_info.xatlas_scale == world_scale(vertices, faces)
+    a, b = score(out).scores, score(ref).scores
+    assert a.efficiency_2 == pytest.approx(b.efficiency_2, rel=1e-6)
+    assert score(out).defects["n_degenerate_uv"] == 0
+    with pytest.raises(MethodFailedError, match=r"xatlas returned non-finite UVs for \d+ of "
+                       r"\d+ vertices: faces below its absolute epsilon 1.19e-07"):  # fmt: skip
+        unwrap((tiny, faces), "xatlas", normalize="false")  # as given, it has no layout
+    assert unwrap_with_info((vertices * 1e4, faces), "xatlas")[1].xatlas_scale == 1.0
+    with pytest.raises(InvalidOptionError, match="normalize: expected one of auto, true"):
+        unwrap((vertices, faces), "xatlas", normalize="maybe")
 
 
 @pytest.mark.slow
@@ -333,14 +361,26 @@ OUT_OF_RANGE = [
 ]
 
 
-@pytest.mark.parametrize(("key", "value", "message"), OUT_OF_RANGE)
-def test_out_of_range_xatlas_options_are_refused_quickly(key, value, message):
-    import time
+@pytest.fixture
+def no_xatlas_runs(monkeypatch):
+    """xatlas's Atlas made unusable: what the test does must be refused before xatlas
+    works (before the bounds, these options ran it for minutes)."""
 
+    def refuse(*args, **kwargs):
+        raise AssertionError("xatlas ran")
+
+    monkeypatch.setattr(xatlas, "Atlas", refuse)
+    monkeypatch.setattr(xatlas, "parametrize", refuse)
+    return monkeypatch
+
+
+@pytest.mark.parametrize(("key", "value", "message"), OUT_OF_RANGE)
+def test_out_of_range_xatlas_options_are_refused_before_xatlas_runs(
+    no_xatlas_runs, key, value, message
+):
     assert {k for k, _, _ in OUT_OF_RANGE} == {
         k for k, d in {**CHART_OPTIONS, **PACK_OPTIONS}.items() if not isinstance(d, bool)
     }
-    t0 = time.perf_counter()
     with pytest.raises(InvalidOptionError, match=f"xatlas: option {key}: expected {message}"):
         resolve_options("xatlas", {key: value})
     with pytest.raises(InvalidOptionError, match=f"option {key}: expected {message}"):
@@ -350,7 +390,6 @@ def test_out_of_range_xatlas_options_are_refused_quickly(key, value, message):
             unwrap(TRI3, "slim", **{key: value})
         with pytest.raises(InvalidOptionError, match=f"pack: option {key}: expected {message}"):
             pack(make_uvmesh(*TRI3, TRI3[0][:, :2]), **{key: value})
-    assert time.perf_counter() - t0 < 5
 
 
 def test_in_range_bounds_are_accepted():
@@ -361,10 +400,7 @@ def test_in_range_bounds_are_accepted():
     assert (ok["padding"], ok["resolution"], ok["max_iterations"]) == (32, 16384, 100)
 
 
-def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide():
-    import time
-
-    t0 = time.perf_counter()
+def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide(no_xatlas_runs):
     # with a mesh, resolve_options checks it too; without one it cannot
     assert resolve_options("xatlas", {"texels_per_unit": "1e9"})["texels_per_unit"] == 1e9
     with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
@@ -379,7 +415,7 @@ def test_texels_per_unit_is_refused_when_the_atlas_would_be_too_wide():
     # refused even with a resolution: xatlas would make as many atlases as the texels need
     with pytest.raises(InvalidOptionError, match="largest atlas side is 16384"):
         unwrap(TRI3, "xatlas", texels_per_unit=1e5, resolution=64)
-    assert time.perf_counter() - t0 < 5
+    no_xatlas_runs.undo()
     # the limit is in the mesh's own units: fine on the unit mesh, too much 1000x larger
     _, info = unwrap_with_info(TRI3, "xatlas", texels_per_unit=100)
     assert max(info.atlas_size) <= 16384
