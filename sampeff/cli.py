@@ -19,8 +19,14 @@ import click
 from . import __version__
 
 __all__ = [
-    "main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL",
+    "EXIT_INPUT",
+    "EXIT_INTERNAL",
     "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_QUALITY",
+    "EXIT_USAGE",
+    "cli",
+    "main",
 ]  # fmt: skip
 
 #: every file scored, every gate passed
@@ -169,10 +175,12 @@ def _error_message(path, err):
 class _Run:
     """What the running command has done so far, for the one JSON document an interrupt
     must still print: ``partial()`` gives ``(results, errors)``; ``current`` is the file at
-    work; ``printed`` says the document is out already."""
+    work; ``done()``, when set, words what was done (default: the number of results);
+    ``printed`` says the document is out already."""
 
     def __init__(self):
         self.partial = None
+        self.done = None
         self.current = None
         self.printed = False
         self.signal = "SIGINT"
@@ -219,26 +227,28 @@ def _interrupted_document():
     ``interrupted`` error."""
     results, errors = ([], []) if _RUN.partial is None else _RUN.partial()
     where = f" while reading {_RUN.current}" if _RUN.current is not None else ""
+    done = (_RUN.done() if _RUN.done is not None
+            else f"{len(results)} result{'s' * (len(results) != 1)} done")  # fmt: skip
     entry = {"code": "interrupted", "path": None if _RUN.current is None else str(_RUN.current),
-             "message": f"interrupted by {_RUN.signal}{where}; {len(results)} result"
-                        f"{'s' * (len(results) != 1)} done"}  # fmt: skip
+             "message": f"interrupted by {_RUN.signal}{where}; {done}"}  # fmt: skip
     return _json_doc("error", list(results), [*errors, entry])
 
 
-def _root_option(func):
+def _root_option(func, *, default="each mesh's folder"):
     """--root, on every command that reads meshes."""
     return click.option(
         "--root", type=click.Path(exists=True, file_okay=False), metavar="DIR",
         help="Asset root: files a mesh references (material libraries, textures, buffers) "
-        "are read only inside it (default: each mesh's folder).",
+        f"are read only inside it (default: {default}).",
     )(func)  # fmt: skip
 
 
-def _scoring_options(func=None, *, gate=False):
+def _scoring_options(func=None, *, gate=False, root_default="each mesh's folder"):
     """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict,
-    debug (``gate``: the command's --strict is also a quality gate)."""
+    debug, root (``gate``: the command's --strict is also a quality gate; ``root_default``:
+    what --root's help says the default root is)."""
     if func is None:
-        return lambda f: _scoring_options(f, gate=gate)
+        return lambda f: _scoring_options(f, gate=gate, root_default=root_default)
     options = [
         click.option(
             "--texture-size", callback=_parse_size, metavar="WxH",
@@ -265,7 +275,7 @@ def _scoring_options(func=None, *, gate=False):
     ]  # fmt: skip
     for option in reversed(options):
         func = option(func)
-    return _root_option(func)
+    return _root_option(func, default=root_default)
 
 
 def _same_file(a, b):
@@ -448,7 +458,7 @@ def score_command(
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
-        except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
+        except Exception as err:  # noqa: BLE001 - bad input, reported; a bug too, unless --debug
             internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
             continue
@@ -951,7 +961,7 @@ def unwrap_command(
         })  # fmt: skip
     except click.UsageError:
         raise
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
@@ -1065,7 +1075,7 @@ def compare_command(
                 source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
                 score_options={"strict": strict}, progress=tick, source=str(mesh),
             )  # fmt: skip
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
@@ -1146,7 +1156,7 @@ def rank_command(
                     check_same_geometry(layouts[0], m)
                 layouts.append(m)
                 labels.append(label)
-            except Exception as err:  # bad input, or a bug (re-raised with --debug)
+            except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
                 internal |= _fail(path, err, debug) == EXIT_INTERNAL
                 errors.append(_error_entry(path, err))
     ranking = None

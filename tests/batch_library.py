@@ -50,7 +50,8 @@ def grid_mesh(n, *, stretch=1.0, shear=0.0, bump=0.1, seed=0, textures=None, tex
     rng = np.random.default_rng(seed)
     u, v = np.meshgrid(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
     u, v = u.ravel(), v.ravel()
-    xyz = np.c_[u * stretch + shear * v, v, bump * np.sin(3 * u + rng.uniform(0, 6)) * np.cos(2 * v)]
+    z = bump * np.sin(3 * u + rng.uniform(0, 6)) * np.cos(2 * v)
+    xyz = np.c_[u * stretch + shear * v, v, z]
     i = (np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]).ravel()
     faces = np.r_[np.c_[i, i + 1, i + n + 2], np.c_[i, i + n + 2, i + n + 1]]
     return make_uvmesh(xyz, faces, np.c_[u, v] * 0.98 + 0.01,

@@ -14,6 +14,7 @@ A batch, from a script (run it under ``if __name__ == "__main__":``)::
 :func:`export`           the results as CSV, JSON lines or Parquet bytes
 :func:`diff`             the files that got worse between two databases
 :func:`page`             the self-contained HTML page of a database
+:class:`Pool`            worker processes kept warm from one batch to the next
 =======================  ===========================================================
 
 The database is plain SQLite: ``pandas.read_sql("SELECT * FROM results", con)``
@@ -31,7 +32,8 @@ from ._db import DB_SCHEMA_VERSION, STATUSES, DatabaseBusyError, DatabaseError
 from ._diff import Diff, diff
 from ._export import EXPORT_FORMATS, export
 from ._page import page
-from ._run import DEFAULT_TIMEOUT, Summary, run
+from ._pool import Pool
+from ._run import DEFAULT_TIMEOUT, BatchInterrupted, Summary, run
 from ._summary import LibrarySummary, summary
 from ._task import HOOK_VARIABLE, SCORE_OPTIONS, options_hash
 
@@ -42,10 +44,12 @@ __all__ = [
     "HOOK_VARIABLE",
     "SCORE_OPTIONS",
     "STATUSES",
+    "BatchInterrupted",
     "DatabaseBusyError",
     "DatabaseError",
     "Diff",
     "LibrarySummary",
+    "Pool",
     "Summary",
     "diff",
     "export",

@@ -49,9 +49,9 @@ def score_on_worker(task, timeout, max_memory):
 
     worker = getattr(_local, "worker", None)
     if worker is None or worker.closed or worker.proc.poll() is not None:
-        worker = _local.worker = Worker(max_memory=max_memory)
+        worker = _local.worker = Worker()
     try:
-        result = worker.run(task, timeout=timeout or None)
+        result = worker.run(task, timeout=timeout or None, max_memory=max_memory)
     except BaseException:
         worker.stop()
         _local.worker = None
@@ -74,7 +74,9 @@ def _client(scheduler, jobs):
     try:
         return Client(scheduler, timeout="30s"), None
     except (OSError, TimeoutError, ValueError) as err:
-        raise ClusterError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
+        raise ClusterError(
+            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})"
+        ) from None
 
 
 def dask_results(tasks, scheduler, *, jobs, timeout, max_memory):

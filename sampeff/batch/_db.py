@@ -2,7 +2,7 @@
 
 Tables (the README's "Scoring a library" lists every column):
 
-- ``results``: one row per scored (file, options), unique on ``(path, options_hash)``:
+- ``results``: one row per scored (file, options), unique on the path and ``options_hash``:
   the file's size, mtime and SHA-256, the digest of the files it references, the
   options, the sampeff version, the status, the headline scores as columns, and
   the full JSON document of the report;
@@ -10,6 +10,13 @@ Tables (the README's "Scoring a library" lists every column):
 - ``referenced_files``: one row per file a result's mesh references (MTL, image,
   buffer) with its status and SHA-256;
 - ``runs``: one row per batch; ``meta``: the schema version and who made the file.
+
+Every column that holds a file name is TEXT, always valid UTF-8: a name that is
+not UTF-8 (bytes that :func:`os.fsdecode` keeps as surrogate escapes) has each
+undecodable byte written ``\\xNN``, as sampeff's messages write it, and its
+exact bytes in the column ``<name>_bytes`` beside it (a BLOB, NULL for every
+UTF-8 name): :func:`name_text`, :func:`name_bytes`, :func:`exact_name`.  The JSON
+documents write the same names as ``<key>_bytes`` hex.
 
 The layout's version is ``PRAGMA user_version`` (and ``meta.schema_version``); the
 file is marked as sampeff's by ``PRAGMA application_id``.  Each result is committed
@@ -45,6 +52,9 @@ __all__ = [
     "DatabaseError",
     "ResultsWriter",
     "connect_readonly",
+    "exact_name",
+    "name_bytes",
+    "name_text",
 ]
 
 #: version of the database layout (``PRAGMA user_version``); bumped on any change of it
@@ -54,6 +64,10 @@ APPLICATION_ID = 0x73706566
 #: what can happen to a file: scored, refused (bad input), killed at the timeout, crashed
 #: its worker, ran out of its memory budget
 STATUSES = ("ok", "error", "timeout", "crashed", "memory")
+
+#: what became of a file a mesh references (:class:`sampeff.mesh.Reference`'s statuses)
+REFERENCE_STATUSES = ("read", "found", "missing", "outside", "unreadable")
+_BYTES = "exact bytes of `{}` when the name is not UTF-8; NULL otherwise"
 
 #: the Scores fields stored as columns: the DESIGN §2 names and their context
 _SCORE_FIELDS = (*SCORE_NAMES, "surface_area", "M_2_top_share", "n_scored")
@@ -69,8 +83,11 @@ def _score_type(name):
 RESULT_COLUMNS = (
     ("result_id", "INTEGER PRIMARY KEY", "row id"),
     ("path", "TEXT NOT NULL", "absolute path of the mesh file (symlinks kept)"),
+    ("path_bytes", "BLOB", _BYTES.format("path")),
     ("relpath", "TEXT NOT NULL", "the path relative to `root`"),
+    ("relpath_bytes", "BLOB", _BYTES.format("relpath")),
     ("root", "TEXT NOT NULL", "asset root: the folder named on the command line, or --root"),
+    ("root_bytes", "BLOB", _BYTES.format("root")),
     ("size", "INTEGER", "bytes of the file"),
     ("mtime", "REAL", "modification time, seconds since 1970-01-01 UTC"),
     ("sha256", "TEXT", "SHA-256 of the file (hex)"),
@@ -105,6 +122,7 @@ TEXTURE_COLUMNS = (
     ("texture", "INTEGER NOT NULL", "index in the report's textures"),
     ("name", "TEXT", "texture (material) name, with [tile] for a UDIM tile"),
     ("image", "TEXT", "image path, if any"),
+    ("image_bytes", "BLOB", _BYTES.format("image")),
     ("width", "INTEGER", "texels"),
     ("height", "INTEGER", "texels"),
     ("size_source", "TEXT", "image, option or assumed"),
@@ -118,10 +136,18 @@ TEXTURE_COLUMNS = (
 #: columns of ``referenced_files``: (name, SQL type, meaning)
 REFERENCE_COLUMNS = (
     ("result_id", "INTEGER NOT NULL REFERENCES results(result_id) ON DELETE CASCADE", ""),
-    ("path", "TEXT NOT NULL", "absolute path (a URI with a scheme as written)"),
-    ("kind", "TEXT NOT NULL", "mtl, image or buffer"),
-    ("status", "TEXT NOT NULL CHECK (status IN ('read', 'missing', 'outside'))",
-     "read, missing, or outside the asset root (never read)"),
+    ("kind", "TEXT NOT NULL",
+     ("the statement or field holding it: mtllib, map_Kd (any map_*), buffer N, image N, "
+      "TextureFile")),
+    ("name", "TEXT NOT NULL", "the reference as the file writes it"),
+    ("name_bytes", "BLOB", _BYTES.format("name")),
+    ("referrer", "TEXT NOT NULL", "the file holding it: the mesh file, or its MTL"),
+    ("referrer_bytes", "BLOB", _BYTES.format("referrer")),
+    ("status", f"TEXT NOT NULL CHECK (status IN {REFERENCE_STATUSES!r})",
+     ("read (by the loader), found (inside the root, not needed to score), missing, outside "
+      "the asset root (never opened), unreadable")),
+    ("path", "TEXT", "the file, absolute with symlinks resolved, when inside the root"),
+    ("path_bytes", "BLOB", _BYTES.format("path")),
     ("size", "INTEGER", "bytes, when read"),
     ("sha256", "TEXT", "SHA-256, when read"),
 )
@@ -150,14 +176,17 @@ _CREATE = (
     "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)",
     "CREATE TABLE runs (" + ", ".join(f'"{n}" {t}' for n, t, _ in RUN_COLUMNS) + ")",
     "CREATE TABLE results (" + ", ".join(f'"{n}" {t}' for n, t, _ in RESULT_COLUMNS)
-    + ", UNIQUE (path, options_hash))",
+    + ")",
+    # one row per file and option set; a name that is not UTF-8 by its exact bytes
+    "CREATE UNIQUE INDEX results_file ON results (path, ifnull(path_bytes, x''), options_hash)",
     "CREATE INDEX results_status ON results (status)",
     "CREATE INDEX results_sha256 ON results (sha256)",
     "CREATE TABLE textures (" + ", ".join(f'"{n}" {t}' for n, t, _ in TEXTURE_COLUMNS)
     + ", PRIMARY KEY (result_id, texture))",
     "CREATE TABLE referenced_files ("
     + ", ".join(f'"{n}" {t}' for n, t, _ in REFERENCE_COLUMNS)
-    + ", PRIMARY KEY (result_id, path, kind))",
+    + ")",
+    "CREATE INDEX referenced_files_result ON referenced_files (result_id)",
 )  # fmt: skip
 
 
@@ -171,6 +200,58 @@ class DatabaseBusyError(DatabaseError):
     """Another batch is writing the database."""
 
     code = "database_busy"
+
+
+def name_bytes(name) -> bytes | None:
+    """The exact bytes of a file name that is not UTF-8 (None for a UTF-8 name, or None).
+
+    Examples
+    --------
+    >>> name_bytes("caf\\u00e9.obj"), name_bytes("bad\\udcffname.obj")
+    (None, b'bad\\xffname.obj')
+    """
+    if name is None:
+        return None
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        try:
+            return os.fsencode(name)
+        except UnicodeEncodeError:  # a lone surrogate that stands for no byte
+            return name.encode("utf-8", "surrogatepass")
+    return None
+
+
+def name_text(name) -> str | None:
+    """A file name as the database's TEXT holds it: valid UTF-8, each byte that is not UTF-8
+    written ``\\xNN``.
+
+    Examples
+    --------
+    >>> name_text("bad\\udcffname.obj")
+    'bad\\\\xffname.obj'
+    """
+    raw = name_bytes(name)
+    return name if raw is None else raw.decode("utf-8", "backslashreplace")
+
+
+def exact_name(text, raw) -> str | None:
+    """The name a ``(TEXT, BLOB)`` column pair stands for, as :func:`os.fsdecode` gives it.
+
+    Examples
+    --------
+    >>> exact_name("bad\\\\xffname.obj", b"bad\\xffname.obj") == "bad\\udcffname.obj"
+    True
+    """
+    return text if raw is None else os.fsdecode(bytes(raw))
+
+
+def _names(**names) -> dict:
+    """``{key: text, key_bytes: bytes}`` of file names, for the columns that hold them."""
+    out = {}
+    for key, value in names.items():
+        out[key], out[f"{key}_bytes"] = name_text(value), name_bytes(value)
+    return out
 
 
 def now() -> str:
@@ -220,7 +301,7 @@ def connect_readonly(path) -> sqlite3.Connection:
         raise FileNotFoundError(2, "No such file or directory", path)
     if os.path.isdir(path):
         raise DatabaseError(f"{path}: is a directory, expected a results database")
-    uri = "file:" + urllib.parse.quote(os.path.abspath(path)) + "?mode=ro"
+    uri = "file:" + urllib.parse.quote(os.fsencode(os.path.abspath(path))) + "?mode=ro"
     try:
         con = sqlite3.connect(uri, uri=True, timeout=30)
     except sqlite3.Error as err:
@@ -354,7 +435,7 @@ class ResultsWriter:
         cur = self.con.execute(
             "INSERT INTO runs (started_at, status, sampeff_version, options_hash, options, "
             "scheduler, jobs, host, pid, n_files) VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, ?)",
-            (now(), __version__, options_hash, json.dumps(options), scheduler, jobs,
+            (now(), __version__, options_hash, json.dumps(options), name_text(scheduler), jobs,
              socket.gethostname(), os.getpid(), n_files),
         )  # fmt: skip
         return cur.lastrowid
@@ -373,65 +454,85 @@ class ResultsWriter:
         """The row of ``path`` under these options (what a skip compares), or None."""
         row = self.con.execute(
             "SELECT result_id, sha256, refs_sha256, sampeff_version, schema_version, status, "
-            "root FROM results WHERE path = ? AND options_hash = ?",
-            (path, options_hash),
+            "root, root_bytes FROM results "
+            "WHERE path = ? AND path_bytes IS ? AND options_hash = ?",
+            (name_text(path), name_bytes(path), options_hash),
         ).fetchone()
         if row is None:
             return None
         keys = ("result_id", "sha256", "refs_sha256", "sampeff_version", "schema_version",
-                "status", "root")  # fmt: skip
-        return dict(zip(keys, row, strict=True))
+                "status")  # fmt: skip
+        out = dict(zip(keys, row[:6], strict=True))
+        out["root"] = exact_name(row[6], row[7])
+        return out
+
+    def failure(self, result_id) -> dict:
+        """``{path, status, code, message}`` of a row (a failure an earlier batch recorded)."""
+        text, raw, status, code, message = self.con.execute(
+            "SELECT path, path_bytes, status, error_code, message FROM results "
+            "WHERE result_id = ?", (result_id,),
+        ).fetchone()  # fmt: skip
+        return {"path": exact_name(text, raw), "status": status, "code": code,
+                "message": message}  # fmt: skip
 
     def write(self, result, *, run_id, options_hash, options_json, relpath, root) -> int:
         """Replace the row of ``result["path"]`` under these options (with its textures and
         references), in one committed transaction; the new row id."""
         from .. import __version__
+        from ..errors import printable
         from ..report import SCHEMA_VERSION
 
         scores = result.get("scores") or {}
         defects = result.get("defects") or {}
+        message = result.get("message")
         values = {
-            "path": result["path"], "relpath": relpath, "root": root,
+            **_names(path=result["path"], relpath=relpath, root=root),
             "size": result.get("size"), "mtime": result.get("mtime"),
             "sha256": result.get("sha256"), "refs_sha256": result.get("refs_sha256"),
             "options_hash": options_hash, "options": options_json,
             "sampeff_version": __version__,
             "schema_version": result.get("schema_version", SCHEMA_VERSION),
             "status": result["status"], "error_code": result.get("error_code"),
-            "message": result.get("message"), "n_faces": result.get("n_faces"),
-            "n_textures": result.get("n_textures"),
+            "message": None if message is None else printable(message),
+            "n_faces": result.get("n_faces"), "n_textures": result.get("n_textures"),
             **{k: scores.get(k) for k in _SCORE_FIELDS},
             **{k: defects.get(k) for k in _DEFECT_FIELDS},
             "seconds": result.get("seconds"), "timings": result.get("timings"),
-            "scored_at": now(), "run_id": run_id, "worker": result.get("worker"),
+            "scored_at": now(), "run_id": run_id, "worker": name_text(result.get("worker")),
             "report": result.get("report"),
         }  # fmt: skip
         names = list(values)
+        textures = [{**t, **_names(image=t.get("image"))} for t in result.get("textures") or ()]
+        tex_names = [n for n, _, _ in TEXTURE_COLUMNS[2:]]
+        ref_names = [n for n, _, _ in REFERENCE_COLUMNS[1:]]
+        refs = [{**r._asdict(), **_names(name=r.name, referrer=r.referrer, path=r.path)}
+                for r in result.get("refs") or ()]  # fmt: skip
         con = self.con
         con.execute("BEGIN IMMEDIATE")
         try:
-            con.execute("DELETE FROM results WHERE path = ? AND options_hash = ?",
-                        (result["path"], options_hash))  # fmt: skip
+            con.execute("DELETE FROM results WHERE path = ? AND path_bytes IS ? "
+                        "AND options_hash = ?",
+                        (values["path"], values["path_bytes"], options_hash))  # fmt: skip
             cur = con.execute(
                 f"INSERT INTO results ({', '.join(f'{chr(34)}{n}{chr(34)}' for n in names)}) "
                 f"VALUES ({', '.join('?' * len(names))})",
                 [values[n] for n in names],
             )
             rid = cur.lastrowid
-            tex_names = [n for n, _, _ in TEXTURE_COLUMNS[2:]]
             con.executemany(
                 f"INSERT INTO textures (result_id, texture, {', '.join(tex_names)}) "
                 f"VALUES ({', '.join('?' * (len(tex_names) + 2))})",
-                [(rid, i, *(t.get(n) for n in tex_names))
-                 for i, t in enumerate(result.get("textures") or ())],
-            )  # fmt: skip
+                [(rid, i, *(t.get(n) for n in tex_names)) for i, t in enumerate(textures)],
+            )
             con.executemany(
-                "INSERT OR IGNORE INTO referenced_files VALUES (?, ?, ?, ?, ?, ?)",
-                [(rid, *ref) for ref in result.get("refs") or ()],
+                f"INSERT INTO referenced_files (result_id, {', '.join(ref_names)}) "
+                f"VALUES ({', '.join('?' * (len(ref_names) + 1))})",
+                [(rid, *(r[n] for n in ref_names)) for r in refs],
             )
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            if con.in_transaction:  # an interrupt after the commit leaves nothing to undo
+                con.execute("ROLLBACK")
             raise
         return rid
 

@@ -7,8 +7,8 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import InvalidOptionError
-from ._db import connect_readonly
+from ..errors import InvalidOptionError, printable
+from ._db import connect_readonly, exact_name
 from ._summary import SCORE_KEYS, check_score_key
 
 __all__ = ["DIFF_KEYS", "Diff", "diff"]
@@ -67,33 +67,37 @@ class Diff:
         lines = [
             f"{self.score} ({direction} is better), worse by more than "
             f"{format_number(100 * self.threshold)} %: {len(self.worse)} of {self.n_compared} "
-            f"files compared ({self.n_better} better, {self.n_within_threshold} within the threshold"
+            f"files compared ({self.n_better} better, {self.n_within_threshold} within the "
+            "threshold"
             + (f", {self.n_incomparable} without a value" if self.n_incomparable else "") + ")"
         ]
         for w in self.worse[:limit]:
-            lines.append(f"  worse   {format_number(w['old']):>10} -> {format_number(w['new']):<10}"
-                         f" ({format_number(-100 * w['worse_by'])} %)  {w[self.key]}")  # fmt: skip
+            lines.append(f"  worse   {format_number(w['old']):>10} -> "
+                         f"{format_number(w['new']):<10}"
+                         f" ({format_number(-100 * w['worse_by'])} %)  "
+                         f"{printable(w[self.key])}")  # fmt: skip
         if len(self.worse) > limit:
             lines.append(f"  ... {len(self.worse) - limit} more (--json lists them all)")
         for f in self.failed[:limit]:
-            lines.append(f"  failed  {f['status']}: {f['message'] or f[self.key]}")
+            lines.append(f"  failed  {f['status']}: {printable(f['message'] or f[self.key])}")
         for f in self.fixed[:limit]:
-            lines.append(f"  fixed   {f[self.key]} (was {f['old_status']})")
+            lines.append(f"  fixed   {printable(f[self.key])} (was {f['old_status']})")
         if self.added or self.removed:
-            lines.append(f"  {len(self.added)} files only in {self.new}, "
-                         f"{len(self.removed)} only in {self.old}")  # fmt: skip
+            lines.append(printable(f"  {len(self.added)} files only in {self.new}, "
+                                   f"{len(self.removed)} only in {self.old}"))  # fmt: skip
         return "\n".join(lines)
 
 
 def _rows(db, score, key, options_hash):
     con = connect_readonly(db)
     try:
-        sql = f'SELECT "{key}", options_hash, status, message, "{score}" FROM results'
+        sql = (f'SELECT "{key}", "{key}_bytes", options_hash, status, message, "{score}" '
+               "FROM results")  # fmt: skip
         params = ()
         if options_hash is not None:
             sql += " WHERE options_hash = ?"
             params = (options_hash,)
-        return {(r[0], r[1]): tuple(r[2:]) for r in con.execute(sql, params)}
+        return {(exact_name(r[0], r[1]), r[2]): tuple(r[3:]) for r in con.execute(sql, params)}
     finally:
         con.close()
 

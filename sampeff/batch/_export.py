@@ -29,14 +29,16 @@ _BATCH = 5000
 
 def _arrow_type(sql_type, pa):
     head = sql_type.split()[0]
-    return {"INTEGER": pa.int64(), "REAL": pa.float64()}.get(head, pa.string())
+    return {"INTEGER": pa.int64(), "REAL": pa.float64(), "BLOB": pa.binary()}.get(head,
+                                                                                 pa.string())
 
 
 def _query(table, columns, options_hash):
     names = ", ".join(f'"{c}"' for c in columns)
     if table == "results":
         where, params = rows_filter(options_hash)
-        return f"SELECT {names} FROM results{where} ORDER BY path, options_hash", params
+        order = " ORDER BY path, path_bytes, options_hash"
+        return f"SELECT {names} FROM results{where}{order}", params
     if options_hash is None or table == "runs":
         return f'SELECT {names} FROM "{table}" ORDER BY rowid', ()
     names = ", ".join(f't."{c}"' for c in columns)
@@ -48,6 +50,8 @@ def _query(table, columns, options_hash):
 def _csv_cell(value):
     if isinstance(value, float) and math.isinf(value):
         return "inf" if value > 0 else "-inf"
+    if isinstance(value, bytes):  # a <name>_bytes column: hex, as the JSON documents write it
+        return value.hex()
     return value
 
 
@@ -58,6 +62,8 @@ def _json_row(columns, row):
     for name, value in zip(columns, row, strict=True):
         if name in _JSON_COLUMNS and isinstance(value, str):
             value = json.loads(value)
+        elif isinstance(value, bytes):
+            value = value.hex()
         out[name] = value
     return json_safe(out)
 
@@ -72,7 +78,9 @@ def export(db, fh, *, format="csv", table="results", options_hash=None, with_rep
     format : {"csv", "jsonl", "parquet"}
         CSV (a header, then one line per row; infinities as ``inf``, NULL empty), JSON
         lines (one object per row, JSON columns nested, infinities ``"inf"``), or
-        Parquet (column types from the SQL ones; needs ``pyarrow``).
+        Parquet (column types from the SQL ones; needs ``pyarrow``).  The
+        ``<name>_bytes`` columns (the exact bytes of a name that is not UTF-8) are hex
+        in CSV and JSON lines, binary in Parquet.
     table : {"results", "textures", "referenced_files", "runs"}
     options_hash : str, optional
         Only the rows of this option set.

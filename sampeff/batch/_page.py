@@ -12,7 +12,8 @@ import html as _html
 import json
 import os
 
-from ._db import connect_readonly
+from ..errors import printable
+from ._db import connect_readonly, exact_name
 from ._summary import SCORE_KEYS, check_score_key
 
 __all__ = ["PAGE_COLUMNS", "page"]
@@ -71,7 +72,8 @@ _SCRIPT = r"""
 
   function selected() {
     var needle = text.value.trim().toLowerCase(), want = status.value, key = score.value;
-    var a = lo.value === "" ? null : Number(lo.value), b = hi.value === "" ? null : Number(hi.value);
+    var a = lo.value === "" ? null : Number(lo.value);
+    var b = hi.value === "" ? null : Number(hi.value);
     return rows.filter(function (r) {
       if (needle && r.path.toLowerCase().indexOf(needle) < 0) { return false; }
       if (want && r.status !== want) { return false; }
@@ -189,35 +191,48 @@ def _json_for_script(doc) -> str:
 
 
 def _rows(con, result_ids, options_hash):
-    names = ", ".join(f'"{c}"' for c in ("result_id", "path", "relpath", "status",
-                                          "error_code", "message", *PAGE_COLUMNS))  # fmt: skip
+    """The page's rows: names exact (``path``, ``relpath``, ``root``) and as shown
+    (``path_text``, ``relpath_text``: control characters and undecodable bytes escaped)."""
+    names = ", ".join(f'"{c}"' for c in (
+        "result_id", "path", "path_bytes", "relpath", "relpath_bytes", "root", "root_bytes",
+        "status", "error_code", "message", *PAGE_COLUMNS))  # fmt: skip
+    order = " ORDER BY path, path_bytes"
     if result_ids is not None:
         ids = sorted({int(i) for i in result_ids})
         con.execute("CREATE TEMP TABLE IF NOT EXISTS page_ids (result_id INTEGER PRIMARY KEY)")
         con.execute("DELETE FROM page_ids")
         con.executemany("INSERT INTO page_ids VALUES (?)", [(i,) for i in ids])
-        sql = f"SELECT {names} FROM results JOIN page_ids USING (result_id) ORDER BY path"
-        return [dict(r) for r in con.execute(sql)]
-    sql, params = f"SELECT {names} FROM results", ()
-    if options_hash is not None:
-        sql, params = sql + " WHERE options_hash = ?", (options_hash,)
-    return [dict(r) for r in con.execute(sql + " ORDER BY path", params)]
+        cursor = con.execute(f"SELECT {names} FROM results JOIN page_ids USING (result_id)"
+                             + order)  # fmt: skip
+    else:
+        sql, params = f"SELECT {names} FROM results", ()
+        if options_hash is not None:
+            sql, params = sql + " WHERE options_hash = ?", (options_hash,)
+        cursor = con.execute(sql + order, params)
+    rows = []
+    for r in cursor:
+        row = dict(r)
+        for key in ("path", "relpath", "root"):
+            row[key] = exact_name(row[key], row.pop(f"{key}_bytes"))
+        rows.append(row)
+    return rows
 
 
-def _picture(path, options):
-    """PNG bytes of a file's UV layout coloured by stretch, or ``(None, reason)``."""
+def _picture(path, root, options):
+    """PNG bytes of a file's UV layout coloured by stretch, or ``(None, reason)``; its
+    references are read only inside ``root``, as when it was scored."""
     from ..api import load_and_score
     from ..render import png_bytes, show_figure
 
     try:
         opts = {k: v for k, v in options.items() if k != "uv_set"}
-        mesh, report = load_and_score(path, uv_set=options.get("uv_set", 0), per_face=True,
-                                      **opts)  # fmt: skip
+        mesh, report = load_and_score(path, uv_set=options.get("uv_set", 0), root=root,
+                                      per_face=True, **opts)  # fmt: skip
         fig = show_figure(mesh, report, metric="gamma", view="uv", histogram=False,
                           size=(_PICTURE_SIDE, _PICTURE_SIDE), dpi=64)  # fmt: skip
         return png_bytes(fig), None
     except Exception as err:  # noqa: BLE001 - the page says why a picture is missing
-        return None, f"{type(err).__name__}: {err}"
+        return None, printable(f"{type(err).__name__}: {err}")
 
 
 def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None, title=None,
@@ -256,7 +271,7 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         rows = _rows(con, result_ids, options_hash)
         ok_rows = [r for r in rows if r["status"] == "ok" and r.get(by) is not None]
         higher = SCORE_KEYS[by]
-        ok_rows.sort(key=lambda r: (r[by] if higher else -r[by], r["path"]))
+        ok_rows.sort(key=lambda r: (r[by] if higher else -r[by], os.fsencode(r["path"])))
         chosen = ok_rows[: max(0, int(worst))]
         options_of = {}
         for r in chosen:
@@ -268,10 +283,12 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
     counts = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
-    title = title or f"sampeff: {os.path.basename(os.fspath(db))}"
+    title = printable(title or f"sampeff: {os.path.basename(os.fspath(db))}")
     keys = [k for k in PAGE_COLUMNS if k in SCORE_KEYS]
+    shown = ("path", "relpath", "message")
     doc = {
-        "rows": [{k: v for k, v in r.items() if k != "result_id"} for r in rows],
+        "rows": [{k: printable(v) if k in shown and v is not None else v
+                  for k, v in r.items() if k not in ("result_id", "root")} for r in rows],
         "columns": list(PAGE_COLUMNS), "by": by, "max_rows": int(max_rows),
         "higher_is_better": {k: SCORE_KEYS[k] for k in keys} | {"n_faces": False},
     }  # fmt: skip
@@ -321,8 +338,9 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
                      "worst faces ringed.</p>")  # fmt: skip
         parts.append('<div class="worst">')
         for r in chosen:
-            png, why = _picture(r["path"], options_of[r["result_id"]]) if pictures else (None, None)
-            caption = f"{format_number(r[by])} {by}: {r['relpath']}"
+            png, why = (_picture(r["path"], r["root"], options_of[r["result_id"]]) if pictures
+                        else (None, None))  # fmt: skip
+            caption = f"{format_number(r[by])} {by}: {printable(r['relpath'])}"
             img = (f'<img src="{data_uri(png)}" alt="{_esc(caption)}">' if png is not None
                    else f'<p class="note">no picture{": " + _esc(why) if why else ""}</p>')
             parts.append(f"<figure>{img}<figcaption>{_esc(caption)}</figcaption></figure>")
@@ -330,7 +348,8 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
     parts += [
         f'<script type="application/json" id="rows">{_json_for_script(doc)}</script>',
         f"<script>{_SCRIPT}</script>",
-        f'<p class="note">Made by sampeff {_esc(__version__)} from {_esc(os.fspath(db))}.</p>',
+        (f'<p class="note">Made by sampeff {_esc(__version__)} from '
+         f"{_esc(printable(os.fspath(db)))}.</p>"),
         "</body></html>",
     ]
     return "\n".join(parts) + "\n"

@@ -118,14 +118,11 @@ class Worker:
 
     Parameters
     ----------
-    max_memory : int, optional
-        Bytes of address space each task may add to the worker's (``RLIMIT_AS``).
     env : dict, optional
         Extra environment variables.
     """
 
-    def __init__(self, *, max_memory=None, env=None):
-        self.max_memory = max_memory
+    def __init__(self, *, env=None):
         to_worker_r, self.to_worker = os.pipe()
         self.from_worker, from_worker_w = os.pipe()
         self.log = tempfile.TemporaryFile(prefix="sampeff-batch-worker-")  # noqa: SIM115
@@ -147,11 +144,12 @@ class Worker:
         self.started = None
         self.closed = False
 
-    def send(self, task) -> bool:
-        """Give the worker a task; False if it is gone."""
+    def send(self, task, max_memory=None) -> bool:
+        """Give the worker a task, which may add ``max_memory`` bytes to its address space
+        (``RLIMIT_AS``; None: no limit); False if the worker is gone."""
         self.task, self.started = task, time.monotonic()
         try:
-            write_frame(self.to_worker, ("task", dict(task, max_memory=self.max_memory)))
+            write_frame(self.to_worker, ("task", dict(task, max_memory=max_memory)))
         except OSError:
             return False
         return True
@@ -235,7 +233,7 @@ class Worker:
 
     # ------------------------------------------------------------------ blocking use
 
-    def run(self, task, *, timeout=None) -> dict:
+    def run(self, task, *, timeout=None, max_memory=None) -> dict:
         """Run one task and wait for its result (used where the caller blocks anyway)."""
         import select
 
@@ -243,7 +241,7 @@ class Worker:
         while not self.ready:
             if not self._wait_readable(select, self.spawned + _START_TIMEOUT):
                 raise self.start_failure()
-        if not self.send(task):
+        if not self.send(task, max_memory):
             return self.died()
         if timeout:
             deadline = self.started + timeout
@@ -270,42 +268,67 @@ class Worker:
 
 
 class Pool:
-    """``jobs`` workers scoring tasks as they come; a worker lost to a file is replaced.
+    """``jobs`` worker processes scoring tasks as they come; a worker lost to a file is
+    replaced.  The workers stay between calls of :meth:`results` until :meth:`close` (or
+    the end of a ``with`` block): batches run one after another on warm workers.
 
     Parameters
     ----------
     jobs : int
-    timeout : float, optional
-        Seconds a task may run before its worker is killed (``None`` or 0: no limit).
-    max_memory : int, optional
-        Bytes a task may add to its worker's address space.
     env : dict, optional
         Extra environment variables of the workers.
+
+    Notes
+    -----
+    ``sampeff.batch.run(..., pool=pool)`` scores on it (a notebook running batch after
+    batch pays for the workers' start once); without ``pool=``, each batch starts its
+    own pool and stops it at the end.
     """
 
-    def __init__(self, jobs, *, timeout=None, max_memory=None, env=None):
+    def __init__(self, jobs, *, env=None):
         self.jobs = max(1, int(jobs))
-        self.timeout = timeout or None
-        self.max_memory = max_memory
         self.env = env
+        self.workers: list[Worker] = []
+        self.busy = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        """Stop the workers."""
+        workers, self.workers = self.workers, []
+        for w in workers:
+            w.stop()
 
     def _spawn(self):
-        return Worker(max_memory=self.max_memory, env=self.env)
+        return Worker(env=self.env)
 
-    def results(self, tasks: Iterable[dict]) -> Iterator:
+    def results(self, tasks: Iterable[dict], *, timeout=None, max_memory=None) -> Iterator:
         """Results of ``tasks`` in the order they finish (one per task).
 
         ``tasks`` is consumed lazily, one task per idle worker: a generator can decide
-        what to hand out as the batch goes.  Closing the iterator (or an exception in
-        the caller) kills the workers; the tasks they were running have no result.
+        what to hand out as the batch goes.  ``timeout``: seconds a task may run before
+        its worker is killed (None or 0: no limit); ``max_memory``: bytes a task may add
+        to its worker's address space.  Closing the iterator (or an exception in the
+        caller) kills the workers that hold a task (theirs have no result); the idle ones
+        stay for the next call.
         """
+        if self.busy:
+            raise RuntimeError("Pool.results: the pool is serving another batch")
+        timeout = timeout or None
         pending = iter(tasks)
         first = next(pending, None)
         if first is None:  # nothing to score: no worker to start
             return
         pending = itertools.chain([first], pending)
         exhausted = False
-        workers = [self._spawn() for _ in range(self.jobs)]
+        self.busy = True
+        workers = self.workers
+        workers[:] = [w for w in workers if w.proc.poll() is None and not w.closed]
+        workers += [self._spawn() for _ in range(self.jobs - len(workers))]
         sel = selectors.DefaultSelector()
         for w in workers:
             sel.register(w.from_worker, selectors.EVENT_READ, w)
@@ -326,7 +349,7 @@ class Pool:
             if task is None:
                 exhausted = True
                 return None
-            if w.send(task):
+            if w.send(task, max_memory):
                 return None
             lost = w.died()
             replace(w)
@@ -341,8 +364,8 @@ class Pool:
                 if exhausted and all(w.task is None for w in workers):
                     return
                 now = time.monotonic()
-                deadlines = [w.started + self.timeout for w in workers
-                             if self.timeout and w.task is not None]  # fmt: skip
+                deadlines = [w.started + timeout for w in workers
+                             if timeout and w.task is not None]  # fmt: skip
                 wait = min([1.0] + [max(0.0, d - now) for d in deadlines])
                 for key, _ in sel.select(wait):
                     w = key.data
@@ -367,12 +390,14 @@ class Pool:
                             yield lost
                 now = time.monotonic()
                 for w in list(workers):
-                    if self.timeout and w.task is not None and now - w.started > self.timeout:
-                        yield w.died(f"timed out after {self.timeout:g} s (killed)")
+                    if timeout and w.task is not None and now - w.started > timeout:
+                        yield w.died(f"timed out after {timeout:g} s (killed)")
                         replace(w)
                     elif not w.ready and now - w.spawned > _START_TIMEOUT:
                         raise w.start_failure()
         finally:
             sel.close()
-            for w in workers:
-                w.stop()
+            self.busy = False
+            for w in [w for w in workers if w.task is not None]:
+                w.stop()  # its task has no result now: a late one must not reach the next batch
+                workers.remove(w)

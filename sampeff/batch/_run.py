@@ -23,7 +23,7 @@ from ._db import STATUSES, ResultsWriter
 from ._files import file_identity
 from ._task import checked_options, options_hash
 
-__all__ = ["DEFAULT_TIMEOUT", "Summary", "default_jobs", "run"]
+__all__ = ["DEFAULT_TIMEOUT", "BatchInterrupted", "Summary", "default_jobs", "run"]
 
 #: seconds one file may take in its worker before the worker is killed
 DEFAULT_TIMEOUT = 600.0
@@ -35,6 +35,18 @@ def default_jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM under the command line) stopped a batch; ``summary`` says what it did.
+
+    Every result that came back before is committed, the run is marked ``interrupted``
+    in the ``runs`` table, and the next batch skips the files already scored.
+    """
+
+    def __init__(self, summary):
+        super().__init__("batch interrupted")
+        self.summary = summary
 
 
 @dataclass(frozen=True)
@@ -58,6 +70,9 @@ class Summary:
         Entries left out while searching folders (symlinks out of them, loops).
     result_ids : list of int
         Rows of the batch's files in ``results``.
+    interrupted : bool
+        Ctrl-C or SIGTERM stopped the batch (:class:`BatchInterrupted` carries this summary
+        of what it did); the rows committed stay, and a rerun goes on from them.
     """
 
     db: str
@@ -74,6 +89,7 @@ class Summary:
     jobs: int
     options: dict[str, Any]
     options_hash: str
+    interrupted: bool = False
 
     @property
     def n_failed(self) -> int:
@@ -87,7 +103,8 @@ class Summary:
             "seconds": self.seconds, "files_per_second": (
                 self.n_scored / self.seconds if self.seconds > 0 else None),
             "scheduler": self.scheduler, "jobs": self.jobs, "options": dict(self.options),
-            "options_hash": self.options_hash, "failures": [dict(f) for f in self.failures],
+            "options_hash": self.options_hash, "interrupted": self.interrupted,
+            "failures": [dict(f) for f in self.failures],
             "skipped_paths": [{"path": p, "reason": r} for p, r in self.skipped_paths],
         }  # fmt: skip
 
@@ -114,14 +131,18 @@ def _checked_limits(jobs, timeout, max_memory):
 def _identity(path, root) -> dict:
     """:func:`~._files.file_identity` of a file whose worker reported nothing (it crashed or
     timed out), so that a rerun can tell whether it changed; empty if it cannot be read."""
+    from ..errors import SampeffError
+
     try:
         return file_identity(path, root)
-    except OSError:
+    except (OSError, SampeffError):
         return {}
 
 
 def _unchanged(path, root, row) -> bool:
-    """True when the file and the files it references are what ``row`` was scored from."""
+    """True when the file and the files it references are what ``row`` was scored from:
+    the file's SHA-256, and the digest of what :func:`sampeff.io.references` lists now
+    (no mesh is loaded)."""
     if row["sha256"] is None or row["refs_sha256"] is None:
         return False
     now = _identity(path, root)
@@ -142,6 +163,7 @@ def run(
     glob: str | None = None,
     wait: float = 0.0,
     progress: Callable[[int, int], None] | None = None,
+    pool=None,
     **score_options,
 ) -> Summary:
     """Score many mesh files into a results database, skipping those already scored.
@@ -178,6 +200,9 @@ def run(
         Seconds to wait for another batch writing ``db`` (0: refuse at once).
     progress : callable(done, total), optional
         Called after each file (skipped or scored).
+    pool : Pool, optional
+        Warm workers to score on (:class:`Pool`, kept by the caller between batches);
+        ``jobs`` is then its size.  Default: a pool of ``jobs`` workers for this batch.
     **score_options
         ``texture_size``, ``uv_set``, ``domain``, ``lattice``, ``strict``: as for
         :func:`sampeff.score`; they make the rows' ``options_hash``.
@@ -194,8 +219,9 @@ def run(
         Another batch is writing ``db``.
     DatabaseError
         ``db`` is not a sampeff results database.
-    KeyboardInterrupt
-        Ctrl-C: the results committed so far stay; the run is marked interrupted.
+    BatchInterrupted
+        Ctrl-C (a ``KeyboardInterrupt``): the results committed so far stay, the run is
+        marked interrupted, and the exception's ``summary`` says what was done.
     """
     from ..io import find_mesh_files
 
@@ -204,6 +230,12 @@ def run(
     options = checked_options(score_options)
     ohash = options_hash(options)
     options_json = json.dumps(options, sort_keys=True)
+    if pool is not None:
+        if scheduler is not None:
+            raise InvalidOptionError("pool: a local pool and a Dask scheduler exclude each other")
+        if jobs is not None and jobs != pool.jobs:
+            raise InvalidOptionError(f"jobs: the pool has {pool.jobs} workers, got {jobs!r}")
+        jobs = pool.jobs
     jobs, timeout, max_memory = _checked_limits(jobs, timeout, max_memory)
     if scheduler is not None and not isinstance(scheduler, str):
         raise InvalidOptionError(f"scheduler: expected 'dask' or an address, got {scheduler!r}")
@@ -230,6 +262,19 @@ def run(
         if progress is not None:
             progress(counts["done"], total)
 
+    def summary(stopped):
+        return Summary(
+            db=os.fspath(db), run_id=run_id, n_files=total, n_scored=counts["scored"],
+            n_skipped=counts["skipped"],
+            statuses={s: statuses[s] for s in STATUSES if statuses[s]},
+            failures=list(failures), skipped_paths=list(found.skipped),
+            result_ids=list(result_ids), seconds=time.perf_counter() - t0,
+            scheduler=scheduler or "local", jobs=jobs, options=options, options_hash=ohash,
+            interrupted=stopped,
+        )  # fmt: skip
+
+    interrupted = False
+
     with ResultsWriter(db, wait=wait) as writer:
         run_id = writer.begin_run(
             options_hash=ohash, options=options, scheduler=scheduler or "local",
@@ -254,15 +299,19 @@ def run(
                         statuses[row["status"]] += 1
                         result_ids.append(row["result_id"])
                         if row["status"] != "ok":
-                            failures.append(_earlier_failure(writer, row["result_id"]))
+                            failures.append({**writer.failure(row["result_id"]),
+                                             "earlier": True})  # fmt: skip
                         tick()
                         continue
                 yield {"path": path, "root": file_root, "options": options}
 
+        own_pool = None
         if scheduler is None:
             from ._pool import Pool
 
-            results = Pool(jobs, timeout=timeout, max_memory=max_memory).results(tasks())
+            if pool is None:
+                pool = own_pool = Pool(jobs)
+            results = pool.results(tasks(), timeout=timeout, max_memory=max_memory)
         else:
             from ._dask import dask_results
 
@@ -276,7 +325,8 @@ def run(
                 if "sha256" not in result:
                     result.update(_identity(path, file_root))
                 rid = writer.write(result, run_id=run_id, options_hash=ohash,
-                                   options_json=options_json, relpath=rel, root=file_root)  # fmt: skip
+                                   options_json=options_json, relpath=rel,
+                                   root=file_root)  # fmt: skip
                 result_ids.append(rid)
                 statuses[result["status"]] += 1
                 counts["scored"] += 1
@@ -287,25 +337,17 @@ def run(
                     })  # fmt: skip
                 tick()
             status = "done"
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
             results.close()
+            if own_pool is not None:
+                own_pool.close()
             n_failed = sum(1 for f in failures if not f["earlier"])
             writer.finish_run(run_id, status=status, n_scored=counts["scored"],
                               n_skipped=counts["skipped"], n_failed=n_failed,
                               seconds=time.perf_counter() - t0)  # fmt: skip
-    return Summary(
-        db=os.fspath(db), run_id=run_id, n_files=total, n_scored=counts["scored"],
-        n_skipped=counts["skipped"],
-        statuses={s: statuses[s] for s in STATUSES if statuses[s]},
-        failures=failures, skipped_paths=list(found.skipped), result_ids=result_ids,
-        seconds=time.perf_counter() - t0, scheduler=scheduler or "local", jobs=jobs,
-        options=options, options_hash=ohash,
-    )  # fmt: skip
-
-
-def _earlier_failure(writer, result_id) -> dict:
-    path, status, code, message = writer.con.execute(
-        "SELECT path, status, error_code, message FROM results WHERE result_id = ?",
-        (result_id,),
-    ).fetchone()
-    return {"path": path, "status": status, "code": code, "message": message, "earlier": True}
+            if interrupted:
+                raise BatchInterrupted(summary(True)) from None
+    return summary(False)

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidOptionError
-from ._db import STATUSES, connect_readonly
+from ..errors import InvalidOptionError, printable
+from ._db import STATUSES, connect_readonly, exact_name
 
 __all__ = ["SCORE_KEYS", "LibrarySummary", "check_score_key", "rows_filter", "summary"]
 
@@ -82,7 +82,7 @@ class LibrarySummary:
     def to_text(self) -> str:
         from ..report import format_number
 
-        lines = [f"{self.db}: {self.n_rows} file{'s' * (self.n_rows != 1)}"]
+        lines = [printable(f"{self.db}: {self.n_rows} file{'s' * (self.n_rows != 1)}")]
         lines.append("  status: " + ", ".join(f"{s} {n}" for s, n in self.statuses.items()))
         if self.error_codes:
             lines.append("  failures by code: "
@@ -102,13 +102,20 @@ class LibrarySummary:
             order = "lowest" if self.higher_is_better else "highest"
             lines += ["", f"  worst {len(self.worst)} by {self.by} ({order} first):"]
             for w in self.worst:
-                lines.append(f"  {format_number(w[self.by]):>11}  {w['path']}")
+                lines.append(f"  {format_number(w[self.by]):>11}  {printable(w['path'])}")
         if self.failures:
             n_failed = sum(self.statuses.get(s, 0) for s in STATUSES[1:])
             lines += ["", f"  failed ({n_failed}, first {len(self.failures)}):"]
             for f in self.failures:
-                lines.append(f"  {f['status']:>8}  {f['message'] or f['path']}")
+                lines.append(f"  {f['status']:>8}  {printable(f['message'] or f['path'])}")
         return "\n".join(lines)
+
+
+def _exact(row) -> dict:
+    """A row as a dict, its ``path`` the exact name (``path_bytes`` left to the JSON)."""
+    out = dict(row)
+    out["path"] = exact_name(out["path"], out.pop("path_bytes"))
+    return out
 
 
 def _quantiles(values) -> dict[str, float | None]:
@@ -145,7 +152,8 @@ def summary(db, *, by="efficiency_inf", worst=10, options_hash=None, failures=10
         where, params = rows_filter(options_hash)
         n_rows = con.execute(f"SELECT count(*) FROM results{where}", params).fetchone()[0]
         statuses = dict(con.execute(
-            f"SELECT status, count(*) FROM results{where} GROUP BY status", params).fetchall())  # fmt: skip
+            f"SELECT status, count(*) FROM results{where} GROUP BY status", params,
+        ).fetchall())  # fmt: skip
         statuses = {s: statuses[s] for s in STATUSES if s in statuses}
         ok = (where + " AND" if where else " WHERE") + " status = 'ok'"
         bad = (where + " AND" if where else " WHERE") + " status != 'ok'"
@@ -163,18 +171,19 @@ def summary(db, *, by="efficiency_inf", worst=10, options_hash=None, failures=10
             "ORDER BY sampeff_version", params).fetchall())  # fmt: skip
         higher = SCORE_KEYS[by]
         rows = con.execute(
-            f'SELECT path, options_hash, n_faces, "{by}" FROM results{ok} AND "{by}" IS NOT NULL '
-            f'ORDER BY "{by}" {"ASC" if higher else "DESC"}, path LIMIT ?', (*params, int(worst)),
+            f'SELECT path, path_bytes, options_hash, n_faces, "{by}" FROM results{ok} '
+            f'AND "{by}" IS NOT NULL ORDER BY "{by}" {"ASC" if higher else "DESC"}, path, '
+            "path_bytes LIMIT ?", (*params, int(worst)),
         ).fetchall()  # fmt: skip
-        worst_rows = [dict(r) for r in rows]
+        worst_rows = [_exact(r) for r in rows]
         distributions = {}
         if statuses.get("ok"):
             for key in dict.fromkeys((by, *DISTRIBUTION_KEYS)):
                 values = [r[0] for r in con.execute(f'SELECT "{key}" FROM results{ok}', params)]
                 distributions[key] = _quantiles(values)
-        failed = [dict(r) for r in con.execute(
-            f"SELECT path, status, error_code, message FROM results{bad} ORDER BY path LIMIT ?",
-            (*params, int(failures)))]  # fmt: skip
+        failed = [_exact(r) for r in con.execute(
+            f"SELECT path, path_bytes, status, error_code, message FROM results{bad} "
+            "ORDER BY path, path_bytes LIMIT ?", (*params, int(failures)))]  # fmt: skip
     finally:
         con.close()
     return LibrarySummary(

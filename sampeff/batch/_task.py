@@ -42,8 +42,10 @@ def checked_options(options) -> dict:
 
     Examples
     --------
-    >>> checked_options({"texture_size": (2048, 1024)})
-    {'texture_size': [2048, 1024], 'uv_set': 0, 'domain': 'auto', 'lattice': 'rect', 'strict': False}
+    >>> checked_options({"texture_size": (2048, 1024), "lattice": "hex"})["texture_size"]
+    [2048, 1024]
+    >>> checked_options({})
+    {'texture_size': None, 'uv_set': 0, 'domain': 'auto', 'lattice': 'rect', 'strict': False}
     """
     from ..api import _checked_texture_size
     from ..charts import DOMAINS
@@ -104,7 +106,9 @@ def worker_name() -> str:
 def failure(status, code, message, *, seconds=0.0, **known) -> dict:
     """The result of a file that could not be scored (``status`` error, timeout, crashed or
     memory), with what is ``known`` of it (``path``, ``worker``, its hash...)."""
-    return {**known, "status": status, "error_code": code, "message": message,
+    from ..errors import printable
+
+    return {**known, "status": status, "error_code": code, "message": printable(message),
             "seconds": seconds}  # fmt: skip
 
 
@@ -122,14 +126,21 @@ def score_task(task: dict, *, hook=None) -> dict:
     -------
     dict
         ``status`` ("ok", "error" or "memory"), ``error_code``, ``message``, the file's
-        ``size``, ``mtime``, ``sha256``, ``refs`` (:class:`~._files.Reference` tuples),
-        and when scored ``n_faces``, ``scores``, ``defects``, ``textures`` (dicts),
-        ``report`` and ``timings`` (JSON text), ``seconds`` and ``worker``.
+        ``size``, ``mtime``, ``sha256``, ``refs`` (:class:`~._files.ReferenceRow`) and
+        ``refs_sha256``, and when scored ``n_faces``, ``scores``, ``defects``,
+        ``textures`` (dicts), ``report`` and ``timings`` (JSON text), ``seconds`` and
+        ``worker``.
+
+    Notes
+    -----
+    The file and every file it references (:func:`sampeff.io.references`) are hashed
+    before the file is loaded; the rows of its references then say what the loader
+    read (:func:`sampeff.io.files_read`).  References are read only inside ``root``.
     """
-    from ..api import score_file
+    from ..api import load_and_score
     from ..cli import _error_entry
     from ..report import SCHEMA_VERSION, json_safe
-    from ._files import file_identity
+    from ._files import file_identity, loader_references
 
     t0 = time.perf_counter()
     path, root = task["path"], task["root"]
@@ -137,8 +148,11 @@ def score_task(task: dict, *, hook=None) -> dict:
     try:
         if hook is not None:
             hook(path)
-        out.update(file_identity(path, root))
-        report = score_file(path, **task["options"])
+        identity = file_identity(path, root)
+        out.update(identity)
+        mesh, report = load_and_score(path, root=root, **task["options"])
+        out["refs"], out["refs_sha256"] = loader_references(identity, mesh)
+        del mesh
     except MemoryError:
         limit = task.get("max_memory")
         said = f" (--max-memory {_bytes(limit)})" if limit else ""

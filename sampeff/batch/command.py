@@ -26,6 +26,7 @@ from ..cli import (
     _show_progress,
     _stderr_console,
 )
+from ..errors import printable
 
 __all__ = ["batch_command", "db_group"]
 
@@ -67,7 +68,8 @@ def _read_list(source):
             with open(source, encoding="utf-8", errors="surrogateescape") as fh:
                 lines = fh.read().splitlines()
         except OSError as err:
-            raise click.BadParameter(_error_message(source, err), param_hint="--from-list") from None
+            raise click.BadParameter(_error_message(source, err),
+                                     param_hint="--from-list") from None  # fmt: skip
     return [line.strip() for line in lines if line.strip() and not line.lstrip().startswith("#")]
 
 
@@ -118,6 +120,12 @@ class _Progress:
             click.echo(f"batch: {done}/{total} files, {rate:.1f} files/s{eta}", err=True)
 
 
+def _failure_entries(summary):
+    """The ``errors`` of batch --json: one per file whose status is not ok."""
+    keys = ("code", "path", "message", "status", "earlier")
+    return [{k: f[k] for k in keys} for f in summary.failures]
+
+
 def _summary_line(s):
     files = f"{s.n_files} file{'s' * (s.n_files != 1)}"
     parts = [f"{s.db}: {files}: {s.n_scored} scored, {s.n_skipped} skipped (unchanged)"]
@@ -127,7 +135,7 @@ def _summary_line(s):
              else f"Dask ({s.scheduler})")  # fmt: skip
     rate = f" ({s.n_scored / s.seconds:.1f} files/s)" if s.n_scored and s.seconds > 0 else ""
     parts.append(f"{s.seconds:.1f} s{rate} on {where}")
-    return "; ".join(parts)
+    return printable("; ".join(parts))
 
 
 @click.command("batch", epilog=_BATCH_EXIT_HELP)
@@ -139,9 +147,6 @@ def _summary_line(s):
 @click.option("--glob", metavar="PATTERN",
               help="Only files in folders matching PATTERN (on the name; on the path "
                    "below the folder when it holds a '/').")  # fmt: skip
-@click.option("--root", type=click.Path(file_okay=False), metavar="DIR",
-              help="Asset root: references outside it are never read (default: the folder "
-                   "each file was found under).")  # fmt: skip
 @click.option("-j", "--jobs", type=click.IntRange(1, 1024), metavar="N",
               help="Worker processes (default: the cores); with --scheduler dask, the local "
                    "cluster's workers.")  # fmt: skip
@@ -150,7 +155,8 @@ def _summary_line(s):
                    "(tcp://host:8786) whose workers read the same paths.")  # fmt: skip
 @click.option("--timeout", type=float, default=600.0, show_default=True, metavar="SECONDS",
               callback=lambda c, p, v: _finite(v),
-              help="Seconds a file may take before its worker is killed (0: no limit).")  # fmt: skip
+              help="Seconds a file may take before its worker is killed (0: no limit).",
+              )  # fmt: skip
 @click.option("--max-memory", callback=_parse_bytes, metavar="SIZE",
               help="Memory a file may take in its worker, e.g. 4G (default: no limit).")
 @click.option("--force", is_flag=True, help="Score every file, even the unchanged ones.")
@@ -163,16 +169,17 @@ def _summary_line(s):
               help="Also write a self-contained HTML page of the batch's files.")
 @click.option("--html-worst", type=click.IntRange(0, 200), default=6, show_default=True,
               metavar="N", help="Worst files (by efficiency_inf) drawn on the --html page.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@_scoring_options
+@click.option("--json", "as_json", is_flag=True,
+              help="Print one JSON document (schema-versioned).")
+@_scoring_options(root_default="the folder each file was found under, or its own folder")
 @click.option("--log-every", type=click.IntRange(1), default=100, show_default=True,
               metavar="N", help="Without a terminal, a progress line every N files.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress or failure lines on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar or lines.")
 def batch_command(
     paths, db, from_list, glob, root, jobs, scheduler, timeout, max_memory, force, retry_failed,
-    wait, html_out, html_worst, as_json, texture_size, uv_set, domain, lattice, strict, debug, log_every,
-    quiet, no_progress,
+    wait, html_out, html_worst, as_json, texture_size, uv_set, domain, lattice, strict, debug,
+    log_every, quiet, no_progress,
 ):  # fmt: skip
     """Score every mesh of PATHS (files, folders searched recursively, globs) into a database.
 
@@ -183,9 +190,10 @@ def batch_command(
     crashes one, or passes --timeout or --max-memory, is recorded with that
     status and a fresh worker goes on.
     """
+    from .. import cli
     from ..errors import InvalidOptionError, SampeffError
     from ..io import write_atomic
-    from . import page, run
+    from . import BatchInterrupted, page, run
 
     paths = list(paths) + (_read_list(from_list) if from_list else [])
     if not paths:
@@ -193,8 +201,6 @@ def batch_command(
     _check_suffix("--html", html_out, (".html", ".htm"))
     _check_output("--html", html_out)
     _check_output("--db", db)
-    if root is not None and not os.path.isdir(root):
-        raise click.BadParameter(f"{root}: no such folder", param_hint="--root")
     show = _show_progress(quiet, no_progress)
     mode = "bar" if show else ("lines" if not (quiet or no_progress) else None)
     try:
@@ -205,6 +211,12 @@ def batch_command(
                 wait=wait, progress=progress if mode else None, texture_size=texture_size,
                 uv_set=uv_set, domain=domain, lattice=lattice, strict=strict,
             )  # fmt: skip
+    except BatchInterrupted as err:  # the one --json document says what was done
+        done = err.summary
+        cli._RUN.partial = lambda: ([done.to_dict()], _failure_entries(done))
+        cli._RUN.done = lambda: (f"{done.n_scored} scored and {done.n_skipped} skipped of "
+                                 f"{done.n_files} files, committed to {printable(db)}")
+        raise
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
     except (SampeffError, OSError) as err:
@@ -215,17 +227,16 @@ def batch_command(
     except Exception as err:
         if debug:
             raise
-        click.echo(f"sampeff: internal error: {type(err).__name__}: {err} (re-run with --debug "
-                   "for the traceback)", err=True)  # fmt: skip
+        click.echo(printable(f"sampeff: internal error: {type(err).__name__}: {err} (re-run "
+                             "with --debug for the traceback)"), err=True)  # fmt: skip
         sys.exit(EXIT_INTERNAL)
-    errors = [{"code": f["code"], "path": f["path"], "message": f["message"],
-               "status": f["status"], "earlier": f["earlier"]} for f in summary.failures]  # fmt: skip
+    errors = _failure_entries(summary)
     if not quiet:
         for path, reason in summary.skipped_paths:
-            click.echo(f"note: {path}: left out ({reason})", err=True)
+            click.echo(printable(f"note: {path}: left out ({reason})"), err=True)
         for f in summary.failures:
             if not f["earlier"]:
-                click.echo(f"sampeff: {f['message']}", err=True)
+                click.echo(f"sampeff: {printable(f['message'])}", err=True)
         earlier = sum(1 for f in summary.failures if f["earlier"])
         if earlier:
             click.echo(f"sampeff: {earlier} unchanged file{'s' * (earlier > 1)} failed in an "
@@ -234,7 +245,7 @@ def batch_command(
     if html_out:
         try:
             text = page(db, result_ids=summary.result_ids, worst=html_worst)
-            click.echo(f"wrote {write_atomic(html_out, text)}", err=True)
+            click.echo(printable(f"wrote {write_atomic(html_out, text)}"), err=True)
         except (SampeffError, OSError) as err:
             click.echo(f"sampeff: {_error_message(html_out, err)}", err=True)
             errors.append(dict(_error_entry(html_out, err), code="write_failed"))
@@ -326,7 +337,7 @@ def export_command(db, fmt, output, table, with_report, options_hash):
             write(sys.stdout.buffer)
             sys.stdout.buffer.flush()
         else:
-            click.echo(f"wrote {write_atomic(output, write)}", err=True)
+            click.echo(printable(f"wrote {write_atomic(output, write)}"), err=True)
     except Exception as err:  # noqa: BLE001 - sorted by _fail_db
         _fail_db(db, err)
 
@@ -378,6 +389,6 @@ def html_command(db, output, by, worst, title, options_hash):
     _check_output("--output", output)
     try:
         text = page(db, by=by, worst=worst, options_hash=options_hash, title=title)
-        click.echo(write_atomic(output, text))
+        click.echo(printable(write_atomic(output, text)))
     except Exception as err:  # noqa: BLE001 - sorted by _fail_db
         _fail_db(db, err)

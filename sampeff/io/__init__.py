@@ -41,26 +41,26 @@ from ._ply import load_ply, load_ply_geometry, ply_references, save_ply
 from ._root import AssetRoot, files_read
 
 __all__ = [
-    "FoundFiles",
-    "MeshFile",
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
+    "FoundFiles",
+    "MeshFile",
     "atlas_image_paths",
+    "check_face_colors",
+    "files_read",
     "find_mesh_files",
+    "layout_writers",
+    "load_geometry",
     "load_gltf",
     "load_mesh",
-    "load_geometry",
     "load_obj",
     "load_ply",
-    "layout_writers",
     "mesh_writers",
+    "references",
     "save_layout",
     "save_mesh",
     "write_atomic",
     "write_staged",
-    "check_face_colors",
-    "files_read",
-    "references",
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
