@@ -34,9 +34,14 @@ WRITES = re.compile(
 
 
 #: modules allowed to write: the atomic writer itself, the unwrap workers' scratch logs
-#: (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C), and the
-#: benchmark's scratch files (its C reference and peak-memory probes, in its own folder)
-ALLOWED_WRITERS = {"sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py"}
+#: (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C), the
+#: benchmark's scratch files (its C reference and peak-memory probes, in its own folder), and
+#: the Blender add-on's temporary export for the sampeff command (it runs inside Blender,
+#: where the library may be missing; a temporary folder removed afterwards)
+ALLOWED_WRITERS = {
+    "sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py",
+    "sampeff/blender/addon/export.py",
+}
 
 
 def test_every_writer_goes_through_write_atomic():
