@@ -69,7 +69,7 @@ def manifest_text(version: str) -> str:
 id = "{ADDON_ID}"
 version = "{version}"
 name = "sampeff"
-tagline = "Texels a UV layout needs: exact lattice stretch, heatmap and fixes"
+tagline = "Texels a UV layout needs: lattice stretch, heatmap, fixes"
 maintainer = "sampeff developers"
 type = "add-on"
 blender_version_min = "{BLENDER_VERSION_MIN}"
@@ -77,8 +77,8 @@ license = ["SPDX:MIT"]
 tags = ["UV", "Mesh"]
 
 [permissions]
-network = "Install sampeff and its dependencies into Blender's Python with pip"
-files = "Export a temporary mesh for the sampeff command and read texture images"
+network = "Install sampeff and its dependencies with pip"
+files = "Export a temporary mesh for the sampeff command"
 '''
 
 
@@ -150,7 +150,10 @@ def wheel_bytes() -> tuple[str, bytes]:
         "Wheel-Version: 1.0\nGenerator: sampeff.blender\nRoot-Is-Purelib: true\n"
         "Tag: py3-none-any\n"
     )
-    entries.append((f"{info_dir}/METADATA", (dist.read_text("METADATA") or "").encode()))
+    # a source checkout's sampeff.egg-info, found first from its folder, has PKG-INFO: the same
+    # core metadata under another name
+    metadata = dist.read_text("METADATA") or dist.read_text("PKG-INFO") or ""
+    entries.append((f"{info_dir}/METADATA", metadata.encode()))
     entries.append((f"{info_dir}/WHEEL", wheel_meta.encode()))
     scripts = dist.read_text("entry_points.txt")
     if scripts:

@@ -22,8 +22,6 @@ def _checked_output(ctx, param, value):
     if not path.lower().endswith(".zip"):
         raise click.BadParameter(f"expected a .zip path, got {path!r}")
     folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise click.BadParameter(f"{path} is a folder")
     if not os.path.isdir(folder):
         raise click.BadParameter(f"folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):

@@ -19,7 +19,9 @@ over faces in Python.
   sampeff's OBJ loader groups an exported file's materials: one texture per
   image (named after the material, or after the image when several materials
   share it), one per material without an image, and ``default`` for faces
-  without a material.
+  without a material; in material-slot order.  (An OBJ export also groups the
+  faces by material; here they keep Blender's order, so that face numbers are
+  Blender's.)
 """
 
 from __future__ import annotations
@@ -184,8 +186,7 @@ def _textures(obj, slot_of_tri):
         return (np.zeros(len(slot_of_tri), dtype=np.int32),
                 (TextureInfo("default", None, None, ()),), ())  # fmt: skip
     slot_of_tri = np.clip(slot_of_tri, 0, len(slots) - 1)  # as Blender draws: the last slot
-    used, first = np.unique(slot_of_tri, return_index=True)
-    used = used[np.argsort(first, kind="stable")]  # in order of first use
+    used = np.unique(slot_of_tri)  # in slot order, as an OBJ export lists its materials
     groups: dict[tuple, list[int]] = {}
     images = {}
     for slot in used.tolist():
