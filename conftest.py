@@ -24,11 +24,11 @@ def _named(folder, config):
 def pytest_configure(config):
     """Blender's user folders (preferences, extensions) go to a temporary folder, set before
     ``bpy`` is first imported, so that the add-on's tests never touch the user's Blender."""
-    if any(_named(folder, config) for folder in BLENDER_ONLY):
-        if "BLENDER_USER_RESOURCES" not in os.environ:
-            folder = tempfile.mkdtemp(prefix="sampeff-blender-user-")
-            os.environ["BLENDER_USER_RESOURCES"] = folder
-            config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
+    named = any(_named(folder, config) for folder in BLENDER_ONLY)
+    if named and "BLENDER_USER_RESOURCES" not in os.environ:
+        folder = tempfile.mkdtemp(prefix="sampeff-blender-user-")
+        os.environ["BLENDER_USER_RESOURCES"] = folder
+        config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
 
 
 def pytest_ignore_collect(collection_path, config):

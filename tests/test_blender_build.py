@@ -3,6 +3,7 @@
 The add-on itself runs in tests/blender (with the ``bpy`` module).
 """
 
+import ast
 import email.parser
 import hashlib
 import importlib.metadata
@@ -23,6 +24,13 @@ ADDON_SOURCES = Path(__file__).resolve().parent.parent / "sampeff" / "blender" /
 VERSION = importlib.metadata.version("sampeff")
 
 
+def constants(source):
+    """The constants a generated module assigns (it holds literals only)."""
+    tree = ast.parse(source)
+    return {node.targets[0].id: ast.literal_eval(node.value)
+            for node in tree.body if isinstance(node, ast.Assign)}  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def files():
     return dict(addon_files())
@@ -37,8 +45,7 @@ def test_zip_holds_the_manifest_the_sources_and_the_wheel(files):
     for name in sources:  # the sources as they are
         assert files[name] == (ADDON_SOURCES / name).read_bytes()
     assert "__init__.py" in sources
-    build = {}
-    exec(files["_build.py"].decode(), build)
+    build = constants(files["_build.py"])
     assert build["SAMPEFF_VERSION"] == VERSION
     assert build["WHEEL"] == f"dist/sampeff-{VERSION}-py3-none-any.whl"
 
@@ -62,10 +69,8 @@ def test_manifest_fields():
 def test_colormaps_are_matplotlibs(files):
     import matplotlib
 
-    namespace = {}
-    exec(files["_colormaps.py"].decode(), namespace)
     for name in ("viridis", "cividis"):
-        lut = namespace["COLORMAPS"][name]
+        lut = constants(files["_colormaps.py"])["COLORMAPS"][name]
         expected = matplotlib.colormaps[name](range(256))[:, :3].tolist()
         assert [list(rgb) for rgb in lut] == expected
 

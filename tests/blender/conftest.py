@@ -18,11 +18,11 @@ if not os.environ.get("BLENDER_USER_RESOURCES"):
 else:
     _USER = None
 
-import bpy  # noqa: E402  (after the user folder is set)
-import pytest  # noqa: E402
-from scenes import MODULE, clear_scene  # noqa: E402
+import bpy  # after the user folder is set
+import pytest
+from scenes import MODULE, clear_scene
 
-from sampeff.blender import build_addon  # noqa: E402
+from sampeff.blender import build_addon
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -12,19 +12,19 @@ from sampeff.blender import ADDON_ID
 #: the add-on's module once installed into the user repository
 MODULE = f"bl_ext.user_default.{ADDON_ID}"
 
+
 def clear_scene():
     """Remove every object, mesh, material and image; reset the panel's settings."""
     for collection in (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.images):
         for item in list(collection):
             collection.remove(item)
     settings = bpy.context.scene.sampeff
-    for name in settings.bl_rna.properties.keys():
+    for name in [prop.identifier for prop in settings.bl_rna.properties]:
         if name not in ("rna_type", "name"):
             settings.property_unset(name)
     prefs = bpy.context.preferences.addons[MODULE].preferences
     for name in ("use", "command", "install_source", "pip_options"):
         prefs.property_unset(name)
-
 
 
 def image_material(name, size, *, folder=None):

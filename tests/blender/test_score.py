@@ -140,8 +140,9 @@ def test_face_attributes_hold_the_per_face_figures(scene):
         attr = mesh.attributes[name]
         assert attr.domain == "FACE"
         n = len(mesh.polygons)
-        out = np.empty(n, dtype={"FLOAT": np.float32, "BOOLEAN": bool, "INT": np.int32}[
-            attr.data_type])
+        out = np.empty(
+            n, dtype={"FLOAT": np.float32, "BOOLEAN": bool, "INT": np.int32}[attr.data_type]
+        )
         attr.data.foreach_get("value", out)
         return out
 
@@ -241,7 +242,8 @@ def test_textures_from_materials_images_and_sizes(scene):
     assert bpy.ops.sampeff.score() == {"FINISHED"}
     textures = scores_of(obj)["results"][0]["textures"]
     assert [(t["name"], t["size"], t["size_source"]) for t in textures] == [
-        ("a", [512, 256], "image"), ("b", [1024, 1024], "assumed"),
+        ("a", [512, 256], "image"),
+        ("b", [1024, 1024], "assumed"),
     ]  # in slot order, as an OBJ export lists them
     bpy.context.scene.sampeff.texture_size_from = "CUSTOM"
     bpy.context.scene.sampeff.texture_width = 64
@@ -256,9 +258,19 @@ def seamed_mesh(folder):
     vertices = [(0, 0, 0), (1, 0, 0.25), (2, 0, 0), (0, 1, 0), (1, 1, 0.25), (2, 1, 0),
                 (2.5, 0.5, 0.125)]  # fmt: skip
     polygons = [(0, 1, 4, 3), (1, 2, 5, 4), (2, 6, 5)]
-    loop_uv = [(0, 0), (0.5, 0), (0.5, 0.5), (0, 0.5),  # chart 1
-               (0.625, 0), (1, 0), (1, 0.5), (0.625, 0.5),  # chart 2, a seam at x = 1
-               (1, 0), (0.875, 0.75), (1, 0.5)]  # shares the edge 2-5 with chart 2
+    loop_uv = [
+        (0, 0),
+        (0.5, 0),
+        (0.5, 0.5),
+        (0, 0.5),  # chart 1
+        (0.625, 0),
+        (1, 0),
+        (1, 0.5),
+        (0.625, 0.5),  # chart 2, a seam at x = 1
+        (1, 0),
+        (0.875, 0.75),
+        (1, 0.5),
+    ]  # shares the edge 2-5 with chart 2
     return mesh_object("seamed", vertices, polygons, loop_uv,
                        materials=[image_material("tex", (64, 32), folder=folder)])  # fmt: skip
 
@@ -294,7 +306,8 @@ def test_the_command_path_gives_the_librarys_figures(scene, tmp_path):
     command_doc = scores_of(obj)
     assert command_doc["blender"]["sampeff"] == "command"
     assert command_doc["blender"]["sampeff_detail"].endswith(
-        f"the command {command_path()} on a temporary export")
+        f"the command {command_path()} on a temporary export"
+    )
     ignore = ("timings", "n_uv")  # the PLY export keeps one UV per corner
     lib, cmd = library_doc["results"][0], command_doc["results"][0]
     assert {k: v for k, v in cmd.items() if k not in ignore} == {

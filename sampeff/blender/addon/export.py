@@ -6,8 +6,8 @@ own float32 values, so nothing is rounded), ``texnumber`` per face and one
 ``comment TextureFile`` per texture naming a blank PNG of the texture's size
 (sampeff reads only its header), so ``sampeff score`` sees the same arrays and
 sizes as the library would.  Everything lives in a private temporary folder
-that is removed afterwards; this is the only module of the add-on that writes
-files.
+that is removed afterwards.  This is the only module of the add-on that writes
+files: those exports, and the constraints file of the install button's pip.
 """
 
 from __future__ import annotations
@@ -20,7 +20,10 @@ import zlib
 
 import numpy as np
 
-__all__ = ["CommandError", "blank_png", "run_score", "texture_file_name", "write_export"]
+__all__ = [
+    "CommandError", "blank_png", "run_score", "texture_file_name", "write_constraints",
+    "write_export",
+]  # fmt: skip
 
 
 class CommandError(RuntimeError):
@@ -45,6 +48,14 @@ def blank_png(width: int, height: int) -> bytes:
         b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"PLTE", bytes([128] * 3))
         + chunk(b"IDAT", b"".join(parts)) + chunk(b"IEND", b"")
     )  # fmt: skip
+
+
+def write_constraints(folder, pins) -> str:
+    """Write pip's constraints file ``folder/constraints.txt`` (``name==version`` lines)."""
+    path = os.path.join(folder, "constraints.txt")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("".join(f"{name}=={version}\n" for name, version in pins.items()))
+    return path
 
 
 def texture_file_name(i, texture):

@@ -174,7 +174,9 @@ def _lookup(colormap, t):
     """matplotlib's ``Colormap(t)`` for t in [0, 1]: the LUT entry ``floor(t · N)``."""
     lut = np.asarray(colormap, dtype=np.float64)
     n = len(lut)
-    index = np.minimum((np.asarray(t, dtype=np.float64) * n).astype(np.int64), n - 1)
+    t = np.asarray(t, dtype=np.float64)
+    t = np.where(np.isnan(t), 0.0, t)  # no value (a degenerate face): painted over later
+    index = np.minimum((t * n).astype(np.int64), n - 1)
     return lut[index]
 
 

@@ -168,7 +168,7 @@ def bundled_wheel() -> str | None:
     return path if os.path.isfile(path) else None
 
 
-def pip_command(source, target, *, numpy_version, options=()) -> list[str]:
+def pip_command(source, target, *, constraints, options=()) -> list[str]:
     """Blender's own pip, installing ``source`` into ``target``.
 
     Parameters
@@ -178,15 +178,16 @@ def pip_command(source, target, *, numpy_version, options=()) -> list[str]:
         ``sampeff`` from the package index.
     target : str
         The add-on's :func:`site_packages`.
-    numpy_version : str
-        Blender's numpy, asked of pip too so that the dependencies it picks
-        work with the numpy Blender imports (its own, first on the path).
+    constraints : str
+        A constraints file pinning Blender's own numpy (:func:`.export.write_constraints`),
+        so that the dependencies pip picks work with the numpy Blender imports (its own,
+        first on the path).
     options : sequence of str
         More pip options (a local index: ``--no-index --find-links DIR``).
     """
     return [
         sys.executable, "-m", "pip", "install", "--upgrade", "--disable-pip-version-check",
-        "--target", target, *options, source, f"numpy=={numpy_version}",
+        "--target", target, "--constraint", constraints, *options, source,
     ]  # fmt: skip
 
 
@@ -207,6 +208,15 @@ def pip_failure(output: str) -> str:
             "numba, scipy, ...) come from it. Connect and retry, give pip a local index in the "
             "add-on's preferences (pip options: --no-index --find-links FOLDER), or set the "
             "sampeff command there instead"
+        )
+    if "ResolutionImpossible" in output:
+        cause = re.search(r"The conflict is caused by:\n((?:[ \t]+\S.*\n?)+)", output)
+        lines = [" ".join(x.split()) for x in cause.group(1).splitlines()] if cause else []
+        py = f"{sys.version_info.major}.{sys.version_info.minor}"
+        return (
+            f"pip found no versions of sampeff's dependencies that fit this Blender's Python "
+            f"{py} and its own numpy (the index may lack them)"
+            + (": " + "; ".join(lines) if lines else "")
         )
     match = re.search(r"No matching distribution found for (\S+)", output)
     if match:

@@ -9,6 +9,7 @@ traceback), shows Blender's progress indicator and can be undone.
 import contextlib
 import json
 import os
+import re
 import time
 
 import bpy
@@ -89,8 +90,11 @@ class _Scored:
         if written:
             attributes.write_face_attributes(obj.data, values)
         else:
-            self.report({"WARNING"}, f"{obj.name}: the modifiers change the faces, so the "
-                        "face attributes are not written (untick Apply Modifiers for them)")  # fmt: skip
+            self.report(
+                {"WARNING"},
+                f"{obj.name}: the modifiers change the faces, so the face attributes are not "
+                "written (untick Apply Modifiers for them)",
+            )
         t_write = time.perf_counter() - t1
         result.document["blender"]["timings"] = {"read": t_read, "score": t1 - t0 - t_read,
                                                  "write": t_write}  # fmt: skip
@@ -315,11 +319,11 @@ class SAMPEFF_OT_optimize(bpy.types.Operator):
             # a corner shared by two triangles of a polygon is in one chart: one value
             loop_uv[arrays.tri_loops.ravel()] = corner_uv.reshape(-1, 2)
             me = obj.data
-            name = f"{arrays.uv_map}.sampeff"
-            n = 1
+            base = re.sub(r"\.sampeff(\.\d+)?$", "", arrays.uv_map)  # UVMap.sampeff -> UVMap
+            name, n = f"{base}.sampeff", 1
             while name in me.uv_layers:
                 n += 1
-                name = f"{arrays.uv_map}.sampeff.{n}"
+                name = f"{base}.sampeff.{n}"
             layer = me.uv_layers.new(name=name, do_init=False)
             if layer is None:
                 self.report({"ERROR"}, f"{obj.name}: no room for another UV map (Blender "

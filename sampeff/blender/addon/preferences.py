@@ -65,9 +65,12 @@ class SampeffPreferences(bpy.types.AddonPreferences):
         box.label(text=f"Into {library.site_packages()}")
 
 
-def _pip_steps(context):
-    """The commands that install sampeff: ensurepip when pip is missing, then pip."""
+def _pip_steps(context, folder):
+    """The commands that install sampeff: ensurepip when pip is missing, then pip (its
+    constraints file written in ``folder``)."""
     import numpy
+
+    from .export import write_constraints
 
     prefs = library.preferences(context)
     source = (prefs.install_source.strip() if prefs else "") or library.bundled_wheel()
@@ -81,8 +84,8 @@ def _pip_steps(context):
     steps = []
     if importlib.util.find_spec("pip") is None:
         steps.append([sys.executable, "-m", "ensurepip", "--upgrade"])
-    steps.append(library.pip_command(source, target, numpy_version=numpy.__version__,
-                                     options=options))  # fmt: skip
+    constraints = write_constraints(folder, {"numpy": numpy.__version__})
+    steps.append(library.pip_command(source, target, constraints=constraints, options=options))
     return target, steps
 
 
@@ -95,12 +98,17 @@ class SAMPEFF_OT_install(bpy.types.Operator):
     )
 
     def _start(self, context):
-        target, self._steps = _pip_steps(context)
+        self._folder = tempfile.TemporaryDirectory(prefix="sampeff-blender-pip-")
+        try:
+            target, self._steps = _pip_steps(context, self._folder.name)
+        except BaseException:
+            self._folder.cleanup()
+            raise
         os.makedirs(target, exist_ok=True)
         self._target = target
-        self._output = []
 
     def _finish(self, code, output):
+        self._folder.cleanup()
         library.forget()
         if code != 0:
             self.report({"ERROR"}, library.pip_failure(output))
