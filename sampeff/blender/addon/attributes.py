@@ -82,14 +82,22 @@ def _read(collection, name, count, dtype):
     return out
 
 
+def _corner_indices(mesh, attribute, field, count):
+    """A corner attribute through its contiguous data, else through the loops (slower)."""
+    attr = mesh.attributes.get(attribute)
+    if attr is not None:
+        return _read(attr.data, "value", count, np.int32)
+    return _read(mesh.loops, field, count, np.int32)
+
+
 def select_polygons(mesh, mask):
     """Select exactly the polygons of ``mask`` (their edges, vertices and UV corners too)."""
     mask = np.ascontiguousarray(mask, dtype=bool)
     n_loops = len(mesh.loops)
     loop_total = _read(mesh.polygons, "loop_total", len(mesh.polygons), np.int32)
     loop_mask = np.repeat(mask, loop_total)
-    corner_vert = _read(mesh.loops, "vertex_index", n_loops, np.int32)
-    corner_edge = _read(mesh.loops, "edge_index", n_loops, np.int32)
+    corner_vert = _corner_indices(mesh, ".corner_vert", "vertex_index", n_loops)
+    corner_edge = _corner_indices(mesh, ".corner_edge", "edge_index", n_loops)
     vert_mask = np.zeros(len(mesh.vertices), dtype=bool)
     vert_mask[corner_vert[loop_mask]] = True
     edge_mask = np.zeros(len(mesh.edges), dtype=bool)
