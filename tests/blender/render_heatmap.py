@@ -24,7 +24,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("-o", "--output", default=str(ROOT / "meshes" / "blob-blender-heatmap.png"))
+    parser.add_argument(
+        "-o", "--output", default=str(ROOT / "meshes" / "blob-blender-heatmap.png")
+    )
     parser.add_argument("--mesh", default=str(ROOT / "meshes" / "blob.obj"))
     parser.add_argument("--width", type=int, default=560, help="width of each view (pixels)")
     args = parser.parse_args(argv)
@@ -103,8 +105,10 @@ def _render(args, user):
         draw.text((x + 3 * size, y - size // 8), row.text, fill="black", font=font)
         y += int(1.6 * size)
     y += size
-    summary = (f"M_inf {ours['M_inf']:.4g}   M_p99 {ours['M_p99']:.4g}\n"
-               f"density_min {ours['density_min']:.4g}\ndensity_p01 {ours['density_p01']:.4g}")
+    summary = (
+        f"M_inf {ours['M_inf']:.4g}   M_p99 {ours['M_p99']:.4g}\n"
+        f"density_min {ours['density_min']:.4g}\ndensity_p01 {ours['density_p01']:.4g}"
+    )
     draw.multiline_text((x, y), summary, fill="black", font=font, spacing=4)
     buf = io.BytesIO()
     page.convert("RGB").save(buf, format="PNG", optimize=True)

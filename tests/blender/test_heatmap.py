@@ -135,3 +135,18 @@ def test_select_the_faces_below_density_p01(scene):
     np.testing.assert_array_equal(polys, below)
     # they hold at most 1% of the surface (all triangles here have the same 3D area)
     assert 0 < polys.sum() <= 0.01 * len(polygons) + 1
+
+
+def test_heatmap_and_selection_need_the_meshs_own_faces(scene):
+    vertices, polygons, loop_uv = scattered_triangles(4)
+    obj = mesh_object("tris", vertices, polygons, loop_uv)
+    obj.modifiers.new("subdivide", "SUBSURF").levels = 1
+    for op in (bpy.ops.sampeff.heatmap, bpy.ops.sampeff.select_worst):
+        with pytest.raises(RuntimeError) as info:
+            op()
+        assert "the modifiers change the faces" in str(info.value)
+        assert "untick Apply Modifiers" in str(info.value)
+        assert obj.mode == "OBJECT"  # a failed selection does not enter Edit mode
+    assert "sampeff_heatmap" not in obj.data.color_attributes
+    bpy.context.scene.sampeff.apply_modifiers = False
+    assert bpy.ops.sampeff.heatmap() == {"FINISHED"}

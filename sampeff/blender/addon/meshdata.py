@@ -278,7 +278,8 @@ def mesh_arrays(obj, mesh, *, name=None) -> MeshArrays:
             "UV > Unwrap)"
         )
     n_vertices, n_loops = len(mesh.vertices), len(mesh.loops)
-    mesh.calc_loop_triangles()
+    if hasattr(mesh, "calc_loop_triangles"):  # Blender 4.x; later ones keep them current
+        mesh.calc_loop_triangles()
     n_tri = len(mesh.loop_triangles)
 
     co = _attribute(mesh, "position", "vector", 3 * n_vertices, np.float32)

@@ -45,18 +45,34 @@ def _mesh_object(cls, context):
     return obj
 
 
+class _ModeAfter:
+    """What :func:`_object_mode` returns to: the mode it found, or Edit mode once
+    ``edit()`` is called (a selection to show)."""
+
+    def __init__(self, was_edit):
+        self.edit_mode = was_edit
+
+    def edit(self):
+        self.edit_mode = True
+
+
 @contextlib.contextmanager
-def _object_mode(obj, *, end_in_edit=None):
-    """Object mode for the block (Blender's mesh data is stale in Edit mode); then the mode
-    it was in, or Edit mode when ``end_in_edit``."""
-    was_edit = obj.mode == "EDIT"
-    if was_edit:
+def _object_mode(obj):
+    """Object mode for the block (Blender's mesh data is stale in Edit mode), then the mode
+    it was in, or Edit mode when the block asked for it."""
+    after = _ModeAfter(obj.mode == "EDIT")
+    if after.edit_mode:
         bpy.ops.object.mode_set(mode="OBJECT")
     try:
-        yield
+        yield after
     finally:
-        if end_in_edit or (end_in_edit is None and was_edit):
+        if after.edit_mode:
             bpy.ops.object.mode_set(mode="EDIT")
+
+
+_NEEDS_FACES = (
+    "{}: the modifiers change the faces, and the {} needs the mesh's own: untick Apply Modifiers"
+)
 
 
 class _Scored:
@@ -176,6 +192,7 @@ class SAMPEFF_OT_heatmap(_Scored, bpy.types.Operator):
                 return {"CANCELLED"}
             result, values, written = out
             if not written:
+                self.report({"ERROR"}, _NEEDS_FACES.format(obj.name, "heatmap"))
                 return {"CANCELLED"}
             rgb, scale = heatmap.heatmap_colors(values, self.metric, COLORMAPS)
             attributes.write_colors(obj.data, rgb, attributes.corner_polygons(result.arrays))
@@ -215,12 +232,13 @@ class SAMPEFF_OT_select_worst(_Scored, bpy.types.Operator):
 
     def execute(self, context):
         obj = context.active_object
-        with _object_mode(obj, end_in_edit=True):
+        with _object_mode(obj) as mode:
             out = self.score(context, obj)
             if out is None:
                 return {"CANCELLED"}
             result, values, written = out
             if not written:
+                self.report({"ERROR"}, _NEEDS_FACES.format(obj.name, "selection"))
                 return {"CANCELLED"}
             doc = result.document["results"][0]
             if self.mode == "COUNT":
@@ -234,6 +252,7 @@ class SAMPEFF_OT_select_worst(_Scored, bpy.types.Operator):
                 mask = values.density < p01
                 what = f"{int(mask.sum())} faces below density_p01 {figures.format_number(p01)}"
             attributes.select_polygons(obj.data, mask)
+            mode.edit()
         context.tool_settings.mesh_select_mode = (False, False, True)
         share = float(values.area[mask].sum() / values.area.sum()) if values.area.sum() else 0.0
         self.report({"INFO"}, f"{obj.name}: selected {what} ({100 * share:.3g}% of the surface)")
