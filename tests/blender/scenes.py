@@ -36,7 +36,8 @@ def image_material(name, size, *, folder=None):
         image.file_format = "PNG"
         image.save()
     material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    if bpy.app.version < (5, 0, 0):  # later ones always use nodes
+        material.use_nodes = True
     tree = material.node_tree
     bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
     node = tree.nodes.new("ShaderNodeTexImage")

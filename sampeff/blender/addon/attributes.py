@@ -82,12 +82,30 @@ def _read(collection, name, count, dtype):
     return out
 
 
+def _boolean(mesh, name, domain, count):
+    """A boolean attribute of the given domain and size, or None (absent, or not that)."""
+    attr = mesh.attributes.get(name)
+    if attr is None or (attr.data_type, attr.domain) != ("BOOLEAN", domain):
+        return None
+    return attr if len(attr.data) == count else None
+
+
 def _corner_indices(mesh, attribute, field, count):
     """A corner attribute through its contiguous data, else through the loops (slower)."""
     attr = mesh.attributes.get(attribute)
-    if attr is not None:
+    if attr is not None and (attr.data_type, attr.domain) == ("INT", "CORNER"):
         return _read(attr.data, "value", count, np.int32)
     return _read(mesh.loops, field, count, np.int32)
+
+
+def _repair_edge_selection(mesh):
+    """Blender 5.0.1 gives meshes made by ``from_pydata`` a ``.select_edge`` layer of the
+    wrong type (two ints an edge): ``edges.foreach_set("select")`` then writes out of bounds
+    and crashes, and the edit mode reads it as selected edges.  That layer holds nothing but
+    the edge selection, which is set next: remove it, and Blender makes a proper one."""
+    attr = mesh.attributes.get(".select_edge")
+    if attr is not None and _boolean(mesh, ".select_edge", "EDGE", len(mesh.edges)) is None:
+        mesh.attributes.remove(attr)
 
 
 def select_polygons(mesh, mask):
@@ -102,11 +120,22 @@ def select_polygons(mesh, mask):
     vert_mask[corner_vert[loop_mask]] = True
     edge_mask = np.zeros(len(mesh.edges), dtype=bool)
     edge_mask[corner_edge[loop_mask]] = True
+    _repair_edge_selection(mesh)
     mesh.polygons.foreach_set("select", mask)
     mesh.edges.foreach_set("select", edge_mask)
     mesh.vertices.foreach_set("select", vert_mask)
     uv_layer = mesh.uv_layers.active
-    for name in ("vertex_selection", "edge_selection"):  # the UV editor's own selection
-        layer = getattr(uv_layer, name, None) if uv_layer is not None else None
-        if layer is not None and len(layer) == n_loops:
-            layer.foreach_set("value", loop_mask)
+    if uv_layer is not None and hasattr(uv_layer, "vertex_selection"):  # Blender 4.x
+        for name in ("vertex_selection", "edge_selection"):  # the UV editor's own selection
+            layer = getattr(uv_layer, name)
+            if len(layer) == n_loops:
+                layer.foreach_set("value", loop_mask)
+        return
+    # Blender 5.x keeps the UV editor's selection in mesh attributes, once Edit mode made
+    # them; where they are missing, only the faces are selected
+    for name, domain, values in ((".uv_select_vert", "CORNER", loop_mask),
+                                 (".uv_select_edge", "CORNER", loop_mask),
+                                 (".uv_select_face", "FACE", mask)):  # fmt: skip
+        attr = _boolean(mesh, name, domain, len(values))
+        if attr is not None:
+            attr.data.foreach_set("value", values)

@@ -96,12 +96,22 @@ def _read(collection, name, count, dtype):
     return out
 
 
-def _attribute(mesh, name, field, count, dtype):
-    """An attribute's values through its contiguous data (fast), or None when absent."""
+#: the data type and domain each attribute read here must have
+_ATTRIBUTE_KINDS = {
+    "position": ("FLOAT_VECTOR", "POINT"), ".corner_vert": ("INT", "CORNER"),
+    "material_index": ("INT", "FACE"),
+}  # fmt: skip
+
+
+def _attribute(mesh, name, field, n, width, dtype, kind=None):
+    """The values of an attribute of ``n`` elements of ``width`` numbers through its
+    contiguous data (fast), or None when it is absent, or not of the expected ``kind``
+    (data type, domain) and size: the callers then read the slower way."""
     attr = mesh.attributes.get(name)
-    if attr is None:
+    kind = kind or _ATTRIBUTE_KINDS[name]
+    if attr is None or (attr.data_type, attr.domain) != kind or len(attr.data) != n:
         return None
-    return _read(attr.data, field, count, dtype)
+    return _read(attr.data, field, n * width, dtype)
 
 
 @contextlib.contextmanager
@@ -282,13 +292,14 @@ def mesh_arrays(obj, mesh, *, name=None) -> MeshArrays:
         mesh.calc_loop_triangles()
     n_tri = len(mesh.loop_triangles)
 
-    co = _attribute(mesh, "position", "vector", 3 * n_vertices, np.float32)
+    co = _attribute(mesh, "position", "vector", n_vertices, 3, np.float32)
     if co is None:
         co = _read(mesh.vertices, "co", 3 * n_vertices, np.float32)
-    corner_vert = _attribute(mesh, ".corner_vert", "value", n_loops, np.int32)
+    corner_vert = _attribute(mesh, ".corner_vert", "value", n_loops, 1, np.int32)
     if corner_vert is None:
         corner_vert = _read(mesh.loops, "vertex_index", n_loops, np.int32)
-    loop_uv = _attribute(mesh, uv_layer.name, "vector", 2 * n_loops, np.float32)
+    loop_uv = _attribute(mesh, uv_layer.name, "vector", n_loops, 2, np.float32,
+                         ("FLOAT2", "CORNER"))  # fmt: skip
     if loop_uv is None:
         loop_uv = _read(uv_layer.data, "uv", 2 * n_loops, np.float32)
     tri_loops = _read(mesh.loop_triangles, "loops", 3 * n_tri, np.int32)
@@ -296,7 +307,7 @@ def mesh_arrays(obj, mesh, *, name=None) -> MeshArrays:
         tri_polygon = _read(mesh.loop_triangle_polygons, "value", n_tri, np.int32)
     else:
         tri_polygon = _read(mesh.loop_triangles, "polygon_index", n_tri, np.int32)
-    material = _attribute(mesh, "material_index", "value", n_polygons, np.int32)
+    material = _attribute(mesh, "material_index", "value", n_polygons, 1, np.int32)
 
     tri_loops = tri_loops.astype(np.int64).reshape(-1, 3)
     tri_polygon = tri_polygon.astype(np.int64)
