@@ -296,14 +296,21 @@ def test_same_as_sampeff_score_of_the_exported_obj(scene, tmp_path):
 
 def test_the_command_path_gives_the_librarys_figures(scene, tmp_path):
     obj = seamed_mesh(tmp_path)
-    assert bpy.ops.sampeff.score() == {"FINISHED"}
-    library_doc = scores_of(obj)
+
+    def colors():
+        out = np.empty(4 * len(obj.data.loops), np.float32)
+        obj.data.color_attributes["sampeff_heatmap"].data.foreach_get("color", out)
+        return out
+
+    assert bpy.ops.sampeff.heatmap() == {"FINISHED"}  # scores, then colours
+    library_doc, library_colors = scores_of(obj), colors()
     gamma_library = np.empty(3, np.float32)
     obj.data.attributes["sampeff_gamma"].data.foreach_get("value", gamma_library)
     prefs = preferences()
     prefs.use, prefs.command = "COMMAND", command_path()
-    assert bpy.ops.sampeff.score() == {"FINISHED"}
+    assert bpy.ops.sampeff.heatmap() == {"FINISHED"}
     command_doc = scores_of(obj)
+    np.testing.assert_array_equal(colors(), library_colors)
     assert command_doc["blender"]["sampeff"] == "command"
     assert command_doc["blender"]["sampeff_detail"].endswith(
         f"the command {command_path()} on a temporary export"
