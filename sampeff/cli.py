@@ -54,6 +54,7 @@ EXIT_CODES_NO_GATE_HELP = "\n".join(
 #: subcommand name -> (module, attribute), imported on first use
 _LAZY_COMMANDS = {
     "score": ("sampeff.cli", "score_command"),
+    "bake-test": ("sampeff.bake.command", "bake_test_command"),
     "sphere": ("sphere.cli", "sphere_command"),
 }
 

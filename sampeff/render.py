@@ -65,6 +65,7 @@ __all__ = [
     "metric_field",
     "png_bytes",
     "show_figure",
+    "value_field",
     "view_basis",
 ]
 
@@ -290,6 +291,30 @@ def metric_field(report, metric="gamma") -> MetricField:
     colors[fold] = to_rgba(FOLD_COLOR)
     colors[deg] = to_rgba(DEGENERATE_COLOR)
     return MetricField(metric, values, colors, cmap, vmin, vmax, log, label, fold, deg)
+
+
+def value_field(values, area, *, label, cmap="magma", metric="value") -> MetricField:
+    """A :class:`MetricField` of any positive per-face values (a measured error, ...).
+
+    The colour scale is that of the metrics (area-weighted 0.5–99.5 %
+    quantiles, log when they span a decade); faces without a value (NaN)
+    are grey.
+
+    Examples
+    --------
+    >>> f = value_field(np.array([1.0, 2.0, np.nan]), np.ones(3), label="error")
+    >>> f.values.tolist()[:2], f.colors[2].tolist()
+    ([1.0, 2.0], [0.75, 0.75, 0.75, 1.0])
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n = len(values)
+    vmin, vmax, log = _scale(values, np.asarray(area, dtype=np.float64))
+    none = np.zeros(n, dtype=bool)
+    field = MetricField(metric, values, np.empty((n, 4)), cmap, vmin, vmax, log, label, none,
+                        none)  # fmt: skip
+    colors = matplotlib.colormaps[cmap](field.normalize(values))
+    colors[~np.isfinite(values)] = (0.75, 0.75, 0.75, 1.0)
+    return field._replace(colors=colors)
 
 
 def domain_uv(mesh, report, domain):
