@@ -282,8 +282,8 @@ def bake_texture(mesh, signal, texture_sizes=None):
     ...                          [[0, 1, 2], [0, 2, 3]], [[0, 0], [1, 0], [1, 1], [0, 1]])
     >>> s = Signal.from_waves([[1.0, 0, 0]], [0.0], [1.0])
     >>> values, owner, _ = bake_texture(sq, s, [(4, 1)])[0]
-    >>> values.round(4).tolist(), owner.tolist()
-    [[[0.7071, -0.7071, -0.7071, 0.7071]], [[0, 0, 0, 0]]]
+    >>> values.astype(float).round(4).tolist(), owner.tolist()
+    ([[0.7071, -0.7071, -0.7071, 0.7071]], [[1, 1, 0, 0]])
     """
     from ..api import score_mesh
 

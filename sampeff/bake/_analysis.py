@@ -61,7 +61,7 @@ def error_summary(sum_sq, abs_error):
     --------
     >>> e = np.abs(np.linspace(-1, 1, 2001))
     >>> [round(x, 4) for x in error_summary(float((e ** 2).sum()), e)]
-    [0.5778, 0.999, 1.0]
+    [0.5776, 0.999, 1.0]
     """
     n = len(abs_error)
     if n == 0:
@@ -100,8 +100,8 @@ def face_predictors(metrics, frequency):
     >>> from sampeff.stretch import face_metrics
     >>> m = face_metrics([[0.0, 0, 0], [4, 0, 0], [0, 1, 0]], [[0, 1, 2]],
     ...                  [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]])
-    >>> {k: v.tolist() for k, v in face_predictors(m, 0.1).items()}
-    {'gamma': [0.4], 'lambda1': [0.4], 'rms_singular': [0.2915475947422651]}
+    >>> {k: v.round(6).tolist() for k, v in face_predictors(m, 0.1).items()}
+    {'gamma': [0.4], 'lambda1': [0.4], 'rms_singular': [0.291548]}
     """
     lam1, lam2 = metrics.lambda1, metrics.lambda2
     return {
@@ -234,7 +234,7 @@ def required_factor(factors, errors, target):
 
     Examples
     --------
-    >>> required_factor([1, 4, 16], [0.4, 0.1, 0.025], 0.05)
+    >>> round(required_factor([1, 4, 16], [0.4, 0.1, 0.025], 0.05), 9)
     8.0
     """
     k = np.asarray(factors, dtype=np.float64)

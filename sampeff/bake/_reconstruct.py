@@ -63,8 +63,8 @@ def sample_points(area, face_mask, n, rng):
     --------
     >>> p = sample_points(np.array([1.0, 0.0, 3.0]), np.ones(3, bool), 4000,
     ...                   np.random.default_rng(0))
-    >>> sorted(set(p.face.tolist())), round(float((p.face == 2).mean()), 1)
-    ([0, 2], 0.8)
+    >>> sorted(set(p.face.tolist())), round(float((p.face == 2).mean()), 2)
+    ([0, 2], 0.75)
     """
     weight = np.where(face_mask, np.asarray(area, dtype=np.float64), 0.0)
     cum = np.cumsum(weight)
