@@ -50,13 +50,24 @@ def one_wave(f, phase=0.3):
     return Signal.from_waves([[float(f), 0.0, 0.0]], [phase], [math.sqrt(2.0)])
 
 
-def interpolation_moments(omega, n=200001):
-    """Mean and variance of the squared error of linear interpolation of √2·cos(ω p + ψ)
-    between samples one unit apart, over the position u in the interval (uniform) and
-    equidistributed phases: e = Re(√2 e^{iψ} H(u)), H(u) = e^{iωu} - (1 - u) - u e^{iω};
-    E[e²] = ∫|H|², E[e⁴] = (3/2)∫|H|⁴ (mean cos² = ½, mean cos⁴ = 3/8)."""
+def interpolation_moments(omega_s, omega_t, filt="bilinear", n=600):
+    """Mean and variance of the squared error of a separable filter reconstructing the wave
+    √2·cos(ω·p + ψ) from its samples on the integer lattice, over the position (u, v) in
+    the cell (uniform) and equidistributed phases ψ.  The filter's reconstruction is
+    e^{iω·n}·A(u, ω_s)·A(v, ω_t), A(u, ω) = Σ_k w_k(u)·e^{iω·o_k} over its taps o_k, so the
+    error is e = Re(√2 e^{iψ} H) with H = e^{i(ω_s u + ω_t v)} - A(u, ω_s)·A(v, ω_t):
+    E[e²] = E|H|², E[e⁴] = (3/2)·E|H|⁴ (mean cos² = ½, mean cos⁴ = 3/8)."""
     u = (np.arange(n) + 0.5) / n
-    h2 = np.abs(np.exp(1j * omega * u) - (1 - u) - u * np.exp(1j * omega)) ** 2
+    w = _reconstruct.filter_weights(filt, u)  # (n, taps)
+    taps = w.shape[1]
+    offsets = np.arange(-(taps // 2 - 1), taps // 2 + 1)
+
+    def response(om):
+        return w @ np.exp(1j * om * offsets)
+
+    h = (np.exp(1j * omega_s * u)[:, None] * np.exp(1j * omega_t * u)[None, :]
+         - response(omega_s)[:, None] * response(omega_t)[None, :])  # fmt: skip
+    h2 = np.abs(h) ** 2
     mean = h2.mean()
     return mean, 1.5 * (h2 * h2).mean() - mean * mean
 
@@ -147,17 +158,25 @@ def test_square_chart_bilinear_reconstruction_has_the_predicted_frequency(f):
     assert int(np.argmax(spectrum[1:])) + 1 == min(f, 64 - f)
 
 
-@pytest.mark.parametrize("f", [20, 40])
-def test_square_chart_error_matches_the_closed_form_of_linear_interpolation(f):
-    """The RMS error of bilinear reconstruction over random points equals the closed form
-    ∫|H(u)|² of linear interpolation of the wave (ideal seams continue the wave past the
-    chart's edges), within 5 standard errors of the sample mean of e²."""
+@pytest.mark.parametrize(
+    "wave, filt",
+    [((20, 0), "bilinear"), ((40, 0), "bilinear"), ((20, 12), "bilinear"),
+     ((20, 12), "bicubic"), ((20, 12), "lanczos"), ((9, 26), "lanczos")],
+)  # fmt: skip
+def test_square_chart_error_matches_the_closed_form_of_the_filter(wave, filt):
+    """The RMS error over random points of an isometric chart equals the closed form of the
+    filter reconstructing the sampled wave (ideal seams continue it past the chart's edges;
+    whole cycles across the chart make the phases at the texels equidistributed), within 5
+    standard errors of the sample mean of e².  (40, 0) is beyond the limit of ½ texel⁻¹: the
+    error is the signal's size."""
     n = 40_000
-    r = bake_test(square(), signal=one_wave(f), texels=4096, points=n, seams="ideal", seed=2)
-    mean, var = interpolation_moments(2 * np.pi * f / 64)
+    sig = Signal.from_waves([[*map(float, wave), 0.0]], [0.7], [math.sqrt(2.0)])
+    r = bake_test(square(), signal=sig, texels=4096, points=n, seams="ideal", filter=filt,
+                  seed=2)  # fmt: skip
+    omega = 2 * np.pi * np.array(wave) / 64
+    mean, var = interpolation_moments(*omega, filt)
     assert r.entries[0].rms_error ** 2 == pytest.approx(mean, abs=5 * math.sqrt(var / n))
-    # below the limit the error is a fifth of the signal, beyond it the signal's size
-    assert (r.entries[0].rms_error > 0.9) == (f > 32)
+    assert (r.entries[0].rms_error > 0.9) == (wave[0] > 32)
 
 
 def test_bake_of_a_constant_is_exact():

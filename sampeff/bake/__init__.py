@@ -259,6 +259,16 @@ def _domains(mesh, report):
     return out
 
 
+def _n_faces_over_a_repeat(mesh, domains):
+    """Faces of wrapping domains whose UVs span a whole texture repeat (or more)."""
+    n = 0
+    for d in domains:
+        if d.wrap and len(d.faces):
+            corners = mesh.uv[mesh.uv_faces[d.faces]]
+            n += int((np.ptp(corners, axis=1) >= 1.0).any(axis=1).sum())
+    return n
+
+
 def bake_texture(mesh, signal, texture_sizes=None):
     """Bake ``signal`` into every texture domain of ``mesh``.
 
@@ -433,6 +443,10 @@ def bake_test(
     n_left = int((~usable & (area > 0)).sum())
     if n_left:
         notes.append(f"{n_left} faces of zero UV area left out of the sample points")
+    n_wide = _n_faces_over_a_repeat(mesh, base_domains)
+    if n_wide:
+        notes.append(f"{n_wide} faces span a whole repeat of their texture: the repeats share "
+                     "its texels, and each such face is baked over one repeat")  # fmt: skip
     streams = np.random.SeedSequence(seed).spawn(2 * realizations)
     per = [points // realizations + (r < points % realizations) for r in range(realizations)]
     signals, samples, exact = [], [], []

@@ -51,6 +51,9 @@ def _errors_panel(ax, result):
             ax.axvline(n, color=_PRED_COLOR[name], linewidth=1.0, alpha=0.8)
             ax.annotate(name, (n, 1.0), xycoords=("data", "axes fraction"), rotation=90,
                         fontsize=6, va="top", ha="right", color=_PRED_COLOR[name])  # fmt: skip
+    marks = [n for n in result.entries[0].predicted_texels.values() if math.isfinite(n) and n > 0]
+    xs = [e.texels for e in result.entries] + marks
+    ax.set_xlim(min(xs) / 1.5, max(xs) * 1.5)
     for level in (0.05, 0.01):
         ax.axhline(level, color="#bbbbbb", linewidth=0.8, linestyle="-.")
     ax.set_xscale("log")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 
@@ -19,7 +20,7 @@ from ..cli import (
     _parse_size,
     _print_json,
     _show_progress,
-    _stage_progress,
+    _stderr_console,
     _stdout_console,
 )
 
@@ -44,6 +45,26 @@ def _parse_sizes(ctx, param, value):
     if value is None:
         return None
     return [_parse_size(ctx, param, item.strip()) for item in value.split(",")]
+
+
+@contextlib.contextmanager
+def _progress(show, description):
+    """A transient progress bar on stderr, refreshed by its ``progress(done, total)``."""
+    if not show:
+        yield None
+        return
+    from rich.markup import escape
+    from rich.progress import Progress
+
+    with Progress(console=_stderr_console(), transient=True, auto_refresh=False) as bar:
+        task = bar.add_task(escape(description), total=None)
+        bar.refresh()
+
+        def step(done, total):
+            bar.update(task, completed=done, total=total)
+            bar.refresh()
+
+        yield step
 
 
 def _format(x, digits=4):
@@ -172,7 +193,7 @@ def bake_test_command(
         from . import bake_test
 
         uv_mesh = api.load(mesh, uv_set=uv_set)
-        with _stage_progress(show, f"bake test of {os.path.basename(mesh)}", 1) as tick:
+        with _progress(show, f"bake test of {os.path.basename(mesh)}") as tick:
             result = bake_test(
                 uv_mesh, frequency=frequency, texels=texels, sizes=sizes, signal=signal,
                 seams=seam_modes, filter=filter_, points=points, realizations=realizations,
