@@ -277,6 +277,17 @@ def test_wrapping_layout_bakes_as_the_same_chart_inside():
         np.testing.assert_allclose(r.face_error[0], results[0].face_error[0], atol=1e-12)
 
 
+def test_faces_over_a_whole_repeat_are_not_baked():
+    """A texture repeating under a face cannot hold it: such faces are left out of the bake
+    (and said so), and their points are still measured."""
+    mesh = square((0.0, 0.0), 1.5)  # every face spans more than one repeat in v
+    _, owner, dom = bake_texture(mesh, one_wave(1))[0]
+    assert dom.wrap and (owner < 0).all()
+    r = bake_test(mesh, texels=4096, points=1000, seams="dilate")
+    assert any("4 faces span a whole repeat" in note for note in r.notes)
+    assert r.entries[0].rms_error > 0.5  # the texture holds nothing: the error is the signal
+
+
 def test_ideal_seams_make_a_cut_chart_read_as_one_chart():
     """The square as one chart and cut into two with a 10-texel gap: with ideal seams every
     footprint texel across the cut is replaced by the continuation, so the errors agree up

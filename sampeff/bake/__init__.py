@@ -445,8 +445,9 @@ def bake_test(
         notes.append(f"{n_left} faces of zero UV area left out of the sample points")
     n_wide = _n_faces_over_a_repeat(mesh, base_domains)
     if n_wide:
-        notes.append(f"{n_wide} faces span a whole repeat of their texture: the repeats share "
-                     "its texels, and each such face is baked over one repeat")  # fmt: skip
+        notes.append(f"{n_wide} faces span a whole repeat of their texture: not baked (one "
+                     "texel would hold several of their points); their points read what the "
+                     "other faces baked")  # fmt: skip
     streams = np.random.SeedSequence(seed).spawn(2 * realizations)
     per = [points // realizations + (r < points % realizations) for r in range(realizations)]
     signals, samples, exact = [], [], []

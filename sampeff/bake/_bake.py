@@ -16,10 +16,13 @@ rotation per wave (``e^{2πi k·S_s}`` per texel) instead of a cosine per wave
 per texel; the error this accumulates is about 1e-13, far below float32.
 
 Wrapping domains (UVs outside the unit square on a repeating texture) store
-texel ``(s, t)`` at ``(s mod W, t mod H)``; a face is baked over one repeat
-of the texture at most (the window of W columns and H rows starting at its
-lowest texel centre), since a texture cannot hold two surface points in one
-texel.  Other domains keep only the texels inside the texture.
+texel ``(s, t)`` at ``(s mod W, t mod H)``, each face within the window of W
+columns and H rows that starts at its lowest texel centre.  A face whose UVs
+span a whole repeat of the texture (or more) is not baked: the texture
+repeats under it, so one texel would have to hold several of its points,
+and baking it would cost a texture's worth of texels per face.  Its points
+are still measured (they read what the other faces baked).  Other domains
+keep only the texels inside the texture.
 """
 
 from __future__ import annotations
@@ -33,7 +36,8 @@ from .._numba import njit
 from ..jacobian import face_jacobians
 from ..stretch import singular_values
 
-__all__ = ["Domain", "FaceFrames", "bake_domain", "bake_reference", "face_frames"]
+__all__ = ["Domain", "FaceFrames", "bake_domain", "bake_reference", "bakeable_faces",
+           "face_frames"]
 
 
 class Domain(NamedTuple):
@@ -115,13 +119,23 @@ def bake_domain(frames, domain, signal):
     """
     values = np.zeros((domain.height, domain.width), dtype=np.float32)
     owner = np.full((domain.height, domain.width), -1, dtype=np.int32)
-    faces = domain.faces[frames.usable_mask[domain.faces]]
+    faces = bakeable_faces(frames, domain)
     _bake_faces(
         frames.texel_corners, frames.corners, frames.jacobian, frames.window,
         np.ascontiguousarray(faces, dtype=np.int64), bool(domain.wrap),
         signal.wave_vectors, signal.phases, signal.amplitudes, values, owner,
     )  # fmt: skip
     return values, owner
+
+
+def bakeable_faces(frames, domain):
+    """The domain's faces a bake writes: both triangles with an area, and (wrapping
+    domains) UVs spanning less than a whole repeat of the texture."""
+    faces = domain.faces[frames.usable_mask[domain.faces]]
+    if domain.wrap and len(faces):
+        extent = np.ptp(frames.texel_corners[faces], axis=1)  # (n, 2) texels
+        faces = faces[(extent[:, 0] < domain.width) & (extent[:, 1] < domain.height)]
+    return np.ascontiguousarray(faces, dtype=np.int64)
 
 
 #: a row's first candidate is reached by stepping from the face's reference column when it
@@ -163,7 +177,7 @@ def _bake_faces(q_all, p_all, jac_all, window, faces, wrap, kvec, phase, amp, va
         t_hi = np.int64(math.floor(ymax - 0.5))
         s_first = np.int64(math.ceil(xmin - 0.5)) - 1
         s_last = np.int64(math.floor(xmax - 0.5)) + 1
-        if wrap:
+        if wrap:  # the face spans less than a repeat: its window holds it whole
             t_lo = window[f, 1]
             t_hi = min(t_hi, t_lo + height - 1)
             s_first = window[f, 0]
@@ -279,7 +293,7 @@ def bake_reference(frames, domain, signal):
     h, w = domain.height, domain.width
     values = np.zeros((h, w), dtype=np.float32)
     owner = np.full((h, w), -1, dtype=np.int32)
-    faces = domain.faces[frames.usable_mask[domain.faces]]
+    faces = bakeable_faces(frames, domain)
     for f in faces:  # lowest index first: a texel keeps its first face
         q = frames.texel_corners[f]
         d = (q[1, 0] - q[0, 0]) * (q[2, 1] - q[0, 1]) - (q[1, 1] - q[0, 1]) * (q[2, 0] - q[0, 0])
