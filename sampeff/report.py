@@ -254,6 +254,7 @@ TABLE_ROWS = (
     ("M_inf", "M_inf (L-inf requirement, exact Gamma)"),
     ("M_2", "M_2 (L2 requirement)"),
     ("M_p99", "M_p99 (99% of the surface)"),
+    ("M_bilinear", "M_bilinear (bilinear filtering, 99%)"),
     ("M_inf_bound", "M_inf_bound (lambda1)"),
     ("efficiency_inf", "efficiency_inf"),
     ("efficiency_2", "efficiency_2"),

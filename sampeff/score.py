@@ -8,6 +8,9 @@ lattice of sample area ``|det L|`` (1 on the texel grid), faces of 3D area
   the ``_bound`` variants use the λ1 bound in place of Γ;
 - ``efficiency = A / M`` (1 = isometric and fully packed square texels);
 - ``M_p99 = D/|det L| · Γ²`` at the 99th percentile of surface area;
+- ``M_bilinear = D/|det L| · σ²`` at the 99th percentile of surface area, with
+  ``σ² = (λ1² + λ2²)/2`` the mean squared singular value: the requirement of
+  bilinear filtering, whose error follows σ (and λ1), not Γ;
 - densities are ``1/Γ`` (samples per world unit).
 
 Scene figures add the requirements of the texture domains (each texture
@@ -43,6 +46,7 @@ SCORE_NAMES = (
     "M_inf_bound",
     "M_2_bound",
     "M_p99",
+    "M_bilinear",
     "efficiency_inf",
     "efficiency_2",
     "min_isotropy",
@@ -79,6 +83,8 @@ class Scores:
     M_2_top_share: float
     #: faces scored (zero-UV-area faces are left out unless strict)
     n_scored: int
+    #: D · (λ1² + λ2²)/2 at the 99th area percentile: the texels bilinear filtering needs
+    M_bilinear: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -248,6 +254,8 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         m_2_bound = samples * float((w * b2).sum())
         g99 = area_weighted_quantile(gamma, area, 0.99)
         m_p99 = samples * g99 * g99
+        m_bilinear = samples * area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area,
+                                                      0.99)  # fmt: skip
         positive = (area > 0) & (gamma > 0)
         density_mean = (
             float((area[positive] / gamma[positive]).sum() / total_area)
@@ -277,6 +285,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
         n_scored=n,
+        M_bilinear=m_bilinear,
     ))
 
 
@@ -286,7 +295,8 @@ def _surfaceless(total_area, scores):
     if total_area > 0:
         return scores
     nan = math.nan
-    return replace(scores, M_p99=0.0, density_min=nan, density_p01=nan, density_mean=nan)
+    return replace(scores, M_p99=0.0, M_bilinear=0.0, density_min=nan, density_p01=nan,
+                   density_mean=nan)  # fmt: skip
 
 
 def scene_scores(domains, metrics, face_mask, domain_texels, *, strict=False):
@@ -321,7 +331,8 @@ def _scene_from(domains, whole, domain_texels):
         vals = [getattr(d, name) for d in domains if d.n_scored]
         return float(np.sum(vals)) if vals else math.nan
 
-    m = {name: total(name) for name in ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99")}
+    names = ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99", "M_bilinear")
+    m = {name: total(name) for name in names}
     used = np.array([d.utilization for d in domains], dtype=np.float64)
     util = float((used * texels).sum() / texels.sum()) if texels.sum() > 0 else math.nan
     area = whole.surface_area
@@ -343,6 +354,7 @@ def _scene_from(domains, whole, domain_texels):
         surface_area=area,
         M_2_top_share=whole.M_2_top_share,
         n_scored=whole.n_scored,
+        M_bilinear=m["M_bilinear"],
     )
 
 
@@ -453,6 +465,9 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
             cand = top_candidates(finite_g, area, 0.001, mask)
             top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
         m_p99 = samples * g99 * g99
+        lam1, lam2 = metrics.lambda1, np.nan_to_num(metrics.lambda2, nan=0.0)
+        m_bilinear = samples * weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99,
+                                               mask)  # fmt: skip
         density_mean = s_dens / total_area if total_area > 0 else math.nan
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
@@ -475,6 +490,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         surface_area=total_area,
         M_2_top_share=top,
         n_scored=n,
+        M_bilinear=m_bilinear,
     ))
 
 

@@ -44,6 +44,25 @@ def test_pure_stretch_requirement():
     assert s.efficiency_inf == pytest.approx(1 / 3)
 
 
+@pytest.mark.parametrize("degrees", [0.0, 22.5, 45.0])
+def test_bilinear_requirement_is_the_mean_squared_singular_value(degrees, monkeypatch):
+    """A flat chart stretched 4:1 in UV and rotated against the texel grid: λ1 = 4, λ2 = 1
+    (in 1/W world units per texel) at any angle, so M_bilinear = W·H·(16 + 1)/2 / W² while
+    Γ, and M_inf with it, change with the angle (Γ = λ1 = 4 only at 0°)."""
+    import importlib
+
+    score_module = importlib.import_module("sampeff.score")
+    t = math.radians(degrees)
+    rot = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+    mesh = grid_mesh(4, 4, uv_fn=lambda u, v: 0.5 + np.c_[(u - 0.5) / 4, v - 0.5] @ rot.T)
+    for limit in (1 << 40, 0):  # the numpy aggregation, then the compiled one
+        monkeypatch.setattr(score_module, "COMPILED_MIN_FACES", limit)
+        s = sampeff.score(mesh, texture_size=(64, 64)).scores
+        assert s.M_bilinear == pytest.approx(8.5, rel=1e-12)
+        assert (s.M_inf == pytest.approx(16.0, rel=1e-12)) == (degrees == 0.0)
+        assert s.M_inf <= 16.0 * (1 + 1e-12)
+
+
 def test_hexagonal_lattice_reaches_two_over_root_three():
     s = sampeff.score(grid_mesh(2, 2), texture_size=(32, 32), lattice="hex").scores
     assert s.efficiency_inf == pytest.approx(2 / math.sqrt(3), rel=1e-12)
