@@ -37,6 +37,7 @@ SPHERES = ["cube", "latlong", "dual-equidistant", "ldea", "polar-capped-stretch-
            "polar-capped-hexagonal"]  # fmt: skip
 #: scores the rank correlations are taken with: (score, error statistic)
 RANK_PAIRS = [("M_inf", "p999"), ("M_inf_bound", "p999"), ("M_p99", "p999"),
+              ("M_bilinear", "p999"), ("M_bilinear", "rms"),
               ("M_2", "rms"), ("M_2_bound", "rms"), ("sander_L2", "rms"),
               ("sander_Linf", "p999"), ("density_mean", "rms"),
               ("density_mean", "p999")]  # fmt: skip
@@ -77,7 +78,8 @@ def requirements(result):
     from sampeff.score import area_weighted_quantile
 
     rep = result.report
-    out = {k: result.scores[k] for k in ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99")}
+    out = {k: result.scores[k]
+           for k in ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99", "M_bilinear")}
     if len(rep.textures) != 1:
         return out
     w, h = rep.textures[0].domain_size
@@ -162,16 +164,17 @@ def part_rank(args, out):
             rows.append({
                 **{f"req {k}": v for k, v in req.items() if ":" in k},
                 "layout": label, "frequency": f, "texels": e["ideal"].texels,
-                **{k: r.scores[k] for k in ("M_inf", "M_inf_bound", "M_p99", "M_2", "M_2_bound",
-                                            "sander_L2", "sander_Linf", "density_mean",
-                                            "utilization")},
+                **{k: r.scores[k] for k in ("M_inf", "M_inf_bound", "M_p99", "M_bilinear", "M_2",
+                                            "M_2_bound", "sander_L2", "sander_Linf",
+                                            "density_mean", "utilization")},
                 "k_inf": e["ideal"].k,
                 **{f"{s}_{stat}": getattr(e[s], f"{stat}_error") for s in e
                    for stat in ("rms", "p999", "max")},
             })  # fmt: skip
         out.setdefault("rank", {})[group] = rows
         print(f"\n### {group}: {rows[0]['texels']} texels, f = {fmt(f, 4)}\n")
-        cols = ["layout", "M_inf", "M_inf_bound", "M_p99", "M_2", "M_2_bound", "sander_L2",
+        cols = ["layout", "M_inf", "M_inf_bound", "M_p99", "M_bilinear", "M_2", "M_2_bound",
+                "sander_L2",
                 "sander_Linf", "density_mean", "k_inf", "ideal_rms", "ideal_p999",
                 "ideal_max", "dilate_rms", "dilate_p999", "dilate_max"]  # fmt: skip
         print(table(cols, [[row[c] for c in cols] for row in rows]))

@@ -30,7 +30,8 @@ def test_json_has_one_entry_per_size_and_seam_mode(capsys):
     ]  # 1536x256 scaled to 157x26 and 314x52  # fmt: skip
     for e in entries:
         assert {"size", "rms_error", "p999_error", "max_error", "k", "face_correlations"} <= set(e)
-        assert set(e["predicted_texels"]) == {"M_inf", "M_inf_bound", "M_2", "M_2_bound"}
+        assert set(e["predicted_texels"]) == {"M_inf", "M_inf_bound", "M_2", "M_2_bound",
+                                              "M_bilinear"}  # fmt: skip
         assert 0 < e["rms_error"] <= e["p999_error"] <= e["max_error"]
     assert entries[0]["k"] == pytest.approx(1.0)
     assert entries[0]["size"] == [[157, 26]]

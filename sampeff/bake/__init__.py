@@ -538,8 +538,9 @@ def bake_test(
                 n_faces_correlated=int(enough.sum()),
             ))  # fmt: skip
     timings["total"] = time.perf_counter() - t_start
-    wanted = ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99", "sander_L2", "sander_Linf",
-              "density_mean", "density_min", "efficiency_inf", "efficiency_2", "utilization")
+    wanted = ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99", "M_bilinear", "sander_L2",
+              "sander_Linf", "density_mean", "density_min", "efficiency_inf", "efficiency_2",
+              "utilization")  # fmt: skip
     return BakeTest(
         source=mesh.source, n_faces=mesh.n_faces,
         signal=signal.kind if isinstance(signal, Signal) else signal,

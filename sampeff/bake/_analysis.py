@@ -42,7 +42,9 @@ FACE_PREDICTORS = {
     "rms_singular": "f·√((λ1²+λ2²)/2), the RMS singular value (per-face Sander L2)",
 }
 #: scores whose texel counts are predicted
-PREDICTION_SCORES = ("M_inf", "M_inf_bound", "M_2", "M_2_bound")
+PREDICTION_SCORES = ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_bilinear")
+#: of which these are worst cases (every domain must hold the band limit)
+_WORST_CASE = ("M_inf", "M_inf_bound", "M_bilinear")
 #: fewest sample points on a face for its error to enter the correlations
 MIN_FACE_POINTS = 10
 
@@ -186,18 +188,28 @@ def predicted_texels(domain_scores, domain_texels, frequency):
     Notes
     -----
     With every domain scaled together, domain ``d`` holds the share
-    ``s_d = W_d·H_d / N`` of the ``N`` texels.  The worst case holds
-    everywhere when each domain does: ``N = (2f)²·max_d M_inf,d / s_d``.
-    The area-weighted average (``w_d`` the domains' shares of the surface
-    area) holds when ``N = (2f)²·Σ_d w_d·M_2,d / s_d``.  With one domain
-    these are ``(2f)²·M_inf`` and ``(2f)²·M_2``.
+    ``s_d = W_d·H_d / N`` of the ``N`` texels.  A worst case (``M_inf``,
+    ``M_inf_bound``, ``M_bilinear``) holds everywhere when each domain does:
+    ``N = (2f)²·max_d M_d / s_d``.  An area-weighted average (``M_2``,
+    ``M_2_bound``; ``w_d`` the domains' shares of the surface area) holds
+    when ``N = (2f)²·Σ_d w_d·M_d / s_d``.  With one domain both are
+    ``(2f)²·M``.  ``M_bilinear`` is the alias-free count of bilinear
+    filtering; its error needs a factor k more (see the README).
 
     Examples
     --------
     >>> from types import SimpleNamespace as S
-    >>> s = S(M_inf=20.0, M_inf_bound=30.0, M_2=10.0, M_2_bound=15.0, surface_area=1.0)
-    >>> predicted_texels([s], [256 * 256], 5.0)
-    {'M_inf': 2000.0, 'M_inf_bound': 3000.0, 'M_2': 1000.0, 'M_2_bound': 1500.0}
+    >>> s = S(M_inf=20.0, M_inf_bound=30.0, M_2=10.0, M_2_bound=15.0, M_bilinear=25.0,
+    ...       surface_area=1.0)
+    >>> predicted_texels([s], [256 * 256], 5.0)["M_bilinear"]
+    2500.0
+
+    Two domains of equal surface, holding a quarter and three quarters of the texels:
+    the worst case is the first's, 20 / ¼; the average weighs both, (10/¼ + 10/¾) / 2.
+
+    >>> two = predicted_texels([s, s], [1, 3], 5.0)
+    >>> two["M_inf"], round(two["M_2"], 6)
+    (8000.0, 2666.666667)
     """
     texels = np.asarray(domain_texels, dtype=np.float64)
     share = texels / texels.sum()
@@ -207,7 +219,7 @@ def predicted_texels(domain_scores, domain_texels, frequency):
     out = {}
     for name in PREDICTION_SCORES:
         m = np.array([getattr(s, name) for s in domain_scores], dtype=np.float64)
-        if name.startswith("M_inf"):
+        if name in _WORST_CASE:
             value = float(np.max(m / share))
         else:
             value = float(np.sum(weight * m / share))

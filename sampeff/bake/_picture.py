@@ -23,7 +23,7 @@ _STAT_STYLE = {"rms_error": "-", "p999_error": "--", "max_error": ":"}
 _SEAM_COLOR = {"ideal": "#1f5fa8", "dilate": "#c0392b"}
 #: colour of each predicted size and per-face predictor
 _PRED_COLOR = {"M_inf": "#222222", "M_inf_bound": "#7f7f7f", "M_2": "#2a9d5b",
-               "M_2_bound": "#9ccc65"}  # fmt: skip
+               "M_2_bound": "#9ccc65", "M_bilinear": "#b8860b"}  # fmt: skip
 _FACE_COLOR = {"gamma": "#e07b00", "lambda1": "#6a3d9a", "rms_singular": "#1f9e89"}
 
 

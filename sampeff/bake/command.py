@@ -86,7 +86,8 @@ def _print_result(result, quiet):
     s = result.scores
     console.print(
         f"scores: M_inf {_format(s['M_inf'])}  M_inf_bound {_format(s['M_inf_bound'])}  "
-        f"M_2 {_format(s['M_2'])}  M_2_bound {_format(s['M_2_bound'])}"
+        f"M_2 {_format(s['M_2'])}  M_2_bound {_format(s['M_2_bound'])}  "
+        f"M_bilinear {_format(s['M_bilinear'])}"
     )
     table = Table(show_edge=False, pad_edge=False)
     for col in ("texels", "size", "seams", "k", "rms", "p99.9", "max", "replaced",
