@@ -474,3 +474,28 @@ def test_rank_correlation_and_required_factor():
 def test_bad_options_are_refused(options, message):
     with pytest.raises(InvalidOptionError, match=message):
         bake_test(square(), **{"points": 100, **options})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", [4, 16, 64, 256])
+def test_many_waves_on_a_flat_chart_add_up_to_the_closed_form_at_every_size(k):
+    """32 waves of random whole-cycle frequencies |k| <= f in the plane of an isometric chart,
+    at N = k·(2f)²·M_inf texels (f·Γ = 1/(2√k)): the mean squared bilinear error is the sum
+    over the waves of a²/2·E|H|² (distinct whole cycles, no two opposite, make the cross
+    terms vanish over the texels), within 5 standard errors: the sum of independent-phase
+    terms has kurtosis below 3, so Var(e²) <= 2·E[e²]²."""
+    w, n = 256, 200_000
+    f = 0.5 * w / math.sqrt(k)  # M_inf = 1 (isometric unit square): N = w² = k·(2f)²
+    rng = np.random.default_rng(k)
+    a, b = (x.ravel() for x in np.meshgrid(np.arange(-w, w + 1), np.arange(-w, w + 1)))
+    half = ((a > 0) | ((a == 0) & (b > 0))) & (a * a + b * b <= f * f)  # one of each ±k
+    pick = rng.choice(np.flatnonzero(half), 32, replace=False)
+    kv = np.c_[a[pick], b[pick]].astype(np.float64)
+    sig = Signal.from_waves(np.c_[kv, np.zeros(32)], rng.uniform(0, 2 * np.pi, 32),
+                            np.full(32, math.sqrt(2 / 32)))  # fmt: skip
+    r = bake_test(square(texture=(w, w)), signal=sig, texels=w * w, points=n, seams="ideal",
+                  seed=k)  # fmt: skip
+    assert r.entries[0].k == pytest.approx(k * (f / sig.frequency) ** 2, rel=1e-12)
+    expected = sum(a * a / 2 * interpolation_moments(*(2 * np.pi * q / w), n=300)[0]
+                   for a, q in zip(sig.amplitudes, kv))  # fmt: skip
+    assert r.entries[0].rms_error ** 2 == pytest.approx(expected, rel=5 * math.sqrt(2 / n))
