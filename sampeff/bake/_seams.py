@@ -21,7 +21,10 @@ treatments, always reported apart (:data:`SEAM_MODES`):
   neighbouring face of the same chart continues ``f`` to within the
   change of its Jacobian and its bend over a few texels; another chart's
   texel lies elsewhere on the surface.  The replacement is rounded to
-  float32, as a stored texel is.
+  float32, as a stored texel is.  On a face far thinner than a texel the
+  continuation reaches far along its plane: the ideal treatment then shows
+  that face's undersampling, which a dilated bake hides behind its
+  neighbours' texels.
 """
 
 from __future__ import annotations
