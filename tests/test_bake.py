@@ -429,6 +429,29 @@ def test_multiple_textures_are_baked_apart():
     assert r.entries[0].size == [(45, 45), (23, 11)] and r.domains == ["a", "b"]
 
 
+def test_udim_tiles_are_baked_apart_in_their_own_tile():
+    """Two charts on UDIM tiles 1001 and 1002 of one texture: two domains, each baked in its
+    own tile's coordinates, like the chart alone on a plain texture."""
+    rot = random_rotation(np.random.default_rng(12))
+    a = square((0.25, 0.25), 0.5, rotation=rot)
+    b = square((1.25, 0.25), 0.5, rotation=rot)
+    tex = Texture("t", image="t.<UDIM>.png", size=(64, 64))
+    mesh = make_uvmesh(
+        np.r_[a.vertices, b.vertices + [3.0, 0, 0]], np.r_[a.faces, b.faces + 6],
+        np.r_[a.uv, b.uv], np.r_[a.uv_faces, b.uv_faces + 6], textures=[tex],
+    )  # fmt: skip
+    sig = make_signal("waves", 9.0, np.random.default_rng(1))
+    baked = bake_texture(mesh, sig)
+    assert [d.offset.tolist() for _, _, d in baked] == [[0.0, 0.0], [1.0, 0.0]]
+    alone = bake_texture(square((0.25, 0.25), 0.5, rotation=rot), sig)[0]
+    np.testing.assert_array_equal(baked[0][0], alone[0])
+    shifted = Signal.from_waves(sig.wave_vectors, sig.phases
+                                + 2 * np.pi * sig.wave_vectors @ [3.0, 0, 0], sig.amplitudes)
+    np.testing.assert_allclose(baked[1][0], bake_texture(a, shifted)[0][0], atol=1e-5)
+    r = bake_test(mesh, texels=[2 * 4096], points=4000, seams="ideal")
+    assert r.domain == "udim" and len(r.entries[0].size) == 2
+
+
 def test_per_face_error_follows_lambda1_not_gamma_on_a_sheared_layout():
     """LDEA: Γ and λ1 differ (M_inf_bound/M_inf = 2.07); bilinear error ranks with λ1 and the
     RMS singular value, not with Γ (DESIGN §8)."""
