@@ -63,7 +63,9 @@ _LAZY_COMMANDS = {
     "batch": ("sampeff.batch.command", "batch_command"),
     "db": ("sampeff.batch.command", "db_group"),
     "score": ("sampeff.cli", "score_command"),
+    "bake-test": ("sampeff.bake.command", "bake_test_command"),
     "sphere": ("sphere.cli", "sphere_command"),
+    "blender-addon": ("sampeff.blender.command", "blender_addon_command"),
 }
 
 
