@@ -135,6 +135,19 @@ def test_schema_tables_columns_and_versions(scored):
     con.close()
 
 
+def test_the_layout_holds_every_score():
+    """Every score of sampeff.score is a column of results and textures: a new score changes
+    the layout, which needs a new DB_SCHEMA_VERSION (this test then fails until it has one)."""
+    from sampeff.batch._db import _SCORE_FIELDS
+
+    assert DB_SCHEMA_VERSION == 1
+    assert _SCORE_FIELDS == (*sampeff.SCORE_NAMES, "surface_area", "M_2_top_share", "n_scored")
+    columns = {c[0] for c in RESULT_COLUMNS} & {c[0] for c in TEXTURE_COLUMNS}
+    assert set(_SCORE_FIELDS) <= columns
+    assert set(batch._summary.SCORE_KEYS) - {"n_foldovers", "n_charts", "n_degenerate_uv"} == (
+        set(sampeff.SCORE_NAMES) | {"M_2_top_share"})
+
+
 def test_rows_hold_what_score_reports(scored, tmp_path, pool):
     """Every headline column equals sampeff.score on the same file (same root), bit for bit;
     the JSON document is score --json's result without its timings; textures and references

@@ -39,7 +39,6 @@ import time
 import urllib.parse
 
 from ..errors import SampeffError
-from ..score import SCORE_NAMES
 
 __all__ = [
     "DB_SCHEMA_VERSION",
@@ -70,7 +69,12 @@ REFERENCE_STATUSES = ("read", "found", "missing", "outside", "unreadable")
 _BYTES = "exact bytes of `{}` when the name is not UTF-8; NULL otherwise"
 
 #: the Scores fields stored as columns: the DESIGN §2 names and their context
-_SCORE_FIELDS = (*SCORE_NAMES, "surface_area", "M_2_top_share", "n_scored")
+#: (fixed here, not taken from SCORE_NAMES: a new score is a new layout, DB_SCHEMA_VERSION + 1)
+_SCORE_FIELDS = (
+    "M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99", "M_bilinear", "efficiency_inf",
+    "efficiency_2", "min_isotropy", "density_min", "density_p01", "density_mean",
+    "utilization", "sander_L2", "sander_Linf", "surface_area", "M_2_top_share", "n_scored",
+)  # fmt: skip
 _DEFECT_FIELDS = ("n_charts", "n_mirrored_charts", "n_foldovers", "n_degenerate_uv",
                   "n_degenerate_3d", "n_uv_outside_unit")  # fmt: skip
 

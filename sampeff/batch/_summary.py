@@ -21,6 +21,7 @@ SCORE_KEYS = {
     "M_inf": False,
     "M_2": False,
     "M_p99": False,
+    "M_bilinear": False,
     "M_inf_bound": False,
     "M_2_bound": False,
     "min_isotropy": True,
