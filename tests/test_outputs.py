@@ -37,10 +37,11 @@ WRITES = re.compile(
 #: (in the system's temporary folder, removed in a ``finally`` even on Ctrl-C), the
 #: benchmark's scratch files (its C reference and peak-memory probes, in its own folder), and
 #: the Blender add-on's temporary export for the sampeff command (it runs inside Blender,
-#: where the library may be missing; a temporary folder removed afterwards)
+#: where the library may be missing; a temporary folder removed afterwards), and the results
+#: database's writer lock (``<db>.lock``, removed when the batch ends)
 ALLOWED_WRITERS = {
     "sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py",
-    "sampeff/blender/addon/export.py",
+    "sampeff/blender/addon/export.py", "sampeff/batch/_db.py",
 }
 
 

@@ -7,17 +7,18 @@ whatever the loader did (triangulation, v flip, skipped primitives, faces
 without UVs left out).  Writers and :func:`write_atomic` never leave a partial
 file behind.
 
-=====================  ===========================================================
-:func:`load_mesh`      dispatch on the suffix (``SUPPORTED_SUFFIXES``)
-:func:`load_obj`       Wavefront OBJ + MTL (vectorized parser)
-:func:`load_gltf`      glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
-:func:`load_ply`       PLY ascii / binary, per-vertex or per-face UVs
-:func:`save_mesh`      ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
-:func:`save_layout`    an unwrapped mesh with its atlas size (GLB: embedded image)
-:func:`write_atomic`   any output file (reports, images, exports), atomically
-:func:`references`     the files a mesh file references, before it is loaded
-:func:`files_read`     the files a loaded mesh was read from
-=====================  ===========================================================
+=========================  ===========================================================
+:func:`load_mesh`          dispatch on the suffix (``SUPPORTED_SUFFIXES``)
+:func:`load_obj`           Wavefront OBJ + MTL (vectorized parser)
+:func:`load_gltf`          glTF 2.0, ``.gltf`` and ``.glb``, Draco via DracoPy
+:func:`load_ply`           PLY ascii / binary, per-vertex or per-face UVs
+:func:`save_mesh`          ``.obj`` (+ ``.mtl``), ``.glb``, ``.ply``
+:func:`save_layout`        an unwrapped mesh with its atlas size (GLB: embedded image)
+:func:`write_atomic`       any output file (reports, images, exports), atomically
+:func:`references`         the files a mesh file references, before it is loaded
+:func:`files_read`         the files a loaded mesh was read from
+:func:`find_mesh_files`    the mesh files that files, folders and glob patterns name
+=========================  ===========================================================
 
 Every file a mesh file references is read only inside its asset root (see
 :mod:`._root`): the folder of the named file, or ``root``.
@@ -33,6 +34,7 @@ import numpy as np
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
 from ._common import blank_png, check_face_colors, write_atomic, write_staged
+from ._discover import FoundFiles, MeshFile, find_mesh_files
 from ._gltf import gltf_references, load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, obj_references, save_obj
 from ._ply import load_ply, load_ply_geometry, ply_references, save_ply
@@ -41,21 +43,24 @@ from ._root import AssetRoot, files_read
 __all__ = [
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
+    "FoundFiles",
+    "MeshFile",
     "atlas_image_paths",
+    "check_face_colors",
+    "files_read",
+    "find_mesh_files",
+    "layout_writers",
+    "load_geometry",
     "load_gltf",
     "load_mesh",
-    "load_geometry",
     "load_obj",
     "load_ply",
-    "layout_writers",
     "mesh_writers",
+    "references",
     "save_layout",
     "save_mesh",
     "write_atomic",
     "write_staged",
-    "check_face_colors",
-    "files_read",
-    "references",
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
