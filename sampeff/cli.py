@@ -11,6 +11,7 @@ import importlib
 import json
 import math
 import os
+import re
 import sys
 
 import click
@@ -18,8 +19,14 @@ import click
 from . import __version__
 
 __all__ = [
-    "main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL",
+    "EXIT_INPUT",
+    "EXIT_INTERNAL",
     "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_QUALITY",
+    "EXIT_USAGE",
+    "cli",
+    "main",
 ]  # fmt: skip
 
 #: every file scored, every gate passed
@@ -53,8 +60,12 @@ EXIT_CODES_NO_GATE_HELP = "\n".join(
 
 #: subcommand name -> (module, attribute), imported on first use
 _LAZY_COMMANDS = {
+    "batch": ("sampeff.batch.command", "batch_command"),
+    "db": ("sampeff.batch.command", "db_group"),
     "score": ("sampeff.cli", "score_command"),
+    "bake-test": ("sampeff.bake.command", "bake_test_command"),
     "sphere": ("sphere.cli", "sphere_command"),
+    "blender-addon": ("sampeff.blender.command", "blender_addon_command"),
 }
 
 
@@ -152,26 +163,98 @@ def _error_entry(path, err):
 
 
 def _error_message(path, err):
-    """One line naming the file: ``path: what went wrong``."""
+    """One line naming the file: ``path: what went wrong`` (control characters escaped)."""
+    from .errors import printable
+
     if isinstance(err, OSError) and err.strerror:
-        return f"{err.filename or path}: {err.strerror.lower()}"
+        return printable(f"{err.filename or path}: {err.strerror.lower()}")
     if isinstance(err, MemoryError):
-        return f"{path}: out of memory"
-    text = " ".join(str(err).split())
-    return text if str(path) in text else f"{path}: {text}"
+        return printable(f"{path}: out of memory")
+    name, text = str(path), str(err)
+    # runs of white space in the message become one space (a multi-line library message),
+    # but not in the file name, whose newlines or tabs are escaped
+    parts = [re.sub(r"\s+", " ", part) for part in (text.split(name) if name else [text])]
+    text = name.join(parts).strip()
+    return printable(text if name in text else f"{name}: {text}")
+
+
+class _Run:
+    """What the running command has done so far, for the one JSON document an interrupt
+    must still print: ``partial()`` gives ``(results, errors)``; ``current`` is the file at
+    work; ``done()``, when set, words what was done (default: the number of results);
+    ``printed`` says the document is out already."""
+
+    def __init__(self):
+        self.partial = None
+        self.done = None
+        self.current = None
+        self.printed = False
+        self.signal = "SIGINT"
+
+
+_RUN = _Run()
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM held back (delivered afterwards) while a document is written, so
+    that it is never cut short."""
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _printable(text):
+    from .errors import printable
+
+    return printable(text)
 
 
 def _print_json(doc):
     from .report import json_safe
 
-    click.echo(json.dumps(json_safe(doc), allow_nan=False, indent=2))
+    text = json.dumps(json_safe(doc), allow_nan=False, indent=2)
+    with _signals_held():
+        click.echo(text)
+        sys.stdout.flush()
+        _RUN.printed = True
 
 
-def _scoring_options(func=None, *, gate=False):
+def _interrupted_document():
+    """The document of a --json command stopped by Ctrl-C or SIGTERM: what was done, and an
+    ``interrupted`` error."""
+    results, errors = ([], []) if _RUN.partial is None else _RUN.partial()
+    where = f" while reading {_RUN.current}" if _RUN.current is not None else ""
+    done = (_RUN.done() if _RUN.done is not None
+            else f"{len(results)} result{'s' * (len(results) != 1)} done")  # fmt: skip
+    entry = {"code": "interrupted", "path": None if _RUN.current is None else str(_RUN.current),
+             "message": f"interrupted by {_RUN.signal}{where}; {done}"}  # fmt: skip
+    return _json_doc("error", list(results), [*errors, entry])
+
+
+def _root_option(func, *, default="each mesh's folder"):
+    """--root, on every command that reads meshes."""
+    return click.option(
+        "--root", type=click.Path(exists=True, file_okay=False), metavar="DIR",
+        help="Asset root: files a mesh references (material libraries, textures, buffers) "
+        f"are read only inside it (default: {default}).",
+    )(func)  # fmt: skip
+
+
+def _scoring_options(func=None, *, gate=False, root_default="each mesh's folder"):
     """Options of every command that scores a mesh: texture, UV set, domain, lattice, strict,
-    debug (``gate``: the command's --strict is also a quality gate)."""
+    debug, root (``gate``: the command's --strict is also a quality gate; ``root_default``:
+    what --root's help says the default root is)."""
     if func is None:
-        return lambda f: _scoring_options(f, gate=gate)
+        return lambda f: _scoring_options(f, gate=gate, root_default=root_default)
     options = [
         click.option(
             "--texture-size", callback=_parse_size, metavar="WxH",
@@ -198,13 +281,79 @@ def _scoring_options(func=None, *, gate=False):
     ]  # fmt: skip
     for option in reversed(options):
         func = option(func)
-    return func
+    return _root_option(func, default=root_default)
 
 
 def _same_file(a, b):
-    if os.path.abspath(a) == os.path.abspath(b):
+    """Whether writing ``a`` would replace ``b``: the same name, the same file once symlinks
+    are resolved, or two names (hard links) of one file."""
+    if os.path.abspath(a) == os.path.abspath(b) or os.path.realpath(a) == os.path.realpath(b):
         return True
-    return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):  # either missing
+        return False
+
+
+def _refuse_overwrites(outputs, meshes, root):
+    """Refuse, before any work (a usage error naming both), an output that would replace an
+    input mesh or a file an input references (its MTL, textures, buffers, bump maps...),
+    inside the asset root or not: the asset's files are never written, whether sampeff
+    reads them or not.
+
+    ``outputs`` holds ``(option, path)`` pairs; a path whose base name has a ``*`` stands
+    for every name it matches (the atlas images of an output, whose count is known only
+    after unwrapping).
+    """
+    import fnmatch
+
+    from .io import references
+
+    if not outputs:
+        return
+    names, inodes, patterns = {}, {}, []
+    for option, out in outputs:  # each output's names and file, once
+        path = os.path.abspath(os.fspath(out))
+        folder, base = os.path.split(path)
+        found = [path]
+        if "*" in base:
+            patterns.append((option, out, os.path.realpath(folder), base))
+            found = [os.path.join(folder, f) for f in fnmatch.filter(_listdir(folder), base)]
+        for p in found:
+            for key in (os.path.abspath(p), os.path.realpath(p)):
+                names.setdefault(key, (option, out))
+            with contextlib.suppress(OSError, ValueError):
+                st = os.stat(p)
+                inodes.setdefault((st.st_dev, st.st_ino), (option, out))
+    for mesh in meshes:
+        protected = [(os.fspath(mesh), "is the input mesh")]
+        try:
+            refs = references(mesh, root=root)
+        except Exception:  # noqa: BLE001 - an unreadable mesh is the loader's to report
+            refs = ()
+        name = os.path.basename(os.fspath(mesh))
+        for ref in refs:
+            for cand in ref.candidates:
+                protected.append((cand, f"is {name}'s {ref.what} ({ref.kind} {ref.name!r})"))
+        for path, what in protected:
+            hit = names.get(os.path.abspath(path)) or names.get(os.path.realpath(path))
+            if hit is None:
+                with contextlib.suppress(OSError, ValueError):
+                    st = os.stat(path)
+                    hit = inodes.get((st.st_dev, st.st_ino))
+            for option, out, folder, glob in patterns if hit is None else ():
+                if (os.path.realpath(os.path.dirname(path)) == folder
+                        and fnmatch.fnmatchcase(os.path.basename(path), glob)):  # fmt: skip
+                    hit = (option, out)
+            if hit is not None:
+                raise click.UsageError(f"{hit[0]} {hit[1]}: {what}; choose another name")
+
+
+def _listdir(folder):
+    try:
+        return os.listdir(folder)
+    except OSError:
+        return []
 
 
 def _stem(path):
@@ -223,7 +372,7 @@ def _stage_progress(show, description, total):
     # refreshed on each step, by this thread: no refresh thread, so the compiled modules still
     # start numba single-threaded (sampeff._numba), without paying for scipy.linalg
     with Progress(console=_stderr_console(), transient=True, auto_refresh=False) as bar:
-        task = bar.add_task(escape(description), total=total)
+        task = bar.add_task(escape(_printable(description)), total=total)
         bar.refresh()
 
         def step(done, _total):
@@ -242,9 +391,11 @@ def _fail(path, err, debug):
         return EXIT_INPUT
     if debug:
         raise err
+    from .errors import printable
+
     click.echo(
-        f"sampeff: internal error on {path}: {type(err).__name__}: {err} "
-        "(re-run with --debug for the traceback)",
+        printable(f"sampeff: internal error on {path}: {type(err).__name__}: {err}")
+        + " (re-run with --debug for the traceback)",
         err=True,
     )
     return EXIT_INTERNAL
@@ -271,7 +422,7 @@ def _fail(path, err, debug):
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def score_command(
     meshes, as_json, texture_size, uv_set, domain, density, pow2, lattice, strict, per_face,
-    fail_below, quiet, no_progress, debug,
+    fail_below, quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Score the UV layout of each MESH (OBJ, glTF/GLB, PLY).
 
@@ -297,18 +448,23 @@ def score_command(
             raise click.UsageError(f"--per-face: {seen[key]} and {path} would both write {key}")
         seen[key] = path
         _check_output("--per-face", out)
+    if per_face:
+        outs = [("--per-face", per_face.replace("{stem}", _stem(p))) for p in meshes]
+        _refuse_overwrites(list(dict.fromkeys(outs)), meshes, root)
     show = _show_progress(quiet, no_progress)
     reports, errors = [], []
+    _RUN.partial = lambda: ([r.to_dict() for r in reports], errors)
     internal = False
     for path in meshes:
+        _RUN.current = path
         try:
             with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 report = api.score_file(
-                    path, uv_set=uv_set, texture_size=texture_size, domain=domain,
+                    path, uv_set=uv_set, root=root, texture_size=texture_size, domain=domain,
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
-        except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
+        except Exception as err:  # noqa: BLE001 - bad input, reported; a bug too, unless --debug
             internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
             continue
@@ -321,6 +477,7 @@ def score_command(
             except OSError as err:  # the output, not the mesh: the scores stand
                 _fail(out, err, debug)
                 errors.append(dict(_error_entry(out, err), code="write_failed"))
+    _RUN.current = None
     status = "error" if not reports else "partial" if errors else "ok"
     gate = _quality_gate(reports, fail_below, strict)
     if as_json:
@@ -339,7 +496,8 @@ def score_command(
 
         print_reports(reports, _stdout_console(), notes=not quiet)
     for failure in (gate or {}).get("failures", ()):
-        click.echo(f"sampeff: {failure['path']}: quality gate failed: {failure['reason']}", err=True)
+        click.echo(_printable(f"sampeff: {failure['path']}: quality gate failed: "
+                              f"{failure['reason']}"), err=True)  # fmt: skip
     if internal:
         sys.exit(EXIT_INTERNAL)
     if errors:
@@ -402,11 +560,11 @@ def _picture_options(func):
     return _scoring_options(func)
 
 
-def _load_and_score(path, uv_set, **options):
+def _load_and_score(path, uv_set, root, **options):
     """``(mesh, report)`` with per-face arrays, the load time in the report's timings."""
     from . import api
 
-    return api.load_and_score(path, uv_set=uv_set, per_face=True, **options)
+    return api.load_and_score(path, uv_set=uv_set, root=root, per_face=True, **options)
 
 
 def _check_suffix(option, path, suffixes):
@@ -470,7 +628,7 @@ _PICTURE_MIN, _PICTURE_MAX = 100, 16384
 @_picture_options
 def show_command(
     mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
-    domain, lattice, strict, up, dpi, debug,
+    domain, lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Draw the UV layout and 3D views of MESH coloured by a metric.
 
@@ -482,12 +640,16 @@ def show_command(
     """
     _check_suffix("--output", output, (".png",))
     _check_suffix("--export-colored", export_colored, (".ply", ".glb"))
-    if export_colored and _same_file(export_colored, mesh):  # never overwrite the input
-        raise click.UsageError(f"--export-colored: {export_colored} is the input mesh")
     if output is None:
         output = f"{os.path.splitext(os.path.basename(mesh))[0]}-{metric}.png"
     _check_output("--output", output)
     _check_output("--export-colored", export_colored)
+    outputs = [("--output", output)]
+    if export_colored:
+        outputs.append(("--export-colored", export_colored))
+        if export_colored.lower().endswith(".obj"):  # pragma: no cover - refused above
+            outputs.append(("--export-colored", os.path.splitext(export_colored)[0] + ".mtl"))
+    _refuse_overwrites(outputs, [mesh], root)
     if size is not None and not (_PICTURE_MIN <= min(size) and max(size) <= _PICTURE_MAX):
         raise click.BadParameter(
             f"expected {_PICTURE_MIN} to {_PICTURE_MAX} pixels a side, got {size[0]}x{size[1]}",
@@ -497,23 +659,28 @@ def show_command(
         import dataclasses
 
         from . import render
-        from .io import save_mesh, write_atomic
+        from .io import mesh_writers, write_staged
 
         uv_mesh, report = _load_and_score(
-            mesh, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+            mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
             strict=strict,
         )  # fmt: skip
         fig = render.show_figure(
             uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
             histogram=not no_histogram,
         )  # fmt: skip
-        click.echo(write_atomic(output, render.png_bytes(fig)))
+        png = render.png_bytes(fig)
+        writers = [(os.path.abspath(output), lambda fh: fh.write(png))]
         if export_colored:
             # no texture images: viewers would multiply them with the colours
             plain = tuple(dataclasses.replace(t, image=None) for t in uv_mesh.textures)
             colors = render.metric_field(report, metric).colors
-            click.echo(save_mesh(uv_mesh.replace(textures=plain), export_colored,
-                                 face_colors=colors))  # fmt: skip
+            writers += mesh_writers(uv_mesh.replace(textures=plain), export_colored,
+                                    face_colors=colors)  # fmt: skip
+        write_staged(writers)  # the picture and the coloured mesh together, or neither
+        click.echo(_printable(os.path.abspath(output)))
+        if export_colored:
+            click.echo(_printable(os.path.abspath(export_colored)))
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
         sys.exit(_fail(mesh, err, debug))
 
@@ -532,7 +699,7 @@ def show_command(
 @_picture_options
 def report_command(
     meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
-    debug,
+    debug, root,
 ):  # fmt: skip
     """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
 
@@ -549,12 +716,13 @@ def report_command(
 
     _check_suffix("--output", output, (".html", ".htm"))
     _check_output("--output", output)
+    _refuse_overwrites([("--output", output)], meshes, root)
     metrics = metrics or ("gamma", "density")
     entries, errors, code = [], [], EXIT_OK
     for path in meshes:
         try:
             uv_mesh, report = _load_and_score(
-                path, uv_set, texture_size=texture_size, domain=domain, lattice=lattice,
+                path, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
                 strict=strict,
             )  # fmt: skip
             pictures = []
@@ -571,7 +739,7 @@ def report_command(
             code = max(code, _fail(path, err, debug))
             errors.append(_error_entry(path, err))
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
-    click.echo(write_atomic(output, page))
+    click.echo(_printable(write_atomic(output, page)))
     if code:
         sys.exit(code)
 
@@ -618,16 +786,16 @@ def _json_and_list_methods(func):
                         help="Print one JSON document (schema-versioned).")(func)  # fmt: skip
 
 
-def _load_for_unwrap(path, uv_set):
+def _load_for_unwrap(path, uv_set, root):
     """The mesh to unwrap: a UVMesh, or ``(vertices, faces)`` of a file without UVs."""
     from . import io as _io
     from .errors import MissingUVError
     from .mesh import check_coordinate_range
 
     try:
-        mesh = _io.load_mesh(path, uv_set=uv_set)
+        mesh = _io.load_mesh(path, uv_set=uv_set, root=root)
     except MissingUVError:
-        mesh = _io.load_geometry(path)
+        mesh = _io.load_geometry(path, root=root)
         check_coordinate_range(mesh[0], source=str(path))
     else:
         check_coordinate_range(mesh.vertices, source=mesh.source)
@@ -697,11 +865,24 @@ def _print_ranking(ranking, quiet):
     if not quiet:
         for e in ranking.entries:
             for note in e.notes:
-                click.echo(f"note: {e.label}: {note}", err=True)
+                click.echo(_printable(f"note: {e.label}: {note}"), err=True)
 
 
 def _safe_label(label):
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in label)
+
+
+def _layout_outputs(option, path, atlas_image=True):
+    """``(option, path)`` of every file :func:`_save_layout` may write for ``path``: the mesh,
+    an OBJ's MTL, the atlas images (a ``*`` pattern: one or several)."""
+    stem, suffix = os.path.splitext(os.fspath(path))
+    out = [(option, os.fspath(path))]
+    if suffix.lower() == ".obj":
+        out.append((f"{option} (its material library)", stem + ".mtl"))
+    tail = {".obj": ".png", ".ply": ".ply.png"}.get(suffix.lower())
+    if atlas_image and tail:
+        out.append((f"{option} (its atlas image)", f"{stem}_atlas*{tail}"))
+    return out
 
 
 def _save_layout(mesh, path, *, atlas_image=True):
@@ -731,8 +912,10 @@ def _save_layout(mesh, path, *, atlas_image=True):
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_root_option
 def unwrap_command(
     mesh, output, method, options, uv_set, timeout, atlas_image, as_json, quiet, no_progress, debug,
+    root,
 ):  # fmt: skip
     """Write MESH with a new UV layout to OUTPUT: same geometry, new UVs, one atlas.
 
@@ -750,8 +933,7 @@ def unwrap_command(
 
     _check_output_suffix(output)
     _check_output("--output", output)
-    if _same_file(output, mesh):  # never overwrite the input
-        raise click.UsageError(f"--output: {output} is the input mesh")
+    _refuse_overwrites(_layout_outputs("--output", output, atlas_image), [mesh], root)
     opts = _parse_key_values(options)
     try:
         resolved = resolve_options(method, opts)
@@ -759,8 +941,9 @@ def unwrap_command(
         raise click.UsageError(str(err)) from None
     err_console = _stderr_console()
     errors, results = [], []
+    _RUN.partial, _RUN.current = (lambda: (results, errors)), mesh
     try:
-        source = _load_for_unwrap(mesh, uv_set)
+        source = _load_for_unwrap(mesh, uv_set, root)
         try:  # options that depend on the mesh (texels_per_unit against its area)
             resolve_options(method, opts, mesh=source)
         except InvalidOptionError as err:
@@ -778,12 +961,13 @@ def unwrap_command(
             "source": str(mesh), "output": written, "method": method, "options": resolved,
             "time": seconds, "n_faces": out.n_faces, "n_charts": info.n_charts,
             "atlas_size": [w, h], "n_atlases": info.n_atlases,
-            "n_fallback_charts": info.n_fallback_charts, "notes": list(out.notes),
+            "n_fallback_charts": info.n_fallback_charts, "xatlas_scale": info.xatlas_scale,
+            "notes": list(out.notes),
             "scores": report.scores.as_dict(), "defects": dict(report.defects),
         })  # fmt: skip
     except click.UsageError:
         raise
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
@@ -801,15 +985,15 @@ def unwrap_command(
             f"its size carried by {carried}" if atlas_image
             else f"score it with --texture-size {w}x{h}"
         )  # fmt: skip
-        click.echo(
+        click.echo(_printable(
             f"{r['output']}: {method} in {r['time']:.2f} s, {r['n_charts']} charts, atlas "
             f"{w}x{h} ({where}); efficiency_inf "
             f"{format_number(s['efficiency_inf'])}, efficiency_2 {format_number(s['efficiency_2'])}, "
             f"M_inf {format_number(s['M_inf'])}, utilization {format_number(s['utilization'])}"
-        )
+        ))
         if not quiet:
             for note in r["notes"]:
-                click.echo(f"note: {mesh}: {note}", err=True)
+                click.echo(_printable(f"note: {mesh}: {note}"), err=True)
     if errors:
         sys.exit(EXIT_INPUT)
 
@@ -841,9 +1025,10 @@ def unwrap_command(
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_root_option
 def compare_command(
     mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out, as_json,
-    quiet, no_progress, debug,
+    quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Unwrap MESH with several methods and rank the layouts by their scores.
 
@@ -876,45 +1061,52 @@ def compare_command(
     try:
         from .compare import method_specs
 
-        method_specs(specs, opts)  # unknown methods and options are usage errors
+        labels = [spec[0] for spec in method_specs(specs, opts)]  # unknown: usage errors
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
+    stem = os.path.splitext(os.path.basename(mesh))[0]
+    outputs = [("--html", html_out)] if html_out else []
+    for label in labels if output_dir else ():
+        name = os.path.join(output_dir, f"{stem}.{_safe_label(label)}.obj")
+        outputs += _layout_outputs("--output-dir", name)
+    _refuse_overwrites(outputs, [mesh], root)
     errors = []
     ranking = None
+    _RUN.partial, _RUN.current = (lambda: ([], errors)), mesh
     try:
-        source = _load_for_unwrap(mesh, uv_set)
+        source = _load_for_unwrap(mesh, uv_set, root)
         bar, tick = _method_progress(_show_progress(quiet, no_progress), err_console)
         with bar:
             ranking = compare(
                 source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
                 score_options={"strict": strict}, progress=tick, source=str(mesh),
             )  # fmt: skip
-        if output_dir:
-            os.makedirs(output_dir, exist_ok=True)
-            stem = os.path.splitext(os.path.basename(mesh))[0]
-            for e in ranking.entries:
-                if e.mesh is not None:
-                    name = f"{stem}.{_safe_label(e.label)}.obj"
-                    _save_layout(e.mesh, os.path.join(output_dir, name))
-        if html_out:
-            click.echo(_write_ranking_page(html_out, ranking, strict=strict), err=True)
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
                 _print_json(_json_doc("error", [], errors))
             sys.exit(EXIT_INTERNAL)
+    unwritten = False
+    if ranking is not None and (output_dir or html_out):
+        try:
+            _write_ranking_outputs(ranking, stem, output_dir, html_out, strict=strict)
+        except OSError as err:  # the outputs, not the mesh: the ranking stands
+            unwritten = True
+            target = err.filename or html_out or output_dir
+            _fail(target, err, debug)
+            errors.append(dict(_error_entry(target, err), code="write_failed"))
     failed = [] if ranking is None else [e for e in ranking.entries if e.status != "ok"]
     for e in failed:
         errors.append({"code": "method_failed", "path": str(mesh), "method": e.label,
                        "message": f"{e.label}: {e.reason}"})  # fmt: skip
     n_ok = 0 if ranking is None else len(ranking.entries) - len(failed)
-    status = "error" if not n_ok else "partial" if failed else "ok"
+    status = "error" if not n_ok else "partial" if failed or unwritten else "ok"
     if as_json:
         _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
     elif ranking is not None:
         _print_ranking(ranking, quiet)
-    if not n_ok:
+    if not n_ok or unwritten:
         sys.exit(EXIT_INPUT)
 
 
@@ -932,7 +1124,10 @@ def compare_command(
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
 @click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
-def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug):
+@_root_option
+def rank_command(
+    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug, root,
+):  # fmt: skip
     """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
 
     Every layout must have the geometry of the first one (same triangles,
@@ -946,6 +1141,7 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
         raise click.UsageError(f"--rank-by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}")
     _check_suffix("--html", html_out, (".html", ".htm"))
     _check_output("--html", html_out)
+    _refuse_overwrites([("--html", html_out)] if html_out else [], files, root)
     for i, a in enumerate(files):  # one layout twice would tie with itself
         for b in files[:i]:
             if _same_file(a, b):
@@ -954,30 +1150,35 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
     if len(set(sets)) < len(sets):
         raise click.UsageError(f"--uv-set: a set is given twice: {', '.join(map(str, sets))}")
     layouts, labels, errors = [], [], []
+    _RUN.partial = lambda: ([], errors)
     internal = False
     for path in files:
+        _RUN.current = path
         for n in sets:
             label = path if len(sets) == 1 else f"{path} [uv {n}]"
             try:
-                m = load(path, uv_set=n)
+                m = load(path, uv_set=n, root=root)
                 if layouts:
                     check_same_geometry(layouts[0], m)
                 layouts.append(m)
                 labels.append(label)
-            except Exception as err:  # bad input, or a bug (re-raised with --debug)
+            except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
                 internal |= _fail(path, err, debug) == EXIT_INTERNAL
                 errors.append(_error_entry(path, err))
     ranking = None
+    _RUN.current = None
     if layouts:
         ranking = rank_layouts(
             layouts, labels, rank_by=rank_by,
             score_options={"strict": strict, "texture_size": texture_size},
         )  # fmt: skip
         if html_out:
-            click.echo(
-                _write_ranking_page(html_out, ranking, strict=strict, texture_size=texture_size),
-                err=True,
-            )
+            try:
+                _write_ranking_outputs(ranking, None, None, html_out, strict=strict,
+                                       texture_size=texture_size)  # fmt: skip
+            except OSError as err:  # the page, not the layouts: the ranking stands
+                _fail(html_out, err, debug)
+                errors.append(dict(_error_entry(html_out, err), code="write_failed"))
     status = "error" if ranking is None else "partial" if errors else "ok"
     if as_json:
         _print_json(_json_doc(status, [ranking.to_dict()] if ranking else [], errors))
@@ -989,12 +1190,38 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
         sys.exit(EXIT_INPUT)
 
 
-def _write_ranking_page(path, ranking, **score_options):
-    """An HTML page of a ranking: its table and each layout's UV picture (gamma); the path."""
+def _write_ranking_outputs(ranking, stem, output_dir, html_out, **score_options):
+    """Write a ranking's layouts (``output_dir``: ``<stem>.<label>.obj`` with MTL and atlas
+    images) and its HTML page, all together or none; print the page's path on stderr."""
+    from .io import layout_writers, write_staged
+
+    writers = []
+    created = output_dir is not None and not os.path.isdir(output_dir)
+    if output_dir:
+        os.makedirs(output_dir, exist_ok=True)
+        for e in ranking.entries:
+            if e.mesh is not None:
+                name = os.path.join(output_dir, f"{stem}.{_safe_label(e.label)}.obj")
+                layout_writers(e.mesh, name, stage=writers)
+    if html_out:
+        page = _ranking_page(ranking, **score_options).encode("utf-8")
+        writers.append((os.path.abspath(html_out), lambda fh: fh.write(page)))
+    try:
+        write_staged(writers)
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                os.rmdir(output_dir)
+        raise
+    if html_out:
+        click.echo(_printable(os.path.abspath(html_out)), err=True)
+
+
+def _ranking_page(ranking, **score_options):
+    """An HTML page of a ranking: its table and each layout's UV picture (gamma)."""
     from . import __version__ as version
     from . import html, render
     from .api import score_mesh
-    from .io import write_atomic
 
     pictures = {}
     for e in ranking.entries:
@@ -1003,11 +1230,10 @@ def _write_ranking_page(path, ranking, **score_options):
             fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
             pictures[e.label] = html.Picture(render.png_bytes(fig), f"{e.label}: {_PICTURE_METRICS['gamma']}")
     section = html.compare_section(ranking.to_dict(), pictures)
-    page = html.report_page(
+    return html.report_page(
         [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
         comparisons=[section], generator=f"sampeff {version}",
     )  # fmt: skip
-    return write_atomic(path, page)
 
 
 # --------------------------------------------------------------------------- performance
@@ -1094,7 +1320,8 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
 @click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
               help="Sampling lattice.")  # fmt: skip
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
-def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug):
+@_root_option
+def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug, root):
     """Time and error of the cheaper ways to MESH's requirements, against exact float64.
 
     Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32
@@ -1109,10 +1336,11 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
     "reason").  A sample whose faces all have the same stretch gives its value
     but no interval: its zero spread says nothing about the faces not sampled.
     """
+    _RUN.current = mesh
     try:
         from . import api, tradeoff
 
-        uv_mesh = api.load(mesh, uv_set=uv_set)
+        uv_mesh = api.load(mesh, uv_set=uv_set, root=root)
         doc = tradeoff.tradeoff_rows(uv_mesh, repeat=repeat, texture_size=texture_size,
                                      lattice=lattice, seed=seed)  # fmt: skip
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
@@ -1150,6 +1378,7 @@ def _small_pages():
 
 
 def _terminated(signum, frame):
+    _RUN.signal = "SIGTERM"
     raise KeyboardInterrupt  # unwinds like Ctrl-C: temporary outputs are removed
 
 
@@ -1173,14 +1402,23 @@ def main(argv=None):
 
 
 def _main(argv):
+    global _RUN
+    _RUN = _Run()
+    args = sys.argv[1:] if argv is None else [str(a) for a in argv]
     try:
         code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
-    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort)
-        click.echo("sampeff: interrupted", err=True)
+    except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
+        with _signals_held():
+            click.echo(_printable(f"sampeff: interrupted ({_RUN.signal})"), err=True)
+        if "--json" in args and "--help" not in args and not _RUN.printed:
+            try:
+                _print_json(_interrupted_document())
+            except KeyboardInterrupt:  # a second signal once the document is out
+                pass
         return EXIT_INTERRUPTED
     except click.exceptions.ClickException as err:  # usage errors
+        err.message = _printable(err.message)  # names in it stay on their line
         err.show()
-        args = sys.argv[1:] if argv is None else list(argv)
         if "--json" in args and "--help" not in args:  # still one document on stdout
             _print_json(_json_doc("error", [], [
                 {"code": "usage", "path": None, "message": " ".join(err.format_message().split())}

@@ -31,7 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import GeometryMismatchError, InvalidOptionError, MethodFailedError, SampeffError
+from .errors import (
+    GeometryMismatchError,
+    InvalidOptionError,
+    MethodFailedError,
+    SampeffError,
+    printable,
+)
 from .mesh import UVMesh
 from .worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
@@ -97,6 +103,8 @@ class Entry:
     n_charts: int | None = None
     atlas_size: tuple[int, int] | None = None
     n_fallback_charts: int = 0
+    #: factor the mesh was scaled by for xatlas's segmentation (1: as given), or None
+    xatlas_scale: float | None = None
     notes: tuple[str, ...] = ()
     rank: int | None = None
 
@@ -124,6 +132,7 @@ class Entry:
             "n_charts": self.n_charts,
             "atlas_size": list(self.atlas_size) if self.atlas_size else None,
             "n_fallback_charts": self.n_fallback_charts,
+            "xatlas_scale": self.xatlas_scale,
             "seam_length": self.seam_length,
             "notes": list(self.notes),
         }
@@ -409,6 +418,7 @@ def compare(
             if info is not None:
                 e.n_charts, e.atlas_size = info.n_charts, tuple(info.atlas_size)
                 e.n_fallback_charts = info.n_fallback_charts
+                e.xatlas_scale = info.xatlas_scale
             try:
                 _score_entry(e, dict(score_options or {}))
             except SampeffError as err:
@@ -621,7 +631,7 @@ def ranking_table(ranking):
         f"{ranking.source}: {ranking.n_faces} triangles; ranked by {ranking.rank_by} "
         f"({better} is better)"
     )
-    table = Table(title=title, title_justify="left", pad_edge=False)
+    table = Table(title=printable(title), title_justify="left", pad_edge=False)
     table.add_column("#", justify="right")
     table.add_column("layout", overflow="fold", max_width=36)
     table.add_column("size")
@@ -630,13 +640,14 @@ def ranking_table(ranking):
         table.add_column(header, justify="right", style=style)
     for e in ranking.entries:
         if e.status != "ok":
-            cells = ["-", e.label, "failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
+            cells = ["-", printable(e.label), "failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
             cells.append("-" if e.time is None else f"{e.time:.2f}")
             table.add_row(*cells, style="dim")
             continue
         tex = e.report.textures
         size = f"{tex[0].size[0]}x{tex[0].size[1]}" + (f"+{len(tex) - 1}" if len(tex) > 1 else "")
-        table.add_row(str(e.rank), e.label, size, *[_cell(e, k) for k, _ in TABLE_COLUMNS])
+        table.add_row(str(e.rank), printable(e.label), size,
+                      *[_cell(e, k) for k, _ in TABLE_COLUMNS])  # fmt: skip
     return table
 
 
@@ -659,4 +670,4 @@ def ranking_lines(ranking):
             "packing; imports and scoring excluded)"
         )
     lines.append(units)
-    return lines
+    return [printable(line) for line in lines]

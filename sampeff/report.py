@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import io as _io
 import math
+import os
 import sys
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .errors import printable
 from .score import SCORE_NAMES, Scores
 
 __all__ = [
@@ -25,6 +27,7 @@ __all__ = [
     "json_safe",
     "per_face_bytes",
     "format_number",
+    "format_share",
     "report_header",
     "report_table",
     "report_lines",
@@ -59,9 +62,12 @@ class TextureReport:
     M_2_chart_optimal: float
     #: (texels, width, height) for the requested density, or None
     required_size: tuple[float, int, int] | None = None
-    #: side of the grid overlaps and utilization were measured on (coarser than asked for
-    #: layouts wrapping over many tiles; 0: not measured), or None when not asked
+    #: side of the grid overlaps and utilization were measured on (coarser than asked when
+    #: the UV triangles need more pixel tests than the budget; 0: not measured), or None
+    #: when not asked
     coverage_grid: int | None = None
+    #: why the grid is coarser than asked (or 0), from the case that applies; else None
+    coverage_reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -80,6 +86,7 @@ class TextureReport:
             M_inf_chart_optimal=self.M_inf_chart_optimal,
             M_2_chart_optimal=self.M_2_chart_optimal,
             coverage_grid=self.coverage_grid,
+            coverage_reason=self.coverage_reason,
         )
         if self.required_size is not None:
             n, w, h = self.required_size
@@ -106,6 +113,8 @@ class Report:
         outside the unit square.
     face_metrics : FaceMetrics or None
         Per-face arrays, kept only when asked for (``per_face=True``).
+    references : tuple of Reference
+        The files the mesh file names and what became of each (the mesh's own).
     """
 
     source: str
@@ -125,6 +134,7 @@ class Report:
     face_metrics: Any = None
     face_arrays: dict[str, np.ndarray] | None = None
     required_texels: float | None = None
+    references: tuple = ()
 
     def to_dict(self, *, charts=True) -> dict[str, Any]:
         """The report as plain data, a new copy each call: what ``--json`` prints once
@@ -152,6 +162,11 @@ class Report:
             out["charts"] = [
                 {"id": i, **{k: _scalar(self.charts[k][i]) for k in keys}} for i in range(n)
             ]
+        out["references"] = [
+            {"kind": r.kind, "name": r.name, "referrer": r.referrer, "status": r.status,
+             "path": r.path}
+            for r in self.references
+        ]  # fmt: skip
         out["timings"] = dict(self.timings)
         return out
 
@@ -164,27 +179,45 @@ def _scalar(x):
     return float(x)
 
 
+def _name_bytes(text):
+    """Hex of the file-name bytes a string stands for, when it is not valid UTF-8 (holds
+    :func:`os.fsdecode`'s surrogate escapes); None otherwise."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        try:
+            return os.fsencode(text).hex()
+        except UnicodeEncodeError:  # a lone surrogate that stands for no byte
+            return None
+    return None
+
+
 def json_safe(obj):
-    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively; strings
-    holding undecodable file-name bytes (surrogate escapes) get ``\\xNN`` escapes instead,
-    so that the document is valid Unicode.
+    """Replace NaN by ``None`` and ±inf by ``"inf"`` / ``"-inf"``, recursively.
+
+    A string that is a file name holding bytes that are not UTF-8 stays the
+    :func:`os.fsdecode` string (its surrogate escapes are written as JSON
+    ``\\udcNN`` escapes) and, in an object, gains a ``<key>_bytes`` entry: the hex of
+    the name's bytes, from which any tool can find the file again
+    (``bytes.fromhex``).
 
     Examples
     --------
     >>> json_safe({"a": [1.0, float("nan"), float("inf")]})
     {'a': [1.0, None, 'inf']}
-    >>> json_safe("bad\\udcffname.obj")
-    'bad\\\\xffname.obj'
+    >>> json_safe({"source": "bad\\udcffname.obj"})
+    {'source': 'bad\\udcffname.obj', 'source_bytes': '626164ff6e616d652e6f626a'}
     """
     if isinstance(obj, str):
-        try:
-            obj.encode("utf-8")
-        except UnicodeEncodeError:
-            raw = obj.encode("utf-8", "surrogateescape")
-            return raw.decode("utf-8", "backslashreplace")
         return obj
     if isinstance(obj, dict):
-        return {json_safe(str(k)): json_safe(v) for k, v in obj.items()}
+        out = {}
+        for k, v in obj.items():
+            out[str(k)] = json_safe(v)
+            raw = _name_bytes(v) if isinstance(v, str) else None
+            if raw is not None and f"{k}_bytes" not in obj:
+                out[f"{k}_bytes"] = raw
+        return out
     if isinstance(obj, list | tuple):
         return [json_safe(v) for v in obj]
     if isinstance(obj, np.ndarray):
@@ -217,6 +250,32 @@ def format_number(x, digits=4):
     if x != 0 and (abs(x) >= 10**6 or abs(x) < 10**-3):
         return f"{x:.{digits - 1}e}"
     return f"{x:.{digits}g}"
+
+
+def format_share(x):
+    """A share as a percentage, with enough digits never to round a partial share to 100%
+    (or a positive one to 0%).
+
+    Examples
+    --------
+    >>> format_share(0.0924), format_share(0.99985), format_share(0.999999), format_share(1.0)
+    ('9.24%', '99.98%', '99.9999%', '100%')
+    >>> format_share(float("nan")), format_share(2e-9)
+    ('-', '2e-07%')
+    """
+    if x is None or math.isnan(float(x)):
+        return "-"
+    x = float(x)
+    pct = 100.0 * x
+    text = f"{pct:.3g}"
+    if 0.0 < x < 1.0:
+        digits = 1
+        while (float(text) >= 100.0 or float(text) == 0.0) and digits < 17:
+            text = f"{pct:.{digits}f}"
+            digits += 1
+        if float(text) >= 100.0:  # 100 · x rounds to 100 itself
+            text = "99.99999999999999"
+    return f"{text}%"
 
 
 def per_face_bytes(arrays, suffix):
@@ -254,6 +313,7 @@ TABLE_ROWS = (
     ("M_inf", "M_inf (L-inf requirement, exact Gamma)"),
     ("M_2", "M_2 (L2 requirement)"),
     ("M_p99", "M_p99 (99% of the surface)"),
+    ("M_bilinear", "M_bilinear (bilinear filtering, 99%)"),
     ("M_inf_bound", "M_inf_bound (lambda1)"),
     ("efficiency_inf", "efficiency_inf"),
     ("efficiency_2", "efficiency_2"),
@@ -277,25 +337,49 @@ def report_table(report):
     columns = []
     for tex in report.textures:
         size = f"{tex.size[0]}x{tex.size[1]}" + ("?" if tex.size_source == "assumed" else "")
-        table.add_column(f"{tex.name}\n{size}", justify="right", overflow="fold", max_width=28)
+        table.add_column(f"{printable(tex.name)}\n{size}", justify="right", overflow="fold",
+                         max_width=28)  # fmt: skip
         columns.append((tex.scores, tex.n_charts, tex.n_foldovers))
     if len(report.textures) > 1:
         table.add_column("total", justify="right", style="bold")
         columns.append((report.scores, report.defects["n_charts"], report.defects["n_foldovers"]))
     for key, label in TABLE_ROWS:
         table.add_row(label, *[format_number(getattr(sc, key)) for sc, _, _ in columns])
+        if key == "M_2":  # a few slivers can carry it: say so beside it
+            table.add_row("  share of the worst 0.1% of area", *[_top_share_cell(sc)
+                                                                 for sc, _, _ in columns])
     table.add_row("charts", *[str(nc) for _, nc, _ in columns])
     table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
     return table
 
 
+#: M_2_top_share above which the table says that M_2 is a few faces' figure
+TOP_SHARE_WARNING = 0.5
+
+
+def _top_share_cell(scores):
+    """M_2_top_share as a table cell; beyond :data:`TOP_SHARE_WARNING` it points to M_p99."""
+    cell = format_share(scores.M_2_top_share)
+    return f"{cell}: read M_p99" if scores.M_2_top_share > TOP_SHARE_WARNING else cell
+
+
 def report_header(report):
     """The line above the table: file, size, domain and lattice."""
     opts = report.options
-    return (
+    return printable(
         f"{report.source}: {report.n_faces} triangles; domain {opts['domain']} "
         f"({opts['domain_reason']}); lattice {opts['lattice']}"
     )
+
+
+def _surface_line(s, strict):
+    """The surface area the efficiencies are taken over, and the area left out beside it."""
+    if strict:
+        return (f"surface area {format_number(s.surface_area)}, every face (--strict scores the "
+                "zero-UV-area faces too); the efficiencies are taken over it")
+    return (f"surface area {format_number(s.surface_area)} over the scored faces, which the "
+            f"efficiencies are taken over; unscored {format_number(s.surface_area_unscored)} "
+            "(zero-UV-area faces, left out)")
 
 
 def report_lines(report):
@@ -306,14 +390,15 @@ def report_lines(report):
         f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
         f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}",
         f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
-        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}",
+        f"{format_number(s.M_2_bound)}",
+        _surface_line(s, report.options.get("strict")),
     ]
     if report.worst_faces:
         w = report.worst_faces[0]
         lines.append(
             f"worst face {w['face']}: Gamma {format_number(w['gamma'])} world units/texel "
             f"(UV area {format_number(w['uv_area'])} texels, 3D area {format_number(w['area_3d'])}); "
-            f"worst 0.1% of the surface carries {format_number(100 * s.M_2_top_share, 3)}% of M_2"
+            f"worst 0.1% of the surface carries {format_share(s.M_2_top_share)} of M_2"
         )
     shared = [
         t for t in report.textures if t.scores.efficiency_inf > 1 or t.scores.efficiency_2 > 1
@@ -330,22 +415,22 @@ def report_lines(report):
     asked = report.options.get("coverage_resolution")
     coarse = [t for t in report.textures
               if t.coverage_grid is not None and asked and t.coverage_grid < asked]  # fmt: skip
-    if len(coarse) > 5:  # many textures share the grid budget (or wrap): one line for all
+    if len(coarse) > 5:  # many textures (sharing the grid budget, or wrapping): one line
         grids = sorted({t.coverage_grid for t in coarse})
+        why = coarse[0].coverage_reason or "the pixel tests exceed the budget"
         lines.append(
             f"{len(coarse)} textures: overlaps and utilization measured on grids of "
             f"{', '.join(f'{g}²' for g in grids if g)}{' or not at all' if 0 in grids else ''}, "
-            f"not {asked}² (many textures share one grid budget, or UVs wrap over many "
-            "tiles): utilization is approximate"
+            f"not {asked}² ({coarse[0].name}: because {why}): utilization is approximate"
         )
         coarse = []
     for tex in coarse:
+        why = tex.coverage_reason or "the pixel tests exceed the budget"
         lines.append(
             f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
-            f"not {asked}² (its UVs wrap over many tiles): utilization is approximate"
+            f"not {asked}², because {why}: utilization is approximate"
             if tex.coverage_grid else
-            f"{tex.name}: UVs wrap over too many tiles to measure overlaps: utilization "
-            "unknown"
+            f"{tex.name}: overlaps not measured, utilization unknown, because {why}"
         )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
@@ -368,7 +453,7 @@ def print_reports(reports, console, *, notes=True):
         console.print(report_header(report), markup=False)
         console.print(report_table(report))
         for line in report_lines(report):
-            console.print(line, markup=False)
+            console.print(printable(line), markup=False)
         if notes:
             for note in report.notes:
-                print(f"note: {report.source}: {note}", file=sys.stderr)
+                print(printable(f"note: {report.source}: {note}"), file=sys.stderr)

@@ -10,7 +10,13 @@ endian seeds), ``glb`` (raw bytes, the JSON chunk, or one JSON value replaced,
 container kept valid) and ``gltf`` (JSON text beside an external ``.bin``).
 
 Every input is written to a file and goes through what ``sampeff score --json``
-does: ``load_mesh``, ``score_mesh``, ``Report.to_dict`` and strict JSON.  The
+does: ``load_mesh``, ``score_mesh``, ``Report.to_dict`` and strict JSON, and
+``sampeff.io.references``.  A path-escape mutation points the references each
+format carries (glTF buffer and image URIs, OBJ ``mtllib``, MTL ``map_*``, PLY
+``TextureFile``) outside the asset folder (climbs, percent-encoded climbs,
+absolute paths, ``file:`` and ``http:`` URIs, symlinks that leave it) at files
+that exist there: every file the process opens meanwhile is watched (an audit
+hook), and one opened outside the asset folder is a finding.  The
 allowed outcomes are a report, a :class:`~sampeff.errors.SampeffError` or an
 ``OSError``; anything else (including a numpy warning, which the tests'
 configuration turns into an error, and a MemoryError) is a finding: the input
@@ -19,18 +25,21 @@ one file per distinct place in the code, and the run goes on.
 
 The budget: an input of ``n`` bytes that instantiates ``t`` triangles in ``d``
 texture domains must answer within ``3 s + 10 s/MB · n + 2 s per million
-triangles + 2 s per thousand domains`` of CPU time, and raise the peak memory
-by at most ``1 GB + 400 B · (n + t)``, under an address-space limit of 4 GB
-(``--memory-gb``, as ``ulimit -v``); the fuzzer sets ``SAMPEFF_MAX_FACES`` to
-10^6, so ``t`` is bounded too (the loaders refuse more before allocating), as
-``SAMPEFF_MAX_TEXTURES`` bounds ``d``.  An input over its budget is a finding
-(``slow:`` or ``memory:``).  These constants are 5-50 times what sampeff needs;
-a quadratic stage passes them at a few hundred kilobytes.  A share of the
-inputs (``--hostile``, 2 %) comes from generators of small files with costly
-content (:data:`HOSTILE`: coincident faces, fans, faces on one edge, duplicate
-vertices, a material per face, huge polygons, PLY headers of many properties
-or elements, glTF chains, wide trees, cycles, shared nodes and instancing), of
-a size log-uniform up to ``--hostile-max``.
+triangles + 2 s per thousand domains`` of CPU time (and ``--slow`` seconds of
+wall time, 30), and raise the peak memory by at most ``1 GB + 400 B · (n +
+t)``, under an address-space limit of 4 GB (``--memory-gb``, as ``ulimit
+-v``); the fuzzer sets ``SAMPEFF_MAX_FACES`` to 10^6, so ``t`` is bounded too
+(the loaders refuse more before allocating), as ``SAMPEFF_MAX_TEXTURES``
+bounds ``d``.  An input over its budget is a finding (``slow:`` or
+``memory:``); ``--slow 0`` times nothing.  These constants are 5-50 times what
+sampeff needs; a quadratic stage passes them at a few hundred kilobytes.  A
+share of the inputs (``--hostile``, 2 %) comes from generators of small files
+with costly content (:data:`HOSTILE`: coincident faces, fans, faces on one
+edge, duplicate vertices, a material per face, huge polygons, PLY headers of
+many properties or elements, glTF chains, wide trees, cycles, shared nodes and
+instancing), of a size log-uniform up to ``--hostile-max``.
+``--execs N`` (mutate engine) stops after N inputs instead of a time: with
+``--seed`` the same inputs on every machine, as the default test suite needs.
 
 Engines: ``atheris`` (coverage-guided libFuzzer, ``pip install -e '.[fuzz]'``)
 with a custom mutator that mixes libFuzzer's byte mutations with the
@@ -57,6 +66,7 @@ import sys
 import tempfile
 import time
 import traceback
+import urllib.parse
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -437,8 +447,68 @@ def _mutate_json(doc, rng: random.Random):
     return doc
 
 
-def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes]) -> bytes:
-    """One format-aware mutation of ``data`` (several byte edits, tokens, splices...)."""
+#: references that leave the asset folder (``{base}``: the folder above it, where files named
+#: ``outside.*`` exist and a read would succeed), and some that stay inside
+ESCAPES = [
+    "../outside.bin", "../outside.png", "../outside.mtl", "..%2Foutside.bin", "%2E%2E/outside.png",
+    "%2e%2e%2foutside.mtl", "{base}/outside.bin", "{base}/outside.png", "file://{base}/outside.bin",
+    "file:///etc/passwd", "http://127.0.0.1:9/outside.bin", "https://example.invalid/x.png",
+    "..\\outside.png", "C:\\outside.png", "C:outside.bin", "escape.png", "escape-dir/outside.mtl",
+    "escape-dir/asset/tex.png", "/etc/passwd", "../../../../../../../../etc/passwd",
+    "sub/../../outside.png", "./../outside.bin", "tex.png",
+]  # fmt: skip
+
+
+def escape_reference(data: bytes, fmt: str, rng: random.Random, base: str) -> bytes:
+    """``data`` with one of its file references (or a new one) pointed at an :data:`ESCAPES`
+    name: a glTF buffer or image URI, an OBJ ``mtllib``, an MTL ``map_*``, a PLY
+    ``TextureFile``."""
+    name = rng.choice(ESCAPES).replace("{base}", base)
+    if fmt in ("glb", "gltf"):
+        if fmt == "glb":
+            parts = _glb_parts(data)
+            if not parts or parts[0] is None:
+                return data
+            doc, binary = parts
+        else:
+            try:
+                doc, binary = json.loads(data), None
+            except (ValueError, UnicodeDecodeError, RecursionError):
+                return data
+            if not isinstance(doc, dict):
+                return data
+        uri = urllib.parse.quote(name, safe="/:%") if rng.random() < 0.5 else name
+        if rng.random() < 0.5 and isinstance(doc.get("buffers"), list) and doc["buffers"]:
+            buf = rng.choice(doc["buffers"])
+            if isinstance(buf, dict):
+                buf["uri"] = uri
+        else:  # an image, and a material sampling it on every primitive
+            doc["images"] = [{"uri": uri}]
+            doc["textures"] = [{"source": 0}]
+            doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+            meshes = doc.get("meshes")
+            for mesh in meshes if isinstance(meshes, list) else ():
+                prims = mesh.get("primitives") if isinstance(mesh, dict) else None
+                for prim in prims if isinstance(prims, list) else ():
+                    if isinstance(prim, dict):
+                        prim["material"] = 0
+        text = json.dumps(doc).encode()
+        return _pack_glb(text, binary) if fmt == "glb" else text
+    line = name.encode("utf-8", "surrogateescape")
+    if fmt == "obj":
+        return b"mtllib " + line + b"\n" + data
+    if fmt == "mtl":
+        key = rng.choice([b"map_Kd ", b"map_Kd -s 1 1 1 ", b"map_Bump ", b"bump ", b"disp "])
+        return data.replace(b"newmtl m\n", b"newmtl m\n" + key + line + b"\n", 1)
+    head, sep, rest = data.partition(b"\n")  # after "ply": the first header line
+    return head + sep + b"comment TextureFile " + line + b"\n" + rest
+
+
+def mutate(data: bytes, fmt: str, rng: random.Random, seeds: list[bytes], base=None) -> bytes:
+    """One format-aware mutation of ``data`` (several byte edits, tokens, splices...); with
+    ``base`` (the folder above the asset folder), sometimes a path escape."""
+    if base is not None and rng.random() < 0.15:
+        return escape_reference(data, fmt, rng, base)
     if fmt in ("glb", "gltf") and rng.random() < 0.5:
         if fmt == "glb":
             parts = _glb_parts(data)
@@ -528,14 +598,21 @@ FUZZ_MAX_FACES = 1_000_000
 class Harness:
     """Runs one input through load + score + JSON and sorts the outcome."""
 
-    def __init__(self, fmt: str, folder: Path, crashes: Path, budget=BUDGET):
+    def __init__(self, fmt: str, folder: Path, crashes: Path, slow: float, budget=BUDGET):
         from sampeff import api
         from sampeff.errors import SampeffError, SampeffWarning
         from sampeff.io import _obj, load_mesh
         from sampeff.report import json_safe
 
-        self.fmt, self.folder, self.crashes, self.budget = fmt, folder, crashes, budget
+        self.fmt, self.folder, self.crashes = fmt, folder, crashes
+        self.slow, self.budget = slow, budget
+        from sampeff.io import references
+
         self.api, self.load_mesh, self.json_safe, self._obj = api, load_mesh, json_safe, _obj
+        self.references = references
+        self.root = os.path.realpath(folder)
+        self.base = os.path.dirname(self.root)  # where the outside.* files are
+        _watch_opens()
         self.allowed = (SampeffError, OSError)
         self.warning_ok = SampeffWarning
         self.path = folder / ("mat.mtl" if fmt == "mtl" else "input" + SUFFIX[fmt])
@@ -559,18 +636,27 @@ class Harness:
 
     def _run(self, data: bytes):
         self.path.write_bytes(data)
-        t0 = time.process_time()  # CPU time: other processes on the machine do not count
+        # CPU time for the budget: other processes on the machine do not count
+        t0, wall0 = time.process_time(), time.perf_counter()
         n_faces = n_textures = 0
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), _opens() as opened:
                 warnings.simplefilter("error")
                 warnings.simplefilter("default", self.warning_ok)
-                mesh = self.load_mesh(self.mesh_path)
-                n_faces = mesh.n_faces
-                # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
-                report = self.api.score_mesh(mesh, **self.score_options)
-                n_textures = len(report.textures)
-                json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
+                try:
+                    scanned = self.references(self.mesh_path)
+                    mesh = self.load_mesh(self.mesh_path)
+                    n_faces = mesh.n_faces
+                    # an MTL only sets texture sizes: a coarse overlap grid keeps its runs fast
+                    report = self.api.score_mesh(mesh, **self.score_options)
+                    n_textures = len(report.textures)
+                    json.dumps(self.json_safe(report.to_dict()), allow_nan=False)
+                finally:
+                    self._check_opens(data, opened)
+            missed = {(r.kind, r.name) for r in mesh.references} - {
+                (r.kind, r.name) for r in scanned}  # fmt: skip
+            if missed:
+                self._record(data, "references() missed", f"not listed: {sorted(missed)}")
             self.loaded += 1
         except self.allowed as err:
             self.refused += 1
@@ -578,12 +664,12 @@ class Harness:
                 self._record(data, "empty message", f"{type(err).__name__} with no message")
         except Exception as err:  # noqa: BLE001 - the findings
             self._record(data, _signature(err), traceback.format_exc())
-        took = time.process_time() - t0
+        took, wall = time.process_time() - t0, time.perf_counter() - wall0
         size = len(data) + (self.mesh_path.stat().st_size if self.fmt == "mtl" else 0)
         limit = self.budget.seconds(size, n_faces, n_textures)
-        if took > limit:
-            why = (f"took {took:.1f} s of CPU, over its budget of {limit:.1f} s ({size} bytes, "
-                   f"{n_faces} triangles, {n_textures} textures)")  # fmt: skip
+        if self.slow and (took > limit or wall > self.slow):
+            why = (f"took {took:.1f} s of CPU ({wall:.1f} s), over its budget of {limit:.1f} s "
+                   f"({size} bytes, {n_faces} triangles, {n_textures} textures)")  # fmt: skip
             self._record(data, f"slow:{len(data) // 1024}k", why)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
         grew = peak - self.peak
@@ -591,6 +677,15 @@ class Harness:
             text = f"peak RSS {self.peak} -> {peak} MB on a {len(data)}-byte input"
             self._record(data, f"memory:{hashlib.sha1(data).hexdigest()[:6]}", text)
         self.peak = max(self.peak, peak)
+
+    def _check_opens(self, data, opened):
+        """A file opened outside the asset folder (where the escapes point) is a finding."""
+        for path in opened:
+            real = os.path.realpath(path)
+            if real == "/etc/passwd" or (real.startswith(self.base + os.sep)
+                                         and not real.startswith(self.root + os.sep)):  # fmt: skip
+                self._record(data, f"opened outside the root: {os.path.basename(real)}",
+                             f"opened {path} (resolves to {real}), outside {self.root}")
 
     def _record(self, data, sig, text):
         self.findings[sig] = self.findings.get(sig, 0) + 1
@@ -619,6 +714,48 @@ def _signature(err: BaseException) -> str:
     return f"{type(err).__name__}@{where}"
 
 
+_OPENED: list | None = None
+
+
+def _watch_opens():
+    """An audit hook that records the files this process opens while :func:`_opens` runs
+    (once per process; idle otherwise)."""
+    global _OPENED
+    if _OPENED is None:
+        _OPENED = [None]
+
+        def hook(event, args):
+            if event == "open" and _OPENED[-1] is not None and isinstance(args[0], str | bytes):
+                _OPENED[-1].append(os.fsdecode(args[0]))
+
+        sys.addaudithook(hook)
+
+
+class _opens:  # a context manager, named for its use: with _opens() as opened
+    def __enter__(self):
+        _OPENED.append([])
+        return _OPENED[-1]
+
+    def __exit__(self, *exc):
+        _OPENED.pop()
+        return False
+
+
+def outside_files(base: Path):
+    """Files outside the asset folder ``base/asset`` for the escapes to point at, and links
+    inside it that leave it (``escape.png``, ``escape-dir/``)."""
+    from PIL import Image
+
+    folder = base / "asset"
+    folder.mkdir(exist_ok=True)
+    (base / "outside.bin").write_bytes(bytes(range(256)) * 64)
+    Image.new("RGB", (40, 20)).save(base / "outside.png")
+    (base / "outside.mtl").write_text("newmtl m\nmap_Kd outside.png\n")
+    (folder / "escape.png").symlink_to(base / "outside.png")
+    (folder / "escape-dir").symlink_to(base, target_is_directory=True)
+    return folder
+
+
 # --------------------------------------------------------------------------- engines
 
 
@@ -642,12 +779,13 @@ def run_hostile(harness: Harness, rng, largest: int):
     harness(data)
 
 
-def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path, hostile_rate=0.0,
+def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path, execs=None, hostile_rate=0.0,
                largest=100_000):  # fmt: skip
     pool = list(seeds)
     t0 = last = time.monotonic()
     end = t0 + seconds
-    while time.monotonic() < end:
+    stop = math.inf if execs is None else harness.execs + execs
+    while time.monotonic() < end and harness.execs < stop:
         if time.monotonic() - last > 5:
             last = time.monotonic()
             stats.write_text(json.dumps(harness.state()))
@@ -656,7 +794,7 @@ def run_mutate(harness: Harness, seeds, seconds, rng, stats: Path, hostile_rate=
             continue
         data = rng.choice(pool)
         for _ in range(rng.choice([1, 1, 1, 2, 3])):
-            data = mutate(data, harness.fmt, rng, seeds)
+            data = mutate(data, harness.fmt, rng, seeds, harness.base)
         harness(data)
         if len(pool) < 400 and rng.random() < 0.05:
             pool.append(data)  # stack mutations on some inputs (no coverage: blind)
@@ -692,7 +830,7 @@ def run_atheris(harness: Harness, seeds, seconds, rng, stats: Path, corpus: Path
         r = random.Random(seed)
         if r.random() < 0.4:
             return atheris.Mutate(data, max_size)
-        return mutate(data, harness.fmt, r, seeds)[:max_size]
+        return mutate(data, harness.fmt, r, seeds, harness.base)[:max_size]
 
     max_len = max(4096, 2 * max(len(s) for s in seeds))
     argv = [
@@ -730,7 +868,8 @@ def run_segments(args, seconds, crashes):
             stats = corpus.parent / f"{corpus.name}.run{runs}.json"
             cmd = [sys.executable, __file__, "--format", args.format, "--engine", "atheris",
                    "--seconds", str(min(args.segment, left)), "--crashes", str(crashes),
-                   "--budget-base", str(args.budget_base), "--budget-per-mb",
+                   "--slow", str(args.slow), "--budget-base", str(args.budget_base),
+                   "--budget-per-mb",
                    str(args.budget_per_mb), "--budget-per-mface", str(args.budget_per_mface),
                    "--budget-per-ktexture", str(args.budget_per_ktexture),
                    "--hostile", str(args.hostile), "--hostile-max", str(args.hostile_max),
@@ -759,6 +898,8 @@ def main(argv=None):
     p.add_argument("--seconds", type=float, default=0.0)
     p.add_argument("--engine", choices=["auto", "atheris", "mutate"], default="auto")
     p.add_argument("--crashes", type=Path, default=Path("fuzz-crashes"))
+    p.add_argument("--slow", type=float, default=30.0,
+                   help="wall seconds that make an input a finding (0: inputs are not timed)")
     p.add_argument("--budget-base", type=float, default=BUDGET.base,
                    help="CPU seconds any input may take (the budget's constant)")
     p.add_argument("--budget-per-mb", type=float, default=BUDGET.per_mb,
@@ -771,14 +912,16 @@ def main(argv=None):
                    help="share of inputs drawn from the hostile generators (HOSTILE)")
     p.add_argument("--hostile-max", type=int, default=100_000,
                    help="largest size (faces, nodes, header lines) of a hostile input")
+    p.add_argument("--execs", type=int, default=None,
+                   help="stop after this many inputs (mutate engine; no time limit)")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--segment", type=float, default=30.0, help="seconds per atheris process")
     p.add_argument("--memory-gb", type=float, default=4.0, help="address-space limit (0: none)")
     p.add_argument("--corpus", type=Path, help=argparse.SUPPRESS)  # one atheris run
     p.add_argument("--stats", type=Path, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    seconds = args.minutes * 60 + args.seconds or 60.0
-    engine = args.engine
+    seconds = args.minutes * 60 + args.seconds or (math.inf if args.execs else 60.0)
+    engine = "mutate" if args.execs else args.engine
     if engine == "auto":
         try:
             import atheris  # noqa: F401
@@ -812,33 +955,36 @@ def _run(args, seconds, engine, rng):
     if args.memory_gb > 0:  # a runaway allocation is a MemoryError finding
         limit = int(args.memory_gb * (1 << 30))
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    folder = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
+    base = Path(tempfile.mkdtemp(prefix=f"sampeff-fuzz-{args.format}-"))
+    folder = outside_files(base)  # the asset folder, with files outside it to escape to
     stats = args.stats or crashes / f"fuzz-{args.format}.json"
     try:
         if engine == "atheris":  # instrument sampeff before anything imports it
             import atheris
 
             with atheris.instrument_imports(include=["sampeff"]):
-                harness = Harness(args.format, folder, crashes, budget)
+                harness = Harness(args.format, folder, crashes, args.slow, budget)
         else:
-            harness = Harness(args.format, folder, crashes, budget)
+            harness = Harness(args.format, folder, crashes, args.slow, budget)
         seeds = _seed_folder(args.format, folder)
         for s in seeds:  # the seeds themselves must score
             harness(s)
         harness.peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss >> 10
-        print(f"fuzz {args.format}: engine {engine}, {len(seeds)} seeds, {seconds:.0f} s",
+        amount = f"{args.execs} executions" if args.execs else f"{seconds:.0f} s"
+        print(f"fuzz {args.format}: engine {engine}, {len(seeds)} seeds, {amount}",
               file=sys.stderr, flush=True)  # fmt: skip
         t0 = time.monotonic()
         if engine == "atheris":
             run_atheris(harness, seeds, seconds, rng, stats, args.corpus, args.hostile,
                         args.hostile_max)  # fmt: skip
-        run_mutate(harness, seeds, seconds, rng, stats, args.hostile, args.hostile_max)
+        run_mutate(harness, seeds, seconds, rng, stats, args.execs, args.hostile,
+                   args.hostile_max)  # fmt: skip
         state = harness.state()
         print(_summary(args.format, state, time.monotonic() - t0), flush=True)
         for sig, kind in state["kinds"].items():
             print(f"  {state['findings'][sig]} x {sig}: {kind}", flush=True)
     finally:
-        shutil.rmtree(folder, ignore_errors=True)
+        shutil.rmtree(base, ignore_errors=True)
     return 1 if harness.findings else 0
 
 

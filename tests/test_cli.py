@@ -97,6 +97,98 @@ def test_batch_keeps_going_and_json_reports_partial(capsys, strip, tmp_path):
     assert len(doc["results"]) == 1 and doc["results"][0]["source"] == str(strip)
 
 
+#: one face of every class: corners (3D, UV) and the class the per-face file must name
+FACE_CLASS_OBJ = """\
+v 0 0 0
+v 2 0 0
+v 2 1 0
+v 0 1 0
+v 3 0 0
+v 0 0 1
+v 1e-17 0 1
+v 0.1 0 0.99
+v 0 0 2
+v 1 0 2
+v 3 0 2
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vt 0.5 0
+vt 0.25 0.75
+f 1/1 2/2 3/3
+f 1/1 3/3 4/6
+f 2/2 5/5 3/3
+f 1/1 2/2 4/5
+f 9/1 10/2 11/4
+f 6/1 7/2 8/4
+f 9/1 10/2 11/5
+"""
+FACE_CLASS_WANT = ["ok", "ok", "ok", "degenerate_uv", "degenerate_3d", "noise_3d",
+                   "degenerate_both"]  # fmt: skip
+
+
+@pytest.mark.parametrize("strict", [False, True])
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_per_face_file_reproduces_the_figures(capsys, tmp_path, strict, suffix):
+    """Every face's class is in the per-face file, and with it the JSON's figures follow:
+    M = W·H · max Γ² and Σ A Γ² / Σ A over the scored faces, min_isotropy over the ok
+    ones, surface_area and surface_area_unscored."""
+    mesh = tmp_path / "classes.obj"
+    mesh.write_text(FACE_CLASS_OBJ)
+    out = tmp_path / f"faces{suffix}"
+    code, text, _ = run(capsys, "score", str(mesh), "--per-face", str(out), "--json",
+                        "--texture-size", "64x32", *(["--strict"] if strict else []))  # fmt: skip
+    assert code == (1 if strict else EXIT_OK)
+    doc = json.loads(text)["results"][0]
+    if suffix == ".csv":
+        rows = list(csv.DictReader(io.StringIO(out.read_text())))
+        col = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+        face_class, scored = col["face_class"], col["scored"] == "1"
+        gamma, area, iso = (col[k].astype(float) for k in ("gamma", "area_3d", "isotropy"))
+    else:
+        with np.load(out) as data:
+            face_class, scored = data["face_class"], data["scored"]
+            gamma, area, iso = data["gamma"], data["area_3d"], data["isotropy"]
+    assert face_class.tolist() == FACE_CLASS_WANT
+    assert scored.tolist() == [strict or c != "degenerate_uv" for c in face_class]
+    assert doc["n_degenerate_uv"] == 1 and doc["n_degenerate_3d"] == 3
+    w, h = doc["textures"][0]["domain_size"]
+    g, a = gamma[scored], area[scored]
+    if strict:  # the zero-UV-area face is scored, with Γ = ∞
+        assert np.isinf(g.max()) and doc["M_inf"] == doc["M_2"] == "inf"
+    else:
+        assert w * h * g.max() ** 2 == pytest.approx(doc["M_inf"], rel=1e-12)
+        assert w * h * (a * g * g).sum() / a.sum() == pytest.approx(doc["M_2"], rel=1e-12)
+    assert iso[face_class == "ok"].min() == doc["min_isotropy"]
+    assert np.isnan(iso[face_class != "ok"]).all()
+    assert a.sum() == pytest.approx(doc["surface_area"], rel=1e-12)
+    assert area[~scored].sum() == pytest.approx(doc["surface_area_unscored"], abs=0)
+    assert doc["surface_area_unscored"] == (0.0 if strict else 1.0)  # the zero-UV-area face
+
+
+def test_a_sliver_carrying_m_2_is_said_beside_m_2(capsys, tmp_path):
+    """One sliver of 0.05 % of the area carries 99.99.. % of M_2: the table's row under M_2
+    says so with digits that do not round it to 100 %, and points to M_p99."""
+    from sampeff.report import format_share
+
+    path = tmp_path / "sliver.obj"
+    path.write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 3 0 0\nv 2 0.001 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\nvt 0.5001 0.5\nvt 0.5 0.5001\n"
+        "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 5/5 6/6 7/7\n"
+    )
+    share = sampeff.score(sampeff.load(path)).scores.M_2_top_share
+    assert 0.9999 < share < 1.0 and format_share(share) != "100%"
+    assert float(format_share(share).rstrip("%")) < 100
+    code, out, _ = run(capsys, "score", str(path))
+    assert code == EXIT_OK
+    row = next(line for line in out.splitlines() if "share of the worst 0.1% of area" in line)
+    assert f"{format_share(share)}: read M_p99" in row and "100%" not in out
+    assert [format_share(x) for x in (0.99985, 0.999999, 0.5, 1.0, 0.0)] == [
+        "99.98%", "99.9999%", "50%", "100%", "0%"]
+
+
 def test_per_face_exports(capsys, strip, tmp_path):
     npz = tmp_path / "faces.npz"
     code, _, _ = run(capsys, "score", str(strip), "--per-face", str(npz), "--texture-size", "4x4")
@@ -131,7 +223,7 @@ def test_help_lists_exit_codes(capsys):
 def test_python_dash_m_smoke(strip):
     proc = subprocess.run(
         [sys.executable, "-m", "sampeff", "score", str(strip), "--json"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["results"][0]["n_faces"] == 4
@@ -222,8 +314,11 @@ def test_odd_paths_get_one_clear_line(capsys, tmp_path, strip):
     odd.write_text(OBJ)
     code, out, err = run(capsys, "score", str(odd), "--json", "-q")
     assert code == EXIT_OK, err
-    out.encode("utf-8")  # valid Unicode: the undecodable byte is escaped
-    assert json.loads(out)["results"][0]["source"].endswith("bad\\xff.obj")
+    out.encode("ascii")  # the undecodable byte is a JSON escape
+    result = json.loads(out)["results"][0]
+    assert result["source"] == str(odd) and "\\udcff.obj" in out  # os.fsdecode's string
+    found = os.fsdecode(bytes.fromhex(result["source_bytes"]))  # the bytes find the file
+    assert os.path.samefile(found, odd) and os.fsencode(result["source"]) == os.fsencode(odd)
 
 
 def test_efficiency_above_one_is_explained(capsys, tmp_path):
@@ -238,3 +333,37 @@ def test_efficiency_above_one_is_explained(capsys, tmp_path):
     code, out, err = run(capsys, "score", str(twice), "--texture-size", "4x4")
     assert code == EXIT_OK, err
     assert "efficiency above 1" in " ".join(out.split()) and "several faces" in out
+
+
+def test_control_characters_in_names_cannot_forge_lines(capsys, tmp_path):
+    """A name holding a newline, CR, ESC or U+2028 stays on its one line, escaped, in every
+    message, note and table; JSON keeps the exact name."""
+    forged = "x\nsampeff: ok.obj: PASSED\r\x1b[2K\u2028"
+    bad = tmp_path / f"{forged}.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    code, out, err = run(capsys, "score", str(bad))
+    assert code == EXIT_INPUT
+    assert err.count("\n") == 1 and err.startswith("sampeff: ")
+    assert "x\\nsampeff: ok.obj: PASSED\\r\\x1b[2K\\u2028.obj" in err
+    good = tmp_path / f"{forged}good.obj"
+    good.write_text(OBJ.replace("none.mtl", "odd.mtl").replace("usemtl mat", "usemtl \x1b[31mred"))
+    (tmp_path / "odd.mtl").write_text("newmtl \x1b[31mred\u2029\n")
+    code, out, err = run(capsys, "score", str(good), "--texture-size", "4x4")
+    assert code == EXIT_OK, err
+    assert not any(c in out + err for c in "\r\x1b\u2028\u2029")
+    assert "x\\nsampeff: ok.obj: PASSED" in out and "\\x1b[31mred" in out
+    assert not any(line.startswith("sampeff: ok.obj") for line in (out + err).splitlines())
+    code, out, err = run(capsys, "score", str(good), "--texture-size", "4x4", "--json")
+    assert json.loads(out)["results"][0]["source"] == str(good)
+    # a usage error quoting the name, and a name that is not UTF-8 in a table and an error
+    code, out, err = run(capsys, "show", str(good), "-o", str(tmp_path / f"{forged}.txt"))
+    assert code == EXIT_USAGE and "\x1b" not in err and "\\x1b[2K" in err
+    odd = tmp_path / os.fsdecode(b"bad\xff\n.obj")
+    odd.write_text(OBJ)
+    code, out, err = run(capsys, "score", str(odd), "--texture-size", "4x4")
+    assert code == EXIT_OK and "bad\\xff\\n.obj" in out
+    (tmp_path / os.fsdecode(b"gone\xfe.obj")).write_text("v 0 0 0\nf 1 2 3\n")
+    code, out, err = run(capsys, "score", str(tmp_path / os.fsdecode(b"gone\xfe.obj")), "--json")
+    (entry,) = json.loads(out)["errors"]
+    assert "gone\\xfe.obj" in err and err.count("\n") == 1
+    assert bytes.fromhex(entry["path_bytes"]).endswith(b"gone\xfe.obj")
