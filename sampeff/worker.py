@@ -8,10 +8,12 @@ exit code or the timeout, and the tail of what it printed (native libraries
 print to stdout and stderr: a worker's go to a log file, so that the
 caller's stdout carries results only).
 
-The mesh goes to the workers through a temporary file, not through the pipe
-that starts them: a worker that dies while it starts (an import that fails,
-a plugin that exits) can never leave the caller blocked in a pipe write, and
-the timeout bounds the whole job, start-up included.  A script that calls
+The mesh goes to a worker through a pipe of its own, written by a thread, not
+through the pipe that starts the worker: a worker that dies while it starts
+(an import that fails, a plugin that exits) or never reads can never leave the
+caller blocked in a pipe write (the thread's write fails once the worker is
+gone, and a worker that hangs is killed at its timeout), and the timeout
+bounds the whole job, start-up included.  A script that calls
 :func:`sampeff.compare` without the ``if __name__ == "__main__":`` guard makes
 every worker run it again (spawn imports the main script); the worker sees
 that and exits at once, and the caller raises a clear error instead of
@@ -23,10 +25,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import pickle
 import signal
 import sys
 import tempfile
+import threading
 import time
 
 from .errors import MethodFailedError, SampeffError
@@ -49,13 +51,12 @@ _FAMILY_IMPORTS = {
 _EXIT_UNGUARDED = 87
 
 
-def _worker(conn, mesh_path, method, options, family, log_path):
+def _worker(conn, mesh_conn, method, options, family, log_path):
     """Run one method in a worker process; report progress and the result through ``conn``.
 
     The worker's stdout and stderr (native libraries print there) go to
     ``log_path``: the caller's stdout carries results only, and the log's
-    tail explains a crash.  The mesh is read from ``mesh_path`` (a pickle the
-    caller wrote).
+    tail explains a crash.  The mesh comes through ``mesh_conn``.
     """
     import importlib
 
@@ -66,8 +67,8 @@ def _worker(conn, mesh_path, method, options, family, log_path):
     os.dup2(log, 2)
     os.close(log)
     try:
-        with open(mesh_path, "rb") as fh:
-            mesh = pickle.load(fh)
+        mesh = mesh_conn.recv()
+        mesh_conn.close()
         for name in _FAMILY_IMPORTS.get(family, ()):
             importlib.import_module(name)
         from .unwrap import unwrap_with_info
@@ -86,6 +87,17 @@ def _worker(conn, mesh_path, method, options, family, log_path):
         conn.send(("error", f"{err}"))
     except Exception as err:  # noqa: BLE001 - a method's own failure, reported with its type
         conn.send(("error", f"{type(err).__name__}: {err}"))
+    finally:
+        conn.close()
+
+
+def _send(conn, obj):
+    """Write ``obj`` to a worker, in a thread of the caller: it blocks while the worker
+    reads, and fails (ends) when the worker is gone."""
+    try:
+        conn.send(obj)
+    except (OSError, ValueError):  # BrokenPipeError: the worker died or was killed
+        pass
     finally:
         conn.close()
 
@@ -117,20 +129,25 @@ def _log_tail(path, n=300):
 
 
 class _Job:
-    def __init__(self, ctx, index, label, method, mesh_path, options, family, timeout):
+    def __init__(self, ctx, index, label, method, mesh, options, family, timeout):
         self.index, self.label, self.timeout = index, label, timeout
         self.start = time.perf_counter()  # the timeout covers start-up too
         self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
         fd, self.log_path = tempfile.mkstemp(prefix="sampeff-worker-", suffix=".log")
         os.close(fd)
         self.recv, send = ctx.Pipe(duplex=False)
-        # only small arguments go through the start-up pipe: the mesh waits in its file
+        mesh_recv, mesh_send = ctx.Pipe(duplex=False)
+        # only small arguments go through the start-up pipe, which start() writes while the
+        # worker reads it: the mesh follows through its own pipe, from a thread
         self.proc = ctx.Process(
-            target=_worker, args=(send, mesh_path, method, options, family, self.log_path),
+            target=_worker, args=(send, mesh_recv, method, options, family, self.log_path),
             daemon=True,
         )  # fmt: skip
         self.proc.start()
         send.close()
+        mesh_recv.close()
+        self.sender = threading.Thread(target=_send, args=(mesh_send, mesh), daemon=True)
+        self.sender.start()
 
     def elapsed(self):
         return time.perf_counter() - self.start
@@ -185,6 +202,7 @@ class _Job:
 
     def close(self):
         self.kill()
+        self.sender.join(5)  # (its write fails once the worker is gone)
         self.recv.close()
         try:
             os.unlink(self.log_path)
@@ -223,16 +241,13 @@ def run_jobs(mesh, specs, *, timeout, jobs, progress):
     ctx = multiprocessing.get_context("spawn")
     pending = list(enumerate(specs))
     active, results = [], [None] * len(specs)
-    fd, mesh_path = tempfile.mkstemp(prefix="sampeff-mesh-", suffix=".pickle")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(mesh, fh, protocol=pickle.HIGHEST_PROTOCOL)
         while pending or active:
             while pending and len(active) < max(int(jobs), 1):
                 i, (label, method, options, family) = pending.pop(0)
                 if progress:
                     progress(label, 0, 0)
-                active.append(_Job(ctx, i, label, method, mesh_path, options, family, timeout))
+                active.append(_Job(ctx, i, label, method, mesh, options, family, timeout))
             wait([j.recv for j in active] + [j.proc.sentinel for j in active], timeout=0.2)
             for job in list(active):
                 job.drain(progress)
@@ -245,10 +260,6 @@ def run_jobs(mesh, specs, *, timeout, jobs, progress):
     finally:
         for job in active:
             job.close()
-        try:
-            os.unlink(mesh_path)
-        except OSError:
-            pass
     return results
 
 
