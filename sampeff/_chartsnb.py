@@ -2,12 +2,16 @@
 
 Same results as the numpy implementations there (which stay the reference
 and serve small meshes, where importing numba costs more than it saves), in
-linear time and without the ``np.unique`` sorts and copies:
+near-linear time whatever the mesh holds, and without the ``np.unique`` sorts
+and copies:
 
-- welding by value hashes the bit patterns of each row (open addressing);
-- corners and half-edges are grouped by a counting sort on their first
-  index, which keeps the memory access as local as the mesh is;
-- charts are the components of a union-find over faces sharing a half-edge;
+- welding by value hashes the bit patterns of each row (open addressing),
+  and sorts instead if crafted rows make the probes pass a linear budget;
+- charts: every face edge is filed under the welded vertex of its first
+  corner by a counting sort; a vertex's edges are compared pairwise when they
+  are few and sorted when they are many (fans, coincident faces, non-manifold
+  edges), and faces sharing an edge are joined by a union-find (the smaller
+  root wins, path halving); charts are numbered by their smallest face;
 - the rasterizer tests each pixel centre of a triangle's bounding box with
   the same edge functions (same float64 expressions) as the numpy one.
 """
@@ -37,14 +41,22 @@ _NEG_ZERO = np.uint64(0x8000000000000000)
 _S32 = np.uint64(32)
 
 
+#: probes the weld may make per row (plus a constant) before it stops hashing: the hash is
+#: not keyed, so rows crafted to collide would otherwise cost n^2 / 2 probes
+_PROBES_PER_ROW = 16
+_PROBES_MIN = 1 << 16
+
+
 @njit(cache=True)
-def _weld_kernel(bits, ids, table):
+def _weld_kernel(bits, ids, table, max_probes, work):
     """Open addressing on the rows' bit patterns.  A slot holds ``hash-high-bits << 32 |
     row + 1`` (0 = empty), so a probe that meets another row's slot moves on without
-    reading that row unless the 32 fingerprint bits agree."""
+    reading that row unless the 32 fingerprint bits agree.  Returns the number of distinct
+    rows, or -1 once the probes pass ``max_probes``; ``work[0]`` gets the probes made."""
     n, d = bits.shape
     mask = np.uint64(table.shape[0] - 1)
     n_distinct = 0
+    probes = 0
     for i in range(n):
         h = np.uint64(0)
         for k in range(d):
@@ -57,6 +69,7 @@ def _weld_kernel(bits, ids, table):
         tag = h & ~_LOW32
         j = h & mask
         while True:
+            probes += 1
             slot = table[j]
             if slot == 0:
                 table[j] = tag | np.uint64(i + 1)
@@ -74,51 +87,71 @@ def _weld_kernel(bits, ids, table):
                 if same:
                     ids[i] = ids[r]
                     break
+            if probes > max_probes:
+                work[0] = probes
+                return -1
             j = (j + np.uint64(1)) & mask
+    work[0] = probes
     return n_distinct
 
 
-def weld_rows(points):
-    """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`."""
+def weld_rows(points, *, work=None):
+    """Ids of equal rows, numbered by first occurrence: :func:`sampeff.charts.weld_by_value`.
+
+    Hashing makes it linear in time for any rows but ones crafted to collide;
+    past ``16 n + 65536`` probes it sorts the rows instead (the numpy path,
+    same ids), so no input costs more than ``O(n log n)``.  ``work`` (a
+    1-element int64 array), when given, receives the probes made, plus
+    ``n log2 n`` for a sort.
+    """
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
     if pts.ndim != 2:
         pts = pts.reshape(len(pts), -1)
     n = len(pts)
     ids = np.empty(n, dtype=np.int64)
+    count = np.zeros(1, dtype=np.int64)
     if n == 0:
         return ids, 0
     if n >= 2**32 - 1:
         raise ValueError(f"points: at most 2**32 - 2 rows, got {n}")
     size = 1 << max(4, int(2 * n - 1).bit_length())
     table = np.zeros(size, dtype=np.uint64)
-    n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table)
+    budget = _PROBES_PER_ROW * n + _PROBES_MIN
+    n_distinct = _weld_kernel(pts.view(np.uint64).reshape(n, -1), ids, table, budget, count)
+    del table
+    if n_distinct < 0:
+        from .charts import weld_by_value
+
+        count[0] += n * n.bit_length()
+        ids, n_distinct = weld_by_value(pts, backend="numpy")
+    if work is not None:
+        work[0] += count[0]
     return ids, int(n_distinct)
 
 
 @njit(cache=True)
 def _find(parent, i):
+    """``(root of i, steps)``, with path halving (unsigned indices: no wraparound checks)."""
     i = np.uint64(i)
+    steps = 0
     while np.uint64(parent[i]) != i:
+        steps += 1
         parent[i] = parent[np.uint64(parent[i])]
         i = np.uint64(parent[i])
-    return np.int64(i)
+    return i, steps
 
 
-@njit(cache=True)
-def _bucket(keys, n_keys):
-    """Counting sort of ``keys`` (values in [0, n_keys)): (offsets, order)."""
-    offsets = np.zeros(n_keys + 1, dtype=np.int64)
-    for x in keys:
-        offsets[x + 1] += 1
-    for k in range(n_keys):
-        offsets[k + 1] += offsets[k]
-    fill = offsets[:-1].copy()
-    order = np.empty(keys.shape[0], dtype=np.int64)
-    for i in range(keys.shape[0]):
-        x = keys[i]
-        order[fill[x]] = i
-        fill[x] += 1
-    return offsets, order
+@njit(cache=True, inline="always")
+def _union(parent, a, b):
+    """Join the sets of ``a`` and ``b`` under the smaller root (so a root is its set's
+    smallest face); returns the find steps.  Linking by index with path halving takes
+    ``O(m log n)`` steps at worst for ``m`` unions (Tarjan and van Leeuwen 1984), and
+    half the memory traffic of linking by rank."""
+    ra, sa = _find(parent, a)
+    rb, sb = _find(parent, b)
+    if ra != rb:
+        parent[max(ra, rb)] = np.int32(min(ra, rb))
+    return sa + sb
 
 
 @njit(cache=True)
@@ -135,146 +168,146 @@ def _corners(ids, index, out):
 
 
 @njit(cache=True)
-def _corner_buckets(cv, n_v):
-    """Face corners ``3 i + k`` grouped by welded vertex: (offsets, order), a counting sort."""
+def _uv_less(ub, uv_faces, f, ka, kb):
+    """The UV of corner ``ka`` of face ``f`` before that of corner ``kb`` (by bits): the
+    order of two corners on one welded vertex."""
+    ga, gb = np.uint64(uv_faces[f, ka]), np.uint64(uv_faces[f, kb])
+    if ub[ga, 0] != ub[gb, 0]:
+        return ub[ga, 0] < ub[gb, 0]
+    return ub[ga, 1] < ub[gb, 1]
+
+
+@njit(cache=True)
+def _edge_buckets(cv, ub, uv_faces, n_v):
+    """Every face edge grouped by the welded vertex of its first corner (a counting sort):
+    ``(offsets, order)``.  Corners are ordered by (welded vertex, u bits, v bits); an edge
+    is ``8 face + 4 swapped + k``, corners ``k`` and ``k + 1`` of the face (``swapped``:
+    ``k + 1`` comes first), so the buckets are read back with shifts, not divisions.
+    (Unsigned indices here and below: numba then skips the negative-index wraparound.)"""
+    n_f = uv_faces.shape[0]
+    one, three = np.uint64(1), np.uint64(3)
     offsets = np.zeros(n_v + 1, dtype=np.int64)
-    for c in range(cv.shape[0]):
-        offsets[np.uint64(cv[c]) + np.uint64(1)] += 1
+    first = np.empty(3 * n_f, dtype=np.uint32)  # the welded vertex of each edge's first corner
+    code = np.empty(3 * n_f, dtype=np.int32)
+    for fi in range(n_f):
+        f = np.uint64(fi)
+        for ki in range(3):
+            k = np.uint64(ki)
+            k1 = k + one if ki < 2 else np.uint64(0)
+            e = three * f + k
+            va, vb = cv[e], cv[three * f + k1]
+            swapped = vb < va if va != vb else _uv_less(ub, uv_faces, f, k1, k)
+            v = np.uint64(vb if swapped else va)
+            first[e] = v
+            code[e] = 8 * fi + 4 * np.int64(swapped) + ki
+            offsets[v + one] += 1
     for v in range(n_v):
         offsets[v + 1] += offsets[v]
     fill = offsets[:-1].copy()
-    order = np.empty(cv.shape[0], dtype=np.int32)
-    for c in range(cv.shape[0]):
-        v = np.uint64(cv[c])
-        order[np.uint64(fill[v])] = c
+    order = np.empty(3 * n_f, dtype=np.int32)
+    for ei in range(3 * n_f):
+        e = np.uint64(ei)
+        v = np.uint64(first[e])
+        order[np.uint64(fill[v])] = code[e]
         fill[v] += 1
     return offsets, order
 
 
-@njit(cache=True)
-def _union(parent, a, b):
-    ra, rb = _find(parent, a), _find(parent, b)
-    if ra != rb:
-        parent[max(ra, rb)] = np.int32(min(ra, rb))
-
-
-@njit(cache=True, inline="always")
-def _corner_uv(uv, uv_faces, f, k):
-    g = np.uint64(uv_faces[f, k])
-    return uv[g, 0], uv[g, 1]
+#: buckets larger than this are matched by sorting their edges, smaller ones pairwise
+_SMALL_BUCKET = 16
+#: fields that identify an edge within its bucket: the other corner's welded vertex, the
+#: UV bits of both corners, the face's group
+_EDGE_FIELDS = 6
 
 
 @njit(cache=True)
-def _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent):
-    """Union faces that share an edge: same corners at both ends, same group.
+def _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, work):
+    """Union faces that share an edge: same two corners (welded vertex and UV, by value),
+    same group.
 
-    A corner is a welded vertex (``cv[3 i + k]``, the welded id of corner ``k``
-    of face ``i``) with a UV value: two corners are the same when their vertices
-    are and their UVs are equal (``==``, so ``-0.0`` is ``0.0``), which is what
-    welding the UVs first would give, without the weld.  Every shared edge has
-    an endpoint ``v``; both faces have a corner at ``v`` with equal UV, and the
-    edge's other end is the next or previous corner of each.  So comparing the
-    corners of each vertex's bucket pairwise finds all of them.  Buckets are as
-    large as the vertex valence; a huge one (a fan apex) is sorted by the
-    edges' other vertex first.
+    Every edge is filed under the vertex of its first corner (a counting sort), so two
+    edges that are the same share a bucket; a bucket's edges are compared pairwise when it
+    is small, and sorted by their fields otherwise (fans, coincident faces, non-manifold
+    edges), whose equal runs are then joined: ``O(k log k)`` for a bucket of ``k`` edges,
+    whatever the content.  ``work`` counts pair tests (``[0]``), merge-sort comparisons
+    (the most a merge sort makes, ``[1]``) and find steps (``[2]``).
     """
-    offsets, order = _corner_buckets(cv, n_v)
+    offsets, order = _edge_buckets(cv, ub, uv_faces, n_v)
     biggest = 0
     for v in range(n_v):
         biggest = max(biggest, offsets[v + 1] - offsets[v])
-    fc = np.empty(biggest, dtype=np.int64)
-    vn = np.empty(biggest, dtype=np.int64)
-    vp = np.empty(biggest, dtype=np.int64)
-    uvs = np.empty((biggest, 6))  # uv here, uv of the next corner, uv of the previous one
+    face = np.empty(biggest, dtype=np.int64)
+    rec = np.empty((biggest, _EDGE_FIELDS), dtype=np.uint64)
+    pairs = compared = steps = 0
     for v in range(n_v):
         lo, hi = offsets[v], offsets[v + 1]
         k = hi - lo
         if k < 2:
             continue
         for j in range(k):
-            c = np.uint64(order[np.uint64(lo + j)])
-            f = c // np.uint64(3)
-            base = np.uint64(3) * f
-            kk = c - base
-            kn = kk + np.uint64(1) if kk < np.uint64(2) else np.uint64(0)
-            kp = kk - np.uint64(1) if kk > np.uint64(0) else np.uint64(2)
-            fc[j] = f
-            vn[j] = cv[base + kn]
-            vp[j] = cv[base + kp]
-            uvs[j, 0], uvs[j, 1] = _corner_uv(uv, uv_faces, f, kk)
-            uvs[j, 2], uvs[j, 3] = _corner_uv(uv, uv_faces, f, kn)
-            uvs[j, 4], uvs[j, 5] = _corner_uv(uv, uv_faces, f, kp)
-        if k > _BIG_BUCKET:
-            _join_big(fc, vn, vp, uvs, k, group, has_group, parent)
+            code = np.uint64(order[np.uint64(lo + j)])
+            f = code >> np.uint64(3)
+            c = code & np.uint64(3)
+            c1 = c + np.uint64(1) if c < np.uint64(2) else np.uint64(0)
+            a, b = (c1, c) if code & np.uint64(4) else (c, c1)
+            ga, gb = np.uint64(uv_faces[f, a]), np.uint64(uv_faces[f, b])
+            face[j] = f
+            rec[j, 0] = cv[np.uint64(3) * f + b]
+            rec[j, 1] = ub[ga, 0]
+            rec[j, 2] = ub[ga, 1]
+            rec[j, 3] = ub[gb, 0]
+            rec[j, 4] = ub[gb, 1]
+            rec[j, 5] = group[f] if has_group else 0
+        if k <= _SMALL_BUCKET:
+            for j in range(1, k):
+                for m in range(j):
+                    pairs += 1
+                    if (rec[j, 0] != rec[m, 0] or rec[j, 1] != rec[m, 1]
+                            or rec[j, 2] != rec[m, 2] or rec[j, 3] != rec[m, 3]
+                            or rec[j, 4] != rec[m, 4] or rec[j, 5] != rec[m, 5]):  # fmt: skip
+                        continue
+                    if face[j] != face[m]:  # equal edges are one class: the first will do
+                        steps += _union(parent, face[j], face[m])
+                    break
             continue
+        perm = np.arange(k)
+        depth = 1
+        while (1 << depth) < k:
+            depth += 1
+        for c in range(_EDGE_FIELDS - 1, -1, -1):  # stable passes, the first field last
+            perm = perm[np.argsort(rec[:k, c][perm], kind="mergesort")]
+            compared += k * depth  # a merge sort's comparisons, at most
         for j in range(1, k):
-            for m in range(j):
-                if uvs[j, 0] != uvs[m, 0] or uvs[j, 1] != uvs[m, 1] or fc[j] == fc[m]:
-                    continue
-                if has_group and group[fc[j]] != group[fc[m]]:
-                    continue
-                if (
-                    (vn[j] == vn[m] and uvs[j, 2] == uvs[m, 2] and uvs[j, 3] == uvs[m, 3])
-                    or (vn[j] == vp[m] and uvs[j, 2] == uvs[m, 4] and uvs[j, 3] == uvs[m, 5])
-                    or (vp[j] == vn[m] and uvs[j, 4] == uvs[m, 2] and uvs[j, 5] == uvs[m, 3])
-                    or (vp[j] == vp[m] and uvs[j, 4] == uvs[m, 4] and uvs[j, 5] == uvs[m, 5])
-                ):
-                    _union(parent, fc[j], fc[m])
-
-
-#: vertex buckets larger than this are matched by sorting instead of pairwise
-_BIG_BUCKET = 64
+            p, q = perm[j], perm[j - 1]
+            same = True
+            for c in range(_EDGE_FIELDS):
+                if rec[p, c] != rec[q, c]:
+                    same = False
+                    break
+            if same and face[p] != face[q]:
+                steps += _union(parent, face[p], face[q])
+    work[0] += pairs
+    work[1] += compared
+    work[2] += steps
 
 
 @njit(cache=True)
-def _join_big(fc, vn, vp, uvs, k, group, has_group, parent):
-    # one record per edge at this vertex: (other vertex, face, uv here, uv there)
-    m = 2 * k
-    other = np.empty(m, dtype=np.int64)
-    face = np.empty(m, dtype=np.int64)
-    rec = np.empty((m, 4))
-    for j in range(k):
-        other[2 * j], face[2 * j] = vn[j], fc[j]
-        other[2 * j + 1], face[2 * j + 1] = vp[j], fc[j]
-        rec[2 * j, 0], rec[2 * j, 1] = uvs[j, 0], uvs[j, 1]
-        rec[2 * j, 2], rec[2 * j, 3] = uvs[j, 2], uvs[j, 3]
-        rec[2 * j + 1, 0], rec[2 * j + 1, 1] = uvs[j, 0], uvs[j, 1]
-        rec[2 * j + 1, 2], rec[2 * j + 1, 3] = uvs[j, 4], uvs[j, 5]
-    # sort by the other vertex; compare the UVs pairwise within its runs
-    srt = np.argsort(other, kind="mergesort")
-    a = 0
-    while a < m:
-        b = a + 1
-        while b < m and other[srt[b]] == other[srt[a]]:
-            b += 1
-        for j in range(a + 1, b):
-            for i in range(a, j):
-                rj, ri = srt[j], srt[i]
-                if face[rj] == face[ri]:
-                    continue
-                if (rec[rj, 0] != rec[ri, 0] or rec[rj, 1] != rec[ri, 1]
-                        or rec[rj, 2] != rec[ri, 2] or rec[rj, 3] != rec[ri, 3]):  # fmt: skip
-                    continue
-                if has_group and group[face[rj]] != group[face[ri]]:
-                    continue
-                _union(parent, face[rj], face[ri])
-        a = b
-
-
-@njit(cache=True)
-def _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels):
+def _components(cv, ub, uv_faces, group, has_group, n_v, labels, work):
     n = labels.shape[0]
-    parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**31)
-    _join_faces(cv, faces, uv, uv_faces, group, has_group, n_v, parent)
-    # charts numbered by their first face
-    n_charts = 0
+    parent = np.arange(n, dtype=np.int32)  # (the caller checks n < 2**28)
+    _join_faces(cv, ub, uv_faces, group, has_group, n_v, parent, work)
+    # charts numbered by their smallest face: a root is its chart's smallest face, so the
+    # faces, in order, meet each chart first at its root
+    n_charts = steps = 0
     for i in range(n):
-        r = _find(parent, i)
-        if r == i:
+        r, s = _find(parent, i)
+        steps += s
+        if r == np.uint64(i):
             labels[i] = n_charts
             n_charts += 1
         else:
-            labels[i] = labels[r]  # r < i: the root is the component's first face
+            labels[i] = labels[r]  # r < i
+    work[2] += steps
     return n_charts
 
 
@@ -312,27 +345,34 @@ def orientation(labels, n_charts, uv_area):
     return mirrored, foldover
 
 
-def chart_components(vid, n_v, uv, faces, uv_faces, group):
+def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
     """``(labels, n_charts)``: the charts of :func:`sampeff.charts.uv_charts`, compiled.
 
     ``vid`` are the welded ids of the vertices (``n_v`` distinct positions);
-    UVs are compared by value; ``group`` (or None) keeps faces of different
-    groups apart.
+    UVs are compared by value (their bit patterns, ``-0.0`` as ``0.0``);
+    ``group`` (or None) keeps faces of different groups apart.  ``work`` (a
+    3-element int64 array), when given, receives the work done: pair tests,
+    merge-sort comparisons (at most), union-find steps -- together
+    ``O(n log n)`` at most for ``n`` faces, whatever the mesh.
     """
     faces = np.ascontiguousarray(faces)
     uv_faces = np.ascontiguousarray(uv_faces)
     has_group = group is not None
-    group = np.ascontiguousarray(group) if has_group else np.zeros(1, dtype=np.int64)
-    if max(n_v, 3 * len(faces)) >= 2**31:
-        raise ValueError("chart_components: at most 2**31 - 1 corners and vertices")
-    uv = np.ascontiguousarray(uv, dtype=np.float64)
+    group = np.ascontiguousarray(group, dtype=np.int64) if has_group else np.zeros(1, np.int64)
+    if max(n_v, 8 * len(faces)) >= 2**31:  # (an edge is 8 face + 4 swapped + k, in int32)
+        raise ValueError("chart_components: at most 2**28 - 1 faces and 2**31 - 1 vertices")
     if len(uv_faces) and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
         raise IndexError("uv_faces: an index is out of range")
+    # UV bit patterns, -0.0 as 0.0 (adding 0.0 does that): equal bits, equal values
+    ub = (np.asarray(uv, dtype=np.float64) + 0.0).view(np.uint64)
     cv = np.empty(3 * len(faces), dtype=np.int32)
     if _corners(vid, faces, cv) >= 0:
         raise IndexError("faces: an index is out of range")
     labels = np.empty(len(faces), dtype=np.int64)
-    n_charts = _components(cv, faces, uv, uv_faces, group, has_group, n_v, labels)
+    counts = np.zeros(3, dtype=np.int64)
+    n_charts = _components(cv, ub, uv_faces, group, has_group, n_v, labels, counts)
+    if work is not None:
+        work[:3] += counts
     return labels, int(n_charts)
 
 
@@ -388,6 +428,31 @@ def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_can
     return True
 
 
+@njit(cache=True)
+def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
+    """The pixel tests :func:`_raster` would make on a ``res`` grid (bounding boxes, as
+    floats): one cheap pass, so a grid too fine for the budget is never rasterized."""
+    tested = 0.0
+    n = uv_faces.shape[0] if every_face else face_ids.shape[0]
+    for j in range(n):
+        i = j if every_face else face_ids[j]
+        x_min = y_min = np.inf
+        x_max = y_max = -np.inf
+        for k in range(3):
+            g = uv_faces[i, k]
+            x = ((uv[g, 0] - shift[0]) / scale[0]) * res
+            y = ((uv[g, 1] - shift[1]) / scale[1]) * res
+            x_min, x_max = min(x_min, x), max(x_max, x)
+            y_min, y_max = min(y_min, y), max(y_max, y)
+        x_lo = np.floor(x_min - 0.5) + 1
+        x_hi = np.floor(x_max - 0.5)
+        y_lo = np.floor(y_min - 0.5) + 1
+        y_hi = np.floor(y_max - 0.5)
+        if x_hi >= x_lo and y_hi >= y_lo:
+            tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1)
+    return tested
+
+
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
     """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids`` (None: all).
 
@@ -408,7 +473,13 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     shift = np.ascontiguousarray(shift, dtype=np.float64)
     scale = np.ascontiguousarray(scale, dtype=np.float64)
     res = int(resolution)
-    while True:  # rasterize; halve the grid while the candidate tests exceed the cap
+    # halve the grid while the candidate tests exceed the cap, counted before rasterizing:
+    # each failed attempt would otherwise rasterize up to the cap before giving up
+    while res > 16 and (
+        _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res) > max_candidates
+    ):
+        res //= 2
+    while True:  # rasterize (the float bounds of the count and of _raster agree; in case not)
         hits = np.zeros(res * res, dtype=np.int64)
         if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates):
             return hits, res

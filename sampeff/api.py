@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import time
@@ -211,14 +212,19 @@ def _resolve_domain(mesh, domain, chart_labels):
 def _only_textures(mesh, textures):
     """``mesh`` restricted to the faces of some textures (given by name or index)."""
     names = [t.name for t in mesh.textures]
+    index_of = {}
+    for i, name in enumerate(names):
+        index_of.setdefault(name, i)
     keep = []
     for t in textures:
         if isinstance(t, str):
-            if t not in names:
+            if t not in index_of:
+                more = f" and {len(names) - 20} more" if len(names) > 20 else ""
+                have = ", ".join(names[:20]) + more
                 raise InvalidMeshError(
-                    f"{mesh.source}: textures: no texture named {t!r} (have {', '.join(names)})"
+                    f"{mesh.source}: textures: no texture named {t!r} (have {have})"
                 )
-            keep.append(names.index(t))
+            keep.append(index_of[t])
         elif isinstance(t, int | np.integer) and 0 <= int(t) < len(names):
             keep.append(int(t))
         else:
@@ -235,6 +241,45 @@ def _only_textures(mesh, textures):
     return dataclasses.replace(
         sub, face_texture=index[sub.face_texture], textures=tuple(mesh.textures[k] for k in kept)
     )
+
+
+#: grid pixels the overlap measurement may use over all texture domains together (256
+#: domains at 512²): a file with more textures gets coarser grids, so that the coverage stage
+#: stays linear in the number of faces whatever the number of materials
+_COVERAGE_PIXELS = 1 << 26
+#: texture domains past which every per-domain stage runs compiled
+_MANY_DOMAINS = 64
+#: most texture domains (textures, or UDIM tiles of them: each a row of the report) a mesh
+#: may have unless ``SAMPEFF_MAX_TEXTURES`` says otherwise: each costs about 0.4 ms of CPU
+#: and a kilobyte and a half of JSON, where a material per face takes 27 bytes of OBJ
+MAX_TEXTURES = 4096
+
+
+def max_textures() -> int:
+    """:data:`MAX_TEXTURES`, or ``SAMPEFF_MAX_TEXTURES`` when that is set."""
+    from .io._common import _env_count
+
+    return _env_count("SAMPEFF_MAX_TEXTURES", MAX_TEXTURES)
+
+
+def _check_domain_count(mesh, n, what):
+    cap = max_textures()
+    if n > cap:
+        from .errors import TooLargeError
+
+        raise TooLargeError(
+            f"{mesh.source}: the mesh has {n:,} {what}, more than SAMPEFF_MAX_TEXTURES={cap} "
+            "allows (each is scored and reported on its own); set SAMPEFF_MAX_TEXTURES to "
+            "score them"
+        )
+
+
+def _coverage_resolution(resolution, n_domains):
+    """The grid of every domain's coverage: ``resolution``, halved (down to 16) while the
+    domains' grids together pass :data:`_COVERAGE_PIXELS`."""
+    while resolution > 16 and n_domains * resolution * resolution > _COVERAGE_PIXELS:
+        resolution //= 2
+    return resolution
 
 
 def _face_domains(face_texture, n_textures, tiles):
@@ -270,7 +315,24 @@ def _check_scorable(mesh, metrics, strict):
         f"({n_3d} of zero 3D area, {n_uv} of zero UV area){hint}"
     )
 
+def _memory_error_is_input(func):
+    """``func(mesh, ...)`` with a MemoryError made an :class:`~sampeff.errors.OutOfMemoryError`
+    that names the mesh and its size: a file too big for the machine is bad input (exit 3)."""
 
+    @functools.wraps(func)
+    def guarded(mesh, *args, **options):
+        try:
+            return func(mesh, *args, **options)
+        except MemoryError:
+            from .io._common import out_of_memory
+
+            source = getattr(mesh, "source", None) or "<mesh>"
+            raise out_of_memory(source, "scoring it", getattr(mesh, "n_faces", None)) from None
+
+    return guarded
+
+
+@_memory_error_is_input
 def score_mesh(
     mesh: UVMesh,
     *,
@@ -332,6 +394,10 @@ def score_mesh(
     DegenerateMeshError
         No face has both a positive 3D area and a positive UV area (in strict
         mode: a positive 3D area): nothing can be measured.
+    TooLargeError
+        More textures (or UDIM tiles) than ``SAMPEFF_MAX_TEXTURES``.
+    OutOfMemoryError
+        Memory ran out (the message names the mesh and its number of faces).
     InvalidMeshError
         Bad options (domain, lattice, density, an unknown texture in ``textures``), or coordinates outside the range
         float64 scoring handles (:func:`sampeff.mesh.check_scorable_range`).
@@ -362,6 +428,7 @@ def score_mesh(
     lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
 
     check_scorable_range(mesh)
+    _check_domain_count(mesh, len(mesh.textures), "textures")
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
     # charts first: their temporaries are the largest, and are gone before the metrics exist
@@ -389,21 +456,29 @@ def score_mesh(
 
     # texture domains: (texture, tile) pairs
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
+    _check_domain_count(mesh, len(keys), "texture domains (UDIM tiles of its textures)")
     chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
     if face_domain is not None:
         chart_domain[ch.labels] = face_domain
 
     t = time.perf_counter()
     domain_info = []
+    # faces and charts of each domain from one sort: a mask per domain would cost
+    # n_faces x n_domains (a file with a material per face)
+    face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
+    chart_groups = _score.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
+    resolution = _coverage_resolution(coverage_resolution, len(keys))
+    # many domains: the compiled stages, whatever the number of faces (numpy's per-call
+    # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
+    backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
     for d, key in enumerate(keys):
-        mask = face_domain == d if face_domain is not None else None
-        ids = np.flatnonzero(mask) if mask is not None else None
+        ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
         w, h = sizes[tex_i]
         if coverage_resolution:
             cov, extent = _charts.domain_coverage(
-                mesh.uv, mesh.uv_faces, ids, mode, tile, coverage_resolution
+                mesh.uv, mesh.uv_faces, ids, mode, tile, resolution, backend=backend
             )
         else:
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
@@ -411,10 +486,13 @@ def score_mesh(
         domain_texels = dom_w * dom_h
         reason = None
         if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
-            reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
-                                                coverage_resolution)  # fmt: skip
-        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
-    del ids
+            if cov.resolution == resolution < coverage_resolution:
+                reason = (f"the mesh's {len(keys)} texture domains share one grid budget "
+                          f"({_COVERAGE_PIXELS} pixels)")  # fmt: skip
+            else:
+                reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                                                    coverage_resolution)  # fmt: skip
+        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -429,13 +507,13 @@ def score_mesh(
     multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
     dom_scores, scene = _score.texture_scores(
         metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
-        strict=strict,
+        strict=strict, backend=backend,
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
+    for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
         s = dom_scores[d]
-        chart_mask = chart_domain == d
+        chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
             table, chart_mask, utils[d], metrics.sample_area
         )
@@ -444,7 +522,7 @@ def score_mesh(
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
-        n_fold = int(ch.foldover_mask.sum() if mask is None else ch.foldover_mask[mask].sum())
+        n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
         texture_reports.append(
             TextureReport(
                 name=tex.name if tile is None else f"{tex.name} [{tile}]",
@@ -454,7 +532,7 @@ def score_mesh(
                 domain_size=dom_size,
                 tile=tile,
                 scores=s,
-                n_charts=int(chart_mask.sum()),
+                n_charts=ch.n_charts if chart_groups is None else len(chart_mask),
                 n_foldovers=n_fold,
                 overlap=overlaps[d],
                 M_inf_chart_optimal=m_inf_opt,

@@ -151,6 +151,8 @@ def _error_entry(path, err):
 
     if isinstance(err, FileNotFoundError):
         code = "not_found"
+    elif isinstance(err, MemoryError):  # (drawing, writing: the library converts its own)
+        code = "out_of_memory"
     elif isinstance(err, SampeffError):
         code = err.code
     elif isinstance(err, OSError):
@@ -166,6 +168,8 @@ def _error_message(path, err):
 
     if isinstance(err, OSError) and err.strerror:
         return printable(f"{err.filename or path}: {err.strerror.lower()}")
+    if isinstance(err, MemoryError):
+        return printable(f"{path}: out of memory")
     name, text = str(path), str(err)
     # runs of white space in the message become one space (a multi-line library message),
     # but not in the file name, whose newlines or tabs are escaped
@@ -382,7 +386,7 @@ def _fail(path, err, debug):
     """Print one line about an error on ``path``; return the exit code it stands for."""
     from .errors import SampeffError
 
-    if isinstance(err, SampeffError | OSError):
+    if isinstance(err, SampeffError | OSError | MemoryError):  # a file too big is bad input
         click.echo(f"sampeff: {_error_message(path, err)}", err=True)
         return EXIT_INPUT
     if debug:

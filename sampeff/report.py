@@ -413,15 +413,25 @@ def report_lines(report):
             "same texels show on several places of the surface"
         )
     asked = report.options.get("coverage_resolution")
-    for tex in report.textures:
-        if tex.coverage_grid is not None and asked and tex.coverage_grid < asked:
-            why = tex.coverage_reason or "the pixel tests exceed the budget"
-            lines.append(
-                f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
-                f"not {asked}², because {why}: utilization is approximate"
-                if tex.coverage_grid else
-                f"{tex.name}: overlaps not measured, utilization unknown, because {why}"
-            )
+    coarse = [t for t in report.textures
+              if t.coverage_grid is not None and asked and t.coverage_grid < asked]  # fmt: skip
+    if len(coarse) > 5:  # many textures (sharing the grid budget, or wrapping): one line
+        grids = sorted({t.coverage_grid for t in coarse})
+        why = coarse[0].coverage_reason or "the pixel tests exceed the budget"
+        lines.append(
+            f"{len(coarse)} textures: overlaps and utilization measured on grids of "
+            f"{', '.join(f'{g}²' for g in grids if g)}{' or not at all' if 0 in grids else ''}, "
+            f"not {asked}² ({coarse[0].name}: because {why}): utilization is approximate"
+        )
+        coarse = []
+    for tex in coarse:
+        why = tex.coverage_reason or "the pixel tests exceed the budget"
+        lines.append(
+            f"{tex.name}: overlaps and utilization measured on a {tex.coverage_grid}² grid, "
+            f"not {asked}², because {why}: utilization is approximate"
+            if tex.coverage_grid else
+            f"{tex.name}: overlaps not measured, utilization unknown, because {why}"
+        )
     if any(t.size_source == "assumed" for t in report.textures):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
     for tex in report.textures:

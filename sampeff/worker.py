@@ -6,14 +6,29 @@ timeout; it reports its progress and its result through a pipe.  A worker
 that crashes, exits or hangs is reported as failed with the exit signal, the
 exit code or the timeout, and the tail of what it printed (native libraries
 print to stdout and stderr: a worker's go to a log file, so that the
-caller's stdout carries results only).  The clock starts after the method's
-libraries are imported.
+caller's stdout carries results only).
+
+The mesh goes to a worker through a pipe of its own, written by a thread, not
+through the pipe that starts the worker: a worker that dies while it starts
+(an import that fails, a plugin that exits) or never reads can never leave the
+caller blocked in a pipe write (the thread's write fails once the worker is
+gone, and a worker that hangs is killed at its timeout), and the timeout
+bounds the whole job, start-up included.  A script that calls
+:func:`sampeff.compare` without the ``if __name__ == "__main__":`` guard makes
+every worker run it again (spawn imports the main script); the worker sees
+that and exits at once, and the caller raises a clear error instead of
+waiting.  The seconds reported for a method are measured in the worker,
+after its libraries are imported.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
+import sys
+import tempfile
+import threading
 import time
 
 from .errors import MethodFailedError, SampeffError
@@ -31,16 +46,19 @@ _FAMILY_IMPORTS = {
 }
 
 
-def _worker(conn, method, mesh, options, family, log_path):
+#: exit code of a worker that finds itself importing a script which calls compare() at import
+#: time (no ``__main__`` guard): the caller turns it into a clear error
+_EXIT_UNGUARDED = 87
+
+
+def _worker(conn, mesh_conn, method, options, family, log_path):
     """Run one method in a worker process; report progress and the result through ``conn``.
 
     The worker's stdout and stderr (native libraries print there) go to
     ``log_path``: the caller's stdout carries results only, and the log's
-    tail explains a crash.
+    tail explains a crash.  The mesh comes through ``mesh_conn``.
     """
     import importlib
-    import os
-    import sys
 
     log = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     sys.stdout.flush()
@@ -49,6 +67,8 @@ def _worker(conn, method, mesh, options, family, log_path):
     os.dup2(log, 2)
     os.close(log)
     try:
+        mesh = mesh_conn.recv()
+        mesh_conn.close()
         for name in _FAMILY_IMPORTS.get(family, ()):
             importlib.import_module(name)
         from .unwrap import unwrap_with_info
@@ -67,6 +87,17 @@ def _worker(conn, method, mesh, options, family, log_path):
         conn.send(("error", f"{err}"))
     except Exception as err:  # noqa: BLE001 - a method's own failure, reported with its type
         conn.send(("error", f"{type(err).__name__}: {err}"))
+    finally:
+        conn.close()
+
+
+def _send(conn, obj):
+    """Write ``obj`` to a worker, in a thread of the caller: it blocks while the worker
+    reads, and fails (ends) when the worker is gone."""
+    try:
+        conn.send(obj)
+    except (OSError, ValueError):  # BrokenPipeError: the worker died or was killed
+        pass
     finally:
         conn.close()
 
@@ -99,22 +130,24 @@ def _log_tail(path, n=300):
 
 class _Job:
     def __init__(self, ctx, index, label, method, mesh, options, family, timeout):
-        import tempfile
-
         self.index, self.label, self.timeout = index, label, timeout
+        self.start = time.perf_counter()  # the timeout covers start-up too
+        self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
         fd, self.log_path = tempfile.mkstemp(prefix="sampeff-worker-", suffix=".log")
-        import os
-
         os.close(fd)
         self.recv, send = ctx.Pipe(duplex=False)
+        mesh_recv, mesh_send = ctx.Pipe(duplex=False)
+        # only small arguments go through the start-up pipe, which start() writes while the
+        # worker reads it: the mesh follows through its own pipe, from a thread
         self.proc = ctx.Process(
-            target=_worker, args=(send, method, mesh, options, family, self.log_path),
+            target=_worker, args=(send, mesh_recv, method, options, family, self.log_path),
             daemon=True,
         )  # fmt: skip
         self.proc.start()
         send.close()
-        self.start = time.perf_counter()
-        self.result = None  # ("ok", mesh, info, seconds) or ("failed", reason, seconds)
+        mesh_recv.close()
+        self.sender = threading.Thread(target=_send, args=(mesh_send, mesh), daemon=True)
+        self.sender.start()
 
     def elapsed(self):
         return time.perf_counter() - self.start
@@ -137,6 +170,8 @@ class _Job:
         return self.result is not None
 
     def _died(self):
+        if self.proc.exitcode == _EXIT_UNGUARDED:
+            raise MethodFailedError(_unguarded_message())
         reason = _exit_reason(self.proc.exitcode)
         tail = _log_tail(self.log_path)
         return f"{reason}; its last output: {tail}" if tail else reason
@@ -166,9 +201,8 @@ class _Job:
         self.proc.join(5)
 
     def close(self):
-        import os
-
         self.kill()
+        self.sender.join(5)  # (its write fails once the worker is gone)
         self.recv.close()
         try:
             os.unlink(self.log_path)
@@ -176,10 +210,34 @@ class _Job:
             pass
 
 
+def _unguarded_message():
+    main = getattr(sys.modules.get("__main__"), "__file__", None) or "the main script"
+    return (
+        f"the worker processes re-ran {main}, which calls sampeff.compare when it is "
+        "imported: put that call under `if __name__ == \"__main__\":` (workers start with "
+        "multiprocessing's spawn method, which imports the main script)"
+    )
+
+
+def _in_bootstrap() -> bool:
+    """True in a spawned process that is importing the caller's main script (the only
+    time multiprocessing marks the process as inheriting)."""
+    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
+
+
 def run_jobs(mesh, specs, *, timeout, jobs, progress):
-    """Run (label, method, options, family) specs in workers; results in spec order."""
+    """Run (label, method, options, family) specs in workers; results in spec order.
+
+    Raises
+    ------
+    MethodFailedError
+        The calling script has no ``__main__`` guard: its workers ran it again
+        (raised as soon as the first worker exits, instead of a hang).
+    """
     from multiprocessing.connection import wait
 
+    if _in_bootstrap():  # a worker re-running an unguarded script: leave, the caller says why
+        os._exit(_EXIT_UNGUARDED)
     ctx = multiprocessing.get_context("spawn")
     pending = list(enumerate(specs))
     active, results = [], [None] * len(specs)

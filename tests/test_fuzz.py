@@ -40,7 +40,9 @@ FOUND = {
     "obj-wrapping-uv-raster.obj": (None, 512),  # 300 MB per rasterized triangle, 25 s
     "glb-unhashable-children.glb": (MeshFormatError, r"node 0: children must be node indices, "
                                     r"got \[0, 1\]"),  # TypeError: unhashable type: 'list'
-
+    # one face over 280,000 tiles (its own texture): its 7e7 pixel tests in one block of
+    # numpy arrays, 1.5 GB and 3 s; now compiled on the 16² grid the test budget allows
+    "glb-one-face-over-280k-tiles.glb": (None, [512, 512, 16]),
 }  # fmt: skip
 
 
@@ -64,13 +66,15 @@ def test_fuzz_findings_stay_fixed(tmp_path, monkeypatch, name, engine):
 
 def replay(path, error, message):
     """The finding gives its error, or a report measured on the coverage grid ``message``
-    (the asked 512², or 0: the tiles are too many to measure, for ever before)."""
+    (the asked 512², or 0: the tiles are too many to measure, for ever before; a list:
+    the grid of each texture)."""
     if error is not None:
         with pytest.raises(error, match=message):
             run(path)
         return
     report = run(path)
-    assert [t.coverage_grid for t in report.textures] == [message] * len(report.textures)
+    grids = message if isinstance(message, list) else [message] * len(report.textures)
+    assert [t.coverage_grid for t in report.textures] == grids
 
 
 def _glb_with_uv(value):

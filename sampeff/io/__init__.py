@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
-from ._common import blank_png, check_face_colors, write_atomic, write_staged
+from ._common import blank_png, check_face_colors, out_of_memory, write_atomic, write_staged
 from ._discover import FoundFiles, MeshFile, find_mesh_files
 from ._gltf import gltf_references, load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, obj_references, save_obj
@@ -137,6 +137,10 @@ def load_mesh(path, *, uv_set=0, root=None) -> UVMesh:
         A buffer the mesh needs lies outside the asset root (it is not read).
     InvalidOptionError
         ``root`` is not a folder.
+    TooLargeError
+        More triangles than ``SAMPEFF_MAX_FACES`` (glTF: over every node
+        instance), refused before they are allocated; ``OutOfMemoryError``
+        (a subclass) when memory ran out all the same.
 
     See Also
     --------
@@ -154,7 +158,10 @@ def load_mesh(path, *, uv_set=0, root=None) -> UVMesh:
         raise InvalidOptionError(f"uv_set: expected a non-negative integer, got {uv_set!r}")
     root = _checked_root(root)
     os.stat(path)  # missing, a symlink loop, no permission: the OSError names the path
-    return _LOADERS[suffix](path, uv_set=int(uv_set), root=root)
+    try:
+        return _LOADERS[suffix](path, uv_set=int(uv_set), root=root)
+    except MemoryError:  # (a loader that knows what the file instantiates says so itself)
+        raise out_of_memory(os.fspath(path), "loading it") from None
 
 
 def references(path, *, root=None):
@@ -225,7 +232,10 @@ def load_geometry(path, *, root=None):
     root = _checked_root(root)
     path = os.fspath(path)
     loader = _GEOMETRY_LOADERS[suffix]
-    vertices, faces = loader(path, root=root) if suffix in (".gltf", ".glb") else loader(path)
+    try:
+        vertices, faces = loader(path, root=root) if suffix in (".gltf", ".glb") else loader(path)
+    except MemoryError:
+        raise out_of_memory(path, "loading it") from None
     return np.ascontiguousarray(vertices, dtype=np.float64), np.ascontiguousarray(faces, np.int64)
 
 

@@ -21,7 +21,10 @@ import numpy as np
 
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError, OutsideRootError
 from ..mesh import UVMesh, make_uvmesh
-from ._common import MaterialRef, group_textures, read_bytes, read_head, write_staged
+from ._common import (
+    MaterialRef, check_face_count, group_textures, out_of_memory, read_bytes, read_head,
+    write_staged,
+)
 from ._root import AssetRoot
 
 __all__ = ["gltf_references", "load_gltf", "load_gltf_geometry", "save_glb"]
@@ -73,11 +76,17 @@ def load_gltf(path, *, uv_set=0, root=None) -> UVMesh:
         sets that exist).
     InvalidMeshError
         Nothing triangular to read, or non-finite values.
+    TooLargeError
+        The scene instantiates more triangles than ``SAMPEFF_MAX_FACES``, or
+        more memory than the process can have: counted over every node
+        instance from the accessors' counts, before anything is decoded.
 
     Notes
     -----
     The scene is the default ``scene``, else scene 0, else every root node; a
-    file without nodes contributes each mesh once.  Skinned meshes keep their
+    file without nodes contributes each mesh once.  The hierarchy is walked
+    with a stack (any depth) and a node reached more than about 4 times per
+    node (a cycle, or shared children) is an error.  Skinned meshes keep their
     bind pose (the node transform is ignored, as the spec says).  A mirroring
     node transform (negative determinant) reverses the winding, so UV
     orientation relative to the surface is kept.  Modes 5 and 6 (strip, fan)
@@ -211,8 +220,9 @@ def _numbers(value, n, what) -> np.ndarray:
     return arr
 
 
-def _node_matrix(node, notes) -> np.ndarray:
-    """The node's local 4×4 transform (``matrix``, or T·R·S); ValueError if malformed.
+def _node_matrix(node, notes) -> np.ndarray | None:
+    """The node's local 4×4 transform (``matrix``, or T·R·S), None for a node without
+    one (the identity); ValueError if malformed.
 
     The rotation quaternion is always normalized (a quaternion off unit length is a
     rotation and a scale of its squared length; exporters write them off by ~1e-7),
@@ -220,22 +230,38 @@ def _node_matrix(node, notes) -> np.ndarray:
     """
     if "matrix" in node:
         return _numbers(node["matrix"], 16, "matrix").reshape(4, 4).T
+    if "rotation" not in node and "scale" not in node and "translation" not in node:
+        return None  # (the defaults give the identity bit for bit: nothing to compose)
     m = np.eye(4)
-    q = _numbers(node.get("rotation", (0, 0, 0, 1)), 4, "rotation")
-    norm = math.hypot(*q)
-    if not norm:
-        raise ValueError("rotation: the quaternion is zero")
-    if abs(norm - 1.0) > 1e-6:
-        notes.append(f"rotation quaternion of length {norm:.6g} normalized")
-    x, y, z, w = q / norm
-    m[:3, :3] = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ]
-    m[:3, :3] *= _numbers(node.get("scale", (1, 1, 1)), 3, "scale")
-    m[:3, 3] = _numbers(node.get("translation", (0, 0, 0)), 3, "translation")
+    if "rotation" in node:
+        q = _numbers(node["rotation"], 4, "rotation")
+        norm = math.hypot(*q)
+        if not norm:
+            raise ValueError("rotation: the quaternion is zero")
+        if abs(norm - 1.0) > 1e-6:
+            notes.append(f"rotation quaternion of length {norm:.6g} normalized")
+        x, y, z, w = q / norm
+        m[:3, :3] = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    if "scale" in node:
+        m[:3, :3] *= _numbers(node["scale"], 3, "scale")
+    if "translation" in node:
+        m[:3, 3] = _numbers(node["translation"], 3, "translation")
     return m
+
+
+_EYE = np.eye(4)
+_EYE.flags.writeable = False
+
+
+def _mirrors(matrix) -> bool:
+    """True where the linear part of ``matrix`` has a negative determinant (it reverses
+    the winding); written out, as ``np.linalg.det`` costs more than the node itself."""
+    (a, b, c), (d, e, f), (g, h, i) = matrix[:3, :3].tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0
 
 
 def _lookup(table, key):
@@ -253,7 +279,7 @@ def _transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     Written out per column rather than with ``@``: a (n, 3) × (3, 3) product
     through BLAS costs more in thread start-up than in arithmetic.
     """
-    if np.array_equal(matrix, np.eye(4)):
+    if matrix is None or np.array_equal(matrix, _EYE):
         return points
     m = matrix[:3]
     return points[:, :1] * m[:, 0] + points[:, 1:2] * m[:, 1] + points[:, 2:3] * m[:, 2] + m[:, 3]
@@ -268,6 +294,13 @@ def _triangles(index: np.ndarray, mode: int) -> np.ndarray:
     if mode == 5:  # spec: {v_i, v_(i+1+i%2), v_(i+2-i%2)}
         return np.stack([index[i], index[i + 1 + i % 2], index[i + 2 - i % 2]], axis=1)
     return np.stack([index[i + 1], index[i + 2], np.full(n, index[0] if n else 0)], axis=1)
+
+
+def _listing(items, most=5) -> str:
+    """``a, b, c`` -- the first ``most`` items and how many more (notes stay one short line)."""
+    if len(items) <= most:
+        return ", ".join(items)
+    return f"{', '.join(items[:most])} and {len(items) - most} more"
 
 
 _KINDS = {"int": int, "list": list, "dict": dict, "str": str, "bool": bool}
@@ -443,7 +476,8 @@ class _GltfReader:
     # ----------------------------------------------------------------- scene
 
     def _instances(self):
-        """``(mesh index, 4×4 world matrix, skinned)`` for every mesh the scene shows."""
+        """``(mesh index, 4×4 world matrix or None for the identity, skinned)`` for every
+        mesh the scene shows."""
         doc = self.doc
         nodes = self._field(doc, "nodes", "list", "document", [])
         scenes = self._field(doc, "scenes", "list", "document", [])
@@ -466,25 +500,38 @@ class _GltfReader:
             meshes = self._field(doc, "meshes", "list", "document", [])
             if meshes:
                 self.notes.append("no nodes: every mesh read once, untransformed")
-            return [(m, np.eye(4), False) for m in range(len(meshes))]
-        out, stack, visits = [], [(r, np.eye(4)) for r in reversed(roots)], 0
+            return [(m, None, False) for m in range(len(meshes))]
+        # depth first, with a stack (no recursion: a chain of 10^5 nodes is fine); a world
+        # transform of None is the identity, which costs nothing to compose or apply
+        out, stack, visits = [], [(r, None) for r in reversed(roots)], 0
+        node_notes: list[str] = []
         while stack:
             i, parent = stack.pop()
             visits += 1
-            if visits > len(nodes) * 4 + 16:
-                raise MeshFormatError(f"{self.src}: the node hierarchy has a cycle")
+            if visits > len(nodes) * 4 + 16:  # (nodes form trees: each is visited once)
+                raise MeshFormatError(
+                    f"{self.src}: the node hierarchy has a cycle, or nodes with several "
+                    f"parents (more than {visits - 1} visits to {len(nodes)} nodes)"
+                )
             node = self._get("nodes", i, "scene")
             try:
-                with np.errstate(over="ignore", invalid="ignore"):
-                    world = parent @ _node_matrix(node, self.notes)
+                local = _node_matrix(node, node_notes)
             except ValueError as err:
                 raise MeshFormatError(f"{self.src}: node {i}: {err}") from None
-            if not np.isfinite(world).all():
-                raise MeshFormatError(f"{self.src}: node {i}: transform overflows")
+            world = parent
+            if local is not None:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    world = local if parent is None else parent @ local
+                if not np.isfinite(world).all():
+                    raise MeshFormatError(f"{self.src}: node {i}: transform overflows")
             if "mesh" in node:
                 out.append((node["mesh"], world, "skin" in node))
             children = self._field(node, "children", "list", f"node {i}", [])
             stack.extend((c, world) for c in reversed(children))
+        if node_notes:  # one line, however many nodes
+            more = len(node_notes) - 1
+            tail = f" (and in {more} more node{'s' if more > 1 else ''})" if more else ""
+            self.notes.append(node_notes[0] + tail)
         return out
 
     # ----------------------------------------------------------------- primitives
@@ -497,46 +544,131 @@ class _GltfReader:
                 f"{self.src}: requires {', '.join(sorted(unsupported))}, which sampeff cannot decode"
             )
         key = f"TEXCOORD_{self.uv_set}"
+        instances = self._instances()
+        n_instanced, n_vertices = self._instanced_size(instances)
+        check_face_count(self.src, n_instanced, "instantiates", n_vertices)  # before allocating
+        try:
+            return self._assemble(instances, key)
+        except MemoryError:
+            raise out_of_memory(self.src, "loading it", n_instanced) from None
+
+    def _instanced_size(self, instances) -> tuple[int, int]:
+        """``(triangles, vertices)`` the scene instantiates, from the accessors' declared
+        counts (nothing decoded): over every instance of every triangle primitive.
+        Malformed entries count 0 here; reading them gives the clear error."""
+        per_mesh: dict[int, tuple[int, int]] = {}
+        triangles = vertices = 0
+        for mesh_index, _, _ in instances:
+            if not isinstance(mesh_index, int) or isinstance(mesh_index, bool):
+                continue
+            if mesh_index not in per_mesh:
+                per_mesh[mesh_index] = self._mesh_size(mesh_index)
+            triangles += per_mesh[mesh_index][0]
+            vertices += per_mesh[mesh_index][1]
+        return triangles, vertices
+
+    def _mesh_size(self, mesh_index) -> tuple[int, int]:
+        meshes, accessors = self.doc.get("meshes"), self.doc.get("accessors")
+        ok = isinstance(meshes, list) and 0 <= mesh_index < len(meshes)
+        mesh = meshes[mesh_index] if ok else None
+        prims = mesh.get("primitives") if isinstance(mesh, dict) else None
+        if not isinstance(prims, list) or not isinstance(accessors, list):
+            return 0, 0
+
+        views = self.doc.get("bufferViews")
+
+        def count(ref):
+            """An accessor's count, at most what its data can hold (a count its bufferView
+            cannot back fails later, with the accessor's own error)."""
+            if not isinstance(ref, int) or isinstance(ref, bool) or not 0 <= ref < len(accessors):
+                return 0
+            acc = accessors[ref]
+            n = acc.get("count") if isinstance(acc, dict) else None
+            if not isinstance(n, int) or isinstance(n, bool) or n <= 0:
+                return 0
+            code = _lookup(_COMPONENT, acc.get("componentType"))
+            width = _lookup(_N_COMPONENTS, acc.get("type"))
+            view = acc.get("bufferView")
+            if "bufferView" not in acc:
+                return min(n, _MAX_ZERO_ELEMENTS)
+            if code is None or width is None or not isinstance(view, int) or not (
+                isinstance(views, list) and 0 <= view < len(views) and isinstance(views[view], dict)
+            ):  # fmt: skip
+                return 0
+            length = views[view].get("byteLength")
+            if not isinstance(length, int):
+                return 0
+            stride = views[view].get("byteStride")
+            row = np.dtype(code).itemsize * width
+            step = stride if isinstance(stride, int) and stride >= row else row
+            return min(n, length // step + 1)
+
+        triangles = vertices = 0
+        for prim in prims:
+            if not isinstance(prim, dict) or prim.get("mode", 4) not in (4, 5, 6):
+                continue
+            attrs = prim.get("attributes")
+            n_pos = count(attrs.get("POSITION")) if isinstance(attrs, dict) else 0
+            n_index = count(prim["indices"]) if "indices" in prim else n_pos
+            triangles += n_index // 3 if prim.get("mode", 4) == 4 else max(n_index - 2, 0)
+            vertices += n_pos
+        return triangles, vertices
+
+    def _mesh_primitives(self, mesh, mesh_index, key, sets, skipped):
+        """``(where, positions, triangles, uv or None, primitive)`` of each triangle primitive
+        of a mesh, decoded; its texture coordinate sets go to ``sets``, its other primitives to
+        ``skipped``."""
+        name = mesh.get("name")
+        label = f"mesh {mesh_index}" + (f" ({name!r})" if name else "")
+        out = []
+        for p, prim in enumerate(self._field(mesh, "primitives", "list", label, [])):
+            where = f"{label} primitive {p}"
+            if not isinstance(prim, dict):
+                raise MeshFormatError(f"{self.src}: {where} is not a JSON object")
+            mode = prim.get("mode", 4)
+            if not isinstance(mode, int) or mode not in _MODES:
+                raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
+            if mode < 4:
+                skipped[f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})"] = None
+                continue
+            pos, tri, tex, attrs = self._primitive(prim, mode, key, where)
+            sets.update(a for a in attrs if a.startswith("TEXCOORD_"))
+            out.append((where, pos, tri, tex, prim))
+        return out
+
+    def _assemble(self, instances, key):
+        """The mesh (or the geometry) of every instance, in scene order (a mesh instanced
+        several times is decoded once)."""
         vertices, uv, faces, face_material, n_tris = [], [], [], [], []
         n_v = n_without = n_tri = 0
-        sets, skipped, skinned = set(), [], set()
+        sets, skinned = set(), set()
+        skipped: dict[str, None] = {}  # once per primitive, however often it is instanced
         materials: dict[object, int] = {}
-        decoded = {}  # a mesh instanced twice is decoded once
-        for mesh_index, world, is_skinned in self._instances():
-            mesh = self._get("meshes", mesh_index, "node")
+        prepared: dict[int, list] = {}  # a mesh's primitives, checked once for all instances
+        for mesh_index, world, is_skinned in instances:
+            mesh = None
+            if not (isinstance(mesh_index, int) and mesh_index in prepared):
+                mesh = self._get("meshes", mesh_index, "node")  # (an index, or a clear error)
             if is_skinned:
                 skinned.add(mesh_index)
-                world = np.eye(4)
-            name = mesh.get("name")
-            label = f"mesh {mesh_index}" + (f" ({name!r})" if name else "")
-            for p, prim in enumerate(self._field(mesh, "primitives", "list", label, [])):
-                where = f"{label} primitive {p}"
-                if not isinstance(prim, dict):
-                    raise MeshFormatError(f"{self.src}: {where} is not a JSON object")
-                mode = prim.get("mode", 4)
-                if not isinstance(mode, int) or mode not in _MODES:
-                    raise MeshFormatError(f"{self.src}: {where}: unknown mode {mode!r}")
-                if mode < 4:
-                    skipped.append(f"mesh {mesh_index} primitive {p} (mode {_MODES[mode]})")
-                    continue
-                if (mesh_index, p) not in decoded:
-                    decoded[mesh_index, p] = self._primitive(prim, mode, key, where)
-                pos, tri, tex, attrs = decoded[mesh_index, p]
-                sets.update(a for a in attrs if a.startswith("TEXCOORD_"))
+                world = None
+            if mesh is not None:
+                prepared[mesh_index] = self._mesh_primitives(mesh, mesh_index, key, sets, skipped)
+            for where, pos, tri, tex, prim in prepared[mesh_index]:
                 n_tri += len(tri)
                 if tex is None:
                     n_without += len(tri)
                     if not self.geometry:
                         continue
-                with np.errstate(over="ignore", invalid="ignore"):
-                    pos = _transform(pos, world)
-                    mirrored = np.linalg.det(world[:3, :3]) < 0
-                if not np.isfinite(pos).all():
-                    raise InvalidMeshError(
-                        f"{self.src}: {where}: positions overflow under the node transform"
-                    )
-                if mirrored:
-                    tri = tri[:, [0, 2, 1]]
+                if world is not None:
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        pos = _transform(pos, world)
+                    if not np.isfinite(pos).all():
+                        raise InvalidMeshError(
+                            f"{self.src}: {where}: positions overflow under the node transform"
+                        )
+                    if _mirrors(world):
+                        tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
                 faces.append(tri + n_v if n_v else tri)
@@ -546,7 +678,7 @@ class _GltfReader:
                 n_tris.append(len(tri))
         notes = self.notes
         if skipped:
-            notes.append(f"{', '.join(skipped)} skipped: not triangles")
+            notes.append(f"{_listing(list(skipped))} skipped: not triangles")
         if not n_tri:
             raise InvalidMeshError(
                 f"{self.src}: no triangles (no triangle primitive in the scene)"
@@ -561,7 +693,8 @@ class _GltfReader:
             )
         if skinned:
             notes.append(
-                f"skinned mesh {', '.join(map(str, sorted(skinned)))}: bind pose, node transform ignored"
+                f"skinned mesh {_listing([str(m) for m in sorted(skinned)])}: bind pose, node "
+                "transform ignored"
             )
         if n_without:
             notes.append(f"{n_without} of {n_tri} triangles have no {key}: left out")

@@ -22,10 +22,11 @@ import warnings
 
 import numpy as np
 
-from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
+from ..errors import InvalidMeshError, MeshFormatError, MissingUVError, TooLargeError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
     MaterialRef,
+    check_face_count,
     checked_size,
     fan_triangles,
     group_textures,
@@ -106,6 +107,9 @@ def load_obj(path, *, uv_set=0, root=None) -> UVMesh:
         An index out of range or zero, a NaN or Inf coordinate (file, line, face).
     MissingUVError
         No ``vt`` lines, or no face uses them.
+    TooLargeError
+        More triangles (after fan triangulation) than ``SAMPEFF_MAX_FACES``,
+        counted before they are allocated.
 
     Notes
     -----
@@ -172,6 +176,8 @@ def _compiled(size):
     )
 
 
+#: what :func:`_fill_plain` returns first for a file with too many triangles
+_TOO_MANY = object()
 #: bytes per slice of the whole-file path (pages of a slice are dropped once it is read)
 _PLAIN_SLICE = 32 << 20
 
@@ -210,9 +216,12 @@ def _load_plain(src, root=None):
     try:
         if mm.find(b"\0") >= 0:
             return None  # binary data: the reader's NUL check words the error
-        return _parse_plain(mm, src, _objnb, root)
+        mesh = _parse_plain(mm, src, _objnb, root)
     finally:
         mm.close()
+    if isinstance(mesh, tuple):  # too many triangles (an error raised with the map open
+        check_face_count(src, mesh[1], "holds", mesh[2])  # would hold views of it)
+    return mesh
 
 
 def _release(mm, a, b):
@@ -224,7 +233,7 @@ def _release(mm, a, b):
         mm.madvise(mmap.MADV_DONTNEED, lo, b - lo)
 
 
-def _fill_plain(mm, buf, slices, kernels, corners):
+def _fill_plain(mm, buf, slices, kernels, corners, src):
     """Scan and fill every slice: the arrays, None (not plain) or 2 (polygons: count corners)."""
     counts = np.zeros(5, dtype=np.int64)
     for a, b in slices:
@@ -234,6 +243,10 @@ def _fill_plain(mm, buf, slices, kernels, corners):
     n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
     if not n_f or not n_vt:
         return None  # the reader says which
+    try:  # before the arrays are allocated
+        check_face_count(src, n_c - 2 * n_f, "holds", n_v)
+    except TooLargeError:
+        return _TOO_MANY, n_c - 2 * n_f, n_v  # raised once the map is closed
     vertices = np.empty((n_v, 3))
     uv = np.empty((n_vt, 2))
     v_idx = np.empty(n_c, dtype=np.int64)
@@ -269,11 +282,13 @@ def _parse_plain(mm, src, kernels, root=None):
         slices = _slices(buf, start)
         parsed = None
         for corners in (False, True):  # triangles assumed first; polygons need a count
-            parsed = _fill_plain(mm, buf, slices, kernels, corners)
+            parsed = _fill_plain(mm, buf, slices, kernels, corners, src)
             if parsed != 2:
                 break
         if parsed is None or parsed == 2:
             return None
+        if parsed[0] is _TOO_MANY:
+            return parsed
         vertices, uv, v_idx, vt_idx, n_corners, special, hard, state, bounds, counts = parsed
         n_v, n_vt, n_f, n_c, _ = (int(x) for x in counts)
         triangles = n_corners is None
@@ -776,6 +791,8 @@ class _ObjReader:
         material = self.face_material.constant()
         face_material = self.face_material.array() if material is None else material
         n_corners = None if triangles else self.n_corners.array()
+        n_tri = self.n_f if n_corners is None else int((n_corners - 2).sum())
+        check_face_count(src, n_tri, "holds")  # before the triangles are allocated
         if self.has_uv.constant() is None:
             has_uv = self.has_uv.array()
             n_without = int(has_uv.size - np.count_nonzero(has_uv))
@@ -821,7 +838,9 @@ class _ObjReader:
             )
         if self.n_corners.constant() == 3:
             return vertices, v_idx.reshape(-1, 3)
-        tri, _ = fan_triangles(self.n_corners.array())
+        n_corners = self.n_corners.array()
+        check_face_count(self.src, int((n_corners - 2).sum()), "holds")
+        tri, _ = fan_triangles(n_corners)
         return vertices, v_idx[tri]
 
     def _textures(self, face_material, n_faces):
@@ -851,9 +870,12 @@ class _ObjReader:
             where = (
                 "the material libraries" if self.mtllibs else "any material library (no mtllib)"
             )
+            names = ", ".join(map(repr, undefined[:5]))
+            if len(undefined) > 5:  # one short line, however many
+                names += f" and {len(undefined) - 5} more"
             notes.append(
-                f"material{'s' if len(undefined) > 1 else ''} "
-                f"{', '.join(map(repr, undefined))} not defined in {where}: texture size unknown"
+                f"material{'s' if len(undefined) > 1 else ''} {names} not defined in {where}: "
+                "texture size unknown"
             )
         textures, index, tex_notes = group_textures(refs, name_by_image=False)
         if used.size == 1:
