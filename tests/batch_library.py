@@ -6,7 +6,7 @@ picture of the batch page that the README shows.
 ``hook`` is what ``SAMPEFF_BATCH_HOOK=batch_library:hook`` makes every worker call
 before it scores a file: a name containing ``crash`` aborts the worker (as a
 segfault in a native library would end it), ``hang`` sleeps for an hour,
-``hog`` allocates 8 GiB, ``slow`` sleeps ``SAMPEFF_TEST_SLOW`` seconds, and any
+``hog`` allocates 8 GiB, ``oom`` fails as a loader that ran out of memory does, ``slow`` sleeps ``SAMPEFF_TEST_SLOW`` seconds, and any
 file waits while the file ``SAMPEFF_TEST_HOLD`` names exists.
 """
 
@@ -41,6 +41,10 @@ def hook(path):
     if "hog" in name:
         block = bytearray(8 << 30)
         del block
+    if "oom" in name:
+        from sampeff.errors import OutOfMemoryError
+
+        raise OutOfMemoryError(f"{path}: out of memory while reading the file")
     if "slow" in name:
         time.sleep(float(os.environ.get("SAMPEFF_TEST_SLOW", "0.3")))
 

@@ -494,10 +494,10 @@ def test_a_timeout_kills_the_worker_and_the_batch_goes_on(tmp_path, pool):
 
 def test_memory_budget(tmp_path, pool):
     lib = tmp_path / "lib"
-    make_library(lib, n=2, bad=False, extra_names=["hog"])
+    make_library(lib, n=2, bad=False, extra_names=["hog", "oom"])
     db = tmp_path / "r.sqlite"
     s = batch.run([lib], db=db, pool=pool, max_memory=512 << 20)
-    assert s.statuses == {"ok": 2, "memory": 1}
+    assert s.statuses == {"ok": 2, "memory": 2}
     row = next(r for r in rows(db) if "hog" in os.path.basename(r["path"]))
     assert row["message"].endswith("out of memory (--max-memory 512 MiB)")
 

@@ -139,6 +139,7 @@ def score_task(task: dict, *, hook=None) -> dict:
     """
     from ..api import load_and_score
     from ..cli import _error_entry
+    from ..errors import OutOfMemoryError
     from ..report import SCHEMA_VERSION, json_safe
     from ._files import file_identity, loader_references
 
@@ -153,7 +154,7 @@ def score_task(task: dict, *, hook=None) -> dict:
         mesh, report = load_and_score(path, root=root, **task["options"])
         out["refs"], out["refs_sha256"] = loader_references(identity, mesh)
         del mesh
-    except MemoryError:
+    except (MemoryError, OutOfMemoryError):  # the loaders turn a MemoryError into the latter
         limit = task.get("max_memory")
         said = f" (--max-memory {_bytes(limit)})" if limit else ""
         return failure("memory", "memory", f"{path}: out of memory{said}",
