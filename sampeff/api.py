@@ -26,10 +26,6 @@ __all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mes
 #: texture size assumed when neither the file nor the caller gives one
 DEFAULT_TEXTURE_SIZE = (1024, 1024)
 
-#: OBJ files from this size on (about 50k triangles) get scored by the compiled kernels,
-#: so :func:`load_and_score` imports numba first and the OBJ parser uses its kernels too
-_OBJ_COMPILED = 3 << 20
-
 #: image-name tokens that mark a UDIM texture set
 _UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
 
@@ -87,8 +83,6 @@ def load_and_score(path, *, uv_set=0, root=None, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     path = os.fspath(path)
-    if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
-        import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
     mesh = load(path, uv_set=uv_set, root=root)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)

@@ -52,7 +52,11 @@ _COMPILED_MAX = 1 << 28
 def _compiled(backend, n):
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN)
+    if backend == "compiled":
+        return True
+    from ._native import available
+
+    return backend == "auto" and n >= COMPILED_MIN and available()
 
 
 class ChartLabels(NamedTuple):

@@ -102,7 +102,11 @@ COMPILED_MIN_FACES = 50_000
 def _compiled(backend, n):
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
+    if backend == "compiled":
+        return True
+    from ._native import available
+
+    return backend == "auto" and n >= COMPILED_MIN_FACES and available()
 
 
 def area_weighted_quantile(values, weights, q, *, backend="auto"):

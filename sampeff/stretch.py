@@ -322,7 +322,11 @@ def face_metrics(
 def _use_compiled(backend, n):
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
+    if backend == "compiled":
+        return True
+    from ._native import available
+
+    return backend == "auto" and n >= COMPILED_MIN_FACES and available()
 
 
 def face_metrics_by_texture(

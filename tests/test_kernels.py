@@ -246,3 +246,53 @@ def test_numba_start_up_shows_no_placeholder_to_other_threads():
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          check=True, cwd=os.path.dirname(os.path.dirname(__file__)))  # fmt: skip
     assert out.stdout.strip() == "0", out.stderr
+
+
+def test_threaded_kernels_are_bit_identical_to_one_thread(rng, monkeypatch):
+    """The per-face loops split over threads write each face once with the same
+    operations: every row equal bit for bit to one thread's, whatever the split."""
+    from sampeff import _native, kernels
+
+    v, f, uv, ft = _random_mesh(rng, n=4000)
+    f[100, 2] = len(v) + 7  # a bad face in the second half of the ranges too
+    args = (v, f[:99], uv, ft[:99], np.array([[512.0, 256.0]]), None)
+    hexagonal = np.array([[1.0, 0.5], [0.0, np.sqrt(3) / 2]])
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    runs = []
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv("SAMPEFF_THREADS", threads)
+        rows, d_uv, d_3d = kernels.fused_face_metrics(*args, hexagonal)
+        bounds = kernels.face_bounds(*args)
+        gammas = kernels.face_gammas(*args, hexagonal, np.arange(98, -1, -1))
+        runs.append([*(rows[k] for k in kernels.FULL_ROWS), d_uv, d_3d, bounds, gammas])
+        with pytest.raises(IndexError, match="face 100"):
+            kernels.fused_face_metrics(v, f, uv, ft, np.array([[512.0, 256.0]]), None, hexagonal)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other):
+            assert a.tobytes() == b.tobytes()
+
+
+def test_scoring_with_the_compiled_loops_imports_no_numba(tmp_path):
+    """The compiled stages of a score are the package's own C loops: no numba, nothing
+    compiled at run time (the first run of a fresh environment costs what any run does)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from sampeff import api, make_uvmesh\n"
+        "from sampeff.bench import seamed_mesh_arrays\n"
+        "v, f, uv, ft = seamed_mesh_arrays(2000)\n"
+        "m = make_uvmesh(v, f, uv, ft)\n"
+        "import sampeff.charts, sampeff.score, sampeff.stretch\n"
+        "for mod in (sampeff.charts,):\n"
+        "    mod.COMPILED_MIN = 0\n"
+        "sampeff.score.COMPILED_MIN_FACES = sampeff.stretch.COMPILED_MIN_FACES = 0\n"
+        "r = api.score_mesh(m)\n"
+        "assert r.n_faces == len(f), r.n_faces\n"
+        "print(sorted(k for k in sys.modules if k.split('.')[0] in ('numba', 'llvmlite')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "NUMBA_DISABLE_JIT": "0"})
+    assert out.stdout.strip() == "[]", out.stderr[-2000:]

@@ -45,8 +45,8 @@ _CHUNK = 1 << 22
 #: even near 45 MB; but scoring a mesh of 50k faces or more imports numba anyway
 #: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
 _NUMBA_MIN_BYTES = _NUMBA_MIN_BYTES_DEFAULT = 24 << 20
-#: ... and from this size on when numba is imported already (its import is paid for:
-#: the compiled parse then costs only loading two cached kernels, about 10 ms)
+#: ... and from this size on for plain files (the whole-file C loops cost no import) and for
+#: the reader when numba is imported already (then its block kernels cost ~10 ms to load)
 _NUMBA_MIN_BYTES_WARM = 1 << 20
 _BOM = b"\xef\xbb\xbf"
 #: face indices of this magnitude or more are out of range for any file (int64-safe bound)
@@ -138,7 +138,7 @@ def load_obj(path, *, uv_set=0, root=None) -> UVMesh:
             f"{src}: uv_set={uv_set}: OBJ files have a single set of texture coordinates (0)"
         )
     size = checked_size(src)  # a regular file within the size limit, before anything is read
-    if _compiled(size):
+    if _compiled(size, plain=True):
         mesh = _load_plain(src, root)
         if mesh is not None:
             return mesh
@@ -163,14 +163,20 @@ def load_obj_geometry(path):
     return _ObjReader(read_bytes(src, text="OBJ"), src, geometry=True).mesh()
 
 
-def _compiled(size):
+def _compiled(size, *, plain=False):
+    """Whether a file of ``size`` bytes is parsed by the compiled kernels: the whole-file C
+    loops (``plain``: nothing to import or compile) or the reader's numba block parsers."""
     import sys
 
+    from .._native import available
+
+    if plain and not available():
+        return False
     if size >= _NUMBA_MIN_BYTES:
         return True
-    # numba loaded anyway; not when _NUMBA_MIN_BYTES was raised to keep the numpy engine
+    # C loops, or numba loaded anyway; not when _NUMBA_MIN_BYTES was raised to keep numpy
     return (
-        "numba" in sys.modules
+        (plain or "numba" in sys.modules)
         and size >= _NUMBA_MIN_BYTES_WARM
         and _NUMBA_MIN_BYTES <= _NUMBA_MIN_BYTES_DEFAULT
     )

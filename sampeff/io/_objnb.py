@@ -10,22 +10,26 @@ operation); the rare decimal outside it (17 significant digits, huge
 exponents) is reported back and reparsed by Python's ``float``.  Blocks must
 end with a newline (a sentinel: the loops test bytes, not bounds).
 
-numba is imported only when this module is (files of ``_obj._NUMBA_MIN_BYTES``
-and more); ``cache=True`` keeps the compiled code on disk.
+The whole-file parsers :func:`scan` and :func:`fill` are C loops
+(``sampeff/_native_loops.c``, built with the package; same rules, same
+results).  The block parsers :func:`face_block` and :func:`coord_block`, which
+the line reader uses for files that are not plain, are compiled by numba at
+their first use (``cache=True`` keeps the code on disk): importing this module
+imports no numba.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from .._numba import njit
+
+from .._native import lib, ptr
 
 __all__ = ["coord_block", "face_block", "scan", "fill"]
 
 _POW10 = np.array([10.0**k for k in range(23)])
 
 
-@njit(cache=True)
-def face_block(buf, n_lines):
+def _face_block(buf, n_lines):
     """Corners of the ``n_lines`` ``f`` lines in ``buf``.
 
     Returns ``(ok, n_corners (n_lines,), v, vt, has_vt)`` with the raw indices
@@ -115,8 +119,7 @@ def face_block(buf, n_lines):
     return True, n_corners, v[:k], vt[:k], has_vt[:k]
 
 
-@njit(cache=True)
-def coord_block(buf, n_lines, skip, width):
+def _coord_block(buf, n_lines, skip, width):
     """The first ``width`` numbers of each of the ``n_lines`` ``v``/``vt`` lines in ``buf``.
 
     ``skip`` is the keyword's length.  Returns ``(ok, values (n_lines, width),
@@ -180,35 +183,10 @@ def coord_block(buf, n_lines, skip, width):
 _BARE, _IGNORED, _V, _VT, _F, _SPECIAL = -1, 0, 1, 2, 3, 4
 
 
-@njit(cache=True, inline="always")
 def _is_blank(c):
     return c == 32 or c == 9 or c == 13 or c == 11 or c == 12
 
 
-@njit(cache=True, inline="always")
-def _kind(buf, i):
-    """Kind of the line starting at ``i`` (after leading blanks) and where its body starts."""
-    while buf[i] == 32 or buf[i] == 9:
-        i += 1
-    c0 = buf[i]
-    if c0 == 118:  # v
-        c1 = buf[i + 1]
-        if c1 <= 32:
-            return (_V if c1 != 10 else _BARE), i + 1
-        if c1 == 116 and buf[i + 2] <= 32:
-            return (_VT if buf[i + 2] != 10 else _BARE), i + 2
-        return _IGNORED, i
-    if c0 == 102:  # f
-        c1 = buf[i + 1]
-        if c1 <= 32:
-            return (_F if c1 != 10 else _BARE), i + 1
-        return _IGNORED, i
-    if c0 == 117 or c0 == 109:  # usemtl, mtllib (and other u/m statements)
-        return _SPECIAL, i
-    return _IGNORED, i
-
-
-@njit(cache=True)
 def scan(buf, start, stop, counts, corners):
     """Count the lines of ``buf[start:stop]`` (whole lines) into ``counts``.
 
@@ -217,43 +195,10 @@ def scan(buf, start, stop, counts, corners):
     proves that wrong), u/m lines.  Returns False for a ``\\`` continuation or
     a bare ``v``/``vt``/``f`` keyword line.
     """
-    i = start
-    while i < stop:
-        kind, j = _kind(buf, i)
-        if kind == _F:
-            counts[2] += 1
-            if corners:
-                n = 0
-                prev_blank = True
-                while True:
-                    c = buf[j]
-                    if c == 10 or c == 35:
-                        break
-                    blank = _is_blank(c)
-                    if prev_blank and not blank:
-                        n += 1
-                    prev_blank = blank
-                    j += 1
-                counts[3] += n
-            else:
-                counts[3] += 3
-        elif kind == _V:
-            counts[0] += 1
-        elif kind == _VT:
-            counts[1] += 1
-        elif kind == _SPECIAL:
-            counts[4] += 1
-        elif kind == _BARE:
-            return False
-        while buf[j] != 10:
-            j += 1
-        if buf[j - 1] == 92 or (buf[j - 1] == 13 and buf[j - 2] == 92):
-            return False  # a line continuation
-        i = j + 1
-    return True
+    return bool(lib().sampeff_obj_scan(ptr(buf), int(start), int(stop), ptr(counts),
+                                       int(bool(corners))))  # fmt: skip
 
 
-@njit(cache=True, inline="always")
 def _number(buf, i, pow10):
     """Parse a decimal at ``buf[i]``: (ok, value, exact, end)."""
     c = buf[i]
@@ -310,7 +255,6 @@ def _number(buf, i, pow10):
     return True, 0.0, False, i
 
 
-@njit(cache=True)
 def fill(buf, start, stop, state, vertices, uv, v_idx, vt_idx, n_corners, special, hard,
          bounds):  # fmt: skip
     """Parse ``buf[start:stop]`` into the arrays sized by :func:`scan`.
@@ -323,108 +267,42 @@ def fill(buf, start, stop, state, vertices, uv, v_idx, vt_idx, n_corners, specia
     0-based v and vt index.  Returns 1 (parsed), 0 (not a plain file) or 2 (more
     corners than ``v_idx`` holds: scan again, counting them).
     """
-    pow10 = _POW10
-    i = start
-    cap_c = v_idx.shape[0]
-    n_v, n_vt, n_f, n_c, n_s, n_h = state[0], state[1], state[2], state[3], state[4], state[5]
-    cap_h = hard.shape[0]
-    v_lo, v_hi, t_lo, t_hi = bounds[0], bounds[1], bounds[2], bounds[3]
-    while i < stop:
-        kind, j = _kind(buf, i)
-        if kind == _V or kind == _VT:
-            width = 3 if kind == _V else 2
-            row = n_v if kind == _V else n_vt
-            col = 0
-            while True:
-                c = buf[j]
-                while _is_blank(c):
-                    j += 1
-                    c = buf[j]
-                if c == 10 or c == 35 or col == width:
-                    break
-                ok, value, exact, end = _number(buf, j, pow10)
-                if not ok:
-                    return 0
-                if not exact:
-                    if n_h < cap_h:
-                        hard[n_h, 0] = kind - _V
-                        hard[n_h, 1] = row
-                        hard[n_h, 2] = col
-                        hard[n_h, 3] = j
-                        hard[n_h, 4] = end
-                    n_h += 1
-                    value = 0.0
-                if kind == _V:
-                    vertices[row, col] = value
-                else:
-                    uv[row, col] = value
-                col += 1
-                j = end
-            if col < width:
-                return 0
-            if kind == _V:
-                n_v += 1
-            else:
-                n_vt += 1
-        elif kind == _F:
-            count = 0
-            while True:
-                c = buf[j]
-                while _is_blank(c):
-                    j += 1
-                    c = buf[j]
-                if c == 10 or c == 35:
-                    break
-                field = 0
-                a = 0
-                b = 0
-                while True:  # v/vt[/vn]
-                    neg = c == 45
-                    if neg:
-                        j += 1
-                        c = buf[j]
-                    s = j
-                    x = 0
-                    while 48 <= c <= 57:
-                        x = x * 10 + (c - 48)
-                        j += 1
-                        c = buf[j]
-                    if j == s or j - s > 18 or (x == 0 and field < 2):
-                        return 0
-                    if field == 0:
-                        a = -x if neg else x
-                    elif field == 1:
-                        b = -x if neg else x
-                    field += 1
-                    if c == 47 and field < 3:
-                        j += 1
-                        c = buf[j]
-                        continue
-                    break
-                if field < 2 or not (_is_blank(c) or c == 10 or c == 35):
-                    return 0  # no vt, or a bad token
-                if n_c == cap_c:
-                    return 2  # more corners than the scan assumed: polygons
-                va = a - 1 if a > 0 else a + n_v
-                tb = b - 1 if b > 0 else b + n_vt
-                v_idx[n_c] = va
-                vt_idx[n_c] = tb
-                v_lo, v_hi = min(v_lo, va), max(v_hi, va)
-                t_lo, t_hi = min(t_lo, tb), max(t_hi, tb)
-                n_c += 1
-                count += 1
-            if count < 3:
-                return 0
-            if n_corners.shape[0]:
-                n_corners[n_f] = count
-            n_f += 1
-        elif kind == _SPECIAL:
-            special[n_s, 0] = j
-            special[n_s, 1] = n_f
-            n_s += 1
-        while buf[j] != 10:
-            j += 1
-        i = j + 1
-    state[0], state[1], state[2], state[3], state[4], state[5] = n_v, n_vt, n_f, n_c, n_s, n_h
-    bounds[0], bounds[1], bounds[2], bounds[3] = v_lo, v_hi, t_lo, t_hi
-    return 1
+    return lib().sampeff_obj_fill(
+        ptr(buf), int(start), int(stop), ptr(state), ptr(vertices), ptr(uv), ptr(v_idx),
+        ptr(vt_idx), v_idx.shape[0], ptr(n_corners), int(n_corners.shape[0] > 0),
+        ptr(special), ptr(hard), hard.shape[0], ptr(bounds),
+    )  # fmt: skip
+
+
+def _compile_blocks():
+    """Compile the block parsers with numba (at their first use) and publish them."""
+    g = globals()
+    if not hasattr(g["face_block"], "py_func"):
+        from .._numba import njit
+
+        g["_is_blank"] = njit(cache=True, inline="always")(_is_blank)
+        g["_number"] = njit(cache=True, inline="always")(_number)
+        g["face_block"] = njit(cache=True)(_face_block)
+        g["coord_block"] = njit(cache=True)(_coord_block)
+
+
+def face_block(buf, n_lines):
+    """Corners of the ``n_lines`` ``f`` lines in ``buf`` (compiled at the first call).
+
+    Returns ``(ok, n_corners (n_lines,), v, vt, has_vt)`` with the raw indices
+    (1-based or negative); ``vt`` is 0 where ``has_vt`` is False.
+    """
+    _compile_blocks()
+    return globals()["face_block"](buf, n_lines)
+
+
+def coord_block(buf, n_lines, skip, width):
+    """The first ``width`` numbers of each of the ``n_lines`` ``v``/``vt`` lines in ``buf``
+    (compiled at the first call).
+
+    ``skip`` is the keyword's length.  Returns ``(ok, values (n_lines, width),
+    hard)`` where ``hard`` holds ``(line, column, start, end)`` of the numbers
+    to reparse exactly (their ``values`` entry is a placeholder).
+    """
+    _compile_blocks()
+    return globals()["coord_block"](buf, n_lines, skip, width)

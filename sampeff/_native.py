@@ -1,0 +1,143 @@
+"""The compiled loops of ``_native_loops.c``, loaded with ctypes.
+
+The package's build (``pip install -e .``, or building a wheel) compiles
+``sampeff/_native_loops.c`` into the extension ``sampeff._native_loops`` with
+the platform's C compiler.  Nothing is compiled at run time, so the first run
+in a fresh environment is as fast as any other (the numba kernels these loops
+replace compiled for 12-17 s on the first run of each environment).
+
+ctypes releases the GIL around each call: :func:`split` runs disjoint face
+ranges of a per-face loop on several threads (results bit-identical to one
+thread, every face being written by exactly one call).
+
+:func:`available` is False when the extension was not built (a source tree
+used without installing it); the callers then use their numpy paths.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+
+__all__ = ["MeshArgs", "available", "lib", "ptr", "split", "threads"]
+
+_LIB = None
+_ERROR = None
+
+_P = ctypes.c_void_p
+_I = ctypes.c_int64
+_D = ctypes.c_double
+
+#: argument and result types of every exported function
+_SIGNATURES = {
+    "sampeff_metrics": ([_P, _I, _I, _P, _P, _P], _I),
+    "sampeff_bounds": ([_P, _I, _I, _P], _I),
+    "sampeff_gammas": ([_P, _P, _I, _I, _P, _P, _P], _I),
+    "sampeff_weld": ([_P, _I, _I, _P, _P, _I, _I, _P], _I),
+    "sampeff_corners": ([_P, _I, _P, _I, _P], _I),
+    "sampeff_components": ([_P, _P, _P, _I, _P, _I, _P, _P], _I),
+    "sampeff_orientation": ([_P, _I, _I, _P, _P, _P], _I),
+    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D], _I),
+    "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I], _D),
+    "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P], None),
+    "sampeff_outside": ([_P, _I, _P, _I, _P], _I),
+    "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P], _I),
+    "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I], None),
+    "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17, None),
+    "sampeff_top_k": ([_P, _I, _P, _I, _P, _P], _I),
+    "sampeff_obj_scan": ([_P, _I, _I, _P, _I], _I),
+    "sampeff_obj_fill": ([_P, _I, _I, _P, _P, _P, _P, _P, _I, _P, _I, _P, _P, _I, _P], _I),
+}
+
+
+def _load():
+    global _LIB, _ERROR
+    try:
+        from . import _native_loops
+    except ImportError as exc:  # a source tree used without building it
+        _ERROR = exc
+        return None
+    lib = ctypes.CDLL(_native_loops.__file__)
+    for name, (args, res) in _SIGNATURES.items():
+        fn = getattr(lib, name)
+        fn.argtypes = args
+        fn.restype = res
+    _LIB = lib
+    return lib
+
+
+def available() -> bool:
+    """Whether the compiled loops were built (``pip install -e .`` builds them)."""
+    return (_LIB or _load()) is not None
+
+
+def lib():
+    """The loaded library (``ImportError`` naming the fix when it was not built)."""
+    if _LIB is None and _load() is None:
+        raise ImportError(
+            f"sampeff's compiled loops are not built ({_ERROR}); "
+            "reinstall with `pip install -e .` (a C compiler is needed)"
+        )
+    return _LIB
+
+
+def ptr(array):
+    """The data address of ``array`` (None for None), for a ctypes call."""
+    return None if array is None else array.ctypes.data
+
+
+def threads() -> int:
+    """Threads the per-face loops use: ``SAMPEFF_THREADS``, else the CPUs this process may use."""
+    env = os.environ.get("SAMPEFF_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise ValueError(f"SAMPEFF_THREADS: expected a whole number, got {env!r}") from None
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+#: faces per thread below which one thread does the whole loop (a thread costs ~50 us)
+_MIN_PER_THREAD = 1 << 15
+
+
+def split(fn, n, *, n_threads=None):
+    """Run ``fn(start, stop)`` over ``[0, n)`` in contiguous ranges on threads.
+
+    Returns the smallest non-negative result of the calls (a bad face), or -1.
+    """
+    n_threads = threads() if n_threads is None else max(1, int(n_threads))
+    n_threads = min(n_threads, max(1, n // _MIN_PER_THREAD))
+    if n_threads == 1:
+        return fn(0, n)
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
+    with ThreadPoolExecutor(n_threads) as pool:
+        results = list(pool.map(lambda k: fn(bounds[k], bounds[k + 1]), range(n_threads)))
+    bad = [r for r in results if r >= 0]
+    return min(bad) if bad else -1
+
+
+class MeshArgs(ctypes.Structure):
+    """The ``Mesh`` struct of ``_native_loops.c``: the arrays a per-face loop reads."""
+
+    _fields_ = [
+        ("vertices", _P),
+        ("n_vertices", ctypes.c_uint64),
+        ("faces", _P),
+        ("uv", _P),
+        ("n_uv", ctypes.c_uint64),
+        ("uv_faces", _P),
+        ("tex_size", _P),
+        ("face_texture", _P),
+        ("n_face_texture", _I),
+        ("basis", _P),
+        ("rect", _I),
+        ("tol", _P),
+    ]

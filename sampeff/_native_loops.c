@@ -1,0 +1,1129 @@
+/* The compiled loops of sampeff, in C: built by the package's build (setuptools), loaded
+ * with ctypes by sampeff/_native.py.
+ *
+ * Each function is the same arithmetic, in the same order, as the numba twin it replaces
+ * (kernels.py, _chartsnb.py, _scorenb.py, io/_objnb.py) and as the numpy reference paths,
+ * so results are bit for bit those of the numba code.  Compile without -ffast-math and
+ * with -ffp-contract=off: no fused multiply-adds, IEEE order of operations.
+ *
+ * min and max follow Python's builtins (as numba compiles them): max(acc, v) is v only
+ * when v > acc, so a NaN never replaces an accumulator.
+ *
+ * Index arrays are int64; indices are read as unsigned and range-checked where the numba
+ * code checked them.  Functions return -1 (done) or the first bad row, unless noted.
+ * ctypes releases the GIL around every call, so a caller may run disjoint ranges of the
+ * per-face loops on several threads.
+ */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PMAX(acc, v) ((v) > (acc) ? (v) : (acc))
+#define PMIN(acc, v) ((v) < (acc) ? (v) : (acc))
+
+/* --------------------------------------------------------------------- per-face kernel */
+
+#define SPLIT 134217729.0 /* 2**27 + 1 */
+
+typedef struct {
+    double rtol, noise, max_stretch;
+    int64_t max_steps;
+} Tolerances;
+
+static inline void two_product(double a, double b, double *p, double *e) {
+    *p = a * b;
+    double ca = SPLIT * a, ah = ca - (ca - a), al = a - ah;
+    double cb = SPLIT * b, bh = cb - (cb - b), bl = b - bh;
+    *e = ((ah * bh - *p) + ah * bl + al * bh) + al * bl;
+}
+
+static inline void reduce_coef(double *pa0, double *pa1, double *pb0, double *pb1, double e1x,
+                               double e1y, double e1z, double e2x, double e2y, double e2z,
+                               int64_t max_steps) {
+    double a0 = *pa0, a1 = *pa1, b0 = *pb0, b1 = *pb1, t;
+    double ux = e1x * a0 + e2x * a1, uy = e1y * a0 + e2y * a1, uz = e1z * a0 + e2z * a1;
+    double vx = e1x * b0 + e2x * b1, vy = e1y * b0 + e2y * b1, vz = e1z * b0 + e2z * b1;
+    double uu = ux * ux + uy * uy + uz * uz;
+    double vv = vx * vx + vy * vy + vz * vz;
+#define SWAP_UV()                                                                            \
+    do {                                                                                     \
+        t = a0; a0 = b0; b0 = t; t = a1; a1 = b1; b1 = t;                                    \
+        t = ux; ux = vx; vx = t; t = uy; uy = vy; vy = t; t = uz; uz = vz; vz = t;           \
+        t = uu; uu = vv; vv = t;                                                             \
+    } while (0)
+    if (vv < uu) SWAP_UV();
+    if (uu > 0.0 && isfinite(uu) && isfinite(vv)) {
+        for (int64_t s = 0; s < max_steps; s++) {
+            double dot = ux * vx + uy * vy + uz * vz;
+            if (2.0 * fabs(dot) <= uu) break;
+            double mu = rint(dot / uu), p, e;
+            if (mu == 0.0) break;
+            two_product(mu, a0, &p, &e);
+            b0 = (b0 - p) - e;
+            two_product(mu, a1, &p, &e);
+            b1 = (b1 - p) - e;
+            vx = e1x * b0 + e2x * b1;
+            vy = e1y * b0 + e2y * b1;
+            vz = e1z * b0 + e2z * b1;
+            vv = vx * vx + vy * vy + vz * vz;
+            if (vv < uu)
+                SWAP_UV();
+            else
+                break;
+        }
+    }
+#undef SWAP_UV
+    *pa0 = a0; *pa1 = a1; *pb0 = b0; *pb1 = b1;
+}
+
+static inline void lattice_reduce(double a0, double a1, double b0, double b1, double e1x,
+                                  double e1y, double e1z, double e2x, double e2y, double e2z,
+                                  double det, int64_t max_steps, double *uu_o, double *tau_o) {
+    reduce_coef(&a0, &a1, &b0, &b1, e1x, e1y, e1z, e2x, e2y, e2z, max_steps);
+    double ux = (e1x * a0 + e2x * a1) / det;
+    double uy = (e1y * a0 + e2y * a1) / det;
+    double uz = (e1z * a0 + e2z * a1) / det;
+    double vx = (e1x * b0 + e2x * b1) / det;
+    double vy = (e1y * b0 + e2y * b1) / det;
+    double vz = (e1z * b0 + e2z * b1) / det;
+    double cx = uy * vz - uz * vy;
+    double cy = uz * vx - ux * vz;
+    double cz = ux * vy - uy * vx;
+    double uu = ux * ux + uy * uy + uz * uz, vv = vx * vx + vy * vy + vz * vz;
+    *uu_o = PMIN(uu, vv);
+    *tau_o = sqrt(cx * cx + cy * cy + cz * cz);
+}
+
+typedef struct {
+    int ok, deg_uv, deg_3d;
+    double area3, uvarea, sx, sy, sz, tx, ty, tz;
+    double e1x, e1y, e1z, e2x, e2y, e2z, d1s, d1t, d2s, d2t, det;
+} Face;
+
+typedef struct {
+    const double *vertices;
+    uint64_t n_vertices;
+    const int64_t *faces;
+    const double *uv;
+    uint64_t n_uv;
+    const int64_t *uv_faces;
+    const double *tex_size;
+    const int64_t *face_texture;
+    int64_t n_face_texture;
+    const double *basis;
+    int64_t rect;
+    const double *tol; /* rtol, coordinate noise, max stretch, max reduction steps */
+} Mesh;
+
+static inline double max_abs(const double *x, int n) {
+    double acc = fabs(x[0]);
+    for (int k = 1; k < n; k++) acc = PMAX(acc, fabs(x[k]));
+    return acc;
+}
+
+static inline void jacobian(const Mesh *m, int64_t i, Face *o) {
+    double rtol = m->tol[0];
+    uint64_t f0 = (uint64_t)m->faces[3 * i], f1 = (uint64_t)m->faces[3 * i + 1],
+             f2 = (uint64_t)m->faces[3 * i + 2];
+    uint64_t g0 = (uint64_t)m->uv_faces[3 * i], g1 = (uint64_t)m->uv_faces[3 * i + 1],
+             g2 = (uint64_t)m->uv_faces[3 * i + 2];
+    uint64_t nv = m->n_vertices, nt = m->n_uv;
+    o->ok = f0 < nv && f1 < nv && f2 < nv && g0 < nt && g1 < nt && g2 < nt;
+    if (!o->ok) return;
+    const double *p0 = m->vertices + 3 * f0, *p1 = m->vertices + 3 * f1,
+                 *p2 = m->vertices + 3 * f2;
+    double x0 = p0[0], y0 = p0[1], z0 = p0[2], x1 = p1[0], y1 = p1[1], z1 = p1[2];
+    double x2 = p2[0], y2 = p2[1], z2 = p2[2];
+    double e1x = x1 - x0, e1y = y1 - y0, e1z = z1 - z0;
+    double e2x = x2 - x0, e2y = y2 - y0, e2z = z2 - z0;
+    int64_t t = m->face_texture[m->n_face_texture > 1 ? i : 0];
+    double w = m->tex_size[2 * t], h = m->tex_size[2 * t + 1];
+    const double *q0 = m->uv + 2 * g0, *q1 = m->uv + 2 * g1, *q2 = m->uv + 2 * g2;
+    double s0 = q0[0], t0 = q0[1];
+    double d1s = (q1[0] - s0) * w, d1t = (q1[1] - t0) * h;
+    double d2s = (q2[0] - s0) * w, d2t = (q2[1] - t0) * h;
+    double det = d1s * d2t - d1t * d2s;
+    double uvn = sqrt(d1s * d1s + d1t * d1t) * sqrt(d2s * d2s + d2t * d2t);
+    int deg_uv = !(fabs(det) > rtol * uvn);
+    double cx = e1y * e2z - e1z * e2y;
+    double cy = e1z * e2x - e1x * e2z;
+    double cz = e1x * e2y - e1y * e2x;
+    double cn = sqrt(cx * cx + cy * cy + cz * cz);
+    double n1 = sqrt(e1x * e1x + e1y * e1y + e1z * e1z);
+    double n2 = sqrt(e2x * e2x + e2y * e2y + e2z * e2z);
+    double corners[9] = {x0, y0, z0, x1, y1, z1, x2, y2, z2};
+    double r_3d = max_abs(corners, 9);
+    o->deg_3d = !(cn > rtol * (n1 * n2) && cn > m->tol[1] * r_3d * (n1 + n2));
+    double sx = 0.0, sy = 0.0, sz = 0.0, tx = 0.0, ty = 0.0, tz = 0.0;
+    if (!deg_uv) {
+        double inv = 1.0 / det;
+        sx = (e1x * d2t - e2x * d1t) * inv;
+        sy = (e1y * d2t - e2y * d1t) * inv;
+        sz = (e1z * d2t - e2z * d1t) * inv;
+        tx = (e2x * d1s - e1x * d2s) * inv;
+        ty = (e2y * d1s - e1y * d2s) * inv;
+        tz = (e2z * d1s - e1z * d2s) * inv;
+        double st[6] = {sx, sy, sz, tx, ty, tz};
+        double big = max_abs(st, 6);
+        deg_uv = !(big <= m->tol[2]);
+    }
+    o->deg_uv = deg_uv;
+    o->area3 = 0.5 * cn;
+    o->uvarea = 0.5 * det;
+    o->sx = sx; o->sy = sy; o->sz = sz; o->tx = tx; o->ty = ty; o->tz = tz;
+    o->e1x = e1x; o->e1y = e1y; o->e1z = e1z; o->e2x = e2x; o->e2y = e2y; o->e2z = e2z;
+    o->d1s = d1s; o->d1t = d1t; o->d2s = d2s; o->d2t = d2t; o->det = det;
+}
+
+static inline void gamma_tau(const Mesh *m, const Face *f, double *gamma, double *tau) {
+    int64_t steps = (int64_t)m->tol[3];
+    double uu, t;
+    lattice_reduce(f->d2t, -f->d1t, -f->d2s, f->d1s, f->e1x, f->e1y, f->e1z, f->e2x, f->e2y,
+                   f->e2z, f->det, steps, &uu, &t);
+    *tau = t;
+    if (m->rect) {
+        *gamma = t / sqrt(uu);
+        return;
+    }
+    const double *L = m->basis;
+    double l00 = L[0], l01 = L[1], l10 = L[2], l11 = L[3], uu_l, tau_l;
+    lattice_reduce(f->d2t * l00 - f->d2s * l10, -f->d1t * l00 + f->d1s * l10,
+                   f->d2t * l01 - f->d2s * l11, -f->d1t * l01 + f->d1s * l11, f->e1x, f->e1y,
+                   f->e1z, f->e2x, f->e2y, f->e2z, f->det, steps, &uu_l, &tau_l);
+    *gamma = tau_l / sqrt(uu_l);
+}
+
+static inline double lambda1(double a, double b, double c) {
+    double d = a - c, r;
+    if (fabs(d) < 1e150 && fabs(b) < 1e150)
+        r = sqrt(d * d + 4.0 * (b * b));
+    else
+        r = hypot(d, 2.0 * b);
+    return sqrt(0.5 * ((a + c) + r));
+}
+
+/* rows[0..5] = lambda1, lambda2, isotropy, gamma, area_3d, uv_area; rows[6..9] = a, b, c,
+ * tau (NULL unless full); flags = degenerate_uv, degenerate_3d (bytes). */
+int64_t sampeff_metrics(const Mesh *m, int64_t start, int64_t stop, double **rows,
+                        uint8_t *deg_uv_o, uint8_t *deg_3d_o) {
+    int full = rows[6] != NULL;
+    double *lam1_o = rows[0], *lam2_o = rows[1], *iso_o = rows[2], *gamma_o = rows[3];
+    double *area3_o = rows[4], *uvarea_o = rows[5];
+    double *a_o = rows[6], *b_o = rows[7], *c_o = rows[8], *tau_o = rows[9];
+    Face f;
+    for (int64_t i = start; i < stop; i++) {
+        jacobian(m, i, &f);
+        if (!f.ok) return i;
+        area3_o[i] = f.area3;
+        uvarea_o[i] = f.uvarea;
+        deg_uv_o[i] = f.deg_uv && !f.deg_3d;
+        deg_3d_o[i] = (uint8_t)f.deg_3d;
+        if (f.deg_uv) {
+            double g = f.deg_3d ? 0.0 : INFINITY;
+            if (full) {
+                a_o[i] = NAN;
+                b_o[i] = NAN;
+                c_o[i] = NAN;
+                tau_o[i] = g;
+            }
+            lam1_o[i] = g;
+            lam2_o[i] = f.deg_3d ? 0.0 : NAN;
+            iso_o[i] = NAN;
+            gamma_o[i] = g;
+            continue;
+        }
+        double a = f.sx * f.sx + f.sy * f.sy + f.sz * f.sz;
+        double b = f.sx * f.tx + f.sy * f.ty + f.sz * f.tz;
+        double c = f.tx * f.tx + f.ty * f.ty + f.tz * f.tz;
+        if (full) {
+            a_o[i] = a;
+            b_o[i] = b;
+            c_o[i] = c;
+        }
+        if (f.deg_3d) {
+            if (full) tau_o[i] = 0.0;
+            lam1_o[i] = 0.0;
+            lam2_o[i] = 0.0;
+            iso_o[i] = NAN;
+            gamma_o[i] = 0.0;
+            continue;
+        }
+        double gamma, tau;
+        gamma_tau(m, &f, &gamma, &tau);
+        double lam1 = lambda1(a, b, c);
+        double lam2 = 0.0;
+        if (lam1 > 0.0) {
+            double r = tau / lam1;
+            lam2 = PMIN(r, lam1);
+        }
+        if (full) tau_o[i] = tau;
+        lam1_o[i] = lam1;
+        lam2_o[i] = lam2;
+        iso_o[i] = lam1 > 0.0 ? lam2 / lam1 : NAN;
+        gamma_o[i] = gamma;
+    }
+    return -1;
+}
+
+int64_t sampeff_bounds(const Mesh *m, int64_t start, int64_t stop, double *out) {
+    Face f;
+    for (int64_t i = start; i < stop; i++) {
+        jacobian(m, i, &f);
+        if (!f.ok) return i;
+        if (f.deg_3d)
+            out[i] = 0.0;
+        else if (f.deg_uv)
+            out[i] = INFINITY;
+        else {
+            double a = f.sx * f.sx + f.sy * f.sy + f.sz * f.sz;
+            double b = f.sx * f.tx + f.sy * f.ty + f.sz * f.tz;
+            double c = f.tx * f.tx + f.ty * f.ty + f.tz * f.tz;
+            out[i] = lambda1(a, b, c);
+        }
+    }
+    return -1;
+}
+
+/* gamma[j] (and area[j], deg_uv[j] when not NULL) of faces idx[j], j in [start, stop) */
+int64_t sampeff_gammas(const Mesh *m, const int64_t *idx, int64_t start, int64_t stop,
+                       double *gamma, double *area, uint8_t *deg_uv) {
+    Face f;
+    for (int64_t j = start; j < stop; j++) {
+        int64_t i = idx[j];
+        jacobian(m, i, &f);
+        if (!f.ok) return i;
+        if (area != NULL) {
+            area[j] = f.area3;
+            deg_uv[j] = f.deg_uv && !f.deg_3d;
+        }
+        if (f.deg_3d)
+            gamma[j] = 0.0;
+        else if (f.deg_uv)
+            gamma[j] = INFINITY;
+        else {
+            double g, t;
+            gamma_tau(m, &f, &g, &t);
+            gamma[j] = g;
+        }
+    }
+    return -1;
+}
+
+/* ------------------------------------------------------------------------------- welds */
+
+#define MUL 0x9E3779B97F4A7C15ULL
+#define MIX 0xBF58476D1CE4E5B9ULL
+#define LOW32 0xFFFFFFFFULL
+#define NEG_ZERO 0x8000000000000000ULL
+
+/* Open addressing on the rows' bit patterns (see _chartsnb._weld_kernel): the number of
+ * distinct rows, or -1 once the probes pass max_probes; work[0] = probes made. */
+int64_t sampeff_weld(const uint64_t *bits, int64_t n, int64_t d, int64_t *ids,
+                     uint64_t *table, int64_t size, int64_t max_probes, int64_t *work) {
+    uint64_t mask = (uint64_t)size - 1;
+    int64_t n_distinct = 0, probes = 0;
+    for (int64_t i = 0; i < n; i++) {
+        uint64_t h = 0;
+        for (int64_t k = 0; k < d; k++) {
+            uint64_t b = bits[i * d + k];
+            if (b == NEG_ZERO) b = 0;
+            h = (h ^ b) * MUL;
+            h = (h ^ (h >> 30)) * MIX;
+        }
+        h = h ^ (h >> 27);
+        uint64_t tag = h & ~LOW32;
+        uint64_t j = h & mask;
+        for (;;) {
+            probes++;
+            uint64_t slot = table[j];
+            if (slot == 0) {
+                table[j] = tag | (uint64_t)(i + 1);
+                ids[i] = n_distinct++;
+                break;
+            }
+            if ((slot & ~LOW32) == tag) {
+                uint64_t r = (slot & LOW32) - 1;
+                int same = 1;
+                for (int64_t k = 0; k < d; k++) {
+                    uint64_t a = bits[r * d + k], b = bits[i * d + k];
+                    if (a != b && !((a | b) == NEG_ZERO && (a & b) == 0)) {
+                        same = 0;
+                        break;
+                    }
+                }
+                if (same) {
+                    ids[i] = ids[r];
+                    break;
+                }
+            }
+            if (probes > max_probes) {
+                work[0] = probes;
+                return -1;
+            }
+            j = (j + 1) & mask;
+        }
+    }
+    work[0] = probes;
+    return n_distinct;
+}
+
+/* ------------------------------------------------------------------------------ charts */
+
+/* out[3 i + k] = ids[index[i, k]]; -1 or the first face with an index out of range */
+int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int64_t *index, int64_t n,
+                        int32_t *out) {
+    uint64_t nn = (uint64_t)n_ids;
+    for (int64_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            uint64_t g = (uint64_t)index[3 * i + k];
+            if (g >= nn) return i;
+            out[3 * i + k] = (int32_t)ids[g];
+        }
+    return -1;
+}
+
+static inline uint64_t find_root(int32_t *parent, uint64_t i, int64_t *steps) {
+    while ((uint64_t)parent[i] != i) {
+        (*steps)++;
+        parent[i] = parent[(uint64_t)parent[i]];
+        i = (uint64_t)parent[i];
+    }
+    return i;
+}
+
+static inline void union_sets(int32_t *parent, uint64_t a, uint64_t b, int64_t *steps) {
+    uint64_t ra = find_root(parent, a, steps), rb = find_root(parent, b, steps);
+    if (ra != rb) parent[ra > rb ? ra : rb] = (int32_t)(ra < rb ? ra : rb);
+}
+
+#define EDGE_FIELDS 6
+#define SMALL_BUCKET 16
+
+typedef struct {
+    const uint64_t *rec;
+} SortCtx;
+
+static inline int rec_less(const uint64_t *rec, int64_t p, int64_t q) {
+    for (int c = 0; c < EDGE_FIELDS; c++) {
+        uint64_t a = rec[p * EDGE_FIELDS + c], b = rec[q * EDGE_FIELDS + c];
+        if (a != b) return a < b;
+    }
+    return 0;
+}
+
+/* bottom-up merge sort of perm[0..k) by the records (stable) */
+static void sort_records(const uint64_t *rec, int64_t *perm, int64_t *tmp, int64_t k) {
+    int64_t *src = perm, *dst = tmp;
+    for (int64_t width = 1; width < k; width *= 2) {
+        for (int64_t lo = 0; lo < k; lo += 2 * width) {
+            int64_t mid = lo + width < k ? lo + width : k;
+            int64_t hi = lo + 2 * width < k ? lo + 2 * width : k;
+            int64_t a = lo, b = mid, o = lo;
+            while (a < mid && b < hi) dst[o++] = rec_less(rec, src[b], src[a]) ? src[b++] : src[a++];
+            while (a < mid) dst[o++] = src[a++];
+            while (b < hi) dst[o++] = src[b++];
+        }
+        int64_t *t = src;
+        src = dst;
+        dst = t;
+    }
+    if (src != perm) memcpy(perm, src, (size_t)k * sizeof(int64_t));
+}
+
+static inline int uv_less(const uint64_t *ub, const int64_t *uv_faces, uint64_t f, uint64_t ka,
+                          uint64_t kb) {
+    uint64_t ga = (uint64_t)uv_faces[3 * f + ka], gb = (uint64_t)uv_faces[3 * f + kb];
+    if (ub[2 * ga] != ub[2 * gb]) return ub[2 * ga] < ub[2 * gb];
+    return ub[2 * ga + 1] < ub[2 * gb + 1];
+}
+
+/* The charts of _chartsnb._components: labels numbered by their smallest face; returns the
+ * number of charts, or -2 when memory runs out.  work: pair tests, merge-sort comparisons
+ * (at most), find steps (added to). */
+int64_t sampeff_components(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+                           int64_t n_f, const int64_t *group, int64_t n_v, int64_t *labels,
+                           int64_t *work) {
+    int64_t n_e = 3 * n_f;
+    int32_t *parent = malloc((size_t)(n_f > 0 ? n_f : 1) * sizeof(int32_t));
+    int64_t *offsets = calloc((size_t)n_v + 1, sizeof(int64_t));
+    uint32_t *first = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(uint32_t));
+    int32_t *code = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(int32_t));
+    int32_t *order = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(int32_t));
+    int64_t *fill = NULL, *face = NULL, *perm = NULL, *tmp = NULL;
+    uint64_t *rec = NULL;
+    int64_t result = -2;
+    if (!parent || !offsets || !first || !code || !order) goto done;
+    for (int64_t i = 0; i < n_f; i++) parent[i] = (int32_t)i;
+    /* every face edge filed under the welded vertex of its first corner */
+    for (int64_t fi = 0; fi < n_f; fi++) {
+        uint64_t f = (uint64_t)fi;
+        for (uint64_t k = 0; k < 3; k++) {
+            uint64_t k1 = k < 2 ? k + 1 : 0;
+            uint64_t e = 3 * f + k;
+            int32_t va = cv[e], vb = cv[3 * f + k1];
+            int swapped = va != vb ? vb < va : uv_less(ub, uv_faces, f, k1, k);
+            uint64_t v = (uint64_t)(uint32_t)(swapped ? vb : va);
+            first[e] = (uint32_t)v;
+            code[e] = (int32_t)(8 * fi + 4 * swapped + (int64_t)k);
+            offsets[v + 1] += 1;
+        }
+    }
+    for (int64_t v = 0; v < n_v; v++) offsets[v + 1] += offsets[v];
+    fill = malloc((size_t)(n_v > 0 ? n_v : 1) * sizeof(int64_t));
+    if (!fill) goto done;
+    memcpy(fill, offsets, (size_t)n_v * sizeof(int64_t));
+    for (int64_t e = 0; e < n_e; e++) {
+        uint64_t v = first[e];
+        order[fill[v]] = code[e];
+        fill[v] += 1;
+    }
+    int64_t biggest = 0;
+    for (int64_t v = 0; v < n_v; v++) biggest = PMAX(biggest, offsets[v + 1] - offsets[v]);
+    int64_t cap = biggest > 0 ? biggest : 1;
+    face = malloc((size_t)cap * sizeof(int64_t));
+    rec = malloc((size_t)cap * EDGE_FIELDS * sizeof(uint64_t));
+    perm = malloc((size_t)cap * sizeof(int64_t));
+    tmp = malloc((size_t)cap * sizeof(int64_t));
+    if (!face || !rec || !perm || !tmp) goto done;
+    int64_t pairs = 0, compared = 0, steps = 0;
+    for (int64_t v = 0; v < n_v; v++) {
+        int64_t lo = offsets[v], k = offsets[v + 1] - lo;
+        if (k < 2) continue;
+        for (int64_t j = 0; j < k; j++) {
+            uint64_t cd = (uint64_t)order[lo + j];
+            uint64_t f = cd >> 3, c = cd & 3, c1 = c < 2 ? c + 1 : 0;
+            uint64_t a = (cd & 4) ? c1 : c, b = (cd & 4) ? c : c1;
+            uint64_t ga = (uint64_t)uv_faces[3 * f + a], gb = (uint64_t)uv_faces[3 * f + b];
+            uint64_t *r = rec + j * EDGE_FIELDS;
+            face[j] = (int64_t)f;
+            r[0] = (uint64_t)(int64_t)cv[3 * f + b];
+            r[1] = ub[2 * ga];
+            r[2] = ub[2 * ga + 1];
+            r[3] = ub[2 * gb];
+            r[4] = ub[2 * gb + 1];
+            r[5] = group != NULL ? (uint64_t)group[f] : 0;
+        }
+        if (k <= SMALL_BUCKET) {
+            for (int64_t j = 1; j < k; j++)
+                for (int64_t m = 0; m < j; m++) {
+                    pairs++;
+                    if (memcmp(rec + j * EDGE_FIELDS, rec + m * EDGE_FIELDS,
+                               EDGE_FIELDS * sizeof(uint64_t)) != 0)
+                        continue;
+                    if (face[j] != face[m])
+                        union_sets(parent, (uint64_t)face[j], (uint64_t)face[m], &steps);
+                    break;
+                }
+            continue;
+        }
+        int64_t depth = 1;
+        while (((int64_t)1 << depth) < k) depth++;
+        for (int64_t j = 0; j < k; j++) perm[j] = j;
+        sort_records(rec, perm, tmp, k);
+        compared += EDGE_FIELDS * k * depth; /* as the numba code's six stable passes */
+        for (int64_t j = 1; j < k; j++) {
+            int64_t p = perm[j], q = perm[j - 1];
+            if (memcmp(rec + p * EDGE_FIELDS, rec + q * EDGE_FIELDS,
+                       EDGE_FIELDS * sizeof(uint64_t)) == 0 &&
+                face[p] != face[q])
+                union_sets(parent, (uint64_t)face[p], (uint64_t)face[q], &steps);
+        }
+    }
+    int64_t n_charts = 0;
+    for (int64_t i = 0; i < n_f; i++) {
+        uint64_t r = find_root(parent, (uint64_t)i, &steps);
+        if (r == (uint64_t)i)
+            labels[i] = n_charts++;
+        else
+            labels[i] = labels[r];
+    }
+    work[0] += pairs;
+    work[1] += compared;
+    work[2] += steps;
+    result = n_charts;
+done:
+    free(parent); free(offsets); free(first); free(code); free(order);
+    free(fill); free(face); free(rec); free(perm); free(tmp);
+    return result;
+}
+
+/* the sums of chart_orientation's np.bincount calls, in face order; -2: out of memory */
+int64_t sampeff_orientation(const int64_t *labels, int64_t n, int64_t n_charts,
+                            const double *uv_area, uint8_t *mirrored, uint8_t *foldover) {
+    int64_t m = n_charts > 0 ? n_charts : 1;
+    double *s = calloc((size_t)(4 * m), sizeof(double));
+    if (!s) return -2;
+    double *pos = s, *neg = s + m, *area_pos = s + 2 * m, *area_neg = s + 3 * m;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t c = labels[i];
+        double a = uv_area[i];
+        if (a > 0) {
+            pos[c] += 1.0;
+            area_pos[c] += a;
+        } else if (a < 0) {
+            neg[c] += 1.0;
+            area_neg[c] += -a;
+        }
+    }
+    for (int64_t c = 0; c < n_charts; c++)
+        mirrored[c] = (neg[c] > pos[c]) || (neg[c] == pos[c] && area_neg[c] > area_pos[c]);
+    for (int64_t i = 0; i < n; i++) {
+        double a = uv_area[i];
+        double mm = mirrored[labels[i]] ? -1.0 : 1.0;
+        double sg = a > 0 ? 1.0 : (a < 0 ? -1.0 : 0.0);
+        foldover[i] = sg != 0.0 && sg != mm;
+    }
+    free(s);
+    return -1;
+}
+
+/* ---------------------------------------------------------------------------- coverage */
+
+static inline int64_t pymod(int64_t a, int64_t b) {
+    int64_t r = a % b;
+    return (r != 0 && ((r < 0) != (b < 0))) ? r + b : r;
+}
+
+/* 1: rasterized; 0: the candidate tests passed max_candidates (hits partial) */
+int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_faces,
+                       const int64_t *face_ids, int64_t n_ids, const double *shift,
+                       const double *scale, int64_t res, int64_t *hits,
+                       double max_candidates) {
+    double px[3], py[3], tested = 0.0;
+    int every = face_ids == NULL;
+    int64_t n = every ? n_faces : n_ids;
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = every ? j : face_ids[j];
+        for (int k = 0; k < 3; k++) {
+            int64_t g = uv_faces[3 * i + k];
+            px[k] = ((uv[2 * g] - shift[0]) / scale[0]) * (double)res;
+            py[k] = ((uv[2 * g + 1] - shift[1]) / scale[1]) * (double)res;
+        }
+        double xmin = PMIN(PMIN(px[0], px[1]), px[2]), xmax = PMAX(PMAX(px[0], px[1]), px[2]);
+        double ymin = PMIN(PMIN(py[0], py[1]), py[2]), ymax = PMAX(PMAX(py[0], py[1]), py[2]);
+        int64_t x_lo = (int64_t)floor(xmin - 0.5) + 1, x_hi = (int64_t)floor(xmax - 0.5);
+        int64_t y_lo = (int64_t)floor(ymin - 0.5) + 1, y_hi = (int64_t)floor(ymax - 0.5);
+        if (x_hi >= x_lo && y_hi >= y_lo) {
+            tested += (double)(x_hi - x_lo + 1) * (double)(y_hi - y_lo + 1);
+            if (tested > max_candidates) return 0;
+        }
+        double area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0]);
+        if (area == 0) continue;
+        if (area < 0) {
+            double t = px[1]; px[1] = px[2]; px[2] = t;
+            t = py[1]; py[1] = py[2]; py[2] = t;
+        }
+        for (int64_t y = y_lo; y <= y_hi; y++) {
+            double cy = (double)y + 0.5;
+            for (int64_t x = x_lo; x <= x_hi; x++) {
+                double cx = (double)x + 0.5;
+                int inside = 1;
+                for (int k = 0; k < 3; k++) {
+                    double ax = px[k], ay = py[k], bx = px[(k + 1) % 3], by = py[(k + 1) % 3];
+                    double dx = bx - ax, dy = by - ay;
+                    double e = dx * (cy - ay) - dy * (cx - ax);
+                    int top_left = (dy < 0) || (dy == 0 && dx < 0);
+                    if (!((e > 0) || (e == 0 && top_left))) {
+                        inside = 0;
+                        break;
+                    }
+                }
+                if (inside) hits[pymod(y, res) * res + pymod(x, res)] += 1;
+            }
+        }
+    }
+    return 1;
+}
+
+double sampeff_candidate_tests(const double *uv, const int64_t *uv_faces, int64_t n_faces,
+                               const int64_t *face_ids, int64_t n_ids, const double *shift,
+                               const double *scale, int64_t res) {
+    double tested = 0.0;
+    int every = face_ids == NULL;
+    int64_t n = every ? n_faces : n_ids;
+    for (int64_t j = 0; j < n; j++) {
+        int64_t i = every ? j : face_ids[j];
+        double x_min = INFINITY, y_min = INFINITY, x_max = -INFINITY, y_max = -INFINITY;
+        for (int k = 0; k < 3; k++) {
+            int64_t g = uv_faces[3 * i + k];
+            double x = ((uv[2 * g] - shift[0]) / scale[0]) * (double)res;
+            double y = ((uv[2 * g + 1] - shift[1]) / scale[1]) * (double)res;
+            x_min = PMIN(x_min, x);
+            x_max = PMAX(x_max, x);
+            y_min = PMIN(y_min, y);
+            y_max = PMAX(y_max, y);
+        }
+        double x_lo = floor(x_min - 0.5) + 1, x_hi = floor(x_max - 0.5);
+        double y_lo = floor(y_min - 0.5) + 1, y_hi = floor(y_max - 0.5);
+        if (x_hi >= x_lo && y_hi >= y_lo) tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1);
+    }
+    return tested;
+}
+
+void sampeff_corner_bounds(const double *uv, const int64_t *uv_faces, const int64_t *face_ids,
+                           int64_t n_ids, double *lo, double *hi) {
+    for (int64_t j = 0; j < n_ids; j++) {
+        int64_t i = face_ids[j];
+        for (int k = 0; k < 3; k++) {
+            int64_t g = uv_faces[3 * i + k];
+            for (int d = 0; d < 2; d++) {
+                double x = uv[2 * g + d];
+                lo[d] = PMIN(lo[d], x);
+                hi[d] = PMAX(hi[d], x);
+            }
+        }
+    }
+}
+
+int64_t sampeff_outside(const double *uv, int64_t n_uv, const int64_t *uv_faces, int64_t n,
+                        uint8_t *out) {
+    uint8_t *flag = malloc((size_t)(n_uv > 0 ? n_uv : 1));
+    if (!flag) return -2;
+    for (int64_t g = 0; g < n_uv; g++) {
+        double u = uv[2 * g], v = uv[2 * g + 1];
+        flag[g] = u < 0.0 || u > 1.0 || v < 0.0 || v > 1.0;
+    }
+    for (int64_t i = 0; i < n; i++)
+        out[i] = flag[uv_faces[3 * i]] || flag[uv_faces[3 * i + 1]] || flag[uv_faces[3 * i + 2]];
+    free(flag);
+    return -1;
+}
+
+/* ------------------------------------------------------------------------- aggregation */
+
+/* smallest value whose weight, with all smaller values', reaches target (permutes) */
+static double select_weighted(double *vals, double *wts, int64_t n, double target) {
+    int64_t lo = 0, hi = n;
+    double below = 0.0, best = -INFINITY;
+    for (int64_t i = 0; i < n; i++) best = PMAX(best, vals[i]);
+    uint64_t seed = 0x2545F4914F6CDD1DULL;
+    while (hi > lo) {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        uint64_t span = (uint64_t)(hi - lo);
+        double a = vals[lo + (int64_t)(seed % span)];
+        double b = vals[lo + (int64_t)((seed >> 21) % span)];
+        double c = vals[lo + (int64_t)((seed >> 42) % span)];
+        double mn = PMIN(a, b), mx = PMAX(a, b);
+        double inner = PMIN(mx, c);
+        double p = PMAX(mn, inner);
+        int64_t lt = lo, i = lo, gt = hi;
+        double w_less = 0.0, w_eq = 0.0, t;
+        while (i < gt) {
+            double x = vals[i];
+            if (x < p) {
+                w_less += wts[i];
+                t = vals[i]; vals[i] = vals[lt]; vals[lt] = t;
+                t = wts[i]; wts[i] = wts[lt]; wts[lt] = t;
+                lt++;
+                i++;
+            } else if (x > p) {
+                gt--;
+                t = vals[i]; vals[i] = vals[gt]; vals[gt] = t;
+                t = wts[i]; wts[i] = wts[gt]; wts[gt] = t;
+            } else {
+                w_eq += wts[i];
+                i++;
+            }
+        }
+        if (lt > lo && below + w_less >= target)
+            hi = lt;
+        else if (below + w_less + w_eq >= target)
+            return p;
+        else {
+            below += w_less + w_eq;
+            lo = gt;
+        }
+    }
+    return best;
+}
+
+/* the selected values (sign * value, positive weight, mask) into vals/wts; returns the count,
+ * total in *total; -1: out of memory */
+static int64_t gather(const double *values, const double *weights, const uint8_t *mask,
+                      int64_t n, double sign, double **vals_o, double **wts_o, double *total) {
+    int64_t k = 0;
+    for (int64_t i = 0; i < n; i++)
+        if ((mask == NULL || mask[i]) && weights[i] > 0) k++;
+    double *vals = malloc((size_t)(k > 0 ? k : 1) * sizeof(double));
+    double *wts = malloc((size_t)(k > 0 ? k : 1) * sizeof(double));
+    if (!vals || !wts) {
+        free(vals);
+        free(wts);
+        return -1;
+    }
+    double tot = 0.0;
+    k = 0;
+    for (int64_t i = 0; i < n; i++)
+        if ((mask == NULL || mask[i]) && weights[i] > 0) {
+            vals[k] = sign * values[i];
+            wts[k] = weights[i];
+            tot += weights[i];
+            k++;
+        }
+    *vals_o = vals;
+    *wts_o = wts;
+    *total = tot;
+    return k;
+}
+
+/* out[0] = the q quantile; with share >= 0 also out[1] = the value where the largest values
+ * reach share of the weight (from the same, permuted copy); out[2] = the total weight.
+ * sign -1 (top threshold only): out[0] = that value.  Returns -1, or -2 out of memory. */
+int64_t sampeff_quantiles(const double *values, const double *weights, const uint8_t *mask,
+                          int64_t n, double q, double share, double sign, double *out) {
+    double *vals, *wts, total;
+    int64_t k = gather(values, weights, mask, n, sign, &vals, &wts, &total);
+    if (k < 0) return -2;
+    out[2] = total;
+    if (k == 0) {
+        out[0] = NAN;
+        out[1] = NAN;
+    } else if (sign < 0) {
+        out[0] = -select_weighted(vals, wts, k, share * total);
+        out[1] = NAN;
+    } else {
+        out[0] = select_weighted(vals, wts, k, q * total);
+        out[1] = NAN;
+        if (share >= 0) {
+            for (int64_t i = 0; i < k; i++) vals[i] = -vals[i];
+            out[1] = -select_weighted(vals, wts, k, share * total);
+        }
+    }
+    free(vals);
+    free(wts);
+    return -1;
+}
+
+void sampeff_face_sums(const int64_t *domain, int64_t n_faces, const double *gamma,
+                       const double *bound, const double *area, const double *lam1,
+                       const double *lam2, const double *uv_area, const double *iso,
+                       const uint8_t *deg_uv, int64_t strict, double *out, int64_t n_dom) {
+    for (int64_t d = 0; d < n_dom; d++) {
+        double *o = out + 12 * d;
+        o[0] = 0.0; o[1] = 0.0; o[2] = -INFINITY; o[3] = -INFINITY; o[4] = 0.0; o[5] = 0.0;
+        o[6] = 0.0; o[7] = INFINITY; o[8] = 0.0; o[9] = 0.0; o[10] = -INFINITY; o[11] = 0.0;
+    }
+    for (int64_t i = 0; i < n_faces; i++) {
+        int64_t d = domain == NULL ? 0 : domain[i];
+        if (d < 0) continue;
+        double *o = out + 12 * d;
+        if (!deg_uv[i])
+            o[11] += fabs(uv_area[i]);
+        else if (!strict)
+            continue;
+        double g = gamma[i], b = bound[i], a = area[i];
+        o[0] += 1.0;
+        o[1] += a;
+        o[2] = PMAX(o[2], g);
+        o[3] = PMAX(o[3], b);
+        if (a > 0) {
+            o[4] += a * (g * g);
+            o[5] += a * (b * b);
+            if (g > 0) o[6] += a / g;
+        }
+        double s = iso[i];
+        if (isfinite(s)) o[7] = PMIN(o[7], s);
+        if (g > 0) o[8] += fabs(uv_area[i]);
+        double l1 = lam1[i], l2 = lam2[i];
+        if (isnan(l2)) l2 = 0.0;
+        if (a > 0) o[9] += a * (0.5 * (l1 * l1 + l2 * l2));
+        o[10] = PMAX(o[10], l1);
+    }
+}
+
+void sampeff_chart_sums(const int64_t *labels, int64_t n, int64_t n_charts, const uint8_t *use,
+                        const double *area3, const double *uv_area, const double *gamma,
+                        const double *iso, const uint8_t *foldover, const uint8_t *deg,
+                        const int64_t *texture, int64_t *n_faces, double *a3, double *auv,
+                        double *g2, double *gmax, double *iso_min, int64_t *n_fold,
+                        int64_t *n_deg, int64_t *chart_texture) {
+    for (int64_t c = 0; c < n_charts; c++) {
+        n_faces[c] = 0; a3[c] = 0.0; auv[c] = 0.0; g2[c] = 0.0; gmax[c] = 0.0;
+        iso_min[c] = INFINITY; n_fold[c] = 0; n_deg[c] = 0;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        int64_t c = labels[i];
+        int u = use[i];
+        double a = u ? area3[i] : 0.0, g = u ? gamma[i] : 0.0;
+        n_faces[c] += 1;
+        a3[c] += a;
+        auv[c] += u ? fabs(uv_area[i]) : 0.0;
+        g2[c] += a > 0 ? (a * g) * g : 0.0;
+        gmax[c] = PMAX(gmax[c], g);
+        double s = iso[i];
+        if (u && isfinite(s)) iso_min[c] = PMIN(iso_min[c], s);
+        n_fold[c] += foldover[i];
+        n_deg[c] += deg[i];
+        chart_texture[c] = texture[i];
+    }
+}
+
+/* indices of the k largest values (mask), largest first, ties lower index first; count */
+int64_t sampeff_top_k(const double *values, int64_t n, const uint8_t *mask, int64_t k,
+                      int64_t *out_idx, double *top_v) {
+    int64_t n_top = 0;
+    for (int64_t i = 0; i < n; i++) {
+        if (mask != NULL && !mask[i]) continue;
+        double x = values[i];
+        if (n_top == k && !(x > top_v[k - 1])) continue;
+        int64_t j = n_top < k ? n_top : k - 1;
+        while (j > 0 && x > top_v[j - 1]) {
+            if (j < k) {
+                top_v[j] = top_v[j - 1];
+                out_idx[j] = out_idx[j - 1];
+            }
+            j--;
+        }
+        top_v[j] = x;
+        out_idx[j] = i;
+        if (n_top < k) n_top++;
+    }
+    return n_top;
+}
+
+/* --------------------------------------------------------------------------------- OBJ */
+
+enum { K_BARE = -1, K_IGNORED = 0, K_V = 1, K_VT = 2, K_F = 3, K_SPECIAL = 4 };
+
+static inline int is_blank(uint8_t c) {
+    return c == 32 || c == 9 || c == 13 || c == 11 || c == 12;
+}
+
+static inline int line_kind(const uint8_t *buf, int64_t i, int64_t *body) {
+    while (buf[i] == 32 || buf[i] == 9) i++;
+    uint8_t c0 = buf[i];
+    if (c0 == 118) { /* v */
+        uint8_t c1 = buf[i + 1];
+        if (c1 <= 32) {
+            *body = i + 1;
+            return c1 != 10 ? K_V : K_BARE;
+        }
+        if (c1 == 116 && buf[i + 2] <= 32) {
+            *body = i + 2;
+            return buf[i + 2] != 10 ? K_VT : K_BARE;
+        }
+        *body = i;
+        return K_IGNORED;
+    }
+    if (c0 == 102) { /* f */
+        uint8_t c1 = buf[i + 1];
+        if (c1 <= 32) {
+            *body = i + 1;
+            return c1 != 10 ? K_F : K_BARE;
+        }
+        *body = i;
+        return K_IGNORED;
+    }
+    *body = i;
+    if (c0 == 117 || c0 == 109) return K_SPECIAL; /* usemtl, mtllib (other u/m statements) */
+    return K_IGNORED;
+}
+
+/* _objnb.scan: 1, or 0 for a line continuation or a bare keyword line */
+int64_t sampeff_obj_scan(const uint8_t *buf, int64_t start, int64_t stop, int64_t *counts,
+                         int64_t corners) {
+    int64_t i = start;
+    while (i < stop) {
+        int64_t j;
+        int kind = line_kind(buf, i, &j);
+        if (kind == K_F) {
+            counts[2] += 1;
+            if (corners) {
+                int64_t n = 0;
+                int prev_blank = 1;
+                for (;;) {
+                    uint8_t c = buf[j];
+                    if (c == 10 || c == 35) break;
+                    int blank = is_blank(c);
+                    if (prev_blank && !blank) n++;
+                    prev_blank = blank;
+                    j++;
+                }
+                counts[3] += n;
+            } else
+                counts[3] += 3;
+        } else if (kind == K_V)
+            counts[0] += 1;
+        else if (kind == K_VT)
+            counts[1] += 1;
+        else if (kind == K_SPECIAL)
+            counts[4] += 1;
+        else if (kind == K_BARE)
+            return 0;
+        while (buf[j] != 10) j++;
+        if (buf[j - 1] == 92 || (buf[j - 1] == 13 && buf[j - 2] == 92)) return 0;
+        i = j + 1;
+    }
+    return 1;
+}
+
+static const double POW10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                 1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/* a decimal at buf[i]: returns ok; *value, *exact, *end */
+static inline int parse_number(const uint8_t *buf, int64_t i, double *value, int *exact,
+                               int64_t *end) {
+    uint8_t c = buf[i];
+    int neg = c == 45;
+    if (neg || c == 43) c = buf[++i];
+    int64_t m = 0, e10 = 0, digits = 0;
+    int ex = 1, point = 0;
+    for (;;) {
+        if (48 <= c && c <= 57) {
+            digits++;
+            if (m < 900719925474099) {
+                m = m * 10 + (c - 48);
+                if (point) e10--;
+            } else {
+                ex = ex && c == 48;
+                if (!point) e10++;
+            }
+        } else if (c == 46 && !point)
+            point = 1;
+        else
+            break;
+        c = buf[++i];
+    }
+    *end = i;
+    *exact = 0;
+    *value = 0.0;
+    if (digits == 0) return 0;
+    if (c == 101 || c == 69) {
+        c = buf[++i];
+        int eneg = c == 45;
+        if (eneg || c == 43) c = buf[++i];
+        int64_t estart = i, x = 0;
+        while (48 <= c && c <= 57) {
+            if (x < 100000) x = x * 10 + (c - 48);
+            c = buf[++i];
+        }
+        *end = i;
+        if (i == estart) return 0;
+        e10 += eneg ? -x : x;
+    }
+    if (!(is_blank(c) || c == 10 || c == 35)) return 0;
+    if (ex && -22 <= e10 && e10 <= 22) {
+        double v = e10 >= 0 ? (double)m * POW10[e10] : (double)m / POW10[-e10];
+        *value = neg ? -v : v;
+        *exact = 1;
+    }
+    return 1;
+}
+
+/* _objnb.fill: 1 (parsed), 0 (not a plain file), 2 (more corners than v_idx holds) */
+int64_t sampeff_obj_fill(const uint8_t *buf, int64_t start, int64_t stop, int64_t *state,
+                         double *vertices, double *uv, int64_t *v_idx, int64_t *vt_idx,
+                         int64_t cap_c, int64_t *n_corners, int64_t has_n_corners,
+                         int64_t *special, int64_t *hard, int64_t cap_h, int64_t *bounds) {
+    int64_t i = start;
+    int64_t n_v = state[0], n_vt = state[1], n_f = state[2], n_c = state[3], n_s = state[4],
+            n_h = state[5];
+    int64_t v_lo = bounds[0], v_hi = bounds[1], t_lo = bounds[2], t_hi = bounds[3];
+    while (i < stop) {
+        int64_t j;
+        int kind = line_kind(buf, i, &j);
+        if (kind == K_V || kind == K_VT) {
+            int64_t width = kind == K_V ? 3 : 2, row = kind == K_V ? n_v : n_vt, col = 0;
+            for (;;) {
+                uint8_t c = buf[j];
+                while (is_blank(c)) c = buf[++j];
+                if (c == 10 || c == 35 || col == width) break;
+                double value;
+                int exact;
+                int64_t end;
+                if (!parse_number(buf, j, &value, &exact, &end)) return 0;
+                if (!exact) {
+                    if (n_h < cap_h) {
+                        int64_t *hr = hard + 5 * n_h;
+                        hr[0] = kind - K_V;
+                        hr[1] = row;
+                        hr[2] = col;
+                        hr[3] = j;
+                        hr[4] = end;
+                    }
+                    n_h++;
+                    value = 0.0;
+                }
+                if (kind == K_V)
+                    vertices[3 * row + col] = value;
+                else
+                    uv[2 * row + col] = value;
+                col++;
+                j = end;
+            }
+            if (col < width) return 0;
+            if (kind == K_V)
+                n_v++;
+            else
+                n_vt++;
+        } else if (kind == K_F) {
+            int64_t count = 0;
+            for (;;) {
+                uint8_t c = buf[j];
+                while (is_blank(c)) c = buf[++j];
+                if (c == 10 || c == 35) break;
+                int64_t field = 0, a = 0, b = 0;
+                for (;;) { /* v/vt[/vn] */
+                    int neg = c == 45;
+                    if (neg) c = buf[++j];
+                    int64_t s = j, x = 0;
+                    while (48 <= c && c <= 57) {
+                        x = x * 10 + (c - 48);
+                        c = buf[++j];
+                    }
+                    if (j == s || j - s > 18 || (x == 0 && field < 2)) return 0;
+                    if (field == 0)
+                        a = neg ? -x : x;
+                    else if (field == 1)
+                        b = neg ? -x : x;
+                    field++;
+                    if (c == 47 && field < 3) {
+                        c = buf[++j];
+                        continue;
+                    }
+                    break;
+                }
+                if (field < 2 || !(is_blank(c) || c == 10 || c == 35)) return 0;
+                if (n_c == cap_c) return 2;
+                int64_t va = a > 0 ? a - 1 : a + n_v, tb = b > 0 ? b - 1 : b + n_vt;
+                v_idx[n_c] = va;
+                vt_idx[n_c] = tb;
+                v_lo = PMIN(v_lo, va);
+                v_hi = PMAX(v_hi, va);
+                t_lo = PMIN(t_lo, tb);
+                t_hi = PMAX(t_hi, tb);
+                n_c++;
+                count++;
+            }
+            if (count < 3) return 0;
+            if (has_n_corners) n_corners[n_f] = count;
+            n_f++;
+        } else if (kind == K_SPECIAL) {
+            special[2 * n_s] = j;
+            special[2 * n_s + 1] = n_f;
+            n_s++;
+        }
+        while (buf[j] != 10) j++;
+        i = j + 1;
+    }
+    state[0] = n_v; state[1] = n_vt; state[2] = n_f; state[3] = n_c; state[4] = n_s;
+    state[5] = n_h;
+    bounds[0] = v_lo; bounds[1] = v_hi; bounds[2] = t_lo; bounds[3] = t_hi;
+    return 1;
+}
+
+/* --------------------------------------------------------------------- module stub */
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_native_loops",
+                                    "sampeff's compiled loops (called through ctypes).", -1,
+                                    NULL};
+
+PyMODINIT_FUNC PyInit__native_loops(void) { return PyModule_Create(&module); }

@@ -1,0 +1,20 @@
+"""Build of the compiled loops (``sampeff/_native_loops.c``); the metadata is in pyproject.toml.
+
+IEEE arithmetic in source order (no fast-math, no fused multiply-adds): the loops give the
+same bits as the numpy reference paths' arithmetic and as on any other machine.
+"""
+
+import sys
+
+from setuptools import Extension, setup
+
+if sys.platform == "win32":
+    flags = ["/O2", "/fp:precise"]
+else:
+    flags = ["-O2", "-ffp-contract=off", "-fno-fast-math", "-std=c99"]
+
+setup(
+    ext_modules=[
+        Extension("sampeff._native_loops", ["sampeff/_native_loops.c"], extra_compile_args=flags)
+    ]
+)
