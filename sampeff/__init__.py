@@ -11,23 +11,49 @@ triangle mesh.
 array([2.])
 """
 
-from .api import load, score, score_file, score_mesh
-from .errors import (
-    DegenerateMeshError,
-    InvalidMeshError,
-    MeshFormatError,
-    MissingUVError,
-    SampeffError,
-    SampeffWarning,
-)
-from .mesh import Texture, UVMesh, make_uvmesh
-from .report import SCHEMA_VERSION, Report
-from .score import SCORE_NAMES, Scores
-from .compare import compare  # the functions; the modules stay importlib.import_module(...)
-from .io import load_geometry
-from .report import json_safe
-from .stretch import FaceMetrics, face_metrics, max_gamma
-from .unwrap import unwrap
+import importlib
+import sys
+import types
+
+#: where each public name lives; imported at its first use, so ``import sampeff`` (and the
+#: command line's start-up, ``import sampeff.cli``) costs no numpy and no pipeline modules
+_PUBLIC = {
+    "load": "api", "score": "api", "score_file": "api", "score_mesh": "api",
+    "DegenerateMeshError": "errors", "InvalidMeshError": "errors", "MeshFormatError": "errors",
+    "MissingUVError": "errors", "SampeffError": "errors", "SampeffWarning": "errors",
+    "Texture": "mesh", "UVMesh": "mesh", "make_uvmesh": "mesh",
+    "SCHEMA_VERSION": "report", "Report": "report", "json_safe": "report",
+    "SCORE_NAMES": "score", "Scores": "score",
+    "compare": "compare", "load_geometry": "io",
+    "FaceMetrics": "stretch", "face_metrics": "stretch", "max_gamma": "stretch",
+    "unwrap": "unwrap",
+}  # fmt: skip
+#: public functions named like a submodule: the package attribute stays the function when
+#: the submodule is imported (the modules stay importlib.import_module("sampeff.score"))
+_SHADOWED = ("score", "compare", "unwrap")
+
+
+class _Package(types.ModuleType):
+    """The package module: public names resolved at first use (PEP 562 style)."""
+
+    def __getattr__(self, name):
+        where = _PUBLIC.get(name)
+        if where is None:
+            raise AttributeError(f"module 'sampeff' has no attribute {name!r}")
+        value = getattr(importlib.import_module(f"{__name__}.{where}"), name)
+        types.ModuleType.__setattr__(self, name, value)
+        return value
+
+    def __setattr__(self, name, value):
+        if name in _SHADOWED and isinstance(value, types.ModuleType):
+            return  # an import of the submodule: the attribute stays the function
+        types.ModuleType.__setattr__(self, name, value)
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(_PUBLIC))
+
+
+sys.modules[__name__].__class__ = _Package
 
 __version__ = "0.1.0"
 

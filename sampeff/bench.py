@@ -566,7 +566,11 @@ _WORKERS = {"trimesh": _worker_trimesh, "stages": _worker_stages, "kernel": _wor
 
 
 def _child_env():
+    from . import cli
+
     env = dict(os.environ)
+    if cli._HUGEPAGE_ENV_SET:  # the command's own setting: children decide for themselves
+        env.pop("NUMPY_MADVISE_HUGEPAGE", None)
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env

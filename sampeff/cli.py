@@ -69,9 +69,48 @@ _LAZY_COMMANDS = {
 }
 
 
+#: the first sentence of each lazy command's help, for ``sampeff --help`` without importing
+#: the command (their modules import numba, scipy, sqlite...); a test checks they agree
+_LAZY_SUMMARIES = {
+    "batch": "Score every mesh of PATHS (files, folders searched recursively, globs) into a "
+             "database.",
+    "db": "Read a results database: summary, export, diff, html.",
+    "bake-test": "Bake a band-limited signal into MESH's layout, read it back, and measure the "
+                 "error.",
+    "sphere": "Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the "
+              "printed values.",
+    "blender-addon": "Build the Blender add-on (a Blender 4.2+ extension zip with sampeff's "
+                     "wheel inside): a panel in the 3D viewport and the UV editor with "
+                     "sampeff's scores, a texel-density heatmap, worst-face selection and "
+                     "chart-scale optimisation.",
+}  # fmt: skip
+
+
 class _LazyGroup(click.Group):
     def list_commands(self, ctx):
         return sorted(set(super().list_commands(ctx)) | set(_LAZY_COMMANDS))
+
+    def format_commands(self, ctx, formatter):
+        """The command list, with the lazy commands' summaries from :data:`_LAZY_SUMMARIES`
+        (the list would otherwise import every command's module)."""
+        rows = []
+        for name in self.list_commands(ctx):
+            if name in _LAZY_SUMMARIES and name not in self.commands:
+                text = _LAZY_SUMMARIES[name]
+                limit = formatter.width - 6 - max(len(n) for n in self.list_commands(ctx))
+                rows.append((name, click.Command(name, help=text).get_short_help_str(limit)))
+                continue
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            rows.append((name, cmd))
+        if rows:
+            width = formatter.width - 6 - max(len(n) for n, _ in rows)
+            with formatter.section("Commands"):
+                formatter.write_dl([
+                    (n, c if isinstance(c, str) else c.get_short_help_str(width))
+                    for n, c in rows
+                ])  # fmt: skip
 
     def get_command(self, ctx, name):
         cmd = super().get_command(ctx, name)
@@ -1356,6 +1395,11 @@ def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice,
         click.echo(tradeoff.format_tradeoff(doc))
 
 
+#: whether :func:`_small_pages` set ``NUMPY_MADVISE_HUGEPAGE`` itself (benchmarks' baselines
+#: then run without it)
+_HUGEPAGE_ENV_SET = False
+
+
 def _small_pages():
     """Turn off numpy's transparent-huge-page hint for this process (the command's own).
 
@@ -1363,9 +1407,15 @@ def _small_pages():
     where the kernel then compacts memory to find them (``defrag = madvise``, a
     common default), first touches stall.  Measured on the project's machines,
     a 4M-triangle OBJ scores in 2.3 s without the hint and 2.7-3.3 s with it.
-    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set.
+    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set; before
+    numpy is imported the variable is set to ``0`` (numpy reads it at its import).
     """
+    global _HUGEPAGE_ENV_SET
     if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    if "numpy" not in sys.modules:  # numpy reads the variable at its import: start-up stays
+        os.environ["NUMPY_MADVISE_HUGEPAGE"] = "0"  # free of numpy (``sampeff --help``)
+        _HUGEPAGE_ENV_SET = True
         return
     try:
         from numpy._core.multiarray import _set_madvise_hugepage

@@ -367,3 +367,40 @@ def test_control_characters_in_names_cannot_forge_lines(capsys, tmp_path):
     (entry,) = json.loads(out)["errors"]
     assert "gone\\xfe.obj" in err and err.count("\n") == 1
     assert bytes.fromhex(entry["path_bytes"]).endswith(b"gone\xfe.obj")
+
+
+def test_start_up_imports_only_click_and_the_command_line():
+    """``import sampeff.cli`` and ``sampeff --help`` (and a command's own --help) import
+    neither numpy nor any heavy dependency: start-up costs click and the command line."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from sampeff.cli import main\n"
+        "for argv in (['--help'], ['score', '--help'], ['compare', '--help']):\n"
+        "    try:\n"
+        "        main(argv)\n"
+        "    except SystemExit:\n"
+        "        pass\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} - set(sys.stdlib_module_names)),\n"
+        "      file=sys.stderr)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    third_party = set(eval(out.stderr.strip().splitlines()[-1])) - {"sampeff", "click"}
+    heavy = {"numpy", "scipy", "matplotlib", "numba", "llvmlite", "xatlas", "igl", "pymeshlab",
+             "trimesh", "rich", "PIL", "sphere"}
+    assert not third_party & heavy, sorted(third_party & heavy)
+
+
+def test_lazy_command_summaries_are_the_commands_own():
+    """The list of ``sampeff --help`` shows each lazily imported command by the first
+    sentence of its own help."""
+    import click
+
+    from sampeff.cli import _LAZY_SUMMARIES, cli
+
+    ctx = click.Context(cli)
+    for name, summary in _LAZY_SUMMARIES.items():
+        command = cli.get_command(ctx, name)
+        assert command.get_short_help_str(limit=1000) == summary, name
