@@ -451,37 +451,35 @@ int64_t sampeff_components(const int32_t *cv, const uint64_t *ub, const int64_t 
     int64_t n_e = 3 * n_f;
     int32_t *parent = malloc((size_t)(n_f > 0 ? n_f : 1) * sizeof(int32_t));
     int64_t *offsets = calloc((size_t)n_v + 1, sizeof(int64_t));
-    uint32_t *first = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(uint32_t));
-    int32_t *code = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(int32_t));
     int32_t *order = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(int32_t));
     int64_t *fill = NULL, *face = NULL, *perm = NULL, *tmp = NULL;
     uint64_t *rec = NULL;
     int64_t result = -2;
-    if (!parent || !offsets || !first || !code || !order) goto done;
+    if (!parent || !offsets || !order) goto done;
     for (int64_t i = 0; i < n_f; i++) parent[i] = (int32_t)i;
-    /* every face edge filed under the welded vertex of its first corner */
-    for (int64_t fi = 0; fi < n_f; fi++) {
-        uint64_t f = (uint64_t)fi;
+    /* every face edge filed under the welded vertex of its first corner: a count, then
+     * the same keys again to place each edge (no per-edge temporaries: on these machines
+     * first-touch page faults cost more than recomputing) */
+#define EDGE_KEY()                                                                           \
+    uint64_t k1 = k < 2 ? k + 1 : 0;                                                         \
+    int32_t va = cv[3 * f + k], vb = cv[3 * f + k1];                                         \
+    int swapped = va != vb ? vb < va : uv_less(ub, uv_faces, f, k1, k);                      \
+    uint64_t v = (uint64_t)(uint32_t)(swapped ? vb : va)
+    for (uint64_t f = 0; f < (uint64_t)n_f; f++)
         for (uint64_t k = 0; k < 3; k++) {
-            uint64_t k1 = k < 2 ? k + 1 : 0;
-            uint64_t e = 3 * f + k;
-            int32_t va = cv[e], vb = cv[3 * f + k1];
-            int swapped = va != vb ? vb < va : uv_less(ub, uv_faces, f, k1, k);
-            uint64_t v = (uint64_t)(uint32_t)(swapped ? vb : va);
-            first[e] = (uint32_t)v;
-            code[e] = (int32_t)(8 * fi + 4 * swapped + (int64_t)k);
+            EDGE_KEY();
             offsets[v + 1] += 1;
         }
-    }
     for (int64_t v = 0; v < n_v; v++) offsets[v + 1] += offsets[v];
     fill = malloc((size_t)(n_v > 0 ? n_v : 1) * sizeof(int64_t));
     if (!fill) goto done;
     memcpy(fill, offsets, (size_t)n_v * sizeof(int64_t));
-    for (int64_t e = 0; e < n_e; e++) {
-        uint64_t v = first[e];
-        order[fill[v]] = code[e];
-        fill[v] += 1;
-    }
+    for (uint64_t f = 0; f < (uint64_t)n_f; f++)
+        for (uint64_t k = 0; k < 3; k++) {
+            EDGE_KEY();
+            order[fill[v]++] = (int32_t)(8 * f + 4 * (uint64_t)swapped + k);
+        }
+#undef EDGE_KEY
     int64_t biggest = 0;
     for (int64_t v = 0; v < n_v; v++) biggest = PMAX(biggest, offsets[v + 1] - offsets[v]);
     int64_t cap = biggest > 0 ? biggest : 1;
@@ -547,7 +545,7 @@ int64_t sampeff_components(const int32_t *cv, const uint64_t *ub, const int64_t 
     work[2] += steps;
     result = n_charts;
 done:
-    free(parent); free(offsets); free(first); free(code); free(order);
+    free(parent); free(offsets); free(order);
     free(fill); free(face); free(rec); free(perm); free(tmp);
     return result;
 }
