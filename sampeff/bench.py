@@ -64,7 +64,7 @@ FORMATS = ("obj", "glb", "ply")
 #: bumped when the generated meshes change (cached files are keyed by it)
 GENERATOR_VERSION = 1
 #: version of the JSON document of :func:`run_benchmark`
-BENCH_SCHEMA = 1
+BENCH_SCHEMA = 2
 
 #: default folder of generated files (never inside the repository)
 DEFAULT_FOLDER = os.path.join(os.environ.get("TMPDIR", "/tmp"), "sampeff-bench")
@@ -650,30 +650,76 @@ def _trimesh_process(path, repeat, env):
     return _stats(walls)
 
 
-def _first_run(path, env, folder):
-    """``sampeff score`` with an empty numba cache, then with the cache it left."""
+def _first_run(path, env, folder, repeat):
+    """``sampeff score`` as in a fresh environment (empty numba cache and no bytecode cache:
+    fresh temporary folders each run), then with the caches the first run left."""
     import shutil
+    import statistics
     import tempfile
 
-    cache = tempfile.mkdtemp(prefix="numba-cache-", dir=folder)
+    argv = [sys.executable, "-m", "sampeff", "score", path, "--json", "-q"]
+    cold, loads, n_files = [], [], 0
+    for _ in range(repeat):
+        cache = tempfile.mkdtemp(prefix="first-run-", dir=folder)
+        try:
+            run_env = dict(env, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
+                           PYTHONPYCACHEPREFIX=os.path.join(cache, "pyc"))  # fmt: skip
+            loads.append(_load_average())
+            cold.append(_run_wait(argv, run_env)[0])
+            n_files = sum(len(f) for _, _, f in os.walk(os.path.join(cache, "numba")))
+        finally:
+            shutil.rmtree(cache, ignore_errors=True)
+    cache = tempfile.mkdtemp(prefix="first-run-", dir=folder)
     try:
-        env = dict(env, NUMBA_CACHE_DIR=cache)
-        argv = [sys.executable, "-m", "sampeff", "score", path, "--json", "-q"]
-        cold = _run_wait(argv, env)
-        n_files = sum(len(files) for _, _, files in os.walk(cache))
-        warm = _run_wait(argv, env)
-        n_after = sum(len(files) for _, _, files in os.walk(cache))
-        return {
-            "file": path,
-            "cold_s": cold[0],
-            "warm_s": warm[0],
-            "jit_s": cold[0] - warm[0],
-            "cache_files": n_files,
-            "cache_reused": n_after == n_files and warm[0] < cold[0],
-            "cache_dir": "NUMBA_CACHE_DIR (a fresh temporary folder)",
-        }
+        run_env = dict(env, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
+                       PYTHONPYCACHEPREFIX=os.path.join(cache, "pyc"))  # fmt: skip
+        _run_wait(argv, run_env)
+        warm = []
+        for _ in range(repeat):
+            loads.append(_load_average())
+            warm.append(_run_wait(argv, run_env)[0])
     finally:
         shutil.rmtree(cache, ignore_errors=True)
+    cold_s, warm_s = statistics.median(cold), statistics.median(warm)
+    return {
+        "file": path,
+        "cold": _stats(cold),
+        "warm": _stats(warm),
+        "cold_s": cold_s,
+        "warm_s": warm_s,
+        "first_run_extra_s": cold_s - warm_s,
+        "jit_cache_files": n_files,
+        "caches": "NUMBA_CACHE_DIR and PYTHONPYCACHEPREFIX: fresh temporary folders",
+        "load_average": loads,
+    }
+
+
+#: a real glTF scene for the first-run row, read when the project's shared meshes are
+#: beside the repository (never needed: the row is left out without it)
+SHARED_GLTF = os.path.join("..", "shared", "meshes", "polyhaven_dutch_ship",
+                           "dutch_ship_medium_1k.gltf")  # fmt: skip
+
+
+def _shared_gltf():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    path = os.path.normpath(os.path.join(root, SHARED_GLTF))
+    return path if os.path.isfile(path) else None
+
+
+def _start_up(repeat, env):
+    """``import sampeff.cli`` (in-process time, fresh interpreters) and ``sampeff --help``."""
+    code = ("import time; t = time.perf_counter(); import sampeff.cli; "
+            "print(time.perf_counter() - t)")  # fmt: skip
+    imports, helps = [], []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        imports.append(float(out.stdout.strip()))
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "sampeff", "--help"], env=env,
+                       capture_output=True, check=True)  # fmt: skip
+        helps.append(time.perf_counter() - t)
+    return {"import_cli": _stats(imports), "help": _stats(helps)}
 
 
 def _load_average():
@@ -699,7 +745,9 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
     kernel : bool
         Measure the per-face kernel against naive numpy and C at every size.
     first_run : bool
-        Measure the first run after installation (empty numba cache).
+        Measure the first run in a fresh environment (empty numba and bytecode caches)
+        against a warm one: the 1M files (else the largest), and the shared glTF scene
+        ``../shared/meshes/...`` beside the repository when it is there.
     small : str, optional
         A small OBJ for the start-up comparison with ``python -c "import trimesh;
         trimesh.load(...)"`` (default: the smallest generated OBJ).
@@ -710,8 +758,9 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
     -------
     dict
         ``schema``, ``machine``, ``settings``, ``files``, ``results`` (one per
-        size and format), ``kernel`` (one per size), ``startup``,
-        ``first_run``; times in seconds, memory in MB.
+        size and format), ``kernel`` (one per size), ``startup`` (``sampeff score``
+        of a small file against trimesh, ``import sampeff.cli``, ``sampeff --help``),
+        ``first_run`` (one per file); times in seconds, memory in MB.
     """
     say = progress or (lambda text: None)
     env = _child_env()
@@ -795,10 +844,18 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
                           "python_c_trimesh_load": _trimesh_process(small, repeat, env)}  # fmt: skip
         doc["startup"]["ratio"] = (doc["startup"]["sampeff_score"]["median"]
                                    / doc["startup"]["python_c_trimesh_load"]["median"])  # fmt: skip
+    say("start-up: import sampeff.cli, sampeff --help")
+    doc.setdefault("startup", {}).update(_start_up(repeat, env))
     if first_run:
-        # a file that takes every compiled path (at least 50k faces; OBJ, so its kernels too)
-        say("first run")
-        doc["first_run"] = _first_run(bench_files(folder, 100_000, ["obj"])["obj"], env, folder)
+        # the 1M files (else the largest generated), and a real glTF scene when present
+        label = "1m" if "1m" in files else sizes[-1][0]
+        paths = [files[label][f] for f in ("glb", "obj") if f in files[label]]
+        if _shared_gltf():
+            paths.append(_shared_gltf())
+        doc["first_run"] = []
+        for path in paths:
+            say(f"first run: {os.path.basename(path)}")
+            doc["first_run"].append(_first_run(path, env, folder, min(repeat, 3)))
     doc["machine"]["load_average_end"] = _load_average()
     return doc
 
@@ -876,8 +933,10 @@ def format_tables(doc):
                 f"{r.get('numba_with_alloc_over_c', math.nan):>10.2f}"
             )  # fmt: skip
         lines.append(
-            "numba: into preallocated rows, as the C loop (gcc -O3, same arithmetic); "
-            "+alloc: as the library calls it (fresh output arrays)."
+            "numba: the package's compiled loop (sampeff/_native_loops.c, the faces split over "
+            "the cores; the key keeps its name) into preallocated rows; C: the reference loop "
+            "(gcc -O3, one thread, same arithmetic); +alloc: as the library calls it (fresh "
+            "output arrays)."
         )
     if doc.get("startup"):
         s = doc["startup"]
@@ -887,14 +946,49 @@ def format_tables(doc):
             f"python -c 'import trimesh; trimesh.load(...)' {s['python_c_trimesh_load']['median']:.2f} s "
             f"(ratio {s['ratio']:.2f})"
         )
-    if doc.get("first_run"):
-        f = doc["first_run"]
+    if doc.get("startup", {}).get("import_cli"):
+        s = doc["startup"]
         lines.append(
-            f"first run (empty numba cache), {os.path.basename(f['file'])}: {f['cold_s']:.2f} s, then "
-            f"{f['warm_s']:.2f} s with the cache: compilation {f['jit_s']:.2f} s, {f['cache_files']} "
-            f"cache files, reused by the second process: {f['cache_reused']}"
+            f"import sampeff.cli {s['import_cli']['median']:.3f} s [{s['import_cli']['min']:.3f}, "
+            f"{s['import_cli']['max']:.3f}]; sampeff --help {_s(s['help'])} s (whole process)"
         )
+    for f in doc.get("first_run") or ():
+        lines.append(
+            f"first run (fresh environment: empty numba and bytecode caches), "
+            f"{os.path.basename(f['file'])}: {_s(f['cold'])} s, warm {_s(f['warm'])} s: "
+            f"{f['first_run_extra_s']:+.2f} s"
+        )
+    lines.extend(_issue_rows(doc))
     return "\n".join(lines)
+
+
+def _issue_rows(doc):
+    """The headline rows: end to end against trimesh at the largest sizes, the stages of the
+    largest GLB, start-up and first runs (what the README's speed section quotes)."""
+    m = doc["machine"]
+    load = f"{m['load_average_start']} -> {m.get('load_average_end')}"
+    out = ["", f"headline (medians; load average {load})"]
+    by = {(r["size"], r["format"]): r for r in doc["results"]}
+    sizes = [s for s in ("4m", "1m") if any(k[0] == s for k in by)]
+    for size in sizes or [doc["settings"]["sizes"][-1]]:
+        for fmt in ("obj", "glb"):
+            r = by.get((size, fmt))
+            if r is None or not r.get("trimesh"):
+                continue
+            out.append(
+                f"  {size} {fmt.upper()} end to end: {r['sampeff_score']['wall']['median']:.2f} s, "
+                f"{r['sampeff_score']['maxrss_mb']:.0f} MB | trimesh.load "
+                f"{r['trimesh']['load']['median']:.2f} s, {r['trimesh']['maxrss_mb']:.0f} MB | "
+                f"ratio {r['ratios']['score_cli_over_trimesh_load']:.2f}"
+            )  # fmt: skip
+    glb = [r for r in doc["results"] if r["format"] == "glb"]
+    if glb:
+        r = glb[-1]
+        st = r["stages"]
+        out.append(f"  stages, {r['size']} GLB: " + ", ".join(
+            f"{k} {st[k]['median']:.2f} s" for k in ("load", "charts", "kernel", "aggregate",
+                                                    "coverage") if k in st))  # fmt: skip
+    return out
 
 
 def _main(argv):

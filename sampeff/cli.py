@@ -1051,7 +1051,8 @@ def unwrap_command(
 @click.option("--timeout", type=click.FloatRange(min=0), default=600.0, show_default=True,
               callback=lambda c, p, v: _finite(v),
               help="Seconds per method before its worker is killed (0: no limit).")  # fmt: skip
-@click.option("-j", "--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
+@click.option("-j", "--jobs", type=click.IntRange(1, 64), default=None,
+              show_default="the CPUs",
               help="Methods run at once, each in its own process.")  # fmt: skip
 @click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
               help="glTF TEXCOORD_n set to read.")

@@ -344,7 +344,7 @@ def compare(
     options=None,
     rank_by=DEFAULT_RANK_BY,
     timeout=DEFAULT_TIMEOUT,
-    jobs=1,
+    jobs=None,
     score_options=None,
     progress: Callable[[str, int, int], None] | None = None,
     source: str | None = None,
@@ -367,8 +367,9 @@ def compare(
         One of :data:`RANK_KEYS`.
     timeout : float
         Seconds per method before its worker is killed (0: no limit).
-    jobs : int
-        Workers run at once.
+    jobs : int, optional
+        Workers run at once (default: the CPUs this process may use).  Each
+        method's layout and scores are the same whatever the number.
     score_options : dict, optional
         Keyword options of :func:`sampeff.api.score_mesh` (``strict``,
         ``lattice``, ...).

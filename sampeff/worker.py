@@ -228,6 +228,8 @@ def _in_bootstrap() -> bool:
 def run_jobs(mesh, specs, *, timeout, jobs, progress):
     """Run (label, method, options, family) specs in workers; results in spec order.
 
+    ``jobs`` workers run at once (None: the CPUs this process may use).
+
     Raises
     ------
     MethodFailedError
@@ -238,6 +240,11 @@ def run_jobs(mesh, specs, *, timeout, jobs, progress):
 
     if _in_bootstrap():  # a worker re-running an unguarded script: leave, the caller says why
         os._exit(_EXIT_UNGUARDED)
+    if jobs is None:
+        try:
+            jobs = len(os.sched_getaffinity(0))
+        except AttributeError:  # not on Linux
+            jobs = os.cpu_count() or 1
     ctx = multiprocessing.get_context("spawn")
     pending = list(enumerate(specs))
     active, results = [], [None] * len(specs)

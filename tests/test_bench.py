@@ -39,8 +39,9 @@ def test_parse_sizes():
 
 
 def check_bench_document(doc, formats, first_run, kernel=True):
-    assert doc["schema"] == 1
+    assert doc["schema"] == 2
     assert set(doc) >= {"machine", "settings", "files", "results", "kernel", "startup"}
+    assert set(doc["startup"]) >= {"import_cli", "help"}
     assert ("first_run" in doc) == first_run
     assert [(r["size"], r["format"]) for r in doc["results"]] == [("10k", f) for f in formats]
     for r in doc["results"]:
@@ -54,7 +55,7 @@ def check_bench_document(doc, formats, first_run, kernel=True):
         (k,) = doc["kernel"]
         assert set(k) >= {"numba", "numpy_naive", "ratios"} and k["n_faces"] > 9000
     if first_run:
-        assert doc["first_run"]["cold_s"] > 0 and doc["first_run"]["cache_files"] > 0
+        assert doc["first_run"] and all(f["cold_s"] > 0 and f["warm_s"] > 0 for f in doc["first_run"])
 
 
 def test_bench_command_runs_and_emits_the_documented_keys(tmp_path, capsys):

@@ -1885,3 +1885,29 @@ def test_uv_set_must_be_a_non_negative_integer(tmp_path):
         with pytest.raises(InvalidOptionError, match="uv_set: expected a non-negative integer"):
             load_mesh(path, uv_set=bad)
     assert load_mesh(path, uv_set=np.int64(0)).n_faces == 1
+
+
+def test_whole_file_obj_slices_filled_side_by_side_give_one_pass_arrays(tmp_path, rng,
+                                                                         monkeypatch):
+    """Slices are scanned, then filled on several threads from the offsets their scans give:
+    relative indices, materials and polygons across slice borders come out as the reader's,
+    and the same for any number of threads."""
+    v, vt, quads, quad_vt = seamed_grid(30, rng)
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in v.tolist()]
+    lines += [f"vt {a:.6f} {b:.6f}" for a, b in vt.tolist()]
+    n_v, n_vt = len(v), len(vt)
+    for i, (q, t) in enumerate(zip(quads.tolist(), quad_vt.tolist())):
+        if i % 97 == 0:
+            lines.append(f"usemtl m{i % 3}")
+        corners = q if i % 2 else q[:3]  # triangles and quads
+        tcs = t if i % 2 else t[:3]
+        lines.append("f " + " ".join(f"{a - n_v}/{b - n_vt}" if i % 5 == 0 else f"{a + 1}/{b + 1}"
+                                     for a, b in zip(corners, tcs)))  # fmt: skip
+    path = write(tmp_path / "sides.obj", "\n".join(lines) + "\n")
+    monkeypatch.setattr(_obj, "_PLAIN_SLICE", 1 << 11)
+    want = _obj._ObjReader(path.read_bytes(), str(path)).mesh()
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv("SAMPEFF_THREADS", threads)
+        fast = _obj._load_plain(str(path))
+        assert fast is not None
+        same_mesh(fast, want)

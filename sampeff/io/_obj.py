@@ -239,13 +239,37 @@ def _release(mm, a, b):
         mm.madvise(mmap.MADV_DONTNEED, lo, b - lo)
 
 
+def _each_slice(fn, slices):
+    """``[fn(k, a, b) for (a, b) in slices]``, the slices on the cores (the compiled kernels
+    release the GIL; each slice writes only its own rows)."""
+    from .._native import threads
+
+    n = min(threads(), len(slices))
+    if n <= 1:
+        return [fn(k, a, b) for k, (a, b) in enumerate(slices)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(n) as pool:
+        return list(pool.map(lambda k: fn(k, *slices[k]), range(len(slices))))
+
+
 def _fill_plain(mm, buf, slices, kernels, corners, src):
-    """Scan and fill every slice: the arrays, None (not plain) or 2 (polygons: count corners)."""
-    counts = np.zeros(5, dtype=np.int64)
-    for a, b in slices:
-        if not kernels.scan(buf, a, b, counts, corners):
-            return None
+    """Scan and fill every slice: the arrays, None (not plain) or 2 (polygons: count corners).
+
+    Each slice is scanned on its own, so its first row, face, corner and u/m line are
+    known before it is filled: slices fill side by side into the final arrays, with the
+    same arrays as one pass over the file.
+    """
+    per_slice = np.zeros((len(slices), 5), dtype=np.int64)
+
+    def scan(k, a, b):
+        ok = kernels.scan(buf, a, b, per_slice[k], corners)
         _release(mm, a, b)
+        return ok
+
+    if not all(_each_slice(scan, slices)):
+        return None
+    counts = per_slice.sum(axis=0)
     n_v, n_vt, n_f, n_c, n_s = (int(x) for x in counts)
     if not n_f or not n_vt:
         return None  # the reader says which
@@ -259,22 +283,44 @@ def _fill_plain(mm, buf, slices, kernels, corners, src):
     vt_idx = np.empty(n_c, dtype=np.int64)
     n_corners = np.empty(0 if n_c == 3 * n_f else n_f, dtype=np.int64)
     special = np.empty((n_s, 2), dtype=np.int64)
-    hard = np.empty((1024, 5), dtype=np.int64)
-    state = np.zeros(6, dtype=np.int64)
     big = np.iinfo(np.int64).max
-    bounds = np.array([big, -1, big, -1], dtype=np.int64)
-    for a, b in slices:
-        saved = state.copy(), bounds.copy()
+    # each slice's state starts where the slices before it end (v, vt, f, corners, u/m)
+    starts = np.zeros((len(slices), 6), dtype=np.int64)
+    starts[1:, :5] = np.cumsum(per_slice, axis=0)[:-1]
+    ends = starts[:, 3] + per_slice[:, 3]
+
+    def fill(k, a, b):
+        hard = np.empty((1024, 5), dtype=np.int64)
         while True:
-            code = kernels.fill(buf, a, b, state, vertices, uv, v_idx, vt_idx, n_corners,
-                                special, hard, bounds)  # fmt: skip
+            state = starts[k].copy()
+            bounds = np.array([big, -1, big, -1], dtype=np.int64)
+            # the corner arrays end at this slice's last corner: more corners than the scan
+            # assumed (polygons) stop at its end instead of running into the next slice's
+            code = kernels.fill(buf, a, b, state, vertices, uv, v_idx[: ends[k]],
+                                vt_idx[: ends[k]], n_corners, special, hard, bounds)  # fmt: skip
             if code != 1:
-                return None if code == 0 else 2
+                return code, None
             if state[5] <= len(hard):
                 break
-            hard = np.concatenate([hard, np.empty((int(state[5]), 5), dtype=np.int64)])
-            state[:], bounds[:] = saved
+            hard = np.empty((int(state[5]), 5), dtype=np.int64)
         _release(mm, a, b)
+        return code, (state, bounds, hard[: int(state[5])])
+
+    results = _each_slice(fill, slices)
+    codes = [code for code, _ in results]
+    if 0 in codes:
+        return None
+    if 2 in codes:
+        return 2
+    state = np.zeros(6, dtype=np.int64)
+    for k, (_, (st, _, _)) in enumerate(results):
+        if not np.array_equal(st[:5], starts[k, :5] + per_slice[k]):
+            return None  # a slice did not end where its scan said (the reader decides)
+        state[5] += st[5]
+    state[:5] = counts
+    hard = np.concatenate([h for _, (_, _, h) in results])
+    bs = np.array([b for _, (_, b, _) in results])
+    bounds = np.array([bs[:, 0].min(), bs[:, 1].max(), bs[:, 2].min(), bs[:, 3].max()])
     return (vertices, uv, v_idx, vt_idx, None if n_c == 3 * n_f else n_corners, special, hard,
             state, bounds, counts)  # fmt: skip
 
