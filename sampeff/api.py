@@ -464,7 +464,9 @@ def score_mesh(
     resolution = _coverage_resolution(coverage_resolution, len(keys))
     # many domains: the compiled stages, whatever the number of faces (numpy's per-call
     # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
-    backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
+    from ._native import available
+
+    backend = "compiled" if len(keys) > _MANY_DOMAINS and available() else "auto"
     for d, key in enumerate(keys):
         ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
