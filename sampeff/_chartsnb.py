@@ -73,13 +73,6 @@ def weld_rows(points, *, work=None):
     return ids, int(n_distinct)
 
 
-#: buckets larger than this are matched by sorting their edges, smaller ones pairwise
-_SMALL_BUCKET = 16
-#: fields that identify an edge within its bucket: the other corner's welded vertex, the
-#: UV bits of both corners, the face's group
-_EDGE_FIELDS = 6
-
-
 def orientation(labels, n_charts, uv_area):
     """``(mirrored, foldover_mask)`` of :func:`sampeff.charts.chart_orientation`, compiled."""
     mirrored = np.empty(int(n_charts), dtype=np.bool_)

@@ -177,10 +177,8 @@ def _coord_block(buf, n_lines, skip, width):
 # a ``vt``, comments, blank and ignored statements, ``usemtl``/``mtllib`` (left to
 # Python); anything else (``\`` continuations, corners without ``vt``, index 0, a
 # token that is not a plain number) returns ``ok = False`` and the file goes to the
-# reader of :mod:`._obj`, which also produces the error messages.
-
-#: line kinds (_BARE: a keyword with nothing after it, which the reader reports)
-_BARE, _IGNORED, _V, _VT, _F, _SPECIAL = -1, 0, 1, 2, 3, 4
+# reader of :mod:`._obj`, which also produces the error messages.  They are C loops
+# (``sampeff_obj_scan``, ``sampeff_obj_fill`` in ``sampeff/_native_loops.c``).
 
 
 def _is_blank(c):
