@@ -23,7 +23,7 @@ from .errors import (
 from .mesh import Texture, UVMesh, make_uvmesh
 from .report import SCHEMA_VERSION, Report
 from .score import SCORE_NAMES, Scores
-from .compare import compare  # the functions; the modules stay importlib.import_module(...)
+from .unwrap import compare  # the functions; the modules stay importlib.import_module(...)
 from .io import load_geometry
 from .report import json_safe
 from .stretch import FaceMetrics, face_metrics, max_gamma

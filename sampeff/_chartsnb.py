@@ -19,7 +19,7 @@ and copies:
 from __future__ import annotations
 
 import numpy as np
-from ._numba import njit
+from ._backend import njit
 
 __all__ = [
     "weld_rows",

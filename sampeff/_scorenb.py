@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._numba import njit
+from ._backend import njit
 
 __all__ = ["weighted_select", "face_sums", "chart_sums", "SUM_FIELDS"]
 

@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._backend import use_compiled as _compiled
 from .errors import InvalidMeshError
 
 __all__ = [
@@ -33,15 +34,11 @@ __all__ = [
     "domain_corners",
     "domain_coverage",
     "domain_extent",
-    "COMPILED_MIN",
 ]
 
 #: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
 DOMAINS = ("auto", "unit", "udim", "bbox")
 
-#: from this many rows (weld) or faces (charts, coverage) on, the compiled versions of
-#: :mod:`sampeff._chartsnb` run; below it numba's import costs more than it saves
-COMPILED_MIN = 50_000
 
 
 #: faces from which charts run in numpy whatever the backend: the compiled kernel codes an
@@ -49,10 +46,16 @@ COMPILED_MIN = 50_000
 _COMPILED_MAX = 1 << 28
 
 
-def _compiled(backend, n):
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN)
+def __getattr__(name):
+    if name == "COMPILED_MIN":  # one threshold for every stage now
+        import warnings
+
+        warnings.warn("sampeff.charts.COMPILED_MIN is sampeff._backend.COMPILED_MIN_FACES",
+                      DeprecationWarning, stacklevel=2)  # fmt: skip
+        from . import _backend
+
+        return _backend.COMPILED_MIN_FACES
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class ChartLabels(NamedTuple):
@@ -75,7 +78,7 @@ def weld_by_value(points, *, backend="auto"):
     points : (n, d) float array
     backend : {"auto", "numpy", "compiled"}
         ``compiled`` hashes the rows (linear time); ``numpy`` sorts them
-        (``np.unique``); ``auto`` picks ``compiled`` from :data:`COMPILED_MIN`
+        (``np.unique``); ``auto`` picks ``compiled`` from :data:`sampeff._backend.COMPILED_MIN_FACES`
         rows on.  Both give the same ids.
 
     Returns
@@ -119,7 +122,7 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
         Signed UV area; computed when omitted.  Zero-area faces do not vote on
         their chart's orientation and are never fold-overs.
     backend : {"auto", "numpy", "compiled"}
-        ``compiled`` (from :data:`COMPILED_MIN` faces on with ``auto``) welds
+        ``compiled`` (from :data:`sampeff._backend.COMPILED_MIN_FACES` faces on with ``auto``) welds
         the vertices by hashing, files every edge under the vertex of its
         first corner with a counting sort, matches a vertex's edges there by
         value (pairwise when few, sorted when many) and joins faces with a
@@ -589,7 +592,7 @@ def domain_coverage(
     resolution, max_candidates
         As in :func:`uv_coverage`.
     backend : {"auto", "numpy", "compiled"}
-        ``auto`` compiles from :data:`COMPILED_MIN` faces on; both count the
+        ``auto`` compiles from :data:`sampeff._backend.COMPILED_MIN_FACES` faces on; both count the
         same pixels.
 
     Returns

@@ -9,6 +9,8 @@ import re
 
 __all__ = [
     "printable",
+    "error_entry",
+    "error_message",
     "SampeffError",
     "InvalidMeshError",
     "MissingUVError",
@@ -133,3 +135,41 @@ def printable(text) -> str:
     """
     text = str(text)
     return _UNPRINTABLE.sub(_escape, text) if _UNPRINTABLE.search(text) else text
+
+
+def error_entry(path, err):
+    """The JSON error entry of ``err`` on ``path``: ``{"code", "path", "message"}``.
+
+    ``code`` is the error's own (``SampeffError.code``), else ``not_found``,
+    ``out_of_memory``, ``os_error`` or ``internal``.
+
+    Examples
+    --------
+    >>> error_entry("a.obj", FileNotFoundError(2, "No such file or directory", "a.obj"))
+    {'code': 'not_found', 'path': 'a.obj', 'message': 'a.obj: no such file or directory'}
+    """
+    if isinstance(err, FileNotFoundError):
+        code = "not_found"
+    elif isinstance(err, MemoryError):  # (drawing, writing: the library converts its own)
+        code = "out_of_memory"
+    elif isinstance(err, SampeffError):
+        code = err.code
+    elif isinstance(err, OSError):
+        code = "os_error"
+    else:
+        code = "internal"
+    return {"code": code, "path": str(path), "message": error_message(path, err)}
+
+
+def error_message(path, err):
+    """One line naming the file: ``path: what went wrong`` (control characters escaped)."""
+    if isinstance(err, OSError) and err.strerror:
+        return printable(f"{err.filename or path}: {err.strerror.lower()}")
+    if isinstance(err, MemoryError):
+        return printable(f"{path}: out of memory")
+    name, text = str(path), str(err)
+    # runs of white space in the message become one space (a multi-line library message),
+    # but not in the file name, whose newlines or tabs are escaped
+    parts = [re.sub(r"\s+", " ", part) for part in (text.split(name) if name else [text])]
+    text = name.join(parts).strip()
+    return printable(text if name in text else f"{name}: {text}")

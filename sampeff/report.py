@@ -3,7 +3,7 @@
 The JSON document is versioned by :data:`SCHEMA_VERSION`; its per-file and
 per-texture objects use the score names of DESIGN §2 (:data:`SCORE_NAMES`)
 as keys.  NaN and infinities become ``null`` / strings so that the document
-is strict JSON.  Images live in :mod:`sampeff.render`.
+is strict JSON.  Images live in :mod:`sampeff.viz.render`.
 """
 
 from __future__ import annotations

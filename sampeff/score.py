@@ -25,6 +25,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._scorenb
+from ._backend import COMPILED_MIN_FACES
+from ._backend import use_compiled as _compiled
+
 __all__ = [
     "SCORE_NAMES",
     "Scores",
@@ -95,14 +99,6 @@ class Scores:
         return asdict(self)
 
 
-#: from this many faces on, aggregation runs the compiled loops of :mod:`sampeff._scorenb`
-COMPILED_MIN_FACES = 50_000
-
-
-def _compiled(backend, n):
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
 
 
 def area_weighted_quantile(values, weights, q, *, backend="auto"):

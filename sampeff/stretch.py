@@ -19,6 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._backend import COMPILED_MIN_FACES
+from ._backend import use_compiled as _use_compiled
 from .errors import InvalidMeshError
 from .jacobian import face_jacobians
 from .lattice import lattice_bound_factor, reduce_basis, reduce_coefficients, sampling_lattice
@@ -229,9 +231,6 @@ class FaceMetrics:
         return out
 
 
-#: meshes with at least this many faces use the compiled kernel (numba's import
-#: and cache load cost more than the numpy path saves below it)
-COMPILED_MIN_FACES = 50_000
 
 
 def _checked_arrays(vertices, faces, uv, uv_faces, texture_size, face_texture=None):
@@ -285,7 +284,7 @@ def face_metrics(
     lattice : {"rect", "hex"}, (2, 2) array-like or None
         Sampling lattice in texel units.
     backend : {"auto", "numpy", "compiled"}
-        ``compiled`` runs the fused numba kernel of :mod:`sampeff.kernels`;
+        ``compiled`` runs the fused numba kernel of :mod:`sampeff._stretchnb`;
         ``auto`` uses it from :data:`COMPILED_MIN_FACES` faces on.  Both give
         the same numbers to rounding.
 
@@ -319,10 +318,6 @@ def face_metrics(
     return _metrics_from_jacobians(fj, sampling_lattice(lattice))
 
 
-def _use_compiled(backend, n):
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
 
 
 def face_metrics_by_texture(
@@ -355,7 +350,7 @@ def face_metrics_by_texture(
     tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
     face_texture = np.asarray(face_texture)
     if _use_compiled(backend, len(face_texture)):
-        from .kernels import fused_face_metrics
+        from ._stretchnb import fused_face_metrics
 
         rows, deg_uv, deg_3d = fused_face_metrics(
             vertices, faces, uv, uv_faces, tex_size, face_texture, basis, full=full
@@ -520,7 +515,7 @@ def _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture, bas
     n = len(faces)
     factor = lattice_bound_factor(basis)
     if _use_compiled(backend, n):
-        from .kernels import face_bounds, face_gammas
+        from ._stretchnb import face_bounds, face_gammas
 
         bound = face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture)
 

@@ -253,7 +253,7 @@ def sphere_command(maps, as_json, level, density, list_maps):
     doc["max_relative_change"] = _max_change(doc)
     if as_json:
         doc["schema"] = "sampeff-sphere-tables/1"
-        from sampeff.cli import _print_json  # signals held while it is written
+        from sampeff.cli._common import _print_json  # signals held while it is written
 
         _print_json(doc)
         return

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from sampeff.bench import naive_face_metrics, parse_sizes, seamed_mesh_arrays
+from sampeff.perf.bench import naive_face_metrics, parse_sizes, seamed_mesh_arrays
 from sampeff.cli import EXIT_OK, EXIT_USAGE, main
 from sampeff.stretch import face_metrics
 

@@ -388,7 +388,7 @@ def test_a_memory_error_while_loading_is_bad_input(tmp_path, monkeypatch, name, 
 
 
 def test_a_memory_error_while_drawing_is_bad_input(tmp_path, monkeypatch, capsys):
-    from sampeff import render
+    from sampeff.viz import render
 
     path = tmp_path / "m.obj"
     path.write_bytes(fuzz.obj_coincident(7))

@@ -164,7 +164,7 @@ def test_utilization_never_exceeds_one(backend):
 
 def seamed_split(n_triangles, seed=0):
     """A generated seamed mesh, and the same mesh stored one vertex per corner (glTF-style)."""
-    from sampeff.bench import seamed_mesh_arrays
+    from sampeff.perf.bench import seamed_mesh_arrays
 
     v, f, uv, ft = seamed_mesh_arrays(n_triangles, seed)
     idx = np.arange(3 * len(f)).reshape(-1, 3)

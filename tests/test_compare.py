@@ -10,8 +10,9 @@ import pytest
 import shapes
 
 import sampeff
-from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, _save_layout, main
-from sampeff.compare import (
+from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, main
+from sampeff.cli.unwrap import _save_layout
+from sampeff.unwrap import (
     RANK_KEYS,
     Entry,
     check_same_geometry,
@@ -341,7 +342,7 @@ def test_unknown_score_options_are_refused_before_any_worker(cylinder, monkeypat
     def no_workers(*args, **kwargs):
         raise AssertionError("a worker started")
 
-    monkeypatch.setattr(sys.modules["sampeff.compare"], "run_jobs", no_workers)
+    monkeypatch.setattr(sys.modules["sampeff.unwrap._compare"], "run_jobs", no_workers)
     with pytest.raises(InvalidOptionError, match="score_options: unknown 'bogus'"):
         compare(cylinder, ["xatlas"], score_options={"bogus": 1})
     a = unwrap(cylinder, "xatlas")

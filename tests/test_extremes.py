@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import grid_mesh, random_rotation
 
-from sampeff import api, stretch
+from sampeff import _backend, api
 from sampeff.cli import EXIT_INPUT, EXIT_QUALITY, main
 from sampeff.errors import DegenerateMeshError, InvalidMeshError
 from sampeff.io import save_mesh
@@ -24,12 +24,12 @@ BACKENDS = ["numpy", "compiled"]
 @contextlib.contextmanager
 def scoring_backend(name):
     """``api.score_mesh`` on one backend (it picks the compiled one from a face count)."""
-    saved = stretch.COMPILED_MIN_FACES
-    stretch.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
+    saved = _backend.COMPILED_MIN_FACES
+    _backend.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
     try:
         yield
     finally:
-        stretch.COMPILED_MIN_FACES = saved
+        _backend.COMPILED_MIN_FACES = saved
 
 
 def wavy_mesh(rng, n=12):

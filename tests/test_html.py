@@ -8,8 +8,8 @@ from PIL import Image
 from render_meshes import obj_scene, two_texture_scene, write_scenes
 
 import sampeff
-from sampeff import html as page_html
-from sampeff import render
+from sampeff.viz import html as page_html
+from sampeff.viz import render
 
 
 class PageParser(html.parser.HTMLParser):

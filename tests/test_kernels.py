@@ -52,7 +52,7 @@ def test_unknown_backend_is_rejected():
 
 
 def _seamed(n=3000, seed=0):
-    from sampeff.bench import seamed_mesh_arrays
+    from sampeff.perf.bench import seamed_mesh_arrays
 
     return seamed_mesh_arrays(n, seed)
 
@@ -111,7 +111,7 @@ def test_max_gamma_face_is_the_lowest_index_among_ties(backend):
 
 
 def test_scoring_subset_of_the_kernel_is_the_full_kernel(rng):
-    from sampeff.kernels import face_bounds, face_gammas, face_gammas_areas, fused_face_metrics
+    from sampeff._stretchnb import face_bounds, face_gammas, face_gammas_areas, fused_face_metrics
 
     v, f, uv, ft = _random_mesh(rng)
     args = (v, f, uv, ft, np.array([[300.0, 200.0]]), np.zeros(len(f), np.int32))
@@ -131,7 +131,7 @@ def test_scoring_subset_of_the_kernel_is_the_full_kernel(rng):
 
 
 def test_compiled_kernels_refuse_indices_out_of_range():
-    from sampeff.kernels import face_bounds, face_stretch32, fused_face_metrics
+    from sampeff._stretchnb import face_bounds, face_stretch32, fused_face_metrics
 
     v, uv = np.zeros((3, 3)), np.zeros((3, 2))
     one = np.array([[1.0, 1.0]]), np.zeros(1, np.int32)
@@ -159,7 +159,7 @@ def test_float32_gamma_is_within_its_stated_error():
     relative, inverting the UV edge matrix multiplies that by its condition κ,
     and τ / λ1 by 1 / α.  (Measured on the project's real meshes: at most a
     quarter of the bound.)"""
-    from sampeff.kernels import face_stretch32
+    from sampeff._stretchnb import face_stretch32
 
     for seed, size in ((0, 512.0), (1, 4096.0)):
         v, f, uv, ft = _seamed(20000, seed)
@@ -188,7 +188,7 @@ def test_numba_starts_without_scipy_linalg_and_leaves_it_importable():
 
     code = (
         "import sys, numpy as np\n"
-        "from sampeff.kernels import face_bounds\n"
+        "from sampeff._stretchnb import face_bounds\n"
         "face_bounds(np.eye(3), np.array([[0, 1, 2]]), np.eye(3)[:, :2], np.array([[0, 1, 2]]),"
         " np.ones((1, 2)), np.zeros(1, np.int32))\n"
         "assert 'scipy.linalg' not in sys.modules, 'scipy.linalg was imported'\n"
@@ -239,7 +239,7 @@ def test_numba_start_up_shows_no_placeholder_to_other_threads():
         "        if m is not None and not hasattr(m, '__pyx_capi__'):\n"
         "            seen.append(m)\n"
         "t = threading.Thread(target=watch); t.start()\n"
-        "import sampeff._numba\n"
+        "from sampeff._backend import njit\n"
         "stop.set(); t.join()\n"
         "print(len(seen))\n"
     )

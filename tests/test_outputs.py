@@ -40,7 +40,7 @@ WRITES = re.compile(
 #: where the library may be missing; a temporary folder removed afterwards), and the results
 #: database's writer lock (``<db>.lock``, removed when the batch ends)
 ALLOWED_WRITERS = {
-    "sampeff/io/_common.py", "sampeff/worker.py", "sampeff/bench.py",
+    "sampeff/io/_common.py", "sampeff/unwrap/_worker.py", "sampeff/perf/bench.py",
     "sampeff/blender/addon/export.py", "sampeff/batch/_db.py",
 }
 

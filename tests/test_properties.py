@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from sampeff import api, stretch
+from sampeff import _backend, api
 from sampeff.errors import SampeffError
 from sampeff.mesh import make_uvmesh
 from sampeff.stretch import face_metrics
@@ -75,12 +75,12 @@ def unimodular_matrices():
 
 @contextlib.contextmanager
 def scoring_backend(name):
-    saved = stretch.COMPILED_MIN_FACES
-    stretch.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
+    saved = _backend.COMPILED_MIN_FACES
+    _backend.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
     try:
         yield
     finally:
-        stretch.COMPILED_MIN_FACES = saved
+        _backend.COMPILED_MIN_FACES = saved
 
 
 @SETTINGS

@@ -18,7 +18,7 @@ from render_meshes import (
 )  # fmt: skip
 
 import sampeff
-from sampeff import render
+from sampeff.viz import render
 from sampeff.mesh import make_uvmesh
 from sampeff.score import area_weighted_quantile
 
@@ -403,7 +403,7 @@ def test_show_reports_bad_input_and_bad_usage(files, tmp_path, capsys):
 
 
 def test_cli_offers_exactly_the_metrics_render_draws():
-    from sampeff import cli
+    from sampeff.cli import _common as cli
 
     assert tuple(cli._PICTURE_METRICS) == render.METRICS
 

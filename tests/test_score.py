@@ -51,7 +51,7 @@ def test_bilinear_requirement_is_the_mean_squared_singular_value(degrees, monkey
     Γ, and M_inf with it, change with the angle (Γ = λ1 = 4 only at 0°)."""
     import importlib
 
-    score_module = importlib.import_module("sampeff.score")
+    score_module = importlib.import_module("sampeff._backend")
     t = math.radians(degrees)
     rot = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
     mesh = grid_mesh(4, 4, uv_fn=lambda u, v: 0.5 + np.c_[(u - 0.5) / 4, v - 0.5] @ rot.T)
@@ -233,7 +233,7 @@ def test_compiled_quantile_and_top_share_match_numpy(rng, n):
 
 
 def _scored_mesh(strict_faces=True):
-    from sampeff.bench import seamed_mesh_arrays
+    from sampeff.perf.bench import seamed_mesh_arrays
 
     v, f, uv, ft = seamed_mesh_arrays(4000, seed=3)
     ft = ft.copy()
@@ -309,15 +309,12 @@ def test_pipeline_gives_the_same_report_on_both_sides_of_the_compiled_threshold(
     """score_mesh through numpy and through the compiled paths: the same figures."""
     import importlib
 
-    charts, score, stretch = (importlib.import_module(f"sampeff.{m}")
-                              for m in ("charts", "score", "stretch"))  # fmt: skip
+    backend = importlib.import_module("sampeff._backend")  # one threshold for every stage
     v, f, uv, ft, tex = _scored_mesh()
     mesh = make_uvmesh(v, f, uv, ft, tex, [sampeff.Texture(n, None, (512, 256)) for n in "abc"])
     reports = []
     for limit in (1 << 40, 0):
-        for mod, name in ((charts, "COMPILED_MIN"), (score, "COMPILED_MIN_FACES"),
-                          (stretch, "COMPILED_MIN_FACES")):  # fmt: skip
-            monkeypatch.setattr(mod, name, limit)
+        monkeypatch.setattr(backend, "COMPILED_MIN_FACES", limit)
         reports.append(sampeff.score(mesh).to_dict())
     numpy_rep, compiled_rep = reports
     for key in sampeff.SCORE_NAMES:

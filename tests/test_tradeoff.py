@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import sampeff
-from sampeff.bench import seamed_mesh
+from sampeff.perf.bench import seamed_mesh
 from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, main
 from sampeff.io import save_mesh
 from sampeff.mesh import make_uvmesh
-from sampeff.tradeoff import MIN_SAMPLE_FACES, format_tradeoff, sampled_m2, tradeoff_rows
+from sampeff.perf.tradeoff import MIN_SAMPLE_FACES, format_tradeoff, sampled_m2, tradeoff_rows
 
 
 def triangles(uv_scales):

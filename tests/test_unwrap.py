@@ -8,7 +8,7 @@ from shapes import SHAPES, developable_strip, sphere, torus
 import sampeff
 from sampeff import score
 from sampeff.charts import uv_charts, uv_coverage
-from sampeff.compare import match_faces
+from sampeff.unwrap import match_faces
 from sampeff.errors import InvalidMeshError, InvalidOptionError, MethodFailedError
 from sampeff.jacobian import triangle_areas, uv_signed_area
 from sampeff.mesh import make_uvmesh
@@ -23,7 +23,7 @@ from sampeff.unwrap import (
     unwrap,
     unwrap_with_info,
 )
-from sampeff.worker import run_isolated
+from sampeff.unwrap._worker import run_isolated
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +161,7 @@ def test_a_failing_chart_falls_back_and_says_so(shapes, monkeypatch):
     import importlib
 
     # sampeff.unwrap is the function: the module is reached through importlib
-    unwrap_module = importlib.import_module("sampeff.unwrap")
+    unwrap_module = importlib.import_module("sampeff.unwrap._unwrap")
 
     def refuse(vertices, faces):
         raise MethodFailedError("refused for the test")
@@ -292,7 +292,7 @@ def test_xatlas_on_a_tiny_mesh_is_scaled_and_says_so(shapes):
     its faces' UVs as given, so normalize=auto scales it to a mean face area of 1 first (as
     normalize=true always does), and the notes and the info say so.  Scaled, the layout is
     the same at any size; a huge mesh loses nothing and is taken as given."""
-    from sampeff.atlas import world_scale
+    from sampeff.pack import world_scale
 
     vertices, faces = shapes["capped_cylinder"]
     tiny = vertices * 1e-4

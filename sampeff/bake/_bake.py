@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._numba import njit
+from .._backend import njit
 from ..jacobian import face_jacobians
 from ..stretch import singular_values
 

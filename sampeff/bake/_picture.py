@@ -1,6 +1,6 @@
 """The picture of a bake test: errors against texels, per-face errors, error and Γ heat maps.
 
-Drawn with :mod:`sampeff.render` (matplotlib's object API, Agg), from a
+Drawn with :mod:`sampeff.viz.render` (matplotlib's object API, Agg), from a
 :class:`~sampeff.bake.BakeTest` and its mesh; nothing here writes files.
 """
 
@@ -12,7 +12,7 @@ import os
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .. import render
+from ..viz import render
 from ..report import format_number
 from ._analysis import FACE_PREDICTORS, MIN_FACE_POINTS
 

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._numba import njit
+from .._backend import njit
 from ._seams import ideal_texel
 
 __all__ = ["FILTERS", "SamplePoints", "filter_weights", "reconstruct", "sample_points"]

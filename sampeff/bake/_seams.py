@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .._numba import njit
+from .._backend import njit
 
 __all__ = ["DEFAULT_GUTTER", "SEAM_MODES", "dilated", "dilation_source", "ideal_texel"]
 

@@ -222,7 +222,7 @@ def _picture(path, root, options):
     """PNG bytes of a file's UV layout coloured by stretch, or ``(None, reason)``; its
     references are read only inside ``root``, as when it was scored."""
     from ..api import load_and_score
-    from ..render import png_bytes, show_figure
+    from ..viz.render import png_bytes, show_figure
 
     try:
         opts = {k: v for k, v in options.items() if k != "uv_set"}
@@ -262,7 +262,7 @@ def page(db, *, result_ids=None, by="efficiency_inf", worst=6, options_hash=None
         The page; write it with :func:`sampeff.io.write_atomic`.
     """
     from .. import __version__
-    from ..html import data_uri
+    from ..viz.html import data_uri
     from ..report import format_number
 
     check_score_key(by)

@@ -138,7 +138,7 @@ def score_task(task: dict, *, hook=None) -> dict:
     read (:func:`sampeff.io.files_read`).  References are read only inside ``root``.
     """
     from ..api import load_and_score
-    from ..cli import _error_entry
+    from ..errors import error_entry as _error_entry
     from ..errors import OutOfMemoryError
     from ..report import SCHEMA_VERSION, json_safe
     from ._files import file_identity, loader_references

@@ -4,7 +4,7 @@ import sys
 
 import click
 
-from .command import _HELP_EPILOG, build, build_options
+from ..cli.blender import _HELP_EPILOG, build, build_options
 
 
 @click.group()

@@ -52,7 +52,7 @@ BLENDER_VERSION_MIN = "4.2.0"
 _WHEEL_PACKAGES = ("sampeff", "sphere")
 #: every zip entry gets this time stamp, so that builds are reproducible
 _EPOCH = (1980, 1, 1, 0, 0, 0)
-#: the colour maps the heatmap uses, by sampeff.render's metric names
+#: the colour maps the heatmap uses, by sampeff.viz.render's metric names
 _COLORMAPS = ("viridis", "cividis")
 _ADDON_SOURCES = Path(__file__).resolve().parent / "addon"
 

@@ -43,7 +43,7 @@ _CHUNK = 1 << 22
 #: the project's 2-core machines: numpy parses about 55 MB/s, the kernels 120 MB/s, and
 #: importing numba and loading the cached kernels costs 0.3-0.5 s, so a bare load breaks
 #: even near 45 MB; but scoring a mesh of 50k faces or more imports numba anyway
-#: (sampeff.kernels), which makes any size a gain there.  24 MB splits the difference.
+#: (sampeff._stretchnb), which makes any size a gain there.  24 MB splits the difference.
 _NUMBA_MIN_BYTES = _NUMBA_MIN_BYTES_DEFAULT = 24 << 20
 #: ... and from this size on when numba is imported already (its import is paid for:
 #: the compiled parse then costs only loading two cached kernels, about 10 ms)

@@ -17,7 +17,7 @@ and more); ``cache=True`` keeps the compiled code on disk.
 from __future__ import annotations
 
 import numpy as np
-from .._numba import njit
+from .._backend import njit
 
 __all__ = ["coord_block", "face_block", "scan", "fill"]
 

@@ -8,7 +8,7 @@ import pytest
 from scenes import mesh_object
 
 import sampeff
-from sampeff.render import metric_field
+from sampeff.viz.render import metric_field
 
 
 def scattered_triangles(n=40, seed=0):

@@ -6,7 +6,7 @@ Colours follow ``sampeff show``: viridis for density (dark = few texels),
 cividis for isotropy, on a scale between the 0.5 % and 99.5 % area-weighted
 quantiles (log when it spans a decade, at least a factor 1.5 wide);
 fold-overs magenta, degenerate faces red.  On a triangle mesh the colours are
-those of ``sampeff.render.metric_field``.
+those of ``sampeff.viz.render.metric_field``.
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ __all__ = [
 
 #: what the heatmap can show
 METRICS = ("density", "isotropy", "fold")
-#: colour map of each continuous metric (as sampeff.render.COLORMAPS)
+#: colour map of each continuous metric (as sampeff.viz.render.COLORMAPS)
 _COLORMAP = {"density": "viridis", "isotropy": "cividis"}
-#: sRGB colours of the markers and of the fold map (as sampeff.render)
+#: sRGB colours of the markers and of the fold map (as sampeff.viz.render)
 FOLD_COLOR = (1.0, 0.0, 1.0)
 DEGENERATE_COLOR = (1.0, 0.0, 0.0)
 _PLAIN_COLOR = (0xC9 / 255, 0xC9 / 255, 0xC9 / 255)
@@ -158,7 +158,7 @@ def weighted_quantile(values, weights, q):
 
 
 def _scale(values, area):
-    """The scale of ``sampeff show`` for positive values (``sampeff.render._scale``)."""
+    """The scale of ``sampeff show`` for positive values (``sampeff.viz.render._scale``)."""
     ok = np.isfinite(values) & (values > 0) & (area > 0)
     if not ok.any():
         return Scale(1.0 / _MIN_SPAN, _MIN_SPAN, False)

@@ -41,9 +41,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 
-from .charts import domain_corners, weld_by_value
-from .report import format_number
-from .score import area_weighted_quantile
+from ..charts import domain_corners, weld_by_value
+from ..report import format_number
+from ..score import area_weighted_quantile
 
 __all__ = [
     "COLORMAPS",

@@ -195,7 +195,7 @@ def seamed_mesh(n_triangles, seed=0, *, image=None):
 
     ``image`` is the texture's file (recorded, not read).
     """
-    from .mesh import Texture, make_uvmesh
+    from ..mesh import Texture, make_uvmesh
 
     v, f, uv, ft = seamed_mesh_arrays(n_triangles, seed)
     tex = Texture("atlas", image, (1024, 1024), ("atlas",))
@@ -204,7 +204,7 @@ def seamed_mesh(n_triangles, seed=0, *, image=None):
 
 def _write_obj(path, mesh, mtl_name):
     """OBJ as exporters write it: ``%.6f`` decimals, ``v/vt`` corners, one material."""
-    from .io import write_atomic
+    from ..io import write_atomic
 
     def write(fh):
         fh.write(f"# sampeff bench mesh, generator {GENERATOR_VERSION}\n".encode())
@@ -224,7 +224,7 @@ def _write_obj(path, mesh, mtl_name):
 
 def bench_files(folder, n_triangles, formats=FORMATS, *, seed=0):
     """The benchmark files of one size in ``folder``, written when missing: ``{format: path}``."""
-    from .io import save_mesh, write_atomic
+    from ..io import save_mesh, write_atomic
 
     os.makedirs(folder, exist_ok=True)
     image = os.path.join(folder, "atlas.png")
@@ -264,7 +264,7 @@ def naive_face_metrics(vertices, faces, uv, uv_faces, texture_size=(1024.0, 1024
     -------
     lambda1, lambda2, isotropy, gamma, area_3d, uv_area : (n_faces,) float64 arrays
     """
-    from .lattice import reduce_basis
+    from ..lattice import reduce_basis
 
     p = vertices[faces]  # (n, 3, 3)
     q = uv[uv_faces] * np.asarray(texture_size, dtype=np.float64)  # (n, 3, 2)
@@ -402,7 +402,7 @@ def _timed(fn, repeat):
 
 # --------------------------------------------------------------------------- workers
 # Each measurement that reports memory runs in a fresh interpreter: ``python -m
-# sampeff.bench --worker KIND PATH REPEAT FOLDER`` prints one JSON object.
+# sampeff.perf.bench --worker KIND PATH REPEAT FOLDER`` prints one JSON object.
 
 
 def _worker_trimesh(path, repeat, folder):
@@ -455,7 +455,8 @@ _CLI_WRAPPER = (
 
 def _warm_up(n_faces):
     """Load the compiled functions a mesh of ``n_faces`` uses (from numba's cache), untimed."""
-    from . import api, kernels, stretch
+    from .. import _stretchnb as kernels
+    from .. import api, stretch
 
     mesh = seamed_mesh(60_000 if n_faces >= 50_000 else 1_000)
     api.score_mesh(mesh)
@@ -470,8 +471,9 @@ def _worker_stages(path, repeat, folder):
 
     from rich.console import Console
 
-    from . import api, kernels, report, stretch
-    from .io import load_mesh
+    from .. import _stretchnb as kernels
+    from .. import api, report, stretch
+    from ..io import load_mesh
 
     first = load_mesh(path)  # the OBJ kernels too, for files that use them
     _warm_up(first.n_faces)
@@ -515,8 +517,8 @@ def _worker_stages(path, repeat, folder):
 
 
 def _worker_kernel(path, repeat, folder):
-    from . import kernels
-    from .io import load_mesh
+    from .. import _stretchnb as kernels
+    from ..io import load_mesh
 
     mesh = load_mesh(path)
     v, f, uv, ft = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces
@@ -573,7 +575,7 @@ def _child_env():
 
 
 def _worker(kind, path, repeat, folder, env):
-    argv = [sys.executable, "-m", "sampeff.bench", "--worker", kind, path, str(repeat), folder]
+    argv = [sys.executable, "-m", "sampeff.perf.bench", "--worker", kind, path, str(repeat), folder]
     _, _, code, out, err = _run_wait(argv, env)
     if code != 0:
         raise RuntimeError(f"bench worker {kind} {path} failed ({code}): {err.strip()[-500:]}")
@@ -895,13 +897,13 @@ def format_tables(doc):
 
 def _main(argv):
     if len(argv) >= 2 and argv[0] == "--worker":
-        from .cli import _small_pages
+        from .._backend import small_pages as _small_pages
 
         _small_pages()  # as the command runs: the stages add up to its time
         kind, path, repeat, folder = argv[1], argv[2], int(argv[3]), argv[4]
         print(json.dumps(_WORKERS[kind](path, repeat, folder)))
         return 0
-    raise SystemExit("usage: python -m sampeff.bench --worker KIND PATH REPEAT FOLDER "
+    raise SystemExit("usage: python -m sampeff.perf.bench --worker KIND PATH REPEAT FOLDER "
                      "(the command is `sampeff bench`)")  # fmt: skip
 
 

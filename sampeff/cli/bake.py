@@ -8,9 +8,9 @@ import sys
 
 import click
 
-from ..cli import (
+from . import EXIT_USAGE
+from ._common import (
     EXIT_CODES_NO_GATE_HELP,
-    EXIT_USAGE,
     _check_output,
     _check_suffix,
     _error_entry,
@@ -191,7 +191,7 @@ def bake_test_command(
     show = _show_progress(quiet, no_progress)
     try:
         from .. import api
-        from . import bake_test
+        from ..bake import bake_test
 
         uv_mesh = api.load(mesh, uv_set=uv_set)
         with _progress(show, f"bake test of {os.path.basename(mesh)}") as tick:
@@ -202,9 +202,9 @@ def bake_test_command(
             )  # fmt: skip
         written = None
         if output:
+            from ..bake._picture import bake_figure
             from ..io import write_atomic
-            from ..render import png_bytes
-            from ._picture import bake_figure
+            from ..viz.render import png_bytes
 
             written = write_atomic(output, png_bytes(bake_figure(uv_mesh, result)))
     except InvalidOptionError as err:  # an option that does not fit this mesh

@@ -5,7 +5,7 @@ base64 PNG data URIs.  The page holds the score table (every name of
 :data:`sampeff.SCORE_NAMES`, per texture domain and per mesh), then per
 mesh its pictures, defects, worst faces and the per-chart table sorted
 worst first.  Everything here formats data it is given; the pictures come
-from :mod:`sampeff.render` and the caller writes the page.
+from :mod:`sampeff.viz.render` and the caller writes the page.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .report import format_number, format_share
-from .score import SCORE_NAMES
+from ..report import format_number, format_share
+from ..score import SCORE_NAMES
 
 __all__ = [
     "CHART_COLUMNS",
@@ -30,6 +30,7 @@ __all__ = [
     "chart_table",
     "compare_section",
     "data_uri",
+    "ranking_page",
     "report_page",
     "score_table",
 ]
@@ -383,3 +384,37 @@ def report_page(
     parts += [_mesh_section(i, e) for i, e in enumerate(entries)]
     parts.append(f'<p class="note">Made by {_esc(generator)}.</p></body></html>')
     return "\n".join(parts) + "\n"
+
+
+def ranking_page(ranking, caption, **score_options):
+    """An HTML page of a ranking: its table and each layout's UV picture (gamma).
+
+    Parameters
+    ----------
+    ranking : sampeff.unwrap.Ranking
+        The ranked layouts; those that were unwrapped (``status == "ok"``) get a picture.
+    caption : str
+        What the pictures show, after each layout's label.
+    **score_options
+        Options of :func:`sampeff.api.score_mesh` for the pictures' scores.
+
+    Returns
+    -------
+    str
+        The page, self-contained (pictures embedded).
+    """
+    from .. import __version__ as version
+    from ..api import score_mesh
+    from . import render
+
+    pictures = {}
+    for e in ranking.entries:
+        if e.status == "ok" and e.mesh is not None:
+            rep = score_mesh(e.mesh, per_face=True, **score_options)
+            fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
+            pictures[e.label] = Picture(render.png_bytes(fig), f"{e.label}: {caption}")
+    section = compare_section(ranking.to_dict(), pictures)
+    return report_page(
+        [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
+        comparisons=[section], generator=f"sampeff {version}",
+    )  # fmt: skip

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._numba import njit
+from ._backend import njit
 
 from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL, MAX_STRETCH
 from .lattice import MAX_REDUCTION_STEPS

@@ -31,7 +31,7 @@ import tempfile
 import threading
 import time
 
-from .errors import MethodFailedError, SampeffError
+from ..errors import MethodFailedError, SampeffError
 
 __all__ = ["DEFAULT_TIMEOUT", "run_isolated", "run_jobs"]
 
@@ -71,7 +71,7 @@ def _worker(conn, mesh_conn, method, options, family, log_path):
         mesh_conn.close()
         for name in _FAMILY_IMPORTS.get(family, ()):
             importlib.import_module(name)
-        from .unwrap import unwrap_with_info
+        from ._unwrap import unwrap_with_info
 
         def tick(done, total):
             conn.send(("progress", int(done), int(total)))
@@ -290,7 +290,7 @@ def run_isolated(mesh, method="xatlas", *, timeout=DEFAULT_TIMEOUT, progress=Non
     InvalidOptionError
         Unknown method or options (checked before a worker starts).
     """
-    from .unwrap import METHODS, resolve_options
+    from ._unwrap import METHODS, resolve_options
 
     resolve_options(method, options)
     tick = None if progress is None else (lambda label, done, total: progress(done, total))

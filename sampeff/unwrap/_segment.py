@@ -372,7 +372,7 @@ def uv_seam_length(vertices, faces, uv, uv_faces):
     >>> uv_seam_length(v, f, t, [[0, 1, 2], [0, 2, 5]])
     0.0
     """
-    from .charts import weld_by_value
+    from ..charts import weld_by_value
 
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)

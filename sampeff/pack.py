@@ -1,4 +1,4 @@
-"""xatlas behind sampeff's types: its options, its segmentation, and the one packer all methods share.
+"""The one packer every layout shares: xatlas behind sampeff's types, its pack options.
 
 Every unwrapping method's charts are packed here with the same pack options:
 each chart is rescaled to its 3D area (uniform scale, shape kept, which is
@@ -40,20 +40,17 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidOptionError, MethodFailedError
+from .geometry import face_areas, uv_areas, welded
 from .mesh import Texture, make_uvmesh
 
 __all__ = [
-    "CHART_OPTIONS",
     "MAX_ATLAS_RESOLUTION",
-    "NORMALIZE_CHOICES",
     "OPTION_RANGES",
     "PACK_OPTIONS",
-    "XATLAS_EPSILON",
     "Layout",
     "Packed",
     "atlas_result",
     "atlas_textures",
-    "chart_options",
     "check_atlas_side",
     "face_areas",
     "pack_layout",
@@ -62,8 +59,6 @@ __all__ = [
     "uv_areas",
     "welded",
     "world_scale",
-    "xatlas_atlas",
-    "xatlas_input_scale",
 ]
 
 
@@ -82,22 +77,6 @@ PACK_OPTIONS = {
 
 
 _PACK_ATTR = {"block_align": "blockAlign", "brute_force": "bruteForce"}
-
-
-#: xatlas ``ChartOptions`` (sampeff name = python-xatlas attribute -> default)
-CHART_OPTIONS = {
-    "max_chart_area": 0.0,
-    "max_boundary_length": 0.0,
-    "normal_deviation_weight": 2.0,
-    "roundness_weight": 0.01,
-    "straightness_weight": 6.0,
-    "normal_seam_weight": 4.0,
-    "texture_seam_weight": 0.5,
-    "max_cost": 2.0,
-    "max_iterations": 1,
-    "use_input_mesh_uvs": False,
-    "fix_winding": False,
-}
 
 
 #: the largest atlas side, in texels, that the pack options may ask for: ``resolution``
@@ -190,32 +169,6 @@ class Packed(NamedTuple):
     n_charts: int
 
 
-def welded(vertices, faces):
-    """The mesh with vertices welded by exact position (files split them at UV and normal seams).
-
-    Cutting and flattening need the surface's connectivity, not the file's
-    vertex splits; faces keep their order, so results map back face by face.
-    """
-    from .charts import weld_by_value
-
-    vid, n = weld_by_value(vertices)
-    welded = np.zeros((n, 3))
-    welded[vid] = vertices
-    return welded, vid[faces]
-
-
-def face_areas(vertices, faces):
-    e1 = vertices[faces[:, 1]] - vertices[faces[:, 0]]
-    e2 = vertices[faces[:, 2]] - vertices[faces[:, 0]]
-    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
-
-
-def uv_areas(uv, uv_faces):
-    e1 = uv[uv_faces[:, 1]] - uv[uv_faces[:, 0]]
-    e2 = uv[uv_faces[:, 2]] - uv[uv_faces[:, 0]]
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-
-
 def world_scale(vertices, faces):
     """Uniform factor that brings the mean face area to 1.
 
@@ -226,98 +179,6 @@ def world_scale(vertices, faces):
     if not total > 0:
         return 1.0
     return math.sqrt(len(faces) / total)
-
-
-#: xatlas's absolute epsilon (FLT_EPSILON): faces of smaller area get no UVs, and vertices
-#: closer than it are welded
-XATLAS_EPSILON = float(np.finfo(np.float32).eps)
-
-#: values of the ``normalize`` option: run xatlas on the mesh as given unless its epsilon
-#: would drop faces (``auto``), always scaled to a mean face area of 1, or never
-NORMALIZE_CHOICES = ("auto", "true", "false")
-
-
-def _faces_below_epsilon(vertices, faces):
-    """Faces of positive area (not flat to rounding) that xatlas's epsilon would drop: area
-    or an edge at most :data:`XATLAS_EPSILON`, in the float32 coordinates xatlas gets."""
-    from .jacobian import DEGENERATE_RTOL
-
-    v = np.asarray(vertices, dtype=np.float32).astype(np.float64)
-    e1 = v[faces[:, 1]] - v[faces[:, 0]]
-    e2 = v[faces[:, 2]] - v[faces[:, 0]]
-    cross = np.linalg.norm(np.cross(e1, e2), axis=1)
-    n1, n2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
-    real = cross > DEGENERATE_RTOL * n1 * n2
-    shortest = np.minimum(np.minimum(n1, n2), np.linalg.norm(e2 - e1, axis=1))
-    return int((real & ((0.5 * cross <= XATLAS_EPSILON) | (shortest <= XATLAS_EPSILON))).sum())
-
-
-def xatlas_input_scale(vertices, faces, normalize="auto"):
-    """The factor xatlas's input is scaled by (1: the mesh as given) and a note, or None.
-
-    Parameters
-    ----------
-    vertices : (n_vertices, 3) float array
-    faces : (n_faces, 3) int array
-    normalize : {"auto", "true", "false"}
-        ``false``: the mesh as given, what plain ``xatlas.parametrize`` gets.
-        ``true``: centred and scaled to a mean face area of 1 (:func:`world_scale`).
-        ``auto``: as given, unless xatlas's absolute epsilon (:data:`XATLAS_EPSILON`,
-        in area and in edge length) would drop faces of positive area that the
-        scaled mesh keeps: a mesh in small units (a 4 cm apple modelled in metres
-        loses 167 of its 7012 faces to it).
-
-    Returns
-    -------
-    scale : float
-    note : str or None
-        Says why, when the mesh was scaled.
-
-    Examples
-    --------
-    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
-    >>> xatlas_input_scale(v, np.array([[0, 1, 2]]))
-    (1.0, None)
-    >>> xatlas_input_scale(v * 1e-4, np.array([[0, 1, 2]]))[0]
-    14142.13562373095
-    """
-    if normalize not in NORMALIZE_CHOICES:
-        raise InvalidOptionError(
-            f"normalize: expected one of {', '.join(NORMALIZE_CHOICES)}, got {normalize!r}"
-        )
-    vertices = np.asarray(vertices, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    if normalize == "false":
-        return 1.0, None
-    g = world_scale(vertices, faces)
-    how = f"xatlas ran on the mesh centred and scaled by {g:.4g} (mean face area 1)"
-    if normalize == "true":
-        return g, f"{how}: normalize=true"
-    dropped = _faces_below_epsilon(vertices, faces)
-    if dropped == 0 or g == 1.0:
-        return 1.0, None
-    kept = _faces_below_epsilon((vertices - vertices.mean(axis=0)) * g, faces)
-    if kept >= dropped:
-        return 1.0, None
-    return g, (
-        f"{how}: as given, {dropped} of its {len(faces)} faces are below xatlas's absolute "
-        f"epsilon {XATLAS_EPSILON:.3g} (area or edge) and would get no UVs "
-        "(normalize=auto; normalize=false runs it as given)"
-    )
-
-
-def chart_options(opts, scale):
-    import xatlas
-
-    co = xatlas.ChartOptions()
-    for key in CHART_OPTIONS:
-        value = opts[key]
-        if key == "max_chart_area":
-            value *= scale**2
-        elif key == "max_boundary_length":
-            value *= scale
-        setattr(co, key, value)
-    return co
 
 
 def pack_options(opts, scale):
@@ -415,36 +276,3 @@ def packed_mesh(vertices, faces, base, packed, notes):
         source=base.source if base is not None else "<arrays>",
         notes=(*notes, summary),
     )  # fmt: skip
-
-
-def xatlas_atlas(vertices, faces, base, opts):
-    """Run xatlas on the mesh, as given or scaled (:func:`xatlas_input_scale` with the
-    ``normalize`` option); return the atlas, the corner map of its input and the note
-    on its scale (None: the mesh as given)."""
-    import xatlas
-
-    g, note = xatlas_input_scale(vertices, faces, opts.get("normalize", "auto"))
-    pos = vertices if g == 1.0 else (vertices - vertices.mean(axis=0)) * g
-    atlas = xatlas.Atlas()
-    xref_to_vertex = None
-    if opts["use_input_mesh_uvs"]:
-        if base is None:
-            raise InvalidOptionError("xatlas: use_input_mesh_uvs needs a mesh with UVs (a UVMesh)")
-        # xatlas takes one UV per vertex: split vertices at UV seams
-        corner = faces.astype(np.int64) * np.int64(len(base.uv)) + base.uv_faces
-        keys, inv = np.unique(corner.ravel(), return_inverse=True)
-        split_faces = inv.reshape(-1, 3)
-        xref_to_vertex = (keys // len(base.uv)).astype(np.int64)
-        split_uv = base.uv[keys % len(base.uv)]
-        atlas.add_mesh(
-            np.ascontiguousarray(pos[xref_to_vertex], dtype=np.float32),
-            np.ascontiguousarray(split_faces, dtype=np.uint32),
-            uvs=np.ascontiguousarray(split_uv, dtype=np.float32),
-        )
-    else:
-        atlas.add_mesh(
-            np.ascontiguousarray(pos, dtype=np.float32),
-            np.ascontiguousarray(faces, dtype=np.uint32),
-        )
-    atlas.generate(chart_options(opts, g), pack_options(opts, g))
-    return atlas, xref_to_vertex, note

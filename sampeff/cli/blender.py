@@ -41,7 +41,7 @@ def build(output):
     """Write the add-on zip; print its path and contents on stdout."""
     from sampeff.cli import EXIT_INPUT
 
-    from .build import build_addon
+    from ..blender.build import build_addon
 
     try:
         path = build_addon(output)

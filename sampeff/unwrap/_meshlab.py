@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .atlas import Layout, face_areas, welded
-from .errors import MethodFailedError
+from ..errors import MethodFailedError
+from ..geometry import face_areas, match_faces, welded
+from ..pack import Layout
 
 __all__ = ["same_surface", "whole_mesh_method"]
 
@@ -54,8 +55,7 @@ def whole_mesh_method(steps, label, *, refines=False):
     def run(vertices, faces, base, opts, tick):
         import pymeshlab
 
-        from .charts import uv_charts
-        from .compare import match_faces
+        from ..charts import uv_charts
 
         tick(0, 2)
         ms = pymeshlab.MeshSet()

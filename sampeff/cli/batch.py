@@ -9,12 +9,15 @@ import time
 
 import click
 
-from ..cli import (
-    EXIT_CODES_NO_GATE_HELP,
+from ..errors import printable
+from . import (
     EXIT_INPUT,
     EXIT_INTERNAL,
     EXIT_OK,
     EXIT_QUALITY,
+)
+from ._common import (
+    EXIT_CODES_NO_GATE_HELP,
     _check_output,
     _check_suffix,
     _error_entry,
@@ -26,7 +29,6 @@ from ..cli import (
     _show_progress,
     _stderr_console,
 )
-from ..errors import printable
 
 __all__ = ["batch_command", "db_group"]
 
@@ -191,9 +193,9 @@ def batch_command(
     status and a fresh worker goes on.
     """
     from .. import cli
+    from ..batch import BatchInterrupted, page, run
     from ..errors import InvalidOptionError, SampeffError
     from ..io import write_atomic
-    from . import BatchInterrupted, page, run
 
     paths = list(paths) + (_read_list(from_list) if from_list else [])
     if not paths:
@@ -295,7 +297,7 @@ def _fail_db(path, err, as_json=False):
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")
 def summary_command(db, by, worst, options_hash, as_json):
     """Counts by status, the worst files by a score, and the distributions of the scores."""
-    from . import summary
+    from ..batch import summary
 
     try:
         s = summary(db, by=by, worst=worst, options_hash=options_hash)
@@ -319,8 +321,8 @@ def summary_command(db, by, worst, options_hash, as_json):
 @_options_hash_option
 def export_command(db, fmt, output, table, with_report, options_hash):
     """Write a table of the database as CSV, JSON lines or Parquet."""
+    from ..batch import export
     from ..io import write_atomic
-    from . import export
 
     if fmt == "parquet" and output is None:
         raise click.UsageError("--format parquet: give a file with -o")
@@ -357,7 +359,7 @@ def export_command(db, fmt, output, table, with_report, options_hash):
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")
 def diff_command(old, new, score, threshold, key, options_hash, as_json):
     """Files whose SCORE got worse from OLD to NEW (exit 1 when any did, or fails now)."""
-    from . import diff
+    from ..batch import diff
 
     try:
         d = diff(old, new, score=score, threshold=threshold, key=key, options_hash=options_hash)
@@ -382,8 +384,8 @@ def diff_command(old, new, score, threshold, key, options_hash, as_json):
 @_options_hash_option
 def html_command(db, output, by, worst, title, options_hash):
     """Write a self-contained HTML page of the database: distribution, filters, worst files."""
+    from ..batch import page
     from ..io import write_atomic
-    from . import page
 
     _check_suffix("--output", output, (".html", ".htm"))
     _check_output("--output", output)

@@ -153,9 +153,9 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     >>> round(est.value, 9), round(est.high - est.low, 9), est.n_sampled, est.reason
     (4.0, 0.0, 200, None)
     """
-    from .kernels import face_gammas_areas
-    from .lattice import sampling_lattice
-    from .stretch import face_metrics_by_texture
+    from .._stretchnb import face_gammas_areas
+    from ..lattice import sampling_lattice
+    from ..stretch import face_metrics_by_texture
 
     if not 0 < fraction <= 1:
         raise ValueError(f"fraction: expected a number in (0, 1], got {fraction!r}")
@@ -262,9 +262,10 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
         ``speedup`` None and 0 ``faces_evaluated``; one whose sample gives no
         interval (see :func:`sampled_m2`) has ``ci`` None.
     """
-    from . import api, kernels
-    from .lattice import lattice_bound_factor, sampling_lattice
-    from .stretch import face_metrics_by_texture, max_gamma, max_gamma_per_domain
+    from .. import _stretchnb as kernels
+    from .. import api
+    from ..lattice import lattice_bound_factor, sampling_lattice
+    from ..stretch import face_metrics_by_texture, max_gamma, max_gamma_per_domain
 
     ref = api.score_mesh(mesh, texture_size=texture_size, lattice=lattice, per_face=True)
     basis = sampling_lattice(lattice)
@@ -395,7 +396,7 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
 
 def format_tradeoff(doc):
     """The rows of :func:`tradeoff_rows` as a plain-text table."""
-    from .report import format_number, format_share
+    from ..report import format_number, format_share
 
     ref = doc["reference"]
     lines = [

@@ -1,7 +1,7 @@
 """Flattening one topological disk: the per-chart parameterizations of libigl and MeshLab.
 
 Every function here takes a disk ``(vertices, faces)`` in its own vertex
-numbering (see :mod:`sampeff.segmentation`) and returns one UV per vertex, at
+numbering (see :mod:`sampeff.unwrap._segment`) and returns one UV per vertex, at
 whatever scale the method produces: the packer rescales each chart to its 3D
 area.  Fixed-boundary methods map the boundary loop to the unit circle with
 spacing proportional to the boundary edge lengths.
@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from .errors import MethodFailedError
+from ..errors import MethodFailedError
 
 __all__ = [
     "ARAP_ENERGIES",

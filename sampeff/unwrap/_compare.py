@@ -29,17 +29,16 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from .errors import (
+from ..errors import (
     GeometryMismatchError,
     InvalidOptionError,
     MethodFailedError,
     SampeffError,
     printable,
 )
-from .mesh import UVMesh
-from .worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
+from ..geometry import match_faces, mesh_geometry
+from ..mesh import UVMesh
+from ._worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
 __all__ = [
     "DEFAULT_RANK_BY",
@@ -190,7 +189,7 @@ def parse_method_spec(spec):
     >>> parse_method_spec("slim:energy=arap:iterations=40")
     ('slim:energy=arap:iterations=40', 'slim', {'energy': 'arap', 'iterations': '40'})
     """
-    from .unwrap import METHODS
+    from ._unwrap import METHODS
 
     label = str(spec).strip()
     name, *parts = label.split(":")
@@ -210,8 +209,8 @@ def parse_method_spec(spec):
 
 
 def _score_entry(entry, score_options):
-    from .api import score_mesh
-    from .segmentation import uv_seam_length
+    from ..api import score_mesh
+    from ._segment import uv_seam_length
 
     m = entry.mesh
     entry.report = score_mesh(m, **score_options)
@@ -292,7 +291,7 @@ def method_specs(methods, options):
     >>> [s[:3] for s in method_specs(["xatlas", "slim:iterations=5"], {"padding": 2})][1][2]["iterations"]
     5
     """
-    from .unwrap import METHODS, method_options, resolve_options
+    from ._unwrap import METHODS, method_options, resolve_options
 
     specs, seen = [], set()
     common = dict(options or {})
@@ -325,7 +324,7 @@ def _check_score_options(score_options):
     workers run (they would fail only when the layouts are scored)."""
     import inspect
 
-    from .api import score_mesh
+    from ..api import score_mesh
 
     params = inspect.signature(score_mesh).parameters
     known = {k for k, p in params.items() if p.kind == p.KEYWORD_ONLY or k != "mesh"}
@@ -400,13 +399,13 @@ def compare(
     that says so).  The timeout covers a worker's start-up; a worker that dies
     while it starts is a failed method.
     """
-    from .unwrap import DEFAULT_METHODS, _geometry
+    from ._unwrap import DEFAULT_METHODS
 
     if rank_by not in RANK_KEYS:
         raise InvalidOptionError(
             f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
         )
-    _, faces, base = _geometry(mesh)
+    _, faces, base = mesh_geometry(mesh)
     _check_score_options(score_options)
     specs = method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
     results = run_jobs(mesh, [s[:4] for s in specs], timeout=timeout, jobs=jobs, progress=progress)
@@ -429,79 +428,6 @@ def compare(
     if source is None:
         source = base.source if base is not None else "<arrays>"
     return Ranking(source, len(faces), rank_by, rank_entries(entries, rank_by))
-
-
-def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
-    """Which face of another mesh is each face, and which of its corners is each corner.
-
-    Parameters
-    ----------
-    vertices : (n_vertices, 3) float array
-    faces : (n_faces, 3) int array
-    other_vertices : (m_vertices, 3) float array
-    other_faces : (n_faces, 3) int array
-        The same triangles in any order, corners rotated or reversed,
-        vertices duplicated or renumbered.
-    rtol : float
-        Positions match within ``rtol`` times the bounding-box diagonal, plus
-        float32 rounding of the largest coordinate (GLB stores float32).
-
-    Returns
-    -------
-    corner : (n_faces, 3) int64 array
-        ``corner[i, k]`` is the flat index ``3 * j + c`` of the other mesh's
-        corner that is corner ``k`` of face ``i``.
-
-    Raises
-    ------
-    MethodFailedError
-        The triangles differ (count, a vertex without a match, a missing face);
-        the message says how.
-
-    Examples
-    --------
-    >>> v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]])
-    >>> match_faces(v, [[0, 1, 2], [1, 3, 2]], v[[3, 2, 1, 0]], [[2, 1, 0], [3, 2, 1]])
-    array([[3, 4, 5],
-           [0, 2, 1]])
-    """
-    from scipy.spatial import cKDTree
-
-    vertices = np.asarray(vertices, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    other_vertices = np.asarray(other_vertices, dtype=np.float64)
-    other_faces = np.asarray(other_faces, dtype=np.int64)
-    if other_faces.shape != faces.shape:
-        raise MethodFailedError(f"{len(other_faces)} triangles instead of {len(faces)}")
-    from .charts import weld_by_value
-
-    vid, n_v = weld_by_value(vertices)
-    pos = np.zeros((n_v, 3))
-    pos[vid] = vertices
-    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
-    big = float(np.abs(vertices).max()) if len(vertices) else 0.0
-    tol = rtol * diag + 1.2e-7 * big + 1e-300
-    dist, near = cKDTree(pos).query(other_vertices, distance_upper_bound=tol)
-    if np.isinf(dist).any():
-        bad = int(np.flatnonzero(np.isinf(dist))[0])
-        raise MethodFailedError(
-            f"vertex {bad} at {other_vertices[bad].tolist()} is at no vertex of the reference "
-            f"(within {tol:.3g}; {int(np.isinf(dist).sum())} such)"
-        )
-    a = np.sort(vid[faces], axis=1)
-    mapped = near[other_faces]
-    b = np.sort(mapped, axis=1)
-    ia = np.lexsort(a.T[::-1])
-    ib = np.lexsort(b.T[::-1])
-    if not np.array_equal(a[ia], b[ib]):
-        n_bad = int((a[ia] != b[ib]).any(axis=1).sum())
-        raise MethodFailedError(f"other triangles ({n_bad} of {len(faces)} differ)")
-    j = np.empty(len(faces), dtype=np.int64)
-    j[ia] = ib
-    eq = vid[faces][:, :, None] == mapped[j][:, None, :]  # (n, k, c)
-    if not eq.any(axis=2).all():
-        raise MethodFailedError("degenerate triangles that the reference does not have")
-    return 3 * j[:, None] + eq.argmax(axis=2)
 
 
 def check_same_geometry(reference, other, *, rtol=1e-6):
@@ -612,7 +538,7 @@ TABLE_COLUMNS = (
 
 
 def _cell(entry, key):
-    from .report import format_number
+    from ..report import format_number
 
     v = entry.value(key)
     if key in ("n_charts", "n_foldovers"):

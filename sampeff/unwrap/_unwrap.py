@@ -17,7 +17,7 @@ Methods (:data:`METHODS`, options with defaults in :func:`method_options`):
     xatlas's own segmentation, parameterization and packing, on the mesh as
     given (the layout plain ``xatlas.parametrize`` makes) unless xatlas's
     absolute epsilon would drop faces (``normalize="auto"``; ``"true"``,
-    ``"false"``: :func:`sampeff.atlas.xatlas_input_scale`); its
+    ``"false"``: :func:`sampeff.unwrap._xatlas.xatlas_input_scale`); its
     ``ChartOptions`` and ``PackOptions`` are options, numeric ones within
     :data:`OPTION_RANGES` (``resolution``, ``max_chart_size`` 0-16384,
     ``padding`` 0-32, ``max_iterations`` 1-100, weights and ``max_cost``
@@ -39,7 +39,7 @@ A chart that a per-chart method cannot flatten (the solver fails, returns
 non-finite or collapsed UVs, or the piece cannot be cut to a disk) falls back
 to Tutte's embedding, or to one chart per triangle; the returned mesh's
 ``notes`` say how many.  Native crashes (libigl and MeshLab can take the
-process down) are not caught here: :mod:`sampeff.compare` runs methods in
+process down) are not caught here: :mod:`sampeff.unwrap._compare` runs methods in
 worker processes.
 """
 
@@ -53,13 +53,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .atlas import (
-    CHART_OPTIONS,
+from ..errors import InvalidMeshError, InvalidOptionError, MethodFailedError
+from ..geometry import mesh_geometry as _geometry
+from ..mesh import UVMesh
+from ..pack import (
     MAX_ATLAS_RESOLUTION,
-    NORMALIZE_CHOICES,
     OPTION_RANGES,
     PACK_OPTIONS,
-    XATLAS_EPSILON,
     Layout,
     Packed,
     atlas_result,
@@ -68,12 +68,15 @@ from .atlas import (
     packed_mesh,
     uv_areas,
     welded,
+)
+from ._meshlab import whole_mesh_method
+from ._xatlas import (
+    CHART_OPTIONS,
+    NORMALIZE_CHOICES,
+    XATLAS_EPSILON,
     xatlas_atlas,
     xatlas_input_scale,
 )
-from .errors import InvalidMeshError, InvalidOptionError, MethodFailedError
-from .mesh import UVMesh, check_index_array, check_points
-from .meshlab import whole_mesh_method
 
 __all__ = [
     "CHART_OPTIONS",
@@ -94,7 +97,7 @@ __all__ = [
 
 _SEGMENT_OPTIONS = {"charts": "xatlas"}
 _SEGMENTATIONS = ("xatlas", "cut_to_disk", "input")
-#: how xatlas gets the mesh (:func:`sampeff.atlas.xatlas_input_scale`): as given unless its
+#: how xatlas gets the mesh (:func:`sampeff.unwrap._xatlas.xatlas_input_scale`): as given unless its
 #: absolute epsilon would drop faces (auto), always scaled to a mean face area of 1, never
 _SCALE_OPTIONS = {"normalize": "auto"}
 
@@ -227,7 +230,7 @@ def resolve_options(method, options=None, *, mesh=None) -> dict[str, Any]:
     mesh : UVMesh or (vertices, faces), optional
         The mesh the options are for: also checks what depends on it, the
         atlas side ``texels_per_unit`` makes on its surface area
-        (:func:`sampeff.atlas.check_atlas_side`; :func:`unwrap` always does).
+        (:func:`sampeff.pack.check_atlas_side`; :func:`unwrap` always does).
 
     Returns
     -------
@@ -263,24 +266,6 @@ def resolve_options(method, options=None, *, mesh=None) -> dict[str, Any]:
         vertices, faces, _ = _geometry(mesh)
         check_atlas_side(vertices, faces, out, m.name)
     return out
-
-
-# ---------------------------------------------------------------------------
-# geometry helpers
-
-
-def _geometry(mesh):
-    if isinstance(mesh, UVMesh):
-        return mesh.vertices, mesh.faces, mesh
-    try:
-        vertices, faces = mesh
-    except (TypeError, ValueError):
-        raise InvalidMeshError(
-            f"mesh: expected a UVMesh or a (vertices, faces) pair, got {type(mesh).__name__}"
-        ) from None
-    vertices = check_points("vertices", vertices, 3)
-    faces = check_index_array("faces", faces, len(vertices), "vertices")
-    return vertices, faces, None
 
 
 # ---------------------------------------------------------------------------
@@ -333,7 +318,7 @@ def pack(mesh, **options) -> UVMesh:
         )
     opts = {k: _coerce("pack", k, options.get(k, d), d, {}) for k, d in PACK_OPTIONS.items()}
     check_atlas_side(mesh.vertices, mesh.faces, opts, "pack")
-    from .charts import uv_charts
+    from ..charts import uv_charts
 
     ch = uv_charts(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, face_group=mesh.face_texture)
     packed = pack_layout(
@@ -382,14 +367,14 @@ def _segment(vertices, faces, base, opts):
             f" ({scale_note})" if scale_note else ""
         )
     if how == "cut_to_disk":
-        from .segmentation import face_components
+        from ._segment import face_components
 
         labels, n = face_components(welded(vertices, faces)[1])
         return labels, f"{n} connected component(s) cut to disks"
     if how == "input":
         if base is None:
             raise InvalidOptionError("charts='input' needs a mesh with UVs (a UVMesh)")
-        from .charts import uv_charts
+        from ..charts import uv_charts
 
         ch = uv_charts(vertices, faces, base.uv, base.uv_faces, face_group=base.face_texture)
         return ch.labels, f"{ch.n_charts} input UV charts"
@@ -432,8 +417,8 @@ def _flatten_disk(flatten, local_v, local_f):
 
 def _run_per_chart(flatten, label):
     def run(vertices, faces, base, opts, tick):
-        from .flattening import tutte_uv
-        from .segmentation import disk_charts
+        from ._flatten import tutte_uv
+        from ._segment import disk_charts
 
         labels, seg_note = _segment(vertices, faces, base, opts)
         vertices, faces = welded(vertices, faces)
@@ -505,7 +490,7 @@ def _run_per_chart(flatten, label):
 
 
 def _flatteners():
-    from . import flattening as fl
+    from . import _flatten as fl
 
     def meshlab(filter_name):
         return lambda v, f, **kw: fl.meshlab_uv(v, f, filter_name, **kw)
@@ -743,7 +728,7 @@ def unwrap_with_info(mesh, method="xatlas", *, progress=None, **options):
     opts = resolve_options(m, options)
     check_atlas_side(vertices, faces, opts, m.name)
     if m.name == "arap":
-        from .flattening import ARAP_ENERGIES
+        from ._flatten import ARAP_ENERGIES
 
         if ARAP_ENERGIES[opts["energy"]] is None:
             raise MethodFailedError(
