@@ -28,7 +28,7 @@ import numpy as np
 
 def seamed_grid(n_triangles, seed=0):
     """Vertices, UVs and triangles of the tests' seamed grid (4 charts), about ``n_triangles``."""
-    from test_io import seamed_grid as quads_grid  # tests/ is on sys.path in both uses
+    from io_helpers import seamed_grid as quads_grid  # tests/ is on sys.path in both uses
 
     n = max(2, round((n_triangles / 2) ** 0.5))
     vertices, uv, q, qt = quads_grid(n, np.random.default_rng(seed))

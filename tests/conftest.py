@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from sampeff.io import _obj
 from sampeff.mesh import make_uvmesh
 
 
@@ -39,3 +40,10 @@ def random_rotation(rng):
     if np.linalg.det(q) < 0:
         q[:, 0] = -q[:, 0]
     return q
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def obj_engine(request, monkeypatch):
+    """Run an OBJ test with the vectorized numpy parser and with the compiled one."""
+    monkeypatch.setattr(_obj, "_NUMBA_MIN_BYTES", 1 << 62 if request.param == "numpy" else 0)
+    return request.param

@@ -143,7 +143,7 @@ JSON_VALUES = [
 def _seed_folder(fmt: str, folder: Path) -> list[bytes]:
     """Write the side files an input needs (MTL, images, .bin) into ``folder``; return seeds."""
     sys.path.insert(0, str(HERE))
-    import test_io as t  # the tests' independent writers
+    import io_helpers as t  # the tests' independent writers
 
     from PIL import Image
 

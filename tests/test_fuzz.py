@@ -18,7 +18,7 @@ import struct
 from pathlib import Path
 
 import pytest
-from test_io import small_gltf
+from io_helpers import small_gltf
 
 import fuzz
 from sampeff import api

@@ -37,7 +37,7 @@ from sampeff.batch._db import (
 from sampeff.cli import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_QUALITY, EXIT_USAGE, main
 from sampeff.errors import InvalidOptionError
 
-TESTS = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parent.parent
 #: columns that say when and where a row was made, not what it holds
 CIRCUMSTANCES = {"result_id", "seconds", "timings", "scored_at", "run_id", "worker"}
 #: what makes a worker call batch_library.hook on each file

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_io import make_png, small_gltf, write_ply
+from io_helpers import make_png, small_gltf, write_ply
 
 from sampeff import api
 from sampeff.cli import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, main
 from sampeff.io import _common, save_mesh, write_atomic
 from sampeff.mesh import Texture, make_uvmesh
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parent.parent.parent
 GOOD = "mtllib m.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
 
 #: what writes a file, outside the one module that does it atomically

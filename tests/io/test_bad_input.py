@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_io import draco_glb, ply_fixture, small_gltf, write_ply
+from io_helpers import draco_glb, ply_fixture, small_gltf, write_ply
 
 from sampeff import api
 from sampeff.cli import EXIT_INPUT, EXIT_OK, main

@@ -395,7 +395,7 @@ def _run_script(tmp_path, text, *args, env=None, timeout=120):
     (tmp_path / "dies_at_import.py").write_text(_DIES_AT_IMPORT)
     script = tmp_path / "script.py"
     script.write_text(text)
-    tests = str(Path(__file__).resolve().parent)
+    tests = str(Path(__file__).resolve().parent.parent)
     environ = dict(os.environ, PYTHONPATH=tests, **(env or {}))
     argv = [sys.executable, str(script), str(tmp_path), *args]
     return subprocess.run(argv, env=environ, capture_output=True, text=True, timeout=timeout,

@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 import PIL.Image
 import pytest
-from test_io import make_png, small_gltf, write_ply
+from io_helpers import make_png, small_gltf, write_ply
 
 from sampeff import api
 from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_USAGE, main
 from sampeff.errors import MeshFormatError, OutsideRootError
 from sampeff.io import files_read, load_geometry, load_mesh, references
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parent.parent.parent
 TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
 
 # --------------------------------------------------------------------------- watching opens
