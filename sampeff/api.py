@@ -39,6 +39,19 @@ def load(path, *, uv_set=0, root=None) -> UVMesh:
 
     Files the mesh file references are read only inside ``root`` (default: the
     file's folder).  See :func:`sampeff.io.load_mesh`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A mesh file (OBJ, glTF/GLB, PLY).
+    uv_set : int
+        glTF ``TEXCOORD_n`` set to read.
+    root : str or os.PathLike, optional
+        Asset root (default: the file's folder).
+
+    Returns
+    -------
+    UVMesh
     """
     from .io import load_mesh
 
@@ -78,8 +91,25 @@ def score(mesh_or_path, **options) -> Report:
 
 
 def score_file(path, *, uv_set=0, root=None, progress=None, **options) -> Report:
-    """Load ``path`` (references inside ``root``, see :func:`load`) and score it; the
-    report's timings include loading."""
+    """Load ``path`` and score it; the report's timings include loading.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A mesh file (OBJ, glTF/GLB, PLY).
+    uv_set : int
+        glTF ``TEXCOORD_n`` set to score.
+    root : str or os.PathLike, optional
+        Asset root: referenced files are read only inside it (see :func:`load`).
+    progress : callable, optional
+        ``progress(done, total)`` after each stage.
+    **options
+        Options of :func:`score_mesh`.
+
+    Returns
+    -------
+    Report
+    """
     return load_and_score(path, uv_set=uv_set, root=root, progress=progress, **options)[1]
 
 

@@ -132,6 +132,8 @@ class UVMesh:
         Every file the mesh file references, with what became of it (read,
         outside the asset root, missing...); see :func:`sampeff.io.files_read`.
 
+    Notes
+    -----
     Use :func:`make_uvmesh` to build one from array-likes with validation.
     """
 

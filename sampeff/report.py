@@ -201,6 +201,16 @@ def json_safe(obj):
     the name's bytes, from which any tool can find the file again
     (``bytes.fromhex``).
 
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists and tuples of numbers, strings and None.
+
+    Returns
+    -------
+    object
+        The same structure, strict-JSON safe.
+
     Examples
     --------
     >>> json_safe({"a": [1.0, float("nan"), float("inf")]})

@@ -277,8 +277,10 @@ def face_metrics(
     Parameters
     ----------
     vertices : (n_vertices, 3) float array
-    faces, uv_faces : (n_faces, 3) int arrays
+    faces : (n_faces, 3) int array
     uv : (n_uv, 2) float array
+    uv_faces : (n_faces, 3) int array
+        UV corners of each face.
     texture_size : (2,) or (n_faces, 2) array-like
         ``(W, H)`` in texels (per face when textures differ).
     lattice : {"rect", "hex"}, (2, 2) array-like or None
@@ -291,6 +293,11 @@ def face_metrics(
     Returns
     -------
     FaceMetrics
+
+    References
+    ----------
+    .. [1] J. Snyder and D. Mitchell, "Sampling-Efficient Mapping of Spherical
+       Images", Microsoft Research technical report, 2001.
 
     Examples
     --------
@@ -419,6 +426,11 @@ def max_gamma(
     chosen by partial selection (``argpartition``), not a full sort, and
     their Γ comes from the same code as :func:`face_metrics`, which is why
     the maximum is identical.
+
+    References
+    ----------
+    .. [1] J. Snyder and D. Mitchell, "Sampling-Efficient Mapping of Spherical
+       Images", Microsoft Research technical report, 2001.
 
     Examples
     --------

@@ -51,11 +51,11 @@ def _limit_memory(resource, max_memory, start):
 
 def _warm_up() -> None:
     """Pay once, before the first file, for what scoring imports on first use (scipy's sparse
-    graphs, the image readers, the error codes of the command line)."""
+    graphs, the image readers, the error entries)."""
     import PIL.Image
     import PIL.PngImagePlugin
 
-    import sampeff.cli  # noqa: F401
+    import sampeff.errors  # noqa: F401
     from sampeff.api import score_mesh
     from sampeff.mesh import make_uvmesh
 
