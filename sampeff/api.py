@@ -313,8 +313,8 @@ def _coverage_resolution(resolution, n_domains):
 
 
 def _face_domains(face_texture, n_textures, tiles):
-    """``(keys, face_domain)``: the (texture, tile) pairs that faces use, and each face's
-    (None when there is one domain)."""
+    """``(keys, face_domain)``: the textures, or the (texture, tile) rows, that faces use, and
+    each face's (None when there is one domain)."""
     if tiles is None and n_textures == 1:
         return np.zeros(1, dtype=np.int64), None  # every face on texture 0
     if tiles is None:
@@ -324,8 +324,9 @@ def _face_domains(face_texture, n_textures, tiles):
         remap = np.zeros(n_textures, dtype=np.int64)
         remap[used] = np.arange(len(used))
         return used.astype(np.int64), remap[face_texture]
-    dom_key = face_texture.astype(np.int64) * 100000 + tiles
-    keys, face_domain = np.unique(dom_key, return_inverse=True)
+    # (texture, tile) rows, not one number: UDIM tiles have no upper bound (v >= 0)
+    pairs = np.c_[face_texture.astype(np.int64), np.asarray(tiles, dtype=np.int64)]
+    keys, face_domain = np.unique(pairs, axis=0, return_inverse=True)
     return keys, face_domain.ravel()
 
 
@@ -503,8 +504,8 @@ def score_mesh(
     backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
     for d, key in enumerate(keys):
         ids = face_groups[d] if face_groups is not None else None
-        tex_i = int(key // 100000) if tiles is not None else int(key)
-        tile = int(key % 100000) if tiles is not None else None
+        tex_i = int(key[0]) if tiles is not None else int(key)
+        tile = int(key[1]) if tiles is not None else None
         w, h = sizes[tex_i]
         if coverage_resolution:
             cov, extent = _charts.domain_coverage(

@@ -402,3 +402,31 @@ def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
     m = face_metrics(v, f, uv, ft, (2, 2))
     (dom,), scene = texture_scores(m, None, 1, [4.0], backend=backend)
     assert dom.sander_L2 == pytest.approx(1.0) and dom.sander_Linf == pytest.approx(1.0)
+
+
+def test_udim_domains_of_far_tiles_stay_apart_from_other_textures():
+    """A UDIM tile past 100000 (v >= 9900) on texture a is its own domain: neither merged with
+    texture b's tile 1001 nor read as another texture; each domain scores as its face alone."""
+    tri = [[0.0, 0, 0], [2, 0, 0], [0, 1, 0]]
+    corners = {1001: (0.0, 0.0), 101001: (0.0, 10000.0)}  # 1001 + 10 * 10000
+    uv_of = lambda tile, k: [[corners[tile][0] + 0.1 + 0.1 * k, corners[tile][1] + 0.1],  # noqa: E731
+                             [corners[tile][0] + 0.6 + 0.1 * k, corners[tile][1] + 0.1],
+                             [corners[tile][0] + 0.1, corners[tile][1] + 0.4 + 0.2 * k]]  # fmt: skip
+    faces = [("a", 1001, 0), ("a", 101001, 1), ("b", 1001, 2)]
+    textures = [sampeff.Texture("a", None, (64, 64)), sampeff.Texture("b", None, (32, 32))]
+    v, uv = [], []
+    for i, (_, tile, k) in enumerate(faces):
+        v += [[x, y, z + i] for x, y, z in tri]
+        uv += uv_of(tile, k)
+    f = [[3 * i, 3 * i + 1, 3 * i + 2] for i in range(len(faces))]
+    mesh = make_uvmesh(v, f, uv, f, face_texture=[0, 0, 1], textures=textures)
+    report = sampeff.score(mesh, domain="udim").to_dict()
+    assert [(t["name"], t["tile"]) for t in report["textures"]] == [
+        ("a [1001]", 1001), ("a [101001]", 101001), ("b [1001]", 1001)]
+    for t, (name, tile, k) in zip(report["textures"], faces):
+        alone = make_uvmesh(tri, [[0, 1, 2]], uv_of(tile, k), [[0, 1, 2]],
+                            textures=[textures[name == "b"]])  # fmt: skip
+        expected = sampeff.score(alone, domain="udim").to_dict()["textures"][0]
+        assert t["size"] == expected["size"]
+        assert t["M_inf"] == pytest.approx(expected["M_inf"], rel=1e-12)
+        assert t["surface_area"] == pytest.approx(expected["surface_area"], rel=1e-12)
