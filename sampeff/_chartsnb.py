@@ -1,4 +1,4 @@
-"""Compiled charts, welds and coverage: the numba versions of :mod:`sampeff.charts`.
+"""Compiled charts, welds and coverage: the numba twins of :mod:`.charts` and :mod:`.domain`.
 
 Same results as the numpy implementations there (which stay the reference
 and serve small meshes, where importing numba costs more than it saves), in
@@ -454,10 +454,10 @@ def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
 
 
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
-    """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids`` (None: all).
+    """Pixel hit counts of :func:`sampeff.domain.uv_coverage` for faces ``face_ids`` (None: all).
 
     Corners are ``(uv - shift) / scale`` in domain units (the transform of
-    :func:`sampeff.charts.domain_corners`); the grid is halved until the
+    :func:`sampeff.domain.domain_corners`); the grid is halved until the
     candidate pixel tests fit ``max_candidates``, as there.
 
     Returns
@@ -521,7 +521,7 @@ def _outside(uv, uv_faces, out):
 
 
 def outside_unit(uv, uv_faces):
-    """:func:`sampeff.charts.uv_outside_unit_mask`, compiled."""
+    """:func:`sampeff.domain.uv_outside_unit_mask`, compiled."""
     out = np.empty(len(uv_faces), dtype=np.bool_)
     _outside(np.ascontiguousarray(uv, dtype=np.float64), np.ascontiguousarray(uv_faces), out)
     return out

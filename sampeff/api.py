@@ -15,23 +15,27 @@ from collections.abc import Callable
 import numpy as np
 
 from . import charts as _charts
+from . import domain as _domain
 from . import score as _score
 from .errors import DegenerateMeshError, InvalidMeshError
 from .mesh import UVMesh, check_scorable_range
+from .domain import (
+    DEFAULT_TEXTURE_SIZE,
+    _face_domains,
+    _resolve_domain,
+    _texture_sizes,
+)
 from .report import Report, TextureReport
 from .stretch import face_metrics_by_texture
 
 __all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mesh", "score_file"]
 
-#: texture size assumed when neither the file nor the caller gives one
-DEFAULT_TEXTURE_SIZE = (1024, 1024)
 
 #: OBJ files from this size on (about 50k triangles) get scored by the compiled kernels,
 #: so :func:`load_and_score` imports numba first and the OBJ parser uses its kernels too
 _OBJ_COMPILED = 3 << 20
 
-#: image-name tokens that mark a UDIM texture set
-_UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
+
 
 
 def load(path, *, uv_set=0, root=None) -> UVMesh:
@@ -193,52 +197,6 @@ def _well_formed(mesh):
     )  # fmt: skip
 
 
-def _texture_sizes(mesh, texture_size):
-    sizes, sources = [], []
-    for tex in mesh.textures:
-        if texture_size is not None:
-            sizes.append(tuple(int(x) for x in texture_size))
-            sources.append("option")
-        elif tex.size is not None:
-            sizes.append(tuple(int(x) for x in tex.size))
-            sources.append("image")
-        else:
-            sizes.append(DEFAULT_TEXTURE_SIZE)
-            sources.append("assumed")
-    return sizes, sources
-
-
-def _is_udim_name(tex):
-    text = " ".join(x for x in (tex.name, tex.image or "") if x).lower()
-    return any(tok in text for tok in _UDIM_TOKENS)
-
-
-def _resolve_domain(mesh, domain, chart_labels):
-    """Domain mode, a reason, and the UDIM tile per face (or None)."""
-    if domain not in _charts.DOMAINS:
-        raise InvalidMeshError(f"domain: expected one of {', '.join(_charts.DOMAINS)}, got {domain!r}")
-    outside = _charts.uv_outside_unit_mask(mesh.uv, mesh.uv_faces)
-    if domain in ("unit", "bbox"):
-        return domain, "requested", None, outside
-    if domain == "auto" and not outside.any():
-        return "unit", "all UVs inside [0, 1]", None, outside
-    tiles, valid, bad_chart = _charts.udim_tiles(mesh.uv, mesh.uv_faces, chart_labels)
-    if domain == "udim":
-        if not valid:
-            raise InvalidMeshError(
-                f"{mesh.source}: --domain udim: chart {bad_chart} straddles a UDIM tile border "
-                "or lies outside u in [0, 10], v >= 0"
-            )
-        return "udim", "requested", tiles, outside
-    # auto, with UVs outside the unit square
-    if valid and any(_is_udim_name(t) for t in mesh.textures):
-        return "udim", "texture name carries a UDIM token", tiles, outside
-    reason = "stored texture, UVs wrap (repeat)"
-    if valid and len(np.unique(tiles)) > 1:
-        reason += f"; the layout fits {len(np.unique(tiles))} UDIM tiles (use --domain udim)"
-    return "unit", reason, None, outside
-
-
 def _only_textures(mesh, textures):
     """``mesh`` restricted to the faces of some textures (given by name or index)."""
     names = [t.name for t in mesh.textures]
@@ -310,24 +268,6 @@ def _coverage_resolution(resolution, n_domains):
     while resolution > 16 and n_domains * resolution * resolution > _COVERAGE_PIXELS:
         resolution //= 2
     return resolution
-
-
-def _face_domains(face_texture, n_textures, tiles):
-    """``(keys, face_domain)``: the textures, or the (texture, tile) rows, that faces use, and
-    each face's (None when there is one domain)."""
-    if tiles is None and n_textures == 1:
-        return np.zeros(1, dtype=np.int64), None  # every face on texture 0
-    if tiles is None:
-        used = np.flatnonzero(np.bincount(face_texture, minlength=n_textures))
-        if len(used) == n_textures:
-            return used.astype(np.int64), face_texture.astype(np.int64)
-        remap = np.zeros(n_textures, dtype=np.int64)
-        remap[used] = np.arange(len(used))
-        return used.astype(np.int64), remap[face_texture]
-    # (texture, tile) rows, not one number: UDIM tiles have no upper bound (v >= 0)
-    pairs = np.c_[face_texture.astype(np.int64), np.asarray(tiles, dtype=np.int64)]
-    keys, face_domain = np.unique(pairs, axis=0, return_inverse=True)
-    return keys, face_domain.ravel()
 
 
 def _check_scorable(mesh, metrics, strict):
@@ -508,11 +448,11 @@ def score_mesh(
         tile = int(key[1]) if tiles is not None else None
         w, h = sizes[tex_i]
         if coverage_resolution:
-            cov, extent = _charts.domain_coverage(
+            cov, extent = _domain.domain_coverage(
                 mesh.uv, mesh.uv_faces, ids, mode, tile, resolution, backend=backend
             )
         else:
-            cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
+            cov, extent = None, _domain.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
         reason = None
@@ -521,7 +461,7 @@ def score_mesh(
                 reason = (f"the mesh's {len(keys)} texture domains share one grid budget "
                           f"({_COVERAGE_PIXELS} pixels)")  # fmt: skip
             else:
-                reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                reason = _domain.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
                                                     coverage_resolution)  # fmt: skip
         domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
     timings["coverage"] = time.perf_counter() - t

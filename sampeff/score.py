@@ -386,7 +386,7 @@ def texture_scores(
     domain_texels : (n_domains,) float sequence
         As for :func:`domain_scores`, per domain.
     multiplicity : (n_domains,) float sequence, optional
-        :attr:`sampeff.charts.Coverage.multiplicity` of each domain: the
+        :attr:`sampeff.domain.Coverage.multiplicity` of each domain: the
         utilization is the UV area of the faces (zero-UV-area ones left out)
         over the domain's texels, divided by it (overlaps counted once).
         None: no coverage measured, overlaps count twice.

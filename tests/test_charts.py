@@ -3,9 +3,8 @@ import pytest
 
 from conftest import grid_mesh
 import sampeff
-from sampeff.charts import (
-    chart_orientation, udim_tiles, uv_charts, uv_coverage, uv_outside_unit_mask, weld_by_value,
-)
+from sampeff.charts import chart_orientation, uv_charts, weld_by_value
+from sampeff.domain import udim_tiles, uv_coverage, uv_outside_unit_mask
 from sampeff.mesh import make_uvmesh
 
 
@@ -243,7 +242,7 @@ def test_compiled_orientation_and_outside_match_numpy(rng):
 @pytest.mark.parametrize("mode, shift", [("unit", (0.0, 0.0)), ("unit", (0.37, -2.6)),
                                          ("udim", (3.0, 1.0)), ("bbox", (0.2, 0.1))])
 def test_compiled_coverage_matches_numpy(rng, mode, shift):
-    from sampeff.charts import domain_coverage
+    from sampeff.domain import domain_coverage
 
     (_, _, uv, ft), _ = seamed_split(3000)
     uv = uv * (0.9 if mode != "bbox" else 0.3) + shift
@@ -260,7 +259,7 @@ def test_compiled_coverage_matches_numpy(rng, mode, shift):
 
 
 def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
-    import sampeff.charts as charts
+    import sampeff.domain as charts
 
     coarse = grid_mesh(1, 2)  # two big cells on the left half
     fine = grid_mesh(32, 64)  # many small ones on the right half
@@ -278,7 +277,7 @@ def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
 def test_a_big_triangle_is_rasterized_in_bounded_blocks(monkeypatch):
     """One triangle's pixel block was one array: a triangle over many tiles took gigabytes.
     In blocks of any size it counts the same pixels."""
-    import sampeff.charts as charts
+    import sampeff.domain as charts
 
     corners = np.array([[[0.1, 0.2], [7.3, 0.9], [0.4, 5.6]], [[0.0, 0.0], [0.5, 0.0], [0, 0.5]]])
     whole = uv_coverage(corners, 64)
@@ -341,7 +340,7 @@ def test_a_coarser_grid_says_why_from_the_case_that_applies(tmp_path, capsys):
 def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():
     """The compiled rasterizer counted its tests in int64 (a triangle over 10^9 tiles wraps
     it) and had no give-up at 16x16: it ran for ever.  Now both say 'not measured'."""
-    from sampeff.charts import domain_coverage
+    from sampeff.domain import domain_coverage
 
     uv = np.array([[0.0, 0], [1e9, 1], [0, -1e9]])
     faces = np.zeros((2, 3), dtype=np.int64) + [0, 1, 2]

@@ -40,8 +40,9 @@ FACADE = "sampeff"
 
 #: import cycles that stay, each with its reason
 KNOWN_CYCLES = {
-    frozenset({"sampeff.charts", "sampeff._chartsnb"}):
-        "the compiled weld falls back to charts.weld_by_value's sort past its probe budget",
+    frozenset({"sampeff.charts", "sampeff._chartsnb", "sampeff.domain"}):
+        "the compiled weld falls back to charts.weld_by_value's sort past its probe budget; "
+        "charts forwards the names that moved to domain for one version",
     frozenset({"sampeff.io", "sampeff.io._discover"}):
         "find_mesh_files reads io.SUPPORTED_SUFFIXES, which io builds from its loaders",
     frozenset({
@@ -59,7 +60,6 @@ LONG_MODULES = {
     "sampeff/io/_obj.py": "a file parser",
     "sampeff/io/_gltf.py": "a file parser",
     "sampeff/score.py": "chart tables and the domain aggregation, to move to their own modules",
-    "sampeff/charts.py": "the domain functions (UDIM tiles, coverage), to move to domain.py",
 }
 
 #: largest function, in lines (decorators and docstring included)
@@ -267,3 +267,17 @@ def test_paper_defined_quantities_cite_the_paper(name):
     doc = inspect.getdoc(getattr(sampeff, name, None) or getattr(sampeff.stretch, name))
     assert "References\n----------" in doc
     assert PAPER_DEFINED[name] in doc.split("References\n----------", 1)[1]
+
+
+@pytest.mark.parametrize(("module", "name", "new"), [
+    ("charts", "udim_tiles", "domain"), ("charts", "uv_coverage", "domain"),
+    ("charts", "DOMAINS", "domain"), ("charts", "COMPILED_MIN", "_backend"),
+])  # fmt: skip
+def test_moved_names_are_importable_for_one_version_with_a_warning(module, name, new):
+    import importlib
+
+    old = importlib.import_module(f"sampeff.{module}")
+    with pytest.warns(DeprecationWarning, match=f"sampeff.{new}"):
+        value = getattr(old, name)
+    target = importlib.import_module(f"sampeff.{new}")
+    assert value is getattr(target, "COMPILED_MIN_FACES" if name == "COMPILED_MIN" else name)

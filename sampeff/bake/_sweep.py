@@ -124,7 +124,7 @@ def _scaled_sizes(native, texels, tiles_per_texture):
 
 def layout_domains(mesh, report):
     """The bake's :class:`Domain` of each of the report's texture domains."""
-    from ..charts import uv_outside_unit_mask
+    from ..domain import uv_outside_unit_mask
 
     face_domain = np.asarray(report.face_arrays["domain"])
     outside = uv_outside_unit_mask(mesh.uv, mesh.uv_faces)

@@ -48,7 +48,7 @@ def checked_options(options) -> dict:
     {'texture_size': None, 'uv_set': 0, 'domain': 'auto', 'lattice': 'rect', 'strict': False}
     """
     from ..api import _checked_texture_size
-    from ..charts import DOMAINS
+    from ..domain import DOMAINS
     from ..errors import InvalidMeshError, InvalidOptionError
 
     unknown = sorted(set(options) - set(SCORE_OPTIONS))

@@ -305,7 +305,7 @@ def pack(mesh, **options) -> UVMesh:
     >>> f = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]]
     >>> t = [[0, 0], [1, 0], [1, 1], [0, 1]]
     >>> m = pack(make_uvmesh(v, f, t, [[0, 1, 2], [0, 2, 3], [0, 1, 2], [0, 2, 3]]), padding=1)
-    >>> from sampeff.charts import uv_coverage
+    >>> from sampeff.domain import uv_coverage
     >>> uv_coverage(m.uv[m.uv_faces], 64).overlap
     0.0
     """

@@ -41,7 +41,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import LogNorm, Normalize, to_rgba
 from matplotlib.figure import Figure
 
-from ..charts import domain_corners, weld_by_value
+from ..charts import weld_by_value
+from ..domain import domain_corners
 from ..report import format_number
 from ..score import area_weighted_quantile
 

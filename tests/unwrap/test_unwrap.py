@@ -7,7 +7,8 @@ from shapes import SHAPES, developable_strip, sphere, torus
 
 import sampeff
 from sampeff import score
-from sampeff.charts import uv_charts, uv_coverage
+from sampeff.charts import uv_charts
+from sampeff.domain import uv_coverage
 from sampeff.unwrap import match_faces
 from sampeff.errors import InvalidMeshError, InvalidOptionError, MethodFailedError
 from sampeff.jacobian import triangle_areas, uv_signed_area
