@@ -32,6 +32,7 @@ __all__ = [
     "report_table",
     "report_lines",
     "print_reports",
+    "quality_gate",
 ]
 
 #: version of the JSON document layout; bumped on incompatible changes
@@ -467,3 +468,38 @@ def print_reports(reports, console, *, notes=True):
         if notes:
             for note in report.notes:
                 print(printable(f"note: {report.source}: {note}"), file=sys.stderr)
+
+
+def quality_gate(reports, fail_below=None, strict=False):
+    """The quality gate of ``sampeff score``: efficiency and defects judged per report.
+
+    Parameters
+    ----------
+    reports : sequence of Report
+    fail_below : float, optional
+        A report fails when its ``efficiency_inf`` is below it (or NaN).
+    strict : bool
+        A report fails when it has zero-UV-area faces or fold-overs.
+
+    Returns
+    -------
+    dict or None
+        ``{"passed", "failures": [{"path", "reason"}]}``; None without either test.
+    """
+    if fail_below is None and not strict:
+        return None
+    failures = []
+    for r in reports:
+        reasons = []
+        eff = r.scores.efficiency_inf
+        if fail_below is not None and not eff >= fail_below:
+            reasons.append(f"efficiency_inf {format_number(eff)} < {format_number(fail_below)}")
+        if strict:
+            n_uv, n_fold = r.defects["n_degenerate_uv"], r.defects["n_foldovers"]
+            if n_uv:
+                reasons.append(f"{n_uv} zero-UV-area face{'s' * (n_uv > 1)} (--strict)")
+            if n_fold:
+                reasons.append(f"{n_fold} fold-over{'s' * (n_fold > 1)} (--strict)")
+        if reasons:
+            failures.append({"path": r.source, "reason": "; ".join(reasons)})
+    return {"passed": not failures, "failures": failures}

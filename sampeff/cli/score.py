@@ -107,7 +107,9 @@ def score_command(
                 errors.append(dict(_error_entry(out, err), code="write_failed"))
     _RUN.current = None
     status = "error" if not reports else "partial" if errors else "ok"
-    gate = _quality_gate(reports, fail_below, strict)
+    from ..report import quality_gate
+
+    gate = quality_gate(reports, fail_below, strict)
     if as_json:
         doc = {
             "schema_version": SCHEMA_VERSION,
@@ -132,27 +134,3 @@ def score_command(
         sys.exit(EXIT_INPUT)
     if gate is not None and not gate["passed"]:
         sys.exit(EXIT_QUALITY)
-
-
-def _quality_gate(reports, fail_below, strict):
-    """``{"passed", "failures": [{"path", "reason"}]}`` of --fail-below and --strict (None
-    without either)."""
-    from ..report import format_number
-
-    if fail_below is None and not strict:
-        return None
-    failures = []
-    for r in reports:
-        reasons = []
-        eff = r.scores.efficiency_inf
-        if fail_below is not None and not eff >= fail_below:
-            reasons.append(f"efficiency_inf {format_number(eff)} < {format_number(fail_below)}")
-        if strict:
-            n_uv, n_fold = r.defects["n_degenerate_uv"], r.defects["n_foldovers"]
-            if n_uv:
-                reasons.append(f"{n_uv} zero-UV-area face{'s' * (n_uv > 1)} (--strict)")
-            if n_fold:
-                reasons.append(f"{n_fold} fold-over{'s' * (n_fold > 1)} (--strict)")
-        if reasons:
-            failures.append({"path": r.source, "reason": "; ".join(reasons)})
-    return {"passed": not failures, "failures": failures}
