@@ -81,7 +81,8 @@ def weld_by_value(points, *, backend="auto"):
     points : (n, d) float array
     backend : {"auto", "numpy", "compiled"}
         ``compiled`` hashes the rows (linear time); ``numpy`` sorts them
-        (``np.unique``); ``auto`` picks ``compiled`` from :data:`sampeff._backend.COMPILED_MIN_FACES`
+        (``np.unique``); ``auto`` picks ``compiled`` from
+        :data:`sampeff._backend.COMPILED_MIN_FACES`
         rows on.  Both give the same ids.
 
     Returns
@@ -125,7 +126,7 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
         Signed UV area; computed when omitted.  Zero-area faces do not vote on
         their chart's orientation and are never fold-overs.
     backend : {"auto", "numpy", "compiled"}
-        ``compiled`` (from :data:`sampeff._backend.COMPILED_MIN_FACES` faces on with ``auto``) welds
+        ``compiled`` (with ``auto``, from :data:`~sampeff._backend.COMPILED_MIN_FACES` faces) welds
         the vertices by hashing, files every edge under the vertex of its
         first corner with a counting sort, matches a vertex's edges there by
         value (pairwise when few, sorted when many) and joins faces with a

@@ -179,7 +179,8 @@ def test_the_graph_sees_lazy_imports():
     """The graph holds the imports made inside functions (cli.unwrap imports its wing there)."""
     lazy = ast.parse(MODULES["sampeff.cli.unwrap"][0].read_text(encoding="utf-8"))
     top = {n.lineno for n in lazy.body if isinstance(n, ast.Import | ast.ImportFrom)}
-    assert any(t == "sampeff.unwrap" and line not in top for t, line in GRAPH["sampeff.cli.unwrap"])
+    edges = GRAPH["sampeff.cli.unwrap"]
+    assert any(target == "sampeff.unwrap" and line not in top for target, line in edges)
 
 
 def test_wings_import_downward_only():
