@@ -283,8 +283,12 @@ def test_same_as_sampeff_score_of_the_exported_obj(scene, tmp_path):
     bpy.ops.wm.obj_export(filepath=str(path), export_selected_objects=True,
                           forward_axis="Y", up_axis="Z", export_normals=False)  # fmt: skip
     exported = sampeff.json_safe(sampeff.score(path, density=1024.0, pow2=True).to_dict())
-    ignore = ("source", "notes", "timings")
+    ignore = ("source", "notes", "timings", "references")
     assert exported["options"].pop("uv_set") == 0  # the file's one UV set
+    assert result["references"] == []  # scored from Blender's memory: no file read
+    assert [(r["kind"], r["name"], r["status"]) for r in exported["references"]] == [
+        ("mtllib", "seamed.mtl", "read"), ("map_Kd", "tex.png", "read")
+    ]
     assert {k: v for k, v in result.items() if k not in ignore} == {
         k: v for k, v in exported.items() if k not in ignore
     }

@@ -139,6 +139,7 @@ def _score_command(obj, arrays, settings, backend, tick):
         notes.append(note)
     result.update(source=obj.name, notes=list(arrays.notes) + notes, n_polygons=arrays.n_ngons)
     result["options"].pop("uv_set", None)  # the temporary file's, not a Blender UV map
+    result["references"] = []  # the temporary export's files, gone; the library path reads none
     mirrored = np.array([bool(c["mirrored"]) for c in result.get("charts", ())], dtype=bool)
     return doc, face_arrays, mirrored
 
