@@ -24,13 +24,13 @@ _PUBLIC = {
     "Texture": "mesh", "UVMesh": "mesh", "make_uvmesh": "mesh",
     "SCHEMA_VERSION": "report", "Report": "report", "json_safe": "report",
     "SCORE_NAMES": "score", "Scores": "score",
-    "compare": "compare", "load_geometry": "io",
+    "compare": "unwrap", "load_geometry": "io",
     "FaceMetrics": "stretch", "face_metrics": "stretch", "max_gamma": "stretch",
     "unwrap": "unwrap",
 }  # fmt: skip
 #: public functions named like a submodule: the package attribute stays the function when
 #: the submodule is imported (the modules stay importlib.import_module("sampeff.score"))
-_SHADOWED = ("score", "compare", "unwrap")
+_SHADOWED = ("score", "unwrap")
 
 
 class _Package(types.ModuleType):

@@ -1,9 +1,8 @@
-"""Compiled charts, welds and coverage: the C versions (``_native_loops.c``) of :mod:`sampeff.charts`.
+"""Compiled charts, welds and coverage: the C twins of :mod:`.charts` and :mod:`.domain`.
 
-Same results as the numpy implementations there (which stay the reference
-and serve small meshes), in
-near-linear time whatever the mesh holds, and without the ``np.unique`` sorts
-and copies:
+C loops of ``_native_loops.c``, with the same results as the numpy implementations
+there (which stay the reference and serve small meshes), in near-linear time
+whatever the mesh holds, and without the ``np.unique`` sorts and copies:
 
 - welding by value hashes the bit patterns of each row (open addressing),
   and sorts instead if crafted rows make the probes pass a linear budget;
@@ -143,10 +142,10 @@ def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
 
 
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
-    """Pixel hit counts of :func:`sampeff.charts.uv_coverage` for faces ``face_ids`` (None: all).
+    """Pixel hit counts of :func:`sampeff.domain.uv_coverage` for faces ``face_ids`` (None: all).
 
     Corners are ``(uv - shift) / scale`` in domain units (the transform of
-    :func:`sampeff.charts.domain_corners`); the grid is halved until the
+    :func:`sampeff.domain.domain_corners`); the grid is halved until the
     candidate pixel tests fit ``max_candidates``, as there.
 
     Returns
@@ -190,7 +189,7 @@ def corner_bounds(uv, uv_faces, face_ids):
 
 
 def outside_unit(uv, uv_faces):
-    """:func:`sampeff.charts.uv_outside_unit_mask`, compiled."""
+    """:func:`sampeff.domain.uv_outside_unit_mask`, compiled."""
     out = np.empty(len(uv_faces), dtype=np.bool_)
     uv = np.ascontiguousarray(uv, dtype=np.float64)
     uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)

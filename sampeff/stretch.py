@@ -19,6 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._backend import COMPILED_MIN_FACES
+from ._backend import use_compiled as _use_compiled
 from .errors import InvalidMeshError
 from .jacobian import face_jacobians
 from .lattice import lattice_bound_factor, reduce_basis, reduce_coefficients, sampling_lattice
@@ -229,9 +231,6 @@ class FaceMetrics:
         return out
 
 
-#: meshes with at least this many faces use the compiled kernel (numba's import
-#: and cache load cost more than the numpy path saves below it)
-COMPILED_MIN_FACES = 50_000
 
 
 def _checked_arrays(vertices, faces, uv, uv_faces, texture_size, face_texture=None):
@@ -278,20 +277,27 @@ def face_metrics(
     Parameters
     ----------
     vertices : (n_vertices, 3) float array
-    faces, uv_faces : (n_faces, 3) int arrays
+    faces : (n_faces, 3) int array
     uv : (n_uv, 2) float array
+    uv_faces : (n_faces, 3) int array
+        UV corners of each face.
     texture_size : (2,) or (n_faces, 2) array-like
         ``(W, H)`` in texels (per face when textures differ).
     lattice : {"rect", "hex"}, (2, 2) array-like or None
         Sampling lattice in texel units.
     backend : {"auto", "numpy", "compiled"}
-        ``compiled`` runs the fused numba kernel of :mod:`sampeff.kernels`;
+        ``compiled`` runs the fused numba kernel of :mod:`sampeff._stretchnb`;
         ``auto`` uses it from :data:`COMPILED_MIN_FACES` faces on.  Both give
         the same numbers to rounding.
 
     Returns
     -------
     FaceMetrics
+
+    References
+    ----------
+    .. [1] J. Snyder and D. Mitchell, "Sampling-Efficient Mapping of Spherical
+       Images", Microsoft Research technical report, 2001.
 
     Examples
     --------
@@ -319,14 +325,6 @@ def face_metrics(
     return _metrics_from_jacobians(fj, sampling_lattice(lattice))
 
 
-def _use_compiled(backend, n):
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    if backend == "compiled":
-        return True
-    from ._native import available
-
-    return backend == "auto" and n >= COMPILED_MIN_FACES and available()
 
 
 def face_metrics_by_texture(
@@ -359,7 +357,7 @@ def face_metrics_by_texture(
     tex_size = np.asarray(tex_size, dtype=np.float64).reshape(-1, 2)
     face_texture = np.asarray(face_texture)
     if _use_compiled(backend, len(face_texture)):
-        from .kernels import fused_face_metrics
+        from ._stretchnb import fused_face_metrics
 
         rows, deg_uv, deg_3d = fused_face_metrics(
             vertices, faces, uv, uv_faces, tex_size, face_texture, basis, full=full
@@ -428,6 +426,11 @@ def max_gamma(
     chosen by partial selection (``argpartition``), not a full sort, and
     their Γ comes from the same code as :func:`face_metrics`, which is why
     the maximum is identical.
+
+    References
+    ----------
+    .. [1] J. Snyder and D. Mitchell, "Sampling-Efficient Mapping of Spherical
+       Images", Microsoft Research technical report, 2001.
 
     Examples
     --------
@@ -524,7 +527,7 @@ def _bounds_and_exact(vertices, faces, uv, uv_faces, tex_size, face_texture, bas
     n = len(faces)
     factor = lattice_bound_factor(basis)
     if _use_compiled(backend, n):
-        from .kernels import face_bounds, face_gammas
+        from ._stretchnb import face_bounds, face_gammas
 
         bound = face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture)
 

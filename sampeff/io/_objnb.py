@@ -276,7 +276,7 @@ def _compile_blocks():
     """Compile the block parsers with numba (at their first use) and publish them."""
     g = globals()
     if not hasattr(g["face_block"], "py_func"):
-        from .._numba import njit
+        from .._backend import njit
 
         g["_is_blank"] = njit(cache=True, inline="always")(_is_blank)
         g["_number"] = njit(cache=True, inline="always")(_number)
