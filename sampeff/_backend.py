@@ -30,16 +30,16 @@ import sys
 import threading
 import types
 
-__all__ = ["COMPILED_MIN_FACES", "njit", "small_pages", "use_compiled"]  # noqa: F822 - njit: __getattr__
+__all__ = ["COMPILED_MIN_FACES", "HUGEPAGE_ENV_SET", "njit", "small_pages", "use_compiled"]  # noqa: F822 - njit: __getattr__
 
-#: meshes with at least this many faces use the compiled kernels (numba's import
-#: and cache load cost more than the numpy path saves below it)
+#: meshes with at least this many faces use the compiled loops
 COMPILED_MIN_FACES = 50_000
 
 
 def use_compiled(backend, n):
     """Whether a stage of ``n`` faces runs its compiled twin: ``backend`` is ``"compiled"``,
-    or ``"auto"`` with ``n`` at least :data:`COMPILED_MIN_FACES` (``"numpy"``: never).
+    or ``"auto"`` with ``n`` at least :data:`COMPILED_MIN_FACES` and the package's C loops
+    built (``"numpy"``: never).
 
     Examples
     --------
@@ -48,7 +48,11 @@ def use_compiled(backend, n):
     """
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
+    if backend == "compiled":
+        return True
+    from ._native import available  # "auto" without the built C loops: numpy
+
+    return backend == "auto" and n >= COMPILED_MIN_FACES and available()
 
 _BLAS = "scipy.linalg.cython_blas"
 
@@ -91,6 +95,11 @@ def __getattr__(name):
     return njit
 
 
+#: whether :func:`small_pages` set ``NUMPY_MADVISE_HUGEPAGE`` itself (benchmarks' baselines
+#: then run without it)
+HUGEPAGE_ENV_SET = False
+
+
 def small_pages():
     """Turn off numpy's transparent-huge-page hint for this process (the command's own).
 
@@ -98,9 +107,15 @@ def small_pages():
     where the kernel then compacts memory to find them (``defrag = madvise``, a
     common default), first touches stall.  Measured on the project's machines,
     a 4M-triangle OBJ scores in 2.3 s without the hint and 2.7-3.3 s with it.
-    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set.
+    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set; before
+    numpy is imported the variable is set to ``0`` (numpy reads it at its import).
     """
+    global HUGEPAGE_ENV_SET
     if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    if "numpy" not in sys.modules:  # numpy reads the variable at its import: start-up stays
+        os.environ["NUMPY_MADVISE_HUGEPAGE"] = "0"  # free of numpy (``sampeff --help``)
+        HUGEPAGE_ENV_SET = True
         return
     try:
         from numpy._core.multiarray import _set_madvise_hugepage

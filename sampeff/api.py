@@ -31,11 +31,6 @@ from .stretch import face_metrics_by_texture
 __all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mesh", "score_file"]
 
 
-#: OBJ files from this size on (about 50k triangles) get scored by the compiled kernels,
-#: so :func:`load_and_score` imports numba first and the OBJ parser uses its kernels too
-_OBJ_COMPILED = 3 << 20
-
-
 
 
 def load(path, *, uv_set=0, root=None) -> UVMesh:
@@ -121,8 +116,6 @@ def load_and_score(path, *, uv_set=0, root=None, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     path = os.fspath(path)
-    if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
-        import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
     mesh = load(path, uv_set=uv_set, root=root)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
@@ -441,7 +434,9 @@ def score_mesh(
     resolution = _coverage_resolution(coverage_resolution, len(keys))
     # many domains: the compiled stages, whatever the number of faces (numpy's per-call
     # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
-    backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
+    from ._native import available
+
+    backend = "compiled" if len(keys) > _MANY_DOMAINS and available() else "auto"
     for d, key in enumerate(keys):
         ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key[0]) if tiles is not None else int(key)
