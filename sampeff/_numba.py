@@ -59,5 +59,22 @@ def _start_target():
         sys.modules.pop(_BLAS, None)
 
 
+def _install_compile_listener():
+    """Tell :mod:`sampeff._compile` when numba compiles (not when it loads from its cache)."""
+    from numba.core import event
+
+    from ._compile import on_compile
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            on_compile()
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Listener())
+
+
 _start_target()
+_install_compile_listener()
 del numba

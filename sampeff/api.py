@@ -332,6 +332,18 @@ def _memory_error_is_input(func):
     return guarded
 
 
+def _gamma_at_sizes(mesh, face_domain, domain_tex, required, sizes, basis):
+    """Γ of every face at its domain's texture size ``required[d]`` (``(texels, W, H)``; a
+    domain with no finite size keeps its texture's size): one pass over the faces, so a
+    size rounded to other proportions is judged exactly."""
+    at_size = np.array([(w, h) if w > 0 and h > 0 else sizes[t]
+                        for (_, w, h), t in zip(required, domain_tex, strict=True)],
+                       dtype=np.float64).reshape(-1, 2)  # fmt: skip
+    domain = np.zeros(mesh.n_faces, np.int64) if face_domain is None else face_domain
+    return face_metrics_by_texture(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, at_size,
+                                   domain, basis, full=False).gamma  # fmt: skip
+
+
 @_memory_error_is_input
 def score_mesh(
     mesh: UVMesh,
@@ -510,6 +522,15 @@ def score_mesh(
         strict=strict, backend=backend,
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
+    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
+    if density is not None:  # the robust size of each domain, and Γ of its faces at it
+        p99_sizes = [
+            _score.required_texture_size(s.M_p99, density, sizes[info[1]][0] / sizes[info[1]][1],
+                                         pow2=pow2)
+            for s, info in zip(dom_scores, domain_info, strict=True)
+        ]  # fmt: skip
+        gamma_p99 = _gamma_at_sizes(mesh, face_domain, [info[1] for info in domain_info],
+                                    p99_sizes, sizes, basis)  # fmt: skip
     texture_reports = []
     for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
         s = dom_scores[d]
@@ -519,9 +540,16 @@ def score_mesh(
         )
         tex = mesh.textures[tex_i]
         w, h = sizes[tex_i]
-        required = None
+        required = required_p99 = below = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+            required_p99 = p99_sizes[d]
+            if required_p99[1] > 0:
+                sel = slice(None) if ids is None else ids
+                below = _score.faces_below_density(
+                    gamma_p99[sel], metrics.area_3d[sel], scored[sel], density,
+                    face_ids=None if ids is None else ids, k=worst,
+                )  # fmt: skip
         n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
         texture_reports.append(
             TextureReport(
@@ -538,11 +566,12 @@ def score_mesh(
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
+                required_size_p99=required_p99,
+                below_density_p99=below,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
                 coverage_reason=reason,
             )
         )
-    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
     worst_ids = _score.worst_faces(metrics, scored, k=worst)
     worst_list = [
         {
@@ -583,9 +612,10 @@ def score_mesh(
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
         face_arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
                                  else face_domain.astype(np.int64))  # fmt: skip
-    required_texels = None
+    required_texels = required_texels_p99 = None
     if density is not None:
         required_texels = float(sum(tr.required_size[0] for tr in texture_reports))
+        required_texels_p99 = float(sum(tr.required_size_p99[0] for tr in texture_reports))
     report = Report(
         source=mesh.source,
         n_faces=mesh.n_faces,
@@ -613,6 +643,7 @@ def score_mesh(
         face_metrics=metrics if per_face else None,
         face_arrays=face_arrays,
         required_texels=required_texels,
+        required_texels_p99=required_texels_p99,
         references=mesh.references,
     )
     tick(5, stages)

@@ -146,6 +146,35 @@ def _show_progress(quiet, no_progress):
     return sys.stderr.isatty() and not (quiet or no_progress)
 
 
+def _quiet_options(func):
+    """-q/--quiet and --no-progress: the same on every command that has them."""
+    func = click.option("--no-progress", is_flag=True, help="No progress bar.")(func)
+    return click.option("-q", "--quiet", is_flag=True,
+                        help="No notes or progress on stderr.")(func)  # fmt: skip
+
+
+def _json_option(func):
+    return click.option("--json", "as_json", is_flag=True,
+                        help="Print one JSON document (schema-versioned).")(func)  # fmt: skip
+
+
+def _debug_option(func):
+    return click.option("--debug", is_flag=True,
+                        help="Re-raise internal errors with a traceback.")(func)  # fmt: skip
+
+
+def _compile_notice(quiet):
+    """Within the block, say on stderr (unless ``quiet``) when numba starts compiling."""
+    from ._compile import COMPILE_SECONDS, compile_notice
+
+    def say():
+        if not quiet:
+            click.echo(f"sampeff: compiling kernels, once (~{COMPILE_SECONDS} s); later runs "
+                       "load them from numba's cache", err=True)  # fmt: skip
+
+    return compile_notice(say)
+
+
 def _error_entry(path, err):
     from .errors import SampeffError
 
@@ -401,6 +430,16 @@ def _fail(path, err, debug):
     return EXIT_INTERNAL
 
 
+def _parse_gates(ctx, param, values):
+    from .errors import InvalidOptionError
+    from .gate import parse_gate
+
+    try:
+        return tuple(parse_gate(v) for v in values)
+    except InvalidOptionError as err:
+        raise click.BadParameter(str(err)) from None
+
+
 @cli.command("score", epilog=EXIT_CODES_HELP)
 @click.argument("meshes", nargs=-1, required=True, type=click.Path(dir_okay=True))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
@@ -415,16 +454,32 @@ def _fail(path, err, debug):
     help="Write per-face arrays; with several meshes, put {stem} in the name.",
 )  # fmt: skip
 @click.option(
-    "--fail-below", type=float, metavar="EFF", callback=lambda c, p, v: _finite(v),
-    help="Exit 1 if efficiency_inf < EFF.",
+    "--gate", "gates", multiple=True, metavar="SCORE<OP>VALUE", callback=_parse_gates,
+    help="Exit 1 unless SCORE<OP>VALUE holds, per texture (file-only scores per file), e.g. "
+    "'efficiency_2>=0.3', 'M_p99<=2e6', 'foldovers==0'; OP: >= <= > < == != (repeatable).",
 )  # fmt: skip
-@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option(
+    "--fail-below", type=float, metavar="EFF", callback=lambda c, p, v: _finite(v),
+    help="The L-inf gate: exit 1 if efficiency_inf < EFF (--gate 'efficiency_inf>=EFF').",
+)  # fmt: skip
+@click.option(
+    "--format", "fmt", type=click.Choice(["table", "summary", "csv", "jsonl"]), default="table",
+    show_default=True,
+    help="table: a table per file; summary: one aligned line per file; csv, jsonl: one row "
+    "per file, streamed (--json: one document).",
+)  # fmt: skip
+@click.option("--per-texture", is_flag=True,
+              help="summary, csv, jsonl: one row per texture rather than per file.")
+@click.option("--glob", metavar="PATTERN",
+              help="In folders, only files matching PATTERN (on the name; on the path below "
+              "the folder when it holds a '/').")  # fmt: skip
+@_quiet_options
 def score_command(
     meshes, as_json, texture_size, uv_set, domain, density, pow2, lattice, strict, per_face,
-    fail_below, quiet, no_progress, debug, root,
+    gates, fail_below, fmt, per_texture, glob, quiet, no_progress, debug, root,
 ):  # fmt: skip
-    """Score the UV layout of each MESH (OBJ, glTF/GLB, PLY).
+    """Score the UV layout of each MESH (OBJ, glTF/GLB, PLY; a folder: every mesh file
+    under it).
 
     Prints, per file and per texture, the sampling requirements M_inf (worst
     case, exact lattice stretch) and M_2 (area-weighted), their lambda1
@@ -436,6 +491,9 @@ def score_command(
     from .io import write_atomic
     from .report import SCHEMA_VERSION, per_face_bytes
 
+    if per_texture and fmt == "table":
+        raise click.UsageError("--per-texture: needs --format summary, csv or jsonl")
+    meshes, roots, empty_folders = _expand_folders(meshes, glob, quiet)
     if per_face and len(meshes) > 1 and "{stem}" not in per_face:
         raise click.UsageError("--per-face with several meshes needs {stem} in the file name")
     if per_face and os.path.splitext(per_face)[1].lower() not in (".npz", ".csv"):
@@ -455,20 +513,42 @@ def score_command(
     reports, errors = [], []
     _RUN.partial = lambda: ([r.to_dict() for r in reports], errors)
     internal = False
+    gate_list = _score_gates(gates, fail_below, strict)
+    stream = None
+    if fmt != "table" and not as_json:
+        from .rows import RowWriter
+
+        stream = RowWriter(fmt, per_texture=per_texture, names=[str(m) for m in meshes],
+                           gated=bool(gate_list), write=_write_stdout)  # fmt: skip
     for path in meshes:
         _RUN.current = path
+        if path in empty_folders:
+            click.echo(_printable(f"sampeff: {empty_folders[path]}"), err=True)
+            errors.append({"code": "bad_format", "path": path, "message": empty_folders[path]})
+            if stream is not None:
+                from .rows import error_row
+
+                stream.rows([error_row(path, errors[-1], stream.columns)])
+            continue
         try:
-            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick, \
+                    _compile_notice(quiet):  # fmt: skip
                 report = api.score_file(
-                    path, uv_set=uv_set, root=root, texture_size=texture_size, domain=domain,
-                    lattice=lattice, strict=strict, density=density, pow2=pow2,
+                    path, uv_set=uv_set, root=root or roots.get(path), texture_size=texture_size,
+                    domain=domain, lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
         except Exception as err:  # noqa: BLE001 - bad input, reported; a bug too, unless --debug
             internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
+            if stream is not None:
+                from .rows import error_row
+
+                stream.rows([error_row(path, errors[-1], stream.columns)])
             continue
         reports.append(report)
+        if stream is not None:
+            _stream_rows(stream, report, gate_list, per_texture, quiet)
         if per_face:
             out = per_face.replace("{stem}", _stem(path))
             try:
@@ -479,7 +559,7 @@ def score_command(
                 errors.append(dict(_error_entry(out, err), code="write_failed"))
     _RUN.current = None
     status = "error" if not reports else "partial" if errors else "ok"
-    gate = _quality_gate(reports, fail_below, strict)
+    gate = _quality_gate(reports, gate_list)
     if as_json:
         doc = {
             "schema_version": SCHEMA_VERSION,
@@ -491,13 +571,16 @@ def score_command(
         if gate is not None:
             doc["quality_gate"] = gate
         _print_json(doc)
-    else:
+    elif stream is None:
         from .report import print_reports
 
         print_reports(reports, _stdout_console(), notes=not quiet)
-    for failure in (gate or {}).get("failures", ()):
-        click.echo(_printable(f"sampeff: {failure['path']}: quality gate failed: "
-                              f"{failure['reason']}"), err=True)  # fmt: skip
+    if gate is not None:
+        from .gate import gate_message
+
+        for failure in gate["failures"]:
+            click.echo(_printable(f"sampeff: {gate_message(failure)}"),
+                       err=True)  # fmt: skip
     if internal:
         sys.exit(EXIT_INTERNAL)
     if errors:
@@ -506,28 +589,82 @@ def score_command(
         sys.exit(EXIT_QUALITY)
 
 
-def _quality_gate(reports, fail_below, strict):
-    """``{"passed", "failures": [{"path", "reason"}]}`` of --fail-below and --strict (None
-    without either)."""
-    from .report import format_number
+def _score_gates(gates, fail_below, strict):
+    """The gates of a score run: --gate's, --fail-below's (efficiency_inf), --strict's (no
+    zero-UV-area faces, no fold-overs)."""
+    from .gate import parse_gate
 
-    if fail_below is None and not strict:
+    out = list(gates)
+    if fail_below is not None:
+        out.append(parse_gate(f"efficiency_inf>={fail_below!r}"))
+    if strict:
+        out += [parse_gate("n_degenerate_uv==0"), parse_gate("n_foldovers==0")]
+    return list(dict.fromkeys(out))
+
+
+def _quality_gate(reports, gates):
+    """The ``quality_gate`` object of the JSON document (None when no gate was asked for):
+    ``passed``, the ``gates`` and a ``failures`` entry per file, texture and gate missed."""
+    from .gate import evaluate_gates
+
+    if not gates:
         return None
-    failures = []
-    for r in reports:
-        reasons = []
-        eff = r.scores.efficiency_inf
-        if fail_below is not None and not eff >= fail_below:
-            reasons.append(f"efficiency_inf {format_number(eff)} < {format_number(fail_below)}")
-        if strict:
-            n_uv, n_fold = r.defects["n_degenerate_uv"], r.defects["n_foldovers"]
-            if n_uv:
-                reasons.append(f"{n_uv} zero-UV-area face{'s' * (n_uv > 1)} (--strict)")
-            if n_fold:
-                reasons.append(f"{n_fold} fold-over{'s' * (n_fold > 1)} (--strict)")
-        if reasons:
-            failures.append({"path": r.source, "reason": "; ".join(reasons)})
-    return {"passed": not failures, "failures": failures}
+    return evaluate_gates(gates, [r.to_dict(charts=False) for r in reports])
+
+
+def _stream_rows(stream, report, gates, per_texture, quiet):
+    """One scored file's rows (summary, CSV, JSON lines), written as soon as it is scored."""
+    from .gate import evaluate_gates
+    from .rows import file_row, texture_rows
+
+    result = report.to_dict(charts=False)
+    failures = evaluate_gates(gates, [result])["failures"] if gates else []
+    rows = (texture_rows(result, failures=failures, gated=bool(gates)) if per_texture
+            else [file_row(result, failures=failures, gated=bool(gates))])  # fmt: skip
+    stream.rows(rows)
+    if not quiet:
+        for note in report.notes:
+            click.echo(_printable(f"note: {report.source}: {note}"), err=True)
+
+
+def _write_stdout(text):
+    sys.stdout.write(text)
+    sys.stdout.flush()
+
+
+def _expand_folders(paths, glob, quiet):
+    """``(files, roots, errors)``: the mesh files that the arguments name (folders searched
+    recursively, sorted, never left through a symlink: :func:`sampeff.io.find_mesh_files`),
+    the default asset root of each (the folder it was found under; None for a file named
+    directly: its own folder), and an error entry per folder holding none.  Says on stderr
+    how many files each folder gave."""
+    if glob is None and not any(os.path.isdir(p) for p in paths):
+        return list(paths), {}, []
+    from .io import SUPPORTED_SUFFIXES, find_mesh_files
+
+    found = find_mesh_files(paths, glob=glob)
+    for path, reason in found.skipped:
+        if not quiet:
+            click.echo(_printable(f"note: {path}: skipped: {reason}"), err=True)
+    empty, files = {}, []
+    folders = {os.fspath(p) for p in paths if os.path.isdir(p)}
+    for p in paths:
+        p = os.fspath(p)
+        if not os.path.isdir(p):
+            files += [f.path for f in found.files if f.path == p]
+            continue
+        mine = [f.path for f in found.files if f.folder == p and f.path not in files]
+        files += mine
+        matching = f" matching {glob!r}" if glob else ""
+        if not mine:
+            empty[p] = (f"{p}: is a directory, expected a mesh file; no "
+                        f"{', '.join(SUPPORTED_SUFFIXES)} files{matching} found under it")  # fmt: skip
+            files.append(p)
+        elif not quiet:
+            click.echo(_printable(f"sampeff: {p}: {len(mine)} mesh file"
+                                  f"{'s' * (len(mine) != 1)} found{matching}"), err=True)  # fmt: skip
+    roots = {f.path: f.folder for f in found.files if f.folder in folders}
+    return files, roots, empty
 
 
 # --------------------------------------------------------------------------- pictures

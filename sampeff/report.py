@@ -31,6 +31,8 @@ __all__ = [
     "report_header",
     "report_table",
     "report_lines",
+    "required_size_lines",
+    "size_text",
     "print_reports",
 ]
 
@@ -60,8 +62,12 @@ class TextureReport:
     #: requirements if every chart were rescaled to equal stretch (DESIGN §2)
     M_inf_chart_optimal: float
     M_2_chart_optimal: float
-    #: (texels, width, height) for the requested density, or None
+    #: (texels, width, height) for the requested density everywhere (from M_inf), or None
     required_size: tuple[float, int, int] | None = None
+    #: (texels, width, height) for the requested density on 99 % of the surface (M_p99)
+    required_size_p99: tuple[float, int, int] | None = None
+    #: the faces that miss the density at the p99 size (:class:`sampeff.score.BelowDensity`)
+    below_density_p99: Any = None
     #: side of the grid overlaps and utilization were measured on (coarser than asked when
     #: the UV triangles need more pixel tests than the budget; 0: not measured), or None
     #: when not asked
@@ -90,9 +96,19 @@ class TextureReport:
         )
         if self.required_size is not None:
             n, w, h = self.required_size
+            # the older form, kept one schema version for the tools that read it
             out["required_size"] = {  # null sizes: no finite texture reaches the density
                 "texels": n, "width": w if w > 0 else None, "height": h if h > 0 else None,
             }
+            for tail, req in (("inf", self.required_size), ("p99", self.required_size_p99)):
+                n, w, h = req
+                out[f"required_texels_{tail}"] = n
+                out[f"required_size_{tail}"] = [w, h] if w > 0 else None
+            below = self.below_density_p99
+            out["n_below_density_p99"] = None if below is None else below.n_faces
+            out["below_density_p99_share"] = None if below is None else below.area_share
+            out["below_density_p99_faces"] = (None if below is None
+                                              else [int(i) for i in below.worst])  # fmt: skip
         return out
 
 
@@ -135,6 +151,8 @@ class Report:
     face_arrays: dict[str, np.ndarray] | None = None
     required_texels: float | None = None
     references: tuple = ()
+    #: texels for the density on 99 % of each texture's surface, summed over the textures
+    required_texels_p99: float | None = None
 
     def to_dict(self, *, charts=True) -> dict[str, Any]:
         """The report as plain data, a new copy each call: what ``--json`` prints once
@@ -155,6 +173,7 @@ class Report:
         out["worst_faces"] = [dict(w) for w in self.worst_faces]
         if self.required_texels is not None:
             out["required_texels"] = self.required_texels
+            out["required_texels_p99"] = self.required_texels_p99
         out["textures"] = [t.to_dict() for t in self.textures]
         if charts:
             keys = list(self.charts)
@@ -350,7 +369,28 @@ def report_table(report):
                                                                  for sc, _, _ in columns])
     table.add_row("charts", *[str(nc) for _, nc, _ in columns])
     table.add_row("fold-overs", *[str(nf) for _, _, nf in columns])
+    density = report.options.get("density")
+    if density is not None:  # the sizes for the density: worst case, and 99 % of the surface
+        rho = format_number(density)
+        for label, attr in ((f"size for {rho}/unit everywhere", "required_size"),
+                            (f"size for {rho}/unit on 99%", "required_size_p99")):  # fmt: skip
+            cells = [size_text(getattr(t, attr)) for t in report.textures]
+            table.add_row(label, *cells, *([""] if len(report.textures) > 1 else []))
     return table
+
+
+def size_text(required):
+    """``WxH`` of a required size ``(texels, W, H)``; ``-`` when no finite texture reaches
+    the density.
+
+    Examples
+    --------
+    >>> size_text((6291456.0, 6144, 1024)), size_text((float("inf"), -1, -1))
+    ('6144x1024', '-')
+    """
+    if required is None or required[1] <= 0:
+        return "-"
+    return f"{required[1]}x{required[2]}"
 
 
 #: M_2_top_share above which the table says that M_2 is a few faces' figure
@@ -436,12 +476,37 @@ def report_lines(report):
         lines.append("sizes marked ? are assumed (no readable image): densities scale with it, M does not")
     for tex in report.textures:
         if tex.required_size is not None:
-            n, w, h = tex.required_size
-            needs = f"{w}x{h} ({format_number(n)} texels)" if w > 0 else "no finite texture"
-            lines.append(
-                f"{tex.name}: {format_number(report.options['density'])} texels/unit everywhere "
-                f"needs {needs}"
-            )
+            lines += required_size_lines(tex, report.options["density"])
+    return lines
+
+
+def _needs(required):
+    _, w, h = required
+    return f"{w}x{h} ({format_number(w * h)} texels)" if w > 0 else "no finite texture"
+
+
+def required_size_lines(tex, density):
+    """What a texture needs for ``density`` texels per world unit, everywhere (M_inf) and on
+    99 % of its surface (M_p99), and which faces miss it at the p99 size.
+
+    The texel counts are those of the sizes printed (rounded up to powers of two under
+    ``pow2``); the JSON keeps ``ρ² · M`` unrounded as ``required_texels_inf`` / ``_p99``.
+    """
+    rho = format_number(density)
+    lines = [
+        f"{tex.name}: {rho} texels/unit everywhere needs {_needs(tex.required_size)}; "
+        f"on 99% of the surface {_needs(tex.required_size_p99)}"
+    ]
+    below = tex.below_density_p99
+    if below is not None and below.n_faces:
+        _, w, h = tex.required_size_p99
+        ids = ", ".join(str(int(i)) for i in below.worst)
+        more = f" (of {below.n_faces})" if below.n_faces > len(below.worst) else ""
+        lines.append(
+            f"{tex.name}: at {w}x{h}, {below.n_faces} face{'s' * (below.n_faces != 1)} "
+            f"({format_share(below.area_share)} of the surface) fall short of {rho} "
+            f"texels/unit; worst faces {ids}{more}"
+        )
     return lines
 
 

@@ -34,6 +34,8 @@ __all__ = [
     "chart_table",
     "chart_optimal_requirements",
     "required_texture_size",
+    "faces_below_density",
+    "BelowDensity",
     "worst_faces",
     "top_share",
     "texture_scores",
@@ -741,6 +743,64 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
     if pow2:
         wi, hi = 1 << max(wi - 1, 0).bit_length(), 1 << max(hi - 1, 0).bit_length()
     return n, int(wi), int(hi)
+
+
+class BelowDensity(NamedTuple):
+    """The faces of a domain that miss a texel density (see :func:`faces_below_density`)."""
+
+    #: number of faces below the density
+    n_faces: int
+    #: their share of the domain's scored surface area
+    area_share: float
+    #: up to ``k`` of them, worst (largest Γ) first, ties by face index
+    worst: np.ndarray
+
+
+#: relative margin on Γ·ρ > 1: a face whose density misses the target by less (the round-off
+#: of recomputing Γ at another size) meets it
+DENSITY_TOLERANCE = 1e-9
+
+
+def faces_below_density(gamma, area, face_mask, density, *, face_ids=None, k=5):
+    """The scored faces whose texel density ``1/Γ`` is below ``density``.
+
+    Parameters
+    ----------
+    gamma, area : (n,) float arrays
+        Γ (world units per texel, at the texture size in question) and 3D area.
+    face_mask : (n,) bool array
+        The scored faces (the others are neither counted nor in the area).
+    density : float
+        Target ρ, texels per world unit: a face misses it when
+        ``Γ·ρ > 1 + DENSITY_TOLERANCE``.
+    face_ids : (n,) int array, optional
+        The mesh's face index of each row (default ``arange(n)``).
+    k : int
+        Number of faces to list.
+
+    Returns
+    -------
+    BelowDensity
+        ``worst``: mesh face indices ordered by Γ, largest first, then by face index,
+        smallest first (a stated order: equal Γ never depend on a reduction's order).
+
+    Examples
+    --------
+    >>> out = faces_below_density(np.array([0.5, 2.0, 2.0, 1.0]), np.array([1.0, 1, 1, 1]),
+    ...                           np.ones(4, bool), 1.0, face_ids=np.array([7, 9, 3, 4]))
+    >>> out.n_faces, out.area_share, out.worst.tolist()
+    (2, 0.5, [3, 9])
+    """
+    gamma = np.asarray(gamma, dtype=np.float64)
+    area = np.asarray(area, dtype=np.float64)
+    mask = np.asarray(face_mask, dtype=bool)
+    ids = np.arange(len(gamma)) if face_ids is None else np.asarray(face_ids, dtype=np.int64)
+    below = mask & (gamma * float(density) > 1.0 + DENSITY_TOLERANCE)
+    total = float(area[mask].sum())
+    share = float(area[below].sum()) / total if total > 0 else math.nan
+    sel = np.flatnonzero(below)
+    order = np.lexsort((ids[sel], -gamma[sel]))[:k]
+    return BelowDensity(int(len(sel)), share, ids[sel][order])
 
 
 def worst_faces(metrics, face_mask, k=5, *, backend="auto"):

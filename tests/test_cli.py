@@ -291,10 +291,11 @@ def test_quality_gate_failures_are_named_on_stderr_and_in_json(capsys, strip):
     assert code == EXIT_QUALITY
     # surface area 3 over M_inf = 1 x 4^2 (the stretched quad: 2 world units on 0.5 of u)
     assert err.strip().splitlines() == [
-        f"sampeff: {strip}: quality gate failed: efficiency_inf {3 / 16} < 0.9"
+        f"sampeff: {strip}: quality gate failed: texture 'mat': efficiency_inf {3 / 16} < 0.9"
     ]
     code, out, err = run(capsys, "score", str(strip), "--fail-below", "0.1", "--json", "-q")
-    assert code == EXIT_OK and json.loads(out)["quality_gate"] == {"passed": True, "failures": []}
+    assert code == EXIT_OK and json.loads(out)["quality_gate"] == {
+        "passed": True, "gates": ["efficiency_inf>=0.1"], "failures": []}
     code, out, _ = run(capsys, "score", str(strip), "--json", "-q")
     assert "quality_gate" not in json.loads(out)  # no gate asked for
     code, out, _ = run(capsys, "show", "--help")

@@ -1,0 +1,67 @@
+"""Whether numba compiles on this run: a notice for the first compilation of a process.
+
+numba compiles a kernel on its first call unless its on-disk cache holds it; that
+takes seconds (15-20 s for the whole scoring path on the project's machines, once
+after installation or an upgrade) while nothing else moves.  :mod:`sampeff._numba`
+installs a listener on numba's ``numba:compile`` event, which fires only when a
+kernel is really compiled (a cache hit loads it without the event), and calls the
+callback of :func:`compile_notice` the first time, once per process.  This module
+does not import numba: a run that never compiles pays nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections.abc import Callable, Iterator
+
+__all__ = ["COMPILE_SECONDS", "compile_notice", "on_compile"]
+
+#: seconds that compiling the scoring kernels took with an empty cache (``sampeff score`` of
+#: a 100k-face OBJ, numba 0.68, the project's 2-core machines): the "~N s" of the notice
+COMPILE_SECONDS = 20
+
+_LOCK = threading.Lock()
+_CALLBACKS: list[Callable[[], None]] = []
+_SAID = False
+
+
+def on_compile() -> None:
+    """Called by the numba listener on each compilation: the first one of the process runs
+    the callbacks that :func:`compile_notice` holds (each once)."""
+    global _SAID
+    with _LOCK:
+        if _SAID or not _CALLBACKS:
+            return
+        _SAID = True
+        callbacks = list(_CALLBACKS)
+    for callback in callbacks:
+        callback()
+
+
+@contextlib.contextmanager
+def compile_notice(callback: Callable[[], None]) -> Iterator[None]:
+    """Within the block, the first numba compilation of the process calls ``callback()``.
+
+    Examples
+    --------
+    >>> said = []
+    >>> with compile_notice(lambda: said.append(1)):
+    ...     pass
+    >>> said
+    []
+    """
+    with _LOCK:
+        _CALLBACKS.append(callback)
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _CALLBACKS.remove(callback)
+
+
+def _reset() -> None:
+    """Forget that a compilation was seen (tests)."""
+    global _SAID
+    with _LOCK:
+        _SAID = False
