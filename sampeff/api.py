@@ -496,15 +496,15 @@ def score_mesh(
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        reason = None
+        coarse = None
         if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
             if cov.resolution == resolution < coverage_resolution:
-                reason = (f"the mesh's {len(keys)} texture domains share one grid budget "
+                coarse = (f"the mesh's {len(keys)} texture domains share one grid budget "
                           f"({_COVERAGE_PIXELS} pixels)")  # fmt: skip
             else:
-                reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                coarse = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
                                                     coverage_resolution)  # fmt: skip
-        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
+        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, coarse])
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -532,7 +532,7 @@ def score_mesh(
         gamma_p99 = _gamma_at_sizes(mesh, face_domain, [info[1] for info in domain_info],
                                     p99_sizes, sizes, basis)  # fmt: skip
     texture_reports = []
-    for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
+    for d, (ids, tex_i, tile, dom_size, _, _, coarse) in enumerate(domain_info):
         s = dom_scores[d]
         chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
@@ -569,7 +569,7 @@ def score_mesh(
                 required_size_p99=required_p99,
                 below_density_p99=below,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
-                coverage_reason=reason,
+                coverage_reason=coarse,
             )
         )
     worst_ids = _score.worst_faces(metrics, scored, k=worst)

@@ -97,11 +97,21 @@ def _stderr_console():
     return Console(stderr=True, highlight=False, markup=False)  # names are not markup
 
 
-def _stdout_console():
+#: width of the console when stdout is not a terminal: lines are never wrapped there, and
+#: tables take the width they need
+_PIPE_WIDTH = 100_000
+
+
+def _stdout_console(*, file=None):
+    """The console of results: at a terminal, its width (at least 120); piped, no wrapping
+    (a line is one line however long, for grep and log processors)."""
     from rich.console import Console
 
-    return Console(highlight=False, markup=False, soft_wrap=False,
-                   width=max(120, _terminal_width()))  # fmt: skip
+    if sys.stdout.isatty():
+        return Console(highlight=False, markup=False, soft_wrap=False,
+                       width=max(120, _terminal_width()))  # fmt: skip
+    return Console(highlight=False, markup=False, soft_wrap=True, width=_PIPE_WIDTH,
+                   file=file)  # fmt: skip
 
 
 def _terminal_width():

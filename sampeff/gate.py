@@ -74,7 +74,7 @@ _OPERATORS = {
 #: the operator that states a failure of each (shown as "value <op> threshold")
 _NEGATED = {">=": "<", "<=": ">", "==": "!=", "!=": "==", ">": "<=", "<": ">="}
 
-_GATE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=|==|!=|>|<)\s*(\S+)\s*$")
+_GATE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=|==|!=|>|<)\s*([^\s=<>!]\S*)\s*$")
 
 
 class Gate(NamedTuple):
@@ -182,7 +182,8 @@ def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) 
         ``{"passed": bool, "gates": [text...], "failures": [...]}``, one failure per
         (file, texture, gate) not met, in the order of the files, then their textures,
         then the gates: ``path``, ``texture`` (the domain's name; None for a file-level
-        score), ``score``, ``op``, ``threshold``, ``value`` and ``gate`` (the text).
+        score), ``score``, ``op``, ``threshold``, ``value`` (None: undefined) and ``gate``
+        (the text).
 
     Examples
     --------
@@ -202,6 +203,8 @@ def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) 
                 value = where.get(g.score)
                 if g.passes(value):
                     continue
+                if value is not None and math.isnan(_as_float(value)):
+                    value = None  # undefined
                 failures.append({
                     "path": res.get("source"),
                     "texture": where.get("name") if scope == "texture" else None,

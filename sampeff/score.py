@@ -800,7 +800,7 @@ def faces_below_density(gamma, area, face_mask, density, *, face_ids=None, k=5):
     share = float(area[below].sum()) / total if total > 0 else math.nan
     sel = np.flatnonzero(below)
     order = np.lexsort((ids[sel], -gamma[sel]))[:k]
-    return BelowDensity(int(len(sel)), share, ids[sel][order])
+    return BelowDensity(len(sel), share, ids[sel][order])
 
 
 def worst_faces(metrics, face_mask, k=5, *, backend="auto"):

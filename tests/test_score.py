@@ -405,3 +405,75 @@ def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
     m = face_metrics(v, f, uv, ft, (2, 2))
     (dom,), scene = texture_scores(m, None, 1, [4.0], backend=backend)
     assert dom.sander_L2 == pytest.approx(1.0) and dom.sander_Linf == pytest.approx(1.0)
+
+
+# --- texture sizes for a density: everywhere (M_inf) and on 99% of the surface (M_p99) ------
+
+
+def _square_and_slivers(order=(0, 1, 2, 3)):
+    """An isometric unit square at 2 texels per unit (4x4 texture, half the UV square) and
+    two slivers of 0.005 world units² each at 1 texel per unit: 0.99% of the surface.
+    Γ: 0.5 on the square, 1 on both slivers (a tie). ``order``: the face order."""
+    v = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+         [2, 0, 0], [2.01, 0, 0], [2, 1, 0], [3, 0, 0], [3.01, 0, 0], [3, 1, 0]]  # fmt: skip
+    uv = [[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5],
+          [0.75, 0], [0.7525, 0], [0.75, 0.25], [0.8, 0.5], [0.8025, 0.5], [0.8, 0.75]]  # fmt: skip
+    f = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [7, 8, 9]])[list(order)]
+    return make_uvmesh(v, f, uv, f)
+
+
+def test_required_sizes_everywhere_and_at_p99_and_the_faces_that_miss_it():
+    r = sampeff.score(_square_and_slivers(), texture_size=(4, 4), density=10.0)
+    (tex,) = r.textures
+    # M_inf = 16 · 1² and M_p99 = 16 · 0.5²: N = 10² · M -> 1600 (40x40) and 400 (20x20)
+    assert tex.scores.M_inf == pytest.approx(16.0) and tex.scores.M_p99 == pytest.approx(4.0)
+    assert tex.required_size == (pytest.approx(1600.0), 40, 40)
+    assert tex.required_size_p99 == (pytest.approx(400.0), 20, 20)
+    # at 20x20 the square has Γ = 0.5 · 4/20 = 0.1 (exactly 10 texels/unit: it meets it), the
+    # slivers Γ = 0.2 (5 texels/unit): both miss, tied, listed by face index
+    below = tex.below_density_p99
+    assert below.n_faces == 2 and below.worst.tolist() == [2, 3]
+    assert below.area_share == pytest.approx(0.01 / 1.01)
+    d = r.to_dict()["textures"][0]
+    assert d["required_size_inf"] == [40, 40] and d["required_size_p99"] == [20, 20]
+    assert d["required_texels_inf"] == pytest.approx(1600.0)
+    assert d["required_texels_p99"] == pytest.approx(400.0)
+    assert d["n_below_density_p99"] == 2 and d["below_density_p99_faces"] == [2, 3]
+    assert d["required_size"] == {"texels": pytest.approx(1600.0), "width": 40, "height": 40}
+    assert r.required_texels == pytest.approx(1600.0)
+    assert r.required_texels_p99 == pytest.approx(400.0)
+    # the tie rule does not depend on the face order: the slivers swapped keep index order
+    swapped = sampeff.score(_square_and_slivers((0, 1, 3, 2)), texture_size=(4, 4), density=10.0)
+    assert swapped.textures[0].below_density_p99.worst.tolist() == [2, 3]
+
+
+def test_pow2_rounds_both_sizes_and_judges_the_faces_at_the_rounded_size():
+    r = sampeff.score(_square_and_slivers(), texture_size=(4, 4), density=10.0, pow2=True)
+    (tex,) = r.textures
+    assert tex.required_size[1:] == (64, 64) and tex.required_size_p99[1:] == (32, 32)
+    # at 32x32 the slivers have Γ = 4/32 = 0.125: 8 texels/unit, still short of 10
+    assert tex.below_density_p99.n_faces == 2
+    lines = "\n".join(sampeff.report.report_lines(r))
+    # the rounded sizes and their texel counts, not the unrounded ρ² · M
+    assert "everywhere needs 64x64 (4096 texels); on 99% of the surface 32x32 (1024 texels)" in lines
+    assert "at 32x32, 2 faces (0.99% of the surface) fall short of 10 texels/unit; worst faces 2, 3" in lines
+    # the square alone: every face meets the density at the p99 size, no line about it
+    square = _square_and_slivers()
+    square = make_uvmesh(square.vertices, square.faces[:2], square.uv, square.uv_faces[:2])
+    r = sampeff.score(square, texture_size=(4, 4), density=10.0)
+    assert r.textures[0].below_density_p99.n_faces == 0
+    assert "fall short" not in "\n".join(sampeff.report.report_lines(r))
+
+
+def test_p99_size_on_a_texture_of_other_proportions_is_judged_at_that_size():
+    # a 3:1 texture: the square has Γ = 0.5 (along t), M_p99 = 48 · 0.25 = 12, N = 1200 at
+    # 10 texels/unit: 60x20, rounded to 64x32 (2:1): Γ at that size is recomputed, not scaled
+    r = sampeff.score(_square_and_slivers(), texture_size=(12, 4), density=10.0, pow2=True)
+    (tex,) = r.textures
+    _, w, h = tex.required_size_p99
+    assert tex.required_size_p99[0] == pytest.approx(1200.0) and (w, h) == (64, 32)
+    # the slivers at 64x32: 8 texels over 1 world unit along t -> Γ = 0.125: both miss
+    assert tex.below_density_p99.n_faces == 2
+    at = sampeff.score(_square_and_slivers(), texture_size=(w, h), per_face=True)
+    gamma = at.face_arrays["gamma"]
+    assert tex.below_density_p99.n_faces == int((gamma * 10.0 > 1 + 1e-9).sum())
