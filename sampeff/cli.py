@@ -102,16 +102,16 @@ def _stderr_console():
 _PIPE_WIDTH = 100_000
 
 
-def _stdout_console(*, file=None):
+def _stdout_console(*, markup=False):
     """The console of results: at a terminal, its width (at least 120); piped, no wrapping
-    (a line is one line however long, for grep and log processors)."""
+    (a line is one line however long, for grep and log processors).  ``markup``: the text
+    printed holds rich markup (names never do: they are printed as they are)."""
     from rich.console import Console
 
     if sys.stdout.isatty():
-        return Console(highlight=False, markup=False, soft_wrap=False,
+        return Console(highlight=False, markup=markup, soft_wrap=False,
                        width=max(120, _terminal_width()))  # fmt: skip
-    return Console(highlight=False, markup=False, soft_wrap=True, width=_PIPE_WIDTH,
-                   file=file)  # fmt: skip
+    return Console(highlight=False, markup=markup, soft_wrap=True, width=_PIPE_WIDTH)
 
 
 def _terminal_width():
@@ -772,10 +772,12 @@ _PICTURE_MIN, _PICTURE_MAX = 100, 16384
     help="Also write the mesh with the metric's colours as face colours (PLY) or vertex "
     "colours split per face (GLB), for viewing in other tools.",
 )  # fmt: skip
+@_json_option
+@_quiet_options
 @_picture_options
 def show_command(
-    mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
-    domain, lattice, strict, up, dpi, debug, root,
+    mesh, output, metric, view, size, no_histogram, export_colored, as_json, quiet, no_progress,
+    texture_size, uv_set, domain, lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Draw the UV layout and 3D views of MESH coloured by a metric.
 
@@ -802,16 +804,19 @@ def show_command(
             f"expected {_PICTURE_MIN} to {_PICTURE_MAX} pixels a side, got {size[0]}x{size[1]}",
             param_hint="--size",
         )
+    _RUN.current = mesh
     try:
         import dataclasses
 
         from . import render
         from .io import mesh_writers, write_staged
 
-        uv_mesh, report = _load_and_score(
-            mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
-            strict=strict,
-        )  # fmt: skip
+        with _stage_progress(_show_progress(quiet, no_progress), f"scoring {os.path.basename(mesh)}",
+                             5) as tick, _compile_notice(quiet):  # fmt: skip
+            uv_mesh, report = _load_and_score(
+                mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
+                strict=strict, progress=tick,
+            )  # fmt: skip
         fig = render.show_figure(
             uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
             histogram=not no_histogram,
@@ -825,11 +830,22 @@ def show_command(
             writers += mesh_writers(uv_mesh.replace(textures=plain), export_colored,
                                     face_colors=colors)  # fmt: skip
         write_staged(writers)  # the picture and the coloured mesh together, or neither
-        click.echo(_printable(os.path.abspath(output)))
-        if export_colored:
-            click.echo(_printable(os.path.abspath(export_colored)))
+        written = [os.path.abspath(output)] + ([os.path.abspath(export_colored)]
+                                               if export_colored else [])  # fmt: skip
+        if as_json:
+            _print_json(_json_doc("ok", [{"source": str(mesh), "metric": metric, "view": view,
+                                          "outputs": written}], []))  # fmt: skip
+        else:
+            for path in written:
+                click.echo(_printable(path))
+        if not quiet:
+            for note in report.notes:
+                click.echo(_printable(f"note: {mesh}: {note}"), err=True)
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
-        sys.exit(_fail(mesh, err, debug))
+        code = _fail(mesh, err, debug)
+        if as_json:
+            _print_json(_json_doc("error", [], [_error_entry(mesh, err)]))
+        sys.exit(code)
 
 
 @cli.command("report", epilog=EXIT_CODES_NO_GATE_HELP)
@@ -843,10 +859,12 @@ def show_command(
     help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
 )  # fmt: skip
 @click.option("--title", default="sampeff report", show_default=True, help="Page title.")
+@_json_option
+@_quiet_options
 @_picture_options
 def report_command(
-    meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
-    debug, root,
+    meshes, output, metrics, title, as_json, quiet, no_progress, texture_size, uv_set, domain,
+    lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
 
@@ -866,12 +884,17 @@ def report_command(
     _refuse_overwrites([("--output", output)], meshes, root)
     metrics = metrics or ("gamma", "density")
     entries, errors, code = [], [], EXIT_OK
+    _RUN.partial = lambda: ([], errors)
+    show = _show_progress(quiet, no_progress)
     for path in meshes:
+        _RUN.current = path
         try:
-            uv_mesh, report = _load_and_score(
-                path, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
-                strict=strict,
-            )  # fmt: skip
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick, \
+                    _compile_notice(quiet):  # fmt: skip
+                uv_mesh, report = _load_and_score(
+                    path, uv_set, root, texture_size=texture_size, domain=domain,
+                    lattice=lattice, strict=strict, progress=tick,
+                )  # fmt: skip
             pictures = []
             for k, metric in enumerate(metrics):
                 fig = render.show_figure(
@@ -882,11 +905,22 @@ def report_command(
             # the page needs the tables only: let the per-face arrays go
             report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
             entries.append(html.PageEntry(report, pictures))
+            if not quiet:
+                for note in report.notes:
+                    click.echo(_printable(f"note: {path}: {note}"), err=True)
         except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
             code = max(code, _fail(path, err, debug))
             errors.append(_error_entry(path, err))
+    _RUN.current = None
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
-    click.echo(_printable(write_atomic(output, page)))
+    written = write_atomic(output, page)
+    if as_json:
+        status = "error" if not entries else "partial" if errors else "ok"
+        _print_json(_json_doc(status, [{"output": written, "sources": [e.report.source
+                                                                       for e in entries]}],
+                              errors))  # fmt: skip
+    else:
+        click.echo(_printable(written))
     if code:
         sys.exit(code)
 
@@ -1268,12 +1302,13 @@ def compare_command(
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_json_option
+@_quiet_options
+@_debug_option
 @_root_option
 def rank_command(
-    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug, root,
+    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, no_progress, debug,
+    root,
 ):  # fmt: skip
     """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
 
@@ -1409,8 +1444,12 @@ def _ranking_page(ranking, **score_options):
 @click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
 @click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
 @click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
-def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet):
+@_quiet_options
+@_debug_option
+def bench_command(
+    sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet, no_progress,
+    debug,
+):  # fmt: skip
     """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
 
     Writes each mesh (UV charts, some mirrored, v and vt indexed apart) as OBJ,
@@ -1440,11 +1479,17 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
             load(small)
         except (SampeffError, OSError) as err:
             raise click.BadParameter(_error_message(small, err), param_hint="--small") from None
-    say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
-    doc = bench.run_benchmark(
-        size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
-        kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
-    )  # fmt: skip
+    say = None if quiet or no_progress else (lambda text: click.echo(f"bench: {text}", err=True))
+    try:
+        doc = bench.run_benchmark(
+            size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
+            kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
+        )  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - a folder it cannot write (3), or a bug (4)
+        code = _fail(folder or bench.DEFAULT_FOLDER, err, debug)
+        if as_json:
+            _print_json(_json_doc("error", [], [_error_entry(folder or "bench", err)]))
+        sys.exit(code)
     if as_json:
         _print_json(doc)
     else:
@@ -1466,9 +1511,12 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
               help="glTF TEXCOORD_n set to use.")
 @click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
               help="Sampling lattice.")  # fmt: skip
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_quiet_options
+@_debug_option
 @_root_option
-def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug, root):
+def tradeoff_command(
+    mesh, as_json, repeat, seed, texture_size, uv_set, lattice, quiet, no_progress, debug, root,
+):  # fmt: skip
     """Time and error of the cheaper ways to MESH's requirements, against exact float64.
 
     Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32

@@ -216,7 +216,10 @@ def _max_change(doc):
     "work: N <= 704 for the default set, 823 for ldea, 995 for lat/long, 1405 for the cube.",
 )  # fmt: skip
 @click.option("--list", "list_maps", is_flag=True, help="List the known map names and exit.")
-def sphere_command(maps, as_json, level, density, list_maps):
+@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+def sphere_command(maps, as_json, level, density, list_maps, quiet, no_progress, debug):
     """Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the printed values.
 
     MAP names select maps (default: both tables and the later maps; --list
@@ -247,19 +250,37 @@ def sphere_command(maps, as_json, level, density, list_maps):
         except (KeyError, ValueError) as err:
             raise click.BadParameter(str(err.args[0]), param_hint="MAP") from None
     _check_sizes(maps, density, level)
+    from sampeff.cli import EXIT_INTERNAL, _json_doc, _print_json, _stdout_console
+
     t0 = time.perf_counter()
-    doc = recompute_tables(list(maps) or None, density=density, tessellate_level=level)
+    try:
+        doc = recompute_tables(list(maps) or None, density=density, tessellate_level=level)
+    except Exception as err:  # a bug: the tables have no input files to be wrong
+        if debug:
+            raise
+        message = f"internal error: {type(err).__name__}: {err}"
+        click.echo(f"sampeff: {message} (re-run with --debug for the traceback)", err=True)
+        if as_json:
+            head = _json_doc("error", [], [{"code": "internal", "path": None, "message": message}])
+            del head["results"]
+            _print_json(head)
+        raise SystemExit(EXIT_INTERNAL) from None
     doc["seconds"] = time.perf_counter() - t0
     doc["max_relative_change"] = _max_change(doc)
     if as_json:
-        doc["schema"] = "sampeff-sphere-tables/1"
-        from sampeff.cli import _print_json  # signals held while it is written
-
-        _print_json(doc)
+        # the common envelope (schema_version, sampeff_version, status, errors) with the
+        # tables as the document's own keys, as tradeoff's rows; "schema" is the key of the
+        # older document, kept one schema version for the tools that read it
+        head = _json_doc("ok", [], [])
+        del head["results"]
+        _print_json({**head, "schema": "sampeff-sphere-tables/1", **doc})
         return
+    import sys
+
     from rich.console import Console
 
-    console = Console(soft_wrap=False, width=max(160, Console().width))
+    console = (Console(soft_wrap=False, width=max(160, Console().width)) if sys.stdout.isatty()
+               else _stdout_console(markup=True))  # piped: nothing wraps  # fmt: skip
     tes = level is not None
     if doc["figure1"]:
         console.print(_paper_table("Figure 1: summary of spherical map properties", doc["figure1"], tes))

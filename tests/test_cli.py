@@ -368,3 +368,35 @@ def test_control_characters_in_names_cannot_forge_lines(capsys, tmp_path):
     (entry,) = json.loads(out)["errors"]
     assert "gone\\xfe.obj" in err and err.count("\n") == 1
     assert bytes.fromhex(entry["path_bytes"]).endswith(b"gone\xfe.obj")
+
+
+@pytest.mark.parametrize("command", ["score", "show", "report", "unwrap", "compare", "rank",
+                                     "tradeoff", "bench", "batch", "sphere", "bake-test"])
+def test_every_command_with_a_result_has_the_same_common_flags(capsys, command):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == EXIT_OK
+    for flag in ("-q, --quiet", "--no-progress", "--debug", "--json"):
+        assert flag in out, (command, flag)
+
+
+def test_show_and_report_give_one_json_document(capsys, tmp_path, strip):
+    png = tmp_path / "s.png"
+    code, out, err = run(capsys, "show", str(strip), "-o", str(png), "--json", "-q",
+                         "--view", "uv", "--no-histogram")  # fmt: skip
+    assert code == EXIT_OK and err == ""
+    doc = json.loads(out)
+    assert doc["status"] == "ok" and doc["schema_version"] == sampeff.SCHEMA_VERSION
+    assert doc["results"] == [{"source": str(strip), "metric": "gamma", "view": "uv",
+                               "outputs": [str(png)]}]  # fmt: skip
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page, missing = tmp_path / "r.html", tmp_path / "missing.obj"
+    code, out, err = run(capsys, "report", str(strip), str(missing), "-o", str(page), "--json",
+                         "-q", "--metric", "chart")  # fmt: skip
+    assert code == EXIT_INPUT
+    doc = json.loads(out)
+    assert doc["status"] == "partial" and doc["results"] == [
+        {"output": str(page), "sources": [str(strip)]}]
+    assert [(e["code"], e["path"]) for e in doc["errors"]] == [("not_found", str(missing))]
+    assert "strip" in page.read_text()
+    code, out, err = run(capsys, "show", str(missing), "-o", str(png), "--json")
+    assert code == EXIT_INPUT and json.loads(out)["status"] == "error"

@@ -195,3 +195,24 @@ def test_python_dash_m_sphere_runs():
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["figure1"][0]["M"] == pytest.approx(24.0)
+
+
+def test_cli_json_has_the_common_envelope_and_keeps_the_old_schema_key():
+    import sampeff
+
+    result = CliRunner().invoke(sphere_command, ["cube", "--json", "--density", "16", "-q"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.output)
+    assert doc["schema_version"] == sampeff.SCHEMA_VERSION and doc["status"] == "ok"
+    assert doc["sampeff_version"] == sampeff.__version__ and doc["errors"] == []
+    assert doc["schema"] == "sampeff-sphere-tables/1"  # the older key, one version more
+    (row,) = doc["figure1"]
+    assert row["map"] == "cube" and row["M"] == pytest.approx(24.0, rel=1e-3)
+
+
+def test_cli_tables_do_not_wrap_when_piped():
+    result = CliRunner().invoke(sphere_command, ["cube", "latlong", "--density", "16"])
+    assert result.exit_code == 0, result.output
+    line = next(x for x in result.output.splitlines() if x.startswith("density 16 nodes"))
+    assert line.endswith(" s") and "largest relative change" in line  # one line, not wrapped
+    assert "[green]" not in result.output and "yes" in result.output
