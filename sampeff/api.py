@@ -50,7 +50,9 @@ def score(mesh_or_path, **options) -> Report:
 
     Parameters
     ----------
-    mesh_or_path : UVMesh, str or os.PathLike
+    mesh_or_path : UVMesh, str, os.PathLike or tuple of arrays
+        A mesh, a file, or the arrays ``(vertices, faces, uv)`` or ``(vertices, faces, uv,
+        uv_faces)`` that :func:`sampeff.make_uvmesh` takes.
     **options
         ``uv_set`` and ``root`` (files only: see :func:`load`) and the keyword
         options of :func:`score_mesh`.
@@ -58,6 +60,11 @@ def score(mesh_or_path, **options) -> Report:
     Returns
     -------
     Report
+
+    Raises
+    ------
+    TypeError
+        ``mesh_or_path`` is none of these (the message says what is accepted).
 
     Examples
     --------
@@ -69,11 +76,28 @@ def score(mesh_or_path, **options) -> Report:
     >>> r = score(sq, texture_size=(256, 256))
     >>> r.scores.efficiency_inf, r.scores.efficiency_2, r.scores.density_min
     (1.0, 1.0, 256.0)
+
+    The same square as arrays:
+
+    >>> score((sq.vertices, sq.faces, sq.uv, sq.uv_faces), texture_size=(256, 256)).scores.M_inf
+    1.0
     """
+    if isinstance(mesh_or_path, tuple) and len(mesh_or_path) in (3, 4):
+        from .mesh import make_uvmesh
+
+        mesh_or_path = make_uvmesh(*mesh_or_path)
     if isinstance(mesh_or_path, UVMesh):
         options.pop("uv_set", None)
         options.pop("root", None)
         return score_mesh(mesh_or_path, **options)
+    if not isinstance(mesh_or_path, str | bytes | os.PathLike):
+        shown = type(mesh_or_path).__name__
+        if isinstance(mesh_or_path, tuple):
+            shown = f"a tuple of {len(mesh_or_path)}"
+        raise TypeError(
+            "mesh_or_path: expected a UVMesh, a file path, or a tuple (vertices, faces, uv"
+            f"[, uv_faces]) of arrays (see sampeff.make_uvmesh), got {shown}"
+        )
     return score_file(mesh_or_path, **options)
 
 

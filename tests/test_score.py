@@ -477,3 +477,18 @@ def test_p99_size_on_a_texture_of_other_proportions_is_judged_at_that_size():
     at = sampeff.score(_square_and_slivers(), texture_size=(w, h), per_face=True)
     gamma = at.face_arrays["gamma"]
     assert tex.below_density_p99.n_faces == int((gamma * 10.0 > 1 + 1e-9).sum())
+
+
+def test_score_takes_arrays_as_make_uvmesh_does_or_says_what_it_takes():
+    mesh = _square_and_slivers()
+    ref = sampeff.score(mesh, texture_size=(4, 4))
+    for arrays in ((mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces),
+                   (mesh.vertices.tolist(), mesh.faces.tolist(), mesh.uv.tolist())):  # fmt: skip
+        r = sampeff.score(arrays, texture_size=(4, 4))
+        assert r.scores.M_inf == pytest.approx(ref.scores.M_inf) == pytest.approx(16.0)
+        assert r.source == "<arrays>"
+    for bad, shown in (((mesh.vertices, mesh.faces), "a tuple of 2"), (42, "int"),
+                       ([mesh.vertices, mesh.faces, mesh.uv], "list")):  # fmt: skip
+        with pytest.raises(TypeError, match=r"mesh_or_path: expected a UVMesh, a file path, or "
+                           rf"a tuple \(vertices, faces, uv\[, uv_faces\]\) .*, got {shown}$"):
+            sampeff.score(bad)
