@@ -1033,13 +1033,9 @@ def _json_doc(status, results, errors):
 
 
 def _print_ranking(ranking, quiet):
-    from rich.console import Console
-
     from .compare import ranking_lines, ranking_table
 
-    # a ranking has 16 columns: wider than _stdout_console, or rich squeezes them illegible
-    console = Console(highlight=False, markup=False, soft_wrap=False,
-                      width=max(200, _terminal_width()))  # fmt: skip
+    console = _stdout_console()  # the tables fit 100 columns; piped, no line is wrapped
     console.print(ranking_table(ranking))
     for line in ranking_lines(ranking):
         console.print(line, markup=False)

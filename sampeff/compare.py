@@ -610,6 +610,17 @@ TABLE_COLUMNS = (
     ("time", "time_s"),
 )
 
+#: the columns of the ranking's first table (the ranking key is added when it is not one);
+#: the others go to the detail table under it, so that each fits :data:`TABLE_WIDTH`
+HEADLINE_COLUMNS = ("M_inf", "M_p99", "efficiency_inf", "efficiency_2", "time")
+
+#: columns a ranking table fits in, whatever the terminal (labels longer than their column
+#: are folded onto several lines)
+TABLE_WIDTH = 100
+
+#: widest layout label column
+_LABEL_WIDTH = 24
+
 
 def _cell(entry, key):
     from .report import format_number
@@ -623,32 +634,59 @@ def _cell(entry, key):
 
 
 def ranking_table(ranking):
-    """A rich Table of a ranking: one row per layout, best first; failed rows dimmed."""
+    """Rich Tables of a ranking, one row per layout, best first, failed rows dimmed: the
+    headline scores and the ranking key, then the detail under it.  Each table fits
+    :data:`TABLE_WIDTH` columns (no vertical rules, two spaces between columns).
+
+    Returns
+    -------
+    rich.console.Group
+        The title line (file, triangles, ranking key) and the two tables.
+    """
+    from rich import box
+    from rich.console import Group
     from rich.table import Table
+    from rich.text import Text
 
     better = "higher" if RANK_KEYS[ranking.rank_by] else "lower"
     title = (
         f"{ranking.source}: {ranking.n_faces} triangles; ranked by {ranking.rank_by} "
         f"({better} is better)"
     )
-    table = Table(title=printable(title), title_justify="left", pad_edge=False)
-    table.add_column("#", justify="right")
-    table.add_column("layout", overflow="fold", max_width=36)
-    table.add_column("size")
-    for key, header in TABLE_COLUMNS:
-        style = "bold" if key == ranking.rank_by else None
-        table.add_column(header, justify="right", style=style)
-    for e in ranking.entries:
-        if e.status != "ok":
-            cells = ["-", printable(e.label), "failed"] + ["-"] * (len(TABLE_COLUMNS) - 1)
-            cells.append("-" if e.time is None else f"{e.time:.2f}")
-            table.add_row(*cells, style="dim")
-            continue
-        tex = e.report.textures
-        size = f"{tex[0].size[0]}x{tex[0].size[1]}" + (f"+{len(tex) - 1}" if len(tex) > 1 else "")
-        table.add_row(str(e.rank), printable(e.label), size,
-                      *[_cell(e, k) for k, _ in TABLE_COLUMNS])  # fmt: skip
-    return table
+    timed = any(e.time is not None for e in ranking.entries)
+    headline = [k for k in HEADLINE_COLUMNS if k != "time" or timed]
+    if ranking.rank_by not in headline:
+        headline.insert(0, ranking.rank_by)
+    detail = [k for k, _ in TABLE_COLUMNS if k not in headline and k != "time"]
+    headers = dict(TABLE_COLUMNS)
+    tables = []
+    for t, keys in enumerate((headline, detail)):
+        table = Table(box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1, 0, 0))
+        table.add_column("#", justify="right")
+        if t == 0:  # the detail rows are named by their rank
+            table.add_column("layout", overflow="fold", max_width=_LABEL_WIDTH)
+            table.add_column("size")
+        for key in keys:
+            style = "bold" if key == ranking.rank_by else None
+            table.add_column(headers.get(key, key), justify="right", style=style)
+        for e in ranking.entries:
+            if e.status != "ok":
+                if t == 0:  # a failed layout has no detail
+                    cells = ["-", printable(e.label), "failed"]
+                    cells += ["-" if k != "time" or e.time is None else f"{e.time:.2f}"
+                              for k in keys]  # fmt: skip
+                    table.add_row(*cells, style="dim")
+                continue
+            cells = [str(e.rank)]
+            if t == 0:
+                tex = e.report.textures
+                cells.append(printable(e.label))
+                cells.append(f"{tex[0].size[0]}x{tex[0].size[1]}"
+                             + (f"+{len(tex) - 1}" if len(tex) > 1 else ""))  # fmt: skip
+            table.add_row(*cells, *[_cell(e, k) for k in keys])
+        tables.append(table)
+    # the title is a line of its own: it names the file, however long its path
+    return Group(Text(printable(title)), *tables)
 
 
 def ranking_lines(ranking):

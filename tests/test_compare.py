@@ -177,10 +177,10 @@ def test_compare_table_rows_are_in_rank_order(capsys, cylinder_obj):
     assert code == EXIT_OK
     assert "ranked by M_2 (lower is better)" in out
     rows = [line for line in out.splitlines() if re.match(r"^\W*\d+\W+(lscm|xatlas|slim)\b", line)]
-    assert len(rows) == 3
-    cells = [[c.strip() for c in re.split(r"[│|]", row) if c.strip()] for row in rows]
+    assert len(rows) == 3  # the headline table (the detail table's rows are named by rank)
+    cells = [[c.strip() for c in re.split(r"\s{2,}", row) if c.strip()] for row in rows]
     assert [c[0] for c in cells] == ["1", "2", "3"]
-    m2 = [float(c[4]) for c in cells]  # rank, layout, size, M_inf, M_2
+    m2 = [float(c[3]) for c in cells]  # rank, layout, size, M_2 (the ranking key), M_inf...
     assert m2 == sorted(m2)
     assert "time: the method's seconds in its worker" in " ".join(out.split())
 
@@ -427,3 +427,23 @@ def test_compare_from_a_script_without_the_main_guard_raises_a_clear_error(tmp_p
     assert last.startswith("sampeff.errors.MethodFailedError: the worker processes re-ran ")
     assert "script.py, which calls sampeff.compare when it is imported" in last
     assert 'if __name__ == "__main__":' in last
+
+
+def test_rank_tables_fit_100_columns_with_long_names_and_large_numbers(tmp_path, capsys):
+    from sampeff.cli import main
+
+    obj = ("v 0 0 0\nv 10000 0 0\nv 30000 0 0\nv 0 10000 0\nv 10000 10000 0\nv 30000 10000 0\n"
+           "vt 0 0\nvt 0.5 0\nvt 1 0\nvt 0 0.5\nvt 0.5 0.5\nvt 1 0.5\n"
+           "f 1/1 2/2 5/5 4/4\nf 2/2 3/3 6/6 5/5\n")  # fmt: skip
+    names = [tmp_path / ("a-very-long-layout-name-from-a-pipeline-" + c + ".obj") for c in "xy"]
+    for n in names:
+        n.write_text(obj)
+    for extra in ([], ["--rank-by", "sander_L2"]):
+        assert main(["rank", *map(str, names), "-q", "--texture-size", "16384x16384", *extra]) == 0
+        out = capsys.readouterr().out
+        title, *table = [line for line in out.splitlines()
+                         if not line.startswith("M in world units")]  # fmt: skip
+        assert title.startswith(f"{names[0]}: 4 triangles; ranked by ")
+        assert max(len(line) for line in table) <= 100, out
+        assert "1.600e+09" in out  # M_inf = 16 · 10000²: the widest numbers fit too
+        assert all("│" not in line for line in table)
