@@ -1395,19 +1395,35 @@ def _write_ranking_outputs(ranking, stem, output_dir, html_out, **score_options)
         click.echo(_printable(os.path.abspath(html_out)), err=True)
 
 
+#: texels per texture at which compare --html and rank --html draw every layout's density
+PAGE_TEXELS = 1024 * 1024
+
+
 def _ranking_page(ranking, **score_options):
-    """An HTML page of a ranking: its table and each layout's UV picture (gamma)."""
+    """An HTML page of a ranking: its table and each layout's UV picture, all on one colour
+    scale: texel density in texels per world unit, every layout at :data:`PAGE_TEXELS`
+    texels a texture (its own proportions kept), so that equal colours are equal densities."""
     from . import __version__ as version
     from . import html, render
     from .api import score_mesh
 
+    scored = [(e, e.mesh, score_mesh(e.mesh, per_face=True, **score_options))
+              for e in ranking.entries if e.status == "ok" and e.mesh is not None]  # fmt: skip
+    scale = render.shared_scale(
+        [render.density_at_texels(rep, PAGE_TEXELS) for _, _, rep in scored],
+        [rep.face_metrics.area_3d for _, _, rep in scored],
+    )  # fmt: skip
     pictures = {}
-    for e in ranking.entries:
-        if e.status == "ok" and e.mesh is not None:
-            rep = score_mesh(e.mesh, per_face=True, **score_options)
-            fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
-            pictures[e.label] = html.Picture(render.png_bytes(fig), f"{e.label}: {_PICTURE_METRICS['gamma']}")
-    section = html.compare_section(ranking.to_dict(), pictures)
+    for e, mesh, rep in scored:
+        fig = render.show_figure(mesh, rep, metric="density", view="uv", histogram=False,
+                                 scale=scale, texels=PAGE_TEXELS)  # fmt: skip
+        pictures[e.label] = html.Picture(render.png_bytes(fig), "texel density")  # + its label
+    side = math.isqrt(PAGE_TEXELS)
+    note = (f"Colours: texel density 1/Γ in texels per world unit, every layout at {side}x{side} "
+            "texels (its own proportions kept), on one colour scale for all layouts "
+            f"({render.format_number(scale[0])} to {render.format_number(scale[1])}"
+            f"{', log' if scale[2] else ''}): equal colours are equal densities.")  # fmt: skip
+    section = html.compare_section(ranking.to_dict(), pictures, picture_note=note)
     return html.report_page(
         [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
         comparisons=[section], generator=f"sampeff {version}",

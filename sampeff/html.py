@@ -268,7 +268,7 @@ def _entry_value(entry, key):
     return None
 
 
-def compare_section(ranking, pictures=None):
+def compare_section(ranking, pictures=None, *, picture_note=None):
     """HTML of a comparison of UV layouts: the ranked table and the UV pictures side by side.
 
     Parameters
@@ -280,6 +280,8 @@ def compare_section(ranking, pictures=None):
         ``seam_length`` and, when it succeeded, ``scores`` and ``defects``.
     pictures : dict of str to Picture, optional
         UV picture of each entry, by label.
+    picture_note : str, optional
+        A line above the pictures (what their colours show, on which scale).
 
     Returns
     -------
@@ -312,6 +314,8 @@ def compare_section(ranking, pictures=None):
     ]
     shown = [e for e in ranking["entries"] if e["label"] in pictures]
     if shown:
+        if picture_note:
+            parts.append(f'<p class="note">{_esc(picture_note)}</p>')
         parts.append('<div class="side">')
         for e in shown:
             rank = f"#{e['rank']} " if e.get("rank") is not None else ""

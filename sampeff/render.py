@@ -111,6 +111,10 @@ _RANGE_QUANTILES = (0.005, 0.995)
 _MIN_SPAN = 1.5
 #: default width of ``show_figure`` in pixels
 DEFAULT_WIDTH = 1200
+#: tallest row of panels of a default-sized picture, as a share of its width
+_MAX_ROW = 0.65
+#: tallest density histogram of a default-sized picture, inches (at 100 dpi: 220 pixels)
+_MAX_HISTOGRAM = 2.2
 
 
 class MetricField(NamedTuple):
@@ -206,7 +210,43 @@ def _chart_palette():
     return palette[distance > 0.5]
 
 
-def metric_field(report, metric="gamma") -> MetricField:
+def density_at_texels(report, texels):
+    """Per-face texel density ``1/Γ`` if each texture had ``texels`` texels (its own
+    proportions kept): ``(1/Γ) · sqrt(texels / (W·H))``, since Γ scales as ``1/sqrt(W·H)``.
+    NaN on degenerate faces.  Layouts of one mesh compare on it at equal texture budgets.
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> m = sampeff.make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                         [[0, 0], [1, 0], [0, 1]])
+    >>> density_at_texels(sampeff.score(m, per_face=True, texture_size=(4, 4)), 64**2)
+    array([64.])
+    """
+    _require_faces(report)
+    fm, fa = report.face_metrics, report.face_arrays
+    sizes = np.array([t.size for t in report.textures], dtype=np.float64).reshape(-1, 2)
+    own = (sizes[:, 0] * sizes[:, 1])[np.asarray(fa["domain"], dtype=np.int64)]
+    deg = fm.degenerate_uv_mask | fm.degenerate_3d_mask
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(deg, np.nan, np.sqrt(float(texels) / own) / fm.gamma)
+
+
+def shared_scale(values, areas):
+    """``(vmin, vmax, log)``: one colour scale for several layouts' per-face values (each
+    with its 3D face areas), from the area-weighted quantiles of them all together.
+
+    Examples
+    --------
+    >>> shared_scale([np.array([1.0, 1.0]), np.array([100.0])], [np.ones(2), np.ones(1)])
+    (1.0, 100.0, True)
+    """
+    v = np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in values])
+    a = np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in areas])
+    return _scale(v, a)
+
+
+def metric_field(report, metric="gamma", *, scale=None, texels=None) -> MetricField:
     """Per-face values and colours of one metric of a scored mesh.
 
     Parameters
@@ -218,6 +258,12 @@ def metric_field(report, metric="gamma") -> MetricField:
         scale when it spans a decade); ``density``: 1/Γ in texels per world
         unit; ``isotropy``: λ2/λ1 on [0, 1]; ``fold``: fold-overs against
         normal and mirrored charts; ``chart``: one colour per chart.
+    scale : (vmin, vmax, log), optional
+        The colour scale of ``gamma`` or ``density`` (default: from this mesh's
+        values): one scale shared by several pictures (:func:`shared_scale`).
+    texels : float, optional
+        ``density`` at this many texels per texture (:func:`density_at_texels`) rather
+        than at the textures' own sizes.
 
     Returns
     -------
@@ -260,15 +306,21 @@ def metric_field(report, metric="gamma") -> MetricField:
         median = area_weighted_quantile(fm.gamma[ok], area[ok], 0.5) if ok.any() else math.nan
         with np.errstate(divide="ignore", invalid="ignore"):
             values = np.where(ok, fm.gamma / median, np.nan)
-        vmin, vmax, log = _scale(values, area, include=1.0)
+        vmin, vmax, log = _scale(values, area, include=1.0) if scale is None else scale
         cmap = COLORMAPS[metric]
         label = f"Γ / median Γ\n(median {format_number(median)} world units per texel)"
     elif metric == "density":
-        with np.errstate(divide="ignore"):
-            values = np.where(deg, np.nan, 1.0 / fm.gamma)
-        vmin, vmax, log = _scale(values, area)
+        if texels is None:
+            with np.errstate(divide="ignore"):
+                values = np.where(deg, np.nan, 1.0 / fm.gamma)
+            label = "texel density 1/Γ\n(texels per world unit)"
+        else:
+            values = density_at_texels(report, texels)
+            side = math.isqrt(int(texels))
+            budget = f"{side}²" if side * side == int(texels) else format_number(texels)
+            label = f"texel density 1/Γ at {budget} texels\n(texels per world unit)"
+        vmin, vmax, log = _scale(values, area) if scale is None else scale
         cmap = COLORMAPS[metric]
-        label = "texel density 1/Γ\n(texels per world unit)"
     elif metric == "isotropy":
         values = np.where(deg, np.nan, fm.isotropy)
         vmin, vmax = 0.0, 1.0
@@ -517,7 +569,8 @@ def draw_uv(ax, mesh, report, field, domain=0, *, outlines=True, worst=True):
     ax.tick_params(labelsize=7, length=2)
     s = tex.scores
     ax.set_title(
-        f"{_shorten(tex.name, _TITLE_CHARS)}\n{tex.size[0]}×{tex.size[1]}  "
+        f"{_shorten(tex.name, _TITLE_CHARS)}\n{tex.size[0]}×{tex.size[1]}"
+        f"{'?' if tex.size_source == 'assumed' else ''}  "
         f"M_inf {format_number(s.M_inf, 3)}  eff {format_number(s.efficiency_inf, 2)}"
         f" / {format_number(s.efficiency_2, 2)}",
         fontsize=7.5,
@@ -882,6 +935,8 @@ def show_figure(
     histogram=True,
     size=None,
     dpi=100,
+    scale=None,
+    texels=None,
 ):
     """The picture of ``sampeff show``: UV layout, 3D views and density histogram.
 
@@ -905,6 +960,8 @@ def show_figure(
         as the panels need.
     dpi : float
         Pixels per inch: scales the text and lines against the pixels.
+    scale, texels
+        The colour scale and the texel budget of the metric (see :func:`metric_field`).
 
     Returns
     -------
@@ -925,7 +982,7 @@ def show_figure(
         raise ValueError(f"view: expected one of {', '.join(VIEWS)}, got {view!r}")
     if not dpi > 0:
         raise ValueError(f"dpi: expected a positive number, got {dpi!r}")
-    field = metric_field(report, metric)
+    field = metric_field(report, metric, scale=scale, texels=texels)
     n_dom = len(report.textures) if view != "3d" else 0
     n_3d = len(views) if view != "uv" else 0
     beside = n_dom == 1 and n_3d == 4  # one big UV square beside a 2x2 block of views
@@ -941,7 +998,11 @@ def show_figure(
     hist_h = 0.55 if histogram else 0.0
     if size is None:
         width_in = DEFAULT_WIDTH / 100.0
-        cell = width_in / grid_cols
+        # a row of panels at most _MAX_ROW of the width tall, the histogram at most
+        # _MAX_HISTOGRAM inches: one UV square alone does not make a picture taller than wide
+        cell = min(width_in / grid_cols, _MAX_ROW * width_in)
+        hist_in = min(hist_h * cell, _MAX_HISTOGRAM)
+        hist_h = hist_in / cell
         height_in = cell * (sum(heights) + hist_h) + 1.0
         figsize = (width_in, height_in)
     else:

@@ -424,3 +424,74 @@ def test_chart_colours_stay_clear_of_the_marker_colours():
             distance = np.linalg.norm(field.colors[plain, :3] - to_rgba(marker)[:3], axis=1)
             assert distance.min() > 0.5
     assert rep.defects["n_charts"] == split.n_faces  # every palette entry was used
+
+
+# --- one colour scale for several layouts; picture proportions; assumed sizes ---------------
+
+
+def _square_layout(scale_uv):
+    """An isometric-ish unit square (2 faces) whose UVs fill ``scale_uv`` of the texture."""
+    v = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    uv = [[0, 0], [scale_uv, 0], [scale_uv, scale_uv], [0, scale_uv]]
+    return sampeff.make_uvmesh(v, [[0, 1, 2], [0, 2, 3]], uv)
+
+
+def test_layouts_share_one_absolute_colour_scale_at_a_stated_texel_budget():
+    from sampeff import render
+
+    big, small = _square_layout(1.0), _square_layout(1 / 6)
+    # each at its own texture size: densities at an equal budget of 256² texels
+    rb = sampeff.score(big, per_face=True, texture_size=(512, 512))
+    rs = sampeff.score(small, per_face=True, texture_size=(64, 32))
+    db, ds = render.density_at_texels(rb, 256**2), render.density_at_texels(rs, 256**2)
+    np.testing.assert_allclose(db, [256.0, 256.0])
+    # 1/6 of a 64x32 texture's u and v: Γ = max(6/64, 6/32); at 256² texels with the same
+    # 2:1 proportions (362x181): Γ scaled by sqrt(64·32 / 256²)
+    np.testing.assert_allclose(ds, 1 / (6 / 32) * np.sqrt(256**2 / (64 * 32)))
+    scale = render.shared_scale([db, ds], [rb.face_metrics.area_3d, rs.face_metrics.area_3d])
+    # 8.5x apart: under a decade, a linear scale
+    assert scale == (pytest.approx(ds[0]), pytest.approx(256.0), False)
+    fb = render.metric_field(rb, "density", scale=scale, texels=256**2)
+    fs = render.metric_field(rs, "density", scale=scale, texels=256**2)
+    assert (fb.vmin, fb.vmax) == (fs.vmin, fs.vmax) == scale[:2]
+    # on the shared scale the two layouts are the two ends of the colour map; each on its own
+    # scale both would be the same middle colour
+    np.testing.assert_allclose(fb.normalize(fb.values), [1.0, 1.0])
+    np.testing.assert_allclose(fs.normalize(fs.values), [0.0, 0.0])
+    own_b, own_s = render.metric_field(rb, "density"), render.metric_field(rs, "density")
+    np.testing.assert_allclose(own_b.normalize(own_b.values), own_s.normalize(own_s.values))
+    assert "at 256² texels" in fb.label
+
+
+def test_rank_html_draws_every_layout_on_one_stated_scale(tmp_path, capsys):
+    from sampeff.cli import main
+
+    for name, s in (("full.obj", 1.0), ("small.obj", 1 / 6)):
+        (tmp_path / name).write_text(
+            "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+            f"vt 0 0\nvt {s} 0\nvt {s} {s}\nvt 0 {s}\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n"
+        )
+    page = tmp_path / "rank.html"
+    assert main(["rank", str(tmp_path / "full.obj"), str(tmp_path / "small.obj"), "-q",
+                 "--html", str(page)]) == 0  # fmt: skip
+    text = page.read_text()
+    # 1024² texels: 1024 texels per unit on the full square, 1024 / 6 on the small one
+    assert ("every layout at 1024x1024 texels (its own proportions kept), on one colour scale "
+            "for all layouts (170.7 to 1024)") in text
+    assert text.count("texel density</figcaption>") == 2
+
+
+def test_a_uv_picture_is_not_taller_than_wide_and_keeps_the_assumed_size_mark():
+    from sampeff import render
+
+    mesh = _square_layout(1.0)
+    rep = sampeff.score(mesh, per_face=True)  # no image: 1024x1024 assumed
+    fig = render.show_figure(mesh, rep, view="uv")
+    w, h = fig.canvas.get_width_height()
+    assert w == 1200 and h <= w
+    axes = {a.get_label(): a for a in fig.axes}
+    uv, hist = axes["uv:0"], axes["histogram"]
+    assert hist.get_position().height < 0.4 * uv.get_position().height
+    assert "1024×1024?" in uv.get_title()
+    rep = sampeff.score(mesh, per_face=True, texture_size=(256, 256))
+    assert "256×256  " in render.show_figure(mesh, rep, view="uv").axes[0].get_title()
