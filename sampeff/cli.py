@@ -174,7 +174,8 @@ def _debug_option(func):
 
 
 def _compile_notice(quiet):
-    """Within the block, say on stderr (unless ``quiet``) when numba starts compiling."""
+    """Within the block, say on stderr (unless ``quiet``) when numba starts compiling in
+    this process (the first time only: :mod:`sampeff._compile`)."""
     from ._compile import COMPILE_SECONDS, compile_notice
 
     def say():
@@ -541,8 +542,7 @@ def score_command(
                 stream.rows([error_row(path, errors[-1], stream.columns)])
             continue
         try:
-            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick, \
-                    _compile_notice(quiet):  # fmt: skip
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 report = api.score_file(
                     path, uv_set=uv_set, root=root or roots.get(path), texture_size=texture_size,
                     domain=domain, lattice=lattice, strict=strict, density=density, pow2=pow2,
@@ -811,8 +811,8 @@ def show_command(
         from . import render
         from .io import mesh_writers, write_staged
 
-        with _stage_progress(_show_progress(quiet, no_progress), f"scoring {os.path.basename(mesh)}",
-                             5) as tick, _compile_notice(quiet):  # fmt: skip
+        with _stage_progress(_show_progress(quiet, no_progress),
+                             f"scoring {os.path.basename(mesh)}", 5) as tick:  # fmt: skip
             uv_mesh, report = _load_and_score(
                 mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
                 strict=strict, progress=tick,
@@ -889,8 +889,7 @@ def report_command(
     for path in meshes:
         _RUN.current = path
         try:
-            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick, \
-                    _compile_notice(quiet):  # fmt: skip
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
                 uv_mesh, report = _load_and_score(
                     path, uv_set, root, texture_size=texture_size, domain=domain,
                     lattice=lattice, strict=strict, progress=tick,
@@ -1612,8 +1611,10 @@ def _main(argv):
     global _RUN
     _RUN = _Run()
     args = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    quiet = any(a in ("-q", "--quiet") for a in args)
     try:
-        code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
+        with _compile_notice(quiet):  # numba compiling in this process: say so, once
+            code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
         with _signals_held():
             click.echo(_printable(f"sampeff: interrupted ({_RUN.signal})"), err=True)
