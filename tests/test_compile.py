@@ -1,12 +1,12 @@
 """sampeff._compile: a notice when numba really compiles (not when it loads its cache)."""
 
 import pytest
+from test_gate import TWO_QUADS
 
 from sampeff import _compile, api
 from sampeff._compile import COMPILE_SECONDS, compile_notice
 from sampeff._numba import njit
 from sampeff.cli import EXIT_OK, main
-from test_gate import TWO_QUADS
 
 
 def _fresh_kernel():

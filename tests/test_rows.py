@@ -6,9 +6,9 @@ import json
 import os
 
 import pytest
+from test_gate import TWO_QUADS
 
 from sampeff.cli import EXIT_INPUT, EXIT_OK, EXIT_QUALITY, EXIT_USAGE, main
-from test_gate import TWO_QUADS
 
 
 def run(capsys, *args):
@@ -122,5 +122,5 @@ def test_the_table_shows_both_sizes_and_piped_lines_do_not_wrap(capsys, assets):
     assert out.splitlines()[0] == (f"{assets / 'a.obj'}: 4 triangles; domain unit (all UVs "
                                    "inside [0, 1]); lattice rect")  # fmt: skip
     needs = [line for line in out.splitlines() if "texels/unit everywhere needs" in line]
-    assert needs == [f"mat: 1000 texels/unit everywhere needs 4000x4000 (1.600e+07 texels); "
-                     f"on 99% of the surface 4000x4000 (1.600e+07 texels)"]  # fmt: skip
+    assert needs == ["mat: 1000 texels/unit everywhere needs 4000x4000 (1.600e+07 texels); "
+                     "on 99% of the surface 4000x4000 (1.600e+07 texels)"]  # fmt: skip
