@@ -1,8 +1,8 @@
 """Whether numba compiles on this run: a notice for the first compilation of a process.
 
 numba compiles a kernel on its first call unless its on-disk cache holds it; that
-takes seconds (15-20 s for the whole scoring path on the project's machines, once
-after installation or an upgrade) while nothing else moves.  :mod:`sampeff._numba`
+takes seconds (about 24 CPU seconds for the whole scoring path, once after
+installation or an upgrade) while nothing else moves.  :mod:`sampeff._numba`
 installs a listener on numba's ``numba:compile`` event, which fires only when a
 kernel is really compiled (a cache hit loads it without the event), and calls the
 callback of :func:`compile_notice` the first time, once per process.  This module
@@ -17,9 +17,10 @@ from collections.abc import Callable, Iterator
 
 __all__ = ["COMPILE_SECONDS", "compile_notice", "on_compile"]
 
-#: seconds that compiling the scoring kernels took with an empty cache (``sampeff score`` of
-#: a 100k-face OBJ, numba 0.68, the project's 2-core machines): the "~N s" of the notice
-COMPILE_SECONDS = 20
+#: CPU seconds that compiling the scoring kernels takes with an empty cache, the "~N s" of
+#: the notice (measured: ``sampeff score`` of a 100k-face OBJ, numba 0.68, 24 s of CPU and 72 s
+#: of wall time on a busy 2-core machine; then 1.3 s of CPU a run)
+COMPILE_SECONDS = 24
 
 _LOCK = threading.Lock()
 _CALLBACKS: list[Callable[[], None]] = []
