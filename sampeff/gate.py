@@ -182,8 +182,8 @@ def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) 
         ``{"passed": bool, "gates": [text...], "failures": [...]}``, one failure per
         (file, texture, gate) not met, in the order of the files, then their textures,
         then the gates: ``path``, ``texture`` (the domain's name; None for a file-level
-        score), ``score``, ``op``, ``threshold``, ``value`` (None: undefined) and ``gate``
-        (the text).
+        score), ``score``, ``op``, ``threshold``, ``value`` (None: undefined), ``gate``
+        (the text) and ``reason`` (the failure in words, as on stderr).
 
     Examples
     --------
@@ -205,7 +205,7 @@ def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) 
                     continue
                 if value is not None and math.isnan(_as_float(value)):
                     value = None  # undefined
-                failures.append({
+                failure = {
                     "path": res.get("source"),
                     "texture": where.get("name") if scope == "texture" else None,
                     "score": g.score,
@@ -213,8 +213,22 @@ def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) 
                     "threshold": g.threshold,
                     "value": None if value is None else _as_float(value),
                     "gate": g.text,
-                })  # fmt: skip
+                }
+                failure["reason"] = _reason(failure)
+                failures.append(failure)
     return {"passed": not failures, "gates": [g.text for g in gates], "failures": failures}
+
+
+def _reason(failure: Mapping[str, Any]) -> str:
+    """What was missed, in words: ``texture 'body': efficiency_2 0.25 < 0.3``."""
+    from .report import format_number
+
+    value = failure["value"]
+    where = f"texture {failure['texture']!r}: " if failure.get("texture") is not None else ""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return f"{where}{failure['score']} is undefined (no scored surface), gate {failure['gate']}"
+    return (f"{where}{failure['score']} {format_number(value)} {_NEGATED[failure['op']]} "
+            f"{format_number(failure['threshold'])}")  # fmt: skip
 
 
 def gate_message(failure: Mapping[str, Any]) -> str:
@@ -226,13 +240,4 @@ def gate_message(failure: Mapping[str, Any]) -> str:
     ...               "op": ">=", "threshold": 0.3, "value": 0.25, "gate": "efficiency_2>=0.3"})
     "a.obj: quality gate failed: texture 'body': efficiency_2 0.25 < 0.3"
     """
-    from .report import format_number
-
-    value = failure["value"]
-    where = f"texture {failure['texture']!r}: " if failure.get("texture") is not None else ""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        shown = f"{failure['score']} is undefined (no scored surface), gate {failure['gate']}"
-    else:
-        shown = (f"{failure['score']} {format_number(value)} {_NEGATED[failure['op']]} "
-                 f"{format_number(failure['threshold'])}")  # fmt: skip
-    return f"{failure['path']}: quality gate failed: {where}{shown}"
+    return f"{failure['path']}: quality gate failed: {_reason(failure)}"

@@ -103,6 +103,7 @@ def test_gates_are_checked_on_each_texture_and_file_scores_on_the_file():
     ]
     first = out["failures"][1]
     assert (first["op"], first["threshold"], first["gate"]) == (">=", 0.3, "efficiency_2>=0.3")
+    assert first["reason"] == "texture 'body': efficiency_2 0.25 < 0.3"  # the older key
     assert gate_message(first) == "a.obj: quality gate failed: texture 'body': efficiency_2 0.25 < 0.3"
     assert gate_message(out["failures"][0]) == "a.obj: quality gate failed: n_degenerate_uv 2 != 0"
     assert "undefined" in gate_message(out["failures"][3])
