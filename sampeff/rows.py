@@ -59,6 +59,27 @@ SUMMARY_COLUMNS = (
 )
 
 
+#: longest texture name in a summary line (longer ones lose their middle; CSV and JSON lines
+#: keep the whole name), so that the columns stay aligned without knowing the names first
+_TEXTURE_CHARS = 24
+
+
+def _shortened(text, n=_TEXTURE_CHARS):
+    """``text`` cut to ``n`` characters in the middle.
+
+    Examples
+    --------
+    >>> _shortened("dutch_ship_medium_sails_diff-dutch_ship_medium_sails_alpha")
+    'dutch_ship_…_sails_alpha'
+    >>> _shortened("hull")
+    'hull'
+    """
+    if len(text) <= n:
+        return text
+    head = (n - 1) // 2
+    return text[:head] + "…" + text[len(text) - (n - 1 - head):]
+
+
 def _gate_cells(failures, gated, path, texture=None):
     """``(gate, n_gate_failures)`` of a file or texture: ``pass``/``fail``, or None when no
     gate was asked for."""
@@ -135,7 +156,7 @@ class RowWriter:
         self.fmt, self.per_texture, self.gated, self._write = fmt, per_texture, gated, write
         self.columns = TEXTURE_COLUMNS if per_texture else FILE_COLUMNS
         widths = [len(printable(os.fspath(n))) for n in names]
-        self._name_width = max([4, *widths]) + (24 if per_texture else 0)
+        self._name_width = max([4, *widths]) + (_TEXTURE_CHARS + 3 if per_texture else 0)
         self._started = False
 
     def _start(self):
@@ -170,7 +191,7 @@ class RowWriter:
     def _summary_line(self, row):
         name = printable(str(row["path"]))
         if self.per_texture and row.get("texture") is not None:
-            name = f"{name} [{printable(str(row['texture']))}]"
+            name = f"{name} [{_shortened(printable(str(row['texture'])))}]"
         cells = [f"{name:<{self._name_width}}"]
         if row["status"] != "ok":
             return "  ".join([*cells, f"error: {printable(str(row['error']))}"])

@@ -124,3 +124,16 @@ def test_the_table_shows_both_sizes_and_piped_lines_do_not_wrap(capsys, assets):
     needs = [line for line in out.splitlines() if "texels/unit everywhere needs" in line]
     assert needs == ["mat: 1000 texels/unit everywhere needs 4000x4000 (1.600e+07 texels); "
                      "on 99% of the surface 4000x4000 (1.600e+07 texels)"]  # fmt: skip
+
+
+def test_per_texture_summary_stays_aligned_with_long_texture_names(capsys, tmp_path):
+    long = "a_material_name_far_longer_than_the_column_" * 2
+    mesh = tmp_path / "m.obj"
+    mesh.write_text(TWO_QUADS.format(left="x", right=long))
+    code, out, _ = run(capsys, "score", mesh, "--texture-size", "4x4", "--format", "summary",
+                       "--per-texture", "-q")  # fmt: skip
+    assert code == EXIT_OK
+    head, *lines = out.splitlines()
+    assert [len(line) for line in lines] == [len(head)] * 2  # every line as long as the header
+    assert lines[0].startswith(f"{mesh} [x] ") and f"{mesh} [a_material_…_the_column_]" in lines[1]
+    assert lines[1].split()[-6:] == ["2", "16", "16", "16", "0.125", "1"]  # the stretched quad
