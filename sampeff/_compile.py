@@ -2,7 +2,7 @@
 
 numba compiles a kernel on its first call unless its on-disk cache holds it; that
 takes seconds (about 24 CPU seconds for the whole scoring path, once after
-installation or an upgrade) while nothing else moves.  :mod:`sampeff._numba`
+installation or an upgrade) while nothing else moves.  :mod:`sampeff._backend`
 installs a listener on numba's ``numba:compile`` event, which fires only when a
 kernel is really compiled (a cache hit loads it without the event), and calls the
 callback of :func:`compile_notice` the first time, once per process.  This module

@@ -7,8 +7,8 @@ file; scores that only a file has (``n_degenerate_uv``, ``n_faces``, ...) on the
 value that is undefined (NaN: a texture with no scored surface) fails every gate, since it
 meets none.  ``--fail-below EFF`` is the gate ``efficiency_inf>=EFF``: the L∞ gate.
 
-The evaluation works on the plain data of :meth:`sampeff.Report.to_dict`, so that rows
-read back from a results database can be gated the same way.
+This module is the gates' language (which scores, which operators, where each is
+checked); :func:`sampeff.report.quality_gate` judges reports with them.
 """
 
 from __future__ import annotations
@@ -16,19 +16,17 @@ from __future__ import annotations
 import math
 import operator
 import re
-from collections.abc import Iterable, Mapping
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 from .errors import InvalidOptionError
 from .score import SCORE_NAMES
 
 __all__ = [
+    "FAILED_OP",
     "FILE_GATE_SCORES",
     "GATE_ALIASES",
     "TEXTURE_GATE_SCORES",
     "Gate",
-    "evaluate_gates",
-    "gate_message",
     "parse_gate",
 ]
 
@@ -72,7 +70,7 @@ _OPERATORS = {
     "<": operator.lt,
 }
 #: the operator that states a failure of each (shown as "value <op> threshold")
-_NEGATED = {">=": "<", "<=": ">", "==": "!=", "!=": "==", ">": "<=", "<": ">="}
+FAILED_OP = {">=": "<", "<=": ">", "==": "!=", "!=": "==", ">": "<=", "<": ">="}
 
 _GATE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=|==|!=|>|<)\s*([^\s=<>!]\S*)\s*$")
 
@@ -98,6 +96,14 @@ class Gate(NamedTuple):
         if math.isnan(value):
             return False
         return bool(_OPERATORS[self.op](value, self.threshold))
+
+    @staticmethod
+    def value_of(value) -> float | None:
+        """A report's value as the gate reads it: a float, or None when undefined (NaN)."""
+        if value is None:
+            return None
+        value = _as_float(value)
+        return None if math.isnan(value) else value
 
 
 def _as_float(value) -> float:
@@ -164,80 +170,3 @@ def parse_gate(text: str) -> Gate:
     if math.isnan(threshold):
         raise InvalidOptionError(f"gate {shown}: expected a number after {op!r}, got {value!r}")
     return Gate(name, op, threshold, scope)
-
-
-def evaluate_gates(gates: Iterable[Gate], results: Iterable[Mapping[str, Any]]) -> dict:
-    """Check gates on scored files.
-
-    Parameters
-    ----------
-    gates : iterable of Gate
-    results : iterable of dict
-        Reports as :meth:`sampeff.Report.to_dict` gives them (``source``, the file's
-        scores and ``textures``).
-
-    Returns
-    -------
-    dict
-        ``{"passed": bool, "gates": [text...], "failures": [...]}``, one failure per
-        (file, texture, gate) not met, in the order of the files, then their textures,
-        then the gates: ``path``, ``texture`` (the domain's name; None for a file-level
-        score), ``score``, ``op``, ``threshold``, ``value`` (None: undefined), ``gate``
-        (the text) and ``reason`` (the failure in words, as on stderr).
-
-    Examples
-    --------
-    >>> doc = {"source": "a.obj", "n_degenerate_uv": 0,
-    ...        "textures": [{"name": "body", "efficiency_2": 0.25}]}
-    >>> out = evaluate_gates([parse_gate("efficiency_2>=0.3")], [doc])
-    >>> out["passed"], out["failures"][0]["texture"], out["failures"][0]["value"]
-    (False, 'body', 0.25)
-    """
-    gates = list(gates)
-    failures = []
-    for res in results:
-        for scope, where in [("file", res)] + [("texture", t) for t in res.get("textures", ())]:
-            for g in gates:
-                if g.scope != scope:
-                    continue
-                value = where.get(g.score)
-                if g.passes(value):
-                    continue
-                if value is not None and math.isnan(_as_float(value)):
-                    value = None  # undefined
-                failure = {
-                    "path": res.get("source"),
-                    "texture": where.get("name") if scope == "texture" else None,
-                    "score": g.score,
-                    "op": g.op,
-                    "threshold": g.threshold,
-                    "value": None if value is None else _as_float(value),
-                    "gate": g.text,
-                }
-                failure["reason"] = _reason(failure)
-                failures.append(failure)
-    return {"passed": not failures, "gates": [g.text for g in gates], "failures": failures}
-
-
-def _reason(failure: Mapping[str, Any]) -> str:
-    """What was missed, in words: ``texture 'body': efficiency_2 0.25 < 0.3``."""
-    from .report import format_number
-
-    value = failure["value"]
-    where = f"texture {failure['texture']!r}: " if failure.get("texture") is not None else ""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return f"{where}{failure['score']} is undefined (no scored surface), gate {failure['gate']}"
-    return (f"{where}{failure['score']} {format_number(value)} {_NEGATED[failure['op']]} "
-            f"{format_number(failure['threshold'])}")  # fmt: skip
-
-
-def gate_message(failure: Mapping[str, Any]) -> str:
-    """One line about a failure, for an artist: what, where, how far off.
-
-    Examples
-    --------
-    >>> gate_message({"path": "a.obj", "texture": "body", "score": "efficiency_2",
-    ...               "op": ">=", "threshold": 0.3, "value": 0.25, "gate": "efficiency_2>=0.3"})
-    "a.obj: quality gate failed: texture 'body': efficiency_2 0.25 < 0.3"
-    """
-    return f"{failure['path']}: quality gate failed: {_reason(failure)}"

@@ -3,7 +3,7 @@
 The JSON document is versioned by :data:`SCHEMA_VERSION`; its per-file and
 per-texture objects use the score names of DESIGN §2 (:data:`SCORE_NAMES`)
 as keys.  NaN and infinities become ``null`` / strings so that the document
-is strict JSON.  Images live in :mod:`sampeff.render`.
+is strict JSON.  Images live in :mod:`sampeff.viz.render`.
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ __all__ = [
     "required_size_lines",
     "size_text",
     "print_reports",
+    "quality_gate",
+    "gate_message",
 ]
 
 #: version of the JSON document layout; bumped on incompatible changes
@@ -219,6 +221,16 @@ def json_safe(obj):
     ``\\udcNN`` escapes) and, in an object, gains a ``<key>_bytes`` entry: the hex of
     the name's bytes, from which any tool can find the file again
     (``bytes.fromhex``).
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists and tuples of numbers, strings and None.
+
+    Returns
+    -------
+    object
+        The same structure, strict-JSON safe.
 
     Examples
     --------
@@ -522,3 +534,96 @@ def print_reports(reports, console, *, notes=True):
         if notes:
             for note in report.notes:
                 print(printable(f"note: {report.source}: {note}"), file=sys.stderr)
+
+
+def quality_gate(reports, gates):
+    """The quality gate of ``sampeff score``: each gate checked on every report it applies to.
+
+    A gate on a texture score (:data:`sampeff.gate.TEXTURE_GATE_SCORES`) is checked on each
+    texture domain of a file, one on a file score on the file; an undefined value (NaN: a
+    texture with no scored surface) meets no gate.  The check works on the plain data of
+    :meth:`Report.to_dict`, so that results read back from JSON are judged the same way.
+
+    Parameters
+    ----------
+    reports : iterable of Report or dict
+        Scored files, as reports or as :meth:`Report.to_dict` gives them (``source``, the
+        file's scores and ``textures``).
+    gates : iterable of sampeff.gate.Gate
+        From :func:`sampeff.gate.parse_gate`.
+
+    Returns
+    -------
+    dict or None
+        None without gates; else ``{"passed": bool, "gates": [text...], "failures": [...]}``,
+        one failure per (file, texture, gate) not met, in the order of the files, then
+        their textures, then the gates: ``path``, ``texture`` (the domain's name; None for
+        a file score), ``score``, ``op``, ``threshold``, ``value`` (None: undefined),
+        ``gate`` (the text) and ``reason`` (the failure in words, as on stderr).
+
+    Examples
+    --------
+    >>> from sampeff.gate import parse_gate
+    >>> doc = {"source": "a.obj", "n_degenerate_uv": 0,
+    ...        "textures": [{"name": "body", "efficiency_2": 0.25}]}
+    >>> out = quality_gate([doc], [parse_gate("efficiency_2>=0.3")])
+    >>> out["passed"], out["failures"][0]["texture"], out["failures"][0]["reason"]
+    (False, 'body', "texture 'body': efficiency_2 0.25 < 0.3")
+    """
+    gates = list(gates)
+    if not gates:
+        return None
+    failures = []
+    for res in reports:
+        if isinstance(res, Report):
+            res = res.to_dict(charts=False)
+        for scope, where in [("file", res)] + [("texture", t) for t in res.get("textures", ())]:
+            for g in gates:
+                if g.scope != scope or g.passes(where.get(g.score)):
+                    continue
+                value = g.value_of(where.get(g.score))
+                failure = {
+                    "path": res.get("source"),
+                    "texture": where.get("name") if scope == "texture" else None,
+                    "score": g.score,
+                    "op": g.op,
+                    "threshold": g.threshold,
+                    "value": value,
+                    "gate": g.text,
+                }
+                failure["reason"] = _gate_reason(failure)
+                failures.append(failure)
+    return {"passed": not failures, "gates": [g.text for g in gates], "failures": failures}
+
+
+def _gate_reason(failure):
+    """What was missed, in words: ``texture 'body': efficiency_2 0.25 < 0.3``."""
+    from .gate import FAILED_OP
+
+    value = failure["value"]
+    where = f"texture {failure['texture']!r}: " if failure.get("texture") is not None else ""
+    if value is None:
+        return f"{where}{failure['score']} is undefined (no scored surface), gate {failure['gate']}"
+    return (f"{where}{failure['score']} {format_number(value)} {FAILED_OP[failure['op']]} "
+            f"{format_number(failure['threshold'])}")  # fmt: skip
+
+
+def gate_message(failure):
+    """One line about a failure of :func:`quality_gate`, for an artist: what, where, how far off.
+
+    Parameters
+    ----------
+    failure : dict
+        One of the ``failures`` of :func:`quality_gate`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> gate_message({"path": "a.obj", "texture": "body", "score": "efficiency_2",
+    ...               "op": ">=", "threshold": 0.3, "value": 0.25, "gate": "efficiency_2>=0.3"})
+    "a.obj: quality gate failed: texture 'body': efficiency_2 0.25 < 0.3"
+    """
+    return f"{failure['path']}: quality gate failed: {_gate_reason(failure)}"

@@ -92,7 +92,7 @@ def _gate_cells(failures, gated, path, texture=None):
 
 def file_row(result: Mapping[str, Any], *, failures=(), gated=False) -> dict[str, Any]:
     """The row of one scored file (``result``: :meth:`Report.to_dict`); ``failures``: the
-    quality gate's failures (:func:`sampeff.gate.evaluate_gates`) of the run."""
+    quality gate's failures (:func:`sampeff.report.quality_gate`) of the run."""
     row = {k: result.get(k) for k in FILE_COLUMNS}
     row.update(path=result["source"], status="ok", n_textures=len(result.get("textures", ())),
                error=None)  # fmt: skip

@@ -25,6 +25,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._scorenb
+from ._backend import COMPILED_MIN_FACES
+from ._backend import use_compiled as _compiled
+
 __all__ = [
     "SCORE_NAMES",
     "Scores",
@@ -97,14 +101,6 @@ class Scores:
         return asdict(self)
 
 
-#: from this many faces on, aggregation runs the compiled loops of :mod:`sampeff._scorenb`
-COMPILED_MIN_FACES = 50_000
-
-
-def _compiled(backend, n):
-    if backend not in ("auto", "numpy", "compiled"):
-        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
 
 
 def area_weighted_quantile(values, weights, q, *, backend="auto"):
@@ -392,7 +388,7 @@ def texture_scores(
     domain_texels : (n_domains,) float sequence
         As for :func:`domain_scores`, per domain.
     multiplicity : (n_domains,) float sequence, optional
-        :attr:`sampeff.charts.Coverage.multiplicity` of each domain: the
+        :attr:`sampeff.domain.Coverage.multiplicity` of each domain: the
         utilization is the UV area of the faces (zero-UV-area ones left out)
         over the domain's texels, divided by it (overlaps counted once).
         None: no coverage measured, overlaps count twice.

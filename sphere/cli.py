@@ -250,7 +250,7 @@ def sphere_command(maps, as_json, level, density, list_maps, quiet, no_progress,
         except (KeyError, ValueError) as err:
             raise click.BadParameter(str(err.args[0]), param_hint="MAP") from None
     _check_sizes(maps, density, level)
-    from sampeff.cli import EXIT_INTERNAL, _json_doc, _print_json, _stdout_console
+    from sampeff.cli._common import EXIT_INTERNAL, _json_doc, _print_json, _stdout_console
 
     t0 = time.perf_counter()
     try:

@@ -4,8 +4,8 @@ import pytest
 from test_gate import TWO_QUADS
 
 from sampeff import _compile, api
+from sampeff._backend import njit
 from sampeff._compile import COMPILE_SECONDS, compile_notice
-from sampeff._numba import njit
 from sampeff.cli import EXIT_OK, main
 
 

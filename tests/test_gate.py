@@ -8,8 +8,9 @@ import pytest
 import sampeff
 from sampeff.cli import EXIT_OK, EXIT_QUALITY, EXIT_USAGE, main
 from sampeff.errors import InvalidOptionError
-from sampeff.gate import Gate, evaluate_gates, gate_message, parse_gate
+from sampeff.gate import Gate, parse_gate
 from sampeff.mesh import Texture, make_uvmesh
+from sampeff.report import gate_message, quality_gate
 
 # two quads side by side; the left isometric, the right stretched 2x along x in 3D
 # (texels: 0.5 of u is 2 texels at 4x4): Γ = 0.5 on the left, 1 on the right
@@ -89,7 +90,7 @@ def test_gates_are_checked_on_each_texture_and_file_scores_on_the_file():
             {"name": "x", "efficiency_2": 0.3, "M_p99": "inf"}]},
     ]  # fmt: skip
     gates = [parse_gate(g) for g in ("efficiency_2>=0.3", "M_p99<=2e6", "n_degenerate_uv==0")]
-    out = evaluate_gates(gates, results)
+    out = quality_gate(results, gates)
     assert out["passed"] is False
     assert out["gates"] == ["efficiency_2>=0.3", "M_p99<=2000000", "n_degenerate_uv==0"]
     got = [(f["path"], f["texture"], f["score"], f["value"]) for f in out["failures"]]
@@ -107,7 +108,7 @@ def test_gates_are_checked_on_each_texture_and_file_scores_on_the_file():
     assert gate_message(first) == "a.obj: quality gate failed: texture 'body': efficiency_2 0.25 < 0.3"
     assert gate_message(out["failures"][0]) == "a.obj: quality gate failed: n_degenerate_uv 2 != 0"
     assert "undefined" in gate_message(out["failures"][3])
-    assert evaluate_gates(gates[:1], results[1:]) == {
+    assert quality_gate(results[1:], gates[:1]) == {
         "passed": True, "gates": ["efficiency_2>=0.3"], "failures": []}
 
 
@@ -121,7 +122,7 @@ def test_library_reports_gate_the_same_as_their_json():
         face_texture=[0, 0, 1, 1], textures=[Texture("left"), Texture("right")],
     )  # fmt: skip
     r = sampeff.score(mesh, texture_size=(4, 4))
-    out = evaluate_gates([parse_gate("efficiency_2>=0.3")], [r.to_dict()])
+    out = quality_gate([r], [parse_gate("efficiency_2>=0.3")])
     # left: area 1 over 16 * 0.25 = 4 texels' worth -> 0.25; right: 2 over 16 * 1 -> 0.125
     assert [(f["texture"], f["value"]) for f in out["failures"]] == [
         ("left", pytest.approx(0.25)), ("right", pytest.approx(0.125))]

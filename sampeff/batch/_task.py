@@ -48,7 +48,7 @@ def checked_options(options) -> dict:
     {'texture_size': None, 'uv_set': 0, 'domain': 'auto', 'lattice': 'rect', 'strict': False}
     """
     from ..api import _checked_texture_size
-    from ..charts import DOMAINS
+    from ..domain import DOMAINS
     from ..errors import InvalidMeshError, InvalidOptionError
 
     unknown = sorted(set(options) - set(SCORE_OPTIONS))
@@ -138,7 +138,7 @@ def score_task(task: dict, *, hook=None) -> dict:
     read (:func:`sampeff.io.files_read`).  References are read only inside ``root``.
     """
     from ..api import load_and_score
-    from ..cli import _error_entry
+    from ..errors import error_entry as _error_entry
     from ..errors import OutOfMemoryError
     from ..report import SCHEMA_VERSION, json_safe
     from ._files import file_identity, loader_references
