@@ -80,25 +80,18 @@ def test_panel_shows_the_names_and_values_of_sampeff_score(scene, addon):
     expected += [("charts", "1"), ("fold-overs", "0")]
     assert figures.panel_rows(result) == expected
     assert set(figures.SCORE_ROWS) <= set(SCORE_NAMES)
-    # the texture sizes for 100 texels per unit: worst case from the document, p99 from M_p99
-    # with sampeff.score.required_texture_size
+    # the texture sizes for 100 texels per unit, both from the document: the library's
+    # required_size (M_inf) and required_size_p99 (M_p99), rounded to powers of two
     (tex,) = ref.textures
     _, w, h = tex.required_size
-    _, pw, ph = required_texture_size(tex.scores.M_p99, 100.0, 2.0, pow2=True)
-    assert figures.texture_rows(result, 100.0, pow2=True) == [
-        ("mat", "256x128", f"{w}x{h}", f"{pw}x{ph}")
-    ]
+    _, pw, ph = tex.required_size_p99
+    assert figures.texture_rows(result) == [("mat", "256x128", f"{w}x{h}", f"{pw}x{ph}")]
     # uniform stretch: M_p99 = M_inf = 16 at 2:1 texels: N = 100² · 16 -> 566 x 283 -> 1024x512
     assert (w, h) == (pw, ph) == (1024, 512)
+    assert required_texture_size(tex.scores.M_p99, 100.0, 2.0, pow2=True)[1:] == (pw, ph)
 
 
-def test_required_size_at_p99_is_the_library_formula(addon):
-    ours = addon.figures.required_texture_size
-    cases = [(24.0, 512.0, 6.0, False), (24.0, 500.0, 1.0, True), (0.37, 1e3, 0.5, True),
-             (16.0, 1e200, 1.0, False), (24.0, 1e-308, 1.0, True), (math.inf, 1.0, 1.0, False),
-             (1e-12, 3.0, 3.0, False), (383.2, 2048.0, 1.0, True)]  # fmt: skip
-    for m, rho, aspect, pow2 in cases:
-        assert ours(m, rho, aspect, pow2=pow2) == required_texture_size(m, rho, aspect, pow2=pow2)
+def test_numbers_are_formatted_as_sampeff_score_prints_them(addon):
     for x in (19.7392088, 1234567.0, math.nan, math.inf, -math.inf, 0.0, 1e-4, 0.5, None):
         assert addon.figures.format_number(x) == format_number(x)
     assert addon.figures.format_number("inf") == "inf"

@@ -12,7 +12,6 @@ __all__ = [
     "SCORE_ROWS",
     "format_number",
     "panel_rows",
-    "required_texture_size",
     "texture_rows",
 ]
 
@@ -55,32 +54,6 @@ def format_number(x, digits=4):
     return f"{x:.{digits}g}"
 
 
-def required_texture_size(m, density, aspect=1.0, *, pow2=False):
-    """``(texels, width, height)`` reaching ``density`` where the requirement ``m`` holds.
-
-    ``N = ρ² · m`` texels split with the aspect ratio ``W/H``: the formula of
-    ``sampeff.score.required_texture_size`` (``m`` = M_inf: everywhere; ``m`` =
-    M_p99: on 99 % of the surface).  Width and height are -1 when no finite
-    texture reaches the density.
-
-    Examples
-    --------
-    >>> required_texture_size(24.0, 512.0, aspect=6.0)
-    (6291456.0, 6144, 1024)
-    >>> required_texture_size(24.0, 500.0, pow2=True)[1:]
-    (4096, 4096)
-    """
-    n = float(density) * float(density) * float(m)
-    if not math.isfinite(n):
-        return n, -1, -1
-    w = math.sqrt(n * aspect)
-    h = math.sqrt(n / aspect)
-    wi, hi = max(1, math.ceil(w - 1e-9 * w)), max(1, math.ceil(h - 1e-9 * h))
-    if pow2:
-        wi, hi = 1 << max(wi - 1, 0).bit_length(), 1 << max(hi - 1, 0).bit_length()
-    return n, int(wi), int(hi)
-
-
 def _number(value):
     """A document number as a float (``"inf"`` strings and ``null`` included)."""
     if value is None:
@@ -110,22 +83,26 @@ def _size_text(width, height):
     return "-" if width is None or height is None or width < 0 else f"{width}x{height}"
 
 
-def texture_rows(result, density, *, pow2=False):
+def texture_rows(result):
     """Per texture: ``(name, size text, required size, required size at p99)``.
 
-    The worst-case size is the document's ``required_size`` (from M_inf);
-    the p99 one is computed here from ``M_p99`` with the same formula.
+    The sizes are the document's, for its target density: ``required_size_inf``
+    (everywhere, from M_inf) and ``required_size_p99`` (on 99 % of the surface,
+    from M_p99), each ``[W, H]``; ``-`` when the document has none (no density
+    asked, or no finite texture reaches it).
+
+    Examples
+    --------
+    >>> texture_rows({"textures": [{"name": "body", "size": [256, 128],
+    ...     "size_source": "image", "required_size_inf": [1024, 512],
+    ...     "required_size_p99": None}]})
+    [('body', '256x128', '1024x512', '-')]
     """
     rows = []
     for tex in result.get("textures", ()):
         w, h = tex["size"]
         size = f"{w}x{h}" + (" (assumed)" if tex.get("size_source") == "assumed" else "")
-        req = tex.get("required_size")
-        worst = _size_text(req.get("width"), req.get("height")) if req else "-"
-        p99 = "-"
-        if density:
-            _, pw, ph = required_texture_size(_number(tex.get("M_p99")), density, w / h,
-                                              pow2=pow2)  # fmt: skip
-            p99 = _size_text(pw, ph)
+        worst, p99 = (_size_text(*(tex.get(key) or (None, None)))
+                      for key in ("required_size_inf", "required_size_p99"))  # fmt: skip
         rows.append((tex["name"], size, worst, p99))
     return rows

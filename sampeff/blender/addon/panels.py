@@ -56,7 +56,7 @@ def _draw_results(layout, obj, doc):
     if result.get("n_degenerate_uv"):
         col.label(text=f"{result['n_degenerate_uv']} zero-UV-area faces left out", icon="ERROR")
     density = info.get("density")
-    for name, size, worst, p99 in texture_rows(result, density, pow2=info.get("pow2", False)):
+    for name, size, worst, p99 in texture_rows(result):
         box = layout.box()
         box.label(text=f"{name}: {size}", icon="TEXTURE")
         if density:
