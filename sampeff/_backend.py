@@ -3,7 +3,8 @@
 :func:`use_compiled` is the one switch of every stage with a compiled twin
 (``backend="auto"`` runs it from :data:`COMPILED_MIN_FACES` faces on);
 ``njit`` is numba's, imported on first use by the compiled modules
-(``_<stage>nb.py``), so that ``import sampeff`` does not import numba;
+(``_<stage>nb.py``), so that ``import sampeff`` does not import numba, and
+tells :mod:`sampeff._compile` when numba compiles;
 :func:`small_pages` turns off numpy's huge-page hint for the process.
 
 numba's CPU target, when it first starts (at the first compiled call of a
@@ -89,6 +90,7 @@ def __getattr__(name):
     if name != "njit":
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     _start_target()
+    _install_compile_listener()
     from numba import njit
 
     globals()["njit"] = njit
@@ -98,6 +100,22 @@ def __getattr__(name):
 #: whether :func:`small_pages` set ``NUMPY_MADVISE_HUGEPAGE`` itself (benchmarks' baselines
 #: then run without it)
 HUGEPAGE_ENV_SET = False
+
+
+def _install_compile_listener():
+    """Tell :mod:`sampeff._compile` when numba compiles (not when it loads from its cache)."""
+    from numba.core import event
+
+    from ._compile import on_compile
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            on_compile()
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Listener())
 
 
 def small_pages():

@@ -62,7 +62,9 @@ def score(mesh_or_path, **options) -> Report:
 
     Parameters
     ----------
-    mesh_or_path : UVMesh, str or os.PathLike
+    mesh_or_path : UVMesh, str, os.PathLike or tuple of arrays
+        A mesh, a file, or the arrays ``(vertices, faces, uv)`` or ``(vertices, faces, uv,
+        uv_faces)`` that :func:`sampeff.make_uvmesh` takes.
     **options
         ``uv_set`` and ``root`` (files only: see :func:`load`) and the keyword
         options of :func:`score_mesh`.
@@ -70,6 +72,11 @@ def score(mesh_or_path, **options) -> Report:
     Returns
     -------
     Report
+
+    Raises
+    ------
+    TypeError
+        ``mesh_or_path`` is none of these (the message says what is accepted).
 
     Examples
     --------
@@ -81,11 +88,28 @@ def score(mesh_or_path, **options) -> Report:
     >>> r = score(sq, texture_size=(256, 256))
     >>> r.scores.efficiency_inf, r.scores.efficiency_2, r.scores.density_min
     (1.0, 1.0, 256.0)
+
+    The same square as arrays:
+
+    >>> score((sq.vertices, sq.faces, sq.uv, sq.uv_faces), texture_size=(256, 256)).scores.M_inf
+    1.0
     """
+    if isinstance(mesh_or_path, tuple) and len(mesh_or_path) in (3, 4):
+        from .mesh import make_uvmesh
+
+        mesh_or_path = make_uvmesh(*mesh_or_path)
     if isinstance(mesh_or_path, UVMesh):
         options.pop("uv_set", None)
         options.pop("root", None)
         return score_mesh(mesh_or_path, **options)
+    if not isinstance(mesh_or_path, str | bytes | os.PathLike):
+        shown = type(mesh_or_path).__name__
+        if isinstance(mesh_or_path, tuple):
+            shown = f"a tuple of {len(mesh_or_path)}"
+        raise TypeError(
+            "mesh_or_path: expected a UVMesh, a file path, or a tuple (vertices, faces, uv"
+            f"[, uv_faces]) of arrays (see sampeff.make_uvmesh), got {shown}"
+        )
     return score_file(mesh_or_path, **options)
 
 
@@ -296,6 +320,18 @@ def _memory_error_is_input(func):
     return guarded
 
 
+def _gamma_at_sizes(mesh, face_domain, domain_tex, required, sizes, basis):
+    """Γ of every face at its domain's texture size ``required[d]`` (``(texels, W, H)``; a
+    domain with no finite size keeps its texture's size): one pass over the faces, so a
+    size rounded to other proportions is judged exactly."""
+    at_size = np.array([(w, h) if w > 0 and h > 0 else sizes[t]
+                        for (_, w, h), t in zip(required, domain_tex, strict=True)],
+                       dtype=np.float64).reshape(-1, 2)  # fmt: skip
+    domain = np.zeros(mesh.n_faces, np.int64) if face_domain is None else face_domain
+    return face_metrics_by_texture(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, at_size,
+                                   domain, basis, full=False).gamma  # fmt: skip
+
+
 @_memory_error_is_input
 def score_mesh(
     mesh: UVMesh,
@@ -450,15 +486,15 @@ def score_mesh(
             cov, extent = None, _domain.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        reason = None
+        coarse = None
         if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
             if cov.resolution == resolution < coverage_resolution:
-                reason = (f"the mesh's {len(keys)} texture domains share one grid budget "
+                coarse = (f"the mesh's {len(keys)} texture domains share one grid budget "
                           f"({_COVERAGE_PIXELS} pixels)")  # fmt: skip
             else:
-                reason = _domain.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                coarse = _domain.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
                                                     coverage_resolution)  # fmt: skip
-        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
+        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, coarse])
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -476,8 +512,17 @@ def score_mesh(
         strict=strict, backend=backend,
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
+    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
+    if density is not None:  # the robust size of each domain, and Γ of its faces at it
+        p99_sizes = [
+            _score.required_texture_size(s.M_p99, density, sizes[info[1]][0] / sizes[info[1]][1],
+                                         pow2=pow2)
+            for s, info in zip(dom_scores, domain_info, strict=True)
+        ]  # fmt: skip
+        gamma_p99 = _gamma_at_sizes(mesh, face_domain, [info[1] for info in domain_info],
+                                    p99_sizes, sizes, basis)  # fmt: skip
     texture_reports = []
-    for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
+    for d, (ids, tex_i, tile, dom_size, _, _, coarse) in enumerate(domain_info):
         s = dom_scores[d]
         chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
@@ -485,9 +530,16 @@ def score_mesh(
         )
         tex = mesh.textures[tex_i]
         w, h = sizes[tex_i]
-        required = None
+        required = required_p99 = below = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+            required_p99 = p99_sizes[d]
+            if required_p99[1] > 0:
+                sel = slice(None) if ids is None else ids
+                below = _score.faces_below_density(
+                    gamma_p99[sel], metrics.area_3d[sel], scored[sel], density,
+                    face_ids=None if ids is None else ids, k=worst,
+                )  # fmt: skip
         n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
         texture_reports.append(
             TextureReport(
@@ -504,11 +556,12 @@ def score_mesh(
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
+                required_size_p99=required_p99,
+                below_density_p99=below,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
-                coverage_reason=reason,
+                coverage_reason=coarse,
             )
         )
-    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
     worst_ids = _score.worst_faces(metrics, scored, k=worst)
     worst_list = [
         {
@@ -549,9 +602,10 @@ def score_mesh(
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
         face_arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
                                  else face_domain.astype(np.int64))  # fmt: skip
-    required_texels = None
+    required_texels = required_texels_p99 = None
     if density is not None:
         required_texels = float(sum(tr.required_size[0] for tr in texture_reports))
+        required_texels_p99 = float(sum(tr.required_size_p99[0] for tr in texture_reports))
     report = Report(
         source=mesh.source,
         n_faces=mesh.n_faces,
@@ -579,6 +633,7 @@ def score_mesh(
         face_metrics=metrics if per_face else None,
         face_arrays=face_arrays,
         required_texels=required_texels,
+        required_texels_p99=required_texels_p99,
         references=mesh.references,
     )
     tick(5, stages)

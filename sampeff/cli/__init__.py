@@ -26,6 +26,7 @@ from ._common import (
     EXIT_OK,
     EXIT_QUALITY,
     EXIT_USAGE,
+    _compile_notice,
     _interrupted_document,
     _json_doc,
     _print_json,
@@ -79,7 +80,10 @@ _LAZY_SUMMARIES = {
     "db": "Read a results database: summary, export, diff, html.",
     "rank": "Rank existing UV layouts of one mesh: several FILES, or several UV sets.",
     "report": "Write one HTML page about each MESH: scores, pictures, worst faces, charts.",
-    "score": "Score the UV layout of each MESH (OBJ, glTF/GLB, PLY).",
+    "score": (
+        "Score the UV layout of each MESH (OBJ, glTF/GLB, PLY; a folder: every mesh file "
+        "under it)."
+    ),
     "show": "Draw the UV layout and 3D views of MESH coloured by a metric.",
     "sphere": "Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the "
               "printed values.",
@@ -154,8 +158,10 @@ def main(argv=None):
 def _main(argv):
     _RUN.__init__()  # in place: the command modules hold the object
     args = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    quiet = any(a in ("-q", "--quiet") for a in args)
     try:
-        code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
+        with _compile_notice(quiet):  # numba compiling in this process: say so, once
+            code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
         with _signals_held():
             click.echo(_printable(f"sampeff: interrupted ({_RUN.signal})"), err=True)

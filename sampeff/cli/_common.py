@@ -66,11 +66,21 @@ def _stderr_console():
     return Console(stderr=True, highlight=False, markup=False)  # names are not markup
 
 
-def _stdout_console():
+#: width of the console when stdout is not a terminal: lines are never wrapped there, and
+#: tables take the width they need
+_PIPE_WIDTH = 100_000
+
+
+def _stdout_console(*, markup=False):
+    """The console of results: at a terminal, its width (at least 120); piped, no wrapping
+    (a line is one line however long, for grep and log processors).  ``markup``: the text
+    printed holds rich markup (names never do: they are printed as they are)."""
     from rich.console import Console
 
-    return Console(highlight=False, markup=False, soft_wrap=False,
-                   width=max(120, _terminal_width()))  # fmt: skip
+    if sys.stdout.isatty():
+        return Console(highlight=False, markup=markup, soft_wrap=False,
+                       width=max(120, _terminal_width()))  # fmt: skip
+    return Console(highlight=False, markup=markup, soft_wrap=True, width=_PIPE_WIDTH)
 
 
 def _terminal_width():
@@ -175,6 +185,38 @@ def _interrupted_document():
     entry = {"code": "interrupted", "path": None if _RUN.current is None else str(_RUN.current),
              "message": f"interrupted by {_RUN.signal}{where}; {done}"}  # fmt: skip
     return _json_doc("error", list(results), [*errors, entry])
+
+
+def _quiet_options(func):
+    """-q/--quiet and --no-progress: the same on every command that has them."""
+    func = click.option("--no-progress", is_flag=True, help="No progress bar.")(func)
+    return click.option("-q", "--quiet", is_flag=True,
+                        help="No notes or progress on stderr.")(func)  # fmt: skip
+
+
+def _json_option(func):
+    """--json, on every command that has a result to give."""
+    return click.option("--json", "as_json", is_flag=True,
+                        help="Print one JSON document (schema-versioned).")(func)  # fmt: skip
+
+
+def _debug_option(func):
+    """--debug, on every command."""
+    return click.option("--debug", is_flag=True,
+                        help="Re-raise internal errors with a traceback.")(func)  # fmt: skip
+
+
+def _compile_notice(quiet):
+    """Within the block, say on stderr (unless ``quiet``) when numba starts compiling in
+    this process (the first time only: :mod:`sampeff._compile`)."""
+    from .._compile import COMPILE_SECONDS, compile_notice
+
+    def say():
+        if not quiet:
+            click.echo(f"sampeff: compiling kernels, once (~{COMPILE_SECONDS} s); later runs "
+                       "load them from numba's cache", err=True)  # fmt: skip
+
+    return compile_notice(say)
 
 
 def _root_option(func, *, default="each mesh's folder"):

@@ -9,12 +9,14 @@ import click
 from ._common import (
     _RUN,
     EXIT_CODES_NO_GATE_HELP,
+    _debug_option,
     _error_entry,
     _error_message,
     _fail,
     _json_doc,
     _parse_size,
     _print_json,
+    _quiet_options,
     _root_option,
 )
 
@@ -44,8 +46,12 @@ from ._common import (
 @click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
 @click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
 @click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress on stderr.")
-def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet):
+@_quiet_options
+@_debug_option
+def bench_command(
+    sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet, no_progress,
+    debug,
+):  # fmt: skip
     """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
 
     Writes each mesh (UV charts, some mirrored, v and vt indexed apart) as OBJ,
@@ -75,11 +81,17 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
             load(small)
         except (SampeffError, OSError) as err:
             raise click.BadParameter(_error_message(small, err), param_hint="--small") from None
-    say = None if quiet else (lambda text: click.echo(f"bench: {text}", err=True))
-    doc = bench.run_benchmark(
-        size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
-        kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
-    )  # fmt: skip
+    say = None if quiet or no_progress else (lambda text: click.echo(f"bench: {text}", err=True))
+    try:
+        doc = bench.run_benchmark(
+            size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
+            kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
+        )  # fmt: skip
+    except Exception as err:  # noqa: BLE001 - a folder it cannot write (3), or a bug (4)
+        code = _fail(folder or bench.DEFAULT_FOLDER, err, debug)
+        if as_json:
+            _print_json(_json_doc("error", [], [_error_entry(folder or "bench", err)]))
+        sys.exit(code)
     if as_json:
         _print_json(doc)
     else:
@@ -101,9 +113,12 @@ def bench_command(sizes, formats, repeat, folder, small, no_kernel, no_first_run
               help="glTF TEXCOORD_n set to use.")
 @click.option("--lattice", type=click.Choice(["rect", "hex"]), default="rect", show_default=True,
               help="Sampling lattice.")  # fmt: skip
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_quiet_options
+@_debug_option
 @_root_option
-def tradeoff_command(mesh, as_json, repeat, seed, texture_size, uv_set, lattice, debug, root):
+def tradeoff_command(
+    mesh, as_json, repeat, seed, texture_size, uv_set, lattice, quiet, no_progress, debug, root,
+):  # fmt: skip
     """Time and error of the cheaper ways to MESH's requirements, against exact float64.
 
     Rows: exact Gamma vs the lambda1 bound, the early-exit exact L-inf, float32

@@ -291,10 +291,11 @@ def test_quality_gate_failures_are_named_on_stderr_and_in_json(capsys, strip):
     assert code == EXIT_QUALITY
     # surface area 3 over M_inf = 1 x 4^2 (the stretched quad: 2 world units on 0.5 of u)
     assert err.strip().splitlines() == [
-        f"sampeff: {strip}: quality gate failed: efficiency_inf {3 / 16} < 0.9"
+        f"sampeff: {strip}: quality gate failed: texture 'mat': efficiency_inf {3 / 16} < 0.9"
     ]
     code, out, err = run(capsys, "score", str(strip), "--fail-below", "0.1", "--json", "-q")
-    assert code == EXIT_OK and json.loads(out)["quality_gate"] == {"passed": True, "failures": []}
+    assert code == EXIT_OK and json.loads(out)["quality_gate"] == {
+        "passed": True, "gates": ["efficiency_inf>=0.1"], "failures": []}
     code, out, _ = run(capsys, "score", str(strip), "--json", "-q")
     assert "quality_gate" not in json.loads(out)  # no gate asked for
     code, out, _ = run(capsys, "show", "--help")
@@ -404,3 +405,35 @@ def test_lazy_command_summaries_are_the_commands_own():
     for name, summary in _LAZY_SUMMARIES.items():
         command = cli.get_command(ctx, name)
         assert command.get_short_help_str(limit=1000) == summary, name
+
+
+@pytest.mark.parametrize("command", ["score", "show", "report", "unwrap", "compare", "rank",
+                                     "tradeoff", "bench", "batch", "sphere", "bake-test"])
+def test_every_command_with_a_result_has_the_same_common_flags(capsys, command):
+    code, out, _ = run(capsys, command, "--help")
+    assert code == EXIT_OK
+    for flag in ("-q, --quiet", "--no-progress", "--debug", "--json"):
+        assert flag in out, (command, flag)
+
+
+def test_show_and_report_give_one_json_document(capsys, tmp_path, strip):
+    png = tmp_path / "s.png"
+    code, out, err = run(capsys, "show", str(strip), "-o", str(png), "--json", "-q",
+                         "--view", "uv", "--no-histogram")  # fmt: skip
+    assert code == EXIT_OK and err == ""
+    doc = json.loads(out)
+    assert doc["status"] == "ok" and doc["schema_version"] == sampeff.SCHEMA_VERSION
+    assert doc["results"] == [{"source": str(strip), "metric": "gamma", "view": "uv",
+                               "outputs": [str(png)]}]  # fmt: skip
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page, missing = tmp_path / "r.html", tmp_path / "missing.obj"
+    code, out, err = run(capsys, "report", str(strip), str(missing), "-o", str(page), "--json",
+                         "-q", "--metric", "chart")  # fmt: skip
+    assert code == EXIT_INPUT
+    doc = json.loads(out)
+    assert doc["status"] == "partial" and doc["results"] == [
+        {"output": str(page), "sources": [str(strip)]}]
+    assert [(e["code"], e["path"]) for e in doc["errors"]] == [("not_found", str(missing))]
+    assert "strip" in page.read_text()
+    code, out, err = run(capsys, "show", str(missing), "-o", str(png), "--json")
+    assert code == EXIT_INPUT and json.loads(out)["status"] == "error"
