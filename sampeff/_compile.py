@@ -1,8 +1,8 @@
 """Whether numba compiles on this run: a notice for the first compilation of a process.
 
 numba compiles a kernel on its first call unless its on-disk cache holds it; that
-takes seconds (about 24 CPU seconds for the whole scoring path, once after
-installation or an upgrade) while nothing else moves.  :mod:`sampeff._backend`
+takes seconds (scoring itself runs C loops and compiles nothing; bake-test's loops take
+about 6.5 CPU seconds, once after installation or an upgrade) while nothing else moves.  :mod:`sampeff._backend`
 installs a listener on numba's ``numba:compile`` event, which fires only when a
 kernel is really compiled (a cache hit loads it without the event), and calls the
 callback of :func:`compile_notice` the first time, once per process.  This module
@@ -17,10 +17,10 @@ from collections.abc import Callable, Iterator
 
 __all__ = ["COMPILE_SECONDS", "compile_notice", "on_compile"]
 
-#: CPU seconds that compiling the scoring kernels takes with an empty cache, the "~N s" of
-#: the notice (measured: ``sampeff score`` of a 100k-face OBJ, numba 0.68, 24 s of CPU and 72 s
-#: of wall time on a busy 2-core machine; then 1.3 s of CPU a run)
-COMPILE_SECONDS = 24
+#: CPU seconds that the largest set of numba kernels a command compiles takes with an empty
+#: cache, the "~N s" of the notice (measured, numba 0.68: ``sampeff bake-test`` of
+#: meshes/blob.obj 8.3 CPU s cold, 1.8 s warm; ``tradeoff`` 2.8 s cold)
+COMPILE_SECONDS = 7
 
 _LOCK = threading.Lock()
 _CALLBACKS: list[Callable[[], None]] = []
