@@ -1,12 +1,12 @@
 """Whether numba compiles on this run: a notice for the first compilation of a process.
 
-numba compiles a kernel on its first call unless its on-disk cache holds it; that
-takes seconds (scoring itself runs C loops and compiles nothing; bake-test's loops take
-about 6.5 CPU seconds, once after installation or an upgrade) while nothing else moves.  :mod:`sampeff._backend`
-installs a listener on numba's ``numba:compile`` event, which fires only when a
-kernel is really compiled (a cache hit loads it without the event), and calls the
-callback of :func:`compile_notice` the first time, once per process.  This module
-does not import numba: a run that never compiles pays nothing.
+numba compiles a kernel on its first call unless its on-disk cache holds it; that takes
+seconds (scoring itself runs C loops and compiles nothing; bake-test's loops take about
+6.5 CPU seconds, once after installation or an upgrade) while nothing else moves.
+:mod:`sampeff._backend` installs a listener on numba's ``numba:compile`` event, which
+fires only when a kernel is really compiled (a cache hit loads it without the event),
+and calls the callback of :func:`compile_notice` the first time, once per process. This
+module does not import numba: a run that never compiles pays nothing.
 """
 
 from __future__ import annotations
