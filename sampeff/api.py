@@ -161,42 +161,6 @@ def _checked_number(name, value):
     return value
 
 
-def _checked_mesh(mesh):
-    """A UVMesh built directly (not by make_uvmesh or a loader) gets make_uvmesh's checks:
-    the numpy kernels would wrap a -1 index, or fail on lists."""
-    from .mesh import make_uvmesh
-
-    arrays = (mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture)
-    if all(isinstance(a, np.ndarray) for a in arrays) and _well_formed(mesh):
-        return mesh
-    return make_uvmesh(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture, mesh.textures,
-        source=mesh.source, n_polygons=mesh.n_polygons,
-        n_faces_without_uv=mesh.n_faces_without_uv, notes=mesh.notes,
-        references=mesh.references,
-    )  # fmt: skip
-
-
-def _well_formed(mesh):
-    """The cheap part of make_uvmesh's checks (dtypes, shapes, index ranges): a few min/max
-    reductions, ~20 ms at 4M faces; finite values are checked by check_scorable_range."""
-    v, f, uv, ft, tex = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
-    if not (v.ndim == 2 and v.shape[1] == 3 and uv.ndim == 2 and uv.shape[1] == 2
-            and f.ndim == 2 and f.shape[1] == 3 and ft.shape == f.shape
-            and tex.shape == (len(f),)):  # fmt: skip
-        return False
-    if not all(np.issubdtype(a.dtype, np.integer) for a in (f, ft, tex)):
-        return False
-    if not all(np.issubdtype(a.dtype, np.floating) for a in (v, uv)):
-        return False
-    if len(f) == 0:
-        return True
-    return bool(
-        f.min() >= 0 and f.max() < len(v) and ft.min() >= 0 and ft.max() < len(uv)
-        and tex.min() >= 0 and tex.max() < len(mesh.textures)
-    )  # fmt: skip
-
-
 def _only_textures(mesh, textures):
     """``mesh`` restricted to the faces of some textures (given by name or index)."""
     names = [t.name for t in mesh.textures]
@@ -377,7 +341,6 @@ def score_mesh(
 
     if not isinstance(mesh, UVMesh):
         raise InvalidMeshError(f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}")
-    mesh = _checked_mesh(mesh)
     texture_size = _checked_texture_size(texture_size)
     density = _checked_number("density", density)
     for name, value, low in (("worst", worst, 0), ("coverage_resolution", coverage_resolution, 0)):

@@ -132,9 +132,20 @@ class UVMesh:
         Every file the mesh file references, with what became of it (read,
         outside the asset root, missing...); see :func:`sampeff.io.files_read`.
 
+    Raises
+    ------
+    MissingUVError
+        No texture coordinates at all.
+    InvalidMeshError
+        Wrong shapes or dtypes, indices out of range, NaN or Inf values: every
+        mesh is checked on construction (the checks cost a few reductions over
+        the arrays), whoever builds it.
+
     Notes
     -----
-    Use :func:`make_uvmesh` to build one from array-likes with validation.
+    Array-likes are converted once, to C-contiguous float64 / int64 (int32
+    ``face_texture``); :func:`make_uvmesh` adds the defaults (one UV per
+    vertex, one texture).
     """
 
     vertices: np.ndarray
@@ -148,6 +159,17 @@ class UVMesh:
     n_faces_without_uv: int = 0
     notes: tuple[str, ...] = field(default_factory=tuple)
     references: tuple[Reference, ...] = ()
+
+    def __post_init__(self):
+        checked = _checked_fields(
+            self.vertices, self.faces, self.uv, self.uv_faces, self.face_texture, self.textures,
+            source=self.source, references=self.references,
+        )  # fmt: skip
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "n_polygons", int(self.n_polygons))
+        object.__setattr__(self, "n_faces_without_uv", int(self.n_faces_without_uv))
+        object.__setattr__(self, "notes", tuple(self.notes))
 
     @property
     def n_faces(self) -> int:
@@ -329,24 +351,58 @@ def make_uvmesh(
     >>> m.n_faces, m.uv_faces.tolist(), m.textures[0].name
     (1, [[0, 1, 2]], 'default')
     """
-    if uv is None or np.size(uv) == 0:
-        raise MissingUVError(
-            f"{source}: no texture coordinates; sampeff needs a UV layout to score "
-            "(try `sampeff unwrap`)"
-        )
-    vertices = check_points("vertices", vertices, 3, source=source)
-    uv = check_points("uv", uv, 2, source=source)
-    faces_in = faces
-    faces = check_index_array("faces", faces, len(vertices), "vertices", source=source)
     if uv_faces is None:
+        _check_uv(uv, source)
+        vertices = check_points("vertices", vertices, 3, source=source)
+        uv = check_points("uv", uv, 2, source=source)
+        faces = check_index_array("faces", faces, len(vertices), "vertices", source=source)
         if len(uv) != len(vertices):
             raise InvalidMeshError(
                 f"{source}: uv_faces omitted, so uv must have one row per vertex: "
                 f"expected {len(vertices)} rows, got {len(uv)}"
             )
         uv_faces = faces
-    elif uv_faces is faces_in and len(uv) == len(vertices):
-        uv_faces = faces  # one index array for both (glTF): checked once
+    textures = tuple(textures) if textures else (Texture("default"),)
+    if face_texture is None:
+        face_texture = np.zeros(len(faces), dtype=np.int32)
+    return UVMesh(
+        vertices=vertices,
+        faces=faces,
+        uv=uv,
+        uv_faces=uv_faces,
+        face_texture=face_texture,
+        textures=textures,
+        source=str(source),
+        n_polygons=n_polygons,
+        n_faces_without_uv=n_faces_without_uv,
+        notes=notes,
+        references=references,
+    )
+
+
+def _check_uv(uv, source):
+    if uv is None or np.size(uv) == 0:
+        raise MissingUVError(
+            f"{source}: no texture coordinates; sampeff needs a UV layout to score "
+            "(try `sampeff unwrap`)"
+        )
+
+
+def _checked_fields(vertices, faces, uv, uv_faces, face_texture, textures, *, source,
+                    references):  # fmt: skip
+    """The arrays and records of a :class:`UVMesh`, checked and converted once.
+
+    The checks cost a few reductions over the arrays (one sum for finite values, a min
+    and a max per index array), so every mesh gets them, however it was built.
+    """
+    source = str(source)
+    _check_uv(uv, source)
+    shared = uv_faces is faces  # one index array for both (glTF): checked once
+    vertices = check_points("vertices", vertices, 3, source=source)
+    uv = check_points("uv", uv, 2, source=source)
+    faces = check_index_array("faces", faces, len(vertices), "vertices", source=source)
+    if shared and len(uv) == len(vertices):
+        uv_faces = faces
     else:
         uv_faces = check_index_array("uv_faces", uv_faces, len(uv), "uv", source=source)
     if uv_faces.shape[0] != faces.shape[0]:
@@ -367,23 +423,18 @@ def make_uvmesh(
             raise InvalidMeshError(
                 f"{source}: texture {t.name!r}: size must be two positive integers, got {t.size}"
             )
-    if face_texture is None:
-        face_texture = np.zeros(len(faces), dtype=np.int32)
     face_texture = check_face_texture(face_texture, len(faces), len(textures), "textures",
                                       source=source)  # fmt: skip
-    return UVMesh(
-        vertices=vertices,
-        faces=faces,
-        uv=uv,
-        uv_faces=uv_faces,
-        face_texture=np.ascontiguousarray(face_texture, dtype=np.int32),
-        textures=textures,
-        source=str(source),
-        n_polygons=int(n_polygons),
-        n_faces_without_uv=int(n_faces_without_uv),
-        notes=tuple(notes),
-        references=_checked_references(references, source),
-    )
+    return {
+        "vertices": vertices,
+        "faces": faces,
+        "uv": uv,
+        "uv_faces": uv_faces,
+        "face_texture": np.ascontiguousarray(face_texture, dtype=np.int32),
+        "textures": textures,
+        "source": source,
+        "references": _checked_references(references, source),
+    }
 
 
 def _checked_references(references, source):

@@ -378,10 +378,11 @@ def test_score_options_are_checked_and_named():
     assert r.options["texture_size"] == [64, 32] and r.options["density"] == 8.0
     assert len(r.worst_faces) == 2
     json.dumps(r.to_dict())
-    # a UVMesh built by hand gets make_uvmesh's checks: no silent wrap of index -1
-    raw = UVMesh(vertices=mesh.vertices, faces=mesh.faces - 1, uv=mesh.uv,
-                 uv_faces=mesh.uv_faces, face_texture=mesh.face_texture, textures=mesh.textures)
+    # a UVMesh built by hand gets make_uvmesh's checks (on construction): no silent wrap of -1
     with pytest.raises(sampeff.InvalidMeshError, match=r"faces\[0\] = \[-1, "):
+        raw = UVMesh(vertices=mesh.vertices, faces=mesh.faces - 1, uv=mesh.uv,
+                     uv_faces=mesh.uv_faces, face_texture=mesh.face_texture,
+                     textures=mesh.textures)
         sampeff.score(raw)
     listy = UVMesh(vertices=mesh.vertices.tolist(), faces=mesh.faces, uv=mesh.uv,
                    uv_faces=mesh.uv_faces, face_texture=mesh.face_texture, textures=mesh.textures)
