@@ -1,7 +1,9 @@
 """Geometry shared by the wings: triangle areas, vertex welds, meshes matched face by face.
 
 The packer (:mod:`sampeff.pack`), the unwrapping methods and the comparison of
-layouts (:mod:`sampeff.unwrap`) all use these; they live below all of them.
+layouts (:mod:`sampeff.unwrap`) and the sphere maps all use these; they live below all of
+them.  The areas are scoring's own (:mod:`sampeff.jacobian`, which imports nothing of the
+package), so that a chart's area is the same number in every wing.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InvalidMeshError, MethodFailedError
+from .jacobian import triangle_areas, uv_signed_area
 from .mesh import UVMesh, check_index_array, check_points
 
 __all__ = ["face_areas", "match_faces", "mesh_geometry", "uv_areas", "welded"]
@@ -28,18 +31,12 @@ def welded(vertices, faces):
     return welded, vid[faces]
 
 
-def face_areas(vertices, faces):
-    """Area of every triangle in 3D."""
-    e1 = vertices[faces[:, 1]] - vertices[faces[:, 0]]
-    e2 = vertices[faces[:, 2]] - vertices[faces[:, 0]]
-    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
-
-
-def uv_areas(uv, uv_faces):
-    """Signed area of every triangle in UV (positive: counter-clockwise)."""
-    e1 = uv[uv_faces[:, 1]] - uv[uv_faces[:, 0]]
-    e2 = uv[uv_faces[:, 2]] - uv[uv_faces[:, 0]]
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+#: the 3D area of every triangle: :func:`sampeff.jacobian.triangle_areas`, the one
+#: implementation (scoring's), under the name the packer and the unwrapping methods use
+face_areas = triangle_areas
+#: the signed UV area of every triangle (positive: counter-clockwise), in texel units when
+#: given a texture size: :func:`sampeff.jacobian.uv_signed_area`, the one implementation
+uv_areas = uv_signed_area
 
 
 def mesh_geometry(mesh):
@@ -100,11 +97,7 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
     other_faces = np.asarray(other_faces, dtype=np.int64)
     if other_faces.shape != faces.shape:
         raise MethodFailedError(f"{len(other_faces)} triangles instead of {len(faces)}")
-    from .charts import weld_by_value
-
-    vid, n_v = weld_by_value(vertices)
-    pos = np.zeros((n_v, 3))
-    pos[vid] = vertices
+    pos, welded_faces = welded(vertices, faces)
     diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if len(vertices) else 0.0
     big = float(np.abs(vertices).max()) if len(vertices) else 0.0
     tol = rtol * diag + 1.2e-7 * big + 1e-300
@@ -115,7 +108,7 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
             f"vertex {bad} at {other_vertices[bad].tolist()} is at no vertex of the reference "
             f"(within {tol:.3g}; {int(np.isinf(dist).sum())} such)"
         )
-    a = np.sort(vid[faces], axis=1)
+    a = np.sort(welded_faces, axis=1)
     mapped = near[other_faces]
     b = np.sort(mapped, axis=1)
     ia = np.lexsort(a.T[::-1])
@@ -125,7 +118,7 @@ def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
         raise MethodFailedError(f"other triangles ({n_bad} of {len(faces)} differ)")
     j = np.empty(len(faces), dtype=np.int64)
     j[ia] = ib
-    eq = vid[faces][:, :, None] == mapped[j][:, None, :]  # (n, k, c)
+    eq = welded_faces[:, :, None] == mapped[j][:, None, :]  # (n, k, c)
     if not eq.any(axis=2).all():
         raise MethodFailedError("degenerate triangles that the reference does not have")
     return 3 * j[:, None] + eq.argmax(axis=2)

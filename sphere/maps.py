@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sampeff.geometry import uv_areas
+
 __all__ = [
     "Region",
     "Rect",
@@ -439,8 +441,7 @@ class Triangles(Region):
             if branches is None
             else np.asarray(branches, dtype=np.int64).reshape(len(tri))
         )
-        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        self._areas = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+        self._areas = uv_areas(tri.reshape(-1, 2), np.arange(3 * len(tri)).reshape(-1, 3))
         if (self._areas <= 0).any():
             raise ValueError("Triangles: patches must be counter-clockwise with positive area")
 

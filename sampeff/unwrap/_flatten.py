@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from ..errors import MethodFailedError
+from ..geometry import face_areas, uv_areas
 
 __all__ = [
     "ARAP_ENERGIES",
@@ -92,15 +93,9 @@ def boundary_circle(vertices, loop):
     return np.stack([np.cos(angle), np.sin(angle)], axis=1)
 
 
-def _signed_area(uv, faces):
-    e1 = uv[faces[:, 1]] - uv[faces[:, 0]]
-    e2 = uv[faces[:, 2]] - uv[faces[:, 0]]
-    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-
-
 def _positive(uv, faces):
     """Mirror a layout whose total signed area is negative (SLIM needs det > 0)."""
-    if _signed_area(uv, faces).sum() < 0:
+    if uv_areas(uv, faces).sum() < 0:
         uv = uv * np.array([-1.0, 1.0])
     return uv
 
@@ -338,10 +333,8 @@ def slim_uv(vertices, faces, *, energy="symmetric_dirichlet", iterations=100, to
     faces = np.ascontiguousarray(faces, dtype=np.int64)
     start = _positive(_initial(vertices, faces, init), faces)
     # SLIM's energies are not scale-invariant: start at the chart's 3D area
-    area_uv = abs(_signed_area(start, faces).sum())
-    area_3d = 0.5 * np.linalg.norm(
-        np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
-                 vertices[faces[:, 2]] - vertices[faces[:, 0]]), axis=1).sum()  # fmt: skip
+    area_uv = abs(uv_areas(start, faces).sum())
+    area_3d = face_areas(vertices, faces).sum()
     if area_uv > 0 and area_3d > 0:
         start = start * np.sqrt(area_3d / area_uv)
     data = igl.slim_precompute(

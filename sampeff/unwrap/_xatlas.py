@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidOptionError
+from ..geometry import face_areas
 from ..pack import pack_options, world_scale
 
 __all__ = [
@@ -60,11 +61,11 @@ def _faces_below_epsilon(vertices, faces):
     v = np.asarray(vertices, dtype=np.float32).astype(np.float64)
     e1 = v[faces[:, 1]] - v[faces[:, 0]]
     e2 = v[faces[:, 2]] - v[faces[:, 0]]
-    cross = np.linalg.norm(np.cross(e1, e2), axis=1)
+    area = face_areas(v, faces)
     n1, n2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
-    real = cross > DEGENERATE_RTOL * n1 * n2
+    real = 2.0 * area > DEGENERATE_RTOL * n1 * n2
     shortest = np.minimum(np.minimum(n1, n2), np.linalg.norm(e2 - e1, axis=1))
-    return int((real & ((0.5 * cross <= XATLAS_EPSILON) | (shortest <= XATLAS_EPSILON))).sum())
+    return int((real & ((area <= XATLAS_EPSILON) | (shortest <= XATLAS_EPSILON))).sum())
 
 
 def xatlas_input_scale(vertices, faces, normalize="auto"):
