@@ -24,12 +24,9 @@ BACKENDS = ["numpy", "compiled"]
 @contextlib.contextmanager
 def scoring_backend(name):
     """``api.score_mesh`` on one backend (it picks the compiled one from a face count)."""
-    saved = _backend.COMPILED_MIN_FACES
-    _backend.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
-    try:
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(_backend, "COMPILED_MIN_FACES", 0 if name == "compiled" else 1 << 62)
         yield
-    finally:
-        _backend.COMPILED_MIN_FACES = saved
 
 
 def wavy_mesh(rng, n=12):

@@ -75,12 +75,9 @@ def unimodular_matrices():
 
 @contextlib.contextmanager
 def scoring_backend(name):
-    saved = _backend.COMPILED_MIN_FACES
-    _backend.COMPILED_MIN_FACES = 0 if name == "compiled" else 1 << 62
-    try:
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(_backend, "COMPILED_MIN_FACES", 0 if name == "compiled" else 1 << 62)
         yield
-    finally:
-        _backend.COMPILED_MIN_FACES = saved
 
 
 @SETTINGS

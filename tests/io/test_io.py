@@ -281,12 +281,11 @@ def must_load_or_refuse(path, data):
 @given(edits=EDITS, engine=st.sampled_from([1 << 62, 0]))
 @FUZZ
 def test_fuzz_obj(tmp_path_factory, edits, engine):
-    _obj._NUMBA_MIN_BYTES = engine
-    try:
+    # a context per example: hypothesis runs many examples in one call of the test
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(_obj, "_NUMBA_MIN_BYTES", engine)
         folder = tmp_path_factory.mktemp("fz")
         must_load_or_refuse(folder / "f.obj", mutate(MESSY_OBJ.encode() + HEAD.encode(), edits))
-    finally:
-        _obj._NUMBA_MIN_BYTES = 24 << 20
 
 
 @pytest.mark.fuzz
