@@ -11,6 +11,7 @@ import math
 import os
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -339,14 +340,71 @@ def score_mesh(
     """
     from .lattice import sampling_lattice
 
+    mesh, texture_size, density, worst, coverage_resolution = _checked_options(
+        mesh, texture_size, density, worst, coverage_resolution, textures
+    )
+    timings = {}
+    tick = progress or (lambda done, total: None)
+    basis = sampling_lattice(lattice)
+    check_scorable_range(mesh)
+    _check_domain_count(mesh, len(mesh.textures), "textures")
+    sizes, size_sources = _texture_sizes(mesh, texture_size)
+
+    metrics, ch, (mode, reason, tiles, outside) = _metrics_and_charts(
+        mesh, sizes, basis, domain, strict, per_face, timings, tick
+    )
+    t = time.perf_counter()
+    domains = _texture_domains(mesh, tiles, ch, mode, sizes, coverage_resolution)
+    timings["coverage"] = time.perf_counter() - t
+    tick(3, _STAGES)
+
+    t = time.perf_counter()
+    table, scene, texture_reports = _scores_and_texture_reports(
+        mesh, metrics, ch, domains, sizes, size_sources, strict, density, pow2
+    )
+    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
+    worst_list = _worst_face_records(mesh, metrics, ch, scored, worst)
+    defects = _defect_counts(metrics, ch, outside)
+    timings["aggregate"] = time.perf_counter() - t
+    tick(4, _STAGES)
+
+    options = {
+        "lattice": (lattice if isinstance(lattice, str)
+                    else "rect" if lattice is None else "custom"),
+        "domain": mode,
+        # as it has been: the coverage reason of the last texture domain (the domain's own
+        # reason is ``reason``)
+        "domain_reason": domains.records[-1].coverage_reason if domains.records else reason,
+        "strict": bool(strict),
+        "texture_size": list(texture_size) if texture_size is not None else None,  # ints
+        "density": density,
+        "pow2": bool(pow2),
+        "coverage_resolution": int(coverage_resolution),
+    }  # fmt: skip
+    face_arrays = (_face_arrays(mesh, metrics, ch, sizes, scored, domains.face_domain)
+                   if per_face else None)  # fmt: skip
+    report = _report(mesh, options, scene, texture_reports, table, defects, worst_list,
+                     timings, metrics if per_face else None, face_arrays, density)  # fmt: skip
+    tick(5, _STAGES)
+    return report
+
+
+#: progress stages of :func:`score_mesh`
+_STAGES = 5
+
+
+def _checked_options(mesh, texture_size, density, worst, coverage_resolution, textures):
+    """:func:`score_mesh`'s options checked: ``(mesh, texture_size, density, worst,
+    coverage_resolution)``, the mesh restricted to ``textures`` when they are given."""
     if not isinstance(mesh, UVMesh):
-        raise InvalidMeshError(f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}")
+        raise InvalidMeshError(
+            f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}"
+        )
     texture_size = _checked_texture_size(texture_size)
     density = _checked_number("density", density)
     for name, value, low in (("worst", worst, 0), ("coverage_resolution", coverage_resolution, 0)):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
             raise InvalidMeshError(f"{name}: expected an integer >= {low}, got {value!r}")
-    worst, coverage_resolution = int(worst), int(coverage_resolution)
     if textures is not None:
         if isinstance(textures, str | int | np.integer):
             textures = [textures]  # one texture, by name or index
@@ -354,24 +412,19 @@ def score_mesh(
         if not textures:
             raise InvalidMeshError(f"{mesh.source}: textures: expected at least one texture")
         mesh = _only_textures(mesh, textures)
+    return mesh, texture_size, density, int(worst), int(coverage_resolution)
 
-    timings = {}
-    stages = 5
-    tick = progress or (lambda done, total: None)
-    basis = sampling_lattice(lattice)
-    lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
 
-    check_scorable_range(mesh)
-    _check_domain_count(mesh, len(mesh.textures), "textures")
-    sizes, size_sources = _texture_sizes(mesh, texture_size)
-
+def _metrics_and_charts(mesh, sizes, basis, domain, strict, per_face, timings, tick):
+    """The face metrics, the UV charts and the texture domain mode: ``(metrics, charts,
+    (mode, reason, tiles, outside))``, the time of each in ``timings``."""
     # charts first: their temporaries are the largest, and are gone before the metrics exist
     t = time.perf_counter()
     labels, n_charts = _charts.chart_components(
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
     )
     timings["charts"] = time.perf_counter() - t
-    tick(1, stages)
+    tick(1, _STAGES)
 
     t = time.perf_counter()
     metrics = face_metrics_by_texture(
@@ -380,23 +433,51 @@ def score_mesh(
     )  # fmt: skip
     timings["face_metrics"] = time.perf_counter() - t
     _check_scorable(mesh, metrics, strict)
-    tick(2, stages)
+    tick(2, _STAGES)
 
     t = time.perf_counter()
     mirrored, foldover = _charts.chart_orientation(labels, n_charts, metrics.uv_area)
     ch = _charts.ChartLabels(labels, n_charts, mirrored, foldover)
-    mode, reason, tiles, outside = _resolve_domain(mesh, domain, ch.labels)
+    resolved = _resolve_domain(mesh, domain, ch.labels)
     timings["charts"] += time.perf_counter() - t
+    return metrics, ch, resolved
 
-    # texture domains: (texture, tile) pairs
+
+class _DomainRecord(NamedTuple):
+    """One texture domain (a texture, or a UDIM tile of it) and its measured coverage."""
+
+    #: its faces (None: every face of the mesh)
+    ids: np.ndarray | None
+    texture: int
+    tile: int | None
+    #: (width, height) in texels
+    size: tuple[float, float]
+    texels: float
+    coverage: object
+    coverage_reason: str | None
+
+
+class _TextureDomains(NamedTuple):
+    """The texture domains of a mesh: ``(texture, tile)`` keys and the faces of each."""
+
+    keys: list
+    #: domain of every face (None: one domain)
+    face_domain: np.ndarray | None
+    #: charts of every domain (None: one domain)
+    chart_groups: list | None
+    records: list[_DomainRecord]
+    #: coverage measured (``coverage_resolution`` > 0)
+    measured: bool
+    backend: str
+
+
+def _texture_domains(mesh, tiles, ch, mode, sizes, coverage_resolution):
+    """Group the faces and charts by texture domain and measure each domain's coverage."""
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
     _check_domain_count(mesh, len(keys), "texture domains (UDIM tiles of its textures)")
     chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
     if face_domain is not None:
         chart_domain[ch.labels] = face_domain
-
-    t = time.perf_counter()
-    domain_info = []
     # faces and charts of each domain from one sort: a mask per domain would cost
     # n_faces x n_domains (a file with a material per face)
     face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
@@ -405,6 +486,7 @@ def score_mesh(
     # many domains: the compiled stages, whatever the number of faces (numpy's per-call
     # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
     backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
+    records = []
     for d, key in enumerate(keys):
         ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key[0]) if tiles is not None else int(key)
@@ -417,7 +499,6 @@ def score_mesh(
         else:
             cov, extent = None, _domain.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
-        domain_texels = dom_w * dom_h
         reason = None
         if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
             if cov.resolution == resolution < coverage_resolution:
@@ -426,59 +507,66 @@ def score_mesh(
             else:
                 reason = _domain.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
                                                     coverage_resolution)  # fmt: skip
-        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
-    timings["coverage"] = time.perf_counter() - t
-    tick(3, stages)
+        records.append(_DomainRecord(ids, tex_i, tile, (dom_w, dom_h), dom_w * dom_h, cov,
+                                     reason))  # fmt: skip
+    return _TextureDomains(keys, face_domain, chart_groups, records, bool(coverage_resolution),
+                           backend)  # fmt: skip
 
-    t = time.perf_counter()
+
+def _scores_and_texture_reports(mesh, metrics, ch, domains, sizes, size_sources, strict,
+                                density, pow2):  # fmt: skip
+    """The chart table, the scene's scores and a :class:`TextureReport` per domain."""
     table = _score.chart_table(
         metrics, ch.labels, ch.n_charts,
         foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
         face_texture=mesh.face_texture, strict=strict,
     )  # fmt: skip
-    covs = [info[5] for info in domain_info]
-    overlaps = [cov.overlap if cov is not None else math.nan for cov in covs]
-    multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
+    records = domains.records
+    multiplicity = [r.coverage.multiplicity for r in records] if domains.measured else None
     dom_scores, scene = _score.texture_scores(
-        metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
-        strict=strict, backend=backend,
+        metrics, domains.face_domain, len(domains.keys), [r.texels for r in records],
+        multiplicity, strict=strict, backend=domains.backend,
     )  # fmt: skip
-    utils = [s.utilization for s in dom_scores]
-    texture_reports = []
-    for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
+    reports = []
+    for d, rec in enumerate(records):
         s = dom_scores[d]
+        chart_groups = domains.chart_groups
         chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
-            table, chart_mask, utils[d], metrics.sample_area
+            table, chart_mask, s.utilization, metrics.sample_area
         )
-        tex = mesh.textures[tex_i]
-        w, h = sizes[tex_i]
+        tex = mesh.textures[rec.texture]
+        w, h = sizes[rec.texture]
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
-        n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
-        texture_reports.append(
+        fold = ch.foldover_mask if rec.ids is None else ch.foldover_mask[rec.ids]
+        cov = rec.coverage
+        reports.append(
             TextureReport(
-                name=tex.name if tile is None else f"{tex.name} [{tile}]",
+                name=tex.name if rec.tile is None else f"{tex.name} [{rec.tile}]",
                 image=tex.image,
                 size=(w, h),
-                size_source=size_sources[tex_i],
-                domain_size=dom_size,
-                tile=tile,
+                size_source=size_sources[rec.texture],
+                domain_size=rec.size,
+                tile=rec.tile,
                 scores=s,
                 n_charts=ch.n_charts if chart_groups is None else len(chart_mask),
-                n_foldovers=n_fold,
-                overlap=overlaps[d],
+                n_foldovers=int(fold.sum()),
+                overlap=cov.overlap if cov is not None else math.nan,
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
-                coverage_grid=covs[d].resolution if covs[d] is not None else None,
-                coverage_reason=reason,
+                coverage_grid=cov.resolution if cov is not None else None,
+                coverage_reason=rec.coverage_reason,
             )
         )
-    scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
-    worst_ids = _score.worst_faces(metrics, scored, k=worst)
-    worst_list = [
+    return table, scene, reports
+
+
+def _worst_face_records(mesh, metrics, ch, scored, worst):
+    """The ``worst`` scored faces of largest Γ, as the report lists them."""
+    return [
         {
             "face": int(i),
             "gamma": float(metrics.gamma[i]),
@@ -488,9 +576,14 @@ def score_mesh(
             "chart": int(ch.labels[i]),
             "texture": int(mesh.face_texture[i]),
         }
-        for i in worst_ids
+        for i in _score.worst_faces(metrics, scored, k=worst)
     ]
-    defects = {
+
+
+def _defect_counts(metrics, ch, outside):
+    """The report's defect counts: charts, mirrored charts, fold-overs, degenerate faces,
+    faces with UVs outside the unit square."""
+    return {
         "n_charts": ch.n_charts,
         "n_mirrored_charts": int(ch.mirrored.sum()),
         "n_foldovers": int(ch.foldover_mask.sum()),
@@ -498,29 +591,35 @@ def score_mesh(
         "n_degenerate_3d": int(metrics.degenerate_3d_mask.sum()),
         "n_uv_outside_unit": int(outside.sum()),
     }
-    timings["aggregate"] = time.perf_counter() - t
-    tick(4, stages)
 
-    face_arrays = None
-    if per_face:
-        from .jacobian import face_classes
 
-        face_arrays = metrics.as_dict()
-        face_arrays["face_class"] = face_classes(
-            mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
-            np.asarray(sizes, dtype=np.float64)[mesh.face_texture],
-            metrics.degenerate_uv_mask, metrics.degenerate_3d_mask,
-        )  # fmt: skip
-        face_arrays["scored"] = scored
-        face_arrays["chart"] = ch.labels
-        face_arrays["foldover"] = ch.foldover_mask
-        face_arrays["texture"] = mesh.face_texture.astype(np.int64)
-        face_arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
-                                 else face_domain.astype(np.int64))  # fmt: skip
+def _face_arrays(mesh, metrics, ch, sizes, scored, face_domain):
+    """The per-face arrays of ``per_face=True``: the metrics, each face's class, whether it
+    was scored, its chart, fold-over, texture and texture domain."""
+    from .jacobian import face_classes
+
+    arrays = metrics.as_dict()
+    arrays["face_class"] = face_classes(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
+        np.asarray(sizes, dtype=np.float64)[mesh.face_texture],
+        metrics.degenerate_uv_mask, metrics.degenerate_3d_mask,
+    )  # fmt: skip
+    arrays["scored"] = scored
+    arrays["chart"] = ch.labels
+    arrays["foldover"] = ch.foldover_mask
+    arrays["texture"] = mesh.face_texture.astype(np.int64)
+    arrays["domain"] = (np.zeros(mesh.n_faces, dtype=np.int64) if face_domain is None
+                        else face_domain.astype(np.int64))  # fmt: skip
+    return arrays
+
+
+def _report(mesh, options, scene, texture_reports, table, defects, worst_list, timings,
+            face_metrics, face_arrays, density):  # fmt: skip
+    """The :class:`Report` of one scored mesh."""
     required_texels = None
     if density is not None:
         required_texels = float(sum(tr.required_size[0] for tr in texture_reports))
-    report = Report(
+    return Report(
         source=mesh.source,
         n_faces=mesh.n_faces,
         n_vertices=mesh.n_vertices,
@@ -528,26 +627,15 @@ def score_mesh(
         n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv,
         notes=mesh.notes,
-        options={
-            "lattice": lattice_name,
-            "domain": mode,
-            "domain_reason": reason,
-            "strict": bool(strict),
-            "texture_size": list(texture_size) if texture_size is not None else None,  # ints
-            "density": density,
-            "pow2": bool(pow2),
-            "coverage_resolution": int(coverage_resolution),
-        },
+        options=options,
         scores=scene,
         textures=texture_reports,
         charts=table,
         defects=defects,
         worst_faces=worst_list,
         timings=timings,
-        face_metrics=metrics if per_face else None,
+        face_metrics=face_metrics,
         face_arrays=face_arrays,
         required_texels=required_texels,
         references=mesh.references,
     )
-    tick(5, stages)
-    return report

@@ -66,7 +66,6 @@ LONG_MODULES = {
 MAX_FUNCTION_LINES = 120
 #: functions allowed to be longer, with the reason (compiled kernels are exempt by rule)
 LONG_FUNCTIONS = {
-    "sampeff/api.py:score_mesh": "the pipeline, to be split into its steps",
     "sampeff/batch/_run.py:run": "the batch's scheduling loop",
     "sampeff/perf/tradeoff.py:tradeoff_rows": "one measurement per row, in order",
     "sampeff/perf/tradeoff.py:sampled_m2": "the estimator and its interval, documented in full",
