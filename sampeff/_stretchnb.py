@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL, MAX_STRETCH
-from .lattice import MAX_REDUCTION_STEPS
+from .lattice import MAX_REDUCTION_STEPS, _two_product
 
 __all__ = [
     "fused_face_metrics", "face_bounds", "face_gammas", "face_gammas_areas", "face_stretch32",
@@ -220,18 +220,6 @@ def face_gammas_areas(vertices, faces, uv, uv_faces, tex_size, face_texture, bas
 # --------------------------------------------------------------------------- float32
 
 
-def _two_product32(a, b):
-    p = a * b
-    ca = _SPLIT32 * a
-    ah = ca - (ca - a)
-    al = a - ah
-    cb = _SPLIT32 * b
-    bh = cb - (cb - b)
-    bl = b - bh
-    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
-    return p, e
-
-
 def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
     # every operand float32: rows gamma, lambda1, area_3d, |uv_area| (0 / inf as in float64)
     n = faces.shape[0]
@@ -294,11 +282,11 @@ def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out
             if two * abs(dot) <= uu:
                 break
             mu = np.rint(dot / uu)
-            p, e = _two_product32(mu, ux)
+            p, e = _two_product(mu, ux, _SPLIT32)
             vx = (vx - p) - e
-            p, e = _two_product32(mu, uy)
+            p, e = _two_product(mu, uy, _SPLIT32)
             vy = (vy - p) - e
-            p, e = _two_product32(mu, uz)
+            p, e = _two_product(mu, uz, _SPLIT32)
             vz = (vz - p) - e
             vv = vx * vx + vy * vy + vz * vz
             if vv < uu:
@@ -316,11 +304,11 @@ def _stretch32_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out
 def _compiled_stretch32():
     """The float32 kernel, compiled by numba at its first use (only ``sampeff tradeoff``
     runs it, so no other command imports numba for it)."""
-    global _two_product32, _stretch32_kernel
+    global _two_product, _stretch32_kernel
     if not hasattr(_stretch32_kernel, "py_func"):
         from ._backend import njit
 
-        _two_product32 = njit(cache=True, inline="always")(_two_product32)
+        _two_product = njit(cache=True, inline="always")(_two_product)
         _stretch32_kernel = njit(cache=True)(_stretch32_kernel)
     return _stretch32_kernel
 

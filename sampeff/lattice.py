@@ -99,10 +99,13 @@ def lattice_bound_factor(basis) -> float:
 _SPLITTER = 134217729.0  # 2**27 + 1, Dekker's splitting constant for float64
 
 
-def _two_product(a, b):
-    """``a * b`` as an unevaluated sum ``p + e`` that is exact (Dekker 1971)."""
+def _two_product(a, b, splitter=_SPLITTER):
+    """``a * b`` as an unevaluated sum ``p + e`` that is exact (Dekker 1971); ``splitter`` is
+    Dekker's constant of the operands' precision (2**27 + 1 for float64, 2**12 + 1 for
+    float32).  The compiled float32 kernel compiles this same function; the C loops
+    (``sampeff/_native_loops.c``) spell it out in C."""
     p = a * b
-    ca, cb = _SPLITTER * a, _SPLITTER * b
+    ca, cb = splitter * a, splitter * b
     ah = ca - (ca - a)
     al = a - ah
     bh = cb - (cb - b)
