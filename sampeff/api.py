@@ -19,7 +19,7 @@ from . import charts as _charts
 from . import domain as _domain
 from . import score as _score
 from .errors import DegenerateMeshError, InvalidMeshError
-from .mesh import UVMesh, check_scorable_range
+from .mesh import MAX_TEXTURE_SIZE, UVMesh, check_scorable_range, check_texture_size
 from .domain import (
     DEFAULT_TEXTURE_SIZE,
     _face_domains,
@@ -153,18 +153,13 @@ def _checked_texture_size(texture_size):
     """``(W, H)`` as two positive ints (None stays None); integral floats are accepted."""
     if texture_size is None:
         return None
-    try:
-        w, h = (float(x) for x in texture_size)
-    except (TypeError, ValueError):
+    size = check_texture_size(texture_size, integral_floats=True)
+    if size is None:
         raise InvalidMeshError(
-            f"texture_size: expected (W, H), two positive integers, got {texture_size!r}"
-        ) from None
-    if not all(math.isfinite(x) and x >= 1 and x == int(x) and x < 2**31 for x in (w, h)):
-        raise InvalidMeshError(
-            f"texture_size: expected (W, H), two positive integers below 2**31, got "
-            f"{texture_size!r}"
+            f"texture_size: expected (W, H), two positive integers up to {MAX_TEXTURE_SIZE}, "
+            f"got {texture_size!r}"
         )
-    return int(w), int(h)
+    return size
 
 
 def _checked_number(name, value):

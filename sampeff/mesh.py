@@ -8,6 +8,7 @@ arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,6 +27,8 @@ __all__ = [
     "make_uvmesh",
     "check_scorable_range",
     "check_coordinate_range",
+    "check_texture_size",
+    "MAX_TEXTURE_SIZE",
 ]
 
 
@@ -38,6 +41,8 @@ MIN_SCALE = 1e-60
 #: largest |texture coordinate| accepted (in texture repeats): tile numbers and wrapped
 #: positions stay exact in int64 / float64 far beyond any real layout
 MAX_UV_COORDINATE = 1e12
+#: largest texture width or height, in texels
+MAX_TEXTURE_SIZE = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -298,6 +303,42 @@ def check_face_texture(face_texture, n_faces, n_textures, target_name, *, source
     return face_texture
 
 
+def check_texture_size(size, *, integral_floats=False):
+    """A texture size ``(W, H)`` as two ints, or None when it is not one.
+
+    Parameters
+    ----------
+    size : object
+        The candidate: two integers from 1 to :data:`MAX_TEXTURE_SIZE` (bools are not
+        integers here).
+    integral_floats : bool
+        Accept floats with an integral value too (``2048.0``).
+
+    Returns
+    -------
+    tuple of two int, or None
+        None when ``size`` is not a texture size; the caller names it in its error.
+
+    Examples
+    --------
+    >>> check_texture_size((2048, 1024)), check_texture_size((0, 4))
+    ((2048, 1024), None)
+    >>> check_texture_size((512.0, 256), integral_floats=True)
+    (512, 256)
+    """
+    numbers = (int, np.integer, float, np.floating) if integral_floats else (int, np.integer)
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        return None
+    for x in (w, h):
+        if isinstance(x, bool) or not isinstance(x, numbers):
+            return None
+        if not (math.isfinite(x) and x == int(x) and 1 <= x <= MAX_TEXTURE_SIZE):
+            return None
+    return int(w), int(h)
+
+
 def make_uvmesh(
     vertices,
     faces,
@@ -414,12 +455,7 @@ def _checked_fields(vertices, faces, uv, uv_faces, face_texture, textures, *, so
     for t in textures:
         if not isinstance(t, Texture):
             raise InvalidMeshError(f"{source}: textures: expected Texture objects, got {t!r}")
-        if t.size is not None and not (
-            len(t.size) == 2 and all(
-                isinstance(x, int | np.integer) and not isinstance(x, bool) and x > 0
-                for x in t.size
-            )
-        ):  # fmt: skip
+        if t.size is not None and check_texture_size(t.size) is None:
             raise InvalidMeshError(
                 f"{source}: texture {t.name!r}: size must be two positive integers, got {t.size}"
             )

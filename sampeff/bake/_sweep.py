@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from ..errors import InvalidOptionError
+from ..mesh import check_texture_size
 from ._analysis import predicted_texels
 from ._bake import Domain, bake_domain, face_frames
 from ._reconstruct import FILTERS, reconstruct, sample_points
@@ -68,19 +69,12 @@ def check_options(frequency, texels, sizes, signal, seams, filter, points, reali
         texels = [int(n) for n in texels]
     if sizes is not None:
         sizes = list(sizes)
-        good = bool(sizes)
-        for s in sizes:
-            try:
-                w, h = s
-                good &= all(isinstance(x, int | np.integer) and not isinstance(x, bool) and x >= 1
-                            for x in (w, h))  # fmt: skip
-            except (TypeError, ValueError):
-                good = False
-        if not good:
+        checked = [check_texture_size(s) for s in sizes]
+        if not checked or None in checked:
             raise InvalidOptionError(
                 f"sizes: expected (W, H) pairs of positive integers, got {sizes!r}"
             )
-        sizes = [(int(w), int(h)) for w, h in sizes]
+        sizes = checked
     if not isinstance(signal, Signal) and signal not in SIGNAL_KINDS:
         raise InvalidOptionError(
             f"signal: expected one of {', '.join(SIGNAL_KINDS)} or a Signal, got {signal!r}"

@@ -99,15 +99,11 @@ def _parse_size(ctx, param, value):
         w, h = (int(x) for x in text.split("x"))
     except ValueError:
         raise click.BadParameter(f"expected WxH, e.g. 2048x1024, got {shown}") from None
-    if w <= 0 or h <= 0:
-        raise click.BadParameter(f"expected positive sizes, got {shown}")
-    if max(w, h) > _MAX_SIZE:
-        raise click.BadParameter(f"expected sizes up to {_MAX_SIZE}, got {shown}")
+    from ..mesh import MAX_TEXTURE_SIZE, check_texture_size  # numpy: not at start-up
+
+    if check_texture_size((w, h)) is None:
+        raise click.BadParameter(f"expected positive sizes up to {MAX_TEXTURE_SIZE}, got {shown}")
     return w, h
-
-
-#: largest width or height accepted for a texture or a picture (pixels)
-_MAX_SIZE = 2**31 - 1
 
 
 def _finite(value, *, positive=False):
