@@ -11,7 +11,6 @@ from __future__ import annotations
 import io as _io
 import math
 import os
-import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,7 +32,6 @@ __all__ = [
     "report_lines",
     "required_size_lines",
     "size_text",
-    "print_reports",
     "quality_gate",
     "gate_message",
 ]
@@ -520,20 +518,6 @@ def required_size_lines(tex, density):
             f"texels/unit; worst faces {ids}{more}"
         )
     return lines
-
-
-def print_reports(reports, console, *, notes=True):
-    """Print each report's table and summary lines; loader notes go to stderr, one line each."""
-    for i, report in enumerate(reports):
-        if i:
-            console.print()
-        console.print(report_header(report), markup=False)
-        console.print(report_table(report))
-        for line in report_lines(report):
-            console.print(printable(line), markup=False)
-        if notes:
-            for note in report.notes:
-                print(printable(f"note: {report.source}: {note}"), file=sys.stderr)
 
 
 def quality_gate(reports, gates):

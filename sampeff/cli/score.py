@@ -196,12 +196,28 @@ def _print_results(reports, errors, gates, as_json, tables, quiet):
             doc["quality_gate"] = gate
         _print_json(doc)
     elif tables:
-        from ..report import print_reports
-
         print_reports(reports, _stdout_console(), notes=not quiet)
     for failure in (gate or {}).get("failures", ()):
         click.echo(_printable(f"sampeff: {gate_message(failure)}"), err=True)
     return gate
+
+
+def print_reports(reports, console, *, notes=True):
+    """Print each report's table and summary lines (:func:`sampeff.report.report_header`,
+    :func:`~sampeff.report.report_table`, :func:`~sampeff.report.report_lines`) on
+    ``console``; loader notes go to stderr, one line each."""
+    from ..report import report_header, report_lines, report_table
+
+    for i, report in enumerate(reports):
+        if i:
+            console.print()
+        console.print(report_header(report), markup=False)
+        console.print(report_table(report))
+        for line in report_lines(report):
+            console.print(_printable(line), markup=False)
+        if notes:
+            for note in report.notes:
+                click.echo(_printable(f"note: {report.source}: {note}"), err=True)
 
 
 def _score_gates(gates, fail_below, strict):

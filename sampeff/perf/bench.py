@@ -473,6 +473,7 @@ def _worker_stages(path, repeat, folder):
 
     from .. import _stretchnb as kernels
     from .. import api, report, stretch
+    from ..errors import printable
     from ..io import load_mesh
 
     first = load_mesh(path)  # the OBJ kernels too, for files that use them
@@ -493,7 +494,11 @@ def _worker_stages(path, repeat, folder):
             out[k].append(rep.timings[name])
         t = time.perf_counter()
         json.dumps(report.json_safe(rep.to_dict()), allow_nan=False)
-        report.print_reports([rep], Console(file=_io.StringIO(), width=120), notes=False)
+        text = Console(file=_io.StringIO(), width=120)  # the table as `sampeff score` prints it
+        text.print(report.report_header(rep), markup=False)
+        text.print(report.report_table(rep))
+        for line in report.report_lines(rep):
+            text.print(printable(line), markup=False)
         out["report"].append(time.perf_counter() - t)
         size = np.array([rep.textures[0].size], dtype=np.float64)
         args = (mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, size, mesh.face_texture)
