@@ -334,7 +334,9 @@ def check_texture_size(size, *, integral_floats=False):
     for x in (w, h):
         if isinstance(x, bool) or not isinstance(x, numbers):
             return None
-        if not (math.isfinite(x) and x == int(x) and 1 <= x <= MAX_TEXTURE_SIZE):
+        if isinstance(x, float | np.floating) and not (math.isfinite(x) and x == int(x)):
+            return None
+        if not 1 <= x <= MAX_TEXTURE_SIZE:
             return None
     return int(w), int(h)
 
