@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._native import lib, ptr
+from ._weld import weld_by_sort
 
 __all__ = [
     "weld_rows",
@@ -63,10 +64,8 @@ def weld_rows(points, *, work=None):
                                     budget, ptr(count))  # fmt: skip
     del table
     if n_distinct < 0:
-        from .charts import weld_by_value
-
         count[0] += n * n.bit_length()
-        ids, n_distinct = weld_by_value(pts, backend="numpy")
+        ids, n_distinct = weld_by_sort(pts)
     if work is not None:
         work[0] += count[0]
     return ids, int(n_distinct)

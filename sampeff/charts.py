@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._backend import use_compiled as _compiled
+from ._weld import weld_by_sort
 from .errors import InvalidMeshError
 
 __all__ = [
@@ -100,16 +101,7 @@ def weld_by_value(points, *, backend="auto"):
         from ._chartsnb import weld_rows
 
         return weld_rows(points)
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64) + 0.0)  # -0.0 -> 0.0
-    if len(pts) == 0:
-        return np.zeros(0, dtype=np.int64), 0
-    rows = pts.view(np.dtype((np.void, pts.dtype.itemsize * pts.shape[1]))).ravel()
-    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
-    # renumber by first occurrence so ids are stable under np.unique's byte order
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank[inverse.ravel()].astype(np.int64), int(len(first))
+    return weld_by_sort(points)
 
 
 def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, backend="auto"):

@@ -39,19 +39,7 @@ ENTRY_POINTS = {"sampeff.__main__", "sampeff.blender.__main__", "sphere.__main__
 FACADE = "sampeff"
 
 #: import cycles that stay, each with its reason
-KNOWN_CYCLES = {
-    frozenset({"sampeff.charts", "sampeff._chartsnb", "sampeff.domain"}):
-        "the compiled weld falls back to charts.weld_by_value's sort past its probe budget; "
-        "charts forwards the names that moved to domain for one version",
-    frozenset({"sampeff.io", "sampeff.io._discover"}):
-        "find_mesh_files reads io.SUPPORTED_SUFFIXES, which io builds from its loaders",
-    frozenset({
-        "sampeff.blender.addon", "sampeff.blender.addon.library",
-        "sampeff.blender.addon.operators", "sampeff.blender.addon.panels",
-        "sampeff.blender.addon.preferences", "sampeff.blender.addon.properties",
-        "sampeff.blender.addon.scoring",
-    }): "Blender's add-on: its package registers the modules, which read its preferences",
-}  # fmt: skip
+KNOWN_CYCLES = {}
 
 #: largest module of the scoring pipeline, in lines
 MAX_MODULE_LINES = 700
@@ -59,7 +47,6 @@ MAX_MODULE_LINES = 700
 LONG_MODULES = {
     "sampeff/io/_obj.py": "a file parser",
     "sampeff/io/_gltf.py": "a file parser",
-    "sampeff/score.py": "chart tables and the domain aggregation, to move to their own modules",
 }
 
 #: largest function, in lines (decorators and docstring included)
@@ -97,6 +84,10 @@ def _modules():
 
 MODULES = _modules()
 
+#: modules the add-on's build writes into its zip (sampeff/blender/build.py), absent from the
+#: sources: leaves of the graph, importing nothing of the package
+GENERATED = {"sampeff.blender.addon._build", "sampeff.blender.addon._colormaps"}
+
 
 def _imports(name):
     """``(target module, line)`` of every import in module ``name``, lazy ones included."""
@@ -112,9 +103,11 @@ def _imports(name):
             if node.level:
                 parts = package.split(".")
                 base = ".".join(parts[: len(parts) - node.level + 1] + ([base] if base else []))
-            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES.keys() | GENERATED else base
                        for a in node.names]  # fmt: skip
         for target in targets:
+            if target in GENERATED or any(target.startswith(g + ".") for g in GENERATED):
+                continue
             while target and target not in MODULES:
                 target = target.rpartition(".")[0]
             if target and target != name:

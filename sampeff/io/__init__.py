@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import InvalidOptionError, MeshFormatError
 from ..mesh import UVMesh
 from ._common import blank_png, check_face_colors, out_of_memory, write_atomic, write_staged
-from ._discover import FoundFiles, MeshFile, find_mesh_files
+from ._discover import SUPPORTED_SUFFIXES, FoundFiles, MeshFile, find_mesh_files
 from ._gltf import gltf_references, load_gltf, load_gltf_geometry, save_glb
 from ._obj import load_obj, load_obj_geometry, obj_references, save_obj
 from ._ply import load_ply, load_ply_geometry, ply_references, save_ply
@@ -63,7 +63,7 @@ __all__ = [
     "write_staged",
 ]
 
-_LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}
+_LOADERS = dict(zip(SUPPORTED_SUFFIXES, (load_obj, load_gltf, load_gltf, load_ply), strict=True))
 _GEOMETRY_LOADERS = {
     ".obj": load_obj_geometry, ".gltf": load_gltf_geometry, ".glb": load_gltf_geometry,
     ".ply": load_ply_geometry,
@@ -74,8 +74,6 @@ _WRITERS = {".obj": save_obj, ".glb": save_glb, ".ply": save_ply}
 #: writers that take ``face_colors``
 _COLOR_WRITERS = (".glb", ".ply")
 
-#: file suffixes :func:`load_mesh` reads (case-insensitive)
-SUPPORTED_SUFFIXES = tuple(_LOADERS)
 #: file suffixes :func:`save_mesh` writes
 WRITABLE_SUFFIXES = tuple(_WRITERS)
 

@@ -16,7 +16,11 @@ import os
 from collections.abc import Iterable
 from typing import NamedTuple
 
-__all__ = ["FoundFiles", "MeshFile", "find_mesh_files"]
+__all__ = ["FoundFiles", "MeshFile", "SUPPORTED_SUFFIXES", "find_mesh_files"]
+
+#: file suffixes :func:`sampeff.io.load_mesh` reads (case-insensitive): its loaders are
+#: filed under them
+SUPPORTED_SUFFIXES = (".obj", ".gltf", ".glb", ".ply")
 
 
 class MeshFile(NamedTuple):
@@ -157,9 +161,7 @@ def find_mesh_files(paths: Iterable, *, glob: str | None = None) -> FoundFiles:
     >>> [os.path.relpath(f.path, top) for f in find_mesh_files([top], glob="*.obj").files]
     ['b.obj']
     """
-    from . import SUPPORTED_SUFFIXES
-
-    suffixes = tuple(SUPPORTED_SUFFIXES)
+    suffixes = SUPPORTED_SUFFIXES
     if isinstance(paths, str | os.PathLike):
         paths = [paths]
     files: list[MeshFile] = []
