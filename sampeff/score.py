@@ -149,55 +149,128 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         unscored = float(metrics.area_3d[face_mask & metrics.degenerate_uv_mask].sum())
         face_mask = face_mask & ~metrics.degenerate_uv_mask
     gamma = metrics.gamma[face_mask]
-    bound = metrics.gamma_bound[face_mask]
     area = metrics.area_3d[face_mask]
     lam1 = metrics.lambda1[face_mask]
     lam2 = np.nan_to_num(metrics.lambda2[face_mask], nan=0.0)
+    row = _sums_row(metrics, face_mask, gamma, area, lam1, lam2)
+    if row.n == 0:
+        return _scores_from_row(row, math.nan, utilization, math.nan, math.nan, math.nan,
+                                unscored)  # fmt: skip
+    with np.errstate(invalid="ignore", over="ignore"):
+        g99 = area_weighted_quantile(gamma, area, 0.99)
+        sigma2_99 = area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99)
+        top = top_share(np.where(np.isfinite(gamma), gamma, 0.0), area)
+    samples = domain_texels / metrics.sample_area
+    return _scores_from_row(row, samples, utilization, g99, sigma2_99, top, unscored)
+
+
+class _DomainSums(NamedTuple):
+    """The sums and extremes over one domain's scored faces that its :class:`Scores` are
+    built from (:func:`_scores_from_row`): the fields of :data:`sampeff._scorenb.SUM_FIELDS`,
+    with the three area-weighted sums ``Σ A·x`` as means ``Σ A·x / Σ A``.
+
+    The numpy reference (:func:`domain_scores`) weighs each face by ``A_t / A``; the
+    compiled loops (:func:`sampeff._scorenb.face_sums`) sum in one pass and divide once
+    (:meth:`from_sums`).
+    """
+
+    n: int
+    area: float
+    gamma_max: float
+    bound_max: float
+    #: Σ A Γ² / A (0 when A = 0)
+    mean_gamma2: float
+    #: Σ A Γ_bound² / A (0 when A = 0)
+    mean_bound2: float
+    #: Σ A / Γ over the faces with A > 0 and Γ > 0
+    area_over_gamma: float
+    #: smallest finite isotropy (inf: none)
+    isotropy_min: float
+    #: |UV area| of the faces with Γ > 0
+    uv_area: float
+    #: Σ A (λ1² + λ2²)/2 / A: Sander's L2 before its normalisation
+    mean_sander2: float
+    lambda1_max: float
+    #: |UV area| of every face of the domain but the zero-UV-area ones (scored or not)
+    uv_area_nondegenerate: float
+
+    @classmethod
+    def from_sums(cls, sums):
+        """The row of :func:`sampeff._scorenb.face_sums` (:data:`~sampeff._scorenb.SUM_FIELDS`
+        order) with its weighted sums divided by the area."""
+        from ._scorenb import SUM_FIELDS
+
+        f = dict(zip(SUM_FIELDS, (float(x) for x in sums), strict=True))
+        area = f["area"]
+        return cls(
+            n=int(f["n"]), area=area, gamma_max=f["gamma_max"], bound_max=f["bound_max"],
+            mean_gamma2=f["area_gamma2"] / area if area > 0 else 0.0,
+            mean_bound2=f["area_bound2"] / area if area > 0 else 0.0,
+            area_over_gamma=f["area_over_gamma"], isotropy_min=f["isotropy_min"],
+            uv_area=f["uv_area"],
+            mean_sander2=f["area_sander2"] / area if area > 0 else math.nan,
+            lambda1_max=f["lambda1_max"], uv_area_nondegenerate=f["uv_area_nondegenerate"],
+        )  # fmt: skip
+
+
+def _sums_row(metrics, face_mask, gamma, area, lam1, lam2):
+    """:class:`_DomainSums` of the scored faces ``face_mask`` in numpy (``gamma`` .. ``lam2``:
+    their values, ``lam2`` with NaN as 0)."""
+    n = int(face_mask.sum())
+    uv_all = np.abs(metrics.uv_area[face_mask & ~metrics.degenerate_uv_mask])
+    if n == 0:
+        return _DomainSums(0, 0.0, -math.inf, -math.inf, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0,
+                          -math.inf, float(uv_all.sum()))  # fmt: skip
+    bound = metrics.gamma_bound[face_mask]
     uv_area = np.abs(metrics.uv_area[face_mask])
     iso = metrics.isotropy[face_mask]
-    samples = domain_texels / metrics.sample_area
     total_area = float(area.sum())
-    n = int(face_mask.sum())
-
-    if n == 0:
-        nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
-
     with np.errstate(invalid="ignore", over="ignore"):
-        gmax = float(gamma.max())
-        bmax = float(bound.max())
-        m_inf = samples * gmax * gmax
-        m_inf_bound = samples * bmax * bmax
         w = area / total_area if total_area > 0 else np.zeros_like(area)
         # a zero-area face of infinite stretch carries no weight: 0 * inf -> 0
         g2 = np.where(w > 0, gamma * gamma, 0.0)
         b2 = np.where(w > 0, bound * bound, 0.0)
-        m_2 = samples * float((w * g2).sum())
-        m_2_bound = samples * float((w * b2).sum())
-        g99 = area_weighted_quantile(gamma, area, 0.99)
-        m_p99 = samples * g99 * g99
-        m_bilinear = samples * area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area,
-                                                      0.99)  # fmt: skip
         positive = (area > 0) & (gamma > 0)
-        density_mean = (
-            float((area[positive] / gamma[positive]).sum() / total_area)
-            if total_area > 0
-            else math.nan
-        )
         finite_iso = iso[np.isfinite(iso)]
-        uv_total = float(uv_area[gamma > 0].sum())  # zero-3D-area faces (Γ = 0): no effect
-        norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
-        sander_l2 = math.sqrt(float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum())) * norm
-        sander_linf = float(lam1.max()) * norm
+        return _DomainSums(
+            n=n, area=total_area, gamma_max=float(gamma.max()), bound_max=float(bound.max()),
+            mean_gamma2=float((w * g2).sum()), mean_bound2=float((w * b2).sum()),
+            area_over_gamma=float((area[positive] / gamma[positive]).sum()),
+            isotropy_min=float(finite_iso.min()) if finite_iso.size else math.inf,
+            uv_area=float(uv_area[gamma > 0].sum()),  # zero-3D-area faces (Γ = 0): no effect
+            mean_sander2=float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum()),
+            lambda1_max=float(lam1.max()), uv_area_nondegenerate=float(uv_all.sum()),
+        )  # fmt: skip
+
+
+def _scores_from_row(row, samples, utilization, g99, sigma2_99, top, unscored=0.0):
+    """The :class:`Scores` of one domain, the one formula of both backends: its
+    :class:`_DomainSums` ``row``, ``samples`` = texels / lattice sample area, its
+    ``utilization``, and the area-weighted 99th percentiles of Γ (``g99``) and of
+    (λ1² + λ2²)/2 (``sigma2_99``) with the share ``top`` of M_2 on the worst 0.1 %."""
+    n, total_area = int(row.n), row.area
+    if n == 0:
+        nan = math.nan
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
+    gmax, bmax = row.gamma_max, row.bound_max
+    with np.errstate(invalid="ignore", over="ignore"):
+        m_inf = samples * gmax * gmax
+        m_2 = samples * row.mean_gamma2
+        m_p99 = samples * g99 * g99
+        m_bilinear = samples * sigma2_99
+        density_mean = row.area_over_gamma / total_area if total_area > 0 else math.nan
+        norm = math.sqrt(row.uv_area / total_area) if total_area > 0 else math.nan
+        sander_l2 = math.sqrt(row.mean_sander2) * norm
+        sander_linf = row.lambda1_max * norm
     return _surfaceless(total_area, Scores(
         M_inf=m_inf,
         M_2=m_2,
-        M_inf_bound=m_inf_bound,
-        M_2_bound=m_2_bound,
+        M_inf_bound=samples * bmax * bmax,
+        M_2_bound=samples * row.mean_bound2,
         M_p99=m_p99,
         efficiency_inf=_safe_div(total_area, m_inf),
         efficiency_2=_safe_div(total_area, m_2),
-        min_isotropy=float(finite_iso.min()) if finite_iso.size else math.nan,
+        min_isotropy=row.isotropy_min if math.isfinite(row.isotropy_min) else math.nan,
         density_min=_safe_div(1.0, gmax),
         density_p01=_safe_div(1.0, g99),
         density_mean=density_mean,
@@ -205,7 +278,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         sander_L2=sander_l2,
         sander_Linf=sander_linf,
         surface_area=total_area,
-        M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
+        M_2_top_share=top,
         n_scored=n,
         surface_area_unscored=unscored,
         M_bilinear=m_bilinear,
@@ -338,7 +411,7 @@ def texture_scores(
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
-    from ._scorenb import face_sums
+    from ._scorenb import SUM_FIELDS, face_sums
 
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
@@ -350,7 +423,8 @@ def texture_scores(
             sub = _Faces(metrics.gamma[ids], metrics.area_3d[ids], metrics.lambda1[ids],
                          metrics.lambda2[ids])  # fmt: skip
             mask = None if scored is None else scored[ids]
-        util = _utilization(float(sums[d, 11]), domain_texels[d], mult[d])
+        uv_sum = float(sums[d, SUM_FIELDS.index("uv_area_nondegenerate")])
+        util = _utilization(uv_sum, domain_texels[d], mult[d])
         domains.append(
             _scores_from_sums(sums[d], sub, mask, domain_texels[d] / metrics.sample_area, util)
         )
@@ -402,59 +476,29 @@ def face_subset(metrics, ids):
     return replace(metrics, **arrays)
 
 
-def _scores_from_sums(row, metrics, mask, samples, utilization):
-    """:func:`domain_scores` from the sums of :func:`sampeff._scorenb.face_sums`."""
-    from ._scorenb import quantile_and_top, top_candidates, weighted_select
+def _scores_from_sums(sums, metrics, mask, samples, utilization):
+    """:func:`domain_scores` from a row of :func:`sampeff._scorenb.face_sums`, the
+    percentiles by selection."""
+    from ._scorenb import SUM_FIELDS, quantile_and_top, top_candidates, weighted_select
 
-    (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
-     lam1_max, _) = (float(x) for x in row)  # fmt: skip
-    n = int(n)
-    if n == 0:
-        nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+    row = _DomainSums.from_sums(sums)
+    if row.n == 0:
+        return _scores_from_row(row, samples, utilization, math.nan, math.nan, math.nan)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        m_inf = samples * gmax * gmax
-        m_inf_bound = samples * bmax * bmax
-        m_2 = samples * (s_g2 / total_area) if total_area > 0 else 0.0
-        m_2_bound = samples * (s_b2 / total_area) if total_area > 0 else 0.0
         gamma, area = metrics.gamma, metrics.area_3d
-        if math.isfinite(gmax):  # no Γ = inf among the scored faces: one gather for both
+        if math.isfinite(row.gamma_max):  # no Γ = inf among the scored faces: one gather
             g99, thr = quantile_and_top(gamma, area, 0.99, 0.001, mask)
             cand = top_candidates(gamma, area, 0.001, mask, threshold=thr)
-            top = _top_share_prefix(gamma, area, mask, cand, 0.001, (s_g2, total_area))
+            totals = (float(sums[SUM_FIELDS.index("area_gamma2")]), row.area)
+            top = _top_share_prefix(gamma, area, mask, cand, 0.001, totals)
         else:  # strict, with zero-UV-area faces: M_2's share is over the finite Γ
             g99 = weighted_select(gamma, area, 0.99, mask)
             finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
             cand = top_candidates(finite_g, area, 0.001, mask)
             top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
-        m_p99 = samples * g99 * g99
         lam1, lam2 = metrics.lambda1, np.nan_to_num(metrics.lambda2, nan=0.0)
-        m_bilinear = samples * weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99,
-                                               mask)  # fmt: skip
-        density_mean = s_dens / total_area if total_area > 0 else math.nan
-        norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
-        sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
-        sander_linf = lam1_max * norm
-    return _surfaceless(total_area, Scores(
-        M_inf=m_inf,
-        M_2=m_2,
-        M_inf_bound=m_inf_bound,
-        M_2_bound=m_2_bound,
-        M_p99=m_p99,
-        efficiency_inf=_safe_div(total_area, m_inf),
-        efficiency_2=_safe_div(total_area, m_2),
-        min_isotropy=iso_min if math.isfinite(iso_min) else math.nan,
-        density_min=_safe_div(1.0, gmax),
-        density_p01=_safe_div(1.0, g99),
-        density_mean=density_mean,
-        utilization=float(utilization),
-        sander_L2=sander_l2,
-        sander_Linf=sander_linf,
-        surface_area=total_area,
-        M_2_top_share=top,
-        n_scored=n,
-        M_bilinear=m_bilinear,
-    ))
+        sigma2_99 = weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99, mask)
+    return _scores_from_row(row, samples, utilization, g99, sigma2_99, top)
 
 
 def _top_share_prefix(gamma, area, mask, cand, share, totals=None):
