@@ -1,0 +1,681 @@
+"""Cut the texels a layout needs: a per-chart affine map on the texel lattice, repacked.
+
+:func:`optimize` keeps a layout's charts (the same faces, the same UV
+connectivity, no new seams, no fold-over created) and gives each chart ``c``
+an affine map ``A_c`` (det > 0) and a place in a new atlas:
+
+1. per chart, the det-1 map that minimizes the objective's statistic of Γ²
+   times the chart's bounding box on the texel lattice
+   (:mod:`~sampeff.optimize._affine`): a general affine map, a similarity
+   (``keep_shape``) or none (``transform="scale"``);
+2. scales across charts (:mod:`~sampeff.optimize._scales`): equal p99 Γ
+   (``p99``, the default: robust where one sliver chart would take the
+   texels), equal worst Γ (``inf``, the paper's matched spectral radii) or
+   the L² optimum (``2``);
+3. repacking with xatlas's packer at the largest scale that fits the atlas
+   (:mod:`~sampeff.optimize._pack`), its per-axis stretch undone.
+
+The result is never worse than the input on the objective optimized: a
+texture whose repacked layout needs more texels than its input keeps its
+input layout, and the info says so.  The figures reported are those of
+:func:`sampeff.api.score_mesh` on the result.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import charts as _charts
+from ..api import DEFAULT_TEXTURE_SIZE, score_mesh
+from ..errors import InvalidMeshError, InvalidOptionError, SampeffError
+from ..jacobian import face_jacobians
+from ..mesh import Texture, UVMesh, make_uvmesh
+from ..score import area_weighted_quantile
+from ._affine import OBJECTIVES, TRANSFORMS, chart_hull, chart_maps
+from ._pack import NoFitError, chart_corners, fit_scale, pack_at
+from ._scales import chart_scales, predicted_requirement
+
+__all__ = ["ASPECTS", "OBJECTIVES", "TRANSFORMS", "OptimizeInfo", "optimize"]
+
+#: atlas shapes: the texture's own (or the asked size), or the rectangle xatlas finds
+ASPECTS = ("keep", "free")
+#: default texels between charts
+DEFAULT_PADDING = 2
+#: the score each objective optimizes
+OBJECTIVE_SCORE = {"p99": "M_p99", "inf": "M_inf", "2": "M_2"}
+#: share of a free atlas the charts are expected to fill, to size it from a texel budget
+_FREE_FILL = 0.8
+#: largest atlas side (texels) optimize packs into
+MAX_SIDE = 16384
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizeInfo:
+    """What :func:`optimize` did and what it won.
+
+    Attributes
+    ----------
+    objective, transform, aspect : str
+    padding : int
+    before, after : dict
+        Scene scores (:meth:`sampeff.score.Scores.as_dict`) of the input and
+        of the result; with a ``density``, ``required_texels`` too.
+    textures : list of dict
+        Per texture: sizes before and after, the objective's requirement
+        before, predicted (scale-only and with the maps, at the input's
+        utilization) and achieved, utilizations, and whether the input
+        layout was kept.
+    charts : list of dict
+        Per chart: its map (scale, angle, anisotropy, stretch direction),
+        the gain of its map, its share of the atlas before and after.
+    other_aspect : dict or None
+        With no size given: the scores of the other atlas shape.
+    notes : list of str
+        Which charts moved most and why, and anything kept as it was.
+    """
+
+    objective: str
+    transform: str
+    aspect: str
+    padding: int
+    before: dict[str, Any]
+    after: dict[str, Any]
+    textures: list[dict[str, Any]]
+    charts: list[dict[str, Any]]
+    other_aspect: dict[str, Any] | None = None
+    notes: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def score_name(self) -> str:
+        """The score the objective optimizes (``M_p99``, ``M_inf`` or ``M_2``)."""
+        return OBJECTIVE_SCORE[self.objective]
+
+    @property
+    def gain(self) -> float:
+        """The objective's requirement before over after (> 1: fewer texels needed)."""
+        a = self.after.get(self.score_name, math.nan)
+        b = self.before.get(self.score_name, math.nan)
+        return b / a if a > 0 else math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (NaN and inf as floats: :func:`sampeff.json_safe` makes it JSON)."""
+        return {
+            "objective": self.objective,
+            "score": self.score_name,
+            "transform": self.transform,
+            "aspect": self.aspect,
+            "padding": self.padding,
+            "gain": self.gain,
+            "before": dict(self.before),
+            "after": dict(self.after),
+            "textures": [dict(t) for t in self.textures],
+            "charts": [dict(c) for c in self.charts],
+            "other_aspect": None if self.other_aspect is None else dict(self.other_aspect),
+            "notes": list(self.notes),
+            "timings": dict(self.timings),
+        }
+
+
+# --------------------------------------------------------------------------- options
+
+
+def _choice(name, value, choices):
+    if value not in choices:
+        raise InvalidOptionError(f"{name}: expected one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+def _checked_size(texture_size):
+    if texture_size is None:
+        return None
+    try:
+        w, h = (int(x) for x in texture_size)
+        ok = all(float(x) == int(x) for x in texture_size)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
+        raise InvalidOptionError(
+            f"texture_size: expected (W, H), two integers from 1 to {MAX_SIDE}, got "
+            f"{texture_size!r}"
+        )
+    return w, h
+
+
+def _locked_charts(lock, mesh, labels, n_charts):
+    """(n_charts,) mask of the charts ``lock`` names: chart ids, or material/texture names."""
+    out = np.zeros(n_charts, dtype=bool)
+    if lock is None:
+        return out
+    if isinstance(lock, str | int | np.integer):
+        lock = [lock]
+    for item in lock:
+        if isinstance(item, bool):
+            raise InvalidOptionError(f"lock: expected chart ids or material names, got {item!r}")
+        if isinstance(item, int | np.integer):
+            if not 0 <= int(item) < n_charts:
+                raise InvalidOptionError(
+                    f"lock: chart {int(item)} is out of range ({n_charts} charts)"
+                )
+            out[int(item)] = True
+            continue
+        if not isinstance(item, str):
+            raise InvalidOptionError(f"lock: expected chart ids or material names, got {item!r}")
+        hits = [i for i, t in enumerate(mesh.textures) if item == t.name or item in t.materials]
+        if not hits:
+            names = sorted({t.name for t in mesh.textures} | {
+                m for t in mesh.textures for m in t.materials})  # fmt: skip
+            raise InvalidOptionError(
+                f"lock: no material or texture named {item!r}; expected one of "
+                f"{', '.join(map(repr, names))}"
+            )
+        out[np.unique(labels[np.isin(mesh.face_texture, hits)])] = True
+    return out
+
+
+# --------------------------------------------------------------------------- stages
+
+
+def _hulls(uv_texel, uv_faces, labels, n_charts):
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
+    hulls = []
+    for c in range(n_charts):
+        ids = uv_faces[order[bounds[c] : bounds[c + 1]]].ravel()
+        hulls.append(chart_hull(uv_texel[np.unique(ids)]))
+    return hulls
+
+
+def _objective_stat(gamma, area, objective):
+    """The objective's statistic of Γ over some faces (max, p99, rms)."""
+    if len(gamma) == 0 or not area.sum() > 0:
+        return math.nan
+    if objective == "inf":
+        return float(gamma.max())
+    if objective == "p99":
+        return float(area_weighted_quantile(gamma, area, 0.99))
+    return math.sqrt(float((area * gamma * gamma).sum() / area.sum()))
+
+
+def _pow2(x):
+    return 1 << max(0, math.ceil(math.log2(max(x, 1))))
+
+
+class _Domain:
+    """One texture's charts, mapped and scaled, ready to pack."""
+
+    def __init__(self, t, charts_of, local, faces, chart_of, lam_density, predicted):
+        self.t = t
+        self.charts_of = charts_of  # global chart ids of this texture, in local order
+        self.local, self.faces, self.chart_of = local, faces, chart_of
+        self.lam_density = lam_density
+        self.predicted = predicted
+
+
+def _pack_domain(dom, aspect, size, padding, rotate, keep, progress):
+    n = len(dom.charts_of)
+    if aspect == "free" and size is None:
+        raise AssertionError("free packing needs a texel budget")  # pragma: no cover
+    if size == "density":
+        lam = dom.lam_density
+        if aspect == "free":
+            p = pack_at(dom.local, dom.faces, dom.chart_of, n, lam, padding=padding,
+                        rotate=rotate, keep=keep)  # fmt: skip
+            w, h = (_pow2(x) for x in p.size)
+        else:
+            side = _pow2(math.sqrt(float(np.abs(_area(dom.local * lam, dom.faces)).sum())))
+            while True:
+                if side > MAX_SIDE:
+                    raise InvalidOptionError(
+                        f"density: the layout would need an atlas over {MAX_SIDE} texels a side"
+                    )
+                try:
+                    return fit_scale(dom.local, dom.faces, dom.chart_of, n, (side, side),
+                                     padding=padding, rotate=rotate, lower=lam, keep=keep,
+                                     progress=progress, strict_lower=True)  # fmt: skip
+                except NoFitError:
+                    side *= 2
+        return fit_scale(dom.local, dom.faces, dom.chart_of, n, (w, h), padding=padding,
+                         rotate=rotate, lower=lam, keep=keep, progress=progress)  # fmt: skip
+    if aspect == "free":
+        w, h = size
+        area = float(np.abs(_area(dom.local, dom.faces)).sum())
+        lam = math.sqrt(_FREE_FILL * w * h / area) if area > 0 else 1.0
+        return pack_at(dom.local, dom.faces, dom.chart_of, n, lam, padding=padding,
+                       rotate=rotate, keep=keep)  # fmt: skip
+    return fit_scale(dom.local, dom.faces, dom.chart_of, n, size, padding=padding,
+                     rotate=rotate, keep=keep, progress=progress)  # fmt: skip
+
+
+def _area(points, faces):
+    from ..atlas import uv_areas
+
+    return uv_areas(points, faces)
+
+
+def optimize(
+    mesh: UVMesh,
+    *,
+    objective: str = "p99",
+    texture_size=None,
+    density=None,
+    aspect: str = "keep",
+    keep_shape: bool = False,
+    transform: str | None = None,
+    lock: Iterable[int | str] | int | str | None = None,
+    padding: int = DEFAULT_PADDING,
+    rotate_charts: bool = False,
+    other_aspect: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[UVMesh, OptimizeInfo]:
+    """Map and repack a layout's charts so that it needs fewer texels.
+
+    Parameters
+    ----------
+    mesh : UVMesh
+    objective : {"p99", "inf", "2"}
+        The requirement to cut: ``M_p99`` (equal 99th-percentile Γ on every
+        chart), ``M_inf`` (equal worst Γ) or ``M_2`` (the L² optimum).
+    texture_size : (W, H), optional
+        Atlas size of every texture (default: each texture's own size, or
+        :data:`sampeff.api.DEFAULT_TEXTURE_SIZE` where unknown).
+    density : float, optional
+        Instead of a size: the smallest power-of-two atlas whose objective
+        density (texels per world unit: ``density_min`` for ``inf``,
+        ``density_p01`` for ``p99``, the rms for ``2``) reaches it.
+    aspect : {"keep", "free"}
+        Pack into the texture's size (``keep``), or into the rectangle
+        xatlas finds for about as many texels (``free``).
+    keep_shape : bool
+        Restrict the maps to similarities (rotation and uniform scale), for
+        painted textures that must keep their aspect.
+    transform : {"affine", "similarity", "scale"}, optional
+        The family of maps; overrides ``keep_shape``.  ``scale``: no
+        rotation, no stretch (the scale-only optimum).
+    lock : chart ids or material names, optional
+        Charts that keep their map and their size relative to the others
+        (an artist gave them less texture on purpose).
+    padding : int
+        Texels between charts (0-32).
+    rotate_charts : bool
+        Let xatlas transpose charts to pack better (Γ is unchanged, but the
+        chart is mirrored).
+    other_aspect : bool
+        With no ``texture_size`` or ``density``: also pack the other atlas
+        shape and report its scores.
+    progress : callable(done, total), optional
+        Called after each stage.
+
+    Returns
+    -------
+    mesh : UVMesh
+        The same vertices, faces and face textures; new UVs; each texture an
+        atlas of its packed size (no image).
+    info : OptimizeInfo
+
+    Raises
+    ------
+    InvalidOptionError
+        An option out of its range, an unknown lock.
+    InvalidMeshError, DegenerateMeshError
+        As :func:`sampeff.api.score_mesh`.
+    MethodFailedError
+        xatlas could not pack the charts.
+
+    Examples
+    --------
+    A uniform 4:1 chart in a square texture: stretched to a square, it
+    fills the texture at isometric density, 16 times fewer texels.
+
+    >>> import sampeff
+    >>> v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    >>> uv = [[0.0, 0], [1, 0], [1, 0.25], [0, 0.25]]
+    >>> m = sampeff.make_uvmesh(v, [[0, 1, 2], [0, 2, 3]], uv, textures=(
+    ...     sampeff.Texture("t", size=(64, 64)),))
+    >>> out, info = optimize(m, objective="inf", padding=0)
+    >>> info.before["M_inf"], round(info.after["M_inf"], 2)
+    (16.0, 1.07)
+    """
+    if not isinstance(mesh, UVMesh):
+        raise InvalidMeshError(
+            f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}"
+        )
+    _choice("objective", objective, OBJECTIVES)
+    _choice("aspect", aspect, ASPECTS)
+    if transform is None:
+        transform = "similarity" if keep_shape else "affine"
+    _choice("transform", transform, TRANSFORMS)
+    size = _checked_size(texture_size)
+    if density is not None:
+        if size is not None:
+            raise InvalidOptionError("texture_size and density: give one of them, not both")
+        if isinstance(density, bool) or not isinstance(density, int | float | np.number) or not (
+            math.isfinite(density) and density > 0
+        ):
+            raise InvalidOptionError(f"density: expected a positive number, got {density!r}")
+        density = float(density)
+    if isinstance(padding, bool) or not isinstance(padding, int | np.integer) or not (
+        0 <= padding <= 32
+    ):
+        raise InvalidOptionError(f"padding: expected an integer from 0 to 32, got {padding!r}")
+    padding = int(padding)
+    tick = progress or (lambda done, total: None)
+    stages = 6
+    timings = {}
+    notes = []
+    t0 = time.perf_counter()
+
+    before = score_mesh(mesh, density=density, pow2=True)
+    mesh = _rescored_mesh(mesh)
+    tick(1, stages)
+    score = OBJECTIVE_SCORE[objective]
+    labels, n_charts = _charts.chart_components(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
+    )
+    locked = _locked_charts(lock, mesh, labels, n_charts)
+    used = np.unique(mesh.face_texture)
+    in_sizes = [tex.size if tex.size is not None else DEFAULT_TEXTURE_SIZE
+                for tex in mesh.textures]  # fmt: skip
+    per_face_size = np.asarray(in_sizes, dtype=np.float64)[mesh.face_texture]
+    fj = face_jacobians(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size)
+    usable = ~fj.degenerate_uv_mask & ~fj.degenerate_3d_mask & (fj.area_3d > 0)
+    uv_texel = mesh.uv * np.asarray(in_sizes, dtype=np.float64)[
+        _uv_texture(mesh)
+    ]  # each UV in the texels of its texture
+    hulls = _hulls(uv_texel, mesh.uv_faces, labels, n_charts)
+    n_usable = np.bincount(labels, weights=usable, minlength=n_charts)
+    chart_area_uv = np.bincount(labels, weights=np.abs(fj.uv_area) * usable, minlength=n_charts)
+    chart_area_3d = np.bincount(labels, weights=fj.area_3d * usable, minlength=n_charts)
+    fixed = locked | (n_usable == 0) | ~(chart_area_uv > 0)
+    timings["score_input"] = time.perf_counter() - t0
+    tick(2, stages)
+
+    t = time.perf_counter()
+    maps = chart_maps(fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls,
+                      objective=objective, transform=transform, fixed=fixed)  # fmt: skip
+    timings["maps"] = time.perf_counter() - t
+    tick(3, stages)
+
+    # per texture: scales, predictions, chart coordinates at scale 1
+    t = time.perf_counter()
+    chart_texture = np.zeros(n_charts, dtype=np.int64)
+    chart_texture[labels] = mesh.face_texture
+    src, new_faces, chart_of = chart_corners(mesh.uv, mesh.uv_faces, labels)
+    gamma_in = np.zeros(mesh.n_faces)
+    with np.errstate(invalid="ignore"):
+        from ..stretch import spectral_stretch
+
+        gamma_in[usable] = spectral_stretch(fj.jacobian[usable])
+    scales = np.ones(n_charts)
+    domains = []
+    tex_rows = []
+    for ti, tex in enumerate(mesh.textures):
+        cids = np.flatnonzero(chart_texture == ti)
+        if not len(cids):
+            continue
+        free_faces = usable & (mesh.face_texture == ti) & ~fixed[labels]
+        reference = _objective_stat(gamma_in[free_faces], fj.area_3d[free_faces], objective)
+        if not math.isfinite(reference) or not reference > 0:
+            reference = 1.0
+        s = chart_scales(maps.stat[cids], chart_area_uv[cids], chart_area_3d[cids], objective,
+                         fixed[cids], reference)  # fmt: skip
+        s_id = chart_scales(maps.stat_identity[cids], chart_area_uv[cids], chart_area_3d[cids],
+                            objective, fixed[cids], reference)  # fmt: skip
+        scales[cids] = s
+        util = _domain_of(before, ti, used).scores.utilization if _domain_of(before, ti, used) else math.nan
+        pred = predicted_requirement(maps.stat[cids], chart_area_uv[cids], chart_area_3d[cids],
+                                     s, objective, util)  # fmt: skip
+        pred_id = predicted_requirement(maps.stat_identity[cids], chart_area_uv[cids],
+                                        chart_area_3d[cids], s_id, objective, util)  # fmt: skip
+        # the layout's objective Γ at scale 1 (input texels), which sets the density's scale
+        g_layout = _layout_gamma(maps.stat[cids], s, chart_area_3d[cids], objective)
+        rows = np.flatnonzero(np.isin(chart_of, cids))
+        local_index = np.full(n_charts, -1, dtype=np.int64)
+        local_index[cids] = np.arange(len(cids))
+        face_rows = np.flatnonzero(mesh.face_texture == ti)
+        row_index = np.full(len(src), -1, dtype=np.int64)
+        row_index[rows] = np.arange(len(rows))
+        pts = uv_texel[src[rows]]
+        c_of = chart_of[rows]
+        centre = np.zeros((n_charts, 2))
+        cnt = np.maximum(np.bincount(c_of, minlength=n_charts), 1)
+        for d in range(2):
+            centre[:, d] = np.bincount(c_of, weights=pts[:, d], minlength=n_charts) / cnt
+        lin = maps.linear[c_of] * scales[c_of][:, None, None]
+        local = np.einsum("rij,rj->ri", lin, pts - centre[c_of])
+        lam_density = density * g_layout if density is not None else None
+        domains.append(_Domain(ti, cids, local, row_index[new_faces[face_rows]],
+                               local_index[c_of], lam_density, (pred_id, pred)))  # fmt: skip
+        tex_rows.append((ti, face_rows, rows))
+    timings["scales"] = time.perf_counter() - t
+    tick(4, stages)
+
+    t = time.perf_counter()
+    rotate = bool(rotate_charts)
+    keep_alive = []  # every array handed to xatlas, until this call returns
+
+    def target(ti):
+        if density is not None:
+            return "density"
+        if size is not None:
+            return size
+        return tuple(in_sizes[ti])
+
+    def build(shape):
+        uv_out = np.zeros((len(src), 2))
+        textures = list(mesh.textures)
+        packs = {}
+        for dom in domains:
+            tgt = target(dom.t)
+            if rotate and tgt != "density" and tgt[0] != tgt[1] and shape == "keep":
+                raise InvalidOptionError("rotate_charts: only for square atlases")
+            p = _pack_domain(dom, shape, tgt, padding, rotate, keep_alive, None)
+            packs[dom.t] = p
+            rows = next(r for ti, _, r in tex_rows if ti == dom.t)
+            uv_out[rows] = p.uv
+            old = mesh.textures[dom.t]
+            textures[dom.t] = Texture(old.name, image=None, size=p.size, materials=old.materials)
+        out = make_uvmesh(mesh.vertices, mesh.faces, uv_out, new_faces, mesh.face_texture,
+                          tuple(textures), source=mesh.source, n_polygons=mesh.n_polygons,
+                          n_faces_without_uv=mesh.n_faces_without_uv,
+                          notes=mesh.notes)  # fmt: skip
+        return out, packs
+
+    out, packs = build(aspect)
+    timings["pack"] = time.perf_counter() - t
+    tick(5, stages)
+
+    t = time.perf_counter()
+    after = score_mesh(out, density=density, pow2=True)
+    # never worse than the input on the objective: a texture that lost keeps its input layout
+    kept = []
+    comparable = all(_domain_of(r, d.t, used) is not None for r in (before, after)
+                     for d in domains)  # fmt: skip
+    if comparable:
+        for dom in domains:
+            b = getattr(_domain_of(before, dom.t, used).scores, score)
+            a = getattr(_domain_of(after, dom.t, used).scores, score)
+            if not a <= b:
+                kept.append(dom.t)
+    elif not getattr(after.scores, score) <= getattr(before.scores, score):
+        kept = [dom.t for dom in domains]
+    if kept:
+        out = _with_input_layout(out, mesh, kept, tex_rows, src, new_faces)
+        after = score_mesh(out, density=density, pow2=True)
+        for ti in kept:
+            notes.append(
+                f"texture {mesh.textures[ti].name!r}: the input layout is kept: repacked, it "
+                f"would need more texels on {score} than it does"
+            )
+    timings["score_output"] = time.perf_counter() - t
+
+    other = None
+    if other_aspect and size is None and density is None:
+        t = time.perf_counter()
+        shape = "free" if aspect == "keep" else "keep"
+        try:
+            alt, alt_packs = build(shape)
+            alt_report = score_mesh(alt, pow2=True)
+            other = {
+                "aspect": shape,
+                "sizes": [list(alt_packs[d.t].size) for d in domains],
+                "scores": alt_report.scores.as_dict(),
+            }
+        except SampeffError as err:
+            notes.append(f"aspect {shape}: not packed ({err})")
+        timings["other_aspect"] = time.perf_counter() - t
+    tick(6, stages)
+
+    textures_info = []
+    for dom in domains:
+        ti = dom.t
+        b = _domain_of(before, ti, used)
+        a = _domain_of(after, ti, used)
+        p = packs.get(ti)
+        textures_info.append({
+            "name": mesh.textures[ti].name,
+            "size_before": list(in_sizes[ti]),
+            "size_after": list(a.size) if a is not None else None,
+            "n_charts": len(dom.charts_of),
+            "before": getattr(b.scores, score) if b is not None else math.nan,
+            "predicted_scale_only": dom.predicted[0],
+            "predicted": dom.predicted[1],
+            "after": getattr(a.scores, score) if a is not None else math.nan,
+            "utilization_before": b.scores.utilization if b is not None else math.nan,
+            "utilization_after": a.scores.utilization if a is not None else math.nan,
+            "scale": p.scale if p is not None and ti not in kept else math.nan,
+            "n_packs": p.n_packs if p is not None else 0,
+            "kept_input": ti in kept,
+        })  # fmt: skip
+    chart_rows = _chart_rows(maps, scales, packs, chart_texture, labels, locked, fixed,
+                             chart_area_uv, in_sizes, kept, n_charts, before, after)  # fmt: skip
+    notes.extend(_moved_most(chart_rows, objective))
+    timings["total"] = time.perf_counter() - t0
+    scene_before = before.scores.as_dict()
+    scene_after = after.scores.as_dict()
+    if density is not None:
+        scene_before["required_texels"] = before.required_texels
+        scene_after["required_texels"] = after.required_texels
+    info = OptimizeInfo(
+        objective=objective, transform=transform, aspect=aspect, padding=padding,
+        before=scene_before, after=scene_after, textures=textures_info, charts=chart_rows,
+        other_aspect=other, notes=notes, timings=timings,
+    )  # fmt: skip
+    return out, info
+
+
+def _rescored_mesh(mesh):
+    from ..api import _checked_mesh
+
+    return _checked_mesh(mesh)
+
+
+def _uv_texture(mesh):
+    """The texture of each UV row (the first face that uses it)."""
+    out = np.zeros(len(mesh.uv), dtype=np.int64)
+    out[mesh.uv_faces[::-1].ravel()] = np.repeat(mesh.face_texture[::-1], 3)
+    return out
+
+
+def _domain_of(report, ti, used):
+    """The texture report of texture ``ti`` (``used``: the textures faces use, sorted), when
+    the report's domains are whole textures (not UDIM tiles); None otherwise."""
+    if len(report.textures) != len(used) or any(tr.tile is not None for tr in report.textures):
+        return None
+    k = int(np.searchsorted(used, ti))
+    return report.textures[k] if k < len(used) and used[k] == ti else None
+
+
+def _layout_gamma(stat, scales, area_3d, objective):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = np.where(scales > 0, stat / scales, 0.0)
+    if objective in ("inf", "p99"):
+        return float(g.max())
+    w = area_3d / area_3d.sum()
+    return math.sqrt(float((w * g * g).sum()))
+
+
+def _with_input_layout(out, mesh, kept, tex_rows, src, new_faces):
+    """``out`` with the textures ``kept`` back to the input's UVs and sizes."""
+    uv = out.uv.copy()
+    textures = list(out.textures)
+    for ti, _, rows in tex_rows:
+        if ti in kept:
+            uv[rows] = mesh.uv[src[rows]]
+            textures[ti] = mesh.textures[ti]
+    return out.replace(uv=uv, textures=tuple(textures))
+
+
+def _chart_rows(maps, scales, packs, chart_texture, labels, locked, fixed, chart_area_uv,
+                in_sizes, kept, n_charts, before, after):  # fmt: skip
+    rows = []
+    tex_area = {}
+    for c in range(n_charts):
+        ti = int(chart_texture[c])
+        tex_area.setdefault(ti, float(chart_area_uv[chart_texture == ti].sum()))
+    for c in range(n_charts):
+        ti = int(chart_texture[c])
+        p = packs.get(ti)
+        moved = p is not None and ti not in kept
+        lam = p.scale if moved else 1.0
+        a = maps.linear[c] if moved else np.eye(2)
+        sv = np.linalg.svd(a, compute_uv=False)
+        t, phi, theta = maps.params[c] if moved else (0.0, 0.0, 0.0)
+        s = scales[c] * lam if moved else 1.0
+        gain = (maps.stat_identity[c] / maps.stat[c]) ** 2 if maps.stat[c] > 0 and moved else 1.0
+        share_b = chart_area_uv[c] / tex_area[ti] if tex_area[ti] > 0 else math.nan
+        share_a = share_b * (scales[c] ** 2) / _mean_s2(scales, chart_area_uv, chart_texture, ti) \
+            if moved else share_b
+        rows.append({
+            "id": c, "texture": ti, "locked": bool(locked[c]),
+            "scale": float(s), "angle": math.degrees(theta) if moved else 0.0,
+            "anisotropy": float(sv[0] / sv[1]), "stretch_direction": math.degrees(phi),
+            "linear": (a * s).tolist(),
+            "gamma_before": float(maps.stat_identity[c]),
+            "gamma_after": float(maps.stat[c] / s) if s > 0 and moved else float(
+                maps.stat_identity[c]),
+            "map_gain": float(gain), "share_before": float(share_b), "share_after": float(share_a),
+        })  # fmt: skip
+    return rows
+
+
+def _mean_s2(scales, area, chart_texture, ti):
+    m = chart_texture == ti
+    tot = area[m].sum()
+    return float((scales[m] ** 2 * area[m]).sum() / tot) if tot > 0 else 1.0
+
+
+def _moved_most(rows, objective, k=3):
+    """Lines on the charts whose share of the atlas changed most, and why."""
+    stat = {"inf": "worst", "p99": "99th-percentile", "2": "rms"}[objective]
+    out = []
+    ranked = sorted(
+        (r for r in rows if r["share_before"] > 0 and r["share_after"] > 0),
+        key=lambda r: (-abs(math.log(r["share_after"] / r["share_before"])), r["id"]),
+    )
+    for r in ranked[:k]:
+        change = r["share_after"] / r["share_before"]
+        if abs(math.log(change)) < math.log(1.05):
+            break
+        why = []
+        if r["map_gain"] > 1.05:
+            why.append(
+                f"its map needs {r['map_gain']:.2f}x fewer texels (anisotropy "
+                f"{r['anisotropy']:.2f} along {r['stretch_direction']:.0f} deg, turned "
+                f"{r['angle']:.0f} deg)"
+            )
+        why.append(
+            f"it was {'under' if change > 1 else 'over'}sampled against the other charts "
+            f"({stat} stretch set to match)"
+        )
+        out.append(
+            f"chart {r['id']}: {change:.2f}x its share of the atlas "
+            f"({r['share_before']:.3f} -> {r['share_after']:.3f}): {'; '.join(why)}"
+        )
+    return out

@@ -1,0 +1,436 @@
+"""The best affine map of each chart on the texel lattice (DESIGN §8).
+
+A chart's UVs may be mapped by any 2×2 ``A`` with ``det A > 0`` (plus a
+translation) without changing its faces or seams.  Its per-face Jacobians
+become ``J A⁻¹`` and its metric tensors ``A⁻ᵀ G A⁻¹``.  Maps are searched with
+``det A = 1``; the scale is set across charts afterwards
+(:mod:`sampeff.optimize._scales`).  A map is written
+
+    A = R(θ) · diag(e^{t/2}, e^{-t/2}) · R(φ)ᵀ
+
+(stretch by ``e^t`` along the UV direction ``φ``, then rotate by ``θ``
+against the texel grid).  Scaling divides Γ; rotating changes Γ only through
+the lattice (Γ < λ1 where the texel axes do not map to orthogonal
+directions); the stretch ``t`` can make an anisotropic chart isotropic.
+
+A map is judged with the chart's packed footprint: the objective of a chart
+is ``S(Γ²) · bbox(A · chart)``, with ``S`` the maximum, the 99th area
+percentile or the area mean of Γ² over its faces (``inf``, ``p99``, ``2``)
+and ``bbox`` the area of its axis-aligned bounding box in the texel frame
+(the rectangle a packer must find for it).  That is what rules out the
+Γ-optimal shear of a 4:1 chart (a hexagonal lattice on the surface, 0.87 of
+the isometric requirement, but a parallelogram that fills half its box) in
+favour of the plain stretch in its principal frame, which fills its box.
+
+The search starts in the chart's principal frame (the eigenvectors of the
+area-weighted mean of ``G / √det G``, which give the stretch ``t0`` that
+makes the chart isotropic on average), evaluates a grid of stretches around
+``t0``, directions around ``φ0`` and rotations ``θ``, and refines the best
+points by a pattern search.  The identity is always a candidate, so a
+chart's objective never exceeds its input's.  On large charts the search
+runs on a subset of faces (the largest λ1 under the identity and the
+principal map, and an area-proportional sample for the quantile and mean
+objectives); the chosen map is then evaluated exactly on every face, and for
+``inf`` the search repeats with the faces that turned out worst.
+
+During the search Γ comes from Gauss reduction of the quadratic form
+``(a, b, c)`` of ``A⁻ᵀ G A⁻¹``, which loses a few digits on extreme shears;
+the reported figures are always the exact reduction of the 3D vectors
+(:func:`sampeff.stretch.spectral_stretch`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..stretch import spectral_stretch
+
+__all__ = [
+    "OBJECTIVES",
+    "TRANSFORMS",
+    "ChartMaps",
+    "chart_hull",
+    "chart_maps",
+    "chart_statistics",
+    "map_matrices",
+]
+
+#: objectives: the statistic of Γ over a chart that its scale equalizes
+OBJECTIVES = ("p99", "inf", "2")
+#: families of chart maps: general affine (det > 0), similarities, or scale only
+TRANSFORMS = ("affine", "similarity", "scale")
+
+#: area quantile of the ``p99`` objective (as in ``M_p99``)
+_QUANTILE = 0.99
+#: faces of a chart above which the search runs on a subset
+_SUBSET = 512
+#: of the subset: faces of largest λ1 under the identity and under the principal map
+_TOP = 96
+#: largest stretch searched (e^t): a chart made 64 times longer than wide is enough
+_T_MAX = math.log(64.0)
+#: pattern-search refinements (each halves the step)
+_REFINE = 7
+
+
+class ChartMaps(NamedTuple):
+    """The map chosen for every chart, and what it does."""
+
+    #: (n_charts, 2, 2) det-1 linear maps from input texel units to output texel units
+    linear: np.ndarray
+    #: (n_charts, 3) the parameters (t, φ, θ) of each map (radians)
+    params: np.ndarray
+    #: (n_charts,) objective statistic of Γ (max, p99 or rms, world units per input
+    #: texel) under the map, exact over all faces of the chart
+    stat: np.ndarray
+    #: (n_charts,) the same under the identity
+    stat_identity: np.ndarray
+    #: (n_charts,) bounding-box area of the mapped chart (input texels²)
+    footprint: np.ndarray
+    #: (n_charts,) the same under the identity
+    footprint_identity: np.ndarray
+
+
+def map_matrices(params):
+    """``A`` and ``A⁻¹`` of maps ``(t, φ, θ)``: two ``(k, 2, 2)`` arrays.
+
+    Examples
+    --------
+    The stretch that makes a 4:1 chart square, along v:
+
+    >>> a, inv = map_matrices(np.array([[math.log(4), math.pi / 2, math.pi / 2]]))
+    >>> (a[0] * 2).round(12) + 0.0
+    array([[1., 0.],
+           [0., 4.]])
+    """
+    p = np.atleast_2d(np.asarray(params, dtype=np.float64))
+    t, phi, theta = p[:, 0], p[:, 1], p[:, 2]
+    e = np.exp(0.5 * t)
+
+    def rot(x):
+        c, s = np.cos(x), np.sin(x)
+        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+    d = np.zeros((len(p), 2, 2))
+    d[:, 0, 0], d[:, 1, 1] = e, 1.0 / e
+    dinv = np.zeros((len(p), 2, 2))
+    dinv[:, 0, 0], dinv[:, 1, 1] = 1.0 / e, e
+    r_theta, r_phi = rot(theta), rot(phi)
+    a = r_theta @ d @ r_phi.transpose(0, 2, 1)
+    inv = r_phi @ dinv @ r_theta.transpose(0, 2, 1)
+    return a, inv
+
+
+def _mapped_forms(a, b, c, inv):
+    """Quadratic forms ``M^T G M`` for every map ``M`` (k, 2, 2) and face: (k, m) each."""
+    m00, m01 = inv[:, 0, 0, None], inv[:, 0, 1, None]
+    m10, m11 = inv[:, 1, 0, None], inv[:, 1, 1, None]
+    a2 = m00 * m00 * a + 2.0 * m00 * m10 * b + m10 * m10 * c
+    b2 = m00 * m01 * a + (m00 * m11 + m01 * m10) * b + m10 * m11 * c
+    c2 = m01 * m01 * a + 2.0 * m01 * m11 * b + m11 * m11 * c
+    return a2, b2, c2
+
+
+def _shortest_squared(a, b, c):
+    """Squared length of the shortest nonzero lattice vector of positive-definite forms.
+
+    Gauss (Lagrange) reduction on the form: swap to ``a <= c``, subtract
+    ``round(b / a)`` times the first vector from the second, repeat.
+
+    Examples
+    --------
+    >>> float(_shortest_squared(np.array([1.0]), np.array([10.3]), np.array([107.0]))[0])
+    0.91
+    """
+    a, b, c = a.copy(), b.copy(), c.copy()
+    for _ in range(80):
+        swap = a > c
+        a, c = np.where(swap, c, a), np.where(swap, a, c)
+        mu = np.rint(b / a)
+        if not mu.any():
+            break
+        c = c - mu * (2.0 * b - mu * a)
+        b = b - mu * a
+    return np.minimum(a, c)
+
+
+def _row_statistic(g2, w, objective):
+    """The objective's statistic of Γ² per row of ``g2`` (k, m) with face weights ``w``."""
+    if objective == "inf":
+        return g2.max(axis=1)
+    if objective == "2":
+        return (g2 * w).sum(axis=1) / w.sum()
+    order = np.argsort(g2, axis=1, kind="stable")
+    cum = np.cumsum(w[order], axis=1)
+    k = np.minimum((cum < _QUANTILE * cum[:, -1:]).sum(axis=1), g2.shape[1] - 1)
+    return np.take_along_axis(g2, order[np.arange(len(g2)), k][:, None], axis=1)[:, 0]
+
+
+def _bbox_areas(hull, a):
+    """Bounding-box area of ``A · hull`` for every map ``A`` (k, 2, 2)."""
+    x = np.einsum("kij,hj->khi", a, hull)
+    ext = x.max(axis=1) - x.min(axis=1)
+    return ext[:, 0] * ext[:, 1]
+
+
+class _Chart:
+    """One chart's search data: forms, weights and hull, and the objective of maps."""
+
+    def __init__(self, forms, det, w, hull, objective):
+        self.a, self.b, self.c = forms
+        self.det, self.w, self.hull, self.objective = det, w, hull, objective
+
+    def values(self, params):
+        _, inv = map_matrices(params)
+        a, b, c = _mapped_forms(self.a, self.b, self.c, inv)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            g2 = self.det / _shortest_squared(a, b, c)
+        g2 = np.where(np.isfinite(g2), g2, np.inf)
+        return _row_statistic(g2, self.w, self.objective)
+
+    def objective_of(self, params):
+        params = np.atleast_2d(params)
+        a, _ = map_matrices(params)
+        return self.values(params) * _bbox_areas(self.hull, a)
+
+
+def _principal_frame(forms, det, w):
+    """``(t0, φ0)``: the stretch and UV direction that make the chart isotropic on average."""
+    a, b, c = forms
+    root = np.sqrt(det)
+    ww = w / root
+    ma, mb, mc = float((ww * a).sum()), float((ww * b).sum()), float((ww * c).sum())
+    half = 0.5 * math.hypot(ma - mc, 2.0 * mb)
+    mean = 0.5 * (ma + mc)
+    hi, lo = mean + half, mean - half
+    if not (lo > 0 and hi > 0):
+        return 0.0, 0.0
+    t0 = min(0.5 * math.log(hi / lo), _T_MAX)
+    phi0 = 0.5 * math.atan2(2.0 * mb, ma - mc)  # direction of the largest eigenvalue
+    return t0, phi0
+
+
+def _grid(transform, t0, phi0):
+    thetas = np.deg2rad(np.arange(0.0, 90.0, 0.5 if transform == "similarity" else 4.0))
+    if transform == "similarity":
+        return np.c_[np.zeros_like(thetas), np.zeros_like(thetas), thetas]
+    rows = [np.c_[np.zeros_like(thetas), np.zeros_like(thetas), thetas]]
+    if t0 > 0.02:
+        ts = t0 * np.array([0.25, 0.5, 0.75, 0.9, 1.0, 1.1, 1.25, 1.5])
+    else:
+        ts = np.array([0.05, 0.1, 0.2, 0.35])
+    ts = ts[ts <= _T_MAX]
+    for t in ts:
+        for dphi in np.deg2rad([-30.0, -15.0, 0.0, 15.0, 30.0]):
+            phi = phi0 + dphi
+            extra = np.array([phi, phi - math.pi / 2])  # keep the chart's own orientation
+            th = np.concatenate([thetas, np.mod(extra, math.pi / 2)])
+            rows.append(np.c_[np.full_like(th, t), np.full_like(th, phi), th])
+    return np.concatenate(rows)
+
+
+def _refine(chart, starts, transform, t0):
+    """Pattern search from each start; the best point and its objective."""
+    best_p, best_v = None, math.inf
+    dims = [2] if transform == "similarity" else [0, 1, 2]
+    for p in starts:
+        p = p.copy()
+        v = float(chart.objective_of(p)[0])
+        step = np.array([max(0.1 * t0, 0.03), math.radians(7.5), math.radians(2.0)])
+        for _ in range(_REFINE):
+            moved = True
+            while moved:
+                moved = False
+                trial = []
+                for d in dims:
+                    for sign in (-1.0, 1.0):
+                        q = p.copy()
+                        q[d] += sign * step[d]
+                        q[0] = min(max(q[0], 0.0), _T_MAX)
+                        trial.append(q)
+                trial = np.array(trial)
+                vals = chart.objective_of(trial)
+                k = int(np.argmin(vals))
+                if vals[k] < v * (1.0 - 1e-9):
+                    p, v, moved = trial[k], float(vals[k]), True
+            step = step * 0.5
+        if v < best_v:
+            best_p, best_v = p, v
+    return best_p, best_v
+
+
+def _subset(forms, det, area, objective, principal_inv):
+    """Faces of a large chart the search runs on, and their weights."""
+    n = len(area)
+    if n <= _SUBSET:
+        return np.arange(n), area
+    a, b, c = forms
+    lam1 = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    pa, pb, pc = (x[0] for x in _mapped_forms(a, b, c, principal_inv[None]))
+    lam1p = 0.5 * (pa + pc) + np.sqrt(0.25 * (pa - pc) ** 2 + pb * pb)
+    top = np.union1d(
+        np.argsort(-lam1, kind="stable")[:_TOP], np.argsort(-lam1p, kind="stable")[:_TOP]
+    )
+    if objective == "inf":
+        return top, area[top]
+    rest = np.setdiff1d(np.arange(n), top)
+    cum = np.cumsum(area[rest])
+    m = _SUBSET - len(top)
+    picks = np.searchsorted(cum, (np.arange(m) + 0.5) / m * cum[-1], side="left")
+    picks = np.minimum(picks, len(rest) - 1)
+    ids = np.concatenate([top, rest[picks]])
+    w = np.concatenate([area[top], np.full(m, cum[-1] / m)])
+    return ids, w
+
+
+def chart_hull(points):
+    """Vertices of the convex hull of 2D points (all points when they are collinear).
+
+    Examples
+    --------
+    >>> chart_hull(np.array([[0.0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]])).shape
+    (4, 2)
+    """
+    points = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    if len(points) < 3:
+        return points
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return points[ConvexHull(points).vertices]
+    except QhullError:
+        return points
+
+
+def chart_statistics(gamma, area, labels, n_charts, objective):
+    """The objective's statistic of Γ per chart, exact: max, p99 (area) or rms (area).
+
+    Faces with zero area or non-finite Γ must be left out by the caller
+    (``labels`` of -1 are ignored).  Charts without faces get 0.
+
+    Examples
+    --------
+    >>> chart_statistics(np.array([1.0, 2.0, 3.0]), np.ones(3), np.array([0, 0, 1]), 2, "inf")
+    array([2., 3.])
+    """
+    keep = labels >= 0
+    gamma, area, labels = gamma[keep], area[keep], labels[keep]
+    out = np.zeros(n_charts)
+    if objective == "inf":
+        np.maximum.at(out, labels, gamma)
+        return out
+    if objective == "2":
+        num = np.bincount(labels, weights=area * gamma * gamma, minlength=n_charts)
+        den = np.bincount(labels, weights=area, minlength=n_charts)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(den > 0, np.sqrt(num / np.where(den > 0, den, 1.0)), 0.0)
+    order = np.lexsort((gamma, labels))
+    lab, g, w = labels[order], gamma[order], area[order]
+    cum = np.cumsum(w)
+    total = np.bincount(lab, weights=w, minlength=n_charts)
+    ends = np.cumsum(np.bincount(lab, minlength=n_charts))
+    starts = ends - np.bincount(lab, minlength=n_charts)
+    before = np.where(starts > 0, cum[np.maximum(starts - 1, 0)], 0.0)
+    k = np.searchsorted(cum, before + _QUANTILE * total, side="left")
+    k = np.minimum(np.maximum(k, starts), ends - 1)
+    has = ends > starts
+    out[has] = g[k[has]]
+    return out
+
+
+def _exact_gamma(jac, inv_per_face):
+    return spectral_stretch(np.einsum("fij,fjk->fik", jac, inv_per_face))
+
+
+def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transform, fixed,
+               progress=None):  # fmt: skip
+    """The det-1 map of every chart that minimizes its objective after packing.
+
+    Parameters
+    ----------
+    jac : (n_faces, 3, 2) float array
+        Jacobians in input texel units (NaN where the UV area is zero).
+    area : (n_faces,) float array
+        3D areas.
+    usable : (n_faces,) bool array
+        Faces that count (positive 3D and UV area).
+    labels : (n_faces,) int array
+        Chart of every face, ``0..n_charts-1``.
+    n_charts : int
+    hulls : list of (h, 2) float arrays
+        Convex hull of each chart in input texel units.
+    objective : {"p99", "inf", "2"}
+    transform : {"affine", "similarity", "scale"}
+    fixed : (n_charts,) bool array
+        Charts that keep the identity (locked, or without usable faces).
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    ChartMaps
+    """
+    params = np.zeros((n_charts, 3))
+    s, t = jac[:, :, 0], jac[:, :, 1]
+    fa, fb, fc = (np.einsum("ij,ij->i", x, y) for x, y in ((s, s), (s, t), (t, t)))
+    cross = np.cross(s, t)
+    det = np.einsum("ij,ij->i", cross, cross)
+    ok = usable & (det > 0) & np.isfinite(det)
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
+    tick = progress or (lambda done, total: None)
+    if transform != "scale":
+        for ci in range(n_charts):
+            if fixed[ci]:
+                continue
+            ids = order[bounds[ci] : bounds[ci + 1]]
+            ids = ids[ok[ids]]
+            if len(ids) == 0:
+                continue
+            forms = (fa[ids], fb[ids], fc[ids])
+            t0, phi0 = _principal_frame(forms, det[ids], area[ids])
+            if transform == "similarity":
+                t0 = 0.0
+            _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
+            sub, w = _subset(forms, det[ids], area[ids], objective, pinv[0])
+            grid = _grid(transform, t0, phi0)
+            pick = sub
+            for _round in range(3):
+                chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], w, hulls[ci],
+                               objective)  # fmt: skip
+                vals = chart.objective_of(grid)
+                starts = grid[np.argsort(vals, kind="stable")[:3]]
+                best, _ = _refine(chart, starts, transform, t0)
+                if objective != "inf" or len(pick) == len(ids):
+                    break
+                # the worst faces under the chosen map must be in the subset (for the
+                # maximum, weights do not matter)
+                _, inv = map_matrices(best[None])
+                g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
+                worst = np.argsort(-g, kind="stable")[:_TOP]
+                if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
+                    break
+                pick = np.union1d(pick, worst)
+                w = area[ids][pick]
+            params[ci] = best
+            tick(ci + 1, n_charts)
+    linear, inv = map_matrices(params)
+    identity = np.broadcast_to(np.eye(2), (len(labels), 2, 2))
+    lab = np.where(ok, labels, -1)
+    g_id = _exact_gamma(jac[ok], identity[ok])
+    g_map = _exact_gamma(jac[ok], inv[labels[ok]])
+    full_g_id = np.zeros(len(labels))
+    full_g_map = np.zeros(len(labels))
+    full_g_id[ok], full_g_map[ok] = g_id, g_map
+    stat_id = chart_statistics(full_g_id, area, lab, n_charts, objective)
+    stat = chart_statistics(full_g_map, area, lab, n_charts, objective)
+    fp_id = np.array([_bbox_areas(h, np.eye(2)[None])[0] for h in hulls])
+    fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+    # exact evaluation may disagree with the search's estimate: never worse than the identity
+    worse = ~fixed & (stat * stat * fp > stat_id * stat_id * fp_id * (1 + 1e-12))
+    if worse.any():
+        params[worse] = 0.0
+        linear[worse] = np.eye(2)
+        stat[worse], fp[worse] = stat_id[worse], fp_id[worse]
+    return ChartMaps(linear, params, stat, stat_id, fp, fp_id)
