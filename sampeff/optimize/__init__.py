@@ -398,7 +398,8 @@ def optimize(
 
     t = time.perf_counter()
     maps = chart_maps(fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls,
-                      objective=objective, transform=transform, fixed=fixed)  # fmt: skip
+                      objective=objective, transform=transform, fixed=fixed,
+                      group=_chart_texture(labels, mesh.face_texture, n_charts))  # fmt: skip
     timings["maps"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -678,4 +679,10 @@ def _moved_most(rows, objective, k=3):
             f"chart {r['id']}: {change:.2f}x its share of the atlas "
             f"({r['share_before']:.3f} -> {r['share_after']:.3f}): {'; '.join(why)}"
         )
+    return out
+
+
+def _chart_texture(labels, face_texture, n_charts):
+    out = np.zeros(n_charts, dtype=np.int64)
+    out[labels] = face_texture
     return out

@@ -65,10 +65,13 @@ TRANSFORMS = ("affine", "similarity", "scale")
 
 #: area quantile of the ``p99`` objective (as in ``M_p99``)
 _QUANTILE = 0.99
-#: faces of a chart above which the search runs on a subset
-_SUBSET = 512
-#: of the subset: faces of largest λ1 under the identity and under the principal map
+#: area-proportional draws of a chart's faces for the quantile and mean objectives
+#: (at most; about four per face on small charts)
+_DRAWS = 400
+#: faces of largest λ1 under the identity and under the principal map, for the maximum
 _TOP = 96
+#: charts whose share of the layout's objective is below this get a coarse search
+_MINOR = 1e-3
 #: largest stretch searched (e^t): a chart made 64 times longer than wide is enough
 _T_MAX = math.log(64.0)
 #: pattern-search refinements (each halves the step)
@@ -176,11 +179,19 @@ def _bbox_areas(hull, a):
 
 
 class _Chart:
-    """One chart's search data: forms, weights and hull, and the objective of maps."""
+    """One chart's search data and the objective of maps.
 
-    def __init__(self, forms, det, w, hull, objective):
+    ``forms``/``det`` hold two groups of faces: the first ``n_draws`` columns
+    are area-proportional draws (equal weights: the quantile is an order
+    statistic, the mean a plain mean), the others the faces of largest λ1,
+    which only the maximum sees.  With ``max_ratio`` (``p99``), maps whose
+    worst Γ exceeds ``max_ratio`` times their 99th percentile are refused.
+    """
+
+    def __init__(self, forms, det, n_draws, hull, objective, max_ratio=None):
         self.a, self.b, self.c = forms
-        self.det, self.w, self.hull, self.objective = det, w, hull, objective
+        self.det, self.n_draws, self.hull = det, n_draws, hull
+        self.objective, self.max_ratio = objective, max_ratio
 
     def values(self, params):
         _, inv = map_matrices(params)
@@ -188,7 +199,16 @@ class _Chart:
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             g2 = self.det / _shortest_squared(a, b, c)
         g2 = np.where(np.isfinite(g2), g2, np.inf)
-        return _row_statistic(g2, self.w, self.objective)
+        if self.objective == "inf":
+            return g2.max(axis=1)
+        draws = g2[:, : self.n_draws]
+        if self.objective == "2":
+            return draws.mean(axis=1)
+        k = max(math.ceil(_QUANTILE * self.n_draws) - 1, 0)
+        q = np.partition(draws, k, axis=1)[:, k]
+        if self.max_ratio is not None:
+            q = np.where(g2.max(axis=1) <= self.max_ratio**2 * q, q, np.inf)
+        return q
 
     def objective_of(self, params):
         params = np.atleast_2d(params)
@@ -212,18 +232,21 @@ def _principal_frame(forms, det, w):
     return t0, phi0
 
 
-def _grid(transform, t0, phi0):
-    thetas = np.deg2rad(np.arange(0.0, 90.0, 0.5 if transform == "similarity" else 4.0))
+def _grid(transform, t0, phi0, coarse=False):
+    step = (15.0 if coarse else 0.5) if transform == "similarity" else (15.0 if coarse else 4.0)
+    thetas = np.deg2rad(np.arange(0.0, 90.0, step))
     if transform == "similarity":
         return np.c_[np.zeros_like(thetas), np.zeros_like(thetas), thetas]
     rows = [np.c_[np.zeros_like(thetas), np.zeros_like(thetas), thetas]]
     if t0 > 0.02:
-        ts = t0 * np.array([0.25, 0.5, 0.75, 0.9, 1.0, 1.1, 1.25, 1.5])
+        ts = t0 * (np.array([0.5, 1.0]) if coarse else
+                   np.array([0.25, 0.5, 0.75, 0.9, 1.0, 1.1, 1.25, 1.5]))  # fmt: skip
     else:
-        ts = np.array([0.05, 0.1, 0.2, 0.35])
+        ts = np.array([0.1]) if coarse else np.array([0.05, 0.1, 0.2, 0.35])
     ts = ts[ts <= _T_MAX]
+    dphis = [0.0] if coarse else [-30.0, -15.0, 0.0, 15.0, 30.0]
     for t in ts:
-        for dphi in np.deg2rad([-30.0, -15.0, 0.0, 15.0, 30.0]):
+        for dphi in np.deg2rad(dphis):
             phi = phi0 + dphi
             extra = np.array([phi, phi - math.pi / 2])  # keep the chart's own orientation
             th = np.concatenate([thetas, np.mod(extra, math.pi / 2)])
@@ -261,11 +284,9 @@ def _refine(chart, starts, transform, t0):
     return best_p, best_v
 
 
-def _subset(forms, det, area, objective, principal_inv):
-    """Faces of a large chart the search runs on, and their weights."""
+def _search_faces(forms, area, objective, principal_inv):
+    """``(faces, n_draws)``: area-proportional draws, then the faces of largest λ1."""
     n = len(area)
-    if n <= _SUBSET:
-        return np.arange(n), area
     a, b, c = forms
     lam1 = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) ** 2 + b * b)
     pa, pb, pc = (x[0] for x in _mapped_forms(a, b, c, principal_inv[None]))
@@ -274,15 +295,12 @@ def _subset(forms, det, area, objective, principal_inv):
         np.argsort(-lam1, kind="stable")[:_TOP], np.argsort(-lam1p, kind="stable")[:_TOP]
     )
     if objective == "inf":
-        return top, area[top]
-    rest = np.setdiff1d(np.arange(n), top)
-    cum = np.cumsum(area[rest])
-    m = _SUBSET - len(top)
-    picks = np.searchsorted(cum, (np.arange(m) + 0.5) / m * cum[-1], side="left")
-    picks = np.minimum(picks, len(rest) - 1)
-    ids = np.concatenate([top, rest[picks]])
-    w = np.concatenate([area[top], np.full(m, cum[-1] / m)])
-    return ids, w
+        return top, 0
+    m = int(min(_DRAWS, max(16, 4 * n)))
+    cum = np.cumsum(area)
+    draws = np.searchsorted(cum, (np.arange(m) + 0.5) / m * cum[-1], side="left")
+    draws = np.minimum(draws, n - 1)
+    return np.concatenate([draws, top]), m
 
 
 def chart_hull(points):
@@ -345,7 +363,7 @@ def _exact_gamma(jac, inv_per_face):
 
 
 def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transform, fixed,
-               progress=None):  # fmt: skip
+               group=None, progress=None):  # fmt: skip
     """The det-1 map of every chart that minimizes its objective after packing.
 
     Parameters
@@ -365,6 +383,11 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     transform : {"affine", "similarity", "scale"}
     fixed : (n_charts,) bool array
         Charts that keep the identity (locked, or without usable faces).
+    group : (n_charts,) int array, optional
+        Charts packed together (a texture): with ``p99``, no chart's map may
+        make its worst Γ more than the group's largest worst-to-p99 ratio
+        under the identity times its p99, so that ``M_inf`` does not grow for
+        the sake of ``M_p99``.
     progress : callable(done, total), optional
 
     Returns
@@ -372,11 +395,27 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     ChartMaps
     """
     params = np.zeros((n_charts, 3))
+    group = np.zeros(n_charts, dtype=np.int64) if group is None else np.asarray(group)
     s, t = jac[:, :, 0], jac[:, :, 1]
     fa, fb, fc = (np.einsum("ij,ij->i", x, y) for x, y in ((s, s), (s, t), (t, t)))
     cross = np.cross(s, t)
     det = np.einsum("ij,ij->i", cross, cross)
     ok = usable & (det > 0) & np.isfinite(det)
+    lab = np.where(ok, labels, -1)
+    gamma_id = np.zeros(len(labels))
+    gamma_id[ok] = spectral_stretch(jac[ok])
+    stat_id = chart_statistics(gamma_id, area, lab, n_charts, objective)
+    max_id = chart_statistics(gamma_id, area, lab, n_charts, "inf")
+    fp_id = np.array([_bbox_areas(h, np.eye(2)[None])[0] for h in hulls])
+    contrib = stat_id * stat_id * fp_id
+    total = np.bincount(group, weights=contrib, minlength=int(group.max(initial=0)) + 1)
+    minor = contrib < _MINOR * total[group]
+    bound = None
+    if objective == "p99":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(stat_id > 0, max_id / stat_id, 1.0)
+        bound = np.zeros(len(total))
+        np.maximum.at(bound, group, ratio)
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
     tick = progress or (lambda done, total: None)
@@ -393,42 +432,40 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
             if transform == "similarity":
                 t0 = 0.0
             _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
-            sub, w = _subset(forms, det[ids], area[ids], objective, pinv[0])
-            grid = _grid(transform, t0, phi0)
-            pick = sub
+            pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
+            grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]))
+            max_ratio = None if bound is None else float(bound[group[ci]]) * (1 + 1e-9)
             for _round in range(3):
-                chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], w, hulls[ci],
-                               objective)  # fmt: skip
+                chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                               hulls[ci], objective, max_ratio)  # fmt: skip
                 vals = chart.objective_of(grid)
-                starts = grid[np.argsort(vals, kind="stable")[:3]]
-                best, _ = _refine(chart, starts, transform, t0)
-                if objective != "inf" or len(pick) == len(ids):
+                if minor[ci]:
+                    best = grid[int(np.argmin(vals))]
+                else:
+                    starts = grid[np.argsort(vals, kind="stable")[:3]]
+                    best, _ = _refine(chart, starts, transform, t0)
+                if objective == "2":
                     break
-                # the worst faces under the chosen map must be in the subset (for the
-                # maximum, weights do not matter)
+                # the worst faces under the chosen map must be among the searched ones
                 _, inv = map_matrices(best[None])
                 g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
                 worst = np.argsort(-g, kind="stable")[:_TOP]
                 if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
                     break
-                pick = np.union1d(pick, worst)
-                w = area[ids][pick]
+                pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
             params[ci] = best
             tick(ci + 1, n_charts)
     linear, inv = map_matrices(params)
-    identity = np.broadcast_to(np.eye(2), (len(labels), 2, 2))
-    lab = np.where(ok, labels, -1)
-    g_id = _exact_gamma(jac[ok], identity[ok])
-    g_map = _exact_gamma(jac[ok], inv[labels[ok]])
-    full_g_id = np.zeros(len(labels))
-    full_g_map = np.zeros(len(labels))
-    full_g_id[ok], full_g_map[ok] = g_id, g_map
-    stat_id = chart_statistics(full_g_id, area, lab, n_charts, objective)
-    stat = chart_statistics(full_g_map, area, lab, n_charts, objective)
-    fp_id = np.array([_bbox_areas(h, np.eye(2)[None])[0] for h in hulls])
+    gamma = np.zeros(len(labels))
+    gamma[ok] = _exact_gamma(jac[ok], inv[labels[ok]])
+    stat = chart_statistics(gamma, area, lab, n_charts, objective)
     fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
-    # exact evaluation may disagree with the search's estimate: never worse than the identity
+    # the exact figures may disagree with the search's estimate: never worse than the
+    # identity, and (p99) never a worst Γ beyond the group's bound
     worse = ~fixed & (stat * stat * fp > stat_id * stat_id * fp_id * (1 + 1e-12))
+    if bound is not None:
+        mx = chart_statistics(gamma, area, lab, n_charts, "inf")
+        worse |= mx > bound[group] * stat * (1 + 1e-6)
     if worse.any():
         params[worse] = 0.0
         linear[worse] = np.eye(2)
