@@ -28,6 +28,7 @@ from .io import load_geometry
 from .report import json_safe
 from .stretch import FaceMetrics, face_metrics, max_gamma
 from .unwrap import unwrap
+from .optimize import OptimizeInfo, optimize
 
 __version__ = "0.1.0"
 
@@ -37,6 +38,7 @@ __all__ = [
     "InvalidMeshError",
     "MeshFormatError",
     "MissingUVError",
+    "OptimizeInfo",
     "Report",
     "SCHEMA_VERSION",
     "SCORE_NAMES",
@@ -52,6 +54,7 @@ __all__ = [
     "load_geometry",
     "make_uvmesh",
     "max_gamma",
+    "optimize",
     "score",
     "score_file",
     "score_mesh",

@@ -55,6 +55,7 @@ EXIT_CODES_NO_GATE_HELP = "\n".join(
 _LAZY_COMMANDS = {
     "score": ("sampeff.cli", "score_command"),
     "sphere": ("sphere.cli", "sphere_command"),
+    "optimize": ("sampeff.optimize.command", "optimize_command"),
 }
 
 

@@ -47,6 +47,7 @@ from .score import area_weighted_quantile
 
 __all__ = [
     "COLORMAPS",
+    "before_after_figure",
     "DEGENERATE_COLOR",
     "FOLD_COLOR",
     "METRICS",
@@ -69,7 +70,7 @@ __all__ = [
 ]
 
 #: metrics a picture can show
-METRICS = ("gamma", "density", "isotropy", "fold", "chart")
+METRICS = ("gamma", "density", "isotropy", "fold", "chart", "requirement")
 #: what ``show_figure`` draws: the UV layout, the 3D views, or both
 VIEWS = ("uv", "3d", "both")
 #: standard 3D views: name -> (direction to the viewer, screen up) in a frame whose
@@ -89,7 +90,8 @@ DEFAULT_VIEWS = ("front", "right", "iso", "worst")
 #: colour map of each continuous metric (perceptual, readable in grey and by
 #: colour-blind readers); dark = bad for density and isotropy, bright = bad for Γ.
 #: Each ends in a saturated colour, never in near-white (which reads as a hole)
-COLORMAPS = {"gamma": "plasma", "density": "viridis", "isotropy": "cividis"}
+COLORMAPS = {"gamma": "plasma", "density": "viridis", "isotropy": "cividis",
+             "requirement": "plasma"}
 #: fill of fold-over faces
 FOLD_COLOR = "#ff00ff"
 #: fill (or cross) of degenerate faces: zero UV area or zero 3D area
@@ -205,7 +207,7 @@ def _chart_palette():
     return palette[distance > 0.5]
 
 
-def metric_field(report, metric="gamma") -> MetricField:
+def metric_field(report, metric="gamma", *, limits=None) -> MetricField:
     """Per-face values and colours of one metric of a scored mesh.
 
     Parameters
@@ -216,7 +218,14 @@ def metric_field(report, metric="gamma") -> MetricField:
         ``gamma``: Γ relative to the surface-area median of the mesh (log
         scale when it spans a decade); ``density``: 1/Γ in texels per world
         unit; ``isotropy``: λ2/λ1 on [0, 1]; ``fold``: fold-overs against
-        normal and mirrored charts; ``chart``: one colour per chart.
+        normal and mirrored charts; ``chart``: one colour per chart;
+        ``requirement``: ``Γ² W H / A`` (``W H`` the face's texture domain,
+        ``A`` its surface area), the requirement over efficiency 1 if every
+        face were sampled like this one: scale-invariant, so layouts of
+        different sizes share a colour scale.
+    limits : (vmin, vmax, log), optional
+        The colour scale of a continuous metric, instead of the one fitted
+        to this report (to draw several layouts on one scale).
 
     Returns
     -------
@@ -268,6 +277,11 @@ def metric_field(report, metric="gamma") -> MetricField:
         vmin, vmax, log = _scale(values, area)
         cmap = COLORMAPS[metric]
         label = "texel density 1/Γ\n(texels per world unit)"
+    elif metric == "requirement":
+        values = _face_requirement(report, deg)
+        vmin, vmax, log = _scale(values, area, include=1.0)
+        cmap = COLORMAPS[metric]
+        label = "Γ² · texels / surface area\n(1 = isometric, fully packed)"
     elif metric == "isotropy":
         values = np.where(deg, np.nan, fm.isotropy)
         vmin, vmax = 0.0, 1.0
@@ -284,12 +298,25 @@ def metric_field(report, metric="gamma") -> MetricField:
         colors[:, :3] = palette[(np.asarray(fa["chart"]) * 7) % len(palette)]
         colors[:, 3] = 1.0
         label = f"charts ({report.defects['n_charts']})"
+    if cmap is not None and limits is not None:
+        vmin, vmax, log = (float(limits[0]), float(limits[1]), bool(limits[2]))
     if cmap is not None:
         field = MetricField(metric, values, colors, cmap, vmin, vmax, log, label, fold, deg)
         colors[:] = matplotlib.colormaps[cmap](field.normalize(values))
     colors[fold] = to_rgba(FOLD_COLOR)
     colors[deg] = to_rgba(DEGENERATE_COLOR)
     return MetricField(metric, values, colors, cmap, vmin, vmax, log, label, fold, deg)
+
+
+def _face_requirement(report, deg):
+    """Per face ``Γ² · W H / A`` of its texture domain (NaN on degenerate faces)."""
+    fm, fa = report.face_metrics, report.face_arrays
+    dom = np.asarray(fa["domain"], dtype=np.int64)
+    texels = np.array([t.domain_size[0] * t.domain_size[1] for t in report.textures])
+    surface = np.bincount(dom, weights=np.where(deg, 0.0, fm.area_3d), minlength=len(texels))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        per = texels / surface
+        return np.where(deg, np.nan, fm.gamma * fm.gamma * per[dom] / fm.sample_area)
 
 
 def domain_uv(mesh, report, domain):
@@ -981,6 +1008,71 @@ def show_figure(
         f"eff_2 {format_number(s.efficiency_2, 3)}  density p01 {format_number(s.density_p01)}",
         fontsize=9,
     )
+    return fig
+
+
+def before_after_figure(before, after, *, metric="requirement", size=None, dpi=100,
+                        titles=("before", "after")):  # fmt: skip
+    """Two UV layouts of one mesh side by side on one colour scale.
+
+    Parameters
+    ----------
+    before, after : (UVMesh, Report)
+        Each report from ``sampeff.score(mesh, per_face=True)``.
+    metric : str
+        A continuous metric of :func:`metric_field`; ``requirement`` (the
+        default) is scale-invariant, so atlases of different sizes compare.
+    size : (int, int), optional
+        Pixels; by default 1200 wide.
+    dpi : float
+    titles : (str, str)
+        Above each half.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import sampeff
+    >>> m = sampeff.make_uvmesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]],
+    ...                         [[0, 0], [1, 0], [0, 1]])
+    >>> r = sampeff.score(m, per_face=True)
+    >>> fig = before_after_figure((m, r), (m, r), size=(600, 300))
+    >>> fig.canvas.get_width_height()
+    (600, 300)
+    """
+    fields = [metric_field(rep, metric) for _, rep in (before, after)]
+    if fields[0].cmap is None:
+        raise ValueError(f"metric: expected a continuous metric, got {metric!r}")
+    values = np.concatenate([f.values for f in fields])
+    area = np.concatenate([rep.face_metrics.area_3d for _, rep in (before, after)])
+    lo, hi, log = _scale(values, area, include=1.0 if metric in ("gamma", "requirement") else None)
+    fields = [metric_field(rep, metric, limits=(lo, hi, log)) for _, rep in (before, after)]
+    n = [len(rep.textures) for _, rep in (before, after)]
+    cols = n[0] + n[1]
+    if size is None:
+        figsize = (DEFAULT_WIDTH / 100.0, DEFAULT_WIDTH / 100.0 / cols + 1.2)
+    else:
+        figsize = (size[0] / dpi, size[1] / dpi)
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(1, cols)
+    panels = []
+    col = 0
+    for (mesh, rep), field, title, k in zip((before, after), fields, titles, n, strict=True):
+        for d in range(k):
+            ax = fig.add_subplot(gs[0, col], label=f"{title}:{d}")
+            draw_uv(ax, mesh, rep, field, d)
+            ax.set_title(f"{title}: {ax.get_title()}", fontsize=7.5)
+            panels.append(ax)
+            col += 1
+    from matplotlib.cm import ScalarMappable
+
+    bar = fig.colorbar(ScalarMappable(norm=fields[0].norm(), cmap=fields[0].cmap), ax=panels,
+                       extend="both", shrink=0.8, aspect=30, pad=0.01)  # fmt: skip
+    bar.set_label(fields[0].label, fontsize=8)
+    bar.ax.tick_params(labelsize=7, which="both")
     return fig
 
 
