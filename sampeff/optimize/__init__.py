@@ -434,6 +434,11 @@ def optimize(
                                      s, objective, util)  # fmt: skip
         pred_id = predicted_requirement(maps.stat_identity[cids], chart_area_uv[cids],
                                         chart_area_3d[cids], s_id, objective, util)  # fmt: skip
+        # with the charts' bounding boxes tiling the atlas: the packing-free optimum
+        opt = predicted_requirement(maps.stat[cids], maps.footprint[cids], chart_area_3d[cids],
+                                    s, objective, 1.0)  # fmt: skip
+        opt_id = predicted_requirement(maps.stat_identity[cids], maps.footprint_identity[cids],
+                                       chart_area_3d[cids], s_id, objective, 1.0)  # fmt: skip
         # the layout's objective Γ at scale 1 (input texels), which sets the density's scale
         g_layout = _layout_gamma(maps.stat[cids], s, chart_area_3d[cids], objective)
         rows = np.flatnonzero(np.isin(chart_of, cids))
@@ -452,7 +457,7 @@ def optimize(
         local = np.einsum("rij,rj->ri", lin, pts - centre[c_of])
         lam_density = density * g_layout if density is not None else None
         domains.append(_Domain(ti, cids, local, row_index[new_faces[face_rows]],
-                               local_index[c_of], lam_density, (pred_id, pred)))  # fmt: skip
+                               local_index[c_of], lam_density, (pred_id, pred, opt_id, opt)))  # fmt: skip
         tex_rows.append((ti, face_rows, rows))
     timings["scales"] = time.perf_counter() - t
     tick(4, stages)
@@ -547,6 +552,11 @@ def optimize(
             "before": getattr(b.scores, score) if b is not None else math.nan,
             "predicted_scale_only": dom.predicted[0],
             "predicted": dom.predicted[1],
+            "optimum_scale_only": dom.predicted[2],
+            "optimum": dom.predicted[3],
+            "bbox_fill_after": (float((scales[dom.charts_of] ** 2 * maps.footprint[dom.charts_of]
+                                       ).sum()) * p.scale**2 / (p.size[0] * p.size[1])
+                                if p is not None and ti not in kept else math.nan),  # fmt: skip
             "after": getattr(a.scores, score) if a is not None else math.nan,
             "utilization_before": b.scores.utilization if b is not None else math.nan,
             "utilization_after": a.scores.utilization if a is not None else math.nan,
