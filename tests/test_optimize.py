@@ -1,0 +1,295 @@
+"""sampeff.optimize: closed forms, the polar-capped optimum, invariants, and the command."""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import sampeff
+from sampeff import charts
+from sampeff.cli import cli
+from sampeff.errors import InvalidOptionError
+from sampeff.mesh import Texture, make_uvmesh
+from sampeff.optimize import optimize
+from sampeff.optimize._affine import chart_hull, chart_maps
+from sampeff.optimize._scales import chart_scales, predicted_requirement
+
+from conftest import grid_mesh
+
+MESHES = os.path.join(os.path.dirname(__file__), "..", "meshes")
+
+
+def _four_to_one(size=64):
+    """One chart, the unit square with u = x, v = y / 4, in a size x size texture."""
+    m = grid_mesh(4, 4, uv_fn=lambda u, v: np.c_[u, v / 4])
+    return m.replace(textures=(Texture("t", size=(size, size)),))
+
+
+def _two_squares(n=96):
+    """Two isometric-shaped square charts of 3D side 1 and 2, packed at equal UV area."""
+    a = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    b = grid_mesh(2, 2, size=(2.0, 2.0), uv_fn=lambda u, v: np.c_[0.55 + 0.4 * u, 0.55 + 0.4 * v])
+    v = np.r_[a.vertices, b.vertices + [5.0, 0, 0]]
+    f = np.r_[a.faces, b.faces + len(a.vertices)]
+    return make_uvmesh(v, f, np.r_[a.uv, b.uv], f, textures=(Texture("t", size=(n, n)),))
+
+
+def _texel_fit(src, dst):
+    """Least-squares 2x2 map and translation with ``dst ≈ src @ M.T + t``."""
+    x = np.c_[src, np.ones(len(src))]
+    sol, *_ = np.linalg.lstsq(x, dst, rcond=None)
+    return sol[:2].T
+
+
+def _chart_of_uv(mesh, labels):
+    out = np.zeros(len(mesh.uv), dtype=np.int64)
+    out[mesh.uv_faces.ravel()] = np.repeat(labels, 3)
+    return out
+
+
+# --------------------------------------------------------------------------- closed forms
+
+
+def test_four_to_one_chart_maps_closed_form():
+    m = _four_to_one()
+    fj = sampeff.jacobian.face_jacobians(m.vertices, m.faces, m.uv, m.uv_faces, (64, 64))
+    hull = [chart_hull(m.uv * 64)]
+    labels = np.zeros(m.n_faces, dtype=np.int64)
+    usable = ~fj.degenerate_uv_mask
+    for objective in ("inf", "p99", "2"):
+        affine = chart_maps(fj.jacobian, fj.area_3d, usable, labels, 1, hull,
+                            objective=objective, transform="affine", fixed=np.zeros(1, bool))
+        # u = x, v = y/4 in 64 texels: Γ = 4/64 before; the stretch diag(1/2, 2) makes it
+        # isotropic at 1/32 and keeps its footprint: 4x fewer texels for the same Γ
+        assert affine.stat_identity[0] == pytest.approx(4 / 64, rel=1e-12)
+        assert affine.stat[0] == pytest.approx(1 / 32, rel=1e-9)
+        assert affine.footprint[0] == pytest.approx(1024.0, rel=1e-9)
+        sv = np.linalg.svd(affine.linear[0], compute_uv=False)
+        assert sv[0] / sv[1] == pytest.approx(4.0, rel=1e-6)
+        scale = chart_maps(fj.jacobian, fj.area_3d, usable, labels, 1, hull,
+                           objective=objective, transform="scale", fixed=np.zeros(1, bool))
+        np.testing.assert_array_equal(scale.linear[0], np.eye(2))
+
+
+def test_four_to_one_affine_gains_sixteen_with_the_wasted_domain():
+    out, info = optimize(_four_to_one(), objective="inf", padding=0)
+    assert info.before["M_inf"] == pytest.approx(16.0, rel=1e-12)
+    t = info.textures[0]
+    assert t["predicted_scale_only"] == pytest.approx(16.0, rel=1e-12)  # at utilization 1/4
+    assert t["predicted"] == pytest.approx(4.0, rel=1e-9)
+    assert t["optimum"] == pytest.approx(1.0, rel=1e-9)  # its box tiles the atlas
+    # 16x up to the packing loss (xatlas's one-texel bilinear border on 64 texels)
+    assert 1.0 <= info.after["M_inf"] <= 16 / 12
+    assert info.after["M_inf"] * t["bbox_fill_after"] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_four_to_one_scale_only_gains_nothing_square_and_four_free():
+    out, info = optimize(_four_to_one(), objective="inf", transform="scale", padding=0)
+    # a square atlas: the 4:1 chart cannot use more of it, so the input is kept
+    assert info.after["M_inf"] == pytest.approx(16.0, rel=1e-12)
+    assert info.textures[0]["kept_input"]
+    m = _four_to_one()
+    np.testing.assert_array_equal(out.uv[out.uv_faces], m.uv[m.uv_faces])
+    assert info.other_aspect["aspect"] == "free"
+    free = info.other_aspect["scores"]["M_inf"]
+    w, h = info.other_aspect["sizes"][0]
+    assert w > 3 * h  # xatlas finds a 4:1 rectangle
+    assert 4.0 <= free <= 4.0 * 1.15  # 4x, up to the border of a 1-texel-per-16 atlas
+
+
+def test_two_isometric_charts_get_uv_area_in_proportion_to_3d_area():
+    m = _two_squares()
+    before = sampeff.score(m)
+    out, info = optimize(m, objective="inf", transform="scale", padding=1)
+    # closed form: Γ = 1/(0.4 N) and 2/(0.4 N) on UV area 0.16 N² each, utilization 0.32
+    assert info.before["M_inf"] == pytest.approx(25.0, rel=1e-12)
+    assert info.textures[0]["predicted_scale_only"] == pytest.approx((1 + 4) / 0.32, rel=1e-12)
+    assert info.textures[0]["predicted_scale_only"] == pytest.approx(
+        before.textures[0].M_inf_chart_optimal, rel=1e-12)
+    after = sampeff.score(out, per_face=True)
+    labels = after.face_arrays["chart"]
+    gamma = after.face_metrics.gamma
+    g0, g1 = gamma[labels == labels[0]], gamma[labels != labels[0]]
+    # equal density on both, each chart isometric: UV areas 1 : 4, no per-axis stretch left
+    assert g0.max() == pytest.approx(g1.max(), rel=1e-9)
+    np.testing.assert_allclose(gamma, gamma[0], rtol=1e-9)
+    assert after.scores.efficiency_inf == pytest.approx(after.scores.utilization, rel=1e-6)
+    assert after.scores.M_inf == pytest.approx(5.0 / after.scores.utilization, rel=1e-6)
+
+
+def test_scales_closed_forms():
+    stat, area, a3 = np.array([0.5, 1.0]), np.array([4.0, 1.0]), np.array([1.0, 1.0])
+    s = chart_scales(stat, area, a3, "inf", np.zeros(2, bool), 1.0)
+    np.testing.assert_allclose(s, [0.5, 1.0])
+    assert predicted_requirement(stat, area, a3, s, "inf", 1.0) == pytest.approx(2.0)
+    # L²: s_c² ∝ √(w G / a) gives (Σ √(a w G))² / u
+    s2 = chart_scales(stat, area, a3, "2", np.zeros(2, bool), 1.0)
+    expect = float(np.sqrt(area * (a3 / a3.sum()) * stat**2).sum() ** 2)
+    assert predicted_requirement(stat, area, a3, s2, "2", 1.0) == pytest.approx(expect, rel=1e-12)
+    # any other scales need more
+    for r in (0.5, 0.9, 1.1, 2.0):
+        other = s2 * [r, 1.0]
+        assert predicted_requirement(stat, area, a3, other, "2", 1.0) > expect
+
+
+# --------------------------------------------------------------------------- sphere
+
+
+def test_polar_capped_unmatched_scales_reach_the_matched_optimum():
+    from sphere.polar_capped import polar_capped
+    from sphere.tessellate import tessellate
+
+    m = tessellate(polar_capped("stretch-invariant"), 16, texture_height=64)
+    labels, n = charts.chart_components(m.vertices, m.faces, m.uv, m.uv_faces)
+    assert n == 3
+    uv = m.uv.copy()
+    of = _chart_of_uv(m, labels)
+    for c, factor in enumerate((1.0, 0.55, 1.3)):  # unmatched starting scales
+        sel = of == c
+        centre = uv[sel].mean(axis=0)
+        uv[sel] = centre + (uv[sel] - centre) * factor
+    out, info = optimize(m.replace(uv=uv), objective="inf", transform="scale", padding=0)
+    t = info.textures[0]
+    # the matched map's 3π²/2 = 14.8044 (caps in their squares), to tessellation accuracy
+    # (level 16: the tessellated matched map itself scores 14.876)
+    assert t["optimum_scale_only"] == pytest.approx(1.5 * math.pi**2, rel=2e-3)
+    assert info.before["M_inf"] > 3 * t["optimum_scale_only"]
+    # the layout reaches it up to its packing loss (the atlas its charts' boxes leave empty)
+    assert info.after["M_inf"] * t["bbox_fill_after"] == pytest.approx(
+        t["optimum_scale_only"], rel=1e-9)
+    assert info.after["M_inf"] <= t["optimum_scale_only"] / 0.95
+
+
+# --------------------------------------------------------------------------- invariants
+
+
+@pytest.fixture(scope="module")
+def blob():
+    return sampeff.load(os.path.join(MESHES, "blob.obj"))
+
+
+@pytest.mark.parametrize("objective", ["p99", "inf", "2"])
+def test_invariants_and_never_worse(blob, objective):
+    small = blob.replace(textures=(Texture("blob", size=(384, 256)),))
+    out, info = optimize(small, objective=objective, other_aspect=False)
+    np.testing.assert_array_equal(out.vertices, small.vertices)
+    np.testing.assert_array_equal(out.faces, small.faces)
+    a = sampeff.score(small, per_face=True)
+    b = sampeff.score(out, per_face=True)
+    # same charts (a partition of the faces: the same labels up to renumbering) ...
+    la, lb = a.face_arrays["chart"], b.face_arrays["chart"]
+    pairs = np.unique(np.c_[la, lb], axis=0)
+    assert len(pairs) == len(np.unique(la)) == len(np.unique(lb))
+    # ... with the same fold-overs and orientations
+    np.testing.assert_array_equal(a.face_arrays["foldover"], b.face_arrays["foldover"])
+    np.testing.assert_array_equal(np.sign(a.face_metrics.uv_area), np.sign(b.face_metrics.uv_area))
+    # never worse on the objective, and the reported figures are the output's
+    key = info.score_name
+    assert getattr(b.scores, key) <= getattr(a.scores, key)
+    assert info.after == b.scores.as_dict()
+    assert ((out.uv >= -1e-12) & (out.uv <= 1 + 1e-12)).all()
+
+
+def test_keep_shape_maps_are_similarities(blob):
+    small = blob.replace(textures=(Texture("blob", size=(384, 256)),))
+    out, info = optimize(small, objective="inf", keep_shape=True, other_aspect=False)
+    assert info.transform == "similarity"
+    labels, n = charts.chart_components(small.vertices, small.faces, small.uv, small.uv_faces)
+    w_in, w_out = np.array([384.0, 256.0]), np.array(out.textures[0].size, dtype=float)
+    for c in range(n):
+        f = labels == c
+        src = (small.uv[small.uv_faces[f]] * w_in).reshape(-1, 2)
+        dst = (out.uv[out.uv_faces[f]] * w_out).reshape(-1, 2)
+        sv = np.linalg.svd(_texel_fit(src, dst), compute_uv=False)
+        assert abs(sv[0] / sv[1] - 1.0) < 1e-12
+    for row in info.charts:
+        assert abs(row["anisotropy"] - 1.0) < 1e-12
+
+
+def test_lock_keeps_the_density_ratio():
+    m = _two_squares()
+    out, info = optimize(m, objective="inf", lock=[0], padding=1)
+    g = {r["id"]: r["gamma_after"] for r in info.charts}
+    g0 = {r["id"]: r["gamma_before"] for r in info.charts}
+    assert g[0] / g[1] == pytest.approx(g0[0] / g0[1], rel=1e-9)
+    assert info.charts[0]["locked"] and info.charts[0]["anisotropy"] == 1.0
+
+
+def test_bad_options():
+    m = _two_squares()
+    with pytest.raises(InvalidOptionError, match="objective: expected one of"):
+        optimize(m, objective="max")
+    with pytest.raises(InvalidOptionError, match="lock: chart 7 is out of range"):
+        optimize(m, lock=[7])
+    with pytest.raises(InvalidOptionError, match="lock: no material or texture named 'wood'"):
+        optimize(m, lock="wood")
+    with pytest.raises(InvalidOptionError, match="texture_size and density"):
+        optimize(m, texture_size=(64, 64), density=10.0)
+    with pytest.raises(InvalidOptionError, match="padding: expected an integer from 0 to 32"):
+        optimize(m, padding=40)
+    with pytest.raises(InvalidOptionError, match="texture_size: expected"):
+        optimize(m, texture_size=(0, 64))
+
+
+def test_density_gives_the_smallest_power_of_two():
+    m = _two_squares()
+    out, info = optimize(m, objective="inf", transform="scale", density=20.0, padding=1)
+    w, h = out.textures[0].size
+    assert w == h and w & (w - 1) == 0
+    assert info.after["density_min"] >= 20.0 * (1 - 1e-9)
+    # half the side would not do: its texels are fewer than ρ² times the isometric area
+    assert (w // 2) ** 2 < 20.0**2 * 5.0
+
+
+# --------------------------------------------------------------------------- command
+
+
+def test_command_output_scores_as_reported(tmp_path):
+    src = tmp_path / "two.obj"
+    sampeff.io.save_layout(_two_squares(), src)
+    out = tmp_path / "opt.obj"
+    pic = tmp_path / "ba.png"
+    runner = CliRunner()
+    res = runner.invoke(cli, ["optimize", str(src), "-o", str(out), "--objective", "inf",
+                              "--picture", str(pic), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["status"] == "ok"
+    r = doc["results"][0]
+    scored = json.loads(runner.invoke(cli, ["score", str(out), "--json"]).stdout)["results"][0]
+    for key in ("M_inf", "M_2", "M_p99", "efficiency_inf", "utilization", "min_isotropy"):
+        assert r["after"][key] == scored[key]
+    assert r["gain"] == pytest.approx(r["before"]["M_inf"] / scored["M_inf"])
+    assert pic.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["two.obj", "two.mtl", "two_atlas.png", "opt.obj", "opt.mtl", "opt_atlas.png", "ba.png"])
+    text = runner.invoke(cli, ["optimize", str(src), "-o", str(tmp_path / "t.obj"), "-q"])
+    assert text.exit_code == 0 and "gain on M_p99" in text.stdout
+
+
+def test_command_refuses_inputs_and_bad_lines(tmp_path):
+    src = tmp_path / "two.obj"
+    sampeff.io.save_layout(_two_squares(), src)
+    runner = CliRunner()
+    cases = [
+        (["-o", str(src)], "is the input or a file it references"),
+        (["-o", str(tmp_path / "x.obj"), "--picture", str(tmp_path / "two_atlas.png")],
+         "is the input or a file it references"),
+        (["-o", str(tmp_path / "x.obj"), "--texture-size", "64x64", "--density", "3"],
+         "give one of them"),
+        (["-o", str(tmp_path / "x.obj"), "--lock", "9"], "out of range"),
+        (["-o", str(tmp_path / "x.stl")], "expected a"),
+    ]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for args, message in cases:
+        res = runner.invoke(cli, ["optimize", str(src), *args])
+        assert res.exit_code == 2, (args, res.output)
+        assert message in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    missing = runner.invoke(cli, ["optimize", str(tmp_path / "nope.obj"), "-o",
+                                  str(tmp_path / "x.obj"), "--json"])
+    assert missing.exit_code == 3
+    assert json.loads(missing.stdout)["errors"][0]["code"] == "not_found"
