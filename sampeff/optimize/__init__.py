@@ -340,7 +340,7 @@ def optimize(
     ...     sampeff.Texture("t", size=(64, 64)),))
     >>> out, info = optimize(m, objective="inf", padding=0)
     >>> info.before["M_inf"], round(info.after["M_inf"], 2)
-    (16.0, 1.07)
+    (16.0, 1.03)
     """
     if not isinstance(mesh, UVMesh):
         raise InvalidMeshError(

@@ -144,8 +144,10 @@ def _shortest_squared(a, b, c):
 
     Examples
     --------
-    >>> float(_shortest_squared(np.array([1.0]), np.array([10.3]), np.array([107.0]))[0])
-    0.91
+    The basis (1, 0), (10.3, 1) reduces to (1, 0), (0.3, 1); the shortest is (1, 0):
+
+    >>> float(_shortest_squared(np.array([1.0]), np.array([10.3]), np.array([107.09]))[0])
+    1.0
     """
     a, b, c = a.copy(), b.copy(), c.copy()
     for _ in range(80):

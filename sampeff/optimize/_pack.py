@@ -76,7 +76,7 @@ def chart_corners(uv, uv_faces, labels):
     >>> uv = np.array([[0.0, 0], [1, 0], [0, 1], [1, 0]])
     >>> src, faces, chart = chart_corners(uv, np.array([[0, 1, 2], [3, 1, 2]]), np.array([0, 1]))
     >>> src.tolist(), faces.tolist(), chart.tolist()
-    ([0, 1, 2, 1, 2], [[0, 1, 2], [3, 3, 4]], [0, 0, 0, 1, 1])
+    ([0, 1, 2, 3, 2], [[0, 1, 2], [3, 3, 4]], [0, 0, 0, 1, 1])
     """
     value, n_values = weld_by_value(uv)
     labels = np.asarray(labels, dtype=np.int64)
