@@ -28,6 +28,7 @@ from sampeff import charts
 from sampeff.atlas import PACK_OPTIONS, Layout, pack_layout, packed_mesh
 from sampeff.optimize import OBJECTIVE_SCORE, optimize
 
+TRANSFORMS = ("scale", "similarity", "affine")
 SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "meshes")
 
 
@@ -59,7 +60,7 @@ def run(path_or_mesh, label, objectives=("p99", "inf", "2")):
         row = {"mesh": label, "n_faces": mesh.n_faces, "n_charts": n_charts,
                "objective": objective, "input": getattr(before, key),
                "xatlas_area": getattr(xatlas_scores, key) if xatlas_scores else None}  # fmt: skip
-        for transform in ("scale", "similarity", "affine"):
+        for transform in TRANSFORMS:
             t = time.perf_counter()
             try:
                 _, info = optimize(mesh, objective=objective, transform=transform)
@@ -100,8 +101,11 @@ def main(argv=None):
     ap.add_argument("meshes", nargs="*")
     ap.add_argument("--unwrap", action="store_true")
     ap.add_argument("--objectives", default="p99,inf,2")
+    ap.add_argument("--transforms", default=",".join(TRANSFORMS))
     ap.add_argument("--json", dest="json_out")
     args = ap.parse_args(argv)
+    global TRANSFORMS
+    TRANSFORMS = tuple(args.transforms.split(","))
     paths = args.meshes or sorted(
         p for p in glob.glob(os.path.join(SHARED, "*", "*"))
         if os.path.splitext(p)[1].lower() in (".obj", ".glb", ".gltf", ".ply")

@@ -258,7 +258,7 @@ def _grid(transform, t0, phi0, coarse=False):
 
 def _refine(chart, starts, transform, t0):
     """Pattern search from each start; the best point and its objective."""
-    best_p, best_v = None, math.inf
+    best_p, best_v = np.zeros(3), math.inf  # the identity when nothing is finite
     dims = [2] if transform == "similarity" else [0, 1, 2]
     for p in starts:
         p = p.copy()
@@ -436,7 +436,15 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
             _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
             pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
             grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]))
-            max_ratio = None if bound is None else float(bound[group[ci]]) * (1 + 1e-9)
+            max_ratio = None
+            if bound is not None:  # the sample's estimate of the identity's ratio passes too
+                probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                               hulls[ci], "inf")  # fmt: skip
+                top = float(probe.values(np.zeros((1, 3)))[0])
+                probe.objective = "p99"
+                q = float(probe.values(np.zeros((1, 3)))[0])
+                own = math.sqrt(top / q) if q > 0 else 1.0
+                max_ratio = max(float(bound[group[ci]]), own) * (1 + 1e-9)
             for _round in range(3):
                 chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
                                hulls[ci], objective, max_ratio)  # fmt: skip
