@@ -97,6 +97,7 @@ def _unwraps():
 
 
 def main(argv=None):
+    global TRANSFORMS
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("meshes", nargs="*")
     ap.add_argument("--unwrap", action="store_true")
@@ -104,7 +105,6 @@ def main(argv=None):
     ap.add_argument("--transforms", default=",".join(TRANSFORMS))
     ap.add_argument("--json", dest="json_out")
     args = ap.parse_args(argv)
-    global TRANSFORMS
     TRANSFORMS = tuple(args.transforms.split(","))
     paths = args.meshes or sorted(
         p for p in glob.glob(os.path.join(SHARED, "*", "*"))
