@@ -49,6 +49,7 @@ __all__ = [
     "COLORMAPS",
     "before_after_figure",
     "DEGENERATE_COLOR",
+    "FIELD_METRICS",
     "FOLD_COLOR",
     "METRICS",
     "SHADE_MIN",
@@ -70,7 +71,10 @@ __all__ = [
 ]
 
 #: metrics a picture can show
-METRICS = ("gamma", "density", "isotropy", "fold", "chart", "requirement")
+METRICS = ("gamma", "density", "isotropy", "fold", "chart")
+#: what :func:`metric_field` can also colour by: ``requirement`` (scale-invariant, for
+#: pictures that compare layouts, such as ``sampeff optimize --picture``)
+FIELD_METRICS = (*METRICS, "requirement")
 #: what ``show_figure`` draws: the UV layout, the 3D views, or both
 VIEWS = ("uv", "3d", "both")
 #: standard 3D views: name -> (direction to the viewer, screen up) in a frame whose
@@ -251,8 +255,8 @@ def metric_field(report, metric="gamma", *, limits=None) -> MetricField:
     >>> f.values, f.label
     (array([2., 2.]), 'texel density 1/Γ\\n(texels per world unit)')
     """
-    if metric not in METRICS:
-        raise ValueError(f"metric: expected one of {', '.join(METRICS)}, got {metric!r}")
+    if metric not in FIELD_METRICS:
+        raise ValueError(f"metric: expected one of {', '.join(FIELD_METRICS)}, got {metric!r}")
     _require_faces(report)
     fm, fa = report.face_metrics, report.face_arrays
     n = fm.n_faces
