@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import sys
-import tempfile
 
 import click
 
@@ -90,31 +88,16 @@ def _output_set(output, mesh, picture):
 def _write_all(optimized, output, picture_bytes, picture):
     """Write the layout (and the picture) together: all files appear, or none."""
     from ..io import save_layout
-    from ..io._common import write_staged
+    from ..io._common import write_through_stage
 
     folder = os.path.dirname(os.path.abspath(output))
-    stage = tempfile.mkdtemp(prefix=".sampeff-optimize-", dir=folder)
-    try:
-        staged, images = save_layout(optimized, os.path.join(stage, os.path.basename(output)))
-        writers = []
-        for name in sorted(os.listdir(stage)):
-            src = os.path.join(stage, name)
-            writers.append((os.path.join(folder, name), _copier(src)))
-        if picture is not None:
-            writers.append((os.path.abspath(picture), lambda fh: fh.write(picture_bytes)))
-        write_staged(writers)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    extra = [(picture, picture_bytes)] if picture is not None else []
+    (staged, images), _ = write_through_stage(
+        folder, lambda stage: save_layout(optimized, os.path.join(stage, os.path.basename(output))),
+        extra,
+    )  # fmt: skip
     written = os.path.join(folder, os.path.basename(staged))
     return written, [os.path.join(folder, os.path.basename(p)) for p in images]
-
-
-def _copier(src):
-    def copy(fh):
-        with open(src, "rb") as inp:
-            shutil.copyfileobj(inp, fh)
-
-    return copy
 
 
 def _print_text(result, quiet):
