@@ -37,7 +37,7 @@ from ..errors import InvalidMeshError, InvalidOptionError, SampeffError
 from ..jacobian import face_jacobians
 from ..mesh import Texture, UVMesh, make_uvmesh
 from ..score import area_weighted_quantile
-from ._affine import OBJECTIVES, TRANSFORMS, chart_hull, chart_maps
+from ._affine import OBJECTIVES, TRANSFORMS, ChartMaps, chart_hull, chart_maps
 from ._pack import NoFitError, chart_corners, fit_scale, pack_at
 from ._scales import chart_scales, predicted_requirement
 
@@ -210,15 +210,20 @@ def _pow2(x):
 class _Domain:
     """One texture's charts, mapped and scaled, ready to pack."""
 
-    def __init__(self, t, charts_of, local, faces, chart_of, lam_density, predicted):
+    def __init__(self, t, charts_of, local, faces, chart_of, lam_density, predicted, bound,
+                 gamma):  # fmt: skip
         self.t = t
         self.charts_of = charts_of  # global chart ids of this texture, in local order
         self.local, self.faces, self.chart_of = local, faces, chart_of
         self.lam_density = lam_density
         self.predicted = predicted
+        self.bound = bound  # the requirement no packing of these charts can beat
+        self.gamma = gamma  # the objective's Γ at scale 1 (per unit of ``local``)
 
 
-def _pack_domain(dom, aspect, size, padding, rotate, keep, progress):
+def _pack_domain(dom, aspect, size, padding, rotate, keep, progress, floor=None):
+    """Pack one texture's charts; with ``floor`` (a fixed size only), at a scale of at
+    least ``floor`` or not at all (:class:`NoFitError`)."""
     n = len(dom.charts_of)
     if aspect == "free" and size is None:
         raise AssertionError("free packing needs a texel budget")  # pragma: no cover
@@ -250,7 +255,8 @@ def _pack_domain(dom, aspect, size, padding, rotate, keep, progress):
         return pack_at(dom.local, dom.faces, dom.chart_of, n, lam, padding=padding,
                        rotate=rotate, keep=keep)  # fmt: skip
     return fit_scale(dom.local, dom.faces, dom.chart_of, n, size, padding=padding,
-                     rotate=rotate, keep=keep, progress=progress)  # fmt: skip
+                     rotate=rotate, keep=keep, progress=progress, lower=floor,
+                     strict_lower=floor is not None)  # fmt: skip
 
 
 def _area(points, faces):
@@ -340,7 +346,7 @@ def optimize(
     ...     sampeff.Texture("t", size=(64, 64)),))
     >>> out, info = optimize(m, objective="inf", padding=0)
     >>> info.before["M_inf"], round(info.after["M_inf"], 2)
-    (16.0, 1.03)
+    (16.0, 1.04)
     """
     if not isinstance(mesh, UVMesh):
         raise InvalidMeshError(
@@ -396,75 +402,9 @@ def optimize(
     timings["score_input"] = time.perf_counter() - t0
     tick(2, stages)
 
-    t = time.perf_counter()
-    maps = chart_maps(fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls,
-                      objective=objective, transform=transform, fixed=fixed,
-                      group=_chart_texture(labels, mesh.face_texture, n_charts))  # fmt: skip
-    timings["maps"] = time.perf_counter() - t
-    tick(3, stages)
-
-    # per texture: scales, predictions, chart coordinates at scale 1
-    t = time.perf_counter()
-    chart_texture = np.zeros(n_charts, dtype=np.int64)
-    chart_texture[labels] = mesh.face_texture
-    src, new_faces, chart_of = chart_corners(mesh.uv, mesh.uv_faces, labels)
-    gamma_in = np.zeros(mesh.n_faces)
-    with np.errstate(invalid="ignore"):
-        from ..stretch import spectral_stretch
-
-        gamma_in[usable] = spectral_stretch(fj.jacobian[usable])
-    scales = np.ones(n_charts)
-    domains = []
-    tex_rows = []
-    for ti, tex in enumerate(mesh.textures):
-        cids = np.flatnonzero(chart_texture == ti)
-        if not len(cids):
-            continue
-        free_faces = usable & (mesh.face_texture == ti) & ~fixed[labels]
-        reference = _objective_stat(gamma_in[free_faces], fj.area_3d[free_faces], objective)
-        if not math.isfinite(reference) or not reference > 0:
-            reference = 1.0
-        s = chart_scales(maps.stat[cids], chart_area_uv[cids], chart_area_3d[cids], objective,
-                         fixed[cids], reference)  # fmt: skip
-        s_id = chart_scales(maps.stat_identity[cids], chart_area_uv[cids], chart_area_3d[cids],
-                            objective, fixed[cids], reference)  # fmt: skip
-        scales[cids] = s
-        util = _domain_of(before, ti, used).scores.utilization if _domain_of(before, ti, used) else math.nan
-        pred = predicted_requirement(maps.stat[cids], chart_area_uv[cids], chart_area_3d[cids],
-                                     s, objective, util)  # fmt: skip
-        pred_id = predicted_requirement(maps.stat_identity[cids], chart_area_uv[cids],
-                                        chart_area_3d[cids], s_id, objective, util)  # fmt: skip
-        # with the charts' bounding boxes tiling the atlas: the packing-free optimum
-        opt = predicted_requirement(maps.stat[cids], maps.footprint[cids], chart_area_3d[cids],
-                                    s, objective, 1.0)  # fmt: skip
-        opt_id = predicted_requirement(maps.stat_identity[cids], maps.footprint_identity[cids],
-                                       chart_area_3d[cids], s_id, objective, 1.0)  # fmt: skip
-        # the layout's objective Γ at scale 1 (input texels), which sets the density's scale
-        g_layout = _layout_gamma(maps.stat[cids], s, chart_area_3d[cids], objective)
-        rows = np.flatnonzero(np.isin(chart_of, cids))
-        local_index = np.full(n_charts, -1, dtype=np.int64)
-        local_index[cids] = np.arange(len(cids))
-        face_rows = np.flatnonzero(mesh.face_texture == ti)
-        row_index = np.full(len(src), -1, dtype=np.int64)
-        row_index[rows] = np.arange(len(rows))
-        pts = uv_texel[src[rows]]
-        c_of = chart_of[rows]
-        centre = np.zeros((n_charts, 2))
-        cnt = np.maximum(np.bincount(c_of, minlength=n_charts), 1)
-        for d in range(2):
-            centre[:, d] = np.bincount(c_of, weights=pts[:, d], minlength=n_charts) / cnt
-        lin = maps.linear[c_of] * scales[c_of][:, None, None]
-        local = np.einsum("rij,rj->ri", lin, pts - centre[c_of])
-        lam_density = density * g_layout if density is not None else None
-        domains.append(_Domain(ti, cids, local, row_index[new_faces[face_rows]],
-                               local_index[c_of], lam_density, (pred_id, pred, opt_id, opt)))  # fmt: skip
-        tex_rows.append((ti, face_rows, rows))
-    timings["scales"] = time.perf_counter() - t
-    tick(4, stages)
-
-    t = time.perf_counter()
     rotate = bool(rotate_charts)
     keep_alive = []  # every array handed to xatlas, until this call returns
+    chart_texture = _chart_texture(labels, mesh.face_texture, n_charts)
 
     def target(ti):
         if density is not None:
@@ -473,29 +413,136 @@ def optimize(
             return size
         return tuple(in_sizes[ti])
 
+    atlas_shape = np.array([(1.0, 1.0) if target(ti) == "density" else target(ti)
+                            for ti in range(len(mesh.textures))], dtype=np.float64)  # fmt: skip
+    maps_cache = {}
+
+    def maps_of(family, shape):
+        """The maps of a family, judged for an atlas of fixed shape (keep) or not."""
+        key = (family, shape == "keep" and family != "scale")
+        if key not in maps_cache:
+            t = time.perf_counter()
+            start = maps_of(family, "free") if key[1] else None
+            maps_cache[key] = chart_maps(
+                fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls, objective=objective,
+                transform=family, fixed=fixed, group=chart_texture,
+                atlas=atlas_shape if key[1] else None, start=start,
+            )  # fmt: skip
+            timings["maps"] = timings.get("maps", 0.0) + time.perf_counter() - t
+        return maps_cache[key]
+
+    # chart coordinates: every chart its own UV vertices, centred on itself
+    src, new_faces, chart_of = chart_corners(mesh.uv, mesh.uv_faces, labels)
+    gamma_in = np.zeros(mesh.n_faces)
+    with np.errstate(invalid="ignore"):
+        from ..stretch import spectral_stretch
+
+        gamma_in[usable] = spectral_stretch(fj.jacobian[usable])
+    tex_rows = []
+    for ti in range(len(mesh.textures)):
+        cids = np.flatnonzero(chart_texture == ti)
+        if len(cids):
+            tex_rows.append((ti, np.flatnonzero(mesh.face_texture == ti),
+                             np.flatnonzero(np.isin(chart_of, cids))))  # fmt: skip
+    centre = np.zeros((n_charts, 2))
+    cnt = np.maximum(np.bincount(chart_of, minlength=n_charts), 1)
+    for d in range(2):
+        centre[:, d] = np.bincount(chart_of, weights=uv_texel[src, d], minlength=n_charts) / cnt
+    prepared = {}
+
+    def domains_of(family, shape):
+        """Per texture: the charts' scales, predictions and coordinates at scale 1."""
+        key = (family, shape == "keep" and family != "scale")
+        if key not in prepared:
+            t = time.perf_counter()
+            maps = maps_of(family, shape)
+            prepared[key] = _domains(
+                maps, mesh, before, used, tex_rows, chart_texture, fixed, usable, gamma_in,
+                fj.area_3d, chart_area_uv, chart_area_3d, objective, density, src, new_faces,
+                chart_of, uv_texel, centre, labels,
+            )  # fmt: skip
+            timings["scales"] = timings.get("scales", 0.0) + time.perf_counter() - t
+        return prepared[key]
+
+    families = _FAMILIES[transform]
+    maps_of(transform, aspect)
+    tick(3, stages)
+    domains_of(transform, aspect)
+    tick(4, stages)
+
+    def candidate_value(dom, p):
+        """The objective's requirement of one packed texture (M = texels · stat(Γ)²)."""
+        face_rows = next(f for ti, f, _ in tex_rows if ti == dom.t)
+        w, h = p.size
+        jac = face_jacobians(mesh.vertices, mesh.faces[face_rows], p.uv, dom.faces,
+                             (w, h)).jacobian  # fmt: skip
+        ok = usable[face_rows]
+        g = spectral_stretch(jac[ok])
+        return w * h * _objective_stat(g, fj.area_3d[face_rows][ok], objective) ** 2
+
     def build(shape):
+        """Pack every texture with each candidate family; the best packed one wins."""
         uv_out = np.zeros((len(src), 2))
         textures = list(mesh.textures)
-        packs = {}
-        for dom in domains:
-            tgt = target(dom.t)
+        packs, chosen, tried = {}, {}, {}
+        for ti, _, rows in tex_rows:
+            tgt = target(ti)
             if rotate and tgt != "density" and tgt[0] != tgt[1] and shape == "keep":
                 raise InvalidOptionError("rotate_charts: only for square atlases")
-            p = _pack_domain(dom, shape, tgt, padding, rotate, keep_alive, None)
-            packs[dom.t] = p
-            rows = next(r for ti, _, r in tex_rows if ti == dom.t)
+            best = None
+            tried[ti] = []
+            for family in families:
+                dom = domains_of(family, shape)[0][ti]
+                if best is not None and dom.bound * (1 - _BOUND_SLACK) >= best[0]:
+                    tried[ti].append({"transform": family, "after": None,
+                                      "lower_bound": dom.bound})  # fmt: skip
+                    continue
+                floor = None
+                if best is not None and shape == "keep" and tgt != "density":
+                    # the scale it must reach to beat the best: one pack tells
+                    floor = dom.gamma * math.sqrt(tgt[0] * tgt[1] / best[0])
+                try:
+                    p = _pack_domain(dom, shape, tgt, padding, rotate, keep_alive, None, floor)
+                except NoFitError:
+                    if best is None and family == families[-1]:
+                        raise
+                    tried[ti].append({"transform": family, "after": None,
+                                      "lower_bound": dom.bound})  # fmt: skip
+                    continue
+                value = candidate_value(dom, p)
+                tried[ti].append({"transform": family, "after": value, "lower_bound": dom.bound})
+                if best is None or value < best[0] * (1 - 1e-9):
+                    best = (value, family, p)
+            if best is None:
+                raise NoFitError(f"texture {mesh.textures[ti].name!r}: no candidate packed")
+            _, family, p = best
+            packs[ti], chosen[ti] = p, family
             uv_out[rows] = p.uv
-            old = mesh.textures[dom.t]
-            textures[dom.t] = Texture(old.name, image=None, size=p.size, materials=old.materials)
+            old = mesh.textures[ti]
+            textures[ti] = Texture(old.name, image=None, size=p.size, materials=old.materials)
         out = make_uvmesh(mesh.vertices, mesh.faces, uv_out, new_faces, mesh.face_texture,
                           tuple(textures), source=mesh.source, n_polygons=mesh.n_polygons,
                           n_faces_without_uv=mesh.n_faces_without_uv,
                           notes=mesh.notes)  # fmt: skip
-        return out, packs
+        return out, packs, chosen, tried
 
-    out, packs = build(aspect)
-    timings["pack"] = time.perf_counter() - t
+    t = time.perf_counter()
+    searched = timings["maps"] + timings["scales"]
+    out, packs, chosen, tried = build(aspect)
+    # the other families' maps are searched on demand: their time is not packing
+    timings["pack"] = time.perf_counter() - t - (timings["maps"] + timings["scales"] - searched)
     tick(5, stages)
+    # the winning family's maps, scales and domains, texture by texture
+    maps, scales, domains = _chosen(maps_of, domains_of, chosen, aspect, chart_texture,
+                                    n_charts)  # fmt: skip
+    for ti, family in chosen.items():
+        if family != transform:
+            row = {c["transform"]: c["after"] for c in tried[ti]}
+            notes.append(
+                f"texture {mesh.textures[ti].name!r}: {family} maps pack better than "
+                f"{transform} ones ({score} {_fmt(row[family])} against "
+                f"{_fmt(row[transform])} after packing); the {family} maps are used"
+            )
 
     t = time.perf_counter()
     after = score_mesh(out, density=density, pow2=True)
@@ -526,11 +573,12 @@ def optimize(
         t = time.perf_counter()
         shape = "free" if aspect == "keep" else "keep"
         try:
-            alt, alt_packs = build(shape)
+            alt, alt_packs, alt_chosen, _ = build(shape)
             alt_report = score_mesh(alt, pow2=True)
             other = {
                 "aspect": shape,
                 "sizes": [list(alt_packs[d.t].size) for d in domains],
+                "transforms": [alt_chosen[d.t] for d in domains],
                 "scores": alt_report.scores.as_dict(),
             }
         except SampeffError as err:
@@ -562,6 +610,8 @@ def optimize(
             "utilization_after": a.scores.utilization if a is not None else math.nan,
             "scale": p.scale if p is not None and ti not in kept else math.nan,
             "n_packs": p.n_packs if p is not None else 0,
+            "transform": chosen.get(ti, transform),
+            "candidates": tried.get(ti, []),
             "kept_input": ti in kept,
         })  # fmt: skip
     chart_rows = _chart_rows(maps, scales, packs, chart_texture, labels, locked, fixed,
@@ -579,6 +629,85 @@ def optimize(
         other_aspect=other, notes=notes, timings=timings,
     )  # fmt: skip
     return out, info
+
+
+#: the families of maps tried for each asked one: the best after packing is kept
+_FAMILIES = {
+    "affine": ("affine", "similarity", "scale"),
+    "similarity": ("similarity", "scale"),
+    "scale": ("scale",),
+}
+#: a candidate whose lower bound is within this of the best packed one is packed all the
+#: same (the ``p99`` and ``2`` bounds are estimates)
+_BOUND_SLACK = 0.02
+
+
+def _fmt(x):
+    return "-" if x is None else f"{x:.4g}"
+
+
+def _domains(maps, mesh, before, used, tex_rows, chart_texture, fixed, usable, gamma_in,
+             area_3d, chart_area_uv, chart_area_3d, objective, density, src, new_faces,
+             chart_of, uv_texel, centre, labels):  # fmt: skip
+    """Per texture (a dict by texture): the :class:`_Domain` of the charts under ``maps``;
+    and the (n_charts,) scales."""
+    n_charts = len(chart_texture)
+    scales = np.ones(n_charts)
+    out = {}
+    for ti, face_rows, rows in tex_rows:
+        cids = np.flatnonzero(chart_texture == ti)
+        free_faces = usable & (mesh.face_texture == ti) & ~fixed[labels]
+        reference = _objective_stat(gamma_in[free_faces], area_3d[free_faces], objective)
+        if not math.isfinite(reference) or not reference > 0:
+            reference = 1.0
+        a_uv, a_3d = chart_area_uv[cids], chart_area_3d[cids]
+        s = chart_scales(maps.stat[cids], a_uv, a_3d, objective, fixed[cids], reference)
+        s_id = chart_scales(maps.stat_identity[cids], a_uv, a_3d, objective, fixed[cids],
+                            reference)  # fmt: skip
+        scales[cids] = s
+        dom_before = _domain_of(before, ti, used)
+        util = dom_before.scores.utilization if dom_before is not None else math.nan
+        pred = predicted_requirement(maps.stat[cids], a_uv, a_3d, s, objective, util)
+        pred_id = predicted_requirement(maps.stat_identity[cids], a_uv, a_3d, s_id, objective,
+                                        util)  # fmt: skip
+        # with the charts' bounding boxes tiling the atlas: the packing-free optimum
+        opt = predicted_requirement(maps.stat[cids], maps.footprint[cids], a_3d, s, objective,
+                                    1.0)  # fmt: skip
+        opt_id = predicted_requirement(maps.stat_identity[cids], maps.footprint_identity[cids],
+                                       a_3d, s_id, objective, 1.0)  # fmt: skip
+        # no packing does better than the charts' own area filling the atlas
+        bound = predicted_requirement(maps.stat[cids], a_uv, a_3d, s, objective, 1.0)
+        # the layout's objective Γ at scale 1 (input texels), which sets the density's scale
+        g_layout = _layout_gamma(maps.stat[cids], s, a_3d, objective)
+        local_index = np.full(n_charts, -1, dtype=np.int64)
+        local_index[cids] = np.arange(len(cids))
+        row_index = np.full(len(src), -1, dtype=np.int64)
+        row_index[rows] = np.arange(len(rows))
+        c_of = chart_of[rows]
+        lin = maps.linear[c_of] * scales[c_of][:, None, None]
+        local = np.einsum("rij,rj->ri", lin, uv_texel[src[rows]] - centre[c_of])
+        lam_density = density * g_layout if density is not None else None
+        out[ti] = _Domain(ti, cids, local, row_index[new_faces[face_rows]], local_index[c_of],
+                          lam_density, (pred_id, pred, opt_id, opt), bound, g_layout)  # fmt: skip
+    return out, scales
+
+
+def _chosen(maps_of, domains_of, chosen, shape, chart_texture, n_charts):
+    """The maps, scales and domains of the family each texture packed best with."""
+    fields = None
+    scales = np.ones(n_charts)
+    domains = []
+    for ti, family in sorted(chosen.items()):
+        m = maps_of(family, shape)
+        doms, s = domains_of(family, shape)
+        if fields is None:
+            fields = [np.array(x, copy=True) for x in m]
+        sel = chart_texture == ti
+        for k, x in enumerate(m):
+            fields[k][sel] = x[sel]
+        scales[sel] = s[sel]
+        domains.append(doms[ti])
+    return ChartMaps(*fields), scales, domains
 
 
 def _rescored_mesh(mesh):

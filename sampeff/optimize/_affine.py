@@ -76,6 +76,9 @@ _MINOR = 1e-3
 _T_MAX = math.log(64.0)
 #: pattern-search refinements (each halves the step)
 _REFINE = 7
+#: share of an atlas the packer fills with the charts' bounding boxes, against which a
+#: chart's span (the atlas-shaped box around it) is weighed
+_FILL = 0.9
 
 
 class ChartMaps(NamedTuple):
@@ -173,11 +176,29 @@ def _row_statistic(g2, w, objective):
     return np.take_along_axis(g2, order[np.arange(len(g2)), k][:, None], axis=1)[:, 0]
 
 
+def _extents(hull, a):
+    """Bounding-box extents (k, 2) of ``A · hull`` for every map ``A`` (k, 2, 2)."""
+    x = np.einsum("kij,hj->khi", a, hull)
+    return x.max(axis=1) - x.min(axis=1)
+
+
 def _bbox_areas(hull, a):
     """Bounding-box area of ``A · hull`` for every map ``A`` (k, 2, 2)."""
-    x = np.einsum("kij,hj->khi", a, hull)
-    ext = x.max(axis=1) - x.min(axis=1)
+    ext = _extents(hull, a)
     return ext[:, 0] * ext[:, 1]
+
+
+def _span_areas(hull, a, atlas):
+    """Area of the atlas-shaped box around ``A · hull``: ``max(w/W, h/H)² · W H``.
+
+    A chart packed into a ``W × H`` atlas takes at least that share of it
+    whatever else is packed: its longer side, relative to the atlas's,
+    bounds the scale it can have.
+    """
+    ext = _extents(hull, a)
+    w, h = atlas
+    r = np.maximum(ext[:, 0] / w, ext[:, 1] / h)
+    return r * r * w * h
 
 
 class _Chart:
@@ -190,10 +211,12 @@ class _Chart:
     worst Γ exceeds ``max_ratio`` times their 99th percentile are refused.
     """
 
-    def __init__(self, forms, det, n_draws, hull, objective, max_ratio=None):
+    def __init__(self, forms, det, n_draws, hull, objective, max_ratio=None, span=None):
         self.a, self.b, self.c = forms
         self.det, self.n_draws, self.hull = det, n_draws, hull
         self.objective, self.max_ratio = objective, max_ratio
+        #: (atlas (W, H), the other charts' objectives): judge the chart with its span
+        self.span = span
 
     def values(self, params):
         _, inv = map_matrices(params)
@@ -215,7 +238,13 @@ class _Chart:
     def objective_of(self, params):
         params = np.atleast_2d(params)
         a, _ = map_matrices(params)
-        return self.values(params) * _bbox_areas(self.hull, a)
+        v = self.values(params)
+        box = v * _bbox_areas(self.hull, a)
+        if self.span is None:
+            return box
+        atlas, rest = self.span
+        with np.errstate(invalid="ignore"):
+            return np.maximum(rest + box, _FILL * v * _span_areas(self.hull, a, atlas))
 
 
 def _principal_frame(forms, det, w):
@@ -365,7 +394,7 @@ def _exact_gamma(jac, inv_per_face):
 
 
 def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transform, fixed,
-               group=None, progress=None):  # fmt: skip
+               group=None, atlas=None, start=None, progress=None):  # fmt: skip
     """The det-1 map of every chart that minimizes its objective after packing.
 
     Parameters
@@ -390,6 +419,14 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
         make its worst Γ more than the group's largest worst-to-p99 ratio
         under the identity times its p99, so that ``M_inf`` does not grow for
         the sake of ``M_p99``.
+    atlas : (n_groups, 2) float array, optional
+        The shape ``(W, H)`` of each group's atlas, when it is fixed: a
+        chart whose atlas-shaped box (its longer side against the atlas's)
+        would outweigh the group's bounding boxes is judged with it, so that
+        a dominant chart is not stretched longer than the atlas can hold.
+    start : ChartMaps, optional
+        The maps of the same call without ``atlas``: only the charts its
+        span concerns are searched again.
     progress : callable(done, total), optional
 
     Returns
@@ -421,58 +458,97 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
     tick = progress or (lambda done, total: None)
-    if transform != "scale":
-        for ci in range(n_charts):
-            if fixed[ci]:
-                continue
-            ids = order[bounds[ci] : bounds[ci + 1]]
-            ids = ids[ok[ids]]
-            if len(ids) == 0:
-                continue
-            forms = (fa[ids], fb[ids], fc[ids])
-            t0, phi0 = _principal_frame(forms, det[ids], area[ids])
-            if transform == "similarity":
-                t0 = 0.0
-            _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
-            pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
-            grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]))
-            max_ratio = None
-            if bound is not None:  # the sample's estimate of the identity's ratio passes too
-                probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                               hulls[ci], "inf")  # fmt: skip
-                top = float(probe.values(np.zeros((1, 3)))[0])
-                probe.objective = "p99"
-                q = float(probe.values(np.zeros((1, 3)))[0])
-                own = math.sqrt(top / q) if q > 0 else 1.0
-                max_ratio = max(float(bound[group[ci]]), own) * (1 + 1e-9)
-            for _round in range(3):
-                chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                               hulls[ci], objective, max_ratio)  # fmt: skip
-                vals = chart.objective_of(grid)
-                if minor[ci]:
-                    best = grid[int(np.argmin(vals))]
-                else:
-                    starts = grid[np.argsort(vals, kind="stable")[:3]]
-                    best, _ = _refine(chart, starts, transform, t0)
-                if objective == "2":
-                    break
-                # the worst faces under the chosen map must be among the searched ones
-                _, inv = map_matrices(best[None])
-                g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
-                worst = np.argsort(-g, kind="stable")[:_TOP]
-                if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
-                    break
-                pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
-            params[ci] = best
-            tick(ci + 1, n_charts)
-    linear, inv = map_matrices(params)
-    gamma = np.zeros(len(labels))
-    gamma[ok] = _exact_gamma(jac[ok], inv[labels[ok]])
-    stat = chart_statistics(gamma, area, lab, n_charts, objective)
-    fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+
+    def search(ci, span=None):
+        """The best map of chart ``ci`` (its parameters)."""
+        ids = order[bounds[ci] : bounds[ci + 1]]
+        ids = ids[ok[ids]]
+        if len(ids) == 0:
+            return np.zeros(3)
+        forms = (fa[ids], fb[ids], fc[ids])
+        t0, phi0 = _principal_frame(forms, det[ids], area[ids])
+        if transform == "similarity":
+            t0 = 0.0
+        _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
+        pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
+        grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]) and span is None)
+        max_ratio = None
+        if bound is not None:  # the sample's estimate of the identity's ratio passes too
+            probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                           hulls[ci], "inf")  # fmt: skip
+            top = float(probe.values(np.zeros((1, 3)))[0])
+            probe.objective = "p99"
+            q = float(probe.values(np.zeros((1, 3)))[0])
+            own = math.sqrt(top / q) if q > 0 else 1.0
+            max_ratio = max(float(bound[group[ci]]), own) * (1 + 1e-9)
+        best = np.zeros(3)
+        for _round in range(3):
+            chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                           hulls[ci], objective, max_ratio, span)  # fmt: skip
+            vals = chart.objective_of(grid)
+            if minor[ci] and span is None:
+                best = grid[int(np.argmin(vals))]
+            else:
+                starts = grid[np.argsort(vals, kind="stable")[:3]]
+                best, _ = _refine(chart, starts, transform, t0)
+            if objective == "2":
+                break
+            # the worst faces under the chosen map must be among the searched ones
+            _, inv = map_matrices(best[None])
+            g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
+            worst = np.argsort(-g, kind="stable")[:_TOP]
+            if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
+                break
+            pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
+        return best
+
+    def exact(params):
+        linear, inv = map_matrices(params)
+        gamma = np.zeros(len(labels))
+        gamma[ok] = _exact_gamma(jac[ok], inv[labels[ok]])
+        stat = chart_statistics(gamma, area, lab, n_charts, objective)
+        fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+        return linear, gamma, stat, fp
+
+    free = np.flatnonzero(~fixed) if transform != "scale" else np.zeros(0, dtype=np.int64)
+    if start is not None:
+        params = np.array(start.params, dtype=np.float64)
+    else:
+        for k, ci in enumerate(free):
+            params[ci] = search(ci)
+            tick(k + 1, len(free))
+    linear, gamma, stat, fp = exact(params)
+    again = []  # charts judged with their span
+    if atlas is not None and len(free):
+        # a chart whose atlas-shaped box outweighs every chart's bounding box is judged
+        # with its span (a long chart cannot use a square atlas)
+        atlas = np.asarray(atlas, dtype=np.float64)
+        span_id = np.array([_span_areas(h, np.eye(2)[None], atlas[group[i]])[0]
+                            for i, h in enumerate(hulls)])  # fmt: skip
+        box = stat * stat * fp
+        total = np.bincount(group, weights=box, minlength=len(atlas))
+        for ci in free:
+            span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
+            if _FILL * stat[ci] ** 2 * span_c > 0.5 * total[group[ci]]:
+                again.append(ci)
+        for ci in again:
+            rest = total[group[ci]] - box[ci]
+            params[ci] = search(ci, (atlas[group[ci]], rest))
+        if again:
+            linear, gamma, stat, fp = exact(params)
+            for ci in again:  # never worse than the identity on the same footing
+                rest = total[group[ci]] - box[ci]
+                span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
+                chosen = max(rest + stat[ci] ** 2 * fp[ci], _FILL * stat[ci] ** 2 * span_c)
+                ident = max(rest + stat_id[ci] ** 2 * fp_id[ci],
+                            _FILL * stat_id[ci] ** 2 * span_id[ci])  # fmt: skip
+                if not chosen <= ident * (1 + 1e-12):
+                    params[ci] = 0.0
+            linear, gamma, stat, fp = exact(params)
     # the exact figures may disagree with the search's estimate: never worse than the
     # identity, and (p99) never a worst Γ beyond the group's bound
     worse = ~fixed & (stat * stat * fp > stat_id * stat_id * fp_id * (1 + 1e-12))
+    worse[again] = False  # checked on their own footing above
     if bound is not None:
         mx = chart_statistics(gamma, area, lab, n_charts, "inf")
         worse |= mx > bound[group] * stat * (1 + 1e-6)

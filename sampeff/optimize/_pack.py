@@ -35,14 +35,24 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..atlas import MAX_ATLAS_RESOLUTION, atlas_result, uv_areas
+from ..atlas import MAX_ATLAS_RESOLUTION, atlas_result
 from ..charts import weld_by_value
 from ..errors import MethodFailedError
 
-__all__ = ["NoFitError", "Packing", "chart_corners", "fit_scale", "pack_at"]
+__all__ = [
+    "NoFitError",
+    "Packing",
+    "chart_corners",
+    "first_scale",
+    "fit_scale",
+    "pack_at",
+    "packing_proxy",
+]
 
 #: relative precision of the bisection on the largest scale that fits
-_FIT_RTOL = 0.004
+_FIT_RTOL = 0.006
+#: share of the atlas the charts' grown bounding boxes are expected to fill
+_FILL = 0.8
 
 
 class NoFitError(MethodFailedError):
@@ -101,50 +111,185 @@ def _pack_options(resolution, padding, rotate):
     return po
 
 
+#: a face xatlas packs must have a float32 area above its FLT_EPSILON by this factor
+_AREA_MARGIN = 4.0
+#: smallest extent (texels) of the box that stands in for a chart without area
+_MIN_EXTENT = 0.05
+
+
+class _Proxy(NamedTuple):
+    """What xatlas packs for the charts: triangles whose union covers each chart."""
+
+    #: (m, 2) float32 coordinates handed to xatlas (the charts' rows, then extra points)
+    coords: np.ndarray
+    #: (k, 3) uint32 triangles, (k, 1) uint32 chart of each (its material)
+    faces: np.ndarray
+    material: np.ndarray
+    #: (m,) chart of every coordinate row
+    chart_of: np.ndarray
+    #: (n_charts,) True where a chart is stood in for by its convex hull (or a box)
+    outlined: np.ndarray
+
+
+def _areas32(c32, faces):
+    """Triangle areas as xatlas computes them (float32, its order of operations)."""
+    v1, v2, v3 = c32[faces[:, 0]], c32[faces[:, 1]], c32[faces[:, 2]]
+    cross = (v2[:, 0] - v1[:, 0]) * (v3[:, 1] - v1[:, 1]) - (v3[:, 0] - v1[:, 0]) * (
+        v2[:, 1] - v1[:, 1]
+    )
+    return np.abs(cross) * np.float32(0.5)
+
+
+def _whole_charts(n_rows, faces, keep, chart_of, n_charts):
+    """(n_charts,) True where the ``keep`` faces join every row of a chart into one piece."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = faces[keep]
+    i = np.r_[f[:, 0], f[:, 1]]
+    j = np.r_[f[:, 1], f[:, 2]]
+    graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n_rows, n_rows))
+    _, comp = connected_components(graph, directed=False)
+    lo = np.full(n_charts, np.iinfo(np.int64).max)
+    hi = np.full(n_charts, -1)
+    np.minimum.at(lo, chart_of, comp)
+    np.maximum.at(hi, chart_of, comp)
+    return lo == hi
+
+
+def _outline(points, lift):
+    """A chart's stand-in: its convex hull as a fan ``(extra_points, triangles)`` with the
+    points numbered from ``lift`` on, or ``None`` when the hull is too thin."""
+    from ._affine import chart_hull
+
+    hull = chart_hull(points).astype(np.float32)
+    if len(hull) < 3:
+        return None
+    k = len(hull)
+    pts = np.r_[hull, hull.mean(axis=0, keepdims=True)]
+    tri = np.c_[np.full(k, k), np.arange(k), np.r_[np.arange(1, k), 0]]
+    if not (_areas32(pts, tri) > _AREA_MARGIN * np.finfo(np.float32).eps).all():
+        return None
+    return pts, tri + lift
+
+
+def _box(points, lift):
+    """A box around a chart (its bounding box, at least :data:`_MIN_EXTENT` texels a side)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    mid, half = 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 0.5 * _MIN_EXTENT)
+    pts = (mid + half * np.array([[-1.0, -1], [1, -1], [1, 1], [-1, 1]])).astype(np.float32)
+    return pts, np.array([[0, 1, 2], [0, 2, 3]]) + lift
+
+
+def packing_proxy(coords, faces, chart_of, n_charts, outlined=None):
+    """The triangles xatlas packs for charts at their trial coordinates.
+
+    xatlas's UV-mesh charts are the pieces its flood fill finds over shared
+    UV values, and it ignores faces whose float32 area is at most
+    ``FLT_EPSILON``: a chart joined only through zero-area faces would come
+    back as two charts placed apart, a chart of zero-area faces as none.
+    So a chart is packed with its own faces only when those of positive
+    area join all its corners into one piece; otherwise (and where
+    ``outlined`` says so) with its convex hull as a fan, or a box where even
+    that has no area.  Either covers the chart, so packings never overlap.
+
+    Parameters
+    ----------
+    coords : (n_rows, 2) float array
+        Chart coordinates in texels of the atlas.
+    faces : (n_faces, 3) int array
+    chart_of : (n_rows,) int array
+    n_charts : int
+    outlined : (n_charts,) bool array, optional
+        Charts to stand in for by their hull whatever their faces.
+
+    Returns
+    -------
+    _Proxy
+
+    Examples
+    --------
+    Two triangles joined only through a zero-area one: the hull stands in.
+
+    >>> c = np.array([[0.0, 0], [1, 0], [0, 1], [2, 0], [3, 0], [3, 1]])
+    >>> p = packing_proxy(c, np.array([[0, 1, 2], [1, 3, 4], [3, 4, 5]]), np.zeros(6, int), 1)
+    >>> bool(p.outlined[0]), len(p.faces)
+    (True, 4)
+    """
+    c32 = np.ascontiguousarray(coords, dtype=np.float32)
+    faces = np.asarray(faces, dtype=np.int64)
+    chart_of = np.asarray(chart_of, dtype=np.int64)
+    keep = _areas32(c32, faces) > _AREA_MARGIN * np.finfo(np.float32).eps
+    whole = _whole_charts(len(c32), faces, keep, chart_of, n_charts)
+    out = ~whole if outlined is None else (~whole | np.asarray(outlined, dtype=bool))
+    chart_of_face = chart_of[faces[:, 0]]
+    own = keep & ~out[chart_of_face]
+    pts, tris, mats, extra_chart = [c32], [faces[own]], [chart_of_face[own]], []
+    lift = len(c32)
+    if out.any():
+        order = np.argsort(chart_of, kind="stable")
+        bounds = np.searchsorted(chart_of[order], np.arange(n_charts + 1))
+        for c in np.flatnonzero(out):
+            rows = c32[order[bounds[c] : bounds[c + 1]]].astype(np.float64)
+            piece = _outline(rows, lift) or _box(rows, lift)
+            pts.append(piece[0])
+            tris.append(piece[1])
+            mats.append(np.full(len(piece[1]), c))
+            extra_chart.append(np.full(len(piece[0]), c))
+            lift += len(piece[0])
+    return _Proxy(
+        np.ascontiguousarray(np.concatenate(pts), dtype=np.float32),
+        np.ascontiguousarray(np.concatenate(tris), dtype=np.uint32),
+        np.ascontiguousarray(np.concatenate(mats)[:, None], dtype=np.uint32),
+        np.concatenate([chart_of, *extra_chart]).astype(np.int64),
+        out,
+    )
+
+
 class _Trial(NamedTuple):
     fits: bool
     atlas: object
-    coords: np.ndarray  # float64 chart coordinates handed to xatlas (texels of its frame)
+    coords: np.ndarray  # float64 chart coordinates at the trial scale (texels of xatlas's frame)
+    proxy: _Proxy
 
 
-def _run(coords, faces, chart_of_face, resolution, padding, rotate, keep):
+def _run(proxy, resolution, padding, rotate, keep):
     import xatlas
 
-    uv32 = np.ascontiguousarray(coords, dtype=np.float32)
-    idx = np.ascontiguousarray(faces, dtype=np.uint32)
-    mat = np.ascontiguousarray(chart_of_face[:, None], dtype=np.uint32)
-    keep.append((uv32, idx, mat))  # alive until the atlas is generated (and after)
+    keep.append(proxy)  # every array stays alive until the atlas is generated (and after)
     atlas = xatlas.Atlas()
-    atlas.add_uv_mesh(uv32, idx, mat)
+    atlas.add_uv_mesh(proxy.coords, proxy.faces, proxy.material)
     atlas.generate(xatlas.ChartOptions(), _pack_options(resolution, padding, rotate))
     return atlas
 
 
-def _refit(coords, chart_of, n_charts, out, rotate):
+def _refit(coords, chart_of, n_charts, fit_coords, fit_out, fit_chart, rotate):
     """Rebuild xatlas's placement of every chart without its per-axis stretch.
 
-    ``coords`` are the chart coordinates given to xatlas, ``out`` what it
-    returned (same rows, texels).  Per chart, ``out ≈ M coords + t``;
-    ``M`` is a per-axis stretch (a transposed one with ``rotate``).  The
-    chart's own coordinates are placed with the orientation of ``M`` and
-    the image of their bounding-box centre under the fitted map.
+    ``fit_coords`` are the points given to xatlas that it placed (of chart
+    ``fit_chart``), ``fit_out`` where it placed them (texels).  Per chart,
+    ``out ≈ M coords + t``; ``M`` is a per-axis stretch (a transposed one
+    with ``rotate``).  The chart's own coordinates ``coords`` are placed with
+    the orientation of ``M`` and the image of their bounding-box centre
+    under the fitted map (the stand-ins of :func:`packing_proxy` share the
+    chart's bounding box, or its centre).
     """
-    n = np.bincount(chart_of, minlength=n_charts).astype(np.float64)
+    n = np.bincount(fit_chart, minlength=n_charts).astype(np.float64)
     nz = np.maximum(n, 1.0)
 
     def mean(x):
         return np.stack(
-            [np.bincount(chart_of, weights=x[:, d], minlength=n_charts) for d in range(2)], 1
+            [np.bincount(fit_chart, weights=x[:, d], minlength=n_charts) for d in range(2)], 1
         ) / nz[:, None]
 
-    mx, my = mean(coords), mean(out)
-    dx, dy = coords - mx[chart_of], out - my[chart_of]
+    mx, my = mean(fit_coords), mean(fit_out)
+    dx, dy = fit_coords - mx[fit_chart], fit_out - my[fit_chart]
     cxx = np.zeros((n_charts, 2, 2))
     cyx = np.zeros((n_charts, 2, 2))
     for i in range(2):
         for j in range(2):
-            cxx[:, i, j] = np.bincount(chart_of, weights=dx[:, i] * dx[:, j], minlength=n_charts)
-            cyx[:, i, j] = np.bincount(chart_of, weights=dy[:, i] * dx[:, j], minlength=n_charts)
+            cxx[:, i, j] = np.bincount(fit_chart, weights=dx[:, i] * dx[:, j], minlength=n_charts)
+            cyx[:, i, j] = np.bincount(fit_chart, weights=dy[:, i] * dx[:, j], minlength=n_charts)
     det = cxx[:, 0, 0] * cxx[:, 1, 1] - cxx[:, 0, 1] ** 2
     scale = np.maximum(cxx[:, 0, 0] + cxx[:, 1, 1], 1e-300)
     ok = det > 1e-12 * scale * scale
@@ -171,35 +316,108 @@ def _refit(coords, chart_of, n_charts, out, rotate):
     return rebuilt, ~straight, stretch
 
 
-def _trial(local, faces, chart_of_face, frame, resolution, padding, rotate, lam, keep):
+def _trial(local, faces, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep,
+           outlined=None):  # fmt: skip
     coords = local * (lam * frame)
-    atlas = _run(coords, faces, chart_of_face, resolution, padding, rotate, keep)
+    proxy = packing_proxy(coords, faces, chart_of, n_charts, outlined)
+    atlas = _run(proxy, resolution, padding, rotate, keep)
     fits = int(atlas.atlas_count) <= 1 and (resolution == 0 or (
         int(atlas.width) <= resolution and int(atlas.height) <= resolution))  # fmt: skip
-    return _Trial(fits, atlas, coords)
+    return _Trial(fits, atlas, coords, proxy)
 
 
-def _placement(trial, faces, chart_of, n_charts, rotate):
+def _referenced(proxy):
+    """(m,) True for the points of ``proxy`` that its triangles use."""
+    out = np.zeros(len(proxy.coords), dtype=bool)
+    out[proxy.faces.ravel()] = True
+    return out
+
+
+def _split_charts(trial, n_charts):
+    """Charts xatlas did not pack as exactly one of its charts (ids), from its output."""
+    atlas = trial.atlas
+    vmap, _, _ = atlas.get_mesh(0)
+    vmap = np.asarray(vmap, dtype=np.int64)
+    _, chart_index = atlas.get_mesh_vertex_assignment(0)
+    chart_index = np.asarray(chart_index).astype(np.uint32).view(np.int32).astype(np.int64)
+    used = _referenced(trial.proxy)[vmap]  # xatlas returns unreferenced points too
+    ours = trial.proxy.chart_of[vmap[used]]
+    pairs = np.unique(np.c_[ours, chart_index[used]], axis=0)
+    count = np.bincount(pairs[:, 0], minlength=n_charts)
+    bad = count != 1
+    # one xatlas chart per chart of ours, and never one xatlas chart for two of ours
+    shared = np.bincount(pairs[:, 1] + 1)[pairs[:, 1] + 1] > 1
+    bad[pairs[shared, 0]] = True
+    return np.flatnonzero(bad)
+
+
+def _placement(trial, n_charts, rotate):
     """Rebuilt chart coordinates (texels of xatlas's atlas), transposed charts, and whether
     xatlas kept every chart's size (it shrinks charts larger than its resolution)."""
     atlas = trial.atlas
-    if int(atlas.chart_count) != n_charts:
-        raise MethodFailedError(
-            f"xatlas packed {int(atlas.chart_count)} charts, expected {n_charts}"
-        )
-    out_uv, _, _ = atlas_result(atlas, faces)
+    proxy = trial.proxy
+    out_uv, _, _ = atlas_result(atlas, proxy.faces.astype(np.int64))
     vmap, _, _ = atlas.get_mesh(0)
     vmap = np.asarray(vmap, dtype=np.int64)
     aw, ah = int(atlas.width), int(atlas.height)
-    placed = np.zeros((len(trial.coords), 2))
-    placed[vmap] = out_uv * [aw, ah]
-    rebuilt, transposed, stretch = _refit(trial.coords, chart_of, n_charts, placed, rotate)
+    n_rows = len(trial.coords)
+    src = np.zeros((len(proxy.coords), 2))
+    src[:n_rows] = trial.coords  # the charts' own rows in float64, the stand-ins' in float32
+    src[n_rows:] = proxy.coords[n_rows:]
+    chart_of = proxy.chart_of[:n_rows]
+    used = _referenced(proxy)[vmap]
+    rebuilt, transposed, stretch = _refit(
+        trial.coords, chart_of, n_charts, src[vmap[used]], out_uv[used] * [aw, ah],
+        proxy.chart_of[vmap[used]], rotate,
+    )  # fmt: skip
     eps = 1e-3 * max(aw, ah, 1)
     whole = bool((stretch >= 1.0 - 1e-3).all()) and bool(
         (rebuilt >= -eps).all() and (rebuilt[:, 0] <= aw + eps).all()
         and (rebuilt[:, 1] <= ah + eps).all()
     )  # fmt: skip
     return rebuilt, transposed, whole
+
+
+def _packed(local, faces, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep):
+    """One xatlas run at scale ``lam``; a chart xatlas splits is packed by its outline."""
+    outlined = None
+    for _ in range(3):
+        trial = _trial(local, faces, chart_of, n_charts, frame, resolution, padding, rotate,
+                       lam, keep, outlined)  # fmt: skip
+        if not trial.fits:
+            return trial
+        bad = _split_charts(trial, n_charts)
+        if not len(bad):
+            return trial
+        outlined = trial.proxy.outlined.copy()
+        if outlined[bad].all():
+            break
+        outlined[bad] = True
+    raise MethodFailedError(
+        f"xatlas did not pack charts {', '.join(map(str, bad[:5].tolist()))}"
+        f"{' ...' if len(bad) > 5 else ''} as one piece each ({len(bad)} of {n_charts}), even "
+        "stood in for by their convex hulls"
+    )
+
+
+def _spilled_share(trial):
+    """Share of the charts' area xatlas put beyond its first atlas."""
+    proxy = trial.proxy
+    atlas_index, _ = trial.atlas.get_mesh_vertex_assignment(0)
+    vmap, _, _ = trial.atlas.get_mesh(0)
+    where = np.zeros(len(proxy.coords), dtype=np.int64)
+    where[np.asarray(vmap, dtype=np.int64)] = (
+        np.asarray(atlas_index).astype(np.uint32).view(np.int32)
+    )
+    area = _areas32(proxy.coords, proxy.faces.astype(np.int64)).astype(np.float64)
+    total = float(area.sum())
+    return float(area[where[proxy.faces[:, 0]] > 0].sum()) / total if total > 0 else 1.0
+
+
+def _used_extent(placement, padding):
+    """Texels a fitting packing uses (its larger side, with padding and the bilinear texel)."""
+    rebuilt = placement[0]
+    return float(rebuilt.max(initial=0.0)) + padding + 1.0
 
 
 def _result(trial, placement, size, lam, n_packs):
@@ -215,20 +433,53 @@ def _result(trial, placement, size, lam, n_packs):
 def pack_at(local, faces, chart_of, n_charts, lam, *, padding, rotate=False, keep=None):
     """Pack at scale ``lam`` into the rectangle xatlas finds (``--aspect free``)."""
     keep = [] if keep is None else keep
-    chart_of_face = chart_of[faces[:, 0]]
-    trial = _trial(local, faces, chart_of_face, np.ones(2), 0, padding, rotate, lam, keep)
+    trial = _packed(local, faces, chart_of, n_charts, np.ones(2), 0, padding, rotate, lam, keep)
     w, h = int(trial.atlas.width), int(trial.atlas.height)
     if max(w, h) > MAX_ATLAS_RESOLUTION:
         raise NoFitError(f"the packed atlas would be {w}x{h} texels")
-    placement = _placement(trial, faces, chart_of, n_charts, rotate)
+    placement = _placement(trial, n_charts, rotate)
     if not placement[2]:
         raise MethodFailedError("xatlas changed the size of a chart")
     return _result(trial, placement, None, lam, 1)
 
 
+def first_scale(local, faces, chart_of, n_charts, size, *, padding):
+    """The scale to try first: the charts' bounding boxes filling the atlas, the largest
+    chart fitting it (``size`` (W, H) in texels; ``local`` in texels of the target)."""
+    w, h = size
+    side = max(w, h)
+    frame = np.array([side / w, side / h])
+    pts = local * frame
+    lo = np.full((n_charts, 2), np.inf)
+    hi = np.full((n_charts, 2), -np.inf)
+    np.minimum.at(lo, chart_of, pts)
+    np.maximum.at(hi, chart_of, pts)
+    ext = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
+    pad = int(math.ceil(padding * max(frame)))
+    # boxes grown by xatlas's ceil, bilinear texel and padding, at a packing fill of :data:`_FILL`
+    box = float(ext.prod(axis=1).sum())
+    perimeter = float(ext.sum())
+    grow = (pad + 1.5) * perimeter
+    room = _FILL * side * side
+    if box <= 0:
+        return 1.0
+    # (λ² box + λ grow) = room
+    lam = (-grow + math.sqrt(grow * grow + 4 * box * room)) / (2 * box)
+    largest = float(ext.max())
+    if largest > 0:
+        lam = min(lam, (side - 2 * pad - 2) / largest)
+    return max(lam, 1e-9)
+
+
 def fit_scale(local, faces, chart_of, n_charts, size, *, padding, rotate=False, lower=None,
               strict_lower=False, progress=None, keep=None):  # fmt: skip
-    """Pack at the largest scale whose charts fit one ``size`` atlas (bisection).
+    """Pack at the largest scale whose charts fit one ``size`` atlas.
+
+    A safeguarded secant: a packing that fits at ``λ`` and uses ``E`` of the
+    atlas's ``S`` texels a side predicts that ``λ S / E`` just fits (xatlas
+    packs greedily towards a square, so its packings scale with the charts);
+    a bracket ``[fits, fails]`` bounds every proposal, and bisection takes
+    over where a proposal would not shrink it.
 
     Parameters
     ----------
@@ -249,6 +500,8 @@ def fit_scale(local, faces, chart_of, n_charts, size, *, padding, rotate=False, 
         Raise :class:`NoFitError` when ``lower`` does not fit (instead of
         searching below it).
     progress : callable(done, total), optional
+    keep : list, optional
+        Receives every array handed to xatlas.
 
     Returns
     -------
@@ -264,49 +517,42 @@ def fit_scale(local, faces, chart_of, n_charts, size, *, padding, rotate=False, 
     side = max(w, h)
     frame = np.array([side / w, side / h])
     pad = int(math.ceil(padding * max(frame)))
-    chart_of_face = chart_of[faces[:, 0]]
-    area = float(np.abs(uv_areas(local * frame, faces)).sum())
-    hi = side / math.sqrt(area) if area > 0 else 1.0  # charts alone fill the atlas
     tick = progress or (lambda done, total: None)
     n_packs = 0
 
     def attempt(lam):
         nonlocal n_packs
         n_packs += 1
-        t = _trial(local, faces, chart_of_face, frame, side, pad, rotate, lam, keep)
+        t = _packed(local, faces, chart_of, n_charts, frame, side, pad, rotate, lam, keep)
+        tick(n_packs, n_packs + 3)
         if not t.fits:
-            return None
-        placement = _placement(t, faces, chart_of, n_charts, rotate)
-        return (t, placement) if placement[2] else None
+            return None, _spilled_share(t)
+        placement = _placement(t, n_charts, rotate)
+        return ((t, placement) if placement[2] else None), 0.0
 
-    best, lo = None, lower
-    if lo is not None:
-        best = attempt(lo)
-        if best is None:
-            if strict_lower:
-                raise NoFitError(f"the charts do not fit a {w}x{h} atlas at scale {lo:.4g}")
-            lo = None
-        hi = max(hi, lo * (1 + _FIT_RTOL)) if lo is not None else hi
-    if lo is None:
-        lam = 0.7 * hi
-        for _ in range(40):
-            best = attempt(lam)
-            tick(n_packs, n_packs + 10)
-            if best is not None:
-                lo = lam
-                break
-            hi, lam = lam, lam * 0.7
-        else:
-            raise NoFitError(f"the charts do not fit a {w}x{h} atlas at any scale")
-    steps = max(1, math.ceil(math.log(math.log(hi / lo) / _FIT_RTOL, 2))) if hi > lo else 0
-    for k in range(steps):
-        if hi / lo <= 1 + _FIT_RTOL:
+    best, lo, hi = None, None, math.inf
+    lam = lower if lower is not None else first_scale(local, faces, chart_of, n_charts, size,
+                                                      padding=padding)  # fmt: skip
+    step = 2 * _FIT_RTOL  # growth tried above a fit while no failure bounds it
+    for _ in range(60):
+        if lo is not None and hi / lo <= 1 + _FIT_RTOL:
             break
-        lam = math.sqrt(lo * hi)
-        t = attempt(lam)
-        tick(k + 1, steps)
-        if t is not None:
-            best, lo = t, lam
+        got, spill = attempt(lam)
+        if got is not None:
+            best, lo = got, lam
+        elif lower is not None and strict_lower and lam == lower:
+            raise NoFitError(f"the charts do not fit a {w}x{h} atlas at scale {lower:.4g}")
         else:
             hi = lam
+        if lo is None:  # shrink by the share of the charts' area that did not fit
+            lam = hi * min(max(math.sqrt(max(1.0 - spill, 0.0)) * (1 - _FIT_RTOL), 0.7), 0.97)
+            continue
+        if not math.isfinite(hi):
+            guess = lo * side / _used_extent(best[1], pad) * (1 - 0.25 * _FIT_RTOL)
+            lam = max(guess, lo * (1 + step))
+            step *= 2
+            continue
+        lam = math.sqrt(lo * hi)
+    else:
+        raise NoFitError(f"the charts do not fit a {w}x{h} atlas at any scale")
     return _result(best[0], best[1], (w, h), lo, n_packs)
