@@ -305,12 +305,15 @@ def pack_layout(vertices, faces, layout, opts) -> Packed:
         side = opts["resolution"] or 1024
         pack_opts["texels_per_unit"] = side * math.sqrt(_UTILIZATION / area) * g
         pack_opts["resolution"] = 0
-    atlas = xatlas.Atlas()
-    atlas.add_uv_mesh(
+    # xatlas keeps the pointers of a UV mesh's declaration and takes a later mesh with the
+    # same declaration for a copy of it: the arrays stay referenced until it has generated
+    arrays = (
         np.ascontiguousarray(new_uv, dtype=np.float32),
         np.ascontiguousarray(new_faces, dtype=np.uint32),
         np.ascontiguousarray(labels[:, None], dtype=np.uint32),
     )
+    atlas = xatlas.Atlas()
+    atlas.add_uv_mesh(*arrays)
     atlas.generate(xatlas.ChartOptions(), pack_options(pack_opts, g))
     out_uv, out_faces, face_atlas = atlas_result(atlas, new_faces)
     return Packed(

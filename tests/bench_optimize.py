@@ -74,6 +74,8 @@ def run(path_or_mesh, label, objectives=("p99", "inf", "2")):
             row[f"{transform}_predicted"] = sum(x["predicted"] for x in info.textures)
             row[f"{transform}_optimum"] = sum(x["optimum"] for x in info.textures)
             row[f"{transform}_kept_input"] = any(x["kept_input"] for x in info.textures)
+            row[f"{transform}_used"] = [x["transform"] for x in info.textures]
+            row[f"{transform}_packs"] = sum(x["n_packs"] for x in info.textures)
             row[f"{transform}_after_all"] = {k: info.after[k] for k in ("M_inf", "M_2", "M_p99")}
         rows.append(row)
         print(json.dumps(row), flush=True)

@@ -293,3 +293,112 @@ def test_command_refuses_inputs_and_bad_lines(tmp_path):
                                   str(tmp_path / "x.obj"), "--json"])
     assert missing.exit_code == 3
     assert json.loads(missing.stdout)["errors"][0]["code"] == "not_found"
+
+
+# --------------------------------------------------------------------------- packing
+
+
+def _joined_by_slivers():
+    """Two charts; the first is two triangles joined only through two zero-UV-area faces
+    (in UV they share no point), the second a square."""
+    a, b, c = (0.0, 0.0), (0.25, 0.0), (0.0, 0.25)  # exact in float32, at any texel scale
+    d, e, f = (0.125, 0.125), (0.1875, 0.0625), (0.3125, 0.3125)  # d, e on the segment bc
+    uv = np.array([a, b, c, d, e, f, (0.5, 0.5), (0.9, 0.5), (0.9, 0.9), (0.5, 0.9)])
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.5, 0.5, 1], [0.75, 0.3, 0.5], [1, 1, 1],
+                  [5, 0, 0], [6, 0, 0], [6, 1, 0], [5, 1, 0]], dtype=float)  # fmt: skip
+    f_ = np.array([[0, 1, 2], [1, 3, 2], [1, 4, 3], [3, 4, 5], [6, 7, 8], [6, 8, 9]])
+    return make_uvmesh(v, f_, uv, f_, textures=(Texture("t", size=(128, 128)),))
+
+
+def test_a_chart_joined_by_zero_area_faces_moves_as_one():
+    m = _joined_by_slivers()
+    labels, n = charts.chart_components(m.vertices, m.faces, m.uv, m.uv_faces)
+    assert n == 2 and len(set(labels[:4])) == 1  # one chart for sampeff, two pieces for xatlas
+    out, info = optimize(m, objective="inf", transform="scale", padding=1, other_aspect=False)
+    assert not info.textures[0]["kept_input"]
+    # the chart's corners (the slivers' included) keep their relative places: one map
+    f = labels == labels[0]
+    src = (m.uv[m.uv_faces[f]] * 128).reshape(-1, 2)
+    dst = (out.uv[out.uv_faces[f]] * np.array(out.textures[0].size)).reshape(-1, 2)
+    x = np.c_[src, np.ones(len(src))]
+    sol, *_ = np.linalg.lstsq(x, dst, rcond=None)
+    np.testing.assert_allclose(x @ sol, dst, atol=1e-9)
+    sv = np.linalg.svd(sol[:2].T, compute_uv=False)
+    assert sv[0] == pytest.approx(sv[1], rel=1e-12)  # scale only
+
+
+def test_packing_proxy_stands_in_for_split_and_empty_charts():
+    from sampeff.optimize._pack import packing_proxy
+
+    m = _joined_by_slivers()
+    labels, n = charts.chart_components(m.vertices, m.faces, m.uv, m.uv_faces)
+    p = packing_proxy(m.uv * 128, m.uv_faces, _chart_of_uv(m, labels), n)
+    # the split chart is its hull (a fan about its mean), the square its own two faces
+    assert p.outlined.tolist() == [True, False]
+    mats = p.material[:, 0]
+    assert (mats == labels[4]).sum() == 2
+    hull = chart_hull(m.uv[:6] * 128)
+    assert (mats == labels[0]).sum() == len(hull)
+    # a chart of zero area: a box of positive area around it
+    line = np.array([[0.0, 0], [1, 0], [2, 0]])
+    q = packing_proxy(line, np.array([[0, 1, 2]]), np.zeros(3, int), 1)
+    assert q.outlined[0] and len(q.faces) == 2
+    lo, hi = q.coords[q.faces.ravel()].min(axis=0), q.coords[q.faces.ravel()].max(axis=0)
+    assert lo[0] <= 0 and hi[0] >= 2 and hi[1] - lo[1] > 0
+
+
+def test_xatlas_arrays_stay_alive_until_generate(monkeypatch):
+    """xatlas takes a UV mesh whose declaration (pointers included) matches an earlier one
+    for a copy of it: nothing handed to it may be freed before the atlas is generated."""
+    import weakref
+
+    import xatlas
+
+    from sampeff.atlas import PACK_OPTIONS, Layout, pack_layout
+
+    real = xatlas.Atlas
+    seen = []
+
+    class Recording:
+        def __init__(self):
+            self._atlas = real()
+            self._refs = []
+
+        def add_uv_mesh(self, *arrays, **kw):
+            self._refs += [weakref.ref(a) for a in (*arrays, *kw.values())]
+            return self._atlas.add_uv_mesh(*arrays, **kw)
+
+        def generate(self, *args, **kw):
+            seen.append(all(r() is not None for r in self._refs))
+            return self._atlas.generate(*args, **kw)
+
+        def __getattr__(self, name):
+            return getattr(self._atlas, name)
+
+    monkeypatch.setattr(xatlas, "Atlas", Recording)
+    m = _two_squares()
+    labels, _ = charts.chart_components(m.vertices, m.faces, m.uv, m.uv_faces)
+    opts = dict(PACK_OPTIONS, resolution=64)
+    pack_layout(m.vertices, m.faces, Layout(m.uv, m.uv_faces, labels, ()), opts)
+    optimize(m, objective="inf", transform="scale", other_aspect=False)
+    assert len(seen) >= 2 and all(seen)
+
+
+@pytest.mark.parametrize("objective", ["inf", "p99", "2"])
+def test_affine_is_never_worse_than_the_simpler_maps_after_packing(blob, objective):
+    # a long atlas: charts stretched for their bounding boxes alone would not fit it
+    small = blob.replace(textures=(Texture("blob", size=(512, 128)),))
+    got = {}
+    for transform in ("affine", "similarity", "scale"):
+        _, info = optimize(small, objective=objective, transform=transform, other_aspect=False)
+        got[transform] = info
+    key = got["affine"].score_name
+    t = got["affine"].textures[0]
+    assert [c["transform"] for c in t["candidates"]] == ["affine", "similarity", "scale"]
+    packed = [c["after"] for c in t["candidates"] if c["after"] is not None]
+    assert t["transform"] == t["candidates"][int(np.argmin(
+        [np.inf if c["after"] is None else c["after"] for c in t["candidates"]]))]["transform"]
+    assert min(packed) == pytest.approx(got["affine"].after[key], rel=1e-9) or t["kept_input"]
+    # up to the precision of the scale search (0.6 % in scale, 1.2 % in texels)
+    for simpler in ("similarity", "scale"):
+        assert got["affine"].after[key] <= got[simpler].after[key] * 1.013

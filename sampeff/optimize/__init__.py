@@ -421,8 +421,8 @@ def optimize(
         """The maps of a family, judged for an atlas of fixed shape (keep) or not."""
         key = (family, shape == "keep" and family != "scale")
         if key not in maps_cache:
-            t = time.perf_counter()
             start = maps_of(family, "free") if key[1] else None
+            t = time.perf_counter()
             maps_cache[key] = chart_maps(
                 fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls, objective=objective,
                 transform=family, fixed=fixed, group=chart_texture,
