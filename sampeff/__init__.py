@@ -12,6 +12,7 @@ array([2.])
 """
 
 from .api import load, score, score_file, score_mesh
+from .compare import compare  # the functions; the modules stay importlib.import_module(...)
 from .errors import (
     DegenerateMeshError,
     InvalidMeshError,
@@ -20,19 +21,19 @@ from .errors import (
     SampeffError,
     SampeffWarning,
 )
-from .mesh import Texture, UVMesh, make_uvmesh
-from .report import SCHEMA_VERSION, Report
-from .score import SCORE_NAMES, Scores
-from .compare import compare  # the functions; the modules stay importlib.import_module(...)
 from .io import load_geometry
-from .report import json_safe
+from .mesh import Texture, UVMesh, make_uvmesh
+from .optimize import OptimizeInfo, optimize
+from .report import SCHEMA_VERSION, Report, json_safe
+from .score import SCORE_NAMES, Scores
 from .stretch import FaceMetrics, face_metrics, max_gamma
 from .unwrap import unwrap
-from .optimize import OptimizeInfo, optimize
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "SCHEMA_VERSION",
+    "SCORE_NAMES",
     "DegenerateMeshError",
     "FaceMetrics",
     "InvalidMeshError",
@@ -40,8 +41,6 @@ __all__ = [
     "MissingUVError",
     "OptimizeInfo",
     "Report",
-    "SCHEMA_VERSION",
-    "SCORE_NAMES",
     "SampeffError",
     "SampeffWarning",
     "Scores",

@@ -15,15 +15,16 @@ linear time and without the ``np.unique`` sorts and copies:
 from __future__ import annotations
 
 import numpy as np
+
 from ._numba import njit
 
 __all__ = [
-    "weld_rows",
     "chart_components",
-    "orientation",
-    "coverage_hits",
     "corner_bounds",
+    "coverage_hits",
+    "orientation",
     "outside_unit",
+    "weld_rows",
 ]
 
 _MUL = np.uint64(0x9E3779B97F4A7C15)

@@ -53,7 +53,7 @@ def _start_target():
         from numba.core.registry import cpu_target
 
         cpu_target.target_context.refresh()
-    except Exception:  # noqa: BLE001 - another numba: start the target the usual way, later
+    except Exception:  # noqa: BLE001, S110 - another numba: start the target the usual way, later
         pass
     finally:
         sys.modules.pop(_BLAS, None)

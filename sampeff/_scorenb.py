@@ -18,9 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from ._numba import njit
 
-__all__ = ["weighted_select", "face_sums", "chart_sums", "SUM_FIELDS"]
+__all__ = ["SUM_FIELDS", "chart_sums", "face_sums", "weighted_select"]
 
 
 @njit(cache=True)

@@ -20,7 +20,7 @@ from .mesh import UVMesh, check_scorable_range
 from .report import Report, TextureReport
 from .stretch import face_metrics_by_texture
 
-__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mesh", "score_file"]
+__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_file", "score_mesh"]
 
 #: texture size assumed when neither the file nor the caller gives one
 DEFAULT_TEXTURE_SIZE = (1024, 1024)
@@ -494,7 +494,7 @@ def score_mesh(
         source=mesh.source,
         n_faces=mesh.n_faces,
         n_vertices=mesh.n_vertices,
-        n_uv=int(len(mesh.uv)),
+        n_uv=len(mesh.uv),
         n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv,
         notes=mesh.notes,

@@ -44,17 +44,17 @@ import time
 import numpy as np
 
 __all__ = [
-    "SIZES",
+    "BENCH_SCHEMA",
     "FORMATS",
     "GENERATOR_VERSION",
-    "BENCH_SCHEMA",
-    "parse_sizes",
-    "seamed_mesh_arrays",
-    "seamed_mesh",
+    "SIZES",
     "bench_files",
-    "naive_face_metrics",
-    "run_benchmark",
     "format_tables",
+    "naive_face_metrics",
+    "parse_sizes",
+    "run_benchmark",
+    "seamed_mesh",
+    "seamed_mesh_arrays",
 ]
 
 #: size labels of ``--sizes`` and their triangle counts

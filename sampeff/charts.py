@@ -19,20 +19,20 @@ import numpy as np
 from .errors import InvalidMeshError
 
 __all__ = [
+    "COMPILED_MIN",
+    "DOMAINS",
     "ChartLabels",
-    "weld_by_value",
-    "uv_charts",
+    "Coverage",
     "chart_components",
     "chart_orientation",
-    "uv_outside_unit_mask",
-    "udim_tiles",
-    "DOMAINS",
-    "Coverage",
-    "uv_coverage",
     "domain_corners",
     "domain_coverage",
     "domain_extent",
-    "COMPILED_MIN",
+    "udim_tiles",
+    "uv_charts",
+    "uv_coverage",
+    "uv_outside_unit_mask",
+    "weld_by_value",
 ]
 
 #: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
@@ -96,7 +96,7 @@ def weld_by_value(points, *, backend="auto"):
     order = np.argsort(first, kind="stable")
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    return rank[inverse.ravel()].astype(np.int64), int(len(first))
+    return rank[inverse.ravel()].astype(np.int64), len(first)
 
 
 def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, backend="auto"):

@@ -18,8 +18,14 @@ import click
 from . import __version__
 
 __all__ = [
-    "main", "cli", "EXIT_OK", "EXIT_QUALITY", "EXIT_USAGE", "EXIT_INPUT", "EXIT_INTERNAL",
+    "EXIT_INPUT",
+    "EXIT_INTERNAL",
     "EXIT_INTERRUPTED",
+    "EXIT_OK",
+    "EXIT_QUALITY",
+    "EXIT_USAGE",
+    "cli",
+    "main",
 ]  # fmt: skip
 
 #: every file scored, every gate passed
@@ -305,7 +311,7 @@ def score_command(
                     lattice=lattice, strict=strict, density=density, pow2=pow2,
                     per_face=bool(per_face), progress=tick,
                 )  # fmt: skip
-        except Exception as err:  # bad input: report it and go on; a bug too, unless --debug
+        except Exception as err:  # noqa: BLE001 - bad input or a bug: report it, go on
             internal |= _fail(path, err, debug) == EXIT_INTERNAL
             errors.append(_error_entry(path, err))
             continue
@@ -780,7 +786,7 @@ def unwrap_command(
         })  # fmt: skip
     except click.UsageError:
         raise
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
@@ -895,7 +901,7 @@ def compare_command(
                     _save_layout(e.mesh, os.path.join(output_dir, name))
         if html_out:
             click.echo(_write_ranking_page(html_out, ranking, strict=strict), err=True)
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))
         if _fail(mesh, err, debug) == EXIT_INTERNAL:
             if as_json:
@@ -961,7 +967,7 @@ def rank_command(files, uv_sets, rank_by, texture_size, strict, html_out, as_jso
                     check_same_geometry(layouts[0], m)
                 layouts.append(m)
                 labels.append(label)
-            except Exception as err:  # bad input, or a bug (re-raised with --debug)
+            except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
                 internal |= _fail(path, err, debug) == EXIT_INTERNAL
                 errors.append(_error_entry(path, err))
     ranking = None

@@ -6,14 +6,14 @@ file stays :class:`FileNotFoundError`.
 """
 
 __all__ = [
-    "SampeffError",
-    "InvalidMeshError",
-    "MissingUVError",
     "DegenerateMeshError",
+    "GeometryMismatchError",
+    "InvalidMeshError",
+    "InvalidOptionError",
     "MeshFormatError",
     "MethodFailedError",
-    "InvalidOptionError",
-    "GeometryMismatchError",
+    "MissingUVError",
+    "SampeffError",
     "SampeffWarning",
 ]
 

@@ -12,14 +12,14 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = [
+    "COORDINATE_NOISE",
+    "DEGENERATE_RTOL",
+    "MAX_STRETCH",
     "FaceJacobians",
     "face_jacobians",
     "face_texel_scale",
     "triangle_areas",
     "uv_signed_area",
-    "DEGENERATE_RTOL",
-    "COORDINATE_NOISE",
-    "MAX_STRETCH",
 ]
 
 #: a triangle is degenerate when |e1 × e2| <= DEGENERATE_RTOL · |e1| · |e2|

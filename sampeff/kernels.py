@@ -23,14 +23,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._numba import njit
 
+from ._numba import njit
 from .jacobian import COORDINATE_NOISE, DEGENERATE_RTOL, MAX_STRETCH
 from .lattice import MAX_REDUCTION_STEPS
 
 __all__ = [
-    "fused_face_metrics", "face_bounds", "face_gammas", "face_gammas_areas", "face_stretch32",
-    "ROWS", "FULL_ROWS",
+    "FULL_ROWS",
+    "ROWS",
+    "face_bounds",
+    "face_gammas",
+    "face_gammas_areas",
+    "face_stretch32",
+    "fused_face_metrics",
 ]  # fmt: skip
 
 _SPLIT = 134217729.0  # 2**27 + 1
@@ -266,7 +271,7 @@ def _metrics_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis
 def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
     n = faces.shape[0]
     for i in range(n):
-        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
+        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz, _edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -287,7 +292,7 @@ def _bounds_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, out):
 def _gammas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, rect, idx, out):
     for j in range(idx.shape[0]):
         i = idx[j]
-        ok, dg_uv, dg_3d, _, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
+        ok, dg_uv, dg_3d, _, _, _sx, _sy, _sz, _tx, _ty, _tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:
@@ -306,7 +311,7 @@ def _gammas_areas_kernel(vertices, faces, uv, uv_faces, tex_size, face_texture, 
                          gamma, area, deg_uv):  # fmt: skip
     for j in range(idx.shape[0]):
         i = idx[j]
-        ok, dg_uv, dg_3d, area3, _, sx, sy, sz, tx, ty, tz, edges = _jacobian(
+        ok, dg_uv, dg_3d, area3, _, _sx, _sy, _sz, _tx, _ty, _tz, edges = _jacobian(
             vertices, faces, uv, uv_faces, tex_size, face_texture, i
         )
         if not ok:

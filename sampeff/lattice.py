@@ -17,14 +17,14 @@ import numpy as np
 from .errors import InvalidMeshError
 
 __all__ = [
-    "RECT",
     "HEX",
-    "sampling_lattice",
+    "MAX_REDUCTION_STEPS",
+    "RECT",
     "lattice_bound_factor",
-    "shortest_vector_length",
     "reduce_basis",
     "reduce_coefficients",
-    "MAX_REDUCTION_STEPS",
+    "sampling_lattice",
+    "shortest_vector_length",
 ]
 
 #: rectangular texel lattice (the texel grid itself)

@@ -16,15 +16,15 @@ from .errors import InvalidMeshError, MissingUVError
 
 __all__ = [
     "MAX_COORDINATE",
-    "MIN_SCALE",
     "MAX_UV_COORDINATE",
+    "MIN_SCALE",
     "Texture",
     "UVMesh",
-    "check_points",
-    "check_index_array",
-    "make_uvmesh",
-    "check_scorable_range",
     "check_coordinate_range",
+    "check_index_array",
+    "check_points",
+    "check_scorable_range",
+    "make_uvmesh",
 ]
 
 

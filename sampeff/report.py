@@ -20,15 +20,15 @@ from .score import SCORE_NAMES, Scores
 
 __all__ = [
     "SCHEMA_VERSION",
-    "TextureReport",
     "Report",
+    "TextureReport",
+    "format_number",
     "json_safe",
     "per_face_bytes",
-    "format_number",
-    "report_header",
-    "report_table",
-    "report_lines",
     "print_reports",
+    "report_header",
+    "report_lines",
+    "report_table",
 ]
 
 #: version of the JSON document layout; bumped on incompatible changes
@@ -302,11 +302,11 @@ def report_lines(report):
     """Plain-text lines under the table: defects, bounds, worst faces, sizes."""
     d, s = report.defects, report.scores
     lines = [
-        f"charts {d['n_charts']} ({d['n_mirrored_charts']} mirrored), fold-overs "
+        (f"charts {d['n_charts']} ({d['n_mirrored_charts']} mirrored), fold-overs "
         f"{d['n_foldovers']}, zero-UV-area faces {d['n_degenerate_uv']}, zero-area faces "
-        f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}",
-        f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
-        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}",
+        f"{d['n_degenerate_3d']}, faces with UVs outside [0,1] {d['n_uv_outside_unit']}"),
+        (f"lambda1 bound: M_inf_bound {format_number(s.M_inf_bound)}, M_2_bound "
+        f"{format_number(s.M_2_bound)}; surface area {format_number(s.surface_area)}"),
     ]
     if report.worst_faces:
         w = report.worst_faces[0]

@@ -22,18 +22,18 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 __all__ = [
+    "COMPILED_MIN_FACES",
     "SCORE_NAMES",
     "Scores",
     "area_weighted_quantile",
-    "domain_scores",
-    "scene_scores",
-    "chart_table",
     "chart_optimal_requirements",
+    "chart_table",
+    "domain_scores",
     "required_texture_size",
-    "worst_faces",
-    "top_share",
+    "scene_scores",
     "texture_scores",
-    "COMPILED_MIN_FACES",
+    "top_share",
+    "worst_faces",
 ]
 
 #: the score names of DESIGN §2, in report order
@@ -351,7 +351,7 @@ def _utilization(uv_area, texels, multiplicity):
     the rasterized multiplicity, which can overshoot 1 by the raster's error (a full
     layout with one extra face on top of it): capped there.  NaN stays NaN."""
     util = uv_area / texels / multiplicity
-    return 1.0 if util > 1.0 else util
+    return min(util, 1.0)
 
 
 def texture_scores(

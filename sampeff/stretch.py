@@ -24,16 +24,16 @@ from .jacobian import face_jacobians
 from .lattice import lattice_bound_factor, reduce_basis, reduce_coefficients, sampling_lattice
 
 __all__ = [
+    "COMPILED_MIN_FACES",
     "FaceMetrics",
-    "metric_tensor",
-    "singular_values",
-    "spectral_stretch",
+    "MaxGamma",
     "face_metrics",
     "face_metrics_by_texture",
     "max_gamma",
     "max_gamma_per_domain",
-    "MaxGamma",
-    "COMPILED_MIN_FACES",
+    "metric_tensor",
+    "singular_values",
+    "spectral_stretch",
 ]
 
 

@@ -87,10 +87,10 @@ TOKENS = {
         b'"buffer":', b'"componentType":5126', b"5125", b"5123", b"5121", b"5120", b"5122",
         b"5124", b'"type":"VEC3"', b'"type":"VEC2"', b'"type":"SCALAR"', b'"type":"MAT4"',
         b'"mode":', b'"indices":', b'"material":', b'"TEXCOORD_1"', b'"POSITION"',
-        b'"KHR_draco_mesh_compression"', b'"sparse":{"count":1,"indices":{"bufferView":0,'
-        b'"componentType":5125},"values":{"bufferView":0}}', b'"normalized":true', b'"uri":"',
-        b'"data:application/octet-stream;base64,AAAA"', b'"matrix":[0,0,0,0,0,0,0,0,0,0,0,0,0,0,'
-        b'0,0]', b'"rotation":[0,0,0,0]', b'"scale":[1e308,1e308,1e308]', b'"children":[0]',
+        b'"KHR_draco_mesh_compression"', (b'"sparse":{"count":1,"indices":{"bufferView":0,'
+        b'"componentType":5125},"values":{"bufferView":0}}'), b'"normalized":true', b'"uri":"',
+        b'"data:application/octet-stream;base64,AAAA"', (b'"matrix":[0,0,0,0,0,0,0,0,0,0,0,0,0,0,'
+        b'0,0]'), b'"rotation":[0,0,0,0]', b'"scale":[1e308,1e308,1e308]', b'"children":[0]',
         b"null", b"[]", b"{}", b"true", b'""', b"glTF", b"JSON", b"BIN\x00", b"\xff\xff\xff\xff",
         b"\x00\x00\x80\x7f", b"\x00\x00\xc0\x7f", b"\x00",
     ],
@@ -118,7 +118,6 @@ def _seed_folder(fmt: str, folder: Path) -> list[bytes]:
     """Write the side files an input needs (MTL, images, .bin) into ``folder``; return seeds."""
     sys.path.insert(0, str(HERE))
     import test_io as t  # the tests' independent writers
-
     from PIL import Image
 
     rng = np.random.default_rng(5)
@@ -470,9 +469,8 @@ def run_segments(args, seconds, crashes):
                    "--seconds", str(min(args.segment, left)), "--crashes", str(crashes),
                    "--slow", str(args.slow), "--corpus", str(corpus), "--stats", str(stats),
                    "--seed", str(random.Random(args.seed).randrange(1 << 30) + runs)]  # fmt: skip
-            log = open(crashes / f"atheris-{args.format}.log", "ab")
-            with log:
-                code = subprocess.run(cmd, stdout=log, stderr=log).returncode
+            with open(crashes / f"atheris-{args.format}.log", "ab") as log:
+                code = subprocess.run(cmd, stdout=log, stderr=log, check=False).returncode
             if stats.exists():
                 _merge(total, json.loads(stats.read_text()))
                 stats.unlink()
@@ -503,7 +501,7 @@ def main(argv=None):
     engine = args.engine
     if engine == "auto":
         try:
-            import atheris  # noqa: F401
+            import atheris
 
             engine = "atheris"
         except ImportError:

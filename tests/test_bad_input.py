@@ -282,7 +282,7 @@ def test_bad_input_raises_the_documented_error(bad):
 def test_bad_input_is_one_line_on_stderr_and_exit_3(bad, capsys):
     case, path = bad
     code = main(["score", str(path)])
-    out, err = capsys.readouterr()
+    _out, err = capsys.readouterr()
     lines = err.strip().splitlines()
     assert code == case.code == EXIT_INPUT
     assert len(lines) == 1, err
@@ -555,7 +555,7 @@ def test_handled_input_scores_as_documented(tmp_path, capsys, case):
     for fragment in case.notes:
         assert any(fragment in n for n in mesh.notes), (fragment, mesh.notes)
     code = main(["score", str(path), "--texture-size", "1024x1024"])
-    out, err = capsys.readouterr()
+    _out, err = capsys.readouterr()
     assert code == EXIT_OK and "Traceback" not in err
     assert all(line.startswith("note: ") for line in err.strip().splitlines() if line), err
 

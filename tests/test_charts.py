@@ -1,10 +1,15 @@
 import numpy as np
 import pytest
 
-from conftest import grid_mesh
 import sampeff
+from conftest import grid_mesh
 from sampeff.charts import (
-    chart_orientation, udim_tiles, uv_charts, uv_coverage, uv_outside_unit_mask, weld_by_value,
+    chart_orientation,
+    udim_tiles,
+    uv_charts,
+    uv_coverage,
+    uv_outside_unit_mask,
+    weld_by_value,
 )
 from sampeff.mesh import make_uvmesh
 
@@ -249,7 +254,7 @@ def test_compiled_coverage_matches_numpy(rng, mode, shift):
 
 
 def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
-    import sampeff.charts as charts
+    from sampeff import charts
 
     coarse = grid_mesh(1, 2)  # two big cells on the left half
     fine = grid_mesh(32, 64)  # many small ones on the right half

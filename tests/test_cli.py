@@ -1,9 +1,9 @@
 """The command line, in process (click) plus one subprocess smoke test."""
 
 import csv
-import os
 import io
 import json
+import os
 import subprocess
 import sys
 
@@ -78,17 +78,17 @@ def test_exit_codes(capsys, strip, tmp_path):
     assert run(capsys, "score", str(strip), "--fail-below", "0.01")[0] == EXIT_OK
     assert run(capsys, "score", str(strip), "--texture-size", "4y4")[0] == EXIT_USAGE
     assert run(capsys, "score")[0] == EXIT_USAGE
-    code, out, err = run(capsys, "score", str(tmp_path / "missing.obj"))
+    code, _out, err = run(capsys, "score", str(tmp_path / "missing.obj"))
     assert code == EXIT_INPUT and "missing.obj" in err
     bad = tmp_path / "bad.obj"
     bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    code, out, err = run(capsys, "score", str(bad))
+    code, _out, err = run(capsys, "score", str(bad))
     assert code == EXIT_INPUT and "bad.obj" in err and "texture coordinates" in err
 
 
 def test_batch_keeps_going_and_json_reports_partial(capsys, strip, tmp_path):
     missing = tmp_path / "nope.obj"
-    code, out, err = run(capsys, "score", str(missing), str(strip), "--json")
+    code, out, _err = run(capsys, "score", str(missing), str(strip), "--json")
     assert code == EXIT_INPUT
     doc = json.loads(out)
     assert doc["status"] == "partial"
@@ -114,12 +114,12 @@ def test_per_face_exports(capsys, strip, tmp_path):
 
 
 def test_density_and_hex_options(capsys, strip):
-    code, out, _ = run(capsys, "score", str(strip), "--json", "--density", "8", "--pow2",
+    _code, out, _ = run(capsys, "score", str(strip), "--json", "--density", "8", "--pow2",
                        "--texture-size", "4x4")
     res = json.loads(out)["results"][0]
     req = res["textures"][0]["required_size"]
     assert req["texels"] == pytest.approx(64 * 16.0) and (req["width"], req["height"]) == (32, 32)
-    code, out, _ = run(capsys, "score", str(strip), "--json", "--lattice", "hex")
+    _code, out, _ = run(capsys, "score", str(strip), "--json", "--lattice", "hex")
     assert json.loads(out)["results"][0]["options"]["lattice"] == "hex"
 
 
@@ -131,7 +131,7 @@ def test_help_lists_exit_codes(capsys):
 def test_python_dash_m_smoke(strip):
     proc = subprocess.run(
         [sys.executable, "-m", "sampeff", "score", str(strip), "--json"],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True, text=True, timeout=120, check=False,
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["results"][0]["n_faces"] == 4
@@ -156,7 +156,7 @@ def test_out_of_range_options_are_usage_errors(capsys, strip):
                  ["show", s, "--size", "100000x100000"], ["score", s, "--texture-size", "9" * 400 + "x5"],
                  ["compare", s, "--timeout", "-1"], ["compare", s, "--timeout", "nan"],
                  ["unwrap", s, "-o", s]):  # fmt: skip
-        code, out, err = run(capsys, *args)
+        code, _out, err = run(capsys, *args)
         assert code == EXIT_USAGE, (args, err)
         assert "Traceback" not in err and len(err) < 600, args  # no 400-digit echo
     code, _, err = run(capsys, "unwrap", s, "-o", s)
@@ -180,7 +180,7 @@ def test_outputs_in_missing_folders_are_refused_before_any_work(capsys, tmp_path
                  ["compare", s, "--methods", "xatlas", "--html", gone / "c.html"],
                  ["unwrap", s, "-o", gone / "u.obj"], ["score", s, "--per-face", gone / "f.npz"],
                  ["show", s, "-o", tmp_path]):  # fmt: skip
-        code, out, err = run(capsys, *map(str, args))
+        code, _out, err = run(capsys, *map(str, args))
         assert code == EXIT_USAGE, (args, err)
         assert any(w in err for w in ("does not exist", "is a folder", "is a directory")), err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["strip.obj"]  # nothing written

@@ -9,8 +9,8 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from conftest import grid_mesh, random_rotation
 
+from conftest import grid_mesh, random_rotation
 from sampeff import api, stretch
 from sampeff.cli import EXIT_INPUT, EXIT_QUALITY, main
 from sampeff.errors import DegenerateMeshError, InvalidMeshError

@@ -12,10 +12,10 @@ import struct
 import time
 from pathlib import Path
 
+import fuzz
 import pytest
 from test_io import small_gltf
 
-import fuzz
 from sampeff import api
 from sampeff.errors import InvalidMeshError, MeshFormatError
 from sampeff.io import _obj, load_mesh
@@ -25,16 +25,16 @@ DATA = Path(__file__).resolve().parent / "data" / "fuzz"
 
 #: file -> (exception or None for a report, message fragment); what each used to do
 FOUND = {
-    "obj-index-overflow.obj": (InvalidMeshError, "vertex index 299999999999999999999999 out of "
-                               "range"),  # OverflowError in the line parser
+    "obj-index-overflow.obj": (InvalidMeshError, ("vertex index 299999999999999999999999 out of "
+                               "range")),  # OverflowError in the line parser
     "obj-vt-index-overflow.obj": (InvalidMeshError, "index"),  # OverflowError, vt index
     "ply-unicode-digit-count.ply": (MeshFormatError, "bad element line"),  # int('³')
     "ply-huge-first-list.ply": (MeshFormatError, "data end early"),  # dtype too big
-    "glb-zero-accessor-2e31.glb": (MeshFormatError, "expected at most 16777216 elements in an "
-                                   "accessor without a bufferView"),  # 24 GiB np.zeros
+    "glb-zero-accessor-2e31.glb": (MeshFormatError, ("expected at most 16777216 elements in an "
+                                   "accessor without a bufferView")),  # 24 GiB np.zeros
     "obj-wrapping-uv-raster.obj": (None, ""),  # 300 MB per rasterized triangle, 25 s
-    "glb-unhashable-children.glb": (MeshFormatError, r"node 0: children must be node indices, "
-                                    r"got \[0, 1\]"),  # TypeError: unhashable type: 'list'
+    "glb-unhashable-children.glb": (MeshFormatError, (r"node 0: children must be node indices, "
+                                    r"got \[0, 1\]")),  # TypeError: unhashable type: 'list'
 
 }  # fmt: skip
 
@@ -74,17 +74,17 @@ def _glb_with_uv(value):
 INLINE = {
     "uv-1e301.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1e301 0\nvt 0 1\nf 1/1 2/2 3/3\n",
                      InvalidMeshError, r"uv\[1\] = \[1e\+301, 0\.0\] is out of range"),
-    "uv-wraps-1e9.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1150650714 0\nvt 0 1\n"
-                         b"f 1/1 2/2 3/3\n", None, ""),
-    "uv-wraps-1e9-both-ways.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1062739850 1\n"
-                                   b"vt 0 -1063334100\nf 1/1 2/2 3/3\n", None, ""),  # int64
+    "uv-wraps-1e9.obj": ((b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1150650714 0\nvt 0 1\n"
+                         b"f 1/1 2/2 3/3\n"), None, ""),
+    "uv-wraps-1e9-both-ways.obj": ((b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1062739850 1\n"
+                                   b"vt 0 -1063334100\nf 1/1 2/2 3/3\n"), None, ""),  # int64
     # overflow in the rasterizer's test count: 5.5 GB and minutes, now 3 ms
-    "flat-material.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
-                          b"usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 2/2 4/3\n", None, ""),
+    "flat-material.obj": ((b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                          b"usemtl a\nf 1/1 2/2 3/3\nusemtl b\nf 1/1 2/2 4/3\n"), None, ""),
     "index-5000-digits.obj": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/"
                               + b"9" * 5000 + b"\n", InvalidMeshError, r"index 9{40} out of range"),
-    "count-19-digits.ply": (b"ply\nformat ascii 1.0\nelement vertex 1234567890123456789\n"
-                            b"property float x\nend_header\n", MeshFormatError,
+    "count-19-digits.ply": ((b"ply\nformat ascii 1.0\nelement vertex 1234567890123456789\n"
+                            b"property float x\nend_header\n"), MeshFormatError,
                             r"bad element line"),
     "deep.gltf": (b"[" * 100_000, MeshFormatError, r"invalid glTF JSON \(maximum recursion"),
     "huge-int.gltf": (b'{"asset": ' + b"9" * 5000 + b"}", MeshFormatError,

@@ -1,5 +1,5 @@
-import numpy as np
 import igl
+import numpy as np
 
 from sampeff.jacobian import face_jacobians, face_texel_scale, triangle_areas, uv_signed_area
 

@@ -7,7 +7,12 @@ import pytest
 
 from sampeff.errors import InvalidMeshError
 from sampeff.lattice import (
-    HEX, RECT, lattice_bound_factor, reduce_basis, sampling_lattice, shortest_vector_length,
+    HEX,
+    RECT,
+    lattice_bound_factor,
+    reduce_basis,
+    sampling_lattice,
+    shortest_vector_length,
 )
 
 

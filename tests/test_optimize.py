@@ -9,6 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 import sampeff
+from conftest import grid_mesh
 from sampeff import charts
 from sampeff.cli import cli
 from sampeff.errors import InvalidOptionError
@@ -16,8 +17,6 @@ from sampeff.mesh import Texture, make_uvmesh
 from sampeff.optimize import optimize
 from sampeff.optimize._affine import chart_hull, chart_maps
 from sampeff.optimize._scales import chart_scales, predicted_requirement
-
-from conftest import grid_mesh
 
 MESHES = os.path.join(os.path.dirname(__file__), "..", "meshes")
 
@@ -60,8 +59,17 @@ def test_four_to_one_chart_maps_closed_form():
     labels = np.zeros(m.n_faces, dtype=np.int64)
     usable = ~fj.degenerate_uv_mask
     for objective in ("inf", "p99", "2"):
-        affine = chart_maps(fj.jacobian, fj.area_3d, usable, labels, 1, hull,
-                            objective=objective, transform="affine", fixed=np.zeros(1, bool))
+        affine = chart_maps(
+            fj.jacobian,
+            fj.area_3d,
+            usable,
+            labels,
+            1,
+            hull,
+            objective=objective,
+            transform="affine",
+            fixed=np.zeros(1, bool),
+        )
         # u = x, v = y/4 in 64 texels: Γ = 4/64 before; the stretch diag(1/2, 2) makes it
         # isotropic at 1/32 and keeps its footprint: 4x fewer texels for the same Γ
         assert affine.stat_identity[0] == pytest.approx(4 / 64, rel=1e-12)
@@ -69,13 +77,22 @@ def test_four_to_one_chart_maps_closed_form():
         assert affine.footprint[0] == pytest.approx(1024.0, rel=1e-9)
         sv = np.linalg.svd(affine.linear[0], compute_uv=False)
         assert sv[0] / sv[1] == pytest.approx(4.0, rel=1e-6)
-        scale = chart_maps(fj.jacobian, fj.area_3d, usable, labels, 1, hull,
-                           objective=objective, transform="scale", fixed=np.zeros(1, bool))
+        scale = chart_maps(
+            fj.jacobian,
+            fj.area_3d,
+            usable,
+            labels,
+            1,
+            hull,
+            objective=objective,
+            transform="scale",
+            fixed=np.zeros(1, bool),
+        )
         np.testing.assert_array_equal(scale.linear[0], np.eye(2))
 
 
 def test_four_to_one_affine_gains_sixteen_with_the_wasted_domain():
-    out, info = optimize(_four_to_one(), objective="inf", padding=0)
+    _out, info = optimize(_four_to_one(), objective="inf", padding=0)
     assert info.before["M_inf"] == pytest.approx(16.0, rel=1e-12)
     t = info.textures[0]
     assert t["predicted_scale_only"] == pytest.approx(16.0, rel=1e-12)  # at utilization 1/4
@@ -108,7 +125,8 @@ def test_two_isometric_charts_get_uv_area_in_proportion_to_3d_area():
     assert info.before["M_inf"] == pytest.approx(25.0, rel=1e-12)
     assert info.textures[0]["predicted_scale_only"] == pytest.approx((1 + 4) / 0.32, rel=1e-12)
     assert info.textures[0]["predicted_scale_only"] == pytest.approx(
-        before.textures[0].M_inf_chart_optimal, rel=1e-12)
+        before.textures[0].M_inf_chart_optimal, rel=1e-12
+    )
     after = sampeff.score(out, per_face=True)
     labels = after.face_arrays["chart"]
     gamma = after.face_metrics.gamma
@@ -151,7 +169,7 @@ def test_polar_capped_unmatched_scales_reach_the_matched_optimum():
         sel = of == c
         centre = uv[sel].mean(axis=0)
         uv[sel] = centre + (uv[sel] - centre) * factor
-    out, info = optimize(m.replace(uv=uv), objective="inf", transform="scale", padding=0)
+    _out, info = optimize(m.replace(uv=uv), objective="inf", transform="scale", padding=0)
     t = info.textures[0]
     # the matched map's 3π²/2 = 14.8044 (caps in their squares), to tessellation accuracy
     # (level 16: the tessellated matched map itself scores 14.876)
@@ -159,7 +177,8 @@ def test_polar_capped_unmatched_scales_reach_the_matched_optimum():
     assert info.before["M_inf"] > 3 * t["optimum_scale_only"]
     # the layout reaches it up to its packing loss (the atlas its charts' boxes leave empty)
     assert info.after["M_inf"] * t["bbox_fill_after"] == pytest.approx(
-        t["optimum_scale_only"], rel=1e-9)
+        t["optimum_scale_only"], rel=1e-9
+    )
     assert info.after["M_inf"] <= t["optimum_scale_only"] / 0.95
 
 
@@ -211,7 +230,7 @@ def test_keep_shape_maps_are_similarities(blob):
 
 def test_lock_keeps_the_density_ratio():
     m = _two_squares()
-    out, info = optimize(m, objective="inf", lock=[0], padding=1)
+    _out, info = optimize(m, objective="inf", lock=[0], padding=1)
     g = {r["id"]: r["gamma_after"] for r in info.charts}
     g0 = {r["id"]: r["gamma_before"] for r in info.charts}
     assert g[0] / g[1] == pytest.approx(g0[0] / g0[1], rel=1e-9)
@@ -253,8 +272,20 @@ def test_command_output_scores_as_reported(tmp_path):
     out = tmp_path / "opt.obj"
     pic = tmp_path / "ba.png"
     runner = CliRunner()
-    res = runner.invoke(cli, ["optimize", str(src), "-o", str(out), "--objective", "inf",
-                              "--picture", str(pic), "--json"])
+    res = runner.invoke(
+        cli,
+        [
+            "optimize",
+            str(src),
+            "-o",
+            str(out),
+            "--objective",
+            "inf",
+            "--picture",
+            str(pic),
+            "--json",
+        ],
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert doc["status"] == "ok"
@@ -265,7 +296,8 @@ def test_command_output_scores_as_reported(tmp_path):
     assert r["gain"] == pytest.approx(r["before"]["M_inf"] / scored["M_inf"])
     assert pic.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
-        ["two.obj", "two.mtl", "two_atlas.png", "opt.obj", "opt.mtl", "opt_atlas.png", "ba.png"])
+        ["two.obj", "two.mtl", "two_atlas.png", "opt.obj", "opt.mtl", "opt_atlas.png", "ba.png"]
+    )
     text = runner.invoke(cli, ["optimize", str(src), "-o", str(tmp_path / "t.obj"), "-q"])
     assert text.exit_code == 0 and "gain on M_p99" in text.stdout
 
@@ -276,10 +308,14 @@ def test_command_refuses_inputs_and_bad_lines(tmp_path):
     runner = CliRunner()
     cases = [
         (["-o", str(src)], "is the input or a file it references"),
-        (["-o", str(tmp_path / "x.obj"), "--picture", str(tmp_path / "two_atlas.png")],
-         "is the input or a file it references"),
-        (["-o", str(tmp_path / "x.obj"), "--texture-size", "64x64", "--density", "3"],
-         "give one of them"),
+        (
+            ["-o", str(tmp_path / "x.obj"), "--picture", str(tmp_path / "two_atlas.png")],
+            "is the input or a file it references",
+        ),
+        (
+            ["-o", str(tmp_path / "x.obj"), "--texture-size", "64x64", "--density", "3"],
+            "give one of them",
+        ),
         (["-o", str(tmp_path / "x.obj"), "--lock", "9"], "out of range"),
         (["-o", str(tmp_path / "x.stl")], "expected a"),
     ]
@@ -289,8 +325,9 @@ def test_command_refuses_inputs_and_bad_lines(tmp_path):
         assert res.exit_code == 2, (args, res.output)
         assert message in res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == before
-    missing = runner.invoke(cli, ["optimize", str(tmp_path / "nope.obj"), "-o",
-                                  str(tmp_path / "x.obj"), "--json"])
+    missing = runner.invoke(
+        cli, ["optimize", str(tmp_path / "nope.obj"), "-o", str(tmp_path / "x.obj"), "--json"]
+    )
     assert missing.exit_code == 3
     assert json.loads(missing.stdout)["errors"][0]["code"] == "not_found"
 
@@ -396,8 +433,12 @@ def test_affine_is_never_worse_than_the_simpler_maps_after_packing(blob, objecti
     t = got["affine"].textures[0]
     assert [c["transform"] for c in t["candidates"]] == ["affine", "similarity", "scale"]
     packed = [c["after"] for c in t["candidates"] if c["after"] is not None]
-    assert t["transform"] == t["candidates"][int(np.argmin(
-        [np.inf if c["after"] is None else c["after"] for c in t["candidates"]]))]["transform"]
+    assert (
+        t["transform"]
+        == t["candidates"][
+            int(np.argmin([np.inf if c["after"] is None else c["after"] for c in t["candidates"]]))
+        ]["transform"]
+    )
     assert min(packed) == pytest.approx(got["affine"].after[key], rel=1e-9) or t["kept_input"]
     # up to the precision of the scale search (0.6 % in scale, 1.2 % in texels)
     for simpler in ("similarity", "scale"):

@@ -260,7 +260,7 @@ def test_sigterm_during_a_write_leaves_nothing(tmp_path):
     )
     proc = subprocess.run(
         [sys.executable, "-c", script, "score", str(src), "--per-face", str(out / "f.npz"), "-q"],
-        capture_output=True, text=True, timeout=120, cwd=ROOT,
+        capture_output=True, text=True, timeout=120, cwd=ROOT, check=False,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )  # fmt: skip
     assert proc.returncode == EXIT_INTERRUPTED, proc.stderr

@@ -10,11 +10,11 @@ import contextlib
 
 import numpy as np
 import pytest
-from conftest import random_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from conftest import random_rotation
 from sampeff import api, stretch
 from sampeff.errors import SampeffError
 from sampeff.mesh import make_uvmesh

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import grid_mesh, random_rotation
 import sampeff
+from conftest import grid_mesh, random_rotation
 from sampeff.mesh import make_uvmesh
 from sampeff.score import area_weighted_quantile, required_texture_size, top_share
 
@@ -322,5 +322,5 @@ def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
     f = [[0, 1, 2], [0, 2, 3], [0, 1, 4]]  # face 2 collinear in 3D, with UV area
     ft = [[0, 1, 2], [0, 2, 3], [4, 5, 6]]
     m = face_metrics(v, f, uv, ft, (2, 2))
-    (dom,), scene = texture_scores(m, None, 1, [4.0], backend=backend)
+    (dom,), _scene = texture_scores(m, None, 1, [4.0], backend=backend)
     assert dom.sander_L2 == pytest.approx(1.0) and dom.sander_Linf == pytest.approx(1.0)

@@ -23,7 +23,7 @@ def appendix_min(a, b, c, fixed=False, max_m=10_000):
     minlensq = min(a, c)
     if a > c:  # swap to maximize usefulness of each iteration
         a, c = c, a
-    l = -b / a  # noqa: E741 (the paper's name)
+    l = -b / a
     rsq = c + l * b if fixed else c + l * l * b
     m, msq = 1, 1
     while msq * rsq <= minlensq:
@@ -52,7 +52,7 @@ def test_printed_bound_misses_the_minimum():
 
 def test_printed_bound_is_not_the_text_bound():
     a, b, c = 1.0, 0.6, 1.17
-    l = -b / a  # noqa: E741
+    l = -b / a
     assert c + l * b == pytest.approx(c - b * b / a)  # the text's m²(c − b²/a) for m = 1
     assert c + l * l * b != pytest.approx(c - b * b / a)
 

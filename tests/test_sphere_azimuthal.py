@@ -22,13 +22,13 @@ C = np.cos(THETA)
 
 #: Figure 6's rows λ1(θ), λ2(θ), α(θ), τ(θ) and r(θ), written out from the table
 FIGURE6 = {
-    "equidistant": dict(l1=np.full_like(THETA, np.pi / 2), l2=np.pi / 2 * SINC, alpha=SINC,
-                        tau=(np.pi / 2) ** 2 * SINC, r=2 * THETA / np.pi),
-    "gnomonic": dict(l1=C, l2=C**2, alpha=C, tau=C**3, r=np.tan(THETA)),
-    "stereographic": dict(l1=1 + C, l2=1 + C, alpha=np.ones_like(C), tau=(1 + C) ** 2,
-                          r=np.tan(THETA / 2)),
-    "lambert": dict(l1=2 / np.sqrt(1 + C), l2=np.sqrt(1 + C), alpha=(1 + C) / 2,
-                    tau=np.full_like(C, 2.0), r=np.sqrt(1 - C)),
+    "equidistant": {"l1": np.full_like(THETA, np.pi / 2), "l2": np.pi / 2 * SINC, "alpha": SINC,
+                        "tau": (np.pi / 2) ** 2 * SINC, "r": 2 * THETA / np.pi},
+    "gnomonic": {"l1": C, "l2": C**2, "alpha": C, "tau": C**3, "r": np.tan(THETA)},
+    "stereographic": {"l1": 1 + C, "l2": 1 + C, "alpha": np.ones_like(C), "tau": (1 + C) ** 2,
+                          "r": np.tan(THETA / 2)},
+    "lambert": {"l1": 2 / np.sqrt(1 + C), "l2": np.sqrt(1 + C), "alpha": (1 + C) / 2,
+                    "tau": np.full_like(C, 2.0), "r": np.sqrt(1 - C)},
 }  # fmt: skip
 
 

@@ -7,9 +7,9 @@ accepted cases run against a stub of ``recompute_tables``.
 
 import pytest
 
-import sphere.tables
 import sphere.catalog
 import sphere.cli
+import sphere.tables
 from sampeff.cli import EXIT_USAGE, main
 
 
@@ -169,7 +169,7 @@ def test_an_elongated_parameterised_map_has_a_lower_limit(capsys, no_work):
 
 
 def test_the_limit_itself_is_accepted(capsys, stub_tables):
-    code, out, err = run(capsys, "cube", "--density", "1405", "--tessellate", "1000", "--json")
+    code, _out, err = run(capsys, "cube", "--density", "1405", "--tessellate", "1000", "--json")
     assert code == 0, err
     assert stub_tables == [(["cube"], 1405, 1000)]
     for args, bound in ((["--density", "1406"], "--density 1405"),

@@ -21,11 +21,14 @@ TWO_PI = 2 * np.pi
 
 #: Figure 10's rows: θ(v) inverted as v(θ), λ1(θ), λ2(θ), τ(θ)
 FIGURE10 = {
-    "plane": dict(v=THETA / TWO_PI, l1=np.full_like(C, TWO_PI), l2=TWO_PI * C, tau=4 * np.pi**2 * C),
-    "equal_area": dict(v=np.sin(THETA), l1=np.maximum(1 / C, TWO_PI * C),
-                       l2=np.minimum(1 / C, TWO_PI * C), tau=np.full_like(C, TWO_PI)),
-    "mercator": dict(v=np.log((1 + np.sin(THETA)) / (1 - np.sin(THETA))) / (4 * np.pi),
-                     l1=TWO_PI * C, l2=TWO_PI * C, tau=4 * np.pi**2 * C**2),
+    "plane": {
+        "v": THETA / TWO_PI, "l1": np.full_like(C, TWO_PI), "l2": TWO_PI * C,
+        "tau": 4 * np.pi**2 * C,
+    },
+    "equal_area": {"v": np.sin(THETA), "l1": np.maximum(1 / C, TWO_PI * C),
+                       "l2": np.minimum(1 / C, TWO_PI * C), "tau": np.full_like(C, TWO_PI)},
+    "mercator": {"v": np.log((1 + np.sin(THETA)) / (1 - np.sin(THETA))) / (4 * np.pi),
+                     "l1": TWO_PI * C, "l2": TWO_PI * C, "tau": 4 * np.pi**2 * C**2},
 }  # fmt: skip
 
 

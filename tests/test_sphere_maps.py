@@ -106,7 +106,7 @@ def test_region_quadratures_integrate_area_and_nodes_reach_the_boundary():
                    Triangles([[[0, 0], [2, 0], [0, 1]], [[2, 0], [2, 1], [0, 1]]])):  # fmt: skip
         _, w, _ = region.quadrature(0.05)
         assert w.sum() == pytest.approx(region.area, rel=1e-12)
-        pts, br = region.nodes(0.05)
+        pts, _br = region.nodes(0.05)
         assert region.contains(pts).all()
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         np.testing.assert_allclose([lo[0], hi[0], lo[1], hi[1]], region.bounds, atol=2e-3)

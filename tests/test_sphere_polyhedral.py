@@ -6,7 +6,12 @@ import pytest
 from sampeff.stretch import singular_values, spectral_stretch
 from sphere.evaluate import evaluate, local_metrics
 from sphere.ldea import LowDistortionEqualArea, concentric_disk, ldea_map
-from sphere.octahedral import ConcentricOctahedral, Octahedral, concentric_octahedral_map, octahedral_map
+from sphere.octahedral import (
+    ConcentricOctahedral,
+    Octahedral,
+    concentric_octahedral_map,
+    octahedral_map,
+)
 from sphere.polyhedral import SOLIDS, equiangular_cube_map, gnomonic_set, solid_faces, surface_area
 
 FACES = {"tetrahedron": (4, 3), "cube": (6, 4), "octahedron": (8, 3), "dodecahedron": (12, 5),

@@ -1,5 +1,6 @@
 """Tessellated spheres: structure, convergence to the analytic figures at the observed order, export."""
 
+import itertools
 import os
 
 import numpy as np
@@ -71,7 +72,7 @@ def test_converges_to_the_analytic_figures_at_second_order(name):
     m = get_map(name)
     ref = evaluate(m, 64)
     rows = convergence(m, (8, 16, 32), analytic=ref)
-    for prev, row in zip(rows, rows[1:]):
+    for prev, row in itertools.pairwise(rows):
         assert row.error_inf < prev.error_inf and row.error_2 < prev.error_2
         # doubling n divides the error by 4: observed order 2
         assert row.order_inf == pytest.approx(2.0, abs=0.15)

@@ -36,15 +36,15 @@ __all__ = [
     "SUPPORTED_SUFFIXES",
     "WRITABLE_SUFFIXES",
     "atlas_image_paths",
+    "check_face_colors",
+    "load_geometry",
     "load_gltf",
     "load_mesh",
-    "load_geometry",
     "load_obj",
     "load_ply",
     "save_layout",
     "save_mesh",
     "write_atomic",
-    "check_face_colors",
 ]
 
 _LOADERS = {".obj": load_obj, ".gltf": load_gltf, ".glb": load_gltf, ".ply": load_ply}

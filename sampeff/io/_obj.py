@@ -25,7 +25,12 @@ import numpy as np
 from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
-    MaterialRef, checked_size, fan_triangles, group_textures, read_bytes, write_staged,
+    MaterialRef,
+    checked_size,
+    fan_triangles,
+    group_textures,
+    read_bytes,
+    write_staged,
 )
 
 __all__ = ["load_obj", "load_obj_geometry", "save_obj"]

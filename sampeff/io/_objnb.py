@@ -17,9 +17,10 @@ and more); ``cache=True`` keeps the compiled code on disk.
 from __future__ import annotations
 
 import numpy as np
+
 from .._numba import njit
 
-__all__ = ["coord_block", "face_block", "scan", "fill"]
+__all__ = ["coord_block", "face_block", "fill", "scan"]
 
 _POW10 = np.array([10.0**k for k in range(23)])
 

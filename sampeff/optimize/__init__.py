@@ -361,13 +361,17 @@ def optimize(
     if density is not None:
         if size is not None:
             raise InvalidOptionError("texture_size and density: give one of them, not both")
-        if isinstance(density, bool) or not isinstance(density, int | float | np.number) or not (
-            math.isfinite(density) and density > 0
+        if (
+            isinstance(density, bool)
+            or not isinstance(density, int | float | np.number)
+            or not (math.isfinite(density) and density > 0)
         ):
             raise InvalidOptionError(f"density: expected a positive number, got {density!r}")
         density = float(density)
-    if isinstance(padding, bool) or not isinstance(padding, int | np.integer) or not (
-        0 <= padding <= 32
+    if (
+        isinstance(padding, bool)
+        or not isinstance(padding, int | np.integer)
+        or not (0 <= padding <= 32)
     ):
         raise InvalidOptionError(f"padding: expected an integer from 0 to 32, got {padding!r}")
     padding = int(padding)
@@ -391,9 +395,9 @@ def optimize(
     per_face_size = np.asarray(in_sizes, dtype=np.float64)[mesh.face_texture]
     fj = face_jacobians(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size)
     usable = ~fj.degenerate_uv_mask & ~fj.degenerate_3d_mask & (fj.area_3d > 0)
-    uv_texel = mesh.uv * np.asarray(in_sizes, dtype=np.float64)[
-        _uv_texture(mesh)
-    ]  # each UV in the texels of its texture
+    uv_texel = (
+        mesh.uv * np.asarray(in_sizes, dtype=np.float64)[_uv_texture(mesh)]
+    )  # each UV in the texels of its texture
     hulls = _hulls(uv_texel, mesh.uv_faces, labels, n_charts)
     n_usable = np.bincount(labels, weights=usable, minlength=n_charts)
     chart_area_uv = np.bincount(labels, weights=np.abs(fj.uv_area) * usable, minlength=n_charts)
@@ -592,28 +596,34 @@ def optimize(
         b = _domain_of(before, ti, used)
         a = _domain_of(after, ti, used)
         p = packs.get(ti)
-        textures_info.append({
-            "name": mesh.textures[ti].name,
-            "size_before": list(in_sizes[ti]),
-            "size_after": list(a.size) if a is not None else None,
-            "n_charts": len(dom.charts_of),
-            "before": getattr(b.scores, score) if b is not None else math.nan,
-            "predicted_scale_only": dom.predicted[0],
-            "predicted": dom.predicted[1],
-            "optimum_scale_only": dom.predicted[2],
-            "optimum": dom.predicted[3],
-            "bbox_fill_after": (float((scales[dom.charts_of] ** 2 * maps.footprint[dom.charts_of]
-                                       ).sum()) * p.scale**2 / (p.size[0] * p.size[1])
-                                if p is not None and ti not in kept else math.nan),  # fmt: skip
-            "after": getattr(a.scores, score) if a is not None else math.nan,
-            "utilization_before": b.scores.utilization if b is not None else math.nan,
-            "utilization_after": a.scores.utilization if a is not None else math.nan,
-            "scale": p.scale if p is not None and ti not in kept else math.nan,
-            "n_packs": p.n_packs if p is not None else 0,
-            "transform": chosen.get(ti, transform),
-            "candidates": tried.get(ti, []),
-            "kept_input": ti in kept,
-        })  # fmt: skip
+        textures_info.append(
+            {
+                "name": mesh.textures[ti].name,
+                "size_before": list(in_sizes[ti]),
+                "size_after": list(a.size) if a is not None else None,
+                "n_charts": len(dom.charts_of),
+                "before": getattr(b.scores, score) if b is not None else math.nan,
+                "predicted_scale_only": dom.predicted[0],
+                "predicted": dom.predicted[1],
+                "optimum_scale_only": dom.predicted[2],
+                "optimum": dom.predicted[3],
+                "bbox_fill_after": (
+                    float((scales[dom.charts_of] ** 2 * maps.footprint[dom.charts_of]).sum())
+                    * p.scale**2
+                    / (p.size[0] * p.size[1])
+                    if p is not None and ti not in kept
+                    else math.nan
+                ),
+                "after": getattr(a.scores, score) if a is not None else math.nan,
+                "utilization_before": b.scores.utilization if b is not None else math.nan,
+                "utilization_after": a.scores.utilization if a is not None else math.nan,
+                "scale": p.scale if p is not None and ti not in kept else math.nan,
+                "n_packs": p.n_packs if p is not None else 0,
+                "transform": chosen.get(ti, transform),
+                "candidates": tried.get(ti, []),
+                "kept_input": ti in kept,
+            }
+        )
     chart_rows = _chart_rows(maps, scales, packs, chart_texture, labels, locked, fixed,
                              chart_area_uv, in_sizes, kept, n_charts, before, after)  # fmt: skip
     notes.extend(_moved_most(chart_rows, objective))
@@ -766,12 +776,15 @@ def _chart_rows(maps, scales, packs, chart_texture, labels, locked, fixed, chart
         lam = p.scale if moved else 1.0
         a = maps.linear[c] if moved else np.eye(2)
         sv = np.linalg.svd(a, compute_uv=False)
-        t, phi, theta = maps.params[c] if moved else (0.0, 0.0, 0.0)
+        _t, phi, theta = maps.params[c] if moved else (0.0, 0.0, 0.0)
         s = scales[c] * lam if moved else 1.0
         gain = (maps.stat_identity[c] / maps.stat[c]) ** 2 if maps.stat[c] > 0 and moved else 1.0
         share_b = chart_area_uv[c] / tex_area[ti] if tex_area[ti] > 0 else math.nan
-        share_a = share_b * (scales[c] ** 2) / _mean_s2(scales, chart_area_uv, chart_texture, ti) \
-            if moved else share_b
+        share_a = (
+            share_b * (scales[c] ** 2) / _mean_s2(scales, chart_area_uv, chart_texture, ti)
+            if moved
+            else share_b
+        )
         rows.append({
             "id": c, "texture": ti, "locked": bool(locked[c]),
             "scale": float(s), "angle": math.degrees(theta) if moved else 0.0,

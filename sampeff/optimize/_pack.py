@@ -278,9 +278,12 @@ def _refit(coords, chart_of, n_charts, fit_coords, fit_out, fit_chart, rotate):
     nz = np.maximum(n, 1.0)
 
     def mean(x):
-        return np.stack(
-            [np.bincount(fit_chart, weights=x[:, d], minlength=n_charts) for d in range(2)], 1
-        ) / nz[:, None]
+        return (
+            np.stack(
+                [np.bincount(fit_chart, weights=x[:, d], minlength=n_charts) for d in range(2)], 1
+            )
+            / nz[:, None]
+        )
 
     mx, my = mean(fit_coords), mean(fit_out)
     dx, dy = fit_coords - mx[fit_chart], fit_out - my[fit_chart]
@@ -455,7 +458,7 @@ def first_scale(local, faces, chart_of, n_charts, size, *, padding):
     np.minimum.at(lo, chart_of, pts)
     np.maximum.at(hi, chart_of, pts)
     ext = np.where(np.isfinite(hi - lo), hi - lo, 0.0)
-    pad = int(math.ceil(padding * max(frame)))
+    pad = math.ceil(padding * max(frame))
     # boxes grown by xatlas's ceil, bilinear texel and padding, at a packing fill of :data:`_FILL`
     box = float(ext.prod(axis=1).sum())
     perimeter = float(ext.sum())
@@ -516,7 +519,7 @@ def fit_scale(local, faces, chart_of, n_charts, size, *, padding, rotate=False, 
     w, h = size
     side = max(w, h)
     frame = np.array([side / w, side / h])
-    pad = int(math.ceil(padding * max(frame)))
+    pad = math.ceil(padding * max(frame))
     tick = progress or (lambda done, total: None)
     n_packs = 0
 

@@ -157,33 +157,60 @@ def _print_text(result, quiet):
                    "texture carrying its size.")  # fmt: skip
 @click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
               show_default=True, help=_OBJECTIVE_HELP)  # fmt: skip
-@click.option("--texture-size", callback=_cli._parse_size, metavar="WxH",
-              help="Atlas size of every texture (default: the input's texture size).")
+@click.option(
+    "--texture-size",
+    callback=_cli._parse_size,
+    metavar="WxH",
+    help="Atlas size of every texture (default: the input's texture size).",
+)
 @click.option("--density", type=float, metavar="RHO",
               callback=lambda c, p, v: _cli._finite(v, positive=True),
               help="Instead of a size: the smallest power-of-two atlas whose objective "
                    "density reaches RHO texels per world unit.")  # fmt: skip
-@click.option("--aspect", type=click.Choice(["keep", "free"]), default="keep",
-              show_default=True,
-              help="Pack into the texture's size, or into the rectangle xatlas finds.")
+@click.option(
+    "--aspect",
+    type=click.Choice(["keep", "free"]),
+    default="keep",
+    show_default=True,
+    help="Pack into the texture's size, or into the rectangle xatlas finds.",
+)
 @click.option("--keep-shape", is_flag=True,
               help="Similarities only (rotation and uniform scale): painted textures keep "
                    "their aspect.")  # fmt: skip
-@click.option("--scale-only", is_flag=True,
-              help="Scale only (no rotation or stretch): the scale-only optimum.")
+@click.option(
+    "--scale-only",
+    is_flag=True,
+    help="Scale only (no rotation or stretch): the scale-only optimum.",
+)
 @click.option("--lock", callback=_parse_lock, metavar="CHARTS",
               help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
                    "material names whose charts keep their map and relative size.")  # fmt: skip
-@click.option("--padding", type=click.IntRange(0, 32), default=2, show_default=True,
-              help="Texels between charts.")
+@click.option(
+    "--padding",
+    type=click.IntRange(0, 32),
+    default=2,
+    show_default=True,
+    help="Texels between charts.",
+)
 @click.option("--rotate-charts", is_flag=True,
               help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
                    "is mirrored).")  # fmt: skip
-@click.option("--picture", type=click.Path(dir_okay=False), metavar="OUT.png",
-              help="Also draw the UV layout before and after on one colour scale.")
-@click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
-              help="glTF TEXCOORD_n set to read.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
+@click.option(
+    "--picture",
+    type=click.Path(dir_okay=False),
+    metavar="OUT.png",
+    help="Also draw the UV layout before and after on one colour scale.",
+)
+@click.option(
+    "--uv-set",
+    type=click.IntRange(0),
+    default=0,
+    show_default=True,
+    help="glTF TEXCOORD_n set to read.",
+)
+@click.option(
+    "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
+)
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
@@ -262,7 +289,7 @@ def optimize_command(
         })  # fmt: skip
     except click.UsageError:
         raise
-    except Exception as err:  # bad input, or a bug (re-raised with --debug)
+    except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_cli._error_entry(mesh, err))
         if _cli._fail(mesh, err, debug) == _cli.EXIT_INTERNAL:
             if as_json:
