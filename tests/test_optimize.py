@@ -443,3 +443,25 @@ def test_affine_is_never_worse_than_the_simpler_maps_after_packing(blob, objecti
     # up to the precision of the scale search (0.6 % in scale, 1.2 % in texels)
     for simpler in ("similarity", "scale"):
         assert got["affine"].after[key] <= got[simpler].after[key] * 1.013
+
+
+def test_compiled_map_search_matches_numpy(blob):
+    from sampeff.optimize._affine import _Chart, map_matrices
+
+    rng = np.random.default_rng(7)
+    m = blob
+    fj = sampeff.jacobian.face_jacobians(m.vertices, m.faces, m.uv, m.uv_faces, (384, 256))
+    ok = ~fj.degenerate_uv_mask
+    s, t = fj.jacobian[ok, :, 0], fj.jacobian[ok, :, 1]
+    forms = tuple(np.einsum("ij,ij->i", x, y) for x, y in ((s, s), (s, t), (t, t)))
+    cross = np.cross(s, t)
+    det = np.einsum("ij,ij->i", cross, cross)
+    params = np.c_[rng.uniform(0, 3, 40), rng.uniform(-3, 3, 40), rng.uniform(-3, 3, 40)]
+    hull = chart_hull(m.uv[m.uv_faces[ok]].reshape(-1, 2) * [384, 256])
+    for objective, n_draws in (("inf", 0), ("p99", 200), ("2", 200)):
+        a, b = (_Chart(forms, det, n_draws, hull, objective, compiled=c) for c in (False, True))
+        np.testing.assert_array_equal(a.objective_of(params), b.objective_of(params))
+    # the maps are R(θ) diag(e^{t/2}, e^{-t/2}) R(φ)ᵀ and their inverses
+    lin, inv = map_matrices(params)
+    np.testing.assert_allclose(lin @ inv, np.broadcast_to(np.eye(2), lin.shape), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(lin), 1.0, rtol=1e-12)

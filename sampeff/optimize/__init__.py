@@ -458,8 +458,8 @@ def optimize(
         """Per texture: the charts' scales, predictions and coordinates at scale 1."""
         key = (family, shape == "keep" and family != "scale")
         if key not in prepared:
-            t = time.perf_counter()
             maps = maps_of(family, shape)
+            t = time.perf_counter()
             prepared[key] = _domains(
                 maps, mesh, before, used, tex_rows, chart_texture, fixed, usable, gamma_in,
                 fj.area_3d, chart_area_uv, chart_area_3d, objective, density, src, new_faces,

@@ -49,6 +49,7 @@ import numpy as np
 from ..stretch import spectral_stretch
 
 __all__ = [
+    "COMPILED_MIN",
     "OBJECTIVES",
     "TRANSFORMS",
     "ChartMaps",
@@ -74,6 +75,9 @@ _TOP = 96
 _MINOR = 1e-3
 #: largest stretch searched (e^t): a chart made 64 times longer than wide is enough
 _T_MAX = math.log(64.0)
+#: usable faces from which ``backend="auto"`` compiles the map search (numba's start-up
+#: costs more than it saves on a few small charts)
+COMPILED_MIN = 2_000
 #: pattern-search refinements (each halves the step)
 _REFINE = 7
 #: share of an atlas the packer fills with the charts' bounding boxes, against which a
@@ -114,18 +118,19 @@ def map_matrices(params):
     p = np.atleast_2d(np.asarray(params, dtype=np.float64))
     t, phi, theta = p[:, 0], p[:, 1], p[:, 2]
     e = np.exp(0.5 * t)
-
-    def rot(x):
-        c, s = np.cos(x), np.sin(x)
-        return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-
-    d = np.zeros((len(p), 2, 2))
-    d[:, 0, 0], d[:, 1, 1] = e, 1.0 / e
-    dinv = np.zeros((len(p), 2, 2))
-    dinv[:, 0, 0], dinv[:, 1, 1] = 1.0 / e, e
-    r_theta, r_phi = rot(theta), rot(phi)
-    a = r_theta @ d @ r_phi.transpose(0, 2, 1)
-    inv = r_phi @ dinv @ r_theta.transpose(0, 2, 1)
+    f = 1.0 / e
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    a = np.empty((len(p), 2, 2))
+    inv = np.empty((len(p), 2, 2))
+    # R(θ) diag(e, 1/e) R(φ)ᵀ and its inverse R(φ) diag(1/e, e) R(θ)ᵀ, element by element
+    a[:, 0, 0] = ct * e * cp + st * f * sp
+    a[:, 0, 1] = ct * e * sp - st * f * cp
+    a[:, 1, 0] = st * e * cp - ct * f * sp
+    a[:, 1, 1] = st * e * sp + ct * f * cp
+    inv[:, 0, 0] = cp * f * ct + sp * e * st
+    inv[:, 0, 1] = cp * f * st - sp * e * ct
+    inv[:, 1, 0] = sp * f * ct - cp * e * st
+    inv[:, 1, 1] = sp * f * st + cp * e * ct
     return a, inv
 
 
@@ -211,8 +216,11 @@ class _Chart:
     worst Γ exceeds ``max_ratio`` times their 99th percentile are refused.
     """
 
-    def __init__(self, forms, det, n_draws, hull, objective, max_ratio=None, span=None):
-        self.a, self.b, self.c = forms
+    def __init__(self, forms, det, n_draws, hull, objective, max_ratio=None, span=None,
+                 compiled=False):  # fmt: skip
+        self.compiled = compiled
+        self.a, self.b, self.c = (np.ascontiguousarray(x, dtype=np.float64) for x in forms)
+        det = np.ascontiguousarray(det, dtype=np.float64)
         self.det, self.n_draws, self.hull = det, n_draws, hull
         self.objective, self.max_ratio = objective, max_ratio
         #: (atlas (W, H), the other charts' objectives): judge the chart with its span
@@ -220,10 +228,15 @@ class _Chart:
 
     def values(self, params):
         _, inv = map_matrices(params)
-        a, b, c = _mapped_forms(self.a, self.b, self.c, inv)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            g2 = self.det / _shortest_squared(a, b, c)
-        g2 = np.where(np.isfinite(g2), g2, np.inf)
+        if self.compiled:
+            from ._affinenb import mapped_gamma2
+
+            g2 = mapped_gamma2(self.a, self.b, self.c, self.det, inv)
+        else:
+            a, b, c = _mapped_forms(self.a, self.b, self.c, inv)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                g2 = self.det / _shortest_squared(a, b, c)
+            g2 = np.where(np.isfinite(g2), g2, np.inf)
         if self.objective == "inf":
             return g2.max(axis=1)
         draws = g2[:, : self.n_draws]
@@ -394,7 +407,7 @@ def _exact_gamma(jac, inv_per_face):
 
 
 def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transform, fixed,
-               group=None, atlas=None, start=None, progress=None):  # fmt: skip
+               group=None, atlas=None, start=None, backend="auto", progress=None):  # fmt: skip
     """The det-1 map of every chart that minimizes its objective after packing.
 
     Parameters
@@ -427,6 +440,9 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     start : ChartMaps, optional
         The maps of the same call without ``atlas``: only the charts its
         span concerns are searched again.
+    backend : {"auto", "numpy", "compiled"}
+        The map search's Γ² (:mod:`~sampeff.optimize._affinenb`):
+        ``auto`` compiles it from :data:`COMPILED_MIN` usable faces on.
     progress : callable(done, total), optional
 
     Returns
@@ -440,6 +456,9 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     cross = np.cross(s, t)
     det = np.einsum("ij,ij->i", cross, cross)
     ok = usable & (det > 0) & np.isfinite(det)
+    if backend not in ("auto", "numpy", "compiled"):
+        raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
+    compiled = backend == "compiled" or (backend == "auto" and int(ok.sum()) >= COMPILED_MIN)
     lab = np.where(ok, labels, -1)
     gamma_id = np.zeros(len(labels))
     gamma_id[ok] = spectral_stretch(jac[ok])
@@ -475,7 +494,7 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
         max_ratio = None
         if bound is not None:  # the sample's estimate of the identity's ratio passes too
             probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                           hulls[ci], "inf")  # fmt: skip
+                           hulls[ci], "inf", compiled=compiled)  # fmt: skip
             top = float(probe.values(np.zeros((1, 3)))[0])
             probe.objective = "p99"
             q = float(probe.values(np.zeros((1, 3)))[0])
@@ -484,7 +503,7 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
         best = np.zeros(3)
         for _round in range(3):
             chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                           hulls[ci], objective, max_ratio, span)  # fmt: skip
+                           hulls[ci], objective, max_ratio, span, compiled)  # fmt: skip
             vals = chart.objective_of(grid)
             if minor[ci] and span is None:
                 best = grid[int(np.argmin(vals))]
@@ -502,12 +521,27 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
             pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
         return best
 
-    def exact(params):
+    def exact(params, previous=None, changed=None):
+        """Exact Γ, statistics and footprints under ``params``; with ``previous``
+        (the figures of other params), recomputed for the ``changed`` charts only."""
         linear, inv = map_matrices(params)
-        gamma = np.zeros(len(labels))
-        gamma[ok] = _exact_gamma(jac[ok], inv[labels[ok]])
-        stat = chart_statistics(gamma, area, lab, n_charts, objective)
-        fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+        if previous is None:
+            gamma = gamma_id.copy()
+            moved = ok & np.any(params != 0.0, axis=1)[labels]
+            gamma[moved] = _exact_gamma(jac[moved], inv[labels[moved]])
+            stat = chart_statistics(gamma, area, lab, n_charts, objective)
+            fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+            return linear, gamma, stat, fp
+        _, gamma, stat, fp = (np.array(x, copy=True) for x in previous)
+        changed = np.asarray(changed, dtype=np.int64)
+        faces = np.concatenate([order[bounds[c] : bounds[c + 1]] for c in changed])
+        faces = faces[ok[faces]]
+        gamma[faces] = _exact_gamma(jac[faces], inv[labels[faces]])
+        sub = np.full(len(labels), -1)
+        sub[faces] = labels[faces]
+        stat[changed] = chart_statistics(gamma, area, sub, n_charts, objective)[changed]
+        for c in changed:
+            fp[c] = _bbox_areas(hulls[c], linear[c][None])[0]
         return linear, gamma, stat, fp
 
     free = np.flatnonzero(~fixed) if transform != "scale" else np.zeros(0, dtype=np.int64)
@@ -535,7 +569,8 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
             rest = total[group[ci]] - box[ci]
             params[ci] = search(ci, (atlas[group[ci]], rest))
         if again:
-            linear, gamma, stat, fp = exact(params)
+            first = (linear, gamma, stat, fp)
+            linear, gamma, stat, fp = exact(params, first, again)
             for ci in again:  # never worse than the identity on the same footing
                 rest = total[group[ci]] - box[ci]
                 span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
@@ -544,7 +579,7 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
                             _FILL * stat_id[ci] ** 2 * span_id[ci])  # fmt: skip
                 if not chosen <= ident * (1 + 1e-12):
                     params[ci] = 0.0
-            linear, gamma, stat, fp = exact(params)
+            linear, gamma, stat, fp = exact(params, (linear, gamma, stat, fp), again)
     # the exact figures may disagree with the search's estimate: never worse than the
     # identity, and (p99) never a worst Γ beyond the group's bound
     worse = ~fixed & (stat * stat * fp > stat_id * stat_id * fp_id * (1 + 1e-12))
