@@ -465,3 +465,35 @@ def test_compiled_map_search_matches_numpy(blob):
     lin, inv = map_matrices(params)
     np.testing.assert_allclose(lin @ inv, np.broadcast_to(np.eye(2), lin.shape), atol=1e-12)
     np.testing.assert_allclose(np.linalg.det(lin), 1.0, rtol=1e-12)
+
+
+def test_outlines_cover_their_charts_and_pack_without_overlap(blob):
+    from sampeff.optimize._pack import chart_corners, outline_faces
+    from sampeff.optimize._packnb import ear_clip
+
+    labels, n = charts.chart_components(blob.vertices, blob.faces, blob.uv, blob.uv_faces)
+    src, faces, chart_of = chart_corners(blob.uv, blob.uv_faces, labels)
+    local = blob.uv[src] * 1024
+    out, members = outline_faces(local, faces, chart_of, n)
+    assert len(out) < len(faces) / 4  # the charts' outlines, not their faces
+
+    def area(f):
+        e, g = local[f[:, 1]] - local[f[:, 0]], local[f[:, 2]] - local[f[:, 0]]
+        return 0.5 * np.abs(e[:, 0] * g[:, 1] - e[:, 1] * g[:, 0])
+
+    # per chart: the outline's triangles cover exactly the chart's faces (no holes here)
+    per_in = np.bincount(chart_of[faces[:, 0]], weights=area(faces), minlength=n)
+    per_out = np.bincount(chart_of[out[:, 0]], weights=area(out), minlength=n)
+    np.testing.assert_allclose(per_out, per_in, rtol=1e-9)
+    assert members[np.unique(out)].all() and members.sum() == len(np.unique(out))
+    # a simple polygon's ears: n - 2 triangles of the polygon's area (3 of a notched square)
+    notched = np.array([[0.0, 0], [2, 0], [2, 2], [1, 1], [0, 2]])
+    ears = ear_clip(notched[:, 0].copy(), notched[:, 1].copy())
+    assert len(ears) == 3
+    e, g = notched[ears[:, 1]] - notched[ears[:, 0]], notched[ears[:, 2]] - notched[ears[:, 0]]
+    assert 0.5 * (e[:, 0] * g[:, 1] - e[:, 1] * g[:, 0]).sum() == pytest.approx(3.0)
+    # clockwise: no ear
+    assert len(ear_clip(notched[::-1, 0].copy(), notched[::-1, 1].copy())) == 0
+    small = blob.replace(textures=(Texture("blob", size=(512, 512)),))
+    packed, _ = optimize(small, objective="inf", other_aspect=False)
+    assert sampeff.score(packed).textures[0].overlap == 0.0

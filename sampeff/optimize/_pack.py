@@ -45,6 +45,7 @@ __all__ = [
     "chart_corners",
     "first_scale",
     "fit_scale",
+    "outline_faces",
     "pack_at",
     "packing_proxy",
 ]
@@ -117,6 +118,160 @@ _AREA_MARGIN = 4.0
 _MIN_EXTENT = 0.05
 
 
+#: charts of at least this many faces are packed by their outline when it is simple
+_OUTLINE_MIN = 64
+#: ... on layouts of at least this many faces (on fewer, xatlas is quick and numba's
+#: start-up is not)
+_OUTLINE_TOTAL = 2_000
+
+
+def _polygon_area(points):
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
+
+
+def outline_faces(local, faces, chart_of, n_charts):
+    """The faces to pack: a chart's outline, ear-clipped, where that covers it exactly.
+
+    xatlas's packing time grows with the triangles it rasterizes; only the
+    region a chart covers matters to it.  A chart of :data:`_OUTLINE_MIN`
+    faces or more, none flipped, whose boundary is one simple loop around
+    (holes are filled: the hull of their loop is covered) is packed by the
+    triangles of that loop; any other keeps its faces.
+
+    Parameters
+    ----------
+    local : (n_rows, 2) float array
+        Chart coordinates (any common scale).
+    faces : (n_faces, 3) int array
+        Indices into ``local``; charts share no row.
+    chart_of : (n_rows,) int array
+    n_charts : int
+
+    Returns
+    -------
+    faces : (k, 3) int64 array
+        The faces to pack, in rows of ``local``.
+    members : (n_rows,) bool array
+        The rows the packing must hold together: those of the faces.
+
+    Examples
+    --------
+    A fan of 64 triangles around a square's centre is packed as two (62 ears, 60 of
+    them of no area along the square's sides; on layouts of 2,000 faces or more).
+
+    >>> t = np.linspace(0.0, 4.0, 17)[:-1]
+    >>> ring = np.concatenate([np.c_[t, 0 * t], np.c_[4 + 0 * t, t], np.c_[4 - t, 4 + 0 * t],
+    ...                        np.c_[0 * t, 4 - t]])
+    >>> pts = np.r_[ring, [[2.0, 2.0]]]
+    >>> fan = np.c_[np.full(64, 64), np.arange(64), (np.arange(64) + 1) % 64]
+    >>> many = np.concatenate([fan + 65 * k for k in range(32)])
+    >>> out, members = outline_faces(np.tile(pts, (32, 1)), many, np.repeat(np.arange(32), 65),
+    ...                              32)
+    >>> len(out), int(members.sum())
+    (64, 128)
+    """
+    from ._packnb import ear_clip
+
+    faces = np.asarray(faces, dtype=np.int64)
+    chart_of = np.asarray(chart_of, dtype=np.int64)
+    n_rows = len(local)
+    chart_face = chart_of[faces[:, 0]]
+    per_chart = np.bincount(chart_face, minlength=n_charts)
+    big = per_chart >= _OUTLINE_MIN
+    members = np.ones(n_rows, dtype=bool)
+    if not big.any() or len(faces) < _OUTLINE_TOTAL:
+        return faces, members
+    e = local[faces[:, 1]] - local[faces[:, 0]]
+    g = local[faces[:, 2]] - local[faces[:, 0]]
+    signed = 0.5 * (e[:, 0] * g[:, 1] - e[:, 1] * g[:, 0])
+    pos = np.bincount(chart_face, weights=signed > 0, minlength=n_charts)
+    neg = np.bincount(chart_face, weights=signed < 0, minlength=n_charts)
+    big &= (pos == 0) | (neg == 0)  # no fold-over
+    # directed edges; a boundary edge's reverse is in no face
+    src = faces[:, [0, 1, 2]].ravel()
+    dst = faces[:, [1, 2, 0]].ravel()
+    key = src * np.int64(n_rows) + dst
+    rev = dst * np.int64(n_rows) + src
+    sorted_key = np.sort(key)
+    at = np.minimum(np.searchsorted(sorted_key, rev), len(key) - 1)
+    boundary = sorted_key[at] != rev
+    b_src, b_dst = src[boundary], dst[boundary]
+    out_deg = np.bincount(b_src, minlength=n_rows)
+    bad = np.zeros(n_charts, dtype=bool)
+    bad[chart_of[b_src[out_deg[b_src] != 1]]] = True
+    big &= ~bad
+    nxt = np.full(n_rows, -1, dtype=np.int64)
+    nxt[b_src] = b_dst
+    keep = np.ones(len(faces), dtype=bool)
+    extra = []
+    order = np.argsort(chart_of, kind="stable")
+    bounds = np.searchsorted(chart_of[order], np.arange(n_charts + 1))
+    face_order = np.argsort(chart_face, kind="stable")
+    face_bounds = np.searchsorted(chart_face[face_order], np.arange(n_charts + 1))
+    seen = np.zeros(n_rows, dtype=bool)
+    for c in np.flatnonzero(big):
+        chart_rows = order[bounds[c] : bounds[c + 1]]
+        chart_faces = face_order[face_bounds[c] : face_bounds[c + 1]]
+        loops = []
+        for start in chart_rows[out_deg[chart_rows] == 1]:
+            if seen[start]:
+                continue
+            loop = [start]
+            seen[start] = True
+            v = nxt[start]
+            while v != start and v >= 0 and not seen[v]:
+                loop.append(v)
+                seen[v] = True
+                v = nxt[v]
+            if v != start:
+                loops = None
+                break
+            loops.append(np.array(loop, dtype=np.int64))
+        if not loops:
+            continue
+        areas = [_polygon_area(local[lp]) for lp in loops]
+        k = int(np.argmax(np.abs(areas)))
+        outer = loops[k] if areas[k] > 0 else loops[k][::-1]
+        # corners on a straight edge cut into triangles of no area: leave them out
+        q = local[outer]
+        d_in, d_out = q - np.roll(q, 1, axis=0), np.roll(q, -1, axis=0) - q
+        turn = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
+        straight = turn == 0
+        if (straight & ((d_in * d_out).sum(axis=1) <= 0)).any():
+            continue  # a spike of no width
+        outer = outer[~straight]
+        if len(outer) < 3:
+            continue
+        total = float(np.abs(signed[chart_faces]).sum())
+        holes = sum(abs(a) for i, a in enumerate(areas) if i != k)
+        if not abs(abs(areas[k]) - holes - total) <= 1e-9 * abs(areas[k]):
+            continue  # the faces do not tile the outline (overlaps)
+        pts = local[outer]
+        tri = ear_clip(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]))
+        if len(tri) != len(outer) - 2:
+            continue
+        p = pts[tri]
+        tri_area = 0.5 * np.abs(
+            (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+            - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
+        )
+        if not abs(tri_area.sum() - abs(areas[k])) <= 1e-9 * abs(areas[k]):
+            continue  # not a simple polygon after all
+        # ears of (next to) no area: their middle corner lies on the edge that replaces it
+        tri = outer[tri[tri_area > 1e-9 * abs(areas[k])]]
+        held = np.unique(tri)
+        lo, hi = local[held].min(axis=0), local[held].max(axis=0)
+        box = local[chart_rows]
+        if (box < lo).any() or (box > hi).any():
+            continue  # the triangles must span the chart's bounding box
+        keep[chart_faces] = False
+        members[chart_rows] = False
+        members[held] = True
+        extra.append(tri)
+    return np.concatenate([faces[keep], *extra]), members
+
+
 class _Proxy(NamedTuple):
     """What xatlas packs for the charts: triangles whose union covers each chart."""
 
@@ -140,8 +295,9 @@ def _areas32(c32, faces):
     return np.abs(cross) * np.float32(0.5)
 
 
-def _whole_charts(n_rows, faces, keep, chart_of, n_charts):
-    """(n_charts,) True where the ``keep`` faces join every row of a chart into one piece."""
+def _whole_charts(n_rows, faces, keep, chart_of, n_charts, members=None):
+    """(n_charts,) True where the ``keep`` faces join every row of a chart (every one of
+    ``members``) into one piece."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
@@ -150,6 +306,8 @@ def _whole_charts(n_rows, faces, keep, chart_of, n_charts):
     j = np.r_[f[:, 1], f[:, 2]]
     graph = coo_matrix((np.ones(len(i), dtype=np.int8), (i, j)), shape=(n_rows, n_rows))
     _, comp = connected_components(graph, directed=False)
+    if members is not None:
+        chart_of, comp = chart_of[members], comp[members]
     lo = np.full(n_charts, np.iinfo(np.int64).max)
     hi = np.full(n_charts, -1)
     np.minimum.at(lo, chart_of, comp)
@@ -181,7 +339,7 @@ def _box(points, lift):
     return pts, np.array([[0, 1, 2], [0, 2, 3]]) + lift
 
 
-def packing_proxy(coords, faces, chart_of, n_charts, outlined=None):
+def packing_proxy(coords, faces, chart_of, n_charts, outlined=None, members=None):
     """The triangles xatlas packs for charts at their trial coordinates.
 
     xatlas's UV-mesh charts are the pieces its flood fill finds over shared
@@ -202,6 +360,9 @@ def packing_proxy(coords, faces, chart_of, n_charts, outlined=None):
     n_charts : int
     outlined : (n_charts,) bool array, optional
         Charts to stand in for by their hull whatever their faces.
+    members : (n_rows,) bool array, optional
+        The rows the faces must join (default: all; :func:`outline_faces`
+        leaves a chart's inner rows out).
 
     Returns
     -------
@@ -220,7 +381,7 @@ def packing_proxy(coords, faces, chart_of, n_charts, outlined=None):
     faces = np.asarray(faces, dtype=np.int64)
     chart_of = np.asarray(chart_of, dtype=np.int64)
     keep = _areas32(c32, faces) > _AREA_MARGIN * np.finfo(np.float32).eps
-    whole = _whole_charts(len(c32), faces, keep, chart_of, n_charts)
+    whole = _whole_charts(len(c32), faces, keep, chart_of, n_charts, members)
     out = ~whole if outlined is None else (~whole | np.asarray(outlined, dtype=bool))
     chart_of_face = chart_of[faces[:, 0]]
     own = keep & ~out[chart_of_face]
@@ -319,10 +480,11 @@ def _refit(coords, chart_of, n_charts, fit_coords, fit_out, fit_chart, rotate):
     return rebuilt, ~straight, stretch
 
 
-def _trial(local, faces, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep,
+def _trial(local, outline, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep,
            outlined=None):  # fmt: skip
+    """One xatlas run; ``outline`` is :func:`outline_faces`'s ``(faces, members)``."""
     coords = local * (lam * frame)
-    proxy = packing_proxy(coords, faces, chart_of, n_charts, outlined)
+    proxy = packing_proxy(coords, outline[0], chart_of, n_charts, outlined, outline[1])
     atlas = _run(proxy, resolution, padding, rotate, keep)
     fits = int(atlas.atlas_count) <= 1 and (resolution == 0 or (
         int(atlas.width) <= resolution and int(atlas.height) <= resolution))  # fmt: skip
@@ -381,11 +543,11 @@ def _placement(trial, n_charts, rotate):
     return rebuilt, transposed, whole
 
 
-def _packed(local, faces, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep):
+def _packed(local, outline, chart_of, n_charts, frame, resolution, padding, rotate, lam, keep):
     """One xatlas run at scale ``lam``; a chart xatlas splits is packed by its outline."""
     outlined = None
     for _ in range(3):
-        trial = _trial(local, faces, chart_of, n_charts, frame, resolution, padding, rotate,
+        trial = _trial(local, outline, chart_of, n_charts, frame, resolution, padding, rotate,
                        lam, keep, outlined)  # fmt: skip
         if not trial.fits:
             return trial
@@ -436,7 +598,9 @@ def _result(trial, placement, size, lam, n_packs):
 def pack_at(local, faces, chart_of, n_charts, lam, *, padding, rotate=False, keep=None):
     """Pack at scale ``lam`` into the rectangle xatlas finds (``--aspect free``)."""
     keep = [] if keep is None else keep
-    trial = _packed(local, faces, chart_of, n_charts, np.ones(2), 0, padding, rotate, lam, keep)
+    outline = outline_faces(local, faces, chart_of, n_charts)
+    trial = _packed(local, outline, chart_of, n_charts, np.ones(2), 0, padding, rotate, lam,
+                    keep)  # fmt: skip
     w, h = int(trial.atlas.width), int(trial.atlas.height)
     if max(w, h) > MAX_ATLAS_RESOLUTION:
         raise NoFitError(f"the packed atlas would be {w}x{h} texels")
@@ -522,11 +686,12 @@ def fit_scale(local, faces, chart_of, n_charts, size, *, padding, rotate=False, 
     pad = math.ceil(padding * max(frame))
     tick = progress or (lambda done, total: None)
     n_packs = 0
+    outline = outline_faces(local, faces, chart_of, n_charts)
 
     def attempt(lam):
         nonlocal n_packs
         n_packs += 1
-        t = _packed(local, faces, chart_of, n_charts, frame, side, pad, rotate, lam, keep)
+        t = _packed(local, outline, chart_of, n_charts, frame, side, pad, rotate, lam, keep)
         tick(n_packs, n_packs + 3)
         if not t.fits:
             return None, _spilled_share(t)
