@@ -440,9 +440,9 @@ def test_affine_is_never_worse_than_the_simpler_maps_after_packing(blob, objecti
         ]["transform"]
     )
     assert min(packed) == pytest.approx(got["affine"].after[key], rel=1e-9) or t["kept_input"]
-    # up to the precision of the scale search (0.6 % in scale, 1.2 % in texels)
+    # each family is packed as it would be alone: the best is never worse than either
     for simpler in ("similarity", "scale"):
-        assert got["affine"].after[key] <= got[simpler].after[key] * 1.013
+        assert got["affine"].after[key] <= got[simpler].after[key]
 
 
 def test_compiled_map_search_matches_numpy(blob):

@@ -210,20 +210,17 @@ def _pow2(x):
 class _Domain:
     """One texture's charts, mapped and scaled, ready to pack."""
 
-    def __init__(self, t, charts_of, local, faces, chart_of, lam_density, predicted, bound,
-                 gamma):  # fmt: skip
+    def __init__(self, t, charts_of, local, faces, chart_of, lam_density, predicted, bound):
         self.t = t
         self.charts_of = charts_of  # global chart ids of this texture, in local order
         self.local, self.faces, self.chart_of = local, faces, chart_of
         self.lam_density = lam_density
         self.predicted = predicted
         self.bound = bound  # the requirement no packing of these charts can beat
-        self.gamma = gamma  # the objective's Γ at scale 1 (per unit of ``local``)
 
 
-def _pack_domain(dom, aspect, size, padding, rotate, keep, progress, floor=None):
-    """Pack one texture's charts; with ``floor`` (a fixed size only), at a scale of at
-    least ``floor`` or not at all (:class:`NoFitError`)."""
+def _pack_domain(dom, aspect, size, padding, rotate, keep, progress):
+    """Pack one texture's charts (its :class:`_Domain`) for an atlas shape and size."""
     n = len(dom.charts_of)
     if aspect == "free" and size is None:
         raise AssertionError("free packing needs a texel budget")  # pragma: no cover
@@ -255,8 +252,7 @@ def _pack_domain(dom, aspect, size, padding, rotate, keep, progress, floor=None)
         return pack_at(dom.local, dom.faces, dom.chart_of, n, lam, padding=padding,
                        rotate=rotate, keep=keep)  # fmt: skip
     return fit_scale(dom.local, dom.faces, dom.chart_of, n, size, padding=padding,
-                     rotate=rotate, keep=keep, progress=progress, lower=floor,
-                     strict_lower=floor is not None)  # fmt: skip
+                     rotate=rotate, keep=keep, progress=progress)  # fmt: skip
 
 
 def _area(points, faces):
@@ -501,12 +497,11 @@ def optimize(
                     tried[ti].append({"transform": family, "after": None,
                                       "lower_bound": dom.bound})  # fmt: skip
                     continue
-                floor = None
-                if best is not None and shape == "keep" and tgt != "density":
-                    # the scale it must reach to beat the best: one pack tells
-                    floor = dom.gamma * math.sqrt(tgt[0] * tgt[1] / best[0])
+                # each family is packed as it would be on its own (xatlas's fits are not
+                # monotone in the scale: one pack at the scale that would beat the best
+                # so far is no proof), so the best is never worse than a simpler family
                 try:
-                    p = _pack_domain(dom, shape, tgt, padding, rotate, keep_alive, None, floor)
+                    p = _pack_domain(dom, shape, tgt, padding, rotate, keep_alive, None)
                 except NoFitError:
                     if best is None and family == families[-1]:
                         raise
@@ -698,7 +693,7 @@ def _domains(maps, mesh, before, used, tex_rows, chart_texture, fixed, usable, g
         local = np.einsum("rij,rj->ri", lin, uv_texel[src[rows]] - centre[c_of])
         lam_density = density * g_layout if density is not None else None
         out[ti] = _Domain(ti, cids, local, row_index[new_faces[face_rows]], local_index[c_of],
-                          lam_density, (pred_id, pred, opt_id, opt), bound, g_layout)  # fmt: skip
+                          lam_density, (pred_id, pred, opt_id, opt), bound)  # fmt: skip
     return out, scales
 
 

@@ -126,6 +126,15 @@ def _print_text(result, quiet):
         sizes = f"{t['size_before'][0]}x{t['size_before'][1]} -> " + (
             f"{t['size_after'][0]}x{t['size_after'][1]}" if t["size_after"] else "-")  # fmt: skip
         kept = "; the input layout is kept" if t["kept_input"] else ""
+        tried = ", ".join(
+            f"{c['transform']} {format_number(c['after'])}"
+            for c in t.get("candidates", [])
+            if c["after"] is not None
+        )
+        if t.get("transform", info["transform"]) != info["transform"]:
+            kept += f"; {t['transform']} maps packed best ({tried})"
+        elif len(t.get("candidates", [])) > 1:
+            kept += f"; packed: {tried}"
         console.print(
             f"{t['name']}: {t['n_charts']} charts, {sizes}; {s} {format_number(t['before'])} "
             f"-> {format_number(t['after'])} (predicted at the input's utilization "
