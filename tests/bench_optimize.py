@@ -8,8 +8,9 @@ present (it is not part of the project).  ``--unwrap`` also optimizes the xatlas
 slim unwraps of spot, bob and blub.  For each layout and objective it reports: the input's
 requirement, xatlas's repacking of the same charts at their 3D area (``sampeff.atlas``'s
 shared packer, what unwrap and compare do), and ``optimize`` with scale only, with
-similarities and with affine maps, in the input's atlas shape (keep) and in the one xatlas
-finds (free); the predicted optima beside them; and the run time.
+similarities and with affine maps (each family packed as it would be alone: one run of the
+affine optimizer packs all three), in the input's atlas shape (keep) and in the one xatlas
+finds (free); the family kept; the predicted optima beside them; and the run time.
 """
 
 from __future__ import annotations
@@ -60,23 +61,32 @@ def run(path_or_mesh, label, objectives=("p99", "inf", "2")):
         row = {"mesh": label, "n_faces": mesh.n_faces, "n_charts": n_charts,
                "objective": objective, "input": getattr(before, key),
                "xatlas_area": getattr(xatlas_scores, key) if xatlas_scores else None}  # fmt: skip
+        t = time.perf_counter()
+        try:
+            _, info = optimize(mesh, objective=objective, transform="affine")
+        except sampeff.SampeffError as err:
+            print(f"{label} {objective}: {err}", file=sys.stderr)
+            rows.append(row)
+            continue
+        row["time"] = time.perf_counter() - t
+        row["timings"] = info.timings
+        row["after"] = info.after[key]
+        row["after_all"] = {k: info.after[k] for k in ("M_inf", "M_2", "M_p99")}
+        row["kept_input"] = any(x["kept_input"] for x in info.textures)
+        row["used"] = [x["transform"] for x in info.textures]
+        row["packs"] = sum(x["n_packs"] for x in info.textures)
+        for name in ("predicted_scale_only", "predicted", "optimum_scale_only", "optimum"):
+            row[name] = sum(x[name] for x in info.textures)
+        row["other"] = info.other_aspect["scores"][key] if info.other_aspect else None
+        row["other_used"] = info.other_aspect["transforms"] if info.other_aspect else None
+        # every family is packed as it would be alone: its figure, texture by texture
         for transform in TRANSFORMS:
-            t = time.perf_counter()
-            try:
-                _, info = optimize(mesh, objective=objective, transform=transform)
-            except sampeff.SampeffError as err:
-                print(f"{label} {objective} {transform}: {err}", file=sys.stderr)
-                continue
-            row[f"{transform}_time"] = time.perf_counter() - t
-            row[f"{transform}_keep"] = info.after[key]
-            row[f"{transform}_free"] = (info.other_aspect["scores"][key]
-                                        if info.other_aspect else None)  # fmt: skip
-            row[f"{transform}_predicted"] = sum(x["predicted"] for x in info.textures)
-            row[f"{transform}_optimum"] = sum(x["optimum"] for x in info.textures)
-            row[f"{transform}_kept_input"] = any(x["kept_input"] for x in info.textures)
-            row[f"{transform}_used"] = [x["transform"] for x in info.textures]
-            row[f"{transform}_packs"] = sum(x["n_packs"] for x in info.textures)
-            row[f"{transform}_after_all"] = {k: info.after[k] for k in ("M_inf", "M_2", "M_p99")}
+            keep = [c["after"] for x in info.textures for c in x["candidates"]
+                    if c["transform"] == transform]  # fmt: skip
+            row[f"{transform}_keep"] = sum(keep) if keep and None not in keep else None
+            other = (info.other_aspect or {}).get("candidates") or []
+            free = [c["after"] for x in other for c in x if c["transform"] == transform]
+            row[f"{transform}_free"] = sum(free) if free and None not in free else None
         rows.append(row)
         print(json.dumps(row), flush=True)
     return rows

@@ -572,12 +572,13 @@ def optimize(
         t = time.perf_counter()
         shape = "free" if aspect == "keep" else "keep"
         try:
-            alt, alt_packs, alt_chosen, _ = build(shape)
+            alt, alt_packs, alt_chosen, alt_tried = build(shape)
             alt_report = score_mesh(alt, pow2=True)
             other = {
                 "aspect": shape,
                 "sizes": [list(alt_packs[d.t].size) for d in domains],
                 "transforms": [alt_chosen[d.t] for d in domains],
+                "candidates": [alt_tried[d.t] for d in domains],
                 "scores": alt_report.scores.as_dict(),
             }
         except SampeffError as err:
