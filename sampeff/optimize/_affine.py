@@ -42,6 +42,7 @@ the reported figures are always the exact reduction of the 3D vectors
 from __future__ import annotations
 
 import math
+import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -75,9 +76,10 @@ _TOP = 96
 _MINOR = 1e-3
 #: largest stretch searched (e^t): a chart made 64 times longer than wide is enough
 _T_MAX = math.log(64.0)
-#: usable faces from which ``backend="auto"`` compiles the map search (numba's start-up
-#: costs more than it saves on a few small charts)
-COMPILED_MIN = 2_000
+#: charts searched in full from which ``backend="auto"`` compiles the map search (numba's
+#: start-up, about 1.5 s, costs more than it saves on a few charts; with numba loaded
+#: already, the search is always compiled)
+COMPILED_MIN = 8
 #: pattern-search refinements (each halves the step)
 _REFINE = 7
 #: share of an atlas the packer fills with the charts' bounding boxes, against which a
@@ -442,7 +444,8 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
         span concerns are searched again.
     backend : {"auto", "numpy", "compiled"}
         The map search's Γ² (:mod:`~sampeff.optimize._affinenb`):
-        ``auto`` compiles it from :data:`COMPILED_MIN` usable faces on.
+        ``auto`` compiles it from :data:`COMPILED_MIN` charts on (or when
+        numba is loaded already); both give the same figures.
     progress : callable(done, total), optional
 
     Returns
@@ -458,7 +461,6 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     ok = usable & (det > 0) & np.isfinite(det)
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    compiled = backend == "compiled" or (backend == "auto" and int(ok.sum()) >= COMPILED_MIN)
     lab = np.where(ok, labels, -1)
     gamma_id = np.zeros(len(labels))
     gamma_id[ok] = spectral_stretch(jac[ok])
@@ -468,6 +470,10 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     contrib = stat_id * stat_id * fp_id
     total = np.bincount(group, weights=contrib, minlength=int(group.max(initial=0)) + 1)
     minor = contrib < _MINOR * total[group]
+    searched = int((~fixed & ~minor).sum()) if transform != "scale" else 0
+    compiled = backend == "compiled" or (
+        backend == "auto" and ("numba" in sys.modules or searched >= COMPILED_MIN)
+    )
     bound = None
     if objective == "p99":
         with np.errstate(divide="ignore", invalid="ignore"):
