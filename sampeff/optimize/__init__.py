@@ -7,13 +7,20 @@ an affine map ``A_c`` (det > 0) and a place in a new atlas:
 1. per chart, the det-1 map that minimizes the objective's statistic of Γ²
    times the chart's bounding box on the texel lattice
    (:mod:`~sampeff.optimize._affine`): a general affine map, a similarity
-   (``keep_shape``) or none (``transform="scale"``);
+   (``keep_shape``) or none (``transform="scale"``); in an atlas of fixed
+   shape, a chart that dominates it is judged by its span too (the
+   atlas-shaped box around it);
 2. scales across charts (:mod:`~sampeff.optimize._scales`): equal p99 Γ
    (``p99``, the default: robust where one sliver chart would take the
    texels), equal worst Γ (``inf``, the paper's matched spectral radii) or
    the L² optimum (``2``);
 3. repacking with xatlas's packer at the largest scale that fits the atlas
-   (:mod:`~sampeff.optimize._pack`), its per-axis stretch undone.
+   (:mod:`~sampeff.optimize._pack`), its per-axis stretch undone, each chart
+   given to it as its outline, its faces or its hull (whatever holds it
+   together);
+4. the maps judged after packing: the simpler families (similarity,
+   scale-only) are packed as well, each as it would be alone, and every
+   texture keeps the best.
 
 The result is never worse than the input on the objective optimized: a
 texture whose repacked layout needs more texels than its input keeps its
