@@ -653,6 +653,9 @@ _FAMILIES = {
 #: a candidate whose lower bound is within this of the best packed one is packed all the
 #: same (the ``p99`` and ``2`` bounds are estimates)
 _BOUND_SLACK = 0.02
+#: the largest share of an atlas xatlas's packings fill with their charts' bounding boxes
+#: (its rasters follow the charts' outlines, so a little over 1: 1.047 the most seen)
+_BOX_FILL_MAX = 1.1
 
 
 def _fmt(x):
@@ -688,8 +691,10 @@ def _domains(maps, mesh, before, used, tex_rows, chart_texture, fixed, usable, g
                                     1.0)  # fmt: skip
         opt_id = predicted_requirement(maps.stat_identity[cids], maps.footprint_identity[cids],
                                        a_3d, s_id, objective, 1.0)  # fmt: skip
-        # no packing does better than the charts' own area filling the atlas
-        bound = predicted_requirement(maps.stat[cids], a_uv, a_3d, s, objective, 1.0)
+        # no packing does better than the charts' own area filling the atlas, and none
+        # xatlas makes fills its charts' bounding boxes past _BOX_FILL_MAX (1.05 seen)
+        bound = max(predicted_requirement(maps.stat[cids], a_uv, a_3d, s, objective, 1.0),
+                    opt / _BOX_FILL_MAX)  # fmt: skip
         # the layout's objective Γ at scale 1 (input texels), which sets the density's scale
         g_layout = _layout_gamma(maps.stat[cids], s, a_3d, objective)
         local_index = np.full(n_charts, -1, dtype=np.int64)
