@@ -74,6 +74,13 @@ _DRAWS = 400
 _TOP = 96
 #: charts whose share of the layout's objective is below this get a coarse search
 _MINOR = 1e-3
+#: ... and so do those beyond the largest charts making up this share of it
+_FULL_SHARE = 0.99
+#: ... or beyond this many charts
+_MAX_FULL = 256
+#: charts below this share of it keep the identity (on a layout of thousands of charts,
+#: together a few percent at most)
+_NEGLIGIBLE = 1e-5
 #: largest stretch searched (e^t): a chart made 64 times longer than wide is enough
 _T_MAX = math.log(64.0)
 #: charts searched in full from which ``backend="auto"`` compiles the map search (numba's
@@ -82,6 +89,8 @@ _T_MAX = math.log(64.0)
 COMPILED_MIN = 8
 #: pattern-search refinements (each halves the step)
 _REFINE = 7
+#: moves at one step length, at most (a pattern search on a flat objective could wander)
+_MOVES = 64
 #: share of an atlas the packer fills with the charts' bounding boxes, against which a
 #: chart's span (the atlas-shaped box around it) is weighed
 _FILL = 0.9
@@ -309,9 +318,9 @@ def _refine(chart, starts, transform, t0):
         v = float(chart.objective_of(p)[0])
         step = np.array([max(0.1 * t0, 0.03), math.radians(7.5), math.radians(2.0)])
         for _ in range(_REFINE):
-            moved = True
-            while moved:
-                moved = False
+            moved, moves = True, 0
+            while moved and moves < _MOVES:
+                moved, moves = False, moves + 1
                 trial = []
                 for d in dims:
                     for sign in (-1.0, 1.0):
@@ -470,6 +479,20 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     contrib = stat_id * stat_id * fp_id
     total = np.bincount(group, weights=contrib, minlength=int(group.max(initial=0)) + 1)
     minor = contrib < _MINOR * total[group]
+    # beyond the charts that make up _FULL_SHARE of their group's requirement (at most
+    # _MAX_FULL of them), a coarse search; below _NEGLIGIBLE of it, none
+    rank = np.lexsort((np.arange(n_charts), -contrib, group))
+    share = np.zeros(n_charts)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share[rank] = np.where(total[group[rank]] > 0, contrib[rank] / total[group[rank]], 0.0)
+    before = np.zeros(n_charts)
+    place = np.zeros(n_charts, dtype=np.int64)
+    for g in np.unique(group):
+        in_g = rank[group[rank] == g]
+        before[in_g] = np.cumsum(share[in_g]) - share[in_g]
+        place[in_g] = np.arange(len(in_g))
+    minor |= (before >= _FULL_SHARE) | (place >= _MAX_FULL)
+    negligible = minor & (share < _NEGLIGIBLE)
     searched = int((~fixed & ~minor).sum()) if transform != "scale" else 0
     compiled = backend == "compiled" or (
         backend == "auto" and ("numba" in sys.modules or searched >= COMPILED_MIN)
@@ -550,7 +573,8 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
             fp[c] = _bbox_areas(hulls[c], linear[c][None])[0]
         return linear, gamma, stat, fp
 
-    free = np.flatnonzero(~fixed) if transform != "scale" else np.zeros(0, dtype=np.int64)
+    free = (np.flatnonzero(~fixed & ~negligible) if transform != "scale"
+            else np.zeros(0, dtype=np.int64))  # fmt: skip
     if start is not None:
         params = np.array(start.params, dtype=np.float64)
     else:
