@@ -18,10 +18,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from ._numba import njit
 
-__all__ = ["SUM_FIELDS", "chart_sums", "face_sums", "weighted_select"]
+__all__ = ["weighted_select", "face_sums", "chart_sums", "SUM_FIELDS"]
 
 
 @njit(cache=True)

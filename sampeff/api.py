@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import time
@@ -20,7 +21,7 @@ from .mesh import UVMesh, check_scorable_range
 from .report import Report, TextureReport
 from .stretch import face_metrics_by_texture
 
-__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_file", "score_mesh"]
+__all__ = ["DEFAULT_TEXTURE_SIZE", "load", "load_and_score", "score", "score_mesh", "score_file"]
 
 #: texture size assumed when neither the file nor the caller gives one
 DEFAULT_TEXTURE_SIZE = (1024, 1024)
@@ -33,14 +34,15 @@ _OBJ_COMPILED = 3 << 20
 _UDIM_TOKENS = ("<udim>", "<uvtile>", "%(udim)", ".1001.", "_1001.", "1001.")
 
 
-def load(path, *, uv_set=0) -> UVMesh:
+def load(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a UV-mapped mesh (OBJ, glTF/GLB, PLY) as a :class:`UVMesh`.
 
-    See :func:`sampeff.io.load_mesh`.
+    Files the mesh file references are read only inside ``root`` (default: the
+    file's folder).  See :func:`sampeff.io.load_mesh`.
     """
     from .io import load_mesh
 
-    return load_mesh(path, uv_set=uv_set)
+    return load_mesh(path, uv_set=uv_set, root=root)
 
 
 def score(mesh_or_path, **options) -> Report:
@@ -50,7 +52,8 @@ def score(mesh_or_path, **options) -> Report:
     ----------
     mesh_or_path : UVMesh, str or os.PathLike
     **options
-        ``uv_set`` (files only) and the keyword options of :func:`score_mesh`.
+        ``uv_set`` and ``root`` (files only: see :func:`load`) and the keyword
+        options of :func:`score_mesh`.
 
     Returns
     -------
@@ -69,22 +72,24 @@ def score(mesh_or_path, **options) -> Report:
     """
     if isinstance(mesh_or_path, UVMesh):
         options.pop("uv_set", None)
+        options.pop("root", None)
         return score_mesh(mesh_or_path, **options)
     return score_file(mesh_or_path, **options)
 
 
-def score_file(path, *, uv_set=0, progress=None, **options) -> Report:
-    """Load ``path`` and score it; the report's timings include loading."""
-    return load_and_score(path, uv_set=uv_set, progress=progress, **options)[1]
+def score_file(path, *, uv_set=0, root=None, progress=None, **options) -> Report:
+    """Load ``path`` (references inside ``root``, see :func:`load`) and score it; the
+    report's timings include loading."""
+    return load_and_score(path, uv_set=uv_set, root=root, progress=progress, **options)[1]
 
 
-def load_and_score(path, *, uv_set=0, progress=None, **options):
+def load_and_score(path, *, uv_set=0, root=None, progress=None, **options):
     """Load ``path`` and score it: ``(mesh, report)``, for callers that need both."""
     t0 = time.perf_counter()
     path = os.fspath(path)
     if path.lower().endswith(".obj") and os.path.isfile(path) and os.path.getsize(path) >= _OBJ_COMPILED:
         import numba  # noqa: F401  - scoring will need it: the OBJ parser may as well use it
-    mesh = load(path, uv_set=uv_set)
+    mesh = load(path, uv_set=uv_set, root=root)
     t_load = time.perf_counter() - t0
     report = score_mesh(mesh, progress=progress, **options)
     report.timings["load"] = t_load
@@ -134,6 +139,7 @@ def _checked_mesh(mesh):
         mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture, mesh.textures,
         source=mesh.source, n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv, notes=mesh.notes,
+        references=mesh.references,
     )  # fmt: skip
 
 
@@ -206,14 +212,19 @@ def _resolve_domain(mesh, domain, chart_labels):
 def _only_textures(mesh, textures):
     """``mesh`` restricted to the faces of some textures (given by name or index)."""
     names = [t.name for t in mesh.textures]
+    index_of = {}
+    for i, name in enumerate(names):
+        index_of.setdefault(name, i)
     keep = []
     for t in textures:
         if isinstance(t, str):
-            if t not in names:
+            if t not in index_of:
+                more = f" and {len(names) - 20} more" if len(names) > 20 else ""
+                have = ", ".join(names[:20]) + more
                 raise InvalidMeshError(
-                    f"{mesh.source}: textures: no texture named {t!r} (have {', '.join(names)})"
+                    f"{mesh.source}: textures: no texture named {t!r} (have {have})"
                 )
-            keep.append(names.index(t))
+            keep.append(index_of[t])
         elif isinstance(t, int | np.integer) and 0 <= int(t) < len(names):
             keep.append(int(t))
         else:
@@ -230,6 +241,45 @@ def _only_textures(mesh, textures):
     return dataclasses.replace(
         sub, face_texture=index[sub.face_texture], textures=tuple(mesh.textures[k] for k in kept)
     )
+
+
+#: grid pixels the overlap measurement may use over all texture domains together (256
+#: domains at 512²): a file with more textures gets coarser grids, so that the coverage stage
+#: stays linear in the number of faces whatever the number of materials
+_COVERAGE_PIXELS = 1 << 26
+#: texture domains past which every per-domain stage runs compiled
+_MANY_DOMAINS = 64
+#: most texture domains (textures, or UDIM tiles of them: each a row of the report) a mesh
+#: may have unless ``SAMPEFF_MAX_TEXTURES`` says otherwise: each costs about 0.4 ms of CPU
+#: and a kilobyte and a half of JSON, where a material per face takes 27 bytes of OBJ
+MAX_TEXTURES = 4096
+
+
+def max_textures() -> int:
+    """:data:`MAX_TEXTURES`, or ``SAMPEFF_MAX_TEXTURES`` when that is set."""
+    from .io._common import _env_count
+
+    return _env_count("SAMPEFF_MAX_TEXTURES", MAX_TEXTURES)
+
+
+def _check_domain_count(mesh, n, what):
+    cap = max_textures()
+    if n > cap:
+        from .errors import TooLargeError
+
+        raise TooLargeError(
+            f"{mesh.source}: the mesh has {n:,} {what}, more than SAMPEFF_MAX_TEXTURES={cap} "
+            "allows (each is scored and reported on its own); set SAMPEFF_MAX_TEXTURES to "
+            "score them"
+        )
+
+
+def _coverage_resolution(resolution, n_domains):
+    """The grid of every domain's coverage: ``resolution``, halved (down to 16) while the
+    domains' grids together pass :data:`_COVERAGE_PIXELS`."""
+    while resolution > 16 and n_domains * resolution * resolution > _COVERAGE_PIXELS:
+        resolution //= 2
+    return resolution
 
 
 def _face_domains(face_texture, n_textures, tiles):
@@ -265,7 +315,24 @@ def _check_scorable(mesh, metrics, strict):
         f"({n_3d} of zero 3D area, {n_uv} of zero UV area){hint}"
     )
 
+def _memory_error_is_input(func):
+    """``func(mesh, ...)`` with a MemoryError made an :class:`~sampeff.errors.OutOfMemoryError`
+    that names the mesh and its size: a file too big for the machine is bad input (exit 3)."""
 
+    @functools.wraps(func)
+    def guarded(mesh, *args, **options):
+        try:
+            return func(mesh, *args, **options)
+        except MemoryError:
+            from .io._common import out_of_memory
+
+            source = getattr(mesh, "source", None) or "<mesh>"
+            raise out_of_memory(source, "scoring it", getattr(mesh, "n_faces", None)) from None
+
+    return guarded
+
+
+@_memory_error_is_input
 def score_mesh(
     mesh: UVMesh,
     *,
@@ -327,6 +394,10 @@ def score_mesh(
     DegenerateMeshError
         No face has both a positive 3D area and a positive UV area (in strict
         mode: a positive 3D area): nothing can be measured.
+    TooLargeError
+        More textures (or UDIM tiles) than ``SAMPEFF_MAX_TEXTURES``.
+    OutOfMemoryError
+        Memory ran out (the message names the mesh and its number of faces).
     InvalidMeshError
         Bad options (domain, lattice, density, an unknown texture in ``textures``), or coordinates outside the range
         float64 scoring handles (:func:`sampeff.mesh.check_scorable_range`).
@@ -357,6 +428,7 @@ def score_mesh(
     lattice_name = lattice if isinstance(lattice, str) else ("rect" if lattice is None else "custom")
 
     check_scorable_range(mesh)
+    _check_domain_count(mesh, len(mesh.textures), "textures")
     sizes, size_sources = _texture_sizes(mesh, texture_size)
 
     # charts first: their temporaries are the largest, and are gone before the metrics exist
@@ -384,28 +456,43 @@ def score_mesh(
 
     # texture domains: (texture, tile) pairs
     keys, face_domain = _face_domains(mesh.face_texture, len(mesh.textures), tiles)
+    _check_domain_count(mesh, len(keys), "texture domains (UDIM tiles of its textures)")
     chart_domain = np.zeros(ch.n_charts, dtype=np.int64)
     if face_domain is not None:
         chart_domain[ch.labels] = face_domain
 
     t = time.perf_counter()
     domain_info = []
+    # faces and charts of each domain from one sort: a mask per domain would cost
+    # n_faces x n_domains (a file with a material per face)
+    face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
+    chart_groups = _score.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
+    resolution = _coverage_resolution(coverage_resolution, len(keys))
+    # many domains: the compiled stages, whatever the number of faces (numpy's per-call
+    # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
+    backend = "compiled" if len(keys) > _MANY_DOMAINS else "auto"
     for d, key in enumerate(keys):
-        mask = face_domain == d if face_domain is not None else None
-        ids = np.flatnonzero(mask) if mask is not None else None
+        ids = face_groups[d] if face_groups is not None else None
         tex_i = int(key // 100000) if tiles is not None else int(key)
         tile = int(key % 100000) if tiles is not None else None
         w, h = sizes[tex_i]
         if coverage_resolution:
             cov, extent = _charts.domain_coverage(
-                mesh.uv, mesh.uv_faces, ids, mode, tile, coverage_resolution
+                mesh.uv, mesh.uv_faces, ids, mode, tile, resolution, backend=backend
             )
         else:
             cov, extent = None, _charts.domain_extent(mesh.uv, mesh.uv_faces, ids, mode)
         dom_w, dom_h = float(w * extent[0]), float(h * extent[1])
         domain_texels = dom_w * dom_h
-        domain_info.append([mask, tex_i, tile, (dom_w, dom_h), domain_texels, cov])
-    del ids
+        reason = None
+        if cov is not None and cov.resolution < coverage_resolution:  # say why, from the case
+            if cov.resolution == resolution < coverage_resolution:
+                reason = (f"the mesh's {len(keys)} texture domains share one grid budget "
+                          f"({_COVERAGE_PIXELS} pixels)")  # fmt: skip
+            else:
+                reason = _charts.coarse_grid_reason(mesh.uv, mesh.uv_faces, ids, mode, tile,
+                                                    coverage_resolution)  # fmt: skip
+        domain_info.append([ids, tex_i, tile, (dom_w, dom_h), domain_texels, cov, reason])
     timings["coverage"] = time.perf_counter() - t
     tick(3, stages)
 
@@ -420,13 +507,13 @@ def score_mesh(
     multiplicity = [cov.multiplicity for cov in covs] if coverage_resolution else None
     dom_scores, scene = _score.texture_scores(
         metrics, face_domain, len(keys), [info[4] for info in domain_info], multiplicity,
-        strict=strict,
+        strict=strict, backend=backend,
     )  # fmt: skip
     utils = [s.utilization for s in dom_scores]
     texture_reports = []
-    for d, (mask, tex_i, tile, dom_size, _, _) in enumerate(domain_info):
+    for d, (ids, tex_i, tile, dom_size, _, _, reason) in enumerate(domain_info):
         s = dom_scores[d]
-        chart_mask = chart_domain == d
+        chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
         m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
             table, chart_mask, utils[d], metrics.sample_area
         )
@@ -435,7 +522,7 @@ def score_mesh(
         required = None
         if density is not None:
             required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
-        n_fold = int(ch.foldover_mask.sum() if mask is None else ch.foldover_mask[mask].sum())
+        n_fold = int(ch.foldover_mask.sum() if ids is None else ch.foldover_mask[ids].sum())
         texture_reports.append(
             TextureReport(
                 name=tex.name if tile is None else f"{tex.name} [{tile}]",
@@ -445,13 +532,14 @@ def score_mesh(
                 domain_size=dom_size,
                 tile=tile,
                 scores=s,
-                n_charts=int(chart_mask.sum()),
+                n_charts=ch.n_charts if chart_groups is None else len(chart_mask),
                 n_foldovers=n_fold,
                 overlap=overlaps[d],
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
                 required_size=required,
                 coverage_grid=covs[d].resolution if covs[d] is not None else None,
+                coverage_reason=reason,
             )
         )
     scored = np.ones(mesh.n_faces, dtype=bool) if strict else ~metrics.degenerate_uv_mask
@@ -481,7 +569,15 @@ def score_mesh(
 
     face_arrays = None
     if per_face:
+        from .jacobian import face_classes
+
         face_arrays = metrics.as_dict()
+        face_arrays["face_class"] = face_classes(
+            mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
+            np.asarray(sizes, dtype=np.float64)[mesh.face_texture],
+            metrics.degenerate_uv_mask, metrics.degenerate_3d_mask,
+        )  # fmt: skip
+        face_arrays["scored"] = scored
         face_arrays["chart"] = ch.labels
         face_arrays["foldover"] = ch.foldover_mask
         face_arrays["texture"] = mesh.face_texture.astype(np.int64)
@@ -494,7 +590,7 @@ def score_mesh(
         source=mesh.source,
         n_faces=mesh.n_faces,
         n_vertices=mesh.n_vertices,
-        n_uv=len(mesh.uv),
+        n_uv=int(len(mesh.uv)),
         n_polygons=mesh.n_polygons,
         n_faces_without_uv=mesh.n_faces_without_uv,
         notes=mesh.notes,
@@ -517,6 +613,7 @@ def score_mesh(
         face_metrics=metrics if per_face else None,
         face_arrays=face_arrays,
         required_texels=required_texels,
+        references=mesh.references,
     )
     tick(5, stages)
     return report

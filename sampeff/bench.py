@@ -44,17 +44,17 @@ import time
 import numpy as np
 
 __all__ = [
-    "BENCH_SCHEMA",
+    "SIZES",
     "FORMATS",
     "GENERATOR_VERSION",
-    "SIZES",
-    "bench_files",
-    "format_tables",
-    "naive_face_metrics",
+    "BENCH_SCHEMA",
     "parse_sizes",
-    "run_benchmark",
-    "seamed_mesh",
     "seamed_mesh_arrays",
+    "seamed_mesh",
+    "bench_files",
+    "naive_face_metrics",
+    "run_benchmark",
+    "format_tables",
 ]
 
 #: size labels of ``--sizes`` and their triangle counts

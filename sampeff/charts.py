@@ -19,20 +19,21 @@ import numpy as np
 from .errors import InvalidMeshError
 
 __all__ = [
-    "COMPILED_MIN",
-    "DOMAINS",
     "ChartLabels",
-    "Coverage",
+    "weld_by_value",
+    "uv_charts",
     "chart_components",
     "chart_orientation",
+    "coarse_grid_reason",
+    "uv_outside_unit_mask",
+    "udim_tiles",
+    "DOMAINS",
+    "Coverage",
+    "uv_coverage",
     "domain_corners",
     "domain_coverage",
     "domain_extent",
-    "udim_tiles",
-    "uv_charts",
-    "uv_coverage",
-    "uv_outside_unit_mask",
-    "weld_by_value",
+    "COMPILED_MIN",
 ]
 
 #: texture-domain modes: the stored texture with wrapping, UDIM tiles, or the UV bounding box
@@ -41,6 +42,11 @@ DOMAINS = ("auto", "unit", "udim", "bbox")
 #: from this many rows (weld) or faces (charts, coverage) on, the compiled versions of
 #: :mod:`sampeff._chartsnb` run; below it numba's import costs more than it saves
 COMPILED_MIN = 50_000
+
+
+#: faces from which charts run in numpy whatever the backend: the compiled kernel codes an
+#: edge as ``8 face + 4 swapped + k`` in 32 bits
+_COMPILED_MAX = 1 << 28
 
 
 def _compiled(backend, n):
@@ -52,7 +58,7 @@ def _compiled(backend, n):
 class ChartLabels(NamedTuple):
     """Chart of every face and what each chart's orientation says."""
 
-    #: (n_faces,) int64 chart id, 0..n_charts-1, charts numbered by their first face
+    #: (n_faces,) int64 chart id, 0..n_charts-1, charts numbered by their smallest face
     labels: np.ndarray
     n_charts: int
     #: (n_charts,) True where the chart's majority orientation is mirrored
@@ -96,7 +102,7 @@ def weld_by_value(points, *, backend="auto"):
     order = np.argsort(first, kind="stable")
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    return rank[inverse.ravel()].astype(np.int64), len(first)
+    return rank[inverse.ravel()].astype(np.int64), int(len(first))
 
 
 def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, backend="auto"):
@@ -114,10 +120,13 @@ def uv_charts(vertices, faces, uv, uv_faces, *, face_group=None, uv_area=None, b
         their chart's orientation and are never fold-overs.
     backend : {"auto", "numpy", "compiled"}
         ``compiled`` (from :data:`COMPILED_MIN` faces on with ``auto``) welds
-        the vertices by hashing, groups the corners by vertex with a counting
-        sort, compares their UVs by value there, and joins faces with a
-        union-find; ``numpy`` welds both by sorting, sorts the half-edge keys
-        and calls scipy's connected components.  Both give the same labels.
+        the vertices by hashing, files every edge under the vertex of its
+        first corner with a counting sort, matches a vertex's edges there by
+        value (pairwise when few, sorted when many) and joins faces with a
+        union-find; ``numpy`` welds both by sorting, sorts the edge keys and
+        calls scipy's connected components.  Both give the same labels, in
+        ``O(n log n)`` time at worst whatever the mesh holds (coincident
+        faces, fans, non-manifold edges, duplicate vertices).
 
     Returns
     -------
@@ -182,7 +191,7 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
             raise InvalidMeshError(f"face_group: expected shape ({n_faces},), got {group.shape}")
         if group.min() == group.max():
             group = None  # one group: nothing to keep apart
-    if _compiled(backend, n_faces):
+    if _compiled(backend, n_faces) and n_faces < _COMPILED_MAX:
         from ._chartsnb import chart_components as components
 
         vid, n_v = weld_by_value(vertices, backend="compiled")
@@ -194,22 +203,21 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
 
     faces = faces.astype(np.int64, copy=False)
     uv_faces = uv_faces.astype(np.int64, copy=False)
+    # a corner is a (vertex, uv) pair by value, and a face's group: faces of different
+    # groups never share a corner, hence never an edge
     corner = vid[faces] * np.int64(max(n_t, 1)) + tid[uv_faces]  # (n_faces, 3)
-    if group is not None:
-        group = group.astype(np.int64)
-
-    # half-edges (k, k+1) of every face, as a pair of dense corner ids
     _, corner_id = np.unique(corner.ravel(), return_inverse=True)
+    if group is not None:
+        _, g = np.unique(group, return_inverse=True)
+        pair = corner_id.astype(np.int64) * np.int64(g.max() + 1) + np.repeat(g, 3)
+        _, corner_id = np.unique(pair, return_inverse=True)
     corner_id = corner_id.reshape(n_faces, 3).astype(np.int64)
+
+    # edges (k, k+1) of every face, as an unordered pair of dense corner ids
     a = corner_id.ravel()
     b = corner_id[:, [1, 2, 0]].ravel()
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    n_c = np.int64(corner_id.max() + 1)
-    key = lo * n_c + hi
-    if group is not None:
-        # keep edges of different groups apart
-        _, g = np.unique(group, return_inverse=True)
-        key = key * np.int64(g.max() + 1) + np.repeat(g, 3)
+    key = lo * np.int64(corner_id.max() + 1) + hi  # < (3 n_faces)^2
     face_of = np.repeat(np.arange(n_faces, dtype=np.int64), 3)
     order = np.argsort(key, kind="stable")
     ks = key[order]
@@ -219,7 +227,7 @@ def chart_components(vertices, faces, uv, uv_faces, face_group=None, *, backend=
         (np.ones(len(f1), dtype=np.int8), (f1, f2)), shape=(n_faces, n_faces)
     ).tocsr()
     n_charts, raw = connected_components(adj, directed=False)
-    # number charts by their first face, for stable ids
+    # charts numbered by their smallest face, as the compiled path does
     first = np.full(n_charts, n_faces, dtype=np.int64)
     np.minimum.at(first, raw, np.arange(n_faces))
     rank = np.empty(n_charts, dtype=np.int64)
@@ -232,7 +240,9 @@ def chart_orientation(labels, n_charts, uv_area, *, backend="auto"):
     """Majority orientation of each chart and the faces that disagree with it.
 
     The majority is by face count; a tie goes to the orientation with the
-    larger total UV area.  ``backend`` as in :func:`uv_charts` (same result).
+    larger total UV area (summed in face order), and a tie in both to the
+    unmirrored orientation.  Zero-area faces count for neither and are never
+    fold-overs.  ``backend`` as in :func:`uv_charts` (same result).
 
     Returns
     -------
@@ -416,24 +426,11 @@ def uv_coverage(corners, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS):
     >>> uv_coverage(np.concatenate([sq, sq]), 64).overlap
     1.0
     """
-    corners = np.asarray(corners, dtype=np.float64)
-    res = int(resolution)
-    while True:
-        p = corners * res
-        lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
-        hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
-        span = np.maximum(hi - lo + 1, 0)
-        # in float: a triangle over 10^9 tiles has more tests than int64 holds
-        total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
-        count = span[:, 0] * span[:, 1] if total <= max_candidates else None
-        # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
-        if total <= max_candidates and (
-            total <= _TESTS_PER_PIXEL * res * res + 16 * len(p) or res <= 16
-        ):
-            break
-        if res <= 16:  # wrapping over ~10^5 tiles or more: overlaps not measured
-            return Coverage(math.nan, math.nan, math.nan, resolution=0)
-        res //= 2
+    grid = _numpy_grid(corners, resolution, max_candidates)
+    if grid is None:  # wrapping over ~10^5 tiles or more: overlaps not measured
+        return Coverage(math.nan, math.nan, math.nan, resolution=0)
+    res, p, lo, span, _ = grid
+    count = span[:, 0] * span[:, 1]
     hits = np.zeros(res * res, dtype=np.int64)
     # CCW orientation for the edge functions
     area = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
@@ -464,26 +461,57 @@ def uv_coverage(corners, resolution=512, *, max_candidates=MAX_COVERAGE_TESTS):
     return _coverage(hits, res)
 
 
+def _numpy_grid(corners, resolution, max_candidates):
+    """The grid :func:`uv_coverage` rasterizes on: ``(res, corners in pixels, first pixel,
+    pixel span, total tests)`` of each face, or None when even 16×16 needs more than
+    ``max_candidates`` tests."""
+    corners = np.asarray(corners, dtype=np.float64)
+    res = int(resolution)
+    while True:
+        p = corners * res
+        lo = np.floor(p.min(axis=1) - 0.5).astype(np.int64) + 1  # first centre >= min
+        hi = np.floor(p.max(axis=1) - 0.5).astype(np.int64)  # last centre <= max
+        span = np.maximum(hi - lo + 1, 0)
+        # in float: a triangle over 10^9 tiles has more tests than int64 holds
+        total = float((span[:, 0].astype(np.float64) * span[:, 1]).sum())
+        # layouts wrapping over many tiles need no fine grid: keep the work near the grid size
+        if total <= max_candidates and (
+            total <= _TESTS_PER_PIXEL * res * res + 16 * len(p) or res <= 16
+        ):
+            return res, p, lo, span, total
+        if res <= 16:
+            return None
+        res //= 2
+
+
 #: triangles with at least this many candidate pixel tests are rasterized one by one
 _BIG_FACE = 4096
 
 
 def _face_hits(pt, lo, span, res):
-    """Pixel-centre hits of one CCW triangle ``pt`` (pixel units) over its bounding block."""
-    xs = lo[0] + np.arange(span[0])
-    ys = lo[1] + np.arange(span[1])
-    cx, cy = (xs + 0.5)[None, :], (ys + 0.5)[:, None]
-    inside = np.ones((len(ys), len(xs)), dtype=bool)
-    for k in range(3):
-        a, b = pt[k], pt[(k + 1) % 3]
-        dx, dy = b[0] - a[0], b[1] - a[1]
-        e = dx * (cy - a[1]) - dy * (cx - a[0])
-        if (dy < 0) or (dy == 0 and dx < 0):  # top-left edge: centres on it are inside
-            inside &= e >= 0
-        else:
-            inside &= e > 0
-    lin = ((ys % res)[:, None] * res + (xs % res)[None, :])[inside]
-    return np.bincount(lin, minlength=res * res)
+    """Pixel-centre hits of one CCW triangle ``pt`` (pixel units) over its bounding block,
+    in blocks of at most ``_RASTER_CHUNK`` pixels (a triangle over many tiles, alone, has up
+    to ``MAX_COVERAGE_TESTS`` of them: gigabytes at once)."""
+    hits = np.zeros(res * res, dtype=np.int64)
+    width = min(int(span[0]), _RASTER_CHUNK)
+    rows = max(1, _RASTER_CHUNK // width)
+    for x0 in range(0, int(span[0]), width):
+        xs = lo[0] + np.arange(x0, min(x0 + width, int(span[0])))
+        for y0 in range(0, int(span[1]), rows):
+            ys = lo[1] + np.arange(y0, min(y0 + rows, int(span[1])))
+            cx, cy = (xs + 0.5)[None, :], (ys + 0.5)[:, None]
+            inside = np.ones((len(ys), len(xs)), dtype=bool)
+            for k in range(3):
+                a, b = pt[k], pt[(k + 1) % 3]
+                dx, dy = b[0] - a[0], b[1] - a[1]
+                e = dx * (cy - a[1]) - dy * (cx - a[0])
+                if (dy < 0) or (dy == 0 and dx < 0):  # top-left edge: centres on it are inside
+                    inside &= e >= 0
+                else:
+                    inside &= e > 0
+            lin = ((ys % res)[:, None] * res + (xs % res)[None, :])[inside]
+            hits += np.bincount(lin, minlength=res * res)
+    return hits
 
 
 def _coverage(hits, res):
@@ -582,10 +610,11 @@ def domain_coverage(
         corners, extent = domain_corners(np.asarray(uv)[np.asarray(uv_faces)[face_ids]], mode, tile)
         box = (corners.max(axis=1) - corners.min(axis=1)) * resolution + 1.0
         tests = float((box[:, 0] * box[:, 1]).sum())
-        # few faces but many pixel tests (UVs wrapping over many tiles): compiled, where the
-        # grid stays as asked instead of coarsening to bound numpy's time -- when that grid
-        # fits the test budget (beyond it, uv_coverage's coarsening and giving up apply)
-        if backend == "numpy" or not (_NUMPY_MAX_TESTS < tests <= max_candidates):
+        # few faces but many pixel tests (UVs wrapping over many tiles, large overlapping
+        # triangles): compiled, where the grid stays as asked, or is halved only as far as
+        # the test budget needs, instead of coarsening to bound numpy's time
+        fits = min(_NUMPY_MAX_TESTS, _TESTS_PER_PIXEL * resolution**2 + 16 * len(corners))
+        if backend == "numpy" or tests <= fits:  # numpy keeps the asked grid then
             return uv_coverage(corners, resolution, max_candidates=max_candidates), extent
     from ._chartsnb import coverage_hits
 
@@ -607,6 +636,58 @@ def domain_coverage(
     if hits is None:
         return Coverage(math.nan, math.nan, math.nan, resolution=0), extent
     return _coverage(hits, res), extent
+
+
+def coarse_grid_reason(uv, uv_faces, face_ids, mode, tile=None, resolution=512, *,
+                       max_candidates=MAX_COVERAGE_TESTS):  # fmt: skip
+    """Why :func:`domain_coverage` measured on a coarser grid than ``resolution``, or not
+    at all: the pixel tests that the bounding boxes of the faces' UV triangles need on the
+    asked grid, and how many texture tiles the UVs span.
+
+    Returns
+    -------
+    str
+        A clause for the report's note, from the case that applies: UVs that wrap over
+        several tiles, or (all in one tile) large, overlapping or long thin triangles.
+
+    Examples
+    --------
+    A thousand triangles, each over the whole texture, all in [0, 1]:
+
+    >>> uv = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    >>> coarse_grid_reason(uv, np.zeros((1000, 3), int) + [0, 1, 2], None, "unit")
+    'its UVs lie in one tile, but the bounding boxes of its UV triangles need 2.6e+08 pixel tests on the 512² grid (1e+03 per pixel; the budget is 2e+08): large, overlapping or long thin triangles'
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    uv_faces = np.asarray(uv_faces)
+    ids = np.arange(len(uv_faces)) if face_ids is None else np.asarray(face_ids)
+    chunk = 1 << 20
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    for start in range(0, len(ids), chunk):
+        c = uv[uv_faces[ids[start : start + chunk]]].reshape(-1, 2)
+        lo, hi = np.minimum(lo, c.min(axis=0)), np.maximum(hi, c.max(axis=0))
+    shift, scale = np.zeros(2), np.ones(2)
+    if mode == "udim":
+        t = int(tile) - 1001
+        shift = np.array([t % 10, t // 10], dtype=np.float64)
+    elif mode == "bbox" and len(ids):
+        shift, scale = lo, np.where(hi > lo, hi - lo, 1.0)
+    tests = 0.0
+    for start in range(0, len(ids), chunk):
+        p = (uv[uv_faces[ids[start : start + chunk]]] - shift) / scale * resolution
+        first = np.floor(p.min(axis=1) - 0.5) + 1
+        last = np.floor(p.max(axis=1) - 0.5)
+        span = np.maximum(last - first + 1, 0.0)
+        tests += float((span[:, 0] * span[:, 1]).sum())
+    with np.errstate(invalid="ignore", over="ignore"):
+        d_lo, d_hi = (lo - shift) / scale, (hi - shift) / scale
+        tiles = np.maximum(np.ceil(d_hi) - np.floor(d_lo), 1.0) if len(ids) else np.ones(2)
+    need = (f"the bounding boxes of its UV triangles need {tests:.2g} pixel tests on the "
+            f"{resolution}² grid ({tests / resolution**2:.2g} per pixel; the budget is "
+            f"{max_candidates:.0e})")  # fmt: skip
+    if tiles[0] * tiles[1] > 1:
+        return f"its UVs span {tiles[0]:.3g}x{tiles[1]:.3g} tiles, which wrap: {need}"
+    return f"its UVs lie in one tile, but {need}: large, overlapping or long thin triangles"
 
 
 def domain_extent(uv, uv_faces, face_ids, mode):

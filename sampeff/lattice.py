@@ -17,14 +17,14 @@ import numpy as np
 from .errors import InvalidMeshError
 
 __all__ = [
-    "HEX",
-    "MAX_REDUCTION_STEPS",
     "RECT",
+    "HEX",
+    "sampling_lattice",
     "lattice_bound_factor",
+    "shortest_vector_length",
     "reduce_basis",
     "reduce_coefficients",
-    "sampling_lattice",
-    "shortest_vector_length",
+    "MAX_REDUCTION_STEPS",
 ]
 
 #: rectangular texel lattice (the texel grid itself)

@@ -47,6 +47,7 @@ from .score import area_weighted_quantile
 
 __all__ = [
     "COLORMAPS",
+    "before_after_figure",
     "DEGENERATE_COLOR",
     "FIELD_METRICS",
     "FOLD_COLOR",
@@ -57,7 +58,6 @@ __all__ = [
     "WORST_COLOR",
     "WORST_ZOOM",
     "MetricField",
-    "before_after_figure",
     "chart_outline",
     "domain_uv",
     "draw_3d",
@@ -67,6 +67,7 @@ __all__ = [
     "metric_field",
     "png_bytes",
     "show_figure",
+    "value_field",
     "view_basis",
 ]
 
@@ -310,6 +311,30 @@ def metric_field(report, metric="gamma", *, limits=None) -> MetricField:
     colors[fold] = to_rgba(FOLD_COLOR)
     colors[deg] = to_rgba(DEGENERATE_COLOR)
     return MetricField(metric, values, colors, cmap, vmin, vmax, log, label, fold, deg)
+
+
+def value_field(values, area, *, label, cmap="magma", metric="value") -> MetricField:
+    """A :class:`MetricField` of any positive per-face values (a measured error, ...).
+
+    The colour scale is that of the metrics (area-weighted 0.5–99.5 %
+    quantiles, log when they span a decade); faces without a value (NaN)
+    are grey.
+
+    Examples
+    --------
+    >>> f = value_field(np.array([1.0, 2.0, np.nan]), np.ones(3), label="error")
+    >>> f.values.tolist()[:2], f.colors[2].tolist()
+    ([1.0, 2.0], [0.75, 0.75, 0.75, 1.0])
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n = len(values)
+    vmin, vmax, log = _scale(values, np.asarray(area, dtype=np.float64))
+    none = np.zeros(n, dtype=bool)
+    field = MetricField(metric, values, np.empty((n, 4)), cmap, vmin, vmax, log, label, none,
+                        none)  # fmt: skip
+    colors = matplotlib.colormaps[cmap](field.normalize(values))
+    colors[~np.isfinite(values)] = (0.75, 0.75, 0.75, 1.0)
+    return field._replace(colors=colors)
 
 
 def _face_requirement(report, deg):

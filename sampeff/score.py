@@ -8,6 +8,9 @@ lattice of sample area ``|det L|`` (1 on the texel grid), faces of 3D area
   the ``_bound`` variants use the λ1 bound in place of Γ;
 - ``efficiency = A / M`` (1 = isometric and fully packed square texels);
 - ``M_p99 = D/|det L| · Γ²`` at the 99th percentile of surface area;
+- ``M_bilinear = D/|det L| · σ²`` at the 99th percentile of surface area, with
+  ``σ² = (λ1² + λ2²)/2`` the mean squared singular value: the requirement of
+  bilinear filtering, whose error follows σ (and λ1), not Γ;
 - densities are ``1/Γ`` (samples per world unit).
 
 Scene figures add the requirements of the texture domains (each texture
@@ -17,23 +20,26 @@ needs its own texels).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
+from typing import NamedTuple
 
 import numpy as np
 
 __all__ = [
-    "COMPILED_MIN_FACES",
     "SCORE_NAMES",
     "Scores",
     "area_weighted_quantile",
-    "chart_optimal_requirements",
-    "chart_table",
     "domain_scores",
-    "required_texture_size",
     "scene_scores",
-    "texture_scores",
-    "top_share",
+    "chart_table",
+    "chart_optimal_requirements",
+    "required_texture_size",
     "worst_faces",
+    "top_share",
+    "texture_scores",
+    "domain_faces",
+    "face_subset",
+    "COMPILED_MIN_FACES",
 ]
 
 #: the score names of DESIGN §2, in report order
@@ -43,6 +49,7 @@ SCORE_NAMES = (
     "M_inf_bound",
     "M_2_bound",
     "M_p99",
+    "M_bilinear",
     "efficiency_inf",
     "efficiency_2",
     "min_isotropy",
@@ -73,12 +80,16 @@ class Scores:
     utilization: float
     sander_L2: float
     sander_Linf: float
-    #: surface area the figures are taken over
+    #: 3D area of the scored faces: the figures, efficiencies included, are taken over it
     surface_area: float
     #: share of M_2's sum carried by the worst 0.1 % of surface area
     M_2_top_share: float
     #: faces scored (zero-UV-area faces are left out unless strict)
     n_scored: int
+    #: 3D area of the faces left out (zero UV area; 0 when strict, which scores them)
+    surface_area_unscored: float = 0.0
+    #: D · (λ1² + λ2²)/2 at the 99th area percentile: the texels bilinear filtering needs
+    M_bilinear: float = math.nan
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -218,7 +229,9 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
     (1.0, 1.0, 1.0, 1.0)
     """
     face_mask = np.asarray(face_mask, dtype=bool)
+    unscored = 0.0
     if not strict:
+        unscored = float(metrics.area_3d[face_mask & metrics.degenerate_uv_mask].sum())
         face_mask = face_mask & ~metrics.degenerate_uv_mask
     gamma = metrics.gamma[face_mask]
     bound = metrics.gamma_bound[face_mask]
@@ -233,7 +246,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
 
     if n == 0:
         nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
 
     with np.errstate(invalid="ignore", over="ignore"):
         gmax = float(gamma.max())
@@ -248,6 +261,8 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         m_2_bound = samples * float((w * b2).sum())
         g99 = area_weighted_quantile(gamma, area, 0.99)
         m_p99 = samples * g99 * g99
+        m_bilinear = samples * area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area,
+                                                      0.99)  # fmt: skip
         positive = (area > 0) & (gamma > 0)
         density_mean = (
             float((area[positive] / gamma[positive]).sum() / total_area)
@@ -277,6 +292,8 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         surface_area=total_area,
         M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
         n_scored=n,
+        surface_area_unscored=unscored,
+        M_bilinear=m_bilinear,
     ))
 
 
@@ -286,7 +303,8 @@ def _surfaceless(total_area, scores):
     if total_area > 0:
         return scores
     nan = math.nan
-    return replace(scores, M_p99=0.0, density_min=nan, density_p01=nan, density_mean=nan)
+    return replace(scores, M_p99=0.0, M_bilinear=0.0, density_min=nan, density_p01=nan,
+                   density_mean=nan)  # fmt: skip
 
 
 def scene_scores(domains, metrics, face_mask, domain_texels, *, strict=False):
@@ -321,7 +339,8 @@ def _scene_from(domains, whole, domain_texels):
         vals = [getattr(d, name) for d in domains if d.n_scored]
         return float(np.sum(vals)) if vals else math.nan
 
-    m = {name: total(name) for name in ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99")}
+    names = ("M_inf", "M_2", "M_inf_bound", "M_2_bound", "M_p99", "M_bilinear")
+    m = {name: total(name) for name in names}
     used = np.array([d.utilization for d in domains], dtype=np.float64)
     util = float((used * texels).sum() / texels.sum()) if texels.sum() > 0 else math.nan
     area = whole.surface_area
@@ -343,6 +362,8 @@ def _scene_from(domains, whole, domain_texels):
         surface_area=area,
         M_2_top_share=whole.M_2_top_share,
         n_scored=whole.n_scored,
+        surface_area_unscored=whole.surface_area_unscored,
+        M_bilinear=m["M_bilinear"],
     )
 
 
@@ -351,7 +372,7 @@ def _utilization(uv_area, texels, multiplicity):
     the rasterized multiplicity, which can overshoot 1 by the raster's error (a full
     layout with one extra face on top of it): capped there.  NaN stays NaN."""
     util = uv_area / texels / multiplicity
-    return min(util, 1.0)
+    return 1.0 if util > 1.0 else util
 
 
 def texture_scores(
@@ -387,44 +408,83 @@ def texture_scores(
     """
     n = len(metrics.gamma)
     mult = [1.0] * n_domains if multiplicity is None else [float(m) for m in multiplicity]
-    if not _compiled(backend, n):
-        if face_domain is None:
-            face_domain = np.zeros(n, dtype=np.int64)
+    if face_domain is not None:
         face_domain = np.asarray(face_domain, dtype=np.int64)
-        deg = metrics.degenerate_uv_mask
+    # each domain works on its own faces: a mask per domain would cost n_faces x n_domains
+    groups = domain_faces(face_domain, n_domains) if n_domains > 1 else None
+    if not _compiled(backend, n):
         domains = []
         for d in range(n_domains):
-            mask = face_domain == d
-            uv_sum = float(np.abs(metrics.uv_area[mask & ~deg]).sum())
+            sub = metrics if groups is None else face_subset(metrics, groups[d])
+            uv_sum = float(np.abs(sub.uv_area[~sub.degenerate_uv_mask]).sum())
             util = _utilization(uv_sum, domain_texels[d], mult[d])
-            domains.append(domain_scores(metrics, mask, domain_texels[d], util, strict=strict))
+            everything = np.ones(sub.n_faces, dtype=bool)
+            domains.append(domain_scores(sub, everything, domain_texels[d], util, strict=strict))
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
     from ._scorenb import face_sums
 
-    if face_domain is not None:
-        face_domain = np.asarray(face_domain, dtype=np.int64)
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
     domains = []
     for d in range(n_domains):
-        if n_domains == 1:
-            mask = scored
-        else:
-            mask = face_domain == d
-            if scored is not None:
-                mask &= scored
+        sub, mask = metrics, scored
+        if groups is not None:
+            ids = groups[d]
+            sub = _Faces(metrics.gamma[ids], metrics.area_3d[ids], metrics.lambda1[ids],
+                         metrics.lambda2[ids])  # fmt: skip
+            mask = None if scored is None else scored[ids]
         util = _utilization(float(sums[d, 11]), domain_texels[d], mult[d])
         domains.append(
-            _scores_from_sums(sums[d], metrics, mask, domain_texels[d] / metrics.sample_area, util)
+            _scores_from_sums(sums[d], sub, mask, domain_texels[d] / metrics.sample_area, util)
         )
     if n_domains == 1:
         whole = domains[0]
     else:
         all_sums = face_sums(None, 1, metrics, strict=strict)[0]
         whole = _scores_from_sums(all_sums, metrics, scored, 1.0, 0.0)
+    if scored is not None:  # the 3D area of the faces left out, per domain and in all
+        left = metrics.degenerate_uv_mask
+        area = metrics.area_3d[left]
+        per = (np.bincount(face_domain[left], weights=area, minlength=n_domains)
+               if face_domain is not None else np.array([area.sum()]))  # fmt: skip
+        domains = [replace(d, surface_area_unscored=float(a)) for d, a in zip(domains, per)]
+        whole = replace(whole, surface_area_unscored=float(area.sum()))
     return domains, _scene_from(domains, whole, domain_texels)
+
+
+class _Faces(NamedTuple):
+    """The per-face arrays :func:`_scores_from_sums` reads, for one domain's faces."""
+
+    gamma: np.ndarray
+    area_3d: np.ndarray
+    lambda1: np.ndarray
+    lambda2: np.ndarray
+
+
+def domain_faces(face_domain, n_domains):
+    """The faces of every domain, ascending: ``n_domains`` index arrays from one stable sort.
+
+    Examples
+    --------
+    >>> [ids.tolist() for ids in domain_faces(np.array([1, 0, 1, 2, 0]), 4)]
+    [[1, 4], [0, 2], [3], []]
+    """
+    face_domain = np.asarray(face_domain, dtype=np.int64)
+    order = np.argsort(face_domain, kind="stable")
+    bounds = np.searchsorted(face_domain[order], np.arange(n_domains + 1)).tolist()
+    return [order[bounds[d] : bounds[d + 1]] for d in range(n_domains)]
+
+
+def face_subset(metrics, ids):
+    """:class:`~sampeff.stretch.FaceMetrics` of the faces ``ids`` only (in that order)."""
+    arrays = {
+        f.name: getattr(metrics, f.name)[ids]
+        for f in fields(metrics)
+        if isinstance(getattr(metrics, f.name), np.ndarray)
+    }
+    return replace(metrics, **arrays)
 
 
 def _scores_from_sums(row, metrics, mask, samples, utilization):
@@ -453,6 +513,9 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
             cand = top_candidates(finite_g, area, 0.001, mask)
             top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
         m_p99 = samples * g99 * g99
+        lam1, lam2 = metrics.lambda1, np.nan_to_num(metrics.lambda2, nan=0.0)
+        m_bilinear = samples * weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99,
+                                               mask)  # fmt: skip
         density_mean = s_dens / total_area if total_area > 0 else math.nan
         norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
         sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
@@ -475,6 +538,7 @@ def _scores_from_sums(row, metrics, mask, samples, utilization):
         surface_area=total_area,
         M_2_top_share=top,
         n_scored=n,
+        M_bilinear=m_bilinear,
     ))
 
 
@@ -517,7 +581,7 @@ def chart_table(
 
     ``backend`` (``auto``: compiled from :data:`COMPILED_MIN_FACES` faces on)
     picks one compiled pass over the faces or the ``np.bincount`` reference;
-    both sum in face order and give the same table.
+    the same counts, and the same sums to rounding.
 
     Examples
     --------
@@ -595,6 +659,15 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     ``M_inf* = Σ_c Γ*_c² area_c / u``; for L², ``s_c² ∝ √(w_c G_c / area_c)``
     gives ``M_2* = (Σ_c √(area_c w_c G_c))² / u``.
 
+    Parameters
+    ----------
+    table : dict
+        :func:`chart_table`.
+    chart_mask : (n_charts,) bool array, or int array of chart indices
+        The charts of the domain.
+    utilization : float
+    sample_area : float
+
     Returns
     -------
     M_inf_opt, M_2_opt : float
@@ -609,11 +682,13 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     >>> [round(m, 12) for m in chart_optimal_requirements(t, np.array([True, True]), 1.0)]
     [2.0, 2.0]
     """
-    mask = np.asarray(chart_mask, dtype=bool)
+    mask = np.asarray(chart_mask)
+    if mask.dtype != bool:
+        mask = mask.astype(np.int64)  # chart indices
     area = table["uv_area"][mask]
     gmax = table["gamma_max"][mask]
     a3 = table["area_3d"][mask]
-    if not mask.any() or not utilization > 0:
+    if not area.size or not utilization > 0:
         return math.nan, math.nan
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         w = a3 / a3.sum()  # NaN on a domain of zero surface area: no optimum then
@@ -671,9 +746,12 @@ def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
 def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     """The ``k`` scored faces of largest Γ, worst first: indices into the mesh.
 
-    ``backend``: ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on)
-    keeps the ``k`` largest in one pass, ties by lower face index; ``numpy``
-    partitions a copy (ties in no particular order).
+    Faces are ordered by Γ, largest first, then by face index, smallest first:
+    of several faces of equal Γ the lowest index comes first, and the ``k``
+    listed are the lowest-index ones of a tie that ``k`` cuts.  ``backend``:
+    ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES` on) keeps the ``k``
+    largest in one pass; ``numpy`` selects with a partition.  Both give the
+    same faces.
 
     Examples
     --------
@@ -693,5 +771,10 @@ def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
         return idx
     g = metrics.gamma[idx]
     k = min(k, len(idx))
-    part = np.argpartition(-g, k - 1)[:k]
-    return idx[part[np.argsort(-g[part], kind="stable")]]
+    if k == 0:
+        return idx[:0]
+    kth = np.partition(g, len(g) - k)[len(g) - k]  # the k-th largest Γ
+    above = np.flatnonzero(g > kth)
+    tied = np.flatnonzero(g == kth)[: k - len(above)]  # lowest indices of the tie at the cut
+    part = np.concatenate([above, tied])
+    return idx[part[np.lexsort((part, -g[part]))]]

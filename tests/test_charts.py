@@ -1,15 +1,10 @@
 import numpy as np
 import pytest
 
-import sampeff
 from conftest import grid_mesh
+import sampeff
 from sampeff.charts import (
-    chart_orientation,
-    udim_tiles,
-    uv_charts,
-    uv_coverage,
-    uv_outside_unit_mask,
-    weld_by_value,
+    chart_orientation, udim_tiles, uv_charts, uv_coverage, uv_outside_unit_mask, weld_by_value,
 )
 from sampeff.mesh import make_uvmesh
 
@@ -67,9 +62,20 @@ def test_groups_keep_charts_apart():
     assert ch.n_charts == 2
 
 
-def test_chart_orientation_tie_breaks_by_area():
-    mirrored, fold = chart_orientation(np.zeros(2, int), 1, np.array([1.0, -3.0]))
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_chart_orientation_tie_breaks_by_area_then_unmirrored(backend):
+    """Majority by face count, then by UV area, then the unmirrored orientation."""
+    one = np.zeros(2, int)
+    mirrored, fold = chart_orientation(one, 1, np.array([1.0, -3.0]), backend=backend)
     assert mirrored.tolist() == [True] and fold.tolist() == [True, False]
+    mirrored, fold = chart_orientation(one, 1, np.array([-3.0, 1.0]), backend=backend)
+    assert mirrored.tolist() == [True] and fold.tolist() == [False, True]
+    for area in ([2.0, -2.0], [-2.0, 2.0]):  # a tie in both: not mirrored, whatever the order
+        mirrored, fold = chart_orientation(one, 1, np.array(area), backend=backend)
+        assert mirrored.tolist() == [False] and fold.tolist() == [a < 0 for a in area]
+    mirrored, _ = chart_orientation(np.zeros(3, int), 1, np.array([-1.0, -1.0, 5.0]),
+                                    backend=backend)  # fmt: skip
+    assert mirrored.tolist() == [True]  # by count first: two small mirrored faces win
 
 
 def test_weld_by_value():
@@ -254,7 +260,7 @@ def test_compiled_coverage_matches_numpy(rng, mode, shift):
 
 
 def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
-    from sampeff import charts
+    import sampeff.charts as charts
 
     coarse = grid_mesh(1, 2)  # two big cells on the left half
     fine = grid_mesh(32, 64)  # many small ones on the right half
@@ -267,6 +273,21 @@ def test_big_and_small_triangles_rasterize_alike_and_watertight(monkeypatch):
     gathered = uv_coverage(corners, 256)
     assert by_face == gathered
     assert by_face.covered == 1.0 and by_face.overlap == 0.0 and by_face.multiplicity == 1.0
+
+
+def test_a_big_triangle_is_rasterized_in_bounded_blocks(monkeypatch):
+    """One triangle's pixel block was one array: a triangle over many tiles took gigabytes.
+    In blocks of any size it counts the same pixels."""
+    import sampeff.charts as charts
+
+    corners = np.array([[[0.1, 0.2], [7.3, 0.9], [0.4, 5.6]], [[0.0, 0.0], [0.5, 0.0], [0, 0.5]]])
+    whole = uv_coverage(corners, 64)
+    for chunk in (1000, 37, 1):  # blocks of rows, of part of a row, of one pixel
+        monkeypatch.setattr(charts, "_RASTER_CHUNK", chunk)
+        assert uv_coverage(corners, 64) == whole
+    # every pixel covered, each as often as the triangles' UV area in tiles: 19.335 + 0.125
+    assert whole.resolution == 64 and whole.covered == 1.0
+    assert whole.multiplicity == pytest.approx((7.2 * 5.4 - 0.7 * 0.3) / 2 + 0.125, rel=2e-3)
 
 
 def test_few_faces_wrapping_over_many_tiles_keep_the_asked_grid():
@@ -282,6 +303,39 @@ def test_few_faces_wrapping_over_many_tiles_keep_the_asked_grid():
     small = sampeff.score(mesh, texture_size=(64, 64), coverage_resolution=128)
     assert small.textures[0].coverage_grid == 128
     assert sampeff.score(mesh, coverage_resolution=0).textures[0].coverage_grid is None
+
+
+def test_a_coarser_grid_says_why_from_the_case_that_applies(tmp_path, capsys):
+    """800 triangles each over the whole texture, UVs all in [0, 1]: 2.1e8 pixel tests at
+    512², beyond the budget, so the grid is halved once (numpy's own rule would have gone
+    to 16²); the note says the UVs lie in one tile, not that they wrap.  The same faces
+    shifted over 3 tiles say they wrap."""
+    from sampeff.cli import main
+
+    n = 800
+    lines = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "vt 0 0", "vt 1 0", "vt 0 1"]
+    lines += [f"v {k} 0 1\nv {k + 1} 0 1\nv {k} 1 1" for k in range(n)]
+    lines += [f"f {3 * k + 4}/1 {3 * k + 5}/2 {3 * k + 6}/3" for k in range(n)]
+    path = tmp_path / "stack.obj"
+    path.write_text("\n".join(lines) + "\n")
+    rep = sampeff.score(sampeff.load(path), texture_size=(64, 64))
+    tex = rep.textures[0]
+    assert rep.defects["n_uv_outside_unit"] == 0 and tex.coverage_grid == 256
+    assert tex.overlap == 1.0 and tex.scores.utilization == pytest.approx(0.5, abs=0.01)
+    assert tex.coverage_reason.startswith("its UVs lie in one tile, but the bounding boxes")
+    assert "2.1e+08 pixel tests on the 512² grid" in tex.coverage_reason
+    assert rep.to_dict()["textures"][0]["coverage_reason"] == tex.coverage_reason
+    assert main(["score", str(path), "--texture-size", "64x64"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "measured on a 256² grid, not 512², because its UVs lie in one tile" in out
+    assert "wrap" not in out
+    wide = sampeff.load(path)
+    shifted = wide.uv + [2.0, 0.0]
+    shifted[0] = [0.0, 0.0]  # the corners span [0, 3): three tiles
+    rep = sampeff.score(sampeff.make_uvmesh(wide.vertices, wide.faces, shifted, wide.uv_faces))
+    assert rep.textures[0].coverage_reason.startswith("its UVs span 3x1 tiles, which wrap")
+    assert sampeff.score(sampeff.load(path), coverage_resolution=128).textures[0].coverage_reason \
+        is None  # 128² fits the budget: measured as asked
 
 
 def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():

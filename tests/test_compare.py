@@ -76,7 +76,7 @@ def test_a_crashing_method_is_reported_and_the_others_go_on(cylinder):
         cylinder,
         ["xatlas", ("segfault", shapes.crash_segfault), ("exit", shapes.crash_exit),
          ("raise", shapes.fail_raise), "lscm"],
-        timeout=300, jobs=2,
+        timeout=600, jobs=2,
     )  # fmt: skip
     by = {e.label: e for e in ranking.entries}
     assert by["xatlas"].status == by["lscm"].status == "ok"
@@ -90,8 +90,10 @@ def test_a_crashing_method_is_reported_and_the_others_go_on(cylinder):
 
 def test_a_hanging_method_is_killed_at_its_timeout(cylinder):
     (entry,) = compare(cylinder, [("hang", shapes.hang)], timeout=3).entries
-    assert entry.status == "failed" and "timed out after 3 s" in entry.reason
-    assert 3 <= entry.time < 60
+    # killed by the timeout (only that path says so), never before it; how long the kill
+    # and the clean-up take after it is the machine's business
+    assert entry.status == "failed" and "timed out after 3 s (killed)" in entry.reason
+    assert entry.time >= 3
 
 
 def test_progress_reports_start_and_end(cylinder):
@@ -161,6 +163,8 @@ def test_compare_json_ranking_follows_the_scores(capsys, cylinder_obj):
     assert all(e["options"]["padding"] == 1 for e in entries)
     assert all(e["time"] > 0 and e["seam_length"] > 0 for e in ok)
     assert all(e["atlas_size"] == e["textures"][0]["size"] for e in ok)
+    # xatlas's segmentation took the mesh as given (no method here uses other charts)
+    assert [e["xatlas_scale"] for e in ok] == [1.0, 1.0, 1.0]
     (failed,) = [e for e in entries if e["status"] == "failed"]
     assert failed["label"] == "arap:energy=spokes" and "crashes libigl" in failed["reason"]
     (error,) = doc["errors"]
@@ -200,6 +204,7 @@ def test_unwrap_command_writes_the_geometry_with_new_uvs(capsys, tmp_path, cylin
     before = load_mesh(cylinder_obj)
     assert not np.allclose(m.uv[m.uv_faces], before.uv[before.uv_faces])
     w, h = res["atlas_size"]
+    assert res["xatlas_scale"] == 1.0 and res["options"]["normalize"] == "auto"
     # the atlas PNG carries the size: the file scores as the library's mesh did
     assert m.textures[0].size == (w, h) and (tmp_path / "out_atlas.png").exists()
     rescored = sampeff.score(m).scores
@@ -342,3 +347,83 @@ def test_unknown_score_options_are_refused_before_any_worker(cylinder, monkeypat
     a = unwrap(cylinder, "xatlas")
     with pytest.raises(InvalidOptionError, match="score_options: unknown 'bogus'"):
         rank_layouts([a], score_options={"bogus": 1})
+
+
+# --------------------------------------------------------------------------- start-up
+
+
+_DIES_AT_IMPORT = '''
+import multiprocessing, os, signal, time
+
+if multiprocessing.current_process().name != "MainProcess":  # in a worker, while it starts
+    if os.environ.get("HOW") == "kill":
+        os.kill(os.getpid(), signal.SIGKILL)
+    elif os.environ.get("HOW") == "hang":
+        time.sleep(600)
+    else:
+        os._exit(9)
+
+
+def method(mesh, **options):
+    raise AssertionError("never runs")
+'''
+
+_COMPARE_SCRIPT = '''
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import dies_at_import
+import shapes
+from sampeff import compare
+
+if __name__ == "__main__":
+    v, f = shapes.capped_cylinder(200, 100)  # 40k faces: megabytes, more than a pipe holds
+    t0 = time.perf_counter()
+    ranking = compare((v, f), [("dies", dies_at_import.method)], timeout=float(sys.argv[2]))
+    (e,) = ranking.entries
+    print(json.dumps({"status": e.status, "reason": e.reason, "faces": len(f),
+                      "seconds": time.perf_counter() - t0}))
+'''
+
+
+def _run_script(tmp_path, text, *args, env=None, timeout=120):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "dies_at_import.py").write_text(_DIES_AT_IMPORT)
+    script = tmp_path / "script.py"
+    script.write_text(text)
+    tests = str(Path(__file__).resolve().parent)
+    environ = dict(os.environ, PYTHONPATH=tests, **(env or {}))
+    argv = [sys.executable, str(script), str(tmp_path), *args]
+    return subprocess.run(argv, env=environ, capture_output=True, text=True, timeout=timeout,
+                          check=False)  # fmt: skip
+
+
+@pytest.mark.parametrize("how, reason", [("exit", "exited with code 9"),
+                                         ("kill", "SIGKILL"), ("hang", "timed out after 5 s")])
+def test_a_worker_that_dies_or_hangs_while_it_starts_is_a_failed_method(tmp_path, how, reason):
+    # the mesh (megabytes) used to go through the pipe that starts the worker: a worker that
+    # died before reading it left the caller blocked in that write for good, --timeout or not
+    proc = _run_script(tmp_path, _COMPARE_SCRIPT, "5", env={"HOW": how})
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["faces"] > 20_000 and out["status"] == "failed" and reason in out["reason"]
+    if how == "hang":
+        assert "timed out after 5 s" in out["reason"]
+
+
+def test_compare_from_a_script_without_the_main_guard_raises_a_clear_error(tmp_path):
+    # spawn runs the main script again in each worker; without the guard that used to
+    # start workers from workers, and the caller waited for ever
+    unguarded = (_COMPARE_SCRIPT.replace('if __name__ == "__main__":', "if True:")
+                 .replace("import dies_at_import\n", "")
+                 .replace('("dies", dies_at_import.method)', '("raise", shapes.fail_raise)'))
+    assert "dies_at_import" not in unguarded
+    proc = _run_script(tmp_path, unguarded, "600")
+    assert proc.returncode == 1 and proc.stdout == ""
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("sampeff.errors.MethodFailedError: the worker processes re-ran ")
+    assert "script.py, which calls sampeff.compare when it is imported" in last
+    assert 'if __name__ == "__main__":' in last

@@ -21,14 +21,16 @@ from ..errors import InvalidMeshError, MeshFormatError, MissingUVError
 from ..mesh import UVMesh, make_uvmesh
 from ._common import (
     MaterialRef,
+    check_face_count,
     fan_triangles,
     group_textures,
     read_bytes,
     read_head,
     write_staged,
 )
+from ._root import AssetRoot
 
-__all__ = ["load_ply", "load_ply_geometry", "save_ply"]
+__all__ = ["load_ply", "load_ply_geometry", "ply_references", "save_ply"]
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -57,7 +59,7 @@ class _Element:
     props: list[_Property] = field(default_factory=list)
 
 
-def load_ply(path, *, uv_set=0) -> UVMesh:
+def load_ply(path, *, uv_set=0, root=None) -> UVMesh:
     """Load a PLY file with per-vertex or per-face (wedge) texture coordinates.
 
     Parameters
@@ -65,6 +67,8 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
     path : str or os.PathLike
     uv_set : int
         Must be 0: PLY has one set of texture coordinates.
+    root : str or os.PathLike, optional
+        The asset root texture images must lie in (default: the file's folder).
 
     Returns
     -------
@@ -85,6 +89,9 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         A face with fewer than 3 corners or an index out of range.
     MissingUVError
         No texture coordinates.
+    TooLargeError
+        More faces declared, or triangles after fan triangulation, than
+        ``SAMPEFF_MAX_FACES``.
 
     Notes
     -----
@@ -108,7 +115,7 @@ def load_ply(path, *, uv_set=0) -> UVMesh:
         raise MissingUVError(
             f"{src}: uv_set={uv_set}: PLY files have a single set of texture coordinates (0)"
         )
-    return _assemble(*_read(src), src)
+    return _assemble(*_read(src), src, root=AssetRoot(src, root))
 
 
 def load_ply_geometry(path):
@@ -121,6 +128,23 @@ def load_ply_geometry(path):
     return _assemble(*_read(src), src, geometry=True)
 
 
+def ply_references(src, root: AssetRoot):
+    """Record in ``root`` the image of every ``TextureFile`` comment of a PLY header (read
+    from the header alone, the images not opened)."""
+    n = 1 << 16
+    while True:
+        head = read_head(src, n)
+        end = head.find(b"end_header")
+        if end >= 0 or len(head) < n:
+            break
+        n *= 4
+    header = head if end < 0 else head[:end]
+    for m in re.finditer(rb"TextureFile[ \t]+([^\r\n]*)", header):
+        name = m.group(1).decode("latin-1").strip()  # as the header reader decodes it
+        if name:
+            root.record(root.locate("TextureFile", name, src, fallbacks=True))
+
+
 def _read(src):
     """``(values, elements, comments)`` of a PLY file, its body read as far as the header allows."""
     data = _read_ply_bytes(src)
@@ -131,6 +155,8 @@ def _read(src):
                 f"{src}: element {el.name!r}: expected at most {len(data) - body} rows (the "
                 f"bytes after the header), got {el.count} declared"
             )
+        if el.name == "face":  # every face is a triangle or more: refuse before reading
+            check_face_count(src, el.count, "declares")
     values = _read_body(data, body, fmt, elements, src)
     return values, elements, comments
 
@@ -173,6 +199,7 @@ def _header(data: bytes, src: str):
     if end is None:
         raise MeshFormatError(f"{src}: PLY header has no end_header line")
     fmt, elements, comments = None, [], []
+    element_names, prop_names = set(), set()  # sets: a header of 10^5 lines stays linear
     for n, raw in enumerate(data[: end.start()].decode("latin-1").splitlines()[1:], start=2):
         words = raw.split()
         if not words:
@@ -185,8 +212,10 @@ def _header(data: bytes, src: str):
         elif key == "element":
             if len(words) != 3 or not re.fullmatch(r"[0-9]{1,18}", words[2]):
                 raise MeshFormatError(f"{src}:{n}: bad element line {raw.strip()!r}")
-            if any(el.name == words[1] for el in elements):
+            if words[1] in element_names:
                 raise MeshFormatError(f"{src}:{n}: element {words[1]!r} defined twice")
+            element_names.add(words[1])
+            prop_names = set()
             elements.append(_Element(words[1], int(words[2])))
         elif key == "property":
             if not elements:
@@ -202,11 +231,12 @@ def _header(data: bytes, src: str):
                 prop = _Property(words[2], _TYPES[words[1]])
             else:
                 raise MeshFormatError(f"{src}:{n}: bad property line {raw.strip()!r}")
-            if any(q.name == prop.name for q in elements[-1].props):
+            if prop.name in prop_names:
                 raise MeshFormatError(
                     f"{src}:{n}: property {prop.name!r} defined twice in element "
                     f"{elements[-1].name!r}"
                 )
+            prop_names.add(prop.name)
             elements[-1].props.append(prop)
         elif key in ("comment", "obj_info"):
             comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
@@ -436,7 +466,7 @@ def _as_index(values, what, src) -> np.ndarray:
         return values.astype(np.int64)
 
 
-def _assemble(values, elements, comments, src, *, geometry=False):
+def _assemble(values, elements, comments, src, *, geometry=False, root=None):
     names = {el.name: el for el in elements}
     if "vertex" not in values or "face" not in values:
         raise InvalidMeshError(f"{src}: PLY needs 'vertex' and 'face' elements")
@@ -471,6 +501,7 @@ def _assemble(values, elements, comments, src, *, geometry=False):
             f"{src}: face {f}: vertex index {corner_v[out[0]]} out of range "
             f"({len(vertices)} vertices)"
         )
+    check_face_count(src, int((n_corners - 2).sum()), "holds")  # before fan triangulation
     if geometry:  # vertices and triangles only: UVs not needed
         if (n_corners == 3).all():
             return vertices, corner_v.reshape(-1, 3)
@@ -531,17 +562,18 @@ def _assemble(values, elements, comments, src, *, geometry=False):
     else:
         faces, uv_faces = corner_v.reshape(-1, 3), corner_uv.reshape(-1, 3)
         tri_face = None
-    textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src)
+    root = AssetRoot(src) if root is None else root
+    textures, face_texture, tex_notes = _textures(face, keep, tri_face, comments, src, root)
     notes.extend(tex_notes)
     return make_uvmesh(
         vertices, faces, uv, uv_faces, face_texture, textures,
         source=src, n_polygons=n_polygons, n_faces_without_uv=n_without, notes=notes,
+        references=root.references,
     )  # fmt: skip
 
 
-def _textures(face, keep, tri_face, comments, src):
+def _textures(face, keep, tri_face, comments, src, root):
     """Texture domains from the TextureFile comments; ``tri_face`` is None for identity."""
-    folder = os.path.dirname(os.path.abspath(src))
     files = [c.split(None, 1)[1].strip() for c in comments
              if c.split(None, 1)[0] == "TextureFile" and len(c.split(None, 1)) > 1]  # fmt: skip
     n_tri = int(np.count_nonzero(keep)) if tri_face is None else tri_face.size
@@ -568,10 +600,21 @@ def _textures(face, keep, tri_face, comments, src):
     used = used[np.argsort(first)]
     refs = []
     for k in used.tolist():
-        path = os.path.join(folder, files[k])
-        key = os.path.realpath(path) if os.path.isfile(path) else os.path.normpath(path)
-        label = os.path.basename(files[k])
-        refs.append(MaterialRef(label, key, label, path, path))
+        ref = root.locate("TextureFile", files[k], src, fallbacks=True)
+        label = os.path.basename(files[k]) or files[k]
+        if ref.status == "found":
+            root.record(ref, "read")
+            refs.append(MaterialRef(label, ref.path, label, ref.path, ref.path))
+            continue
+        root.record(ref)
+        if ref.status == "outside":
+            why, hint = root.why_outside(ref)
+            notes.append(f"texture image {why}: not read, texture size unknown"
+                         + (f" ({hint})" * bool(hint)))  # fmt: skip
+            refs.append(MaterialRef(label, ("outside", files[k]), label, None, None))
+            continue
+        path = ref.candidates[0] if ref.candidates else None
+        refs.append(MaterialRef(label, ("missing", path), label, path, path))
     textures, index, tex_notes = group_textures(refs, name_by_image=True)
     lookup = np.zeros(len(files), dtype=np.int32)
     lookup[used] = index
@@ -581,7 +624,7 @@ def _textures(face, keep, tri_face, comments, src):
 # --------------------------------------------------------------------------- writer
 
 
-def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None) -> str:
+def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None, stage=None) -> str:
     """Write ``mesh`` as binary little-endian PLY with a per-face ``texcoord``, atomically.
 
     Vertices are stored as double (exact), faces as ``vertex_indices`` plus 6
@@ -640,5 +683,9 @@ def save_ply(mesh: UVMesh, path, *, face_colors=None, float_uv=None) -> str:
         fh.write(mesh.vertices.astype("<f8").tobytes())
         fh.write(rec.tobytes())
 
-    write_staged([(path, write)])
+    writers = [(path, write)]
+    if stage is not None:  # the caller writes them, with its other outputs (write_staged)
+        stage.extend(writers)
+        return path
+    write_staged(writers)
     return path
