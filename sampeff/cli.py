@@ -1022,14 +1022,22 @@ def unwrap_command(
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
+@click.option("--optimize", "optimize_layouts", is_flag=True,
+              help="Also rank each method's layout optimised by `sampeff optimize` "
+                   "(<method>+optimize): how much of its loss was packing and scale.")  # fmt: skip
+@click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default=None,
+              help="With --optimize: the requirement to cut (default: the one --rank-by "
+                   "measures, inf for efficiency_inf; p99 for keys without one).")  # fmt: skip
+@click.option("--keep-shape", is_flag=True,
+              help="With --optimize: similarities only (painted textures keep their aspect).")
 @_json_and_list_methods
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
 @_root_option
 def compare_command(
-    mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out, as_json,
-    quiet, no_progress, debug, root,
+    mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out,
+    optimize_layouts, objective, keep_shape, as_json, quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Unwrap MESH with several methods and rank the layouts by their scores.
 
@@ -1065,6 +1073,16 @@ def compare_command(
         labels = [spec[0] for spec in method_specs(specs, opts)]  # unknown: usage errors
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
+    if not optimize_layouts and (objective is not None or keep_shape):
+        raise click.UsageError("--objective and --keep-shape: only with --optimize")
+    optimize = None
+    if optimize_layouts:
+        from .compare import OPTIMIZED_SUFFIX
+
+        optimize = {"keep_shape": keep_shape}
+        if objective is not None:
+            optimize["objective"] = objective
+        labels += [label + OPTIMIZED_SUFFIX for label in labels]
     stem = os.path.splitext(os.path.basename(mesh))[0]
     outputs = [("--html", html_out)] if html_out else []
     for label in labels if output_dir else ():
@@ -1080,7 +1098,8 @@ def compare_command(
         with bar:
             ranking = compare(
                 source, specs, options=opts, rank_by=rank_by, timeout=timeout, jobs=jobs,
-                score_options={"strict": strict}, progress=tick, source=str(mesh),
+                score_options={"strict": strict}, optimize=optimize, progress=tick,
+                source=str(mesh),
             )  # fmt: skip
     except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
         errors.append(_error_entry(mesh, err))

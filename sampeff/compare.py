@@ -44,6 +44,8 @@ from .worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 __all__ = [
     "DEFAULT_RANK_BY",
     "DEFAULT_TIMEOUT",
+    "OPTIMIZED_SUFFIX",
+    "OPTIMIZE_OBJECTIVE",
     "RANK_KEYS",
     "Entry",
     "Ranking",
@@ -61,6 +63,20 @@ __all__ = [
 
 #: the score layouts are ranked by, unless told otherwise
 DEFAULT_RANK_BY = "efficiency_inf"
+
+#: the objective of :func:`sampeff.optimize` each rank key asks for (the others: ``p99``)
+OPTIMIZE_OBJECTIVE = {
+    "efficiency_inf": "inf",
+    "M_inf": "inf",
+    "density_min": "inf",
+    "efficiency_2": "2",
+    "M_2": "2",
+    "M_p99": "p99",
+    "density_p01": "p99",
+}
+
+#: suffix of the label of a method's optimised layout
+OPTIMIZED_SUFFIX = "+optimize"
 
 #: rank keys: True where higher is better
 RANK_KEYS = {
@@ -107,6 +123,10 @@ class Entry:
     xatlas_scale: float | None = None
     notes: tuple[str, ...] = ()
     rank: int | None = None
+    #: for an optimised layout: the label of the layout it was made from
+    optimized_from: str | None = None
+    #: for an optimised layout: what :func:`sampeff.optimize` did (its ``OptimizeInfo``)
+    optimize_info: Any = None
 
     def value(self, key) -> float:
         """The entry's value of a rank key (NaN when unknown)."""
@@ -135,6 +155,8 @@ class Entry:
             "xatlas_scale": self.xatlas_scale,
             "seam_length": self.seam_length,
             "notes": list(self.notes),
+            "optimized_from": self.optimized_from,
+            "optimize": _optimize_summary(self.optimize_info),
         }
         if self.report is not None:
             out["scores"] = self.report.scores.as_dict()
@@ -346,6 +368,7 @@ def compare(
     timeout=DEFAULT_TIMEOUT,
     jobs=1,
     score_options=None,
+    optimize=None,
     progress: Callable[[str, int, int], None] | None = None,
     source: str | None = None,
 ) -> Ranking:
@@ -372,6 +395,14 @@ def compare(
     score_options : dict, optional
         Keyword options of :func:`sampeff.api.score_mesh` (``strict``,
         ``lattice``, ...).
+    optimize : bool or dict, optional
+        Also rank, for each method, the optimised layout of its charts
+        (:func:`sampeff.optimize` in a worker process, labelled
+        ``<label>+optimize``), so the ranking shows how much of a method's
+        loss was packing and scale.  A dict gives :func:`sampeff.optimize`'s
+        options; the objective follows ``rank_by`` unless given
+        (:data:`OPTIMIZE_OBJECTIVE`).  The optimised entry's ``time`` is the
+        method's seconds plus the optimisation's.
     progress : callable(label, done, total), optional
         Called when a method starts (``0, 0``), as it advances, and when it
         ends (``1, 1``).
@@ -409,6 +440,7 @@ def compare(
     _, faces, base = _geometry(mesh)
     _check_score_options(score_options)
     specs = method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
+    optimize_options = None if optimize in (None, False) else _optimize_options(optimize, rank_by)
     results = run_jobs(mesh, [s[:4] for s in specs], timeout=timeout, jobs=jobs, progress=progress)
     entries = []
     for (label, _, opts, _, name), res in zip(specs, results):
@@ -426,9 +458,77 @@ def compare(
         else:
             e = Entry(label, name, opts, "failed", reason=res[1], time=res[2])
         entries.append(e)
+    if optimize_options is not None:
+        entries += _optimized_entries(entries, optimize_options, dict(score_options or {}),
+                                      timeout=timeout, jobs=jobs, progress=progress)  # fmt: skip
     if source is None:
         source = base.source if base is not None else "<arrays>"
     return Ranking(source, len(faces), rank_by, rank_entries(entries, rank_by))
+
+
+def _optimize_options(optimize, rank_by):
+    """The options every optimised layout gets: the objective from the rank key unless
+    given, one atlas shape; checked before any worker starts."""
+    from .optimize import checked_options
+
+    if optimize is True:
+        optimize = {}
+    if not isinstance(optimize, dict):
+        raise InvalidOptionError(
+            f"optimize: expected True or a dict of sampeff.optimize's options, got {optimize!r}"
+        )
+    opts = {"objective": OPTIMIZE_OBJECTIVE.get(rank_by, "p99"), **optimize}
+    opts.setdefault("other_aspect", False)  # a ranking has one layout per entry
+    return checked_options(opts)
+
+
+def _optimized_entries(entries, options, score_options, *, timeout, jobs, progress):
+    """For every layout that was made: its charts optimised (in worker processes) and scored."""
+    from .optimize import optimize
+
+    made = [e for e in entries if e.status == "ok"]
+    specs = [(e.label + OPTIMIZED_SUFFIX, optimize, options, "xatlas", e.mesh) for e in made]
+    results = run_jobs(None, specs, timeout=timeout, jobs=jobs, progress=progress)
+    out = []
+    for e, res in zip(made, results, strict=True):
+        label = e.label + OPTIMIZED_SUFFIX
+        if res[0] != "ok":
+            out.append(Entry(label, e.method, dict(e.options), "failed", reason=res[1],
+                             time=None, optimized_from=e.label))  # fmt: skip
+            continue
+        mesh, info, seconds = res[1], res[2], res[3]
+        o = Entry(label, e.method, dict(e.options), "ok", mesh=mesh,
+                  time=None if e.time is None else e.time + seconds, n_charts=e.n_charts,
+                  atlas_size=tuple(mesh.textures[0].size) if mesh.textures else None,
+                  n_fallback_charts=e.n_fallback_charts, xatlas_scale=e.xatlas_scale,
+                  notes=tuple(info.notes), optimized_from=e.label,
+                  optimize_info=info)  # fmt: skip
+        try:
+            _score_entry(o, score_options)
+        except SampeffError as err:
+            o.status, o.reason, o.report = "failed", f"scoring failed: {err}", None
+        out.append(o)
+    return out
+
+
+def _optimize_summary(info):
+    """The JSON of an optimised entry's :class:`~sampeff.optimize.OptimizeInfo`: what was
+    optimised and won (the scores are the entry's own)."""
+    if info is None:
+        return None
+    d = info.to_dict()
+    return {
+        "objective": d["objective"],
+        "score": d["score"],
+        "transform": d["transform"],
+        "padding": d["padding"],
+        "gain": d["gain"],
+        "textures": [
+            {k: t[k] for k in ("name", "size_before", "size_after", "transform", "kept_input")}
+            for t in d["textures"]
+        ],
+        "notes": d["notes"],
+    }
 
 
 def match_faces(vertices, faces, other_vertices, other_faces, *, rtol=1e-6):
@@ -653,13 +753,31 @@ def ranking_table(ranking):
 
 def ranking_lines(ranking):
     """Lines under the table: the failures with their reasons, fallbacks, units."""
+    from .report import format_number
+
     lines = []
+    by_label = {e.label: e for e in ranking.entries}
     for e in ranking.entries:
         if e.status != "ok":
             lines.append(f"failed: {e.label}: {e.reason}")
-        elif e.n_fallback_charts:
+        elif e.n_fallback_charts and e.optimized_from is None:
             fb = [n for n in e.notes if "fell back" in n]
             lines.append(f"note: {e.label}: {fb[0] if fb else e.n_fallback_charts}")
+    for e in ranking.entries:
+        made = by_label.get(e.optimized_from) if e.optimized_from is not None else None
+        if e.status != "ok" or made is None or e.optimize_info is None:
+            continue
+        key = e.optimize_info.score_name
+        used = sorted({t["transform"] for t in e.optimize_info.textures if not t["kept_input"]})
+        b, a = made.value(key), e.value(key)
+        gain = f"{b / a:.3g}x fewer texels" if a > 0 and math.isfinite(b / a) else "no gain"
+        lines.append(
+            f"optimize: {made.label}: {key} {format_number(b)} -> {format_number(a)} ({gain}; "
+            f"efficiency_inf {format_number(made.value('efficiency_inf'))} -> "
+            f"{format_number(e.value('efficiency_inf'))}): "
+            + (f"its charts' {'/'.join(used)} maps and scales, repacked" if used
+               else "its input layout kept (repacked, it would need more texels)")
+        )  # fmt: skip
     units = (
         "M in world units squared (texels needed at one texel per world unit); densities in "
         "texels per world unit at each layout's own atlas size; seams in world units"
@@ -667,7 +785,8 @@ def ranking_lines(ranking):
     if any(e.time is not None for e in ranking.entries):  # compare: methods were run
         units += (
             "; time: the method's seconds in its worker (segmentation, flattening and "
-            "packing; imports and scoring excluded)"
+            "packing; imports and scoring excluded; an optimised layout's add the "
+            "optimisation's)"
         )
     lines.append(units)
     return [printable(line) for line in lines]

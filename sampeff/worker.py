@@ -79,6 +79,8 @@ def _worker(conn, mesh_conn, method, options, family, log_path):
         t0 = time.perf_counter()
         if callable(method):
             out, info = method(mesh, **options), None
+            if isinstance(out, tuple):  # a function may return (mesh, info)
+                out, info = out
         else:
             out, info = unwrap_with_info(mesh, method, progress=tick, **options)
         seconds = time.perf_counter() - t0
@@ -228,6 +230,8 @@ def _in_bootstrap() -> bool:
 def run_jobs(mesh, specs, *, timeout, jobs, progress):
     """Run (label, method, options, family) specs in workers; results in spec order.
 
+    A spec may carry a fifth item, the mesh it runs on instead of ``mesh``.
+
     Raises
     ------
     MethodFailedError
@@ -244,10 +248,11 @@ def run_jobs(mesh, specs, *, timeout, jobs, progress):
     try:
         while pending or active:
             while pending and len(active) < max(int(jobs), 1):
-                i, (label, method, options, family) = pending.pop(0)
+                i, (label, method, options, family, *own) = pending.pop(0)
                 if progress:
                     progress(label, 0, 0)
-                active.append(_Job(ctx, i, label, method, mesh, options, family, timeout))
+                job_mesh = own[0] if own else mesh
+                active.append(_Job(ctx, i, label, method, job_mesh, options, family, timeout))
             wait([j.recv for j in active] + [j.proc.sentinel for j in active], timeout=0.2)
             for job in list(active):
                 job.drain(progress)

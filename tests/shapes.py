@@ -115,3 +115,13 @@ def fail_raise(mesh, **options):
 
 def hang(mesh, **options):
     time.sleep(120)
+
+
+def stretched_square(mesh, **options):
+    """A layout of its own, ignoring ``mesh``: the unit square with ``u = x, v = y / 4`` in a
+    64x64 texture (a uniform 4:1 chart; M_inf = 64² · (4/64)² = 16)."""
+    from sampeff.mesh import Texture, make_uvmesh
+
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+    uv = [[0.0, 0], [1, 0], [1, 0.25], [0, 0.25]]
+    return make_uvmesh(v, [[0, 1, 2], [0, 2, 3]], uv, textures=(Texture("t", size=(64, 64)),))

@@ -48,7 +48,7 @@ from ._affine import OBJECTIVES, TRANSFORMS, ChartMaps, chart_hull, chart_maps
 from ._pack import NoFitError, chart_corners, fit_scale, pack_at
 from ._scales import chart_scales, predicted_requirement
 
-__all__ = ["ASPECTS", "OBJECTIVES", "TRANSFORMS", "OptimizeInfo", "optimize"]
+__all__ = ["ASPECTS", "OBJECTIVES", "TRANSFORMS", "OptimizeInfo", "checked_options", "optimize"]
 
 #: atlas shapes: the texture's own (or the asked size), or the rectangle xatlas finds
 ASPECTS = ("keep", "free")
@@ -268,6 +268,78 @@ def _area(points, faces):
     return uv_areas(points, faces)
 
 
+def _checked_options(objective, texture_size, density, aspect, keep_shape, transform, padding):
+    """:func:`optimize`'s options checked: ``(transform, size, density, padding)``."""
+    _choice("objective", objective, OBJECTIVES)
+    _choice("aspect", aspect, ASPECTS)
+    if transform is None:
+        transform = "similarity" if keep_shape else "affine"
+    _choice("transform", transform, TRANSFORMS)
+    size = _checked_size(texture_size)
+    if density is not None:
+        if size is not None:
+            raise InvalidOptionError("texture_size and density: give one of them, not both")
+        if (
+            isinstance(density, bool)
+            or not isinstance(density, int | float | np.number)
+            or not (math.isfinite(density) and density > 0)
+        ):
+            raise InvalidOptionError(f"density: expected a positive number, got {density!r}")
+        density = float(density)
+    if (
+        isinstance(padding, bool)
+        or not isinstance(padding, int | np.integer)
+        or not (0 <= padding <= 32)
+    ):
+        raise InvalidOptionError(f"padding: expected an integer from 0 to 32, got {padding!r}")
+    return transform, size, density, int(padding)
+
+
+def checked_options(options):
+    """Options of :func:`optimize` checked before it runs (by name and value).
+
+    Parameters
+    ----------
+    options : dict
+        Keyword options of :func:`optimize` (``objective``, ``keep_shape``, ...).
+
+    Returns
+    -------
+    dict
+        The same options.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option :func:`optimize` does not take, or a value out of its range.
+
+    Examples
+    --------
+    >>> checked_options({"objective": "inf", "padding": 4})
+    {'objective': 'inf', 'padding': 4}
+    >>> checked_options({"objectve": "inf"})
+    Traceback (most recent call last):
+    ...
+    sampeff.errors.InvalidOptionError: optimize: no option 'objectve'; expected some of aspect, \
+density, keep_shape, lock, objective, other_aspect, padding, rotate_charts, texture_size, transform
+    """
+    import inspect
+
+    params = inspect.signature(optimize).parameters
+    known = sorted(k for k, p in params.items() if p.kind == p.KEYWORD_ONLY and k != "progress")
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise InvalidOptionError(
+            f"optimize: no option {', '.join(map(repr, unknown))}; expected some of "
+            f"{', '.join(known)}"
+        )
+    get = {k: p.default for k, p in params.items() if k in known}
+    get.update(options)
+    _checked_options(get["objective"], get["texture_size"], get["density"], get["aspect"],
+                     get["keep_shape"], get["transform"], get["padding"])  # fmt: skip
+    return dict(options)
+
+
 def optimize(
     mesh: UVMesh,
     *,
@@ -355,29 +427,9 @@ def optimize(
         raise InvalidMeshError(
             f"mesh: expected a UVMesh (see make_uvmesh), got {type(mesh).__name__}"
         )
-    _choice("objective", objective, OBJECTIVES)
-    _choice("aspect", aspect, ASPECTS)
-    if transform is None:
-        transform = "similarity" if keep_shape else "affine"
-    _choice("transform", transform, TRANSFORMS)
-    size = _checked_size(texture_size)
-    if density is not None:
-        if size is not None:
-            raise InvalidOptionError("texture_size and density: give one of them, not both")
-        if (
-            isinstance(density, bool)
-            or not isinstance(density, int | float | np.number)
-            or not (math.isfinite(density) and density > 0)
-        ):
-            raise InvalidOptionError(f"density: expected a positive number, got {density!r}")
-        density = float(density)
-    if (
-        isinstance(padding, bool)
-        or not isinstance(padding, int | np.integer)
-        or not (0 <= padding <= 32)
-    ):
-        raise InvalidOptionError(f"padding: expected an integer from 0 to 32, got {padding!r}")
-    padding = int(padding)
+    transform, size, density, padding = _checked_options(
+        objective, texture_size, density, aspect, keep_shape, transform, padding
+    )
     tick = progress or (lambda done, total: None)
     stages = 6
     timings = {}
