@@ -47,7 +47,6 @@ from .score import area_weighted_quantile
 
 __all__ = [
     "COLORMAPS",
-    "before_after_figure",
     "DEGENERATE_COLOR",
     "FIELD_METRICS",
     "FOLD_COLOR",
@@ -58,6 +57,7 @@ __all__ = [
     "WORST_COLOR",
     "WORST_ZOOM",
     "MetricField",
+    "before_after_figure",
     "chart_outline",
     "domain_uv",
     "draw_3d",
