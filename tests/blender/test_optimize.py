@@ -1,7 +1,7 @@
 """ "Optimise chart scales": the check for ``sampeff.optimize``, and the operator's handling
 of its result (a new UV map, the original left bit-identical, undo) with a stand-in for
-``sampeff.optimize`` that follows its signature.  The test against the real
-``sampeff.optimize`` comes with it."""
+``sampeff.optimize`` that follows its signature; and the operator with the real
+``sampeff.optimize`` on a uniform 4:1 chart, whose optimum is known in closed form."""
 
 import dataclasses
 import json
@@ -67,9 +67,10 @@ def test_result_becomes_a_new_uv_map_and_undo_removes_it(scene, addon, found, tm
                                                         monkeypatch):  # fmt: skip
     calls = []
 
-    def stand_in(mesh, *, objective, keep_shape):
+    def stand_in(mesh, *, objective, keep_shape, other_aspect, progress):
         """sampeff.optimize's contract: the same triangles, new UVs (here: halved)."""
-        calls.append((mesh.n_faces, objective, keep_shape))
+        calls.append((mesh.n_faces, objective, keep_shape, other_aspect))
+        progress(1, 2)
         return dataclasses.replace(mesh, uv=mesh.uv * 0.5), StandInInfo(4.0, "M_p99")
 
     monkeypatch.setattr(sampeff, "optimize", stand_in, raising=False)
@@ -83,7 +84,7 @@ def test_result_becomes_a_new_uv_map_and_undo_removes_it(scene, addon, found, tm
     bpy.ops.ed.undo_push(message="before optimising")
     assert bpy.ops.sampeff.optimize(objective="inf", keep_shape=True) == {"FINISHED"}
     bpy.ops.ed.undo_push(message="Optimise Chart Scales")
-    assert calls == [(2, "inf", True)]
+    assert calls == [(2, "inf", True, False)]
     assert [layer.name for layer in mesh.uv_layers] == ["UVMap", "UVMap.sampeff"]
     assert mesh.uv_layers.active.name == "UVMap.sampeff"
     new, old = (np.empty(2 * len(mesh.loops), np.float32) for _ in range(2))
@@ -103,7 +104,7 @@ def test_result_becomes_a_new_uv_map_and_undo_removes_it(scene, addon, found, tm
 
 
 def test_other_triangles_are_refused(scene, addon, found, tmp_path, monkeypatch):
-    def wrong(mesh, *, objective, keep_shape):
+    def wrong(mesh, *, objective, keep_shape, other_aspect, progress):
         return dataclasses.replace(mesh, faces=mesh.faces[:, ::-1].copy()), StandInInfo(1, "M")
 
     monkeypatch.setattr(sampeff, "optimize", wrong, raising=False)
@@ -112,3 +113,52 @@ def test_other_triangles_are_refused(scene, addon, found, tmp_path, monkeypatch)
     with pytest.raises(RuntimeError, match="returned other triangles than it was given"):
         bpy.ops.sampeff.optimize()
     assert [layer.name for layer in obj.data.uv_layers] == ["UVMap"]
+
+
+def loop_uv(mesh, name):
+    out = np.empty(2 * len(mesh.loops), np.float32)
+    mesh.uv_layers[name].data.foreach_get("uv", out)
+    return out.reshape(-1, 2)
+
+
+def test_the_real_optimize_makes_a_4_to_1_chart_isotropic(scene, addon):
+    # u = x, v = y / 4 in a 64x64 image: M_inf = 64² (4/64)² = 16; stretched to a square the
+    # chart needs about the surface's own area (>= 1, <= 16/12 with xatlas's padding)
+    assert addon.operators.optimize_available(bpy.context) == (True, "")
+    obj = quad(STRETCHED, materials=[image_material("mat", (64, 64))])
+    mesh = obj.data
+    assert bpy.ops.sampeff.optimize(objective="inf") == {"FINISHED"}
+    assert [layer.name for layer in mesh.uv_layers] == ["UVMap", "UVMap.sampeff"]
+    np.testing.assert_array_equal(loop_uv(mesh, "UVMap"), np.float32(STRETCHED))
+    new = loop_uv(mesh, "UVMap.sampeff").astype(np.float64)
+    # the new UV map, scored on its own: the quad's two triangles (Blender's 0-1-2, 0-2-3)
+    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    tri = [[0, 1, 2], [0, 2, 3]]
+    scored = sampeff.score(sampeff.make_uvmesh(corners, tri, new, tri, textures=(
+        sampeff.Texture("mat", size=(64, 64)),))).scores  # fmt: skip
+    assert 1.0 <= scored.M_inf <= 16.0 / 12
+    info = json.loads(obj["sampeff_optimize"])
+    assert info["objective"] == "inf" and info["before"]["M_inf"] == pytest.approx(16.0)
+    assert info["after"]["M_inf"] == pytest.approx(scored.M_inf, rel=1e-6)  # float32 UVs
+    assert info["gain"] == pytest.approx(16.0 / scored.M_inf, rel=1e-6)
+    assert info["other_aspect"] is None
+    # the same as sampeff.optimize on the same layout, outside Blender
+    direct, _ = sampeff.optimize(sampeff.make_uvmesh(corners, tri, np.float32(STRETCHED), tri,
+        textures=(sampeff.Texture("mat", size=(64, 64)),)), objective="inf",
+        other_aspect=False)  # fmt: skip
+    np.testing.assert_array_equal(new, np.float32(direct.uv[direct.uv_faces]).reshape(-1, 2)[
+        [0, 1, 2, 5]])  # fmt: skip
+
+
+def test_the_real_optimize_keeps_a_layout_it_cannot_improve(scene, addon):
+    # the unit square as itself in a 64x64 image is isometric and fills the atlas
+    # (M_inf = 64² (1/64)² = 1, efficiency 1): any repacking with padding needs more, so
+    # the input layout is kept, bit for bit, and the gain is 1
+    square = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    obj = quad(square, materials=[image_material("mat", (64, 64))])
+    assert bpy.ops.sampeff.optimize(objective="inf") == {"FINISHED"}
+    mesh = obj.data
+    np.testing.assert_array_equal(loop_uv(mesh, "UVMap.sampeff"), loop_uv(mesh, "UVMap"))
+    info = json.loads(obj["sampeff_optimize"])
+    assert info["before"]["M_inf"] == pytest.approx(1.0, rel=1e-12)
+    assert info["gain"] == 1.0 and info["textures"][0]["kept_input"]

@@ -311,7 +311,9 @@ class SAMPEFF_OT_optimize(bpy.types.Operator):
             return {"CANCELLED"}
         from .meshdata import sampeff_arrays
 
+        wm = context.window_manager
         with _object_mode(obj):
+            wm.progress_begin(0, 100)
             try:
                 # the original corners get the new UVs: read the mesh without its modifiers
                 arrays = read_arrays(context, obj, apply_modifiers=False)
@@ -322,13 +324,20 @@ class SAMPEFF_OT_optimize(bpy.types.Operator):
                     arrays.vertices, arrays.faces, uv, uv_faces, arrays.face_texture, textures,
                     source=obj.name,
                 )  # fmt: skip
-                kwargs = {"objective": self.objective, "keep_shape": self.keep_shape}
+                wm.progress_update(10)
+                # one UV map comes back: the other atlas shape is not packed
+                kwargs = {"objective": self.objective, "keep_shape": self.keep_shape,
+                          "other_aspect": False,
+                          "progress": lambda done, total: wm.progress_update(
+                              10 + int(90 * done / max(total, 1)))}  # fmt: skip
                 if options.texture_size is not None:
                     kwargs["texture_size"] = options.texture_size
                 out, info = optimize(mesh, **kwargs)
             except (MeshDataError, sampeff.SampeffError) as err:
                 self.report({"ERROR"}, str(err))
                 return {"CANCELLED"}
+            finally:
+                wm.progress_end()
             if out.faces.shape != mesh.faces.shape or not np.array_equal(out.faces, mesh.faces):
                 self.report({"ERROR"}, "sampeff.optimize returned other triangles than it was "
                             "given: no UV map written")  # fmt: skip
