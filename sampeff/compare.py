@@ -770,7 +770,7 @@ def ranking_lines(ranking):
         key = e.optimize_info.score_name
         used = sorted({t["transform"] for t in e.optimize_info.textures if not t["kept_input"]})
         b, a = made.value(key), e.value(key)
-        gain = f"{b / a:.3g}x fewer texels" if a > 0 and math.isfinite(b / a) else "no gain"
+        gain = f"{b / a:.3g}x fewer texels" if a > 0 and b / a > 1 else "no gain"
         lines.append(
             f"optimize: {made.label}: {key} {format_number(b)} -> {format_number(a)} ({gain}; "
             f"efficiency_inf {format_number(made.value('efficiency_inf'))} -> "
