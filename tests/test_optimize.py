@@ -307,10 +307,14 @@ def test_command_refuses_inputs_and_bad_lines(tmp_path):
     sampeff.io.save_layout(_two_squares(), src)
     runner = CliRunner()
     cases = [
-        (["-o", str(src)], "is the input or a file it references"),
+        (["-o", str(src)], f"--output {src}: is the input mesh; choose another name"),
         (
             ["-o", str(tmp_path / "x.obj"), "--picture", str(tmp_path / "two_atlas.png")],
-            "is the input or a file it references",
+            f"--picture {tmp_path / 'two_atlas.png'}: is two.obj's texture (map_Kd",
+        ),
+        (
+            ["-o", str(tmp_path / "x.obj"), "--picture", str(tmp_path / "x_atlas.png")],
+            f"--picture {tmp_path / 'x_atlas.png'}: --output (its atlas image) would write it",
         ),
         (
             ["-o", str(tmp_path / "x.obj"), "--texture-size", "64x64", "--density", "3"],

@@ -597,37 +597,3 @@ def blank_png(width: int, height: int, *, grey: int = 128) -> bytes:
         b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"PLTE", bytes([grey] * 3))
         + chunk(b"IDAT", b"".join(parts)) + chunk(b"IEND", b"")
     )  # fmt: skip
-
-
-def write_through_stage(folder, produce, extra=()):
-    """Write a set of files that a writer makes together, plus ``extra``, all or nothing.
-
-    ``produce(stage)`` writes its files into a fresh staging folder inside
-    ``folder`` (under their final names) and returns what it likes; every
-    file there and every ``(path, bytes)`` of ``extra`` is then written with
-    :func:`write_staged`, so the whole set appears or none of it, and the
-    staging folder is removed.  Returns ``(result, paths written)``.
-    """
-    import shutil
-
-    folder = os.path.abspath(os.fspath(folder))
-    stage = tempfile.mkdtemp(prefix=".sampeff-stage-", dir=folder)
-    try:
-        result = produce(stage)
-        writers, paths = [], []
-        for name in sorted(os.listdir(stage)):
-            src = os.path.join(stage, name)
-
-            def copy(fh, src=src):
-                with open(src, "rb") as inp:
-                    shutil.copyfileobj(inp, fh)
-
-            writers.append((os.path.join(folder, name), copy))
-            paths.append(os.path.join(folder, name))
-        for path, data in extra:
-            writers.append((os.path.abspath(os.fspath(path)), lambda fh, d=data: fh.write(d)))
-            paths.append(os.path.abspath(os.fspath(path)))
-        write_staged(writers)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
-    return result, paths

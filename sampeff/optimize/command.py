@@ -2,9 +2,9 @@
 
 The output set (the mesh, an OBJ's MTL, the atlas images, the picture) is
 known before any work; none of it may be the input or a file the input
-references (its MTL libraries, its texture images), and it is written all
-or nothing: every file goes to a staging folder beside the output first and
-the set is renamed into place together.  The figures printed under
+references (its MTL libraries, its texture images, its buffers), and it is
+written all or nothing (:func:`sampeff.io.layout_writers` and
+:func:`sampeff.io.write_staged`, as ``unwrap`` writes).  The figures printed under
 ``after`` are those of the written file, scored as ``sampeff score`` scores
 it.
 """
@@ -55,49 +55,16 @@ def _parse_lock(ctx, param, value):
     return items
 
 
-def _input_references(path, mesh):
-    """The files the input names: itself, its texture images, an OBJ's MTL libraries."""
-    refs = [os.path.abspath(path)]
-    refs += [os.path.abspath(t.image) for t in mesh.textures if t.image]
-    if os.path.splitext(path)[1].lower() == ".obj":
-        folder = os.path.dirname(os.path.abspath(path))
-        with open(path, "rb") as fh:
-            for line in fh:
-                words = line.split(None, 1)
-                if len(words) == 2 and words[0] == b"mtllib":
-                    for name in os.fsdecode(words[1]).split():
-                        refs.append(os.path.abspath(os.path.join(folder, name)))
-    return refs
-
-
-def _output_set(output, mesh, picture):
-    from ..io import atlas_image_paths
-    from ..mesh import Texture
-
-    sized = mesh.replace(textures=tuple(
-        Texture(t.name, size=(1, 1), materials=t.materials) for t in mesh.textures))  # fmt: skip
-    out = [os.path.abspath(output)]
-    if os.path.splitext(output)[1].lower() == ".obj":
-        out.append(os.path.splitext(out[0])[0] + ".mtl")
-    out += [p for p in atlas_image_paths(sized, output) if p is not None]
-    if picture is not None:
-        out.append(os.path.abspath(picture))
-    return out
-
-
 def _write_all(optimized, output, picture_bytes, picture):
     """Write the layout (and the picture) together: all files appear, or none."""
-    from ..io import save_layout
-    from ..io._common import write_through_stage
+    from ..io import layout_writers, write_staged
 
-    folder = os.path.dirname(os.path.abspath(output))
-    extra = [(picture, picture_bytes)] if picture is not None else []
-    (staged, images), _ = write_through_stage(
-        folder, lambda stage: save_layout(optimized, os.path.join(stage, os.path.basename(output))),
-        extra,
-    )  # fmt: skip
-    written = os.path.join(folder, os.path.basename(staged))
-    return written, [os.path.join(folder, os.path.basename(p)) for p in images]
+    writers = []
+    written, images = layout_writers(optimized, output, stage=writers)
+    if picture is not None:
+        writers.append((os.path.abspath(picture), lambda fh: fh.write(picture_bytes)))
+    write_staged(writers)
+    return os.path.abspath(os.fspath(written)), [os.path.abspath(os.fspath(p)) for p in images]
 
 
 def _print_text(result, quiet):
@@ -223,9 +190,10 @@ def _print_text(result, quiet):
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 @click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_cli._root_option
 def optimize_command(
     mesh, output, objective, texture_size, density, aspect, keep_shape, scale_only, lock,
-    padding, rotate_charts, picture, uv_set, as_json, quiet, no_progress, debug,
+    padding, rotate_charts, picture, uv_set, as_json, quiet, no_progress, debug, root,
 ):  # fmt: skip
     """Cut the texels MESH's layout needs: map each chart by the best affine map on the
     texel lattice for the objective, scale the charts to equal stretch, repack them.
@@ -250,20 +218,23 @@ def optimize_command(
     if keep_shape and scale_only:
         raise click.UsageError("--keep-shape and --scale-only: give one of them, not both")
     transform = "scale" if scale_only else "similarity" if keep_shape else "affine"
+    outputs = _cli._layout_outputs("--output", output)
+    if picture is not None:
+        import fnmatch
+
+        for option, path in outputs:  # the picture may not be one of the layout's files
+            if _cli._same_file(path, picture) or fnmatch.fnmatch(
+                os.path.abspath(picture), os.path.abspath(path)
+            ):
+                raise click.UsageError(
+                    f"--picture {picture}: {option} would write it too; choose another name"
+                )
+        outputs.append(("--picture", picture))
+    _cli._refuse_overwrites(outputs, [mesh], root)
     errors, results = [], []
+    _cli._RUN.partial, _cli._RUN.current = (lambda: (results, errors)), mesh
     try:
-        source = api.load(mesh, uv_set=uv_set)
-        outputs = _output_set(output, source, picture)
-        refs = _input_references(mesh, source)
-        for out in outputs:
-            for ref in refs:
-                if _cli._same_file(out, ref):
-                    raise click.UsageError(
-                        f"--output: {out} would overwrite {ref}, which is the input or a file "
-                        "it references"
-                    )
-        if len(set(outputs)) != len(outputs):
-            raise click.UsageError(f"--picture: {picture} is one of the mesh's outputs")
+        source = api.load(mesh, uv_set=uv_set, root=root)
         show = _cli._show_progress(quiet, no_progress)
         with _cli._stage_progress(show, f"optimizing {os.path.basename(mesh)}", 6) as tick:
             try:
