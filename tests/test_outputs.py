@@ -388,14 +388,14 @@ def fail_on_second_file(monkeypatch):
     return calls
 
 
-@pytest.mark.parametrize("command", ["unwrap", "show", "compare"])
+@pytest.mark.parametrize("command", ["unwrap", "show", "compare", "optimize"])
 def test_an_output_set_is_written_whole_or_not_at_all(tmp_path, capsys, monkeypatch, command):
     """The second file of a set fails: none of the set is left (no orphan atlas image, no
     MTL, no picture without its coloured mesh), and the message names the output."""
     src = tmp_path / "in"
     src.mkdir()
-    mesh = grid_obj(src / "g.obj") if command != "show" else src / "a.obj"
-    if command == "show":
+    mesh = grid_obj(src / "g.obj") if command not in ("show", "optimize") else src / "a.obj"
+    if command in ("show", "optimize"):
         mesh.write_text(GOOD.replace("mtllib m.mtl\n", ""))
     out = tmp_path / "out"
     out.mkdir()
@@ -405,6 +405,8 @@ def test_an_output_set_is_written_whole_or_not_at_all(tmp_path, capsys, monkeypa
                  str(out / "c.ply")],
         "compare": ["compare", str(mesh), "--methods", "xatlas", "--output-dir",
                     str(out / "layouts"), "--html", str(out / "r.html")],
+        "optimize": ["optimize", str(mesh), "-o", str(out / "o.obj"), "--picture",
+                     str(out / "ba.png")],
     }[command]  # fmt: skip
     calls = fail_on_second_file(monkeypatch)
     assert main(args) == EXIT_INPUT
