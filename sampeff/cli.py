@@ -999,6 +999,33 @@ def unwrap_command(
         sys.exit(EXIT_INPUT)
 
 
+def _compare_optimize_options(func):
+    """compare's --optimize, --objective and --keep-shape."""
+    func = click.option(
+        "--keep-shape", is_flag=True,
+        help="With --optimize: similarities only (painted textures keep their aspect).",
+    )(func)  # fmt: skip
+    func = click.option(
+        "--objective", type=click.Choice(["p99", "inf", "2"]), default=None,
+        help="With --optimize: the requirement to cut (default: the one --rank-by measures, "
+        "inf for efficiency_inf; p99 for keys without one).",
+    )(func)  # fmt: skip
+    return click.option(
+        "--optimize", "optimize_layouts", is_flag=True,
+        help="Also rank each method's layout optimised by `sampeff optimize` "
+        "(<method>+optimize): how much of its loss was packing and scale.",
+    )(func)  # fmt: skip
+
+
+def _compare_optimize_request(optimize_layouts, objective, keep_shape):
+    """sampeff.compare's ``optimize`` from compare's options (None: not asked)."""
+    if not optimize_layouts:
+        if objective is not None or keep_shape:
+            raise click.UsageError("--objective and --keep-shape: only with --optimize")
+        return None
+    return {"keep_shape": keep_shape, **({"objective": objective} if objective else {})}
+
+
 @cli.command("compare", epilog=_METHOD_EXIT_HELP)
 @click.argument("mesh", type=click.Path(dir_okay=False))
 @click.option("--methods", "methods", metavar="LIST",
@@ -1022,14 +1049,7 @@ def unwrap_command(
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
-@click.option("--optimize", "optimize_layouts", is_flag=True,
-              help="Also rank each method's layout optimised by `sampeff optimize` "
-                   "(<method>+optimize): how much of its loss was packing and scale.")  # fmt: skip
-@click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default=None,
-              help="With --optimize: the requirement to cut (default: the one --rank-by "
-                   "measures, inf for efficiency_inf; p99 for keys without one).")  # fmt: skip
-@click.option("--keep-shape", is_flag=True,
-              help="With --optimize: similarities only (painted textures keep their aspect).")
+@_compare_optimize_options
 @_json_and_list_methods
 @click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
@@ -1073,15 +1093,10 @@ def compare_command(
         labels = [spec[0] for spec in method_specs(specs, opts)]  # unknown: usage errors
     except InvalidOptionError as err:
         raise click.UsageError(str(err)) from None
-    if not optimize_layouts and (objective is not None or keep_shape):
-        raise click.UsageError("--objective and --keep-shape: only with --optimize")
-    optimize = None
-    if optimize_layouts:
+    optimize = _compare_optimize_request(optimize_layouts, objective, keep_shape)
+    if optimize is not None:
         from .compare import OPTIMIZED_SUFFIX
 
-        optimize = {"keep_shape": keep_shape}
-        if objective is not None:
-            optimize["objective"] = objective
         labels += [label + OPTIMIZED_SUFFIX for label in labels]
     stem = os.path.splitext(os.path.basename(mesh))[0]
     outputs = [("--html", html_out)] if html_out else []
