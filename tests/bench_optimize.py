@@ -6,7 +6,7 @@ area-proportional packing of the same charts, per objective and atlas shape.
 Without meshes, it reads the sample meshes of ``../shared/meshes`` when that folder is
 present (it is not part of the project).  ``--unwrap`` also optimizes the xatlas, lscm and
 slim unwraps of spot, bob and blub.  For each layout and objective it reports: the input's
-requirement, xatlas's repacking of the same charts at their 3D area (``sampeff.atlas``'s
+requirement, xatlas's repacking of the same charts at their 3D area (``sampeff.pack``'s
 shared packer, what unwrap and compare do), and ``optimize`` with scale only, with
 similarities and with affine maps (each family packed as it would be alone: one run of the
 affine optimizer packs all three), in the input's atlas shape (keep) and in the one xatlas
@@ -26,7 +26,7 @@ import numpy as np
 
 import sampeff
 from sampeff import charts
-from sampeff.atlas import PACK_OPTIONS, Layout, pack_layout, packed_mesh
+from sampeff.pack import PACK_OPTIONS, Layout, pack_layout, packed_mesh
 from sampeff.optimize import OBJECTIVE_SCORE, optimize
 
 TRANSFORMS = ("scale", "similarity", "affine")
@@ -34,7 +34,7 @@ SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "meshes")
 
 
 def _area_packing(mesh):
-    """The input's charts rescaled to their 3D area and packed by xatlas (sampeff.atlas)."""
+    """The input's charts rescaled to their 3D area and packed by xatlas (sampeff.pack)."""
     labels, _ = charts.chart_components(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces,
                                         mesh.face_texture)  # fmt: skip
     opts = dict(PACK_OPTIONS, rotate_charts=False, rotate_charts_to_axis=False, padding=2)

@@ -22,6 +22,9 @@ an affine map ``A_c`` (det > 0) and a place in a new atlas:
    scale-only) are packed as well, each as it would be alone, and every
    texture keeps the best.
 
+:mod:`sampeff.optimize.compare` adds the optimised layouts to a ranking of
+:func:`sampeff.compare` (``sampeff compare --optimize``).
+
 The result is never worse than the input on the objective optimized: a
 texture whose repacked layout needs more texels than its input keeps its
 input layout, and the info says so.  The figures reported are those of
@@ -48,7 +51,14 @@ from ._affine import OBJECTIVES, TRANSFORMS, ChartMaps, chart_hull, chart_maps
 from ._pack import NoFitError, chart_corners, fit_scale, pack_at
 from ._scales import chart_scales, predicted_requirement
 
-__all__ = ["ASPECTS", "OBJECTIVES", "TRANSFORMS", "OptimizeInfo", "checked_options", "optimize"]
+__all__ = [
+    "ASPECTS",
+    "OBJECTIVES",
+    "TRANSFORMS",
+    "OptimizeInfo",
+    "checked_options",
+    "optimize",
+]
 
 #: atlas shapes: the texture's own (or the asked size), or the rectangle xatlas finds
 ASPECTS = ("keep", "free")
@@ -263,7 +273,7 @@ def _pack_domain(dom, aspect, size, padding, rotate, keep, progress):
 
 
 def _area(points, faces):
-    from ..atlas import uv_areas
+    from ..geometry import uv_areas
 
     return uv_areas(points, faces)
 

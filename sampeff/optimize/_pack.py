@@ -35,9 +35,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..atlas import MAX_ATLAS_RESOLUTION, atlas_result
 from ..charts import weld_by_value
 from ..errors import MethodFailedError
+from ..pack import MAX_ATLAS_RESOLUTION, atlas_result
 
 __all__ = [
     "NoFitError",
