@@ -3,7 +3,8 @@
 :func:`use_compiled` is the one switch of every stage with a compiled twin
 (``backend="auto"`` runs it from :data:`COMPILED_MIN_FACES` faces on);
 ``njit`` is numba's, imported on first use by the compiled modules
-(``_<stage>nb.py``), so that ``import sampeff`` does not import numba;
+(``_<stage>nb.py``), so that ``import sampeff`` does not import numba, and
+tells :mod:`sampeff._compile` when numba compiles;
 :func:`small_pages` turns off numpy's huge-page hint for the process.
 
 numba's CPU target, when it first starts (at the first compiled call of a
@@ -30,16 +31,16 @@ import sys
 import threading
 import types
 
-__all__ = ["COMPILED_MIN_FACES", "njit", "small_pages", "use_compiled"]  # noqa: F822 - njit: __getattr__
+__all__ = ["COMPILED_MIN_FACES", "HUGEPAGE_ENV_SET", "njit", "small_pages", "use_compiled"]  # noqa: F822 - njit: __getattr__
 
-#: meshes with at least this many faces use the compiled kernels (numba's import
-#: and cache load cost more than the numpy path saves below it)
+#: meshes with at least this many faces use the compiled loops
 COMPILED_MIN_FACES = 50_000
 
 
 def use_compiled(backend, n):
     """Whether a stage of ``n`` faces runs its compiled twin: ``backend`` is ``"compiled"``,
-    or ``"auto"`` with ``n`` at least :data:`COMPILED_MIN_FACES` (``"numpy"``: never).
+    or ``"auto"`` with ``n`` at least :data:`COMPILED_MIN_FACES` and the package's C loops
+    built (``"numpy"``: never).
 
     Examples
     --------
@@ -48,7 +49,11 @@ def use_compiled(backend, n):
     """
     if backend not in ("auto", "numpy", "compiled"):
         raise ValueError(f"backend: expected 'auto', 'numpy' or 'compiled', got {backend!r}")
-    return backend == "compiled" or (backend == "auto" and n >= COMPILED_MIN_FACES)
+    if backend == "compiled":
+        return True
+    from ._native import available  # "auto" without the built C loops: numpy
+
+    return backend == "auto" and n >= COMPILED_MIN_FACES and available()
 
 _BLAS = "scipy.linalg.cython_blas"
 
@@ -85,10 +90,32 @@ def __getattr__(name):
     if name != "njit":
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     _start_target()
+    _install_compile_listener()
     from numba import njit
 
     globals()["njit"] = njit
     return njit
+
+
+#: whether :func:`small_pages` set ``NUMPY_MADVISE_HUGEPAGE`` itself (benchmarks' baselines
+#: then run without it)
+HUGEPAGE_ENV_SET = False
+
+
+def _install_compile_listener():
+    """Tell :mod:`sampeff._compile` when numba compiles (not when it loads from its cache)."""
+    from numba.core import event
+
+    from ._compile import on_compile
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            on_compile()
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", _Listener())
 
 
 def small_pages():
@@ -98,9 +125,15 @@ def small_pages():
     where the kernel then compacts memory to find them (``defrag = madvise``, a
     common default), first touches stall.  Measured on the project's machines,
     a 4M-triangle OBJ scores in 2.3 s without the hint and 2.7-3.3 s with it.
-    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set.
+    ``NUMPY_MADVISE_HUGEPAGE`` in the environment still decides when set; before
+    numpy is imported the variable is set to ``0`` (numpy reads it at its import).
     """
+    global HUGEPAGE_ENV_SET
     if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    if "numpy" not in sys.modules:  # numpy reads the variable at its import: start-up stays
+        os.environ["NUMPY_MADVISE_HUGEPAGE"] = "0"  # free of numpy (``sampeff --help``)
+        HUGEPAGE_ENV_SET = True
         return
     try:
         from numpy._core.multiarray import _set_madvise_hugepage

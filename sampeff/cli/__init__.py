@@ -26,6 +26,7 @@ from ._common import (
     EXIT_OK,
     EXIT_QUALITY,
     EXIT_USAGE,
+    _compile_notice,
     _interrupted_document,
     _json_doc,
     _print_json,
@@ -63,9 +64,55 @@ _LAZY_COMMANDS = {
 }
 
 
+#: the first sentence of each command's help, for ``sampeff --help`` without importing the
+#: commands (their modules import numpy, numba, scipy...); a test checks they agree
+_LAZY_SUMMARIES = {
+    "bake-test": "Bake a band-limited signal into MESH's layout, read it back, and measure the "
+                 "error.",
+    "batch": "Score every mesh of PATHS (files, folders searched recursively, globs) into a "
+             "database.",
+    "bench": "Time sampeff on generated seamed meshes, stage by stage, against trimesh and "
+             "naive numpy.",
+    "blender-addon": "Build the Blender add-on (a Blender 4.2+ extension zip with sampeff's "
+                     "wheel inside): a panel in the 3D viewport and the UV editor with "
+                     "sampeff's scores, a texel-density heatmap, worst-face selection and "
+                     "chart-scale optimisation.",
+    "compare": "Unwrap MESH with several methods and rank the layouts by their scores.",
+    "db": "Read a results database: summary, export, diff, html.",
+    "rank": "Rank existing UV layouts of one mesh: several FILES, or several UV sets.",
+    "report": "Write one HTML page about each MESH: scores, pictures, worst faces, charts.",
+    "score": (
+        "Score the UV layout of each MESH (OBJ, glTF/GLB, PLY; a folder: every mesh file "
+        "under it)."
+    ),
+    "show": "Draw the UV layout and 3D views of MESH coloured by a metric.",
+    "sphere": "Recompute Snyder & Mitchell's Figure 1 and platonic-solid table beside the "
+              "printed values.",
+    "tradeoff": "Time and error of the cheaper ways to MESH's requirements, against exact "
+                "float64.",
+    "unwrap": "Write MESH with a new UV layout to OUTPUT: same geometry, new UVs, one atlas.",
+}  # fmt: skip
+
+
 class _LazyGroup(click.Group):
     def list_commands(self, ctx):
         return sorted(set(super().list_commands(ctx)) | set(_LAZY_COMMANDS))
+
+    def format_commands(self, ctx, formatter):
+        """The command list, with the lazy commands' summaries from :data:`_LAZY_SUMMARIES`
+        (the list would otherwise import every command's module)."""
+        rows = []
+        for name in self.list_commands(ctx):
+            if name in _LAZY_SUMMARIES and name not in self.commands:
+                rows.append((name, click.Command(name, help=_LAZY_SUMMARIES[name])))
+                continue
+            cmd = self.get_command(ctx, name)
+            if cmd is not None and not cmd.hidden:
+                rows.append((name, cmd))
+        if rows:
+            width = formatter.width - 6 - max(len(n) for n, _ in rows)
+            with formatter.section("Commands"):
+                formatter.write_dl([(n, c.get_short_help_str(width)) for n, c in rows])
 
     def get_command(self, ctx, name):
         cmd = super().get_command(ctx, name)
@@ -112,8 +159,10 @@ def main(argv=None):
 def _main(argv):
     _RUN.__init__()  # in place: the command modules hold the object
     args = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    quiet = any(a in ("-q", "--quiet") for a in args)
     try:
-        code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
+        with _compile_notice(quiet):  # numba compiling in this process: say so, once
+            code = cli.main(args=argv, prog_name="sampeff", standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):  # Ctrl-C (click says Abort), SIGTERM
         with _signals_held():
             click.echo(_printable(f"sampeff: interrupted ({_RUN.signal})"), err=True)

@@ -9,16 +9,23 @@ import click
 
 from ._common import (
     _PICTURE_METRICS,
+    _RUN,
     EXIT_CODES_NO_GATE_HELP,
     EXIT_OK,
     _check_output,
     _check_suffix,
     _error_entry,
     _fail,
+    _json_doc,
+    _json_option,
     _parse_size,
+    _print_json,
     _printable,
+    _quiet_options,
     _refuse_overwrites,
     _scoring_options,
+    _show_progress,
+    _stage_progress,
 )
 
 
@@ -77,10 +84,12 @@ _PICTURE_MIN, _PICTURE_MAX = 100, 16384
     help="Also write the mesh with the metric's colours as face colours (PLY) or vertex "
     "colours split per face (GLB), for viewing in other tools.",
 )  # fmt: skip
+@_json_option
+@_quiet_options
 @_picture_options
 def show_command(
-    mesh, output, metric, view, size, no_histogram, export_colored, texture_size, uv_set,
-    domain, lattice, strict, up, dpi, debug, root,
+    mesh, output, metric, view, size, no_histogram, export_colored, as_json, quiet, no_progress,
+    texture_size, uv_set, domain, lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Draw the UV layout and 3D views of MESH coloured by a metric.
 
@@ -107,16 +116,19 @@ def show_command(
             f"expected {_PICTURE_MIN} to {_PICTURE_MAX} pixels a side, got {size[0]}x{size[1]}",
             param_hint="--size",
         )
+    _RUN.current = mesh
     try:
         import dataclasses
 
         from ..io import mesh_writers, write_staged
         from ..viz import render
 
-        uv_mesh, report = _load_and_score(
-            mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
-            strict=strict,
-        )  # fmt: skip
+        with _stage_progress(_show_progress(quiet, no_progress),
+                             f"scoring {os.path.basename(mesh)}", 5) as tick:  # fmt: skip
+            uv_mesh, report = _load_and_score(
+                mesh, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
+                strict=strict, progress=tick,
+            )  # fmt: skip
         fig = render.show_figure(
             uv_mesh, report, metric=metric, view=view, up=up, size=size, dpi=dpi,
             histogram=not no_histogram,
@@ -130,11 +142,22 @@ def show_command(
             writers += mesh_writers(uv_mesh.replace(textures=plain), export_colored,
                                     face_colors=colors)  # fmt: skip
         write_staged(writers)  # the picture and the coloured mesh together, or neither
-        click.echo(_printable(os.path.abspath(output)))
-        if export_colored:
-            click.echo(_printable(os.path.abspath(export_colored)))
+        written = [os.path.abspath(output)] + ([os.path.abspath(export_colored)]
+                                               if export_colored else [])  # fmt: skip
+        if as_json:
+            _print_json(_json_doc("ok", [{"source": str(mesh), "metric": metric, "view": view,
+                                          "outputs": written}], []))  # fmt: skip
+        else:
+            for path in written:
+                click.echo(_printable(path))
+        if not quiet:
+            for note in report.notes:
+                click.echo(_printable(f"note: {mesh}: {note}"), err=True)
     except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
-        sys.exit(_fail(mesh, err, debug))
+        code = _fail(mesh, err, debug)
+        if as_json:
+            _print_json(_json_doc("error", [], [_error_entry(mesh, err)]))
+        sys.exit(code)
 
 
 @click.command("report", epilog=EXIT_CODES_NO_GATE_HELP)
@@ -148,10 +171,12 @@ def show_command(
     help="Metric of a picture per mesh; repeat for several (default: gamma and density).",
 )  # fmt: skip
 @click.option("--title", default="sampeff report", show_default=True, help="Page title.")
+@_json_option
+@_quiet_options
 @_picture_options
 def report_command(
-    meshes, output, metrics, title, texture_size, uv_set, domain, lattice, strict, up, dpi,
-    debug, root,
+    meshes, output, metrics, title, as_json, quiet, no_progress, texture_size, uv_set, domain,
+    lattice, strict, up, dpi, debug, root,
 ):  # fmt: skip
     """Write one HTML page about each MESH: scores, pictures, worst faces, charts.
 
@@ -171,12 +196,16 @@ def report_command(
     _refuse_overwrites([("--output", output)], meshes, root)
     metrics = metrics or ("gamma", "density")
     entries, errors, code = [], [], EXIT_OK
+    _RUN.partial = lambda: ([], errors)
+    show = _show_progress(quiet, no_progress)
     for path in meshes:
+        _RUN.current = path
         try:
-            uv_mesh, report = _load_and_score(
-                path, uv_set, root, texture_size=texture_size, domain=domain, lattice=lattice,
-                strict=strict,
-            )  # fmt: skip
+            with _stage_progress(show, f"scoring {os.path.basename(path)}", 5) as tick:
+                uv_mesh, report = _load_and_score(
+                    path, uv_set, root, texture_size=texture_size, domain=domain,
+                    lattice=lattice, strict=strict, progress=tick,
+                )  # fmt: skip
             pictures = []
             for k, metric in enumerate(metrics):
                 fig = render.show_figure(
@@ -187,10 +216,21 @@ def report_command(
             # the page needs the tables only: let the per-face arrays go
             report = dataclasses.replace(report, face_metrics=None, face_arrays=None)
             entries.append(html.PageEntry(report, pictures))
+            if not quiet:
+                for note in report.notes:
+                    click.echo(_printable(f"note: {path}: {note}"), err=True)
         except Exception as err:  # noqa: BLE001 - sorted into input and internal errors
             code = max(code, _fail(path, err, debug))
             errors.append(_error_entry(path, err))
+    _RUN.current = None
     page = html.report_page(entries, title=title, errors=errors, generator=f"sampeff {version}")
-    click.echo(_printable(write_atomic(output, page)))
+    written = write_atomic(output, page)
+    if as_json:
+        status = "error" if not entries else "partial" if errors else "ok"
+        _print_json(_json_doc(status, [{"output": written, "sources": [e.report.source
+                                                                       for e in entries]}],
+                              errors))  # fmt: skip
+    else:
+        click.echo(_printable(written))
     if code:
         sys.exit(code)

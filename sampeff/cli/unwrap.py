@@ -9,7 +9,6 @@ import sys
 import click
 
 from ._common import (
-    _PICTURE_METRICS,
     _RUN,
     EXIT_CODES_NO_GATE_HELP,
     EXIT_INPUT,
@@ -17,19 +16,22 @@ from ._common import (
     EXIT_OK,
     _check_output,
     _check_suffix,
+    _debug_option,
     _error_entry,
     _fail,
     _finite,
     _json_doc,
+    _json_option,
     _parse_size,
     _print_json,
     _printable,
+    _quiet_options,
     _refuse_overwrites,
     _root_option,
     _same_file,
     _show_progress,
     _stderr_console,
-    _terminal_width,
+    _stdout_console,
 )
 
 # ---------------------------------------------------------------------------
@@ -129,13 +131,9 @@ def _method_progress(show, err_console):
 
 
 def _print_ranking(ranking, quiet):
-    from rich.console import Console
-
     from ..unwrap import ranking_lines, ranking_table
 
-    # a ranking has 16 columns: wider than _stdout_console, or rich squeezes them illegible
-    console = Console(highlight=False, markup=False, soft_wrap=False,
-                      width=max(200, _terminal_width()))  # fmt: skip
+    console = _stdout_console()  # the tables fit 100 columns; piped, no line is wrapped
     console.print(ranking_table(ranking))
     for line in ranking_lines(ranking):
         console.print(line, markup=False)
@@ -316,7 +314,8 @@ def _compare_optimize_request(optimize_layouts, objective, keep_shape):
 @click.option("--timeout", type=click.FloatRange(min=0), default=600.0, show_default=True,
               callback=lambda c, p, v: _finite(v),
               help="Seconds per method before its worker is killed (0: no limit).")  # fmt: skip
-@click.option("-j", "--jobs", type=click.IntRange(1, 64), default=1, show_default=True,
+@click.option("-j", "--jobs", type=click.IntRange(1, 64), default=None,
+              show_default="the CPUs",
               help="Methods run at once, each in its own process.")  # fmt: skip
 @click.option("--uv-set", type=click.IntRange(0), default=0, show_default=True,
               help="glTF TEXCOORD_n set to read.")
@@ -370,7 +369,7 @@ def compare_command(
         raise click.UsageError(str(err)) from None
     optimize = _compare_optimize_request(optimize_layouts, objective, keep_shape)
     if optimize is not None:
-        from ..optimize.compare import OPTIMIZED_SUFFIX
+        from ..optimize.compare import OPTIMIZED_SUFFIX, optimized_ranking
 
         labels += [label + OPTIMIZED_SUFFIX for label in labels]
     stem = os.path.splitext(os.path.basename(mesh))[0]
@@ -391,8 +390,6 @@ def compare_command(
                 score_options={"strict": strict}, progress=tick, source=str(mesh),
             )  # fmt: skip
             if optimize is not None:
-                from ..optimize.compare import optimized_ranking
-
                 ranking = optimized_ranking(ranking, optimize, score_options={"strict": strict},
                                             timeout=timeout, jobs=jobs, progress=tick)  # fmt: skip
     except Exception as err:  # noqa: BLE001 - bad input, or a bug (re-raised with --debug)
@@ -435,12 +432,13 @@ def compare_command(
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
 @click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned).")
-@click.option("-q", "--quiet", is_flag=True, help="No notes on stderr.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_json_option
+@_quiet_options
+@_debug_option
 @_root_option
 def rank_command(
-    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, debug, root,
+    files, uv_sets, rank_by, texture_size, strict, html_out, as_json, quiet, no_progress, debug,
+    root,
 ):  # fmt: skip
     """Rank existing UV layouts of one mesh: several FILES, or several UV sets.
 
@@ -520,7 +518,7 @@ def _write_ranking_outputs(ranking, stem, output_dir, html_out, **score_options)
     if html_out:
         from ..viz.html import ranking_page
 
-        page = ranking_page(ranking, _PICTURE_METRICS["gamma"], **score_options).encode("utf-8")
+        page = ranking_page(ranking, **score_options).encode("utf-8")
         writers.append((os.path.abspath(html_out), lambda fh: fh.write(page)))
     try:
         write_staged(writers)

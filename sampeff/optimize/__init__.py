@@ -791,9 +791,8 @@ def _chosen(maps_of, domains_of, chosen, shape, chart_texture, n_charts):
 
 
 def _rescored_mesh(mesh):
-    from ..api import _checked_mesh
-
-    return _checked_mesh(mesh)
+    """The mesh to optimize: a UVMesh checks itself on construction, so the input as given."""
+    return mesh
 
 
 def _uv_texture(mesh):

@@ -25,6 +25,7 @@ __all__ = [
     "CHART_COLUMNS",
     "COMPARE_COLUMNS",
     "MAX_CHART_ROWS",
+    "PAGE_TEXELS",
     "PageEntry",
     "Picture",
     "chart_table",
@@ -269,7 +270,7 @@ def _entry_value(entry, key):
     return None
 
 
-def compare_section(ranking, pictures=None):
+def compare_section(ranking, pictures=None, *, picture_note=None):
     """HTML of a comparison of UV layouts: the ranked table and the UV pictures side by side.
 
     Parameters
@@ -281,6 +282,8 @@ def compare_section(ranking, pictures=None):
         ``seam_length`` and, when it succeeded, ``scores`` and ``defects``.
     pictures : dict of str to Picture, optional
         UV picture of each entry, by label.
+    picture_note : str, optional
+        A line above the pictures (what their colours show, on which scale).
 
     Returns
     -------
@@ -313,6 +316,8 @@ def compare_section(ranking, pictures=None):
     ]
     shown = [e for e in ranking["entries"] if e["label"] in pictures]
     if shown:
+        if picture_note:
+            parts.append(f'<p class="note">{_esc(picture_note)}</p>')
         parts.append('<div class="side">')
         for e in shown:
             rank = f"#{e['rank']} " if e.get("rank") is not None else ""
@@ -386,15 +391,21 @@ def report_page(
     return "\n".join(parts) + "\n"
 
 
-def ranking_page(ranking, caption, **score_options):
-    """An HTML page of a ranking: its table and each layout's UV picture (gamma).
+#: texels per texture at which compare --html and rank --html draw every layout's density
+PAGE_TEXELS = 1024 * 1024
+
+
+def ranking_page(ranking, **score_options):
+    """An HTML page of a ranking: its table and each layout's UV picture, on one colour scale.
+
+    The pictures show texel density in texels per world unit, every layout at
+    :data:`PAGE_TEXELS` texels a texture (its own proportions kept), all on one colour
+    scale, so that equal colours are equal densities; the scale is stated above them.
 
     Parameters
     ----------
     ranking : sampeff.unwrap.Ranking
         The ranked layouts; those that were unwrapped (``status == "ok"``) get a picture.
-    caption : str
-        What the pictures show, after each layout's label.
     **score_options
         Options of :func:`sampeff.api.score_mesh` for the pictures' scores.
 
@@ -403,17 +414,29 @@ def ranking_page(ranking, caption, **score_options):
     str
         The page, self-contained (pictures embedded).
     """
+    import math
+
     from .. import __version__ as version
     from ..api import score_mesh
     from . import render
 
+    scored = [(e, score_mesh(e.mesh, per_face=True, **score_options))
+              for e in ranking.entries if e.status == "ok" and e.mesh is not None]  # fmt: skip
+    scale = render.shared_scale(
+        [render.density_at_texels(rep, PAGE_TEXELS) for _, rep in scored],
+        [rep.face_metrics.area_3d for _, rep in scored],
+    )  # fmt: skip
     pictures = {}
-    for e in ranking.entries:
-        if e.status == "ok" and e.mesh is not None:
-            rep = score_mesh(e.mesh, per_face=True, **score_options)
-            fig = render.show_figure(e.mesh, rep, metric="gamma", view="uv", histogram=False)
-            pictures[e.label] = Picture(render.png_bytes(fig), f"{e.label}: {caption}")
-    section = compare_section(ranking.to_dict(), pictures)
+    for e, rep in scored:
+        fig = render.show_figure(e.mesh, rep, metric="density", view="uv", histogram=False,
+                                 scale=scale, texels=PAGE_TEXELS)  # fmt: skip
+        pictures[e.label] = Picture(render.png_bytes(fig), "texel density")  # + its label
+    side = math.isqrt(PAGE_TEXELS)
+    note = (f"Colours: texel density 1/Γ in texels per world unit, every layout at {side}x{side} "
+            "texels (its own proportions kept), on one colour scale for all layouts "
+            f"({format_number(scale[0])} to {format_number(scale[1])}"
+            f"{', log' if scale[2] else ''}): equal colours are equal densities.")  # fmt: skip
+    section = compare_section(ranking.to_dict(), pictures, picture_note=note)
     return report_page(
         [], title=f"sampeff: UV layouts of {os.path.basename(str(ranking.source))}",
         comparisons=[section], generator=f"sampeff {version}",
