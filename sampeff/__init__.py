@@ -27,10 +27,11 @@ _PUBLIC = {
     "compare": "unwrap", "load_geometry": "io",
     "FaceMetrics": "stretch", "face_metrics": "stretch", "max_gamma": "stretch",
     "unwrap": "unwrap",
+    "OptimizeInfo": "optimize", "optimize": "optimize",
 }  # fmt: skip
 #: public functions named like a submodule: the package attribute stays the function when
 #: the submodule is imported (the modules stay importlib.import_module("sampeff.score"))
-_SHADOWED = ("score", "unwrap")
+_SHADOWED = ("optimize", "score", "unwrap")
 
 
 class _Package(types.ModuleType):
@@ -63,6 +64,7 @@ __all__ = [
     "InvalidMeshError",
     "MeshFormatError",
     "MissingUVError",
+    "OptimizeInfo",
     "Report",
     "SCHEMA_VERSION",
     "SCORE_NAMES",
@@ -78,6 +80,7 @@ __all__ = [
     "load_geometry",
     "make_uvmesh",
     "max_gamma",
+    "optimize",
     "score",
     "score_file",
     "score_mesh",

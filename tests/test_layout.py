@@ -28,6 +28,7 @@ RANKS = {
     "bake": 2,
     "batch": 2,
     "blender": 2,
+    "optimize": 2,  # over unwrap: it ranks the optimised layouts of a comparison
     "cli": 3,
 }
 
@@ -71,6 +72,10 @@ LONG_FUNCTIONS = {
     "sampeff/perf/tradeoff.py:sampled_m2": "the estimator and its interval, documented in full",
     "sampeff/bake/__init__.py:bake_test": "the bake test's steps, documented in full",
     "sampeff/viz/render.py:show_figure": "the figure's panels, in order",
+    "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",
+    "sampeff/optimize/_affine.py:chart_maps": "the map search's passes, to be split into steps",
+    "sampeff/optimize/_pack.py:outline_faces": "one chart outline's checks, in order",
+    "sampeff/cli/optimize.py:optimize_command": "the command's options (decorators), to share",
 }
 
 #: numpydoc checks every public function and class passes (numpydoc.validate codes): a

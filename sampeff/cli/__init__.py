@@ -60,6 +60,7 @@ _LAZY_COMMANDS = {
     "bake-test": ("sampeff.cli.bake", "bake_test_command"),
     "sphere": ("sphere.cli", "sphere_command"),
     "blender-addon": ("sampeff.cli.blender", "blender_addon_command"),
+    "optimize": ("sampeff.cli.optimize", "optimize_command"),
 }
 
 
