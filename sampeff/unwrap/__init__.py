@@ -28,6 +28,8 @@ from ._compare import (
     ranking_lines,
     ranking_table,
     run_isolated,
+    run_jobs,
+    score_entry,
 )
 from ._unwrap import (
     CHART_OPTIONS,
@@ -72,6 +74,8 @@ __all__ = [
     "ranking_table",
     "resolve_options",
     "run_isolated",
+    "run_jobs",
+    "score_entry",
     "unwrap",
     "unwrap_with_info",
 ]
