@@ -13,12 +13,14 @@ from ._common import (
     EXIT_CODES_NO_GATE_HELP,
     _check_output,
     _check_suffix,
+    _debug_option,
     _error_entry,
     _fail,
     _finite,
     _json_doc,
     _parse_size,
     _print_json,
+    _quiet_options,
     _show_progress,
     _stderr_console,
     _stdout_console,
@@ -166,9 +168,8 @@ def _print_result(result, quiet):
     help="Also draw the errors: against texels with the predicted sizes, per face against "
     "f·Γ, f·λ1, f·σ_rms, and on the layout and the surface beside Γ.",
 )  # fmt: skip
-@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_quiet_options
+@_debug_option
 def bake_test_command(
     mesh, frequency, texels, sizes, signal, seams, filter_, points, realizations, seed, gutter,
     uv_set, as_json, output, quiet, no_progress, debug,

@@ -188,9 +188,8 @@ def _print_text(result, quiet):
 @click.option(
     "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
 )
-@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_cli._quiet_options
+@_cli._debug_option
 @_cli._root_option
 def optimize_command(
     mesh, output, objective, texture_size, density, aspect, keep_shape, scale_only, lock,

@@ -184,9 +184,8 @@ def _save_layout(mesh, path, *, atlas_image=True):
               help="Also write a blank W x H PNG per atlas, referenced by the material "
                    "(embedded in a .glb), so that the atlas size travels with the file.")  # fmt: skip
 @_json_and_list_methods
-@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
-@click.option("--no-progress", is_flag=True, help="No progress bar.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_quiet_options
+@_debug_option
 @_root_option
 def unwrap_command(
     mesh, output, method, options, uv_set, timeout, atlas_image, as_json, quiet, no_progress, debug,
@@ -326,9 +325,8 @@ def _compare_optimize_request(optimize_layouts, objective, keep_shape):
               help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
 @_compare_optimize_options
 @_json_and_list_methods
-@click.option("-q", "--quiet", is_flag=True, help="No notes or progress on stderr.")
-@click.option("--no-progress", is_flag=True, help="No progress bars.")
-@click.option("--debug", is_flag=True, help="Re-raise internal errors with a traceback.")
+@_quiet_options
+@_debug_option
 @_root_option
 def compare_command(
     mesh, methods, options, rank_by, timeout, jobs, uv_set, strict, output_dir, html_out,
