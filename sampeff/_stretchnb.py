@@ -192,13 +192,20 @@ def face_bounds(vertices, faces, uv, uv_faces, tex_size, face_texture):
     return out
 
 
-def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
-    """Exact Γ of the faces ``face_ids``, bit for bit what :func:`fused_face_metrics` gives."""
+def _prepare_ids(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
+    """The kernels' arguments, the lattice basis and the checked ``face_ids`` (int64)."""
     args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
     basis, rect = _basis(basis)
     idx = np.ascontiguousarray(face_ids, dtype=np.int64)
     if idx.size and (idx.min() < 0 or idx.max() >= args[1].shape[0]):
         raise IndexError("face_ids: out of range")
+    return args, basis, rect, idx
+
+
+def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
+    """Exact Γ of the faces ``face_ids``, bit for bit what :func:`fused_face_metrics` gives."""
+    args, basis, rect, idx = _prepare_ids(vertices, faces, uv, uv_faces, tex_size, face_texture,
+                                          basis, face_ids)  # fmt: skip
     out = np.empty(idx.shape[0])
     _check(_gammas_kernel(*args, basis, rect, idx, out))
     return out
@@ -206,11 +213,8 @@ def face_gammas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, fa
 
 def face_gammas_areas(vertices, faces, uv, uv_faces, tex_size, face_texture, basis, face_ids):
     """Exact Γ, 3D area and the zero-UV-area flag of the faces ``face_ids`` (a sample)."""
-    args = _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture)
-    basis, rect = _basis(basis)
-    idx = np.ascontiguousarray(face_ids, dtype=np.int64)
-    if idx.size and (idx.min() < 0 or idx.max() >= args[1].shape[0]):
-        raise IndexError("face_ids: out of range")
+    args, basis, rect, idx = _prepare_ids(vertices, faces, uv, uv_faces, tex_size, face_texture,
+                                          basis, face_ids)  # fmt: skip
     gamma, area = np.empty(idx.shape[0]), np.empty(idx.shape[0])
     deg_uv = np.empty(idx.shape[0], dtype=np.bool_)
     _check(_gammas_kernel(*args, basis, rect, idx, gamma, area, deg_uv))
