@@ -8,6 +8,7 @@ file stays :class:`FileNotFoundError`.
 import re
 
 __all__ = [
+    "exit_signal",
     "printable",
     "error_entry",
     "error_message",
@@ -114,6 +115,24 @@ def _escape(match):
     if 0xDC80 <= code <= 0xDCFF:  # os.fsdecode's stand-in for the byte code - 0xDC00
         return f"\\x{code - 0xDC00:02x}"
     return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+
+def exit_signal(code) -> str:
+    """How a process killed by a signal (exit code ``code`` < 0) is told: the signal's name and
+    number.
+
+    Examples
+    --------
+    >>> exit_signal(-9)
+    'SIGKILL, exit signal 9'
+    """
+    import signal
+
+    try:
+        name = signal.Signals(-code).name
+    except ValueError:
+        name = f"signal {-code}"
+    return f"{name}, exit signal {-code}"
 
 
 def printable(text) -> str:

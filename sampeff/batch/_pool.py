@@ -21,7 +21,6 @@ import itertools
 import os
 import pickle
 import selectors
-import signal
 import struct
 import subprocess
 import sys
@@ -29,7 +28,7 @@ import tempfile
 import time
 from collections.abc import Iterable, Iterator
 
-from ..errors import SampeffError
+from ..errors import SampeffError, exit_signal
 from ._task import failure
 
 __all__ = ["FrameReader", "Pool", "Worker", "WorkerStartError", "write_frame"]
@@ -97,11 +96,7 @@ class FrameReader:
 
 def _exit_reason(code) -> str:
     if code is not None and code < 0:
-        try:
-            name = signal.Signals(-code).name
-        except ValueError:
-            name = f"signal {-code}"
-        return f"crashed its worker ({name}, exit signal {-code})"
+        return f"crashed its worker ({exit_signal(code)})"
     return f"its worker exited with code {code} before reporting a result"
 
 

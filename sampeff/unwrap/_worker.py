@@ -25,13 +25,12 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import signal
 import sys
 import tempfile
 import threading
 import time
 
-from ..errors import MethodFailedError, SampeffError
+from ..errors import MethodFailedError, SampeffError, exit_signal
 
 __all__ = ["DEFAULT_TIMEOUT", "run_isolated", "run_jobs"]
 
@@ -108,11 +107,7 @@ def _exit_reason(code):
     if code is None:
         return "worker vanished"
     if code < 0:
-        try:
-            name = signal.Signals(-code).name
-        except ValueError:
-            name = f"signal {-code}"
-        return f"crashed ({name}, exit signal {-code})"
+        return f"crashed ({exit_signal(code)})"
     return f"worker exited with code {code} before reporting a result"
 
 
