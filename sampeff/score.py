@@ -33,6 +33,7 @@ from .quantile import area_weighted_quantile, top_share
 
 __all__ = [
     "SCORE_NAMES",
+    "HIGHER_IS_BETTER",
     "Scores",
     "area_weighted_quantile",
     "domain_scores",
@@ -68,6 +69,16 @@ SCORE_NAMES = (
     "sander_L2",
     "sander_Linf",
 )
+
+
+#: the direction of every score, and of the counts a report adds: True where higher is better
+HIGHER_IS_BETTER = {
+    "efficiency_inf": True, "efficiency_2": True, "M_inf": False, "M_2": False, "M_p99": False,
+    "M_bilinear": False, "M_inf_bound": False, "M_2_bound": False, "min_isotropy": True,
+    "density_min": True, "density_p01": True, "density_mean": True, "utilization": True,
+    "sander_L2": False, "sander_Linf": False, "M_2_top_share": False, "n_foldovers": False,
+    "n_charts": False, "n_degenerate_uv": False,
+}  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -10,32 +10,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidOptionError, printable
+from ..score import HIGHER_IS_BETTER
 from ._db import STATUSES, connect_readonly, exact_name
 
 __all__ = ["SCORE_KEYS", "LibrarySummary", "check_score_key", "rows_filter", "summary"]
 
 #: score columns of ``results`` a library is judged by: True where higher is better
-SCORE_KEYS = {
-    "efficiency_inf": True,
-    "efficiency_2": True,
-    "M_inf": False,
-    "M_2": False,
-    "M_p99": False,
-    "M_bilinear": False,
-    "M_inf_bound": False,
-    "M_2_bound": False,
-    "min_isotropy": True,
-    "density_min": True,
-    "density_p01": True,
-    "density_mean": True,
-    "utilization": True,
-    "sander_L2": False,
-    "sander_Linf": False,
-    "M_2_top_share": False,
-    "n_foldovers": False,
-    "n_charts": False,
-    "n_degenerate_uv": False,
-}
+SCORE_KEYS = dict(HIGHER_IS_BETTER)
 #: the distributions a summary shows
 DISTRIBUTION_KEYS = ("efficiency_inf", "efficiency_2", "M_p99", "density_p01", "min_isotropy",
                      "utilization", "n_faces")  # fmt: skip

@@ -38,6 +38,7 @@ from ..errors import (
 )
 from ..geometry import match_faces, mesh_geometry
 from ..mesh import UVMesh
+from ..score import HIGHER_IS_BETTER
 from ._worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
 __all__ = [
@@ -63,25 +64,20 @@ __all__ = [
 #: the score layouts are ranked by, unless told otherwise
 DEFAULT_RANK_BY = "efficiency_inf"
 
-#: rank keys: True where higher is better
-RANK_KEYS = {
-    "efficiency_inf": True,
-    "efficiency_2": True,
-    "M_inf": False,
-    "M_2": False,
-    "M_p99": False,
-    "min_isotropy": True,
-    "density_min": True,
-    "density_p01": True,
-    "density_mean": True,
-    "utilization": True,
-    "sander_L2": False,
-    "sander_Linf": False,
-    "seam_length": False,
-    "n_charts": False,
-    "n_foldovers": False,
-    "time": False,
-}
+#: rank keys: True where higher is better (:data:`sampeff.score.HIGHER_IS_BETTER`; a layout's
+#: seam length and its method's time: lower)
+RANK_KEYS = {key: HIGHER_IS_BETTER.get(key, False) for key in (
+    "efficiency_inf", "efficiency_2", "M_inf", "M_2", "M_p99", "min_isotropy", "density_min",
+    "density_p01", "density_mean", "utilization", "sander_L2", "sander_Linf", "seam_length",
+    "n_charts", "n_foldovers", "time",
+)}  # fmt: skip
+
+
+def _check_rank_by(rank_by):
+    if rank_by not in RANK_KEYS:
+        raise InvalidOptionError(
+            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
+        )
 
 
 @dataclass
@@ -248,10 +244,7 @@ def rank_entries(entries, rank_by=DEFAULT_RANK_BY):
     InvalidOptionError
         Unknown rank key.
     """
-    if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(
-            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
-        )
+    _check_rank_by(rank_by)
     sign = -1.0 if RANK_KEYS[rank_by] else 1.0
 
     def key(e):
@@ -412,10 +405,7 @@ def compare(
     """
     from ._unwrap import DEFAULT_METHODS
 
-    if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(
-            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
-        )
+    _check_rank_by(rank_by)
     _, faces, base = mesh_geometry(mesh)
     _check_score_options(score_options)
     specs = method_specs(list(methods) if methods is not None else DEFAULT_METHODS, options)
@@ -527,10 +517,7 @@ def rank_layouts(meshes, labels=None, *, rank_by=DEFAULT_RANK_BY, score_options=
     meshes = list(meshes)
     if not meshes:
         raise InvalidOptionError("rank_layouts: expected at least one layout, got none")
-    if rank_by not in RANK_KEYS:
-        raise InvalidOptionError(
-            f"rank_by: expected one of {', '.join(RANK_KEYS)}, got {rank_by!r}"
-        )
+    _check_rank_by(rank_by)
     _check_score_options(score_options)
     labels = [m.source for m in meshes] if labels is None else [str(x) for x in labels]
     if len(labels) != len(meshes):
