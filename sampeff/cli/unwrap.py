@@ -67,6 +67,13 @@ def _list_methods(ctx, param, value):
     ctx.exit(EXIT_OK)
 
 
+def _html_option(func):
+    """--html, on the commands that rank layouts."""
+    return click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
+                        help="Also write an HTML page: the ranked table and each layout's UV "
+                             "picture.")(func)  # fmt: skip
+
+
 def _json_and_list_methods(func):
     """--json and --list-methods, as unwrap and compare have them."""
     func = click.option("--list-methods", is_flag=True, is_eager=True, expose_value=False,
@@ -321,8 +328,7 @@ def _compare_optimize_request(optimize_layouts, objective, keep_shape):
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
 @click.option("--output-dir", type=click.Path(file_okay=False), metavar="DIR",
               help="Also write each layout as DIR/<mesh>.<method>.obj (+ its atlas PNG).")  # fmt: skip
-@click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
-              help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
+@_html_option
 @_compare_optimize_options
 @_json_and_list_methods
 @_quiet_options
@@ -428,8 +434,7 @@ def compare_command(
 @click.option("--texture-size", callback=_parse_size, metavar="WxH",
               help="Texture size for every layout (default: each image's size, else 1024x1024).")  # fmt: skip
 @click.option("--strict", is_flag=True, help="Zero-UV-area faces make M_inf infinite.")
-@click.option("--html", "html_out", type=click.Path(dir_okay=False), metavar="OUT.html",
-              help="Also write an HTML page: the ranked table and each layout's UV picture.")  # fmt: skip
+@_html_option
 @_json_option
 @_quiet_options
 @_debug_option
