@@ -16,7 +16,7 @@ import os
 from collections.abc import Iterable
 from typing import NamedTuple
 
-__all__ = ["FoundFiles", "MeshFile", "SUPPORTED_SUFFIXES", "find_mesh_files"]
+__all__ = ["SUPPORTED_SUFFIXES", "FoundFiles", "MeshFile", "find_mesh_files"]
 
 #: file suffixes :func:`sampeff.io.load_mesh` reads (case-insensitive): its loaders are
 #: filed under them
