@@ -149,6 +149,135 @@ def _unchanged(path, root, row) -> bool:
     return now.get("sha256") == row["sha256"] and now["refs_sha256"] == row["refs_sha256"]
 
 
+def _checked_scheduling(pool, scheduler, jobs, timeout, max_memory):
+    """``(jobs, timeout, max_memory)`` checked, with a caller's pool setting ``jobs``; a Dask
+    ``scheduler`` is checked to be installed."""
+    if pool is not None:
+        if scheduler is not None:
+            raise InvalidOptionError("pool: a local pool and a Dask scheduler exclude each other")
+        if jobs is not None and jobs != pool.jobs:
+            raise InvalidOptionError(f"jobs: the pool has {pool.jobs} workers, got {jobs!r}")
+        jobs = pool.jobs
+    jobs, timeout, max_memory = _checked_limits(jobs, timeout, max_memory)
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise InvalidOptionError(f"scheduler: expected 'dask' or an address, got {scheduler!r}")
+    if scheduler is not None:
+        from ._dask import check_available
+
+        check_available()
+    return jobs, timeout, max_memory
+
+
+def _batch_files(found, root):
+    """``(path, root, path relative to root)`` of every file found, in order, absolute."""
+    fixed_root = None if root is None else os.path.abspath(os.fspath(root))
+    files = []
+    for f in found.files:
+        path = os.path.abspath(f.path)
+        file_root = fixed_root or os.path.abspath(f.folder)
+        files.append((path, file_root, os.path.relpath(path, file_root)))
+    return files
+
+
+def _same_input(row, path, root, retry_failed) -> bool:
+    """True when ``row`` stands for the file as it is now: same sampeff and schema version,
+    same root, not a failure to retry, and the file and its references unchanged."""
+    from .. import __version__
+    from ..report import SCHEMA_VERSION
+
+    return (row["sampeff_version"] == __version__
+            and row["schema_version"] == SCHEMA_VERSION
+            and row["root"] == root
+            and not (retry_failed and row["status"] != "ok")
+            and _unchanged(path, root, row))  # fmt: skip
+
+
+def _tasks(files, writer, tally, options, ohash, *, force, retry_failed):
+    """The workers' tasks: every file but those whose row stands for them (unless
+    ``force``), which ``tally`` counts as skipped as they come."""
+    for path, file_root, _ in files:
+        known = None if force else writer.existing(path, ohash)
+        if known is not None and _same_input(known, path, file_root, retry_failed):
+            tally.skipped(known, writer)
+            continue
+        yield {"path": path, "root": file_root, "options": options}
+
+
+def _write_result(writer, result, where, tally, **row):
+    """Commit one file's ``result`` (with its identity when its worker reported none)."""
+    path = result["path"]
+    file_root, rel = where[path]
+    if "sha256" not in result:
+        result.update(_identity(path, file_root))
+    rid = writer.write(result, **row, relpath=rel, root=file_root)
+    tally.scored(result, rid)
+
+
+def _results(tasks, scheduler, pool, jobs, timeout, max_memory):
+    """``(results, own_pool)``: the results of ``tasks`` from the local pool (a new one,
+    ``own_pool``, when the caller gave none) or from a Dask cluster."""
+    own_pool = None
+    if scheduler is None:
+        from ._pool import Pool
+
+        if pool is None:
+            pool = own_pool = Pool(jobs)
+        return pool.results(tasks, timeout=timeout, max_memory=max_memory), own_pool
+    from ._dask import dask_results
+
+    return dask_results(tasks, scheduler, jobs=jobs, timeout=timeout,
+                        max_memory=max_memory), own_pool  # fmt: skip
+
+
+class _Tally:
+    """What a batch has done so far: the files scored and skipped, their statuses, failures
+    and rows, in the order they came; ``summary`` makes the :class:`Summary` of it."""
+
+    def __init__(self, total, progress, *, t0, skipped_paths, **fixed):
+        self.total, self.progress, self.t0 = total, progress, t0
+        self.skipped_paths, self.fixed = skipped_paths, fixed
+        self.run_id = None
+        self.statuses: Counter = Counter()
+        self.failures, self.result_ids = [], []
+        self.n_done = self.n_scored = self.n_skipped = 0
+
+    def tick(self):
+        self.n_done += 1
+        if self.progress is not None:
+            self.progress(self.n_done, self.total)
+
+    def skipped(self, row, writer):
+        """Count a file left out because ``row`` stands for it."""
+        self.n_skipped += 1
+        self.statuses[row["status"]] += 1
+        self.result_ids.append(row["result_id"])
+        if row["status"] != "ok":
+            self.failures.append({**writer.failure(row["result_id"]), "earlier": True})
+        self.tick()
+
+    def scored(self, result, result_id):
+        """Count a file's ``result``, written to row ``result_id``."""
+        self.result_ids.append(result_id)
+        self.statuses[result["status"]] += 1
+        self.n_scored += 1
+        if result["status"] != "ok":
+            self.failures.append({
+                "path": result["path"], "status": result["status"],
+                "code": result["error_code"], "message": result["message"], "earlier": False,
+            })  # fmt: skip
+        self.tick()
+
+    def summary(self, stopped):
+        return Summary(
+            run_id=self.run_id, n_files=self.total, n_scored=self.n_scored,
+            n_skipped=self.n_skipped,
+            statuses={s: self.statuses[s] for s in STATUSES if self.statuses[s]},
+            failures=list(self.failures), skipped_paths=list(self.skipped_paths),
+            result_ids=list(self.result_ids), seconds=time.perf_counter() - self.t0,
+            interrupted=stopped, **self.fixed,
+        )  # fmt: skip
+
+
 def run(
     paths,
     *,
@@ -230,112 +359,30 @@ def run(
     options = checked_options(score_options)
     ohash = options_hash(options)
     options_json = json.dumps(options, sort_keys=True)
-    if pool is not None:
-        if scheduler is not None:
-            raise InvalidOptionError("pool: a local pool and a Dask scheduler exclude each other")
-        if jobs is not None and jobs != pool.jobs:
-            raise InvalidOptionError(f"jobs: the pool has {pool.jobs} workers, got {jobs!r}")
-        jobs = pool.jobs
-    jobs, timeout, max_memory = _checked_limits(jobs, timeout, max_memory)
-    if scheduler is not None and not isinstance(scheduler, str):
-        raise InvalidOptionError(f"scheduler: expected 'dask' or an address, got {scheduler!r}")
-    if scheduler is not None:
-        from ._dask import check_available
-
-        check_available()
+    jobs, timeout, max_memory = _checked_scheduling(pool, scheduler, jobs, timeout, max_memory)
     t0 = time.perf_counter()
     found = find_mesh_files(paths, glob=glob)
-    fixed_root = None if root is None else os.path.abspath(os.fspath(root))
-    files = []
-    for f in found.files:
-        path = os.path.abspath(f.path)
-        file_root = fixed_root or os.path.abspath(f.folder)
-        files.append((path, file_root, os.path.relpath(path, file_root)))
+    files = _batch_files(found, root)
     where = {path: (file_root, rel) for path, file_root, rel in files}
-    total = len(files)
-    statuses: Counter = Counter()
-    failures, result_ids = [], []
-    counts = {"done": 0, "scored": 0, "skipped": 0}
-
-    def tick():
-        counts["done"] += 1
-        if progress is not None:
-            progress(counts["done"], total)
-
-    def summary(stopped):
-        return Summary(
-            db=os.fspath(db), run_id=run_id, n_files=total, n_scored=counts["scored"],
-            n_skipped=counts["skipped"],
-            statuses={s: statuses[s] for s in STATUSES if statuses[s]},
-            failures=list(failures), skipped_paths=list(found.skipped),
-            result_ids=list(result_ids), seconds=time.perf_counter() - t0,
-            scheduler=scheduler or "local", jobs=jobs, options=options, options_hash=ohash,
-            interrupted=stopped,
-        )  # fmt: skip
-
+    tally = _Tally(len(files), progress, t0=t0, db=os.fspath(db), skipped_paths=found.skipped,
+                   scheduler=scheduler or "local", jobs=jobs, options=options,
+                   options_hash=ohash)  # fmt: skip
     interrupted = False
 
     with ResultsWriter(db, wait=wait) as writer:
-        run_id = writer.begin_run(
+        run_id = tally.run_id = writer.begin_run(
             options_hash=ohash, options=options, scheduler=scheduler or "local",
-            jobs=jobs, n_files=total,
+            jobs=jobs, n_files=len(files),
         )  # fmt: skip
 
-        def tasks():
-            for path, file_root, _ in files:
-                known = None if force else writer.existing(path, ohash)
-                if known is not None:
-                    row = known
-                    from .. import __version__
-                    from ..report import SCHEMA_VERSION
-
-                    same = (row["sampeff_version"] == __version__
-                            and row["schema_version"] == SCHEMA_VERSION
-                            and row["root"] == file_root
-                            and not (retry_failed and row["status"] != "ok")
-                            and _unchanged(path, file_root, row))  # fmt: skip
-                    if same:
-                        counts["skipped"] += 1
-                        statuses[row["status"]] += 1
-                        result_ids.append(row["result_id"])
-                        if row["status"] != "ok":
-                            failures.append({**writer.failure(row["result_id"]),
-                                             "earlier": True})  # fmt: skip
-                        tick()
-                        continue
-                yield {"path": path, "root": file_root, "options": options}
-
-        own_pool = None
-        if scheduler is None:
-            from ._pool import Pool
-
-            if pool is None:
-                pool = own_pool = Pool(jobs)
-            results = pool.results(tasks(), timeout=timeout, max_memory=max_memory)
-        else:
-            from ._dask import dask_results
-
-            results = dask_results(tasks(), scheduler, jobs=jobs, timeout=timeout,
-                                   max_memory=max_memory)  # fmt: skip
+        tasks = _tasks(files, writer, tally, options, ohash, force=force,
+                       retry_failed=retry_failed)  # fmt: skip
+        results, own_pool = _results(tasks, scheduler, pool, jobs, timeout, max_memory)
         status = "interrupted"
         try:
             for result in results:
-                path = result["path"]
-                file_root, rel = where[path]
-                if "sha256" not in result:
-                    result.update(_identity(path, file_root))
-                rid = writer.write(result, run_id=run_id, options_hash=ohash,
-                                   options_json=options_json, relpath=rel,
-                                   root=file_root)  # fmt: skip
-                result_ids.append(rid)
-                statuses[result["status"]] += 1
-                counts["scored"] += 1
-                if result["status"] != "ok":
-                    failures.append({
-                        "path": path, "status": result["status"], "code": result["error_code"],
-                        "message": result["message"], "earlier": False,
-                    })  # fmt: skip
-                tick()
+                _write_result(writer, result, where, tally, run_id=run_id, options_hash=ohash,
+                              options_json=options_json)  # fmt: skip
             status = "done"
         except KeyboardInterrupt:
             interrupted = True
@@ -344,10 +391,10 @@ def run(
             results.close()
             if own_pool is not None:
                 own_pool.close()
-            n_failed = sum(1 for f in failures if not f["earlier"])
-            writer.finish_run(run_id, status=status, n_scored=counts["scored"],
-                              n_skipped=counts["skipped"], n_failed=n_failed,
+            n_failed = sum(1 for f in tally.failures if not f["earlier"])
+            writer.finish_run(run_id, status=status, n_scored=tally.n_scored,
+                              n_skipped=tally.n_skipped, n_failed=n_failed,
                               seconds=time.perf_counter() - t0)  # fmt: skip
             if interrupted:
-                raise BatchInterrupted(summary(True)) from None
-    return summary(False)
+                raise BatchInterrupted(tally.summary(True)) from None
+    return tally.summary(False)
