@@ -54,8 +54,6 @@ LONG_MODULES = {
 MAX_FUNCTION_LINES = 120
 #: functions allowed to be longer, with the reason (compiled kernels are exempt by rule)
 LONG_FUNCTIONS = {
-    "sampeff/perf/tradeoff.py:tradeoff_rows": "one measurement per row, in order",
-    "sampeff/perf/tradeoff.py:sampled_m2": "the estimator and its interval, documented in full",
     "sampeff/bake/__init__.py:bake_test": "the bake test's steps, documented in full",
     "sampeff/viz/render.py:show_figure": "the figure's panels, in order",
     "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",

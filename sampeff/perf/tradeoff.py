@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -153,9 +154,7 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
     >>> round(est.value, 9), round(est.high - est.low, 9), est.n_sampled, est.reason
     (4.0, 0.0, 200, None)
     """
-    from .._stretchnb import face_gammas_areas
     from ..lattice import sampling_lattice
-    from ..stretch import face_metrics_by_texture
 
     if not 0 < fraction <= 1:
         raise ValueError(f"fraction: expected a number in (0, 1], got {fraction!r}")
@@ -180,20 +179,8 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
         m = min(n_pop, max(2, round(fraction * n_pop)))
         pick = np.sort(rng.choice(n_pop, size=m, replace=False))
         faces = pick if ids is None else ids[pick]
-        if compiled:
-            gamma, area, deg_uv = face_gammas_areas(
-                mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, tex_size, mesh.face_texture,
-                basis, faces,
-            )  # fmt: skip
-        else:
-            fm = face_metrics_by_texture(
-                mesh.vertices, mesh.faces[faces], mesh.uv, mesh.uv_faces[faces], tex_size,
-                mesh.face_texture[faces], basis, full=False,
-            )  # fmt: skip
-            gamma, area, deg_uv = fm.gamma, fm.area_3d, fm.degenerate_uv_mask
-        if not strict:  # unscored faces are part of the population with A = 0
-            area = np.where(deg_uv, 0.0, area)
-            gamma = np.where(deg_uv, 0.0, gamma)
+        gamma, area = _sampled_gammas_areas(mesh, faces, tex_size, basis, compiled=compiled,
+                                            strict=strict)  # fmt: skip
         with np.errstate(invalid="ignore", over="ignore"):
             r, v, same = _domain_ratio(gamma, area, n_pop)
         total += samples * r
@@ -201,10 +188,40 @@ def sampled_m2(mesh, fraction, *, seed=0, texture_size=None, lattice=None, face_
         n_sampled += m
         if same and degenerate is None:
             degenerate = (m, n_pop)
+    return _estimate(total, var, n_sampled, degenerate, _too_few_faces(fraction, mesh.n_faces))
+
+
+def _sampled_gammas_areas(mesh, faces, tex_size, basis, *, compiled, strict):
+    """Γ and 3D area of the sampled ``faces``; unless ``strict``, both 0 on the faces of no
+    UV area (unscored faces are part of the population with A = 0)."""
+    from .._stretchnb import face_gammas_areas
+    from ..stretch import face_metrics_by_texture
+
+    if compiled:
+        gamma, area, deg_uv = face_gammas_areas(
+            mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, tex_size, mesh.face_texture,
+            basis, faces,
+        )  # fmt: skip
+    else:
+        fm = face_metrics_by_texture(
+            mesh.vertices, mesh.faces[faces], mesh.uv, mesh.uv_faces[faces], tex_size,
+            mesh.face_texture[faces], basis, full=False,
+        )  # fmt: skip
+        gamma, area, deg_uv = fm.gamma, fm.area_3d, fm.degenerate_uv_mask
+    if not strict:  # unscored faces are part of the population with A = 0
+        area = np.where(deg_uv, 0.0, area)
+        gamma = np.where(deg_uv, 0.0, gamma)
+    return gamma, area
+
+
+def _estimate(total, var, n_sampled, degenerate, too_few):
+    """The :class:`M2Estimate` of a sampled ``total`` and its variance ``var``: no interval
+    when the sample is too small (``too_few`` says why), or a ``degenerate`` domain's
+    ``(faces sampled, faces)`` have no spread, or there is no variance."""
     if not math.isfinite(total):  # ∞: a sampled face needs it (strict); NaN: no area
         reason = None if total > 0 else "no interval: the sampled faces have no 3D area"
         return M2Estimate(total, total, total, n_sampled, reason)
-    reason = _too_few_faces(fraction, mesh.n_faces)
+    reason = too_few
     if reason is None and degenerate is not None:
         reason = (
             f"no interval: the {degenerate[0]} faces sampled (of {degenerate[1]}) all have the "
@@ -262,29 +279,67 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
         ``speedup`` None and 0 ``faces_evaluated``; one whose sample gives no
         interval (see :func:`sampled_m2`) has ``ci`` None.
     """
-    from .. import _stretchnb as kernels
     from .. import api
     from ..lattice import lattice_bound_factor, sampling_lattice
-    from ..stretch import face_metrics_by_texture, max_gamma, max_gamma_per_domain
 
     ref = api.score_mesh(mesh, texture_size=texture_size, lattice=lattice, per_face=True)
     basis = sampling_lattice(lattice)
     det = abs(float(np.linalg.det(basis)))
-    factor = lattice_bound_factor(basis)
-    face_domain = ref.face_arrays["domain"]
-    n_dom = len(ref.textures)
-    samples = np.array([t.domain_size[0] * t.domain_size[1] / det for t in ref.textures])
-    tex_of_face = mesh.face_texture
     tex_size = np.asarray([tuple(texture_size) if texture_size is not None else
                            (t.size or api.DEFAULT_TEXTURE_SIZE) for t in mesh.textures],
                           dtype=np.float64)  # fmt: skip
-    scored = ~ref.face_metrics.degenerate_uv_mask
-    v, f, uv, ft = mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces
     compiled = backend == "compiled" or (backend == "auto" and mesh.n_faces >= 50_000)
-    backend = "compiled" if compiled else "numpy"
+    run = _Passes(
+        mesh=mesh, tex_size=tex_size, basis=basis, lattice=lattice, repeat=repeat,
+        compiled=compiled, backend="compiled" if compiled else "numpy",
+        scored=~ref.face_metrics.degenerate_uv_mask, face_domain=ref.face_arrays["domain"],
+        samples=np.array([t.domain_size[0] * t.domain_size[1] / det for t in ref.textures]),
+    )  # fmt: skip
+    exact_inf, exact_2 = ref.scores.M_inf, ref.scores.M_2
+    bound_inf, bound_2 = ref.scores.M_inf_bound, ref.scores.M_2_bound
+    rows, t_exact = _exact_rows(run, exact_inf, exact_2)
+    rows += _bound_rows(run, bound_inf, bound_2, exact_inf, exact_2, t_exact)
+    rows += _early_exit_rows(run, exact_inf, t_exact)
+    rows += _float32_rows(run, lattice_bound_factor(basis), exact_inf, exact_2, bound_inf,
+                          bound_2, t_exact)  # fmt: skip
+    rows += _sampled_rows(run, fractions, exact_2, t_exact, seed=seed,
+                          texture_size=texture_size)  # fmt: skip
+    return {
+        "source": mesh.source,
+        "n_faces": mesh.n_faces,
+        "lattice": ref.options["lattice"],
+        "reference": {"M_inf": exact_inf, "M_2": exact_2, "M_inf_bound": bound_inf,
+                      "M_2_bound": bound_2, "M_2_top_share": ref.scores.M_2_top_share},
+        "repeat": repeat,
+        "rows": rows,
+    }  # fmt: skip
 
-    def requirements(gamma, area, use):
+
+@dataclass(frozen=True)
+class _Passes:
+    """What every timed pass of :func:`tradeoff_rows` runs on: the mesh, its textures'
+    sizes, the lattice, the scored faces and the texture domains of the reference."""
+
+    mesh: Any
+    tex_size: np.ndarray
+    basis: np.ndarray
+    lattice: Any
+    repeat: int
+    compiled: bool
+    backend: str
+    scored: np.ndarray
+    face_domain: np.ndarray
+    samples: np.ndarray
+
+    @property
+    def arrays(self):
+        """``(vertices, faces, uv, uv_faces)`` of the mesh."""
+        m = self.mesh
+        return m.vertices, m.faces, m.uv, m.uv_faces
+
+    def requirements(self, gamma, area, use):
         """(M_inf, M_2) summed over domains from per-face Γ (or a bound) and areas."""
+        face_domain, samples, n_dom = self.face_domain, self.samples, len(self.samples)
         g = np.where(use, gamma, 0.0).astype(np.float64)
         a = np.where(use, area, 0.0).astype(np.float64)
         with np.errstate(invalid="ignore", over="ignore"):
@@ -297,102 +352,132 @@ def tradeoff_rows(mesh, *, repeat=3, texture_size=None, lattice=None, fractions=
             m_2 = float((samples * s_g2 / s_a).sum())
         return m_inf, m_2
 
-    exact_inf, exact_2 = ref.scores.M_inf, ref.scores.M_2
-    bound_inf, bound_2 = ref.scores.M_inf_bound, ref.scores.M_2_bound
-    rows = []
 
-    def row(method, metric, value, exact, timing, base, n_eval, ci=None, reason=None):
-        if value is None:  # not given: ``reason`` says why
-            err = speedup = None
-        else:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                err = abs(value / exact - 1.0) if exact not in (0.0,) and math.isfinite(exact) \
-                    else (0.0 if value == exact else math.inf)  # fmt: skip
-            speedup = base["median"] / timing["median"] if timing["median"] > 0 else math.nan
-        rows.append({
-            "method": method, "metric": metric, "value": value, "exact": exact,
-            "rel_error": err, "ci": ci,
-            "contains_exact": None if ci is None else bool(ci[0] <= exact <= ci[1]),
-            "reason": reason, "faces_evaluated": int(n_eval), "time_s": timing,
-            "speedup": speedup,
-        })  # fmt: skip
+def _row(method, metric, value, exact, timing, base, n_eval, ci=None, reason=None):
+    """One row of :func:`tradeoff_rows`: ``value`` against ``exact``, ``timing`` against
+    ``base``; ``value`` None when not given (``reason`` says why)."""
+    if value is None:  # not given: ``reason`` says why
+        err = speedup = None
+    else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            err = abs(value / exact - 1.0) if exact not in (0.0,) and math.isfinite(exact) \
+                else (0.0 if value == exact else math.inf)  # fmt: skip
+        speedup = base["median"] / timing["median"] if timing["median"] > 0 else math.nan
+    return {
+        "method": method, "metric": metric, "value": value, "exact": exact,
+        "rel_error": err, "ci": ci,
+        "contains_exact": None if ci is None else bool(ci[0] <= exact <= ci[1]),
+        "reason": reason, "faces_evaluated": int(n_eval), "time_s": timing,
+        "speedup": speedup,
+    }  # fmt: skip
+
+
+def _exact_rows(run, exact_inf, exact_2):
+    """The exact float64 pass over every face, and its timing (the base of every speedup)."""
+    from ..stretch import face_metrics_by_texture
+
+    v, f, uv, ft = run.arrays
 
     def exact64():
-        return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, basis,
-                                       backend=backend, full=False)  # fmt: skip
+        return face_metrics_by_texture(v, f, uv, ft, run.tex_size, run.mesh.face_texture,
+                                       run.basis, backend=run.backend, full=False)  # fmt: skip
 
-    fm, t_exact = _timed(exact64, repeat)
-    m_inf, m_2 = requirements(fm.gamma, fm.area_3d, scored)
-    row("exact Γ, float64 (every face)", "M_inf", m_inf, exact_inf, t_exact, t_exact, len(f))
-    row("exact Γ, float64 (every face)", "M_2", m_2, exact_2, t_exact, t_exact, len(f))
-    del fm
+    fm, t_exact = _timed(exact64, run.repeat)
+    m_inf, m_2 = run.requirements(fm.gamma, fm.area_3d, run.scored)
+    return [
+        _row("exact Γ, float64 (every face)", "M_inf", m_inf, exact_inf, t_exact, t_exact, len(f)),
+        _row("exact Γ, float64 (every face)", "M_2", m_2, exact_2, t_exact, t_exact, len(f)),
+    ], t_exact
 
-    if compiled:
+
+def _bound_rows(run, bound_inf, bound_2, exact_inf, exact_2, t_exact):
+    """The λ1 bound in float64: its pass timed, its values those of the reference."""
+    from .. import _stretchnb as kernels
+    from ..stretch import face_metrics_by_texture
+
+    v, f, uv, ft = run.arrays
+    tex_size, tex_of_face = run.tex_size, run.mesh.face_texture
+    if run.compiled:
 
         def bounds64():
             return kernels.face_bounds(v, f, uv, ft, tex_size, tex_of_face)
     else:
 
         def bounds64():
-            return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, basis,
+            return face_metrics_by_texture(v, f, uv, ft, tex_size, tex_of_face, run.basis,
                                            backend="numpy", full=False).lambda1  # fmt: skip
 
-    lam1, t_bound = _timed(bounds64, repeat)
+    lam1, t_bound = _timed(bounds64, run.repeat)
     del lam1
-    row("λ1 bound, float64", "M_inf", bound_inf, exact_inf, t_bound, t_exact, len(f))
-    row("λ1 bound, float64", "M_2", bound_2, exact_2, t_bound, t_exact, len(f))
+    return [
+        _row("λ1 bound, float64", "M_inf", bound_inf, exact_inf, t_bound, t_exact, len(f)),
+        _row("λ1 bound, float64", "M_2", bound_2, exact_2, t_bound, t_exact, len(f)),
+    ]
+
+
+def _early_exit_rows(run, exact_inf, t_exact):
+    """Exact L∞ computed only where the λ1 bound could still beat the best Γ found."""
+    from ..stretch import max_gamma, max_gamma_per_domain
+
+    v, f, uv, ft = run.arrays
+    tex_size, tex_of_face, n_dom = run.tex_size, run.mesh.face_texture, len(run.samples)
 
     def early_exit():
         if n_dom == 1:
-            return [max_gamma(v, f, uv, ft, tex_size, lattice, face_mask=scored,
-                              face_texture=tex_of_face, backend=backend)]  # fmt: skip
+            return [max_gamma(v, f, uv, ft, tex_size, run.lattice, face_mask=run.scored,
+                              face_texture=tex_of_face, backend=run.backend)]  # fmt: skip
         return max_gamma_per_domain(
-            v, f, uv, ft, tex_size, lattice, face_domain=face_domain, n_domains=n_dom,
-            face_mask=scored, face_texture=tex_of_face, backend=backend,
+            v, f, uv, ft, tex_size, run.lattice, face_domain=run.face_domain, n_domains=n_dom,
+            face_mask=run.scored, face_texture=tex_of_face, backend=run.backend,
         )  # fmt: skip
 
-    mg, t_mg = _timed(early_exit, repeat)
-    m_inf_mg = float(sum(samples[d] * r.gamma * r.gamma for d, r in enumerate(mg)
+    mg, t_mg = _timed(early_exit, run.repeat)
+    m_inf_mg = float(sum(run.samples[d] * r.gamma * r.gamma for d, r in enumerate(mg)
                          if r.face >= 0))  # fmt: skip
-    row("exact L∞ by the λ1 bound (early exit)", "M_inf", m_inf_mg, exact_inf, t_mg, t_exact,
-        sum(r.n_exact for r in mg))  # fmt: skip
+    return [_row("exact L∞ by the λ1 bound (early exit)", "M_inf", m_inf_mg, exact_inf, t_mg,
+                 t_exact, sum(r.n_exact for r in mg))]  # fmt: skip
 
-    s32, t_32 = _timed(lambda: kernels.face_stretch32(v, f, uv, ft, tex_size, tex_of_face), repeat)
+
+def _float32_rows(run, factor, exact_inf, exact_2, bound_inf, bound_2, t_exact):
+    """Γ and the λ1 bound in float32 (exact Γ only on the rectangular lattice)."""
+    from .. import _stretchnb as kernels
+
+    v, f, uv, ft = run.arrays
+    tex_size, tex_of_face, scored = run.tex_size, run.mesh.face_texture, run.scored
+    s32, t_32 = _timed(lambda: kernels.face_stretch32(v, f, uv, ft, tex_size, tex_of_face),
+                       run.repeat)  # fmt: skip
     g32 = s32[0].astype(np.float64)
     l32 = s32[1].astype(np.float64) * factor
     a32 = s32[2].astype(np.float64)
-    use32 = scored if lattice in (None, "rect") else np.zeros(len(f), dtype=bool)
+    use32 = scored if run.lattice in (None, "rect") else np.zeros(len(f), dtype=bool)
+    rows = []
     if use32.any():
-        m_inf32, m_2_32 = requirements(g32, a32, use32)
-        row("exact Γ, float32", "M_inf", m_inf32, exact_inf, t_32, t_exact, len(f))
-        row("exact Γ, float32", "M_2", m_2_32, exact_2, t_32, t_exact, len(f))
-    b_inf32, b_2_32 = requirements(l32, a32, scored)
-    row("λ1 bound, float32", "M_inf", b_inf32, bound_inf, t_32, t_exact, len(f))
-    row("λ1 bound, float32", "M_2", b_2_32, bound_2, t_32, t_exact, len(f))
-    del s32, g32, l32, a32
+        m_inf32, m_2_32 = run.requirements(g32, a32, use32)
+        rows.append(_row("exact Γ, float32", "M_inf", m_inf32, exact_inf, t_32, t_exact, len(f)))
+        rows.append(_row("exact Γ, float32", "M_2", m_2_32, exact_2, t_32, t_exact, len(f)))
+    b_inf32, b_2_32 = run.requirements(l32, a32, scored)
+    rows.append(_row("λ1 bound, float32", "M_inf", b_inf32, bound_inf, t_32, t_exact, len(f)))
+    rows.append(_row("λ1 bound, float32", "M_2", b_2_32, bound_2, t_32, t_exact, len(f)))
+    return rows
 
+
+def _sampled_rows(run, fractions, exact_2, t_exact, *, seed, texture_size):
+    """``M_2`` from a random share of the faces, one row per share in ``fractions``."""
+    rows = []
     for frac in fractions:
         label = f"sampled L², {frac:.0%} of faces"
-        too_few = _too_few_faces(frac, mesh.n_faces)
+        too_few = _too_few_faces(frac, run.mesh.n_faces)
         if too_few is not None:
-            row(label, "M_2", None, exact_2, None, t_exact, 0, reason=too_few)
+            rows.append(_row(label, "M_2", None, exact_2, None, t_exact, 0, reason=too_few))
             continue
         est, t_s = _timed(lambda frac=frac: sampled_m2(
-            mesh, frac, seed=seed, texture_size=texture_size, lattice=lattice,
-            face_domain=face_domain, domain_samples=samples, backend=backend), repeat)  # fmt: skip
+            run.mesh, frac, seed=seed, texture_size=texture_size, lattice=run.lattice,
+            face_domain=run.face_domain, domain_samples=run.samples, backend=run.backend),
+            run.repeat)  # fmt: skip
         ci = None if est.reason is not None else [est.low, est.high]
-        row(label, "M_2", est.value, exact_2, t_s, t_exact, est.n_sampled, ci=ci,
-            reason=est.reason)  # fmt: skip
-    return {
-        "source": mesh.source,
-        "n_faces": mesh.n_faces,
-        "lattice": ref.options["lattice"],
-        "reference": {"M_inf": exact_inf, "M_2": exact_2, "M_inf_bound": bound_inf,
-                      "M_2_bound": bound_2, "M_2_top_share": ref.scores.M_2_top_share},
-        "repeat": repeat,
-        "rows": rows,
-    }  # fmt: skip
-
+        rows.append(_row(label, "M_2", est.value, exact_2, t_s, t_exact, est.n_sampled, ci=ci,
+                         reason=est.reason))  # fmt: skip
+    return rows
 
 def format_tradeoff(doc):
     """The rows of :func:`tradeoff_rows` as a plain-text table."""
