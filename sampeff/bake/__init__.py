@@ -81,6 +81,11 @@ __all__ = [
 #: default signal realizations the points are pooled over
 DEFAULT_REALIZATIONS = 4
 
+#: the scene scores a :class:`BakeTest` keeps, of its first size
+_SCORES_SHOWN = ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99", "M_bilinear",
+                 "sander_L2", "sander_Linf", "density_mean", "density_min", "efficiency_inf",
+                 "efficiency_2", "utilization")  # fmt: skip
+
 
 @dataclasses.dataclass(frozen=True)
 class BakeEntry:
@@ -273,27 +278,11 @@ def bake_test(
         frequency = signal.frequency if signal.frequency > 0 else None
     req = Requirements(mesh)
     plan = plan_sizes(req, texels, sizes, frequency)
-    if given:
-        frequency, frequency_source = signal.frequency, "the given signal's band limit"
-    elif frequency is None:
-        frequency = default_frequency(req, plan[0])
-        frequency_source = (
-            "default: the band limit M_inf says the smallest size holds, ½·√(N/M_inf)"
-        )
-    else:
-        frequency, frequency_source = float(frequency), "given"
+    frequency, frequency_source = _frequency(req, plan, signal if given else None, frequency)
 
     fm = req.base.face_metrics
     area, usable = fm.area_3d, ~(fm.degenerate_uv_mask | fm.degenerate_3d_mask)
-    notes = []
-    n_left = int((~usable & (area > 0)).sum())
-    if n_left:
-        notes.append(f"{n_left} faces of zero UV area left out of the sample points")
-    n_wide = n_faces_over_a_repeat(mesh, req.domains)
-    if n_wide:
-        notes.append(f"{n_wide} faces span a whole repeat of their texture: not baked (one "
-                     "texel would hold several of their points); their points read what the "
-                     "other faces baked")  # fmt: skip
+    notes = _left_out_notes(mesh, req, area, usable)
     draws = draw_realizations(mesh, signal, frequency, points, realizations, seed, area,
                               usable)  # fmt: skip
     face_of = np.concatenate([p.face for p in draws[1]])
@@ -314,29 +303,13 @@ def bake_test(
         predictor_list.append(preds)
         n = req.texels(texture_sizes)
         for s in seams:
-            e = errors[s]
-            rms, p999, worst = error_summary(e.sum_sq, e.abs_error)
-            per_face = face_rms(e.face_sum_sq, count)
+            entry, per_face = _entry(n, rep, s, errors[s], pred, preds, count, enough,
+                                     replaced_reads=points * taps)  # fmt: skip
             face_errors.append(per_face)
             face_counts.append(count)
-            entries.append(BakeEntry(
-                texels=int(n),
-                size=[tuple(int(x) for x in t.size) for t in rep.textures],
-                seams=s, rms_error=rms, p999_error=p999, max_error=worst,
-                k=n / pred["M_inf"] if pred["M_inf"] > 0 else math.inf,
-                predicted_texels=pred,
-                replaced_share=e.replaced / (points * taps) if s == "ideal" else None,
-                face_correlations={
-                    name: rank_correlation(per_face[enough], preds[name][enough])
-                    for name in FACE_PREDICTORS
-                },
-                n_faces_correlated=int(enough.sum()),
-            ))  # fmt: skip
+            entries.append(entry)
     timings["total"] = time.perf_counter() - t_start
     report = req.report(plan[0], 512)  # the scores shown, with utilization
-    wanted = ("M_inf", "M_inf_bound", "M_2", "M_2_bound", "M_p99", "M_bilinear", "sander_L2",
-              "sander_Linf", "density_mean", "density_min", "efficiency_inf", "efficiency_2",
-              "utilization")  # fmt: skip
     return BakeTest(
         source=mesh.source, n_faces=mesh.n_faces,
         signal=signal.kind if given else signal,
@@ -344,8 +317,58 @@ def bake_test(
         frequency_source=frequency_source, filter=filter, points=int(points),
         realizations=int(realizations), seed=int(seed), gutter=int(gutter),
         domain=report.options["domain"], domains=[t.name for t in report.textures],
-        scores={k: getattr(report.scores, k) for k in wanted},
+        scores={k: getattr(report.scores, k) for k in _SCORES_SHOWN},
         entries=entries, notes=notes + list(mesh.notes), timings=timings,
         face_error=face_errors, face_points=face_counts, predictors=predictor_list,
         report=report,
     )  # fmt: skip
+
+
+def _frequency(req, plan, signal, frequency):
+    """``(band limit, how it was chosen)``: the given ``signal``'s, the one given, or the one
+    ``M_inf`` says the smallest size of the ``plan`` holds."""
+    if signal is not None:
+        return signal.frequency, "the given signal's band limit"
+    if frequency is None:
+        frequency = default_frequency(req, plan[0])
+        frequency_source = (
+            "default: the band limit M_inf says the smallest size holds, ½·√(N/M_inf)"
+        )
+        return frequency, frequency_source
+    return float(frequency), "given"
+
+
+def _left_out_notes(mesh, req, area, usable):
+    """Notes on the faces the test leaves out: no UV area (no sample points), or too wide
+    for their texture (not baked)."""
+    notes = []
+    n_left = int((~usable & (area > 0)).sum())
+    if n_left:
+        notes.append(f"{n_left} faces of zero UV area left out of the sample points")
+    n_wide = n_faces_over_a_repeat(mesh, req.domains)
+    if n_wide:
+        notes.append(f"{n_wide} faces span a whole repeat of their texture: not baked (one "
+                     "texel would hold several of their points); their points read what the "
+                     "other faces baked")  # fmt: skip
+    return notes
+
+
+def _entry(n, rep, s, e, pred, preds, count, enough, *, replaced_reads):
+    """The :class:`BakeEntry` of ``n`` texels and seam treatment ``s`` from its errors ``e``,
+    and its per-face RMS error; ``replaced_reads``: the filter's texel reads in all."""
+    rms, p999, worst = error_summary(e.sum_sq, e.abs_error)
+    per_face = face_rms(e.face_sum_sq, count)
+    entry = BakeEntry(
+        texels=int(n),
+        size=[tuple(int(x) for x in t.size) for t in rep.textures],
+        seams=s, rms_error=rms, p999_error=p999, max_error=worst,
+        k=n / pred["M_inf"] if pred["M_inf"] > 0 else math.inf,
+        predicted_texels=pred,
+        replaced_share=e.replaced / replaced_reads if s == "ideal" else None,
+        face_correlations={
+            name: rank_correlation(per_face[enough], preds[name][enough])
+            for name in FACE_PREDICTORS
+        },
+        n_faces_correlated=int(enough.sum()),
+    )  # fmt: skip
+    return entry, per_face
