@@ -1017,16 +1017,7 @@ def show_figure(
     field = metric_field(report, metric, scale=scale, texels=texels)
     n_dom = len(report.textures) if view != "3d" else 0
     n_3d = len(views) if view != "uv" else 0
-    beside = n_dom == 1 and n_3d == 4  # one big UV square beside a 2x2 block of views
-    if beside:
-        grid_rows, grid_cols, heights = 2, 4, [1.0, 1.0]
-    else:
-        uv_cols = min(max(n_dom, 1), 4)
-        cols = max(uv_cols, min(n_3d, 4), 1)
-        uv_rows = math.ceil(n_dom / cols) if n_dom else 0
-        rows_3d = math.ceil(n_3d / cols) if n_3d else 0
-        grid_rows, grid_cols = uv_rows + rows_3d, cols
-        heights = [1.0] * grid_rows
+    beside, grid_rows, grid_cols, heights = _panel_grid(n_dom, n_3d)
     hist_h = 0.55 if histogram else 0.0
     if size is None:
         width_in = DEFAULT_WIDTH / 100.0
@@ -1072,34 +1063,61 @@ def show_figure(
         ax = fig.add_subplot(gs[-1, :], label="histogram")
         draw_density_histogram(ax, report)
     if field.cmap is not None and panels:
-        from matplotlib.cm import ScalarMappable
-
-        bar = fig.colorbar(
-            ScalarMappable(norm=field.norm(), cmap=field.cmap), ax=panels,
-            extend=field.extend(), shrink=0.8, aspect=30, pad=0.01,
-        )  # fmt: skip
-        bar.set_label(field.label, fontsize=8)
-        bar.ax.tick_params(labelsize=7, which="both")
-        if field.log:
-            from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
-
-            if field.vmax / field.vmin <= 1e3:
-                bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-                bar.ax.yaxis.set_minor_locator(NullLocator())
-            bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: format_number(x, 2)))
+        _add_colorbar(fig, field, panels)
     handles = _legend_handles(field, report)
     if handles:
         fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8,
                    frameon=False)  # fmt: skip
+    fig.suptitle(_figure_title(report), fontsize=9)
+    return fig
+
+
+def _figure_title(report):
+    """The title of :func:`show_figure`: the file, its faces, charts and domain, its scores."""
     s = report.scores
-    fig.suptitle(
+    return (
         f"{os.path.basename(report.source)}: {report.n_faces} faces, "
         f"{report.defects['n_charts']} charts, domain {report.options.get('domain')}\n"
         f"M_inf {format_number(s.M_inf)}  eff_inf {format_number(s.efficiency_inf, 3)}  "
-        f"eff_2 {format_number(s.efficiency_2, 3)}  density p01 {format_number(s.density_p01)}",
-        fontsize=9,
+        f"eff_2 {format_number(s.efficiency_2, 3)}  density p01 {format_number(s.density_p01)}"
     )
-    return fig
+
+
+def _panel_grid(n_dom, n_3d):
+    """``(beside, rows, columns, row heights)`` of the panels of :func:`show_figure`:
+    ``n_dom`` UV panels, then ``n_3d`` 3D ones, up to 4 a row; ``beside``: one big UV
+    square beside a 2x2 block of views."""
+    beside = n_dom == 1 and n_3d == 4  # one big UV square beside a 2x2 block of views
+    if beside:
+        grid_rows, grid_cols, heights = 2, 4, [1.0, 1.0]
+    else:
+        uv_cols = min(max(n_dom, 1), 4)
+        cols = max(uv_cols, min(n_3d, 4), 1)
+        uv_rows = math.ceil(n_dom / cols) if n_dom else 0
+        rows_3d = math.ceil(n_3d / cols) if n_3d else 0
+        grid_rows, grid_cols = uv_rows + rows_3d, cols
+        heights = [1.0] * grid_rows
+    return beside, grid_rows, grid_cols, heights
+
+
+def _add_colorbar(fig, field, panels):
+    """The colour bar of ``field`` beside ``panels``; on a log scale of at most three decades,
+    ticks at 1, 2 and 5 of each."""
+    from matplotlib.cm import ScalarMappable
+
+    bar = fig.colorbar(
+        ScalarMappable(norm=field.norm(), cmap=field.cmap), ax=panels,
+        extend=field.extend(), shrink=0.8, aspect=30, pad=0.01,
+    )  # fmt: skip
+    bar.set_label(field.label, fontsize=8)
+    bar.ax.tick_params(labelsize=7, which="both")
+    if field.log:
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+        if field.vmax / field.vmin <= 1e3:
+            bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            bar.ax.yaxis.set_minor_locator(NullLocator())
+        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: format_number(x, 2)))
 
 
 def before_after_figure(before, after, *, metric="requirement", size=None, dpi=100,
