@@ -57,7 +57,6 @@ LONG_FUNCTIONS = {
     "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",
     "sampeff/optimize/_affine.py:chart_maps": "the map search's passes, to be split into steps",
     "sampeff/optimize/_pack.py:outline_faces": "one chart outline's checks, in order",
-    "sampeff/cli/optimize.py:optimize_command": "the command's options (decorators), to share",
 }
 
 #: numpydoc checks every public function and class passes (numpydoc.validate codes): a

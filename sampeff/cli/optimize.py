@@ -127,67 +127,82 @@ def _print_text(result, quiet):
             click.echo(f"note: {note}", err=True)
 
 
+#: optimize's options, from --output to --json, in the order ``--help`` lists them
+_OPTIONS = (
+    click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+                 help="Output mesh: .obj (+ .mtl), .glb or .ply, with a blank atlas image per "
+                      "texture carrying its size."),  # fmt: skip
+    click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
+                 show_default=True, help=_OBJECTIVE_HELP),  # fmt: skip
+    click.option(
+        "--texture-size",
+        callback=_cli._parse_size,
+        metavar="WxH",
+        help="Atlas size of every texture (default: the input's texture size).",
+    ),
+    click.option("--density", type=float, metavar="RHO",
+                 callback=lambda c, p, v: _cli._finite(v, positive=True),
+                 help="Instead of a size: the smallest power-of-two atlas whose objective "
+                      "density reaches RHO texels per world unit."),  # fmt: skip
+    click.option(
+        "--aspect",
+        type=click.Choice(["keep", "free"]),
+        default="keep",
+        show_default=True,
+        help="Pack into the texture's size, or into the rectangle xatlas finds.",
+    ),
+    click.option("--keep-shape", is_flag=True,
+                 help="Similarities only (rotation and uniform scale): painted textures keep "
+                      "their aspect."),  # fmt: skip
+    click.option(
+        "--scale-only",
+        is_flag=True,
+        help="Scale only (no rotation or stretch): the scale-only optimum.",
+    ),
+    click.option(
+        "--lock", callback=_parse_lock, metavar="CHARTS",
+        help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
+             "material names whose charts keep their map and relative size.",
+    ),  # fmt: skip
+    click.option(
+        "--padding",
+        type=click.IntRange(0, 32),
+        default=2,
+        show_default=True,
+        help="Texels between charts.",
+    ),
+    click.option("--rotate-charts", is_flag=True,
+                 help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
+                      "is mirrored)."),  # fmt: skip
+    click.option(
+        "--picture",
+        type=click.Path(dir_okay=False),
+        metavar="OUT.png",
+        help="Also draw the UV layout before and after on one colour scale.",
+    ),
+    click.option(
+        "--uv-set",
+        type=click.IntRange(0),
+        default=0,
+        show_default=True,
+        help="glTF TEXCOORD_n set to read.",
+    ),
+    click.option(
+        "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
+    ),
+)
+
+
+def _optimize_options(func):
+    """optimize's options (:data:`_OPTIONS`), as one decorator."""
+    for option in reversed(_OPTIONS):
+        func = option(func)
+    return func
+
+
 @click.command("optimize", epilog=_cli.EXIT_CODES_NO_GATE_HELP)
 @click.argument("mesh", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="Output mesh: .obj (+ .mtl), .glb or .ply, with a blank atlas image per "
-                   "texture carrying its size.")  # fmt: skip
-@click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
-              show_default=True, help=_OBJECTIVE_HELP)  # fmt: skip
-@click.option(
-    "--texture-size",
-    callback=_cli._parse_size,
-    metavar="WxH",
-    help="Atlas size of every texture (default: the input's texture size).",
-)
-@click.option("--density", type=float, metavar="RHO",
-              callback=lambda c, p, v: _cli._finite(v, positive=True),
-              help="Instead of a size: the smallest power-of-two atlas whose objective "
-                   "density reaches RHO texels per world unit.")  # fmt: skip
-@click.option(
-    "--aspect",
-    type=click.Choice(["keep", "free"]),
-    default="keep",
-    show_default=True,
-    help="Pack into the texture's size, or into the rectangle xatlas finds.",
-)
-@click.option("--keep-shape", is_flag=True,
-              help="Similarities only (rotation and uniform scale): painted textures keep "
-                   "their aspect.")  # fmt: skip
-@click.option(
-    "--scale-only",
-    is_flag=True,
-    help="Scale only (no rotation or stretch): the scale-only optimum.",
-)
-@click.option("--lock", callback=_parse_lock, metavar="CHARTS",
-              help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
-                   "material names whose charts keep their map and relative size.")  # fmt: skip
-@click.option(
-    "--padding",
-    type=click.IntRange(0, 32),
-    default=2,
-    show_default=True,
-    help="Texels between charts.",
-)
-@click.option("--rotate-charts", is_flag=True,
-              help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
-                   "is mirrored).")  # fmt: skip
-@click.option(
-    "--picture",
-    type=click.Path(dir_okay=False),
-    metavar="OUT.png",
-    help="Also draw the UV layout before and after on one colour scale.",
-)
-@click.option(
-    "--uv-set",
-    type=click.IntRange(0),
-    default=0,
-    show_default=True,
-    help="glTF TEXCOORD_n set to read.",
-)
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
-)
+@_optimize_options
 @_cli._quiet_options
 @_cli._debug_option
 @_cli._root_option
