@@ -131,9 +131,9 @@ def _print_text(result, quiet):
 _OPTIONS = (
     click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
                  help="Output mesh: .obj (+ .mtl), .glb or .ply, with a blank atlas image per "
-                      "texture carrying its size."),  # fmt: skip
+                      "texture carrying its size."),
     click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
-                 show_default=True, help=_OBJECTIVE_HELP),  # fmt: skip
+                 show_default=True, help=_OBJECTIVE_HELP),
     click.option(
         "--texture-size",
         callback=_cli._parse_size,
@@ -143,7 +143,7 @@ _OPTIONS = (
     click.option("--density", type=float, metavar="RHO",
                  callback=lambda c, p, v: _cli._finite(v, positive=True),
                  help="Instead of a size: the smallest power-of-two atlas whose objective "
-                      "density reaches RHO texels per world unit."),  # fmt: skip
+                      "density reaches RHO texels per world unit."),
     click.option(
         "--aspect",
         type=click.Choice(["keep", "free"]),
@@ -153,7 +153,7 @@ _OPTIONS = (
     ),
     click.option("--keep-shape", is_flag=True,
                  help="Similarities only (rotation and uniform scale): painted textures keep "
-                      "their aspect."),  # fmt: skip
+                      "their aspect."),
     click.option(
         "--scale-only",
         is_flag=True,
@@ -163,7 +163,7 @@ _OPTIONS = (
         "--lock", callback=_parse_lock, metavar="CHARTS",
         help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
              "material names whose charts keep their map and relative size.",
-    ),  # fmt: skip
+    ),
     click.option(
         "--padding",
         type=click.IntRange(0, 32),
@@ -173,7 +173,7 @@ _OPTIONS = (
     ),
     click.option("--rotate-charts", is_flag=True,
                  help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
-                      "is mirrored)."),  # fmt: skip
+                      "is mirrored)."),
     click.option(
         "--picture",
         type=click.Path(dir_okay=False),
@@ -190,7 +190,7 @@ _OPTIONS = (
     click.option(
         "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
     ),
-)
+)  # fmt: skip
 
 
 def _optimize_options(func):
