@@ -11,6 +11,7 @@ it.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
@@ -66,6 +67,35 @@ def _write_all(optimized, output, picture_bytes, picture):
         writers.append((os.path.abspath(picture), lambda fh: fh.write(picture_bytes)))
     write_staged(writers)
     return os.path.abspath(os.fspath(written)), [os.path.abspath(os.fspath(p)) for p in images]
+
+
+def _written_textures(doc, report):
+    """Each texture's figures after, from the written file's report (a glTF file stores
+    float32 UVs: a sliver's stretch can move with them, and a note says so)."""
+    from ..report import format_number
+
+    if any(tr.tile is not None for tr in report.textures):
+        return
+    by_name = {}
+    for tr in report.textures:
+        by_name.setdefault(tr.name, []).append(tr)
+    score = doc["score"]
+    for t in doc["textures"]:
+        found = by_name.get(t["name"], [])
+        if len(found) != 1:
+            continue
+        tr = found[0]
+        value = getattr(tr.scores, score)
+        if not math.isclose(value, t["after"], rel_tol=1e-6) and not t["kept_input"]:
+            doc["notes"].append(
+                f"texture {t['name']!r}: {score} {format_number(value)} as written against "
+                f"{format_number(t['after'])} before writing: the file stores its UVs in "
+                "float32 and a sliver's stretch moved with the rounding (.obj and .ply "
+                "keep the UVs exact)"
+            )
+        t["after"] = value
+        t["utilization_after"] = tr.scores.utilization
+        t["size_after"] = list(tr.size)
 
 
 def _print_text(result, quiet):
@@ -262,6 +292,7 @@ def optimize_command(
         if density is not None:
             after["required_texels"] = report.required_texels
         doc["after"] = after  # the written file's figures, as `sampeff score` gives them
+        _written_textures(doc, report)
         before = doc["before"].get(doc["score"])
         doc["gain"] = before / after[doc["score"]] if after[doc["score"]] > 0 else float("nan")
         results.append({

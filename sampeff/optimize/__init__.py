@@ -46,7 +46,8 @@ from ..api import DEFAULT_TEXTURE_SIZE, score_mesh
 from ..errors import InvalidMeshError, InvalidOptionError, SampeffError
 from ..jacobian import face_jacobians
 from ..mesh import Texture, UVMesh, make_uvmesh
-from ..score import area_weighted_quantile
+from ..score import area_weighted_quantile, domain_scores
+from ..stretch import face_metrics
 from ._affine import OBJECTIVES, TRANSFORMS, ChartMaps, chart_hull, chart_maps
 from ._pack import NoFitError, chart_corners, fit_scale, pack_at
 from ._scales import chart_scales, predicted_requirement
@@ -468,6 +469,8 @@ def optimize(
     chart_area_uv = np.bincount(labels, weights=np.abs(fj.uv_area) * usable, minlength=n_charts)
     chart_area_3d = np.bincount(labels, weights=fj.area_3d * usable, minlength=n_charts)
     fixed = locked | (n_usable == 0) | ~(chart_area_uv > 0)
+    # charts whose zero-UV-area faces only a scale keeps of zero area: they keep their shape
+    shape_bound = _shape_bound_charts(mesh, fj, labels, n_charts)
     timings["score_input"] = time.perf_counter() - t0
     tick(2, stages)
 
@@ -494,7 +497,7 @@ def optimize(
             t = time.perf_counter()
             maps_cache[key] = chart_maps(
                 fj.jacobian, fj.area_3d, usable, labels, n_charts, hulls, objective=objective,
-                transform=family, fixed=fixed, group=chart_texture,
+                transform=family, fixed=fixed | shape_bound, group=chart_texture,
                 atlas=atlas_shape if key[1] else None, start=start,
             )  # fmt: skip
             timings["maps"] = timings.get("maps", 0.0) + time.perf_counter() - t
@@ -540,14 +543,13 @@ def optimize(
     tick(4, stages)
 
     def candidate_value(dom, p):
-        """The objective's requirement of one packed texture (M = texels · stat(Γ)²)."""
+        """The objective's requirement of one packed texture, as :func:`score_mesh` gives
+        it for the output (every face it scores: those of zero UV area there left out)."""
         face_rows = next(f for ti, f, _ in tex_rows if ti == dom.t)
-        w, h = p.size
-        jac = face_jacobians(mesh.vertices, mesh.faces[face_rows], p.uv, dom.faces,
-                             (w, h)).jacobian  # fmt: skip
-        ok = usable[face_rows]
-        g = spectral_stretch(jac[ok])
-        return w * h * _objective_stat(g, fj.area_3d[face_rows][ok], objective) ** 2
+        metrics = face_metrics(mesh.vertices, mesh.faces[face_rows], p.uv, dom.faces, p.size)
+        scores = domain_scores(metrics, np.ones(len(face_rows), dtype=bool),
+                               float(p.size[0] * p.size[1]), math.nan)  # fmt: skip
+        return getattr(scores, score)
 
     def build(shape):
         """Pack every texture with each candidate family; the best packed one wins."""
@@ -900,6 +902,30 @@ def _moved_most(rows, objective, k=3):
             f"chart {r['id']}: {change:.2f}x its share of the atlas "
             f"({r['share_before']:.3f} -> {r['share_after']:.3f}): {'; '.join(why)}"
         )
+    return out
+
+
+def _shape_bound_charts(mesh, fj, labels, n_charts):
+    """(n_charts,) True for the charts that hold a face of zero UV area (and positive 3D
+    area) whose three UV corners are distinct: they keep their shape, only their scale is
+    set.
+
+    Such a face's corners lie on a line (in practice one of constant u or v).  Any map keeps
+    them on one in exact arithmetic, but a rotation or a stretch moves them off it by
+    rounding and opens a sliver of enormous stretch, which the output is scored with (a
+    scored face Γ ~ 10^4 times the others' on a real truck).  A scale maps equal
+    coordinates to equal coordinates and keeps the face of zero area exactly (in a glTF
+    file's float32 too).  A face with two equal corners stays of zero area under any map.
+    """
+    bad = fj.degenerate_uv_mask & ~fj.degenerate_3d_mask & (fj.area_3d > 0)
+    out = np.zeros(n_charts, dtype=bool)
+    if not bad.any():
+        return out
+    q = mesh.uv[mesh.uv_faces[bad]]  # (k, 3, 2)
+    distinct = np.ones(len(q), dtype=bool)
+    for i, j in ((0, 1), (1, 2), (0, 2)):
+        distinct &= np.any(q[:, i] != q[:, j], axis=1)
+    out[labels[bad][distinct]] = True
     return out
 
 

@@ -501,3 +501,52 @@ def test_outlines_cover_their_charts_and_pack_without_overlap(blob):
     small = blob.replace(textures=(Texture("blob", size=(512, 512)),))
     packed, _ = optimize(small, objective="inf", other_aspect=False)
     assert sampeff.score(packed).textures[0].overlap == 0.0
+
+
+# --------------------------------------------------------------------------- zero-UV-area faces
+
+
+def _sheared_with_flap(size=2048):
+    """One sheared chart (a parallelogram in UV over a 3D square, in a quarter of the
+    texture) and a face of zero UV area and positive 3D area: its three distinct corners on
+    the chart's bottom edge (v = 0.125), a few texels long, its third 3D corner out of the
+    plane."""
+    d = 12.0 / 8192  # three texels
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.4 * d * 4, -0.01, 0.01],
+         [d * 4, 0, 0]]  # fmt: skip
+    # u = 0.125 + (x + 0.6 y) / 4, v = 0.125 + y / 4
+    uv = [[0.125, 0.125], [0.375, 0.125], [0.525, 0.375], [0.275, 0.375],
+          [0.125 + 0.4 * d, 0.125], [0.125 + d, 0.125]]  # fmt: skip
+    f = [[0, 5, 3], [5, 1, 2], [5, 2, 3], [5, 0, 4]]
+    return make_uvmesh(v, f, uv, f, textures=(Texture("t", size=(size, size)),))
+
+
+def test_zero_uv_area_face_stays_zero_and_the_reported_figure_is_the_output(tmp_path):
+    # the flap's corners are distinct and collinear: a rotation or shear of the chart lets
+    # rounding open it into a sliver of enormous stretch; the chart keeps an axis-aligned map,
+    # the flap stays of zero UV area, and the figure chosen is the written output's
+    m = _sheared_with_flap()
+    before = sampeff.score_mesh(m)
+    assert before.defects["n_degenerate_uv"] == 1
+    for transform in ("affine", "similarity", "scale"):
+        out, info = optimize(m, objective="inf", transform=transform, padding=0)
+        tex = info.textures[0]
+        assert not tex["kept_input"]
+        report = sampeff.score_mesh(out)
+        assert report.defects["n_degenerate_uv"] == 1
+        fa = sampeff.score_mesh(out, per_face=True).face_arrays
+        assert fa["uv_area"][3] == 0.0
+        chosen = next(c for c in tex["candidates"] if c["transform"] == tex["transform"])
+        assert chosen["after"] == pytest.approx(report.scores.M_inf, rel=1e-12)
+        assert report.scores.M_inf == pytest.approx(info.after["M_inf"], rel=1e-12)
+        # the chart's map is a scale: Γ at the same faces is the input's divided by it
+        s = info.charts[0]["scale"]
+        assert info.charts[0]["linear"] == [[s, 0.0], [0.0, s]]
+        assert report.scores.M_inf == pytest.approx(before.scores.M_inf / s**2, rel=1e-12)
+        assert report.scores.M_inf < before.scores.M_inf
+        # written as glTF (float32 UVs) and read back: the same figures
+        path = str(tmp_path / f"{transform}.glb")
+        sampeff.io.save_mesh(out, path)
+        written = sampeff.score_mesh(sampeff.io.load_mesh(path))
+        assert written.defects["n_degenerate_uv"] == 1
+        assert written.scores.M_inf == pytest.approx(info.after["M_inf"], rel=1e-6)
