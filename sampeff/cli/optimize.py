@@ -86,7 +86,7 @@ def _written_textures(doc, report):
             continue
         tr = found[0]
         value = getattr(tr.scores, score)
-        if not math.isclose(value, t["after"], rel_tol=1e-6) and not t["kept_input"]:
+        if not math.isclose(value, t["after"], rel_tol=1e-2) and not t["kept_input"]:
             doc["notes"].append(
                 f"texture {t['name']!r}: {score} {format_number(value)} as written against "
                 f"{format_number(t['after'])} before writing: the file stores its UVs in "

@@ -875,18 +875,25 @@ def _mean_s2(scales, area, chart_texture, ti):
     return float((scales[m] ** 2 * area[m]).sum() / tot) if tot > 0 else 1.0
 
 
+#: a chart is said to have moved when its share of the atlas changed by this much at least
+#: (a chart of 1e-13 of the atlas grown a million times still takes none of it)
+_MOVED_SHARE = 1e-3
+
+
 def _moved_most(rows, objective, k=3):
-    """Lines on the charts whose share of the atlas changed most, and why."""
+    """Lines on the charts that gained or lost the most of the atlas, and why."""
     stat = {"inf": "worst", "p99": "99th-percentile", "2": "rms"}[objective]
     out = []
     ranked = sorted(
         (r for r in rows if r["share_before"] > 0 and r["share_after"] > 0),
-        key=lambda r: (-abs(math.log(r["share_after"] / r["share_before"])), r["id"]),
+        key=lambda r: (-abs(r["share_after"] - r["share_before"]), r["id"]),
     )
     for r in ranked[:k]:
         change = r["share_after"] / r["share_before"]
-        if abs(math.log(change)) < math.log(1.05):
+        if abs(r["share_after"] - r["share_before"]) < _MOVED_SHARE:
             break
+        if abs(math.log(change)) < math.log(1.05):
+            continue
         why = []
         if r["map_gain"] > 1.05:
             why.append(

@@ -550,3 +550,73 @@ def test_zero_uv_area_face_stays_zero_and_the_reported_figure_is_the_output(tmp_
         written = sampeff.score_mesh(sampeff.io.load_mesh(path))
         assert written.defects["n_degenerate_uv"] == 1
         assert written.scores.M_inf == pytest.approx(info.after["M_inf"], rel=1e-6)
+
+
+def _square_and_chart(side_3d, n=256):
+    """A unit square chart in one quarter of the texture and a square chart of 3D side
+    ``side_3d`` in the opposite quarter, both 0.4 of the texture wide."""
+    a = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    b = grid_mesh(2, 2, size=(side_3d, side_3d),
+                  uv_fn=lambda u, v: np.c_[0.55 + 0.4 * u, 0.55 + 0.4 * v])  # fmt: skip
+    v = np.r_[a.vertices, b.vertices + [5.0, 0, 0]]
+    f = np.r_[a.faces, b.faces + len(a.vertices)]
+    return make_uvmesh(v, f, np.r_[a.uv, b.uv], f, textures=(Texture("t", size=(n, n)),))
+
+
+@pytest.mark.parametrize("objective", ["inf", "p99", "2"])
+def test_a_chart_of_near_zero_3d_area_takes_no_texels(objective):
+    # isometric-shaped charts: Γ is the 3D side over the UV side, so equal Γ (and the L²
+    # optimum, s² ∝ √(w G / a) with equal UV areas) scales the 1e-6 chart by 1e-6 against
+    # the other: it takes 1e-12 of the texels, and the unit square nearly all of them
+    m = _square_and_chart(1e-6)
+    _out, info = optimize(m, objective=objective, padding=2)
+    assert not info.textures[0]["kept_input"]
+    ratio = info.charts[1]["scale"] / info.charts[0]["scale"]
+    assert ratio == pytest.approx(1e-6, rel=1e-6)
+    alone = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    _, single = optimize(alone.replace(textures=m.textures), objective=objective, padding=2)
+    # the square alone, at most one packing slot (the tiny chart's texel and padding) worse
+    assert single.after["M_inf"] <= info.after["M_inf"] <= single.after["M_inf"] * 1.1
+    assert info.after["M_inf"] < info.before["M_inf"] / 5.8  # 6.25 before
+
+
+def test_charts_sharing_texels_keep_the_input_layout():
+    # two unit squares mapped onto the same texels (the whole texture): M_inf 1 as they
+    # are; apart, two squares in a square atlas need M_inf >= 4, so the input is kept
+    a = grid_mesh(2, 2)
+    v = np.r_[a.vertices, a.vertices + [5.0, 0, 0]]
+    f = np.r_[a.faces, a.faces + len(a.vertices)]
+    m = make_uvmesh(v, f, np.r_[a.uv, a.uv], f, textures=(Texture("t", size=(64, 64)),))
+    before = sampeff.score_mesh(m)
+    assert before.scores.M_inf == pytest.approx(1.0, rel=1e-12)
+    out, info = optimize(m, objective="inf", padding=0)
+    tex = info.textures[0]
+    assert tex["kept_input"]
+    np.testing.assert_array_equal(out.uv[out.uv_faces], m.uv[m.uv_faces])
+    assert info.after["M_inf"] == before.scores.M_inf
+    packed = [c["after"] for c in tex["candidates"] if c["after"] is not None]
+    assert packed and min(packed) >= 4.0
+    assert any("input layout is kept" in n for n in info.notes)
+
+
+def test_moved_most_names_the_charts_that_gained_or_lost_texels():
+    # A (0.4 wide) and B (0.2 wide) unit squares, and C of 3D side 1e-3 and 1e-4 texels
+    # wide: equal Γ scales them 1 : 2 : 1024, which gives A and B half the charts' area
+    # each (A 0.8 -> 0.5 of it, B 0.2 -> 0.5) and C 1024² / 1.6 times its share, from
+    # 7.6e-13 to 5e-7: still none of the atlas
+    w = 1e-4 / 256
+    a = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    b = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.55 + 0.2 * u, 0.55 + 0.2 * v])
+    c = grid_mesh(2, 2, size=(1e-3, 1e-3), uv_fn=lambda u, v: np.c_[0.9 + w * u, 0.1 + w * v])
+    v = np.r_[a.vertices, b.vertices + [5.0, 0, 0], c.vertices + [10.0, 0, 0]]
+    f = np.r_[a.faces, b.faces + len(a.vertices), c.faces + 2 * len(a.vertices)]
+    m = make_uvmesh(v, f, np.r_[a.uv, b.uv, c.uv], f, textures=(Texture("t", size=(256, 256)),))
+    _, info = optimize(m, objective="inf", transform="scale", padding=2)
+    rows = info.charts
+    assert rows[0]["share_before"] == pytest.approx(0.8, rel=1e-9)
+    assert rows[1]["share_before"] == pytest.approx(0.2, rel=1e-9)
+    assert rows[2]["share_after"] / rows[2]["share_before"] == pytest.approx(1024**2 / 1.6,
+                                                                            rel=1e-6)
+    moved = [n for n in info.notes if n.startswith("chart ")]
+    assert [n.split(":")[0] for n in moved] == ["chart 0", "chart 1"]  # equal gains: by id
+    assert "0.62x its share" in moved[0] and "2.50x its share" in moved[1]
