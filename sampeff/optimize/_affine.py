@@ -417,6 +417,141 @@ def _exact_gamma(jac, inv_per_face):
     return spectral_stretch(np.einsum("fij,fjk->fik", jac, inv_per_face))
 
 
+class _Search(NamedTuple):
+    """What the map search of one chart and the exact figures read (:func:`chart_maps`)."""
+
+    jac: np.ndarray
+    area: np.ndarray
+    labels: np.ndarray
+    n_charts: int
+    hulls: list
+    objective: str
+    transform: str
+    forms: tuple
+    det: np.ndarray
+    ok: np.ndarray
+    lab: np.ndarray
+    gamma_id: np.ndarray
+    minor: np.ndarray
+    group: np.ndarray
+    bound: np.ndarray | None
+    compiled: bool
+    order: np.ndarray
+    bounds: np.ndarray
+
+
+def _search_chart(st, ci, span=None):
+    """The best map of chart ``ci`` (its parameters)."""
+    jac, area, hulls, objective, transform = st.jac, st.area, st.hulls, st.objective, st.transform
+    fa, fb, fc = st.forms
+    det, ok, minor, group = st.det, st.ok, st.minor, st.group
+    bound, compiled = st.bound, st.compiled
+    order, bounds = st.order, st.bounds
+    ids = order[bounds[ci] : bounds[ci + 1]]
+    ids = ids[ok[ids]]
+    if len(ids) == 0:
+        return np.zeros(3)
+    forms = (fa[ids], fb[ids], fc[ids])
+    t0, phi0 = _principal_frame(forms, det[ids], area[ids])
+    if transform == "similarity":
+        t0 = 0.0
+    _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
+    pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
+    grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]) and span is None)
+    max_ratio = None
+    if bound is not None:  # the sample's estimate of the identity's ratio passes too
+        probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                       hulls[ci], "inf", compiled=compiled)  # fmt: skip
+        top = float(probe.values(np.zeros((1, 3)))[0])
+        probe.objective = "p99"
+        q = float(probe.values(np.zeros((1, 3)))[0])
+        own = math.sqrt(top / q) if q > 0 else 1.0
+        max_ratio = max(float(bound[group[ci]]), own) * (1 + 1e-9)
+    best = np.zeros(3)
+    for _round in range(3):
+        chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
+                       hulls[ci], objective, max_ratio, span, compiled)  # fmt: skip
+        vals = chart.objective_of(grid)
+        if minor[ci] and span is None:
+            best = grid[int(np.argmin(vals))]
+        else:
+            starts = grid[np.argsort(vals, kind="stable")[:3]]
+            best, _ = _refine(chart, starts, transform, t0)
+        if objective == "2":
+            break
+        # the worst faces under the chosen map must be among the searched ones
+        _, inv = map_matrices(best[None])
+        g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
+        worst = np.argsort(-g, kind="stable")[:_TOP]
+        if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
+            break
+        pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
+    return best
+
+
+def _exact_figures(st, params, previous=None, changed=None):
+    """Exact Γ, statistics and footprints under ``params``; with ``previous``
+    (the figures of other params), recomputed for the ``changed`` charts only."""
+    jac, area, labels, n_charts, hulls = st.jac, st.area, st.labels, st.n_charts, st.hulls
+    objective, ok, lab, gamma_id = st.objective, st.ok, st.lab, st.gamma_id
+    order, bounds = st.order, st.bounds
+    linear, inv = map_matrices(params)
+    if previous is None:
+        gamma = gamma_id.copy()
+        moved = ok & np.any(params != 0.0, axis=1)[labels]
+        gamma[moved] = _exact_gamma(jac[moved], inv[labels[moved]])
+        stat = chart_statistics(gamma, area, lab, n_charts, objective)
+        fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
+        return linear, gamma, stat, fp
+    _, gamma, stat, fp = (np.array(x, copy=True) for x in previous)
+    changed = np.asarray(changed, dtype=np.int64)
+    faces = np.concatenate([order[bounds[c] : bounds[c + 1]] for c in changed])
+    faces = faces[ok[faces]]
+    gamma[faces] = _exact_gamma(jac[faces], inv[labels[faces]])
+    sub = np.full(len(labels), -1)
+    sub[faces] = labels[faces]
+    stat[changed] = chart_statistics(gamma, area, sub, n_charts, objective)[changed]
+    for c in changed:
+        fp[c] = _bbox_areas(hulls[c], linear[c][None])[0]
+    return linear, gamma, stat, fp
+
+
+def _judged_by_span(st, params, figures, identity, atlas, free):
+    """Charts whose atlas-shaped box outweighs the group's boxes, searched again with
+    their span (``params`` updated in place): ``(again, linear, gamma, stat, fp)``."""
+    hulls, group = st.hulls, st.group
+    linear, gamma, stat, fp = figures
+    stat_id, fp_id = identity
+    again = []  # charts judged with their span
+    # a chart whose atlas-shaped box outweighs every chart's bounding box is judged
+    # with its span (a long chart cannot use a square atlas)
+    atlas = np.asarray(atlas, dtype=np.float64)
+    span_id = np.array([_span_areas(h, np.eye(2)[None], atlas[group[i]])[0]
+                        for i, h in enumerate(hulls)])  # fmt: skip
+    box = stat * stat * fp
+    total = np.bincount(group, weights=box, minlength=len(atlas))
+    for ci in free:
+        span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
+        if _FILL * stat[ci] ** 2 * span_c > 0.5 * total[group[ci]]:
+            again.append(ci)
+    for ci in again:
+        rest = total[group[ci]] - box[ci]
+        params[ci] = _search_chart(st, ci, (atlas[group[ci]], rest))
+    if again:
+        first = (linear, gamma, stat, fp)
+        linear, gamma, stat, fp = _exact_figures(st, params, first, again)
+        for ci in again:  # never worse than the identity on the same footing
+            rest = total[group[ci]] - box[ci]
+            span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
+            chosen = max(rest + stat[ci] ** 2 * fp[ci], _FILL * stat[ci] ** 2 * span_c)
+            ident = max(rest + stat_id[ci] ** 2 * fp_id[ci],
+                        _FILL * stat_id[ci] ** 2 * span_id[ci])  # fmt: skip
+            if not chosen <= ident * (1 + 1e-12):
+                params[ci] = 0.0
+        linear, gamma, stat, fp = _exact_figures(st, params, (linear, gamma, stat, fp), again)
+    return again, linear, gamma, stat, fp
+
+
 def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transform, fixed,
                group=None, atlas=None, start=None, backend="auto", progress=None):  # fmt: skip
     """The det-1 map of every chart that minimizes its objective after packing.
@@ -506,72 +641,8 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
     tick = progress or (lambda done, total: None)
-
-    def search(ci, span=None):
-        """The best map of chart ``ci`` (its parameters)."""
-        ids = order[bounds[ci] : bounds[ci + 1]]
-        ids = ids[ok[ids]]
-        if len(ids) == 0:
-            return np.zeros(3)
-        forms = (fa[ids], fb[ids], fc[ids])
-        t0, phi0 = _principal_frame(forms, det[ids], area[ids])
-        if transform == "similarity":
-            t0 = 0.0
-        _, pinv = map_matrices(np.array([[t0, phi0, 0.0]]))
-        pick, n_draws = _search_faces(forms, area[ids], objective, pinv[0])
-        grid = _grid(transform, t0, phi0, coarse=bool(minor[ci]) and span is None)
-        max_ratio = None
-        if bound is not None:  # the sample's estimate of the identity's ratio passes too
-            probe = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                           hulls[ci], "inf", compiled=compiled)  # fmt: skip
-            top = float(probe.values(np.zeros((1, 3)))[0])
-            probe.objective = "p99"
-            q = float(probe.values(np.zeros((1, 3)))[0])
-            own = math.sqrt(top / q) if q > 0 else 1.0
-            max_ratio = max(float(bound[group[ci]]), own) * (1 + 1e-9)
-        best = np.zeros(3)
-        for _round in range(3):
-            chart = _Chart(tuple(f[pick] for f in forms), det[ids][pick], n_draws,
-                           hulls[ci], objective, max_ratio, span, compiled)  # fmt: skip
-            vals = chart.objective_of(grid)
-            if minor[ci] and span is None:
-                best = grid[int(np.argmin(vals))]
-            else:
-                starts = grid[np.argsort(vals, kind="stable")[:3]]
-                best, _ = _refine(chart, starts, transform, t0)
-            if objective == "2":
-                break
-            # the worst faces under the chosen map must be among the searched ones
-            _, inv = map_matrices(best[None])
-            g = _exact_gamma(jac[ids], np.broadcast_to(inv[0], (len(ids), 2, 2)))
-            worst = np.argsort(-g, kind="stable")[:_TOP]
-            if g[worst[0]] <= g[pick].max() * (1 + 1e-9):
-                break
-            pick = np.concatenate([pick, np.setdiff1d(worst, pick[n_draws:])])
-        return best
-
-    def exact(params, previous=None, changed=None):
-        """Exact Γ, statistics and footprints under ``params``; with ``previous``
-        (the figures of other params), recomputed for the ``changed`` charts only."""
-        linear, inv = map_matrices(params)
-        if previous is None:
-            gamma = gamma_id.copy()
-            moved = ok & np.any(params != 0.0, axis=1)[labels]
-            gamma[moved] = _exact_gamma(jac[moved], inv[labels[moved]])
-            stat = chart_statistics(gamma, area, lab, n_charts, objective)
-            fp = np.array([_bbox_areas(h, linear[i][None])[0] for i, h in enumerate(hulls)])
-            return linear, gamma, stat, fp
-        _, gamma, stat, fp = (np.array(x, copy=True) for x in previous)
-        changed = np.asarray(changed, dtype=np.int64)
-        faces = np.concatenate([order[bounds[c] : bounds[c + 1]] for c in changed])
-        faces = faces[ok[faces]]
-        gamma[faces] = _exact_gamma(jac[faces], inv[labels[faces]])
-        sub = np.full(len(labels), -1)
-        sub[faces] = labels[faces]
-        stat[changed] = chart_statistics(gamma, area, sub, n_charts, objective)[changed]
-        for c in changed:
-            fp[c] = _bbox_areas(hulls[c], linear[c][None])[0]
-        return linear, gamma, stat, fp
+    st = _Search(jac, area, labels, n_charts, hulls, objective, transform, (fa, fb, fc), det,
+                 ok, lab, gamma_id, minor, group, bound, compiled, order, bounds)
 
     free = (np.flatnonzero(~fixed & ~negligible) if transform != "scale"
             else np.zeros(0, dtype=np.int64))  # fmt: skip
@@ -579,37 +650,14 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
         params = np.array(start.params, dtype=np.float64)
     else:
         for k, ci in enumerate(free):
-            params[ci] = search(ci)
+            params[ci] = _search_chart(st, ci)
             tick(k + 1, len(free))
-    linear, gamma, stat, fp = exact(params)
+    linear, gamma, stat, fp = _exact_figures(st, params)
     again = []  # charts judged with their span
     if atlas is not None and len(free):
-        # a chart whose atlas-shaped box outweighs every chart's bounding box is judged
-        # with its span (a long chart cannot use a square atlas)
-        atlas = np.asarray(atlas, dtype=np.float64)
-        span_id = np.array([_span_areas(h, np.eye(2)[None], atlas[group[i]])[0]
-                            for i, h in enumerate(hulls)])  # fmt: skip
-        box = stat * stat * fp
-        total = np.bincount(group, weights=box, minlength=len(atlas))
-        for ci in free:
-            span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
-            if _FILL * stat[ci] ** 2 * span_c > 0.5 * total[group[ci]]:
-                again.append(ci)
-        for ci in again:
-            rest = total[group[ci]] - box[ci]
-            params[ci] = search(ci, (atlas[group[ci]], rest))
-        if again:
-            first = (linear, gamma, stat, fp)
-            linear, gamma, stat, fp = exact(params, first, again)
-            for ci in again:  # never worse than the identity on the same footing
-                rest = total[group[ci]] - box[ci]
-                span_c = _span_areas(hulls[ci], linear[ci][None], atlas[group[ci]])[0]
-                chosen = max(rest + stat[ci] ** 2 * fp[ci], _FILL * stat[ci] ** 2 * span_c)
-                ident = max(rest + stat_id[ci] ** 2 * fp_id[ci],
-                            _FILL * stat_id[ci] ** 2 * span_id[ci])  # fmt: skip
-                if not chosen <= ident * (1 + 1e-12):
-                    params[ci] = 0.0
-            linear, gamma, stat, fp = exact(params, (linear, gamma, stat, fp), again)
+        again, linear, gamma, stat, fp = _judged_by_span(
+            st, params, (linear, gamma, stat, fp), (stat_id, fp_id), atlas, free
+        )
     # the exact figures may disagree with the search's estimate: never worse than the
     # identity, and (p99) never a worst Γ beyond the group's bound
     worse = ~fixed & (stat * stat * fp > stat_id * stat_id * fp_id * (1 + 1e-12))
