@@ -55,7 +55,6 @@ MAX_FUNCTION_LINES = 120
 #: functions allowed to be longer, with the reason (compiled kernels are exempt by rule)
 LONG_FUNCTIONS = {
     "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",
-    "sampeff/optimize/_pack.py:outline_faces": "one chart outline's checks, in order",
 }
 
 #: numpydoc checks every public function and class passes (numpydoc.validate codes): a

@@ -130,6 +130,69 @@ def _polygon_area(points):
     return 0.5 * float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())
 
 
+def _boundary_loops(chart_rows, out_deg, nxt, seen):
+    """The boundary loops of one chart, walked from its rows (``seen`` marks the rows
+    walked, across charts); ``None`` where one does not close."""
+    loops = []
+    for start in chart_rows[out_deg[chart_rows] == 1]:
+        if seen[start]:
+            continue
+        loop = [start]
+        seen[start] = True
+        v = nxt[start]
+        while v != start and v >= 0 and not seen[v]:
+            loop.append(v)
+            seen[v] = True
+            v = nxt[v]
+        if v != start:
+            loops = None
+            break
+        loops.append(np.array(loop, dtype=np.int64))
+    return loops
+
+
+def _outline_triangles(local, loops, signed, chart_rows, chart_faces, ear_clip):
+    """The ear-clipped triangles of one chart's outer loop and the rows they hold, or
+    ``None`` where they would not cover the chart exactly (``ear_clip``: the compiled
+    clipper, :func:`~sampeff.optimize._packnb.ear_clip`)."""
+    areas = [_polygon_area(local[lp]) for lp in loops]
+    k = int(np.argmax(np.abs(areas)))
+    outer = loops[k] if areas[k] > 0 else loops[k][::-1]
+    # corners on a straight edge cut into triangles of no area: leave them out
+    q = local[outer]
+    d_in, d_out = q - np.roll(q, 1, axis=0), np.roll(q, -1, axis=0) - q
+    turn = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
+    straight = turn == 0
+    if (straight & ((d_in * d_out).sum(axis=1) <= 0)).any():
+        return None  # a spike of no width
+    outer = outer[~straight]
+    if len(outer) < 3:
+        return None
+    total = float(np.abs(signed[chart_faces]).sum())
+    holes = sum(abs(a) for i, a in enumerate(areas) if i != k)
+    if not abs(abs(areas[k]) - holes - total) <= 1e-9 * abs(areas[k]):
+        return None  # the faces do not tile the outline (overlaps)
+    pts = local[outer]
+    tri = ear_clip(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]))
+    if len(tri) != len(outer) - 2:
+        return None
+    p = pts[tri]
+    tri_area = 0.5 * np.abs(
+        (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+        - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
+    )
+    if not abs(tri_area.sum() - abs(areas[k])) <= 1e-9 * abs(areas[k]):
+        return None  # not a simple polygon after all
+    # ears of (next to) no area: their middle corner lies on the edge that replaces it
+    tri = outer[tri[tri_area > 1e-9 * abs(areas[k])]]
+    held = np.unique(tri)
+    lo, hi = local[held].min(axis=0), local[held].max(axis=0)
+    box = local[chart_rows]
+    if (box < lo).any() or (box > hi).any():
+        return None  # the triangles must span the chart's bounding box
+    return tri, held
+
+
 def outline_faces(local, faces, chart_of, n_charts):
     """The faces to pack: a chart's outline, ear-clipped, where that covers it exactly.
 
@@ -213,58 +276,13 @@ def outline_faces(local, faces, chart_of, n_charts):
     for c in np.flatnonzero(big):
         chart_rows = order[bounds[c] : bounds[c + 1]]
         chart_faces = face_order[face_bounds[c] : face_bounds[c + 1]]
-        loops = []
-        for start in chart_rows[out_deg[chart_rows] == 1]:
-            if seen[start]:
-                continue
-            loop = [start]
-            seen[start] = True
-            v = nxt[start]
-            while v != start and v >= 0 and not seen[v]:
-                loop.append(v)
-                seen[v] = True
-                v = nxt[v]
-            if v != start:
-                loops = None
-                break
-            loops.append(np.array(loop, dtype=np.int64))
+        loops = _boundary_loops(chart_rows, out_deg, nxt, seen)
         if not loops:
             continue
-        areas = [_polygon_area(local[lp]) for lp in loops]
-        k = int(np.argmax(np.abs(areas)))
-        outer = loops[k] if areas[k] > 0 else loops[k][::-1]
-        # corners on a straight edge cut into triangles of no area: leave them out
-        q = local[outer]
-        d_in, d_out = q - np.roll(q, 1, axis=0), np.roll(q, -1, axis=0) - q
-        turn = d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0]
-        straight = turn == 0
-        if (straight & ((d_in * d_out).sum(axis=1) <= 0)).any():
-            continue  # a spike of no width
-        outer = outer[~straight]
-        if len(outer) < 3:
+        outline = _outline_triangles(local, loops, signed, chart_rows, chart_faces, ear_clip)
+        if outline is None:
             continue
-        total = float(np.abs(signed[chart_faces]).sum())
-        holes = sum(abs(a) for i, a in enumerate(areas) if i != k)
-        if not abs(abs(areas[k]) - holes - total) <= 1e-9 * abs(areas[k]):
-            continue  # the faces do not tile the outline (overlaps)
-        pts = local[outer]
-        tri = ear_clip(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]))
-        if len(tri) != len(outer) - 2:
-            continue
-        p = pts[tri]
-        tri_area = 0.5 * np.abs(
-            (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
-            - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
-        )
-        if not abs(tri_area.sum() - abs(areas[k])) <= 1e-9 * abs(areas[k]):
-            continue  # not a simple polygon after all
-        # ears of (next to) no area: their middle corner lies on the edge that replaces it
-        tri = outer[tri[tri_area > 1e-9 * abs(areas[k])]]
-        held = np.unique(tri)
-        lo, hi = local[held].min(axis=0), local[held].max(axis=0)
-        box = local[chart_rows]
-        if (box < lo).any() or (box > hi).any():
-            continue  # the triangles must span the chart's bounding box
+        tri, held = outline
         keep[chart_faces] = False
         members[chart_rows] = False
         members[held] = True
