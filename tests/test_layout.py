@@ -53,9 +53,7 @@ LONG_MODULES = {
 #: largest function, in lines (decorators and docstring included)
 MAX_FUNCTION_LINES = 120
 #: functions allowed to be longer, with the reason (compiled kernels are exempt by rule)
-LONG_FUNCTIONS = {
-    "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",
-}
+LONG_FUNCTIONS = {}
 
 #: numpydoc checks every public function and class passes (numpydoc.validate codes): a
 #: docstring, its summary line, its closing quotes, and every parameter documented once,

@@ -443,54 +443,47 @@ def optimize(
     )
     tick = progress or (lambda done, total: None)
     stages = 6
-    timings = {}
-    notes = []
     t0 = time.perf_counter()
+    run = _Optimization(objective, size, density, aspect, transform, padding, tick, stages,
+                        t0)  # fmt: skip
+    _score_input(run, mesh, lock)
+    _chart_coordinates(run, rotate_charts)
+    out, packs, chosen, tried, maps, scales, domains = _packed(run)
+    out, after, kept = _kept_input(run, out, domains)
+    other = None
+    if other_aspect and size is None and density is None:
+        other = _packed_other_aspect(run, domains)
+    tick(6, stages)
+    info = _info(run, out, after, kept, packs, chosen, tried, maps, scales, domains, other)
+    return out, info
 
-    before = score_mesh(mesh, density=density, pow2=True)
-    mesh = _rescored_mesh(mesh)
-    tick(1, stages)
-    score = OBJECTIVE_SCORE[objective]
-    labels, n_charts = _charts.chart_components(
-        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
-    )
-    locked = _locked_charts(lock, mesh, labels, n_charts)
-    used = np.unique(mesh.face_texture)
-    in_sizes = [tex.size if tex.size is not None else DEFAULT_TEXTURE_SIZE
-                for tex in mesh.textures]  # fmt: skip
-    per_face_size = np.asarray(in_sizes, dtype=np.float64)[mesh.face_texture]
-    fj = face_jacobians(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size)
-    usable = ~fj.degenerate_uv_mask & ~fj.degenerate_3d_mask & (fj.area_3d > 0)
-    uv_texel = (
-        mesh.uv * np.asarray(in_sizes, dtype=np.float64)[_uv_texture(mesh)]
-    )  # each UV in the texels of its texture
-    hulls = _hulls(uv_texel, mesh.uv_faces, labels, n_charts)
-    n_usable = np.bincount(labels, weights=usable, minlength=n_charts)
-    chart_area_uv = np.bincount(labels, weights=np.abs(fj.uv_area) * usable, minlength=n_charts)
-    chart_area_3d = np.bincount(labels, weights=fj.area_3d * usable, minlength=n_charts)
-    fixed = locked | (n_usable == 0) | ~(chart_area_uv > 0)
-    # charts whose zero-UV-area faces only a scale keeps of zero area: they keep their shape
-    shape_bound = _shape_bound_charts(mesh, fj, labels, n_charts)
-    timings["score_input"] = time.perf_counter() - t0
-    tick(2, stages)
 
-    rotate = bool(rotate_charts)
-    keep_alive = []  # every array handed to xatlas, until this call returns
-    chart_texture = _chart_texture(labels, mesh.face_texture, n_charts)
+class _Optimization:
+    """One call of :func:`optimize`: its options, the input's figures and charts, and the
+    maps and domains of each family and atlas shape, each computed once, on demand."""
 
-    def target(ti):
+    def __init__(self, objective, size, density, aspect, transform, padding, tick, stages, t0):
+        self.objective, self.size, self.density, self.aspect = objective, size, density, aspect
+        self.transform, self.padding, self.tick, self.t0 = transform, padding, tick, t0
+        self.stages = stages
+        self.timings = {}
+        self.notes = []
+
+    def target(self, ti):
+        """The atlas texture ``ti`` packs into: a size ``(W, H)``, or ``"density"``."""
+        density, size, in_sizes = self.density, self.size, self.in_sizes
         if density is not None:
             return "density"
         if size is not None:
             return size
         return tuple(in_sizes[ti])
 
-    atlas_shape = np.array([(1.0, 1.0) if target(ti) == "density" else target(ti)
-                            for ti in range(len(mesh.textures))], dtype=np.float64)  # fmt: skip
-    maps_cache = {}
-
-    def maps_of(family, shape):
+    def maps_of(self, family, shape):
         """The maps of a family, judged for an atlas of fixed shape (keep) or not."""
+        maps_cache, maps_of, timings, fj = self.maps_cache, self.maps_of, self.timings, self.fj
+        usable, labels, n_charts, hulls = self.usable, self.labels, self.n_charts, self.hulls
+        objective, fixed, shape_bound = self.objective, self.fixed, self.shape_bound
+        chart_texture, atlas_shape = self.chart_texture, self.atlas_shape
         key = (family, shape == "keep" and family != "scale")
         if key not in maps_cache:
             start = maps_of(family, "free") if key[1] else None
@@ -503,27 +496,15 @@ def optimize(
             timings["maps"] = timings.get("maps", 0.0) + time.perf_counter() - t
         return maps_cache[key]
 
-    # chart coordinates: every chart its own UV vertices, centred on itself
-    src, new_faces, chart_of = chart_corners(mesh.uv, mesh.uv_faces, labels)
-    gamma_in = np.zeros(mesh.n_faces)
-    with np.errstate(invalid="ignore"):
-        from ..stretch import spectral_stretch
-
-        gamma_in[usable] = spectral_stretch(fj.jacobian[usable])
-    tex_rows = []
-    for ti in range(len(mesh.textures)):
-        cids = np.flatnonzero(chart_texture == ti)
-        if len(cids):
-            tex_rows.append((ti, np.flatnonzero(mesh.face_texture == ti),
-                             np.flatnonzero(np.isin(chart_of, cids))))  # fmt: skip
-    centre = np.zeros((n_charts, 2))
-    cnt = np.maximum(np.bincount(chart_of, minlength=n_charts), 1)
-    for d in range(2):
-        centre[:, d] = np.bincount(chart_of, weights=uv_texel[src, d], minlength=n_charts) / cnt
-    prepared = {}
-
-    def domains_of(family, shape):
+    def domains_of(self, family, shape):
         """Per texture: the charts' scales, predictions and coordinates at scale 1."""
+        prepared, maps_of, timings = self.prepared, self.maps_of, self.timings
+        mesh, before, used, tex_rows = self.mesh, self.before, self.used, self.tex_rows
+        chart_texture, fixed, usable = self.chart_texture, self.fixed, self.usable
+        gamma_in, fj, chart_area_uv = self.gamma_in, self.fj, self.chart_area_uv
+        chart_area_3d, objective, density = self.chart_area_3d, self.objective, self.density
+        src, new_faces, chart_of = self.src, self.new_faces, self.chart_of
+        uv_texel, centre, labels = self.uv_texel, self.centre, self.labels
         key = (family, shape == "keep" and family != "scale")
         if key not in prepared:
             maps = maps_of(family, shape)
@@ -536,23 +517,22 @@ def optimize(
             timings["scales"] = timings.get("scales", 0.0) + time.perf_counter() - t
         return prepared[key]
 
-    families = _FAMILIES[transform]
-    maps_of(transform, aspect)
-    tick(3, stages)
-    domains_of(transform, aspect)
-    tick(4, stages)
-
-    def candidate_value(dom, p):
+    def candidate_value(self, dom, p):
         """The objective's requirement of one packed texture, as :func:`score_mesh` gives
         it for the output (every face it scores: those of zero UV area there left out)."""
+        tex_rows, mesh, score = self.tex_rows, self.mesh, self.score
         face_rows = next(f for ti, f, _ in tex_rows if ti == dom.t)
         metrics = face_metrics(mesh.vertices, mesh.faces[face_rows], p.uv, dom.faces, p.size)
         scores = domain_scores(metrics, np.ones(len(face_rows), dtype=bool),
                                float(p.size[0] * p.size[1]), math.nan)  # fmt: skip
         return getattr(scores, score)
 
-    def build(shape):
+    def build(self, shape):
         """Pack every texture with each candidate family; the best packed one wins."""
+        src, mesh, tex_rows, target = self.src, self.mesh, self.tex_rows, self.target
+        rotate, families, domains_of = self.rotate, self.families, self.domains_of
+        padding, keep_alive, new_faces = self.padding, self.keep_alive, self.new_faces
+        candidate_value = self.candidate_value
         uv_out = np.zeros((len(src), 2))
         textures = list(mesh.textures)
         packs, chosen, tried = {}, {}, {}
@@ -596,6 +576,96 @@ def optimize(
                           notes=mesh.notes)  # fmt: skip
         return out, packs, chosen, tried
 
+
+def _score_input(run, mesh, lock):
+    """Score the input and find its charts, their areas and which of them stay (stages 1
+    and 2)."""
+    objective, density, tick, stages = run.objective, run.density, run.tick, run.stages
+    timings, t0 = run.timings, run.t0
+    before = score_mesh(mesh, density=density, pow2=True)
+    mesh = _rescored_mesh(mesh)
+    tick(1, stages)
+    score = OBJECTIVE_SCORE[objective]
+    labels, n_charts = _charts.chart_components(
+        mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, mesh.face_texture
+    )
+    locked = _locked_charts(lock, mesh, labels, n_charts)
+    used = np.unique(mesh.face_texture)
+    in_sizes = [tex.size if tex.size is not None else DEFAULT_TEXTURE_SIZE
+                for tex in mesh.textures]  # fmt: skip
+    per_face_size = np.asarray(in_sizes, dtype=np.float64)[mesh.face_texture]
+    fj = face_jacobians(mesh.vertices, mesh.faces, mesh.uv, mesh.uv_faces, per_face_size)
+    usable = ~fj.degenerate_uv_mask & ~fj.degenerate_3d_mask & (fj.area_3d > 0)
+    uv_texel = (
+        mesh.uv * np.asarray(in_sizes, dtype=np.float64)[_uv_texture(mesh)]
+    )  # each UV in the texels of its texture
+    hulls = _hulls(uv_texel, mesh.uv_faces, labels, n_charts)
+    n_usable = np.bincount(labels, weights=usable, minlength=n_charts)
+    chart_area_uv = np.bincount(labels, weights=np.abs(fj.uv_area) * usable, minlength=n_charts)
+    chart_area_3d = np.bincount(labels, weights=fj.area_3d * usable, minlength=n_charts)
+    fixed = locked | (n_usable == 0) | ~(chart_area_uv > 0)
+    # charts whose zero-UV-area faces only a scale keeps of zero area: they keep their shape
+    shape_bound = _shape_bound_charts(mesh, fj, labels, n_charts)
+    timings["score_input"] = time.perf_counter() - t0
+    tick(2, stages)
+    run.mesh, run.before, run.score, run.labels = mesh, before, score, labels
+    run.n_charts, run.locked, run.used, run.in_sizes = n_charts, locked, used, in_sizes
+    run.fj, run.usable, run.uv_texel, run.hulls = fj, usable, uv_texel, hulls
+    run.chart_area_uv, run.chart_area_3d = chart_area_uv, chart_area_3d
+    run.fixed, run.shape_bound = fixed, shape_bound
+
+
+def _chart_coordinates(run, rotate_charts):
+    """Every chart's own UV vertices, centred on itself, and the maps and domains of the
+    asked family (stages 3 and 4)."""
+    mesh, labels, n_charts, uv_texel = run.mesh, run.labels, run.n_charts, run.uv_texel
+    fj, usable, target, tick, stages = run.fj, run.usable, run.target, run.tick, run.stages
+    transform, aspect = run.transform, run.aspect
+    rotate = bool(rotate_charts)
+    keep_alive = []  # every array handed to xatlas, until this call returns
+    chart_texture = _chart_texture(labels, mesh.face_texture, n_charts)
+    atlas_shape = np.array([(1.0, 1.0) if target(ti) == "density" else target(ti)
+                            for ti in range(len(mesh.textures))], dtype=np.float64)  # fmt: skip
+    maps_cache = {}
+    # chart coordinates: every chart its own UV vertices, centred on itself
+    src, new_faces, chart_of = chart_corners(mesh.uv, mesh.uv_faces, labels)
+    gamma_in = np.zeros(mesh.n_faces)
+    with np.errstate(invalid="ignore"):
+        from ..stretch import spectral_stretch
+
+        gamma_in[usable] = spectral_stretch(fj.jacobian[usable])
+    tex_rows = []
+    for ti in range(len(mesh.textures)):
+        cids = np.flatnonzero(chart_texture == ti)
+        if len(cids):
+            tex_rows.append((ti, np.flatnonzero(mesh.face_texture == ti),
+                             np.flatnonzero(np.isin(chart_of, cids))))  # fmt: skip
+    centre = np.zeros((n_charts, 2))
+    cnt = np.maximum(np.bincount(chart_of, minlength=n_charts), 1)
+    for d in range(2):
+        centre[:, d] = np.bincount(chart_of, weights=uv_texel[src, d], minlength=n_charts) / cnt
+    prepared = {}
+    run.rotate, run.keep_alive, run.chart_texture = rotate, keep_alive, chart_texture
+    run.atlas_shape, run.maps_cache, run.prepared = atlas_shape, maps_cache, prepared
+    run.src, run.new_faces, run.chart_of = src, new_faces, chart_of
+    run.gamma_in, run.tex_rows, run.centre = gamma_in, tex_rows, centre
+    maps_of, domains_of = run.maps_of, run.domains_of
+    families = _FAMILIES[transform]
+    run.families = families
+    maps_of(transform, aspect)
+    tick(3, stages)
+    domains_of(transform, aspect)
+    tick(4, stages)
+
+
+def _packed(run):
+    """Pack the asked aspect (stage 5): the mesh, packs, chosen families and candidates,
+    and the winning family's maps, scales and domains."""
+    timings, aspect, transform, notes, mesh = (run.timings, run.aspect, run.transform,
+                                               run.notes, run.mesh)  # fmt: skip
+    build, maps_of, domains_of = run.build, run.maps_of, run.domains_of
+    chart_texture, n_charts, score = run.chart_texture, run.n_charts, run.score
+    tick, stages = run.tick, run.stages
     t = time.perf_counter()
     searched = timings["maps"] + timings["scales"]
     out, packs, chosen, tried = build(aspect)
@@ -613,7 +683,15 @@ def optimize(
                 f"{transform} ones ({score} {_fmt(row[family])} against "
                 f"{_fmt(row[transform])} after packing); the {family} maps are used"
             )
+    return out, packs, chosen, tried, maps, scales, domains
 
+
+def _kept_input(run, out, domains):
+    """Score the output; a texture whose repacked layout needs more texels keeps its input
+    layout: ``(out, after, kept)``."""
+    density, used, before, score, mesh = run.density, run.used, run.before, run.score, run.mesh
+    tex_rows, src, new_faces, notes = run.tex_rows, run.src, run.new_faces, run.notes
+    timings = run.timings
     t = time.perf_counter()
     after = score_mesh(out, density=density, pow2=True)
     # never worse than the input on the objective: a texture that lost keeps its input layout
@@ -637,26 +715,40 @@ def optimize(
                 f"would need more texels on {score} than it does"
             )
     timings["score_output"] = time.perf_counter() - t
+    return out, after, kept
 
+
+def _packed_other_aspect(run, domains):
+    """The other atlas shape, packed and scored (``None`` where it does not pack)."""
+    aspect, build, notes, timings = run.aspect, run.build, run.notes, run.timings
     other = None
-    if other_aspect and size is None and density is None:
-        t = time.perf_counter()
-        shape = "free" if aspect == "keep" else "keep"
-        try:
-            alt, alt_packs, alt_chosen, alt_tried = build(shape)
-            alt_report = score_mesh(alt, pow2=True)
-            other = {
-                "aspect": shape,
-                "sizes": [list(alt_packs[d.t].size) for d in domains],
-                "transforms": [alt_chosen[d.t] for d in domains],
-                "candidates": [alt_tried[d.t] for d in domains],
-                "scores": alt_report.scores.as_dict(),
-            }
-        except SampeffError as err:
-            notes.append(f"aspect {shape}: not packed ({err})")
-        timings["other_aspect"] = time.perf_counter() - t
-    tick(6, stages)
+    t = time.perf_counter()
+    shape = "free" if aspect == "keep" else "keep"
+    try:
+        alt, alt_packs, alt_chosen, alt_tried = build(shape)
+        alt_report = score_mesh(alt, pow2=True)
+        other = {
+            "aspect": shape,
+            "sizes": [list(alt_packs[d.t].size) for d in domains],
+            "transforms": [alt_chosen[d.t] for d in domains],
+            "candidates": [alt_tried[d.t] for d in domains],
+            "scores": alt_report.scores.as_dict(),
+        }
+    except SampeffError as err:
+        notes.append(f"aspect {shape}: not packed ({err})")
+    timings["other_aspect"] = time.perf_counter() - t
+    return other
 
+
+def _info(run, out, after, kept, packs, chosen, tried, maps, scales, domains, other):
+    """The :class:`OptimizeInfo` of one call."""
+    mesh, before, used, in_sizes, score = run.mesh, run.before, run.used, run.in_sizes, run.score
+    transform, chart_texture, labels, locked = (run.transform, run.chart_texture, run.labels,
+                                                run.locked)  # fmt: skip
+    fixed, chart_area_uv, n_charts, objective = (run.fixed, run.chart_area_uv, run.n_charts,
+                                                 run.objective)  # fmt: skip
+    notes, timings, t0, density = run.notes, run.timings, run.t0, run.density
+    aspect, padding = run.aspect, run.padding
     textures_info = []
     for dom in domains:
         ti = dom.t
@@ -705,7 +797,7 @@ def optimize(
         before=scene_before, after=scene_after, textures=textures_info, charts=chart_rows,
         other_aspect=other, notes=notes, timings=timings,
     )  # fmt: skip
-    return out, info
+    return info
 
 
 #: the families of maps tried for each asked one: the best after packing is kept

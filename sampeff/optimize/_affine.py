@@ -642,7 +642,7 @@ def chart_maps(jac, area, usable, labels, n_charts, hulls, *, objective, transfo
     bounds = np.searchsorted(labels[order], np.arange(n_charts + 1))
     tick = progress or (lambda done, total: None)
     st = _Search(jac, area, labels, n_charts, hulls, objective, transform, (fa, fb, fc), det,
-                 ok, lab, gamma_id, minor, group, bound, compiled, order, bounds)
+                 ok, lab, gamma_id, minor, group, bound, compiled, order, bounds)  # fmt: skip
 
     free = (np.flatnonzero(~fixed & ~negligible) if transform != "scale"
             else np.zeros(0, dtype=np.int64))  # fmt: skip
