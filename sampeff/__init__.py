@@ -23,13 +23,14 @@ _PUBLIC = {
     "MissingUVError": "errors", "SampeffError": "errors", "SampeffWarning": "errors",
     "Texture": "mesh", "UVMesh": "mesh", "make_uvmesh": "mesh",
     "SCHEMA_VERSION": "report", "Report": "report", "json_safe": "report",
-    "SCORE_NAMES": "score", "Scores": "score",
+    "SCORE_NAMES": "aggregate", "Scores": "aggregate",
     "compare": "unwrap", "load_geometry": "io",
     "FaceMetrics": "stretch", "face_metrics": "stretch", "max_gamma": "stretch",
     "unwrap": "unwrap",
 }  # fmt: skip
 #: public functions named like a submodule: the package attribute stays the function when
-#: the submodule is imported (the modules stay importlib.import_module("sampeff.score"))
+#: the submodule is imported (sampeff.score, the former name of sampeff.aggregate, stays a
+#: module for one version: importlib.import_module("sampeff.score"))
 _SHADOWED = ("score", "unwrap")
 
 

@@ -1,13 +1,14 @@
-"""Compiled aggregation: the C versions (``_native_loops.c``) of the hot loops of :mod:`sampeff.score`.
+"""Compiled aggregation: the C versions (``_native_loops.c``) of the hot loops of
+:mod:`sampeff.aggregate`.
 
 - :func:`weighted_select` — the area-weighted quantile by selection (expected
   linear time) instead of a full sort;
 - :func:`face_sums` — every sum, maximum and minimum a texture domain's
   scores need, for every domain, in one pass over the faces;
-- :func:`chart_sums` — the per-chart table in one pass (the same sums, in
+- :func:`chart_sums` — the per-chart figures in one pass (the same sums, in
   the same face order, as the ``np.bincount`` / ``ufunc.at`` reference).
 
-The numpy functions of :mod:`sampeff.score` stay the reference; sums here
+The numpy functions of :mod:`sampeff.aggregate` stay the reference; sums here
 run in face order, so they agree with the reference's pairwise sums to
 rounding (about 1e-15 relative), and the selected quantile is the same face
 value except when ``q · Σw`` falls within rounding of a cumulative boundary.
@@ -44,7 +45,7 @@ def _arrays(values, weights, mask):
 
 
 def weighted_select(values, weights, q, mask=None):
-    """:func:`sampeff.score.area_weighted_quantile` of ``values[mask]``, by selection."""
+    """:func:`sampeff.aggregate.area_weighted_quantile` of ``values[mask]``, by selection."""
     values, weights, mask = _arrays(values, weights, mask)
     return float(_quantiles(values, weights, mask, float(q), -1.0, 1.0)[0])
 
@@ -100,7 +101,7 @@ def face_sums(domain, n_domains, metrics, *, strict=False):
 
 
 def chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture):
-    """The per-chart sums of :func:`sampeff.score.chart_table`, in one pass."""
+    """The per-chart sums of :func:`sampeff.aggregate.chart_figures`, in one pass."""
     n = int(n_charts)
     out = {
         "n_faces": np.empty(n, dtype=np.int64),

@@ -2,7 +2,7 @@
  * with ctypes by sampeff/_native.py.
  *
  * Each function is the same arithmetic, in the same order, as the numba twin it replaces
- * (kernels.py, _chartsnb.py, _scorenb.py, io/_objnb.py) and as the numpy reference paths,
+ * (kernels.py, _chartsnb.py, _aggregatenb.py, io/_objnb.py) and as the numpy reference paths,
  * so results are bit for bit those of the numba code.  Compile without -ffast-math and
  * with -ffp-contract=off: no fused multiply-adds, IEEE order of operations.
  *

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._scorenb
+# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._aggregatenb
 from ._backend import COMPILED_MIN_FACES
 from ._backend import use_compiled as _compiled
 
@@ -35,14 +35,14 @@ __all__ = [
     "area_weighted_quantile",
     "domain_scores",
     "scene_scores",
-    "chart_table",
+    "chart_figures",
     "chart_optimal_requirements",
     "required_texture_size",
     "faces_below_density",
     "BelowDensity",
     "worst_faces",
     "top_share",
-    "texture_scores",
+    "domain_and_scene_scores",
     "domain_faces",
     "face_subset",
     "COMPILED_MIN_FACES",
@@ -130,7 +130,7 @@ def area_weighted_quantile(values, weights, q, *, backend="auto"):
     values = np.asarray(values, dtype=np.float64)
     weights = np.asarray(weights, dtype=np.float64)
     if _compiled(backend, len(values)):
-        from ._scorenb import weighted_select
+        from ._aggregatenb import weighted_select
 
         return weighted_select(values, weights, q)
     keep = weights > 0
@@ -165,7 +165,7 @@ def top_share(gamma, area, share=0.001, *, backend="auto"):
     if not total > 0 or not np.isfinite(total):
         return math.nan
     if _compiled(backend, len(gamma)):
-        from ._scorenb import top_candidates
+        from ._aggregatenb import top_candidates
 
         cand = top_candidates(gamma, area, share)
         order = cand[np.argsort(-gamma[cand], kind="stable")]
@@ -373,7 +373,7 @@ def _utilization(uv_area, texels, multiplicity):
     return 1.0 if util > 1.0 else util
 
 
-def texture_scores(
+def domain_and_scene_scores(
     metrics, face_domain, n_domains, domain_texels, multiplicity=None, *, strict=False,
     backend="auto",
 ):  # fmt: skip
@@ -421,7 +421,7 @@ def texture_scores(
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
-    from ._scorenb import face_sums
+    from ._aggregatenb import face_sums
 
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
@@ -486,8 +486,8 @@ def face_subset(metrics, ids):
 
 
 def _scores_from_sums(row, metrics, mask, samples, utilization):
-    """:func:`domain_scores` from the sums of :func:`sampeff._scorenb.face_sums`."""
-    from ._scorenb import quantile_and_top, top_candidates, weighted_select
+    """:func:`domain_scores` from the sums of :func:`sampeff._aggregatenb.face_sums`."""
+    from ._aggregatenb import quantile_and_top, top_candidates, weighted_select
 
     (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
      lam1_max, _) = (float(x) for x in row)  # fmt: skip
@@ -565,7 +565,7 @@ def _top_share_prefix(gamma, area, mask, cand, share, totals=None):
     return float((contrib[:k].sum() + frac * contrib[k]) / contrib_total)
 
 
-def chart_table(
+def chart_figures(
     metrics, labels, n_charts, *, foldover_mask, mirrored, face_texture, strict=False,
     backend="auto",
 ):  # fmt: skip
@@ -586,8 +586,8 @@ def chart_table(
     >>> from sampeff.stretch import face_metrics
     >>> v = [[0.0, 0, 0], [2, 0, 0], [0, 1, 0]]
     >>> m = face_metrics(v, [[0, 1, 2]], [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]])
-    >>> t = chart_table(m, np.array([0]), 1, foldover_mask=np.array([False]),
-    ...                 mirrored=np.array([False]), face_texture=np.array([0]))
+    >>> t = chart_figures(m, np.array([0]), 1, foldover_mask=np.array([False]),
+    ...                   mirrored=np.array([False]), face_texture=np.array([0]))
     >>> t["gamma_max"].tolist(), t["efficiency_inf"].tolist()
     ([2.0], [0.5])
     """
@@ -595,7 +595,7 @@ def chart_table(
     deg = metrics.degenerate_uv_mask
     use = np.ones(len(labels), dtype=bool) if strict else ~deg
     if _compiled(backend, len(labels)):
-        from ._scorenb import chart_sums
+        from ._aggregatenb import chart_sums
 
         t = chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture)
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -660,7 +660,7 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     Parameters
     ----------
     table : dict
-        :func:`chart_table`.
+        :func:`chart_figures`.
     chart_mask : (n_charts,) bool array, or int array of chart indices
         The charts of the domain.
     utilization : float
@@ -819,7 +819,7 @@ def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     [1]
     """
     if _compiled(backend, len(metrics.gamma)):
-        from ._scorenb import top_k
+        from ._aggregatenb import top_k
 
         return top_k(metrics.gamma, k, face_mask)
     idx = np.flatnonzero(np.asarray(face_mask, dtype=bool))

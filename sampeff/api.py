@@ -17,7 +17,7 @@ import numpy as np
 
 from . import charts as _charts
 from . import domain as _domain
-from . import score as _score
+from . import aggregate as _aggregate
 from .errors import DegenerateMeshError, InvalidMeshError
 from .mesh import UVMesh, check_scorable_range
 from .domain import (
@@ -508,8 +508,9 @@ def _texture_domains(mesh, tiles, ch, mode, sizes, coverage_resolution):
         chart_domain[ch.labels] = face_domain
     # faces and charts of each domain from one sort: a mask per domain would cost
     # n_faces x n_domains (a file with a material per face)
-    face_groups = _score.domain_faces(face_domain, len(keys)) if face_domain is not None else None
-    chart_groups = _score.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
+    face_groups = (_aggregate.domain_faces(face_domain, len(keys)) if face_domain is not None
+                   else None)  # fmt: skip
+    chart_groups = _aggregate.domain_faces(chart_domain, len(keys)) if len(keys) > 1 else None
     resolution = _coverage_resolution(coverage_resolution, len(keys))
     # many domains: the compiled stages, whatever the number of faces (numpy's per-call
     # overhead, ~1 ms a domain, would dominate; numba is imported anyway past a few)
@@ -545,23 +546,23 @@ def _texture_domains(mesh, tiles, ch, mode, sizes, coverage_resolution):
 
 def _scores_and_texture_reports(mesh, metrics, ch, domains, sizes, size_sources, strict,
                                 density, pow2, *, scored, basis, worst):  # fmt: skip
-    """The chart table, the scene's scores and a :class:`TextureReport` per domain (with a
+    """The chart figures, the scene's scores and a :class:`TextureReport` per domain (with a
     density: its sizes everywhere and on 99 % of the surface, and the faces short at the
     latter)."""
-    table = _score.chart_table(
+    table = _aggregate.chart_figures(
         metrics, ch.labels, ch.n_charts,
         foldover_mask=ch.foldover_mask, mirrored=ch.mirrored,
         face_texture=mesh.face_texture, strict=strict,
     )  # fmt: skip
     records = domains.records
     multiplicity = [r.coverage.multiplicity for r in records] if domains.measured else None
-    dom_scores, scene = _score.texture_scores(
+    dom_scores, scene = _aggregate.domain_and_scene_scores(
         metrics, domains.face_domain, len(domains.keys), [r.texels for r in records],
         multiplicity, strict=strict, backend=domains.backend,
     )  # fmt: skip
     if density is not None:  # the robust size of each domain, and Γ of its faces at it
         p99_sizes = [
-            _score.required_texture_size(
+            _aggregate.required_texture_size(
                 s.M_p99, density, sizes[r.texture][0] / sizes[r.texture][1], pow2=pow2
             )
             for s, r in zip(dom_scores, records, strict=True)
@@ -573,19 +574,19 @@ def _scores_and_texture_reports(mesh, metrics, ch, domains, sizes, size_sources,
         s = dom_scores[d]
         chart_groups = domains.chart_groups
         chart_mask = chart_groups[d] if chart_groups is not None else np.ones(ch.n_charts, bool)
-        m_inf_opt, m_2_opt = _score.chart_optimal_requirements(
+        m_inf_opt, m_2_opt = _aggregate.chart_optimal_requirements(
             table, chart_mask, s.utilization, metrics.sample_area
         )
         tex = mesh.textures[rec.texture]
         w, h = sizes[rec.texture]
         required = required_p99 = below = None
         if density is not None:
-            required = _score.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
+            required = _aggregate.required_texture_size(s.M_inf, density, w / h, pow2=pow2)
             required_p99 = p99_sizes[d]
             if required_p99[1] > 0:
                 ids = rec.ids
                 sel = slice(None) if ids is None else ids
-                below = _score.faces_below_density(
+                below = _aggregate.faces_below_density(
                     gamma_p99[sel], metrics.area_3d[sel], scored[sel], density,
                     face_ids=None if ids is None else ids, k=worst,
                 )  # fmt: skip
@@ -627,7 +628,7 @@ def _worst_face_records(mesh, metrics, ch, scored, worst):
             "chart": int(ch.labels[i]),
             "texture": int(mesh.face_texture[i]),
         }
-        for i in _score.worst_faces(metrics, scored, k=worst)
+        for i in _aggregate.worst_faces(metrics, scored, k=worst)
     ]
 
 

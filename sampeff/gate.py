@@ -19,7 +19,7 @@ import re
 from typing import NamedTuple
 
 from .errors import InvalidOptionError
-from .score import SCORE_NAMES
+from .aggregate import SCORE_NAMES
 
 __all__ = [
     "FAILED_OP",

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import printable
-from .score import SCORE_NAMES, Scores
+from .aggregate import SCORE_NAMES, Scores
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -29,7 +29,7 @@ __all__ = [
     "format_number",
     "format_share",
     "report_header",
-    "report_table",
+    "score_table",
     "report_lines",
     "required_size_lines",
     "size_text",
@@ -37,6 +37,21 @@ __all__ = [
     "quality_gate",
     "gate_message",
 ]
+
+#: former names, importable for one version with a DeprecationWarning: old -> new
+_RENAMED = {"report_table": "score_table"}
+
+
+def __getattr__(name):
+    if name in _RENAMED:
+        import warnings
+
+        new = _RENAMED[name]
+        warnings.warn(f"sampeff.report.{name} is sampeff.report.{new}", DeprecationWarning,
+                      stacklevel=2)  # fmt: skip
+        return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: version of the JSON document layout; bumped on incompatible changes
 SCHEMA_VERSION = 1
@@ -68,7 +83,7 @@ class TextureReport:
     required_size: tuple[float, int, int] | None = None
     #: (texels, width, height) for the requested density on 99 % of the surface (M_p99)
     required_size_p99: tuple[float, int, int] | None = None
-    #: the faces that miss the density at the p99 size (:class:`sampeff.score.BelowDensity`)
+    #: the faces that miss the density at the p99 size (:class:`sampeff.aggregate.BelowDensity`)
     below_density_p99: Any = None
     #: side of the grid overlaps and utilization were measured on (coarser than asked when
     #: the UV triangles need more pixel tests than the budget; 0: not measured), or None
@@ -125,7 +140,7 @@ class Report:
     textures : list of TextureReport
         One per texture domain.
     charts : dict of (n_charts,) arrays
-        Per-chart figures (see :func:`sampeff.score.chart_table`).
+        Per-chart figures (see :func:`sampeff.aggregate.chart_figures`).
     defects : dict
         Counts: charts, mirrored charts, fold-overs, degenerate faces, UVs
         outside the unit square.
@@ -359,7 +374,7 @@ TABLE_ROWS = (
 assert all(name in SCORE_NAMES for name, _ in TABLE_ROWS)
 
 
-def report_table(report):
+def score_table(report):
     """A rich Table of one report: a row per score, a column per texture domain (and total)."""
     from rich.table import Table
 
@@ -528,7 +543,7 @@ def print_reports(reports, console, *, notes=True):
         if i:
             console.print()
         console.print(report_header(report), markup=False)
-        console.print(report_table(report))
+        console.print(score_table(report))
         for line in report_lines(report):
             console.print(printable(line), markup=False)
         if notes:

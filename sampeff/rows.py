@@ -18,7 +18,7 @@ from typing import Any
 
 from .errors import printable
 from .report import format_number, json_safe
-from .score import SCORE_NAMES
+from .aggregate import SCORE_NAMES
 
 __all__ = [
     "FILE_COLUMNS",

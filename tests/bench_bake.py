@@ -75,7 +75,7 @@ def requirements(result):
     """Requirements of the first size's layout: the scores plus candidates from other
     per-face quantities (single texture domain): ``W·H·q²`` at the max, the 99.9th and 99th
     area percentiles and the area mean, for q = Γ, λ1, σ_rms."""
-    from sampeff.score import area_weighted_quantile
+    from sampeff.aggregate import area_weighted_quantile
 
     rep = result.report
     out = {k: result.scores[k]

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from conftest import grid_mesh, random_rotation
 import sampeff
 from sampeff.mesh import make_uvmesh
-from sampeff.score import area_weighted_quantile, required_texture_size, top_share
+from sampeff.aggregate import area_weighted_quantile, required_texture_size, top_share
 
 
 @pytest.mark.parametrize("size", [(1, 1), (256, 256), (1024, 512)])
@@ -133,7 +133,7 @@ def test_efficiencies_use_the_scored_area_and_the_unscored_is_given_beside(backe
     """Texture a: a unit square (2 faces) and a zero-UV-area face of 3D area 1/2; texture b:
     only a zero-UV-area face of area 2.  The efficiencies use the scored area (1), the
     area left out is given per texture and for the file; --strict scores all of it."""
-    from sampeff.score import texture_scores
+    from sampeff.aggregate import domain_and_scene_scores
     from sampeff.stretch import face_metrics
 
     v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [0, 0, 2], [2, 0, 0]]
@@ -141,14 +141,15 @@ def test_efficiencies_use_the_scored_area_and_the_unscored_is_given_beside(backe
     f = [[0, 1, 2], [0, 2, 3], [0, 1, 4], [0, 6, 5]]
     ft = [[0, 1, 2], [0, 2, 3], [0, 1, 1], [2, 2, 2]]  # faces 2 and 3: zero UV area
     m = face_metrics(v, f, uv, ft, (1, 1))
-    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], backend=backend)
+    (a, b), scene = domain_and_scene_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0],
+                                            backend=backend)
     assert (a.surface_area, a.surface_area_unscored) == pytest.approx((1.0, 0.5))
     assert a.efficiency_inf == pytest.approx(1.0) and a.efficiency_2 == pytest.approx(1.0)
     assert (b.n_scored, b.surface_area, b.surface_area_unscored) == (0, 0.0, 2.0)
     assert (scene.surface_area, scene.surface_area_unscored) == pytest.approx((1.0, 2.5))
     assert scene.efficiency_inf == pytest.approx(1.0)
-    (a, b), scene = texture_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0], strict=True,
-                                   backend=backend)  # fmt: skip
+    (a, b), scene = domain_and_scene_scores(m, np.array([0, 0, 0, 1]), 2, [1.0, 1.0],
+                                            strict=True, backend=backend)  # fmt: skip
     assert (a.surface_area, a.surface_area_unscored, b.surface_area) == (1.5, 0.0, 2.0)
     assert (scene.surface_area, scene.surface_area_unscored) == (3.5, 0.0)
     mesh = make_uvmesh(v, f, uv, ft, [0, 0, 0, 1],
@@ -163,7 +164,7 @@ def test_efficiencies_use_the_scored_area_and_the_unscored_is_given_beside(backe
 def test_a_texture_without_surface_needs_no_samples(backend):
     """Texture b's only face has no 3D area: its requirements are 0 (Γ = 0), its densities
     undefined, and the file's figures are texture a's."""
-    from sampeff.score import texture_scores
+    from sampeff.aggregate import domain_and_scene_scores
     from sampeff.stretch import face_metrics
 
     v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]
@@ -171,7 +172,8 @@ def test_a_texture_without_surface_needs_no_samples(backend):
     f = [[0, 1, 2], [0, 2, 3], [0, 1, 4]]  # face 2 is collinear in 3D
     ft = [[0, 1, 2], [0, 2, 3], [0, 1, 2]]
     m = face_metrics(v, f, uv, ft, (4, 4))
-    (a, b), scene = texture_scores(m, np.array([0, 0, 1]), 2, [16.0, 16.0], backend=backend)
+    (a, b), scene = domain_and_scene_scores(m, np.array([0, 0, 1]), 2, [16.0, 16.0],
+                                            backend=backend)
     assert (a.M_inf, a.M_2, a.M_p99, a.density_min) == pytest.approx((1.0, 1.0, 1.0, 4.0))
     assert (b.M_inf, b.M_2, b.M_p99, b.n_scored) == (0.0, 0.0, 0.0, 1)
     assert all(math.isnan(x) for x in (b.density_min, b.density_p01, b.density_mean))
@@ -245,17 +247,18 @@ def _scored_mesh(strict_faces=True):
 @pytest.mark.parametrize("strict", [False, True])
 def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict):
     from sampeff.charts import uv_charts
-    from sampeff.score import chart_table, texture_scores, worst_faces
+    from sampeff.aggregate import chart_figures, domain_and_scene_scores, worst_faces
     from sampeff.stretch import face_metrics_by_texture
 
     v, f, uv, ft, tex = _scored_mesh()
     m = face_metrics_by_texture(v, f, uv, ft, [[512, 512], [256, 1024], [64, 64]], tex)
     ch = uv_charts(v, f, uv, ft, face_group=tex, uv_area=m.uv_area)
     texels, mult = [512.0 * 512, 256.0 * 1024, 64.0 * 64], [1.0, 1.5, 2.0]
-    ref_d, ref_s = texture_scores(m, tex, 3, texels, mult, strict=strict, backend="numpy")
-    got_d, got_s = texture_scores(m, tex, 3, texels, mult, strict=strict, backend="compiled")
-    one = texture_scores(m, None, 1, texels[:1], strict=strict, backend="compiled")
-    ref_one = texture_scores(m, None, 1, texels[:1], strict=strict, backend="numpy")
+    ref_d, ref_s = domain_and_scene_scores(m, tex, 3, texels, mult, strict=strict, backend="numpy")
+    got_d, got_s = domain_and_scene_scores(m, tex, 3, texels, mult, strict=strict,
+                                           backend="compiled")
+    one = domain_and_scene_scores(m, None, 1, texels[:1], strict=strict, backend="compiled")
+    ref_one = domain_and_scene_scores(m, None, 1, texels[:1], strict=strict, backend="numpy")
     for key, want in ref_one[1].as_dict().items():
         assert getattr(one[1], key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
     for a, b in zip(got_d + [got_s], ref_d + [ref_s]):
@@ -263,8 +266,8 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
             assert getattr(a, key) == pytest.approx(want, rel=1e-12, nan_ok=True), key
     kw = {"foldover_mask": ch.foldover_mask, "mirrored": ch.mirrored, "face_texture": tex,
           "strict": strict}  # fmt: skip
-    ref_t = chart_table(m, ch.labels, ch.n_charts, backend="numpy", **kw)
-    got_t = chart_table(m, ch.labels, ch.n_charts, backend="compiled", **kw)
+    ref_t = chart_figures(m, ch.labels, ch.n_charts, backend="numpy", **kw)
+    got_t = chart_figures(m, ch.labels, ch.n_charts, backend="compiled", **kw)
     for key, want in ref_t.items():  # counts exact; sums to rounding (np.bincount's order)
         if want.dtype.kind == "f":
             np.testing.assert_allclose(got_t[key], want, rtol=1e-13, err_msg=key)
@@ -285,7 +288,7 @@ def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict)
 def test_worst_faces_among_ties_are_the_lowest_indices(backend):
     """Ten faces of one stretch, three of a larger one: the larger first, each tie by face
     index, and a tie cut by ``k`` keeps its lowest indices."""
-    from sampeff.score import worst_faces
+    from sampeff.aggregate import worst_faces
     from sampeff.stretch import face_metrics
 
     rng = np.random.default_rng(3)
@@ -393,7 +396,7 @@ def test_score_options_are_checked_and_named():
 def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
     """DESIGN §3: a zero-3D-area face has no effect on the scores, so Sander's normalization
     (UV area over 3D area) leaves its UV area out: an isometric square stays at 1."""
-    from sampeff.score import texture_scores
+    from sampeff.aggregate import domain_and_scene_scores
     from sampeff.stretch import face_metrics
 
     v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0]]
@@ -401,7 +404,7 @@ def test_a_zero_area_face_leaves_sanders_norms_alone(backend):
     f = [[0, 1, 2], [0, 2, 3], [0, 1, 4]]  # face 2 collinear in 3D, with UV area
     ft = [[0, 1, 2], [0, 2, 3], [4, 5, 6]]
     m = face_metrics(v, f, uv, ft, (2, 2))
-    (dom,), scene = texture_scores(m, None, 1, [4.0], backend=backend)
+    (dom,), scene = domain_and_scene_scores(m, None, 1, [4.0], backend=backend)
     assert dom.sander_L2 == pytest.approx(1.0) and dom.sander_Linf == pytest.approx(1.0)
 
 

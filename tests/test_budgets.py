@@ -324,7 +324,7 @@ def test_many_textures_are_refused_past_sampeff_max_textures(tmp_path, monkeypat
 
 
 def test_domain_faces_group_in_one_sort():
-    from sampeff.score import domain_faces
+    from sampeff.aggregate import domain_faces
 
     groups = domain_faces(np.array([2, 0, 2, 1, 0, 2]), 4)
     assert [g.tolist() for g in groups] == [[1, 4], [3], [0, 2, 5], []]

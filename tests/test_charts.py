@@ -135,7 +135,7 @@ def test_utilization_counts_overlaps_once():
 def test_utilization_never_exceeds_one(backend):
     """A full layout with one more face on top: the exact UV area over the rasterized
     multiplicity overshoots 1 by the raster's error, and is capped at 1."""
-    from sampeff.score import texture_scores
+    from sampeff.aggregate import domain_and_scene_scores
     from sampeff.stretch import face_metrics
 
     mesh = grid_mesh(4, 4)  # fills the unit square
@@ -152,9 +152,9 @@ def test_utilization_never_exceeds_one(backend):
     uv_sum = float(np.abs(m.uv_area).sum())
     over = uv_sum / (64 * 64) / 1.00001  # a multiplicity that leaves the ratio above 1
     assert over > 1
-    domains, scene = texture_scores(m, None, 1, [64 * 64], [1.00001], backend=backend)
+    domains, scene = domain_and_scene_scores(m, None, 1, [64 * 64], [1.00001], backend=backend)
     assert domains[0].utilization == 1.0 and scene.utilization == 1.0
-    domains, _ = texture_scores(m, None, 1, [64 * 64], [float("nan")], backend=backend)
+    domains, _ = domain_and_scene_scores(m, None, 1, [64 * 64], [float("nan")], backend=backend)
     assert np.isnan(domains[0].utilization)
 
 

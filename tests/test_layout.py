@@ -59,7 +59,8 @@ MAX_MODULE_LINES = 700
 LONG_MODULES = {
     "sampeff/io/_obj.py": "a file parser",
     "sampeff/io/_gltf.py": "a file parser",
-    "sampeff/score.py": "chart tables and the domain aggregation, to move to their own modules",
+    "sampeff/aggregate.py": "chart figures and the domain aggregation, to move to their own "
+                            "modules",
 }
 
 #: largest function, in lines (decorators and docstring included)
@@ -281,3 +282,42 @@ def test_moved_names_are_importable_for_one_version_with_a_warning(module, name,
         value = getattr(old, name)
     target = importlib.import_module(f"sampeff.{new}")
     assert value is getattr(target, "COMPILED_MIN_FACES" if name == "COMPILED_MIN" else name)
+
+
+#: the public names of the module sampeff.score (now sampeff.aggregate), with their new names
+_FORMER_SCORE_MODULE = {
+    "SCORE_NAMES": "SCORE_NAMES", "Scores": "Scores", "BelowDensity": "BelowDensity",
+    "COMPILED_MIN_FACES": "COMPILED_MIN_FACES", "area_weighted_quantile": "area_weighted_quantile",
+    "chart_optimal_requirements": "chart_optimal_requirements", "chart_table": "chart_figures",
+    "domain_faces": "domain_faces", "domain_scores": "domain_scores",
+    "face_subset": "face_subset", "faces_below_density": "faces_below_density",
+    "required_texture_size": "required_texture_size", "scene_scores": "scene_scores",
+    "texture_scores": "domain_and_scene_scores", "top_share": "top_share",
+    "worst_faces": "worst_faces", "DENSITY_TOLERANCE": "DENSITY_TOLERANCE",
+}  # fmt: skip
+_RENAMED = [(f"score.{old}", f"aggregate.{new}") for old, new in _FORMER_SCORE_MODULE.items()]
+_RENAMED += [("report.report_table", "report.score_table")]
+
+
+@pytest.mark.parametrize(("old", "new"), _RENAMED)
+def test_renamed_names_warn_for_one_version_and_are_the_new_objects(old, new):
+    import importlib
+
+    old_module, old_name = old.split(".")
+    new_module, new_name = new.split(".")
+    module = importlib.import_module(f"sampeff.{old_module}")
+    with pytest.warns(DeprecationWarning, match=f"^sampeff.{old} is sampeff.{new}$"):
+        value = getattr(module, old_name)
+    assert value is getattr(importlib.import_module(f"sampeff.{new_module}"), new_name)
+
+
+def test_the_former_score_module_forwards_only_the_aggregation_names():
+    """``sampeff.score`` stays the function when its former module is imported; the module
+    knows only the names it had (no private ones, no imports of the new module)."""
+    import importlib
+
+    module = importlib.import_module("sampeff.score")
+    assert sampeff.score is importlib.import_module("sampeff.api").score
+    for name in ("_scores_from_sums", "np", "math", "chart_figures", "nonsense"):
+        with pytest.raises(AttributeError, match=f"no attribute '{name}'"):
+            getattr(module, name)

@@ -19,7 +19,7 @@ from sampeff.report import (
     report_header,
     report_lines,
 )
-from sampeff.score import SCORE_NAMES, Scores
+from sampeff.aggregate import SCORE_NAMES, Scores
 
 #: the scores' fields, in the order to_dict writes them (every score name among them)
 SCORE_FIELDS = [f.name for f in dataclasses.fields(Scores)]

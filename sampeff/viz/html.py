@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..report import format_number, format_share
-from ..score import SCORE_NAMES
+from ..aggregate import SCORE_NAMES
 
 __all__ = [
     "CHART_COLUMNS",

@@ -44,7 +44,7 @@ from matplotlib.figure import Figure
 from ..charts import weld_by_value
 from ..domain import domain_corners
 from ..report import format_number
-from ..score import area_weighted_quantile
+from ..aggregate import area_weighted_quantile
 
 __all__ = [
     "COLORMAPS",

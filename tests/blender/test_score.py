@@ -16,7 +16,7 @@ from scenes import command_path, image_material, mesh_object, preferences, quad
 
 import sampeff
 from sampeff.report import format_number
-from sampeff.score import SCORE_NAMES, required_texture_size
+from sampeff.aggregate import SCORE_NAMES, required_texture_size
 
 SQUARE_V = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
 ISOMETRIC = [(0, 0), (1, 0), (1, 1), (0, 1)]

@@ -20,7 +20,7 @@ from render_meshes import (
 import sampeff
 from sampeff.viz import render
 from sampeff.mesh import make_uvmesh
-from sampeff.score import area_weighted_quantile
+from sampeff.aggregate import area_weighted_quantile
 
 #: tolerance of a sampled pixel against the expected colour, 0..255 per channel
 TOL = 3

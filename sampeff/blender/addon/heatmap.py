@@ -138,7 +138,7 @@ def polygon_values(face_arrays, tri_polygon, starts, mirrored_chart) -> PolygonV
 def weighted_quantile(values, weights, q):
     """Smallest value whose faces, with all smaller ones, hold a share ``q`` of the weight.
 
-    ``sampeff.score.area_weighted_quantile`` (its sorting branch).
+    ``sampeff.aggregate.area_weighted_quantile`` (its sorting branch).
 
     Examples
     --------
