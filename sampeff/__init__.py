@@ -27,11 +27,12 @@ _PUBLIC = {
     "compare": "unwrap", "load_geometry": "io",
     "FaceMetrics": "stretch", "face_metrics": "stretch", "max_gamma": "stretch",
     "unwrap": "unwrap",
+    "OptimizeInfo": "optimize", "optimize": "optimize",
 }  # fmt: skip
 #: public functions named like a submodule: the package attribute stays the function when
 #: the submodule is imported (sampeff.score, the former name of sampeff.aggregate, stays a
 #: module for one version: importlib.import_module("sampeff.score"))
-_SHADOWED = ("score", "unwrap")
+_SHADOWED = ("optimize", "score", "unwrap")
 
 
 class _Package(types.ModuleType):
@@ -64,6 +65,7 @@ __all__ = [
     "InvalidMeshError",
     "MeshFormatError",
     "MissingUVError",
+    "OptimizeInfo",
     "Report",
     "SCHEMA_VERSION",
     "SCORE_NAMES",
@@ -79,6 +81,7 @@ __all__ = [
     "load_geometry",
     "make_uvmesh",
     "max_gamma",
+    "optimize",
     "score",
     "score_file",
     "score_mesh",

@@ -56,6 +56,8 @@ __all__ = [
     "ranking_lines",
     "ranking_table",
     "run_isolated",
+    "run_jobs",
+    "score_entry",
 ]
 
 #: the score layouts are ranked by, unless told otherwise
@@ -106,6 +108,11 @@ class Entry:
     xatlas_scale: float | None = None
     notes: tuple[str, ...] = ()
     rank: int | None = None
+    #: for an optimised layout (:func:`sampeff.optimize.compare.optimized_ranking`): the label of the
+    #: layout it was made from
+    optimized_from: str | None = None
+    #: for an optimised layout: what :func:`sampeff.optimize` did (its ``OptimizeInfo``)
+    optimize_info: Any = None
 
     def value(self, key) -> float:
         """The entry's value of a rank key (NaN when unknown)."""
@@ -134,6 +141,8 @@ class Entry:
             "xatlas_scale": self.xatlas_scale,
             "seam_length": self.seam_length,
             "notes": list(self.notes),
+            "optimized_from": self.optimized_from,
+            "optimize": _optimize_summary(self.optimize_info),
         }
         if self.report is not None:
             out["scores"] = self.report.scores.as_dict()
@@ -208,7 +217,8 @@ def parse_method_spec(spec):
 # comparison and ranking
 
 
-def _score_entry(entry, score_options):
+def score_entry(entry, score_options):
+    """Score an entry's layout (``report``, ``seam_length``, ``n_charts`` set in place)."""
     from ..api import score_mesh
     from ._segment import uv_seam_length
 
@@ -420,7 +430,7 @@ def compare(
                 e.n_fallback_charts = info.n_fallback_charts
                 e.xatlas_scale = info.xatlas_scale
             try:
-                _score_entry(e, dict(score_options or {}))
+                score_entry(e, dict(score_options or {}))
             except SampeffError as err:
                 e.status, e.reason, e.report = "failed", f"scoring failed: {err}", None
         else:
@@ -429,6 +439,26 @@ def compare(
     if source is None:
         source = base.source if base is not None else "<arrays>"
     return Ranking(source, len(faces), rank_by, rank_entries(entries, rank_by))
+
+
+def _optimize_summary(info):
+    """The JSON of an optimised entry's :class:`~sampeff.optimize.OptimizeInfo`: what was
+    optimised and won (the scores are the entry's own)."""
+    if info is None:
+        return None
+    d = info.to_dict()
+    return {
+        "objective": d["objective"],
+        "score": d["score"],
+        "transform": d["transform"],
+        "padding": d["padding"],
+        "gain": d["gain"],
+        "textures": [
+            {k: t[k] for k in ("name", "size_before", "size_after", "transform", "kept_input")}
+            for t in d["textures"]
+        ],
+        "notes": d["notes"],
+    }
 
 
 def check_same_geometry(reference, other, *, rtol=1e-6):
@@ -512,7 +542,7 @@ def rank_layouts(meshes, labels=None, *, rank_by=DEFAULT_RANK_BY, score_options=
     entries = []
     for label, m in zip(labels, meshes):
         e = Entry(label, None, {}, "ok", mesh=m, notes=m.notes)
-        _score_entry(e, dict(score_options or {}))
+        score_entry(e, dict(score_options or {}))
         entries.append(e)
     return Ranking(meshes[0].source, meshes[0].n_faces, rank_by, rank_entries(entries, rank_by))
 
@@ -618,13 +648,31 @@ def ranking_table(ranking):
 
 def ranking_lines(ranking):
     """Lines under the table: the failures with their reasons, fallbacks, units."""
+    from ..report import format_number
+
     lines = []
+    by_label = {e.label: e for e in ranking.entries}
     for e in ranking.entries:
         if e.status != "ok":
             lines.append(f"failed: {e.label}: {e.reason}")
-        elif e.n_fallback_charts:
+        elif e.n_fallback_charts and e.optimized_from is None:
             fb = [n for n in e.notes if "fell back" in n]
             lines.append(f"note: {e.label}: {fb[0] if fb else e.n_fallback_charts}")
+    for e in ranking.entries:
+        made = by_label.get(e.optimized_from) if e.optimized_from is not None else None
+        if e.status != "ok" or made is None or e.optimize_info is None:
+            continue
+        key = e.optimize_info.score_name
+        used = sorted({t["transform"] for t in e.optimize_info.textures if not t["kept_input"]})
+        b, a = made.value(key), e.value(key)
+        gain = f"{b / a:.3g}x fewer texels" if a > 0 and b / a > 1 else "no gain"
+        lines.append(
+            f"optimize: {made.label}: {key} {format_number(b)} -> {format_number(a)} ({gain}; "
+            f"efficiency_inf {format_number(made.value('efficiency_inf'))} -> "
+            f"{format_number(e.value('efficiency_inf'))}): "
+            + (f"its charts' {'/'.join(used)} maps and scales, repacked" if used
+               else "its input layout kept (repacked, it would need more texels)")
+        )  # fmt: skip
     units = (
         "M in world units squared (texels needed at one texel per world unit); densities in "
         "texels per world unit at each layout's own atlas size; seams in world units"
@@ -632,7 +680,8 @@ def ranking_lines(ranking):
     if any(e.time is not None for e in ranking.entries):  # compare: methods were run
         units += (
             "; time: the method's seconds in its worker (segmentation, flattening and "
-            "packing; imports and scoring excluded)"
+            "packing; imports and scoring excluded; an optimised layout's add the "
+            "optimisation's)"
         )
     lines.append(units)
     return [printable(line) for line in lines]
