@@ -245,7 +245,7 @@ def _scored_mesh(strict_faces=True):
 
 
 @pytest.mark.parametrize("strict", [False, True])
-def test_compiled_texture_scores_chart_table_and_worst_faces_match_numpy(strict):
+def test_compiled_domain_and_scene_scores_chart_figures_and_worst_faces_match_numpy(strict):
     from sampeff.charts import uv_charts
     from sampeff.aggregate import chart_figures, domain_and_scene_scores, worst_faces
     from sampeff.stretch import face_metrics_by_texture
