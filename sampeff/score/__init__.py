@@ -15,7 +15,7 @@ RENAMED = {"chart_table": "chart_figures", "texture_scores": "domain_and_scene_s
 
 
 def __getattr__(name):
-    from . import aggregate
+    from .. import aggregate
 
     new = RENAMED.get(name, name)
     known = new in aggregate.__all__ or (new.isupper() and hasattr(aggregate, new))
