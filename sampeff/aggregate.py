@@ -28,9 +28,12 @@ import numpy as np
 # from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._aggregatenb
 from ._backend import COMPILED_MIN_FACES
 from ._backend import use_compiled as _compiled
+from .chart_figures import chart_figures, chart_optimal_requirements
+from .quantile import area_weighted_quantile, top_share
 
 __all__ = [
     "SCORE_NAMES",
+    "HIGHER_IS_BETTER",
     "Scores",
     "area_weighted_quantile",
     "domain_scores",
@@ -68,6 +71,16 @@ SCORE_NAMES = (
 )
 
 
+#: the direction of every score, and of the counts a report adds: True where higher is better
+HIGHER_IS_BETTER = {
+    "efficiency_inf": True, "efficiency_2": True, "M_inf": False, "M_2": False, "M_p99": False,
+    "M_bilinear": False, "M_inf_bound": False, "M_2_bound": False, "min_isotropy": True,
+    "density_min": True, "density_p01": True, "density_mean": True, "utilization": True,
+    "sander_L2": False, "sander_Linf": False, "M_2_top_share": False, "n_foldovers": False,
+    "n_charts": False, "n_degenerate_uv": False,
+}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Scores:
     """The DESIGN §2 figures of one texture domain, or of a whole scene."""
@@ -101,91 +114,6 @@ class Scores:
         return asdict(self)
 
 
-
-
-def area_weighted_quantile(values, weights, q, *, backend="auto"):
-    """Smallest value whose faces, with all smaller ones, hold a share ``q`` of the weight.
-
-    Parameters
-    ----------
-    values, weights : (n,) float arrays
-    q : float in [0, 1]
-    backend : {"auto", "numpy", "compiled"}
-        ``numpy`` sorts; ``compiled`` (``auto`` from :data:`COMPILED_MIN_FACES`
-        on) selects in expected linear time.  The value is the same unless
-        ``q · Σ weights`` lies within rounding of a cumulative boundary.
-
-    Returns
-    -------
-    float
-        NaN when the total weight is zero.
-
-    Examples
-    --------
-    >>> area_weighted_quantile([1.0, 2.0, 3.0], [1.0, 1.0, 98.0], 0.01)
-    1.0
-    >>> area_weighted_quantile([1.0, 2.0, 3.0], [1.0, 1.0, 98.0], 0.99)
-    3.0
-    """
-    values = np.asarray(values, dtype=np.float64)
-    weights = np.asarray(weights, dtype=np.float64)
-    if _compiled(backend, len(values)):
-        from ._aggregatenb import weighted_select
-
-        return weighted_select(values, weights, q)
-    keep = weights > 0
-    values, weights = values[keep], weights[keep]
-    if len(values) == 0:
-        return math.nan
-    order = np.argsort(values, kind="stable")
-    cum = np.cumsum(weights[order])
-    k = int(np.searchsorted(cum, q * cum[-1], side="left"))
-    return float(values[order[min(k, len(order) - 1)]])
-
-
-def top_share(gamma, area, share=0.001, *, backend="auto"):
-    """Share of ``Σ A Γ²`` carried by the worst ``share`` of surface area.
-
-    The face that crosses the threshold counts with the fraction of its area
-    inside it.  ``backend``: ``compiled`` (``auto`` from
-    :data:`COMPILED_MIN_FACES` on) sorts only the faces of the worst ``share``,
-    found by selection; ``numpy`` sorts all.  Same result to rounding.
-
-    Examples
-    --------
-    One small face with a huge stretch carries nearly all of the sum:
-
-    >>> round(top_share(np.array([100.0, 1.0]), np.array([0.001, 0.999])), 4)
-    0.9092
-    """
-    gamma = np.asarray(gamma, dtype=np.float64)
-    area = np.asarray(area, dtype=np.float64)
-    contrib = area * gamma * gamma
-    total = contrib.sum()
-    if not total > 0 or not np.isfinite(total):
-        return math.nan
-    if _compiled(backend, len(gamma)):
-        from ._aggregatenb import top_candidates
-
-        cand = top_candidates(gamma, area, share)
-        order = cand[np.argsort(-gamma[cand], kind="stable")]
-        cum = np.cumsum(area[order])
-        limit = share * float(area.sum())
-        k = int(np.searchsorted(cum, limit, side="left"))
-        if k < len(order):  # else rounding left the prefix short: sort everything
-            full = contrib[order[:k]].sum()
-            before = cum[k - 1] if k else 0.0
-            frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
-            return float((full + frac * contrib[order[k]]) / total)
-    order = np.argsort(-gamma, kind="stable")
-    cum = np.cumsum(area[order])
-    limit = share * cum[-1]
-    k = int(np.searchsorted(cum, limit, side="left"))
-    k = min(k, len(order) - 1)
-    full = contrib[order[:k]].sum()
-    before = cum[k - 1] if k else 0.0
-    frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
-    return float((full + frac * contrib[order[k]]) / total)
 
 
 def _safe_div(num, den):
@@ -232,55 +160,128 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         unscored = float(metrics.area_3d[face_mask & metrics.degenerate_uv_mask].sum())
         face_mask = face_mask & ~metrics.degenerate_uv_mask
     gamma = metrics.gamma[face_mask]
-    bound = metrics.gamma_bound[face_mask]
     area = metrics.area_3d[face_mask]
     lam1 = metrics.lambda1[face_mask]
     lam2 = np.nan_to_num(metrics.lambda2[face_mask], nan=0.0)
+    row = _sums_row(metrics, face_mask, gamma, area, lam1, lam2)
+    if row.n == 0:
+        return _scores_from_row(row, math.nan, utilization, math.nan, math.nan, math.nan,
+                                unscored)  # fmt: skip
+    with np.errstate(invalid="ignore", over="ignore"):
+        g99 = area_weighted_quantile(gamma, area, 0.99)
+        sigma2_99 = area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99)
+        top = top_share(np.where(np.isfinite(gamma), gamma, 0.0), area)
+    samples = domain_texels / metrics.sample_area
+    return _scores_from_row(row, samples, utilization, g99, sigma2_99, top, unscored)
+
+
+class _DomainSums(NamedTuple):
+    """The sums and extremes over one domain's scored faces that its :class:`Scores` are
+    built from (:func:`_scores_from_row`): the fields of :data:`sampeff._aggregatenb.SUM_FIELDS`,
+    with the three area-weighted sums ``Σ A·x`` as means ``Σ A·x / Σ A``.
+
+    The numpy reference (:func:`domain_scores`) weighs each face by ``A_t / A``; the
+    compiled loops (:func:`sampeff._aggregatenb.face_sums`) sum in one pass and divide once
+    (:meth:`from_sums`).
+    """
+
+    n: int
+    area: float
+    gamma_max: float
+    bound_max: float
+    #: Σ A Γ² / A (0 when A = 0)
+    mean_gamma2: float
+    #: Σ A Γ_bound² / A (0 when A = 0)
+    mean_bound2: float
+    #: Σ A / Γ over the faces with A > 0 and Γ > 0
+    area_over_gamma: float
+    #: smallest finite isotropy (inf: none)
+    isotropy_min: float
+    #: |UV area| of the faces with Γ > 0
+    uv_area: float
+    #: Σ A (λ1² + λ2²)/2 / A: Sander's L2 before its normalisation
+    mean_sander2: float
+    lambda1_max: float
+    #: |UV area| of every face of the domain but the zero-UV-area ones (scored or not)
+    uv_area_nondegenerate: float
+
+    @classmethod
+    def from_sums(cls, sums):
+        """The row of :func:`sampeff._aggregatenb.face_sums` (:data:`~sampeff._aggregatenb.SUM_FIELDS`
+        order) with its weighted sums divided by the area."""
+        from ._aggregatenb import SUM_FIELDS
+
+        f = dict(zip(SUM_FIELDS, (float(x) for x in sums), strict=True))
+        area = f["area"]
+        return cls(
+            n=int(f["n"]), area=area, gamma_max=f["gamma_max"], bound_max=f["bound_max"],
+            mean_gamma2=f["area_gamma2"] / area if area > 0 else 0.0,
+            mean_bound2=f["area_bound2"] / area if area > 0 else 0.0,
+            area_over_gamma=f["area_over_gamma"], isotropy_min=f["isotropy_min"],
+            uv_area=f["uv_area"],
+            mean_sander2=f["area_sander2"] / area if area > 0 else math.nan,
+            lambda1_max=f["lambda1_max"], uv_area_nondegenerate=f["uv_area_nondegenerate"],
+        )  # fmt: skip
+
+
+def _sums_row(metrics, face_mask, gamma, area, lam1, lam2):
+    """:class:`_DomainSums` of the scored faces ``face_mask`` in numpy (``gamma`` .. ``lam2``:
+    their values, ``lam2`` with NaN as 0)."""
+    n = int(face_mask.sum())
+    uv_all = np.abs(metrics.uv_area[face_mask & ~metrics.degenerate_uv_mask])
+    if n == 0:
+        return _DomainSums(0, 0.0, -math.inf, -math.inf, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0,
+                          -math.inf, float(uv_all.sum()))  # fmt: skip
+    bound = metrics.gamma_bound[face_mask]
     uv_area = np.abs(metrics.uv_area[face_mask])
     iso = metrics.isotropy[face_mask]
-    samples = domain_texels / metrics.sample_area
     total_area = float(area.sum())
-    n = int(face_mask.sum())
-
-    if n == 0:
-        nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
-
     with np.errstate(invalid="ignore", over="ignore"):
-        gmax = float(gamma.max())
-        bmax = float(bound.max())
-        m_inf = samples * gmax * gmax
-        m_inf_bound = samples * bmax * bmax
         w = area / total_area if total_area > 0 else np.zeros_like(area)
         # a zero-area face of infinite stretch carries no weight: 0 * inf -> 0
         g2 = np.where(w > 0, gamma * gamma, 0.0)
         b2 = np.where(w > 0, bound * bound, 0.0)
-        m_2 = samples * float((w * g2).sum())
-        m_2_bound = samples * float((w * b2).sum())
-        g99 = area_weighted_quantile(gamma, area, 0.99)
-        m_p99 = samples * g99 * g99
-        m_bilinear = samples * area_weighted_quantile(0.5 * (lam1 * lam1 + lam2 * lam2), area,
-                                                      0.99)  # fmt: skip
         positive = (area > 0) & (gamma > 0)
-        density_mean = (
-            float((area[positive] / gamma[positive]).sum() / total_area)
-            if total_area > 0
-            else math.nan
-        )
         finite_iso = iso[np.isfinite(iso)]
-        uv_total = float(uv_area[gamma > 0].sum())  # zero-3D-area faces (Γ = 0): no effect
-        norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
-        sander_l2 = math.sqrt(float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum())) * norm
-        sander_linf = float(lam1.max()) * norm
+        return _DomainSums(
+            n=n, area=total_area, gamma_max=float(gamma.max()), bound_max=float(bound.max()),
+            mean_gamma2=float((w * g2).sum()), mean_bound2=float((w * b2).sum()),
+            area_over_gamma=float((area[positive] / gamma[positive]).sum()),
+            isotropy_min=float(finite_iso.min()) if finite_iso.size else math.inf,
+            uv_area=float(uv_area[gamma > 0].sum()),  # zero-3D-area faces (Γ = 0): no effect
+            mean_sander2=float((w * 0.5 * (lam1 * lam1 + lam2 * lam2)).sum()),
+            lambda1_max=float(lam1.max()), uv_area_nondegenerate=float(uv_all.sum()),
+        )  # fmt: skip
+
+
+def _scores_from_row(row, samples, utilization, g99, sigma2_99, top, unscored=0.0):
+    """The :class:`Scores` of one domain, the one formula of both backends: its
+    :class:`_DomainSums` ``row``, ``samples`` = texels / lattice sample area, its
+    ``utilization``, and the area-weighted 99th percentiles of Γ (``g99``) and of
+    (λ1² + λ2²)/2 (``sigma2_99``) with the share ``top`` of M_2 on the worst 0.1 %."""
+    n, total_area = int(row.n), row.area
+    if n == 0:
+        nan = math.nan
+        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0, unscored)
+    gmax, bmax = row.gamma_max, row.bound_max
+    with np.errstate(invalid="ignore", over="ignore"):
+        m_inf = samples * gmax * gmax
+        m_2 = samples * row.mean_gamma2
+        m_p99 = samples * g99 * g99
+        m_bilinear = samples * sigma2_99
+        density_mean = row.area_over_gamma / total_area if total_area > 0 else math.nan
+        norm = math.sqrt(row.uv_area / total_area) if total_area > 0 else math.nan
+        sander_l2 = math.sqrt(row.mean_sander2) * norm
+        sander_linf = row.lambda1_max * norm
     return _surfaceless(total_area, Scores(
         M_inf=m_inf,
         M_2=m_2,
-        M_inf_bound=m_inf_bound,
-        M_2_bound=m_2_bound,
+        M_inf_bound=samples * bmax * bmax,
+        M_2_bound=samples * row.mean_bound2,
         M_p99=m_p99,
         efficiency_inf=_safe_div(total_area, m_inf),
         efficiency_2=_safe_div(total_area, m_2),
-        min_isotropy=float(finite_iso.min()) if finite_iso.size else math.nan,
+        min_isotropy=row.isotropy_min if math.isfinite(row.isotropy_min) else math.nan,
         density_min=_safe_div(1.0, gmax),
         density_p01=_safe_div(1.0, g99),
         density_mean=density_mean,
@@ -288,7 +289,7 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
         sander_L2=sander_l2,
         sander_Linf=sander_linf,
         surface_area=total_area,
-        M_2_top_share=top_share(np.where(np.isfinite(gamma), gamma, 0.0), area),
+        M_2_top_share=top,
         n_scored=n,
         surface_area_unscored=unscored,
         M_bilinear=m_bilinear,
@@ -421,7 +422,7 @@ def domain_and_scene_scores(
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
-    from ._aggregatenb import face_sums
+    from ._aggregatenb import SUM_FIELDS, face_sums
 
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
@@ -433,7 +434,8 @@ def domain_and_scene_scores(
             sub = _Faces(metrics.gamma[ids], metrics.area_3d[ids], metrics.lambda1[ids],
                          metrics.lambda2[ids])  # fmt: skip
             mask = None if scored is None else scored[ids]
-        util = _utilization(float(sums[d, 11]), domain_texels[d], mult[d])
+        uv_sum = float(sums[d, SUM_FIELDS.index("uv_area_nondegenerate")])
+        util = _utilization(uv_sum, domain_texels[d], mult[d])
         domains.append(
             _scores_from_sums(sums[d], sub, mask, domain_texels[d] / metrics.sample_area, util)
         )
@@ -485,59 +487,29 @@ def face_subset(metrics, ids):
     return replace(metrics, **arrays)
 
 
-def _scores_from_sums(row, metrics, mask, samples, utilization):
-    """:func:`domain_scores` from the sums of :func:`sampeff._aggregatenb.face_sums`."""
-    from ._aggregatenb import quantile_and_top, top_candidates, weighted_select
+def _scores_from_sums(sums, metrics, mask, samples, utilization):
+    """:func:`domain_scores` from a row of :func:`sampeff._aggregatenb.face_sums`, the
+    percentiles by selection."""
+    from ._aggregatenb import SUM_FIELDS, quantile_and_top, top_candidates, weighted_select
 
-    (n, total_area, gmax, bmax, s_g2, s_b2, s_dens, iso_min, uv_total, s_sander,
-     lam1_max, _) = (float(x) for x in row)  # fmt: skip
-    n = int(n)
-    if n == 0:
-        nan = math.nan
-        return Scores(*([nan] * 11), utilization, nan, nan, 0.0, nan, 0)
+    row = _DomainSums.from_sums(sums)
+    if row.n == 0:
+        return _scores_from_row(row, samples, utilization, math.nan, math.nan, math.nan)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        m_inf = samples * gmax * gmax
-        m_inf_bound = samples * bmax * bmax
-        m_2 = samples * (s_g2 / total_area) if total_area > 0 else 0.0
-        m_2_bound = samples * (s_b2 / total_area) if total_area > 0 else 0.0
         gamma, area = metrics.gamma, metrics.area_3d
-        if math.isfinite(gmax):  # no Γ = inf among the scored faces: one gather for both
+        if math.isfinite(row.gamma_max):  # no Γ = inf among the scored faces: one gather
             g99, thr = quantile_and_top(gamma, area, 0.99, 0.001, mask)
             cand = top_candidates(gamma, area, 0.001, mask, threshold=thr)
-            top = _top_share_prefix(gamma, area, mask, cand, 0.001, (s_g2, total_area))
+            totals = (float(sums[SUM_FIELDS.index("area_gamma2")]), row.area)
+            top = _top_share_prefix(gamma, area, mask, cand, 0.001, totals)
         else:  # strict, with zero-UV-area faces: M_2's share is over the finite Γ
             g99 = weighted_select(gamma, area, 0.99, mask)
             finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
             cand = top_candidates(finite_g, area, 0.001, mask)
             top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
-        m_p99 = samples * g99 * g99
         lam1, lam2 = metrics.lambda1, np.nan_to_num(metrics.lambda2, nan=0.0)
-        m_bilinear = samples * weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99,
-                                               mask)  # fmt: skip
-        density_mean = s_dens / total_area if total_area > 0 else math.nan
-        norm = math.sqrt(uv_total / total_area) if total_area > 0 else math.nan
-        sander_l2 = math.sqrt(s_sander / total_area) * norm if total_area > 0 else math.nan
-        sander_linf = lam1_max * norm
-    return _surfaceless(total_area, Scores(
-        M_inf=m_inf,
-        M_2=m_2,
-        M_inf_bound=m_inf_bound,
-        M_2_bound=m_2_bound,
-        M_p99=m_p99,
-        efficiency_inf=_safe_div(total_area, m_inf),
-        efficiency_2=_safe_div(total_area, m_2),
-        min_isotropy=iso_min if math.isfinite(iso_min) else math.nan,
-        density_min=_safe_div(1.0, gmax),
-        density_p01=_safe_div(1.0, g99),
-        density_mean=density_mean,
-        utilization=float(utilization),
-        sander_L2=sander_l2,
-        sander_Linf=sander_linf,
-        surface_area=total_area,
-        M_2_top_share=top,
-        n_scored=n,
-        M_bilinear=m_bilinear,
-    ))
+        sigma2_99 = weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99, mask)
+    return _scores_from_row(row, samples, utilization, g99, sigma2_99, top)
 
 
 def _top_share_prefix(gamma, area, mask, cand, share, totals=None):
@@ -563,137 +535,6 @@ def _top_share_prefix(gamma, area, mask, cand, share, totals=None):
     before = cum[k - 1] if k else 0.0
     frac = (limit - before) / area[order[k]] if area[order[k]] > 0 else 0.0
     return float((contrib[:k].sum() + frac * contrib[k]) / contrib_total)
-
-
-def chart_figures(
-    metrics, labels, n_charts, *, foldover_mask, mirrored, face_texture, strict=False,
-    backend="auto",
-):  # fmt: skip
-    """Per-chart figures, as a dict of ``(n_charts,)`` arrays.
-
-    Keys: ``texture``, ``n_faces``, ``area_3d``, ``uv_area`` (texels²),
-    ``gamma_max``, ``gamma_rms`` (area-weighted), ``min_isotropy``,
-    ``density_min``, ``efficiency_inf`` and ``efficiency_2`` (the chart's own
-    efficiency if it alone filled a domain of its UV area), ``mirrored``,
-    ``n_foldovers``, ``n_degenerate_uv``.
-
-    ``backend`` (``auto``: compiled from :data:`COMPILED_MIN_FACES` faces on)
-    picks one compiled pass over the faces or the ``np.bincount`` reference;
-    the same counts, and the same sums to rounding.
-
-    Examples
-    --------
-    >>> from sampeff.stretch import face_metrics
-    >>> v = [[0.0, 0, 0], [2, 0, 0], [0, 1, 0]]
-    >>> m = face_metrics(v, [[0, 1, 2]], [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]])
-    >>> t = chart_figures(m, np.array([0]), 1, foldover_mask=np.array([False]),
-    ...                   mirrored=np.array([False]), face_texture=np.array([0]))
-    >>> t["gamma_max"].tolist(), t["efficiency_inf"].tolist()
-    ([2.0], [0.5])
-    """
-    labels = np.asarray(labels, dtype=np.int64)
-    deg = metrics.degenerate_uv_mask
-    use = np.ones(len(labels), dtype=bool) if strict else ~deg
-    if _compiled(backend, len(labels)):
-        from ._aggregatenb import chart_sums
-
-        t = chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture)
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            a3, auv, g2, gmax, iso = (t[k] for k in ("area_3d", "uv_area", "g2", "gamma_max",
-                                                      "min_isotropy"))  # fmt: skip
-            iso[np.isinf(iso)] = np.nan
-            return _chart_columns(t["texture"], t["n_faces"], a3, auv, g2, gmax, iso,
-                                  mirrored, t["n_foldovers"], t["n_degenerate_uv"])  # fmt: skip
-    area = np.where(use, metrics.area_3d, 0.0)
-    uv_area = np.where(use, np.abs(metrics.uv_area), 0.0)
-    gamma = np.where(use, metrics.gamma, 0.0)
-
-    def sums(w):
-        return np.bincount(labels, weights=w, minlength=n_charts)
-
-    n_faces = np.bincount(labels, minlength=n_charts)
-    a3 = sums(area)
-    auv = sums(uv_area)
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        g2 = sums(np.where(area > 0, area * gamma * gamma, 0.0))
-        gmax = np.zeros(n_charts)
-        np.maximum.at(gmax, labels, gamma)
-        iso = np.full(n_charts, np.inf)
-        finite = np.isfinite(metrics.isotropy) & use
-        np.minimum.at(iso, labels[finite], metrics.isotropy[finite])
-        iso[np.isinf(iso)] = np.nan
-        texture = np.zeros(n_charts, dtype=np.int64)
-        texture[labels] = face_texture
-        n_fold = np.bincount(labels, weights=foldover_mask, minlength=n_charts).astype(np.int64)
-        n_deg = np.bincount(labels, weights=deg, minlength=n_charts).astype(np.int64)
-        return _chart_columns(texture, n_faces, a3, auv, g2, gmax, iso, mirrored, n_fold, n_deg)
-
-
-def _chart_columns(texture, n_faces, a3, auv, g2, gmax, iso, mirrored, n_fold, n_deg):
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        gamma_rms = np.sqrt(g2 / a3)
-        return {
-            "texture": texture,
-            "n_faces": n_faces,
-            "area_3d": a3,
-            "uv_area": auv,
-            "gamma_max": gmax,
-            "gamma_rms": gamma_rms,
-            "min_isotropy": iso,
-            "density_min": 1.0 / gmax,
-            "efficiency_inf": a3 / (auv * gmax * gmax),
-            "efficiency_2": a3 / (auv * g2 / a3),
-            "mirrored": np.asarray(mirrored, dtype=bool),
-            "n_foldovers": n_fold,
-            "n_degenerate_uv": n_deg,
-        }
-
-
-def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
-    """Requirements if every chart were rescaled optimally (DESIGN §2, Sec. 4.1).
-
-    Scaling chart ``c`` by ``s_c`` divides its Γ by ``s_c``.  Keeping the
-    packing's utilization ``u``: for L∞ equal max-Γ across charts is optimal,
-    ``M_inf* = Σ_c Γ*_c² area_c / u``; for L², ``s_c² ∝ √(w_c G_c / area_c)``
-    gives ``M_2* = (Σ_c √(area_c w_c G_c))² / u``.
-
-    Parameters
-    ----------
-    table : dict
-        :func:`chart_figures`.
-    chart_mask : (n_charts,) bool array, or int array of chart indices
-        The charts of the domain.
-    utilization : float
-    sample_area : float
-
-    Returns
-    -------
-    M_inf_opt, M_2_opt : float
-
-    Examples
-    --------
-    Two isometric charts, one at twice the texel density of the other:
-    rescaling lets both use the coarser density.
-
-    >>> t = {"uv_area": np.array([4.0, 1.0]), "area_3d": np.array([1.0, 1.0]),
-    ...      "gamma_max": np.array([0.5, 1.0]), "gamma_rms": np.array([0.5, 1.0])}
-    >>> [round(m, 12) for m in chart_optimal_requirements(t, np.array([True, True]), 1.0)]
-    [2.0, 2.0]
-    """
-    mask = np.asarray(chart_mask)
-    if mask.dtype != bool:
-        mask = mask.astype(np.int64)  # chart indices
-    area = table["uv_area"][mask]
-    gmax = table["gamma_max"][mask]
-    a3 = table["area_3d"][mask]
-    if not area.size or not utilization > 0:
-        return math.nan, math.nan
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        w = a3 / a3.sum()  # NaN on a domain of zero surface area: no optimum then
-        g2 = table["gamma_rms"][mask] ** 2
-        m_inf = float((gmax * gmax * area).sum() / utilization / sample_area)
-        m_2 = float(np.nansum(np.sqrt(area * w * g2)) ** 2 / utilization / sample_area)
-    return m_inf, m_2
 
 
 def required_texture_size(m_inf, density, aspect=1.0, *, pow2=False):
