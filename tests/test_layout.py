@@ -54,15 +54,9 @@ LONG_MODULES = {
 MAX_FUNCTION_LINES = 120
 #: functions allowed to be longer, with the reason (compiled kernels are exempt by rule)
 LONG_FUNCTIONS = {
-    "sampeff/batch/_run.py:run": "the batch's scheduling loop",
-    "sampeff/perf/tradeoff.py:tradeoff_rows": "one measurement per row, in order",
-    "sampeff/perf/tradeoff.py:sampled_m2": "the estimator and its interval, documented in full",
-    "sampeff/bake/__init__.py:bake_test": "the bake test's steps, documented in full",
-    "sampeff/viz/render.py:show_figure": "the figure's panels, in order",
     "sampeff/optimize/__init__.py:optimize": "the optimisation's stages, to be split into steps",
     "sampeff/optimize/_affine.py:chart_maps": "the map search's passes, to be split into steps",
     "sampeff/optimize/_pack.py:outline_faces": "one chart outline's checks, in order",
-    "sampeff/cli/optimize.py:optimize_command": "the command's options (decorators), to share",
 }
 
 #: numpydoc checks every public function and class passes (numpydoc.validate codes): a

@@ -11,6 +11,7 @@ it.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
@@ -66,6 +67,35 @@ def _write_all(optimized, output, picture_bytes, picture):
         writers.append((os.path.abspath(picture), lambda fh: fh.write(picture_bytes)))
     write_staged(writers)
     return os.path.abspath(os.fspath(written)), [os.path.abspath(os.fspath(p)) for p in images]
+
+
+def _written_textures(doc, report):
+    """Each texture's figures after, from the written file's report (a glTF file stores
+    float32 UVs: a sliver's stretch can move with them, and a note says so)."""
+    from ..report import format_number
+
+    if any(tr.tile is not None for tr in report.textures):
+        return
+    by_name = {}
+    for tr in report.textures:
+        by_name.setdefault(tr.name, []).append(tr)
+    score = doc["score"]
+    for t in doc["textures"]:
+        found = by_name.get(t["name"], [])
+        if len(found) != 1:
+            continue
+        tr = found[0]
+        value = getattr(tr.scores, score)
+        if not math.isclose(value, t["after"], rel_tol=1e-2) and not t["kept_input"]:
+            doc["notes"].append(
+                f"texture {t['name']!r}: {score} {format_number(value)} as written against "
+                f"{format_number(t['after'])} before writing: the file stores its UVs in "
+                "float32 and a sliver's stretch moved with the rounding (.obj and .ply "
+                "keep the UVs exact)"
+            )
+        t["after"] = value
+        t["utilization_after"] = tr.scores.utilization
+        t["size_after"] = list(tr.size)
 
 
 def _print_text(result, quiet):
@@ -127,67 +157,82 @@ def _print_text(result, quiet):
             click.echo(f"note: {note}", err=True)
 
 
+#: optimize's options, from --output to --json, in the order ``--help`` lists them
+_OPTIONS = (
+    click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+                 help="Output mesh: .obj (+ .mtl), .glb or .ply, with a blank atlas image per "
+                      "texture carrying its size."),
+    click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
+                 show_default=True, help=_OBJECTIVE_HELP),
+    click.option(
+        "--texture-size",
+        callback=_cli._parse_size,
+        metavar="WxH",
+        help="Atlas size of every texture (default: the input's texture size).",
+    ),
+    click.option("--density", type=float, metavar="RHO",
+                 callback=lambda c, p, v: _cli._finite(v, positive=True),
+                 help="Instead of a size: the smallest power-of-two atlas whose objective "
+                      "density reaches RHO texels per world unit."),
+    click.option(
+        "--aspect",
+        type=click.Choice(["keep", "free"]),
+        default="keep",
+        show_default=True,
+        help="Pack into the texture's size, or into the rectangle xatlas finds.",
+    ),
+    click.option("--keep-shape", is_flag=True,
+                 help="Similarities only (rotation and uniform scale): painted textures keep "
+                      "their aspect."),
+    click.option(
+        "--scale-only",
+        is_flag=True,
+        help="Scale only (no rotation or stretch): the scale-only optimum.",
+    ),
+    click.option(
+        "--lock", callback=_parse_lock, metavar="CHARTS",
+        help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
+             "material names whose charts keep their map and relative size.",
+    ),
+    click.option(
+        "--padding",
+        type=click.IntRange(0, 32),
+        default=2,
+        show_default=True,
+        help="Texels between charts.",
+    ),
+    click.option("--rotate-charts", is_flag=True,
+                 help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
+                      "is mirrored)."),
+    click.option(
+        "--picture",
+        type=click.Path(dir_okay=False),
+        metavar="OUT.png",
+        help="Also draw the UV layout before and after on one colour scale.",
+    ),
+    click.option(
+        "--uv-set",
+        type=click.IntRange(0),
+        default=0,
+        show_default=True,
+        help="glTF TEXCOORD_n set to read.",
+    ),
+    click.option(
+        "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
+    ),
+)  # fmt: skip
+
+
+def _optimize_options(func):
+    """optimize's options (:data:`_OPTIONS`), as one decorator."""
+    for option in reversed(_OPTIONS):
+        func = option(func)
+    return func
+
+
 @click.command("optimize", epilog=_cli.EXIT_CODES_NO_GATE_HELP)
 @click.argument("mesh", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="Output mesh: .obj (+ .mtl), .glb or .ply, with a blank atlas image per "
-                   "texture carrying its size.")  # fmt: skip
-@click.option("--objective", type=click.Choice(["p99", "inf", "2"]), default="p99",
-              show_default=True, help=_OBJECTIVE_HELP)  # fmt: skip
-@click.option(
-    "--texture-size",
-    callback=_cli._parse_size,
-    metavar="WxH",
-    help="Atlas size of every texture (default: the input's texture size).",
-)
-@click.option("--density", type=float, metavar="RHO",
-              callback=lambda c, p, v: _cli._finite(v, positive=True),
-              help="Instead of a size: the smallest power-of-two atlas whose objective "
-                   "density reaches RHO texels per world unit.")  # fmt: skip
-@click.option(
-    "--aspect",
-    type=click.Choice(["keep", "free"]),
-    default="keep",
-    show_default=True,
-    help="Pack into the texture's size, or into the rectangle xatlas finds.",
-)
-@click.option("--keep-shape", is_flag=True,
-              help="Similarities only (rotation and uniform scale): painted textures keep "
-                   "their aspect.")  # fmt: skip
-@click.option(
-    "--scale-only",
-    is_flag=True,
-    help="Scale only (no rotation or stretch): the scale-only optimum.",
-)
-@click.option("--lock", callback=_parse_lock, metavar="CHARTS",
-              help="Comma-separated chart ids (as `sampeff score --json` numbers them) or "
-                   "material names whose charts keep their map and relative size.")  # fmt: skip
-@click.option(
-    "--padding",
-    type=click.IntRange(0, 32),
-    default=2,
-    show_default=True,
-    help="Texels between charts.",
-)
-@click.option("--rotate-charts", is_flag=True,
-              help="Let xatlas transpose charts to pack tighter (Γ is unchanged, but the chart "
-                   "is mirrored).")  # fmt: skip
-@click.option(
-    "--picture",
-    type=click.Path(dir_okay=False),
-    metavar="OUT.png",
-    help="Also draw the UV layout before and after on one colour scale.",
-)
-@click.option(
-    "--uv-set",
-    type=click.IntRange(0),
-    default=0,
-    show_default=True,
-    help="glTF TEXCOORD_n set to read.",
-)
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print one JSON document (schema-versioned)."
-)
+@_optimize_options
 @_cli._quiet_options
 @_cli._debug_option
 @_cli._root_option
@@ -261,6 +306,7 @@ def optimize_command(
         if density is not None:
             after["required_texels"] = report.required_texels
         doc["after"] = after  # the written file's figures, as `sampeff score` gives them
+        _written_textures(doc, report)
         before = doc["before"].get(doc["score"])
         doc["gain"] = before / after[doc["score"]] if after[doc["score"]] > 0 else float("nan")
         results.append({

@@ -501,3 +501,122 @@ def test_outlines_cover_their_charts_and_pack_without_overlap(blob):
     small = blob.replace(textures=(Texture("blob", size=(512, 512)),))
     packed, _ = optimize(small, objective="inf", other_aspect=False)
     assert sampeff.score(packed).textures[0].overlap == 0.0
+
+
+# --------------------------------------------------------------------------- zero-UV-area faces
+
+
+def _sheared_with_flap(size=2048):
+    """One sheared chart (a parallelogram in UV over a 3D square, in a quarter of the
+    texture) and a face of zero UV area and positive 3D area: its three distinct corners on
+    the chart's bottom edge (v = 0.125), a few texels long, its third 3D corner out of the
+    plane."""
+    d = 12.0 / 8192  # three texels
+    v = [[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.4 * d * 4, -0.01, 0.01],
+         [d * 4, 0, 0]]  # fmt: skip
+    # u = 0.125 + (x + 0.6 y) / 4, v = 0.125 + y / 4
+    uv = [[0.125, 0.125], [0.375, 0.125], [0.525, 0.375], [0.275, 0.375],
+          [0.125 + 0.4 * d, 0.125], [0.125 + d, 0.125]]  # fmt: skip
+    f = [[0, 5, 3], [5, 1, 2], [5, 2, 3], [5, 0, 4]]
+    return make_uvmesh(v, f, uv, f, textures=(Texture("t", size=(size, size)),))
+
+
+def test_zero_uv_area_face_stays_zero_and_the_reported_figure_is_the_output(tmp_path):
+    # the flap's corners are distinct and collinear: a rotation or shear of the chart lets
+    # rounding open it into a sliver of enormous stretch; the chart keeps an axis-aligned map,
+    # the flap stays of zero UV area, and the figure chosen is the written output's
+    m = _sheared_with_flap()
+    before = sampeff.score_mesh(m)
+    assert before.defects["n_degenerate_uv"] == 1
+    for transform in ("affine", "similarity", "scale"):
+        out, info = optimize(m, objective="inf", transform=transform, padding=0)
+        tex = info.textures[0]
+        assert not tex["kept_input"]
+        report = sampeff.score_mesh(out)
+        assert report.defects["n_degenerate_uv"] == 1
+        fa = sampeff.score_mesh(out, per_face=True).face_arrays
+        assert fa["uv_area"][3] == 0.0
+        chosen = next(c for c in tex["candidates"] if c["transform"] == tex["transform"])
+        assert chosen["after"] == pytest.approx(report.scores.M_inf, rel=1e-12)
+        assert report.scores.M_inf == pytest.approx(info.after["M_inf"], rel=1e-12)
+        # the chart's map is a scale: Γ at the same faces is the input's divided by it
+        s = info.charts[0]["scale"]
+        assert info.charts[0]["linear"] == [[s, 0.0], [0.0, s]]
+        assert report.scores.M_inf == pytest.approx(before.scores.M_inf / s**2, rel=1e-12)
+        assert report.scores.M_inf < before.scores.M_inf
+        # written as glTF (float32 UVs) and read back: the same figures
+        path = str(tmp_path / f"{transform}.glb")
+        sampeff.io.save_mesh(out, path)
+        written = sampeff.score_mesh(sampeff.io.load_mesh(path))
+        assert written.defects["n_degenerate_uv"] == 1
+        assert written.scores.M_inf == pytest.approx(info.after["M_inf"], rel=1e-6)
+
+
+def _square_and_chart(side_3d, n=256):
+    """A unit square chart in one quarter of the texture and a square chart of 3D side
+    ``side_3d`` in the opposite quarter, both 0.4 of the texture wide."""
+    a = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    b = grid_mesh(2, 2, size=(side_3d, side_3d),
+                  uv_fn=lambda u, v: np.c_[0.55 + 0.4 * u, 0.55 + 0.4 * v])  # fmt: skip
+    v = np.r_[a.vertices, b.vertices + [5.0, 0, 0]]
+    f = np.r_[a.faces, b.faces + len(a.vertices)]
+    return make_uvmesh(v, f, np.r_[a.uv, b.uv], f, textures=(Texture("t", size=(n, n)),))
+
+
+@pytest.mark.parametrize("objective", ["inf", "p99", "2"])
+def test_a_chart_of_near_zero_3d_area_takes_no_texels(objective):
+    # isometric-shaped charts: Γ is the 3D side over the UV side, so equal Γ (and the L²
+    # optimum, s² ∝ √(w G / a) with equal UV areas) scales the 1e-6 chart by 1e-6 against
+    # the other: it takes 1e-12 of the texels, and the unit square nearly all of them
+    m = _square_and_chart(1e-6)
+    _out, info = optimize(m, objective=objective, padding=2)
+    assert not info.textures[0]["kept_input"]
+    ratio = info.charts[1]["scale"] / info.charts[0]["scale"]
+    assert ratio == pytest.approx(1e-6, rel=1e-6)
+    alone = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    _, single = optimize(alone.replace(textures=m.textures), objective=objective, padding=2)
+    # the square alone, at most one packing slot (the tiny chart's texel and padding) worse
+    assert single.after["M_inf"] <= info.after["M_inf"] <= single.after["M_inf"] * 1.1
+    assert info.after["M_inf"] < info.before["M_inf"] / 5.8  # 6.25 before
+
+
+def test_charts_sharing_texels_keep_the_input_layout():
+    # two unit squares mapped onto the same texels (the whole texture): M_inf 1 as they
+    # are; apart, two squares in a square atlas need M_inf >= 4, so the input is kept
+    a = grid_mesh(2, 2)
+    v = np.r_[a.vertices, a.vertices + [5.0, 0, 0]]
+    f = np.r_[a.faces, a.faces + len(a.vertices)]
+    m = make_uvmesh(v, f, np.r_[a.uv, a.uv], f, textures=(Texture("t", size=(64, 64)),))
+    before = sampeff.score_mesh(m)
+    assert before.scores.M_inf == pytest.approx(1.0, rel=1e-12)
+    out, info = optimize(m, objective="inf", padding=0)
+    tex = info.textures[0]
+    assert tex["kept_input"]
+    np.testing.assert_array_equal(out.uv[out.uv_faces], m.uv[m.uv_faces])
+    assert info.after["M_inf"] == before.scores.M_inf
+    packed = [c["after"] for c in tex["candidates"] if c["after"] is not None]
+    assert packed and min(packed) >= 4.0
+    assert any("input layout is kept" in n for n in info.notes)
+
+
+def test_moved_most_names_the_charts_that_gained_or_lost_texels():
+    # A (0.4 wide) and B (0.2 wide) unit squares, and C of 3D side 1e-3 and 1e-4 texels
+    # wide: equal Γ scales them 1 : 2 : 1024, which gives A and B half the charts' area
+    # each (A 0.8 -> 0.5 of it, B 0.2 -> 0.5) and C 1024² / 1.6 times its share, from
+    # 7.6e-13 to 5e-7: still none of the atlas
+    w = 1e-4 / 256
+    a = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.05 + 0.4 * u, 0.05 + 0.4 * v])
+    b = grid_mesh(2, 2, uv_fn=lambda u, v: np.c_[0.55 + 0.2 * u, 0.55 + 0.2 * v])
+    c = grid_mesh(2, 2, size=(1e-3, 1e-3), uv_fn=lambda u, v: np.c_[0.9 + w * u, 0.1 + w * v])
+    v = np.r_[a.vertices, b.vertices + [5.0, 0, 0], c.vertices + [10.0, 0, 0]]
+    f = np.r_[a.faces, b.faces + len(a.vertices), c.faces + 2 * len(a.vertices)]
+    m = make_uvmesh(v, f, np.r_[a.uv, b.uv, c.uv], f, textures=(Texture("t", size=(256, 256)),))
+    _, info = optimize(m, objective="inf", transform="scale", padding=2)
+    rows = info.charts
+    assert rows[0]["share_before"] == pytest.approx(0.8, rel=1e-9)
+    assert rows[1]["share_before"] == pytest.approx(0.2, rel=1e-9)
+    assert rows[2]["share_after"] / rows[2]["share_before"] == pytest.approx(1024**2 / 1.6,
+                                                                            rel=1e-6)
+    moved = [n for n in info.notes if n.startswith("chart ")]
+    assert [n.split(":")[0] for n in moved] == ["chart 0", "chart 1"]  # equal gains: by id
+    assert "0.62x its share" in moved[0] and "2.50x its share" in moved[1]
