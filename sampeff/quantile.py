@@ -1,6 +1,6 @@
 """Area-weighted quantiles and the share of ``M_2`` that the worst faces hold.
 
-The percentiles of :mod:`sampeff.score` (``M_p99``, ``M_bilinear``, ``density_p01``) are
+The percentiles of :mod:`sampeff.aggregate` (``M_p99``, ``M_bilinear``, ``density_p01``) are
 quantiles of per-face values weighted by the faces' 3D area.
 """
 
@@ -42,7 +42,7 @@ def area_weighted_quantile(values, weights, q, *, backend="auto"):
     values = np.asarray(values, dtype=np.float64)
     weights = np.asarray(weights, dtype=np.float64)
     if _compiled(backend, len(values)):
-        from ._scorenb import weighted_select
+        from ._aggregatenb import weighted_select
 
         return weighted_select(values, weights, q)
     keep = weights > 0
@@ -77,7 +77,7 @@ def top_share(gamma, area, share=0.001, *, backend="auto"):
     if not total > 0 or not np.isfinite(total):
         return math.nan
     if _compiled(backend, len(gamma)):
-        from ._scorenb import top_candidates
+        from ._aggregatenb import top_candidates
 
         cand = top_candidates(gamma, area, share)
         order = cand[np.argsort(-gamma[cand], kind="stable")]

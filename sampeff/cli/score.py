@@ -204,15 +204,15 @@ def _print_results(reports, errors, gates, as_json, tables, quiet):
 
 def print_reports(reports, console, *, notes=True):
     """Print each report's table and summary lines (:func:`sampeff.report.report_header`,
-    :func:`~sampeff.report.report_table`, :func:`~sampeff.report.report_lines`) on
+    :func:`~sampeff.report.score_table`, :func:`~sampeff.report.report_lines`) on
     ``console``; loader notes go to stderr, one line each."""
-    from ..report import report_header, report_lines, report_table
+    from ..report import report_header, report_lines, score_table
 
     for i, report in enumerate(reports):
         if i:
             console.print()
         console.print(report_header(report), markup=False)
-        console.print(report_table(report))
+        console.print(score_table(report))
         for line in report_lines(report):
             console.print(_printable(line), markup=False)
         if notes:

@@ -38,7 +38,7 @@ from ..errors import (
 )
 from ..geometry import match_faces, mesh_geometry
 from ..mesh import UVMesh
-from ..score import HIGHER_IS_BETTER
+from ..aggregate import HIGHER_IS_BETTER
 from ._worker import DEFAULT_TIMEOUT, run_isolated, run_jobs
 
 __all__ = [
@@ -64,7 +64,7 @@ __all__ = [
 #: the score layouts are ranked by, unless told otherwise
 DEFAULT_RANK_BY = "efficiency_inf"
 
-#: rank keys: True where higher is better (:data:`sampeff.score.HIGHER_IS_BETTER`; a layout's
+#: rank keys: True where higher is better (:data:`sampeff.aggregate.HIGHER_IS_BETTER`; a layout's
 #: seam length and its method's time: lower)
 RANK_KEYS = {key: HIGHER_IS_BETTER.get(key, False) for key in (
     "efficiency_inf", "efficiency_2", "M_inf", "M_2", "M_p99", "min_isotropy", "density_min",

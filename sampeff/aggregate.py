@@ -25,10 +25,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._scorenb
+# from COMPILED_MIN_FACES faces on, aggregation runs the compiled loops of sampeff._aggregatenb
 from ._backend import COMPILED_MIN_FACES
 from ._backend import use_compiled as _compiled
-from .chart_figures import chart_optimal_requirements, chart_table
+from .chart_figures import chart_figures, chart_optimal_requirements
 from .quantile import area_weighted_quantile, top_share
 
 __all__ = [
@@ -38,14 +38,14 @@ __all__ = [
     "area_weighted_quantile",
     "domain_scores",
     "scene_scores",
-    "chart_table",
+    "chart_figures",
     "chart_optimal_requirements",
     "required_texture_size",
     "faces_below_density",
     "BelowDensity",
     "worst_faces",
     "top_share",
-    "texture_scores",
+    "domain_and_scene_scores",
     "domain_faces",
     "face_subset",
     "COMPILED_MIN_FACES",
@@ -177,11 +177,11 @@ def domain_scores(metrics, face_mask, domain_texels, utilization, *, strict=Fals
 
 class _DomainSums(NamedTuple):
     """The sums and extremes over one domain's scored faces that its :class:`Scores` are
-    built from (:func:`_scores_from_row`): the fields of :data:`sampeff._scorenb.SUM_FIELDS`,
+    built from (:func:`_scores_from_row`): the fields of :data:`sampeff._aggregatenb.SUM_FIELDS`,
     with the three area-weighted sums ``Σ A·x`` as means ``Σ A·x / Σ A``.
 
     The numpy reference (:func:`domain_scores`) weighs each face by ``A_t / A``; the
-    compiled loops (:func:`sampeff._scorenb.face_sums`) sum in one pass and divide once
+    compiled loops (:func:`sampeff._aggregatenb.face_sums`) sum in one pass and divide once
     (:meth:`from_sums`).
     """
 
@@ -207,9 +207,9 @@ class _DomainSums(NamedTuple):
 
     @classmethod
     def from_sums(cls, sums):
-        """The row of :func:`sampeff._scorenb.face_sums` (:data:`~sampeff._scorenb.SUM_FIELDS`
+        """The row of :func:`sampeff._aggregatenb.face_sums` (:data:`~sampeff._aggregatenb.SUM_FIELDS`
         order) with its weighted sums divided by the area."""
-        from ._scorenb import SUM_FIELDS
+        from ._aggregatenb import SUM_FIELDS
 
         f = dict(zip(SUM_FIELDS, (float(x) for x in sums), strict=True))
         area = f["area"]
@@ -374,7 +374,7 @@ def _utilization(uv_area, texels, multiplicity):
     return 1.0 if util > 1.0 else util
 
 
-def texture_scores(
+def domain_and_scene_scores(
     metrics, face_domain, n_domains, domain_texels, multiplicity=None, *, strict=False,
     backend="auto",
 ):  # fmt: skip
@@ -422,7 +422,7 @@ def texture_scores(
         scene = scene_scores(domains, metrics, np.ones(n, dtype=bool), domain_texels,
                              strict=strict)  # fmt: skip
         return domains, scene
-    from ._scorenb import SUM_FIELDS, face_sums
+    from ._aggregatenb import SUM_FIELDS, face_sums
 
     sums = face_sums(face_domain, n_domains, metrics, strict=strict)
     scored = None if strict or not metrics.degenerate_uv_mask.any() else ~metrics.degenerate_uv_mask
@@ -488,9 +488,9 @@ def face_subset(metrics, ids):
 
 
 def _scores_from_sums(sums, metrics, mask, samples, utilization):
-    """:func:`domain_scores` from a row of :func:`sampeff._scorenb.face_sums`, the
+    """:func:`domain_scores` from a row of :func:`sampeff._aggregatenb.face_sums`, the
     percentiles by selection."""
-    from ._scorenb import SUM_FIELDS, quantile_and_top, top_candidates, weighted_select
+    from ._aggregatenb import SUM_FIELDS, quantile_and_top, top_candidates, weighted_select
 
     row = _DomainSums.from_sums(sums)
     if row.n == 0:
@@ -660,7 +660,7 @@ def worst_faces(metrics, face_mask, k=5, *, backend="auto"):
     [1]
     """
     if _compiled(backend, len(metrics.gamma)):
-        from ._scorenb import top_k
+        from ._aggregatenb import top_k
 
         return top_k(metrics.gamma, k, face_mask)
     idx = np.flatnonzero(np.asarray(face_mask, dtype=bool))
