@@ -224,6 +224,14 @@ def lscm_uv(vertices, faces):
     return _finite(uv, "igl.lscm")
 
 
+def _check_energy(method, energy, energies):
+    """Refuse an energy ``method`` does not know, naming the ones it does."""
+    if energy not in energies:
+        raise MethodFailedError(
+            f"{method}: energy: expected one of {', '.join(energies)}, got {energy!r}"
+        )
+
+
 def arap_uv(
     vertices, faces, *, iterations=100, energy="elements", with_dynamics=False, init="harmonic"
 ):
@@ -267,10 +275,7 @@ def arap_uv(
     """
     import igl
 
-    if energy not in ARAP_ENERGIES:
-        raise MethodFailedError(
-            f"arap: energy: expected one of {', '.join(ARAP_ENERGIES)}, got {energy!r}"
-        )
+    _check_energy("arap", energy, ARAP_ENERGIES)
     if ARAP_ENERGIES[energy] is None:
         raise MethodFailedError(
             f"arap: energy {energy!r} crashes libigl 2.6 (segfault in arap_precomputation with "
@@ -325,10 +330,7 @@ def slim_uv(vertices, faces, *, energy="symmetric_dirichlet", iterations=100, to
     """
     import igl
 
-    if energy not in SLIM_ENERGIES:
-        raise MethodFailedError(
-            f"slim: energy: expected one of {', '.join(SLIM_ENERGIES)}, got {energy!r}"
-        )
+    _check_energy("slim", energy, SLIM_ENERGIES)
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     faces = np.ascontiguousarray(faces, dtype=np.int64)
     start = _positive(_initial(vertices, faces, init), faces)
