@@ -1,7 +1,7 @@
-"""Per-chart figures: the chart table of a layout and the requirements of its best packing.
+"""Per-chart figures: every chart's own, and the requirements of the layout's best packing.
 
 A chart's figures (3D and UV area, RMS and maximum Γ, isotropy, fold-overs) are area-weighted
-aggregates of its faces, like a texture domain's in :mod:`sampeff.score`; the optimum asks
+aggregates of its faces, like a texture domain's in :mod:`sampeff.aggregate`; the optimum asks
 what the layout would need if each chart were scaled to its own best size.
 """
 
@@ -13,10 +13,10 @@ import numpy as np
 
 from ._backend import use_compiled as _compiled
 
-__all__ = ["chart_optimal_requirements", "chart_table"]
+__all__ = ["chart_figures", "chart_optimal_requirements"]
 
 
-def chart_table(
+def chart_figures(
     metrics, labels, n_charts, *, foldover_mask, mirrored, face_texture, strict=False,
     backend="auto",
 ):  # fmt: skip
@@ -37,8 +37,8 @@ def chart_table(
     >>> from sampeff.stretch import face_metrics
     >>> v = [[0.0, 0, 0], [2, 0, 0], [0, 1, 0]]
     >>> m = face_metrics(v, [[0, 1, 2]], [[0.0, 0], [1, 0], [0, 1]], [[0, 1, 2]])
-    >>> t = chart_table(m, np.array([0]), 1, foldover_mask=np.array([False]),
-    ...                 mirrored=np.array([False]), face_texture=np.array([0]))
+    >>> t = chart_figures(m, np.array([0]), 1, foldover_mask=np.array([False]),
+    ...                   mirrored=np.array([False]), face_texture=np.array([0]))
     >>> t["gamma_max"].tolist(), t["efficiency_inf"].tolist()
     ([2.0], [0.5])
     """
@@ -46,7 +46,7 @@ def chart_table(
     deg = metrics.degenerate_uv_mask
     use = np.ones(len(labels), dtype=bool) if strict else ~deg
     if _compiled(backend, len(labels)):
-        from ._scorenb import chart_sums
+        from ._aggregatenb import chart_sums
 
         t = chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture)
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -111,7 +111,7 @@ def chart_optimal_requirements(table, chart_mask, utilization, sample_area=1.0):
     Parameters
     ----------
     table : dict
-        :func:`chart_table`.
+        :func:`chart_figures`.
     chart_mask : (n_charts,) bool array, or int array of chart indices
         The charts of the domain.
     utilization : float

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidOptionError, printable
-from ..score import HIGHER_IS_BETTER
+from ..aggregate import HIGHER_IS_BETTER
 from ._db import STATUSES, connect_readonly, exact_name
 
 __all__ = ["SCORE_KEYS", "LibrarySummary", "check_score_key", "rows_filter", "summary"]

@@ -46,7 +46,7 @@ from ..api import DEFAULT_TEXTURE_SIZE, score_mesh
 from ..errors import InvalidMeshError, InvalidOptionError, SampeffError
 from ..jacobian import face_jacobians
 from ..mesh import Texture, UVMesh, make_uvmesh
-from ..score import area_weighted_quantile, domain_scores
+from ..aggregate import area_weighted_quantile, domain_scores
 from ..stretch import face_metrics
 from ._affine import OBJECTIVES, TRANSFORMS, ChartMaps, chart_hull, chart_maps
 from ._pack import NoFitError, chart_corners, fit_scale, pack_at
@@ -82,7 +82,7 @@ class OptimizeInfo:
     objective, transform, aspect : str
     padding : int
     before, after : dict
-        Scene scores (:meth:`sampeff.score.Scores.as_dict`) of the input and
+        Scene scores (:meth:`sampeff.aggregate.Scores.as_dict`) of the input and
         of the result; with a ``density``, ``required_texels`` too.
     textures : list of dict
         Per texture: sizes before and after, the objective's requirement

@@ -496,7 +496,7 @@ def _worker_stages(path, repeat, folder):
         json.dumps(report.json_safe(rep.to_dict()), allow_nan=False)
         text = Console(file=_io.StringIO(), width=120)  # the table as `sampeff score` prints it
         text.print(report.report_header(rep), markup=False)
-        text.print(report.report_table(rep))
+        text.print(report.score_table(rep))
         for line in report.report_lines(rep):
             text.print(printable(line), markup=False)
         out["report"].append(time.perf_counter() - t)
