@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._native import lib, ptr
+from ._native import lib, map_ranges, ptr, split, thread_count
 from ._weld import weld_by_sort
 
 __all__ = [
@@ -44,7 +44,8 @@ def weld_rows(points, *, work=None):
     past ``16 n + 65536`` probes it sorts the rows instead (the numpy path,
     same ids), so no input costs more than ``O(n log n)``.  ``work`` (a
     1-element int64 array), when given, receives the probes made, plus
-    ``n log2 n`` for a sort.
+    ``n log2 n`` for a sort.  One thread: with each row's slot prefetched a
+    block ahead, a second thread's table costs more than it saves.
     """
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
     if pts.ndim != 2:
@@ -83,37 +84,62 @@ def orientation(labels, n_charts, uv_area):
     return mirrored, foldover
 
 
-def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
+def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None, n_threads=None):
     """``(labels, n_charts)``: the charts of :func:`sampeff.charts.uv_charts`, compiled.
 
     ``vid`` are the welded ids of the vertices (``n_v`` distinct positions);
     UVs are compared by value (their bit patterns, ``-0.0`` as ``0.0``);
-    ``group`` (or None) keeps faces of different groups apart.  ``work`` (a
-    3-element int64 array), when given, receives the work done: pair tests,
-    merge-sort comparisons (at most), union-find steps -- together
-    ``O(n log n)`` at most for ``n`` faces, whatever the mesh.
+    ``group`` (or None) keeps faces of different groups apart.  The vertices
+    are cut in ranges, one per thread, and every pass (count, file, join)
+    runs on the ranges at once; the labels do not depend on the thread count.
+    ``work`` (a 3-element int64 array), when given, receives the work done:
+    pair tests, merge-sort comparisons (at most), union-find steps --
+    together ``O(n log n)`` at most for ``n`` faces, whatever the mesh.
     """
     faces = np.ascontiguousarray(faces, dtype=np.int64)
     uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
+    n_f = len(faces)
     has_group = group is not None
     group = np.ascontiguousarray(group, dtype=np.int64) if has_group else None
-    if max(n_v, 8 * len(faces)) >= 2**31:  # (an edge is 8 face + 4 swapped + k, in int32)
+    if max(n_v, 8 * n_f) >= 2**31:  # (an edge is 8 face + 4 swapped + k, in int32)
         raise ValueError("chart_components: at most 2**28 - 1 faces and 2**31 - 1 vertices")
-    if len(uv_faces) and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
+    if n_f and (uv_faces.min() < 0 or uv_faces.max() >= len(uv)):
         raise IndexError("uv_faces: an index is out of range")
     # UV bit patterns, -0.0 as 0.0 (adding 0.0 does that): equal bits, equal values
     ub = np.ascontiguousarray((np.asarray(uv, dtype=np.float64) + 0.0).view(np.uint64))
-    cv = np.empty(3 * len(faces), dtype=np.int32)
+    cv = np.empty(3 * n_f, dtype=np.int32)
     vid = np.ascontiguousarray(vid, dtype=np.int64)
     c = lib()
-    if c.sampeff_corners(ptr(vid), len(vid), ptr(faces), len(faces), ptr(cv)) >= 0:
+    if split(lambda a, b: c.sampeff_corners(ptr(vid), len(vid), ptr(faces), a, b, ptr(cv)),
+             n_f, n_threads=n_threads) >= 0:  # fmt: skip
         raise IndexError("faces: an index is out of range")
-    labels = np.empty(len(faces), dtype=np.int64)
-    counts = np.zeros(3, dtype=np.int64)
-    n_charts = c.sampeff_components(ptr(cv), ptr(ub), ptr(uv_faces), len(uv_faces), ptr(group),
-                                    int(n_v), ptr(labels), ptr(counts))  # fmt: skip
-    if n_charts == -2:
-        raise MemoryError(f"charts of {len(faces)} faces: out of memory")
+    # one thread per range of vertices, as many as the faces allow
+    n_parts = thread_count(n_f, n_threads)
+    args = (ptr(cv), ptr(ub), ptr(uv_faces), n_f)
+    offsets = np.zeros(n_v + 1, dtype=np.int64)
+    map_ranges(lambda a, b: c.sampeff_edge_count(*args, a, b, ptr(offsets)), n_v,
+               n_threads=n_parts, min_per_thread=1)  # fmt: skip
+    np.cumsum(offsets, out=offsets)
+    fill = offsets[:-1].copy()
+    order = np.empty(3 * n_f, dtype=np.int32)
+    map_ranges(lambda a, b: c.sampeff_edge_file(*args, a, b, ptr(fill), ptr(order)), n_v,
+               n_threads=n_parts, min_per_thread=1)  # fmt: skip
+    del fill
+    parent = np.arange(n_f, dtype=np.int32)
+
+    def join(a, b):
+        done = np.zeros(3, dtype=np.int64)
+        result = c.sampeff_edge_join(ptr(cv), ptr(ub), ptr(uv_faces), ptr(group), ptr(offsets),
+                                     ptr(order), a, b, ptr(parent), ptr(done))  # fmt: skip
+        return result, done
+
+    joined = map_ranges(join, n_v, n_threads=n_parts, min_per_thread=1)
+    counts = np.sum([done for _, done in joined], axis=0)
+    if min(result for result, _ in joined) == -2:
+        raise MemoryError(f"charts of {n_f} faces: out of memory")
+    del order, offsets
+    labels = np.empty(n_f, dtype=np.int64)
+    n_charts = c.sampeff_chart_labels(ptr(parent), n_f, ptr(labels), ptr(counts))
     if work is not None:
         work[:3] += counts
     return labels, int(n_charts)

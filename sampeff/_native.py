@@ -21,7 +21,9 @@ import os
 
 import numpy as np
 
-__all__ = ["MeshArgs", "available", "lib", "ptr", "split", "threads"]
+__all__ = [
+    "MeshArgs", "available", "lib", "map_ranges", "ptr", "split", "thread_count", "threads"
+]  # fmt: skip
 
 _LIB = None
 _ERROR = None
@@ -36,8 +38,11 @@ _SIGNATURES = {
     "sampeff_bounds": ([_P, _I, _I, _P], _I),
     "sampeff_gammas": ([_P, _P, _I, _I, _P, _P, _P], _I),
     "sampeff_weld": ([_P, _I, _I, _P, _P, _I, _I, _P], _I),
-    "sampeff_corners": ([_P, _I, _P, _I, _P], _I),
-    "sampeff_components": ([_P, _P, _P, _I, _P, _I, _P, _P], _I),
+    "sampeff_corners": ([_P, _I, _P, _I, _I, _P], _I),
+    "sampeff_edge_count": ([_P, _P, _P, _I, _I, _I, _P], None),
+    "sampeff_edge_file": ([_P, _P, _P, _I, _I, _I, _P, _P], None),
+    "sampeff_edge_join": ([_P, _P, _P, _P, _P, _P, _I, _I, _P, _P], _I),
+    "sampeff_chart_labels": ([_P, _I, _P, _P], _I),
     "sampeff_orientation": ([_P, _I, _I, _P, _P, _P], _I),
     "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D], _I),
     "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I], _D),
@@ -106,21 +111,33 @@ def threads() -> int:
 _MIN_PER_THREAD = 1 << 15
 
 
+def thread_count(n, n_threads=None, min_per_thread=None):
+    """Threads for a loop over ``n`` items: :func:`threads` (or ``n_threads``), at most one
+    per ``min_per_thread`` items (``2**15`` unless given)."""
+    n_threads = threads() if n_threads is None else max(1, int(n_threads))
+    least = _MIN_PER_THREAD if min_per_thread is None else max(1, int(min_per_thread))
+    return min(n_threads, max(1, n // least))
+
+
+def map_ranges(fn, n, *, n_threads=None, min_per_thread=None):
+    """``[fn(start, stop), ...]`` over ``[0, n)`` cut in contiguous ranges, one per thread
+    (:func:`thread_count`), in range order."""
+    n_threads = thread_count(n, n_threads, min_per_thread)
+    if n_threads == 1:
+        return [fn(0, n)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
+    with ThreadPoolExecutor(n_threads) as pool:
+        return list(pool.map(lambda k: fn(bounds[k], bounds[k + 1]), range(n_threads)))
+
+
 def split(fn, n, *, n_threads=None):
     """Run ``fn(start, stop)`` over ``[0, n)`` in contiguous ranges on threads.
 
     Returns the smallest non-negative result of the calls (a bad face), or -1.
     """
-    n_threads = threads() if n_threads is None else max(1, int(n_threads))
-    n_threads = min(n_threads, max(1, n // _MIN_PER_THREAD))
-    if n_threads == 1:
-        return fn(0, n)
-    from concurrent.futures import ThreadPoolExecutor
-
-    bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
-    with ThreadPoolExecutor(n_threads) as pool:
-        results = list(pool.map(lambda k: fn(bounds[k], bounds[k + 1]), range(n_threads)))
-    bad = [r for r in results if r >= 0]
+    bad = [r for r in map_ranges(fn, n, n_threads=n_threads) if r >= 0]
     return min(bad) if bad else -1
 
 

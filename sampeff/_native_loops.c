@@ -316,56 +316,91 @@ int64_t sampeff_gammas(const Mesh *m, const int64_t *idx, int64_t start, int64_t
 
 /* ------------------------------------------------------------------------------- welds */
 
+/* The weld and the charts are memory-latency bound (a hash table or a bucket per row, far
+ * from the last one): they prefetch what the rows ahead will touch, and the charts split
+ * their work by welded vertex so that threads never write the same slot. */
+#if defined(_MSC_VER)
+#include <intrin.h>
+#define PREFETCH(p) _mm_prefetch((const char *)(p), _MM_HINT_T0)
+static inline int32_t load_relaxed(int32_t *p) { return *(volatile int32_t *)p; }
+static inline void store_relaxed(int32_t *p, int32_t v) { *(volatile int32_t *)p = v; }
+static inline int swap_root(int32_t *p, int32_t expected, int32_t desired) {
+    return _InterlockedCompareExchange((volatile long *)p, desired, expected) == expected;
+}
+#else
+#define PREFETCH(p) __builtin_prefetch(p)
+static inline int32_t load_relaxed(int32_t *p) { return __atomic_load_n(p, __ATOMIC_RELAXED); }
+static inline void store_relaxed(int32_t *p, int32_t v) { __atomic_store_n(p, v, __ATOMIC_RELAXED); }
+static inline int swap_root(int32_t *p, int32_t expected, int32_t desired) {
+    return __atomic_compare_exchange_n(p, &expected, desired, 0, __ATOMIC_ACQ_REL,
+                                       __ATOMIC_RELAXED);
+}
+#endif
+
 #define MUL 0x9E3779B97F4A7C15ULL
 #define MIX 0xBF58476D1CE4E5B9ULL
 #define LOW32 0xFFFFFFFFULL
 #define NEG_ZERO 0x8000000000000000ULL
+#define BLOCK 64
 
-/* Open addressing on the rows' bit patterns (see _chartsnb._weld_kernel): the number of
- * distinct rows, or -1 once the probes pass max_probes; work[0] = probes made. */
+static inline uint64_t row_hash(const uint64_t *row, int64_t d) {
+    uint64_t h = 0;
+    for (int64_t k = 0; k < d; k++) {
+        uint64_t b = row[k];
+        if (b == NEG_ZERO) b = 0;
+        h = (h ^ b) * MUL;
+        h = (h ^ (h >> 30)) * MIX;
+    }
+    return h ^ (h >> 27);
+}
+
+/* Open addressing on the rows' bit patterns, each row's slot prefetched a block ahead: the
+ * number of distinct rows (ids numbered by first occurrence), or -1 once the probes pass
+ * max_probes; work[0] = probes made. */
 int64_t sampeff_weld(const uint64_t *bits, int64_t n, int64_t d, int64_t *ids,
                      uint64_t *table, int64_t size, int64_t max_probes, int64_t *work) {
     uint64_t mask = (uint64_t)size - 1;
     int64_t n_distinct = 0, probes = 0;
-    for (int64_t i = 0; i < n; i++) {
-        uint64_t h = 0;
-        for (int64_t k = 0; k < d; k++) {
-            uint64_t b = bits[i * d + k];
-            if (b == NEG_ZERO) b = 0;
-            h = (h ^ b) * MUL;
-            h = (h ^ (h >> 30)) * MIX;
+    uint64_t hashes[BLOCK];
+    for (int64_t lo = 0; lo < n; lo += BLOCK) {
+        int64_t hi = lo + BLOCK < n ? lo + BLOCK : n;
+        for (int64_t i = lo; i < hi; i++) {
+            uint64_t h = row_hash(bits + i * d, d);
+            hashes[i - lo] = h;
+            PREFETCH(table + (h & mask));
         }
-        h = h ^ (h >> 27);
-        uint64_t tag = h & ~LOW32;
-        uint64_t j = h & mask;
-        for (;;) {
-            probes++;
-            uint64_t slot = table[j];
-            if (slot == 0) {
-                table[j] = tag | (uint64_t)(i + 1);
-                ids[i] = n_distinct++;
-                break;
-            }
-            if ((slot & ~LOW32) == tag) {
-                uint64_t r = (slot & LOW32) - 1;
-                int same = 1;
-                for (int64_t k = 0; k < d; k++) {
-                    uint64_t a = bits[r * d + k], b = bits[i * d + k];
-                    if (a != b && !((a | b) == NEG_ZERO && (a & b) == 0)) {
-                        same = 0;
+        for (int64_t i = lo; i < hi; i++) {
+            uint64_t h = hashes[i - lo];
+            uint64_t tag = h & ~LOW32, j = h & mask;
+            for (;;) {
+                probes++;
+                uint64_t slot = table[j];
+                if (slot == 0) {
+                    table[j] = tag | (uint64_t)(i + 1);
+                    ids[i] = n_distinct++;
+                    break;
+                }
+                if ((slot & ~LOW32) == tag) {
+                    uint64_t r = (slot & LOW32) - 1;
+                    int same = 1;
+                    for (int64_t k = 0; k < d; k++) {
+                        uint64_t a = bits[r * d + k], b = bits[i * d + k];
+                        if (a != b && !((a | b) == NEG_ZERO && (a & b) == 0)) {
+                            same = 0;
+                            break;
+                        }
+                    }
+                    if (same) {
+                        ids[i] = ids[r];
                         break;
                     }
                 }
-                if (same) {
-                    ids[i] = ids[r];
-                    break;
+                if (probes > max_probes) {
+                    work[0] = probes;
+                    return -1;
                 }
+                j = (j + 1) & mask;
             }
-            if (probes > max_probes) {
-                work[0] = probes;
-                return -1;
-            }
-            j = (j + 1) & mask;
         }
     }
     work[0] = probes;
@@ -374,11 +409,12 @@ int64_t sampeff_weld(const uint64_t *bits, int64_t n, int64_t d, int64_t *ids,
 
 /* ------------------------------------------------------------------------------ charts */
 
-/* out[3 i + k] = ids[index[i, k]]; -1 or the first face with an index out of range */
-int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int64_t *index, int64_t n,
-                        int32_t *out) {
+/* out[3 i + k] = ids[index[i, k]] for faces [start, stop); -1 or the first face with an
+ * index out of range */
+int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int64_t *index, int64_t start,
+                        int64_t stop, int32_t *out) {
     uint64_t nn = (uint64_t)n_ids;
-    for (int64_t i = 0; i < n; i++)
+    for (int64_t i = start; i < stop; i++)
         for (int k = 0; k < 3; k++) {
             uint64_t g = (uint64_t)index[3 * i + k];
             if (g >= nn) return i;
@@ -387,26 +423,33 @@ int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int64_t *index,
     return -1;
 }
 
+/* Union-find on faces shared by threads: a root only ever links to a smaller root (compare
+ * and swap), so every chart's root is its smallest face whatever the order of the unions;
+ * path halving stores ancestors only, which is safe under races. */
 static inline uint64_t find_root(int32_t *parent, uint64_t i, int64_t *steps) {
-    while ((uint64_t)parent[i] != i) {
+    for (;;) {
+        uint64_t p = (uint64_t)load_relaxed(parent + i);
+        if (p == i) return i;
+        uint64_t g = (uint64_t)load_relaxed(parent + p);
         (*steps)++;
-        parent[i] = parent[(uint64_t)parent[i]];
-        i = (uint64_t)parent[i];
+        if (g != p) store_relaxed(parent + i, (int32_t)g);
+        i = g;
     }
-    return i;
 }
 
 static inline void union_sets(int32_t *parent, uint64_t a, uint64_t b, int64_t *steps) {
-    uint64_t ra = find_root(parent, a, steps), rb = find_root(parent, b, steps);
-    if (ra != rb) parent[ra > rb ? ra : rb] = (int32_t)(ra < rb ? ra : rb);
+    for (;;) {
+        uint64_t ra = find_root(parent, a, steps), rb = find_root(parent, b, steps);
+        if (ra == rb) return;
+        uint64_t hi = ra > rb ? ra : rb, lo = ra < rb ? ra : rb;
+        if (swap_root(parent + hi, (int32_t)hi, (int32_t)lo)) return;
+        a = hi;
+        b = lo;
+    }
 }
 
 #define EDGE_FIELDS 6
 #define SMALL_BUCKET 16
-
-typedef struct {
-    const uint64_t *rec;
-} SortCtx;
 
 static inline int rec_less(const uint64_t *rec, int64_t p, int64_t q) {
     for (int c = 0; c < EDGE_FIELDS; c++) {
@@ -442,55 +485,71 @@ static inline int uv_less(const uint64_t *ub, const int64_t *uv_faces, uint64_t 
     return ub[2 * ga + 1] < ub[2 * gb + 1];
 }
 
-/* The charts of _chartsnb._components: labels numbered by their smallest face; returns the
- * number of charts, or -2 when memory runs out.  work: pair tests, merge-sort comparisons
- * (at most), find steps (added to). */
-int64_t sampeff_components(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
-                           int64_t n_f, const int64_t *group, int64_t n_v, int64_t *labels,
-                           int64_t *work) {
-    int64_t n_e = 3 * n_f;
-    int32_t *parent = malloc((size_t)(n_f > 0 ? n_f : 1) * sizeof(int32_t));
-    int64_t *offsets = calloc((size_t)n_v + 1, sizeof(int64_t));
-    int32_t *order = malloc((size_t)(n_e > 0 ? n_e : 1) * sizeof(int32_t));
-    int64_t *fill = NULL, *face = NULL, *perm = NULL, *tmp = NULL;
-    uint64_t *rec = NULL;
-    int64_t result = -2;
-    if (!parent || !offsets || !order) goto done;
-    for (int64_t i = 0; i < n_f; i++) parent[i] = (int32_t)i;
-    /* every face edge filed under the welded vertex of its first corner: a count, then
-     * the same keys again to place each edge (no per-edge temporaries: on these machines
-     * first-touch page faults cost more than recomputing) */
+/* Every face edge is filed under the welded vertex of its first corner (the smaller one; by
+ * UV when both are the same vertex), in three passes over the faces: count, place, join.
+ * A call handles the vertices [v_lo, v_hi) only, so calls on disjoint ranges may run on
+ * threads at once (each pass after the previous one finished for every range). */
 #define EDGE_KEY()                                                                           \
     uint64_t k1 = k < 2 ? k + 1 : 0;                                                         \
     int32_t va = cv[3 * f + k], vb = cv[3 * f + k1];                                         \
     int swapped = va != vb ? vb < va : uv_less(ub, uv_faces, f, k1, k);                      \
-    uint64_t v = (uint64_t)(uint32_t)(swapped ? vb : va)
-    for (uint64_t f = 0; f < (uint64_t)n_f; f++)
+    int64_t v = (int64_t)(uint32_t)(swapped ? vb : va)
+
+/* counts[v + 1] = edges filed under v, for v in [v_lo, v_hi) */
+void sampeff_edge_count(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+                        int64_t n_f, int64_t v_lo, int64_t v_hi, int64_t *counts) {
+    for (uint64_t f = 0; f < (uint64_t)n_f; f++) {
+        if ((f & 7) == 0 && f + 16 < (uint64_t)n_f) {
+            int64_t w = cv[3 * (f + 16)];
+            if (w >= v_lo && w < v_hi) PREFETCH(counts + w + 1);
+        }
         for (uint64_t k = 0; k < 3; k++) {
             EDGE_KEY();
-            offsets[v + 1] += 1;
+            if (v >= v_lo && v < v_hi) counts[v + 1] += 1;
         }
-    for (int64_t v = 0; v < n_v; v++) offsets[v + 1] += offsets[v];
-    fill = malloc((size_t)(n_v > 0 ? n_v : 1) * sizeof(int64_t));
-    if (!fill) goto done;
-    memcpy(fill, offsets, (size_t)n_v * sizeof(int64_t));
-    for (uint64_t f = 0; f < (uint64_t)n_f; f++)
+    }
+}
+
+/* order[fill[v]++] = 8 face + 4 swapped + k for the edges filed under v in [v_lo, v_hi) */
+void sampeff_edge_file(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+                       int64_t n_f, int64_t v_lo, int64_t v_hi, int64_t *fill, int32_t *order) {
+    for (uint64_t f = 0; f < (uint64_t)n_f; f++) {
+        if ((f & 7) == 0 && f + 16 < (uint64_t)n_f) {
+            int64_t w = cv[3 * (f + 16)];
+            if (w >= v_lo && w < v_hi) PREFETCH(fill + w);
+        }
         for (uint64_t k = 0; k < 3; k++) {
             EDGE_KEY();
-            order[fill[v]++] = (int32_t)(8 * f + 4 * (uint64_t)swapped + k);
+            if (v >= v_lo && v < v_hi) order[fill[v]++] = (int32_t)(8 * f + 4 * (uint64_t)swapped + k);
         }
+    }
+}
 #undef EDGE_KEY
-    int64_t biggest = 0;
-    for (int64_t v = 0; v < n_v; v++) biggest = PMAX(biggest, offsets[v + 1] - offsets[v]);
-    int64_t cap = biggest > 0 ? biggest : 1;
-    face = malloc((size_t)cap * sizeof(int64_t));
-    rec = malloc((size_t)cap * EDGE_FIELDS * sizeof(uint64_t));
-    perm = malloc((size_t)cap * sizeof(int64_t));
-    tmp = malloc((size_t)cap * sizeof(int64_t));
+
+/* Faces sharing an edge filed under a vertex of [v_lo, v_hi) are joined in `parent`: a
+ * vertex's edges are compared pairwise when few, sorted when many.  0, or -2 when memory
+ * runs out.  work: pair tests, merge-sort comparisons (at most), find steps (added to). */
+int64_t sampeff_edge_join(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+                          const int64_t *group, const int64_t *offsets, const int32_t *order,
+                          int64_t v_lo, int64_t v_hi, int32_t *parent, int64_t *work) {
+    int64_t biggest = 1;
+    for (int64_t v = v_lo; v < v_hi; v++) biggest = PMAX(biggest, offsets[v + 1] - offsets[v]);
+    int64_t *face = malloc((size_t)biggest * sizeof(int64_t));
+    uint64_t *rec = malloc((size_t)biggest * EDGE_FIELDS * sizeof(uint64_t));
+    int64_t *perm = malloc((size_t)biggest * sizeof(int64_t));
+    int64_t *tmp = malloc((size_t)biggest * sizeof(int64_t));
+    int64_t pairs = 0, compared = 0, steps = 0, result = -2;
     if (!face || !rec || !perm || !tmp) goto done;
-    int64_t pairs = 0, compared = 0, steps = 0;
-    for (int64_t v = 0; v < n_v; v++) {
+    for (int64_t v = v_lo; v < v_hi; v++) {
         int64_t lo = offsets[v], k = offsets[v + 1] - lo;
+        if (v + 4 < v_hi) { /* the next buckets' corners */
+            int64_t ahead = offsets[v + 4];
+            if (ahead < offsets[v + 5]) {
+                uint64_t f = (uint64_t)order[ahead] >> 3;
+                PREFETCH(uv_faces + 3 * f);
+                PREFETCH(cv + 3 * f);
+            }
+        }
         if (k < 2) continue;
         for (int64_t j = 0; j < k; j++) {
             uint64_t cd = (uint64_t)order[lo + j];
@@ -532,22 +591,25 @@ int64_t sampeff_components(const int32_t *cv, const uint64_t *ub, const int64_t 
                 union_sets(parent, (uint64_t)face[p], (uint64_t)face[q], &steps);
         }
     }
-    int64_t n_charts = 0;
-    for (int64_t i = 0; i < n_f; i++) {
-        uint64_t r = find_root(parent, (uint64_t)i, &steps);
-        if (r == (uint64_t)i)
-            labels[i] = n_charts++;
-        else
-            labels[i] = labels[r];
-    }
+    result = 0;
+done:
+    free(face); free(rec); free(perm); free(tmp);
     work[0] += pairs;
     work[1] += compared;
     work[2] += steps;
-    result = n_charts;
-done:
-    free(parent); free(offsets); free(order);
-    free(fill); free(face); free(rec); free(perm); free(tmp);
     return result;
+}
+
+/* labels of the faces, charts numbered by their smallest face (every root is one, once the
+ * joins are done); the number of charts */
+int64_t sampeff_chart_labels(int32_t *parent, int64_t n_f, int64_t *labels, int64_t *work) {
+    int64_t n_charts = 0, steps = 0;
+    for (int64_t i = 0; i < n_f; i++) {
+        uint64_t r = find_root(parent, (uint64_t)i, &steps);
+        labels[i] = r == (uint64_t)i ? n_charts++ : labels[r];
+    }
+    work[2] += steps;
+    return n_charts;
 }
 
 /* the sums of chart_orientation's np.bincount calls, in face order; -2: out of memory */

@@ -427,8 +427,11 @@ def test_a_real_memory_error_under_an_address_space_limit_is_bad_input(tmp_path)
     path.write_bytes(fuzz._obj(v, uv, [list(zip(t, t)) for t in f.tolist()]))
     script = tmp_path / "limit.py"
     script.write_text(_SCORE_UNDER_A_LIMIT)
+    # one malloc arena: the threads of the warm-up leave no arena of free memory mapped that
+    # the limit would not count
+    env = {**os.environ, "MALLOC_ARENA_MAX": "1"}
     proc = subprocess.run([sys.executable, str(script), str(path)], capture_output=True,
-                          text=True, timeout=300, check=False)  # fmt: skip
+                          text=True, timeout=300, check=False, env=env)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith(f"{path}: out of memory while scoring it; the file "
                                   f"instantiates {len(f):,} triangles")  # fmt: skip

@@ -224,6 +224,41 @@ def test_compiled_charts_match_numpy_on_random_soups_and_fans(rng):
                            uv_charts(v, a, uv, b, backend="numpy"))  # fmt: skip
 
 
+def test_charts_on_threads_are_those_of_one_thread_and_of_numpy(rng, monkeypatch):
+    """The vertices cut in ranges, one per thread, joined at once in one union-find: the
+    same labels (and work that stays linear) whatever the thread count."""
+    from sampeff import _native
+    from sampeff._chartsnb import chart_components as compiled_components
+
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    shared, corners = seamed_split(3000)
+    # soups over few vertices: non-manifold edges, buckets past the pairwise limit, charts
+    # joined across the ranges of several threads
+    v = rng.integers(0, 3, size=(40, 3)).astype(float)
+    soup = (v, rng.integers(0, 40, size=(600, 3)), rng.integers(0, 2, size=(40, 2)) * 1.0,
+            rng.integers(0, 40, size=(600, 3)))  # fmt: skip
+    for mesh in (shared, corners, soup):
+        mv, f, uv, ft = mesh
+        for group in (None, (np.arange(len(f)) // 7) % 3):
+            ref = uv_charts(mv, f, uv, ft, face_group=group, backend="numpy")
+            vid, n_v = weld_by_value(mv, backend="compiled")
+            runs = []
+            for threads in (1, 2, 5):
+                work = np.zeros(3, dtype=np.int64)
+                labels, n = compiled_components(vid, n_v, uv, f, ft, group, work=work,
+                                                n_threads=threads)  # fmt: skip
+                runs.append(labels)
+                assert n == ref.n_charts
+                # pair tests and sort comparisons are the same work; the finds stay few
+                assert work[2] <= 4 * len(f)
+            for labels in runs:
+                np.testing.assert_array_equal(labels, ref.labels)
+            monkeypatch.setenv("SAMPEFF_THREADS", "5")
+            assert_same_charts(uv_charts(mv, f, uv, ft, face_group=group, backend="compiled"),
+                               ref)  # fmt: skip
+            monkeypatch.delenv("SAMPEFF_THREADS")
+
+
 def test_compiled_orientation_and_outside_match_numpy(rng):
     labels = rng.integers(0, 20, size=2000)
     area = rng.normal(size=2000)
