@@ -515,14 +515,18 @@ def check_coordinate_range(vertices, uv=None, *, source="<arrays>") -> None:
     checks = [("vertices", vertices, MAX_COORDINATE)]
     if uv is not None:
         checks.append(("uv", uv, MAX_UV_COORDINATE))
+    scale = 0.0
     for name, arr, limit in checks:
-        if arr.size and np.abs(arr).max() > limit:
+        # the largest magnitude from the extremes: no |arr| copy of a large mesh
+        biggest = max(float(arr.max()), -float(arr.min())) if arr.size else 0.0
+        if name == "vertices":
+            scale = biggest
+        if biggest > limit:
             bad = np.flatnonzero((np.abs(arr) > limit).any(axis=1))
             raise InvalidMeshError(
                 f"{source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range: "
                 f"expected |values| <= {limit:g} (rescale the mesh); bad rows: {bad.size}"
             )
-    scale = float(np.abs(vertices).max(initial=0.0))
     if 0.0 < scale < MIN_SCALE:
         raise InvalidMeshError(
             f"{source}: vertices: expected coordinates of magnitude {MIN_SCALE:g} or more, "
