@@ -121,15 +121,44 @@ def thread_count(n, n_threads=None, min_per_thread=None):
 
 def map_ranges(fn, n, *, n_threads=None, min_per_thread=None):
     """``[fn(start, stop), ...]`` over ``[0, n)`` cut in contiguous ranges, one per thread
-    (:func:`thread_count`), in range order."""
+    (:func:`thread_count`), in range order.
+
+    The calling thread runs the first range; when no thread can be started (an
+    address-space limit), it runs the ranges of the threads it could not start
+    too: the results are the same.  An exception of any range is raised here.
+    """
     n_threads = thread_count(n, n_threads, min_per_thread)
     if n_threads == 1:
         return [fn(0, n)]
-    from concurrent.futures import ThreadPoolExecutor
+    import threading
 
     bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
-    with ThreadPoolExecutor(n_threads) as pool:
-        return list(pool.map(lambda k: fn(bounds[k], bounds[k + 1]), range(n_threads)))
+    results = [None] * n_threads
+    errors = [None] * n_threads
+
+    def run(k):
+        try:
+            results[k] = fn(bounds[k], bounds[k + 1])
+        except BaseException as exc:  # raised in the caller, below
+            errors[k] = exc
+
+    started = []
+    for k in range(1, n_threads):
+        worker = threading.Thread(target=run, args=(k,), daemon=True)
+        try:
+            worker.start()
+        except RuntimeError:  # can't start new thread: this one does the rest
+            break
+        started.append(worker)
+    run(0)
+    for k in range(len(started) + 1, n_threads):
+        run(k)
+    for worker in started:
+        worker.join()
+    for exc in errors:
+        if exc is not None:
+            raise exc
+    return results
 
 
 def split(fn, n, *, n_threads=None):

@@ -295,3 +295,28 @@ def test_scoring_with_the_compiled_loops_imports_no_numba(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={**os.environ, "NUMBA_DISABLE_JIT": "0"})
     assert out.stdout.strip() == "[]", out.stderr[-2000:]
+
+
+def test_ranges_run_in_the_calling_thread_when_no_thread_can_start(monkeypatch):
+    """Under an address-space limit a thread may not start: the caller runs its range,
+    the results are those of the threads, and an error of any range is raised."""
+    import threading
+
+    from sampeff import _native
+
+    def no_thread(self):
+        raise RuntimeError("can't start new thread")
+
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 1)
+    expected = _native.map_ranges(lambda a, b: (a, b, sum(range(a, b))), 10, n_threads=3)
+    assert expected == [(0, 3, 3), (3, 6, 12), (6, 10, 30)]
+    monkeypatch.setattr(threading.Thread, "start", no_thread)
+    assert _native.map_ranges(lambda a, b: (a, b, sum(range(a, b))), 10, n_threads=3) == expected
+
+    def bad_second_range(a, b):
+        if a == 3:
+            raise MemoryError("range 3..6")
+        return a
+
+    with pytest.raises(MemoryError, match="range 3..6"):
+        _native.map_ranges(bad_second_range, 10, n_threads=3)
