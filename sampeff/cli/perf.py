@@ -45,12 +45,14 @@ from ._common import (
 )  # fmt: skip
 @click.option("--no-kernel", is_flag=True, help="Skip the kernel comparison (numpy, C).")
 @click.option("--no-first-run", is_flag=True, help="Skip the empty-cache (JIT) measurement.")
+@click.option("--no-one-thread", is_flag=True,
+              help="Skip the stages on one thread (SAMPEFF_THREADS=1) against all threads.")
 @click.option("--json", "as_json", is_flag=True, help="Print the measurements as one JSON document.")
 @_quiet_options
 @_debug_option
 def bench_command(
-    sizes, formats, repeat, folder, small, no_kernel, no_first_run, as_json, quiet, no_progress,
-    debug,
+    sizes, formats, repeat, folder, small, no_kernel, no_first_run, no_one_thread, as_json, quiet,
+    no_progress, debug,
 ):  # fmt: skip
     """Time sampeff on generated seamed meshes, stage by stage, against trimesh and naive numpy.
 
@@ -58,8 +60,8 @@ def bench_command(
     GLB and PLY once, then measures in fresh processes: `sampeff score` end to
     end with its peak memory (ru_maxrss), each stage, trimesh.load(process=False)
     on the same files, and the per-face kernel against a naive numpy version and
-    a C loop (gcc).  Medians of --repeat runs; noisy on a loaded machine (the
-    load average is recorded).
+    a C loop (gcc), and the stages again on one thread.  Medians of --repeat
+    runs; noisy on a loaded machine (the load average is recorded).
     """
     from ..perf import bench
 
@@ -85,7 +87,8 @@ def bench_command(
     try:
         doc = bench.run_benchmark(
             size_list, fmt_list, repeat=repeat, folder=folder or bench.DEFAULT_FOLDER,
-            kernel=not no_kernel, first_run=not no_first_run, small=small, progress=say,
+            kernel=not no_kernel, first_run=not no_first_run, one_thread=not no_one_thread,
+            small=small, progress=say,
         )  # fmt: skip
     except Exception as err:  # noqa: BLE001 - a folder it cannot write (3), or a bug (4)
         code = _fail(folder or bench.DEFAULT_FOLDER, err, debug)

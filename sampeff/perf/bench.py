@@ -751,7 +751,7 @@ def _load_average():
 
 
 def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, kernel=True,
-                  first_run=True, small=None, progress=None):  # fmt: skip
+                  first_run=True, one_thread=True, small=None, progress=None):  # fmt: skip
     """Generate (or reuse) the files and measure everything; the JSON-ready document.
 
     Parameters
@@ -768,6 +768,10 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
     first_run : bool
         Measure the first run in a fresh environment against a warm one (see
         :func:`_first_runs`).
+    one_thread : bool
+        Measure the stages again on one thread (``SAMPEFF_THREADS=1``):
+        ``stages_one_thread`` and ``ratios["threads"]``, each stage's time on
+        one thread over its time on all.
     small : str, optional
         A small OBJ for the start-up comparison with ``python -c "import trimesh;
         trimesh.load(...)"`` (default: the smallest generated OBJ).
@@ -780,8 +784,11 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
         ``schema``, ``machine``, ``settings``, ``files``, ``results`` (one per
         size and format), ``kernel`` (one per size), ``startup`` (``sampeff score``
         of a small file against trimesh, ``import sampeff.cli``, ``sampeff --help``),
-        ``first_run`` (one per file); times in seconds, memory in MB.
+        ``first_run`` (one per file); times in seconds, memory in MB.  The
+        threads of the run are ``machine["threads"]``.
     """
+    from .. import _native
+
     say = progress or (lambda text: None)
     env = _child_env()
     doc = {
@@ -791,6 +798,7 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
             "load_average_start": _load_average(),
+            "threads": _native.threads(),  # the children inherit the environment
         },
         "settings": {
             "sizes": [s for s, _ in sizes],
@@ -841,6 +849,14 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
                     "load_and_score_over_trimesh_load": in_process / t_load,
                     "load_over_trimesh_load": stages["stages"]["load"]["median"] / t_load,
                     "maxrss_over_trimesh": cli["maxrss_mb"] / tri["maxrss_mb"],
+                }  # fmt: skip
+            if one_thread:
+                say(f"{label} {fmt}: stages on one thread")
+                single = _worker("stages", path, repeat, folder, {**env, "SAMPEFF_THREADS": "1"})
+                entry["stages_one_thread"] = single["stages"]
+                entry.setdefault("ratios", {})["threads"] = {
+                    k: single["stages"][k]["median"] / v["median"]
+                    for k, v in stages["stages"].items() if v["median"] > 0
                 }  # fmt: skip
             doc["results"].append(entry)
         if kernel:
@@ -917,6 +933,16 @@ def format_tables(doc):
                                                           "aggregate", "report", "gamma", "bound",
                                                           "max_gamma"))
         )  # fmt: skip
+    lines.append("")
+    threaded = [r for r in doc["results"] if r.get("ratios", {}).get("threads")]
+    if threaded:
+        lines.append("")
+        lines.append(f"one thread over {m.get('threads', '?')} threads (stage time ratios):")
+        for r in threaded:
+            t = r["ratios"]["threads"]
+            lines.append(f"{r['size']:>5} {r['format']:>4} | " + " ".join(
+                f"{k} {t[k]:.2f}" for k in ("load", "charts", "kernel", "coverage", "aggregate",
+                                            "score_total") if k in t))  # fmt: skip
     lines.append("")
     lines.append(
         "score s: `sampeff score FILE --json -q` in a fresh process (wall); trimesh s: "

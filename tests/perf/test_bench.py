@@ -51,6 +51,12 @@ def check_bench_document(doc, formats, first_run, kernel=True):
         assert r["sampeff_score"]["maxrss_mb"] > 0 and r["trimesh"]["load"]["median"] > 0
         assert set(r["ratios"]) >= {"score_cli_over_trimesh_load", "load_over_trimesh_load"}
         assert r["info"]["max_gamma_equal"]
+        # the stages again on one thread: every stage's ratio of one thread over all of them
+        assert set(r["stages_one_thread"]) == set(r["stages"])
+        assert set(r["ratios"]["threads"]) == {k for k, v in r["stages"].items() if v["median"]}
+        for k, ratio in r["ratios"]["threads"].items():
+            assert ratio == r["stages_one_thread"][k]["median"] / r["stages"][k]["median"]
+    assert doc["machine"]["threads"] >= 1
     if kernel:
         (k,) = doc["kernel"]
         assert set(k) >= {"numba", "numpy_naive", "ratios"} and k["n_faces"] > 9000
