@@ -24,6 +24,7 @@ __all__ = [
     "UVMesh",
     "check_points",
     "check_index_array",
+    "index_dtype",
     "make_uvmesh",
     "check_scorable_range",
     "check_coordinate_range",
@@ -116,11 +117,12 @@ class UVMesh:
     Parameters
     ----------
     vertices : (n_vertices, 3) float64 array
-    faces : (n_faces, 3) int64 array
+    faces : (n_faces, 3) int32 array
+        int64 only past ``2**31`` vertices (:func:`index_dtype`).
     uv : (n_uv, 2) float64 array
         Texture coordinates, v up (OpenGL / OBJ convention).
-    uv_faces : (n_faces, 3) int64 array
-        Row ``i`` indexes the UV corners of face ``i``.
+    uv_faces : (n_faces, 3) int32 array
+        Row ``i`` indexes the UV corners of face ``i`` (int64 past ``2**31`` UVs).
     face_texture : (n_faces,) int32 array
         Index into ``textures`` of the texture each face samples.
     textures : tuple of Texture
@@ -148,9 +150,10 @@ class UVMesh:
 
     Notes
     -----
-    Array-likes are converted once, to C-contiguous float64 / int64 (int32
-    ``face_texture``); :func:`make_uvmesh` adds the defaults (one UV per
-    vertex, one texture).
+    Array-likes are converted once, to C-contiguous float64 / int32 (int32
+    ``face_texture``; index arrays are int64 only when their targets pass
+    ``2**31`` rows: half the memory of int64 at every real size);
+    :func:`make_uvmesh` adds the defaults (one UV per vertex, one texture).
     """
 
     vertices: np.ndarray
@@ -240,8 +243,21 @@ def check_points(name, points, dim, *, source="<arrays>"):
     return arr
 
 
+def index_dtype(n_targets):
+    """The dtype of an index array into ``n_targets`` rows: int32 when every index fits
+    (``n_targets <= 2**31``), int64 past that.
+
+    Examples
+    --------
+    >>> index_dtype(3), index_dtype(2**31 + 1)
+    (<class 'numpy.int32'>, <class 'numpy.int64'>)
+    """
+    return np.int32 if n_targets <= 2**31 else np.int64
+
+
 def check_index_array(name, index, n_targets, target_name, *, source="<arrays>"):
-    """Validate an ``(n_faces, 3)`` index array against ``n_targets`` rows; return int64.
+    """Validate an ``(n_faces, 3)`` index array against ``n_targets`` rows; return it as
+    :func:`index_dtype` (int32 unless ``n_targets`` passes ``2**31``).
 
     Raises
     ------
@@ -251,7 +267,7 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
     Examples
     --------
     >>> check_index_array("faces", [[0, 1, 2]], 3, "vertices").dtype
-    dtype('int64')
+    dtype('int32')
     >>> check_index_array("faces", [[0, 1, 3]], 3, "vertices")
     Traceback (most recent call last):
     ...
@@ -259,14 +275,14 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
     """
     arr = np.asarray(index)
     if arr.size == 0 and arr.ndim <= 2:
-        return np.zeros((0, 3), dtype=np.int64)  # no faces ([] reads as float64)
+        return np.zeros((0, 3), dtype=index_dtype(n_targets))  # no faces ([] reads as float64)
     if arr.ndim != 2 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.integer):
         raise InvalidMeshError(
             f"{source}: {name}: expected an integer array of shape (n_faces, 3), "
             f"got {arr.dtype} array of shape {arr.shape}"
         )
     if arr.size == 0 or (arr.min() >= 0 and arr.max() < n_targets):
-        return np.ascontiguousarray(arr, dtype=np.int64)
+        return np.ascontiguousarray(arr, dtype=index_dtype(n_targets))
     bad_mask = (arr < 0).any(axis=1) | (arr >= n_targets).any(axis=1)
     if bad_mask.any():
         bad = np.flatnonzero(bad_mask)
@@ -274,7 +290,7 @@ def check_index_array(name, index, n_targets, target_name, *, source="<arrays>")
             f"{source}: {name}[{bad[0]}] = {arr[bad[0]].tolist()} is out of range "
             f"for {target_name} ({n_targets} rows); bad rows: {bad.size}"
         )
-    return np.ascontiguousarray(arr, dtype=np.int64)
+    return np.ascontiguousarray(arr, dtype=index_dtype(n_targets))
 
 
 def check_face_texture(face_texture, n_faces, n_textures, target_name, *, source="<arrays>"):

@@ -750,6 +750,37 @@ def _load_average():
         return None
 
 
+def _measure_file(label, fmt, path, repeat, env, folder, one_thread, with_trimesh, say):
+    """One file's entry of ``results``: the command, the stages (and on one thread), trimesh."""
+    say(f"{label} {fmt}: sampeff score")
+    cli = _cli_runs(path, repeat, env, folder)
+    say(f"{label} {fmt}: stages")
+    stages = _worker("stages", path, repeat, folder, env)
+    say(f"{label} {fmt}: trimesh")
+    tri = _worker("trimesh", path, repeat, folder, env) if with_trimesh else None
+    entry = {"size": label, "format": fmt, "path": path, "n_faces": stages["info"]["n_faces"],
+             "sampeff_score": cli, "stages": stages["stages"], "info": stages["info"],
+             "stages_maxrss_mb": stages["maxrss_mb"], "trimesh": tri}  # fmt: skip
+    if tri:
+        t_load = tri["load"]["median"]
+        in_process = stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
+        entry["ratios"] = {
+            "score_cli_over_trimesh_load": cli["wall"]["median"] / t_load,
+            "load_and_score_over_trimesh_load": in_process / t_load,
+            "load_over_trimesh_load": stages["stages"]["load"]["median"] / t_load,
+            "maxrss_over_trimesh": cli["maxrss_mb"] / tri["maxrss_mb"],
+        }  # fmt: skip
+    if one_thread:
+        say(f"{label} {fmt}: stages on one thread")
+        single = _worker("stages", path, repeat, folder, {**env, "SAMPEFF_THREADS": "1"})
+        entry["stages_one_thread"] = single["stages"]
+        entry.setdefault("ratios", {})["threads"] = {
+            k: single["stages"][k]["median"] / v["median"]
+            for k, v in stages["stages"].items() if v["median"] > 0
+        }  # fmt: skip
+    return entry
+
+
 def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, kernel=True,
                   first_run=True, one_thread=True, small=None, progress=None):  # fmt: skip
     """Generate (or reuse) the files and measure everything; the JSON-ready document.
@@ -829,36 +860,8 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
                                  "mb": os.path.getsize(path) / 1e6})  # fmt: skip
     for label, _ in sizes:
         for fmt in formats:
-            path = files[label][fmt]
-            say(f"{label} {fmt}: sampeff score")
-            cli = _cli_runs(path, repeat, env, folder)
-            say(f"{label} {fmt}: stages")
-            stages = _worker("stages", path, repeat, folder, env)
-            say(f"{label} {fmt}: trimesh")
-            tri = _worker("trimesh", path, repeat, folder, env) if trimesh else None
-            entry = {"size": label, "format": fmt, "path": path, "n_faces": stages["info"]["n_faces"],
-                     "sampeff_score": cli, "stages": stages["stages"], "info": stages["info"],
-                     "stages_maxrss_mb": stages["maxrss_mb"], "trimesh": tri}  # fmt: skip
-            if tri:
-                t_load = tri["load"]["median"]
-                in_process = (
-                    stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
-                )
-                entry["ratios"] = {
-                    "score_cli_over_trimesh_load": cli["wall"]["median"] / t_load,
-                    "load_and_score_over_trimesh_load": in_process / t_load,
-                    "load_over_trimesh_load": stages["stages"]["load"]["median"] / t_load,
-                    "maxrss_over_trimesh": cli["maxrss_mb"] / tri["maxrss_mb"],
-                }  # fmt: skip
-            if one_thread:
-                say(f"{label} {fmt}: stages on one thread")
-                single = _worker("stages", path, repeat, folder, {**env, "SAMPEFF_THREADS": "1"})
-                entry["stages_one_thread"] = single["stages"]
-                entry.setdefault("ratios", {})["threads"] = {
-                    k: single["stages"][k]["median"] / v["median"]
-                    for k, v in stages["stages"].items() if v["median"] > 0
-                }  # fmt: skip
-            doc["results"].append(entry)
+            doc["results"].append(_measure_file(label, fmt, files[label][fmt], repeat, env, folder,
+                                                one_thread, trimesh is not None, say))  # fmt: skip
         if kernel:
             src = files[label].get("glb") or next(iter(files[label].values()))
             say(f"{label}: kernel")
