@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._native import lib, map_ranges, ptr, split, thread_count
+from ._native import index32, lib, map_ranges, ptr, split, thread_count
 from ._weld import weld_by_sort
 
 __all__ = [
@@ -96,8 +96,7 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None, n_threa
     pair tests, merge-sort comparisons (at most), union-find steps --
     together ``O(n log n)`` at most for ``n`` faces, whatever the mesh.
     """
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
+    faces, uv_faces = index32(faces), index32(uv_faces)  # the meshes' int32: no copy
     n_f = len(faces)
     has_group = group is not None
     group = np.ascontiguousarray(group, dtype=np.int64) if has_group else None

@@ -22,7 +22,8 @@ import os
 import numpy as np
 
 __all__ = [
-    "MeshArgs", "available", "lib", "map_ranges", "ptr", "split", "thread_count", "threads"
+    "MeshArgs", "available", "index32", "lib", "map_ranges", "ptr", "split", "thread_count",
+    "threads",
 ]  # fmt: skip
 
 _LIB = None
@@ -91,6 +92,21 @@ def lib():
 def ptr(array):
     """The data address of ``array`` (None for None), for a ctypes call."""
     return None if array is None else array.ctypes.data
+
+
+def index32(index):
+    """``index`` as the C loops read index arrays: C-contiguous int32 (no copy when it is).
+
+    An index past int32 (the mesh's int64 arrays of more than ``2**31`` rows, or a bad
+    index) becomes -1, which the loops report as out of range.
+    """
+    arr = np.asarray(index)
+    if arr.dtype == np.int32:
+        return np.ascontiguousarray(arr)
+    wide = arr.astype(np.int64, copy=False)
+    out = wide.astype(np.int32)
+    out[(wide < -(2**31)) | (wide >= 2**31)] = -1
+    return np.ascontiguousarray(out)
 
 
 def threads() -> int:

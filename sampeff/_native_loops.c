@@ -9,8 +9,9 @@
  * min and max follow Python's builtins (as numba compiles them): max(acc, v) is v only
  * when v > acc, so a NaN never replaces an accumulator.
  *
- * Index arrays are int64; indices are read as unsigned and range-checked where the numba
- * code checked them.  Functions return -1 (done) or the first bad row, unless noted.
+ * Index arrays into vertices and UVs (faces, uv_faces, face_texture) are int32, as the
+ * meshes hold them; ids of faces are int64.  Indices are read as unsigned (a negative one
+ * is past every end) and range-checked where the numba code checked them.  Functions return -1 (done) or the first bad row, unless noted.
  * ctypes releases the GIL around every call, so a caller may run disjoint ranges of the
  * per-face loops on several threads.
  */
@@ -108,12 +109,12 @@ typedef struct {
 typedef struct {
     const double *vertices;
     uint64_t n_vertices;
-    const int64_t *faces;
+    const int32_t *faces;
     const double *uv;
     uint64_t n_uv;
-    const int64_t *uv_faces;
+    const int32_t *uv_faces;
     const double *tex_size;
-    const int64_t *face_texture;
+    const int32_t *face_texture;
     int64_t n_face_texture;
     const double *basis;
     int64_t rect;
@@ -411,12 +412,12 @@ int64_t sampeff_weld(const uint64_t *bits, int64_t n, int64_t d, int64_t *ids,
 
 /* out[3 i + k] = ids[index[i, k]] for faces [start, stop); -1 or the first face with an
  * index out of range */
-int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int64_t *index, int64_t start,
+int64_t sampeff_corners(const int64_t *ids, int64_t n_ids, const int32_t *index, int64_t start,
                         int64_t stop, int32_t *out) {
     uint64_t nn = (uint64_t)n_ids;
     for (int64_t i = start; i < stop; i++)
         for (int k = 0; k < 3; k++) {
-            uint64_t g = (uint64_t)index[3 * i + k];
+            uint64_t g = (uint64_t)(int64_t)index[3 * i + k];
             if (g >= nn) return i;
             out[3 * i + k] = (int32_t)ids[g];
         }
@@ -478,7 +479,7 @@ static void sort_records(const uint64_t *rec, int64_t *perm, int64_t *tmp, int64
     if (src != perm) memcpy(perm, src, (size_t)k * sizeof(int64_t));
 }
 
-static inline int uv_less(const uint64_t *ub, const int64_t *uv_faces, uint64_t f, uint64_t ka,
+static inline int uv_less(const uint64_t *ub, const int32_t *uv_faces, uint64_t f, uint64_t ka,
                           uint64_t kb) {
     uint64_t ga = (uint64_t)uv_faces[3 * f + ka], gb = (uint64_t)uv_faces[3 * f + kb];
     if (ub[2 * ga] != ub[2 * gb]) return ub[2 * ga] < ub[2 * gb];
@@ -496,7 +497,7 @@ static inline int uv_less(const uint64_t *ub, const int64_t *uv_faces, uint64_t 
     int64_t v = (int64_t)(uint32_t)(swapped ? vb : va)
 
 /* counts[v + 1] = edges filed under v, for v in [v_lo, v_hi) */
-void sampeff_edge_count(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+void sampeff_edge_count(const int32_t *cv, const uint64_t *ub, const int32_t *uv_faces,
                         int64_t n_f, int64_t v_lo, int64_t v_hi, int64_t *counts) {
     for (uint64_t f = 0; f < (uint64_t)n_f; f++) {
         if ((f & 7) == 0 && f + 16 < (uint64_t)n_f) {
@@ -511,7 +512,7 @@ void sampeff_edge_count(const int32_t *cv, const uint64_t *ub, const int64_t *uv
 }
 
 /* order[fill[v]++] = 8 face + 4 swapped + k for the edges filed under v in [v_lo, v_hi) */
-void sampeff_edge_file(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+void sampeff_edge_file(const int32_t *cv, const uint64_t *ub, const int32_t *uv_faces,
                        int64_t n_f, int64_t v_lo, int64_t v_hi, int64_t *fill, int32_t *order) {
     for (uint64_t f = 0; f < (uint64_t)n_f; f++) {
         if ((f & 7) == 0 && f + 16 < (uint64_t)n_f) {
@@ -529,7 +530,7 @@ void sampeff_edge_file(const int32_t *cv, const uint64_t *ub, const int64_t *uv_
 /* Faces sharing an edge filed under a vertex of [v_lo, v_hi) are joined in `parent`: a
  * vertex's edges are compared pairwise when few, sorted when many.  0, or -2 when memory
  * runs out.  work: pair tests, merge-sort comparisons (at most), find steps (added to). */
-int64_t sampeff_edge_join(const int32_t *cv, const uint64_t *ub, const int64_t *uv_faces,
+int64_t sampeff_edge_join(const int32_t *cv, const uint64_t *ub, const int32_t *uv_faces,
                           const int64_t *group, const int64_t *offsets, const int32_t *order,
                           int64_t v_lo, int64_t v_hi, int32_t *parent, int64_t *work) {
     int64_t biggest = 1;
@@ -1078,9 +1079,11 @@ static inline int parse_number(const uint8_t *buf, int64_t i, double *value, int
     return 1;
 }
 
-/* _objnb.fill: 1 (parsed), 0 (not a plain file), 2 (more corners than v_idx holds) */
+/* _objnb.fill: 1 (parsed), 0 (not a plain file), 2 (more corners than v_idx holds); the
+ * indices int32 (the caller takes files of at most 2**31 v and vt lines here), their bounds
+ * from the whole values */
 int64_t sampeff_obj_fill(const uint8_t *buf, int64_t start, int64_t stop, int64_t *state,
-                         double *vertices, double *uv, int64_t *v_idx, int64_t *vt_idx,
+                         double *vertices, double *uv, int32_t *v_idx, int32_t *vt_idx,
                          int64_t cap_c, int64_t *n_corners, int64_t has_n_corners,
                          int64_t *special, int64_t *hard, int64_t cap_h, int64_t *bounds) {
     int64_t i = start;
@@ -1154,8 +1157,8 @@ int64_t sampeff_obj_fill(const uint8_t *buf, int64_t start, int64_t stop, int64_
                 if (field < 2 || !(is_blank(c) || c == 10 || c == 35)) return 0;
                 if (n_c == cap_c) return 2;
                 int64_t va = a > 0 ? a - 1 : a + n_v, tb = b > 0 ? b - 1 : b + n_vt;
-                v_idx[n_c] = va;
-                vt_idx[n_c] = tb;
+                v_idx[n_c] = (int32_t)va; /* past int32: the bounds say out of range */
+                vt_idx[n_c] = (int32_t)tb;
                 v_lo = PMIN(v_lo, va);
                 v_hi = PMAX(v_hi, va);
                 t_lo = PMIN(t_lo, tb);

@@ -114,15 +114,16 @@ def _check(bad):
 
 
 def _prepare(vertices, faces, uv, uv_faces, tex_size, face_texture, dtype=np.float64):
+    from ._native import index32
+
     vertices = np.ascontiguousarray(vertices, dtype=dtype)
     uv = np.ascontiguousarray(uv, dtype=dtype)
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
+    faces, uv_faces = index32(faces), index32(uv_faces)  # the meshes' int32: no copy
     tex_size = np.ascontiguousarray(tex_size, dtype=dtype).reshape(-1, 2)
     if tex_size.shape[0] == 1:
-        face_texture = np.zeros(1, dtype=np.int64)  # every face reads entry 0
+        face_texture = np.zeros(1, dtype=np.int32)  # every face reads entry 0
     else:
-        face_texture = np.ascontiguousarray(face_texture, dtype=np.int64)
+        face_texture = index32(face_texture)
         if face_texture.shape != (faces.shape[0],):
             raise ValueError(f"face_texture: expected shape ({faces.shape[0]},), "
                              f"got {face_texture.shape}")  # fmt: skip

@@ -29,8 +29,9 @@ UV = [[0.0, 0], [1, 0], [1, 1], [0, 1]]
 
 def arrays(**changes):
     """The fields of the unit square as UVMesh takes them, some replaced."""
-    fields = dict(vertices=np.array(V), faces=np.array(F), uv=np.array(UV),
-                  uv_faces=np.array(F), face_texture=np.zeros(2, dtype=np.int32))  # fmt: skip
+    fields = dict(vertices=np.array(V), faces=np.array(F, dtype=np.int32), uv=np.array(UV),
+                  uv_faces=np.array(F, dtype=np.int32),
+                  face_texture=np.zeros(2, dtype=np.int32))  # fmt: skip
     fields.update(changes)
     return fields
 
@@ -39,7 +40,8 @@ def test_make_uvmesh_fills_the_defaults_and_converts_once():
     m = make_uvmesh(V, F, UV)
     assert (m.n_faces, m.n_vertices) == (2, 4)
     assert m.vertices.dtype == np.float64 and m.uv.dtype == np.float64
-    assert m.faces.dtype == np.int64 and m.face_texture.dtype == np.int32
+    # int32 indices: every index fits (at most 2**31 rows), half the bytes of int64
+    assert m.faces.dtype == np.int32 and m.face_texture.dtype == np.int32
     assert m.uv_faces is m.faces  # one UV per vertex: one index array, checked once
     assert m.textures == (Texture("default"),) and m.source == "<arrays>"
     assert m.face_texture.tolist() == [0, 0]
@@ -64,6 +66,19 @@ def test_well_formed_arrays_are_kept_without_a_copy():
     m = UVMesh(**fields)
     assert m.vertices is fields["vertices"] and m.uv is fields["uv"]
     assert m.faces is fields["faces"] and m.face_texture is fields["face_texture"]
+    # int64 (numpy's default) indices become int32 once, equal
+    wide = arrays(faces=np.array(F, dtype=np.int64))
+    m = UVMesh(**wide)
+    assert m.faces.dtype == np.int32 and np.array_equal(m.faces, wide["faces"])
+
+
+def test_index_arrays_are_int64_only_past_two_to_the_31_targets():
+    from sampeff.mesh import check_index_array
+
+    f = np.array([[0, 1, 2], [2**31 - 1, 0, 1]])
+    assert check_index_array("faces", f, 2**31, "vertices").dtype == np.int32
+    wide = check_index_array("faces", f + [1, 0, 0], 2**31 + 1, "vertices")
+    assert wide.dtype == np.int64 and wide[1, 0] == 2**31  # kept exactly, no wrap-around
 
 
 BAD = [

@@ -446,7 +446,10 @@ class _GltfReader:
                     f"{self.src}: {where}: indices must be SCALAR integers, "
                     f"got {acc.get('type')} of componentType {acc.get('componentType')}"
                 )
-            return arr.astype(np.int64)
+            # int32, the meshes' index dtype, unless a uint32 index passes it (out of range
+            # of any primitive, reported by the caller)
+            wide = code == "u4" and arr.size and int(arr.max()) >= 2**31
+            return arr.astype(np.int64 if wide else np.int32)
         with np.errstate(invalid="ignore"):  # a signalling NaN: reported as not finite later
             out = arr.astype(np.float64)
         if self._field(acc, "normalized", "bool", where, False) and code != "f4":
@@ -671,6 +674,8 @@ class _GltfReader:
                         tri = tri[:, [0, 2, 1]]
                 vertices.append(pos)
                 uv.append(tex)
+                if n_v + len(pos) > 2**31:  # indices past int32 (instanced past 2**31 vertices)
+                    tri = tri.astype(np.int64)
                 faces.append(tri + n_v if n_v else tri)
                 n_v += len(pos)
                 material = self._field(prim, "material", "int", where)
@@ -725,7 +730,7 @@ class _GltfReader:
             if "indices" in prim:
                 index = self._accessor(prim["indices"], f"{where}: indices", integer=True)[:, 0]
             else:
-                index = np.arange(len(pos))
+                index = np.arange(len(pos), dtype=np.int32 if len(pos) <= 2**31 else np.int64)
             tex = self._accessor(attrs[key], f"{where}: {key}") if key in attrs else None
         if pos.shape[1] != 3:
             raise MeshFormatError(f"{self.src}: {where}: POSITION must be VEC3")
@@ -786,7 +791,8 @@ class _GltfReader:
         if pos is None:
             raise MeshFormatError(f"{self.src}: {where}: {_DRACO} has no POSITION attribute")
         tex = attribute(key) if key in attrs else None
-        index = np.asarray(decoded.faces, dtype=np.int64).reshape(-1)
+        index = np.asarray(decoded.faces).reshape(-1)
+        index = index.astype(np.int32 if index.size and index.max() < 2**31 else np.int64)
         return pos, index, tex
 
     # ----------------------------------------------------------------- textures

@@ -277,10 +277,12 @@ def _fill_plain(mm, buf, slices, kernels, corners, src):
         check_face_count(src, n_c - 2 * n_f, "holds", n_v)
     except TooLargeError:
         return _TOO_MANY, n_c - 2 * n_f, n_v  # raised once the map is closed
+    if max(n_v, n_vt) > 2**31:
+        return None  # indices past int32: the reader's int64 arrays
     vertices = np.empty((n_v, 3))
     uv = np.empty((n_vt, 2))
-    v_idx = np.empty(n_c, dtype=np.int64)
-    vt_idx = np.empty(n_c, dtype=np.int64)
+    v_idx = np.empty(n_c, dtype=np.int32)  # the meshes' index dtype: no copy later
+    vt_idx = np.empty(n_c, dtype=np.int32)
     n_corners = np.empty(0 if n_c == 3 * n_f else n_f, dtype=np.int64)
     special = np.empty((n_s, 2), dtype=np.int64)
     big = np.iinfo(np.int64).max
