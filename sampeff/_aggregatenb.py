@@ -20,18 +20,22 @@ import math
 
 import numpy as np
 
-from ._native import lib, ptr
+from . import _native
+from ._native import lib, ptr, thread_count
 
-__all__ = ["weighted_select", "face_sums", "chart_sums", "SUM_FIELDS"]
+__all__ = ["weighted_select", "mean_square_select", "face_sums", "chart_sums", "SUM_FIELDS"]
 
 
-def _quantiles(values, weights, mask, q, share, sign):
+def _quantiles(values, weights, mask, q, share, sign, lam=None):
     """``sampeff_quantiles``: (the q quantile or, with ``sign`` -1, the top threshold; the
-    top threshold after the quantile when ``share >= 0``; the total weight)."""
+    top threshold after the quantile when ``share >= 0``; the total weight).  ``values``
+    None: the values are ``0.5 (λ1² + λ2²)`` of ``lam = (λ1, λ2)``, computed in the loop."""
     out = np.empty(3)
-    n = values.shape[0]
+    n = weights.shape[0]
+    lam1, lam2 = (None, None) if lam is None else lam
     if lib().sampeff_quantiles(ptr(values), ptr(weights), ptr(mask), n, q, share, sign,
-                               ptr(out)) == -2:  # fmt: skip
+                               ptr(out), ptr(lam1), ptr(lam2), _native.BLOCK,
+                               thread_count(n)) == -2:  # fmt: skip
         raise MemoryError(f"quantile of {n} values: out of memory")
     return out
 
@@ -48,6 +52,14 @@ def weighted_select(values, weights, q, mask=None):
     """:func:`sampeff.aggregate.area_weighted_quantile` of ``values[mask]``, by selection."""
     values, weights, mask = _arrays(values, weights, mask)
     return float(_quantiles(values, weights, mask, float(q), -1.0, 1.0)[0])
+
+
+def mean_square_select(lambda1, lambda2, weights, q, mask=None):
+    """:func:`weighted_select` of the mean squared singular values ``0.5 (λ1² + λ2²)`` (λ2
+    as ``np.nan_to_num(λ2, nan=0.0)``), computed face by face in the loop: no temporary."""
+    lam1, lam2, _ = _arrays(lambda1, lambda2, None)
+    weights, _, mask = _arrays(weights, weights, mask)
+    return float(_quantiles(None, weights, mask, float(q), -1.0, 1.0, lam=(lam1, lam2))[0])
 
 
 def quantile_and_top(values, weights, q, share, mask=None):
@@ -95,8 +107,11 @@ def face_sums(domain, n_domains, metrics, *, strict=False):
         metrics.uv_area, metrics.isotropy,
     )]  # fmt: skip
     deg = np.ascontiguousarray(metrics.degenerate_uv_mask, dtype=np.bool_)
-    lib().sampeff_face_sums(ptr(domain), len(rows[0]), *(ptr(r) for r in rows), ptr(deg),
-                            int(bool(strict)), ptr(out), out.shape[0])  # fmt: skip
+    n = len(rows[0])
+    if lib().sampeff_face_sums(ptr(domain), n, *(ptr(r) for r in rows), ptr(deg),
+                               int(bool(strict)), ptr(out), out.shape[0], _native.BLOCK,
+                               thread_count(n)) == -2:  # fmt: skip
+        raise MemoryError(f"sums of {n} faces: out of memory")
     return out
 
 
@@ -125,6 +140,7 @@ def chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture):
     lib().sampeff_chart_sums(
         ptr(labels), len(labels), n, ptr(flags[0]), *(ptr(r) for r in rows), ptr(flags[1]),
         ptr(flags[2]), ptr(texture), *(ptr(x) for x in out.values()),
+        thread_count(len(labels)),
     )  # fmt: skip
     return out
 
@@ -137,5 +153,8 @@ def top_k(values, k, mask=None):
     size = max(int(k), 1)
     out = np.empty(size, dtype=np.int64)
     top = np.empty(size)
-    n = lib().sampeff_top_k(ptr(values), len(values), ptr(mask), size, ptr(out), ptr(top))
+    n = lib().sampeff_top_k(ptr(values), len(values), ptr(mask), size, ptr(out), ptr(top),
+                            _native.BLOCK, thread_count(len(values)))  # fmt: skip
+    if n == -2:
+        raise MemoryError(f"the {k} largest of {len(values)} values: out of memory")
     return out[: min(n, int(k))]

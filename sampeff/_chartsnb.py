@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._native import lib, ptr
+from . import _native
+from ._native import lib, ptr, thread_count
 from ._weld import weld_by_sort
 
 __all__ = [
@@ -124,20 +125,28 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
 
 def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_candidates):
     """Count the pixel centres of every face; False (and ``hits`` partial) as soon as the
-    candidate pixel tests, zero-area faces' included, exceed ``max_candidates``."""
-    return bool(lib().sampeff_raster(
+    candidate pixel tests, zero-area faces' included, exceed ``max_candidates``.  Each
+    thread counts into a grid of its own; the grids are added (integer counts)."""
+    n = len(uv_faces) if every_face else len(face_ids)
+    done = lib().sampeff_raster(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),
         len(face_ids), ptr(shift), ptr(scale), int(res), ptr(hits), float(max_candidates),
-    ))  # fmt: skip
+        thread_count(n),
+    )  # fmt: skip
+    return done == 1
 
 
 def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
     """The pixel tests :func:`_raster` would make on a ``res`` grid (bounding boxes, as
     floats): one cheap pass, so a grid too fine for the budget is never rasterized."""
-    return lib().sampeff_candidate_tests(
+    n = len(uv_faces) if every_face else len(face_ids)
+    tests = lib().sampeff_candidate_tests(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),
-        len(face_ids), ptr(shift), ptr(scale), int(res),
+        len(face_ids), ptr(shift), ptr(scale), int(res), _native.BLOCK, thread_count(n),
     )  # fmt: skip
+    if tests < 0:
+        raise MemoryError(f"coverage of {n} faces: out of memory")
+    return tests
 
 
 def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidates):
@@ -182,8 +191,9 @@ def corner_bounds(uv, uv_faces, face_ids):
     uv = np.ascontiguousarray(uv, dtype=np.float64)
     uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
     face_ids = np.ascontiguousarray(face_ids, dtype=np.int64)
-    lib().sampeff_corner_bounds(ptr(uv), ptr(uv_faces), ptr(face_ids), len(face_ids), ptr(lo),
-                                ptr(hi))  # fmt: skip
+    if lib().sampeff_corner_bounds(ptr(uv), ptr(uv_faces), ptr(face_ids), len(face_ids), ptr(lo),
+                                   ptr(hi), _native.BLOCK, thread_count(len(face_ids))) == -2:  # fmt: skip
+        raise MemoryError(f"corner bounds of {len(face_ids)} faces: out of memory")
     return lo, hi
 
 
@@ -192,6 +202,8 @@ def outside_unit(uv, uv_faces):
     out = np.empty(len(uv_faces), dtype=np.bool_)
     uv = np.ascontiguousarray(uv, dtype=np.float64)
     uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
-    if lib().sampeff_outside(ptr(uv), len(uv), ptr(uv_faces), len(uv_faces), ptr(out)) == -2:
+    n_threads = thread_count(max(len(uv), len(uv_faces)))
+    if lib().sampeff_outside(ptr(uv), len(uv), ptr(uv_faces), len(uv_faces), ptr(out),
+                             n_threads) == -2:  # fmt: skip
         raise MemoryError("outside_unit: out of memory")
     return out

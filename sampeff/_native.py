@@ -8,7 +8,11 @@ replace compiled for 12-17 s on the first run of each environment).
 
 ctypes releases the GIL around each call: :func:`split` runs disjoint face
 ranges of a per-face loop on several threads (results bit-identical to one
-thread, every face being written by exactly one call).
+thread, every face being written by exactly one call).  The coverage and
+aggregation loops start their own threads (POSIX threads; the number given by
+:func:`thread_count`); those that reduce floats do so over fixed blocks of
+:data:`BLOCK` items combined in block order, so their results are the same bits
+for any number of threads.
 
 :func:`available` is False when the extension was not built (a source tree
 used without installing it); the callers then use their numpy paths.
@@ -21,7 +25,7 @@ import os
 
 import numpy as np
 
-__all__ = ["MeshArgs", "available", "lib", "ptr", "split", "threads"]
+__all__ = ["BLOCK", "MeshArgs", "available", "lib", "ptr", "split", "thread_count", "threads"]
 
 _LIB = None
 _ERROR = None
@@ -39,14 +43,14 @@ _SIGNATURES = {
     "sampeff_corners": ([_P, _I, _P, _I, _P], _I),
     "sampeff_components": ([_P, _P, _P, _I, _P, _I, _P, _P], _I),
     "sampeff_orientation": ([_P, _I, _I, _P, _P, _P], _I),
-    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D], _I),
-    "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I], _D),
-    "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P], None),
-    "sampeff_outside": ([_P, _I, _P, _I, _P], _I),
-    "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P], _I),
-    "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I], None),
-    "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17, None),
-    "sampeff_top_k": ([_P, _I, _P, _I, _P, _P], _I),
+    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D, _I], _I),
+    "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I, _I, _I], _D),
+    "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P, _I, _I], _I),
+    "sampeff_outside": ([_P, _I, _P, _I, _P, _I], _I),
+    "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P, _P, _P, _I, _I], _I),
+    "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I, _I, _I], _I),
+    "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17 + [_I], None),
+    "sampeff_top_k": ([_P, _I, _P, _I, _P, _P, _I, _I], _I),
     "sampeff_obj_scan": ([_P, _I, _I, _P, _I], _I),
     "sampeff_obj_fill": ([_P, _I, _I, _P, _P, _P, _P, _P, _I, _P, _I, _P, _P, _I, _P], _I),
 }
@@ -104,6 +108,17 @@ def threads() -> int:
 
 #: faces per thread below which one thread does the whole loop (a thread costs ~50 us)
 _MIN_PER_THREAD = 1 << 15
+
+
+def thread_count(n):
+    """Threads for a loop over ``n`` items: :func:`threads`, fewer when there are fewer than
+    ``_MIN_PER_THREAD`` items each."""
+    return min(threads(), max(1, n // _MIN_PER_THREAD))
+
+
+#: items per block of the C loops that reduce floats over fixed blocks (summed in block
+#: order, so that their results do not depend on the number of threads)
+BLOCK = 1 << 16
 
 
 def split(fn, n, *, n_threads=None):

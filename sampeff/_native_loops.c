@@ -18,6 +18,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -582,33 +583,152 @@ int64_t sampeff_orientation(const int64_t *labels, int64_t n, int64_t n_charts,
 
 /* ---------------------------------------------------------------------------- coverage */
 
+/* Threads.  A threaded loop runs parts of its range on threads (the calling thread takes
+ * the first).  Where a part reduces floats, the parts are fixed blocks of items, whose
+ * number depends on the input's size (and the block size the caller passes), never on the
+ * number of threads, and the block results are combined in block order: the results are
+ * the same bits for any number of threads.  Integer counts and disjoint outputs need no
+ * such care.  Without POSIX threads (or when a thread cannot start) the parts run on the
+ * calling thread, with the same results. */
+
+#ifndef _WIN32
+#include <pthread.h>
+#endif
+
+#define MAX_THREADS 64
+/* partial results the blocked reductions may keep (blocks x slots per block) */
+#define PARTIAL_SLOTS (1 << 20)
+
+typedef void (*part_fn)(void *ctx, int64_t part);
+
+typedef struct {
+    part_fn fn;
+    void *ctx;
+    int64_t lo, hi;
+} Span;
+
+static void *run_span(void *arg) {
+    Span *s = (Span *)arg;
+    for (int64_t p = s->lo; p < s->hi; p++) s->fn(s->ctx, p);
+    return NULL;
+}
+
+/* fn(ctx, p) for every part p in [0, n_parts), contiguous runs of parts on n_threads */
+static void run_parts(part_fn fn, void *ctx, int64_t n_parts, int64_t n_threads) {
+    if (n_threads > n_parts) n_threads = n_parts;
+    if (n_threads > MAX_THREADS) n_threads = MAX_THREADS;
+    Span spans[MAX_THREADS];
+    for (int64_t t = 0; t < n_threads; t++) {
+        spans[t].fn = fn;
+        spans[t].ctx = ctx;
+        spans[t].lo = n_parts * t / n_threads;
+        spans[t].hi = n_parts * (t + 1) / n_threads;
+    }
+    if (n_threads <= 1) {
+        Span all = {fn, ctx, 0, n_parts};
+        run_span(&all);
+        return;
+    }
+#ifndef _WIN32
+    pthread_t tid[MAX_THREADS];
+    int started[MAX_THREADS];
+    for (int64_t t = 1; t < n_threads; t++)
+        started[t] = pthread_create(&tid[t], NULL, run_span, &spans[t]) == 0;
+    run_span(&spans[0]);
+    for (int64_t t = 1; t < n_threads; t++) {
+        if (started[t])
+            pthread_join(tid[t], NULL);
+        else
+            run_span(&spans[t]);
+    }
+#else
+    for (int64_t t = 0; t < n_threads; t++) run_span(&spans[t]);
+#endif
+}
+
+/* blocks of at least `block` of n items, at most PARTIAL_SLOTS / slots of them */
+static int64_t block_count(int64_t n, int64_t block, int64_t slots) {
+    int64_t nb = n / (block > 0 ? block : 1);
+    int64_t cap = PARTIAL_SLOTS / (slots > 0 ? slots : 1);
+    if (nb > cap) nb = cap;
+    return nb > 0 ? nb : 1;
+}
+
+/* first item of block b of n_blocks over n items */
+static inline int64_t block_start(int64_t n, int64_t n_blocks, int64_t b) {
+    int64_t extra = n % n_blocks;
+    return (n / n_blocks) * b + (b < extra ? b : extra);
+}
+
 static inline int64_t pymod(int64_t a, int64_t b) {
     int64_t r = a % b;
     return (r != 0 && ((r < 0) != (b < 0))) ? r + b : r;
 }
 
-/* 1: rasterized; 0: the candidate tests passed max_candidates (hits partial) */
-int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_faces,
-                       const int64_t *face_ids, int64_t n_ids, const double *shift,
-                       const double *scale, int64_t res, int64_t *hits,
-                       double max_candidates) {
+/* The arrays and the grid transform of the coverage loops */
+typedef struct {
+    const double *uv;
+    const int64_t *uv_faces, *face_ids;
+    int64_t n;
+    double shift[2], scale[2], res;
+    int divide[2];
+} Grid;
+
+static void grid_init(Grid *g, const double *uv, const int64_t *uv_faces, int64_t n_faces,
+                      const int64_t *face_ids, int64_t n_ids, const double *shift,
+                      const double *scale, int64_t res) {
+    g->uv = uv;
+    g->uv_faces = uv_faces;
+    g->face_ids = face_ids;
+    g->n = face_ids == NULL ? n_faces : n_ids;
+    g->res = (double)res;
+    for (int d = 0; d < 2; d++) {
+        g->shift[d] = shift[d];
+        g->scale[d] = scale[d];
+        g->divide[d] = scale[d] != 1.0; /* x / 1.0 is x: the same bits without the division */
+    }
+}
+
+/* corner k of the j-th face in pixels: ((uv - shift) / scale) * res, as domain_corners */
+static inline void grid_corners(const Grid *g, int64_t j, double *px, double *py) {
+    int64_t i = g->face_ids == NULL ? j : g->face_ids[j];
+    for (int k = 0; k < 3; k++) {
+        int64_t c = g->uv_faces[3 * i + k];
+        double x = g->uv[2 * c] - g->shift[0], y = g->uv[2 * c + 1] - g->shift[1];
+        if (g->divide[0]) x = x / g->scale[0];
+        if (g->divide[1]) y = y / g->scale[1];
+        px[k] = x * g->res;
+        py[k] = y * g->res;
+    }
+}
+
+typedef struct {
+    Grid g;
+    int64_t res, n_parts;
+    int64_t **hits;
+    double *tested, max_candidates;
+    int *stopped;
+} Raster;
+
+static void raster_part(void *ctx, int64_t part) {
+    Raster *r = (Raster *)ctx;
+    const Grid *g = &r->g;
+    int64_t res = r->res, *hits = r->hits[part];
     double px[3], py[3], tested = 0.0;
-    int every = face_ids == NULL;
-    int64_t n = every ? n_faces : n_ids;
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = every ? j : face_ids[j];
-        for (int k = 0; k < 3; k++) {
-            int64_t g = uv_faces[3 * i + k];
-            px[k] = ((uv[2 * g] - shift[0]) / scale[0]) * (double)res;
-            py[k] = ((uv[2 * g + 1] - shift[1]) / scale[1]) * (double)res;
-        }
+    int64_t start = block_start(g->n, r->n_parts, part), stop = block_start(g->n, r->n_parts, part + 1);
+    r->stopped[part] = 0;
+    for (int64_t j = start; j < stop; j++) {
+        grid_corners(g, j, px, py);
         double xmin = PMIN(PMIN(px[0], px[1]), px[2]), xmax = PMAX(PMAX(px[0], px[1]), px[2]);
         double ymin = PMIN(PMIN(py[0], py[1]), py[2]), ymax = PMAX(PMAX(py[0], py[1]), py[2]);
         int64_t x_lo = (int64_t)floor(xmin - 0.5) + 1, x_hi = (int64_t)floor(xmax - 0.5);
         int64_t y_lo = (int64_t)floor(ymin - 0.5) + 1, y_hi = (int64_t)floor(ymax - 0.5);
         if (x_hi >= x_lo && y_hi >= y_lo) {
             tested += (double)(x_hi - x_lo + 1) * (double)(y_hi - y_lo + 1);
-            if (tested > max_candidates) return 0;
+            if (tested > r->max_candidates) {
+                r->stopped[part] = 1;
+                break;
+            }
         }
         double area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0]);
         if (area == 0) continue;
@@ -635,69 +755,196 @@ int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_face
             }
         }
     }
-    return 1;
+    r->tested[part] = tested;
 }
 
-double sampeff_candidate_tests(const double *uv, const int64_t *uv_faces, int64_t n_faces,
-                               const int64_t *face_ids, int64_t n_ids, const double *shift,
-                               const double *scale, int64_t res) {
-    double tested = 0.0;
-    int every = face_ids == NULL;
-    int64_t n = every ? n_faces : n_ids;
-    for (int64_t j = 0; j < n; j++) {
-        int64_t i = every ? j : face_ids[j];
+/* 1: rasterized into hits (the pixel centres of every face, counted); 0: the candidate
+ * tests passed max_candidates (hits partial).  Each thread counts into its own grid
+ * (integer counts: the same sums in any order; fewer threads when grids cannot be had). */
+int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_faces,
+                       const int64_t *face_ids, int64_t n_ids, const double *shift,
+                       const double *scale, int64_t res, int64_t *hits,
+                       double max_candidates, int64_t n_threads) {
+    Raster r;
+    grid_init(&r.g, uv, uv_faces, n_faces, face_ids, n_ids, shift, scale, res);
+    int64_t parts = n_threads < 1 ? 1 : n_threads > MAX_THREADS ? MAX_THREADS : n_threads;
+    if (parts > r.g.n) parts = r.g.n > 0 ? r.g.n : 1;
+    int64_t *grids[MAX_THREADS];
+    double tested[MAX_THREADS];
+    int stopped[MAX_THREADS];
+    size_t cells = (size_t)res * (size_t)res;
+    grids[0] = hits;
+    for (int64_t p = 1; p < parts; p++) {
+        grids[p] = calloc(cells > 0 ? cells : 1, sizeof(int64_t));
+        if (!grids[p]) { /* fewer threads then */
+            parts = p;
+            break;
+        }
+    }
+    r.res = res;
+    r.n_parts = parts;
+    r.hits = grids;
+    r.tested = tested;
+    r.stopped = stopped;
+    r.max_candidates = max_candidates;
+    run_parts(raster_part, &r, parts, parts);
+    double total = 0.0;
+    int ok = 1;
+    for (int64_t p = 0; p < parts; p++) {
+        total += tested[p];
+        if (stopped[p]) ok = 0;
+    }
+    for (int64_t p = 1; p < parts; p++) {
+        if (ok)
+            for (size_t c = 0; c < cells; c++) hits[c] += grids[p][c];
+        free(grids[p]);
+    }
+    return ok && !(total > max_candidates);
+}
+
+typedef struct {
+    Grid g;
+    int64_t n_blocks;
+    double *tested;
+} Candidates;
+
+static void candidates_block(void *ctx, int64_t b) {
+    Candidates *c = (Candidates *)ctx;
+    double px[3], py[3], tested = 0.0;
+    int64_t start = block_start(c->g.n, c->n_blocks, b);
+    int64_t stop = block_start(c->g.n, c->n_blocks, b + 1);
+    for (int64_t j = start; j < stop; j++) {
+        grid_corners(&c->g, j, px, py);
         double x_min = INFINITY, y_min = INFINITY, x_max = -INFINITY, y_max = -INFINITY;
         for (int k = 0; k < 3; k++) {
-            int64_t g = uv_faces[3 * i + k];
-            double x = ((uv[2 * g] - shift[0]) / scale[0]) * (double)res;
-            double y = ((uv[2 * g + 1] - shift[1]) / scale[1]) * (double)res;
-            x_min = PMIN(x_min, x);
-            x_max = PMAX(x_max, x);
-            y_min = PMIN(y_min, y);
-            y_max = PMAX(y_max, y);
+            x_min = PMIN(x_min, px[k]);
+            x_max = PMAX(x_max, px[k]);
+            y_min = PMIN(y_min, py[k]);
+            y_max = PMAX(y_max, py[k]);
         }
         double x_lo = floor(x_min - 0.5) + 1, x_hi = floor(x_max - 0.5);
         double y_lo = floor(y_min - 0.5) + 1, y_hi = floor(y_max - 0.5);
         if (x_hi >= x_lo && y_hi >= y_lo) tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1);
     }
+    c->tested[b] = tested;
+}
+
+/* the pixel tests sampeff_raster makes on a res grid (bounding boxes); blocks of `block`
+ * faces, summed in block order; -1: out of memory */
+double sampeff_candidate_tests(const double *uv, const int64_t *uv_faces, int64_t n_faces,
+                               const int64_t *face_ids, int64_t n_ids, const double *shift,
+                               const double *scale, int64_t res, int64_t block,
+                               int64_t n_threads) {
+    Candidates c;
+    grid_init(&c.g, uv, uv_faces, n_faces, face_ids, n_ids, shift, scale, res);
+    c.n_blocks = block_count(c.g.n, block, 1);
+    c.tested = malloc((size_t)c.n_blocks * sizeof(double));
+    if (!c.tested) return -1.0;
+    run_parts(candidates_block, &c, c.n_blocks, n_threads);
+    double tested = 0.0;
+    for (int64_t b = 0; b < c.n_blocks; b++) tested += c.tested[b];
+    free(c.tested);
     return tested;
 }
 
-void sampeff_corner_bounds(const double *uv, const int64_t *uv_faces, const int64_t *face_ids,
-                           int64_t n_ids, double *lo, double *hi) {
-    for (int64_t j = 0; j < n_ids; j++) {
-        int64_t i = face_ids[j];
+typedef struct {
+    const double *uv;
+    const int64_t *uv_faces, *face_ids;
+    int64_t n, n_blocks;
+    double *lo, *hi; /* 2 per block */
+} Bounds;
+
+static void bounds_block(void *ctx, int64_t b) {
+    Bounds *s = (Bounds *)ctx;
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    int64_t start = block_start(s->n, s->n_blocks, b), stop = block_start(s->n, s->n_blocks, b + 1);
+    for (int64_t j = start; j < stop; j++) {
+        int64_t i = s->face_ids[j];
         for (int k = 0; k < 3; k++) {
-            int64_t g = uv_faces[3 * i + k];
+            int64_t g = s->uv_faces[3 * i + k];
             for (int d = 0; d < 2; d++) {
-                double x = uv[2 * g + d];
+                double x = s->uv[2 * g + d];
                 lo[d] = PMIN(lo[d], x);
                 hi[d] = PMAX(hi[d], x);
             }
         }
     }
+    for (int d = 0; d < 2; d++) {
+        s->lo[2 * b + d] = lo[d];
+        s->hi[2 * b + d] = hi[d];
+    }
 }
 
-int64_t sampeff_outside(const double *uv, int64_t n_uv, const int64_t *uv_faces, int64_t n,
-                        uint8_t *out) {
-    uint8_t *flag = malloc((size_t)(n_uv > 0 ? n_uv : 1));
-    if (!flag) return -2;
-    for (int64_t g = 0; g < n_uv; g++) {
-        double u = uv[2 * g], v = uv[2 * g + 1];
-        flag[g] = u < 0.0 || u > 1.0 || v < 0.0 || v > 1.0;
+/* lo/hi (in: the starting values) updated with the UV corners of the faces face_ids; the
+ * blocks' extremes are taken in block order; -1, or -2: out of memory */
+int64_t sampeff_corner_bounds(const double *uv, const int64_t *uv_faces,
+                              const int64_t *face_ids, int64_t n_ids, double *lo, double *hi,
+                              int64_t block, int64_t n_threads) {
+    Bounds s = {uv, uv_faces, face_ids, n_ids, block_count(n_ids, block, 4), NULL, NULL};
+    s.lo = malloc((size_t)s.n_blocks * 2 * sizeof(double));
+    s.hi = malloc((size_t)s.n_blocks * 2 * sizeof(double));
+    if (!s.lo || !s.hi) {
+        free(s.lo);
+        free(s.hi);
+        return -2;
     }
-    for (int64_t i = 0; i < n; i++)
-        out[i] = flag[uv_faces[3 * i]] || flag[uv_faces[3 * i + 1]] || flag[uv_faces[3 * i + 2]];
-    free(flag);
+    run_parts(bounds_block, &s, s.n_blocks, n_threads);
+    for (int64_t b = 0; b < s.n_blocks; b++)
+        for (int d = 0; d < 2; d++) {
+            lo[d] = PMIN(lo[d], s.lo[2 * b + d]);
+            hi[d] = PMAX(hi[d], s.hi[2 * b + d]);
+        }
+    free(s.lo);
+    free(s.hi);
+    return -1;
+}
+
+typedef struct {
+    const double *uv;
+    const int64_t *uv_faces;
+    int64_t n_uv, n, n_parts;
+    uint8_t *flag, *out;
+} Outside;
+
+static void outside_flags(void *ctx, int64_t p) {
+    Outside *s = (Outside *)ctx;
+    int64_t stop = block_start(s->n_uv, s->n_parts, p + 1);
+    for (int64_t g = block_start(s->n_uv, s->n_parts, p); g < stop; g++) {
+        double u = s->uv[2 * g], v = s->uv[2 * g + 1];
+        s->flag[g] = u < 0.0 || u > 1.0 || v < 0.0 || v > 1.0;
+    }
+}
+
+static void outside_faces(void *ctx, int64_t p) {
+    Outside *s = (Outside *)ctx;
+    const int64_t *f = s->uv_faces;
+    const uint8_t *flag = s->flag;
+    int64_t stop = block_start(s->n, s->n_parts, p + 1);
+    for (int64_t i = block_start(s->n, s->n_parts, p); i < stop; i++)
+        s->out[i] = flag[f[3 * i]] || flag[f[3 * i + 1]] || flag[f[3 * i + 2]];
+}
+
+/* out[i]: face i has a UV corner outside [0, 1]^2; -1, or -2: out of memory */
+int64_t sampeff_outside(const double *uv, int64_t n_uv, const int64_t *uv_faces, int64_t n,
+                        uint8_t *out, int64_t n_threads) {
+    Outside s = {uv, uv_faces, n_uv, n, n_threads < 1 ? 1 : n_threads, NULL, out};
+    if (s.n_parts > MAX_THREADS) s.n_parts = MAX_THREADS;
+    s.flag = malloc((size_t)(n_uv > 0 ? n_uv : 1));
+    if (!s.flag) return -2;
+    run_parts(outside_flags, &s, s.n_parts, s.n_parts);
+    run_parts(outside_faces, &s, s.n_parts, s.n_parts);
+    free(s.flag);
     return -1;
 }
 
 /* ------------------------------------------------------------------------- aggregation */
 
-/* smallest value whose weight, with all smaller values', reaches target (permutes) */
-static double select_weighted(double *vals, double *wts, int64_t n, double target) {
+/* smallest value whose weight, with all smaller values' and `below`, reaches target
+ * (permutes); the largest value when rounding leaves the target unreached */
+static double select_weighted(double *vals, double *wts, int64_t n, double below,
+                              double target) {
     int64_t lo = 0, hi = n;
-    double below = 0.0, best = -INFINITY;
+    double best = -INFINITY;
     for (int64_t i = 0; i < n; i++) best = PMAX(best, vals[i]);
     uint64_t seed = 0x2545F4914F6CDD1DULL;
     while (hi > lo) {
@@ -742,81 +989,291 @@ static double select_weighted(double *vals, double *wts, int64_t n, double targe
     return best;
 }
 
-/* the selected values (sign * value, positive weight, mask) into vals/wts; returns the count,
- * total in *total; -1: out of memory */
-static int64_t gather(const double *values, const double *weights, const uint8_t *mask,
-                      int64_t n, double sign, double **vals_o, double **wts_o, double *total) {
-    int64_t k = 0;
-    for (int64_t i = 0; i < n; i++)
-        if ((mask == NULL || mask[i]) && weights[i] > 0) k++;
-    double *vals = malloc((size_t)(k > 0 ? k : 1) * sizeof(double));
-    double *wts = malloc((size_t)(k > 0 ? k : 1) * sizeof(double));
-    if (!vals || !wts) {
-        free(vals);
-        free(wts);
-        return -1;
-    }
-    double tot = 0.0;
-    k = 0;
-    for (int64_t i = 0; i < n; i++)
-        if ((mask == NULL || mask[i]) && weights[i] > 0) {
-            vals[k] = sign * values[i];
-            wts[k] = weights[i];
-            tot += weights[i];
-            k++;
-        }
-    *vals_o = vals;
-    *wts_o = wts;
-    *total = tot;
-    return k;
+/* Weighted selection over fixed blocks of faces: (0) each block's count, weight and key
+ * range, (1) each block's weight and count per bucket of the order keys' range, (2) the
+ * faces of the bucket that holds the target gathered in face order, then selected as
+ * above.  Every weight is summed in face order within a block and over blocks in block
+ * order: the same bits for any number of threads.  NaN values sort last, as in numpy. */
+
+#define N_BUCKETS 4096
+
+typedef struct {
+    const double *values, *weights, *lam1, *lam2;
+    const uint8_t *mask;
+    int64_t n, n_blocks;
+    int64_t *count, *count_nan;
+    double *total, *w_nan;
+    uint64_t *kmin, *kmax;
+    uint64_t kbase;
+    int shift, pass;
+    double *hist_w;
+    int64_t *hist_c;
+    int64_t bucket[2], *offset[2];
+    double *vals[2], *wts[2];
+} Select;
+
+/* key order is the order of the doubles (NaN aside; -0.0 is made 0.0 before) */
+static inline uint64_t order_key(double v) {
+    uint64_t u;
+    memcpy(&u, &v, sizeof u);
+    return (u >> 63) ? ~u : (u | 0x8000000000000000ULL);
 }
 
-/* out[0] = the q quantile; with share >= 0 also out[1] = the value where the largest values
- * reach share of the weight (from the same, permuted copy); out[2] = the total weight.
- * sign -1 (top threshold only): out[0] = that value.  Returns -1, or -2 out of memory. */
-int64_t sampeff_quantiles(const double *values, const double *weights, const uint8_t *mask,
-                          int64_t n, double q, double share, double sign, double *out) {
-    double *vals, *wts, total;
-    int64_t k = gather(values, weights, mask, n, sign, &vals, &wts, &total);
-    if (k < 0) return -2;
-    out[2] = total;
-    if (k == 0) {
-        out[0] = NAN;
-        out[1] = NAN;
-    } else if (sign < 0) {
-        out[0] = -select_weighted(vals, wts, k, share * total);
-        out[1] = NAN;
+static inline double key_value(uint64_t k) {
+    uint64_t u = (k >> 63) ? (k & 0x7FFFFFFFFFFFFFFFULL) : ~k;
+    double v;
+    memcpy(&v, &u, sizeof v);
+    return v;
+}
+
+/* face i's value and weight when it is selected (mask, weight > 0); values NULL: the mean
+ * squared singular value 0.5 (λ1² + λ2²), λ2 as np.nan_to_num(λ2, nan=0.0) makes it */
+static inline int select_value(const Select *s, int64_t i, double *v, double *w) {
+    if (s->mask != NULL && !s->mask[i]) return 0;
+    double wi = s->weights[i];
+    if (!(wi > 0)) return 0;
+    double x;
+    if (s->values != NULL) {
+        x = s->values[i];
     } else {
-        out[0] = select_weighted(vals, wts, k, q * total);
-        out[1] = NAN;
-        if (share >= 0) {
-            for (int64_t i = 0; i < k; i++) vals[i] = -vals[i];
-            out[1] = -select_weighted(vals, wts, k, share * total);
+        double l1 = s->lam1[i], l2 = s->lam2[i];
+        if (isnan(l2))
+            l2 = 0.0;
+        else if (isinf(l2))
+            l2 = l2 > 0 ? DBL_MAX : -DBL_MAX;
+        x = 0.5 * (l1 * l1 + l2 * l2);
+    }
+    *v = x + 0.0;
+    *w = wi;
+    return 1;
+}
+
+static void select_block(void *ctx, int64_t b) {
+    Select *s = (Select *)ctx;
+    int64_t start = block_start(s->n, s->n_blocks, b), stop = block_start(s->n, s->n_blocks, b + 1);
+    double v, w;
+    if (s->pass == 0) {
+        int64_t count = 0, count_nan = 0;
+        double total = 0.0, w_nan = 0.0;
+        uint64_t kmin = UINT64_MAX, kmax = 0;
+        for (int64_t i = start; i < stop; i++) {
+            if (!select_value(s, i, &v, &w)) continue;
+            count++;
+            total += w;
+            if (isnan(v)) {
+                count_nan++;
+                w_nan += w;
+                continue;
+            }
+            uint64_t k = order_key(v);
+            kmin = k < kmin ? k : kmin;
+            kmax = k > kmax ? k : kmax;
+        }
+        s->count[b] = count;
+        s->count_nan[b] = count_nan;
+        s->total[b] = total;
+        s->w_nan[b] = w_nan;
+        s->kmin[b] = kmin;
+        s->kmax[b] = kmax;
+    } else if (s->pass == 1) {
+        double *hw = s->hist_w + b * N_BUCKETS;
+        int64_t *hc = s->hist_c + b * N_BUCKETS;
+        memset(hw, 0, N_BUCKETS * sizeof(double));
+        memset(hc, 0, N_BUCKETS * sizeof(int64_t));
+        for (int64_t i = start; i < stop; i++) {
+            if (!select_value(s, i, &v, &w) || isnan(v)) continue;
+            uint64_t bk = (order_key(v) - s->kbase) >> s->shift;
+            hw[bk] += w;
+            hc[bk]++;
+        }
+    } else {
+        int64_t at[2] = {s->offset[0][b], s->offset[1][b]};
+        for (int64_t i = start; i < stop; i++) {
+            if (!select_value(s, i, &v, &w) || isnan(v)) continue;
+            int64_t bk = (int64_t)((order_key(v) - s->kbase) >> s->shift);
+            for (int d = 0; d < 2; d++)
+                if (bk == s->bucket[d]) {
+                    s->vals[d][at[d]] = v;
+                    s->wts[d][at[d]] = w;
+                    at[d]++;
+                }
         }
     }
-    free(vals);
-    free(wts);
+}
+
+/* the bucket where the weight, from the smallest values (descending 0) or the largest
+ * (1), reaches target; below: the weight of the buckets before it; -1: none does */
+static int64_t target_bucket(const double *hw, const int64_t *hc, double target, int desc,
+                             double *below) {
+    double acc = 0.0;
+    for (int64_t j = 0; j < N_BUCKETS; j++) {
+        int64_t bk = desc ? N_BUCKETS - 1 - j : j;
+        if (hc[bk] == 0) continue;
+        if (acc + hw[bk] >= target) {
+            *below = acc;
+            return bk;
+        }
+        acc += hw[bk];
+    }
+    *below = acc;
     return -1;
 }
 
-void sampeff_face_sums(const int64_t *domain, int64_t n_faces, const double *gamma,
-                       const double *bound, const double *area, const double *lam1,
-                       const double *lam2, const double *uv_area, const double *iso,
-                       const uint8_t *deg_uv, int64_t strict, double *out, int64_t n_dom) {
-    for (int64_t d = 0; d < n_dom; d++) {
-        double *o = out + 12 * d;
-        o[0] = 0.0; o[1] = 0.0; o[2] = -INFINITY; o[3] = -INFINITY; o[4] = 0.0; o[5] = 0.0;
-        o[6] = 0.0; o[7] = INFINITY; o[8] = 0.0; o[9] = 0.0; o[10] = -INFINITY; o[11] = 0.0;
+/* out[0] = the q quantile (the smallest value whose weight, with all smaller values',
+ * reaches q of the total); with share >= 0 also out[1] = the value where the largest values
+ * reach share of the weight; out[2] = the total weight.  sign -1: out[0] = that top value
+ * alone.  values NULL: the values are 0.5 (lam1² + lam2²).  Faces in blocks of `block`
+ * (at least).  Returns -1, or -2 out of memory. */
+int64_t sampeff_quantiles(const double *values, const double *weights, const uint8_t *mask,
+                          int64_t n, double q, double share, double sign, double *out,
+                          const double *lam1, const double *lam2, int64_t block,
+                          int64_t n_threads) {
+    Select s;
+    memset(&s, 0, sizeof s);
+    s.values = values;
+    s.weights = weights;
+    s.lam1 = lam1;
+    s.lam2 = lam2;
+    s.mask = mask;
+    s.n = n;
+    s.n_blocks = block_count(n, block, N_BUCKETS);
+    int64_t nb = s.n_blocks, ret = -2;
+    s.count = malloc((size_t)nb * 2 * sizeof(int64_t));
+    s.total = malloc((size_t)nb * 2 * sizeof(double));
+    s.kmin = malloc((size_t)nb * 2 * sizeof(uint64_t));
+    s.hist_w = malloc((size_t)nb * N_BUCKETS * sizeof(double));
+    s.hist_c = malloc((size_t)nb * N_BUCKETS * sizeof(int64_t));
+    s.offset[0] = malloc((size_t)nb * 2 * sizeof(int64_t));
+    double *hw = malloc(N_BUCKETS * sizeof(double));
+    int64_t *hc = malloc(N_BUCKETS * sizeof(int64_t));
+    if (!s.count || !s.total || !s.kmin || !s.hist_w || !s.hist_c || !s.offset[0] || !hw || !hc)
+        goto done;
+    s.count_nan = s.count + nb;
+    s.w_nan = s.total + nb;
+    s.kmax = s.kmin + nb;
+    s.offset[1] = s.offset[0] + nb;
+    s.pass = 0;
+    run_parts(select_block, &s, nb, n_threads);
+    int64_t count = 0, count_nan = 0;
+    double total = 0.0;
+    uint64_t kmin = UINT64_MAX, kmax = 0;
+    for (int64_t b = 0; b < nb; b++) {
+        count += s.count[b];
+        count_nan += s.count_nan[b];
+        total += s.total[b];
+        kmin = s.kmin[b] < kmin ? s.kmin[b] : kmin;
+        kmax = s.kmax[b] > kmax ? s.kmax[b] : kmax;
     }
-    for (int64_t i = 0; i < n_faces; i++) {
-        int64_t d = domain == NULL ? 0 : domain[i];
-        if (d < 0) continue;
-        double *o = out + 12 * d;
-        if (!deg_uv[i])
-            o[11] += fabs(uv_area[i]);
-        else if (!strict)
+    out[0] = NAN;
+    out[1] = NAN;
+    out[2] = total;
+    ret = -1;
+    if (count == 0) goto done;
+    double target[2] = {sign < 0 ? -1.0 : q * total, share * total};
+    int want[2] = {sign >= 0, share >= 0 || sign < 0};
+    int64_t found[2] = {-1, -1};
+    double below[2] = {0.0, 0.0};
+    if (count > count_nan) {
+        s.kbase = kmin;
+        s.shift = 0;
+        while (((kmax - kmin) >> s.shift) >= N_BUCKETS) s.shift++;
+        s.pass = 1;
+        run_parts(select_block, &s, nb, n_threads);
+        for (int64_t j = 0; j < N_BUCKETS; j++) {
+            double w = 0.0;
+            int64_t c = 0;
+            for (int64_t b = 0; b < nb; b++) {
+                w += s.hist_w[b * N_BUCKETS + j];
+                c += s.hist_c[b * N_BUCKETS + j];
+            }
+            hw[j] = w;
+            hc[j] = c;
+        }
+        for (int d = 0; d < 2; d++)
+            if (want[d]) found[d] = target_bucket(hw, hc, target[d], d, &below[d]);
+    }
+    for (int d = 0; d < 2; d++) {
+        s.bucket[d] = found[d];
+        int64_t size = found[d] >= 0 ? hc[found[d]] : 0, at = 0;
+        for (int64_t b = 0; b < nb; b++) {
+            s.offset[d][b] = at;
+            if (found[d] >= 0) at += s.hist_c[b * N_BUCKETS + found[d]];
+        }
+        s.vals[d] = malloc((size_t)(size > 0 ? size : 1) * sizeof(double));
+        s.wts[d] = malloc((size_t)(size > 0 ? size : 1) * sizeof(double));
+        if (!s.vals[d] || !s.wts[d]) ret = -2;
+    }
+    if (ret == -2) goto done;
+    if (found[0] >= 0 || found[1] >= 0) {
+        s.pass = 2;
+        run_parts(select_block, &s, nb, n_threads);
+    }
+    double result[2] = {NAN, NAN};
+    for (int d = 0; d < 2; d++) {
+        if (!want[d]) continue;
+        if (found[d] < 0) { /* NaN values hold the target, or rounding left it unreached */
+            result[d] = count_nan > 0 ? NAN : key_value(d ? kmin : kmax);
             continue;
-        double g = gamma[i], b = bound[i], a = area[i];
+        }
+        int64_t size = hc[found[d]];
+        if (d == 0) {
+            result[d] = select_weighted(s.vals[d], s.wts[d], size, below[d], target[d]);
+        } else {
+            for (int64_t i = 0; i < size; i++) s.vals[d][i] = -s.vals[d][i];
+            result[d] = -select_weighted(s.vals[d], s.wts[d], size, below[d], target[d]);
+        }
+    }
+    if (sign < 0) {
+        out[0] = result[1];
+    } else {
+        out[0] = result[0];
+        if (share >= 0) out[1] = result[1];
+    }
+done:
+    free(s.count);
+    free(s.total);
+    free(s.kmin);
+    free(s.hist_w);
+    free(s.hist_c);
+    free(s.offset[0]);
+    free(hw);
+    free(hc);
+    for (int d = 0; d < 2; d++) {
+        free(s.vals[d]);
+        free(s.wts[d]);
+    }
+    return ret;
+}
+
+#define N_SUMS 12
+
+static void sums_init(double *o) {
+    o[0] = 0.0; o[1] = 0.0; o[2] = -INFINITY; o[3] = -INFINITY; o[4] = 0.0; o[5] = 0.0;
+    o[6] = 0.0; o[7] = INFINITY; o[8] = 0.0; o[9] = 0.0; o[10] = -INFINITY; o[11] = 0.0;
+}
+
+typedef struct {
+    const int64_t *domain;
+    const double *gamma, *bound, *area, *lam1, *lam2, *uv_area, *iso;
+    const uint8_t *deg_uv;
+    int64_t strict, n, n_dom, n_blocks;
+    double *part;
+} Sums;
+
+static void sums_block(void *ctx, int64_t blk) {
+    Sums *s = (Sums *)ctx;
+    double *out = s->part + blk * N_SUMS * s->n_dom;
+    for (int64_t d = 0; d < s->n_dom; d++) sums_init(out + N_SUMS * d);
+    int64_t stop = block_start(s->n, s->n_blocks, blk + 1);
+    for (int64_t i = block_start(s->n, s->n_blocks, blk); i < stop; i++) {
+        int64_t d = s->domain == NULL ? 0 : s->domain[i];
+        if (d < 0) continue;
+        double *o = out + N_SUMS * d;
+        if (!s->deg_uv[i])
+            o[11] += fabs(s->uv_area[i]);
+        else if (!s->strict)
+            continue;
+        double g = s->gamma[i], b = s->bound[i], a = s->area[i];
         o[0] += 1.0;
         o[1] += a;
         o[2] = PMAX(o[2], g);
@@ -826,13 +1283,86 @@ void sampeff_face_sums(const int64_t *domain, int64_t n_faces, const double *gam
             o[5] += a * (b * b);
             if (g > 0) o[6] += a / g;
         }
-        double s = iso[i];
-        if (isfinite(s)) o[7] = PMIN(o[7], s);
-        if (g > 0) o[8] += fabs(uv_area[i]);
-        double l1 = lam1[i], l2 = lam2[i];
+        double iso = s->iso[i];
+        if (isfinite(iso)) o[7] = PMIN(o[7], iso);
+        if (g > 0) o[8] += fabs(s->uv_area[i]);
+        double l1 = s->lam1[i], l2 = s->lam2[i];
         if (isnan(l2)) l2 = 0.0;
         if (a > 0) o[9] += a * (0.5 * (l1 * l1 + l2 * l2));
         o[10] = PMAX(o[10], l1);
+    }
+}
+
+/* The sums of every domain's scores (aggregate.SUM_FIELDS) in out[12 d ...]: fixed blocks
+ * of `block` faces (at least; fewer, larger blocks with many domains), combined in block
+ * order.  Returns -1, or -2: out of memory. */
+int64_t sampeff_face_sums(const int64_t *domain, int64_t n_faces, const double *gamma,
+                          const double *bound, const double *area, const double *lam1,
+                          const double *lam2, const double *uv_area, const double *iso,
+                          const uint8_t *deg_uv, int64_t strict, double *out, int64_t n_dom,
+                          int64_t block, int64_t n_threads) {
+    Sums s = {domain, gamma, bound, area, lam1, lam2, uv_area, iso, deg_uv, strict, n_faces,
+              n_dom, block_count(n_faces, block, N_SUMS * (n_dom > 0 ? n_dom : 1)), out};
+    if (n_dom <= 0) return -1;
+    if (s.n_blocks > 1) {
+        s.part = malloc((size_t)s.n_blocks * N_SUMS * (size_t)n_dom * sizeof(double));
+        if (!s.part) return -2;
+    }
+    run_parts(sums_block, &s, s.n_blocks, n_threads);
+    if (s.n_blocks == 1) return -1;
+    for (int64_t d = 0; d < n_dom; d++) {
+        double *o = out + N_SUMS * d;
+        sums_init(o);
+        for (int64_t b = 0; b < s.n_blocks; b++) {
+            const double *p = s.part + N_SUMS * (b * n_dom + d);
+            for (int f = 0; f < N_SUMS; f++) {
+                if (f == 2 || f == 3 || f == 10)
+                    o[f] = PMAX(o[f], p[f]);
+                else if (f == 7)
+                    o[f] = PMIN(o[f], p[f]);
+                else
+                    o[f] += p[f];
+            }
+        }
+    }
+    free(s.part);
+    return -1;
+}
+
+typedef struct {
+    const int64_t *labels, *texture;
+    int64_t n, n_charts, n_parts;
+    const uint8_t *use, *foldover, *deg;
+    const double *area3, *uv_area, *gamma, *iso;
+    int64_t *n_faces, *n_fold, *n_deg, *chart_texture;
+    double *a3, *auv, *g2, *gmax, *iso_min;
+} Charts;
+
+/* the charts [c0, c1) of part p: every face read, those of other charts skipped, so each
+ * chart's sums run in face order as on one thread */
+static void chart_part(void *ctx, int64_t p) {
+    Charts *s = (Charts *)ctx;
+    int64_t c0 = block_start(s->n_charts, s->n_parts, p);
+    int64_t c1 = block_start(s->n_charts, s->n_parts, p + 1);
+    for (int64_t c = c0; c < c1; c++) {
+        s->n_faces[c] = 0; s->a3[c] = 0.0; s->auv[c] = 0.0; s->g2[c] = 0.0; s->gmax[c] = 0.0;
+        s->iso_min[c] = INFINITY; s->n_fold[c] = 0; s->n_deg[c] = 0;
+    }
+    for (int64_t i = 0; i < s->n; i++) {
+        int64_t c = s->labels[i];
+        if (c < c0 || c >= c1) continue;
+        int u = s->use[i];
+        double a = u ? s->area3[i] : 0.0, g = u ? s->gamma[i] : 0.0;
+        s->n_faces[c] += 1;
+        s->a3[c] += a;
+        s->auv[c] += u ? fabs(s->uv_area[i]) : 0.0;
+        s->g2[c] += a > 0 ? (a * g) * g : 0.0;
+        s->gmax[c] = PMAX(s->gmax[c], g);
+        double iso = s->iso[i];
+        if (u && isfinite(iso)) s->iso_min[c] = PMIN(s->iso_min[c], iso);
+        s->n_fold[c] += s->foldover[i];
+        s->n_deg[c] += s->deg[i];
+        s->chart_texture[c] = s->texture[i];
     }
 }
 
@@ -841,48 +1371,79 @@ void sampeff_chart_sums(const int64_t *labels, int64_t n, int64_t n_charts, cons
                         const double *iso, const uint8_t *foldover, const uint8_t *deg,
                         const int64_t *texture, int64_t *n_faces, double *a3, double *auv,
                         double *g2, double *gmax, double *iso_min, int64_t *n_fold,
-                        int64_t *n_deg, int64_t *chart_texture) {
-    for (int64_t c = 0; c < n_charts; c++) {
-        n_faces[c] = 0; a3[c] = 0.0; auv[c] = 0.0; g2[c] = 0.0; gmax[c] = 0.0;
-        iso_min[c] = INFINITY; n_fold[c] = 0; n_deg[c] = 0;
-    }
-    for (int64_t i = 0; i < n; i++) {
-        int64_t c = labels[i];
-        int u = use[i];
-        double a = u ? area3[i] : 0.0, g = u ? gamma[i] : 0.0;
-        n_faces[c] += 1;
-        a3[c] += a;
-        auv[c] += u ? fabs(uv_area[i]) : 0.0;
-        g2[c] += a > 0 ? (a * g) * g : 0.0;
-        gmax[c] = PMAX(gmax[c], g);
-        double s = iso[i];
-        if (u && isfinite(s)) iso_min[c] = PMIN(iso_min[c], s);
-        n_fold[c] += foldover[i];
-        n_deg[c] += deg[i];
-        chart_texture[c] = texture[i];
-    }
+                        int64_t *n_deg, int64_t *chart_texture, int64_t n_threads) {
+    int64_t parts = n_threads < 1 ? 1 : n_threads > MAX_THREADS ? MAX_THREADS : n_threads;
+    if (parts > n_charts) parts = n_charts > 0 ? n_charts : 1;
+    Charts s = {labels, texture, n, n_charts, parts, use, foldover, deg, area3, uv_area,
+                gamma, iso, n_faces, n_fold, n_deg, chart_texture, a3, auv, g2, gmax, iso_min};
+    run_parts(chart_part, &s, parts, parts);
 }
 
-/* indices of the k largest values (mask), largest first, ties lower index first; count */
-int64_t sampeff_top_k(const double *values, int64_t n, const uint8_t *mask, int64_t k,
-                      int64_t *out_idx, double *top_v) {
-    int64_t n_top = 0;
-    for (int64_t i = 0; i < n; i++) {
-        if (mask != NULL && !mask[i]) continue;
-        double x = values[i];
-        if (n_top == k && !(x > top_v[k - 1])) continue;
-        int64_t j = n_top < k ? n_top : k - 1;
-        while (j > 0 && x > top_v[j - 1]) {
-            if (j < k) {
-                top_v[j] = top_v[j - 1];
-                out_idx[j] = out_idx[j - 1];
-            }
-            j--;
+/* x (index i) into the k largest so far, largest first, ties lower index first (indices
+ * come in ascending order) */
+static inline void top_insert(double x, int64_t i, int64_t k, int64_t *out_idx, double *top_v,
+                              int64_t *n_top) {
+    if (*n_top == k && !(x > top_v[k - 1])) return;
+    int64_t j = *n_top < k ? *n_top : k - 1;
+    while (j > 0 && x > top_v[j - 1]) {
+        if (j < k) {
+            top_v[j] = top_v[j - 1];
+            out_idx[j] = out_idx[j - 1];
         }
-        top_v[j] = x;
-        out_idx[j] = i;
-        if (n_top < k) n_top++;
+        j--;
     }
+    top_v[j] = x;
+    out_idx[j] = i;
+    if (*n_top < k) (*n_top)++;
+}
+
+typedef struct {
+    const double *values;
+    const uint8_t *mask;
+    int64_t n, k, n_blocks;
+    int64_t *idx, *count;
+    double *top;
+} TopK;
+
+static void top_block(void *ctx, int64_t b) {
+    TopK *s = (TopK *)ctx;
+    int64_t *idx = s->idx + b * s->k, n_top = 0;
+    double *top = s->top + b * s->k;
+    int64_t stop = block_start(s->n, s->n_blocks, b + 1);
+    for (int64_t i = block_start(s->n, s->n_blocks, b); i < stop; i++) {
+        if (s->mask != NULL && !s->mask[i]) continue;
+        top_insert(s->values[i], i, s->k, idx, top, &n_top);
+    }
+    s->count[b] = n_top;
+}
+
+/* indices of the k largest values (mask), largest first, ties lower index first; count.
+ * Each block's k largest, merged in block order; -2: out of memory */
+int64_t sampeff_top_k(const double *values, int64_t n, const uint8_t *mask, int64_t k,
+                      int64_t *out_idx, double *top_v, int64_t block, int64_t n_threads) {
+    TopK s = {values, mask, n, k, block_count(n, block, k), NULL, NULL, NULL};
+    if (s.n_blocks == 1) { /* one list: straight into the output */
+        s.idx = out_idx;
+        s.top = top_v;
+        int64_t count;
+        s.count = &count;
+        top_block(&s, 0);
+        return count;
+    }
+    s.idx = malloc((size_t)s.n_blocks * (size_t)k * sizeof(int64_t));
+    s.top = malloc((size_t)s.n_blocks * (size_t)k * sizeof(double));
+    s.count = malloc((size_t)s.n_blocks * sizeof(int64_t));
+    int64_t n_top = -2;
+    if (s.idx && s.top && s.count) {
+        run_parts(top_block, &s, s.n_blocks, n_threads);
+        n_top = 0;
+        for (int64_t b = 0; b < s.n_blocks; b++)
+            for (int64_t j = 0; j < s.count[b]; j++)
+                top_insert(s.top[b * k + j], s.idx[b * k + j], k, out_idx, top_v, &n_top);
+    }
+    free(s.idx);
+    free(s.top);
+    free(s.count);
     return n_top;
 }
 

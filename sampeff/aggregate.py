@@ -490,7 +490,13 @@ def face_subset(metrics, ids):
 def _scores_from_sums(sums, metrics, mask, samples, utilization):
     """:func:`domain_scores` from a row of :func:`sampeff._aggregatenb.face_sums`, the
     percentiles by selection."""
-    from ._aggregatenb import SUM_FIELDS, quantile_and_top, top_candidates, weighted_select
+    from ._aggregatenb import (
+        SUM_FIELDS,
+        mean_square_select,
+        quantile_and_top,
+        top_candidates,
+        weighted_select,
+    )
 
     row = _DomainSums.from_sums(sums)
     if row.n == 0:
@@ -507,8 +513,7 @@ def _scores_from_sums(sums, metrics, mask, samples, utilization):
             finite_g = np.where(np.isfinite(gamma), gamma, 0.0)
             cand = top_candidates(finite_g, area, 0.001, mask)
             top = _top_share_prefix(finite_g, area, mask, cand, 0.001)
-        lam1, lam2 = metrics.lambda1, np.nan_to_num(metrics.lambda2, nan=0.0)
-        sigma2_99 = weighted_select(0.5 * (lam1 * lam1 + lam2 * lam2), area, 0.99, mask)
+        sigma2_99 = mean_square_select(metrics.lambda1, metrics.lambda2, area, 0.99, mask)
     return _scores_from_row(row, samples, utilization, g99, sigma2_99, top)
 
 
