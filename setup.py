@@ -11,11 +11,18 @@ from setuptools import Extension, setup
 if sys.platform == "win32":
     flags, link = ["/O2", "/fp:precise"], []
 else:  # POSIX threads for the threaded coverage and aggregation loops
-    flags, link = ["-O2", "-ffp-contract=off", "-fno-fast-math", "-std=c99", "-pthread"], ["-pthread"]
+    flags, link = (
+        ["-O2", "-ffp-contract=off", "-fno-fast-math", "-std=c99", "-pthread"],
+        ["-pthread"],
+    )
 
 setup(
     ext_modules=[
-        Extension("sampeff._native_loops", ["sampeff/_native_loops.c"], extra_compile_args=flags,
-                  extra_link_args=link)
+        Extension(
+            "sampeff._native_loops",
+            ["sampeff/_native_loops.c"],
+            extra_compile_args=flags,
+            extra_link_args=link,
+        )
     ]
 )

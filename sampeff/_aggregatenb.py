@@ -134,7 +134,7 @@ def chart_sums(labels, n_charts, use, metrics, foldover_mask, face_texture):
              for x in (use, foldover_mask, metrics.degenerate_uv_mask)]  # fmt: skip
     rows = [np.ascontiguousarray(x, dtype=np.float64)
             for x in (metrics.area_3d, metrics.uv_area, metrics.gamma, metrics.isotropy)]
-    texture = np.ascontiguousarray(face_texture, dtype=np.int64)
+    texture = np.ascontiguousarray(face_texture, dtype=np.int32)  # the mesh's own: no copy
     if texture.shape != labels.shape:
         texture = np.broadcast_to(texture, labels.shape).copy()
     lib().sampeff_chart_sums(

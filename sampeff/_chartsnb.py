@@ -123,26 +123,31 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
 # --------------------------------------------------------------------------- coverage
 
 
-def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_candidates):
+def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_candidates,
+            has_tests=None):  # fmt: skip
     """Count the pixel centres of every face; False (and ``hits`` partial) as soon as the
     candidate pixel tests, zero-area faces' included, exceed ``max_candidates``.  Each
-    thread counts into a grid of its own; the grids are added (integer counts)."""
+    thread counts into a grid of its own; the grids are added (integer counts).
+    ``has_tests`` (from :func:`_candidate_tests` on the same grid): the faces to visit."""
     n = len(uv_faces) if every_face else len(face_ids)
     done = lib().sampeff_raster(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),
         len(face_ids), ptr(shift), ptr(scale), int(res), ptr(hits), float(max_candidates),
-        thread_count(n),
+        ptr(has_tests), thread_count(n),
     )  # fmt: skip
     return done == 1
 
 
-def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res):
+def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res, has_tests):
     """The pixel tests :func:`_raster` would make on a ``res`` grid (bounding boxes, as
-    floats): one cheap pass, so a grid too fine for the budget is never rasterized."""
+    floats): one cheap pass, so a grid too fine for the budget is never rasterized; and in
+    ``has_tests``, the faces with any (on a fine grid most faces hold no pixel centre, and
+    the rasterizer then skips them)."""
     n = len(uv_faces) if every_face else len(face_ids)
     tests = lib().sampeff_candidate_tests(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),
-        len(face_ids), ptr(shift), ptr(scale), int(res), _native.BLOCK, thread_count(n),
+        len(face_ids), ptr(shift), ptr(scale), int(res), ptr(has_tests), _native.BLOCK,
+        thread_count(n),
     )  # fmt: skip
     if tests < 0:
         raise MemoryError(f"coverage of {n} faces: out of memory")
@@ -171,13 +176,18 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     res = int(resolution)
     # halve the grid while the candidate tests exceed the cap, counted before rasterizing:
     # each failed attempt would otherwise rasterize up to the cap before giving up
-    while res > 16 and (
-        _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res) > max_candidates
-    ):
+    has_tests = np.empty(len(uv_faces) if every else len(face_ids), dtype=np.uint8)
+    counted = None  # the grid has_tests belongs to
+    while res > 16:
+        counted = res
+        if _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res,
+                            has_tests) <= max_candidates:  # fmt: skip
+            break
         res //= 2
     while True:  # rasterize (the float bounds of the count and of _raster agree; in case not)
         hits = np.zeros(res * res, dtype=np.int64)
-        if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates):
+        if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates,
+                   has_tests if res == counted else None):  # fmt: skip
             return hits, res
         if res <= 16:  # UVs wrapping over ~10^5 tiles or more: not measured, as uv_coverage
             return None, 0

@@ -704,6 +704,7 @@ static inline void grid_corners(const Grid *g, int64_t j, double *px, double *py
 
 typedef struct {
     Grid g;
+    const uint8_t *has_tests;
     int64_t res, n_parts;
     int64_t **hits;
     double *tested, max_candidates;
@@ -718,6 +719,7 @@ static void raster_part(void *ctx, int64_t part) {
     int64_t start = block_start(g->n, r->n_parts, part), stop = block_start(g->n, r->n_parts, part + 1);
     r->stopped[part] = 0;
     for (int64_t j = start; j < stop; j++) {
+        if (r->has_tests != NULL && !r->has_tests[j]) continue; /* no pixel centre to test */
         grid_corners(g, j, px, py);
         double xmin = PMIN(PMIN(px[0], px[1]), px[2]), xmax = PMAX(PMAX(px[0], px[1]), px[2]);
         double ymin = PMIN(PMIN(py[0], py[1]), py[2]), ymax = PMAX(PMAX(py[0], py[1]), py[2]);
@@ -759,14 +761,16 @@ static void raster_part(void *ctx, int64_t part) {
 }
 
 /* 1: rasterized into hits (the pixel centres of every face, counted); 0: the candidate
- * tests passed max_candidates (hits partial).  Each thread counts into its own grid
+ * tests passed max_candidates (hits partial).  has_tests (or NULL): the faces with pixel
+ * centres to test, from sampeff_candidate_tests on the same grid; the others are skipped.  Each thread counts into its own grid
  * (integer counts: the same sums in any order; fewer threads when grids cannot be had). */
 int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_faces,
                        const int64_t *face_ids, int64_t n_ids, const double *shift,
                        const double *scale, int64_t res, int64_t *hits,
-                       double max_candidates, int64_t n_threads) {
+                       double max_candidates, const uint8_t *has_tests, int64_t n_threads) {
     Raster r;
     grid_init(&r.g, uv, uv_faces, n_faces, face_ids, n_ids, shift, scale, res);
+    r.has_tests = has_tests;
     int64_t parts = n_threads < 1 ? 1 : n_threads > MAX_THREADS ? MAX_THREADS : n_threads;
     if (parts > r.g.n) parts = r.g.n > 0 ? r.g.n : 1;
     int64_t *grids[MAX_THREADS];
@@ -806,6 +810,7 @@ typedef struct {
     Grid g;
     int64_t n_blocks;
     double *tested;
+    uint8_t *has_tests;
 } Candidates;
 
 static void candidates_block(void *ctx, int64_t b) {
@@ -824,19 +829,23 @@ static void candidates_block(void *ctx, int64_t b) {
         }
         double x_lo = floor(x_min - 0.5) + 1, x_hi = floor(x_max - 0.5);
         double y_lo = floor(y_min - 0.5) + 1, y_hi = floor(y_max - 0.5);
-        if (x_hi >= x_lo && y_hi >= y_lo) tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1);
+        int some = x_hi >= x_lo && y_hi >= y_lo;
+        if (some) tested += (x_hi - x_lo + 1) * (y_hi - y_lo + 1);
+        if (c->has_tests != NULL) c->has_tests[j] = (uint8_t)some;
     }
     c->tested[b] = tested;
 }
 
 /* the pixel tests sampeff_raster makes on a res grid (bounding boxes); blocks of `block`
- * faces, summed in block order; -1: out of memory */
+ * faces, summed in block order; has_tests (or NULL): whether each face has any; -1: out
+ * of memory */
 double sampeff_candidate_tests(const double *uv, const int64_t *uv_faces, int64_t n_faces,
                                const int64_t *face_ids, int64_t n_ids, const double *shift,
-                               const double *scale, int64_t res, int64_t block,
-                               int64_t n_threads) {
+                               const double *scale, int64_t res, uint8_t *has_tests,
+                               int64_t block, int64_t n_threads) {
     Candidates c;
     grid_init(&c.g, uv, uv_faces, n_faces, face_ids, n_ids, shift, scale, res);
+    c.has_tests = has_tests;
     c.n_blocks = block_count(c.g.n, block, 1);
     c.tested = malloc((size_t)c.n_blocks * sizeof(double));
     if (!c.tested) return -1.0;
@@ -1330,7 +1339,8 @@ int64_t sampeff_face_sums(const int64_t *domain, int64_t n_faces, const double *
 }
 
 typedef struct {
-    const int64_t *labels, *texture;
+    const int64_t *labels;
+    const int32_t *texture;
     int64_t n, n_charts, n_parts;
     const uint8_t *use, *foldover, *deg;
     const double *area3, *uv_area, *gamma, *iso;
@@ -1369,7 +1379,7 @@ static void chart_part(void *ctx, int64_t p) {
 void sampeff_chart_sums(const int64_t *labels, int64_t n, int64_t n_charts, const uint8_t *use,
                         const double *area3, const double *uv_area, const double *gamma,
                         const double *iso, const uint8_t *foldover, const uint8_t *deg,
-                        const int64_t *texture, int64_t *n_faces, double *a3, double *auv,
+                        const int32_t *texture, int64_t *n_faces, double *a3, double *auv,
                         double *g2, double *gmax, double *iso_min, int64_t *n_fold,
                         int64_t *n_deg, int64_t *chart_texture, int64_t n_threads) {
     int64_t parts = n_threads < 1 ? 1 : n_threads > MAX_THREADS ? MAX_THREADS : n_threads;

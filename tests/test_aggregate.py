@@ -521,3 +521,70 @@ def test_udim_domains_of_far_tiles_stay_apart_from_other_textures():
         assert t["size"] == expected["size"]
         assert t["M_inf"] == pytest.approx(expected["M_inf"], rel=1e-12)
         assert t["surface_area"] == pytest.approx(expected["surface_area"], rel=1e-12)
+
+
+def test_threaded_aggregation_is_bit_identical_to_one_thread(rng, monkeypatch):
+    """The aggregation loops on 1, 2 and 5 threads (blocks of 100 faces, so that a small
+    mesh really splits): every sum, quantile, chart figure and worst face the same bits, and
+    the numpy reference's figures (quantiles and counts exactly, sums to rounding)."""
+    from sampeff import _aggregatenb as compiled
+    from sampeff import _native
+    from sampeff.aggregate import chart_figures, domain_and_scene_scores
+    from sampeff.charts import uv_charts
+    from sampeff.stretch import face_metrics_by_texture
+
+    v, f, uv, ft, tex = _scored_mesh()
+    m = face_metrics_by_texture(v, f, uv, ft, [[512, 512], [256, 1024], [64, 64]], tex)
+    ch = uv_charts(v, f, uv, ft, face_group=tex, uv_area=m.uv_area)
+    scored = ~m.degenerate_uv_mask
+    vals, w = _skewed(rng, 5000)
+    vals[[40, 900]] = np.nan  # NaN sorts last, as in numpy
+    w[[40, 900]] = 5.0  # (together more than the last 0.1 % of the weight)
+    texels, mult = [512.0 * 512, 256.0 * 1024, 64.0 * 64], [1.0, 1.5, 2.0]
+    kw = {"foldover_mask": ch.foldover_mask, "mirrored": ch.mirrored, "face_texture": tex}
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    monkeypatch.setattr(_native, "BLOCK", 100)
+    runs = []
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv("SAMPEFF_THREADS", threads)
+        dom, scene = domain_and_scene_scores(m, tex, 3, texels, mult, backend="compiled")
+        table = chart_figures(m, ch.labels, ch.n_charts, backend="compiled", **kw)
+        quantiles = [compiled.weighted_select(vals, w, q) for q in (0.0, 0.01, 0.5, 0.99)]
+        quantiles += [*compiled.quantile_and_top(vals, w, 0.5, 0.001),
+                      compiled.mean_square_select(m.lambda1, m.lambda2, m.area_3d, 0.99, scored),
+                      compiled.weighted_select(vals, w, 0.999)]  # fmt: skip
+        runs.append([
+            compiled.face_sums(tex, 3, m), compiled.face_sums(None, 1, m, strict=True),
+            np.array([[*d.as_dict().values()] for d in [*dom, scene]]), *table.values(),
+            np.array(quantiles), compiled.top_k(m.gamma, 9, scored), compiled.top_k(vals, 40),
+        ])  # fmt: skip
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert a.tobytes() == b.tobytes()
+    # against the numpy reference, on the split run
+    ref_d, ref_s = domain_and_scene_scores(m, tex, 3, texels, mult, backend="numpy")
+    for row, ref in zip(runs[0][2], [*ref_d, ref_s], strict=True):
+        for got, (key, want) in zip(row, ref.as_dict().items(), strict=True):
+            assert got == pytest.approx(want, rel=1e-12, nan_ok=True), key
+    ref_t = chart_figures(m, ch.labels, ch.n_charts, backend="numpy", **kw)
+    for got, (key, want) in zip(runs[0][3:-3], ref_t.items(), strict=True):
+        if want.dtype.kind == "f":
+            np.testing.assert_allclose(got, want, rtol=1e-13, err_msg=key)
+        else:
+            np.testing.assert_array_equal(got, want, err_msg=key)
+    want_q = [area_weighted_quantile(vals, w, q, backend="numpy") for q in (0.0, 0.01, 0.5, 0.99)]
+    np.testing.assert_array_equal(runs[0][-3][:4], want_q)
+    # the top 0.1 % of the weight: the value where the largest reach it (NaN last: finite)
+    order = np.argsort(-np.where(np.isnan(vals), -np.inf, vals), kind="stable")
+    cum = np.cumsum(w[order])
+    assert runs[0][-3][5] == vals[order[np.searchsorted(cum, 0.001 * w.sum())]]
+    lam2 = np.nan_to_num(m.lambda2, nan=0.0)
+    sigma2 = 0.5 * (m.lambda1 * m.lambda1 + lam2 * lam2)
+    assert runs[0][-3][6] == area_weighted_quantile(sigma2[scored], m.area_3d[scored], 0.99,
+                                                    backend="numpy")  # fmt: skip
+    assert math.isnan(runs[0][-3][7])  # the NaN values hold the last 0.1 %
+    assert math.isnan(area_weighted_quantile(vals, w, 0.999, backend="numpy"))
+    ids = np.flatnonzero(scored)
+    np.testing.assert_array_equal(runs[0][-2], ids[np.lexsort((ids, -m.gamma[ids]))][:9])
+    finite = np.flatnonzero(~np.isnan(vals))
+    np.testing.assert_array_equal(runs[0][-1], finite[np.lexsort((finite, -vals[finite]))][:40])

@@ -347,3 +347,57 @@ def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():
     for backend in ("numpy", "compiled"):
         cov, _ = domain_coverage(uv, faces, None, "unit", None, 512, backend=backend)
         assert cov.resolution == 0 and np.isnan(cov.covered) and np.isnan(cov.overlap)
+
+
+@pytest.mark.parametrize("mode, shift", [("unit", (0.0, 0.0)), ("bbox", (0.2, 0.1)),
+                                         ("udim", (3.0, 1.0))])  # fmt: skip
+def test_threaded_coverage_is_bit_identical_to_one_thread(rng, monkeypatch, mode, shift):
+    """The coverage loops on 1, 2 and 5 threads (blocks of 64 faces, so that a small mesh
+    really splits): the same hit counts, pixel-test counts, corner bounds and outside mask,
+    and the numpy reference's coverage."""
+    from sampeff import _chartsnb, _native
+    from sampeff.domain import domain_coverage
+
+    (_, _, uv, ft), _ = seamed_split(3000)
+    uv = uv * (0.9 if mode != "bbox" else 0.3) + shift
+    ft = np.r_[ft, ft[:40], [[0, 0, 1]]]  # overlaps, and a zero-area face
+    ids = np.arange(len(ft))[::-1].copy()  # faces in another order: the same pixels
+    tile = 1014 if mode == "udim" else None
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    monkeypatch.setattr(_native, "BLOCK", 64)
+    runs = []
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv("SAMPEFF_THREADS", threads)
+        run = []
+        for res, cap in ((512, 60_000_000), (512, 20_000)):  # the second one coarsens
+            cov, extent = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
+                                          backend="compiled")  # fmt: skip
+            hits, got_res = _chartsnb.coverage_hits(uv, ft, ids, np.zeros(2), np.ones(2), res,
+                                                    cap)  # fmt: skip
+            run += [np.array([*cov, *extent]), hits, np.array([got_res])]
+        has = np.empty(len(ft), dtype=np.uint8)
+        tests = _chartsnb._candidate_tests(uv, ft, ids, False, np.zeros(2), np.ones(2), 512,
+                                           has)  # fmt: skip
+        run += [np.array([tests]), has, *_chartsnb.corner_bounds(uv, ft, ids),
+                _chartsnb.outside_unit(uv, ft)]  # fmt: skip
+        runs.append(run)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert a.tobytes() == b.tobytes()
+    for res, cap in ((512, 60_000_000), (512, 20_000)):  # the numpy reference
+        want = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap, backend="numpy")
+        got = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
+                              backend="compiled")  # fmt: skip
+        assert got[0] == want[0]
+        np.testing.assert_array_equal(got[1], want[1])
+    corners = uv[ft[ids]].reshape(-1, 2)
+    np.testing.assert_array_equal(runs[0][-3], corners.min(axis=0))
+    np.testing.assert_array_equal(runs[0][-2], corners.max(axis=0))
+    np.testing.assert_array_equal(runs[0][-1], uv_outside_unit_mask(uv, ft, backend="numpy"))
+    # the pixel tests: the faces' bounding boxes of pixel centres, counted one by one
+    p = uv[ft] * 512
+    lo = np.floor(p.min(axis=1) - 0.5) + 1
+    hi = np.floor(p.max(axis=1) - 0.5)
+    span = np.clip(hi - lo + 1, 0, None)
+    assert runs[0][-5][0] == (span[:, 0] * span[:, 1]).sum()
+    np.testing.assert_array_equal(runs[0][-4], (span > 0).all(axis=1)[ids])
