@@ -122,20 +122,27 @@ def chart_components(vid, n_v, uv, faces, uv_faces, group, *, work=None):
 
 # --------------------------------------------------------------------------- coverage
 
+#: pixel tests the first rasterizing pass makes before it only counts (~0.05 s of tests)
+SPECULATIVE_TESTS = 1 << 23
+
 
 def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_candidates,
-            has_tests=None):  # fmt: skip
+            has_tests=None, *, count=None):  # fmt: skip
     """Count the pixel centres of every face; False (and ``hits`` partial) as soon as the
     candidate pixel tests, zero-area faces' included, exceed ``max_candidates``.  Each
     thread counts into a grid of its own; the grids are added (integer counts).
-    ``has_tests`` (from :func:`_candidate_tests` on the same grid): the faces to visit."""
+    ``has_tests`` (from :func:`_candidate_tests` on the same grid): the faces to visit.
+    ``count`` (a ``uint8`` array, one per face): past ``max_candidates``, go on counting
+    the tests of every face without rasterizing, the faces with any into ``count``; then
+    returns ``(done, tests)``."""
     n = len(uv_faces) if every_face else len(face_ids)
+    tests = np.zeros(1)
     done = lib().sampeff_raster(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),
         len(face_ids), ptr(shift), ptr(scale), int(res), ptr(hits), float(max_candidates),
-        ptr(has_tests), thread_count(n),
+        ptr(has_tests), int(count is not None), ptr(count), ptr(tests), thread_count(n),
     )  # fmt: skip
-    return done == 1
+    return done == 1 if count is None else (done == 1, float(tests[0]))
 
 
 def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res, has_tests):
@@ -174,16 +181,22 @@ def coverage_hits(uv, uv_faces, face_ids, shift, scale, resolution, max_candidat
     shift = np.ascontiguousarray(shift, dtype=np.float64)
     scale = np.ascontiguousarray(scale, dtype=np.float64)
     res = int(resolution)
+    has_tests = np.empty(len(uv_faces) if every else len(face_ids), dtype=np.uint8)
+    # one pass counts the tests and rasterizes as long as they stay within a budget cheap to
+    # waste (real layouts need far fewer), then only counts: a grid too fine for the cap is
+    # never rasterized further
+    hits = np.zeros(res * res, dtype=np.int64)
+    done, tests = _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits,
+                          min(max_candidates, SPECULATIVE_TESTS), count=has_tests)  # fmt: skip
+    if done:
+        return hits, res
+    counted = res  # the grid has_tests belongs to
     # halve the grid while the candidate tests exceed the cap, counted before rasterizing:
     # each failed attempt would otherwise rasterize up to the cap before giving up
-    has_tests = np.empty(len(uv_faces) if every else len(face_ids), dtype=np.uint8)
-    counted = None  # the grid has_tests belongs to
-    while res > 16:
-        counted = res
-        if _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res,
-                            has_tests) <= max_candidates:  # fmt: skip
-            break
+    while res > 16 and tests > max_candidates:
         res //= 2
+        counted = res
+        tests = _candidate_tests(uv, uv_faces, face_ids, every, shift, scale, res, has_tests)
     while True:  # rasterize (the float bounds of the count and of _raster agree; in case not)
         hits = np.zeros(res * res, dtype=np.int64)
         if _raster(uv, uv_faces, face_ids, every, shift, scale, res, hits, max_candidates,

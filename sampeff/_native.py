@@ -43,7 +43,7 @@ _SIGNATURES = {
     "sampeff_corners": ([_P, _I, _P, _I, _P], _I),
     "sampeff_components": ([_P, _P, _P, _I, _P, _I, _P, _P], _I),
     "sampeff_orientation": ([_P, _I, _I, _P, _P, _P], _I),
-    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D, _P, _I], _I),
+    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D, _P, _I, _P, _P, _I], _I),
     "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _I, _I], _D),
     "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P, _I, _I], _I),
     "sampeff_outside": ([_P, _I, _P, _I, _P, _I], _I),

@@ -705,7 +705,8 @@ static inline void grid_corners(const Grid *g, int64_t j, double *px, double *py
 typedef struct {
     Grid g;
     const uint8_t *has_tests;
-    int64_t res, n_parts;
+    uint8_t *has_out;
+    int64_t res, n_parts, count_all;
     int64_t **hits;
     double *tested, max_candidates;
     int *stopped;
@@ -716,22 +717,27 @@ static void raster_part(void *ctx, int64_t part) {
     const Grid *g = &r->g;
     int64_t res = r->res, *hits = r->hits[part];
     double px[3], py[3], tested = 0.0;
-    int64_t start = block_start(g->n, r->n_parts, part), stop = block_start(g->n, r->n_parts, part + 1);
-    r->stopped[part] = 0;
+    int64_t start = block_start(g->n, r->n_parts, part);
+    int64_t stop = block_start(g->n, r->n_parts, part + 1);
+    int stopped = 0;
     for (int64_t j = start; j < stop; j++) {
         if (r->has_tests != NULL && !r->has_tests[j]) continue; /* no pixel centre to test */
         grid_corners(g, j, px, py);
         double xmin = PMIN(PMIN(px[0], px[1]), px[2]), xmax = PMAX(PMAX(px[0], px[1]), px[2]);
         double ymin = PMIN(PMIN(py[0], py[1]), py[2]), ymax = PMAX(PMAX(py[0], py[1]), py[2]);
-        int64_t x_lo = (int64_t)floor(xmin - 0.5) + 1, x_hi = (int64_t)floor(xmax - 0.5);
-        int64_t y_lo = (int64_t)floor(ymin - 0.5) + 1, y_hi = (int64_t)floor(ymax - 0.5);
-        if (x_hi >= x_lo && y_hi >= y_lo) {
-            tested += (double)(x_hi - x_lo + 1) * (double)(y_hi - y_lo + 1);
-            if (tested > r->max_candidates) {
-                r->stopped[part] = 1;
-                break;
-            }
+        double fx_lo = floor(xmin - 0.5) + 1, fx_hi = floor(xmax - 0.5);
+        double fy_lo = floor(ymin - 0.5) + 1, fy_hi = floor(ymax - 0.5);
+        int some = fx_hi >= fx_lo && fy_hi >= fy_lo;
+        if (r->has_out != NULL) r->has_out[j] = (uint8_t)some;
+        if (!some) continue; /* no pixel centre: nothing to count or test */
+        tested += (fx_hi - fx_lo + 1) * (fy_hi - fy_lo + 1);
+        if (tested > r->max_candidates) {
+            stopped = 1;
+            if (!r->count_all) break;
         }
+        if (stopped) continue; /* counting the tests only */
+        int64_t x_lo = (int64_t)fx_lo, x_hi = (int64_t)fx_hi;
+        int64_t y_lo = (int64_t)fy_lo, y_hi = (int64_t)fy_hi;
         double area = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0]);
         if (area == 0) continue;
         if (area < 0) {
@@ -753,24 +759,35 @@ static void raster_part(void *ctx, int64_t part) {
                         break;
                     }
                 }
-                if (inside) hits[pymod(y, res) * res + pymod(x, res)] += 1;
+                if (inside) { /* (inside the grid, as mostly: no division) */
+                    int64_t yy = y >= 0 && y < res ? y : pymod(y, res);
+                    int64_t xx = x >= 0 && x < res ? x : pymod(x, res);
+                    hits[yy * res + xx] += 1;
+                }
             }
         }
     }
     r->tested[part] = tested;
+    r->stopped[part] = stopped;
 }
 
 /* 1: rasterized into hits (the pixel centres of every face, counted); 0: the candidate
  * tests passed max_candidates (hits partial).  has_tests (or NULL): the faces with pixel
- * centres to test, from sampeff_candidate_tests on the same grid; the others are skipped.  Each thread counts into its own grid
- * (integer counts: the same sums in any order; fewer threads when grids cannot be had). */
+ * centres to test, from sampeff_candidate_tests on the same grid; the others are skipped.
+ * count_all: past max_candidates, count the tests of every face (into *tests, and the
+ * faces with any into has_out when not NULL) without rasterizing more.  Each thread counts
+ * into its own grid (integer counts: the same sums in any order; fewer threads when grids
+ * cannot be had). */
 int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_faces,
                        const int64_t *face_ids, int64_t n_ids, const double *shift,
                        const double *scale, int64_t res, int64_t *hits,
-                       double max_candidates, const uint8_t *has_tests, int64_t n_threads) {
+                       double max_candidates, const uint8_t *has_tests, int64_t count_all,
+                       uint8_t *has_out, double *tests, int64_t n_threads) {
     Raster r;
     grid_init(&r.g, uv, uv_faces, n_faces, face_ids, n_ids, shift, scale, res);
     r.has_tests = has_tests;
+    r.has_out = has_out;
+    r.count_all = count_all;
     int64_t parts = n_threads < 1 ? 1 : n_threads > MAX_THREADS ? MAX_THREADS : n_threads;
     if (parts > r.g.n) parts = r.g.n > 0 ? r.g.n : 1;
     int64_t *grids[MAX_THREADS];
@@ -798,6 +815,7 @@ int64_t sampeff_raster(const double *uv, const int64_t *uv_faces, int64_t n_face
         total += tested[p];
         if (stopped[p]) ok = 0;
     }
+    if (tests != NULL) *tests = total;
     for (int64_t p = 1; p < parts; p++) {
         if (ok)
             for (size_t c = 0; c < cells; c++) hits[c] += grids[p][c];

@@ -597,7 +597,7 @@ def _scores_and_texture_reports(mesh, metrics, ch, domains, sizes, size_sources,
                 tile=rec.tile,
                 scores=s,
                 n_charts=ch.n_charts if chart_groups is None else len(chart_mask),
-                n_foldovers=int(fold.sum()),
+                n_foldovers=int(np.count_nonzero(fold)),
                 overlap=cov.overlap if cov is not None else math.nan,
                 M_inf_chart_optimal=m_inf_opt,
                 M_2_chart_optimal=m_2_opt,
@@ -632,11 +632,11 @@ def _defect_counts(metrics, ch, outside):
     faces with UVs outside the unit square."""
     return {
         "n_charts": ch.n_charts,
-        "n_mirrored_charts": int(ch.mirrored.sum()),
-        "n_foldovers": int(ch.foldover_mask.sum()),
-        "n_degenerate_uv": int(metrics.degenerate_uv_mask.sum()),
-        "n_degenerate_3d": int(metrics.degenerate_3d_mask.sum()),
-        "n_uv_outside_unit": int(outside.sum()),
+        "n_mirrored_charts": int(np.count_nonzero(ch.mirrored)),
+        "n_foldovers": int(np.count_nonzero(ch.foldover_mask)),
+        "n_degenerate_uv": int(np.count_nonzero(metrics.degenerate_uv_mask)),
+        "n_degenerate_3d": int(np.count_nonzero(metrics.degenerate_3d_mask)),
+        "n_uv_outside_unit": int(np.count_nonzero(outside)),
     }
 
 

@@ -363,18 +363,24 @@ def test_threaded_coverage_is_bit_identical_to_one_thread(rng, monkeypatch, mode
     ft = np.r_[ft, ft[:40], [[0, 0, 1]]]  # overlaps, and a zero-area face
     ids = np.arange(len(ft))[::-1].copy()  # faces in another order: the same pixels
     tile = 1014 if mode == "udim" else None
+    speculative = _chartsnb.SPECULATIVE_TESTS
     monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
     monkeypatch.setattr(_native, "BLOCK", 64)
     runs = []
     for threads in ("1", "2", "5"):
         monkeypatch.setenv("SAMPEFF_THREADS", threads)
         run = []
-        for res, cap in ((512, 60_000_000), (512, 20_000)):  # the second one coarsens
+        # the second cap coarsens; a first pass that stops rasterizing early, then the same
+        for res, cap, first in ((512, 60_000_000, None), (512, 20_000, None),
+                                (512, 60_000_000, 500)):  # fmt: skip
+            if first is not None:
+                monkeypatch.setattr(_chartsnb, "SPECULATIVE_TESTS", first)
             cov, extent = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
                                           backend="compiled")  # fmt: skip
             hits, got_res = _chartsnb.coverage_hits(uv, ft, ids, np.zeros(2), np.ones(2), res,
                                                     cap)  # fmt: skip
             run += [np.array([*cov, *extent]), hits, np.array([got_res])]
+        monkeypatch.setattr(_chartsnb, "SPECULATIVE_TESTS", speculative)
         has = np.empty(len(ft), dtype=np.uint8)
         tests = _chartsnb._candidate_tests(uv, ft, ids, False, np.zeros(2), np.ones(2), 512,
                                            has)  # fmt: skip
@@ -384,6 +390,8 @@ def test_threaded_coverage_is_bit_identical_to_one_thread(rng, monkeypatch, mode
     for other in runs[1:]:
         for a, b in zip(runs[0], other, strict=True):
             assert a.tobytes() == b.tobytes()
+    for a, b in zip(runs[0][:3], runs[0][6:9], strict=True):  # rasterized in a second pass
+        assert a.tobytes() == b.tobytes()
     for res, cap in ((512, 60_000_000), (512, 20_000)):  # the numpy reference
         want = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap, backend="numpy")
         got = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
