@@ -1016,13 +1016,14 @@ static double select_weighted(double *vals, double *wts, int64_t n, double below
     return best;
 }
 
-/* Weighted selection over fixed blocks of faces: (0) each block's count, weight and key
- * range, (1) each block's weight and count per bucket of the order keys' range, (2) the
- * faces of the bucket that holds the target gathered in face order, then selected as
- * above.  Every weight is summed in face order within a block and over blocks in block
+/* Weighted selection over fixed blocks of faces: (0) the key range of a fixed sample of
+ * the faces, (1) each block's count, weight and key range, and its weight and count per
+ * bucket of that range, (2) the faces of the bucket that holds the target gathered in face
+ * order, then selected as above.  Every weight is summed in face order within a block and over blocks in block
  * order: the same bits for any number of threads.  NaN values sort last, as in numpy. */
 
 #define N_BUCKETS 4096
+#define SAMPLE_STRIDE 64
 
 typedef struct {
     const double *values, *weights, *lam1, *lam2;
@@ -1075,14 +1076,26 @@ static inline int select_value(const Select *s, int64_t i, double *v, double *w)
     return 1;
 }
 
+/* the bucket of key k: the sampled key range in N_BUCKETS, keys outside it in the first
+ * and the last (still in key order) */
+static inline int64_t bucket_of(const Select *s, uint64_t k) {
+    if (k < s->kbase) return 0;
+    uint64_t bk = (k - s->kbase) >> s->shift;
+    return bk < N_BUCKETS ? (int64_t)bk : N_BUCKETS - 1;
+}
+
 static void select_block(void *ctx, int64_t b) {
     Select *s = (Select *)ctx;
     int64_t start = block_start(s->n, s->n_blocks, b), stop = block_start(s->n, s->n_blocks, b + 1);
     double v, w;
-    if (s->pass == 0) {
+    if (s->pass == 1) {
         int64_t count = 0, count_nan = 0;
         double total = 0.0, w_nan = 0.0;
         uint64_t kmin = UINT64_MAX, kmax = 0;
+        double *hw = s->hist_w + b * N_BUCKETS;
+        int64_t *hc = s->hist_c + b * N_BUCKETS;
+        memset(hw, 0, N_BUCKETS * sizeof(double));
+        memset(hc, 0, N_BUCKETS * sizeof(int64_t));
         for (int64_t i = start; i < stop; i++) {
             if (!select_value(s, i, &v, &w)) continue;
             count++;
@@ -1095,6 +1108,9 @@ static void select_block(void *ctx, int64_t b) {
             uint64_t k = order_key(v);
             kmin = k < kmin ? k : kmin;
             kmax = k > kmax ? k : kmax;
+            int64_t bk = bucket_of(s, k);
+            hw[bk] += w;
+            hc[bk]++;
         }
         s->count[b] = count;
         s->count_nan[b] = count_nan;
@@ -1102,22 +1118,11 @@ static void select_block(void *ctx, int64_t b) {
         s->w_nan[b] = w_nan;
         s->kmin[b] = kmin;
         s->kmax[b] = kmax;
-    } else if (s->pass == 1) {
-        double *hw = s->hist_w + b * N_BUCKETS;
-        int64_t *hc = s->hist_c + b * N_BUCKETS;
-        memset(hw, 0, N_BUCKETS * sizeof(double));
-        memset(hc, 0, N_BUCKETS * sizeof(int64_t));
-        for (int64_t i = start; i < stop; i++) {
-            if (!select_value(s, i, &v, &w) || isnan(v)) continue;
-            uint64_t bk = (order_key(v) - s->kbase) >> s->shift;
-            hw[bk] += w;
-            hc[bk]++;
-        }
     } else {
         int64_t at[2] = {s->offset[0][b], s->offset[1][b]};
         for (int64_t i = start; i < stop; i++) {
             if (!select_value(s, i, &v, &w) || isnan(v)) continue;
-            int64_t bk = (int64_t)((order_key(v) - s->kbase) >> s->shift);
+            int64_t bk = bucket_of(s, order_key(v));
             for (int d = 0; d < 2; d++)
                 if (bk == s->bucket[d]) {
                     s->vals[d][at[d]] = v;
@@ -1179,7 +1184,29 @@ int64_t sampeff_quantiles(const double *values, const double *weights, const uin
     s.w_nan = s.total + nb;
     s.kmax = s.kmin + nb;
     s.offset[1] = s.offset[0] + nb;
-    s.pass = 0;
+    /* the key range of a sample (every SAMPLE_STRIDE-th face), widened by an eighth each
+     * way: the buckets then spread the bulk of the values */
+    uint64_t smin = UINT64_MAX, smax = 0;
+    for (int64_t i = 0; i < n; i += SAMPLE_STRIDE) {
+        double v, w;
+        if (!select_value(&s, i, &v, &w) || isnan(v)) continue;
+        uint64_t k = order_key(v);
+        smin = k < smin ? k : smin;
+        smax = k > smax ? k : smax;
+    }
+    if (smin > smax) { /* no sample: the whole key range */
+        s.kbase = 0;
+        s.shift = 52;
+    } else {
+        uint64_t span = smax - smin, margin;
+        if (span < (1ULL << 44)) span = 1ULL << 44; /* (about 1/256 of a value's size) */
+        margin = span >> 3;
+        s.kbase = smin > margin ? smin - margin : 0;
+        uint64_t top = smax < UINT64_MAX - margin ? smax + margin : UINT64_MAX;
+        s.shift = 0;
+        while (((top - s.kbase) >> s.shift) >= N_BUCKETS) s.shift++;
+    }
+    s.pass = 1;
     run_parts(select_block, &s, nb, n_threads);
     int64_t count = 0, count_nan = 0;
     double total = 0.0;
@@ -1201,11 +1228,6 @@ int64_t sampeff_quantiles(const double *values, const double *weights, const uin
     int64_t found[2] = {-1, -1};
     double below[2] = {0.0, 0.0};
     if (count > count_nan) {
-        s.kbase = kmin;
-        s.shift = 0;
-        while (((kmax - kmin) >> s.shift) >= N_BUCKETS) s.shift++;
-        s.pass = 1;
-        run_parts(select_block, &s, nb, n_threads);
         for (int64_t j = 0; j < N_BUCKETS; j++) {
             double w = 0.0;
             int64_t c = 0;

@@ -574,6 +574,14 @@ def test_threaded_aggregation_is_bit_identical_to_one_thread(rng, monkeypatch):
             np.testing.assert_array_equal(got, want, err_msg=key)
     want_q = [area_weighted_quantile(vals, w, q, backend="numpy") for q in (0.0, 0.01, 0.5, 0.99)]
     np.testing.assert_array_equal(runs[0][-3][:4], want_q)
+    # the buckets span a sample's range (every 64th face): values outside it, one value in it
+    for sampled in (1.0, 1e-30):
+        wide = rng.lognormal(sigma=8.0, size=5000)
+        wide[::64] = sampled
+        for q in (0.0, 0.01, 0.3, 0.5, 0.99):
+            assert compiled.weighted_select(wide, w, q) == area_weighted_quantile(
+                wide, w, q, backend="numpy"
+            )
     # the top 0.1 % of the weight: the value where the largest reach it (NaN last: finite)
     order = np.argsort(-np.where(np.isnan(vals), -np.inf, vals), kind="stable")
     cum = np.cumsum(w[order])
