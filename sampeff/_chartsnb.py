@@ -30,6 +30,7 @@ __all__ = [
     "coverage_hits",
     "corner_bounds",
     "outside_unit",
+    "udim_face_tiles",
 ]
 
 #: probes the weld may make per row (plus a constant) before it stops hashing: the hash is
@@ -230,3 +231,15 @@ def outside_unit(uv, uv_faces):
                              n_threads) == -2:  # fmt: skip
         raise MemoryError("outside_unit: out of memory")
     return out
+
+
+def udim_face_tiles(uv, uv_faces, tol):
+    """``(tile, ok_face)`` of :func:`sampeff.domain.udim_tiles`, face by face, compiled: the
+    tile of each face's centroid, and whether the face lies inside it and it in range."""
+    uv = np.ascontiguousarray(uv, dtype=np.float64)
+    uv_faces = np.ascontiguousarray(uv_faces, dtype=np.int64)
+    tile = np.empty(len(uv_faces), dtype=np.int64)
+    ok = np.empty(len(uv_faces), dtype=np.bool_)
+    lib().sampeff_udim_tiles(ptr(uv), ptr(uv_faces), len(uv_faces), float(tol), ptr(tile),
+                             ptr(ok), thread_count(len(uv_faces)))  # fmt: skip
+    return tile, ok

@@ -47,6 +47,7 @@ _SIGNATURES = {
     "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _I, _I], _D),
     "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P, _I, _I], _I),
     "sampeff_outside": ([_P, _I, _P, _I, _P, _I], _I),
+    "sampeff_udim_tiles": ([_P, _P, _I, _D, _P, _P, _I], None),
     "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P, _P, _P, _I, _I], _I),
     "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I, _I, _I], _I),
     "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17 + [_I], None),

@@ -964,6 +964,55 @@ int64_t sampeff_outside(const double *uv, int64_t n_uv, const int64_t *uv_faces,
     return -1;
 }
 
+typedef struct {
+    const double *uv;
+    const int64_t *uv_faces;
+    int64_t n, n_parts;
+    double tol;
+    int64_t *tile;
+    uint8_t *ok;
+} Udim;
+
+/* floor(x) as an int64 the way numpy's astype(np.int64) converts it (out of range: the
+ * smallest int64, as x86 converts) */
+static inline int64_t floor_int(double x) {
+    double f = floor(x);
+    return f >= -9223372036854775808.0 && f < 9223372036854775808.0 ? (int64_t)f : INT64_MIN;
+}
+
+static void udim_part(void *ctx, int64_t p) {
+    Udim *s = (Udim *)ctx;
+    int64_t stop = block_start(s->n, s->n_parts, p + 1);
+    for (int64_t i = block_start(s->n, s->n_parts, p); i < stop; i++) {
+        double c[3][2];
+        for (int k = 0; k < 3; k++) {
+            int64_t g = s->uv_faces[3 * i + k];
+            c[k][0] = s->uv[2 * g];
+            c[k][1] = s->uv[2 * g + 1];
+        }
+        int64_t t[2];
+        int ok = 1;
+        for (int d = 0; d < 2; d++) t[d] = floor_int((c[0][d] + c[1][d] + c[2][d]) / 3);
+        ok = t[0] >= 0 && t[0] <= 9 && t[1] >= 0;
+        for (int d = 0; d < 2; d++) {
+            double lo = (double)t[d] - s->tol;
+            double hi = (double)(int64_t)((uint64_t)t[d] + 1) + s->tol;
+            for (int k = 0; k < 3; k++) ok = ok && c[k][d] >= lo && c[k][d] <= hi;
+        }
+        s->tile[i] = (int64_t)(1001 + (uint64_t)t[0] + 10 * (uint64_t)t[1]);
+        s->ok[i] = (uint8_t)ok;
+    }
+}
+
+/* the UDIM tile of each face's centroid (1001 + u + 10 v), and whether the face lies in
+ * it (within tol) and the tile in u 0..9, v >= 0: sampeff.domain.udim_tiles, face by face */
+void sampeff_udim_tiles(const double *uv, const int64_t *uv_faces, int64_t n, double tol,
+                        int64_t *tile, uint8_t *ok, int64_t n_threads) {
+    Udim s = {uv, uv_faces, n, n_threads < 1 ? 1 : n_threads, tol, tile, ok};
+    if (s.n_parts > MAX_THREADS) s.n_parts = MAX_THREADS;
+    run_parts(udim_part, &s, s.n_parts, s.n_parts);
+}
+
 /* ------------------------------------------------------------------------- aggregation */
 
 /* smallest value whose weight, with all smaller values' and `below`, reaches target

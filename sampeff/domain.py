@@ -101,10 +101,28 @@ def _face_domains(face_texture, n_textures, tiles):
         remap = np.zeros(n_textures, dtype=np.int64)
         remap[used] = np.arange(len(used))
         return used.astype(np.int64), remap[face_texture]
-    # (texture, tile) rows, not one number: UDIM tiles have no upper bound (v >= 0)
-    pairs = np.c_[face_texture.astype(np.int64), np.asarray(tiles, dtype=np.int64)]
-    keys, face_domain = np.unique(pairs, axis=0, return_inverse=True)
-    return keys, face_domain.ravel()
+    # (texture, tile) rows, numbered as np.unique(rows, axis=0) would (by texture, then tile);
+    # UDIM tiles have no upper bound (v >= 0): one number per row where it fits
+    texture = np.asarray(face_texture, dtype=np.int64)
+    tiles = np.asarray(tiles, dtype=np.int64)
+    if not len(tiles):
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    low = int(tiles.min())
+    span = int(tiles.max()) - low + 1
+    n_keys = n_textures * span
+    if n_keys >= 2**62:  # (tiles far apart, past int64 products: the rows themselves)
+        pairs = np.c_[texture, tiles]
+        keys, face_domain = np.unique(pairs, axis=0, return_inverse=True)
+        return keys, face_domain.ravel()
+    code = texture * span + (tiles - low)
+    if n_keys <= max(4 * len(code), 1 << 16):  # a count per possible row: linear
+        used = np.flatnonzero(np.bincount(code, minlength=n_keys))
+        remap = np.zeros(n_keys, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        face_domain = remap[code]
+    else:  # few rows spread over a wide range of tiles: sort the numbers
+        used, face_domain = np.unique(code, return_inverse=True)
+    return np.c_[used // span, used % span + low], face_domain.ravel()
 
 
 def uv_outside_unit_mask(uv, uv_faces, *, backend="auto"):
@@ -126,7 +144,7 @@ def uv_outside_unit_mask(uv, uv_faces, *, backend="auto"):
     return out[np.asarray(uv_faces)].any(axis=1)
 
 
-def udim_tiles(uv, uv_faces, labels, *, tol=1e-6):
+def udim_tiles(uv, uv_faces, labels, *, tol=1e-6, backend="auto"):
     """UDIM tile of each face, and whether every chart sits inside one tile.
 
     Tiles follow the UDIM convention ``1001 + u_tile + 10 · v_tile`` with
@@ -140,6 +158,9 @@ def udim_tiles(uv, uv_faces, labels, *, tol=1e-6):
         Chart of each face.
     tol : float
         Corners within ``tol`` of a tile border count as inside the tile.
+    backend : {"auto", "numpy", "compiled"}
+        The tiles face by face in numpy or in one compiled pass (``auto``: from
+        :data:`sampeff._backend.COMPILED_MIN_FACES` faces on); the same tiles.
 
     Returns
     -------
@@ -160,22 +181,27 @@ def udim_tiles(uv, uv_faces, labels, *, tol=1e-6):
     uv = np.asarray(uv, dtype=np.float64)
     uv_faces = np.asarray(uv_faces, dtype=np.int64)
     labels = np.asarray(labels, dtype=np.int64)
-    corners = uv[uv_faces]  # (n, 3, 2)
-    centroid = corners.mean(axis=1)
-    tile_uv = np.floor(centroid).astype(np.int64)
-    tile = 1001 + tile_uv[:, 0] + 10 * tile_uv[:, 1]
-    lo = tile_uv[:, None, :] - tol
-    hi = tile_uv[:, None, :] + 1 + tol
-    face_inside = ((corners >= lo) & (corners <= hi)).all(axis=(1, 2))
-    in_range = (tile_uv[:, 0] >= 0) & (tile_uv[:, 0] <= 9) & (tile_uv[:, 1] >= 0)
-    ok_face = face_inside & in_range
+    if _compiled(backend, len(uv_faces)):
+        from ._chartsnb import udim_face_tiles
+
+        tile, ok_face = udim_face_tiles(uv, uv_faces, tol)
+    else:
+        corners = uv[uv_faces]  # (n, 3, 2)
+        tile_uv = np.floor(corners.mean(axis=1)).astype(np.int64)
+        tile = 1001 + tile_uv[:, 0] + 10 * tile_uv[:, 1]
+        lo = tile_uv[:, None, :] - tol
+        hi = tile_uv[:, None, :] + 1 + tol
+        face_inside = ((corners >= lo) & (corners <= hi)).all(axis=(1, 2))
+        in_range = (tile_uv[:, 0] >= 0) & (tile_uv[:, 0] <= 9) & (tile_uv[:, 1] >= 0)
+        ok_face = face_inside & in_range
     n_charts = int(labels.max()) + 1 if len(labels) else 0
-    tmin = np.full(n_charts, np.iinfo(np.int64).max)
-    tmax = np.full(n_charts, np.iinfo(np.int64).min)
-    np.minimum.at(tmin, labels, tile)
-    np.maximum.at(tmax, labels, tile)
-    bad_chart = tmin != tmax
-    bad_chart[np.unique(labels[~ok_face])] = True
+    # a chart straddles when a face's tile is not its first face's (the last write of a
+    # fancy assignment wins: written in reverse, the first face's)
+    first = np.zeros(n_charts, dtype=np.int64)
+    first[labels[::-1]] = tile[::-1]
+    bad_chart = np.zeros(n_charts, dtype=bool)
+    bad_chart[labels[tile != first[labels]]] = True
+    bad_chart[labels[~ok_face]] = True
     if bad_chart.any():
         return tile, False, int(np.flatnonzero(bad_chart)[0])
     return tile, True, None

@@ -409,3 +409,47 @@ def test_threaded_coverage_is_bit_identical_to_one_thread(rng, monkeypatch, mode
     span = np.clip(hi - lo + 1, 0, None)
     assert runs[0][-5][0] == (span[:, 0] * span[:, 1]).sum()
     np.testing.assert_array_equal(runs[0][-4], (span > 0).all(axis=1)[ids])
+
+
+def test_compiled_udim_tiles_match_numpy(rng, monkeypatch):
+    """Faces in tiles, on their borders (within and past the tolerance), outside u 0..10 or
+    below v 0, and charts across tiles: the same tiles, verdict and first straddling chart
+    on 1 and 3 threads as in numpy."""
+    from sampeff import _native
+
+    n = 3000
+    base = np.c_[rng.integers(-1, 11, n), rng.integers(-1, 4, n)].astype(np.float64)
+    uv = (base[:, None, :] + rng.uniform(0, 1, size=(n, 3, 2))).reshape(-1, 2)
+    uv[::7] = np.round(uv[::7])  # corners on tile borders
+    uv[1::13] += rng.choice([-1e-7, 1e-7, -1e-5], size=(len(uv[1::13]), 1))
+    ft = np.arange(3 * n).reshape(-1, 3)
+    inside = np.flatnonzero((base[:, 0] >= 0) & (base[:, 0] <= 9) & (base[:, 1] >= 0))
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    for labels in (np.arange(n) // 5, np.arange(n)):
+        for faces in (ft, ft[inside]):
+            lab = labels[: len(faces)]
+            want = udim_tiles(uv, faces, lab, backend="numpy")
+            for threads in ("1", "3"):
+                monkeypatch.setenv("SAMPEFF_THREADS", threads)
+                got = udim_tiles(uv, faces, lab, backend="compiled")
+                np.testing.assert_array_equal(got[0], want[0])
+                assert got[1:] == want[1:]
+    # each face's tile is that of its centroid
+    tiles = udim_tiles(uv, ft[inside], np.arange(len(inside)), backend="compiled")[0]
+    np.testing.assert_array_equal(tiles, 1001 + np.floor(uv[ft[inside]].mean(axis=1)) @ [1, 10])
+
+
+@pytest.mark.parametrize("span", [4, 10**6, 2 * 10**18])
+def test_texture_domains_are_numbered_as_the_sorted_rows(rng, span):
+    """(texture, tile) rows numbered by texture, then tile, as np.unique(rows, axis=0):
+    tiles in a short range (counted), far apart (sorted) and past int64 products."""
+    from sampeff.domain import _face_domains
+
+    n = 5000
+    tex = rng.integers(0, 3, n).astype(np.int32)
+    tiles = 1001 + rng.choice(rng.integers(0, span, 6), n)
+    keys, face_domain = _face_domains(tex, 3, tiles)
+    want_keys, want = np.unique(np.c_[tex.astype(np.int64), tiles], axis=0, return_inverse=True)
+    np.testing.assert_array_equal(keys, want_keys)
+    np.testing.assert_array_equal(face_domain, want.ravel())
+    assert keys.dtype == np.int64 and face_domain.dtype == np.int64
