@@ -23,7 +23,14 @@ import numpy as np
 from . import _native
 from ._native import lib, ptr, thread_count
 
-__all__ = ["weighted_select", "mean_square_select", "face_sums", "chart_sums", "SUM_FIELDS"]
+__all__ = [
+    "weighted_select",
+    "mean_square_select",
+    "face_sums",
+    "chart_sums",
+    "group_order",
+    "SUM_FIELDS",
+]
 
 
 def _quantiles(values, weights, mask, q, share, sign, lam=None):
@@ -158,3 +165,16 @@ def top_k(values, k, mask=None):
     if n == -2:
         raise MemoryError(f"the {k} largest of {len(values)} values: out of memory")
     return out[: min(n, int(k))]
+
+
+def group_order(keys, n_keys):
+    """``(order, starts)``: the indices grouped by key, each group ascending, as
+    ``np.argsort(keys, kind="stable")`` orders them, by a counting sort (linear); group
+    ``k`` is ``order[starts[k]:starts[k + 1]]``.  Keys outside ``[0, n_keys)`` are in none."""
+    keys = np.ascontiguousarray(keys, dtype=np.int64)
+    starts = np.empty(int(n_keys) + 1, dtype=np.int64)
+    order = np.empty(len(keys), dtype=np.int64)
+    if lib().sampeff_group_order(ptr(keys), len(keys), int(n_keys), ptr(starts),
+                                 ptr(order)) == -2:  # fmt: skip
+        raise MemoryError(f"groups of {len(keys)} faces: out of memory")
+    return order[: starts[-1]], starts

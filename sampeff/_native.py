@@ -52,6 +52,7 @@ _SIGNATURES = {
     "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I, _I, _I], _I),
     "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17 + [_I], None),
     "sampeff_top_k": ([_P, _I, _P, _I, _P, _P, _I, _I], _I),
+    "sampeff_group_order": ([_P, _I, _I, _P, _P], _I),
     "sampeff_obj_scan": ([_P, _I, _I, _P, _I], _I),
     "sampeff_obj_fill": ([_P, _I, _I, _P, _P, _P, _P, _P, _I, _P, _I, _P, _P, _I, _P], _I),
 }

@@ -1343,6 +1343,33 @@ done:
     return ret;
 }
 
+/* the indices 0..n-1 grouped by key, each group ascending (a stable counting sort; keys
+ * outside [0, n_keys) in no group): group k is order[starts[k] .. starts[k + 1]).
+ * Returns -1, or -2: out of memory */
+int64_t sampeff_group_order(const int64_t *keys, int64_t n, int64_t n_keys, int64_t *starts,
+                            int64_t *order) {
+    int64_t *at = calloc((size_t)(n_keys > 0 ? n_keys : 1), sizeof(int64_t));
+    if (!at) return -2;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t k = keys[i];
+        if (k >= 0 && k < n_keys) at[k]++;
+    }
+    int64_t total = 0;
+    for (int64_t k = 0; k < n_keys; k++) {
+        int64_t c = at[k];
+        starts[k] = total;
+        at[k] = total;
+        total += c;
+    }
+    starts[n_keys] = total;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t k = keys[i];
+        if (k >= 0 && k < n_keys) order[at[k]++] = i;
+    }
+    free(at);
+    return -1;
+}
+
 #define N_SUMS 12
 
 static void sums_init(double *o) {

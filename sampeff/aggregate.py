@@ -472,8 +472,14 @@ def domain_faces(face_domain, n_domains):
     [[1, 4], [0, 2], [3], []]
     """
     face_domain = np.asarray(face_domain, dtype=np.int64)
-    order = np.argsort(face_domain, kind="stable")
-    bounds = np.searchsorted(face_domain[order], np.arange(n_domains + 1)).tolist()
+    if _compiled("auto", len(face_domain)):  # a counting sort: linear
+        from ._aggregatenb import group_order
+
+        order, starts = group_order(face_domain, n_domains)
+        bounds = starts.tolist()
+    else:
+        order = np.argsort(face_domain, kind="stable")
+        bounds = np.searchsorted(face_domain[order], np.arange(n_domains + 1)).tolist()
     return [order[bounds[d] : bounds[d + 1]] for d in range(n_domains)]
 
 

@@ -596,3 +596,20 @@ def test_threaded_aggregation_is_bit_identical_to_one_thread(rng, monkeypatch):
     np.testing.assert_array_equal(runs[0][-2], ids[np.lexsort((ids, -m.gamma[ids]))][:9])
     finite = np.flatnonzero(~np.isnan(vals))
     np.testing.assert_array_equal(runs[0][-1], finite[np.lexsort((finite, -vals[finite]))][:40])
+
+
+def test_faces_of_each_domain_by_counting_sort_are_those_of_a_stable_sort(rng):
+    """The faces of every domain, from the compiled counting sort (from 50,000 faces on):
+    those of a stable argsort, each ascending; keys outside the domains in none."""
+    from sampeff._aggregatenb import group_order
+    from sampeff.aggregate import domain_faces
+
+    keys = rng.integers(-1, 9, 60_000)  # -1 and 8: in no domain of 8
+    order = np.argsort(keys, kind="stable")
+    bounds = np.searchsorted(keys[order], np.arange(9))
+    want = [order[bounds[d] : bounds[d + 1]] for d in range(8)]
+    for a, b in zip(domain_faces(keys, 8), want, strict=True):
+        np.testing.assert_array_equal(a, b)
+    order_c, starts = group_order(keys, 8)
+    np.testing.assert_array_equal(starts, bounds - bounds[0])
+    np.testing.assert_array_equal(order_c, np.concatenate(want))
