@@ -10,11 +10,13 @@ from setuptools import Extension, setup
 
 if sys.platform == "win32":
     flags, link = ["/O2", "/fp:precise"], []
-else:  # POSIX threads for the threaded coverage and aggregation loops
+else:  # POSIX threads for the threaded coverage and aggregation loops; an index array
+    # read through a pointer of the wrong width is an error, not a warning
     flags, link = (
-        ["-O2", "-ffp-contract=off", "-fno-fast-math", "-std=c99", "-pthread"],
+        ["-O2", "-ffp-contract=off", "-fno-fast-math", "-std=c99", "-pthread",
+         "-Werror=incompatible-pointer-types"],
         ["-pthread"],
-    )
+    )  # fmt: skip
 
 setup(
     ext_modules=[

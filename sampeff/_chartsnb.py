@@ -161,6 +161,7 @@ def _raster(uv, uv_faces, face_ids, every_face, shift, scale, res, hits, max_can
     ``count`` (a ``uint8`` array, one per face): past ``max_candidates``, go on counting
     the tests of every face without rasterizing, the faces with any into ``count``; then
     returns ``(done, tests)``."""
+    uv_faces = index32(uv_faces)  # no copy of the meshes' int32
     n = len(uv_faces) if every_face else len(face_ids)
     tests = np.zeros(1)
     done = lib().sampeff_raster(
@@ -176,6 +177,7 @@ def _candidate_tests(uv, uv_faces, face_ids, every_face, shift, scale, res, has_
     floats): one cheap pass, so a grid too fine for the budget is never rasterized; and in
     ``has_tests``, the faces with any (on a fine grid most faces hold no pixel centre, and
     the rasterizer then skips them)."""
+    uv_faces = index32(uv_faces)  # no copy of the meshes' int32
     n = len(uv_faces) if every_face else len(face_ids)
     tests = lib().sampeff_candidate_tests(
         ptr(uv), ptr(uv_faces), len(uv_faces), None if every_face else ptr(face_ids),

@@ -1009,7 +1009,7 @@ static void outside_flags(void *ctx, int64_t p) {
 
 static void outside_faces(void *ctx, int64_t p) {
     Outside *s = (Outside *)ctx;
-    const int64_t *f = s->uv_faces;
+    const int32_t *f = s->uv_faces;
     const uint8_t *flag = s->flag;
     int64_t stop = block_start(s->n, s->n_parts, p + 1);
     for (int64_t i = block_start(s->n, s->n_parts, p); i < stop; i++)
