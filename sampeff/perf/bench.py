@@ -576,6 +576,9 @@ def _child_env():
     from .. import _backend
 
     env = dict(os.environ)
+    # bytecode caches as an installed package has them (a warm run reads them); the first
+    # runs get an empty cache of their own (PYTHONPYCACHEPREFIX)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     if _backend.HUGEPAGE_ENV_SET:  # the command's own setting: children decide for themselves
         env.pop("NUMPY_MADVISE_HUGEPAGE", None)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
