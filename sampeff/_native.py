@@ -8,7 +8,11 @@ replace compiled for 12-17 s on the first run of each environment).
 
 ctypes releases the GIL around each call: :func:`split` runs disjoint face
 ranges of a per-face loop on several threads (results bit-identical to one
-thread, every face being written by exactly one call).
+thread, every face being written by exactly one call).  The coverage and
+aggregation loops start their own threads (POSIX threads; the number given by
+:func:`thread_count`); those that reduce floats do so over fixed blocks of
+:data:`BLOCK` items combined in block order, so their results are the same bits
+for any number of threads.
 
 :func:`available` is False when the extension was not built (a source tree
 used without installing it); the callers then use their numpy paths.
@@ -21,7 +25,10 @@ import os
 
 import numpy as np
 
-__all__ = ["MeshArgs", "available", "lib", "ptr", "split", "threads"]
+__all__ = [
+    "BLOCK", "MeshArgs", "available", "index32", "lib", "map_ranges", "ptr", "split",
+    "thread_count", "threads",
+]  # fmt: skip
 
 _LIB = None
 _ERROR = None
@@ -36,17 +43,22 @@ _SIGNATURES = {
     "sampeff_bounds": ([_P, _I, _I, _P], _I),
     "sampeff_gammas": ([_P, _P, _I, _I, _P, _P, _P], _I),
     "sampeff_weld": ([_P, _I, _I, _P, _P, _I, _I, _P], _I),
-    "sampeff_corners": ([_P, _I, _P, _I, _P], _I),
-    "sampeff_components": ([_P, _P, _P, _I, _P, _I, _P, _P], _I),
+    "sampeff_corners": ([_P, _I, _P, _I, _I, _P], _I),
+    "sampeff_edge_count": ([_P, _P, _P, _I, _I, _I, _P], None),
+    "sampeff_edge_file": ([_P, _P, _P, _I, _I, _I, _P, _P], None),
+    "sampeff_edge_join": ([_P, _P, _P, _P, _P, _P, _I, _I, _P, _P], _I),
+    "sampeff_chart_labels": ([_P, _I, _P, _P], _I),
     "sampeff_orientation": ([_P, _I, _I, _P, _P, _P], _I),
-    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D], _I),
-    "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I], _D),
-    "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P], None),
-    "sampeff_outside": ([_P, _I, _P, _I, _P], _I),
-    "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P], _I),
-    "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I], None),
-    "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17, None),
-    "sampeff_top_k": ([_P, _I, _P, _I, _P, _P], _I),
+    "sampeff_raster": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _D, _P, _I, _P, _P, _I], _I),
+    "sampeff_candidate_tests": ([_P, _P, _I, _P, _I, _P, _P, _I, _P, _I, _I], _D),
+    "sampeff_corner_bounds": ([_P, _P, _P, _I, _P, _P, _I, _I], _I),
+    "sampeff_outside": ([_P, _I, _P, _I, _P, _I], _I),
+    "sampeff_udim_tiles": ([_P, _P, _I, _D, _P, _P, _I], None),
+    "sampeff_quantiles": ([_P, _P, _P, _I, _D, _D, _D, _P, _P, _P, _I, _I], _I),
+    "sampeff_face_sums": ([_P, _I] + [_P] * 8 + [_I, _P, _I, _I, _I], _I),
+    "sampeff_chart_sums": ([_P, _I, _I] + [_P] * 17 + [_I], None),
+    "sampeff_top_k": ([_P, _I, _P, _I, _P, _P, _I, _I], _I),
+    "sampeff_group_order": ([_P, _I, _I, _P, _P], _I),
     "sampeff_obj_scan": ([_P, _I, _I, _P, _I], _I),
     "sampeff_obj_fill": ([_P, _I, _I, _P, _P, _P, _P, _P, _I, _P, _I, _P, _P, _I, _P], _I),
 }
@@ -88,6 +100,21 @@ def ptr(array):
     return None if array is None else array.ctypes.data
 
 
+def index32(index):
+    """``index`` as the C loops read index arrays: C-contiguous int32 (no copy when it is).
+
+    An index past int32 (the mesh's int64 arrays of more than ``2**31`` rows, or a bad
+    index) becomes -1, which the loops report as out of range.
+    """
+    arr = np.asarray(index)
+    if arr.dtype == np.int32:
+        return np.ascontiguousarray(arr)
+    wide = arr.astype(np.int64, copy=False)
+    out = wide.astype(np.int32)
+    out[(wide < -(2**31)) | (wide >= 2**31)] = -1
+    return np.ascontiguousarray(out)
+
+
 def threads() -> int:
     """Threads the per-face loops use: ``SAMPEFF_THREADS``, else the CPUs this process may use."""
     env = os.environ.get("SAMPEFF_THREADS", "").strip()
@@ -106,21 +133,67 @@ def threads() -> int:
 _MIN_PER_THREAD = 1 << 15
 
 
+def thread_count(n, n_threads=None, min_per_thread=None):
+    """Threads for a loop over ``n`` items: :func:`threads` (or ``n_threads``), at most one
+    per ``min_per_thread`` items (``2**15`` unless given)."""
+    n_threads = threads() if n_threads is None else max(1, int(n_threads))
+    least = _MIN_PER_THREAD if min_per_thread is None else max(1, int(min_per_thread))
+    return min(n_threads, max(1, n // least))
+
+
+def map_ranges(fn, n, *, n_threads=None, min_per_thread=None):
+    """``[fn(start, stop), ...]`` over ``[0, n)`` cut in contiguous ranges, one per thread
+    (:func:`thread_count`), in range order.
+
+    The calling thread runs the first range; when no thread can be started (an
+    address-space limit), it runs the ranges of the threads it could not start
+    too: the results are the same.  An exception of any range is raised here.
+    """
+    n_threads = thread_count(n, n_threads, min_per_thread)
+    if n_threads == 1:
+        return [fn(0, n)]
+    import threading
+
+    bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
+    results = [None] * n_threads
+    errors = [None] * n_threads
+
+    def run(k):
+        try:
+            results[k] = fn(bounds[k], bounds[k + 1])
+        except BaseException as exc:  # raised in the caller, below
+            errors[k] = exc
+
+    started = []
+    for k in range(1, n_threads):
+        worker = threading.Thread(target=run, args=(k,), daemon=True)
+        try:
+            worker.start()
+        except RuntimeError:  # can't start new thread: this one does the rest
+            break
+        started.append(worker)
+    run(0)
+    for k in range(len(started) + 1, n_threads):
+        run(k)
+    for worker in started:
+        worker.join()
+    for exc in errors:
+        if exc is not None:
+            raise exc
+    return results
+
+
+#: items per block of the C loops that reduce floats over fixed blocks (summed in block
+#: order, so that their results do not depend on the number of threads)
+BLOCK = 1 << 16
+
+
 def split(fn, n, *, n_threads=None):
     """Run ``fn(start, stop)`` over ``[0, n)`` in contiguous ranges on threads.
 
     Returns the smallest non-negative result of the calls (a bad face), or -1.
     """
-    n_threads = threads() if n_threads is None else max(1, int(n_threads))
-    n_threads = min(n_threads, max(1, n // _MIN_PER_THREAD))
-    if n_threads == 1:
-        return fn(0, n)
-    from concurrent.futures import ThreadPoolExecutor
-
-    bounds = np.linspace(0, n, n_threads + 1).astype(np.int64).tolist()
-    with ThreadPoolExecutor(n_threads) as pool:
-        results = list(pool.map(lambda k: fn(bounds[k], bounds[k + 1]), range(n_threads)))
-    bad = [r for r in results if r >= 0]
+    bad = [r for r in map_ranges(fn, n, n_threads=n_threads) if r >= 0]
     return min(bad) if bad else -1
 
 

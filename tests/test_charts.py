@@ -224,6 +224,41 @@ def test_compiled_charts_match_numpy_on_random_soups_and_fans(rng):
                            uv_charts(v, a, uv, b, backend="numpy"))  # fmt: skip
 
 
+def test_charts_on_threads_are_those_of_one_thread_and_of_numpy(rng, monkeypatch):
+    """The vertices cut in ranges, one per thread, joined at once in one union-find: the
+    same labels (and work that stays linear) whatever the thread count."""
+    from sampeff import _native
+    from sampeff._chartsnb import chart_components as compiled_components
+
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    shared, corners = seamed_split(3000)
+    # soups over few vertices: non-manifold edges, buckets past the pairwise limit, charts
+    # joined across the ranges of several threads
+    v = rng.integers(0, 3, size=(40, 3)).astype(float)
+    soup = (v, rng.integers(0, 40, size=(600, 3)), rng.integers(0, 2, size=(40, 2)) * 1.0,
+            rng.integers(0, 40, size=(600, 3)))  # fmt: skip
+    for mesh in (shared, corners, soup):
+        mv, f, uv, ft = mesh
+        for group in (None, (np.arange(len(f)) // 7) % 3):
+            ref = uv_charts(mv, f, uv, ft, face_group=group, backend="numpy")
+            vid, n_v = weld_by_value(mv, backend="compiled")
+            runs = []
+            for threads in (1, 2, 5):
+                work = np.zeros(3, dtype=np.int64)
+                labels, n = compiled_components(vid, n_v, uv, f, ft, group, work=work,
+                                                n_threads=threads)  # fmt: skip
+                runs.append(labels)
+                assert n == ref.n_charts
+                # pair tests and sort comparisons are the same work; the finds stay few
+                assert work[2] <= 4 * len(f)
+            for labels in runs:
+                np.testing.assert_array_equal(labels, ref.labels)
+            monkeypatch.setenv("SAMPEFF_THREADS", "5")
+            assert_same_charts(uv_charts(mv, f, uv, ft, face_group=group, backend="compiled"),
+                               ref)  # fmt: skip
+            monkeypatch.delenv("SAMPEFF_THREADS")
+
+
 def test_compiled_orientation_and_outside_match_numpy(rng):
     labels = rng.integers(0, 20, size=2000)
     area = rng.normal(size=2000)
@@ -347,3 +382,109 @@ def test_compiled_coverage_gives_up_on_triangles_over_billions_of_tiles():
     for backend in ("numpy", "compiled"):
         cov, _ = domain_coverage(uv, faces, None, "unit", None, 512, backend=backend)
         assert cov.resolution == 0 and np.isnan(cov.covered) and np.isnan(cov.overlap)
+
+
+@pytest.mark.parametrize("mode, shift", [("unit", (0.0, 0.0)), ("bbox", (0.2, 0.1)),
+                                         ("udim", (3.0, 1.0))])  # fmt: skip
+def test_threaded_coverage_is_bit_identical_to_one_thread(rng, monkeypatch, mode, shift):
+    """The coverage loops on 1, 2 and 5 threads (blocks of 64 faces, so that a small mesh
+    really splits): the same hit counts, pixel-test counts, corner bounds and outside mask,
+    and the numpy reference's coverage."""
+    from sampeff import _chartsnb, _native
+    from sampeff.domain import domain_coverage
+
+    (_, _, uv, ft), _ = seamed_split(3000)
+    uv = uv * (0.9 if mode != "bbox" else 0.3) + shift
+    ft = np.r_[ft, ft[:40], [[0, 0, 1]]]  # overlaps, and a zero-area face
+    ids = np.arange(len(ft))[::-1].copy()  # faces in another order: the same pixels
+    tile = 1014 if mode == "udim" else None
+    speculative = _chartsnb.SPECULATIVE_TESTS
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    monkeypatch.setattr(_native, "BLOCK", 64)
+    runs = []
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv("SAMPEFF_THREADS", threads)
+        run = []
+        # the second cap coarsens; a first pass that stops rasterizing early, then the same
+        for res, cap, first in ((512, 60_000_000, None), (512, 20_000, None),
+                                (512, 60_000_000, 500)):  # fmt: skip
+            if first is not None:
+                monkeypatch.setattr(_chartsnb, "SPECULATIVE_TESTS", first)
+            cov, extent = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
+                                          backend="compiled")  # fmt: skip
+            hits, got_res = _chartsnb.coverage_hits(uv, ft, ids, np.zeros(2), np.ones(2), res,
+                                                    cap)  # fmt: skip
+            run += [np.array([*cov, *extent]), hits, np.array([got_res])]
+        monkeypatch.setattr(_chartsnb, "SPECULATIVE_TESTS", speculative)
+        has = np.empty(len(ft), dtype=np.uint8)
+        tests = _chartsnb._candidate_tests(uv, ft, ids, False, np.zeros(2), np.ones(2), 512,
+                                           has)  # fmt: skip
+        run += [np.array([tests]), has, *_chartsnb.corner_bounds(uv, ft, ids),
+                _chartsnb.outside_unit(uv, ft)]  # fmt: skip
+        runs.append(run)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            assert a.tobytes() == b.tobytes()
+    for a, b in zip(runs[0][:3], runs[0][6:9], strict=True):  # rasterized in a second pass
+        assert a.tobytes() == b.tobytes()
+    for res, cap in ((512, 60_000_000), (512, 20_000)):  # the numpy reference
+        want = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap, backend="numpy")
+        got = domain_coverage(uv, ft, ids, mode, tile, res, max_candidates=cap,
+                              backend="compiled")  # fmt: skip
+        assert got[0] == want[0]
+        np.testing.assert_array_equal(got[1], want[1])
+    corners = uv[ft[ids]].reshape(-1, 2)
+    np.testing.assert_array_equal(runs[0][-3], corners.min(axis=0))
+    np.testing.assert_array_equal(runs[0][-2], corners.max(axis=0))
+    np.testing.assert_array_equal(runs[0][-1], uv_outside_unit_mask(uv, ft, backend="numpy"))
+    # the pixel tests: the faces' bounding boxes of pixel centres, counted one by one
+    p = uv[ft] * 512
+    lo = np.floor(p.min(axis=1) - 0.5) + 1
+    hi = np.floor(p.max(axis=1) - 0.5)
+    span = np.clip(hi - lo + 1, 0, None)
+    assert runs[0][-5][0] == (span[:, 0] * span[:, 1]).sum()
+    np.testing.assert_array_equal(runs[0][-4], (span > 0).all(axis=1)[ids])
+
+
+def test_compiled_udim_tiles_match_numpy(rng, monkeypatch):
+    """Faces in tiles, on their borders (within and past the tolerance), outside u 0..10 or
+    below v 0, and charts across tiles: the same tiles, verdict and first straddling chart
+    on 1 and 3 threads as in numpy."""
+    from sampeff import _native
+
+    n = 3000
+    base = np.c_[rng.integers(-1, 11, n), rng.integers(-1, 4, n)].astype(np.float64)
+    uv = (base[:, None, :] + rng.uniform(0, 1, size=(n, 3, 2))).reshape(-1, 2)
+    uv[::7] = np.round(uv[::7])  # corners on tile borders
+    uv[1::13] += rng.choice([-1e-7, 1e-7, -1e-5], size=(len(uv[1::13]), 1))
+    ft = np.arange(3 * n).reshape(-1, 3)
+    inside = np.flatnonzero((base[:, 0] >= 0) & (base[:, 0] <= 9) & (base[:, 1] >= 0))
+    monkeypatch.setattr(_native, "_MIN_PER_THREAD", 7)
+    for labels in (np.arange(n) // 5, np.arange(n)):
+        for faces in (ft, ft[inside]):
+            lab = labels[: len(faces)]
+            want = udim_tiles(uv, faces, lab, backend="numpy")
+            for threads in ("1", "3"):
+                monkeypatch.setenv("SAMPEFF_THREADS", threads)
+                got = udim_tiles(uv, faces, lab, backend="compiled")
+                np.testing.assert_array_equal(got[0], want[0])
+                assert got[1:] == want[1:]
+    # each face's tile is that of its centroid
+    tiles = udim_tiles(uv, ft[inside], np.arange(len(inside)), backend="compiled")[0]
+    np.testing.assert_array_equal(tiles, 1001 + np.floor(uv[ft[inside]].mean(axis=1)) @ [1, 10])
+
+
+@pytest.mark.parametrize("span", [4, 10**6, 2 * 10**18])
+def test_texture_domains_are_numbered_as_the_sorted_rows(rng, span):
+    """(texture, tile) rows numbered by texture, then tile, as np.unique(rows, axis=0):
+    tiles in a short range (counted), far apart (sorted) and past int64 products."""
+    from sampeff.domain import _face_domains
+
+    n = 5000
+    tex = rng.integers(0, 3, n).astype(np.int32)
+    tiles = 1001 + rng.choice(rng.integers(0, span, 6), n)
+    keys, face_domain = _face_domains(tex, 3, tiles)
+    want_keys, want = np.unique(np.c_[tex.astype(np.int64), tiles], axis=0, return_inverse=True)
+    np.testing.assert_array_equal(keys, want_keys)
+    np.testing.assert_array_equal(face_domain, want.ravel())
+    assert keys.dtype == np.int64 and face_domain.dtype == np.int64

@@ -576,6 +576,9 @@ def _child_env():
     from .. import _backend
 
     env = dict(os.environ)
+    # bytecode caches as an installed package has them (a warm run reads them); the first
+    # runs get an empty cache of their own (PYTHONPYCACHEPREFIX)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     if _backend.HUGEPAGE_ENV_SET:  # the command's own setting: children decide for themselves
         env.pop("NUMPY_MADVISE_HUGEPAGE", None)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -750,8 +753,39 @@ def _load_average():
         return None
 
 
+def _measure_file(label, fmt, path, repeat, env, folder, one_thread, with_trimesh, say):
+    """One file's entry of ``results``: the command, the stages (and on one thread), trimesh."""
+    say(f"{label} {fmt}: sampeff score")
+    cli = _cli_runs(path, repeat, env, folder)
+    say(f"{label} {fmt}: stages")
+    stages = _worker("stages", path, repeat, folder, env)
+    say(f"{label} {fmt}: trimesh")
+    tri = _worker("trimesh", path, repeat, folder, env) if with_trimesh else None
+    entry = {"size": label, "format": fmt, "path": path, "n_faces": stages["info"]["n_faces"],
+             "sampeff_score": cli, "stages": stages["stages"], "info": stages["info"],
+             "stages_maxrss_mb": stages["maxrss_mb"], "trimesh": tri}  # fmt: skip
+    if tri:
+        t_load = tri["load"]["median"]
+        in_process = stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
+        entry["ratios"] = {
+            "score_cli_over_trimesh_load": cli["wall"]["median"] / t_load,
+            "load_and_score_over_trimesh_load": in_process / t_load,
+            "load_over_trimesh_load": stages["stages"]["load"]["median"] / t_load,
+            "maxrss_over_trimesh": cli["maxrss_mb"] / tri["maxrss_mb"],
+        }  # fmt: skip
+    if one_thread:
+        say(f"{label} {fmt}: stages on one thread")
+        single = _worker("stages", path, repeat, folder, {**env, "SAMPEFF_THREADS": "1"})
+        entry["stages_one_thread"] = single["stages"]
+        entry.setdefault("ratios", {})["threads"] = {
+            k: single["stages"][k]["median"] / v["median"]
+            for k, v in stages["stages"].items() if v["median"] > 0
+        }  # fmt: skip
+    return entry
+
+
 def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, kernel=True,
-                  first_run=True, small=None, progress=None):  # fmt: skip
+                  first_run=True, one_thread=True, small=None, progress=None):  # fmt: skip
     """Generate (or reuse) the files and measure everything; the JSON-ready document.
 
     Parameters
@@ -768,6 +802,10 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
     first_run : bool
         Measure the first run in a fresh environment against a warm one (see
         :func:`_first_runs`).
+    one_thread : bool
+        Measure the stages again on one thread (``SAMPEFF_THREADS=1``):
+        ``stages_one_thread`` and ``ratios["threads"]``, each stage's time on
+        one thread over its time on all.
     small : str, optional
         A small OBJ for the start-up comparison with ``python -c "import trimesh;
         trimesh.load(...)"`` (default: the smallest generated OBJ).
@@ -780,8 +818,11 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
         ``schema``, ``machine``, ``settings``, ``files``, ``results`` (one per
         size and format), ``kernel`` (one per size), ``startup`` (``sampeff score``
         of a small file against trimesh, ``import sampeff.cli``, ``sampeff --help``),
-        ``first_run`` (one per file); times in seconds, memory in MB.
+        ``first_run`` (one per file); times in seconds, memory in MB.  The
+        threads of the run are ``machine["threads"]``.
     """
+    from .. import _native
+
     say = progress or (lambda text: None)
     env = _child_env()
     doc = {
@@ -791,6 +832,7 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
             "python": platform.python_version(),
             "cpus": os.cpu_count(),
             "load_average_start": _load_average(),
+            "threads": _native.threads(),  # the children inherit the environment
         },
         "settings": {
             "sizes": [s for s, _ in sizes],
@@ -821,28 +863,8 @@ def run_benchmark(sizes, formats=FORMATS, *, repeat=5, folder=DEFAULT_FOLDER, ke
                                  "mb": os.path.getsize(path) / 1e6})  # fmt: skip
     for label, _ in sizes:
         for fmt in formats:
-            path = files[label][fmt]
-            say(f"{label} {fmt}: sampeff score")
-            cli = _cli_runs(path, repeat, env, folder)
-            say(f"{label} {fmt}: stages")
-            stages = _worker("stages", path, repeat, folder, env)
-            say(f"{label} {fmt}: trimesh")
-            tri = _worker("trimesh", path, repeat, folder, env) if trimesh else None
-            entry = {"size": label, "format": fmt, "path": path, "n_faces": stages["info"]["n_faces"],
-                     "sampeff_score": cli, "stages": stages["stages"], "info": stages["info"],
-                     "stages_maxrss_mb": stages["maxrss_mb"], "trimesh": tri}  # fmt: skip
-            if tri:
-                t_load = tri["load"]["median"]
-                in_process = (
-                    stages["stages"]["load"]["median"] + stages["stages"]["score_total"]["median"]
-                )
-                entry["ratios"] = {
-                    "score_cli_over_trimesh_load": cli["wall"]["median"] / t_load,
-                    "load_and_score_over_trimesh_load": in_process / t_load,
-                    "load_over_trimesh_load": stages["stages"]["load"]["median"] / t_load,
-                    "maxrss_over_trimesh": cli["maxrss_mb"] / tri["maxrss_mb"],
-                }  # fmt: skip
-            doc["results"].append(entry)
+            doc["results"].append(_measure_file(label, fmt, files[label][fmt], repeat, env, folder,
+                                                one_thread, trimesh is not None, say))  # fmt: skip
         if kernel:
             src = files[label].get("glb") or next(iter(files[label].values()))
             say(f"{label}: kernel")
@@ -917,6 +939,16 @@ def format_tables(doc):
                                                           "aggregate", "report", "gamma", "bound",
                                                           "max_gamma"))
         )  # fmt: skip
+    lines.append("")
+    threaded = [r for r in doc["results"] if r.get("ratios", {}).get("threads")]
+    if threaded:
+        lines.append("")
+        lines.append(f"one thread over {m.get('threads', '?')} threads (stage time ratios):")
+        for r in threaded:
+            t = r["ratios"]["threads"]
+            lines.append(f"{r['size']:>5} {r['format']:>4} | " + " ".join(
+                f"{k} {t[k]:.2f}" for k in ("load", "charts", "kernel", "coverage", "aggregate",
+                                            "score_total") if k in t))  # fmt: skip
     lines.append("")
     lines.append(
         "score s: `sampeff score FILE --json -q` in a fresh process (wall); trimesh s: "
