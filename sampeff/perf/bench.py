@@ -577,7 +577,7 @@ def _child_env():
 
     env = dict(os.environ)
     # bytecode caches as an installed package has them (a warm run reads them); the first
-    # runs get an empty cache of their own (PYTHONPYCACHEPREFIX)
+    # runs get a copy of sampeff without bytecode (_fresh_copy)
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     if _backend.HUGEPAGE_ENV_SET:  # the command's own setting: children decide for themselves
         env.pop("NUMPY_MADVISE_HUGEPAGE", None)
@@ -594,7 +594,7 @@ def _worker(kind, path, repeat, folder, env):
     return json.loads(out)
 
 
-def _run_wait(argv, env):
+def _run_wait(argv, env, cwd=None):
     """Run a child: ``(wall s, ru_maxrss MB or None, returncode, stdout, stderr)``.
 
     The child is reaped with ``os.wait4`` for its resource usage where that
@@ -605,7 +605,8 @@ def _run_wait(argv, env):
         proc = subprocess.run(argv, capture_output=True, env=env, check=False)
         return (time.perf_counter() - t, None, proc.returncode, proc.stdout.decode(),
                 proc.stderr.decode())  # fmt: skip
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            cwd=cwd)  # fmt: skip
     out_chunks, err_chunks = [], []
     # read both pipes to the end, then reap the child ourselves to get its rusage
     import selectors
@@ -660,34 +661,57 @@ def _trimesh_process(path, repeat, env):
     return _stats(walls)
 
 
+def _fresh_copy(cache):
+    """A copy of this sampeff (its sources and compiled loops, no bytecode) in ``cache``,
+    as a fresh clone has it after ``pip install -e .``: the folder to put on PYTHONPATH."""
+    import shutil
+
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    src = os.path.join(cache, "src")
+    shutil.copytree(package, os.path.join(src, "sampeff"),
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))  # fmt: skip
+    return src
+
+
 def _first_run(path, env, folder, repeat):
-    """``sampeff score`` as in a fresh environment (empty numba cache and no bytecode cache:
-    fresh temporary folders each run), then with the caches the first run left."""
+    """``sampeff score`` as in a fresh environment, then warm.
+
+    Fresh: an empty numba cache, and this sampeff copied without bytecode (a
+    fresh clone after ``pip install -e .``, whose installer compiled the
+    dependencies' bytecode); warm: the same copy and cache after one run.
+    """
     import shutil
     import statistics
     import tempfile
 
-    argv = [sys.executable, "-m", "sampeff", "score", path, "--json", "-q"]
+    argv = [sys.executable, "-m", "sampeff", "score", os.path.abspath(path), "--json", "-q"]
+
+    def fresh_env(cache):
+        src = _fresh_copy(cache)
+        return dict(env, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
+                    PYTHONPATH=src + os.pathsep + env.get("PYTHONPATH", ""))  # fmt: skip
+
+    def run(run_env):  # in the copy's folder: `python -m` puts the working folder first
+        return _run_wait(argv, run_env, cwd=run_env["PYTHONPATH"].split(os.pathsep)[0])[0]
+
     cold, loads, n_files = [], [], 0
     for _ in range(repeat):
         cache = tempfile.mkdtemp(prefix="first-run-", dir=folder)
         try:
-            run_env = dict(env, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
-                           PYTHONPYCACHEPREFIX=os.path.join(cache, "pyc"))  # fmt: skip
+            run_env = fresh_env(cache)
             loads.append(_load_average())
-            cold.append(_run_wait(argv, run_env)[0])
+            cold.append(run(run_env))
             n_files = sum(len(f) for _, _, f in os.walk(os.path.join(cache, "numba")))
         finally:
             shutil.rmtree(cache, ignore_errors=True)
     cache = tempfile.mkdtemp(prefix="first-run-", dir=folder)
     try:
-        run_env = dict(env, NUMBA_CACHE_DIR=os.path.join(cache, "numba"),
-                       PYTHONPYCACHEPREFIX=os.path.join(cache, "pyc"))  # fmt: skip
-        _run_wait(argv, run_env)
+        run_env = fresh_env(cache)
+        run(run_env)
         warm = []
         for _ in range(repeat):
             loads.append(_load_average())
-            warm.append(_run_wait(argv, run_env)[0])
+            warm.append(run(run_env))
     finally:
         shutil.rmtree(cache, ignore_errors=True)
     cold_s, warm_s = statistics.median(cold), statistics.median(warm)
@@ -699,7 +723,7 @@ def _first_run(path, env, folder, repeat):
         "warm_s": warm_s,
         "first_run_extra_s": cold_s - warm_s,
         "jit_cache_files": n_files,
-        "caches": "NUMBA_CACHE_DIR and PYTHONPYCACHEPREFIX: fresh temporary folders",
+        "caches": "NUMBA_CACHE_DIR: a fresh temporary folder; sampeff copied without bytecode",
         "load_average": loads,
     }
 
@@ -998,7 +1022,7 @@ def format_tables(doc):
         )
     for f in doc.get("first_run") or ():
         lines.append(
-            f"first run (fresh environment: empty numba and bytecode caches), "
+            f"first run (fresh environment: empty numba cache, sampeff without bytecode), "
             f"{os.path.basename(f['file'])}: {_s(f['cold'])} s, warm {_s(f['warm'])} s: "
             f"{f['first_run_extra_s']:+.2f} s"
         )
