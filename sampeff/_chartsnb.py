@@ -4,15 +4,19 @@ C loops of ``_native_loops.c``, with the same results as the numpy implementatio
 there (which stay the reference and serve small meshes), in near-linear time
 whatever the mesh holds, and without the ``np.unique`` sorts and copies:
 
-- welding by value hashes the bit patterns of each row (open addressing),
-  and sorts instead if crafted rows make the probes pass a linear budget;
+- welding by value hashes the bit patterns of each row (open addressing,
+  each row's slot prefetched a block ahead), and sorts instead if crafted
+  rows make the probes pass a linear budget;
 - charts: every face edge is filed under the welded vertex of its first
   corner by a counting sort; a vertex's edges are compared pairwise when they
   are few and sorted when they are many (fans, coincident faces, non-manifold
-  edges), and faces sharing an edge are joined by a union-find (the smaller
-  root wins, path halving); charts are numbered by their smallest face;
+  edges), and faces sharing an edge are joined by a union-find (a root only
+  links to a smaller root, path halving); each pass runs on ranges of
+  vertices, one per thread, all joining in the one union-find, and charts are
+  numbered by their smallest face whatever the thread count;
 - the rasterizer tests each pixel centre of a triangle's bounding box with
-  the same edge functions (same float64 expressions) as the numpy one.
+  the same edge functions (same float64 expressions) as the numpy one, each
+  thread into a grid of its own.
 """
 
 from __future__ import annotations
